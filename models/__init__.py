@@ -1,0 +1,61 @@
+"""eavesguard models: plant, Kalman steady state, Lyapunov solutions, channels,
+encoding, expected covariances and spec files.
+
+Nothing here imports ``design`` or ``reports`` (SPEC section 7).
+"""
+
+from .analysis import Analysis, MuInterval, admissible_interval, analyse
+from .channels import ChannelSpec, Interval
+from .encoding import EncodingSpec, noise_covariance
+from .errors import (
+                     AssumptionWarning,
+                     EavesguardError,
+                     InaccurateSolutionWarning,
+                     InfeasibleDesignError,
+                     SolverFailure,
+                     SpecError,
+                     UnstableSystemError,
+)
+from .expectations import (
+                     SteadyState,
+                     eaves_covariance_series,
+                     eaves_error_trace,
+                     expected_eaves_covariance,
+                     expected_legit_covariance,
+                     legit_covariance_series,
+                     legit_error_trace,
+                     legit_loss_probability,
+                     mu_open_loop,
+                     paper_eaves_covariance,
+                     paper_legit_covariance,
+                     paper_mu_open_loop,
+                     steady_state,
+)
+from .kalman import SteadyStateFilter, steady_state_filter, time_varying_posteriors
+from .lyapunov import ScaledLyapunovTraces, lyapunov_solution
+from .plant import PlantSpec
+from .specfile import (
+                     DesignSpec,
+                     DetectorSpec,
+                     SimulationSpec,
+                     Spec,
+                     load_spec,
+                     paper_example_path,
+                     parse_spec,
+)
+from .trajectory import CovarianceTrajectory, expected_covariance_trajectory
+
+__all__ = [
+    "Analysis", "MuInterval", "admissible_interval", "analyse",
+    "ChannelSpec", "Interval", "EncodingSpec", "noise_covariance",
+    "AssumptionWarning", "EavesguardError", "InaccurateSolutionWarning",
+    "InfeasibleDesignError", "SolverFailure", "SpecError", "UnstableSystemError",
+    "SteadyState", "eaves_covariance_series", "eaves_error_trace", "expected_eaves_covariance",
+    "expected_legit_covariance", "legit_covariance_series", "legit_error_trace",
+    "legit_loss_probability", "mu_open_loop", "paper_eaves_covariance", "paper_legit_covariance",
+    "paper_mu_open_loop", "steady_state",
+    "SteadyStateFilter", "steady_state_filter", "time_varying_posteriors",
+    "ScaledLyapunovTraces", "lyapunov_solution", "PlantSpec",
+    "DesignSpec", "DetectorSpec", "SimulationSpec", "Spec", "load_spec", "paper_example_path",
+    "parse_spec", "CovarianceTrajectory", "expected_covariance_trajectory",
+]

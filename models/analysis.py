@@ -1,0 +1,147 @@
+"""One-call steady-state analysis of a spec: what ``eavesguard analyse`` shows."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .channels import ChannelSpec
+from .errors import SpecError
+from .expectations import (
+    SteadyState,
+    eaves_error_trace,
+    legit_error_trace,
+    mu_open_loop,
+    steady_state,
+)
+from .plant import PlantSpec
+
+__all__ = ["MuInterval", "Analysis", "admissible_interval", "analyse"]
+
+
+@dataclass(frozen=True)
+class MuInterval:
+    """Interval of ``mu`` meeting the user budget and the confidentiality condition.
+
+    Attributes
+    ----------
+    lo, hi : float
+        Ends.  ``lo`` is where ``J_e = (1 + eaves_margin) tr P_OP``
+        (``mu_OP`` for a zero margin, Theorem 1); ``hi`` is where
+        ``J = legit_budget tr P_OP``, or 1 (excluded) for a budget of 1
+        (Lemma 4).
+    empty : bool
+        ``lo >= hi``: no ``mu`` meets both.
+    """
+
+    lo: float
+    hi: float
+    empty: bool
+
+    def __str__(self) -> str:
+        return "empty" if self.empty else f"({self.lo:.6g}, {self.hi:.6g})"
+
+
+def admissible_interval(ss: SteadyState, gamma_bar: float, gamma_e: float, *,
+                        legit_budget: float = 1.0, eaves_margin: float = 0.0) -> MuInterval:
+    """The ``mu`` with ``J(mu) <= legit_budget tr P_OP`` and ``J_e(mu) >= (1 + margin) tr P_OP``.
+
+    ``J_e`` is affine and increasing in ``mu`` and ``J`` is increasing
+    (SPEC section 2, facts 1-2), so both sets are intervals.  With
+    ``legit_budget = 1`` and ``eaves_margin = 0`` this is Theorem 1's
+    ``mu_OP < mu < 1``.
+    """
+    tr_op = ss.trace_P_open_loop
+    j0 = eaves_error_trace(ss, gamma_e, 0.0)
+    j1 = eaves_error_trace(ss, gamma_e, 1.0)
+    lo = (((1.0 + eaves_margin) * tr_op) - j0) / (j1 - j0)  # affine J_e
+    target = legit_budget * tr_op
+    if legit_budget >= 1.0:
+        hi = 1.0  # Lemma 4: J(mu) < tr P_OP for every mu < 1
+    elif legit_error_trace(ss, gamma_bar, 0.0) > target:
+        hi = -np.inf
+    else:
+        hi = brentq(lambda m: legit_error_trace(ss, gamma_bar, m) - target, 0.0, 1.0,
+                    xtol=1e-14, rtol=1e-14)
+    lo_c = max(lo, 0.0)
+    return MuInterval(lo=float(lo_c), hi=float(hi), empty=bool(not lo_c < hi))
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Steady-state quantities of one plant, channel and ``mu``.
+
+    Attributes
+    ----------
+    trace_P_bar, trace_P_open_loop, trace_P_noise : float
+        ``tr P_bar`` (eq:pbar), ``tr P_OP`` (eq:openloop), ``tr P_n``
+        (eq:covuppereavesdropper).
+    spectral_radius : float
+        ``rho(A)``.
+    gamma, gamma_bar, gamma_e : float
+        The (nominal) channel used.
+    mu : float
+        Noise probability analysed.
+    J, J_e : float
+        ``tr E[P]`` and ``tr E[P^e]`` at ``mu``.
+    mu_open_loop : float
+        ``mu_OP`` of Theorem 1.
+    admissible_lo, admissible_hi : float
+        Theorem 1's interval ``(mu_OP, 1)``.
+    noise : str
+        Noise choice.
+    nominal_note : str or None
+        Set when the spec had interval channels and the midpoint was analysed.
+    """
+
+    plant: str
+    spectral_radius: float
+    trace_P_bar: float
+    trace_P_open_loop: float
+    trace_P_noise: float
+    gamma: float
+    gamma_bar: float
+    gamma_e: float
+    mu: float
+    J: float
+    J_e: float
+    mu_open_loop: float
+    admissible_lo: float
+    admissible_hi: float
+    noise: str
+    nominal_note: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return asdict(self)
+
+
+def analyse(plant: PlantSpec, channel: ChannelSpec, *, mu: float, noise: object = "paper",
+            ss: SteadyState | None = None) -> Analysis:
+    """Steady-state analysis at ``mu`` (Lemmas 2-3, Theorem 1).
+
+    Interval channels are analysed at their midpoints and the result says so
+    in ``nominal_note``.
+    """
+    if mu is None:
+        raise SpecError("no mu to analyse: set encoding.mu in the spec or pass --mu")
+    note = None
+    if channel.is_interval:
+        note = ("channel has intervals " + ", ".join(f"{k} = {v}" for k, v in
+                                                      channel.to_dict().items()
+                                                      if isinstance(v, list))
+                + "; analysed at the nominal midpoint")
+        channel = channel.nominal()
+    ss = ss if ss is not None else steady_state(plant, noise)
+    mu_op = mu_open_loop(ss, channel.gamma_e)
+    return Analysis(plant=plant.name, spectral_radius=plant.spectral_radius,
+                    trace_P_bar=ss.trace_P_bar, trace_P_open_loop=ss.trace_P_open_loop,
+                    trace_P_noise=ss.trace_P_noise, gamma=channel.gamma,
+                    gamma_bar=channel.gamma_bar, gamma_e=channel.gamma_e, mu=float(mu),
+                    J=float(legit_error_trace(ss, channel.gamma_bar, mu)),
+                    J_e=float(eaves_error_trace(ss, channel.gamma_e, mu)),
+                    mu_open_loop=float(mu_op), admissible_lo=float(mu_op), admissible_hi=1.0,
+                    noise=ss.noise, nominal_note=note)

@@ -1,0 +1,99 @@
+"""The encoding scheme of eq:scheme: noise probability ``mu`` and the noise.
+
+After detection the sensor sends its estimate when ``u_k = 1`` and a noise
+packet ``n_k ~ N(0, Sigma_n)`` when ``u_k = 0``, with ``P(u_k = 0) = mu``
+(eq:muchoice).  The paper takes ``Sigma_n = P_bar``, so a received noise
+packet leaves the naive eavesdropper with error covariance
+``P_n = P_OP + Sigma_n`` (eq:covuppereavesdropper).  The true estimate has
+covariance ``P_OP - P_bar``, not ``P_bar``, so the paper's noise is not
+statistically identical to the estimate; ``"matched"`` uses ``P_OP - P_bar``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import SpecError
+from .validation import as_matrix, as_probability, check_covariance
+
+__all__ = ["EncodingSpec", "NOISE_CHOICES", "noise_covariance"]
+
+NOISE_CHOICES = ("paper", "matched")
+
+
+def noise_covariance(noise: Any, P_bar: np.ndarray, P_open_loop: np.ndarray) -> np.ndarray:
+    """The noise covariance ``Sigma_n`` for a noise choice.
+
+    Parameters
+    ----------
+    noise : {"paper", "matched"} or (n, n) array_like
+        ``"paper"``: ``Sigma_n = P_bar`` (the paper's choice, sec. 4.1);
+        ``"matched"``: ``Sigma_n = P_OP - P_bar``, the covariance of the true
+        estimate; a matrix: that covariance (symmetric positive semidefinite).
+    P_bar, P_open_loop : (n, n) ndarray
+        The sensor's a-posteriori and the open-loop covariance.
+    """
+    if isinstance(noise, str):
+        if noise == "paper":
+            return P_bar
+        if noise == "matched":
+            S = P_open_loop - P_bar
+            return 0.5 * (S + S.T)
+        raise SpecError(f"encoding.noise must be one of {', '.join(NOISE_CHOICES)} or a matrix; "
+                        f"got {noise!r}")
+    n = P_bar.shape[0]
+    M = as_matrix(noise, "encoding.noise", n=n, shape=(n, n))
+    return check_covariance(M, "encoding.noise", definite=False)
+
+
+@dataclass(frozen=True)
+class EncodingSpec:
+    """Parameters of the encoding scheme (eq:scheme, eq:muchoice).
+
+    Parameters
+    ----------
+    mu : float, optional
+        Probability ``P(u_k = 0)`` of sending noise once the attack is
+        detected, in ``[0, 1)``.  ``None``: to be designed.
+    noise : {"paper", "matched"} or (n, n) array_like, optional
+        Noise covariance choice, see :func:`noise_covariance`.  Default ``"paper"``.
+    key : str, optional
+        Hex-encoded secret key of the indicator PRF shared by sensor and user
+        (SPEC section 6).  ``None``: a random key is drawn when one is needed.
+    """
+
+    mu: float | None = None
+    noise: Any = "paper"
+    key: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.mu is not None:
+            object.__setattr__(self, "mu", as_probability(self.mu, "encoding.mu",
+                                                          low_open=False, high_open=True))
+        if isinstance(self.noise, str):
+            if self.noise not in NOISE_CHOICES:
+                raise SpecError(f"encoding.noise must be one of {', '.join(NOISE_CHOICES)} or a "
+                                f"matrix; got {self.noise!r}")
+        else:
+            M = as_matrix(self.noise, "encoding.noise", square=True)
+            object.__setattr__(self, "noise", check_covariance(M, "encoding.noise",
+                                                               definite=False))
+        if self.key is not None:
+            if not isinstance(self.key, str):
+                raise SpecError(f"encoding.key must be a hex string; got {self.key!r}")
+            try:
+                raw = bytes.fromhex(self.key)
+            except ValueError:
+                raise SpecError("encoding.key must be a hex string (0-9, a-f); got "
+                                f"{self.key[:16]!r}...") from None
+            if len(raw) < 16:
+                raise SpecError(f"encoding.key must hold at least 16 bytes (32 hex digits); "
+                                f"got {len(raw)} bytes")
+
+    @property
+    def noise_label(self) -> str:
+        """``"paper"``, ``"matched"`` or ``"matrix"``."""
+        return self.noise if isinstance(self.noise, str) else "matrix"

@@ -1,0 +1,117 @@
+"""The sensor's Kalman filter: steady state (eq:pbar) and time-varying.
+
+python-control's ``dlqe`` and scipy's ``solve_discrete_are`` return the
+**a-priori** (one-step prediction) covariance ``M``.  The paper's ``P_bar`` is
+the **a-posteriori** (filtered) covariance,
+``P_bar = M - M C' (C M C' + R)^-1 C M``; eq:pbar as printed has transpose
+typos (``C A P A' C`` for ``C A P A' C'``), this is what it means.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .errors import SolverFailure
+from .plant import PlantSpec
+from .tolerances import RESIDUAL_RTOL, TINY
+from .validation import readonly
+
+__all__ = ["SteadyStateFilter", "steady_state_filter", "time_varying_posteriors"]
+
+
+@dataclass(frozen=True)
+class SteadyStateFilter:
+    """Steady-state Kalman filter of the sensor.
+
+    Attributes
+    ----------
+    M : (n, n) ndarray
+        A-priori steady-state covariance, the stabilising solution of the
+        filtering DARE ``M = A M A' - A M C' (C M C' + R)^-1 C M A' + Q``.
+    P_bar : (n, n) ndarray
+        A-posteriori covariance (the paper's ``P_bar``, eq:pbar).
+    K : (n, m) ndarray
+        Filter gain ``K = M C' (C M C' + R)^-1``: ``x_s = x_pred + K (y - C x_pred)``.
+    innovation_cov : (m, m) ndarray
+        ``C M C' + R``, the covariance of the i.i.d. innovations.
+    dare_residual : float
+        Relative residual of the DARE at ``M``.
+    pbar_residual : float
+        Relative residual of the a-posteriori fixed point
+        ``P_bar = M1 - M1 C' (C M1 C' + R)^-1 C M1`` with ``M1 = A P_bar A' + Q``.
+    """
+
+    M: np.ndarray
+    P_bar: np.ndarray
+    K: np.ndarray
+    innovation_cov: np.ndarray
+    dare_residual: float
+    pbar_residual: float
+
+
+def _posterior(M: np.ndarray, C: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    S = C @ M @ C.T + R  # innovation covariance
+    K = np.linalg.solve(S, C @ M).T  # M C' S^-1 (S, M symmetric)
+    P = M - K @ C @ M  # measurement update
+    return 0.5 * (P + P.T), K
+
+
+def _relative(R: np.ndarray, X: np.ndarray) -> float:
+    return float(np.linalg.norm(R) / max(np.linalg.norm(X), TINY))
+
+
+def steady_state_filter(plant: PlantSpec) -> SteadyStateFilter:
+    """Compute the sensor's steady-state filter (eq:pbar), with residual checks.
+
+    Parameters
+    ----------
+    plant : PlantSpec
+        The plant.
+
+    Returns
+    -------
+    SteadyStateFilter
+
+    Raises
+    ------
+    SolverFailure
+        If the DARE residual exceeds ``RESIDUAL_RTOL``.
+    """
+    A, C, Q, R = plant.A, plant.C, plant.Q, plant.R
+    M = scipy.linalg.solve_discrete_are(A.T, C.T, Q, R)  # filtering DARE (dual of control)
+    M = 0.5 * (M + M.T)
+    S = C @ M @ C.T + R
+    dare = A @ M @ A.T - A @ M @ C.T @ np.linalg.solve(S, C @ M @ A.T) + Q - M
+    dare_res = _relative(dare, M)
+    P_bar, K = _posterior(M, C, R)
+    M_next = A @ P_bar @ A.T + Q  # time update of P_bar is M again
+    P_again, _ = _posterior(M_next, C, R)
+    pbar_res = _relative(P_again - P_bar, P_bar)
+    if not (dare_res <= RESIDUAL_RTOL and pbar_res <= RESIDUAL_RTOL):
+        raise SolverFailure(f"steady-state Kalman filter of plant '{plant.name}' does not check: "
+                            f"DARE residual {dare_res:.3g}, P_bar residual {pbar_res:.3g}")
+    return SteadyStateFilter(M=readonly(M), P_bar=readonly(P_bar), K=readonly(K),
+                             innovation_cov=readonly(S), dare_residual=dare_res,
+                             pbar_residual=pbar_res)
+
+
+def time_varying_posteriors(plant: PlantSpec, steps: int, Sigma0: np.ndarray) -> np.ndarray:
+    """A-posteriori covariances ``P^s_k``, ``k = 0..steps-1``, of the filter started at ``Sigma0``.
+
+    The a-priori covariance at ``k = 0`` is ``Sigma0`` (the prior of ``x_0``);
+    ``P^s_k`` converges to ``P_bar`` exponentially fast.
+
+    Returns
+    -------
+    P : (steps, n, n) ndarray
+    """
+    A, C, Q, R = plant.A, plant.C, plant.Q, plant.R
+    out = np.empty((steps, plant.n, plant.n))
+    M = np.asarray(Sigma0, dtype=float)
+    for k in range(steps):
+        out[k], _ = _posterior(M, C, R)  # measurement update at time k
+        M = A @ out[k] @ A.T + Q  # time update to k + 1
+    return out

@@ -1,0 +1,166 @@
+"""The discrete Lyapunov solution ``L(T, U)`` of eq:lyap, and fast traces.
+
+``L(T, U)`` is the unique solution ``V`` of ``V = T V T' + U`` (eq:lyap),
+equal to the series ``sum_j T^j U T'^j`` (eq:lyapsum) when ``rho(T) < 1``.
+Every expectation of the paper is such a solution with ``T = sqrt(a) A``, so
+:class:`ScaledLyapunovTraces` evaluates ``trace L(sqrt(a) A, U)`` for many
+values of ``a`` at once from one decomposition of ``A``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from .errors import SolverFailure, SpecError
+from .tolerances import EIGVEC_COND_MAX, RESIDUAL_RTOL, STABILITY_MARGIN, TINY
+from .validation import spectral_radius
+
+__all__ = ["lyapunov_solution", "lyapunov_residual", "ScaledLyapunovTraces"]
+
+
+def lyapunov_residual(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> float:
+    """Relative residual ``|V - T V T' - U|_F / |V|_F`` of eq:lyap."""
+    R = V - T @ V @ T.T - U
+    return float(np.linalg.norm(R) / max(np.linalg.norm(V), TINY))
+
+
+def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.ndarray:
+    """Solve ``V = T V T' + U`` (eq:lyap), the paper's ``L(T, U)`` (eq:lyapsol).
+
+    The existence condition ``rho(T) < 1`` is checked before the solve and the
+    relative residual after it (python-control's ``dlyap`` does neither).
+
+    Parameters
+    ----------
+    T : (n, n) ndarray
+        Schur-stable matrix.
+    U : (n, n) ndarray
+        Symmetric right-hand side.
+    name : str, optional
+        What ``T`` is, for the error message.
+
+    Returns
+    -------
+    V : (n, n) ndarray
+        The symmetric solution.
+
+    Raises
+    ------
+    SpecError
+        If ``rho(T) >= 1`` (no stabilising solution: the series diverges).
+    SolverFailure
+        If the residual exceeds ``RESIDUAL_RTOL``.
+    """
+    rho = spectral_radius(T)
+    if not rho < 1.0 - STABILITY_MARGIN:
+        raise SpecError(f"L({name}, U) needs rho({name}) < 1 (eq:lyapsum converges only then); "
+                        f"got rho = {rho:.6g}")
+    V = scipy.linalg.solve_discrete_lyapunov(T, U)  # V - T V T' = U
+    V = 0.5 * (V + V.T)
+    res = lyapunov_residual(T, U, V)
+    if not res <= RESIDUAL_RTOL:
+        raise SolverFailure(f"Lyapunov solve for L({name}, U) has relative residual {res:.3g} "
+                            f"> {RESIDUAL_RTOL:g}; {name} is too close to instability")
+    return V
+
+
+class ScaledLyapunovTraces:
+    """Evaluate ``trace L(sqrt(a) A, U)`` for many scalars ``a`` at once.
+
+    With ``A = V diag(d) V^-1`` and ``U~ = V^-1 U V^-H``,
+    ``L(sqrt(a) A, U) = V [U~_ik / (1 - a d_i conj(d_k))] V^H``, so its trace is
+    ``sum_ik G_ik / (1 - a d_i conj(d_k))`` with ``G = U~ * (V^H V)^T``: one
+    ``O(n^3)`` decomposition, then ``O(n^2)`` per value of ``a``.
+
+    For a defective or nearly defective ``A`` (eigenvector condition number
+    above ``EIGVEC_COND_MAX``, e.g. a Jordan block) the eigen-based formula
+    is garbage, so a complex Schur form ``A = Z T Z^H`` is used instead and the
+    triangular Stein equation is solved column by column, batched over ``a``.
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+        Schur-stable plant matrix.
+
+    Attributes
+    ----------
+    method : {"eigen", "schur"}
+        Which evaluation is in use.
+    a_max : float
+        ``1 / rho(A)^2``; values ``a >= a_max`` have no solution.
+    """
+
+    def __init__(self, A: np.ndarray):
+        self.A = np.asarray(A, dtype=float)
+        self.n = self.A.shape[0]
+        d, V = np.linalg.eig(self.A)
+        rho = float(np.max(np.abs(d)))
+        self.a_max = np.inf if rho == 0 else 1.0 / rho**2
+        cond = np.linalg.cond(V)
+        if np.isfinite(cond) and cond <= EIGVEC_COND_MAX:
+            self.method = "eigen"
+            self._d, self._V = d, V
+            self._Vinv = np.linalg.inv(V)
+            self._gram_T = (V.conj().T @ V).T  # (V^H V)^T, the trace weights
+            self._denominator = np.outer(d, d.conj()).ravel()  # d_i conj(d_k)
+        else:
+            self.method = "schur"
+            T, Z = scipy.linalg.schur(self.A.astype(complex), output="complex")
+            self._T, self._Z = T, Z
+
+    def _check_a(self, a: np.ndarray) -> None:
+        if np.any(~np.isfinite(a)) or np.any(a < 0) or np.any(a >= self.a_max):
+            raise SpecError(f"trace L(sqrt(a) A, U) needs 0 <= a < 1/rho(A)^2 = {self.a_max:.6g}; "
+                            f"got a in [{np.min(a):.6g}, {np.max(a):.6g}]")
+
+    def traces(self, a: np.ndarray | float, U: np.ndarray, *, chunk: int = 65536) -> np.ndarray:
+        """Return ``trace L(sqrt(a) A, U)`` for every entry of ``a``.
+
+        Parameters
+        ----------
+        a : float or (N,) array_like
+            Scalars in ``[0, 1/rho(A)^2)``.
+        U : (n, n) ndarray
+            Symmetric right-hand side.
+        chunk : int, optional
+            Values of ``a`` processed at once (bounds memory at ``chunk * n^2``).
+
+        Returns
+        -------
+        t : ndarray
+            Same shape as ``a``.
+        """
+        a_arr = np.asarray(a, dtype=float)
+        flat = a_arr.ravel()
+        self._check_a(flat)
+        out = np.empty(flat.shape)
+        for start in range(0, flat.size, chunk):
+            part = flat[start:start + chunk]
+            if self.method == "eigen":
+                out[start:start + chunk] = self._traces_eigen(part, U)
+            else:
+                out[start:start + chunk] = self._traces_schur(part, U)
+        return out.reshape(a_arr.shape)
+
+    def _traces_eigen(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
+        Ut = self._Vinv @ U @ self._Vinv.conj().T  # U~ = V^-1 U V^-H
+        G = (Ut * self._gram_T).ravel()  # trace weights G_ik
+        denom = 1.0 - a[:, None] * self._denominator[None, :]  # 1 - a d_i conj(d_k)
+        return np.real((G[None, :] / denom).sum(axis=1))
+
+    def _traces_schur(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
+        T, Z, n = self._T, self._Z, self.n
+        Ut = Z.conj().T @ U @ Z  # X~ = a T X~ T^H + U~ in Schur coordinates
+        N = a.size
+        X = np.zeros((N, n, n), dtype=complex)
+        eye = np.eye(n)
+        for j in range(n - 1, -1, -1):
+            # column j: (I - a conj(T_jj) T) x_j = U~_j + a sum_{l>j} conj(T_jl) T x_l
+            rhs = np.broadcast_to(Ut[:, j], (N, n)).copy()
+            if j < n - 1:
+                tail = X[:, :, j + 1:] @ T[j, j + 1:].conj()  # sum_l conj(T_jl) x_l
+                rhs += a[:, None] * (tail @ T.T)
+            lhs = eye[None] - (a * np.conj(T[j, j]))[:, None, None] * T[None]
+            X[:, :, j] = np.linalg.solve(lhs, rhs[..., None])[..., 0]
+        return np.real(np.trace(X, axis1=1, axis2=2))

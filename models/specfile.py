@@ -1,0 +1,360 @@
+"""TOML specification files: ``[plant]``/``[[plants]]``, ``[channel]``,
+``[encoding]``, ``[design]``, ``[detector]``, ``[simulation]``.
+
+A matrix is a list of rows, or a number meaning that multiple of the
+identity.  A channel probability is a number or an interval ``[lo, hi]``.
+Unknown keys and sections are errors that name the key and list the valid
+ones.  The paper's example ships inside the package
+(:func:`paper_example_path`), so the command line works after a plain
+``pip install``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from numbers import Real
+from pathlib import Path
+from typing import Any
+
+from .channels import ChannelSpec
+from .encoding import EncodingSpec
+from .errors import SpecError
+from .plant import PlantSpec
+from .trajectory import SENSOR_CHOICES
+from .validation import as_positive_int, as_probability
+
+__all__ = [
+    "Spec",
+    "DesignSpec",
+    "DetectorSpec",
+    "SimulationSpec",
+    "load_spec",
+    "parse_spec",
+    "paper_example_path",
+    "OBJECTIVES",
+    "AGGREGATES",
+    "DETECTORS",
+    "THRESHOLD_METHODS",
+]
+
+OBJECTIVES = ("difference", "relative")
+AGGREGATES = ("min", "sum")
+DETECTORS = ("known", "shiryaev")
+THRESHOLD_METHODS = ("sampled", "exact")
+
+_PLANT_KEYS = ("A", "C", "Q", "R", "Sigma0")
+_SECTIONS = ("plant", "plants", "channel", "encoding", "design", "detector", "simulation")
+
+
+def _number(value: Any, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(float(value)):
+        raise SpecError(f"{name} must be a finite number; got {value!r}")
+    v = float(value)
+    if positive and not v > 0:
+        raise SpecError(f"{name} must be > 0; got {value}")
+    if nonneg and not v >= 0:
+        raise SpecError(f"{name} must be >= 0; got {value}")
+    return v
+
+
+def _choice(value: Any, name: str, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise SpecError(f"{name} must be one of {', '.join(repr(c) for c in choices)}; "
+                        f"got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """Constraints and objective of the design of ``mu`` (SPEC section 2, fact 3).
+
+    Parameters
+    ----------
+    legit_budget : float
+        User budget: ``J(mu) <= legit_budget * tr P_OP``, in ``(0, 1]``;
+        ``1.0`` is the paper's ``J < tr P_OP`` (Lemma 4: never active).
+    eaves_margin : float
+        Confidentiality: ``J_e(mu) >= (1 + eaves_margin) tr P_OP``, ``>= 0``.
+    objective : {"difference", "relative"}
+        Maximise ``J_e - J`` or ``(J_e - J) / J`` (fig:relperformance).
+    aggregate : {"min", "sum"}
+        Over several plants: the worst plant, or the sum.
+    """
+
+    legit_budget: float = 0.9
+    eaves_margin: float = 0.0
+    objective: str = "difference"
+    aggregate: str = "min"
+
+    def __post_init__(self) -> None:
+        b = _number(self.legit_budget, "design.legit_budget", positive=True)
+        if b > 1:
+            raise SpecError(f"design.legit_budget must be in (0, 1] (a fraction of tr P_OP); "
+                            f"got {self.legit_budget}")
+        object.__setattr__(self, "legit_budget", b)
+        object.__setattr__(self, "eaves_margin",
+                           _number(self.eaves_margin, "design.eaves_margin", nonneg=True))
+        _choice(self.objective, "design.objective", OBJECTIVES)
+        _choice(self.aggregate, "design.aggregate", AGGREGATES)
+
+
+@dataclass(frozen=True)
+class DetectorSpec:
+    """The quickest-change detector of sec:Eavesdropper Detection and its design.
+
+    Parameters
+    ----------
+    kappa : float
+        Geometric prior ``P(Lambda = k) = (1 - kappa)^(k-1) kappa``, in ``(0, 1)``.
+    attack_time : int
+        Attack time ``Lambda`` used in simulations (the paper: 700).
+    horizon : int
+        Simulated horizon (the paper: 2000), ``> attack_time``.
+    pfa : float, optional
+        Target false-alarm probability before ``attack_time``, in ``(0, 1)``.
+    confidence : float
+        Confidence of the one-sided Clopper-Pearson bound, in ``(0, 1)``.
+    h : float, optional
+        A fixed threshold on the no-change posterior, in ``(0, 1)``.  Give
+        ``pfa`` or ``h``, not both.
+    window : int
+        Window of the moving-average baseline test (fig:movav; the paper: 100).
+    paths : int
+        Pre-change paths for the sampled threshold design.
+    seed : int
+        Seed of those paths.
+    method : {"sampled", "exact"}
+        Threshold design method.
+    """
+
+    kappa: float = 5e-6
+    attack_time: int = 700
+    horizon: int = 2000
+    pfa: float | None = None
+    confidence: float = 0.95
+    h: float | None = None
+    window: int = 100
+    paths: int = 20_000
+    seed: int = 0
+    method: str = "sampled"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kappa", as_probability(self.kappa, "detector.kappa"))
+        at = as_positive_int(self.attack_time, "detector.attack_time", minimum=1)
+        hz = as_positive_int(self.horizon, "detector.horizon", minimum=2)
+        if at >= hz:
+            raise SpecError(f"detector.attack_time must be before detector.horizon; got "
+                            f"attack_time = {at}, horizon = {hz}")
+        object.__setattr__(self, "attack_time", at)
+        object.__setattr__(self, "horizon", hz)
+        if self.pfa is not None and self.h is not None:
+            raise SpecError("detector: give pfa (a false-alarm target) or h (a fixed threshold), "
+                            "not both")
+        if self.pfa is not None:
+            object.__setattr__(self, "pfa", as_probability(self.pfa, "detector.pfa"))
+        if self.h is not None:
+            object.__setattr__(self, "h", as_probability(self.h, "detector.h"))
+        object.__setattr__(self, "confidence",
+                           as_probability(self.confidence, "detector.confidence"))
+        object.__setattr__(self, "window", as_positive_int(self.window, "detector.window"))
+        object.__setattr__(self, "paths", as_positive_int(self.paths, "detector.paths"))
+        object.__setattr__(self, "seed", as_positive_int(self.seed, "detector.seed", minimum=0))
+        _choice(self.method, "detector.method", THRESHOLD_METHODS)
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """Defaults of the Monte Carlo engine (overridden on the command line).
+
+    Parameters
+    ----------
+    paths, steps : int
+        Independent paths and steps per path.
+    seed : int
+        Root seed of the ``SeedSequence``.
+    burn_in : int
+        Steps discarded before steady-state averages, ``< steps``.
+    attack_time : int
+        First attacked step (default 0: attacked throughout).
+    detector : {"known", "shiryaev"}
+        Alarm known at the attack time, or raised by the Shiryaev detector.
+    sensor : {"steady", "time-varying"}
+        Sensor filter.
+    """
+
+    paths: int = 10_000
+    steps: int = 1_000
+    seed: int = 0
+    burn_in: int = 100
+    attack_time: int = 0
+    detector: str = "known"
+    sensor: str = "steady"
+
+    def __post_init__(self) -> None:
+        p = as_positive_int(self.paths, "simulation.paths")
+        s = as_positive_int(self.steps, "simulation.steps")
+        b = as_positive_int(self.burn_in, "simulation.burn_in", minimum=0)
+        if b >= s:
+            raise SpecError(f"simulation.burn_in must be shorter than simulation.steps; got "
+                            f"burn_in = {b}, steps = {s}")
+        at = as_positive_int(self.attack_time, "simulation.attack_time", minimum=0)
+        for key, val in (("paths", p), ("steps", s), ("burn_in", b), ("attack_time", at),
+                         ("seed", as_positive_int(self.seed, "simulation.seed", minimum=0))):
+            object.__setattr__(self, key, val)
+        _choice(self.detector, "simulation.detector", DETECTORS)
+        _choice(self.sensor, "simulation.sensor", SENSOR_CHOICES)
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A whole specification file.
+
+    Attributes
+    ----------
+    plants : tuple of PlantSpec
+        One plant (``[plant]``) or several (``[[plants]]``).
+    channel : ChannelSpec
+    encoding : EncodingSpec
+    design : DesignSpec
+    detector : DetectorSpec or None
+        ``None`` when the file has no ``[detector]`` section.
+    simulation : SimulationSpec
+    source : str
+        Where the spec came from.
+    raw : dict
+        The parsed TOML, for reports.
+    """
+
+    plants: tuple[PlantSpec, ...]
+    channel: ChannelSpec
+    encoding: EncodingSpec = field(default_factory=EncodingSpec)
+    design: DesignSpec = field(default_factory=DesignSpec)
+    detector: DetectorSpec | None = None
+    simulation: SimulationSpec = field(default_factory=SimulationSpec)
+    source: str = "<python>"
+    raw: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def plant(self) -> PlantSpec:
+        """The plant of a single-plant spec."""
+        if len(self.plants) != 1:
+            raise SpecError(f"this spec has {len(self.plants)} plants ([[plants]]); this command "
+                            "needs one [plant]")
+        return self.plants[0]
+
+    @property
+    def multi_plant(self) -> bool:
+        """Whether the spec has several plants."""
+        return len(self.plants) > 1
+
+
+def _check_keys(table: Any, section: str, valid: tuple[str, ...]) -> dict:
+    if not isinstance(table, dict):
+        raise SpecError(f"[{section}] must be a table; got {table!r}")
+    for key in table:
+        if key not in valid:
+            raise SpecError(f"unknown key '{key}' in [{section}]; valid keys: {', '.join(valid)}")
+    return table
+
+
+def _plant(table: Any, section: str, name: str) -> PlantSpec:
+    table = _check_keys(table, section, _PLANT_KEYS + ("name",))
+    for key in ("A", "C", "Q", "R"):
+        if key not in table:
+            raise SpecError(f"[{section}] is missing the key '{key}' (needed: A, C, Q, R)")
+    nm = table.get("name", name)
+    if not isinstance(nm, str) or not nm:
+        raise SpecError(f"[{section}].name must be a non-empty string; got {nm!r}")
+    return PlantSpec(A=table["A"], C=table["C"], Q=table["Q"], R=table["R"],
+                     Sigma0=table.get("Sigma0"), name=nm)
+
+
+def _section(doc: dict, name: str, cls: type, keys: tuple[str, ...]) -> Any:
+    table = _check_keys(doc.get(name, {}), name, keys)
+    return cls(**table)
+
+
+def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
+    """Build a :class:`Spec` from a parsed TOML document (a dict)."""
+    _check_keys(doc, "top level", _SECTIONS)
+    if "plant" in doc and "plants" in doc:
+        raise SpecError("give either [plant] or [[plants]], not both")
+    if "plant" in doc:
+        plants: tuple[PlantSpec, ...] = (_plant(doc["plant"], "plant", "plant"),)
+    elif "plants" in doc:
+        tables = doc["plants"]
+        if not isinstance(tables, list) or not tables:
+            raise SpecError("[[plants]] must be an array of tables, each with a name")
+        plist = []
+        for i, t in enumerate(tables):
+            if not isinstance(t, dict) or "name" not in t:
+                raise SpecError(f"[[plants]] entry {i + 1} needs a 'name'")
+            plist.append(_plant(t, f"plants.{t['name']}", t["name"]))
+        names = [p.name for p in plist]
+        if len(set(names)) != len(names):
+            raise SpecError(f"[[plants]] names must be unique; got {names}")
+        plants = tuple(plist)
+    else:
+        raise SpecError("the spec is missing the section [plant] (or [[plants]])")
+    if "channel" not in doc:
+        raise SpecError("the spec is missing the section [channel] (gamma, gamma_bar, gamma_e)")
+    ch = _check_keys(doc["channel"], "channel", ("gamma", "gamma_bar", "gamma_e"))
+    for key in ("gamma", "gamma_bar", "gamma_e"):
+        if key not in ch:
+            raise SpecError(f"[channel] is missing the key '{key}'")
+    channel = ChannelSpec(**ch)
+    encoding = _section(doc, "encoding", EncodingSpec, ("mu", "noise", "key"))
+    if not isinstance(encoding.noise, str):
+        for p in plants:
+            if encoding.noise.shape != (p.n, p.n):
+                raise SpecError(f"encoding.noise must be {p.n} x {p.n} like plant '{p.name}'.A; "
+                                f"got shape {encoding.noise.shape}")
+    design = _section(doc, "design", DesignSpec,
+                      ("legit_budget", "eaves_margin", "objective", "aggregate"))
+    detector = None
+    if "detector" in doc:
+        detector = _section(doc, "detector", DetectorSpec,
+                            ("kappa", "attack_time", "horizon", "pfa", "confidence", "h",
+                             "window", "paths", "seed", "method"))
+    simulation = _section(doc, "simulation", SimulationSpec,
+                          ("paths", "steps", "seed", "burn_in", "attack_time", "detector",
+                           "sensor"))
+    return Spec(plants=plants, channel=channel, encoding=encoding, design=design,
+                detector=detector, simulation=simulation, source=source, raw=doc)
+
+
+def paper_example_path(name: str = "paper.toml") -> Path:
+    """Path of a spec shipped with the package (``paper.toml``, ``paper_detection.toml``)."""
+    path = Path(str(resources.files("models").joinpath("examples", name)))
+    if not path.is_file():
+        raise SpecError(f"no built-in example named '{name}'")
+    return path
+
+
+def load_spec(path: str | Path | None = None) -> Spec:
+    """Read and validate a TOML spec file; ``None`` loads the paper example.
+
+    Raises
+    ------
+    SpecError
+        Missing or unreadable file, TOML syntax error (with its line), or any
+        invalid field.
+    """
+    p = paper_example_path() if path is None else Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SpecError(f"spec file '{p}' not found") from None
+    except IsADirectoryError:
+        raise SpecError(f"spec file '{p}' is a directory, not a TOML file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"cannot read spec file '{p}': {exc}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"spec file '{p}' is not valid TOML: {exc}") from None
+    source = "built-in paper example" if path is None else str(p)
+    return parse_spec(doc, source=source)

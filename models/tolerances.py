@@ -1,0 +1,37 @@
+"""Named numerical tolerances, in one place (as cvxpy keeps ``settings.py``).
+
+Change a value here, not at the call site.
+"""
+
+from __future__ import annotations
+
+#: Relative two-sided asymmetry ``|M - M'| / max(|M|, tiny)`` accepted before a
+#: matrix is symmetrised with ``0.5 (M + M')``.
+SYMMETRY_RTOL = 1e-8
+
+#: Relative margin below which the smallest eigenvalue of a covariance is
+#: treated as not positive: ``lambda_min <= POSDEF_RTOL * lambda_max``.
+POSDEF_RTOL = 1e-12
+
+#: Spectral radius accepted as "stable" must satisfy ``rho < 1 - STABILITY_MARGIN``.
+STABILITY_MARGIN = 1e-9
+
+#: Relative residual ``|lhs - rhs|_F / max(|rhs|_F, tiny)`` accepted after a
+#: Lyapunov or Riccati solve.
+RESIDUAL_RTOL = 1e-9
+
+#: Condition number of the eigenvector matrix above which the eigen-based
+#: fast Lyapunov trace evaluation is not trusted (defective or nearly
+#: defective ``A``) and a Kronecker/Schur solve is used instead.
+EIGVEC_COND_MAX = 1e6
+
+#: Largest state dimension for which the batched Kronecker fallback of the
+#: fast trace evaluation is used; above it, one Schur-based solve per value.
+KRONECKER_MAX_N = 12
+
+#: Smallest singular value (relative) of the observability/controllability
+#: matrix below which the pair is reported as unobservable/uncontrollable.
+RANK_RTOL = 1e-10
+
+#: A tiny positive number guarding divisions by a norm.
+TINY = 1e-300

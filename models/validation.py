@@ -1,0 +1,183 @@
+"""Input checks shared by every spec: matrices, covariances, probabilities.
+
+Modelled on scikit-learn's ``sklearn/utils/validation.py``: each check either
+returns a clean, read-only copy of its input or raises a
+:class:`~models.errors.SpecError` whose message names the field.
+"""
+
+from __future__ import annotations
+
+import math
+from numbers import Real
+
+import numpy as np
+
+from .errors import SpecError, UnstableSystemError
+from .tolerances import POSDEF_RTOL, STABILITY_MARGIN, SYMMETRY_RTOL, TINY
+
+__all__ = [
+    "as_matrix",
+    "as_probability",
+    "as_positive_int",
+    "check_covariance",
+    "check_stable",
+    "readonly",
+    "spectral_radius",
+]
+
+
+def readonly(M: np.ndarray) -> np.ndarray:
+    """Return a float64 copy of ``M`` that cannot be written to."""
+    out = np.array(M, dtype=float, copy=True)
+    out.flags.writeable = False
+    return out
+
+
+def _describe(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def as_matrix(value: object, name: str, *, n: int | None = None, square: bool = False,
+              shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
+    """Turn a matrix, a nested list or a number into a finite float matrix.
+
+    Parameters
+    ----------
+    value : array_like or float
+        The matrix.  A plain number ``s`` means ``s * I_n`` and needs ``n``.
+    name : str
+        Field name used in error messages (``"plant.Q"``).
+    n : int, optional
+        Dimension used to expand a scalar into a multiple of the identity.
+    square : bool, optional
+        Require a square matrix.
+    shape : tuple, optional
+        Required shape; ``None`` entries are free.
+
+    Returns
+    -------
+    M : (p, q) ndarray
+        A read-only float64 copy.
+    """
+    if isinstance(value, bool) or isinstance(value, str):
+        raise SpecError(f"{name} must be a matrix or a number; got {_describe(value)}")
+    if isinstance(value, Real) and not isinstance(value, np.ndarray):
+        if n is None:
+            raise SpecError(f"{name} is a number, which needs a known dimension; give a matrix")
+        if not math.isfinite(float(value)):
+            raise SpecError(f"{name} must be finite; got {value}")
+        return readonly(float(value) * np.eye(n))
+    try:
+        M = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise SpecError(
+            f"{name} must be a matrix of numbers (a list of rows); got {_describe(value)}"
+        ) from None
+    if M.ndim == 0:
+        return as_matrix(float(M), name, n=n, square=square, shape=shape)
+    if M.ndim == 1 and n is not None and M.size == n * n:
+        M = M.reshape(n, n)
+    if M.ndim != 2:
+        raise SpecError(f"{name} must be a 2-D matrix (a list of rows); got an array of "
+                        f"{M.ndim} dimension(s) with shape {M.shape}")
+    if M.size == 0:
+        raise SpecError(f"{name} must not be empty")
+    if not np.all(np.isfinite(M)):
+        raise SpecError(f"{name} must have finite entries; got NaN or inf in {M.tolist()}")
+    if square and M.shape[0] != M.shape[1]:
+        raise SpecError(f"{name} must be square; got shape {M.shape}")
+    if shape is not None:
+        for axis, want in enumerate(shape):
+            if want is not None and M.shape[axis] != want:
+                raise SpecError(f"{name} must have shape "
+                                f"({shape[0] if shape[0] is not None else '*'}, "
+                                f"{shape[1] if shape[1] is not None else '*'}); got {M.shape}")
+    return readonly(M)
+
+
+def check_covariance(M: np.ndarray, name: str, *, definite: bool = True) -> np.ndarray:
+    """Check that ``M`` is symmetric and positive (semi)definite; symmetrise it.
+
+    Symmetry is checked scaled and two-sided, as scikit-learn's
+    ``check_symmetric``: ``|M - M'| <= SYMMETRY_RTOL * max|M|``.
+
+    Parameters
+    ----------
+    M : (n, n) ndarray
+        Candidate covariance.
+    name : str
+        Field name for messages.
+    definite : bool, optional
+        Require positive definiteness (default) rather than semidefiniteness.
+
+    Returns
+    -------
+    M : (n, n) ndarray
+        ``0.5 (M + M')``, read-only.
+    """
+    scale = max(float(np.max(np.abs(M))), TINY)
+    asym = float(np.max(np.abs(M - M.T)))
+    if asym > SYMMETRY_RTOL * scale:
+        raise SpecError(f"{name} must be symmetric; largest |M - M'| entry is {asym:.3g} "
+                        f"(relative {asym / scale:.3g})")
+    S = 0.5 * (M + M.T)
+    eig = np.linalg.eigvalsh(S)
+    lo, hi = float(eig[0]), float(eig[-1])
+    if definite and (hi <= 0 or lo <= POSDEF_RTOL * hi):
+        raise SpecError(f"{name} must be positive definite; its smallest eigenvalue is {lo:.3g}")
+    if not definite and lo < -POSDEF_RTOL * max(hi, TINY):
+        raise SpecError(f"{name} must be positive semidefinite; its smallest eigenvalue "
+                        f"is {lo:.3g}")
+    return readonly(S)
+
+
+def spectral_radius(A: np.ndarray) -> float:
+    """Largest eigenvalue modulus ``rho(A)``."""
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def check_stable(A: np.ndarray, name: str = "plant.A") -> float:
+    """Raise :class:`UnstableSystemError` unless ``rho(A) < 1``; return ``rho(A)``."""
+    rho = spectral_radius(A)
+    if not rho < 1.0 - STABILITY_MARGIN:
+        raise UnstableSystemError(
+            f"{name} must be Schur stable (spectral radius < 1, the paper's rho(A) < 1); "
+            f"got spectral radius {rho:.6g}"
+        )
+    return rho
+
+
+def as_probability(value: object, name: str, *, low_open: bool = True,
+                   high_open: bool = True) -> float:
+    """Check a probability lies in ``(0, 1)`` (ends optionally closed).
+
+    Parameters
+    ----------
+    value : float
+        Candidate.
+    name : str
+        Field name for messages.
+    low_open, high_open : bool, optional
+        Whether 0 and 1 are excluded (default: both excluded).
+    """
+    lo_b, hi_b = ("(" if low_open else "["), (")" if high_open else "]")
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise SpecError(f"{name} must be a number in {lo_b}0, 1{hi_b}; got {_describe(value)}")
+    p = float(value)
+    ok = math.isfinite(p) and (p > 0 if low_open else p >= 0) and (p < 1 if high_open else p <= 1)
+    if not ok:
+        raise SpecError(f"{name} must be in {lo_b}0, 1{hi_b}; got {value}")
+    return p
+
+
+def as_positive_int(value: object, name: str, *, minimum: int = 1) -> int:
+    """Check an integer count is at least ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise SpecError(f"{name} must be an integer >= {minimum}; got {_describe(value)}")
+    if int(value) < minimum:
+        raise SpecError(f"{name} must be an integer >= {minimum}; got {value}")
+    return int(value)

@@ -1,0 +1,108 @@
+"""The ``eavesguard`` command line: a thin argparse front end.
+
+Each sub-command lives in its own module ``reports/cmd_<name>.py`` with
+``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``.
+Those modules import heavy libraries (cvxpy, matplotlib, dask) only inside
+``run``, so parsing stays fast.  The CLI holds no mathematics.
+
+Any :class:`models.errors.EavesguardError` (and file-system errors) become
+one line on standard error, ``eavesguard: error: ...``, exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import warnings
+from collections.abc import Sequence
+
+from models.errors import EavesguardError
+
+__all__ = ["main", "build_parser", "COMMANDS", "fail"]
+
+#: Sub-commands, in the order ``--help`` lists them; ``reports.cmd_<name>``.
+COMMANDS = ("analyse", "simulate", "threshold", "design", "report", "reproduce", "study")
+
+
+class CommandError(EavesguardError):
+    """A usage error detected by a command (bad flag combination, bad value)."""
+
+
+def fail(message: str) -> CommandError:
+    """Build the error a command raises for bad usage: ``raise fail("...")``."""
+    return CommandError(message)
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line, ``eavesguard: error: ...``, exit 2."""
+
+    def error(self, message: str) -> None:  # noqa: D102 - argparse API
+        sys.stderr.write(f"eavesguard: error: {message} (see '{self.prog} --help')\n")
+        raise SystemExit(2)
+
+
+def _command_modules() -> dict[str, object]:
+    mods = {}
+    for name in COMMANDS:
+        try:
+            mods[name] = importlib.import_module(f"reports.cmd_{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"reports.cmd_{name}":
+                raise
+    return mods
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every available sub-command."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ver = version("eavesguard")
+    except PackageNotFoundError:
+        ver = "unknown"
+    parser = _Parser(prog="eavesguard",
+                     description="Design and check noise-injection privacy for remote state "
+                                 "estimation against active eavesdroppers.")
+    parser.add_argument("--version", action="version", version=f"eavesguard {ver}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, mod in _command_modules().items():
+        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    sys.stderr.write(f"eavesguard: warning: {message}\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "_run", None) is None:
+        parser.print_help(sys.stderr)
+        return 2
+    warnings.showwarning = _one_line_warning
+    try:
+        return int(args._run(args) or 0)
+    except (EavesguardError, OSError) as exc:
+        if os.environ.get("EAVESGUARD_DEBUG"):
+            raise
+        text = " ".join(str(exc).split())
+        sys.stderr.write(f"eavesguard: error: {text}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("eavesguard: interrupted\n")
+        return 130
+
+
+def entry_point() -> None:
+    """Console-script entry point."""
+    raise SystemExit(main())
+
+
+if __name__ == "__main__":
+    entry_point()

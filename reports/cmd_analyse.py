@@ -1,0 +1,59 @@
+"""``eavesguard analyse``: steady-state expectations of a spec (Lemmas 2-3, Theorem 1)."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "steady-state J, J_e, mu_open_loop and traces for a spec (default: the paper example)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``analyse``."""
+    p.add_argument("spec", nargs="?", help="TOML spec file (default: built-in paper example)")
+    p.add_argument("--mu", type=float, help="noise probability to analyse (default: encoding.mu)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``analyse``."""
+    from models.analysis import analyse
+    from models.specfile import load_spec
+    from models.validation import as_probability
+
+    from .output import format_table, print_json
+
+    spec = load_spec(args.spec)
+    mu = spec.encoding.mu if args.mu is None else as_probability(args.mu, "--mu", low_open=False)
+    results = [analyse(p, spec.channel, mu=mu, noise=spec.encoding.noise) for p in spec.plants]
+    if args.json:
+        if len(results) == 1:
+            out = results[0].to_dict()
+        else:
+            out = {"plants": [r.to_dict() for r in results]}
+        out["source"] = spec.source
+        print_json(out)
+        return 0
+    print(f"eavesguard analyse: {spec.source}")
+    for r in results:
+        if r.nominal_note:
+            print(f"note: {r.nominal_note}")
+        rows = [
+            ("plant", r.plant, ""),
+            ("spectral radius rho(A)", r.spectral_radius, "stable if < 1"),
+            ("tr P_bar", r.trace_P_bar, "sensor, a-posteriori (eq:pbar)"),
+            ("tr P_OP", r.trace_P_open_loop, "open loop (eq:openloop)"),
+            ("tr P_n", r.trace_P_noise, f"eavesdropper after a noise packet ({r.noise} noise)"),
+            ("gamma, gamma_bar, gamma_e", f"{r.gamma:g}, {r.gamma_bar:g}, {r.gamma_e:g}",
+             "dropout probabilities"),
+            ("mu", r.mu, "probability of sending noise"),
+            ("J(mu)", r.J, "user: tr E[P] (Lemma 2)"),
+            ("J_e(mu)", r.J_e, "naive eavesdropper: tr E[P^e] (Lemma 3)"),
+            ("J / tr P_OP", r.J / r.trace_P_open_loop, "< 1: user beats open loop"),
+            ("J_e / tr P_OP", r.J_e / r.trace_P_open_loop, "> 1: eavesdropper below open loop"),
+            ("mu_open_loop", r.mu_open_loop, "Theorem 1: confidential for mu_OP < mu < 1"),
+        ]
+        print(format_table(rows, header=("quantity", "value", "meaning")))
+        verdict = ("confidential" if r.J_e > r.trace_P_open_loop else "NOT confidential")
+        print(f"verdict at mu = {r.mu:g}: {verdict} against the naive eavesdropper of the paper "
+              "(one that knows the scheme never does worse than open loop; SPEC section 5)\n")
+    return 0

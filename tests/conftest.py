@@ -1,0 +1,46 @@
+"""Shared fixtures: the paper's plant and spec, and random stable plants."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from models.expectations import steady_state
+from models.plant import PlantSpec
+from models.specfile import load_spec
+
+#: The plant of the paper's sec:relative.
+PAPER_A = np.array([[0.5, 0.1], [0.4, 0.6]])
+
+
+@pytest.fixture(scope="session")
+def paper_plant() -> PlantSpec:
+    """The second-order plant of sec:relative: C = I, Q = R = 1e-2 I."""
+    return PlantSpec(A=PAPER_A, C=np.eye(2), Q=0.01, R=0.01, name="paper")
+
+
+@pytest.fixture(scope="session")
+def paper_ss(paper_plant):
+    """Steady state of the paper plant with the paper's noise (Sigma_n = P_bar)."""
+    return steady_state(paper_plant, "paper")
+
+
+@pytest.fixture(scope="session")
+def paper_spec():
+    """The built-in paper example spec (examples/paper.toml)."""
+    return load_spec(None)
+
+
+def random_stable_plant(rng: np.random.Generator, n: int, m: int | None = None,
+                        rho: float | None = None) -> PlantSpec:
+    """A random plant with spectral radius ``rho`` (default uniform in (0.2, 0.95))."""
+    m = n if m is None else m
+    rho = rng.uniform(0.2, 0.95) if rho is None else rho
+    A = rng.standard_normal((n, n))
+    A *= rho / max(np.max(np.abs(np.linalg.eigvals(A))), 1e-12)
+    C = rng.standard_normal((m, n))
+    G = rng.standard_normal((n, n))
+    Q = G @ G.T / n + 0.05 * np.eye(n)
+    H = rng.standard_normal((m, m))
+    R = H @ H.T / m + 0.05 * np.eye(m)
+    return PlantSpec(A=A, C=C, Q=Q, R=R, name=f"random{n}x{m}")
