@@ -242,7 +242,9 @@ def legit_covariance_series(ss: SteadyState, gamma_bar: float, mu: float, *,
     ``sum_j pi_j E[P | G = j]`` with ``pi_j = (1 - a) a^j`` and
     ``E[P | G = j] = A^j P_bar A'^j + sum_{i<j} A^i Q A'^i``.  Every
     conditional term is at most ``P_OP`` (``P_bar <= P_OP``), so the tail after
-    ``N`` terms has trace at most ``a^N tr P_OP``.
+    ``N`` terms has trace at most ``a^N tr P_OP``.  For ``a = 1`` (``gamma_bar
+    = 1`` or ``mu = 1``) the chain has no stationary distribution and the
+    limit is ``P_OP``, returned with ``terms = 0``.
 
     Parameters
     ----------
@@ -250,6 +252,8 @@ def legit_covariance_series(ss: SteadyState, gamma_bar: float, mu: float, *,
         Number of terms; default: enough for a tail below ``rtol * tr P_OP``.
     """
     a = float(legit_loss_probability(gamma_bar, mu))
+    if a == 1.0:  # no stationary distribution; the limit is P_OP (sec:markov)
+        return SeriesResult(value=np.array(ss.P_open_loop), trace_bound=0.0, terms=0)
     N = terms if terms is not None else _terms_for(a, rtol, max_terms)
     A, Q = ss.plant.A, ss.plant.Q
     cond = np.array(ss.P_bar, dtype=float)  # E[P | G = 0]
@@ -276,6 +280,8 @@ def eaves_covariance_series(ss: SteadyState, gamma_e: float, mu: float, *,
     """
     ge = float(_closed_probability(gamma_e, "gamma_e"))
     m = float(_closed_probability(mu, "mu"))
+    if ge == 1.0:  # no packet ever: the limit is P_OP (sec:markov)
+        return SeriesResult(value=np.array(ss.P_open_loop), trace_bound=0.0, terms=0)
     N = terms if terms is not None else _terms_for(ge, rtol, max_terms)
     A, Q = ss.plant.A, ss.plant.Q
     est = np.array(ss.P_bar, dtype=float)  # E[P^e | G^e = 0]

@@ -1,0 +1,41 @@
+"""Independent reference computations for the tests (not the code under test).
+
+The Lyapunov solution by the Kronecker identity
+``vec(V) = (I - T (x) T)^-1 vec(U)`` and the filtering DARE by plain
+fixed-point iteration of the Riccati recursion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def kron_lyapunov(T: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """``L(T, U)`` of eq:lyap by a dense Kronecker solve."""
+    n = T.shape[0]
+    vec = np.linalg.solve(np.eye(n * n) - np.kron(T, T), U.reshape(-1))
+    return vec.reshape(n, n)
+
+
+def riccati_iteration(A, C, Q, R, iters: int = 5000) -> tuple[np.ndarray, np.ndarray]:
+    """A-priori ``M`` and a-posteriori ``P_bar`` by iterating the Kalman recursion."""
+    M = np.eye(A.shape[0])
+    for _ in range(iters):
+        S = C @ M @ C.T + R
+        P = M - M @ C.T @ np.linalg.inv(S) @ C @ M
+        M = A @ P @ A.T + Q
+    S = C @ M @ C.T + R
+    P = M - M @ C.T @ np.linalg.inv(S) @ C @ M
+    return M, P
+
+
+def ref_J(A, Q, P_bar, gamma_bar, mu):
+    """Reference ``J`` from the fixed point, by Kronecker solve."""
+    a = gamma_bar + (1 - gamma_bar) * mu
+    return float(np.trace(kron_lyapunov(np.sqrt(a) * A, a * Q + (1 - a) * P_bar)))
+
+
+def ref_Je(A, Q, P_bar, P_n, gamma_e, mu):
+    """Reference ``J_e`` from the fixed point, by Kronecker solve."""
+    U = gamma_e * Q + (1 - gamma_e) * ((1 - mu) * P_bar + mu * P_n)
+    return float(np.trace(kron_lyapunov(np.sqrt(gamma_e) * A, U)))

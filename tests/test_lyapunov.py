@@ -1,0 +1,83 @@
+"""L(T, U) of eq:lyap and the fast trace evaluation, against a Kronecker solve."""
+
+import numpy as np
+import pytest
+from conftest import PAPER_A
+from numpy.testing import assert_allclose
+from reference import kron_lyapunov
+
+from models.errors import SpecError
+from models.lyapunov import ScaledLyapunovTraces, lyapunov_residual, lyapunov_solution
+
+
+def jordan(lam: float, n: int) -> np.ndarray:
+    """A single Jordan block: defective, eigenvector matrix singular."""
+    return lam * np.eye(n) + np.diag(np.ones(n - 1), 1)
+
+
+@pytest.mark.parametrize("T, U, source", [
+    (PAPER_A, 0.01 * np.eye(2), "paper plant, P_OP = L(A, Q)"),
+    (np.sqrt(0.5) * PAPER_A, np.diag([1.0, 2.0]), "scaled paper plant"),
+    (jordan(0.9, 3), np.eye(3), "3x3 Jordan block"),
+    (np.array([[0.3]]), np.array([[2.0]]), "scalar: closed form 2 / (1 - 0.09)"),
+])
+def test_solution_matches_kronecker_and_has_small_residual(T, U, source):
+    V = lyapunov_solution(T, U)
+    assert_allclose(V, kron_lyapunov(T, U), rtol=1e-10, atol=1e-14, err_msg=source)
+    assert lyapunov_residual(T, U, V) < 1e-12
+    assert_allclose(V, V.T, rtol=0, atol=0)
+
+
+def test_scalar_closed_form():
+    V = lyapunov_solution(np.array([[0.3]]), np.array([[2.0]]))
+    assert_allclose(V[0, 0], 2.0 / (1 - 0.09), rtol=1e-14, atol=0)
+
+
+def test_unstable_T_is_rejected_with_spectral_radius():
+    with pytest.raises(SpecError, match=r"rho\(T\) < 1.*got rho = 1\.1"):
+        lyapunov_solution(np.array([[1.1]]), np.eye(1))
+
+
+@pytest.mark.parametrize("A, method", [
+    (PAPER_A, "eigen"),
+    (jordan(0.9, 3), "schur"),
+    (jordan(0.7, 5), "schur"),
+    (np.array([[0.5, 1.0], [0.0, 0.5 + 1e-9]]), "schur"),  # nearly defective
+])
+def test_fast_traces_agree_with_kronecker(A, method):
+    rng = np.random.default_rng(7)
+    n = A.shape[0]
+    G = rng.standard_normal((n, n))
+    U = G @ G.T + np.eye(n)
+    ev = ScaledLyapunovTraces(A)
+    assert ev.method == method
+    a = np.linspace(0.0, 0.95 * ev.a_max, 9)
+    ref = [np.trace(kron_lyapunov(np.sqrt(x) * A, U)) for x in a]
+    assert_allclose(ev.traces(a, U), ref, rtol=1e-8, atol=1e-12)
+
+
+def test_eigen_formula_would_be_wrong_for_a_jordan_block():
+    """The reason for the Schur fallback: the naive eigen formula is garbage here."""
+    A = jordan(0.9, 3)
+    d, V = np.linalg.eig(A)
+    Vinv = np.linalg.pinv(V)
+    Ut = Vinv @ np.eye(3) @ Vinv.conj().T
+    naive = np.real(np.sum(Ut * (V.conj().T @ V).T / (1 - np.outer(d, d.conj()))))
+    truth = np.trace(kron_lyapunov(A, np.eye(3)))
+    assert abs(naive - truth) > 1e-3 * truth
+    assert_allclose(ScaledLyapunovTraces(A).traces(1.0, np.eye(3)), truth, rtol=1e-9)
+
+
+def test_fast_traces_chunking_and_shape():
+    ev = ScaledLyapunovTraces(PAPER_A)
+    a = np.linspace(0, 1, 1001).reshape(7, 143)
+    out = ev.traces(a, np.eye(2), chunk=100)
+    assert out.shape == a.shape
+    assert_allclose(out.ravel()[500], np.trace(kron_lyapunov(np.sqrt(0.5) * PAPER_A, np.eye(2))),
+                    rtol=1e-12)
+
+
+def test_fast_traces_reject_a_beyond_stability():
+    ev = ScaledLyapunovTraces(PAPER_A)
+    with pytest.raises(SpecError, match=r"0 <= a < 1/rho\(A\)\^2"):
+        ev.traces(np.array([0.5, 2.0]), np.eye(2))
