@@ -38,8 +38,8 @@ class PlantSpec:
 
     Parameters
     ----------
-    A : (n, n) array_like
-        State matrix, Schur stable (``rho(A) < 1``).
+    A : (n, n) array_like or float
+        State matrix, Schur stable (``rho(A) < 1``); a number is a scalar plant.
     C : (m, n) array_like
         Output matrix.
     Q : (n, n) array_like or float
@@ -77,7 +77,7 @@ class PlantSpec:
 
     def __post_init__(self) -> None:
         p = f"plant '{self.name}'" if self.name != "plant" else "plant"
-        A = as_matrix(self.A, f"{p}.A", square=True)
+        A = as_matrix(self.A, f"{p}.A", n=1, square=True)  # a number is a 1-state plant
         n = A.shape[0]
         C = as_matrix(self.C, f"{p}.C", n=n if np.ndim(self.C) == 0 else None, shape=(None, n))
         m = C.shape[0]
