@@ -1,0 +1,36 @@
+"""The admissible interval of mu (Theorem 1 with a user budget) against a dense grid."""
+
+import numpy as np
+import pytest
+from reference import ref_J, ref_Je
+
+from models.analysis import admissible_interval, analyse
+from models.errors import SpecError
+
+
+@pytest.mark.parametrize("gamma_e, budget, margin", [(0.3, 1.0, 0.0), (0.3, 0.9, 0.0),
+                                                     (0.7, 0.9, 0.05), (0.5, 0.8, 0.0)])
+def test_interval_against_grid(paper_ss, gamma_e, budget, margin):
+    A, Q, Pb, Pn = paper_ss.plant.A, paper_ss.plant.Q, paper_ss.P_bar, paper_ss.P_noise
+    tr_op = paper_ss.trace_P_open_loop
+    grid = np.linspace(0, 0.9999, 4001)
+    ok = np.array([ref_J(A, Q, Pb, 0.5, m) <= budget * tr_op
+                   and ref_Je(A, Q, Pb, Pn, gamma_e, m) >= (1 + margin) * tr_op for m in grid])
+    iv = admissible_interval(paper_ss, 0.5, gamma_e, legit_budget=budget, eaves_margin=margin)
+    if not ok.any():
+        assert iv.empty
+        return
+    step = grid[1] - grid[0]
+    assert not iv.empty
+    assert abs(grid[ok][0] - iv.lo) <= step
+    assert abs(grid[ok][-1] - min(iv.hi, grid[-1])) <= step
+
+
+def test_tight_budget_gives_an_empty_interval(paper_ss):
+    iv = admissible_interval(paper_ss, 0.5, 0.3, legit_budget=0.5)
+    assert iv.empty and str(iv) == "empty"
+
+
+def test_analyse_needs_mu(paper_spec):
+    with pytest.raises(SpecError, match="no mu to analyse"):
+        analyse(paper_spec.plant, paper_spec.channel, mu=None)
