@@ -1,0 +1,203 @@
+"""Matplotlib figures of the reports (Agg backend, PNG at a modest dpi).
+
+Each function takes arrays read from result objects (it computes nothing
+of the model) and writes one PNG.  The figures use ``matplotlib.figure.Figure``
+directly, without ``pyplot``'s global state, and ``constrained_layout`` so
+labels never overlap; every axis is labelled with its unit, and every
+figure has a legend.  Squared estimation errors are in the state's units
+squared, written ``(state units)^2``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+__all__ = ["j_vs_mu", "relative_performance", "moving_average_figure", "posterior_figure",
+           "delay_histogram", "closed_loop_traces", "study_heatmaps", "DPI"]
+
+#: Resolution of the saved PNGs.
+DPI = 110
+_SIZE = (7.0, 5.0)
+_ERR = "squared error (state units)$^2$"
+
+
+def _new(size: tuple[float, float] = _SIZE) -> Figure:
+    return Figure(figsize=size, layout="constrained")
+
+
+def _legend(fig: Figure, ax) -> None:
+    """Legend below the axes (outside them, so it never hides a curve)."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=2, fontsize=8, frameon=False)
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    path = Path(path)
+    fig.savefig(path, dpi=DPI, format="png")
+    return path
+
+
+def j_vs_mu(path: Path, *, mu: np.ndarray, J: np.ndarray, J_e: np.ndarray, trace_open_loop: float,
+            mu_open_loop: float, budget: float | None, mu_design: float | None,
+            title: str, feasible: tuple[float, float] | None = None) -> Path:
+    """``J(mu)`` and ``J_e(mu)`` with ``tr P_OP``, ``mu_OP``, the budget and the design."""
+    fig = _new()
+    ax = fig.add_subplot()
+    ax.plot(mu, J, color="tab:blue", lw=2, label=r"$J(\mu)$ user (Lemma 2)")
+    ax.plot(mu, J_e, color="tab:orange", lw=2, ls="-.",
+            label=r"$J_e(\mu)$ naive eavesdropper (Lemma 3)")
+    ax.axhline(trace_open_loop, color="black", ls="--", lw=1, label=r"tr $P_{OP}$ (open loop)")
+    if budget is not None:
+        ax.axhline(budget * trace_open_loop, color="tab:green", ls=":", lw=1.5,
+                   label=f"user budget {budget:g} tr $P_{{OP}}$")
+    ax.axvline(mu_open_loop, color="tab:red", ls="--", lw=1,
+               label=rf"$\mu_{{OP}}$ = {mu_open_loop:.4f} (Theorem 1)")
+    if feasible is not None and feasible[0] < feasible[1]:
+        ax.axvspan(feasible[0], feasible[1], color="tab:green", alpha=0.12,
+                   label="admissible mu (budget and confidentiality)")
+    if mu_design is not None:
+        ax.axvline(mu_design, color="tab:purple", lw=1.5,
+                   label=rf"designed $\mu$ = {mu_design:.4f}")
+    ax.set_xlabel(r"probability of sending noise $\mu$ (dimensionless)")
+    ax.set_ylabel("expected " + _ERR)
+    ax.set_title(title)
+    ax.set_xlim(float(mu[0]), float(mu[-1]))
+    ax.grid(alpha=0.3)
+    _legend(fig, ax)
+    return _save(fig, path)
+
+
+def relative_performance(path: Path, *, mu: np.ndarray, cases: Sequence[tuple[str, np.ndarray]],
+                         title: str) -> Path:
+    """``(J_e - J) / J`` against ``mu`` for several channels (fig:relperformance)."""
+    styles = [("tab:blue", "--"), ("tab:pink", ":"), ("tab:red", "-"), ("black", "-.")]
+    fig = _new()
+    ax = fig.add_subplot()
+    for i, (label, rel) in enumerate(cases):
+        color, ls = styles[i % len(styles)]
+        ax.plot(mu, rel, color=color, ls=ls, lw=2, label=label)
+    ax.axhline(0.0, color="grey", lw=0.8)
+    ax.set_xlabel(r"probability of sending noise $\mu$ (dimensionless)")
+    ax.set_ylabel(r"$(J_e - J)/J$ (dimensionless)")
+    ax.set_title(title)
+    ax.set_xlim(float(mu[0]), float(mu[-1]))
+    ax.grid(alpha=0.3)
+    _legend(fig, ax)
+    return _save(fig, path)
+
+
+def moving_average_figure(path: Path, *, k: np.ndarray, average: np.ndarray, attack_time: int,
+                          mean_before: float, mean_after: float, window: int,
+                          title: str) -> Path:
+    """Moving average of the user's packet outcomes (fig:movav)."""
+    fig = _new()
+    ax = fig.add_subplot()
+    ax.plot(k, average, color="tab:blue", lw=1.2, label=f"moving average, window {window}")
+    ax.axvline(attack_time, color="tab:red", lw=1.5, label=f"attack time {attack_time}")
+    ax.axhline(mean_before, color="black", ls="--", lw=1,
+               label=rf"$1-\gamma$ = {mean_before:g} (no attack)")
+    ax.axhline(mean_after, color="black", ls="-.", lw=1,
+               label=rf"$1-\bar\gamma$ = {mean_after:g} (attack)")
+    ax.set_xlabel("time step k (samples)")
+    ax.set_ylabel(r"fraction of packets received (dimensionless)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    _legend(fig, ax)
+    return _save(fig, path)
+
+
+def posterior_figure(path: Path, *, k: np.ndarray, posterior: np.ndarray, attack_time: int,
+                     h: float, detection_time: int | None, title: str) -> Path:
+    """No-change posterior ``M_k`` with the threshold ``h`` (fig:QCD), log scale."""
+    fig = _new()
+    ax = fig.add_subplot()
+    ax.semilogy(k, np.clip(posterior, 1e-300, 1.0), color="tab:blue", lw=1.2,
+                label=r"no-change posterior $M_k$")
+    ax.axvline(attack_time, color="tab:red", lw=1.5, label=f"attack time {attack_time}")
+    ax.axhline(h, color="black", ls="--", lw=1, label=f"threshold h = {h:.3g}")
+    if detection_time is not None:
+        ax.axvline(detection_time, color="black", ls=":", lw=1.5,
+                   label=f"alarm at k = {detection_time}")
+    ax.set_xlabel("time step k (samples)")
+    ax.set_ylabel("posterior probability (dimensionless)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    _legend(fig, ax)
+    return _save(fig, path)
+
+
+def delay_histogram(path: Path, *, delays: np.ndarray, h: float, paths: int, missed: int,
+                    false_alarms: int, title: str) -> Path:
+    """Histogram of detection delays ``tau - Lambda`` over Monte Carlo paths."""
+    fig = _new()
+    ax = fig.add_subplot()
+    if delays.size:
+        bins = min(60, max(10, int(np.sqrt(delays.size))))
+        ax.hist(delays, bins=bins, color="tab:blue", alpha=0.8,
+                label=f"{delays.size} detections (h = {h:.3g})")
+        ax.axvline(float(np.median(delays)), color="black", ls="--", lw=1,
+                   label=f"median {np.median(delays):g}")
+    ax.plot([], [], " ", label=f"{paths} paths: {false_alarms} false alarms, {missed} missed")
+    ax.set_xlabel("detection delay (samples after the attack)")
+    ax.set_ylabel("number of paths")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    _legend(fig, ax)
+    return _save(fig, path)
+
+
+def closed_loop_traces(path: Path, *, k: np.ndarray, series: Sequence[tuple[str, np.ndarray, dict]],
+                       attack_time: int, detection_time: int | None, trace_open_loop: float,
+                       title: str, ylabel: str | None = None) -> Path:
+    """Error traces over time around attack and detection (fig:esterrordirect).
+
+    ``series`` holds ``(label, values, matplotlib style)`` triples.
+    """
+    fig = _new()
+    ax = fig.add_subplot()
+    for label, values, style in series:
+        ax.plot(k, values, label=label, **style)
+    ax.axhline(trace_open_loop, color="grey", ls="--", lw=1, label=r"tr $P_{OP}$")
+    ax.axvline(attack_time, color="tab:red", lw=1.5, label=f"attack time {attack_time}")
+    if detection_time is not None:
+        ax.axvline(detection_time, color="black", ls=":", lw=1.5,
+                   label=f"encoding on at k = {detection_time}")
+    ax.set_xlabel("time step k (samples)")
+    ax.set_ylabel(ylabel or ("trace of error covariance / " + _ERR))
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    _legend(fig, ax)
+    return _save(fig, path)
+
+
+def study_heatmaps(path: Path, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
+                   panels: Sequence[tuple[str, np.ndarray]], title: str) -> Path:
+    """Heatmaps over the channel grid; rows follow ``gamma_bar``, NaN cells grey."""
+    cols = len(panels)
+    fig = _new((4.2 * cols, 3.8))
+    axes = fig.subplots(1, cols, squeeze=False)[0]
+    extent = (float(gamma_e[0]), float(gamma_e[-1]), float(gamma_bar[0]), float(gamma_bar[-1]))
+    for ax, (label, values) in zip(axes, panels, strict=True):
+        data = np.ma.masked_invalid(np.asarray(values, dtype=float))
+        cmap = matplotlib.colormaps["viridis"].copy()
+        cmap.set_bad("lightgrey")
+        im = ax.imshow(data, origin="lower", aspect="auto", extent=extent, cmap=cmap,
+                       interpolation="nearest")
+        fig.colorbar(im, ax=ax, label=label)
+        ax.set_xlabel(r"eavesdropper dropout $\gamma_e$ (probability)")
+        ax.set_ylabel(r"user dropout $\bar\gamma$ (probability)")
+        ax.set_title(label, fontsize=9)
+    from matplotlib.patches import Patch
+
+    fig.legend([Patch(color="lightgrey")], ["no feasible mu (cell left grey)"],
+               loc="outside lower center", fontsize=8, frameon=False)
+    fig.suptitle(title)
+    return _save(fig, path)

@@ -1,0 +1,253 @@
+"""The design report of ``eavesguard report``: Markdown, HTML, figures and data.
+
+:func:`build_report` calls the model and design layers, reads their result
+objects and lays them out (it does no mathematics of its own).  The
+sections live in :mod:`reports.report_sections` and
+:mod:`reports.report_dynamics`; each returns
+blocks for the document and a JSON-ready dict for ``data.json``, whose
+numbers are exactly those the document shows.
+
+A report folder is written atomically (:func:`write_folder`): everything
+goes to a temporary folder beside ``--out`` that is renamed into place only
+when complete, so an interrupted or failing run leaves ``--out`` untouched.
+
+Pieces that other parts of the toolkit provide (the Monte Carlo engine, the
+detector and its threshold design, the design of ``mu``) are optional: when
+one is not installed the report omits what needs it and says so.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib
+import json
+import os
+import platform
+import shutil
+import tempfile
+import time
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from models.errors import SpecError
+
+from .html import Block, Heading, Paragraph, render_html, render_markdown
+from .output import to_jsonable
+
+__all__ = ["ReportOptions", "ReportResult", "write_folder", "build_report", "optional",
+           "package_versions", "MARKER_KEY"]
+
+#: Key of ``data.json`` that marks a folder written by eavesguard (safe to replace).
+MARKER_KEY = "eavesguard_report"
+
+
+def optional(module: str, attr: str) -> Any:
+    """``module.attr`` if that module exists and defines it, else ``None``.
+
+    Only a missing module or attribute counts as "not available"; an error
+    inside an existing module propagates.
+    """
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name is not None and module.startswith(exc.name):
+            return None
+        raise
+    return getattr(mod, attr, None)
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of Python and of the packages behind the numbers."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for name in ("eavesguard", "numpy", "scipy", "cvxpy", "clarabel", "control", "matplotlib",
+                 "dask", "distributed"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """Sizes and seeds of the sampled parts of a report.
+
+    Parameters
+    ----------
+    paths : int
+        Monte Carlo paths of the closed-loop simulations.
+    threshold_paths : int
+        Pre-change paths of the sampled threshold design.
+    seed : int, optional
+        Root seed (default: the spec's ``simulation.seed``).
+    mu_points : int
+        Points of the ``mu`` axis of the curves.
+    after_attack : int
+        Steps simulated after the attack time.
+    """
+
+    paths: int = 2000
+    threshold_paths: int = 5000
+    seed: int | None = None
+    mu_points: int = 201
+    after_attack: int = 300
+
+
+@dataclass(frozen=True)
+class ReportResult:
+    """What :func:`build_report` wrote.
+
+    Attributes
+    ----------
+    out : Path
+        The report folder.
+    files : tuple of str
+        Files written, relative to ``out``.
+    notes : tuple of str
+        Parts omitted or degraded, and why.
+    seconds : float
+        Wall time.
+    """
+
+    out: Path
+    files: tuple[str, ...]
+    notes: tuple[str, ...]
+    seconds: float = field(compare=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return {"out": str(self.out), "files": list(self.files), "notes": list(self.notes),
+                "seconds": self.seconds}
+
+
+def _check_out(out: Path) -> Path:
+    out = Path(out)
+    parent = out.absolute().parent
+    if not parent.is_dir():
+        raise SpecError(f"--out {out}: the parent folder {parent} does not exist or is not a "
+                        "folder; create it or choose another --out")
+    if out.exists() and not out.is_dir():
+        raise SpecError(f"--out {out} exists and is not a folder; choose a folder name")
+    if out.is_dir() and any(out.iterdir()):
+        try:
+            marked = bool(json.loads((out / "data.json").read_text(encoding="utf-8"))
+                          .get(MARKER_KEY))
+        except (OSError, ValueError, AttributeError):
+            marked = False
+        if not marked:
+            raise SpecError(f"--out {out} is a folder with other contents (not an eavesguard "
+                            "report); choose a new or empty folder")
+    return out
+
+
+def write_folder(out: Path | str, build: Callable[[Path], list[str]]) -> list[str]:
+    """Write a report folder atomically.
+
+    ``build(tmp)`` writes every file into the temporary folder ``tmp`` (beside
+    ``out``, on the same file system) and returns their relative paths; only
+    then is ``tmp`` renamed to ``out`` (replacing an earlier eavesguard report
+    there).  On any error, or an interrupt, ``tmp`` is removed and ``out`` is
+    left as it was.
+
+    Raises
+    ------
+    SpecError
+        ``out`` cannot be written (parent missing, not a folder, permission
+        denied) or is a non-empty folder that is not an eavesguard report.
+    """
+    out = _check_out(Path(out))
+    parent = out.absolute().parent
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
+    except OSError as exc:
+        raise SpecError(f"--out {out}: cannot write in {parent} ({exc.strerror or exc}); "
+                        "choose a writable folder") from None
+    try:
+        files = build(tmp)
+        if out.exists():
+            old = parent / f".{out.name}.old-{uuid.uuid4().hex[:8]}"
+            os.replace(out, old)
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return files
+
+
+def write_documents(tmp: Path, blocks: list[Block], data: dict[str, Any], *, title: str,
+                    figures: list[str]) -> list[str]:
+    """Write ``report.md``, ``report.html`` and ``data.json`` into ``tmp``."""
+    data = dict(data)
+    data[MARKER_KEY] = True
+    (tmp / "report.md").write_text(render_markdown(blocks), encoding="utf-8")
+    (tmp / "report.html").write_text(render_html(blocks, title=title), encoding="utf-8")
+    text = json.dumps(to_jsonable(data), indent=1, allow_nan=False)
+    (tmp / "data.json").write_text(text + "\n", encoding="utf-8")
+    return ["report.md", "report.html", "data.json"] + figures
+
+
+def build_report(spec: Any, out: Path | str, options: ReportOptions | None = None, *,
+                 progress: Callable[[str], None] | None = None) -> ReportResult:
+    """Build the design report of a spec into the folder ``out``.
+
+    Parameters
+    ----------
+    spec : models.specfile.Spec
+        The specification (``load_spec(None)`` is the paper example).
+    out : path
+        Report folder (created, or an earlier report replaced, atomically).
+    options : ReportOptions, optional
+        Monte Carlo and threshold sampling sizes and the seed.
+    progress : callable, optional
+        Called with the name of each section as it starts.
+
+    Returns
+    -------
+    ReportResult
+    """
+    from . import report_dynamics as dyn
+    from . import report_sections as sections
+
+    section_list = [("spec", sections.section_spec),
+                    ("steady_state", sections.section_steady_state),
+                    ("design", sections.section_design), ("curves", sections.section_curves),
+                    ("relative", sections.section_relative),
+                    ("detection", dyn.section_detection),
+                    ("closed_loop", dyn.section_closed_loop),
+                    ("limits", sections.section_limits)]
+
+    options = options or ReportOptions()
+    start = time.perf_counter()
+    holder: dict[str, Any] = {}
+
+    def build(tmp: Path) -> list[str]:
+        (tmp / "figures").mkdir()
+        ctx = sections.Context(spec=spec, options=options, figdir=tmp / "figures")
+        blocks: list[Block] = [Heading("eavesguard design report", 1)]
+        data: dict[str, Any] = {"generated": _dt.datetime.now(_dt.UTC).isoformat(
+            timespec="seconds"), "versions": package_versions()}
+        for name, fn in section_list:
+            if progress is not None:
+                progress(name)
+            b, d = fn(ctx)
+            blocks.extend(b)
+            data[name] = d
+        notes = ctx.notes
+        blocks.insert(1, Paragraph(sections.intro_text(ctx)))
+        data["notes"] = list(notes)
+        data["seed"] = ctx.seed
+        holder["notes"] = tuple(notes)
+        return write_documents(tmp, blocks, data, title="eavesguard design report",
+                               figures=[f"figures/{p}" for p in ctx.figures])
+
+    files = write_folder(out, build)
+    return ReportResult(out=Path(out), files=tuple(files), notes=holder["notes"],
+                        seconds=time.perf_counter() - start)

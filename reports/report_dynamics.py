@@ -1,0 +1,233 @@
+"""The time-domain sections of the design report: detection and closed-loop traces.
+
+Detection (sec:Eavesdropper Detection): the threshold ``h`` from
+:func:`design.threshold.threshold_design`, then sampled packet outcomes
+(:func:`models.detector.channel_outcomes`), their moving average
+(fig:movav), the no-change posterior (fig:QCD) and the histogram of
+detection delays at ``h``.
+
+Closed loop (fig:esterrordirect): the Monte Carlo engine
+:func:`models.montecarlo.simulate`; its mean squared errors against the
+analytic expectation :func:`models.trajectory.expected_covariance_trajectory`,
+its steady-state averages against Lemmas 2-3, and one path's covariance
+traces around the attack and the alarm.
+
+Seeds: the root seed ``s`` gives the detection paths
+``SeedSequence(s, spawn_key=(1,))`` and the simulations ``s``, ``s + 1``
+and ``s + 2``; all are recorded in ``data.json``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from models.detector import (
+    channel_outcomes,
+    moving_average,
+    moving_average_stopping_times,
+    shiryaev_posterior,
+    stopping_times,
+)
+from models.expectations import eaves_error_trace, legit_error_trace
+from models.trajectory import expected_covariance_trajectory
+
+from . import figures
+from .html import Block, Figure, Heading, Paragraph, Table, fmt
+from .report_sections import Context, _optional, _table, scalars
+
+__all__ = ["section_detection", "section_closed_loop", "detection_statistics"]
+
+
+def detection_statistics(tau: np.ndarray, attack_time: int) -> dict[str, Any]:
+    """Counts and delay quantiles of stopping times ``tau`` (1-based, -1 never)."""
+    tau = np.asarray(tau)
+    det = tau[tau >= attack_time]
+    delays = det - attack_time
+    q = (lambda p: float(np.quantile(delays, p))) if delays.size else (lambda p: None)
+    return {"paths": int(tau.size), "false_alarms": int(np.sum((tau >= 1) & (tau < attack_time))),
+            "missed": int(np.sum(tau < 0)), "detections": int(delays.size),
+            "delay_mean": float(delays.mean()) if delays.size else None,
+            "delay_median": q(0.5), "delay_p10": q(0.1), "delay_p90": q(0.9),
+            "delays": delays}
+
+
+def section_detection(ctx: Context) -> tuple[list[Block], dict]:
+    """Threshold design, moving average, posterior and delay histogram."""
+    det = ctx.spec.detector
+    blocks: list[Block] = [Heading("Detection")]
+    ctx.cache["h"] = None
+    if det is None:
+        ctx.notes.append("the spec has no [detector] section: detection omitted, and the "
+                         "closed-loop traces assume the alarm at the attack time")
+        blocks.append(Paragraph("The spec has no detector section; detection is omitted."))
+        return blocks, {"available": False}
+    ch = ctx.channel
+    threshold_design = _optional("design.threshold", "threshold_design")
+    data: dict[str, Any] = {"available": True}
+    h = det.h
+    if threshold_design is not None:
+        td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
+                              paths=ctx.options.threshold_paths, seed=det.seed)
+        h = float(td.h)
+        tds = scalars(td)
+        data["threshold"] = tds
+        blocks.append(Paragraph(f"Threshold design ({tds.get('method')}, {tds.get('paths')} "
+                                f"pre-change paths, seed {tds.get('seed')}):"))
+        blocks.append(Table(header=("threshold field", "value"),
+                            rows=tuple((k, fmt(v)) for k, v in tds.items())))
+    elif h is None:
+        ctx.notes.append("threshold design (design.threshold) not available and the spec "
+                         "gives no detector.h: detection figures omitted")
+        blocks.append(Paragraph("The threshold design is not available and the spec fixes "
+                                "no threshold; detection is omitted."))
+        return blocks, {"available": False}
+    else:
+        ctx.notes.append("threshold design (design.threshold) not available: the spec's "
+                         "detector.h is used without a false-alarm estimate")
+    ctx.cache["h"] = h
+    paths, T, attack = ctx.options.paths, det.horizon, det.attack_time
+    seed_seq = np.random.SeedSequence(ctx.seed, spawn_key=(1,))
+    lam = channel_outcomes(np.random.default_rng(seed_seq), gamma=ch.gamma,
+                           gamma_bar=ch.gamma_bar, paths=paths, steps=T, change_time=attack)
+    M = shiryaev_posterior(lam, gamma=ch.gamma, gamma_bar=ch.gamma_bar, kappa=det.kappa)
+    stats = detection_statistics(stopping_times(M, h), attack)
+    level = 1.0 - 0.5 * (ch.gamma + ch.gamma_bar)  # midpoint of the two means
+    ma_tau = moving_average_stopping_times(lam, det.window, level)
+    ma_stats = detection_statistics(ma_tau, attack)
+    k = np.arange(1, T + 1)
+    tau0 = int(stopping_times(M[:1], h)[0])
+    avg0 = moving_average(lam[0], det.window)
+    figures.moving_average_figure(ctx.figure("movav.png"), k=k, average=avg0, attack_time=attack,
+                                  mean_before=1 - ch.gamma, mean_after=1 - ch.gamma_bar,
+                                  window=det.window, title="one path: moving average (fig:movav)")
+    figures.posterior_figure(ctx.figure("posterior.png"), k=k, posterior=M[0], attack_time=attack,
+                             h=h, detection_time=tau0 if tau0 > 0 else None,
+                             title="one path: no-change posterior (fig:QCD)")
+    figures.delay_histogram(ctx.figure("delays.png"), delays=stats["delays"], h=h, paths=paths,
+                            missed=stats["missed"], false_alarms=stats["false_alarms"],
+                            title=f"detection delay at h = {h:.3g}, attack at k = {attack}")
+    rows = [("paths", stats["paths"], f"sampled with root seed {ctx.seed} (spawn key 1)"),
+            ("threshold h", h, "alarm when the no-change posterior falls to h"),
+            ("false alarms", stats["false_alarms"], "alarms before the attack"),
+            ("missed", stats["missed"], f"no alarm by k = {T}"),
+            ("mean delay", stats["delay_mean"], "samples after the attack"),
+            ("median delay", stats["delay_median"], "samples"),
+            ("delay 10 % quantile", stats["delay_p10"], "samples"),
+            ("delay 90 % quantile", stats["delay_p90"], "samples"),
+            ("alarm of the path shown", tau0, "k (minus one: never)"),
+            ("moving-average level", level, "naive test: alarm when the average falls to it"),
+            ("moving-average false alarms", ma_stats["false_alarms"], "same paths"),
+            ("moving-average median delay", ma_stats["delay_median"], "samples")]
+    blocks += [
+        _table(rows),
+        Figure("figures/movav.png", f"Moving average (window {det.window}) of one sampled "
+               "path of the user's packet outcomes, with the means before and under attack.",
+               "moving average"),
+        Figure("figures/posterior.png", "No-change posterior of the same path (log scale) "
+               "with the threshold h and the alarm.", "no-change posterior"),
+        Figure("figures/delays.png", f"Detection delays over {paths} sampled paths at the "
+               "designed h.", "delay histogram")]
+    data.update({"h": h, "seed": ctx.seed, "spawn_key": 1, "statistics": stats,
+                 "moving_average": {"level": level, **ma_stats}, "path_alarm": tau0,
+                 "path_lambda": lam[0].astype(int), "path_average": avg0,
+                 "path_posterior": M[0]})
+    return blocks, data
+
+
+def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
+    """Closed-loop error traces around attack and detection (fig:esterrordirect)."""
+    spec, det, ch = ctx.spec, ctx.spec.detector, ctx.channel
+    blocks: list[Block] = [Heading("Closed loop around attack and detection")]
+    mu = ctx.cache.get("mu")
+    if mu is None:
+        ctx.notes.append("no mu (no design and no encoding.mu): closed-loop traces omitted")
+        blocks.append(Paragraph("No mu to simulate; closed-loop traces are omitted."))
+        return blocks, {"available": False}
+    ss = ctx.ss(0)
+    attack = det.attack_time if det is not None else max(spec.simulation.attack_time, 100)
+    steps = attack + ctx.options.after_attack
+    lo = max(0, attack - 50)
+    k = np.arange(lo, steps)
+    known = expected_covariance_trajectory(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
+                                           gamma_e=ch.gamma_e, mu=mu, steps=steps,
+                                           attack_time=attack, detection_time=attack)
+    data: dict[str, Any] = {"mu": mu, "mu_source": ctx.cache["mu_source"], "attack_time": attack,
+                            "steps": steps, "window": [int(lo), int(steps - 1)],
+                            "analytic_legit": known.trace_legit[lo:],
+                            "analytic_eaves": known.trace_eaves[lo:]}
+    simulate = _optional("models.montecarlo", "simulate")
+    series = [("E tr P_k user, analytic", known.trace_legit[lo:],
+               {"color": "tab:blue", "lw": 2}),
+              ("E tr P^e_k naive eavesdropper, analytic", known.trace_eaves[lo:],
+               {"color": "tab:orange", "lw": 2, "ls": "-."})]
+    if simulate is None:
+        ctx.notes.append("Monte Carlo engine (models.montecarlo) not available: closed-loop "
+                         "traces omitted; only the analytic expected trajectory is shown")
+    else:
+        P = ctx.options.paths
+        mc = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
+                      paths=P, steps=steps, seed=ctx.seed + 1, attack_time=attack,
+                      detector="known")
+        series += [("MC mean squared error, user", np.asarray(mc.mse_legit)[lo:],
+                    {"color": "tab:blue", "lw": 1, "alpha": 0.7}),
+                   ("MC mean squared error, eavesdropper", np.asarray(mc.mse_eaves)[lo:],
+                    {"color": "tab:orange", "lw": 1, "alpha": 0.7})]
+        data.update({"mc_paths": P, "mc_seed": ctx.seed + 1,
+                     "mc_legit": np.asarray(mc.mse_legit)[lo:],
+                     "mc_eaves": np.asarray(mc.mse_eaves)[lo:]})
+        st = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
+                      paths=P, steps=600, seed=ctx.seed, attack_time=0, detector="known",
+                      burn_in=100)
+        J, Je = legit_error_trace(ss, ch.gamma_bar, mu), eaves_error_trace(ss, ch.gamma_e, mu)
+        steady = {"paths": P, "steps": 600, "burn_in": 100, "seed": ctx.seed, "J": J,
+                  "J_mc": st.J_mc, "J_mc_ci": list(st.J_mc_ci), "J_e": Je,
+                  "J_e_mc": st.J_e_mc, "J_e_mc_ci": list(st.J_e_mc_ci)}
+        data["steady"] = steady
+        blocks.append(Paragraph(f"Steady state under attack with the alarm known at the attack "
+                                f"time: Monte Carlo of the closed loop ({P} paths, 600 steps, "
+                                f"burn-in 100, seed {ctx.seed}) against Lemmas 2-3 at mu = "
+                                f"{fmt(mu)}."))
+        blocks.append(Table(header=("quantity", "analytic", "Monte Carlo", "95 % interval"),
+                            rows=(("J", fmt(J), fmt(st.J_mc),
+                                   f"[{fmt(st.J_mc_ci[0])}, {fmt(st.J_mc_ci[1])}]"),
+                                  ("J_e", fmt(Je), fmt(st.J_e_mc),
+                                   f"[{fmt(st.J_e_mc_ci[0])}, {fmt(st.J_e_mc_ci[1])}]"))))
+    figures.closed_loop_traces(ctx.figure("closed_loop_mean.png"), k=k, series=series,
+                               attack_time=attack, detection_time=attack,
+                               trace_open_loop=ss.trace_P_open_loop,
+                               title=f"expected squared errors, mu = {mu:.4f}, alarm at attack",
+                               ylabel="expected squared error (state units)$^2$")
+    blocks.append(Figure("figures/closed_loop_mean.png", "Expected squared errors of the user "
+                         "and the naive eavesdropper with the alarm at the attack time: the "
+                         "analytic trajectory (models.trajectory) and, when available, the "
+                         "Monte Carlo mean.", "expected squared errors over time"))
+    h = ctx.cache.get("h")
+    if simulate is not None and h is not None and det is not None:
+        one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
+                       paths=min(ctx.options.paths, 200), steps=steps, seed=ctx.seed + 2,
+                       attack_time=attack, detector="shiryaev", h=h, kappa=det.kappa,
+                       keep_paths=1)
+        tau = int(one.detection_times[0])
+        on = tau + 1 if tau >= 0 else None
+        tl = np.asarray(one.samples.trace_P_legit)[0][lo:]
+        te = np.asarray(one.samples.trace_P_eaves)[0][lo:]
+        path_series = [("tr P_k user, one path (eq:estlegitimate)", tl,
+                        {"color": "tab:blue", "lw": 1.5}),
+                       ("tr P^e_k naive eavesdropper, one path (eq:esteavesdropper)", te,
+                        {"color": "tab:orange", "lw": 1.5, "ls": "-."})]
+        figures.closed_loop_traces(ctx.figure("closed_loop_path.png"), k=k, series=path_series,
+                                   attack_time=attack, detection_time=on,
+                                   trace_open_loop=ss.trace_P_open_loop,
+                                   title=f"one path with the Shiryaev alarm, h = {h:.3g}")
+        blocks.append(Figure("figures/closed_loop_path.png", "Covariance traces along one "
+                             "simulated path (fig:esterrordirect) with the Shiryaev detector at "
+                             "the designed h; the encoding starts the step after the alarm.",
+                             "one path of covariance traces"))
+        data.update({"path_seed": ctx.seed + 2, "path_alarm": tau, "path_encoding_on": on,
+                     "path_legit": tl, "path_eaves": te})
+    elif simulate is not None:
+        ctx.notes.append("no detector threshold: the single-path trace with the Shiryaev "
+                         "alarm is omitted")
+    return blocks, data

@@ -1,0 +1,339 @@
+"""The sections of the design report (see :mod:`reports.report`).
+
+Each section is a function ``(ctx) -> (blocks, data)``: it calls the model
+and design layers, reads their result objects, draws its figures into
+``ctx.figdir`` and returns the document blocks with a JSON-ready dict of
+every number it shows.  Nothing here computes the model: ratios to
+``tr P_OP`` and sign changes of curves are read off the layers' values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from models.analysis import admissible_interval, analyse
+from models.errors import InfeasibleDesignError
+from models.expectations import (
+    SteadyState,
+    eaves_error_trace,
+    legit_error_trace,
+    mu_open_loop,
+    steady_state,
+)
+
+from . import figures
+from .html import Block, BulletList, Figure, Heading, Paragraph, Table, fmt
+
+__all__ = ["Context", "intro_text", "scalars", "sign_changes",
+           "RELPERFORMANCE_CASES"]
+
+#: The channel cases of the paper's fig:relperformance: (label, gamma_bar, gamma_e).
+RELPERFORMANCE_CASES = (
+    ("eavesdropper worse", 0.5, 0.7),
+    ("equal channels", 0.5, 0.5),
+    ("eavesdropper better", 0.5, 0.3),
+    ("user cut off, eavesdropper perfect", 1.0, 0.0),
+)
+
+
+@dataclass
+class Context:
+    """State shared by the sections of one report."""
+
+    spec: Any
+    options: Any
+    figdir: Path
+    notes: list[str] = field(default_factory=list)
+    figures: list[str] = field(default_factory=list)
+    cache: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def seed(self) -> int:
+        """Root seed of the sampled parts."""
+        s = self.options.seed
+        return int(self.spec.simulation.seed if s is None else s)
+
+    @property
+    def channel(self) -> Any:
+        """The nominal (point) channel."""
+        ch = self.spec.channel
+        return ch.nominal() if ch.is_interval else ch
+
+    def ss(self, i: int = 0) -> SteadyState:
+        """Steady state of plant ``i`` with the spec's noise."""
+        key = f"ss{i}"
+        if key not in self.cache:
+            self.cache[key] = steady_state(self.spec.plants[i], self.spec.encoding.noise)
+        return self.cache[key]
+
+    def figure(self, name: str) -> Path:
+        """Path for a new figure ``name`` (registered for the file list)."""
+        self.figures.append(name)
+        return self.figdir / name
+
+
+def scalars(obj: Any, prefix: str = "") -> dict[str, Any]:
+    """The scalar fields of a result object (nested one level), for tables."""
+    if obj is None:
+        return {}
+    if hasattr(obj, "to_dict"):
+        d = obj.to_dict()
+    elif dataclasses.is_dataclass(obj):
+        d = dataclasses.asdict(obj)
+    elif isinstance(obj, dict):
+        d = obj
+    else:
+        return {}
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, (bool, int, float, str, np.floating, np.integer)) or v is None:
+            out[prefix + str(k)] = v.item() if isinstance(v, np.generic) else v
+        elif isinstance(v, dict) and not prefix:
+            out.update(scalars(v, prefix=f"{k}."))
+    return out
+
+
+def sign_changes(x: np.ndarray, y: np.ndarray) -> list[float]:
+    """Abscissae where ``y`` changes sign, by linear interpolation between grid points."""
+    s = np.sign(y)
+    idx = np.nonzero(s[:-1] * s[1:] < 0)[0]
+    return [float(x[i] - y[i] * (x[i + 1] - x[i]) / (y[i + 1] - y[i])) for i in idx]
+
+
+def _table(rows: list[tuple[str, Any, str]], header=("quantity", "value", "meaning")) -> Table:
+    return Table(header=tuple(header), rows=tuple((a, fmt(b), c) for a, b, c in rows))
+
+
+def _optional(module: str, attr: str) -> Any:
+    from .report import optional
+
+    return optional(module, attr)
+
+
+# -- sections ---------------------------------------------------------------------------------
+
+def section_spec(ctx: Context) -> tuple[list[Block], dict]:
+    """The specification the report is for."""
+    spec = ctx.spec
+    rows: list[tuple[str, Any, str]] = [("source", spec.source, "spec file")]
+    plants = []
+    for p in spec.plants:
+        mats = {k: np.asarray(getattr(p, k)).tolist() for k in ("A", "C", "Q", "R")}
+        plants.append({"name": p.name, **mats})
+        for k, v in mats.items():
+            rows.append((f"{p.name}.{k}", "[" + ", ".join(
+                "[" + ", ".join(fmt(x) for x in r) + "]" for r in v) + "]", "plant (eq:lti)"))
+    ch = spec.channel.to_dict()
+    for k, meaning in (("gamma", "user dropout before the attack"),
+                       ("gamma_bar", "user dropout under attack"),
+                       ("gamma_e", "eavesdropper dropout")):
+        v = ch[k]
+        rows.append((f"channel.{k}", "[" + ", ".join(fmt(x) for x in v) + "]"
+                     if isinstance(v, list) else v, meaning))
+    enc = spec.encoding
+    rows += [("encoding.mu", enc.mu, "noise probability in the spec"),
+             ("encoding.noise", enc.noise if isinstance(enc.noise, str) else "matrix",
+              "noise covariance Sigma_n")]
+    d = spec.design
+    rows += [("design.legit_budget", d.legit_budget, "J <= budget tr P_OP"),
+             ("design.eaves_margin", d.eaves_margin, "J_e >= (1 + margin) tr P_OP"),
+             ("design.objective", d.objective, "what the design maximises")]
+    det = None
+    if spec.detector is not None:
+        det = dataclasses.asdict(spec.detector)
+        for k in ("kappa", "attack_time", "horizon", "pfa", "h", "confidence", "window"):
+            rows.append((f"detector.{k}", det[k], "detector (sec:Eavesdropper Detection)"))
+    data = {"source": spec.source, "plants": plants, "channel": ch,
+            "encoding": {"mu": enc.mu, "noise": enc.noise if isinstance(enc.noise, str)
+                         else np.asarray(enc.noise).tolist()},
+            "design": dataclasses.asdict(d), "detector": det,
+            "simulation": dataclasses.asdict(spec.simulation)}
+    return [Heading("Specification"), _table(rows, ("field", "value", "meaning"))], data
+
+
+def section_steady_state(ctx: Context) -> tuple[list[Block], dict]:
+    """Steady-state quantities of every plant (Lemmas 2-3, Theorem 1)."""
+    blocks: list[Block] = [Heading("Steady state")]
+    mu = ctx.spec.encoding.mu
+    out = []
+    for i, p in enumerate(ctx.spec.plants):
+        a = analyse(p, ctx.spec.channel, mu=mu if mu is not None else 0.0,
+                    noise=ctx.spec.encoding.noise, ss=ctx.ss(i))
+        d = a.to_dict()
+        out.append(d)
+        if a.nominal_note:
+            blocks.append(Paragraph(f"Note: {a.nominal_note}."))
+        blocks.append(_table([
+            ("plant", a.plant, ""),
+            ("rho(A)", a.spectral_radius, "spectral radius, stable if below one"),
+            ("tr P_bar", a.trace_P_bar, "sensor, a-posteriori (eq:pbar)"),
+            ("tr P_OP", a.trace_P_open_loop, "open loop (eq:openloop)"),
+            ("tr P_n", a.trace_P_noise, f"naive eavesdropper after a noise packet ({a.noise})"),
+            ("mu analysed", a.mu, "spec's encoding.mu"),
+            ("J(mu)", a.J, "user, tr E[P] (Lemma 2)"),
+            ("J_e(mu)", a.J_e, "naive eavesdropper, tr E[P^e] (Lemma 3)"),
+            ("mu_OP", a.mu_open_loop, "Theorem 1: J_e > tr P_OP for mu_OP < mu < 1"),
+        ]))
+    return blocks, {"plants": out}
+
+
+def section_design(ctx: Context) -> tuple[list[Block], dict]:
+    """The design of ``mu``, its certificates and the binding constraint."""
+    spec = ctx.spec
+    blocks: list[Block] = [Heading("Design of mu")]
+    design_mu = _optional("design.mu_design", "design_mu")
+    ch = ctx.channel
+    iv = admissible_interval(ctx.ss(0), ch.gamma_bar, ch.gamma_e,
+                             legit_budget=spec.design.legit_budget,
+                             eaves_margin=spec.design.eaves_margin)
+    data: dict[str, Any] = {"available": design_mu is not None,
+                            "interval": {"lo": iv.lo, "hi": iv.hi, "empty": iv.empty}}
+    ctx.cache["mu"] = spec.encoding.mu
+    ctx.cache["interval"] = None if iv.empty else (iv.lo, iv.hi)
+    ctx.cache["mu_source"] = "encoding.mu of the spec"
+    if design_mu is None:
+        ctx.notes.append("design of mu (design.mu_design) not available: no designed mu; the "
+                         "admissible interval is shown and the spec's encoding.mu is used")
+        blocks.append(Paragraph("The design module is not available in this installation; the "
+                                "admissible interval of mu (budget and confidentiality) is "
+                                f"{iv}, and the spec's encoding.mu is used below."))
+        return blocks, data
+    try:
+        d = design_mu(list(spec.plants), spec.channel, spec.design,
+                      noise=spec.encoding.noise)
+    except InfeasibleDesignError as exc:
+        msg = " ".join(str(exc).split())
+        ctx.notes.append(f"design infeasible: {msg}")
+        data["infeasible"] = msg
+        blocks.append(Paragraph(f"**No feasible mu**: {msg}"))
+        return blocks, data
+    ctx.cache["design"] = d
+    if getattr(d, "feasible", None):
+        ctx.cache["interval"] = (float(d.feasible[0]), float(d.feasible[1]))
+    ctx.cache["mu"] = float(d.mu)
+    ctx.cache["mu_source"] = "designed mu"
+    tr_op = ctx.ss(0).trace_P_open_loop
+    feas = getattr(d, "feasible", None)
+    rows = [("designed mu", d.mu, f"maximises the {d.objective_name} objective"),
+            ("J(mu)", d.J, "user, tr E[P] (Lemma 2)"),
+            ("J_e(mu)", d.J_e, "naive eavesdropper, tr E[P^e] (Lemma 3)"),
+            ("J / tr P_OP", d.J / tr_op, "at most design.legit_budget"),
+            ("J_e / tr P_OP", d.J_e / tr_op, "at least one plus design.eaves_margin"),
+            ("mu_OP", d.mu_open_loop, "Theorem 1"),
+            ("feasible mu from", feas[0] if feas else None, "confidentiality end"),
+            ("feasible mu to", feas[1] if feas else None, "budget end"),
+            ("objective value", d.objective, d.objective_name),
+            ("binding constraint", d.binding, "which constraint holds with equality"),
+            ("solver", d.solver, "certificate LMIs"), ("status", d.status, "solver status")]
+    blocks.append(_table(rows))
+    cert = scalars(getattr(d, "certificate", None))
+    if cert:
+        blocks.append(Paragraph("Certificates (LMIs of SPEC fact 4, checked with numpy): an "
+                                "upper bound on J and a lower bound on J_e at the designed mu."))
+        blocks.append(Table(header=("certificate field", "value"),
+                            rows=tuple((k, fmt(v)) for k, v in cert.items())))
+    worst = scalars(getattr(d, "worst_case", None))
+    if worst:
+        blocks.append(Paragraph("Worst case over the channel intervals:"))
+        blocks.append(Table(header=("worst-case field", "value"),
+                            rows=tuple((k, fmt(v)) for k, v in worst.items())))
+    per_plant = [scalars(p) for p in (getattr(d, "plants", None) or ())]
+    if len(per_plant) > 1:
+        keys = list(per_plant[0])
+        blocks.append(Table(header=tuple(keys),
+                            rows=tuple(tuple(fmt(p.get(k)) for k in keys) for p in per_plant)))
+    data.update({"mu": d.mu, "J": d.J, "J_e": d.J_e, "J_ratio": d.J / tr_op,
+                 "J_e_ratio": d.J_e / tr_op, "mu_open_loop": d.mu_open_loop,
+                 "feasible": list(feas) if feas else None, "objective": d.objective,
+                 "objective_name": d.objective_name, "binding": d.binding, "solver": d.solver,
+                 "status": d.status, "certificate": cert, "worst_case": worst,
+                 "plants": per_plant, "result": d.to_dict()})
+    return blocks, data
+
+
+def section_curves(ctx: Context) -> tuple[list[Block], dict]:
+    """``J`` and ``J_e`` against ``mu`` with the marks, per plant."""
+    blocks: list[Block] = [Heading("J and J_e against mu")]
+    ch = ctx.channel
+    mu = np.linspace(0.0, 1.0, ctx.options.mu_points)
+    out = []
+    for i, p in enumerate(ctx.spec.plants):
+        ss = ctx.ss(i)
+        J = np.asarray(legit_error_trace(ss, ch.gamma_bar, mu))
+        Je = np.asarray(eaves_error_trace(ss, ch.gamma_e, mu))
+        mop = float(mu_open_loop(ss, ch.gamma_e))
+        name = f"j_vs_mu_{i}.png" if len(ctx.spec.plants) > 1 else "j_vs_mu.png"
+        mdes = ctx.cache["mu"] if "design" in ctx.cache else None
+        feasible = ctx.cache.get("interval") if i == 0 else None
+        figures.j_vs_mu(ctx.figure(name), mu=mu, J=J, J_e=Je, feasible=feasible,
+                        trace_open_loop=ss.trace_P_open_loop, mu_open_loop=mop,
+                        budget=ctx.spec.design.legit_budget, mu_design=mdes,
+                        title=f"plant {p.name}: gamma_bar = {ch.gamma_bar:g}, "
+                              f"gamma_e = {ch.gamma_e:g}")
+        blocks.append(Figure(f"figures/{name}", f"J (user) and J_e (naive eavesdropper of the "
+                             f"paper) against mu for plant {p.name}, with tr P_OP, mu_OP, the "
+                             "user budget and the designed mu.", f"J and J_e against mu, {p.name}"))
+        out.append({"plant": p.name, "mu": mu, "J": J, "J_e": Je, "mu_open_loop": mop,
+                    "trace_P_open_loop": ss.trace_P_open_loop, "mu_design": mdes})
+    return blocks, {"plants": out}
+
+
+def section_relative(ctx: Context) -> tuple[list[Block], dict]:
+    """``(J_e - J) / J`` for the channel cases of fig:relperformance."""
+    ss = ctx.ss(0)
+    mu = np.linspace(0.0, 1.0, ctx.options.mu_points)
+    cases, rows, curves = [], [], []
+    for label, gb, ge in RELPERFORMANCE_CASES:
+        J = np.asarray(legit_error_trace(ss, gb, mu))
+        Je = np.asarray(eaves_error_trace(ss, ge, mu))
+        rel = (Je - J) / J
+        cross = sign_changes(mu, Je - J)
+        mop = float(mu_open_loop(ss, ge))
+        curves.append((f"{label}: gamma_bar = {gb:g}, gamma_e = {ge:g}", rel))
+        cases.append({"label": label, "gamma_bar": gb, "gamma_e": ge, "mu": mu,
+                      "relative": rel, "mu_open_loop": mop, "crossings": cross})
+        rows.append((label, fmt(gb), fmt(ge), fmt(mop),
+                     ", ".join(fmt(c) for c in cross) or "none"))
+    name = "relperformance.png"
+    figures.relative_performance(ctx.figure(name), mu=mu, cases=curves,
+                                 title=f"plant {ctx.spec.plants[0].name}: (J_e - J)/J")
+    blocks: list[Block] = [
+        Heading("Relative performance (fig:relperformance)"),
+        Figure(f"figures/{name}", "Relative difference (J_e - J)/J against mu for the channel "
+               "cases of the paper's fig:relperformance, naive eavesdropper.",
+               "relative performance"),
+        Table(header=("case", "gamma_bar", "gamma_e", "mu_OP", "J_e = J at mu"),
+              rows=tuple(rows))]
+    return blocks, {"cases": cases}
+
+
+def section_limits(ctx: Context) -> tuple[list[Block], dict]:
+    """The limits of the guarantee (SPEC section 5)."""
+    items = (
+        "Every J_e in this report is for the **naive eavesdropper of the paper**, which trusts "
+        "every packet (eq:esteavesdropper). The confidentiality guarantee (Theorem 1) is a "
+        "statement about that eavesdropper only.",
+        "An eavesdropper that knows the scheme (Kerckhoffs: everything but the key is public) "
+        "can ignore or gate packets; its minimum-mean-square error never exceeds tr P_OP, so "
+        "against it the scheme can at best hold the eavesdropper at open loop, never beyond.",
+        "The indicator u_k must come from the keyed generator shared by sensor and user; a "
+        "predictable generator voids the guarantee.",
+        "Channels are modelled as i.i.d. Bernoulli dropouts with the stated probabilities; the "
+        "robustness study (eavesguard study) shows how the design moves when they differ.",
+        "Detection numbers come from sampled paths; the threshold's false-alarm bound is a "
+        "one-sided Clopper-Pearson bound at the stated confidence, not a certainty.",
+    )
+    return [Heading("Limits of the guarantee"), BulletList(items)], {"items": list(items)}
+
+
+def intro_text(ctx: Context) -> str:
+    """The paragraph under the title."""
+    omitted = (" Parts omitted or degraded: " + "; ".join(ctx.notes) + ".") if ctx.notes else ""
+    return (f"Design report for the spec {ctx.spec.source} (root seed {ctx.seed}). "
+            "All figures of J_e are for the naive eavesdropper of the paper; see the section "
+            "on the limits of the guarantee." + omitted)
