@@ -1,0 +1,196 @@
+"""The keyed pseudo-random indicator ``u_k`` of eq:scheme and eq:muchoice.
+
+The sensor and the legitimate user share a secret key.  For path ``p`` and
+step ``k`` both derive a uniform 64-bit word ``W(p, k)`` from a keyed
+BLAKE2b PRF (SPEC section 6) and set
+
+    u_k = 0  (send noise)  iff  W(p, k) < t,   t = round(mu * 2^64),
+
+an exact Bernoulli(``t / 2^64``) draw: ``P(u_k = 0) = mu`` up to the 2^-64
+grid, and exactly 0 for ``mu = 0`` (``t = 0``).  Nothing here uses a
+simulation generator; a non-cryptographic generator seeded with a small
+integer would let an eavesdropper who learns a few ``u_k`` predict the rest.
+
+The word is the concatenation of two PRF outputs under separate BLAKE2b
+personalisations, so that the common case needs one byte per step:
+
+* the high byte ``W >> 56`` is byte ``k mod 64`` of
+  ``BLAKE2b-512(key, person="eavesguard:u:hi", p || floor(k / 64))``;
+* the low 56 bits are the first 7 bytes (big endian) of
+  ``BLAKE2b-64(key, person="eavesguard:u:lo", p || k)``.
+
+``W < t`` is decided by the high byte unless it equals ``t >> 56``
+(probability 1/256); only then are the low 56 bits computed.  The result is
+the same as comparing the full 64-bit words (:meth:`KeyedIndicator.words`).
+``p`` and the block/step counters are little-endian unsigned 64-bit integers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import secrets
+import struct
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+
+from .errors import SpecError
+from .validation import as_probability
+
+__all__ = ["KeyedIndicator", "bernoulli_threshold", "parse_key", "random_key",
+           "key_fingerprint", "KEY_BYTES", "STEPS_PER_BLOCK"]
+
+#: Length of a randomly drawn key (bytes).
+KEY_BYTES = 32
+#: Steps covered by one high-byte PRF call (the BLAKE2b-512 digest length).
+STEPS_PER_BLOCK = 64
+_MIN_KEY_BYTES = 16
+_PERSON_HI = b"eavesguard:u:hi"
+_PERSON_LO = b"eavesguard:u:lo"
+_PERSON_FP = b"eavesguard:fp"
+_LOW_BITS = 56
+_LOW_MASK = (1 << _LOW_BITS) - 1
+
+
+def bernoulli_threshold(mu: float) -> int:
+    """The 64-bit threshold ``t = round(mu * 2^64)`` with ``P(W < t) = t / 2^64``.
+
+    Computed exactly from the binary value of ``mu`` (no float rounding);
+    ``mu = 0`` gives ``t = 0``, so no step ever sends noise.
+
+    Parameters
+    ----------
+    mu : float
+        Probability of sending noise (eq:muchoice), in ``[0, 1)``.
+    """
+    m = as_probability(mu, "mu", low_open=False, high_open=True)
+    t = Fraction(m) * (1 << 64)
+    return min(int(t + Fraction(1, 2)), (1 << 64) - 1)  # round half up, stays < 2^64
+
+
+def parse_key(key: str | bytes, name: str = "key") -> bytes:
+    """The key bytes from a hex string (spec ``encoding.key`` or ``--key``) or bytes.
+
+    Raises
+    ------
+    SpecError
+        Not hex, or shorter than 16 bytes.
+    """
+    if isinstance(key, (bytes, bytearray)):
+        raw = bytes(key)
+    elif isinstance(key, str):
+        try:
+            raw = bytes.fromhex(key)
+        except ValueError:
+            raise SpecError(f"{name} must be a hex string (0-9, a-f); got a string of "
+                            f"{len(key)} characters that is not hex") from None
+    else:
+        raise SpecError(f"{name} must be a hex string or bytes; got {type(key).__name__}")
+    if len(raw) < _MIN_KEY_BYTES:
+        raise SpecError(f"{name} must hold at least {_MIN_KEY_BYTES} bytes "
+                        f"({2 * _MIN_KEY_BYTES} hex digits); got {len(raw)} bytes")
+    if len(raw) > 64:
+        raise SpecError(f"{name} must hold at most 64 bytes (the BLAKE2b key limit); "
+                        f"got {len(raw)} bytes")
+    return raw
+
+
+def random_key() -> bytes:
+    """A fresh random key from the operating system (``secrets``), ``KEY_BYTES`` long."""
+    return secrets.token_bytes(KEY_BYTES)
+
+
+def key_fingerprint(key: bytes) -> str:
+    """A 16-hex-digit fingerprint of ``key`` for reports; the key itself is never printed."""
+    return hashlib.blake2b(key, digest_size=8, person=_PERSON_FP).hexdigest()
+
+
+@dataclass(frozen=True)
+class KeyedIndicator:
+    """The indicator ``u_k`` of eq:scheme for many paths, from a secret key.
+
+    Parameters
+    ----------
+    key : bytes
+        Secret shared by the sensor and the legitimate user (16 to 64 bytes).
+    mu : float
+        Probability ``P(u_k = 0)`` of sending noise (eq:muchoice), in ``[0, 1)``.
+
+    Attributes
+    ----------
+    threshold : int
+        ``t = round(mu * 2^64)``; ``u_k = 0`` iff ``W(p, k) < t``.
+    fingerprint : str
+        :func:`key_fingerprint` of the key, safe to report.
+    """
+
+    key: bytes = field(repr=False)
+    mu: float
+    threshold: int = field(init=False)
+    fingerprint: str = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "key", parse_key(self.key))
+        object.__setattr__(self, "mu", as_probability(self.mu, "mu", low_open=False))
+        object.__setattr__(self, "threshold", bernoulli_threshold(self.mu))
+        object.__setattr__(self, "fingerprint", key_fingerprint(self.key))
+
+    def _high_bytes(self, paths: np.ndarray, start: int, count: int) -> np.ndarray:
+        """High bytes ``W(p, k) >> 56`` for ``paths`` x ``start .. start+count-1``."""
+        b0, b1 = start // STEPS_PER_BLOCK, (start + count - 1) // STEPS_PER_BLOCK + 1
+        key, pack = self.key, struct.Struct("<QQ").pack
+        blake = hashlib.blake2b
+        data = b"".join(blake(pack(int(p), b), key=key, digest_size=64,
+                              person=_PERSON_HI).digest()
+                        for p in paths for b in range(b0, b1))
+        arr = np.frombuffer(data, dtype=np.uint8).reshape(len(paths), -1)
+        off = start - b0 * STEPS_PER_BLOCK
+        return arr[:, off:off + count]
+
+    def _low_bits(self, path: int, step: int) -> int:
+        d = hashlib.blake2b(struct.pack("<QQ", path, step), key=self.key, digest_size=8,
+                            person=_PERSON_LO).digest()
+        return int.from_bytes(d[:7], "big")
+
+    def noise_mask(self, paths: np.ndarray | range, start: int, count: int) -> np.ndarray:
+        """Where ``u_k = 0`` (noise is sent), for global path indices and a step range.
+
+        Parameters
+        ----------
+        paths : (P,) array_like of int
+            Global path indices ``p`` (each path has its own sequence).
+        start, count : int
+            Steps ``k = start .. start + count - 1``.
+
+        Returns
+        -------
+        (P, count) bool ndarray
+            ``True`` where ``W(p, k) < t``.
+        """
+        paths = np.asarray(paths, dtype=np.int64).reshape(-1)
+        if count <= 0 or paths.size == 0 or self.threshold == 0:
+            return np.zeros((paths.size, max(count, 0)), dtype=bool)
+        hi = self._high_bytes(paths, start, count)
+        t_hi, t_lo = self.threshold >> _LOW_BITS, self.threshold & _LOW_MASK
+        out = hi < t_hi  # decided by the high byte
+        for i, j in zip(*np.nonzero(hi == t_hi), strict=True):  # ties: compare low 56 bits
+            out[i, j] = self._low_bits(int(paths[i]), start + int(j)) < t_lo
+        return out
+
+    def u(self, paths: np.ndarray | range, start: int, count: int) -> np.ndarray:
+        """The indicator ``u_k`` (1: estimate, 0: noise) as a ``(P, count)`` uint8 array."""
+        return (~self.noise_mask(paths, start, count)).astype(np.uint8)
+
+    def words(self, paths: np.ndarray | range, start: int, count: int) -> np.ndarray:
+        """The full 64-bit words ``W(p, k)`` (slow: two PRF calls per word; for checks).
+
+        Returns
+        -------
+        (P, count) uint64 ndarray
+        """
+        paths = np.asarray(paths, dtype=np.int64).reshape(-1)
+        hi = self._high_bytes(paths, start, count).astype(np.uint64)
+        lo = np.array([[self._low_bits(int(p), start + j) for j in range(count)]
+                       for p in paths], dtype=np.uint64).reshape(paths.size, count)
+        return (hi << np.uint64(_LOW_BITS)) | lo
