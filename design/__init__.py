@@ -1,6 +1,18 @@
 """eavesguard design: optimisation of mu and h, threshold design, studies.
 
-Imports ``models``; never ``reports`` (SPEC section 7).
+Imports ``models``; never ``reports`` (SPEC section 7).  The LMI layer
+(:mod:`design.lmi`, cvxpy) is imported only when a design needs it.
 """
 
-__all__: list[str] = []
+from .mu_design import design_mu, design_mu_grid
+from .results import Certificate, GridDesign, MuDesign, PlantDesign, WorstCase
+
+__all__: list[str] = [
+    "design_mu",
+    "design_mu_grid",
+    "MuDesign",
+    "GridDesign",
+    "PlantDesign",
+    "Certificate",
+    "WorstCase",
+]

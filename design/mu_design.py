@@ -1,0 +1,458 @@
+"""Design of the noise probability ``mu`` (eq:muchoice): nominal, robust, several plants.
+
+``design_mu`` maximises ``J_e - J`` (or ``(J_e - J) / J``, fig:relperformance)
+subject to the user budget ``J <= legit_budget tr P_OP``, the confidentiality
+condition ``J_e >= (1 + eaves_margin) tr P_OP`` and ``0 <= mu < 1`` (SPEC
+section 2, fact 3; the paper's Lemma 4 makes ``J < tr P_OP`` never active).
+
+How (SPEC section 2, facts 1-5):
+
+1. The feasible interval of ``mu`` is found in closed form: ``J_e`` is
+   affine in ``mu``, ``J`` is increasing (bisection on the budget).
+   For a ``gamma_e`` interval the lower end is one SDP
+   (:class:`design.lmi.RobustConfidentialityLMI`), jointly linear in ``(Y, mu)``.
+2. The outer problem in ``mu`` is unimodal (:mod:`design.outer`) and solved
+   by bisection on the sign of the slope, with the fast analytic traces
+   (:mod:`design.curves`); for a ``gamma_e`` interval the eavesdropper's
+   term is the certified lower bound, one DPP re-solve per step, its slope
+   from the LMI duals.  The ``gamma_bar`` interval's worst case is its upper
+   end exactly (:mod:`design.lmi`, vertex property).
+3. At the optimum, every plant gets LMI certificates ``X >= E[P]`` and
+   ``Y <= E[P^e]`` valid on the whole channel intervals, checked with numpy
+   against the analytic values (point channel) or against the true worst
+   case by dense evaluation over the intervals (interval channel).
+
+``design_mu_grid`` runs step 1-2 analytically for a whole grid of point
+channels at once (batched bisection), for robustness studies.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from models.channels import ChannelSpec, Interval
+from models.errors import InfeasibleDesignError, SpecError
+from models.expectations import SteadyState, eaves_error_trace, legit_error_trace, steady_state
+from models.plant import PlantSpec
+from models.specfile import DesignSpec, DetectorSpec
+
+from .curves import EavesLine, PlantCurves
+from .outer import (
+    aggregate,
+    bisect_supergradient,
+    grid_then_bisect,
+    is_unimodal,
+    objective_and_slope,
+    verification_grid,
+)
+from .results import Certificate, GridDesign, MuDesign, PlantDesign, WorstCase
+from .settings import (
+    CERT_RTOL,
+    MU_TOL,
+    MU_UPPER_MARGIN,
+    MULTIMODAL_POINTS,
+    MULTIMODAL_POINTS_SDP,
+    VERIFY_POINTS,
+    VERIFY_POINTS_SDP,
+    WORST_CASE_POINTS,
+)
+
+__all__ = ["design_mu", "design_mu_grid"]
+
+MU_MAX = 1.0 - MU_UPPER_MARGIN
+
+#: The default design (a frozen dataclass, safe to share).
+DEFAULT_DESIGN = DesignSpec()
+
+
+def _budget_mu(curves: PlantCurves, gamma_bar: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Largest ``mu`` in ``[0, MU_MAX]`` with ``J(mu) <= target`` (``J`` increasing), batched.
+
+    Cells with ``J(0) > target`` get ``-inf``; cells with ``J(MU_MAX) <= target`` get ``MU_MAX``.
+    """
+    gb = np.asarray(gamma_bar, dtype=float)
+    target = np.broadcast_to(np.asarray(target, dtype=float), gb.shape)
+    J0, _ = curves.J(gb, np.zeros_like(gb))
+    J1, _ = curves.J(gb, np.full_like(gb, MU_MAX))
+    a, b = np.zeros_like(gb), np.full_like(gb, MU_MAX)
+    todo = (J0 <= target) & (J1 > target)
+    for _ in range(60):  # 2^-60 < 1e-18: to rounding
+        if not np.any(todo):
+            break
+        mid = 0.5 * (a + b)
+        Jm, _ = curves.J(gb, mid)
+        ok = Jm <= target
+        a = np.where(todo & ok, mid, a)
+        b = np.where(todo & ~ok, mid, b)
+    out = np.where(J1 <= target, MU_MAX, a)
+    return np.where(J0 > target, -np.inf, out)
+
+
+class _Plant:
+    """Per-plant state of one design: analytic curves, LMIs, feasible interval."""
+
+    def __init__(self, ss: SteadyState, channel: ChannelSpec, design: DesignSpec,
+                 solver_options: dict | None):
+        from .lmi import EavesLowerLMI, RobustConfidentialityLMI
+
+        self.ss = ss
+        self.name = ss.plant.name
+        self.tr = ss.trace_P_open_loop
+        self.curves = PlantCurves(ss)
+        gb, ge = channel.interval("gamma_bar"), channel.interval("gamma_e")
+        self.gb_vertices = (gb.lo, gb.hi) if gb.lo < gb.hi else (gb.lo,)
+        self.ge_vertices = (ge.lo, ge.hi) if ge.lo < ge.hi else (ge.lo,)
+        self.gb_worst = gb.hi  # J increases with gamma_bar (design.lmi docstring)
+        self.robust_e = len(self.ge_vertices) == 2
+        self.opts = solver_options
+        self.target_e = (1.0 + design.eaves_margin) * self.tr
+        self.target_j = design.legit_budget * self.tr
+        self._cache: dict[float, Any] = {}
+        if self.robust_e:
+            self.eaves_lmi = EavesLowerLMI(ss, vertices=2)
+            self._conf_lmi = RobustConfidentialityLMI(ss, vertices=2)
+            self.J_e_at_one = self.eaves(np.array([1.0]))[0][0]
+        else:
+            self.line = EavesLine(ss, self.ge_vertices[0])
+            self.J_e_at_one = float(self.line.value(1.0))
+        self.J_at_zero = float(self.curves.J(self.gb_worst, 0.0)[0])
+
+    def eaves(self, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``J_e`` (or its certified lower bound) and slope at each ``mu``."""
+        if not self.robust_e:
+            return self.line.value(mu), np.broadcast_to(self.line.slope, np.shape(mu))
+        vals, slopes = np.empty(mu.size), np.empty(mu.size)
+        for i, m in enumerate(np.asarray(mu, dtype=float).ravel()):
+            key = float(m)
+            if key not in self._cache:  # one DPP re-solve per new mu
+                self._cache[key] = self.eaves_lmi.solve(self.ge_vertices, key,
+                                                        solver_options=self.opts)
+            b = self._cache[key]
+            vals[i], slopes[i] = b.J_e_lower, b.slope
+        return vals.reshape(np.shape(mu)), slopes.reshape(np.shape(mu))
+
+    def min_mu_for(self, level: float) -> float:
+        """Smallest ``mu`` with (certified) ``J_e >= level``."""
+        if not self.robust_e:
+            return float(max(self.line.mu_at(level), 0.0))
+        mu, _ = self._conf_lmi.solve(self.ge_vertices, level, solver_options=self.opts)
+        mu = min(max(mu, 0.0), 1.0)
+        for _ in range(20):  # the SDP's answer to its tolerance: step up until certified
+            val, slope = self.eaves(np.array([mu]))
+            if val[0] >= level or mu >= 1.0:
+                break
+            mu = min(1.0, mu + (level - val[0]) / max(slope[0], 1e-300) + 1e-12)
+        return float(mu)
+
+    def interval(self) -> tuple[float, float]:
+        """This plant's feasible ``[lo, hi]``; raises when a constraint alone is infeasible."""
+        where = (f" over gamma_e in [{self.ge_vertices[0]:g}, {self.ge_vertices[-1]:g}] "
+                 "(certified)" if self.robust_e else "")
+        if self.J_e_at_one < self.target_e:
+            r = self.J_e_at_one / self.tr
+            raise InfeasibleDesignError(
+                f"eaves_margin {self.target_e / self.tr - 1:g} cannot be met for plant "
+                f"'{self.name}': even mu = 1 gives J_e/tr P_OP = {r:.6g}{where}, below "
+                f"1 + eaves_margin = {self.target_e / self.tr:g}; lower eaves_margin to at most "
+                f"{r - 1:.4g}")
+        if self.J_at_zero > self.target_j:
+            r = self.J_at_zero / self.tr
+            raise InfeasibleDesignError(
+                f"legit_budget {self.target_j / self.tr:g} is below J(0)/tr P_OP = {r:.6g} for "
+                f"plant '{self.name}' (the user's error under attack with no noise at all, "
+                f"gamma_bar = {self.gb_worst:g}); raise the budget to at least {r:.4g}")
+        self.lo = self.min_mu_for(self.target_e)
+        self.mu_open_loop = (self.lo if self.target_e == self.tr else self.min_mu_for(self.tr))
+        self.hi = float(_budget_mu(self.curves, np.array([self.gb_worst]),
+                                   np.array([self.target_j]))[0])
+        return self.lo, self.hi
+
+    def objective(self, name: str, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """This plant's objective and slope at ``mu`` (worst ``gamma_bar``, certified ``J_e``)."""
+        J, dJ = self.curves.J(self.gb_worst, mu)
+        J_e, dJ_e = self.eaves(mu)
+        return objective_and_slope(name, J, dJ, J_e, dJ_e)
+
+
+def _as_plants(plants: PlantSpec | Sequence[PlantSpec]) -> tuple[PlantSpec, ...]:
+    out = (plants,) if isinstance(plants, PlantSpec) else tuple(plants)
+    if not out or not all(isinstance(p, PlantSpec) for p in out):
+        raise SpecError(f"plants must be a PlantSpec or a non-empty sequence of them; got "
+                        f"{plants!r:.80}")
+    names = [p.name for p in out]
+    if len(set(names)) != len(names):
+        raise SpecError(f"plant names must be unique in a multi-plant design; got {names}")
+    return out
+
+
+def _infeasible_gap(plants: list[_Plant], design: DesignSpec, lo: float, hi: float) -> str:
+    p_lo = max(plants, key=lambda p: p.lo)
+    p_hi = min(plants, key=lambda p: p.hi)
+    r = float(p_hi.curves.J(p_hi.gb_worst, lo)[0][0]) / p_hi.tr
+    what = ("mu_open_loop" if design.eaves_margin == 0 and not p_lo.robust_e else "mu_lo")
+    other = f" of plant '{p_lo.name}'" if p_lo is not p_hi else ""
+    return (f"legit_budget {design.legit_budget:g} is below J({what})/tr P_OP = {r:.6g} for plant "
+            f"'{p_hi.name}', where {what} = {lo:.6g} is the smallest mu meeting the "
+            f"confidentiality constraint J_e >= (1 + eaves_margin) tr P_OP{other} (eaves_margin "
+            f"= {design.eaves_margin:g}); lower eaves_margin or raise the budget to at least "
+            f"{r:.4g}")
+
+
+def _certify(p: _Plant, mu: float, points: int) -> tuple[Certificate, WorstCase | None]:
+    from .lmi import EavesLowerLMI, LegitUpperLMI
+
+    lmi_x = LegitUpperLMI(p.ss, vertices=len(p.gb_vertices))
+    bx = lmi_x.solve(tuple(g + (1.0 - g) * mu for g in p.gb_vertices), solver_options=p.opts)
+    lmi_y = p.eaves_lmi if p.robust_e else EavesLowerLMI(p.ss, vertices=1)
+    by = lmi_y.solve(p.ge_vertices, mu, solver_options=p.opts)
+    robust = len(p.gb_vertices) == 2 or p.robust_e
+    gbs = np.linspace(p.gb_vertices[0], p.gb_vertices[-1], points if len(p.gb_vertices) == 2 else 1)
+    ges = np.linspace(p.ge_vertices[0], p.ge_vertices[-1], points if p.robust_e else 1)
+    Js = legit_error_trace(p.ss, gbs, np.full_like(gbs, mu))  # dense, analytic (Lemma 2)
+    Jes = eaves_error_trace(p.ss, ges, np.full_like(ges, mu))  # dense, analytic (Lemma 3)
+    i, k = int(np.argmax(Js)), int(np.argmin(Jes))
+    J_ref, Je_ref = float(Js[i]), float(Jes[k])
+    valid = bool(bx.J_upper >= J_ref * (1 - CERT_RTOL) and by.J_e_lower <= Je_ref * (1 + CERT_RTOL))
+    inacc = bx.solve.inaccurate or by.solve.inaccurate
+    status = ("optimal_inaccurate" if "optimal_inaccurate" in (bx.solve.status, by.solve.status)
+              else "optimal")
+    solver = "+".join(sorted({bx.solve.solver, by.solve.solver}))
+    cert = Certificate(J_upper=bx.J_upper, J_e_lower=by.J_e_lower, X=bx.X, Y=by.Y,
+                       gamma_bar_vertices=p.gb_vertices, gamma_e_vertices=p.ge_vertices,
+                       min_eig_X=bx.min_eig, min_eig_Y=by.min_eig, slack_X=bx.slack_norm,
+                       slack_Y=by.slack_norm, J_reference=J_ref, J_e_reference=Je_ref,
+                       J_gap=bx.J_upper - J_ref, J_e_gap=Je_ref - by.J_e_lower, valid=valid,
+                       solver=solver, status=status, inaccurate=inacc)
+    worst = None
+    if robust:
+        worst = WorstCase(J=J_ref, gamma_bar=float(gbs[i]), J_e=Je_ref, gamma_e=float(ges[k]),
+                          objective=float("nan"), points=points, J_gap=cert.J_gap,
+                          J_e_gap=cert.J_e_gap,
+                          budget_met=bool(J_ref <= p.target_j * (1 + CERT_RTOL)),
+                          confidentiality_met=bool(Je_ref >= p.target_e * (1 - CERT_RTOL)))
+    return cert, worst
+
+
+def _threshold(detector: DetectorSpec | None, channel: ChannelSpec) -> tuple[Any, list[str]]:
+    if detector is None or (detector.pfa is None and detector.h is None):
+        return None, []
+    try:
+        from .threshold import threshold_design
+    except ModuleNotFoundError as exc:
+        if exc.name not in ("design.threshold",):
+            raise
+        return None, ["detector threshold not designed: design.threshold is not available"]
+
+    def mid(v: Any) -> float:
+        return v.nominal if isinstance(v, Interval) else float(v)
+    return threshold_design(detector, gamma=mid(channel.gamma),
+                            gamma_bar=mid(channel.gamma_bar)), []
+
+
+def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
+              design: DesignSpec = DEFAULT_DESIGN, *, noise: object = "paper",
+              detector: DetectorSpec | None = None,
+              solver_options: dict | None = None) -> MuDesign:
+    """Design ``mu`` for one or several plants, point or interval channels (module docstring).
+
+    Parameters
+    ----------
+    plants : PlantSpec or sequence of PlantSpec
+        One plant or a family sharing one ``mu``; each keeps its own matched
+        Kalman filter and its own constraints.
+    channel : ChannelSpec
+        ``gamma_bar`` (user's dropout probability under attack) and
+        ``gamma_e`` (eavesdropper's dropout probability) may be intervals;
+        ``gamma`` (before the attack) only matters for the threshold design.
+    design : DesignSpec
+        ``legit_budget``, ``eaves_margin``, ``objective``, ``aggregate``.
+    noise : {"paper", "matched"} or (n, n) array_like
+        Noise covariance choice (:func:`models.encoding.noise_covariance`).
+    detector : DetectorSpec, optional
+        With a ``pfa`` target (or an ``h``), the threshold ``h`` is designed
+        too (``design.threshold``) at the nominal ``gamma`` and ``gamma_bar``.
+    solver_options : dict, optional
+        Extra Clarabel options for every LMI.
+
+    Returns
+    -------
+    MuDesign
+
+    Raises
+    ------
+    InfeasibleDesignError
+        Naming the constraint that cannot be met and by how much.
+    SolverFailure
+        If an LMI solve fails (status and solver named).
+    """
+    t_start = time.perf_counter()
+    plist = _as_plants(plants)
+    if not isinstance(channel, ChannelSpec):
+        raise SpecError(f"channel must be a ChannelSpec; got {type(channel).__name__}")
+    if not isinstance(design, DesignSpec):
+        raise SpecError(f"design must be a DesignSpec; got {type(design).__name__}")
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+    states = [steady_state(p, noise) for p in plist]
+    timings["steady_state"] = time.perf_counter() - t
+    t = time.perf_counter()
+    probs = [_Plant(ss, channel, design, solver_options) for ss in states]
+    for p in probs:
+        p.interval()
+    lo, hi = max(p.lo for p in probs), min(p.hi for p in probs)
+    if lo > hi:
+        raise InfeasibleDesignError(_infeasible_gap(probs, design, lo, hi))
+    timings["feasible_interval"] = time.perf_counter() - t
+
+    name, how = design.objective, design.aggregate
+    sdp = any(p.robust_e for p in probs)
+
+    def per_plant(mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        vs, ss_ = zip(*(p.objective(name, mu) for p in probs), strict=True)
+        return np.vstack(vs), np.vstack(ss_)
+
+    def value(mu: np.ndarray) -> np.ndarray:
+        return aggregate(*per_plant(np.atleast_1d(mu)), how)[0]
+
+    def slope(mu: np.ndarray) -> np.ndarray:
+        return aggregate(*per_plant(np.atleast_1d(mu)), how)[1]
+
+    t = time.perf_counter()
+    if is_unimodal(name, how, len(probs)):
+        mu_a, bind_a, iters = bisect_supergradient(slope, np.array([lo]), np.array([hi]),
+                                                   tol=MU_TOL)
+        mu, binding = float(mu_a[0]), str(bind_a[0])
+        method = "bisection on the slope sign (unimodal objective)"
+    else:
+        mu, binding, iters = grid_then_bisect(
+            value, slope, lo, hi, points=MULTIMODAL_POINTS_SDP if sdp else MULTIMODAL_POINTS,
+            tol=MU_TOL)
+        method = "grid then bisection (relative objective summed: possibly multimodal)"
+    method += (", certified J_e lower bound by DPP LMI re-solves" if sdp
+               else ", analytic traces")
+    verification = verification_grid(value, lo, hi, mu,
+                                     points=VERIFY_POINTS_SDP if sdp else VERIFY_POINTS)
+    timings["outer"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    certs = [_certify(p, mu, WORST_CASE_POINTS) for p in probs]
+    timings["certificate"] = time.perf_counter() - t
+    robust = channel.interval("gamma_bar").lo < channel.interval("gamma_bar").hi or sdp
+    designs = []
+    for p, (cert, worst) in zip(probs, certs, strict=True):
+        if robust:
+            J, J_e = cert.J_upper, cert.J_e_lower
+        else:
+            J = float(legit_error_trace(p.ss, p.gb_worst, mu))
+            J_e = float(eaves_error_trace(p.ss, p.ge_vertices[0], mu))
+        obj = float(objective_and_slope(name, np.array(J), 0.0, np.array(J_e), 0.0)[0])
+        if worst is not None:
+            w_obj = float(objective_and_slope(name, np.array(worst.J), 0.0,
+                                              np.array(worst.J_e), 0.0)[0])
+            worst = WorstCase(**{**worst.__dict__, "objective": w_obj})
+        designs.append(PlantDesign(name=p.name, J=J, J_e=J_e, mu_open_loop=p.mu_open_loop,
+                                   trace_P_open_loop=p.tr, objective=obj,
+                                   feasible=(p.lo, p.hi), certificate=cert, worst_case=worst))
+    objs = np.array([d.objective for d in designs])
+    total = float(objs.sum() if how == "sum" else objs.min())
+    crit = designs[int(np.argmin(objs))]
+    binding_plant = None
+    if binding == "budget":
+        binding_plant = min(probs, key=lambda p: p.hi).name
+    elif binding == "confidentiality":
+        binding_plant = max(probs, key=lambda p: p.lo).name
+
+    t = time.perf_counter()
+    threshold, notes = _threshold(detector, channel)
+    timings["threshold"] = time.perf_counter() - t
+    if design.legit_budget >= 1.0 and binding == "budget":
+        notes.append(f"legit_budget = 1: the upper end is mu = 1 - {MU_UPPER_MARGIN:g} (the "
+                     "paper's strict mu < 1; Lemma 4: J < tr P_OP for every mu < 1)")
+    if not all(d.certificate.valid for d in designs):
+        notes.append("a certificate does not check out against its reference: see certificate")
+    timings["total"] = time.perf_counter() - t_start
+    status = ("optimal_inaccurate" if any(d.certificate.inaccurate for d in designs)
+              else "optimal")
+    solver = "+".join(sorted({d.certificate.solver for d in designs}))
+    return MuDesign(mu=mu, J=crit.J, J_e=crit.J_e,
+                    mu_open_loop=max(d.mu_open_loop for d in designs), feasible=(lo, hi),
+                    objective=total, objective_name=name, aggregate=how, binding=binding,
+                    binding_plant=binding_plant, critical_plant=crit.name,
+                    certificate=crit.certificate, solver=solver, status=status, method=method,
+                    iterations=iters, verification=verification, timings=timings,
+                    worst_case=crit.worst_case, plants=tuple(designs), threshold=threshold,
+                    notes=tuple(notes), robust=robust, channel=channel.to_dict(),
+                    design=dict(design.__dict__),
+                    noise=states[0].noise)
+
+
+def design_mu_grid(plant: PlantSpec, *, gamma_bar: Any, gamma_e: Any,
+                   design: DesignSpec = DEFAULT_DESIGN, noise: object = "paper") -> GridDesign:
+    """Analytic designs of ``mu`` over a grid of point channels, all cells at once.
+
+    Each cell equals :func:`design_mu` at that ``(gamma_bar, gamma_e)`` to
+    ``1e-6`` in ``mu`` (same closed-form feasible interval; batched
+    bisection on the slope sign over every cell together).  No LMIs: for
+    studies over many channels; certify a chosen cell with :func:`design_mu`.
+
+    Parameters
+    ----------
+    plant : PlantSpec
+    gamma_bar, gamma_e : (Nb,), (Ne,) array_like
+        User's dropout probabilities under attack; eavesdropper's dropout probabilities.
+    design : DesignSpec
+        ``aggregate`` is irrelevant (one plant).
+    noise : {"paper", "matched"} or (n, n) array_like
+
+    Returns
+    -------
+    GridDesign
+        Arrays shaped ``(Nb, Ne)``; NaN and ``"infeasible"`` where no ``mu`` is admissible.
+    """
+    if not isinstance(plant, PlantSpec):
+        raise SpecError(f"plant must be a PlantSpec; got {type(plant).__name__}")
+    gb = np.atleast_1d(np.asarray(gamma_bar, dtype=float))
+    ge = np.atleast_1d(np.asarray(gamma_e, dtype=float))
+    for arr, nm in ((gb, "gamma_bar"), (ge, "gamma_e")):
+        if arr.ndim != 1 or not np.all((arr > 0) & (arr < 1)):
+            raise SpecError(f"{nm} must be a 1-D array of probabilities in (0, 1); got {arr}")
+    ss = steady_state(plant, noise)
+    curves = PlantCurves(ss)
+    tr = ss.trace_P_open_loop
+    line = EavesLine(ss, ge)
+    GB, GE = np.meshgrid(gb, ge, indexing="ij")
+    c0 = np.broadcast_to(line.c0, GB.shape).ravel()
+    s_e = np.broadcast_to(line.slope, GB.shape).ravel()
+    gbf = GB.ravel()
+    lo_e = np.maximum(((1 + design.eaves_margin) * tr - c0) / s_e, 0.0)  # affine J_e
+    conf_ok = c0 + s_e >= (1 + design.eaves_margin) * tr
+    hi_b = _budget_mu(curves, gb, design.legit_budget * tr)  # per gamma_bar
+    hi = np.broadcast_to(hi_b[:, None], GB.shape).ravel()
+    feas = conf_ok & np.isfinite(hi) & (lo_e <= hi)
+    lo_s, hi_s = np.where(feas, lo_e, 0.0), np.where(feas, hi, 0.0)
+
+    def slope(mu: np.ndarray) -> np.ndarray:
+        J, dJ = curves.J(gbf, mu)
+        return objective_and_slope(design.objective, J, dJ, c0 + s_e * mu, s_e)[1]
+
+    mu, binding, iters = bisect_supergradient(slope, lo_s, hi_s, tol=MU_TOL)
+    J, _ = curves.J(gbf, mu)
+    J_e = c0 + s_e * mu
+    obj = objective_and_slope(design.objective, J, 0.0, J_e, 0.0)[0]
+    nan = np.nan
+    shape = GB.shape
+
+    def cell(x: np.ndarray) -> np.ndarray:
+        return np.where(feas, x, nan).reshape(shape)
+
+    return GridDesign(gamma_bar=gb, gamma_e=ge,
+                      mu_open_loop=((tr - c0) / s_e).reshape(shape),
+                      mu=cell(mu), J=cell(J), J_e=cell(J_e), objective=cell(obj),
+                      feasible_lo=cell(lo_s), feasible_hi=cell(hi_s),
+                      binding=np.where(feas, binding, "infeasible").reshape(shape),
+                      objective_name=design.objective, design=dict(design.__dict__),
+                      iterations=iters)

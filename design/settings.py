@@ -1,0 +1,30 @@
+"""Named tolerances and sizes of the design layer (cvxpy keeps ``settings.py``).
+
+Change a value here, not at the call site.
+"""
+
+from __future__ import annotations
+
+#: Width of the final bracket of the outer bisection in ``mu`` (the design
+#: promises the optimum to 1e-6; the bracket is far tighter).
+MU_TOL = 1e-11
+
+#: ``mu`` is kept in ``[0, 1 - MU_UPPER_MARGIN]``: the paper's strict
+#: ``mu < 1`` with a margin (no strict inequalities in a solver).
+MU_UPPER_MARGIN = 1e-9
+
+#: Relative tolerance accepted when a certified bound is compared with an
+#: analytic or densely evaluated value, and when a constraint is checked.
+CERT_RTOL = 1e-7
+
+#: Points per channel interval of the dense worst-case evaluation.
+WORST_CASE_POINTS = 201
+
+#: Grid of the analytic verification of every design, and of the
+#: grid-then-bisect search used where the objective may be multimodal.
+VERIFY_POINTS = 1025
+MULTIMODAL_POINTS = 2049
+
+#: The same two grids when each evaluation is an SDP (robust eavesdropper bound).
+VERIFY_POINTS_SDP = 33
+MULTIMODAL_POINTS_SDP = 129
