@@ -1,0 +1,486 @@
+"""Threshold design for the Shiryaev detector from sampled false-alarm estimates.
+
+Time line (shared with :mod:`models.trajectory` and the Monte Carlo loop):
+the user's detector consumes ``lambda_k`` for ``k = 1 .. horizon - 1``; the
+attack starts at ``k = attack_time`` (``Lambda = attack_time``), so the
+observations ``k = 1 .. attack_time - 1`` are pre-change (699 of them in the
+paper's example, ``attack_time = 700``).  A **false alarm** is
+``tau < attack_time``; an alarm at ``tau >= attack_time`` is a detection with
+delay ``tau - attack_time >= 0`` (the paper: alarm at ``k = 779``, delay 79).
+
+Sampled method (SPEC section 3): ``paths`` pre-change paths are simulated
+once and each path's running minimum of the log-odds ``L_k`` is kept, so
+``PFA(h) = P(min_k L_k <= log(h / (1 - h)))`` is one empirical CDF for every
+``h``.  The designed ``h`` is the largest one whose one-sided Clopper-Pearson
+upper bound at the requested confidence is at most the target ``pfa`` (up
+to a relative ``1e-9`` on the log-odds axis below the next order statistic).
+The delay at that ``h`` comes from continuing the same paths after the change
+(fresh observations from ``f1``), so the delay statistics are **conditional on
+no false alarm**; the false-alarm fraction is reported beside them.
+
+Exact method: :mod:`design.threshold_exact` (a grid on the log-odds axis).
+The Bayesian criterion of eq:cost is in :mod:`design.threshold_bayes`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+from scipy.special import expit, logit
+from scipy.stats import beta
+
+from models.detector import DetectorParameters
+from models.errors import InfeasibleDesignError, SpecError
+from models.specfile import THRESHOLD_METHODS, DetectorSpec
+from models.validation import as_positive_int, as_probability
+
+from .threshold_exact import DEFAULT_GRID, first_passage
+
+__all__ = [
+    "DelayStats",
+    "ThresholdDesign",
+    "PreChangeSample",
+    "FalseAlarmCurve",
+    "threshold_design",
+    "simulate_pre_change",
+    "false_alarm_curve",
+    "clopper_pearson_upper",
+    "clopper_pearson_lower",
+]
+
+
+def clopper_pearson_upper(count: np.ndarray | int, n: int, confidence: float) -> np.ndarray:
+    """One-sided Clopper-Pearson upper bound of a binomial proportion."""
+    x = np.asarray(count, dtype=float)
+    return np.where(x >= n, 1.0, beta.ppf(confidence, x + 1, np.maximum(n - x, 1)))
+
+
+def clopper_pearson_lower(count: np.ndarray | int, n: int, confidence: float) -> np.ndarray:
+    """One-sided Clopper-Pearson lower bound of a binomial proportion."""
+    x = np.asarray(count, dtype=float)
+    return np.where(x <= 0, 0.0, beta.ppf(1 - confidence, np.maximum(x, 1), n - x + 1))
+
+
+@dataclass(frozen=True)
+class DelayStats:
+    """Distribution of the detection delay ``tau - attack_time``, given no false alarm.
+
+    Attributes
+    ----------
+    mean, median, p10, p90 : float or None
+        Over the detected paths (alarm within the horizon); quantiles are the
+        smallest delay whose CDF reaches the level.  ``None`` if none detected.
+    never : float
+        Fraction (of paths without a false alarm) not detected by ``k = horizon - 1``.
+    mean_stderr : float or None
+        Standard error of ``mean`` (sampled); ``None`` for exact.
+    false_alarm : float
+        Fraction of all paths with a false alarm (excluded from the delays).
+    """
+
+    mean: float | None
+    median: float | None
+    p10: float | None
+    p90: float | None
+    never: float
+    mean_stderr: float | None = None
+    false_alarm: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready fields."""
+        return {"mean": self.mean, "median": self.median, "p10": self.p10, "p90": self.p90,
+                "never": self.never, "mean_stderr": self.mean_stderr,
+                "false_alarm": self.false_alarm,
+                "conditioning": "no false alarm; mean and quantiles over detected paths"}
+
+
+def _delay_from_samples(delays: np.ndarray, never: int, false_alarms: int,
+                        paths: int) -> DelayStats:
+    cond = delays.size + never
+    fa = false_alarms / paths
+    if delays.size == 0:
+        return DelayStats(None, None, None, None, never / cond if cond else 0.0, None, fa)
+    q = np.quantile(delays, [0.5, 0.1, 0.9], method="inverted_cdf")
+    se = float(delays.std(ddof=1) / math.sqrt(delays.size)) if delays.size > 1 else None
+    return DelayStats(float(delays.mean()), float(q[0]), float(q[1]), float(q[2]),
+                      never / cond, se, fa)
+
+
+def _delay_from_pmf(pmf: np.ndarray, never: float, false_alarm: float) -> DelayStats:
+    """``pmf[d]`` = P(delay = d, detected | no false alarm)."""
+    total = float(pmf.sum())
+    if total <= 0:
+        return DelayStats(None, None, None, None, 1.0, None, false_alarm)
+    cdf = np.cumsum(pmf) / total
+    d = np.arange(pmf.size)
+
+    def quant(level: float) -> float:
+        return float(np.searchsorted(cdf, level - 1e-12))
+
+    return DelayStats(float(d @ pmf / total), quant(0.5), quant(0.1), quant(0.9),
+                      float(never), None, false_alarm)
+
+
+@dataclass(frozen=True)
+class PreChangeSample:
+    """Pre-change paths: running minimum and last value of the log-odds.
+
+    Attributes
+    ----------
+    min_log_odds, final_log_odds : (paths,) ndarray
+        ``min_{k < attack_time} L_k`` and ``L_{attack_time - 1}``.
+    steps, paths, seed : int
+        Pre-change observations per path (``attack_time - 1``), paths, seed.
+    """
+
+    min_log_odds: np.ndarray
+    final_log_odds: np.ndarray
+    steps: int
+    paths: int
+    seed: int | None
+
+    def false_alarms(self, h: np.ndarray | float) -> np.ndarray:
+        """Number of paths with ``min_k M_k <= h`` (vectorised over ``h``)."""
+        s = np.sort(self.min_log_odds)
+        return np.searchsorted(s, logit(np.asarray(h, dtype=float)), side="right")
+
+
+def simulate_pre_change(params: DetectorParameters, *, paths: int, steps: int,
+                        rng: np.random.Generator, seed: int | None = None) -> PreChangeSample:
+    """Run the log-odds recursion on ``paths`` pre-change paths for ``steps`` observations."""
+    L = np.full(paths, np.inf)
+    low = np.full(paths, np.inf)
+    q = 1.0 - params.gamma
+    for _ in range(steps):
+        lam = rng.random(paths) < q                            # lambda_k ~ f0
+        L = params.prior_map(L) + np.where(lam, params.llr_received, params.llr_lost)
+        np.minimum(low, L, out=low)                            # running minimum of L_k
+    return PreChangeSample(low, L, steps, paths, seed)
+
+
+def _continue_after_change(params: DetectorParameters, L: np.ndarray, c: float, *, steps: int,
+                           rng: np.random.Generator) -> np.ndarray:
+    """Alarm step (0-based after the change) of each path, ``-1`` if none in ``steps``."""
+    tau = np.full(L.size, -1, dtype=np.int64)
+    idx = np.arange(L.size)
+    q = 1.0 - params.gamma_bar
+    for j in range(steps):
+        if idx.size == 0:
+            break
+        lam = rng.random(idx.size) < q                         # lambda_k ~ f1
+        L = params.prior_map(L) + np.where(lam, params.llr_received, params.llr_lost)
+        hit = L <= c                                           # M_k <= h (eq:stop)
+        if hit.any():
+            tau[idx[hit]] = j
+            keep = ~hit
+            idx, L = idx[keep], L[keep]
+    return tau
+
+
+@dataclass(frozen=True)
+class ThresholdDesign:
+    """A designed (or evaluated) detector threshold ``h`` with its false-alarm and delay data.
+
+    Attributes
+    ----------
+    h : float
+        Threshold on the no-change posterior (eq:stop).
+    pfa : float
+        False-alarm probability ``P(tau < attack_time)`` (estimate, or grid value).
+    pfa_upper : float or None
+        One-sided Clopper-Pearson upper bound at ``confidence`` (sampled only).
+    confidence : float or None
+        Confidence of that bound (``None`` for exact).
+    method : {"sampled", "exact"}
+    paths, seed : int or None
+        Sample size and seed (``None`` for exact).
+    delay : DelayStats
+    target_pfa : float or None
+        The requested ``pfa`` when ``h`` was designed; ``None`` when ``h`` was given.
+    false_alarms : int or None
+        Paths with a false alarm (sampled).
+    pfa_error : float or None
+        Discretisation error estimate of ``pfa`` (exact: ``|PFA_N - PFA_{N/2}|``).
+    grid : int or None
+        Grid cells of the exact method.
+    delay_pmf : ndarray
+        ``P(delay = d, detected | no false alarm)``, ``d = 0 .. horizon - 1 - attack_time``.
+    delay_samples : ndarray or None
+        Delays of the detected sampled paths (for histograms); not in ``to_dict``.
+    """
+
+    h: float
+    pfa: float
+    pfa_upper: float | None
+    confidence: float | None
+    method: str
+    paths: int | None
+    seed: int | None
+    delay: DelayStats
+    target_pfa: float | None
+    kappa: float
+    gamma: float
+    gamma_bar: float
+    attack_time: int
+    horizon: int
+    false_alarms: int | None = None
+    pfa_error: float | None = None
+    delay_mean_error: float | None = None
+    grid: int | None = None
+    timings: dict = field(default_factory=dict)
+    delay_pmf: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    delay_samples: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def log_odds_threshold(self) -> float:
+        """``log(h / (1 - h))``."""
+        return float(logit(self.h))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (the delay samples and pmf are summarised by ``delay``)."""
+        return {
+            "h": self.h, "log_odds_threshold": self.log_odds_threshold, "pfa": self.pfa,
+            "pfa_upper": self.pfa_upper, "confidence": self.confidence, "method": self.method,
+            "paths": self.paths, "seed": self.seed, "target_pfa": self.target_pfa,
+            "false_alarms": self.false_alarms, "pfa_error": self.pfa_error,
+            "delay_mean_error": self.delay_mean_error, "grid": self.grid,
+            "delay": self.delay.to_dict(),
+            "false_alarm_definition": f"tau < attack_time = {self.attack_time}",
+            "kappa": self.kappa, "gamma": self.gamma, "gamma_bar": self.gamma_bar,
+            "attack_time": self.attack_time, "horizon": self.horizon,
+            "timings": dict(self.timings),
+        }
+
+
+def _resolve(detector: DetectorSpec, pfa: float | None, h: float | None, method: str | None,
+             paths: int | None, seed: int | None) -> tuple[float | None, float | None, str, int,
+                                                          int]:
+    if not isinstance(detector, DetectorSpec):
+        raise SpecError(f"detector must be a DetectorSpec ([detector] section); got "
+                        f"{type(detector).__name__}")
+    if pfa is not None and h is not None:
+        raise SpecError("give pfa (a false-alarm target) or h (a fixed threshold), not both")
+    if pfa is None and h is None:
+        pfa, h = detector.pfa, detector.h
+    if pfa is None and h is None:
+        raise SpecError("no threshold: give detector.pfa (a false-alarm target) or detector.h "
+                        "(a fixed threshold) in [detector], or pfa= / h=")
+    pfa = None if pfa is None else as_probability(pfa, "pfa")
+    h = None if h is None else as_probability(h, "h")
+    method = detector.method if method is None else method
+    if method not in THRESHOLD_METHODS:
+        raise SpecError(f"method must be one of {', '.join(repr(m) for m in THRESHOLD_METHODS)}; "
+                        f"got {method!r}")
+    paths = as_positive_int(detector.paths if paths is None else paths, "paths")
+    seed = as_positive_int(detector.seed if seed is None else seed, "seed", minimum=0)
+    if detector.attack_time < 2:
+        raise SpecError("detector.attack_time must be >= 2: false alarms are alarms at "
+                        f"k < attack_time, and k starts at 1; got {detector.attack_time}")
+    return pfa, h, method, paths, seed
+
+
+def threshold_design(detector: DetectorSpec, *, gamma: float, gamma_bar: float,
+                     pfa: float | None = None, h: float | None = None, method: str | None = None,
+                     paths: int | None = None, seed: int | None = None,
+                     grid: int = DEFAULT_GRID) -> ThresholdDesign:
+    """Design ``h`` for a false-alarm target, or evaluate a given ``h`` (eq:stop).
+
+    Parameters
+    ----------
+    detector : DetectorSpec
+        ``kappa``, ``attack_time``, ``horizon``, ``confidence`` and defaults of
+        ``pfa``/``h``, ``paths``, ``seed``, ``method``.
+    gamma, gamma_bar : float
+        Dropout probability before and after the attack (``gamma < gamma_bar``).
+    pfa, h : float, optional
+        Override the spec's target or threshold (at most one of them).
+    method : {"sampled", "exact"}, optional
+    paths, seed : int, optional
+        Sampled method: paths and root seed (``SeedSequence``).
+    grid : int, optional
+        Exact method: grid cells on the log-odds axis.
+
+    Returns
+    -------
+    ThresholdDesign
+
+    Raises
+    ------
+    SpecError
+        Bad parameters, both or neither of ``pfa`` and ``h``.
+    InfeasibleDesignError
+        Too few paths for the target even with zero false alarms.
+    """
+    pfa, h, method, paths, seed = _resolve(detector, pfa, h, method, paths, seed)
+    params = DetectorParameters(gamma, gamma_bar, detector.kappa)
+    if method == "exact":
+        return _exact_design(detector, params, pfa, h, grid)
+    return _sampled_design(detector, params, pfa, h, paths, seed)
+
+
+def _choose_h(sample: PreChangeSample, pfa: float, confidence: float) -> float:
+    """Largest ``h`` whose Clopper-Pearson upper bound is ``<= pfa``."""
+    n = sample.paths
+    if clopper_pearson_upper(0, n, confidence) > pfa:
+        need = math.ceil(math.log(1 - confidence) / math.log1p(-pfa))
+        raise InfeasibleDesignError(
+            f"detector.paths = {n} is too few for pfa = {pfa:g} at confidence {confidence:g}: "
+            f"even zero false alarms give an upper bound of "
+            f"{float(clopper_pearson_upper(0, n, confidence)):.3g}; use paths >= {need}")
+    lo, hi = 0, n - 1                                          # largest x with upper(x) <= pfa
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if clopper_pearson_upper(mid, n, confidence) <= pfa:
+            lo = mid
+        else:
+            hi = mid - 1
+    s = np.sort(sample.min_log_odds)
+    nxt = s[lo]                                                # the (x* + 1)-th smallest minimum
+    if not np.isfinite(nxt):
+        nxt = 700.0
+    return float(expit(nxt - 1e-9 * max(1.0, abs(nxt))))
+
+
+def _sampled_design(detector: DetectorSpec, params: DetectorParameters, pfa: float | None,
+                    h: float | None, paths: int, seed: int) -> ThresholdDesign:
+    t0 = time.perf_counter()
+    pre_seed, post_seed = np.random.SeedSequence(seed).spawn(2)
+    sample = simulate_pre_change(params, paths=paths, steps=detector.attack_time - 1,
+                                 rng=np.random.default_rng(pre_seed), seed=seed)
+    t1 = time.perf_counter()
+    if pfa is not None:
+        h = _choose_h(sample, pfa, detector.confidence)
+    c = float(logit(h))
+    fa = sample.min_log_odds <= c
+    count = int(fa.sum())
+    post_steps = detector.horizon - detector.attack_time       # k = attack_time .. horizon-1
+    tau = _continue_after_change(params, sample.final_log_odds[~fa], c, steps=post_steps,
+                                 rng=np.random.default_rng(post_seed))
+    delays = tau[tau >= 0]
+    t2 = time.perf_counter()
+    stats = _delay_from_samples(delays, int((tau < 0).sum()), count, paths)
+    pmf = np.bincount(delays, minlength=post_steps)[:post_steps] / max(tau.size, 1)
+    return ThresholdDesign(
+        h=h, pfa=count / paths,
+        pfa_upper=float(clopper_pearson_upper(count, paths, detector.confidence)),
+        confidence=detector.confidence, method="sampled", paths=paths, seed=seed,
+        delay=stats, target_pfa=pfa, kappa=detector.kappa, gamma=params.gamma,
+        gamma_bar=params.gamma_bar, attack_time=detector.attack_time, horizon=detector.horizon,
+        false_alarms=count, timings={"pre_change_s": t1 - t0, "delay_s": t2 - t1},
+        delay_pmf=pmf, delay_samples=delays)
+
+
+def _exact_pfa(params: DetectorParameters, c: float, steps: int, grid: int) -> float:
+    return float(first_passage(params, c, change_time=steps + 1, steps=steps,
+                               grid=grid).alarm_pmf.sum())
+
+
+def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float | None,
+                  h: float | None, grid: int) -> ThresholdDesign:
+    t0 = time.perf_counter()
+    pre = detector.attack_time - 1
+    if pfa is not None:
+        # PFA_700(h) <= h / (1 - kappa)^pre (the Shiryaev bound P(tau < Lambda) <= h,
+        # restricted to Lambda >= attack_time), so this c has PFA <= pfa: a bracket end.
+        c_lo = float(logit(pfa * math.exp(pre * params.log_keep)))
+        c_hi = params.log_odds_max - 1e-9
+        f_lo = _exact_pfa(params, c_lo, pre, grid)
+        if f_lo >= pfa:
+            c = c_lo
+        elif _exact_pfa(params, c_hi, pre, grid) <= pfa:
+            c = c_hi
+        else:
+            c = brentq(lambda x: math.log(max(_exact_pfa(params, x, pre, grid), 1e-300))
+                       - math.log(pfa), c_lo, c_hi, xtol=1e-6, rtol=1e-10)
+        h = float(expit(c))
+    c = float(logit(h))
+    steps = detector.horizon - 1
+    t1 = time.perf_counter()
+    runs = [first_passage(params, c, change_time=detector.attack_time, steps=steps, grid=g)
+            for g in (grid, grid // 2)]
+    t2 = time.perf_counter()
+    out = []
+    for r in runs:
+        fa = float(r.alarm_pmf[:pre].sum())
+        cond = max(1.0 - fa, 1e-300)
+        out.append((fa, _delay_from_pmf(r.alarm_pmf[pre:] / cond, r.survival / cond, fa),
+                    r.alarm_pmf[pre:] / cond))
+    (fa, stats, pmf), (fa2, stats2, _) = out
+    mean_err = (abs(stats.mean - stats2.mean) if stats.mean is not None
+                and stats2.mean is not None else None)
+    return ThresholdDesign(
+        h=h, pfa=fa, pfa_upper=None, confidence=None, method="exact", paths=None, seed=None,
+        delay=stats, target_pfa=pfa, kappa=detector.kappa, gamma=params.gamma,
+        gamma_bar=params.gamma_bar, attack_time=detector.attack_time, horizon=detector.horizon,
+        pfa_error=abs(fa - fa2), delay_mean_error=mean_err, grid=runs[0].grid,
+        timings={"solve_h_s": t1 - t0, "distribution_s": t2 - t1}, delay_pmf=pmf)
+
+
+@dataclass(frozen=True)
+class FalseAlarmCurve:
+    """``PFA(h) = P(tau < attack_time)`` at several thresholds.
+
+    Attributes
+    ----------
+    h, pfa : (H,) ndarray
+    pfa_lower, pfa_upper : (H,) ndarray or None
+        One-sided Clopper-Pearson bounds at ``confidence`` each (sampled).
+    pfa_error : (H,) ndarray or None
+        Grid error estimate (exact).
+    """
+
+    h: np.ndarray
+    pfa: np.ndarray
+    method: str
+    steps: int
+    pfa_lower: np.ndarray | None = None
+    pfa_upper: np.ndarray | None = None
+    pfa_error: np.ndarray | None = None
+    confidence: float | None = None
+    paths: int | None = None
+    seed: int | None = None
+    grid: int | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready fields."""
+        return {k: getattr(self, k) for k in ("h", "pfa", "pfa_lower", "pfa_upper", "pfa_error",
+                                               "method", "steps", "confidence", "paths", "seed",
+                                               "grid")}
+
+
+def false_alarm_curve(h: np.ndarray, *, gamma: float, gamma_bar: float, kappa: float,
+                      attack_time: int, method: str = "sampled", paths: int = 20_000,
+                      seed: int = 0, confidence: float = 0.95, grid: int = DEFAULT_GRID,
+                      sample: PreChangeSample | None = None) -> FalseAlarmCurve:
+    """``PFA(h)`` before ``attack_time`` for an array of thresholds.
+
+    The sampled curve comes from one simulation (the empirical CDF of the
+    running minima; ``sample`` reuses an existing one); the exact curve runs
+    the grid propagation once per threshold, with the ``N / 2`` error estimate.
+    """
+    h = np.atleast_1d(np.asarray(h, dtype=float))
+    for v in h:
+        as_probability(float(v), "h")
+    params = DetectorParameters(gamma, gamma_bar, kappa)
+    steps = as_positive_int(attack_time, "attack_time", minimum=2) - 1
+    if method == "exact":
+        p = np.array([_exact_pfa(params, float(logit(v)), steps, grid) for v in h])
+        p2 = np.array([_exact_pfa(params, float(logit(v)), steps, grid // 2) for v in h])
+        return FalseAlarmCurve(h, p, "exact", steps, pfa_error=np.abs(p - p2), grid=grid)
+    if method != "sampled":
+        raise SpecError(f"method must be 'sampled' or 'exact'; got {method!r}")
+    if sample is None:
+        pre_seed = np.random.SeedSequence(seed).spawn(2)[0]
+        sample = simulate_pre_change(params, paths=paths, steps=steps,
+                                     rng=np.random.default_rng(pre_seed), seed=seed)
+    counts = sample.false_alarms(h)
+    n = sample.paths
+    return FalseAlarmCurve(h, counts / n, "sampled", steps,
+                           pfa_lower=clopper_pearson_lower(counts, n, confidence),
+                           pfa_upper=clopper_pearson_upper(counts, n, confidence),
+                           confidence=confidence, paths=n, seed=sample.seed)

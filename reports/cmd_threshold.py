@@ -1,0 +1,104 @@
+"""``eavesguard threshold``: design or evaluate the Shiryaev detector threshold ``h``."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = ("detector threshold h from a false-alarm target (sampled Clopper-Pearson or exact grid), "
+        "with the detection-delay distribution")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``threshold``."""
+    p.add_argument("spec", nargs="?", help="TOML spec with a [detector] section "
+                   "(default: built-in paper example)")
+    p.add_argument("--pfa", type=float, help="false-alarm target P(tau < attack_time) "
+                   "(default: detector.pfa)")
+    p.add_argument("--confidence", type=float,
+                   help="confidence of the one-sided Clopper-Pearson bound (default: "
+                        "detector.confidence)")
+    p.add_argument("--h", type=float, help="evaluate this threshold instead of designing one")
+    p.add_argument("--paths", type=int, help="pre-change paths (sampled; default: detector.paths)")
+    p.add_argument("--seed", type=int, help="root seed (sampled; default: detector.seed)")
+    p.add_argument("--method", choices=("sampled", "exact"),
+                   help="sampled paths or exact grid propagation (default: detector.method)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``threshold``."""
+    import dataclasses
+
+    from design.threshold import threshold_design
+    from models.channels import Interval
+    from models.specfile import load_spec
+    from models.validation import as_probability
+
+    from .cli import fail
+    from .output import format_table, print_json
+
+    if args.pfa is not None and args.h is not None:
+        raise fail("give --pfa (a false-alarm target) or --h (a fixed threshold), not both")
+    pfa = None if args.pfa is None else as_probability(args.pfa, "--pfa")
+    h = None if args.h is None else as_probability(args.h, "--h")
+    spec = load_spec(args.spec)
+    if spec.detector is None:
+        raise fail(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
+                   "attack_time, horizon and pfa (or h)")
+    det = spec.detector
+    if args.confidence is not None:
+        det = dataclasses.replace(det, confidence=as_probability(args.confidence,
+                                                                 "--confidence"))
+    if pfa is None and h is None and det.pfa is None and det.h is None:
+        raise fail(f"no threshold: give --pfa or --h, or pfa or h in the [detector] section of "
+                   f"'{spec.source}'")
+    ch = spec.channel
+    notes = []
+    gamma, gamma_bar = ch.gamma, ch.gamma_bar
+    if isinstance(gamma, Interval) or isinstance(gamma_bar, Interval):
+        nominal = ch.nominal()
+        gamma, gamma_bar = nominal.gamma, nominal.gamma_bar
+        notes.append("channel intervals replaced by their midpoints")
+    design = threshold_design(det, gamma=gamma, gamma_bar=gamma_bar, pfa=pfa, h=h,
+                              method=args.method, paths=args.paths, seed=args.seed)
+    if args.json:
+        out = design.to_dict()
+        out["source"] = spec.source
+        out["notes"] = notes
+        print_json(out)
+        return 0
+    d = design.delay
+    print(f"eavesguard threshold: {spec.source}")
+    for n in notes:
+        print(f"note: {n}")
+    how = (f"{design.paths} pre-change paths, seed {design.seed}" if design.method == "sampled"
+           else f"grid of {design.grid} cells on the log-odds axis")
+    rows = [
+        ("method", design.method, how),
+        ("gamma, gamma_bar, kappa", f"{design.gamma:g}, {design.gamma_bar:g}, {design.kappa:g}",
+         "dropout before/after the attack, prior rate"),
+        ("attack_time, horizon", f"{design.attack_time}, {design.horizon}",
+         "false alarm: tau < attack_time"),
+        ("target pfa", "-" if design.target_pfa is None else design.target_pfa,
+         "h given" if design.target_pfa is None else "designed: largest h meeting it"),
+        ("h", design.h, "alarm when M_k <= h (eq:stop)"),
+        ("pfa", design.pfa, "estimate" if design.method == "sampled"
+         else f"grid error ~ {design.pfa_error:.2g}"),
+    ]
+    if design.pfa_upper is not None:
+        rows.append(("pfa upper bound", design.pfa_upper,
+                     f"one-sided Clopper-Pearson, {design.confidence:g} confidence "
+                     f"({design.false_alarms} false alarms)"))
+
+    def num(x):
+        return "-" if x is None else f"{x:g}"
+
+    rows += [
+        ("delay mean", num(d.mean), "tau - attack_time, given no false alarm"
+         + (f" (+/- {d.mean_stderr:.2g} s.e.)" if d.mean_stderr else "")),
+        ("delay median", num(d.median), ""),
+        ("delay p10, p90", f"{num(d.p10)}, {num(d.p90)}", "10% and 90% quantiles"),
+        ("never detected", d.never, f"fraction not detected by k = {design.horizon - 1}"),
+    ]
+    print(format_table(rows, header=("quantity", "value", "meaning")))
+    return 0
