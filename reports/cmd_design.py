@@ -1,0 +1,112 @@
+"""``eavesguard design``: design ``mu`` (and the detector threshold ``h``) for a spec."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+HELP = "design mu (and h when [detector] has a pfa target) for a spec (default: paper example)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``design``."""
+    p.add_argument("spec", nargs="?", help="TOML spec file (default: built-in paper example)")
+    p.add_argument("--objective", choices=("difference", "relative"),
+                   help="override design.objective")
+    p.add_argument("--legit-budget", type=float, help="override design.legit_budget")
+    p.add_argument("--eaves-margin", type=float, help="override design.eaves_margin")
+    p.add_argument("--aggregate", choices=("min", "sum"), help="override design.aggregate")
+    p.add_argument("--no-threshold", action="store_true",
+                   help="design mu only, even if [detector] has a pfa target")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _overrides(args: argparse.Namespace) -> dict:
+    out = {}
+    for flag, key in (("objective", "objective"), ("legit_budget", "legit_budget"),
+                      ("eaves_margin", "eaves_margin"), ("aggregate", "aggregate")):
+        val = getattr(args, flag)
+        if val is not None:
+            out[key] = val
+    return out
+
+
+def _text(d, source: str) -> None:
+    from .output import format_table
+
+    print(f"eavesguard design: {source}")
+    kind = "robust (channel intervals)" if d.robust else "nominal"
+    if len(d.plants) > 1:
+        kind += f", {len(d.plants)} plants, aggregate '{d.aggregate}'"
+    print(f"design: {kind}; objective '{d.objective_name}'; noise '{d.noise}'")
+    c = d.certificate
+    bind = {"budget": "the user budget J <= legit_budget tr P_OP",
+            "confidentiality": "confidentiality J_e >= (1 + eaves_margin) tr P_OP",
+            "none": "none (interior optimum)"}[d.binding]
+    if d.binding_plant and len(d.plants) > 1:
+        bind += f" of plant '{d.binding_plant}'"
+    rows = [
+        ("mu", d.mu, "designed probability of sending noise"),
+        ("feasible mu", f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]", "meets both constraints"),
+        ("binding constraint", d.binding, bind),
+        ("mu_open_loop", d.mu_open_loop, "Theorem 1 threshold"
+         + (" (largest over plants)" if len(d.plants) > 1 else "")),
+        ("J", d.J, "user: " + ("certified worst case" if d.robust else "tr E[P] (Lemma 2)")),
+        ("J_e", d.J_e, "eavesdropper: " + ("certified worst case" if d.robust
+                                            else "tr E[P^e] (Lemma 3)")),
+        ("objective", d.objective, d.objective_name),
+        ("certificate J_upper", c.J_upper, f"LMI X >= E[P], min eig {min(c.min_eig_X):.2g}"),
+        ("certificate J_e_lower", c.J_e_lower, f"LMI Y <= E[P^e], min eig {min(c.min_eig_Y):.2g}"),
+        ("certificate valid", c.valid,
+         "checked against " + ("dense worst case" if d.robust else "analytic values")),
+        ("solver / status", f"{d.solver} / {d.status}", d.method),
+    ]
+    print(format_table(rows, header=("quantity", "value", "meaning")))
+    if d.worst_case is not None:
+        w = d.worst_case
+        print(f"\ntrue worst case by dense evaluation ({w.points} points per interval):")
+        print(format_table([
+            ("J", w.J, f"at gamma_bar = {w.gamma_bar:g}; certified bound - truth = {w.J_gap:.3g}"),
+            ("J_e", w.J_e, f"at gamma_e = {w.gamma_e:g}; truth - certified bound = "
+                           f"{w.J_e_gap:.3g}"),
+            ("constraints met", w.budget_met and w.confidentiality_met,
+             "budget and confidentiality at the true worst case"),
+        ], header=("quantity", "value", "meaning")))
+    if len(d.plants) > 1:
+        print("\nplants (one shared mu, each its own Kalman filter):")
+        print(format_table([(p.name, p.J, p.J_e, p.J / p.trace_P_open_loop,
+                             p.J_e / p.trace_P_open_loop, p.mu_open_loop, p.objective)
+                            for p in d.plants],
+                           header=("plant", "J", "J_e", "J/trP_OP", "J_e/trP_OP",
+                                   "mu_open_loop", "objective")))
+    if d.threshold is not None:
+        t = d.threshold
+        print(f"\ndetector threshold h = {t.h:.6g} ({t.method}; false alarms before the attack: "
+              f"{t.pfa:.4g}" + (f", upper bound {t.pfa_upper:.4g} at confidence "
+                                f"{t.confidence:g}" if t.pfa_upper is not None else "")
+              + f"); detection delay mean {t.delay.mean:.4g}, median {t.delay.median:.4g}")
+    for note in d.notes:
+        print(f"note: {note}")
+    print("against the naive eavesdropper of the paper (one that knows the scheme never does "
+          "worse than open loop; SPEC section 5)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``design``."""
+    from design.mu_design import design_mu
+    from models.specfile import DesignSpec, load_spec
+
+    from .output import print_json
+
+    spec = load_spec(args.spec)
+    design = DesignSpec(**{**dataclasses.asdict(spec.design), **_overrides(args)})
+    detector = None if args.no_threshold else spec.detector
+    d = design_mu(spec.plants, spec.channel, design, noise=spec.encoding.noise,
+                  detector=detector)
+    if args.json:
+        out = d.to_dict()
+        out["source"] = spec.source
+        print_json(out)
+        return 0
+    _text(d, spec.source)
+    return 0
