@@ -14,9 +14,12 @@ runs them in-process or on a Dask cluster:
 * ``scheduler = ADDRESS``: an existing Dask scheduler (its workers must
   have eavesguard installed).
 
-Each cell depends on its own channel only, so every backend gives the same
-numbers.  A few large tasks per worker keep the Dask overhead (about 2 ms
-per task, SPEC section 8) negligible.
+Each cell depends on its own channel only; the grid is split into the same
+row batches (:data:`DEFAULT_TASKS`) in every backend, so in-process and Dask
+give bit-identical numbers (with more than four workers, three batches per
+worker: equal to the design's bisection tolerance).  A few large tasks per
+worker keep the Dask overhead (about 2 ms per task, SPEC section 8)
+negligible.
 
 Cells with ``gamma_bar <= gamma`` (the attack must degrade the user's
 channel, eq:legitchannel) are not studied: such a grid is rejected with an
@@ -39,10 +42,13 @@ from models.plant import PlantSpec
 from models.specfile import DesignSpec
 
 __all__ = ["parse_grid", "StudyResult", "StudyClusterError", "run_study", "MAX_GRID_POINTS",
-           "BINDING_CHOICES"]
+           "BINDING_CHOICES", "DEFAULT_TASKS"]
 
 #: Largest number of points on one grid axis.
 MAX_GRID_POINTS = 2000
+#: Row batches of a study on up to four workers (the same split in every backend, so that
+#: in-process and Dask give bit-identical numbers; more workers get three batches each).
+DEFAULT_TASKS = 12
 #: Values of ``StudyResult.binding``.
 BINDING_CHOICES = ("budget", "confidentiality", "none", "infeasible")
 
@@ -270,7 +276,7 @@ def run_study(plant: PlantSpec, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
     results: dict[int, dict[str, np.ndarray]] = {}
     if workers is None and scheduler is None and client is None:
         backend, n_workers = "in-process", 1
-        batches = _batches(gb.size, 20 if progress is not None else 1)
+        batches = _batches(gb.size, DEFAULT_TASKS)
         for i, rows in enumerate(batches):
             results[i] = _rows(plant, gb[rows], ge, design, noise)
             if progress is not None:
@@ -283,7 +289,7 @@ def run_study(plant: PlantSpec, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
 
             n_workers = max(1, len(own_client.scheduler_info().get("workers", {})))
             backend = "dask-local" if scheduler is None else "dask-scheduler"
-            batches = _batches(gb.size, n_workers * tasks_per_worker)
+            batches = _batches(gb.size, max(DEFAULT_TASKS, n_workers * tasks_per_worker))
             futures = {own_client.submit(_rows, plant, gb[rows], ge, design, noise,
                                          pure=False): i for i, rows in enumerate(batches)}
             for done, fut in enumerate(as_completed(list(futures)), start=1):

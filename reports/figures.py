@@ -181,11 +181,14 @@ def closed_loop_traces(path: Path, *, k: np.ndarray, series: Sequence[tuple[str,
 def study_heatmaps(path: Path, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
                    panels: Sequence[tuple[str, np.ndarray]], title: str) -> Path:
     """Heatmaps over the channel grid; rows follow ``gamma_bar``, NaN cells grey."""
-    cols = len(panels)
-    fig = _new((4.2 * cols, 3.8))
-    axes = fig.subplots(1, cols, squeeze=False)[0]
+    cols = min(2, len(panels))
+    rows = -(-len(panels) // cols)
+    fig = _new((5.2 * cols, 4.2 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
     extent = (float(gamma_e[0]), float(gamma_e[-1]), float(gamma_bar[0]), float(gamma_bar[-1]))
-    for ax, (label, values) in zip(axes, panels, strict=True):
+    for ax in axes[len(panels):]:
+        ax.set_visible(False)
+    for ax, (label, values) in zip(axes, panels, strict=False):
         data = np.ma.masked_invalid(np.asarray(values, dtype=float))
         cmap = matplotlib.colormaps["viridis"].copy()
         cmap.set_bad("lightgrey")

@@ -37,8 +37,8 @@ from models.errors import SpecError
 from .html import Block, Heading, Paragraph, render_html, render_markdown
 from .output import to_jsonable
 
-__all__ = ["ReportOptions", "ReportResult", "write_folder", "build_report", "optional",
-           "package_versions", "MARKER_KEY"]
+__all__ = ["ReportOptions", "ReportResult", "write_folder", "build_report", "write_study",
+           "optional", "package_versions", "MARKER_KEY"]
 
 #: Key of ``data.json`` that marks a folder written by eavesguard (safe to replace).
 MARKER_KEY = "eavesguard_report"
@@ -251,3 +251,73 @@ def build_report(spec: Any, out: Path | str, options: ReportOptions | None = Non
     files = write_folder(out, build)
     return ReportResult(out=Path(out), files=tuple(files), notes=holder["notes"],
                         seconds=time.perf_counter() - start)
+
+
+def write_study(out: Path | str, result: Any, spec: Any) -> list[str]:
+    """Write the folder of a robustness study: heatmaps, ``report.md``/``.html``, ``data.json``.
+
+    Parameters
+    ----------
+    out : path
+        Folder (written atomically, as :func:`write_folder`).
+    result : design.study.StudyResult
+        The study.
+    spec : models.specfile.Spec
+        Its spec.
+    """
+    import numpy as np
+
+    from . import figures
+    from .html import BulletList, Figure, Table, fmt
+
+    tr = result.trace_P_open_loop
+    nb, ne = result.mu.shape
+    counts = {b: int((result.binding == b).sum()) for b in
+              ("budget", "confidentiality", "none", "infeasible")}
+    finite = np.isfinite(result.mu)
+    summary = {"cells": nb * ne, "feasible_fraction": result.feasible_fraction,
+               "binding_counts": counts,
+               "mu_min": float(np.min(result.mu[finite])) if finite.any() else None,
+               "mu_max": float(np.max(result.mu[finite])) if finite.any() else None,
+               "J_ratio_max": float(np.max(result.J[finite]) / tr) if finite.any() else None,
+               "J_e_ratio_min": float(np.min(result.J_e[finite]) / tr) if finite.any() else None}
+
+    def build(tmp: Path) -> list[str]:
+        (tmp / "figures").mkdir()
+        name = "study.png"
+        figures.study_heatmaps(tmp / "figures" / name, gamma_bar=result.gamma_bar,
+                               gamma_e=result.gamma_e,
+                               panels=[("mu_OP (Theorem 1)", result.mu_open_loop),
+                                       ("designed mu", result.mu),
+                                       ("J / tr P_OP at the design", result.J / tr),
+                                       ("J_e / tr P_OP at the design", result.J_e / tr)],
+                               title=f"robustness study, plant {result.plant}")
+        blocks: list[Block] = [
+            Heading("eavesguard robustness study", 1),
+            Paragraph(f"Spec {spec.source}, plant {result.plant}: the design of mu on a grid "
+                      f"of {nb} values of gamma_bar (rows, from {fmt(result.gamma_bar[0])} to "
+                      f"{fmt(result.gamma_bar[-1])}) by {ne} values of gamma_e (from "
+                      f"{fmt(result.gamma_e[0])} to {fmt(result.gamma_e[-1])}), computed "
+                      f"{result.backend} on {result.workers} worker(s) in {result.tasks} "
+                      "task(s). Every gamma_bar exceeds the spec's gamma "
+                      f"({fmt(result.gamma)}); grids that do not are rejected."),
+            Table(header=("quantity", "value"), rows=(
+                ("cells", fmt(summary["cells"])),
+                ("feasible fraction", fmt(summary["feasible_fraction"])),
+                *((f"binding: {k}", fmt(v)) for k, v in counts.items()),
+                ("smallest designed mu", fmt(summary["mu_min"])),
+                ("largest designed mu", fmt(summary["mu_max"])),
+                ("largest J / tr P_OP", fmt(summary["J_ratio_max"])),
+                ("smallest J_e / tr P_OP", fmt(summary["J_e_ratio_min"])))),
+            Figure(f"figures/{name}", "mu_OP, the designed mu and the user's and naive "
+                   "eavesdropper's traces relative to open loop over the grid; grey cells "
+                   "have no feasible mu.", "study heatmaps"),
+            BulletList(("J_e is for the naive eavesdropper of the paper; a scheme-aware "
+                        "eavesdropper never does worse than open loop.",
+                        "The full arrays are in data.json (rows follow gamma_bar)."))]
+        data = {"study": result.to_dict(), "summary": summary, "source": spec.source,
+                "versions": package_versions()}
+        return write_documents(tmp, blocks, data, title="eavesguard robustness study",
+                               figures=[f"figures/{name}"])
+
+    return write_folder(out, build)

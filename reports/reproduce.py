@@ -1,0 +1,414 @@
+"""Reproduction of the paper: every number it prints, and its figures that carry data.
+
+The paper's printed values are the constants of :data:`PAPER_VALUES`, each
+with the section or figure it comes from.  The computed values come from
+``models`` (steady state, Lemmas 2-3, Theorem 1, the detector) and the
+Monte Carlo engine; nothing printed by the paper is used as a result.  The
+table shows paper vs computed with the relative difference, and a note
+where they disagree (SPEC section 4: several printed values do not follow
+from the stated parameters).
+
+A printed number "agrees" when the computed value, rounded to the printed
+number of decimals, equals it; a claim ("J_e > J for every mu") agrees when
+the computed quantity has the claimed property.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from models.detector import (
+    channel_outcomes,
+    moving_average,
+    moving_average_stopping_times,
+    shiryaev_posterior,
+    stopping_times,
+)
+from models.expectations import (
+    SteadyState,
+    eaves_error_trace,
+    legit_error_trace,
+    mu_open_loop,
+    steady_state,
+)
+from models.specfile import Spec, load_spec, paper_example_path
+
+__all__ = ["PaperValue", "PAPER_VALUES", "ReproductionRow", "Reproduction", "reproduce_values",
+           "crossing", "zero_alarm_edge", "ReproduceOptions", "write_reproduction"]
+
+
+@dataclass(frozen=True)
+class PaperValue:
+    """A number or claim printed in the paper.
+
+    Attributes
+    ----------
+    key : str
+        Identifier (also the key in ``data.json``).
+    quantity : str
+        What it is.
+    paper : float
+        The printed value (for a claim, the number the claim is about).
+    source : str
+        Where the paper prints it (section or figure label).
+    decimals : int or None
+        Printed decimals; ``None`` for a claim.
+    claim : {">", "<=", "=="} or None
+        For a claim: how the computed value must compare with ``paper``.
+    """
+
+    key: str
+    quantity: str
+    paper: float
+    source: str
+    decimals: int | None
+    claim: str | None = None
+
+
+#: The paper's printed numbers, with their source.
+PAPER_VALUES: tuple[PaperValue, ...] = (
+    PaperValue("spectral_radius", "rho(A)", 0.7562, "sec:relative", 4),
+    PaperValue("trace_P_bar", "tr P_bar", 0.0114, "sec:relative", 4),
+    PaperValue("trace_P_noise", "tr P_n", 0.0502, "sec:relative", 4),
+    PaperValue("trace_P_open_loop", "tr P_OP", 0.0388, "sec:relative", 4),
+    PaperValue("mu_op_0.7", "mu_OP, gamma_bar = 0.5, gamma_e = 0.7", 0.7178,
+               "sec:relative, fig:relperformance", 4),
+    PaperValue("mu_op_0.5", "mu_OP, gamma_bar = 0.5, gamma_e = 0.5", 0.7125,
+               "sec:relative, fig:relperformance", 4),
+    PaperValue("mu_op_0.3", "mu_OP, gamma_bar = 0.5, gamma_e = 0.3", 0.7074,
+               "sec:relative, fig:relperformance", 4),
+    PaperValue("crossing_0.3", "mu where J_e - J changes sign, gamma_bar = 0.5, gamma_e = 0.3",
+               0.14, "sec:relative, fig:relperformance", 2),
+    PaperValue("mu_cut_off", "smallest mu with J_e > J and J_e > tr P_OP, gamma_bar = 1, "
+               "gamma_e = 0", 0.705, "sec:relative, fig:relperformance", 3),
+    PaperValue("min_rel_0.7", "min over mu of (J_e - J)/J, gamma_e = 0.7 (claim: > 0)", 0.0,
+               "sec:relative, fig:relperformance", None, ">"),
+    PaperValue("rel_at_0_0.5", "(J_e - J)/J at mu = 0, gamma_e = gamma_bar = 0.5 (claim: = 0)",
+               0.0, "sec:relative, fig:relperformance", 4),
+    PaperValue("mean_before", "mean packet arrival without attack, 1 - gamma", 0.8,
+               "sec:examples, fig:movav", 1),
+    PaperValue("mean_after", "mean packet arrival under attack, 1 - gamma_bar", 0.7,
+               "sec:examples, fig:movav", 1),
+    PaperValue("movav_false_alarm", "naive moving-average test: false alarm at k", 668,
+               "sec:examples, fig:movav", 0),
+    PaperValue("h_zero_alarm", "threshold h at the edge of zero false alarms", 3e-3,
+               "sec:examples, fig:QCD", 3),
+    PaperValue("pfa_at_h", "false-alarm probability at h = 3e-3 (claim: zero)", 0.0,
+               "sec:examples, fig:QCD", None, "=="),
+    PaperValue("detection_time", "alarm time k at h = 3e-3 (attack at k = 700)", 779,
+               "sec:examples, fig:QCD, fig:esterrordirect", 0),
+    PaperValue("detection_delay", "detection delay at h = 3e-3", 79, "sec:examples", 0),
+    PaperValue("mu_0.8_admissible", "mu = 0.8 satisfies Theorem 1 (gamma_e = 0.3): mu - mu_OP "
+               "(claim: > 0)", 0.0, "sec:examples, fig:esterrordirect", None, ">"),
+    PaperValue("legit_below_open_loop", "max over k of tr P_k - tr P_OP on simulated paths "
+               "(claim: <= 0)", 0.0, "sec:examples, fig:esterrordirect", None, "<="),
+    PaperValue("eaves_after_noise", "tr P^e_k after an accepted noise packet (claim: tr P_n)",
+               0.0502, "sec:examples, fig:esterrordirect", 4),
+)
+
+
+@dataclass(frozen=True)
+class ReproductionRow:
+    """One line of the paper-vs-computed table."""
+
+    key: str
+    quantity: str
+    source: str
+    paper: float
+    computed: float | None
+    relative_difference: float | None
+    agrees: bool | None
+    note: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class ReproduceOptions:
+    """Sampling sizes and seed of the sampled rows and figures."""
+
+    paths: int = 2000
+    threshold_paths: int = 5000
+    seed: int = 779
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """The reproduction table and the data behind the figures.
+
+    Attributes
+    ----------
+    rows : tuple of ReproductionRow
+    series : dict
+        Arrays for the figures (curves, one sampled path, delays).
+    options : ReproduceOptions
+    notes : tuple of str
+        Parts omitted because a component is missing.
+    """
+
+    rows: tuple[ReproductionRow, ...]
+    series: dict[str, Any] = field(repr=False)
+    options: ReproduceOptions
+    notes: tuple[str, ...]
+
+    def row(self, key: str) -> ReproductionRow:
+        """The row ``key``."""
+        for r in self.rows:
+            if r.key == key:
+                return r
+        raise KeyError(key)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (rows only; figures' arrays are separate)."""
+        return {"rows": [r.to_dict() for r in self.rows], "options": self.options.__dict__,
+                "notes": list(self.notes)}
+
+
+def crossing(ss: SteadyState, gamma_bar: float, gamma_e: float) -> float | None:
+    """The ``mu`` in ``(0, 1)`` where ``J_e(mu) - J(mu)`` changes sign (None if it does not).
+
+    ``J_e - J`` is concave (SPEC section 2), so it changes sign at most twice;
+    the first sign change on a fine grid is refined with ``brentq``.
+    """
+    def diff(m: float) -> float:
+        return float(eaves_error_trace(ss, gamma_e, m) - legit_error_trace(ss, gamma_bar, m))
+
+    grid = np.linspace(0.0, 1.0, 1001)
+    d = np.asarray(eaves_error_trace(ss, gamma_e, grid)) - np.asarray(
+        legit_error_trace(ss, gamma_bar, grid))
+    idx = np.nonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0)[0]
+    if idx.size == 0:
+        return None
+    i = int(idx[0])
+    return float(brentq(diff, grid[i], grid[i + 1], xtol=1e-14))
+
+
+def zero_alarm_edge(posterior: np.ndarray, attack_time: int) -> float:
+    """Largest ``h`` with no false alarm on the sampled paths: ``min`` of ``M_k``, ``k < Lambda``.
+
+    Column ``j`` of ``posterior`` is time ``k = j + 1``; an alarm at ``k <
+    attack_time`` is false.  The rule stops at ``M_k <= h``, so any ``h``
+    below the smallest pre-attack posterior raises no false alarm.
+    """
+    return float(np.min(posterior[:, : attack_time - 1]))
+
+
+def _agree(pv: PaperValue, value: float | None) -> bool | None:
+    if value is None:
+        return None
+    if pv.claim == ">":
+        return bool(value > pv.paper)
+    if pv.claim == "<=":
+        return bool(value <= pv.paper + 1e-12 * max(1.0, abs(pv.paper)))
+    if pv.claim == "==":
+        return bool(value == pv.paper)
+    if pv.decimals is None:
+        return None
+    return bool(round(value, pv.decimals) == round(pv.paper, pv.decimals))
+
+
+def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
+    """Compute every number the paper prints (see :data:`PAPER_VALUES`)."""
+    from .report import optional
+
+    opt = options or ReproduceOptions()
+    relative: Spec = load_spec(None)
+    detection: Spec = load_spec(paper_example_path("paper_detection.toml"))
+    plant = relative.plant
+    ss = steady_state(plant, "paper")
+    tr_op = ss.trace_P_open_loop
+    mu = np.linspace(0.0, 1.0, 401)
+    v: dict[str, float | None] = {}
+    notes: dict[str, str] = {}
+    series: dict[str, Any] = {"mu": mu}
+    v["spectral_radius"] = plant.spectral_radius
+    v["trace_P_bar"], v["trace_P_noise"] = ss.trace_P_bar, ss.trace_P_noise
+    v["trace_P_open_loop"] = tr_op
+    for ge in (0.7, 0.5, 0.3):
+        v[f"mu_op_{ge}"] = float(mu_open_loop(ss, ge))
+    v["crossing_0.3"] = crossing(ss, 0.5, 0.3)
+    cut = crossing(ss, 1.0, 0.0)
+    v["mu_cut_off"] = None if cut is None else max(cut, float(mu_open_loop(ss, 0.0)))
+    rel = {}
+    for gb, ge in ((0.5, 0.7), (0.5, 0.5), (0.5, 0.3), (1.0, 0.0)):
+        J = np.asarray(legit_error_trace(ss, gb, mu))
+        rel[(gb, ge)] = (np.asarray(eaves_error_trace(ss, ge, mu)) - J) / J
+    series["relative"] = rel
+    v["min_rel_0.7"] = float(np.min(rel[(0.5, 0.7)]))
+    v["rel_at_0_0.5"] = float(rel[(0.5, 0.5)][0])
+    notes["min_rel_0.7"] = ("claim holds: J_e > J for every mu" if v["min_rel_0.7"] > 0
+                            else "claim fails")
+
+    # Detection example (sec:examples): sampled packet outcomes and the Shiryaev posterior.
+    det, ch = detection.detector, detection.channel
+    attack, T = det.attack_time, det.horizon
+    rng = np.random.default_rng(np.random.SeedSequence(opt.seed, spawn_key=(1,)))
+    lam = channel_outcomes(rng, gamma=ch.gamma, gamma_bar=ch.gamma_bar, paths=opt.paths,
+                           steps=T, change_time=attack)
+    v["mean_before"] = float(lam[:, : attack - 1].mean())
+    v["mean_after"] = float(lam[:, attack - 1:].mean())
+    level = 1.0 - 0.5 * (ch.gamma + ch.gamma_bar)
+    ma = moving_average_stopping_times(lam, det.window, level)
+    ma_false = ma[(ma >= 1) & (ma < attack)]
+    v["movav_false_alarm"] = float(np.median(ma_false)) if ma_false.size else None
+    notes["movav_false_alarm"] = (
+        f"one draw in the paper, alarm level unstated; computed: median first false alarm of "
+        f"the moving-average test at level {level:g} on the {ma_false.size} of {opt.paths} "
+        "sampled paths that raise one")
+    M = shiryaev_posterior(lam, gamma=ch.gamma, gamma_bar=ch.gamma_bar, kappa=det.kappa)
+    v["h_zero_alarm"] = zero_alarm_edge(M, attack)
+    notes["h_zero_alarm"] = (f"largest h without false alarm on {opt.paths} sampled paths "
+                             "(depends on the number of paths)")
+    h = det.h
+    tau = stopping_times(M, h)
+    delays = tau[tau >= attack] - attack
+    series.update({"lam": lam[0], "posterior": M[0], "tau": int(tau[0]), "delays": delays,
+                   "average": moving_average(lam[0], det.window), "h": h, "level": level,
+                   "attack_time": attack, "gamma": ch.gamma, "gamma_bar": ch.gamma_bar,
+                   "window": det.window})
+    med = float(np.median(delays)) if delays.size else None
+    v["detection_delay"] = med
+    v["detection_time"] = None if med is None else attack + med
+    share = float(np.mean(delays <= 79)) if delays.size else 0.0
+    notes["detection_delay"] = notes["detection_time"] = (
+        f"the paper's value is one draw; computed: median over {delays.size} detections "
+        f"(10-90 % range {np.quantile(delays, 0.1):g}-{np.quantile(delays, 0.9):g}; "
+        f"{100 * share:.0f} % of paths detect within 79 steps)" if delays.size else
+        "no detection on the sampled paths")
+    threshold_design = optional("design.threshold", "threshold_design")
+    if threshold_design is not None:
+        td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar, h=h,
+                              paths=opt.threshold_paths, seed=opt.seed)
+        v["pfa_at_h"] = float(td.pfa)
+        upper = getattr(td, "pfa_upper", None)
+        notes["pfa_at_h"] = (f"{td.method} estimate on {td.paths} pre-change paths"
+                             + (f", one-sided {100 * td.confidence:g} % upper bound "
+                                f"{upper:.3g}" if upper is not None else ""))
+    else:
+        v["pfa_at_h"] = float(np.mean((tau >= 1) & (tau < attack)))
+        notes["pfa_at_h"] = (f"threshold design not available; fraction of the {opt.paths} "
+                             "sampled paths with a false alarm")
+    v["mu_0.8_admissible"] = 0.8 - float(mu_open_loop(ss, ch.gamma_e))
+    notes["mu_0.8_admissible"] = "claim holds" if v["mu_0.8_admissible"] > 0 else "claim fails"
+
+    simulate = optional("models.montecarlo", "simulate")
+    v["legit_below_open_loop"] = v["eaves_after_noise"] = None
+    if simulate is None:
+        notes["legit_below_open_loop"] = notes["eaves_after_noise"] = (
+            "Monte Carlo engine not available")
+    else:
+        one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e,
+                       mu=detection.encoding.mu, paths=50, steps=1000, seed=opt.seed + 2,
+                       attack_time=attack, detector="shiryaev", h=h, kappa=det.kappa,
+                       keep_paths=20)
+        s = one.samples
+        tl, te = np.asarray(s.trace_P_legit), np.asarray(s.trace_P_eaves)
+        v["legit_below_open_loop"] = float(np.max(tl) - tr_op)
+        notes["legit_below_open_loop"] = (f"over {tl.shape[0]} simulated paths of 1000 steps; "
+                                          + ("claim holds" if np.max(tl) <= tr_op * (1 + 1e-12)
+                                             else "claim fails"))
+        noise_rx = (np.asarray(s.nu) == 0) & (np.asarray(s.u) == 0) & (np.asarray(s.lam_e) == 1)
+        v["eaves_after_noise"] = float(np.mean(te[noise_rx])) if noise_rx.any() else None
+        notes["eaves_after_noise"] = (f"mean over {int(noise_rx.sum())} accepted noise packets; "
+                                      f"the computed tr P_n is {ss.trace_P_noise:.4g}")
+        series.update({"path_legit": tl[0], "path_eaves": te[0],
+                       "path_alarm": int(one.detection_times[0]), "trace_P_open_loop": tr_op})
+    rows = []
+    for pv in PAPER_VALUES:
+        c = v.get(pv.key)
+        rd = None if c is None or pv.paper == 0 else (c - pv.paper) / abs(pv.paper)
+        ag = _agree(pv, c)
+        note = notes.get(pv.key, "")
+        if ag is False and not note:
+            note = "does not follow from the stated parameters (SPEC section 4)"
+        rows.append(ReproductionRow(key=pv.key, quantity=pv.quantity, source=pv.source,
+                                    paper=pv.paper, computed=c, relative_difference=rd,
+                                    agrees=ag, note=note))
+    return Reproduction(rows=tuple(rows), series=series, options=opt,
+                        notes=() if simulate is not None else
+                        ("Monte Carlo engine not available: fig:esterrordirect omitted",))
+
+
+def write_reproduction(out: Path | str, options: ReproduceOptions | None = None) -> list[str]:
+    """Write the reproduction folder (``report.md``, ``report.html``, ``data.json``, figures)."""
+    from . import figures
+    from .html import Figure, Heading, Paragraph, Table, fmt
+    from .report import package_versions, write_documents, write_folder
+
+    rep = reproduce_values(options)
+    s = rep.series
+
+    def build(tmp: Path) -> list[str]:
+        fig = tmp / "figures"
+        fig.mkdir()
+        names = ["relperformance.png", "movav.png", "qcd.png", "delays.png"]
+        labels = {(0.5, 0.7): "worse", (0.5, 0.5): "equal", (0.5, 0.3): "better",
+                  (1.0, 0.0): "much better"}
+        figures.relative_performance(
+            fig / names[0], mu=s["mu"], title="fig:relperformance, (J_e - J)/J",
+            cases=[(f"eavesdropper {labels[k]}: gamma_bar = {k[0]:g}, gamma_e = {k[1]:g}", r)
+                   for k, r in s["relative"].items()])
+        k = np.arange(1, len(s["lam"]) + 1)
+        figures.moving_average_figure(fig / names[1], k=k, average=s["average"],
+                                      attack_time=s["attack_time"], mean_before=1 - s["gamma"],
+                                      mean_after=1 - s["gamma_bar"], window=s["window"],
+                                      title="fig:movav, one sampled path")
+        figures.posterior_figure(fig / names[2], k=k, posterior=s["posterior"],
+                                 attack_time=s["attack_time"], h=s["h"],
+                                 detection_time=s["tau"] if s["tau"] > 0 else None,
+                                 title="fig:QCD, the same path")
+        figures.delay_histogram(fig / names[3], delays=s["delays"], h=s["h"],
+                                paths=rep.options.paths, missed=0, false_alarms=0,
+                                title="detection delays at h = 3e-3 (the paper: one draw, 79)")
+        blocks = [Heading("Reproduction of the paper", 1),
+                  Paragraph("Paper vs computed for every number the paper prints. Computed "
+                            "values come from the models (never from the printed ones); "
+                            f"sampled rows use {rep.options.paths} paths with root seed "
+                            f"{rep.options.seed}. All eavesdropper numbers are for the naive "
+                            "eavesdropper of the paper."),
+                  Table(header=("quantity", "source", "paper", "computed", "rel. diff.",
+                                "agrees", "note"),
+                        rows=tuple((r.quantity, r.source, fmt(r.paper), fmt(r.computed),
+                                    fmt(r.relative_difference), fmt(r.agrees), r.note)
+                                   for r in rep.rows)),
+                  Heading("Figures"),
+                  Figure("figures/" + names[0], "fig:relperformance for the paper's plant.",
+                         "fig:relperformance"),
+                  Figure("figures/" + names[1], "fig:movav: moving average of one sampled "
+                         "path (the paper shows one draw too).", "fig:movav"),
+                  Figure("figures/" + names[2], "fig:QCD: the no-change posterior of the same "
+                         "path with h = 3e-3.", "fig:QCD"),
+                  Figure("figures/" + names[3], "Detection delays over the sampled paths: the "
+                         "paper's 79 is one draw from this distribution.", "delays")]
+        if "path_legit" in s:
+            names.append("esterrordirect.png")
+            lo, hi = 650, 851
+            kk = np.arange(lo, hi)
+            alarm = s["path_alarm"]
+            figures.closed_loop_traces(
+                fig / names[-1], k=kk,
+                series=[("tr P_k user", s["path_legit"][lo:hi], {"color": "tab:blue"}),
+                        ("tr P^e_k naive eavesdropper", s["path_eaves"][lo:hi],
+                         {"color": "tab:orange", "ls": "-."})],
+                attack_time=s["attack_time"], detection_time=alarm + 1 if alarm >= 0 else None,
+                trace_open_loop=s["trace_P_open_loop"],
+                title="fig:esterrordirect, one simulated path, mu = 0.8")
+            blocks.append(Figure("figures/" + names[-1], "fig:esterrordirect: covariance "
+                                 "traces of one simulated path between k = 650 and 850.",
+                                 "fig:esterrordirect"))
+        for n in rep.notes:
+            blocks.append(Paragraph(f"Note: {n}."))
+        data = {"reproduction": rep.to_dict(), "versions": package_versions(),
+                "seed": rep.options.seed}
+        return write_documents(tmp, blocks, data, title="eavesguard reproduction",
+                               figures=[f"figures/{n}" for n in names])
+
+    return write_folder(out, build)
+
