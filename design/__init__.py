@@ -4,12 +4,13 @@ Imports ``models``; never ``reports`` (SPEC section 7).  The LMI layer
 (:mod:`design.lmi`, cvxpy) is imported only when a design needs it.
 """
 
-from .mu_design import design_mu, design_mu_grid
+from .mu_design import certify_mu, design_mu, design_mu_grid
 from .results import Certificate, GridDesign, MuDesign, PlantDesign, WorstCase
 
 __all__: list[str] = [
     "design_mu",
     "design_mu_grid",
+    "certify_mu",
     "MuDesign",
     "GridDesign",
     "PlantDesign",

@@ -99,7 +99,9 @@ class SolveInfo:
 
 def _attempt(problem: cp.Problem, solver: str, options: dict[str, Any]) -> str:
     try:
-        problem.solve(solver=solver, **options)
+        with warnings.catch_warnings():  # cvxpy's generic warning; solve_problem warns itself
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            problem.solve(solver=solver, **options)
     except cp.error.SolverError as exc:
         return f"solver_error: {str(exc).splitlines()[0] if str(exc) else 'no message'}"
     return str(problem.status)

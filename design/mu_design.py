@@ -61,7 +61,7 @@ from .settings import (
     WORST_CASE_POINTS,
 )
 
-__all__ = ["design_mu", "design_mu_grid"]
+__all__ = ["design_mu", "design_mu_grid", "certify_mu"]
 
 MU_MAX = 1.0 - MU_UPPER_MARGIN
 
@@ -237,6 +237,57 @@ def _certify(p: _Plant, mu: float, points: int) -> tuple[Certificate, WorstCase 
     return cert, worst
 
 
+def _plant_designs(probs: list[_Plant], mu: float, name: str) -> list[PlantDesign]:
+    """Certify every plant at ``mu`` and collect its :class:`PlantDesign`."""
+    designs = []
+    for p in probs:
+        cert, worst = _certify(p, mu, WORST_CASE_POINTS)
+        if worst is not None:  # interval channel: report the certified bounds
+            J, J_e = cert.J_upper, cert.J_e_lower
+            w_obj = float(objective_and_slope(name, np.array(worst.J), 0.0,
+                                              np.array(worst.J_e), 0.0)[0])
+            worst = WorstCase(**{**worst.__dict__, "objective": w_obj})
+        else:
+            J = float(legit_error_trace(p.ss, p.gb_worst, mu))
+            J_e = float(eaves_error_trace(p.ss, p.ge_vertices[0], mu))
+        obj = float(objective_and_slope(name, np.array(J), 0.0, np.array(J_e), 0.0)[0])
+        designs.append(PlantDesign(name=p.name, J=J, J_e=J_e, mu_open_loop=p.mu_open_loop,
+                                   trace_P_open_loop=p.tr, objective=obj,
+                                   feasible=(p.lo, p.hi), certificate=cert, worst_case=worst))
+    return designs
+
+
+def certify_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec, mu: float,
+               design: DesignSpec = DEFAULT_DESIGN, *, noise: object = "paper",
+               solver_options: dict | None = None) -> tuple[PlantDesign, ...]:
+    """Certificates and true worst cases of a given ``mu`` (no optimisation).
+
+    For each plant: the LMI bounds ``J_upper``, ``J_e_lower`` valid on the whole
+    channel intervals, checked with numpy, and (interval channels) the true
+    worst case by dense evaluation.  ``feasible`` is the plant's admissible
+    interval, ``(nan, nan)`` when a constraint alone cannot be met.
+
+    Parameters
+    ----------
+    plants, channel, design, noise, solver_options
+        As :func:`design_mu`.
+    mu : float
+        Probability of sending noise, in ``[0, 1)``.
+    """
+    plist = _as_plants(plants)
+    m = float(mu)
+    if not 0.0 <= m < 1.0:
+        raise SpecError(f"mu must be in [0, 1); got {mu}")
+    probs = [_Plant(steady_state(p, noise), channel, design, solver_options) for p in plist]
+    for p in probs:
+        try:
+            p.interval()
+        except InfeasibleDesignError:
+            p.lo = p.hi = float("nan")
+            p.mu_open_loop = p.min_mu_for(p.tr) if p.J_e_at_one >= p.tr else float("nan")
+    return tuple(_plant_designs(probs, m, design.objective))
+
+
 def _threshold(detector: DetectorSpec | None, channel: ChannelSpec) -> tuple[Any, list[str]]:
     if detector is None or (detector.pfa is None and detector.h is None):
         return None, []
@@ -339,24 +390,9 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
     timings["outer"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    certs = [_certify(p, mu, WORST_CASE_POINTS) for p in probs]
+    designs = _plant_designs(probs, mu, name)
     timings["certificate"] = time.perf_counter() - t
-    robust = channel.interval("gamma_bar").lo < channel.interval("gamma_bar").hi or sdp
-    designs = []
-    for p, (cert, worst) in zip(probs, certs, strict=True):
-        if robust:
-            J, J_e = cert.J_upper, cert.J_e_lower
-        else:
-            J = float(legit_error_trace(p.ss, p.gb_worst, mu))
-            J_e = float(eaves_error_trace(p.ss, p.ge_vertices[0], mu))
-        obj = float(objective_and_slope(name, np.array(J), 0.0, np.array(J_e), 0.0)[0])
-        if worst is not None:
-            w_obj = float(objective_and_slope(name, np.array(worst.J), 0.0,
-                                              np.array(worst.J_e), 0.0)[0])
-            worst = WorstCase(**{**worst.__dict__, "objective": w_obj})
-        designs.append(PlantDesign(name=p.name, J=J, J_e=J_e, mu_open_loop=p.mu_open_loop,
-                                   trace_P_open_loop=p.tr, objective=obj,
-                                   feasible=(p.lo, p.hi), certificate=cert, worst_case=worst))
+    robust = any(len(p.gb_vertices) == 2 or p.robust_e for p in probs)
     objs = np.array([d.objective for d in designs])
     total = float(objs.sum() if how == "sum" else objs.min())
     crit = designs[int(np.argmin(objs))]
