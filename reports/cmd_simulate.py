@@ -117,8 +117,9 @@ def run(args: argparse.Namespace) -> int:
     def inside(ci, value):
         return None if ci is None or value is None else bool(ci[0] <= value <= ci[1])
 
-    ref_l = J if J_run is None else J_run
-    ref_e = Je if Je_run is None else Je_run
+    # With the Shiryaev alarm the run's expectation has no closed form: no verdict.
+    ref_l = None if result.detector != "known" else J_run
+    ref_e = None if result.detector != "known" else Je_run
     if args.json:
         out = result.to_dict(series=False)
         out.update(J=J, J_e=Je, J_run_expected=J_run, J_e_run_expected=Je_run,
@@ -139,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
           f"{result.burn_in}, attack at k = {result.attack_time}, detector {result.detector}, "
           f"mu = {result.mu:g}, {result.noise} noise, {result.form} form, indicator key "
           f"{result.key_source} (fingerprint {result.key_fingerprint})")
-    ref_name = "steady state (Lemmas 2-3)" if J_run is None else "this run's expectation"
+    ref_name = "this run's expectation"
     rows = [("J (user)", result.J_mc, ci_text(result.J_mc_ci), J, "-" if J_run is None else J_run,
              yes_no(inside(result.J_mc_ci, ref_l))),
             ("J_e (naive eavesdropper)", result.J_e_mc, ci_text(result.J_e_mc_ci), Je,
