@@ -1,0 +1,115 @@
+"""``eavesguard simulate``: JSON and text output, progress bar, one-line errors."""
+
+import json
+
+import pytest
+
+from models.expectations import eaves_error_trace, legit_error_trace, steady_state
+from models.specfile import paper_example_path
+from reports.cli import main
+
+KEY = "0123456789abcdef" * 4
+SMALL = ("--paths", "1024", "--steps", "300", "--burn-in", "100")
+
+
+def run_cli(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(code, err, match):
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("eavesguard: error: ")
+    assert match in lines[0], lines[0]
+    assert "Traceback" not in err
+
+
+def test_json_has_mc_and_analytic_values(capsys, paper_spec):
+    code, out, err = run_cli(capsys, "simulate", *SMALL, "--seed", "5", "--key", KEY, "--json")
+    assert code == 0 and err == ""
+    d = json.loads(out)
+    for key in ("paths", "steps", "seed", "J_mc", "J_mc_ci", "J_e_mc", "J_e_mc_ci", "J", "J_e",
+                "key_fingerprint"):
+        assert key in d
+    assert (d["paths"], d["steps"], d["seed"], d["burn_in"]) == (1024, 300, 5, 100)
+    ss = steady_state(paper_spec.plant, "paper")
+    assert d["J"] == pytest.approx(legit_error_trace(ss, 0.5, 0.8), rel=1e-12, abs=0)
+    assert d["J_e"] == pytest.approx(eaves_error_trace(ss, 0.3, 0.8), rel=1e-12, abs=0)
+    assert d["J_mc_ci"][0] < d["J_mc"] < d["J_mc_ci"][1]
+    assert d["J_inside_ci"] is True and d["J_e_inside_ci"] is True
+    assert KEY not in out and d["key_source"] == "given" and d["detection"] is None
+
+
+def test_overrides_reach_the_simulation(capsys):
+    code, out, _ = run_cli(capsys, "simulate", *SMALL, "--mu", "0.5", "--attack-time", "50",
+                           "--seed", "3", "--form", "direct", "--json")
+    d = json.loads(out)
+    assert code == 0
+    assert (d["mu"], d["attack_time"], d["seed"], d["form"]) == (0.5, 50, 3, "direct")
+    assert d["J_run_expected"] is not None and d["J_run_expected"] != d["J"]
+    assert d["J_inside_ci"] is True
+
+
+def test_shiryaev_detection_statistics(capsys):
+    spec = str(paper_example_path("paper_detection.toml"))
+    code, out, _ = run_cli(capsys, "simulate", spec, "--paths", "300", "--steps", "1200",
+                           "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["detector"] == "shiryaev" and d["h"] == 0.003
+    det = d["detection"]
+    assert det["paths"] == 300 and det["alarms"] + det["never"] == 300
+    assert det["detected"] > 0 and det["delay_mean"] > 0
+    assert d["J_inside_ci"] is None  # no closed form for a random alarm time
+
+
+def test_text_table_and_progress_bar(capsys):
+    code, out, err = run_cli(capsys, "simulate", "--paths", "4096", "--steps", "500",
+                             "--key", KEY)
+    assert code == 0
+    assert "Monte Carlo" in out and "95% CI" in out and "J_e (naive eavesdropper)" in out
+    assert "yes" in out and "fingerprint" in out
+    assert "simulate [" in err and "100.0%" in err  # long run: bar on stderr
+    code, out, err = run_cli(capsys, "simulate", "--paths", "4096", "--steps", "500", "--json")
+    assert code == 0 and err == ""  # --json and stderr not a terminal: no bar
+    json.loads(out)
+
+
+@pytest.mark.parametrize("argv, match", [
+    (("--paths", "0"), "--paths must be an integer >= 1; got 0"),
+    (("--paths", "-4"), "--paths must be an integer >= 1; got -4"),
+    (("--steps", "0"), "--steps must be an integer >= 1; got 0"),
+    (("--mu", "1.0"), "--mu must be in [0, 1); got 1.0"),
+    (("--mu", "-0.1"), "--mu must be in [0, 1); got -0.1"),
+    (("--steps", "100", "--burn-in", "100"), "--burn-in must be shorter than the run"),
+    (("--burn-in", "5000"), "--burn-in must be shorter than the run"),
+    (("--seed", "-1"), "--seed must be an integer >= 0"),
+    (("--key", "xyz"), "key must be a hex string"),
+    (("--key", "abcd"), "at least 16 bytes"),
+    (("/nonexistent/spec.toml",), "not found"),
+])
+def test_bad_input_is_one_line_exit_2(capsys, argv, match):
+    code, _, err = run_cli(capsys, "simulate", *argv)
+    assert_one_line_error(code, err, match)
+
+
+@pytest.mark.parametrize("argv, match", [
+    (("--detector", "cusum"), "invalid choice: 'cusum'"),
+    (("--paths", "many"), "invalid int value"),
+])
+def test_argparse_errors_are_one_line_exit_2(capsys, argv, match):
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", *argv])
+    _, err = capsys.readouterr()
+    assert_one_line_error(exc.value.code, err, match)
+
+
+def test_shiryaev_without_threshold_is_one_line(capsys, tmp_path):
+    text = paper_example_path("paper_detection.toml").read_text()
+    spec = tmp_path / "noh.toml"
+    spec.write_text(text.replace("h = 3e-3", ""))
+    code, _, err = run_cli(capsys, "simulate", str(spec), "--paths", "10", "--steps", "200")
+    assert_one_line_error(code, err, "needs a threshold")
