@@ -205,7 +205,8 @@ class ThresholdDesign:
     false_alarms : int or None
         Paths with a false alarm (sampled).
     pfa_error : float or None
-        Discretisation error estimate of ``pfa`` (exact: ``|PFA_N - PFA_{N/2}|``).
+        Discretisation error estimate of ``pfa`` (exact: the largest deviation of the
+        ``N/2``- and ``N/4``-cell results from the ``N``-cell one).
     grid : int or None
         Grid cells of the exact method.
     delay_pmf : ndarray
@@ -402,7 +403,7 @@ def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float
     steps = detector.horizon - 1
     t1 = time.perf_counter()
     runs = [first_passage(params, c, change_time=detector.attack_time, steps=steps, grid=g)
-            for g in (grid, grid // 2)]
+            for g in (grid, grid // 2, grid // 4)]
     t2 = time.perf_counter()
     out = []
     for r in runs:
@@ -410,14 +411,15 @@ def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float
         cond = max(1.0 - fa, 1e-300)
         out.append((fa, _delay_from_pmf(r.alarm_pmf[pre:] / cond, r.survival / cond, fa),
                     r.alarm_pmf[pre:] / cond))
-    (fa, stats, pmf), (fa2, stats2, _) = out
-    mean_err = (abs(stats.mean - stats2.mean) if stats.mean is not None
-                and stats2.mean is not None else None)
+    fa, stats, pmf = out[0]
+    pfa_err = max(abs(fa - o[0]) for o in out[1:])
+    mean_err = (max(abs(stats.mean - o[1].mean) for o in out[1:])
+                if all(o[1].mean is not None for o in out) else None)
     return ThresholdDesign(
         h=h, pfa=fa, pfa_upper=None, confidence=None, method="exact", paths=None, seed=None,
         delay=stats, target_pfa=pfa, kappa=detector.kappa, gamma=params.gamma,
         gamma_bar=params.gamma_bar, attack_time=detector.attack_time, horizon=detector.horizon,
-        pfa_error=abs(fa - fa2), delay_mean_error=mean_err, grid=runs[0].grid,
+        pfa_error=pfa_err, delay_mean_error=mean_err, grid=runs[0].grid,
         timings={"solve_h_s": t1 - t0, "distribution_s": t2 - t1}, delay_pmf=pmf)
 
 
@@ -469,9 +471,10 @@ def false_alarm_curve(h: np.ndarray, *, gamma: float, gamma_bar: float, kappa: f
     params = DetectorParameters(gamma, gamma_bar, kappa)
     steps = as_positive_int(attack_time, "attack_time", minimum=2) - 1
     if method == "exact":
-        p = np.array([_exact_pfa(params, float(logit(v)), steps, grid) for v in h])
-        p2 = np.array([_exact_pfa(params, float(logit(v)), steps, grid // 2) for v in h])
-        return FalseAlarmCurve(h, p, "exact", steps, pfa_error=np.abs(p - p2), grid=grid)
+        p = np.array([[_exact_pfa(params, float(logit(v)), steps, g)
+                       for g in (grid, grid // 2, grid // 4)] for v in h])
+        err = np.abs(p[:, 1:] - p[:, :1]).max(axis=1)
+        return FalseAlarmCurve(h, p[:, 0], "exact", steps, pfa_error=err, grid=grid)
     if method != "sampled":
         raise SpecError(f"method must be 'sampled' or 'exact'; got {method!r}")
     if sample is None:

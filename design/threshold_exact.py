@@ -26,10 +26,14 @@ on a fine grid, with absorption at the threshold ``c = log(h / (1 - h))``
   change are built once.
 
 The discretisation error is stated by repeating the computation with
-``N // 2`` cells: the difference is reported as the error estimate of the
-``N``-cell result (for a first-order scheme it bounds the error up to a
-constant near one; in practice the two agree to ~1e-5 absolute for the
-paper's example with ``N = 8192``).
+``N / 2`` and ``N / 4`` cells: the largest deviation from the ``N``-cell
+result is reported as its error estimate.  Convergence in ``N`` is not
+regular (the exact law of ``L_k`` is discrete, with atoms that move relative
+to the cells as ``N`` changes), so this is an empirical estimate, not a
+bound: for the paper's example with ``N = 8192`` the deviations from a
+``2^16``-cell run were within it (about 5e-6 absolute at ``PFA = 0.01``, 1e-9
+at ``PFA = 3e-6``, 0.001 steps in the mean delay), and far below the
+sampling error of 10^5 paths.
 """
 
 from __future__ import annotations

@@ -1,0 +1,228 @@
+"""Tests of design/threshold*.py: exact grid vs enumeration, sampled vs exact within
+Clopper-Pearson bounds, the designed h in an independent re-simulation, delays, the
+Bayes criterion under the prior, and the numbers quoted in examples/README.md."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.special import logit
+
+from design.threshold import (
+    clopper_pearson_lower,
+    clopper_pearson_upper,
+    false_alarm_curve,
+    simulate_pre_change,
+    threshold_design,
+)
+from design.threshold_bayes import bayes_false_alarm, bayes_risk_curve, minimise_bayes_risk
+from design.threshold_exact import first_passage
+from models.detector import DetectorParameters, shiryaev_log_odds
+from models.errors import InfeasibleDesignError, SpecError
+from models.specfile import DetectorSpec, load_spec, paper_example_path
+
+PAPER = dict(gamma=0.2, gamma_bar=0.3)
+#: Two-sided intervals from one-sided bounds at this confidence: ~5 sigma, cannot fail
+#: "occasionally".
+CONF = 1 - 3e-7
+
+
+@pytest.fixture(scope="module")
+def paper_detector() -> DetectorSpec:
+    return load_spec(paper_example_path("paper_detection.toml")).detector
+
+
+def _enumerate_alarm_pmf(params, c, change_time, steps):
+    """P(tau = k) by summing over all 2^steps observation sequences (independent of the grid)."""
+    seqs = np.array(list(itertools.product([0, 1], repeat=steps)))
+    L = shiryaev_log_odds(seqs, gamma=params.gamma, gamma_bar=params.gamma_bar,
+                          kappa=params.kappa)
+    k = np.arange(1, steps + 1)
+    q = np.where(k < change_time, 1 - params.gamma, 1 - params.gamma_bar)
+    prob = np.prod(np.where(seqs == 1, q, 1 - q), axis=1)
+    hit = L <= c
+    first = np.where(hit.any(axis=1), np.argmax(hit, axis=1), -1)
+    return np.array([prob[first == j].sum() for j in range(steps)])
+
+
+@pytest.mark.parametrize("gamma, gamma_bar, kappa, h, change_time", [
+    (0.2, 0.3, 0.05, 0.5, 13),     # pre-change only (false alarms)
+    (0.2, 0.5, 0.02, 0.3, 5),      # change at k = 5 (delays)
+    (0.1, 0.6, 0.1, 0.05, 3),
+])
+def test_exact_grid_matches_enumeration_of_all_sequences(gamma, gamma_bar, kappa, h,
+                                                         change_time):
+    params = DetectorParameters(gamma, gamma_bar, kappa)
+    c, steps = float(logit(h)), 12
+    ref = _enumerate_alarm_pmf(params, c, change_time, steps)
+    got = first_passage(params, c, change_time=change_time, steps=steps, grid=8192)
+    assert_allclose(got.alarm_pmf, ref, rtol=0, atol=2e-3)
+    assert_allclose(got.alarm_pmf.sum() + got.survival, 1.0, rtol=0, atol=1e-12)
+    assert ref.sum() > 0.05          # the case exercises alarms
+
+
+def test_sampled_and_exact_false_alarm_curves_agree(paper_detector):
+    h = np.array([0.3, 0.6, 0.9, 0.99])
+    sampled = false_alarm_curve(h, **PAPER, kappa=5e-6, attack_time=700, paths=20_000, seed=3,
+                                confidence=CONF)
+    exact = false_alarm_curve(h, **PAPER, kappa=5e-6, attack_time=700, method="exact")
+    assert np.all(exact.pfa_error < 0.01 * exact.pfa + 1e-5)
+    assert np.all(sampled.pfa_lower <= exact.pfa + exact.pfa_error)
+    assert np.all(exact.pfa - exact.pfa_error <= sampled.pfa_upper)
+    assert np.all(np.diff(exact.pfa) > 0) and exact.pfa[-1] > 0.1    # a real curve
+    # The same seed reproduces the threshold design's sample (one simulation, all h).
+    design = threshold_design(paper_detector, **PAPER, h=0.9, paths=20_000, seed=3)
+    assert design.false_alarms == round(sampled.pfa[2] * 20_000)
+
+
+def test_other_channel_sampled_vs_exact():
+    sampled = false_alarm_curve(np.array([0.05, 0.2]), gamma=0.1, gamma_bar=0.4, kappa=0.01,
+                                attack_time=150, paths=10_000, seed=8, confidence=CONF)
+    exact = false_alarm_curve(np.array([0.05, 0.2]), gamma=0.1, gamma_bar=0.4, kappa=0.01,
+                              attack_time=150, method="exact")
+    assert np.all(sampled.pfa_lower <= exact.pfa + exact.pfa_error)
+    assert np.all(exact.pfa - exact.pfa_error <= sampled.pfa_upper)
+    assert exact.pfa[0] > 0.005
+
+
+def test_designed_h_meets_target_in_independent_resimulation(paper_detector):
+    target = 0.05
+    d = threshold_design(paper_detector, **PAPER, pfa=target, paths=4000, seed=1)
+    assert d.target_pfa == target and d.pfa_upper <= target
+    # Largest h: one more false alarm would break the bound.
+    assert clopper_pearson_upper(d.false_alarms + 1, 4000, d.confidence) > target
+    params = DetectorParameters(0.2, 0.3, 5e-6)
+    rng = np.random.default_rng(np.random.SeedSequence(987654))
+    fresh = simulate_pre_change(params, paths=20_000, steps=699, rng=rng)
+    count = int(fresh.false_alarms(d.h))
+    assert clopper_pearson_lower(count, 20_000, CONF) <= target
+    assert count / 20_000 > target / 3               # and the design is not vacuous
+    # The exact method agrees: the true PFA at the sampled design is within the target.
+    ex = threshold_design(paper_detector, **PAPER, h=d.h, method="exact")
+    assert ex.pfa <= target
+
+
+def test_exact_design_solves_for_the_target(paper_detector):
+    d = threshold_design(paper_detector, **PAPER, pfa=0.01, method="exact")
+    assert_allclose(d.pfa, 0.01, rtol=1e-6)
+    assert d.pfa_upper is None and d.paths is None and d.confidence is None
+    assert d.pfa_error < 1e-4
+    check = first_passage(DetectorParameters(0.2, 0.3, 5e-6), float(logit(d.h)),
+                          change_time=700, steps=699, grid=2 * d.grid)
+    assert_allclose(check.alarm_pmf.sum(), 0.01, rtol=0, atol=3 * d.pfa_error + 1e-6)
+
+
+def test_sampled_delay_matches_exact_delay(paper_detector):
+    det = replace(paper_detector, paths=4000, seed=5)
+    s = threshold_design(det, **PAPER)               # h = 3e-3 from the spec
+    e = threshold_design(det, **PAPER, method="exact")
+    assert s.h == e.h == 3e-3
+    assert abs(s.delay.mean - e.delay.mean) < 5 * s.delay.mean_stderr + e.delay_mean_error
+    for q in ("median", "p10", "p90"):
+        assert abs(getattr(s.delay, q) - getattr(e.delay, q)) < 30
+    assert s.delay_samples.size + round(s.delay.never * 4000) == 4000 - s.false_alarms
+    assert_allclose(s.delay_pmf.sum() + s.delay.never, 1.0, rtol=1e-12)
+    assert_allclose(e.delay_pmf.sum() + e.delay.never, 1.0, rtol=1e-9)
+    sd = math.sqrt(e.delay.never * (1 - e.delay.never) / 4000)
+    assert abs(s.delay.never - e.delay.never) < 5 * sd + 1e-3
+    out = json.loads(json.dumps(s.to_dict(), allow_nan=False))
+    assert "delay_samples" not in out and out["delay"]["median"] == s.delay.median
+
+
+def test_bayes_bound_holds_under_the_prior():
+    curve = bayes_false_alarm(0.1, **PAPER, kappa=0.01, paths=3000, horizon=2500, seed=4,
+                              confidence=CONF)
+    assert curve.unknown[0] == 0 and curve.undetected[0] == 0    # no truncation left
+    assert curve.pfa_lower[0] <= 0.1                             # P(tau < Lambda) <= h
+    assert curve.pfa[0] > 0.05                                   # and the bound is tight-ish
+    # Truncation reporting: a short horizon leaves unknown paths, counted in the upper bound.
+    short = bayes_false_alarm(0.1, **PAPER, kappa=0.01, paths=500, horizon=50, seed=4)
+    assert short.unknown[0] > 0.4 and short.pfa_upper[0] > short.pfa[0] + 0.3
+
+
+def test_bayes_risk_curve_structure_and_minimum():
+    h = np.geomspace(1e-4, 0.9, 25)
+    curve = bayes_risk_curve(h, **PAPER, kappa=0.01, paths=1500, horizon=2500, seed=6,
+                             cost=1e-3)
+    # Common random numbers: per path tau(h) is non-increasing in h.
+    assert np.all(np.diff(curve.pfa) >= 0) and np.all(np.diff(curve.mean_delay) <= 0)
+    assert_allclose(curve.risk, 1e-3 * curve.mean_delay + curve.pfa, rtol=1e-14)
+    best = minimise_bayes_risk(1e-3, **PAPER, kappa=0.01, paths=1500, horizon=2500, seed=6,
+                               h_grid=h)
+    assert best.risk == curve.risk.min()
+    assert 1e-4 < best.h < 0.9                                   # an interior minimum
+    assert best.risk < curve.risk[0] - 0.02 and best.risk < curve.risk[-1] - 0.1
+    with pytest.raises(SpecError, match="cost c must be a finite number > 0; got -1"):
+        minimise_bayes_risk(-1, **PAPER, kappa=0.01, paths=10, horizon=10, seed=0)
+
+
+@pytest.mark.parametrize("kw, err, match", [
+    (dict(pfa=1.5), SpecError, r"pfa must be in \(0, 1\); got 1.5"),
+    (dict(pfa=0.0), SpecError, r"pfa must be in \(0, 1\); got 0"),
+    (dict(pfa=0.1, h=0.1), SpecError, "give pfa .* or h .*, not both"),
+    (dict(pfa=0.01, method="grid"), SpecError, "method must be one of 'sampled', 'exact'"),
+    (dict(pfa=1e-4, paths=1000), InfeasibleDesignError,
+     r"paths = 1000 is too few for pfa = 0.0001 .* use paths >= 29956"),
+    (dict(h=0.1, gamma_bar=0.2), SpecError, "gamma_bar must be greater than"),
+])
+def test_bad_design_input(kw, err, match):
+    det = DetectorSpec(kappa=5e-6, attack_time=50, horizon=100)
+    args = dict(gamma=0.2, gamma_bar=0.3) | kw
+    with pytest.raises(err, match=match):
+        threshold_design(det, **args)
+
+
+def test_neither_pfa_nor_h_and_short_attack_time():
+    with pytest.raises(SpecError, match="no threshold: give detector.pfa"):
+        threshold_design(DetectorSpec(), **PAPER)
+    with pytest.raises(SpecError, match="attack_time must be >= 2"):
+        threshold_design(DetectorSpec(attack_time=1, h=0.1), **PAPER)
+
+
+# --- the numbers quoted in examples/README.md ----------------------------------------------
+
+README = Path(__file__).resolve().parents[1] / "examples" / "README.md"
+
+
+def _quoted() -> dict[str, float]:
+    """Rows '| key | value |' of the machine-checked table in examples/README.md."""
+    text = README.read_text(encoding="utf-8")
+    block = text.split("<!-- checked-numbers -->")[1]
+    rows = re.findall(r"^\| `([a-z_0-9]+)` \| ([-0-9.e]+) \|", block, flags=re.M)
+    return {k: float(v) for k, v in rows}
+
+
+def test_readme_numbers_are_current(paper_detector):
+    q = _quoted()
+    assert {"exact_pfa", "exact_delay_mean", "exact_delay_median", "exact_delay_p10",
+            "exact_delay_p90", "exact_never", "exact_p_delay_le_79", "sampled_paths"} <= set(q)
+    e = threshold_design(paper_detector, **PAPER, method="exact")
+    assert_allclose(e.pfa, q["exact_pfa"], rtol=0.01)
+    assert_allclose(e.delay.mean, q["exact_delay_mean"], rtol=0, atol=0.05)
+    for key in ("median", "p10", "p90"):
+        assert getattr(e.delay, key) == q[f"exact_delay_{key}"]
+    assert_allclose(e.delay.never, q["exact_never"], rtol=0.01)
+    assert_allclose(e.delay_pmf[:80].sum(), q["exact_p_delay_le_79"], rtol=0.01)
+    # The sampled figures quoted (100,000 paths) against a low-count re-run, within 5 s.e.
+    s = threshold_design(replace(paper_detector, paths=3000, seed=11), **PAPER)
+    se = s.delay.mean_stderr * math.sqrt(1 + 3000 / q["sampled_paths"])
+    assert abs(s.delay.mean - q["sampled_delay_mean"]) < 5 * se
+    assert q["sampled_false_alarms"] == 0 and s.false_alarms == 0
+
+
+def test_readme_moving_average_false_alarm_rate():
+    from models.detector import channel_outcomes, moving_average_stopping_times
+
+    q = _quoted()["ma_false_alarm"]
+    lam = channel_outcomes(np.random.default_rng(21), **PAPER, paths=2000, steps=699)
+    tau = moving_average_stopping_times(lam, 100, 0.75)
+    rate = float(np.mean(tau >= 1))
+    assert abs(rate - q) < 5 * math.sqrt(q * (1 - q) / 2000) + 0.005
