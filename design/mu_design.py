@@ -192,7 +192,7 @@ def _as_plants(plants: PlantSpec | Sequence[PlantSpec]) -> tuple[PlantSpec, ...]
 def _infeasible_gap(plants: list[_Plant], design: DesignSpec, lo: float, hi: float) -> str:
     p_lo = max(plants, key=lambda p: p.lo)
     p_hi = min(plants, key=lambda p: p.hi)
-    r = float(p_hi.curves.J(p_hi.gb_worst, lo)[0][0]) / p_hi.tr
+    r = float(p_hi.curves.J(p_hi.gb_worst, lo)[0]) / p_hi.tr
     what = ("mu_open_loop" if design.eaves_margin == 0 and not p_lo.robust_e else "mu_lo")
     other = f" of plant '{p_lo.name}'" if p_lo is not p_hi else ""
     return (f"legit_budget {design.legit_budget:g} is below J({what})/tr P_OP = {r:.6g} for plant "
