@@ -71,7 +71,8 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
         td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
                               paths=ctx.options.threshold_paths, seed=det.seed)
         h = float(td.h)
-        tds = scalars(td)
+        tds = {k: v for k, v in scalars(td).items()
+               if v is not None and not k.startswith("timings.")}
         data["threshold"] = tds
         blocks.append(Paragraph(f"Threshold design ({tds.get('method')}, {tds.get('paths')} "
                                 f"pre-change paths, seed {tds.get('seed')}):"))
@@ -114,8 +115,8 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
             ("missed", stats["missed"], f"no alarm by k = {T}"),
             ("mean delay", stats["delay_mean"], "samples after the attack"),
             ("median delay", stats["delay_median"], "samples"),
-            ("delay 10 % quantile", stats["delay_p10"], "samples"),
-            ("delay 90 % quantile", stats["delay_p90"], "samples"),
+            ("delay, lower decile", stats["delay_p10"], "samples"),
+            ("delay, upper decile", stats["delay_p90"], "samples"),
             ("alarm of the path shown", tau0, "k (minus one: never)"),
             ("moving-average level", level, "naive test: alarm when the average falls to it"),
             ("moving-average false alarms", ma_stats["false_alarms"], "same paths"),
@@ -189,7 +190,8 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
                                 f"time: Monte Carlo of the closed loop ({P} paths, 600 steps, "
                                 f"burn-in 100, seed {ctx.seed}) against Lemmas 2-3 at mu = "
                                 f"{fmt(mu)}."))
-        blocks.append(Table(header=("quantity", "analytic", "Monte Carlo", "95 % interval"),
+        blocks.append(Table(header=("quantity", "analytic", "Monte Carlo",
+                                    "confidence interval of the mean"),
                             rows=(("J", fmt(J), fmt(st.J_mc),
                                    f"[{fmt(st.J_mc_ci[0])}, {fmt(st.J_mc_ci[1])}]"),
                                   ("J_e", fmt(Je), fmt(st.J_e_mc),
@@ -211,19 +213,22 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
                        keep_paths=1)
         tau = int(one.detection_times[0])
         on = tau + 1 if tau >= 0 else None
-        tl = np.asarray(one.samples.trace_P_legit)[0][lo:]
-        te = np.asarray(one.samples.trace_P_eaves)[0][lo:]
+        hi = min(steps, attack + 150)  # the paper's window: 50 before, 150 after
+        tl = np.asarray(one.samples.trace_P_legit)[0][lo:hi]
+        te = np.asarray(one.samples.trace_P_eaves)[0][lo:hi]
         path_series = [("tr P_k user, one path (eq:estlegitimate)", tl,
                         {"color": "tab:blue", "lw": 1.5}),
                        ("tr P^e_k naive eavesdropper, one path (eq:esteavesdropper)", te,
-                        {"color": "tab:orange", "lw": 1.5, "ls": "-."})]
-        figures.closed_loop_traces(ctx.figure("closed_loop_path.png"), k=k, series=path_series,
+                        {"color": "tab:orange", "lw": 1.2, "ls": "-.", "alpha": 0.9})]
+        figures.closed_loop_traces(ctx.figure("closed_loop_path.png"), k=np.arange(lo, hi),
+                                   series=path_series,
                                    attack_time=attack, detection_time=on,
                                    trace_open_loop=ss.trace_P_open_loop,
                                    title=f"one path with the Shiryaev alarm, h = {h:.3g}")
         blocks.append(Figure("figures/closed_loop_path.png", "Covariance traces along one "
-                             "simulated path (fig:esterrordirect) with the Shiryaev detector at "
-                             "the designed h; the encoding starts the step after the alarm.",
+                             "simulated closed-loop path (fig:esterrordirect; not the path of "
+                             "the detection figures) with the Shiryaev detector at the "
+                             "designed h; the encoding starts the step after the alarm.",
                              "one path of covariance traces"))
         data.update({"path_seed": ctx.seed + 2, "path_alarm": tau, "path_encoding_on": on,
                      "path_legit": tl, "path_eaves": te})
