@@ -14,7 +14,7 @@ from numpy.testing import assert_allclose
 from design.study import DEFAULT_TASKS, StudyClusterError, parse_grid, run_study
 from models.channels import ChannelSpec
 from models.errors import InfeasibleDesignError, SpecError
-from models.specfile import DesignSpec, load_spec
+from models.specfile import DesignSpec
 from reports.cli import main
 
 GB = np.linspace(0.25, 0.95, 9)
