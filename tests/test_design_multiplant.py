@@ -1,0 +1,110 @@
+"""Several plants sharing one mu: optimality vs brute force, per-plant constraints, errors.
+
+Reference: a brute-force search over a fine grid of mu with
+``scipy.linalg.solve_discrete_lyapunov`` for every plant (each with its own
+steady-state Kalman filter), keeping the best mu that meets every plant's
+constraints.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from design import design_mu
+from models.channels import ChannelSpec
+from models.errors import InfeasibleDesignError
+from models.expectations import steady_state
+from models.specfile import DesignSpec, load_spec
+
+DATA = Path(__file__).parent / "data"
+
+
+def traces(ss, gamma_bar, gamma_e, mus):
+    A, Q, P, Pn = ss.plant.A, ss.plant.Q, ss.P_bar, ss.P_noise
+    J, Je = np.empty(len(mus)), np.empty(len(mus))
+    for i, mu in enumerate(mus):
+        a = gamma_bar + (1 - gamma_bar) * mu
+        J[i] = np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(a) * A, a * Q + (1 - a) * P))
+        U = gamma_e * Q + (1 - gamma_e) * ((1 - mu) * P + mu * Pn)
+        Je[i] = np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(gamma_e) * A, U))
+    return J, Je
+
+
+def brute_force(states, gamma_bar, gamma_e, design, lo, hi, points):
+    mus = np.linspace(lo, hi, points)
+    total = np.zeros(points) if design.aggregate == "sum" else np.full(points, np.inf)
+    ok = np.ones(points, dtype=bool)
+    for ss in states:
+        tr = ss.trace_P_open_loop
+        J, Je = traces(ss, gamma_bar, gamma_e, mus)
+        ok &= (J <= design.legit_budget * tr) & (Je >= (1 + design.eaves_margin) * tr)
+        f = Je - J if design.objective == "difference" else (Je - J) / J
+        total = total + f if design.aggregate == "sum" else np.minimum(total, f)
+    total = np.where(ok, total, -np.inf)
+    i = int(np.argmax(total))
+    return mus[i], float(total[i])
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return load_spec(DATA / "multiplant.toml")
+
+
+@pytest.mark.parametrize("objective, aggregate, budget", [
+    # budget binds; interior optimum of the worst plant; budget 1 binds at mu = 1 - 1e-9;
+    # interior (pseudo-concave min); interior of the possibly multimodal relative sum
+    ("difference", "min", 0.95), ("difference", "min", 1.0), ("difference", "sum", 1.0),
+    ("relative", "min", 1.0), ("relative", "sum", 1.0)])
+def test_shared_mu_is_optimal_against_brute_force(spec, objective, aggregate, budget):
+    design = DesignSpec(legit_budget=budget, objective=objective, aggregate=aggregate)
+    d = design_mu(spec.plants, spec.channel, design)
+    states = [steady_state(p) for p in spec.plants]
+    # coarse over [0, 1), then fine around the coarse optimum
+    m0, _ = brute_force(states, 0.5, 0.4, design, 0.0, 1 - 1e-9, 401)
+    mu_ref, f_ref = brute_force(states, 0.5, 0.4, design, max(0.0, m0 - 5e-3),
+                                min(1 - 1e-9, m0 + 5e-3), 501)
+    assert abs(d.mu - mu_ref) < 1e-4
+    assert d.objective >= f_ref - 1e-10 * abs(f_ref)
+    assert len(d.plants) == 3 and [p.name for p in d.plants] == ["paper", "slow", "scalar-like"]
+    for p, ss in zip(d.plants, states, strict=True):  # every plant's constraints hold
+        J, Je = traces(ss, 0.5, 0.4, [d.mu])
+        tr = ss.trace_P_open_loop
+        assert J[0] <= budget * tr * (1 + 1e-9) and Je[0] >= tr * (1 - 1e-9)
+        assert p.certificate.valid
+        assert p.J == pytest.approx(J[0], rel=1e-10)
+
+
+def test_binding_plant_and_critical_plant(spec):
+    d = design_mu(spec.plants, spec.channel, spec.design)
+    assert d.binding == "budget" and d.binding_plant == "scalar-like"
+    p = {x.name: x for x in d.plants}
+    assert p["scalar-like"].J / p["scalar-like"].trace_P_open_loop == pytest.approx(0.95,
+                                                                                   rel=1e-9)
+    assert d.critical_plant == min(d.plants, key=lambda x: x.objective).name
+    assert d.mu_open_loop == max(x.mu_open_loop for x in d.plants)
+
+
+def test_incompatible_plants_raise_naming_both(spec):
+    # the budget of 'scalar-like' ends below the confidentiality threshold of 'paper'
+    with pytest.raises(InfeasibleDesignError,
+                       match=r"legit_budget 0.9 is below J\(mu_open_loop\)/tr P_OP = .* for "
+                             r"plant 'scalar-like'.* of plant 'paper'"):
+        design_mu(spec.plants, spec.channel, DesignSpec(legit_budget=0.9))
+
+
+def test_robust_multiplant_certificates(spec):
+    ch = ChannelSpec(0.2, [0.45, 0.55], [0.35, 0.45])
+    d = design_mu(spec.plants, ch, DesignSpec(legit_budget=0.97))
+    for p, plant in zip(d.plants, spec.plants, strict=True):
+        ss = steady_state(plant)
+        tr = ss.trace_P_open_loop
+        Js = [traces(ss, g, 0.4, [d.mu])[0][0] for g in np.linspace(0.45, 0.55, 21)]
+        Jes = [traces(ss, 0.5, g, [d.mu])[1][0] for g in np.linspace(0.35, 0.45, 21)]
+        assert p.certificate.J_upper >= max(Js) * (1 - 1e-9)
+        assert p.certificate.J_e_lower <= min(Jes) * (1 + 1e-9)
+        assert max(Js) <= 0.97 * tr * (1 + 1e-9) and min(Jes) >= tr * (1 - 1e-9)
+        assert p.worst_case is not None and p.worst_case.confidentiality_met

@@ -1,0 +1,141 @@
+"""Robust design over channel intervals: certificates vs dense evaluation, worst cases.
+
+References: ``scipy.linalg.solve_discrete_lyapunov`` on the fixed points of
+SPEC section 2 at 201 points per interval, and an eavesdropper LMI written
+out again here in plain cvxpy.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cvxpy as cp
+import numpy as np
+import pytest
+import scipy.linalg
+from conftest import random_stable_plant
+from numpy.testing import assert_allclose
+
+from design import certify_mu, design_mu
+from models.channels import ChannelSpec
+from models.errors import InfeasibleDesignError
+from models.expectations import steady_state
+from models.specfile import DesignSpec, load_spec
+
+DATA = Path(__file__).parent / "data"
+
+
+def lyap_J(ss, gamma_bar, mu):
+    a = gamma_bar + (1 - gamma_bar) * mu
+    return float(np.trace(scipy.linalg.solve_discrete_lyapunov(
+        np.sqrt(a) * ss.plant.A, a * ss.plant.Q + (1 - a) * ss.P_bar)))
+
+
+def lyap_Je(ss, gamma_e, mu):
+    U = gamma_e * ss.plant.Q + (1 - gamma_e) * ((1 - mu) * ss.P_bar + mu * ss.P_noise)
+    return float(np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(gamma_e) * ss.plant.A, U)))
+
+
+def dense(ss, lo, hi, mu, fn, points=201):
+    return np.array([fn(ss, g, mu) for g in np.linspace(lo, hi, points)])
+
+
+def test_robust_certificates_hold_and_constraints_met_at_true_worst_case():
+    rng = np.random.default_rng(99)
+    done = tried = 0
+    while done < 3 and tried < 30:
+        tried += 1
+        plant = random_stable_plant(rng, 2)
+        ss = steady_state(plant)
+        gb = np.sort(rng.uniform(0.2, 0.8, 2))
+        ge = np.sort(rng.uniform(0.1, 0.7, 2))
+        design = DesignSpec(legit_budget=0.97)
+        try:
+            d = design_mu(plant, ChannelSpec(0.1, list(gb), list(ge)), design)
+        except InfeasibleDesignError:
+            continue
+        tr = ss.trace_P_open_loop
+        Js = dense(ss, gb[0], gb[1], d.mu, lyap_J)
+        Jes = dense(ss, ge[0], ge[1], d.mu, lyap_Je)
+        c, w = d.certificate, d.worst_case
+        assert c.valid and d.robust
+        assert c.J_upper >= Js.max() * (1 - 1e-9)  # certified bound holds densely
+        assert c.J_e_lower <= Jes.min() * (1 + 1e-9)
+        assert Js.max() <= 0.97 * tr * (1 + 1e-9)  # constraints at the true worst case
+        assert Jes.min() >= tr * (1 - 1e-9)
+        assert_allclose([w.J, w.J_e], [Js.max(), Jes.min()], rtol=1e-9, atol=0)
+        assert w.budget_met and w.confidentiality_met
+        assert w.J_gap >= -1e-9 * tr and w.J_e_gap >= -1e-9 * tr
+        done += 1
+    assert done == 3
+
+
+def independent_eaves_bound(ss, ge, mu):
+    """max tr Y s.t. Y <= g (A Y A' + Q) + (1 - g)((1 - mu) P_bar + mu P_n) at both ends."""
+    n = ss.plant.n
+    s = ss.trace_P_open_loop
+    A, Q, P, Pn = ss.plant.A, ss.plant.Q / s, ss.P_bar / s, ss.P_noise / s
+    Y = cp.Variable((n, n), symmetric=True)
+    cons = []
+    for g in ge:
+        S = g * (A @ Y @ A.T + Q) + (1 - g) * ((1 - mu) * P + mu * Pn) - Y
+        cons.append((S + S.T) / 2 >> 0)
+    cp.Problem(cp.Maximize(cp.trace(Y)), cons).solve(solver=cp.CLARABEL)
+    return float(np.trace(Y.value)) * s
+
+
+@pytest.mark.parametrize("objective", ["difference", "relative"])
+def test_robust_mu_maximises_the_certified_worst_case(objective):
+    spec = load_spec(DATA / "robust.toml")
+    design = DesignSpec(legit_budget=0.95, objective=objective)
+    d = design_mu(spec.plant, spec.channel, design)
+    ss = steady_state(spec.plant)
+    lo, hi = d.feasible
+    best = -np.inf
+    for mu in np.linspace(lo, hi, 21):
+        J = lyap_J(ss, 0.6, mu)  # worst gamma_bar: the upper end
+        Je = independent_eaves_bound(ss, (0.2, 0.6), mu)
+        best = max(best, Je - J if objective == "difference" else (Je - J) / J)
+    assert d.objective >= best - 1e-8 * abs(best)
+
+
+def test_gamma_bar_interval_alone_equals_the_nominal_design_at_its_upper_end(paper_plant):
+    # J increases with gamma_bar, and the vertex LMI bound is exactly J(gamma_bar_hi)
+    robust = design_mu(paper_plant, ChannelSpec(0.2, [0.4, 0.6], 0.5), DesignSpec())
+    nominal = design_mu(paper_plant, ChannelSpec(0.2, 0.6, 0.5), DesignSpec())
+    assert abs(robust.mu - nominal.mu) < 1e-6
+    assert_allclose(robust.certificate.J_upper, nominal.J, rtol=1e-7, atol=0)
+    assert robust.worst_case.gamma_bar == pytest.approx(0.6)
+    assert abs(robust.worst_case.J_gap) < 1e-7 * nominal.J
+
+
+def test_dense_worst_case_finds_an_interior_minimum_of_J_e():
+    # SPEC note: J_e is not monotone in gamma_e; here its minimum is inside the interval
+    rng = np.random.default_rng(1)
+    for _ in range(4):
+        plant = random_stable_plant(rng, 3)
+    ss = steady_state(plant)
+    (p,) = certify_mu(plant, ChannelSpec(0.1, [0.3, 0.5], [0.2, 0.6]), 0.7)
+    w = p.worst_case
+    assert 0.2 < w.gamma_e < 0.6
+    ends = [lyap_Je(ss, 0.2, 0.7), lyap_Je(ss, 0.6, 0.7)]
+    assert w.J_e < min(ends) * (1 - 1e-4)  # an end would have overstated the worst case
+    assert_allclose(w.J_e, lyap_Je(ss, w.gamma_e, 0.7), rtol=1e-10, atol=0)
+    assert p.certificate.J_e_lower <= w.J_e
+    assert p.certificate.valid
+
+
+def test_robust_mu_open_loop_dominates_both_ends(paper_plant, paper_ss):
+    d = design_mu(paper_plant, ChannelSpec(0.2, 0.5, [0.2, 0.6]), DesignSpec())
+    tr = paper_ss.trace_P_open_loop
+    for g in (0.2, 0.6):
+        j0, j1 = lyap_Je(paper_ss, g, 0.0), lyap_Je(paper_ss, g, 1.0)
+        assert d.mu_open_loop >= (tr - j0) / (j1 - j0) - 1e-9
+    assert d.certificate.J_e_lower >= tr * (1 - 1e-9)
+
+
+def test_robust_infeasible_margin_names_the_interval(paper_plant):
+    with pytest.raises(InfeasibleDesignError,
+                       match=r"eaves_margin 0.2 cannot be met for plant 'paper': even mu = 1 .*"
+                             r"over gamma_e in \[0.2, 0.9\] \(certified\)"):
+        design_mu(paper_plant, ChannelSpec(0.2, 0.5, [0.2, 0.9]), DesignSpec(eaves_margin=0.2))
