@@ -381,6 +381,32 @@ def _exact_pfa(params: DetectorParameters, c: float, steps: int, grid: int) -> f
                                grid=grid).alarm_pmf.sum())
 
 
+def _solve_exact_threshold(params: DetectorParameters, pfa: float, pre: int, grid: int,
+                           c_lo: float, c_hi: float) -> float:
+    """Root of ``log PFA_grid(c) = log pfa``: Brent on a coarse grid, secant on the fine one."""
+    def f(c: float, g: int) -> float:
+        return math.log(max(_exact_pfa(params, c, pre, g), 1e-300)) - math.log(pfa)
+
+    coarse = max(grid // 4, 4)
+    if f(c_lo, coarse) >= 0:
+        return c_lo
+    if f(c_hi, coarse) <= 0:
+        return c_hi
+    c0 = brentq(lambda x: f(x, coarse), c_lo, c_hi, xtol=1e-5)
+    a, fa = c0, f(c0, grid)
+    b = min(max(c0 - fa / max((f(c0 + 1e-3, coarse) - f(c0 - 1e-3, coarse)) / 2e-3, 1e-3),
+                c_lo), c_hi)                                  # Newton step, coarse slope
+    fb = f(b, grid)
+    for _ in range(8):                                         # secant on the fine grid
+        if abs(fb) < 1e-9 or fb == fa:
+            break
+        a, fa, b = b, fb, min(max(b - fb * (b - a) / (fb - fa), c_lo), c_hi)
+        fb = f(b, grid)
+    if abs(fb) < 1e-7:
+        return b
+    return brentq(lambda x: f(x, grid), c_lo, c_hi, xtol=1e-6, rtol=1e-10)
+
+
 def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float | None,
                   h: float | None, grid: int) -> ThresholdDesign:
     t0 = time.perf_counter()
@@ -390,14 +416,7 @@ def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float
         # restricted to Lambda >= attack_time), so this c has PFA <= pfa: a bracket end.
         c_lo = float(logit(pfa * math.exp(pre * params.log_keep)))
         c_hi = params.log_odds_max - 1e-9
-        f_lo = _exact_pfa(params, c_lo, pre, grid)
-        if f_lo >= pfa:
-            c = c_lo
-        elif _exact_pfa(params, c_hi, pre, grid) <= pfa:
-            c = c_hi
-        else:
-            c = brentq(lambda x: math.log(max(_exact_pfa(params, x, pre, grid), 1e-300))
-                       - math.log(pfa), c_lo, c_hi, xtol=1e-6, rtol=1e-10)
+        c = _solve_exact_threshold(params, pfa, pre, grid, c_lo, c_hi)
         h = float(expit(c))
     c = float(logit(h))
     steps = detector.horizon - 1

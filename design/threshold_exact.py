@@ -81,7 +81,7 @@ class _Grid:
             return
         self.dx = (top - self.c) / (self.N - 0.5)
         self.x = self.c + (np.arange(1, self.N + 1) - 0.5) * self.dx
-        self._mats: dict[float, tuple[np.ndarray, sp.csr_matrix]] = {}
+        self._mats: dict[float, sp.csr_matrix] = {}
 
     def _locate(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Absorbed mask, lower cell index (0-based) and weight of the upper cell."""
@@ -91,27 +91,28 @@ class _Grid:
         w = u - j
         return absorbed, j, w
 
-    def matrices(self, received: float) -> tuple[np.ndarray, sp.csr_matrix]:
-        """``(a, T)``: absorbed mass ``a @ v`` and the surviving mass ``T @ v`` of a step
-        whose observation is ``lambda = 1`` with probability ``received``."""
+    def matrix(self, received: float) -> sp.csr_matrix:
+        """Transition of one step whose observation is ``lambda = 1`` w.p. ``received``.
+
+        An ``(N + 1, N)`` matrix: row 0 collects the absorbed mass (alarms at this
+        step), rows ``1..N`` the surviving mass of cells ``0..N-1``.
+        """
         if received in self._mats:
             return self._mats[received]
         p, N = self.params, self.N
         gx = p.prior_map(self.x)                               # g(x_i), the prior step
-        a = np.zeros(N)
         rows, cols, vals = [], [], []
         cells = np.arange(N)
         for llr, q in ((p.llr_received, received), (p.llr_lost, 1.0 - received)):
             absorbed, j, w = self._locate(gx + llr)            # y = g(x) + log f0/f1
-            a += np.where(absorbed, q, 0.0)
             keep = ~absorbed
-            rows += [j[keep], j[keep] + 1]
-            cols += [cells[keep], cells[keep]]
-            vals += [q * (1.0 - w[keep]), q * w[keep]]
+            rows += [np.zeros(int(absorbed.sum()), dtype=np.int64), j[keep] + 1, j[keep] + 2]
+            cols += [cells[absorbed], cells[keep], cells[keep]]
+            vals += [np.full(int(absorbed.sum()), q), q * (1.0 - w[keep]), q * w[keep]]
         T = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(N, N))
-        self._mats[received] = (a, T)
-        return a, T
+                          shape=(N + 1, N))
+        self._mats[received] = T
+        return T
 
     def first_step(self, received: float) -> tuple[float, np.ndarray]:
         """Absorbed mass and cell masses after ``k = 1`` (from ``L_0 = +inf``)."""
@@ -158,8 +159,9 @@ def first_passage(params: DetectorParameters, c: float, *, change_time: int, ste
         return ExactPassage(pmf, 0.0, g.N)
     pre, post = 1.0 - params.gamma, 1.0 - params.gamma_bar
     pmf[0], v = g.first_step(pre if change_time > 1 else post)
+    T_pre, T_post = g.matrix(pre), g.matrix(post)
     for k in range(2, steps + 1):
-        a, T = g.matrices(pre if k < change_time else post)
-        pmf[k - 1] = a @ v                                     # alarms at step k
-        v = T @ v                                              # surviving mass
+        out = (T_pre if k < change_time else T_post) @ v
+        pmf[k - 1] = out[0]                                    # alarms at step k
+        v = out[1:]                                            # surviving mass
     return ExactPassage(pmf, float(v.sum()), g.N)
