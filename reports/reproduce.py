@@ -406,7 +406,7 @@ def write_reproduction(out: Path | str, options: ReproduceOptions | None = None)
         for n in rep.notes:
             blocks.append(Paragraph(f"Note: {n}."))
         data = {"reproduction": rep.to_dict(), "versions": package_versions(),
-                "seed": rep.options.seed}
+                "seed": rep.options.seed, "esterrordirect_window": [650, 850]}
         return write_documents(tmp, blocks, data, title="eavesguard reproduction",
                                figures=[f"figures/{n}" for n in names])
 

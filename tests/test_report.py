@@ -22,7 +22,7 @@ from reports.report import MARKER_KEY, ReportOptions, build_report, optional
 
 SMALL = ReportOptions(paths=300, threshold_paths=1000)
 _VOID = {"meta", "link", "img", "br", "hr", "input"}
-_NUMBER = re.compile(r"(?<![\w.^$])[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:e[-+]?\d+)?(?![\w])")
+_NUMBER = re.compile(r"(?<![\w.^$])[-+]?(?:\d+\.\d+|\.\d+|\d+)(?:e[-+]?\d+)?(?![\w])")
 _REFERENCE = re.compile(r"(Lemmas?|Theorem|section|fact|figure|Figure)\s+\d+(-\d+)?")
 
 

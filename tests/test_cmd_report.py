@@ -1,0 +1,100 @@
+"""``eavesguard report`` and ``eavesguard reproduce`` on the command line: success, JSON,
+and every bad-input case as one line ``eavesguard: error: ...`` with exit status 2."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from reports.cli import main
+
+FAST = ["--paths", "200", "--threshold-paths", "500"]
+
+
+def _one_error_line(capsys) -> str:
+    err = capsys.readouterr().err
+    lines = err.strip("\n").split("\n")
+    assert len(lines) == 1, err
+    assert lines[0].startswith("eavesguard: error: ")
+    return lines[0]
+
+
+def test_report_default_spec(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["report", "--out", str(out), *FAST]) == 0
+    text = capsys.readouterr().out
+    assert f"wrote {out}/report.html (open it in a browser)" in text
+    assert (out / "figures" / "j_vs_mu.png").is_file()
+
+
+def test_report_json_and_replacing_an_earlier_report(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["report", "--out", str(out), *FAST, "--seed", "5", "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert "report.html" in first["files"] and first["out"] == str(out)
+    assert json.loads((out / "data.json").read_text())["seed"] == 5
+    assert main(["report", "--out", str(out), *FAST, "--seed", "6", "--json"]) == 0
+    capsys.readouterr()
+    assert json.loads((out / "data.json").read_text())["seed"] == 6
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]  # no temporary left over
+
+
+def test_report_spec_file(tmp_path, capsys):
+    from models.specfile import paper_example_path
+
+    out = tmp_path / "r"
+    spec = str(paper_example_path("paper_detection.toml"))
+    assert main(["report", spec, "--out", str(out), *FAST]) == 0
+    data = json.loads((out / "data.json").read_text())
+    assert data["spec"]["channel"]["gamma_bar"] == 0.3
+    assert data["spec"]["source"] == spec
+
+
+@pytest.mark.parametrize("cmd", ["report", "reproduce"])
+def test_unwritable_out(tmp_path, capsys, cmd):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main([cmd, "--out", str(f / "sub"), "--paths", "200"]) == 2
+    assert "does not exist or is not a folder" in _one_error_line(capsys)
+    assert main([cmd, "--out", "/proc/eavesguard-report-test", "--paths", "200"]) == 2
+    assert "cannot write in /proc" in _one_error_line(capsys)
+    assert main([cmd, "--out", str(f), "--paths", "200"]) == 2
+    assert "exists and is not a folder" in _one_error_line(capsys)
+
+
+def test_foreign_folder(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("keep")
+    assert main(["report", "--out", str(tmp_path), *FAST]) == 2
+    assert "not an eavesguard report" in _one_error_line(capsys)
+    assert (tmp_path / "notes.txt").read_text() == "keep"
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--paths", "0"], "--paths must be an integer >= 10; got 0"),
+    (["--threshold-paths", "3"], "--threshold-paths must be an integer >= 10; got 3"),
+    (["--seed", "-1"], "--seed must be an integer >= 0; got -1"),
+    (["no-such-spec.toml"], "spec file 'no-such-spec.toml' not found"),
+])
+def test_report_bad_flags(tmp_path, capsys, argv, match):
+    assert main(["report", *argv, "--out", str(tmp_path / "r")]) == 2
+    assert match in _one_error_line(capsys)
+    assert not (tmp_path / "r").exists()
+
+
+def test_report_requires_out(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["report"])
+    assert exc.value.code == 2
+    assert "--out" in _one_error_line(capsys)
+
+
+def test_reproduce(tmp_path, capsys):
+    out = tmp_path / "p"
+    assert main(["reproduce", "--out", str(out), "--paths", "200"]) == 0
+    text = capsys.readouterr().out
+    assert "tr P_bar" in text and "0.0114" in text
+    assert (out / "figures" / "relperformance.png").is_file()
+    assert main(["reproduce", "--out", str(out), "--paths", "200", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert {r["key"] for r in rows} >= {"trace_P_bar", "mu_op_0.3", "detection_delay"}

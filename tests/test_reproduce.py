@@ -1,0 +1,133 @@
+"""The reproduction of the paper: computed values equal independent computations, the
+paper's constants are the printed ones, agreements and disagreements are flagged."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
+from scipy.optimize import brentq
+
+from models.detector import channel_outcomes, shiryaev_posterior, stopping_times
+from reports.reproduce import PAPER_VALUES, ReproduceOptions, reproduce_values, write_reproduction
+
+A = np.array([[0.5, 0.1], [0.4, 0.6]])
+Q = R = 0.01 * np.eye(2)
+OPT = ReproduceOptions(paths=400, threshold_paths=1000, seed=779)
+
+
+def _independent():
+    """P_bar, P_OP, P_n and J, J_e by scipy, without eavesguard (SPEC section 2)."""
+    M = solve_discrete_are(A.T, np.eye(2), Q, R)  # a-priori DARE (C = I)
+    P_bar = M - M @ np.linalg.inv(M + R) @ M
+    P_op = solve_discrete_lyapunov(A, Q)
+    P_n = P_op + P_bar  # paper noise Sigma_n = P_bar
+
+    def J(gb, mu):
+        a = gb + (1 - gb) * mu
+        return np.trace(solve_discrete_lyapunov(np.sqrt(a) * A, a * Q + (1 - a) * P_bar))
+
+    def J_e(ge, mu):
+        U = ge * Q + (1 - ge) * ((1 - mu) * P_bar + mu * P_n)
+        return np.trace(solve_discrete_lyapunov(np.sqrt(ge) * A, U))
+
+    return P_bar, P_op, P_n, J, J_e
+
+
+@pytest.fixture(scope="module")
+def rep():
+    return reproduce_values(OPT)
+
+
+# Printed values of the paper (sec:relative, sec:examples), re-typed here from the LaTeX source.
+@pytest.mark.parametrize("key, printed", [
+    ("spectral_radius", 0.7562), ("trace_P_bar", 0.0114), ("trace_P_noise", 0.0502),
+    ("trace_P_open_loop", 0.0388), ("mu_op_0.7", 0.7178), ("mu_op_0.5", 0.7125),
+    ("mu_op_0.3", 0.7074), ("crossing_0.3", 0.14), ("mu_cut_off", 0.705),
+    ("h_zero_alarm", 3e-3), ("detection_time", 779), ("detection_delay", 79),
+    ("movav_false_alarm", 668),
+])
+def test_paper_constants_are_the_printed_values(rep, key, printed):
+    assert rep.row(key).paper == printed
+    assert rep.row(key).source.startswith("sec:")
+
+
+def test_every_paper_value_has_a_row_with_a_source(rep):
+    assert [r.key for r in rep.rows] == [p.key for p in PAPER_VALUES]
+    assert all(r.source for r in rep.rows)
+
+
+def test_steady_state_rows_equal_independent_values(rep):
+    P_bar, P_op, P_n, J, J_e = _independent()
+    assert_allclose(rep.row("spectral_radius").computed, max(abs(np.linalg.eigvals(A))),
+                    rtol=1e-12, atol=0)
+    assert_allclose(rep.row("trace_P_bar").computed, np.trace(P_bar), rtol=1e-9, atol=0)
+    assert_allclose(rep.row("trace_P_open_loop").computed, np.trace(P_op), rtol=1e-9, atol=0)
+    assert_allclose(rep.row("trace_P_noise").computed, np.trace(P_n), rtol=1e-9, atol=0)
+    for ge in (0.7, 0.5, 0.3):
+        j0, j1 = J_e(ge, 0.0), J_e(ge, 1.0)  # J_e is affine in mu
+        assert_allclose(rep.row(f"mu_op_{ge}").computed, (np.trace(P_op) - j0) / (j1 - j0),
+                        rtol=1e-9, atol=0)
+    cross = brentq(lambda m: J_e(0.3, m) - J(0.5, m), 0.01, 0.6, xtol=1e-14)
+    assert_allclose(rep.row("crossing_0.3").computed, cross, rtol=1e-8, atol=0)
+    # gamma_bar = 1: J = tr P_OP for every mu, so the case is J_e = tr P_OP at gamma_e = 0
+    cut = brentq(lambda m: J_e(0.0, m) - np.trace(P_op), 0.0, 1.0, xtol=1e-14)
+    assert_allclose(rep.row("mu_cut_off").computed, cut, rtol=1e-8, atol=0)
+    assert_allclose(rep.row("rel_at_0_0.5").computed, 0.0, rtol=0, atol=1e-12)
+    assert rep.row("min_rel_0.7").computed > 0
+
+
+@pytest.mark.parametrize("key, agrees", [
+    ("spectral_radius", True), ("trace_P_open_loop", True),  # follow from the parameters
+    ("trace_P_bar", False), ("mu_op_0.7", False), ("crossing_0.3", False),  # SPEC section 4
+    ("min_rel_0.7", True), ("rel_at_0_0.5", True), ("mu_0.8_admissible", True),
+])
+def test_agreement_flags(rep, key, agrees):
+    row = rep.row(key)
+    assert row.agrees is agrees
+    if row.agrees is False:
+        assert row.note
+    if row.paper != 0 and row.computed is not None:
+        assert_allclose(row.relative_difference, (row.computed - row.paper) / abs(row.paper),
+                        rtol=1e-12, atol=0)
+
+
+def test_detection_rows_equal_the_detector_on_the_same_paths(rep):
+    rng = np.random.default_rng(np.random.SeedSequence(OPT.seed, spawn_key=(1,)))
+    lam = channel_outcomes(rng, gamma=0.2, gamma_bar=0.3, paths=OPT.paths, steps=2000,
+                           change_time=700)
+    M = shiryaev_posterior(lam, gamma=0.2, gamma_bar=0.3, kappa=5e-6)
+    tau = stopping_times(M, 3e-3)
+    delays = tau[tau >= 700] - 700
+    assert_allclose(rep.row("detection_delay").computed, np.median(delays), rtol=0, atol=0)
+    assert_allclose(rep.row("detection_time").computed, 700 + np.median(delays), rtol=0, atol=0)
+    assert_allclose(rep.row("h_zero_alarm").computed, M[:, :699].min(), rtol=0, atol=0)
+    assert_allclose(rep.row("mean_before").computed, lam[:, :699].mean(), rtol=1e-12, atol=0)
+    assert "one draw" in rep.row("detection_delay").note
+
+
+def test_monte_carlo_rows(rep):
+    row = rep.row("legit_below_open_loop")
+    if row.computed is None:
+        pytest.skip("Monte Carlo engine not installed")
+    assert row.agrees is True
+    _, P_op, P_n, _, _ = _independent()
+    # tr P^e after an accepted noise packet is tr(Pi_k + Sigma_n) = tr P_n (stationary state)
+    assert_allclose(rep.row("eaves_after_noise").computed, np.trace(P_n), rtol=1e-9, atol=0)
+
+
+def test_write_reproduction(tmp_path):
+    from test_report import _flatten, check_html, numbers_shown, strict_json
+
+    files = write_reproduction(tmp_path / "rep", OPT)
+    out = tmp_path / "rep"
+    assert {"report.md", "report.html", "data.json", "figures/relperformance.png",
+            "figures/movav.png", "figures/qcd.png"} <= set(files)
+    images = check_html(out / "report.html")
+    assert "figures/relperformance.png" in images
+    data = strict_json(out / "data.json")
+    assert len(data["reproduction"]["rows"]) == len(PAPER_VALUES)
+    known: set[str] = set()
+    _flatten(data, known)
+    assert [n for n in numbers_shown((out / "report.md").read_text()) if n not in known] == []
