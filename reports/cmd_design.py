@@ -50,6 +50,7 @@ def _text(d, source: str) -> None:
         ("feasible mu", f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]", "meets both constraints"),
         ("binding constraint", d.binding, bind),
         ("mu_open_loop", d.mu_open_loop, "Theorem 1 threshold"
+         + (" (certified over the gamma_e interval)" if d.robust else "")
          + (" (largest over plants)" if len(d.plants) > 1 else "")),
         ("J", d.J, "user: " + ("certified worst case" if d.robust else "tr E[P] (Lemma 2)")),
         ("J_e", d.J_e, "eavesdropper: " + ("certified worst case" if d.robust
