@@ -388,14 +388,17 @@ def _solve_exact_threshold(params: DetectorParameters, pfa: float, pre: int, gri
         return math.log(max(_exact_pfa(params, c, pre, g), 1e-300)) - math.log(pfa)
 
     coarse = max(grid // 4, 4)
-    if f(c_lo, coarse) >= 0:
+    f_lo = f(c_lo, coarse)
+    if f_lo >= 0:
         return c_lo
-    if f(c_hi, coarse) <= 0:
+    f_hi = f(c_hi, coarse)
+    if f_hi <= 0:
         return c_hi
-    c0 = brentq(lambda x: f(x, coarse), c_lo, c_hi, xtol=1e-5)
+    c0 = brentq(lambda x: f_lo if x == c_lo else f_hi if x == c_hi else f(x, coarse),
+                c_lo, c_hi, xtol=1e-3)
     a, fa = c0, f(c0, grid)
-    b = min(max(c0 - fa / max((f(c0 + 1e-3, coarse) - f(c0 - 1e-3, coarse)) / 2e-3, 1e-3),
-                c_lo), c_hi)                                  # Newton step, coarse slope
+    slope = max((f(c0 + 1e-2, coarse) - f(c0, coarse)) / 1e-2, 1e-3)
+    b = min(max(c0 - fa / slope, c_lo), c_hi)                 # Newton step, coarse slope
     fb = f(b, grid)
     for _ in range(8):                                         # secant on the fine grid
         if abs(fb) < 1e-9 or fb == fa:
