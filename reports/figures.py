@@ -121,7 +121,7 @@ def posterior_figure(path: Path, *, k: np.ndarray, posterior: np.ndarray, attack
     ax = fig.add_subplot()
     floor = min(h, 1e-3) * 1e-4  # show the crossing of h, not the far tail
     ax.semilogy(k, np.clip(posterior, floor, 1.0), color="tab:blue", lw=1.2,
-                label=r"no-change posterior $M_k$ (clipped at %.0e)" % floor)
+                label=rf"no-change posterior $M_k$ (clipped at {floor:.0e})")
     ax.set_ylim(floor / 2, 2.0)
     ax.axvline(attack_time, color="tab:red", lw=1.5, label=f"attack time {attack_time}")
     ax.axhline(h, color="black", ls="--", lw=1, label=f"threshold h = {h:.3g}")

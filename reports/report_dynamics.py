@@ -201,10 +201,12 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
                                trace_open_loop=ss.trace_P_open_loop,
                                title=f"expected squared errors, mu = {mu:.4f}, alarm at attack",
                                ylabel="expected squared error (state units)$^2$")
+    mc_text = (f"the Monte Carlo mean over {ctx.options.paths} closed-loop paths (seed "
+               f"{ctx.seed + 1})" if simulate is not None else "no Monte Carlo (engine missing)")
     blocks.append(Figure("figures/closed_loop_mean.png", "Expected squared errors of the user "
                          "and the naive eavesdropper with the alarm at the attack time: the "
-                         "analytic trajectory (models.trajectory) and, when available, the "
-                         "Monte Carlo mean.", "expected squared errors over time"))
+                         f"analytic trajectory (models.trajectory) and {mc_text}.",
+                         "expected squared errors over time"))
     h = ctx.cache.get("h")
     if simulate is not None and h is not None and det is not None:
         one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,

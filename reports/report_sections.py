@@ -217,7 +217,11 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
         ctx.cache["interval"] = (float(d.feasible[0]), float(d.feasible[1]))
     ctx.cache["mu"] = float(d.mu)
     ctx.cache["mu_source"] = "designed mu"
-    tr_op = ctx.ss(0).trace_P_open_loop
+    per_plant = [scalars(p) for p in (getattr(d, "plants", None) or ())]
+    crit = getattr(d, "critical_plant", None)
+    tr_op = next((p["trace_P_open_loop"] for p in per_plant
+                  if p.get("name") == crit and p.get("trace_P_open_loop")),
+                 ctx.ss(0).trace_P_open_loop)  # tr P_OP of the plant J and J_e are for
     feas = getattr(d, "feasible", None)
     rows = [("designed mu", d.mu, f"maximises the {d.objective_name} objective"),
             ("J(mu)", d.J, "user, tr E[P] (Lemma 2)"),
@@ -242,12 +246,18 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
         blocks.append(Paragraph("Worst case over the channel intervals:"))
         blocks.append(Table(header=("worst-case field", "value"),
                             rows=tuple((k, fmt(v)) for k, v in worst.items())))
-    per_plant = [scalars(p) for p in (getattr(d, "plants", None) or ())]
     if len(per_plant) > 1:
-        keys = list(per_plant[0])
+        blocks.append(Paragraph(f"Per plant (J and J_e above are for the critical plant "
+                                f"{crit}):"))
+        keys = [k for k in ("name", "J", "J_e", "mu_open_loop", "trace_P_open_loop",
+                            "objective", "certificate.valid", "worst_case.gamma_bar",
+                            "worst_case.gamma_e") if k in per_plant[0]]
         blocks.append(Table(header=tuple(keys),
                             rows=tuple(tuple(fmt(p.get(k)) for k in keys) for p in per_plant)))
-    data.update({"mu": d.mu, "J": d.J, "J_e": d.J_e, "J_ratio": d.J / tr_op,
+    if spec.channel.is_interval:
+        ctx.notes.append("channel intervals: the design is robust over them; the curves and "
+                         "the time-domain sections use the nominal midpoints")
+    data.update({"critical_plant": crit, "mu": d.mu, "J": d.J, "J_e": d.J_e, "J_ratio": d.J / tr_op,
                  "J_e_ratio": d.J_e / tr_op, "mu_open_loop": d.mu_open_loop,
                  "feasible": list(feas) if feas else None, "objective": d.objective,
                  "objective_name": d.objective_name, "binding": d.binding, "solver": d.solver,
@@ -273,8 +283,8 @@ def section_curves(ctx: Context) -> tuple[list[Block], dict]:
         figures.j_vs_mu(ctx.figure(name), mu=mu, J=J, J_e=Je, feasible=feasible,
                         trace_open_loop=ss.trace_P_open_loop, mu_open_loop=mop,
                         budget=ctx.spec.design.legit_budget, mu_design=mdes,
-                        title=f"plant {p.name}: gamma_bar = {ch.gamma_bar:g}, "
-                              f"gamma_e = {ch.gamma_e:g}")
+                        title=rf"plant {p.name}: $\bar\gamma$ = {ch.gamma_bar:g}, "
+                              rf"$\gamma_e$ = {ch.gamma_e:g}")
         blocks.append(Figure(f"figures/{name}", f"J (user) and J_e (naive eavesdropper of the "
                              f"paper) against mu for plant {p.name}, with tr P_OP, mu_OP, the "
                              "user budget and the designed mu.", f"J and J_e against mu, {p.name}"))
