@@ -33,8 +33,10 @@ numpy (:func:`check_legit`, :func:`check_eaves`): the certified bound is
 
 from __future__ import annotations
 
+import threading
 import time
 import warnings
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -55,6 +57,7 @@ __all__ = [
     "solve_problem",
     "check_legit",
     "check_eaves",
+    "cached_lmi",
     "PRIMARY_SOLVER",
     "FALLBACK_SOLVER",
 ]
@@ -364,3 +367,32 @@ class RobustConfidentialityLMI:
         info = solve_problem(self.problem, what="robust confidentiality SDP (min mu)",
                              solver_options=solver_options)
         return float(self.mu.value), info
+
+
+_LOCAL = threading.local()
+#: Problems kept per thread by :func:`cached_lmi` (least recently used dropped).
+CACHE_SIZE = 64
+
+
+def cached_lmi(cls: type, ss: SteadyState, *, vertices: int) -> Any:
+    """A built LMI problem of class ``cls`` for this plant, reused across designs.
+
+    Problems are keyed by the matrices they hold as constants (``A``, ``Q``,
+    ``P_bar``, ``P_n``) and the number of vertices, so designing the same
+    plant again is a DPP re-solve, not a recompilation.  The cache is per
+    thread (a cvxpy problem holds its parameter values and solution).
+    """
+    cache = getattr(_LOCAL, "cache", None)
+    if cache is None:
+        cache = _LOCAL.cache = OrderedDict()
+    key = (cls.__name__, int(vertices), ss.plant.A.tobytes(), ss.plant.Q.tobytes(),
+           ss.P_bar.tobytes(), ss.P_noise.tobytes())
+    lmi = cache.get(key)
+    if lmi is None:
+        lmi = cache[key] = cls(ss, vertices=vertices)
+        if len(cache) > CACHE_SIZE:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(key)
+        lmi.ss = ss
+    return lmi

@@ -97,7 +97,7 @@ class _Plant:
 
     def __init__(self, ss: SteadyState, channel: ChannelSpec, design: DesignSpec,
                  solver_options: dict | None):
-        from .lmi import EavesLowerLMI, RobustConfidentialityLMI
+        from .lmi import EavesLowerLMI, RobustConfidentialityLMI, cached_lmi
 
         self.ss = ss
         self.name = ss.plant.name
@@ -113,8 +113,8 @@ class _Plant:
         self.target_j = design.legit_budget * self.tr
         self._cache: dict[float, Any] = {}
         if self.robust_e:
-            self.eaves_lmi = EavesLowerLMI(ss, vertices=2)
-            self._conf_lmi = RobustConfidentialityLMI(ss, vertices=2)
+            self.eaves_lmi = cached_lmi(EavesLowerLMI, ss, vertices=2)
+            self._conf_lmi = cached_lmi(RobustConfidentialityLMI, ss, vertices=2)
             self.J_e_at_one = self.eaves(np.array([1.0]))[0][0]
         else:
             self.line = EavesLine(ss, self.ge_vertices[0])
@@ -203,11 +203,11 @@ def _infeasible_gap(plants: list[_Plant], design: DesignSpec, lo: float, hi: flo
 
 
 def _certify(p: _Plant, mu: float, points: int) -> tuple[Certificate, WorstCase | None]:
-    from .lmi import EavesLowerLMI, LegitUpperLMI
+    from .lmi import EavesLowerLMI, LegitUpperLMI, cached_lmi
 
-    lmi_x = LegitUpperLMI(p.ss, vertices=len(p.gb_vertices))
+    lmi_x = cached_lmi(LegitUpperLMI, p.ss, vertices=len(p.gb_vertices))
     bx = lmi_x.solve(tuple(g + (1.0 - g) * mu for g in p.gb_vertices), solver_options=p.opts)
-    lmi_y = p.eaves_lmi if p.robust_e else EavesLowerLMI(p.ss, vertices=1)
+    lmi_y = p.eaves_lmi if p.robust_e else cached_lmi(EavesLowerLMI, p.ss, vertices=1)
     by = lmi_y.solve(p.ge_vertices, mu, solver_options=p.opts)
     robust = len(p.gb_vertices) == 2 or p.robust_e
     gbs = np.linspace(p.gb_vertices[0], p.gb_vertices[-1], points if len(p.gb_vertices) == 2 else 1)

@@ -167,3 +167,18 @@ def test_inaccurate_solution_warns_and_retries_with_scs(paper_ss):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         LegitUpperLMI(paper_ss).solve((0.8,))  # an accurate solve does not warn
+
+
+def test_designing_the_same_plant_again_reuses_the_compiled_lmis(paper_plant, paper_ss):
+    from design import design_mu
+    from design.lmi import cached_lmi
+    from models.channels import ChannelSpec
+
+    design_mu(paper_plant, ChannelSpec(0.2, 0.5, 0.3))
+    lmi = cached_lmi(LegitUpperLMI, paper_ss, vertices=1)
+    prog = lmi.problem._cache.param_prog
+    assert prog is not None
+    d = design_mu(paper_plant, ChannelSpec(0.2, 0.6, 0.5))  # other channel, same plant
+    assert cached_lmi(LegitUpperLMI, paper_ss, vertices=1) is lmi
+    assert lmi.problem._cache.param_prog is prog
+    assert_allclose(d.certificate.J_upper, lyap_J(paper_ss, 0.6, d.mu), rtol=1e-8, atol=0)
