@@ -341,9 +341,7 @@ def _choose_h(sample: PreChangeSample, pfa: float, confidence: float) -> float:
         else:
             hi = mid - 1
     s = np.sort(sample.min_log_odds)
-    nxt = s[lo]                                                # the (x* + 1)-th smallest minimum
-    if not np.isfinite(nxt):
-        nxt = 700.0
+    nxt = float(s[lo])                                         # the (x* + 1)-th smallest minimum
     return float(expit(nxt - 1e-9 * max(1.0, abs(nxt))))
 
 

@@ -19,6 +19,10 @@ changed but not detected by ``horizon`` contributes its delay so far,
 fraction is ``undetected``).  Choose ``horizon`` well beyond ``1 / kappa``
 plus the typical delay to make both fractions negligible; for the paper's
 ``kappa = 5e-6`` that means ~10^6 steps per path.
+
+A non-sampling counterpart, with the same truncation, is
+:func:`design.threshold_exact.bayes_passage` (grid propagation of the unchanged and
+changed masses); the tests check the two against each other.
 """
 
 from __future__ import annotations

@@ -45,7 +45,7 @@ import scipy.sparse as sp
 
 from models.detector import DetectorParameters
 
-__all__ = ["ExactPassage", "first_passage", "DEFAULT_GRID"]
+__all__ = ["ExactPassage", "ExactBayes", "first_passage", "bayes_passage", "DEFAULT_GRID"]
 
 #: Default number of grid cells on the log-odds axis.
 DEFAULT_GRID = 8192
@@ -165,3 +165,53 @@ def first_passage(params: DetectorParameters, c: float, *, change_time: int, ste
         pmf[k - 1] = out[0]                                    # alarms at step k
         v = out[1:]                                            # surviving mass
     return ExactPassage(pmf, float(v.sum()), g.N)
+
+
+@dataclass(frozen=True)
+class ExactBayes:
+    """False alarms and delay under the geometric prior on ``Lambda``, on one grid.
+
+    Attributes
+    ----------
+    pfa : float
+        ``P(tau < Lambda, tau <= horizon)``.
+    mean_delay : float
+        ``E[(tau - Lambda)^+]`` counted up to ``horizon`` (``sum_k P(Lambda <= k < tau)``).
+    unknown, undetected : float
+        ``P(tau > horizon, Lambda > horizon)`` and ``P(Lambda <= horizon < tau)``.
+    grid : int
+    """
+
+    pfa: float
+    mean_delay: float
+    unknown: float
+    undetected: float
+    grid: int
+
+
+def bayes_passage(params: DetectorParameters, c: float, *, horizon: int,
+                  grid: int = DEFAULT_GRID) -> ExactBayes:
+    """Propagate the (not yet changed, changed) masses of ``L_k`` under the prior.
+
+    Before step ``k`` the unchanged mass changes with probability ``kappa``
+    (``Lambda = k``: ``lambda_k ~ f1``); absorption of unchanged mass is a false
+    alarm, every surviving changed mass adds one step of delay.
+    """
+    g = _Grid(params, c, max(int(grid), 4))
+    if g.dx == 0.0:
+        return ExactBayes(1.0 - params.kappa, 0.0, 0.0, 0.0, g.N)
+    kp = params.kappa
+    pre, post = 1.0 - params.gamma, 1.0 - params.gamma_bar
+    a0, v0 = g.first_step(pre)
+    a1, v1 = g.first_step(post)
+    fa, v0 = (1.0 - kp) * a0, (1.0 - kp) * v0                 # Lambda > 1
+    v1 = kp * v1                                               # Lambda = 1
+    delay = float(v1.sum())
+    T0, T1 = g.matrix(pre), g.matrix(post)
+    for _ in range(2, horizon + 1):
+        out0 = T0 @ ((1.0 - kp) * v0)                          # still unchanged: f0
+        out1 = T1 @ (v1 + kp * v0)                             # changed before or now: f1
+        fa += out0[0]
+        v0, v1 = out0[1:], out1[1:]
+        delay += float(v1.sum())                               # P(Lambda <= k < tau)
+    return ExactBayes(float(fa), delay, float(v0.sum()), float(v1.sum()), g.N)

@@ -24,7 +24,7 @@ from design.threshold import (
     threshold_design,
 )
 from design.threshold_bayes import bayes_false_alarm, bayes_risk_curve, minimise_bayes_risk
-from design.threshold_exact import first_passage
+from design.threshold_exact import bayes_passage, first_passage
 from models.detector import DetectorParameters, shiryaev_log_odds
 from models.errors import InfeasibleDesignError, SpecError
 from models.specfile import DetectorSpec, load_spec, paper_example_path
@@ -146,6 +146,19 @@ def test_bayes_bound_holds_under_the_prior():
     # Truncation reporting: a short horizon leaves unknown paths, counted in the upper bound.
     short = bayes_false_alarm(0.1, **PAPER, kappa=0.01, paths=500, horizon=50, seed=4)
     assert short.unknown[0] > 0.4 and short.pfa_upper[0] > short.pfa[0] + 0.3
+
+
+def test_bayes_simulation_matches_exact_prior_propagation():
+    h = np.array([0.02, 0.1, 0.4])
+    sim = bayes_risk_curve(h, **PAPER, kappa=0.01, paths=3000, horizon=2500, seed=12)
+    params = DetectorParameters(0.2, 0.3, 0.01)
+    for i, v in enumerate(h):
+        ex = bayes_passage(params, float(logit(v)), horizon=2500, grid=4096)
+        assert ex.pfa <= v                                       # Shiryaev bound, no sampling
+        assert ex.unknown < 1e-9 and ex.undetected < 1e-9
+        sd = math.sqrt(ex.pfa * (1 - ex.pfa) / 3000)
+        assert abs(sim.pfa[i] - ex.pfa) < 5 * sd + 1e-3
+        assert abs(sim.mean_delay[i] - ex.mean_delay) < 5 * sim.delay_stderr[i] + 0.1
 
 
 def test_bayes_risk_curve_structure_and_minimum():
