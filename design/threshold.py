@@ -32,7 +32,6 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 from scipy.special import expit, logit
-from scipy.stats import beta
 
 from models.detector import DetectorParameters
 from models.errors import InfeasibleDesignError, SpecError
@@ -40,6 +39,16 @@ from models.specfile import THRESHOLD_METHODS, DetectorSpec
 from models.validation import as_positive_int, as_probability
 
 from .threshold_exact import DEFAULT_GRID, first_passage
+from .threshold_sampled import (
+    DelayStats,
+    PreChangeSample,
+    clopper_pearson_lower,
+    clopper_pearson_upper,
+    continue_after_change,
+    delay_from_pmf,
+    delay_from_samples,
+    simulate_pre_change,
+)
 
 __all__ = [
     "DelayStats",
@@ -52,134 +61,6 @@ __all__ = [
     "clopper_pearson_upper",
     "clopper_pearson_lower",
 ]
-
-
-def clopper_pearson_upper(count: np.ndarray | int, n: int, confidence: float) -> np.ndarray:
-    """One-sided Clopper-Pearson upper bound of a binomial proportion."""
-    x = np.asarray(count, dtype=float)
-    return np.where(x >= n, 1.0, beta.ppf(confidence, x + 1, np.maximum(n - x, 1)))
-
-
-def clopper_pearson_lower(count: np.ndarray | int, n: int, confidence: float) -> np.ndarray:
-    """One-sided Clopper-Pearson lower bound of a binomial proportion."""
-    x = np.asarray(count, dtype=float)
-    return np.where(x <= 0, 0.0, beta.ppf(1 - confidence, np.maximum(x, 1), n - x + 1))
-
-
-@dataclass(frozen=True)
-class DelayStats:
-    """Distribution of the detection delay ``tau - attack_time``, given no false alarm.
-
-    Attributes
-    ----------
-    mean, median, p10, p90 : float or None
-        Over the detected paths (alarm within the horizon); quantiles are the
-        smallest delay whose CDF reaches the level.  ``None`` if none detected.
-    never : float
-        Fraction (of paths without a false alarm) not detected by ``k = horizon - 1``.
-    mean_stderr : float or None
-        Standard error of ``mean`` (sampled); ``None`` for exact.
-    false_alarm : float
-        Fraction of all paths with a false alarm (excluded from the delays).
-    """
-
-    mean: float | None
-    median: float | None
-    p10: float | None
-    p90: float | None
-    never: float
-    mean_stderr: float | None = None
-    false_alarm: float = 0.0
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready fields."""
-        return {"mean": self.mean, "median": self.median, "p10": self.p10, "p90": self.p90,
-                "never": self.never, "mean_stderr": self.mean_stderr,
-                "false_alarm": self.false_alarm,
-                "conditioning": "no false alarm; mean and quantiles over detected paths"}
-
-
-def _delay_from_samples(delays: np.ndarray, never: int, false_alarms: int,
-                        paths: int) -> DelayStats:
-    cond = delays.size + never
-    fa = false_alarms / paths
-    if delays.size == 0:
-        return DelayStats(None, None, None, None, never / cond if cond else 0.0, None, fa)
-    q = np.quantile(delays, [0.5, 0.1, 0.9], method="inverted_cdf")
-    se = float(delays.std(ddof=1) / math.sqrt(delays.size)) if delays.size > 1 else None
-    return DelayStats(float(delays.mean()), float(q[0]), float(q[1]), float(q[2]),
-                      never / cond, se, fa)
-
-
-def _delay_from_pmf(pmf: np.ndarray, never: float, false_alarm: float) -> DelayStats:
-    """``pmf[d]`` = P(delay = d, detected | no false alarm)."""
-    total = float(pmf.sum())
-    if total <= 0:
-        return DelayStats(None, None, None, None, 1.0, None, false_alarm)
-    cdf = np.cumsum(pmf) / total
-    d = np.arange(pmf.size)
-
-    def quant(level: float) -> float:
-        return float(np.searchsorted(cdf, level - 1e-12))
-
-    return DelayStats(float(d @ pmf / total), quant(0.5), quant(0.1), quant(0.9),
-                      float(never), None, false_alarm)
-
-
-@dataclass(frozen=True)
-class PreChangeSample:
-    """Pre-change paths: running minimum and last value of the log-odds.
-
-    Attributes
-    ----------
-    min_log_odds, final_log_odds : (paths,) ndarray
-        ``min_{k < attack_time} L_k`` and ``L_{attack_time - 1}``.
-    steps, paths, seed : int
-        Pre-change observations per path (``attack_time - 1``), paths, seed.
-    """
-
-    min_log_odds: np.ndarray
-    final_log_odds: np.ndarray
-    steps: int
-    paths: int
-    seed: int | None
-
-    def false_alarms(self, h: np.ndarray | float) -> np.ndarray:
-        """Number of paths with ``min_k M_k <= h`` (vectorised over ``h``)."""
-        s = np.sort(self.min_log_odds)
-        return np.searchsorted(s, logit(np.asarray(h, dtype=float)), side="right")
-
-
-def simulate_pre_change(params: DetectorParameters, *, paths: int, steps: int,
-                        rng: np.random.Generator, seed: int | None = None) -> PreChangeSample:
-    """Run the log-odds recursion on ``paths`` pre-change paths for ``steps`` observations."""
-    L = np.full(paths, np.inf)
-    low = np.full(paths, np.inf)
-    q = 1.0 - params.gamma
-    for _ in range(steps):
-        lam = rng.random(paths) < q                            # lambda_k ~ f0
-        L = params.prior_map(L) + np.where(lam, params.llr_received, params.llr_lost)
-        np.minimum(low, L, out=low)                            # running minimum of L_k
-    return PreChangeSample(low, L, steps, paths, seed)
-
-
-def _continue_after_change(params: DetectorParameters, L: np.ndarray, c: float, *, steps: int,
-                           rng: np.random.Generator) -> np.ndarray:
-    """Alarm step (0-based after the change) of each path, ``-1`` if none in ``steps``."""
-    tau = np.full(L.size, -1, dtype=np.int64)
-    idx = np.arange(L.size)
-    q = 1.0 - params.gamma_bar
-    for j in range(steps):
-        if idx.size == 0:
-            break
-        lam = rng.random(idx.size) < q                         # lambda_k ~ f1
-        L = params.prior_map(L) + np.where(lam, params.llr_received, params.llr_lost)
-        hit = L <= c                                           # M_k <= h (eq:stop)
-        if hit.any():
-            tau[idx[hit]] = j
-            keep = ~hit
-            idx, L = idx[keep], L[keep]
-    return tau
 
 
 @dataclass(frozen=True)
@@ -358,11 +239,11 @@ def _sampled_design(detector: DetectorSpec, params: DetectorParameters, pfa: flo
     fa = sample.min_log_odds <= c
     count = int(fa.sum())
     post_steps = detector.horizon - detector.attack_time       # k = attack_time .. horizon-1
-    tau = _continue_after_change(params, sample.final_log_odds[~fa], c, steps=post_steps,
+    tau = continue_after_change(params, sample.final_log_odds[~fa], c, steps=post_steps,
                                  rng=np.random.default_rng(post_seed))
     delays = tau[tau >= 0]
     t2 = time.perf_counter()
-    stats = _delay_from_samples(delays, int((tau < 0).sum()), count, paths)
+    stats = delay_from_samples(delays, int((tau < 0).sum()), count, paths)
     pmf = np.bincount(delays, minlength=post_steps)[:post_steps] / max(tau.size, 1)
     return ThresholdDesign(
         h=h, pfa=count / paths,
@@ -429,7 +310,7 @@ def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float
     for r in runs:
         fa = float(r.alarm_pmf[:pre].sum())
         cond = max(1.0 - fa, 1e-300)
-        out.append((fa, _delay_from_pmf(r.alarm_pmf[pre:] / cond, r.survival / cond, fa),
+        out.append((fa, delay_from_pmf(r.alarm_pmf[pre:] / cond, r.survival / cond, fa),
                     r.alarm_pmf[pre:] / cond))
     fa, stats, pmf = out[0]
     pfa_err = max(abs(fa - o[0]) for o in out[1:])

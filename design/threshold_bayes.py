@@ -37,7 +37,7 @@ from models.detector import DetectorParameters
 from models.errors import SpecError
 from models.validation import as_positive_int, as_probability
 
-from .threshold import clopper_pearson_lower, clopper_pearson_upper
+from .threshold_sampled import clopper_pearson_lower, clopper_pearson_upper
 
 __all__ = ["BayesRiskCurve", "BayesRiskDesign", "bayes_risk_curve", "bayes_false_alarm",
            "minimise_bayes_risk"]
