@@ -222,7 +222,8 @@ def build_report(spec: Any, out: Path | str, options: ReportOptions | None = Non
                     ("relative", sections.section_relative),
                     ("detection", dyn.section_detection),
                     ("closed_loop", dyn.section_closed_loop),
-                    ("limits", sections.section_limits)]
+                    ("limits", sections.section_limits),
+                    ("reproducibility", sections.section_reproducibility)]
 
     options = options or ReportOptions()
     start = time.perf_counter()

@@ -347,3 +347,22 @@ def intro_text(ctx: Context) -> str:
     return (f"Design report for the spec {ctx.spec.source} (root seed {ctx.seed}). "
             "All figures of J_e are for the naive eavesdropper of the paper; see the section "
             "on the limits of the guarantee." + omitted)
+
+
+def section_reproducibility(ctx: Context) -> tuple[list[Block], dict]:
+    """Seeds, sample sizes and package versions behind the numbers."""
+    from .report import package_versions
+
+    o = ctx.options
+    rows = [("root seed", ctx.seed, "spec simulation.seed unless --seed"),
+            ("Monte Carlo paths", o.paths, "closed loop and detection sections"),
+            ("threshold design paths", o.threshold_paths, "pre-change paths"),
+            ("mu grid points", o.mu_points, "curves"),
+            ("steps after the attack", o.after_attack, "closed-loop simulations")]
+    versions = package_versions()
+    blocks: list[Block] = [Heading("Reproducibility"), _table(rows, ("item", "value", "use")),
+                           Table(header=("package", "version"),
+                                 rows=tuple((k, v) for k, v in versions.items()))]
+    return blocks, {"seed": ctx.seed, "paths": o.paths, "threshold_paths": o.threshold_paths,
+                    "mu_points": o.mu_points, "after_attack": o.after_attack,
+                    "versions": versions}

@@ -270,6 +270,8 @@ def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
     tau = stopping_times(M, h)
     delays = tau[tau >= attack] - attack
     series.update({"lam": lam[0], "posterior": M[0], "tau": int(tau[0]), "delays": delays,
+                   "false_alarms": int(np.sum((tau >= 1) & (tau < attack))),
+                   "missed": int(np.sum(tau < 0)),
                    "average": moving_average(lam[0], det.window), "h": h, "level": level,
                    "attack_time": attack, "gamma": ch.gamma, "gamma_bar": ch.gamma_bar,
                    "window": det.window})
@@ -365,7 +367,8 @@ def write_reproduction(out: Path | str, options: ReproduceOptions | None = None)
                                  detection_time=s["tau"] if s["tau"] > 0 else None,
                                  title="fig:QCD, the same path")
         figures.delay_histogram(fig / names[3], delays=s["delays"], h=s["h"],
-                                paths=rep.options.paths, missed=0, false_alarms=0,
+                                paths=rep.options.paths, missed=s["missed"],
+                                false_alarms=s["false_alarms"],
                                 title="detection delays at h = 3e-3 (the paper: one draw, 79)")
         blocks = [Heading("Reproduction of the paper", 1),
                   Paragraph("Paper vs computed for every number the paper prints. Computed "
@@ -406,6 +409,8 @@ def write_reproduction(out: Path | str, options: ReproduceOptions | None = None)
         for n in rep.notes:
             blocks.append(Paragraph(f"Note: {n}."))
         data = {"reproduction": rep.to_dict(), "versions": package_versions(),
+                "detection_counts": {"false_alarms": s["false_alarms"], "missed": s["missed"],
+                                     "detections": int(len(s["delays"]))},
                 "seed": rep.options.seed, "esterrordirect_window": [650, 850]}
         return write_documents(tmp, blocks, data, title="eavesguard reproduction",
                                figures=[f"figures/{n}" for n in names])
