@@ -34,12 +34,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def best_of(fn, repeats: int) -> tuple[float, object]:
-    """Smallest wall time of ``repeats`` calls, and the last result."""
+    """Smallest wall time of ``repeats`` calls, and the result of that call."""
     best, out = np.inf, None
     for _ in range(repeats):
         t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
+        res = fn()
+        dt = time.perf_counter() - t
+        if dt < best:
+            best, out = dt, res
     return best, out
 
 
