@@ -224,6 +224,11 @@ def test_readme_numbers_are_current(paper_detector):
         assert getattr(e.delay, key) == q[f"exact_delay_{key}"]
     assert_allclose(e.delay.never, q["exact_never"], rtol=0.01)
     assert_allclose(e.delay_pmf[:80].sum(), q["exact_p_delay_le_79"], rtol=0.01)
+    at01 = threshold_design(paper_detector, **PAPER, h=0.1, method="exact")
+    assert_allclose(at01.pfa, q["exact_pfa_h_01"], rtol=1e-3)
+    d3 = threshold_design(paper_detector, **PAPER, pfa=1e-3, method="exact")
+    assert_allclose(d3.h, q["exact_h_pfa_0001"], rtol=2e-4)
+    assert d3.delay.median == q["exact_median_pfa_0001"]
     # The sampled figures quoted (100,000 paths) against a low-count re-run, within 5 s.e.
     s = threshold_design(replace(paper_detector, paths=3000, seed=11), **PAPER)
     se = s.delay.mean_stderr * math.sqrt(1 + 3000 / q["sampled_paths"])
