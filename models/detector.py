@@ -338,6 +338,8 @@ def channel_outcomes(rng: np.random.Generator, *, gamma: float, gamma_bar: float
     """
     paths = as_positive_int(paths, "paths")
     steps = as_positive_int(steps, "steps")
+    gamma = as_probability(gamma, "channel.gamma")
+    gamma_bar = as_probability(gamma_bar, "channel.gamma_bar")
     u = rng.random((paths, steps))
     if change_time is None:
         return u < 1.0 - gamma

@@ -10,6 +10,8 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from models.detector import (
@@ -59,6 +61,17 @@ def test_posterior_matches_direct_bayes_on_all_short_sequences(gamma, gamma_bar,
     for s in seqs[::51]:
         assert_allclose(shiryaev_posterior(s, gamma=gamma, gamma_bar=gamma_bar, kappa=kappa),
                         M[np.flatnonzero((seqs == s).all(axis=1))[0]], rtol=1e-13, atol=0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(gamma=st.floats(0.01, 0.9), gap=st.floats(0.01, 0.98), kappa=st.floats(1e-6, 0.5),
+       lam=st.lists(st.integers(0, 1), min_size=1, max_size=10))
+def test_posterior_matches_direct_bayes_property(gamma, gap, kappa, lam):
+    gamma_bar = gamma + gap * (0.99 - gamma)          # gamma < gamma_bar < 1
+    M = shiryaev_posterior(np.array(lam), gamma=gamma, gamma_bar=gamma_bar, kappa=kappa)
+    ref = [float(bayes_no_change(lam[:j + 1], gamma, gamma_bar, kappa)) for j in range(len(lam))]
+    assert_allclose(M, ref, rtol=1e-11, atol=1e-15)
+    assert np.all((M >= 0) & (M <= 1))
 
 
 def test_paper_lambda_one_formula_is_the_received_case():
