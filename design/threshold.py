@@ -211,7 +211,7 @@ def _choose_h(sample: PreChangeSample, pfa: float, confidence: float) -> float:
     if clopper_pearson_upper(0, n, confidence) > pfa:
         need = math.ceil(math.log(1 - confidence) / math.log1p(-pfa))
         raise InfeasibleDesignError(
-            f"detector.paths = {n} is too few for pfa = {pfa:g} at confidence {confidence:g}: "
+            f"paths = {n} is too few for pfa = {pfa:g} at confidence {confidence:g}: "
             f"even zero false alarms give an upper bound of "
             f"{float(clopper_pearson_upper(0, n, confidence)):.3g}; use paths >= {need}")
     lo, hi = 0, n - 1                                          # largest x with upper(x) <= pfa
