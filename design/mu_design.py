@@ -22,8 +22,8 @@ How (SPEC section 2, facts 1-5):
    against the analytic values (point channel) or against the true worst
    case by dense evaluation over the intervals (interval channel).
 
-``design_mu_grid`` runs step 1-2 analytically for a whole grid of point
-channels at once (batched bisection), for robustness studies.
+``design_mu_grid`` (:mod:`design.grid`, re-exported here) runs steps 1-2
+analytically for a whole grid of point channels at once, for robustness studies.
 """
 
 from __future__ import annotations
@@ -40,7 +40,8 @@ from models.expectations import SteadyState, eaves_error_trace, legit_error_trac
 from models.plant import PlantSpec
 from models.specfile import DesignSpec, DetectorSpec
 
-from .curves import EavesLine, PlantCurves
+from .curves import EavesLine, PlantCurves, budget_mu
+from .grid import design_mu_grid
 from .outer import (
     aggregate,
     bisect_supergradient,
@@ -49,7 +50,7 @@ from .outer import (
     objective_and_slope,
     verification_grid,
 )
-from .results import Certificate, GridDesign, MuDesign, PlantDesign, WorstCase
+from .results import Certificate, MuDesign, PlantDesign, WorstCase
 from .settings import (
     CERT_RTOL,
     MU_TOL,
@@ -63,33 +64,9 @@ from .settings import (
 
 __all__ = ["design_mu", "design_mu_grid", "certify_mu"]
 
-MU_MAX = 1.0 - MU_UPPER_MARGIN
 
 #: The default design (a frozen dataclass, safe to share).
 DEFAULT_DESIGN = DesignSpec()
-
-
-def _budget_mu(curves: PlantCurves, gamma_bar: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Largest ``mu`` in ``[0, MU_MAX]`` with ``J(mu) <= target`` (``J`` increasing), batched.
-
-    Cells with ``J(0) > target`` get ``-inf``; cells with ``J(MU_MAX) <= target`` get ``MU_MAX``.
-    """
-    gb = np.asarray(gamma_bar, dtype=float)
-    target = np.broadcast_to(np.asarray(target, dtype=float), gb.shape)
-    J0, _ = curves.J(gb, np.zeros_like(gb))
-    J1, _ = curves.J(gb, np.full_like(gb, MU_MAX))
-    a, b = np.zeros_like(gb), np.full_like(gb, MU_MAX)
-    todo = (J0 <= target) & (J1 > target)
-    for _ in range(60):  # 2^-60 < 1e-18: to rounding
-        if not np.any(todo):
-            break
-        mid = 0.5 * (a + b)
-        Jm, _ = curves.J(gb, mid)
-        ok = Jm <= target
-        a = np.where(todo & ok, mid, a)
-        b = np.where(todo & ~ok, mid, b)
-    out = np.where(J1 <= target, MU_MAX, a)
-    return np.where(J0 > target, -np.inf, out)
 
 
 class _Plant:
@@ -167,7 +144,7 @@ class _Plant:
                 f"gamma_bar = {self.gb_worst:g}); raise the budget to at least {r:.4g}")
         self.lo = self.min_mu_for(self.target_e)
         self.mu_open_loop = (self.lo if self.target_e == self.tr else self.min_mu_for(self.tr))
-        self.hi = float(_budget_mu(self.curves, np.array([self.gb_worst]),
+        self.hi = float(budget_mu(self.curves, np.array([self.gb_worst]),
                                    np.array([self.target_j]))[0])
         return self.lo, self.hi
 
@@ -424,71 +401,3 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
                     notes=tuple(notes), robust=robust, channel=channel.to_dict(),
                     design=dict(design.__dict__),
                     noise=states[0].noise)
-
-
-def design_mu_grid(plant: PlantSpec, *, gamma_bar: Any, gamma_e: Any,
-                   design: DesignSpec = DEFAULT_DESIGN, noise: object = "paper") -> GridDesign:
-    """Analytic designs of ``mu`` over a grid of point channels, all cells at once.
-
-    Each cell equals :func:`design_mu` at that ``(gamma_bar, gamma_e)`` to
-    ``1e-6`` in ``mu`` (same closed-form feasible interval; batched
-    bisection on the slope sign over every cell together).  No LMIs: for
-    studies over many channels; certify a chosen cell with :func:`design_mu`.
-
-    Parameters
-    ----------
-    plant : PlantSpec
-    gamma_bar, gamma_e : (Nb,), (Ne,) array_like
-        User's dropout probabilities under attack; eavesdropper's dropout probabilities.
-    design : DesignSpec
-        ``aggregate`` is irrelevant (one plant).
-    noise : {"paper", "matched"} or (n, n) array_like
-
-    Returns
-    -------
-    GridDesign
-        Arrays shaped ``(Nb, Ne)``; NaN and ``"infeasible"`` where no ``mu`` is admissible.
-    """
-    if not isinstance(plant, PlantSpec):
-        raise SpecError(f"plant must be a PlantSpec; got {type(plant).__name__}")
-    gb = np.atleast_1d(np.asarray(gamma_bar, dtype=float))
-    ge = np.atleast_1d(np.asarray(gamma_e, dtype=float))
-    for arr, nm in ((gb, "gamma_bar"), (ge, "gamma_e")):
-        if arr.ndim != 1 or not np.all((arr > 0) & (arr < 1)):
-            raise SpecError(f"{nm} must be a 1-D array of probabilities in (0, 1); got {arr}")
-    ss = steady_state(plant, noise)
-    curves = PlantCurves(ss)
-    tr = ss.trace_P_open_loop
-    line = EavesLine(ss, ge)
-    GB, GE = np.meshgrid(gb, ge, indexing="ij")
-    c0 = np.broadcast_to(line.c0, GB.shape).ravel()
-    s_e = np.broadcast_to(line.slope, GB.shape).ravel()
-    gbf = GB.ravel()
-    lo_e = np.maximum(((1 + design.eaves_margin) * tr - c0) / s_e, 0.0)  # affine J_e
-    conf_ok = c0 + s_e >= (1 + design.eaves_margin) * tr
-    hi_b = _budget_mu(curves, gb, design.legit_budget * tr)  # per gamma_bar
-    hi = np.broadcast_to(hi_b[:, None], GB.shape).ravel()
-    feas = conf_ok & np.isfinite(hi) & (lo_e <= hi)
-    lo_s, hi_s = np.where(feas, lo_e, 0.0), np.where(feas, hi, 0.0)
-
-    def slope(mu: np.ndarray) -> np.ndarray:
-        J, dJ = curves.J(gbf, mu)
-        return objective_and_slope(design.objective, J, dJ, c0 + s_e * mu, s_e)[1]
-
-    mu, binding, iters = bisect_supergradient(slope, lo_s, hi_s, tol=MU_TOL)
-    J, _ = curves.J(gbf, mu)
-    J_e = c0 + s_e * mu
-    obj = objective_and_slope(design.objective, J, 0.0, J_e, 0.0)[0]
-    nan = np.nan
-    shape = GB.shape
-
-    def cell(x: np.ndarray) -> np.ndarray:
-        return np.where(feas, x, nan).reshape(shape)
-
-    return GridDesign(gamma_bar=gb, gamma_e=ge,
-                      mu_open_loop=((tr - c0) / s_e).reshape(shape),
-                      mu=cell(mu), J=cell(J), J_e=cell(J_e), objective=cell(obj),
-                      feasible_lo=cell(lo_s), feasible_hi=cell(hi_s),
-                      binding=np.where(feas, binding, "infeasible").reshape(shape),
-                      objective_name=design.objective, design=dict(design.__dict__),
-                      iterations=iters)

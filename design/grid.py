@@ -1,0 +1,97 @@
+"""Analytic design of ``mu`` over a whole grid of point channels at once.
+
+For robustness studies (design/study.py): the same closed-form feasible
+interval and the same bisection on the sign of the slope as
+:func:`design.mu_design.design_mu` (SPEC section 2, facts 1-3), batched over
+every ``(gamma_bar, gamma_e)`` cell together; no LMIs (certify a chosen cell
+with ``design_mu`` or ``certify_mu``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from models.errors import SpecError
+from models.expectations import steady_state
+from models.plant import PlantSpec
+from models.specfile import DesignSpec
+
+from .curves import EavesLine, PlantCurves, budget_mu
+from .outer import bisect_supergradient, objective_and_slope
+from .results import GridDesign
+from .settings import MU_TOL
+
+__all__ = ["design_mu_grid"]
+
+#: The default design (a frozen dataclass, safe to share).
+DEFAULT_DESIGN = DesignSpec()
+
+
+def design_mu_grid(plant: PlantSpec, *, gamma_bar: Any, gamma_e: Any,
+                   design: DesignSpec = DEFAULT_DESIGN, noise: object = "paper") -> GridDesign:
+    """Analytic designs of ``mu`` over a grid of point channels, all cells at once.
+
+    Each cell equals :func:`design_mu` at that ``(gamma_bar, gamma_e)`` to
+    ``1e-6`` in ``mu`` (same closed-form feasible interval; batched
+    bisection on the slope sign over every cell together).  No LMIs: for
+    studies over many channels; certify a chosen cell with :func:`design_mu`.
+
+    Parameters
+    ----------
+    plant : PlantSpec
+    gamma_bar, gamma_e : (Nb,), (Ne,) array_like
+        User's dropout probabilities under attack; eavesdropper's dropout probabilities.
+    design : DesignSpec
+        ``aggregate`` is irrelevant (one plant).
+    noise : {"paper", "matched"} or (n, n) array_like
+
+    Returns
+    -------
+    GridDesign
+        Arrays shaped ``(Nb, Ne)``; NaN and ``"infeasible"`` where no ``mu`` is admissible.
+    """
+    if not isinstance(plant, PlantSpec):
+        raise SpecError(f"plant must be a PlantSpec; got {type(plant).__name__}")
+    gb = np.atleast_1d(np.asarray(gamma_bar, dtype=float))
+    ge = np.atleast_1d(np.asarray(gamma_e, dtype=float))
+    for arr, nm in ((gb, "gamma_bar"), (ge, "gamma_e")):
+        if arr.ndim != 1 or not np.all((arr > 0) & (arr < 1)):
+            raise SpecError(f"{nm} must be a 1-D array of probabilities in (0, 1); got {arr}")
+    ss = steady_state(plant, noise)
+    curves = PlantCurves(ss)
+    tr = ss.trace_P_open_loop
+    line = EavesLine(ss, ge)
+    GB, GE = np.meshgrid(gb, ge, indexing="ij")
+    c0 = np.broadcast_to(line.c0, GB.shape).ravel()
+    s_e = np.broadcast_to(line.slope, GB.shape).ravel()
+    gbf = GB.ravel()
+    lo_e = np.maximum(((1 + design.eaves_margin) * tr - c0) / s_e, 0.0)  # affine J_e
+    conf_ok = c0 + s_e >= (1 + design.eaves_margin) * tr
+    hi_b = budget_mu(curves, gb, design.legit_budget * tr)  # per gamma_bar
+    hi = np.broadcast_to(hi_b[:, None], GB.shape).ravel()
+    feas = conf_ok & np.isfinite(hi) & (lo_e <= hi)
+    lo_s, hi_s = np.where(feas, lo_e, 0.0), np.where(feas, hi, 0.0)
+
+    def slope(mu: np.ndarray) -> np.ndarray:
+        J, dJ = curves.J(gbf, mu)
+        return objective_and_slope(design.objective, J, dJ, c0 + s_e * mu, s_e)[1]
+
+    mu, binding, iters = bisect_supergradient(slope, lo_s, hi_s, tol=MU_TOL)
+    J, _ = curves.J(gbf, mu)
+    J_e = c0 + s_e * mu
+    obj = objective_and_slope(design.objective, J, 0.0, J_e, 0.0)[0]
+    nan = np.nan
+    shape = GB.shape
+
+    def cell(x: np.ndarray) -> np.ndarray:
+        return np.where(feas, x, nan).reshape(shape)
+
+    return GridDesign(gamma_bar=gb, gamma_e=ge,
+                      mu_open_loop=((tr - c0) / s_e).reshape(shape),
+                      mu=cell(mu), J=cell(J), J_e=cell(J_e), objective=cell(obj),
+                      feasible_lo=cell(lo_s), feasible_hi=cell(hi_s),
+                      binding=np.where(feas, binding, "infeasible").reshape(shape),
+                      objective_name=design.objective, design=dict(design.__dict__),
+                      iterations=iters)
