@@ -43,6 +43,12 @@ def main() -> None:
     spec = load_spec(None)
     sizes = [50] if args.quick else [50, 200, 500]
     repeats = 3 if args.quick else 5
+    grids = {n: (np.linspace(0.25, 0.95, n), np.linspace(0.05, 0.95, n)) for n in sizes}
+    local = {}
+    for n, (gb, ge) in grids.items():  # in-process first, with no idle workers around
+        local[n] = _time(lambda gb=gb, ge=ge: run_study(spec.plant, gamma_bar=gb, gamma_e=ge,
+                                                         gamma=0.2, design=spec.design), repeats)
+    load = os.getloadavg()[0]
     t0 = time.perf_counter()
     cluster = LocalCluster(n_workers=args.workers, processes=True, threads_per_worker=1,
                            host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
@@ -51,19 +57,11 @@ def main() -> None:
     start = time.perf_counter() - t0
     rows = []
     try:
-        for n in sizes:
-            gb, ge = np.linspace(0.25, 0.95, n), np.linspace(0.05, 0.95, n)
-
-            def local(gb=gb, ge=ge):
-                return run_study(spec.plant, gamma_bar=gb, gamma_e=ge, gamma=0.2,
-                                 design=spec.design)
-
-            def dask(gb=gb, ge=ge):
-                return run_study(spec.plant, gamma_bar=gb, gamma_e=ge, gamma=0.2,
-                                 design=spec.design, client=client)
-
-            t_local, r_local = _time(local, repeats)
-            t_dask, r_dask = _time(dask, repeats)
+        for n, (gb, ge) in grids.items():
+            t_local, r_local = local[n]
+            t_dask, r_dask = _time(lambda gb=gb, ge=ge: run_study(
+                spec.plant, gamma_bar=gb, gamma_e=ge, gamma=0.2, design=spec.design,
+                client=client), repeats)
             same = all(np.array_equal(getattr(r_local, k), getattr(r_dask, k), equal_nan=True)
                        for k in ("mu_open_loop", "mu", "J", "J_e"))
             rows.append((n, t_local, t_dask, r_dask.tasks, same))
@@ -72,7 +70,8 @@ def main() -> None:
         cluster.close()
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}; LocalCluster({args.workers} workers) start-up "
-          f"{start:.2f} s (not included below); median of {repeats} runs\n")
+          f"{start:.2f} s (not included below); median of {repeats} runs; load average "
+          f"{load:.1f} at the start (other jobs share the cores)\n")
     print("| grid | cells | in-process (s) | Dask, 2 workers (s) | Dask incl. start-up (s) "
           "| tasks | identical |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
