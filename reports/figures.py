@@ -36,7 +36,9 @@ def _new(size: tuple[float, float] = _SIZE) -> Figure:
 def _legend(fig: Figure, ax) -> None:
     """Legend below the axes (outside them, so it never hides a curve)."""
     handles, labels = ax.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=2, fontsize=8, frameon=False)
+    ncols = 1 if max((len(label) for label in labels), default=0) > 48 else 2
+    fig.legend(handles, labels, loc="outside lower center", ncols=ncols, fontsize=8,
+               frameon=False)
 
 
 def _save(fig: Figure, path: Path) -> Path:

@@ -307,9 +307,9 @@ def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
             "Monte Carlo engine not available")
     else:
         one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e,
-                       mu=detection.encoding.mu, paths=50, steps=1000, seed=opt.seed + 2,
+                       mu=detection.encoding.mu, paths=200, steps=1000, seed=opt.seed + 2,
                        attack_time=attack, detector="shiryaev", h=h, kappa=det.kappa,
-                       keep_paths=20)
+                       keep_paths=200)
         s = one.samples
         tl, te = np.asarray(s.trace_P_legit), np.asarray(s.trace_P_eaves)
         v["legit_below_open_loop"] = float(np.max(tl) - tr_op)
@@ -320,8 +320,14 @@ def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
         v["eaves_after_noise"] = float(np.mean(te[noise_rx])) if noise_rx.any() else None
         notes["eaves_after_noise"] = (f"mean over {int(noise_rx.sum())} accepted noise packets; "
                                       f"the computed tr P_n is {ss.trace_P_noise:.4g}")
-        series.update({"path_legit": tl[0], "path_eaves": te[0],
-                       "path_alarm": int(one.detection_times[0]), "trace_P_open_loop": tr_op})
+        # The paper's figure shows a draw with the alarm at k = 779; show the simulated path
+        # whose alarm is closest to it (typical delays are longer: see the delay rows).
+        alarms = np.asarray(one.detection_times)[: tl.shape[0]]
+        dist = np.where(alarms >= attack, np.abs(alarms - 779), np.iinfo(np.int64).max)
+        pick = int(np.argmin(dist))
+        series.update({"path_legit": tl[pick], "path_eaves": te[pick], "path_index": pick,
+                       "path_alarm": int(alarms[pick]), "trace_P_open_loop": tr_op,
+                       "path_alarms": alarms})
     rows = []
     for pv in PAPER_VALUES:
         c = v.get(pv.key)
@@ -392,9 +398,10 @@ def write_reproduction(out: Path | str, options: ReproduceOptions | None = None)
                          "paper's 79 is one draw from this distribution.", "delays")]
         if "path_legit" in s:
             names.append("esterrordirect.png")
-            lo, hi = 650, 851
-            kk = np.arange(lo, hi)
             alarm = s["path_alarm"]
+            lo, hi = 650, min(len(s["path_legit"]), max(851, alarm + 31))  # show the alarm
+            kk = np.arange(lo, hi)
+            s["window_end"] = hi - 1
             figures.closed_loop_traces(
                 fig / names[-1], k=kk,
                 series=[("tr P_k user", s["path_legit"][lo:hi], {"color": "tab:blue"}),
@@ -404,14 +411,22 @@ def write_reproduction(out: Path | str, options: ReproduceOptions | None = None)
                 trace_open_loop=s["trace_P_open_loop"],
                 title="fig:esterrordirect, one simulated path, mu = 0.8")
             blocks.append(Figure("figures/" + names[-1], "fig:esterrordirect: covariance "
-                                 "traces of one simulated path between k = 650 and 850.",
+                                 f"traces from k = 650 to {hi - 1} of the simulated path (of "
+                                 f"{len(s['path_alarms'])}, seed {rep.options.seed + 2}) whose "
+                                 f"alarm (k = {alarm}) is closest to the paper's draw; the "
+                                 "encoding starts the step after the alarm.",
                                  "fig:esterrordirect"))
         for n in rep.notes:
             blocks.append(Paragraph(f"Note: {n}."))
         data = {"reproduction": rep.to_dict(), "versions": package_versions(),
+                "esterrordirect_path": {"index": s.get("path_index"), "window_start": 650,
+                                        "window_end": s.get("window_end"),
+                                        "alarm": s.get("path_alarm"),
+                                        "seed": rep.options.seed + 2,
+                                        "alarms": s.get("path_alarms")},
                 "detection_counts": {"false_alarms": s["false_alarms"], "missed": s["missed"],
                                      "detections": int(len(s["delays"]))},
-                "seed": rep.options.seed, "esterrordirect_window": [650, 850]}
+                "seed": rep.options.seed}
         return write_documents(tmp, blocks, data, title="eavesguard reproduction",
                                figures=[f"figures/{n}" for n in names])
 
