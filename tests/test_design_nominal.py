@@ -230,3 +230,10 @@ def test_grid_design_marks_infeasible_cells(paper_plant):
     # budget 0.6 < J(mu_OP)/tr P_OP at gamma_bar = 0.5 (see test_infeasible_messages)
     assert g.binding[0, 0] == "infeasible" and np.isnan(g.mu[0, 0]) and np.isnan(g.J[0, 0])
     assert np.isfinite(g.mu_open_loop[0, 0])
+
+
+def test_detector_without_target_designs_no_threshold(paper_plant):
+    from models.specfile import DetectorSpec
+
+    d = design_mu(paper_plant, ChannelSpec(0.2, 0.5, 0.3), detector=DetectorSpec())
+    assert d.threshold is None and d.notes == ()

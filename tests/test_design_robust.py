@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 from conftest import random_stable_plant
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from design import certify_mu, design_mu
@@ -139,3 +141,21 @@ def test_robust_infeasible_margin_names_the_interval(paper_plant):
                        match=r"eaves_margin 0.2 cannot be met for plant 'paper': even mu = 1 .*"
                              r"over gamma_e in \[0.2, 0.9\] \(certified\)"):
         design_mu(paper_plant, ChannelSpec(0.2, 0.5, [0.2, 0.9]), DesignSpec(eaves_margin=0.2))
+
+
+@settings(max_examples=12, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 3),
+       ends=st.lists(st.floats(0.05, 0.95), min_size=4, max_size=4),
+       mu=st.floats(0.0, 0.999))
+def test_property_certificates_bound_the_dense_truth(seed, n, ends, mu):
+    # for any stable plant, intervals and mu: J <= J_upper and J_e >= J_e_lower everywhere
+    plant = random_stable_plant(np.random.default_rng(seed), n)
+    ss = steady_state(plant)
+    gb, ge = sorted(ends[:2]), sorted(ends[2:])
+    (p,) = certify_mu(plant, ChannelSpec(0.01, gb, ge), mu)
+    Js = dense(ss, gb[0], gb[1], mu, lyap_J, points=41)
+    Jes = dense(ss, ge[0], ge[1], mu, lyap_Je, points=41)
+    assert p.certificate.J_upper >= Js.max() * (1 - 1e-8)
+    assert p.certificate.J_e_lower <= Jes.min() * (1 + 1e-8)
+    assert p.certificate.valid
