@@ -32,6 +32,8 @@ import secrets
 import struct
 from dataclasses import dataclass, field
 from fractions import Fraction
+from functools import partial
+from operator import itemgetter, methodcaller
 
 import numpy as np
 
@@ -139,11 +141,13 @@ class KeyedIndicator:
     def _high_bytes(self, paths: np.ndarray, start: int, count: int) -> np.ndarray:
         """High bytes ``W(p, k) >> 56`` for ``paths`` x ``start .. start+count-1``."""
         b0, b1 = start // STEPS_PER_BLOCK, (start + count - 1) // STEPS_PER_BLOCK + 1
-        key, pack = self.key, struct.Struct("<QQ").pack
-        blake = hashlib.blake2b
-        data = b"".join(blake(pack(int(p), b), key=key, digest_size=64,
-                              person=_PERSON_HI).digest()
-                        for p in paths for b in range(b0, b1))
+        ctr = np.empty((len(paths), b1 - b0, 2), dtype="<u8")  # counters p || block
+        ctr[:, :, 0] = np.asarray(paths)[:, None]
+        ctr[:, :, 1] = np.arange(b0, b1)[None, :]
+        prf = partial(hashlib.blake2b, key=self.key, digest_size=64, person=_PERSON_HI)
+        # C-level iteration (map) over the 16-byte counters: no Python frame per call
+        counters = map(itemgetter(0), struct.iter_unpack("16s", ctr.tobytes()))
+        data = b"".join(map(methodcaller("digest"), map(prf, counters)))
         arr = np.frombuffer(data, dtype=np.uint8).reshape(len(paths), -1)
         off = start - b0 * STEPS_PER_BLOCK
         return arr[:, off:off + count]

@@ -23,7 +23,10 @@ of :func:`models.trajectory.expected_covariance_trajectory`.
 
 from __future__ import annotations
 
+import os
+import threading
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -49,8 +52,8 @@ __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
 
 DETECTOR_CHOICES = ("known", "shiryaev")
 FORM_CHOICES = ("auto", "direct", "innovation")
-#: Default chunk: 16 blocks of 1024 paths (a few MB of working arrays for n = 2).
-DEFAULT_CHUNK_PATHS = 16 * BLOCK_PATHS
+#: Default chunk: 4 blocks of 1024 paths (working arrays stay in the L2 cache for n = 2).
+DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
 _Z95 = 1.959963984540054  # two-sided 95 % normal quantile
 
 
@@ -183,7 +186,7 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
              key: str | bytes | None = None, sensor: str = "steady",
              Sigma0: np.ndarray | None = None, keep_paths: int = 0,
              chunk_paths: int | None = None, progress: Callable[[int, int], None] | None = None,
-             form: str = "auto") -> SimulationResult:
+             form: str = "auto", workers: int | None = None) -> SimulationResult:
     """Simulate the whole loop on many paths and estimate ``J`` and ``J_e``.
 
     Parameters
@@ -223,6 +226,10 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         Plant side: simulate ``x`` directly, or in innovation form (SPEC section
         2, fact 6; steady filter and stationary start only).  ``"auto"``: the
         innovation form where it applies.
+    workers : int, optional
+        Threads running chunks at once (default: the number of CPUs, at most
+        4).  numpy releases the GIL in the random draws and the array
+        arithmetic; the result does not depend on ``workers``.
 
     Returns
     -------
@@ -248,7 +255,11 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         raise SpecError(f"keep_paths must be at most paths = {paths}; got {keep}")
     chunk = DEFAULT_CHUNK_PATHS if chunk_paths is None else as_positive_int(chunk_paths,
                                                                             "chunk_paths")
-    blocks_per_chunk = -(-chunk // BLOCK_PATHS)
+    workers = min(4, os.cpu_count() or 1) if workers is None else as_positive_int(workers,
+                                                                                  "workers")
+    n_blocks = -(-paths // BLOCK_PATHS)
+    # enough chunks to keep every worker busy; chunking does not change the result
+    blocks_per_chunk = max(1, min(-(-chunk // BLOCK_PATHS), -(-n_blocks // workers)))
     det_args = None
     if detector == "shiryaev":
         if h is None or kappa is None:
@@ -282,16 +293,21 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         seed=seed, t_gamma=bernoulli_threshold(g), t_gamma_bar=_lossless(gb),
         t_gamma_e=_lossless(ge), indicator=indicator, detector=detector,
         detector_args=det_args, h=h, keep_paths=keep)
-    n_blocks = -(-paths // BLOCK_PATHS)
-    parts, done, total = [], [0], paths * steps
+    done, total, lock = [0], paths * steps, threading.Lock()
 
     def tick(count: int) -> None:
-        done[0] += count
-        progress(done[0], total)
+        with lock:
+            done[0] += count
+            progress(done[0], total)
 
-    for b0 in range(0, n_blocks, blocks_per_chunk):
-        blocks = range(b0, min(b0 + blocks_per_chunk, n_blocks))
-        parts.append(run_chunk(cfg, blocks, tick if progress is not None else None))
+    chunks = [range(b0, min(b0 + blocks_per_chunk, n_blocks))
+              for b0 in range(0, n_blocks, blocks_per_chunk)]
+    tick_or_none = tick if progress is not None else None
+    if workers == 1 or len(chunks) == 1:
+        parts = [run_chunk(cfg, blocks, tick_or_none) for blocks in chunks]
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            parts = list(pool.map(lambda blocks: run_chunk(cfg, blocks, tick_or_none), chunks))
     stack = {name: np.concatenate([getattr(p, name) for p in parts])
              for name in ("step_legit", "step_legit_sq", "step_eaves", "step_eaves_sq",
                           "path_legit", "path_eaves")}

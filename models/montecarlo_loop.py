@@ -34,7 +34,8 @@ __all__ = ["LoopConfig", "ChunkOutput", "run_chunk", "BLOCK_PATHS"]
 
 #: Paths per generator block (fixed: changing it changes the random numbers).
 BLOCK_PATHS = 1024
-_DRAW = np.float32  # normals are drawn in float32 (3x faster); arithmetic is float64
+_DRAW = np.float32  # normals are drawn in float32
+_INNOVATION_DTYPE = np.float32  # state of the innovation form (see run_chunk)
 
 
 @dataclass(frozen=True)
@@ -91,60 +92,106 @@ class ChunkOutput:
 
 
 def _mat(M: np.ndarray, X: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> np.ndarray:
-    """``out = M @ X`` for ``X`` of shape ``(c, P)``, element-wise (bit-reproducible)."""
-    np.multiply(M[:, :1], X[0], out=out)
-    for j in range(1, M.shape[1]):
-        np.multiply(M[:, j:j + 1], X[j], out=tmp)
+    """``out[..., i, :, :] = sum_j M[i, j] X[..., j, :, :]``, element-wise (bit-reproducible).
+
+    ``X`` has shape ``(..., c, nb, B)``; ``out`` and ``tmp`` ``(..., r, nb, B)``.
+    """
+    r, c = M.shape
+    col = M.reshape(r, c, 1, 1)
+    np.multiply(col[:, 0], X[..., 0:1, :, :], out=out)
+    for j in range(1, c):
+        np.multiply(col[:, j], X[..., j:j + 1, :, :], out=tmp)
         out += tmp
     return out
 
 
-def _thr(t: int) -> np.uint64:
-    return np.uint64(t)
+class _Blocks:
+    """The generator blocks of one chunk; arrays are laid out ``(..., nb, B)``.
 
-
-class _Draws:
-    """Draw arrays of shape ``prefix + (P,)`` block by block, one generator per block."""
+    Every block holds ``B = BLOCK_PATHS`` paths (the last block of the run is
+    padded; the padding is simulated and left out of every statistic), and
+    draws its numbers from its own generator, in a fixed order.
+    """
 
     def __init__(self, cfg: LoopConfig, blocks: range) -> None:
-        self.gens, self.slices = [], []
-        off = 0
-        for b in blocks:
-            bs = min(BLOCK_PATHS, cfg.paths - b * BLOCK_PATHS)
-            seq = np.random.SeedSequence(cfg.seed, spawn_key=(b,))
-            self.gens.append(np.random.Generator(np.random.PCG64(seq)))
-            self.slices.append(slice(off, off + bs))
-            off += bs
-        self.P = off
-        self.starts = np.array([s.start for s in self.slices])
+        B = BLOCK_PATHS
+        self.gens = [np.random.Generator(np.random.PCG64(
+            np.random.SeedSequence(cfg.seed, spawn_key=(b,)))) for b in blocks]
+        self.nb = len(blocks)
+        valid = np.clip(cfg.paths - np.arange(blocks.start, blocks.stop) * B, 0, B)
+        self.partial = bool(valid[-1] < B)
+        self.mask = (np.arange(B)[None, :] < valid[:, None]) if self.partial else None
+        self.valid = int(valid.sum())
 
     def normals(self, prefix: tuple[int, ...]) -> np.ndarray:
-        out = np.empty(prefix + (self.P,), dtype=_DRAW)
-        for g, s in zip(self.gens, self.slices, strict=True):
-            out[..., s] = g.standard_normal(prefix + (s.stop - s.start,), dtype=_DRAW)
-        return out
+        """Standard normals of shape ``prefix + (nb, B)`` (a view; drawn block by block).
 
-    def raw(self, count: int) -> np.ndarray:
-        out = np.empty((count, self.P), dtype=np.uint64)
-        for g, s in zip(self.gens, self.slices, strict=True):
-            out[:, s] = g.bit_generator.random_raw((count, s.stop - s.start))
-        return out
+        Box-Muller on 32-bit uniforms from the block's generator, in float32:
+        ``r = sqrt(-2 log u1)``, ``(r cos 2 pi u2, r sin 2 pi u2)`` with
+        ``u1 in (0, 1]``, so tails reach 6.7 standard deviations.  About twice
+        as fast as numpy's float32 ziggurat here (benchmarks/montecarlo.md).
+        """
+        arr = np.empty((self.nb,) + prefix + (BLOCK_PATHS,), dtype=_DRAW)
+        half = arr[0].size // 2
+        for b, g in enumerate(self.gens):
+            u = g.bit_generator.random_raw(half).view(np.uint32)
+            u1 = u[0::2].astype(_DRAW)
+            u1 += _DRAW(0.5)
+            u1 *= _DRAW(2.0**-32)  # (0, 1]
+            theta = u[1::2].astype(_DRAW)
+            theta *= _DRAW(2.0 * np.pi * 2.0**-32)
+            np.log(u1, out=u1)
+            u1 *= _DRAW(-2.0)
+            np.sqrt(u1, out=u1)  # r
+            flat = arr[b].reshape(-1)
+            np.multiply(u1, np.cos(theta), out=flat[:half])
+            np.multiply(u1, np.sin(theta), out=flat[half:])
+        return np.moveaxis(arr, 0, -2)
 
-    def block_sums(self, v: np.ndarray) -> np.ndarray:
-        return np.add.reduceat(v, self.starts)
+    def received(self, thresholds: np.ndarray) -> np.ndarray:
+        """Packet arrivals ``(count, nb, B)``: 64-bit word ``>=`` the step's loss threshold.
+
+        ``P(word < t) = t / 2^64``: an exact Bernoulli draw of the dropout.
+        """
+        count = thresholds.size
+        arr = np.empty((self.nb, count, BLOCK_PATHS), dtype=bool)
+        for b, g in enumerate(self.gens):
+            np.greater_equal(g.bit_generator.random_raw((count, BLOCK_PATHS)),
+                             thresholds[:, None], out=arr[b])
+        return np.moveaxis(arr, 0, 1)
+
+    def sums(self, v: np.ndarray) -> np.ndarray:
+        """Sums over each block's valid paths: ``(..., nb, B) -> (..., nb)``."""
+        if self.partial:
+            v = v * self.mask
+        return v.sum(axis=-1)
+
+
+def _alarm(cfg, rec, alarmed, tau, lam, ks):
+    """Shiryaev alarm over one step block; ``active[j]``: encoding on at step ``ks[j]``."""
+    active = np.empty(lam.shape, dtype=bool)
+    for j, k in enumerate(ks):
+        active[j] = alarmed  # nu_k = 0 from tau + 1
+        if k >= 1:
+            new = (rec.step(lam[j].reshape(-1)) <= cfg.h).reshape(alarmed.shape) & ~alarmed
+            tau[new] = k
+            alarmed |= new
+    return active
 
 
 def run_chunk(cfg: LoopConfig, blocks: range,
               progress: Callable[[int], None] | None = None) -> ChunkOutput:
     """Simulate the paths of ``blocks`` over all steps and return their sums."""
-    dr = _Draws(cfg, blocks)
-    P, n, steps, attack = dr.P, cfg.A.shape[0], cfg.steps, cfg.attack_time
-    first = blocks.start * BLOCK_PATHS
-    gpaths = np.arange(first, first + P)
-    nb = len(blocks)
-    out = ChunkOutput(blocks, *(np.zeros((nb, steps)) for _ in range(4)),
-                      np.zeros(P), np.zeros(P), None, None)
-    keep = max(0, min(cfg.keep_paths - first, P))
+    bl = _Blocks(cfg, blocks)
+    nb, B = bl.nb, BLOCK_PATHS
+    n, m, steps, attack = cfg.A.shape[0], cfg.C.shape[0], cfg.steps, cfg.attack_time
+    first = blocks.start * B
+    gpaths = np.arange(first, first + nb * B)
+    direct = cfg.form == "direct"
+    step_sum = np.zeros((2, nb, steps))  # user, eavesdropper
+    step_sq = np.zeros((2, nb, steps))
+    acc = np.zeros((2, nb, B))  # per-path sums over k >= burn_in
+    keep = max(0, min(cfg.keep_paths - first, bl.valid))
     kept = None
     if keep:
         kept = {k: np.zeros((keep, steps), dtype=np.int8) for k in ("lam", "lam_e", "nu")}
@@ -152,133 +199,126 @@ def run_chunk(cfg: LoopConfig, blocks: range,
     shiryaev = cfg.detector == "shiryaev"
     if shiryaev:
         from .detector import ShiryaevRecursion
-        rec = ShiryaevRecursion(**cfg.detector_args, paths=P)
-        alarmed = np.zeros(P, dtype=bool)
-        tau = np.full(P, -1, dtype=np.int64)
-    A, C, direct = cfg.A, cfg.C, cfg.form == "direct"
-    m = C.shape[0]
-    tmp, tmp2 = np.empty((n, P)), np.empty((n, P))
-    gz, pred_l, pred_e = np.empty((n, P)), np.empty((n, P)), np.empty((n, P))
-    # --- k = 0: initial state and sensor estimate (time-line convention) ---
-    if cfg.stationary:  # sensor error ~ N(0, P_bar) independent of estimate ~ N(0, P_OP - P_bar)
-        z0 = dr.normals((2, n))
-        xs = _mat(cfg.L_est0, z0[0], np.empty((n, P)), tmp)
-        x = xs + _mat(cfg.L_err0, z0[1], np.empty((n, P)), tmp) if direct else None
+        rec = ShiryaevRecursion(**cfg.detector_args, paths=nb * B)
+        alarmed = np.zeros((nb, B), dtype=bool)
+        tau = np.full((nb, B), -1, dtype=np.int64)
+    # State stack: innovation (x_s, d_user, d_eaves) with d = x_s - x_hat;
+    # direct (x, x_s, x_hat_user, x_hat_eaves).
+    # The innovation form runs its state in float32 (half the memory traffic;
+    # relative rounding 1e-7, far below the Monte Carlo error); direct: float64.
+    dt = np.float64 if direct else _INNOVATION_DTYPE
+    A, G, L_noise = (np.asarray(M, dtype=dt) for M in (cfg.A, cfg.G_innov, cfg.L_noise))
+    S = np.zeros((4 if direct else 3, n, nb, B), dtype=dt)
+    Sp, T = np.empty_like(S), np.empty_like(S)
+    tn, tn2 = np.empty((n, nb, B), dtype=dt), np.empty((n, nb, B), dtype=dt)
+    tm, tm2 = np.empty((m, nb, B)), np.empty((m, nb, B))
+    sq = np.empty((2, n, nb, B), dtype=dt)
+    e, e_dt = np.empty((2, nb, B)), np.empty((2, nb, B), dtype=dt)
+    # --- k = 0 draws: stationary start (sensor error ~ N(0, P_bar) independent of
+    # the estimate ~ N(0, P_OP - P_bar)), or x_0 ~ N(0, Sigma0) ---
+    if cfg.stationary:
+        z0 = bl.normals((2, n))
+        _mat(cfg.L_est0.astype(dt), z0[0], S[1] if direct else S[0], tn)
+        if direct:
+            S[0] = S[1] + _mat(cfg.L_err0, z0[1], tn2, tn)
     else:
-        z0 = dr.normals((1, n))
-        x = _mat(cfg.L_state0, z0[0], np.empty((n, P)), tmp)
-        xs = np.zeros((n, P))
-    dl, de = np.zeros((n, P)), np.zeros((n, P))  # innovation: x_s - x_hat; direct: x_hat
-    ym, inn = np.empty((m, P)), np.empty((m, P))
+        z0 = bl.normals((1, n))
+        _mat(cfg.L_state0, z0[0], S[0], tn)
     for s0 in range(0, steps, STEPS_PER_BLOCK):
         cnt = min(STEPS_PER_BLOCK, steps - s0)
-        ks = np.arange(s0, s0 + cnt)
-        thr = np.where(ks < attack, _thr(cfg.t_gamma), _thr(cfg.t_gamma_bar))[:, None]
-        lam = dr.raw(cnt) >= thr  # user receives (lambda_k = 1), eq:legitchannel
-        e0 = min(max(attack, s0), s0 + cnt)  # eavesdropper listens from attack_time
-        lam_e = dr.raw(s0 + cnt - e0) >= _thr(cfg.t_gamma_e)  # eq:eavesdropperchannel
+        ks = range(s0, s0 + cnt)
+        ka = np.arange(s0, s0 + cnt)
+        thr = np.where(ka < attack, np.uint64(cfg.t_gamma), np.uint64(cfg.t_gamma_bar))
+        lam = bl.received(thr)  # user receives, eq:legitchannel
+        e0 = min(max(attack, s0), s0 + cnt)  # the eavesdropper listens from attack_time
+        lam_e = bl.received(np.full(s0 + cnt - e0, cfg.t_gamma_e, dtype=np.uint64))
         if direct:
-            w, v = dr.normals((cnt, n)), dr.normals((cnt, m))
+            w, v = bl.normals((cnt, n)), bl.normals((cnt, m))
         else:
-            z = dr.normals((cnt, m))
-        nz_draw = dr.normals((s0 + cnt - e0, n))
-        # --- alarm nu_k: active[j] is True where the encoding is on (nu_k = 0) ---
+            z = bl.normals((cnt, m))
+        packets = bl.normals((s0 + cnt - e0, n))
+        # --- alarm and indicator: noise[j] where (nu_k, u_k) = (0, 0), eq:scheme ---
+        noise = np.zeros((cnt, nb, B), dtype=bool)
         if shiryaev:
-            active = np.empty((cnt, P), dtype=bool)
-            for j, k in enumerate(ks):
-                active[j] = alarmed  # encoding from tau + 1
-                if k >= 1:
-                    new = (rec.step(lam[j]) <= cfg.h) & ~alarmed
-                    tau[new] = k
-                    alarmed |= new
+            active = _alarm(cfg, rec, alarmed, tau, lam, ks)
             rows = np.flatnonzero(active.any(axis=0))
-            noise = np.zeros((cnt, P), dtype=bool)
             if rows.size:
-                noise[:, rows] = cfg.indicator.noise_mask(gpaths[rows], s0, cnt).T
+                flat = noise.reshape(cnt, -1)
+                flat[:, rows] = cfg.indicator.noise_mask(gpaths[rows], s0, cnt).T
             noise &= active
         else:
+            active = np.broadcast_to((ka >= attack)[:, None, None], (cnt, nb, B))
             a0 = min(max(attack, s0), s0 + cnt)
-            active = np.broadcast_to((ks >= attack)[:, None], (cnt, P))
-            noise = np.zeros((cnt, P), dtype=bool)
             if a0 < s0 + cnt:
-                noise[a0 - s0:] = cfg.indicator.noise_mask(gpaths, a0, s0 + cnt - a0).T
-        got = lam & ~noise  # user gets the estimate, eq:estlegitimate
+                noise[a0 - s0:] = cfg.indicator.noise_mask(gpaths, a0, s0 + cnt - a0).T.reshape(
+                    s0 + cnt - a0, nb, B)
+        got = lam & ~noise  # the user gets the estimate, eq:estlegitimate
+        # 0/1 masks as numbers: multiplying is far faster than np.copyto(..., where=)
+        f_got = got.astype(dt)
+        f_nogot = 1 - f_got
+        f_re = lam_e.astype(dt)
+        f_nore = 1 - f_re
+        f_nz = (lam_e & noise[e0 - s0:]).astype(dt)
+        f_est = f_re - f_nz
         for j, k in enumerate(ks):
             if direct:
-                K = cfg.gains[k]
                 if k == 0:
-                    if cfg.stationary:
-                        pass  # x and x_s drawn jointly above
-                    else:
-                        _mat(C, x, ym, np.empty((m, P)))
-                        ym += _mat(cfg.L_R, v[j], inn, np.empty((m, P)))  # y_0 = C x_0 + v_0
-                        _mat(K, ym, xs, tmp)  # x_s = K y_0 (prior mean 0)
-                    pred_l.fill(0.0)  # no packet at k = 0: prior mean 0
-                    pred_e.fill(0.0)
+                    if not cfg.stationary:  # x_s = K_0 y_0 with y_0 = C x_0 + v_0
+                        _mat(cfg.C, S[0], tm, tm2)
+                        tm += _mat(cfg.L_R, v[j], tm2, np.empty_like(tm))
+                        _mat(cfg.gains[0], tm, S[1], tn)
+                    Sp[:] = S
+                    Sp[2:] = 0.0  # no packet yet: prior mean 0
                 else:
-                    x_new = _mat(A, x, tmp2, tmp)
-                    x_new += _mat(cfg.L_Q, w[j], gz, tmp)  # x+ = A x + w
-                    x, tmp2 = x_new, x
-                    xp = _mat(A, xs, gz, tmp)  # x_pred = A x_s
-                    _mat(C, x, ym, np.empty((m, P)))
-                    ym += _mat(cfg.L_R, v[j], inn, np.empty((m, P)))  # y = C x + v
-                    ym -= _mat(C, xp, inn, np.empty((m, P)))  # y - C x_pred
-                    xs = xp + _mat(K, ym, tmp, pred_l)  # x_s = x_pred + K (y - C x_pred)
-                    _mat(A, dl, pred_l, tmp)  # user predicts A x_hat
-                    _mat(A, de, pred_e, tmp)  # eavesdropper predicts
-                g = got[j]
-                dl = np.where(g, xs, pred_l)  # eq:estlegitimate
-                if k >= attack:
-                    re = lam_e[k - e0]
-                    nzk = re & noise[j]
-                    de = np.where(re, xs, pred_e)  # copies whatever arrives
-                    if nzk.any():
-                        packet = _mat(cfg.L_noise, nz_draw[k - e0], tmp, np.empty((n, P)))
-                        de = np.where(nzk, packet, de)  # eq:eveasdropperestimation
-                else:
-                    de = pred_e.copy()  # nothing received before attack_time
-                err_l, err_e = x - dl, x - de
-                sl = np.add.reduce(err_l * err_l, axis=0)
-                se = np.add.reduce(err_e * err_e, axis=0)
+                    _mat(A, S, Sp, T)  # A x, x_pred = A x_s, A x_hat (both estimators)
+                    Sp[0] += _mat(cfg.L_Q, w[j], tn, tn2)  # x+ = A x + w
+                    _mat(cfg.C, Sp[0] - Sp[1], tm, tm2)  # y - C x_pred = C (x - x_pred) + v
+                    tm += _mat(cfg.L_R, v[j], tm2, np.empty_like(tm))
+                    Sp[1] += _mat(cfg.gains[k], tm, tn, tn2)  # x_s = x_pred + K (y - C x_pred)
+                Sp[2] *= f_nogot[j]  # eq:estlegitimate: x_s if the estimate arrives, else A x_hat
+                Sp[2] += np.multiply(Sp[1], f_got[j], out=tn)
+                if k >= attack:  # eq:eveasdropperestimation: copy what arrives, else predict
+                    i = k - e0
+                    Sp[3] *= f_nore[i]
+                    Sp[3] += np.multiply(Sp[1], f_est[i], out=tn)
+                    packet = _mat(L_noise, packets[i], tn, tn2)  # n_k ~ N(0, Sigma_n)
+                    Sp[3] += np.multiply(packet, f_nz[i], out=tn2)
+                S, Sp = Sp, S
+                np.subtract(S[0], S[2:4], out=sq)  # x - x_hat
+                np.square(sq, out=sq)
             else:
                 if k == 0:
-                    np.copyto(pred_l, xs)  # d = x_s - 0 without a packet
-                    np.copyto(pred_e, xs)
+                    Sp[:] = S[0]  # d = x_s - 0 before any packet
                 else:
-                    _mat(cfg.G_innov, z[j], gz, tmp)  # K eps
-                    xs = _mat(A, xs, tmp2, tmp) + gz  # x_s+ = A x_s + K eps+
-                    _mat(A, dl, pred_l, tmp)
-                    pred_l += gz  # d+ = A d + K eps+ when no estimate
-                    _mat(A, de, pred_e, tmp)
-                    pred_e += gz
-                dl = pred_l * ~got[j]  # d = 0 when the estimate arrives
+                    gz = _mat(G, z[j], tn, tn2)  # K eps, eps ~ N(0, C M C' + R)
+                    _mat(A, S, Sp, T)
+                    Sp += gz  # x_s+ = A x_s + K eps+,  d+ = A d + K eps+ (fact 6)
+                Sp[1] *= f_nogot[j]  # an estimate: x_hat = x_s, d = 0
                 if k >= attack:
-                    re = lam_e[k - e0]
-                    nzk = re & noise[j]
-                    de = pred_e * ~re
-                    if nzk.any():
-                        packet = xs - _mat(cfg.L_noise, nz_draw[k - e0], tmp, np.empty((n, P)))
-                        de += packet * nzk  # x_s - n_k after accepting noise
-                else:
-                    de = pred_e.copy()
-                sl = np.add.reduce(dl * dl, axis=0) + cfg.trace_P_bar  # fact 6
-                se = np.add.reduce(de * de, axis=0) + cfg.trace_P_bar
-            out.step_legit[:, k] = dr.block_sums(sl)
-            out.step_legit_sq[:, k] = dr.block_sums(sl * sl)
-            out.step_eaves[:, k] = dr.block_sums(se)
-            out.step_eaves_sq[:, k] = dr.block_sums(se * se)
+                    i = k - e0
+                    Sp[2] *= f_nore[i]  # the eavesdropper copies what arrives
+                    # it copied a noise packet: d = x_s - n_k
+                    packet = np.subtract(Sp[0], _mat(L_noise, packets[i], tn, tn2), out=tn2)
+                    Sp[2] += np.multiply(packet, f_nz[i], out=tn2)
+                S, Sp = Sp, S
+                np.square(S[1:3], out=sq)
+            np.add.reduce(sq, axis=1, out=e_dt)  # |x - x_hat|^2, or |d|^2
+            # E|x - x_hat|^2 = tr P_bar + E|d|^2 in the innovation form (fact 6)
+            np.add(e_dt, 0.0 if direct else cfg.trace_P_bar, out=e, dtype=np.float64)
+            step_sum[:, :, k] = bl.sums(e)
+            step_sq[:, :, k] = bl.sums(np.square(e))
             if k >= cfg.burn_in:
-                out.path_legit += sl
-                out.path_eaves += se
+                acc += e
             if kept is not None:
-                kept["lam"][:, k] = lam[j, :keep]
-                kept["lam_e"][:, k] = lam_e[k - e0, :keep] if k >= attack else 0
-                kept["nu"][:, k] = ~active[j, :keep]
-                kept["sq_err_legit"][:, k] = sl[:keep]
-                kept["sq_err_eaves"][:, k] = se[:keep]
+                kept["lam"][:, k] = lam[j].reshape(-1)[:keep]
+                if k >= attack:
+                    kept["lam_e"][:, k] = lam_e[k - e0].reshape(-1)[:keep]
+                kept["nu"][:, k] = ~active[j].reshape(-1)[:keep]
+                kept["sq_err_legit"][:, k] = e[0].reshape(-1)[:keep]
+                kept["sq_err_eaves"][:, k] = e[1].reshape(-1)[:keep]
         if progress is not None:
-            progress(P * cnt)
-    if shiryaev:
-        out.detection = tau
-    out.kept = kept
-    return out
+            progress(bl.valid * cnt)
+    V = bl.valid
+    return ChunkOutput(blocks, step_sum[0], step_sq[0], step_sum[1], step_sq[1],
+                       acc[0].reshape(-1)[:V].copy(), acc[1].reshape(-1)[:V].copy(),
+                       tau.reshape(-1)[:V].copy() if shiryaev else None, kept)
