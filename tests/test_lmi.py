@@ -182,3 +182,10 @@ def test_designing_the_same_plant_again_reuses_the_compiled_lmis(paper_plant, pa
     assert cached_lmi(LegitUpperLMI, paper_ss, vertices=1) is lmi
     assert lmi.problem._cache.param_prog is prog
     assert_allclose(d.certificate.J_upper, lyap_J(paper_ss, 0.6, d.mu), rtol=1e-8, atol=0)
+
+
+def test_infeasible_sdp_raises_solver_failure_naming_status(paper_ss):
+    # no mu in [0, 1] brings the certified J_e to twice the open-loop trace
+    with pytest.raises(SolverFailure, match=r"robust confidentiality SDP .*solver CLARABEL "
+                                            r"returned status 'infeasible'"):
+        RobustConfidentialityLMI(paper_ss).solve((0.2, 0.6), 2 * paper_ss.trace_P_open_loop)
