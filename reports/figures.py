@@ -182,28 +182,56 @@ def closed_loop_traces(path: Path, *, k: np.ndarray, series: Sequence[tuple[str,
     return _save(fig, path)
 
 
+def _edges(x: np.ndarray) -> tuple[float, float]:
+    """Outer edges of a grid axis, so that each cell is centred on its value."""
+    step = float(x[1] - x[0]) if len(x) > 1 else 0.01
+    return float(x[0]) - step / 2, float(x[-1]) + step / 2
+
+
 def study_heatmaps(path: Path, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
-                   panels: Sequence[tuple[str, np.ndarray]], title: str) -> Path:
-    """Heatmaps over the channel grid; rows follow ``gamma_bar``, NaN cells grey."""
-    cols = min(2, len(panels))
-    rows = -(-len(panels) // cols)
+                   panels: Sequence[tuple[str, np.ndarray]], title: str,
+                   binding: np.ndarray | None = None) -> Path:
+    """Heatmaps over the channel grid; rows follow ``gamma_bar``, NaN cells grey.
+
+    ``binding`` (str array: 'budget', 'confidentiality', 'none', 'infeasible')
+    adds a categorical panel of the binding constraint.
+    """
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    count = len(panels) + (binding is not None)
+    cols = min(2, count)
+    rows = -(-count // cols)
     fig = _new((5.2 * cols, 4.2 * rows))
     axes = fig.subplots(rows, cols, squeeze=False).ravel()
-    extent = (float(gamma_e[0]), float(gamma_e[-1]), float(gamma_bar[0]), float(gamma_bar[-1]))
-    for ax in axes[len(panels):]:
+    extent = (*_edges(gamma_e), *_edges(gamma_bar))
+    for ax in axes[count:]:
         ax.set_visible(False)
-    for ax, (label, values) in zip(axes, panels, strict=False):
+    items: list[tuple[str, np.ndarray, bool]] = [(label, v, False) for label, v in panels]
+    if binding is not None:
+        names = ("budget", "confidentiality", "none")
+        codes = np.full(binding.shape, np.nan)
+        for i, name in enumerate(names):
+            codes[binding == name] = i
+        items.append(("binding constraint", codes, True))
+    for ax, (label, values, categorical) in zip(axes, items, strict=False):
         data = np.ma.masked_invalid(np.asarray(values, dtype=float))
-        cmap = matplotlib.colormaps["viridis"].copy()
+        if categorical:
+            cmap = ListedColormap(["tab:orange", "tab:blue", "tab:green"])
+            norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5], cmap.N)
+        else:
+            cmap, norm = matplotlib.colormaps["viridis"].copy(), None
         cmap.set_bad("lightgrey")
         im = ax.imshow(data, origin="lower", aspect="auto", extent=extent, cmap=cmap,
-                       interpolation="nearest")
-        fig.colorbar(im, ax=ax, label=label)
+                       norm=norm, interpolation="nearest")
+        if categorical:
+            bar = fig.colorbar(im, ax=ax, ticks=[0, 1, 2])
+            bar.ax.set_yticklabels(["budget", "confidentiality", "none"], fontsize=8)
+        else:
+            fig.colorbar(im, ax=ax, label=label)
         ax.set_xlabel(r"eavesdropper dropout $\gamma_e$ (probability)")
         ax.set_ylabel(r"user dropout $\bar\gamma$ (probability)")
         ax.set_title(label, fontsize=9)
-    from matplotlib.patches import Patch
-
     fig.legend([Patch(color="lightgrey")], ["no feasible mu (cell left grey)"],
                loc="outside lower center", fontsize=8, frameon=False)
     fig.suptitle(title)

@@ -292,7 +292,8 @@ def write_study(out: Path | str, result: Any, spec: Any) -> list[str]:
                                        ("designed mu", result.mu),
                                        ("J / tr P_OP at the design", result.J / tr),
                                        ("J_e / tr P_OP at the design", result.J_e / tr)],
-                               title=f"robustness study, plant {result.plant}")
+                               title=f"robustness study, plant {result.plant}",
+                               binding=result.binding)
         blocks: list[Block] = [
             Heading("eavesguard robustness study", 1),
             Paragraph(f"Spec {spec.source}, plant {result.plant}: the design of mu on a grid "
@@ -310,9 +311,9 @@ def write_study(out: Path | str, result: Any, spec: Any) -> list[str]:
                 ("largest designed mu", fmt(summary["mu_max"])),
                 ("largest J / tr P_OP", fmt(summary["J_ratio_max"])),
                 ("smallest J_e / tr P_OP", fmt(summary["J_e_ratio_min"])))),
-            Figure(f"figures/{name}", "mu_OP, the designed mu and the user's and naive "
-                   "eavesdropper's traces relative to open loop over the grid; grey cells "
-                   "have no feasible mu.", "study heatmaps"),
+            Figure(f"figures/{name}", "mu_OP, the designed mu, the user's and naive "
+                   "eavesdropper's traces relative to open loop, and the binding constraint "
+                   "over the grid; grey cells have no feasible mu.", "study heatmaps"),
             BulletList(("J_e is for the naive eavesdropper of the paper; a scheme-aware "
                         "eavesdropper never does worse than open loop.",
                         "The full arrays are in data.json (rows follow gamma_bar)."))]
