@@ -30,6 +30,7 @@ from models.detector import (
     shiryaev_posterior,
     stopping_times,
 )
+from models.errors import InfeasibleDesignError, SolverFailure
 from models.expectations import eaves_error_trace, legit_error_trace
 from models.trajectory import expected_covariance_trajectory
 
@@ -67,9 +68,17 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
     threshold_design = _optional("design.threshold", "threshold_design")
     data: dict[str, Any] = {"available": True}
     h = det.h
+    td = None
     if threshold_design is not None:
-        td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
-                              paths=ctx.options.threshold_paths, seed=det.seed)
+        try:
+            td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
+                                  paths=ctx.options.threshold_paths, seed=det.seed)
+        except (InfeasibleDesignError, SolverFailure) as exc:
+            msg = " ".join(str(exc).split())
+            ctx.notes.append(f"threshold design failed: {msg}")
+            data["threshold_error"] = msg
+            blocks.append(Paragraph(f"**Threshold design failed**: {msg}"))
+    if td is not None:
         h = float(td.h)
         tds = {k: v for k, v in scalars(td).items()
                if v is not None and not k.startswith("timings.")}
@@ -79,12 +88,13 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
         blocks.append(Table(header=("threshold field", "value"),
                             rows=tuple((k, fmt(v)) for k, v in tds.items())))
     elif h is None:
-        ctx.notes.append("threshold design (design.threshold) not available and the spec "
-                         "gives no detector.h: detection figures omitted")
-        blocks.append(Paragraph("The threshold design is not available and the spec fixes "
-                                "no threshold; detection is omitted."))
-        return blocks, {"available": False}
-    else:
+        if threshold_design is None:
+            ctx.notes.append("threshold design (design.threshold) not available and the spec "
+                             "gives no detector.h: detection figures omitted")
+        blocks.append(Paragraph("No threshold: the threshold design is missing or failed "
+                                "and the spec fixes none; detection is omitted."))
+        return blocks, {**data, "available": False}
+    elif threshold_design is None:
         ctx.notes.append("threshold design (design.threshold) not available: the spec's "
                          "detector.h is used without a false-alarm estimate")
     ctx.cache["h"] = h

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from models.analysis import admissible_interval, analyse
-from models.errors import InfeasibleDesignError
+from models.errors import InfeasibleDesignError, SolverFailure
 from models.expectations import (
     SteadyState,
     eaves_error_trace,
@@ -206,9 +206,10 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
     try:
         d = design_mu(list(spec.plants), spec.channel, spec.design,
                       noise=spec.encoding.noise)
-    except InfeasibleDesignError as exc:
+    except (InfeasibleDesignError, SolverFailure) as exc:
         msg = " ".join(str(exc).split())
-        ctx.notes.append(f"design infeasible: {msg}")
+        kind = "infeasible" if isinstance(exc, InfeasibleDesignError) else "solver failure"
+        ctx.notes.append(f"design {kind}: {msg}; the spec's encoding.mu is used")
         data["infeasible"] = msg
         blocks.append(Paragraph(f"**No feasible mu**: {msg}"))
         return blocks, data

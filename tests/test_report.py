@@ -259,6 +259,19 @@ def test_spec_without_detector_degrades_and_says_so(tmp_path):
     check_html(tmp_path / "r" / "report.html")
 
 
+def test_failed_threshold_design_degrades_and_says_so(tmp_path):
+    spec = load_spec(None)
+    spec = dataclasses.replace(spec, detector=dataclasses.replace(spec.detector, pfa=1e-7))
+    result = build_report(spec, tmp_path / "r", SMALL)  # 1000 paths cannot certify 1e-7
+    assert any(n.startswith("threshold design failed: paths = 1000 is too few") for n in
+               result.notes)
+    data = strict_json(tmp_path / "r" / "data.json")
+    assert data["detection"]["available"] is False
+    assert "too few" in data["detection"]["threshold_error"]
+    assert "path_alarm" not in data["closed_loop"]  # no single path with an alarm
+    assert "Threshold design failed" in (tmp_path / "r" / "report.md").read_text()
+
+
 def test_optional_distinguishes_missing_from_broken():
     assert optional("models.no_such_module_xyz", "f") is None
     assert optional("models.expectations", "no_such_function") is None

@@ -213,6 +213,37 @@ def test_cli_progress_bar_on_stderr(capsys):
     assert err.endswith("] 9/9\n") and err.count("\r") == 9
 
 
+def test_cli_workers_and_scheduler_are_exclusive(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["study", *GRID, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"])
+    assert exc.value.code == 2
+    assert "not allowed with argument" in _one_error_line(capsys)
+
+
+def test_cli_multi_plant_spec_is_refused(tmp_path, capsys):
+    spec = tmp_path / "two.toml"
+    spec.write_text("""
+[[plants]]
+name = "a"
+A = 0.5
+C = 1.0
+Q = 0.01
+R = 0.01
+[[plants]]
+name = "b"
+A = 0.7
+C = 1.0
+Q = 0.01
+R = 0.01
+[channel]
+gamma = 0.2
+gamma_bar = 0.5
+gamma_e = 0.3
+""")
+    assert main(["study", str(spec), *GRID]) == 2
+    assert "this spec has 2 plants" in _one_error_line(capsys)
+
+
 def test_cli_unreachable_scheduler(capsys):
     addr = f"tcp://127.0.0.1:{_free_port()}"
     assert main(["study", *GRID, "--scheduler", addr, "--timeout", "1"]) == 2
