@@ -97,9 +97,10 @@ def run(args: argparse.Namespace) -> int:
     detector = sim.detector if args.detector is None else args.detector
     show = not args.no_progress and paths * steps >= PROGRESS_MIN_WORK and (
         not args.json or sys.stderr.isatty())
+    designed_h = _h_from_spec(spec, detector)
     result = simulate_spec(spec, mu=args.mu, paths=paths, steps=steps, seed=args.seed,
                            attack_time=args.attack_time, detector=detector, burn_in=burn_in,
-                           key=args.key, h=_h_from_spec(spec, detector), form=args.form,
+                           key=args.key, h=designed_h, form=args.form,
                            progress=_ProgressBar(sys.stderr) if show else None)
     ss = steady_state(spec.plant, spec.encoding.noise)
     J = float(legit_error_trace(ss, result.gamma_bar, result.mu))
@@ -125,7 +126,9 @@ def run(args: argparse.Namespace) -> int:
         out.update(J=J, J_e=Je, J_run_expected=J_run, J_e_run_expected=Je_run,
                    J_inside_ci=inside(result.J_mc_ci, ref_l),
                    J_e_inside_ci=inside(result.J_e_mc_ci, ref_e),
-                   trace_P_open_loop=ss.trace_P_open_loop, source=spec.source)
+                   trace_P_open_loop=ss.trace_P_open_loop, source=spec.source,
+                   h_source=None if result.h is None else (
+                       "detector.h" if designed_h is None else "designed from detector.pfa"))
         print_json(out)
         return 0
 
@@ -152,7 +155,8 @@ def run(args: argparse.Namespace) -> int:
               "need not equal the steady-state J and J_e under attack")
     if result.detection is not None:
         d = result.detection
-        print(f"\ndetection (Shiryaev, h = {result.h:.3g}, kappa = {result.kappa:.3g}): "
+        how = "" if designed_h is None else ", designed from detector.pfa"
+        print(f"\ndetection (Shiryaev, h = {result.h:.3g}{how}, kappa = {result.kappa:.3g}): "
               f"{d.detected} detected, {d.false_alarms} false alarms "
               f"({100 * d.false_alarm_rate:.2f} %), {d.never} never")
         if d.delay_mean is not None:

@@ -59,7 +59,7 @@ def test_shiryaev_detection_statistics(capsys):
                            "--json")
     assert code == 0
     d = json.loads(out)
-    assert d["detector"] == "shiryaev" and d["h"] == 0.003
+    assert d["detector"] == "shiryaev" and d["h"] == 0.003 and d["h_source"] == "detector.h"
     det = d["detection"]
     assert det["paths"] == 300 and det["alarms"] + det["never"] == 300
     assert det["detected"] > 0 and det["delay_mean"] > 0

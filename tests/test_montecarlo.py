@@ -132,8 +132,8 @@ def test_same_seed_same_result_for_any_chunk_size(paper_ss, form, detector):
     kw = dict(gamma=0.2, gamma_bar=0.45, gamma_e=0.3, mu=0.8, paths=2500, steps=150, seed=3,
               attack_time=40, burn_in=20, key=KEY, form=form, keep_paths=3, detector=detector,
               h=0.05, kappa=0.01)
-    a = simulate(paper_ss, chunk_paths=1024, **kw)
-    b = simulate(paper_ss, chunk_paths=5000, **kw)
+    a = simulate(paper_ss, chunk_paths=1024, workers=1, **kw)
+    b = simulate(paper_ss, chunk_paths=5000, workers=1, **kw)
     assert a.chunk_paths != b.chunk_paths
     for name in ("mse_legit", "mse_eaves", "mse_legit_se", "mse_eaves_se"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
@@ -142,6 +142,9 @@ def test_same_seed_same_result_for_any_chunk_size(paper_ss, form, detector):
     np.testing.assert_array_equal(a.samples.sq_err_eaves, b.samples.sq_err_eaves)
     if detector == "shiryaev":
         np.testing.assert_array_equal(a.detection_times, b.detection_times)
+    t = simulate(paper_ss, chunk_paths=1024, workers=2, **kw)  # threads: same numbers
+    np.testing.assert_array_equal(t.mse_eaves, a.mse_eaves)
+    assert t.J_mc == a.J_mc
     c = simulate(paper_ss, chunk_paths=1024, **{**kw, "seed": 4})
     assert c.J_mc != a.J_mc  # and the seed matters
 
