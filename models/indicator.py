@@ -157,6 +157,15 @@ class KeyedIndicator:
                             person=_PERSON_LO).digest()
         return int.from_bytes(d[:7], "big")
 
+    def _low_bits_many(self, paths: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        ctr = np.empty((paths.size, 2), dtype="<u8")  # counters p || k
+        ctr[:, 0], ctr[:, 1] = paths, steps
+        prf = partial(hashlib.blake2b, key=self.key, digest_size=8, person=_PERSON_LO)
+        counters = map(itemgetter(0), struct.iter_unpack("16s", ctr.tobytes()))
+        d = np.frombuffer(b"".join(map(methodcaller("digest"), map(prf, counters))),
+                          dtype=">u8")
+        return d >> np.uint64(8)  # first 7 bytes, big endian
+
     def noise_mask(self, paths: np.ndarray | range, start: int, count: int) -> np.ndarray:
         """Where ``u_k = 0`` (noise is sent), for global path indices and a step range.
 
@@ -178,8 +187,9 @@ class KeyedIndicator:
         hi = self._high_bytes(paths, start, count)
         t_hi, t_lo = self.threshold >> _LOW_BITS, self.threshold & _LOW_MASK
         out = hi < t_hi  # decided by the high byte
-        for i, j in zip(*np.nonzero(hi == t_hi), strict=True):  # ties: compare low 56 bits
-            out[i, j] = self._low_bits(int(paths[i]), start + int(j)) < t_lo
+        ti, tj = np.nonzero(hi == t_hi)  # ties (probability 1/256): compare the low 56 bits
+        if ti.size:
+            out[ti, tj] = self._low_bits_many(paths[ti], start + tj) < t_lo
         return out
 
     def u(self, paths: np.ndarray | range, start: int, count: int) -> np.ndarray:
