@@ -138,6 +138,10 @@ def render_html(blocks: list[Block], *, title: str) -> str:
     """
     body: list[str] = []
     toc: list[str] = []
+    header = ""
+    if blocks and isinstance(blocks[0], Heading) and blocks[0].level == 1:
+        header = f'<h1 id="{_slug(blocks[0].text)}">{_inline(blocks[0].text)}</h1>'
+        blocks = blocks[1:]
     for b in blocks:
         if isinstance(b, Heading):
             level = min(max(b.level, 1), 6)
@@ -164,5 +168,5 @@ def render_html(blocks: list[Block], *, title: str) -> str:
             raise TypeError(f"unknown report block {b!r}")
     template = Template(resources.files("reports").joinpath("templates", "report.html")
                         .read_text(encoding="utf-8"))
-    return template.substitute(title=html.escape(title), toc="\n".join(toc),
+    return template.substitute(title=html.escape(title), header=header, toc="\n".join(toc),
                                body="\n".join(body))

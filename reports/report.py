@@ -242,7 +242,8 @@ def build_report(spec: Any, out: Path | str, options: ReportOptions | None = Non
             blocks.extend(b)
             data[name] = d
         notes = ctx.notes
-        blocks.insert(1, Paragraph(sections.intro_text(ctx)))
+        summary_blocks, data["summary"] = sections.summary(data)
+        blocks[1:1] = [Paragraph(sections.intro_text(ctx)), *summary_blocks]
         data["notes"] = list(notes)
         data["seed"] = ctx.seed
         holder["notes"] = tuple(notes)

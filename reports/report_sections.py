@@ -29,7 +29,7 @@ from models.expectations import (
 from . import figures
 from .html import Block, BulletList, Figure, Heading, Paragraph, Table, fmt
 
-__all__ = ["Context", "intro_text", "scalars", "sign_changes",
+__all__ = ["Context", "intro_text", "summary", "scalars", "sign_changes",
            "RELPERFORMANCE_CASES"]
 
 #: The channel cases of the paper's fig:relperformance: (label, gamma_bar, gamma_e).
@@ -340,6 +340,31 @@ def section_limits(ctx: Context) -> tuple[list[Block], dict]:
         "one-sided Clopper-Pearson bound at the stated confidence, not a certainty.",
     )
     return [Heading("Limits of the guarantee"), BulletList(items)], {"items": list(items)}
+
+
+def summary(data: dict[str, Any]) -> tuple[list[Block], dict]:
+    """The headline numbers, read from the sections' data."""
+    des, det, cl = data.get("design", {}), data.get("detection", {}), data.get("closed_loop", {})
+    rows: list[tuple[str, Any, str]] = []
+    if "mu" in des:
+        rows += [("designed mu", des["mu"], f"{des['binding']} constraint binds"),
+                 ("J / tr P_OP", des["J_ratio"], "user, at most the budget"),
+                 ("J_e / tr P_OP", des["J_e_ratio"], "naive eavesdropper, above one is "
+                                                      "confidential")]
+    else:
+        rows.append(("designed mu", None, des.get("infeasible", "design not available")))
+    stats = det.get("statistics")
+    if stats:
+        thr = det.get("threshold", {})
+        rows += [("threshold h", det["h"], "no-change posterior alarm level"),
+                 ("false-alarm bound", thr.get("pfa_upper"), "one-sided Clopper-Pearson"),
+                 ("median detection delay", stats["delay_median"], "samples after the attack")]
+    steady = cl.get("steady")
+    if steady:
+        rows += [("J, Monte Carlo", steady["J_mc"], "closed loop, against Lemma 2"),
+                 ("J_e, Monte Carlo", steady["J_e_mc"], "closed loop, against Lemma 3")]
+    out = {k: v for k, v, _ in rows}
+    return [Heading("Summary"), _table(rows)], out
 
 
 def intro_text(ctx: Context) -> str:
