@@ -185,9 +185,21 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
                     {"color": "tab:blue", "lw": 1, "alpha": 0.7}),
                    ("MC mean squared error, eavesdropper", np.asarray(mc.mse_eaves)[lo:],
                     {"color": "tab:orange", "lw": 1, "alpha": 0.7})]
+        z = {}
+        for who, mean, se, ref in (("legit", mc.mse_legit, mc.mse_legit_se, known.trace_legit),
+                                   ("eaves", mc.mse_eaves, mc.mse_eaves_se, known.trace_eaves)):
+            se = np.asarray(se)[lo:]
+            ok = se > 0
+            z[who] = float(np.max(np.abs(np.asarray(mean)[lo:] - ref[lo:])[ok] / se[ok]))
         data.update({"mc_paths": P, "mc_seed": ctx.seed + 1,
                      "mc_legit": np.asarray(mc.mse_legit)[lo:],
-                     "mc_eaves": np.asarray(mc.mse_eaves)[lo:]})
+                     "mc_eaves": np.asarray(mc.mse_eaves)[lo:], "max_z": z})
+        blocks.append(Paragraph(f"Monte Carlo means over time ({P} paths, seed {ctx.seed + 1}) "
+                                f"against the analytic trajectory over the {len(k)} steps "
+                                "shown: the largest deviation is "
+                                f"{fmt(z['legit'])} standard errors for the user and "
+                                f"{fmt(z['eaves'])} for the eavesdropper (for independent "
+                                "steps, values up to about four are expected)."))
         st = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
                       paths=P, steps=600, seed=ctx.seed, attack_time=0, detector="known",
                       burn_in=100)

@@ -185,6 +185,10 @@ def test_monte_carlo_within_its_interval(report):
     cl = strict_json(out / "data.json")["closed_loop"]
     if "steady" not in cl:
         pytest.skip("Monte Carlo engine not installed")
+    # per-step MC means vs the analytic trajectory: max over 350 steps of |z| (fixed seed;
+    # above 5 has probability about 2e-4 for a correct engine)
+    assert max(cl["max_z"].values()) < 5
+    assert len(cl["mc_legit"]) == len(cl["analytic_legit"]) == 350
     st = cl["steady"]
     # 95 % intervals at a fixed seed; widen to about 5 sigma so this cannot fail by chance
     for key in ("J", "J_e"):
