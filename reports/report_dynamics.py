@@ -193,7 +193,8 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
             z[who] = float(np.max(np.abs(np.asarray(mean)[lo:] - ref[lo:])[ok] / se[ok]))
         data.update({"mc_paths": P, "mc_seed": ctx.seed + 1,
                      "mc_legit": np.asarray(mc.mse_legit)[lo:],
-                     "mc_eaves": np.asarray(mc.mse_eaves)[lo:], "max_z": z})
+                     "mc_eaves": np.asarray(mc.mse_eaves)[lo:], "max_z": z,
+                     "steps_shown": len(k)})
         blocks.append(Paragraph(f"Monte Carlo means over time ({P} paths, seed {ctx.seed + 1}) "
                                 f"against the analytic trajectory over the {len(k)} steps "
                                 "shown: the largest deviation is "
