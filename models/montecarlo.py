@@ -146,10 +146,9 @@ class SimulationResult:
             "detection": None if self.detection is None else self.detection.to_dict(),
             "chunk_paths": self.chunk_paths, "block_paths": self.block_paths,
         }
-        if series:
-            out.update(mse_legit=self.mse_legit.tolist(), mse_eaves=self.mse_eaves.tolist(),
-                       mse_legit_se=self.mse_legit_se.tolist(),
-                       mse_eaves_se=self.mse_eaves_se.tolist())
+        if series:  # standard errors are undefined (None) for a single path
+            out.update({k: [float(v) if np.isfinite(v) else None for v in getattr(self, k)]
+                        for k in ("mse_legit", "mse_eaves", "mse_legit_se", "mse_eaves_se")})
         return out
 
 

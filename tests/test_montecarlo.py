@@ -215,6 +215,24 @@ def test_result_to_dict_is_strict_json_and_hides_the_key(paper_ss):
     assert rand.J_mc != r.J_mc
 
 
+def test_single_path_has_no_interval_and_edge_channels(paper_ss):
+    r = simulate(paper_ss, **CH, mu=0.8, paths=1, steps=20, seed=1, key=KEY)
+    assert r.J_mc_se is None and r.J_mc_ci is None
+    d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
+    assert d["mse_legit_se"] == [None] * 20 and d["J_e_mc_ci"] is None
+    # an attack after the horizon: the eavesdropper never listens, it predicts from 0
+    late = simulate(paper_ss, **CH, mu=0.8, paths=1024, steps=40, seed=1, key=KEY,
+                    attack_time=100, keep_paths=4)
+    assert not late.samples.lam_e.any() and late.samples.nu.all()
+    np.testing.assert_allclose(late.samples.trace_P_eaves, paper_ss.trace_P_open_loop,
+                               rtol=1e-12, atol=0)
+    # gamma_bar = gamma_e = 1: nothing arrives after k = 0, both stay at open loop
+    blind = simulate(paper_ss, gamma=0.2, gamma_bar=1.0, gamma_e=1.0, mu=0.8, paths=2048,
+                     steps=200, seed=2, burn_in=50, key=KEY)
+    assert_within(blind.J_mc, blind.J_mc_se, paper_ss.trace_P_open_loop)
+    assert_within(blind.J_e_mc, blind.J_e_mc_se, paper_ss.trace_P_open_loop)
+
+
 def test_simulate_spec_defaults_overrides_and_interval_midpoint(paper_spec):
     r = simulate_spec(paper_spec, paths=1024, steps=120, burn_in=20)
     assert (r.seed, r.mu, r.paths, r.steps, r.gamma_bar) == (2024, 0.8, 1024, 120, 0.5)
