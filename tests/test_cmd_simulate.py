@@ -113,3 +113,17 @@ def test_shiryaev_without_threshold_is_one_line(capsys, tmp_path):
     spec.write_text(text.replace("h = 3e-3", ""))
     code, _, err = run_cli(capsys, "simulate", str(spec), "--paths", "10", "--steps", "200")
     assert_one_line_error(code, err, "needs a threshold")
+
+
+def test_same_seed_and_key_same_numbers_other_key_other_indicator(capsys):
+    args = ("simulate", "--paths", "1024", "--steps", "200", "--burn-in", "50", "--seed", "4",
+            "--json")
+    runs = []
+    for key in (KEY, KEY, "fe" * 16):
+        code, out, _ = run_cli(capsys, *args, "--key", key)
+        assert code == 0
+        runs.append(json.loads(out))
+    assert runs[0]["J_mc"] == runs[1]["J_mc"] and runs[0]["J_e_mc"] == runs[1]["J_e_mc"]
+    assert runs[0]["key_fingerprint"] == runs[1]["key_fingerprint"]
+    assert runs[2]["key_fingerprint"] != runs[0]["key_fingerprint"]
+    assert runs[2]["J_mc"] != runs[0]["J_mc"]  # the indicator changed, the noise did not
