@@ -163,4 +163,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"delay after the attack: mean {d.delay_mean:.1f}, median "
                   f"{d.delay_median:.0f}, 10-90 % [{d.delay_p10:.0f}, {d.delay_p90:.0f}] steps")
     print(f"tr P_OP = {ss.trace_P_open_loop:.6g} (open loop)")
+    if result.key_source == "random":
+        print("note: the indicator key was drawn at random, so the same --seed gives other "
+              "numbers next time; give --key HEX or encoding.key to reproduce a run")
     return 0

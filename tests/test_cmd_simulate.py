@@ -73,8 +73,12 @@ def test_text_table_and_progress_bar(capsys):
     assert "Monte Carlo" in out and "95% CI" in out and "J_e (naive eavesdropper)" in out
     assert "yes" in out and "fingerprint" in out
     assert "simulate [" in err and "100.0%" in err  # long run: bar on stderr
+    assert "drawn at random" not in out  # a given key reproduces the run
     code, out, err = run_cli(capsys, "simulate", "--paths", "4096", "--steps", "500", "--json")
     assert code == 0 and err == ""  # --json and stderr not a terminal: no bar
+    assert json.loads(out)["key_source"] == "random"
+    code, out, _ = run_cli(capsys, "simulate", "--paths", "1024", "--steps", "100")
+    assert "drawn at random" in out
     json.loads(out)
 
 
