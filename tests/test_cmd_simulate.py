@@ -77,7 +77,8 @@ def test_text_table_and_progress_bar(capsys):
     code, out, err = run_cli(capsys, "simulate", "--paths", "4096", "--steps", "500", "--json")
     assert code == 0 and err == ""  # --json and stderr not a terminal: no bar
     assert json.loads(out)["key_source"] == "random"
-    code, out, _ = run_cli(capsys, "simulate", "--paths", "1024", "--steps", "100")
+    code, out, _ = run_cli(capsys, "simulate", "--paths", "1024", "--steps", "100",
+                           "--burn-in", "10")
     assert "drawn at random" in out
     json.loads(out)
 
