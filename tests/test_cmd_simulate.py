@@ -79,8 +79,7 @@ def test_text_table_and_progress_bar(capsys):
     assert json.loads(out)["key_source"] == "random"
     code, out, _ = run_cli(capsys, "simulate", "--paths", "1024", "--steps", "100",
                            "--burn-in", "10")
-    assert "drawn at random" in out
-    json.loads(out)
+    assert code == 0 and "drawn at random" in out
 
 
 @pytest.mark.parametrize("argv, match", [
