@@ -3,16 +3,20 @@
 Path-steps per second for the paper plant (sec:relative, mu = 0.8, alarm
 known, attacked throughout), in one run:
 
-* ``engine``: :func:`models.montecarlo.simulate` (default form, keyed BLAKE2b
-  indicator, chunks of paths, 2 worker threads);
-* ``engine-1``: the same on one thread;
+* ``engine``: :func:`models.montecarlo.simulate` (defaults: innovation form, keyed
+  BLAKE2b indicator, chunks of 4,096 paths, one thread);
+* ``engine-2``: the same with two worker threads;
+* ``engine-2proc``: the same with two worker processes (timed from the call, so including
+  the start of the worker interpreters);
 * ``engine-direct``: the same with ``form="direct"``;
 * ``numpy``: a plain vectorised numpy loop written here, all paths at once
   (direct simulation of x, filter, channels, indicator from ``rng.random``);
 * ``python``: a per-path Python loop (numpy 2x2 algebra per step), on fewer paths.
 
 Each variant runs in its own subprocess, which reports its peak resident
-memory (``resource.getrusage(RUSAGE_SELF).ru_maxrss``).
+memory (``ru_maxrss``, and the peak of the summed RSS of it and its worker
+processes, sampled every 50 ms from ``/proc``) and its CPU time (``per CPU-s``
+counts the main process only).
 
 Usage::
 
@@ -28,6 +32,7 @@ import os
 import resource
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -132,19 +137,58 @@ def per_path_python(ss, paths, steps, seed, burn_in):
     return tot_l / paths / (steps - burn_in), tot_e / paths / (steps - burn_in)
 
 
+def _tree_rss_mb():
+    """Resident memory of this process and all its descendants (Linux ``/proc``), in MB."""
+    parent, rss = {}, {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/status") as f:
+                fields = dict(line.split(":", 1) for line in f if ":" in line)
+        except OSError:
+            continue
+        parent[int(entry)] = int(fields.get("PPid", "0"))
+        rss[int(entry)] = int(fields.get("VmRSS", "0 kB").split()[0])
+    me, total = os.getpid(), 0
+    for pid in rss:
+        p = pid
+        while p not in (0, 1, me) and p in parent:
+            p = parent[p]
+        if p == me:
+            total += rss[pid]
+    return total / 1024
+
+
+class _TreeMonitor(threading.Thread):
+    """Samples :func:`_tree_rss_mb` every 50 ms; ``peak`` is the largest sum seen."""
+
+    def __init__(self):
+        super().__init__(daemon=True)
+        self.peak, self.stop = 0.0, threading.Event()
+
+    def run(self):
+        while not self.stop.is_set():
+            self.peak = max(self.peak, _tree_rss_mb())
+            self.stop.wait(0.05)
+
+
 def run_variant(name, paths, steps, seed, burn_in):
     """Run one variant in this process; return its figures as a dict."""
     ss = paper_ss()
     use0 = resource.getrusage(resource.RUSAGE_SELF)
     cpu0 = use0.ru_utime + use0.ru_stime
+    monitor = _TreeMonitor()
+    monitor.start()
     t0 = time.perf_counter()
     if name.startswith("engine"):
         from models.montecarlo import simulate
 
         form = "direct" if name == "engine-direct" else "auto"
-        workers = 1 if name == "engine-1" else 2
+        workers = 2 if name == "engine-2" else 1
+        processes = 2 if name == "engine-2proc" else 1
         r = simulate(ss, **CH, mu=MU, paths=paths, steps=steps, seed=seed, burn_in=burn_in,
-                     key=KEY, form=form, workers=workers)
+                     key=KEY, form=form, workers=workers, processes=processes)
         J, Je, extra = r.J_mc, r.J_e_mc, {"form": r.form, "J_mc_se": r.J_mc_se,
                                           "J_e_mc_se": r.J_e_mc_se}
     elif name == "numpy":
@@ -154,11 +198,14 @@ def run_variant(name, paths, steps, seed, burn_in):
     else:
         raise SystemExit(f"unknown variant {name!r}")
     dt = time.perf_counter() - t0
+    monitor.stop.set()
+    monitor.join()
     use = resource.getrusage(resource.RUSAGE_SELF)
     cpu = use.ru_utime + use.ru_stime - cpu0
     return {"variant": name, "paths": paths, "steps": steps, "seconds": dt, "cpu_seconds": cpu,
             "path_steps_per_s": paths * steps / dt, "path_steps_per_cpu_s": paths * steps / cpu,
             "peak_rss_mb": use.ru_maxrss / 1024,  # ru_maxrss is in kilobytes on Linux
+            "peak_tree_rss_mb": max(monitor.peak, use.ru_maxrss / 1024),  # with workers
             "J_mc": J, "J_e_mc": Je, **extra}
 
 
@@ -181,14 +228,16 @@ def main(argv=None):
     py_paths = a.python_paths or (20 if a.quick else 100)
     results = []
     load = os.getloadavg()
-    for name, np_ in (("engine", paths), ("engine-1", paths), ("engine-direct", paths),
+    for name, np_ in (("engine", paths), ("engine-2", paths), ("engine-2proc", paths),
+                      ("engine-direct", paths),
                       ("numpy", paths), ("python", py_paths)):
         cmd = [sys.executable, __file__, "--variant", name, "--paths", str(np_),
                "--steps", str(steps)]
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         results.append(json.loads(out))
-        print(f"  {name:14s} {results[-1]['path_steps_per_s']:12.4g} path-steps/s  "
-              f"{results[-1]['seconds']:8.2f} s  peak RSS {results[-1]['peak_rss_mb']:7.1f} MB",
+        last = results[-1]
+        print(f"  {name:14s} {last['path_steps_per_s']:12.4g} path-steps/s  "
+              f"{last['seconds']:8.2f} s  peak RSS {last['peak_tree_rss_mb']:7.1f} MB",
               file=sys.stderr)
     load_after = os.getloadavg()
     ss = paper_ss()
@@ -200,8 +249,10 @@ def main(argv=None):
         "J_e": eaves_error_trace(ss, CH["gamma_e"], MU),
         "speedup_vs_numpy": by["engine"]["path_steps_per_s"] / by["numpy"]["path_steps_per_s"],
         "speedup_vs_python": by["engine"]["path_steps_per_s"] / by["python"]["path_steps_per_s"],
-        "one_worker_speedup_vs_numpy": (by["engine-1"]["path_steps_per_s"]
-                                        / by["numpy"]["path_steps_per_s"]),
+        "two_workers_speedup_vs_numpy": (by["engine-2"]["path_steps_per_s"]
+                                         / by["numpy"]["path_steps_per_s"]),
+        "two_processes_speedup_vs_numpy": (by["engine-2proc"]["path_steps_per_s"]
+                                           / by["numpy"]["path_steps_per_s"]),
         "direct_speedup_vs_numpy": (by["engine-direct"]["path_steps_per_s"]
                                     / by["numpy"]["path_steps_per_s"]),
         "results": results,
@@ -218,9 +269,11 @@ def main(argv=None):
         for r in results:
             print(f"{r['variant']:14s} {r['path_steps_per_s']:14.4g} "
                   f"{r['path_steps_per_cpu_s']:12.4g} {r['seconds']:9.2f} "
-                  f"{r['peak_rss_mb']:12.1f} {r['J_mc']:10.6g} {r['J_e_mc']:10.6g}")
+                  f"{r['peak_tree_rss_mb']:12.1f} {r['J_mc']:10.6g} {r['J_e_mc']:10.6g}")
         print(f"engine / numpy  = {summary['speedup_vs_numpy']:.2f}x (goal >= 3)")
-        print(f"engine-1 / numpy = {summary['one_worker_speedup_vs_numpy']:.2f}x (one worker)")
+        print(f"engine-2 / numpy = {summary['two_workers_speedup_vs_numpy']:.2f}x (two threads)")
+        print(f"engine-2proc / numpy = {summary['two_processes_speedup_vs_numpy']:.2f}x "
+              "(two processes)")
         print(f"engine / python = {summary['speedup_vs_python']:.0f}x (goal >= 100)")
         print(f"engine-direct / numpy = {summary['direct_speedup_vs_numpy']:.2f}x")
     return 0

@@ -23,10 +23,10 @@ of :func:`models.trajectory.expected_covariance_trajectory`.
 
 from __future__ import annotations
 
-import os
+import multiprocessing
 import threading
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -185,7 +185,8 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
              key: str | bytes | None = None, sensor: str = "steady",
              Sigma0: np.ndarray | None = None, keep_paths: int = 0,
              chunk_paths: int | None = None, progress: Callable[[int, int], None] | None = None,
-             form: str = "auto", workers: int | None = None) -> SimulationResult:
+             form: str = "auto", workers: int | None = None,
+             processes: int = 1) -> SimulationResult:
     """Simulate the whole loop on many paths and estimate ``J`` and ``J_e``.
 
     Parameters
@@ -226,9 +227,18 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         2, fact 6; steady filter and stationary start only).  ``"auto"``: the
         innovation form where it applies.
     workers : int, optional
-        Threads running chunks at once (default: the number of CPUs, at most
-        4).  numpy releases the GIL in the random draws and the array
-        arithmetic; the result does not depend on ``workers``.
+        Threads running chunks at once (default 1).  numpy releases the GIL in
+        the random draws and the array arithmetic, but the PRF calls and the
+        per-step Python work hold it; on the 2-CPU benchmark machine two
+        threads were no faster (benchmarks/montecarlo.md).  The result does
+        not depend on ``workers``.
+    processes : int, optional
+        Worker processes running chunks at once (default 1: none).  Each
+        starts its own interpreter (about half a second), so this pays off for
+        long runs; it is what uses a second CPU (benchmarks/montecarlo.md).
+        The result does not depend on ``processes``.  As with any
+        ``multiprocessing`` code, a script calling this must guard its entry
+        point with ``if __name__ == "__main__":``.
 
     Returns
     -------
@@ -254,11 +264,12 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         raise SpecError(f"keep_paths must be at most paths = {paths}; got {keep}")
     chunk = DEFAULT_CHUNK_PATHS if chunk_paths is None else as_positive_int(chunk_paths,
                                                                             "chunk_paths")
-    workers = min(4, os.cpu_count() or 1) if workers is None else as_positive_int(workers,
-                                                                                  "workers")
+    workers = 1 if workers is None else as_positive_int(workers, "workers")
+    processes = as_positive_int(processes, "processes")
     n_blocks = -(-paths // BLOCK_PATHS)
     # enough chunks to keep every worker busy; chunking does not change the result
-    blocks_per_chunk = max(1, min(-(-chunk // BLOCK_PATHS), -(-n_blocks // workers)))
+    blocks_per_chunk = max(1, min(-(-chunk // BLOCK_PATHS),
+                                  -(-n_blocks // max(workers, processes))))
     det_args = None
     if detector == "shiryaev":
         if h is None or kappa is None:
@@ -302,7 +313,9 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     chunks = [range(b0, min(b0 + blocks_per_chunk, n_blocks))
               for b0 in range(0, n_blocks, blocks_per_chunk)]
     tick_or_none = tick if progress is not None else None
-    if workers == 1 or len(chunks) == 1:
+    if processes > 1 and len(chunks) > 1:
+        parts = _run_in_processes(cfg, chunks, processes, tick_or_none)
+    elif workers == 1 or len(chunks) == 1:
         parts = [run_chunk(cfg, blocks, tick_or_none) for blocks in chunks]
     else:
         with ThreadPoolExecutor(max_workers=workers) as pool:
@@ -330,6 +343,26 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         detection_times=tau,
         detection=None if tau is None else detection_stats(tau, attack, steps),
         samples=samples, chunk_paths=blocks_per_chunk * BLOCK_PATHS, block_paths=BLOCK_PATHS)
+
+
+def _run_in_processes(cfg: LoopConfig, chunks: list[range], processes: int,
+                      tick: Callable[[int], None] | None) -> list:
+    """Run the chunks in a pool of worker processes (``forkserver``, else ``spawn``).
+
+    The configuration (with the indicator key) goes to the workers by pickling
+    on this machine; progress is reported as chunks complete.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    with ProcessPoolExecutor(max_workers=processes, mp_context=ctx) as pool:
+        futures = [pool.submit(run_chunk, cfg, blocks) for blocks in chunks]
+        parts = []
+        for fut, blocks in zip(futures, chunks, strict=True):
+            parts.append(fut.result())
+            if tick is not None:
+                tick(min(cfg.paths - blocks.start * BLOCK_PATHS, len(blocks) * BLOCK_PATHS)
+                     * cfg.steps)
+    return parts
 
 
 def _lossless(p: float) -> int:

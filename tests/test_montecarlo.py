@@ -149,6 +149,17 @@ def test_same_seed_same_result_for_any_chunk_size(paper_ss, form, detector):
     assert c.J_mc != a.J_mc  # and the seed matters
 
 
+def test_worker_processes_give_the_same_numbers(paper_ss):
+    kw = dict(**CH, mu=0.8, paths=2100, steps=100, seed=12, burn_in=10, key=KEY,
+              chunk_paths=1024)
+    one = simulate(paper_ss, **kw)
+    seen = []
+    two = simulate(paper_ss, processes=2, progress=lambda d, t: seen.append((d, t)), **kw)
+    np.testing.assert_array_equal(one.mse_legit, two.mse_legit)
+    assert (one.J_mc, one.J_e_mc_ci) == (two.J_mc, two.J_e_mc_ci)
+    assert seen[-1] == (2100 * 100, 2100 * 100) and len(seen) == 3  # one tick per chunk
+
+
 def test_shiryaev_alarm_times_and_encoding_start(paper_ss):
     h, kappa, attack = 0.2, 0.01, 30
     r = simulate(paper_ss, gamma=0.2, gamma_bar=0.6, gamma_e=0.3, mu=0.8, paths=300,
