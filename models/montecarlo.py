@@ -376,7 +376,8 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
                   burn_in: int | None = None, keep_paths: int = 0,
                   progress: Callable[[int, int], None] | None = None,
                   key: str | bytes | None = None, h: float | None = None,
-                  chunk_paths: int | None = None, form: str = "auto") -> SimulationResult:
+                  chunk_paths: int | None = None, form: str = "auto",
+                  processes: int = 1) -> SimulationResult:
     """:func:`simulate` with the defaults of a :class:`~models.specfile.Spec`.
 
     ``[simulation]`` gives paths, steps, seed, burn-in, attack time, detector
@@ -411,4 +412,4 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
                     kappa=kappa, burn_in=sim.burn_in,
                     key=spec.encoding.key if key is None else key, sensor=sim.sensor,
                     Sigma0=plant.Sigma0, keep_paths=keep_paths, chunk_paths=chunk_paths,
-                    progress=progress, form=form)
+                    progress=progress, form=form, processes=processes)

@@ -28,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--key", help="indicator key, hex (default: encoding.key, else random)")
     p.add_argument("--form", choices=("auto", "direct", "innovation"), default="auto",
                    help="plant side: direct, or innovation form (SPEC 2, fact 6)")
+    p.add_argument("--processes", type=int, default=1,
+                   help="worker processes (default 1; 2 uses a second CPU on long runs)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -57,7 +59,7 @@ class _ProgressBar:
 def _check_flags(args: argparse.Namespace, fail) -> None:
     for flag, val, low in (("--paths", args.paths, 1), ("--steps", args.steps, 1),
                            ("--seed", args.seed, 0), ("--attack-time", args.attack_time, 0),
-                           ("--burn-in", args.burn_in, 0)):
+                           ("--burn-in", args.burn_in, 0), ("--processes", args.processes, 1)):
         if val is not None and val < low:
             raise fail(f"{flag} must be an integer >= {low}; got {val}")
     if args.mu is not None and not 0.0 <= args.mu < 1.0:
@@ -73,6 +75,11 @@ def _h_from_spec(spec, sim_detector: str):
 
     ch = spec.channel.nominal()
     return threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar).h
+
+
+def _z(mc: float, se: float | None, ref: float | None) -> float | None:
+    """``(mc - ref) / se``, the deviation in standard errors (``None`` if undefined)."""
+    return None if se is None or ref is None or se == 0 else (mc - ref) / se
 
 
 def run(args: argparse.Namespace) -> int:
@@ -101,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
     result = simulate_spec(spec, mu=args.mu, paths=paths, steps=steps, seed=args.seed,
                            attack_time=args.attack_time, detector=detector, burn_in=burn_in,
                            key=args.key, h=designed_h, form=args.form,
+                           processes=args.processes,
                            progress=_ProgressBar(sys.stderr) if show else None)
     ss = steady_state(spec.plant, spec.encoding.noise)
     J = float(legit_error_trace(ss, result.gamma_bar, result.mu))
@@ -124,6 +132,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         out = result.to_dict(series=False)
         out.update(J=J, J_e=Je, J_run_expected=J_run, J_e_run_expected=Je_run,
+                   J_z=_z(result.J_mc, result.J_mc_se, ref_l),
+                   J_e_z=_z(result.J_e_mc, result.J_e_mc_se, ref_e),
                    J_inside_ci=inside(result.J_mc_ci, ref_l),
                    J_e_inside_ci=inside(result.J_e_mc_ci, ref_e),
                    trace_P_open_loop=ss.trace_P_open_loop, source=spec.source,
@@ -144,12 +154,20 @@ def run(args: argparse.Namespace) -> int:
           f"mu = {result.mu:g}, {result.noise} noise, {result.form} form, indicator key "
           f"{result.key_source} (fingerprint {result.key_fingerprint})")
     ref_name = "this run's expectation"
+    def z_text(mc, se, ref):
+        z = _z(mc, se, ref)
+        return "-" if z is None else f"{z:+.2f}"
+
     rows = [("J (user)", result.J_mc, ci_text(result.J_mc_ci), J, "-" if J_run is None else J_run,
-             yes_no(inside(result.J_mc_ci, ref_l))),
+             yes_no(inside(result.J_mc_ci, ref_l)), z_text(result.J_mc, result.J_mc_se, ref_l)),
             ("J_e (naive eavesdropper)", result.J_e_mc, ci_text(result.J_e_mc_ci), Je,
-             "-" if Je_run is None else Je_run, yes_no(inside(result.J_e_mc_ci, ref_e)))]
+             "-" if Je_run is None else Je_run, yes_no(inside(result.J_e_mc_ci, ref_e)),
+             z_text(result.J_e_mc, result.J_e_mc_se, ref_e))]
     print(format_table(rows, header=("quantity", "Monte Carlo", "95% CI", "analytic (steady)",
-                                     "analytic (this run)", f"inside CI ({ref_name})")))
+                                     "analytic (this run)", f"inside CI ({ref_name})",
+                                     "(MC - analytic) / se")))
+    print("a 95 % interval misses the true value in 1 run out of 20; |z| > 4 would point to a "
+          "real disagreement")
     if result.attack_time > result.burn_in or result.detector != "known":
         print("note: the averages include steps before the attack or before the alarm, so they "
               "need not equal the steady-state J and J_e under attack")

@@ -40,6 +40,9 @@ def test_json_has_mc_and_analytic_values(capsys, paper_spec):
     assert d["J_e"] == pytest.approx(eaves_error_trace(ss, 0.3, 0.8), rel=1e-12, abs=0)
     assert d["J_mc_ci"][0] < d["J_mc"] < d["J_mc_ci"][1]
     assert d["J_inside_ci"] is True and d["J_e_inside_ci"] is True
+    assert d["J_z"] == pytest.approx((d["J_mc"] - d["J_run_expected"]) / d["J_mc_se"],
+                                     rel=1e-12, abs=0)
+    assert abs(d["J_z"]) < 4.5 and abs(d["J_e_z"]) < 4.5
     assert KEY not in out and d["key_source"] == "given" and d["detection"] is None
 
 
@@ -91,6 +94,7 @@ def test_text_table_and_progress_bar(capsys):
     (("--steps", "100", "--burn-in", "100"), "--burn-in must be shorter than the run"),
     (("--burn-in", "5000"), "--burn-in must be shorter than the run"),
     (("--seed", "-1"), "--seed must be an integer >= 0"),
+    (("--processes", "0"), "--processes must be an integer >= 1; got 0"),
     (("--key", "xyz"), "key must be a hex string"),
     (("--key", "abcd"), "at least 16 bytes"),
     (("/nonexistent/spec.toml",), "not found"),
