@@ -7,12 +7,10 @@ result with LMIs (:mod:`design.lmi`).  With ``a = gamma_bar + (1 - gamma_bar) mu
     X(a)  = a A X A' + a Q + (1 - a) P_bar,        J = tr X,
     X'(a) = a A X' A' + (A X A' + Q - P_bar),       dJ/da = tr X',
 
-so ``dJ/dmu = (1 - gamma_bar) tr X'``.  With ``A = V diag(d) V^-1`` both are
-``O(n^2)`` per value of ``a`` after one ``O(n^3)`` decomposition:
-in eigen coordinates ``X~_ik = U~_ik / (1 - a d_i conj(d_k))``.  A defective
-or nearly defective ``A`` (a Jordan block, SPEC section 8) uses a batched
-Kronecker solve instead (``n <= KRONECKER_MAX_N``) or one Schur-based Lyapunov
-solve per value.
+so ``dJ/dmu = (1 - gamma_bar) tr X'``.  Both come from
+:meth:`models.lyapunov.ScaledLyapunovTraces.affine_traces`: ``O(n^2)`` per
+value of ``a`` after one eigendecomposition, or a batched Schur solve for a
+defective or nearly defective ``A`` (a Jordan block, SPEC section 8).
 
 ``J_e`` is affine in ``mu`` (Lemma 3, SPEC section 2 fact 1):
 ``J_e(mu) = J_e(0) + mu (J_e(1) - J_e(0))``, with the two ends from
@@ -22,11 +20,9 @@ solve per value.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
-from models.errors import SpecError
 from models.expectations import SteadyState, eaves_error_trace
-from models.tolerances import EIGVEC_COND_MAX, KRONECKER_MAX_N
+from models.lyapunov import ScaledLyapunovTraces
 
 from .settings import MU_UPPER_MARGIN
 
@@ -38,6 +34,9 @@ MU_MAX = 1.0 - MU_UPPER_MARGIN
 class LegitCurve:
     """``J(a) = tr E[P]`` and ``dJ/da`` for arrays of ``a`` (Lemma 2, eq:tracelegitimate).
 
+    A thin view of :meth:`models.lyapunov.ScaledLyapunovTraces.affine_traces`
+    with ``U0 = P_bar`` and ``U1 = Q``: ``X = L(sqrt(a) A, (1 - a) P_bar + a Q)``.
+
     Parameters
     ----------
     A : (n, n) ndarray
@@ -46,89 +45,29 @@ class LegitCurve:
         Process noise covariance.
     P_bar : (n, n) ndarray
         Sensor's a-posteriori steady-state covariance (eq:pbar).
+    traces : ScaledLyapunovTraces, optional
+        A decomposition of ``A`` to reuse (``SteadyState.traces``).
 
     Attributes
     ----------
-    method : {"eigen", "kronecker", "loop"}
+    method : {"eigen", "schur"}
         Evaluation in use (eigen unless ``A`` is nearly defective).
+    a_max : float
+        ``1 / rho(A)^2``.
     """
 
-    def __init__(self, A: np.ndarray, Q: np.ndarray, P_bar: np.ndarray):
-        self.A = np.asarray(A, dtype=float)
+    def __init__(self, A: np.ndarray, Q: np.ndarray, P_bar: np.ndarray,
+                 traces: ScaledLyapunovTraces | None = None):
+        self._traces = traces if traces is not None else ScaledLyapunovTraces(A)
         self.Q = np.asarray(Q, dtype=float)
         self.P_bar = np.asarray(P_bar, dtype=float)
-        n = self.A.shape[0]
-        self.n = n
-        d, V = np.linalg.eig(self.A)
-        rho = float(np.max(np.abs(d)))
-        self.a_max = np.inf if rho == 0 else 1.0 / rho**2
-        cond = np.linalg.cond(V)
-        if np.isfinite(cond) and cond <= EIGVEC_COND_MAX:
-            self.method = "eigen"
-            Vinv = np.linalg.inv(V)
-            self._Qt = (Vinv @ self.Q @ Vinv.conj().T).ravel()  # Q~ = V^-1 Q V^-H
-            self._Pt = (Vinv @ self.P_bar @ Vinv.conj().T).ravel()  # P_bar~
-            self._W = ((V.conj().T @ V).T).ravel()  # trace weights: tr V Z V^H = sum W_ik Z_ik
-            self._lam = np.outer(d, d.conj()).ravel()  # d_i conj(d_k)
-        elif n <= KRONECKER_MAX_N:
-            self.method = "kronecker"
-            self._kron = np.kron(self.A, self.A)  # row-major vec(A X A') = (A kron A) vec X
-        else:
-            self.method = "loop"
-
-    def _check(self, a: np.ndarray) -> None:
-        if np.any(~np.isfinite(a)) or np.any(a < 0) or np.any(a >= self.a_max):
-            raise SpecError(f"J(a) needs 0 <= a < 1/rho(A)^2 = {self.a_max:.6g}; got a in "
-                            f"[{np.min(a):.6g}, {np.max(a):.6g}]")
+        self.n = self.Q.shape[0]
+        self.method = self._traces.method
+        self.a_max = self._traces.a_max
 
     def values(self, a: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(J(a), dJ/da)``, each shaped like ``a``."""
-        a_arr = np.asarray(a, dtype=float)
-        flat = a_arr.ravel()
-        self._check(flat)
-        if self.method == "eigen":
-            J, dJ = self._eigen(flat)
-        elif self.method == "kronecker":
-            J, dJ = self._kronecker(flat)
-        else:
-            J, dJ = self._loop(flat)
-        return J.reshape(a_arr.shape), dJ.reshape(a_arr.shape)
-
-    def _eigen(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        out_J = np.empty(a.size)
-        out_dJ = np.empty(a.size)
-        chunk = 32768
-        for s in range(0, a.size, chunk):
-            aa = a[s:s + chunk, None]
-            den = 1.0 - aa * self._lam[None, :]  # 1 - a d_i conj(d_k)
-            Xt = (aa * self._Qt + (1.0 - aa) * self._Pt) / den  # X = a A X A' + a Q + (1-a) P_bar
-            Xpt = (self._lam * Xt + (self._Qt - self._Pt)) / den  # X' = a A X' A' + AXA' + Q - P
-            out_J[s:s + chunk] = np.real(Xt @ self._W)
-            out_dJ[s:s + chunk] = np.real(Xpt @ self._W)
-        return out_J, out_dJ
-
-    def _kronecker(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n2 = self.n * self.n
-        eye = np.eye(n2)
-        q, p = self.Q.ravel(), self.P_bar.ravel()
-        K = eye[None] - a[:, None, None] * self._kron[None]  # I - a (A kron A)
-        U = a[:, None] * q + (1.0 - a[:, None]) * p
-        X = np.linalg.solve(K, U[..., None])[..., 0]
-        rhs = X @ self._kron.T + (q - p)  # vec(A X A' + Q - P_bar)
-        Xp = np.linalg.solve(K, rhs[..., None])[..., 0]
-        diag = np.arange(self.n) * (self.n + 1)
-        return X[:, diag].sum(axis=1), Xp[:, diag].sum(axis=1)
-
-    def _loop(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        J = np.empty(a.size)
-        dJ = np.empty(a.size)
-        for i, ai in enumerate(a):
-            T = np.sqrt(ai) * self.A
-            X = scipy.linalg.solve_discrete_lyapunov(T, ai * self.Q + (1 - ai) * self.P_bar)
-            Xp = scipy.linalg.solve_discrete_lyapunov(T, self.A @ X @ self.A.T + self.Q
-                                                      - self.P_bar)
-            J[i], dJ[i] = np.trace(X), np.trace(Xp)
-        return J, dJ
+        return self._traces.affine_traces(a, self.P_bar, self.Q)
 
 
 class EavesLine:
@@ -170,7 +109,7 @@ class PlantCurves:
         self.ss = ss
         self.name = ss.plant.name
         self.trace_P_open_loop = ss.trace_P_open_loop
-        self.legit_curve = LegitCurve(ss.plant.A, ss.plant.Q, ss.P_bar)
+        self.legit_curve = LegitCurve(ss.plant.A, ss.plant.Q, ss.P_bar, traces=ss.traces)
 
     def J(self, gamma_bar: np.ndarray | float, mu: np.ndarray | float
           ) -> tuple[np.ndarray, np.ndarray]:

@@ -149,18 +149,77 @@ class ScaledLyapunovTraces:
         denom = 1.0 - a[:, None] * self._denominator[None, :]  # 1 - a d_i conj(d_k)
         return np.real((G[None, :] / denom).sum(axis=1))
 
+    def affine_traces(self, a: np.ndarray | float, U0: np.ndarray, U1: np.ndarray, *,
+                      chunk: int = 32768) -> tuple[np.ndarray, np.ndarray]:
+        """Trace of ``X(a) = L(sqrt(a) A, (1 - a) U0 + a U1)`` and its derivative in ``a``.
+
+        Differentiating ``X = a A X A' + (1 - a) U0 + a U1`` gives
+        ``X' = a A X' A' + (A X A' + U1 - U0)``, a second Lyapunov equation
+        with the same operator.  With ``U0 = P_bar`` and ``U1 = Q`` this is
+        ``J`` of Lemma 2 as a function of ``a`` and ``dJ/da`` (SPEC section 2,
+        fact 2: ``J`` is convex and increasing in ``a``).
+
+        Parameters
+        ----------
+        a : float or (N,) array_like
+            Scalars in ``[0, 1/rho(A)^2)``.
+        U0, U1 : (n, n) ndarray
+            Right-hand sides at ``a = 0`` and ``a = 1``.
+
+        Returns
+        -------
+        trace, derivative : ndarray
+            Shaped like ``a``.
+        """
+        a_arr = np.asarray(a, dtype=float)
+        flat = a_arr.ravel()
+        self._check_a(flat)
+        tr, dtr = np.empty(flat.shape), np.empty(flat.shape)
+        for start in range(0, flat.size, chunk):
+            part = flat[start:start + chunk]
+            if self.method == "eigen":
+                tr[start:start + chunk], dtr[start:start + chunk] = self._affine_eigen(part, U0, U1)
+            else:
+                tr[start:start + chunk], dtr[start:start + chunk] = self._affine_schur(part, U0, U1)
+        return tr.reshape(a_arr.shape), dtr.reshape(a_arr.shape)
+
+    def _affine_eigen(self, a: np.ndarray, U0: np.ndarray, U1: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        Vi, Vih = self._Vinv, self._Vinv.conj().T
+        t0, t1 = (Vi @ U0 @ Vih).ravel(), (Vi @ U1 @ Vih).ravel()  # eigen coordinates
+        w = self._gram_T.ravel()
+        den = 1.0 - a[:, None] * self._denominator[None, :]  # 1 - a d_i conj(d_k)
+        Xt = ((1.0 - a[:, None]) * t0 + a[:, None] * t1) / den  # X~ of the fixed point
+        Xpt = (self._denominator * Xt + (t1 - t0)) / den  # X'~ = (A X A' + U1 - U0)~ / den
+        return np.real(Xt @ w), np.real(Xpt @ w)
+
+    def _affine_schur(self, a: np.ndarray, U0: np.ndarray, U1: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        T, Z = self._T, self._Z
+        U0t, U1t = Z.conj().T @ U0 @ Z, Z.conj().T @ U1 @ Z  # Schur coordinates
+        rhs = (1.0 - a)[:, None, None] * U0t + a[:, None, None] * U1t
+        X = self._solve_schur(a, rhs)
+        Xp = self._solve_schur(a, T @ X @ T.conj().T + (U1t - U0t))  # A X A' + U1 - U0
+        return (np.real(np.trace(X, axis1=1, axis2=2)),
+                np.real(np.trace(Xp, axis1=1, axis2=2)))
+
     def _traces_schur(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
-        T, Z, n = self._T, self._Z, self.n
-        Ut = Z.conj().T @ U @ Z  # X~ = a T X~ T^H + U~ in Schur coordinates
+        Ut = self._Z.conj().T @ U @ self._Z  # X~ = a T X~ T^H + U~ in Schur coordinates
+        X = self._solve_schur(a, np.broadcast_to(Ut, (a.size,) + Ut.shape))
+        return np.real(np.trace(X, axis1=1, axis2=2))
+
+    def _solve_schur(self, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
+        """Solve ``X = a T X T^H + Ut`` for a batch of ``a`` and right-hand sides ``(N, n, n)``."""
+        T, n = self._T, self.n
         N = a.size
         X = np.zeros((N, n, n), dtype=complex)
         eye = np.eye(n)
         for j in range(n - 1, -1, -1):
             # column j: (I - a conj(T_jj) T) x_j = U~_j + a sum_{l>j} conj(T_jl) T x_l
-            rhs = np.broadcast_to(Ut[:, j], (N, n)).copy()
+            rhs = np.array(Ut[:, :, j], dtype=complex)
             if j < n - 1:
                 tail = X[:, :, j + 1:] @ T[j, j + 1:].conj()  # sum_l conj(T_jl) x_l
                 rhs += a[:, None] * (tail @ T.T)
             lhs = eye[None] - (a * np.conj(T[j, j]))[:, None, None] * T[None]
             X[:, :, j] = np.linalg.solve(lhs, rhs[..., None])[..., 0]
-        return np.real(np.trace(X, axis1=1, axis2=2))
+        return X

@@ -22,12 +22,8 @@ RESIDUAL_RTOL = 1e-9
 
 #: Condition number of the eigenvector matrix above which the eigen-based
 #: fast Lyapunov trace evaluation is not trusted (defective or nearly
-#: defective ``A``) and a Kronecker/Schur solve is used instead.
+#: defective ``A``) and a batched Schur solve is used instead.
 EIGVEC_COND_MAX = 1e6
-
-#: Largest state dimension for which the batched Kronecker fallback of the
-#: fast trace evaluation is used; above it, one Schur-based solve per value.
-KRONECKER_MAX_N = 12
 
 #: Smallest singular value (relative) of the observability/controllability
 #: matrix below which the pair is reported as unobservable/uncontrollable.

@@ -81,3 +81,23 @@ def test_fast_traces_reject_a_beyond_stability():
     ev = ScaledLyapunovTraces(PAPER_A)
     with pytest.raises(SpecError, match=r"0 <= a < 1/rho\(A\)\^2"):
         ev.traces(np.array([0.5, 2.0]), np.eye(2))
+
+
+@pytest.mark.parametrize("A", [PAPER_A, jordan(0.9, 3)], ids=["eigen", "schur"])
+def test_affine_traces_and_derivative(A):
+    """tr L(sqrt(a) A, (1-a) U0 + a U1) and d/da against Kronecker solves and a central
+    finite difference."""
+    rng = np.random.default_rng(3)
+    n = A.shape[0]
+    G, H = rng.standard_normal((2, n, n))
+    U0, U1 = G @ G.T + np.eye(n), H @ H.T + np.eye(n)
+    ev = ScaledLyapunovTraces(A)
+    a = np.linspace(0.05, 0.9 * min(ev.a_max, 1.0), 7)
+    tr, dtr = ev.affine_traces(a, U0, U1)
+
+    def ref(x):
+        return np.trace(kron_lyapunov(np.sqrt(x) * A, (1 - x) * U0 + x * U1))
+
+    eps = 1e-6
+    assert_allclose(tr, [ref(x) for x in a], rtol=1e-9, atol=1e-12)
+    assert_allclose(dtr, [(ref(x + eps) - ref(x - eps)) / (2 * eps) for x in a], rtol=1e-6)
