@@ -19,6 +19,7 @@ and ``s + 2``; all are recorded in ``data.json``.
 
 from __future__ import annotations
 
+import hashlib
 from typing import Any
 
 import numpy as np
@@ -169,6 +170,9 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
                             "analytic_legit": known.trace_legit[lo:],
                             "analytic_eaves": known.trace_eaves[lo:]}
     simulate = _optional("models.montecarlo", "simulate")
+    key = _simulation_key(spec, ctx.seed)
+    data["indicator_key"] = ("encoding.key of the spec" if spec.encoding.key else
+                             "derived from the root seed (a simulation key, not for deployment)")
     series = [("E tr P_k user, analytic", known.trace_legit[lo:],
                {"color": "tab:blue", "lw": 2}),
               ("E tr P^e_k naive eavesdropper, analytic", known.trace_eaves[lo:],
@@ -180,7 +184,7 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
         P = ctx.options.paths
         mc = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
                       paths=P, steps=steps, seed=ctx.seed + 1, attack_time=attack,
-                      detector="known")
+                      detector="known", key=key)
         series += [("MC mean squared error, user", np.asarray(mc.mse_legit)[lo:],
                     {"color": "tab:blue", "lw": 1, "alpha": 0.7}),
                    ("MC mean squared error, eavesdropper", np.asarray(mc.mse_eaves)[lo:],
@@ -203,7 +207,7 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
                                 "steps, values up to about four are expected)."))
         st = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
                       paths=P, steps=600, seed=ctx.seed, attack_time=0, detector="known",
-                      burn_in=100)
+                      burn_in=100, key=key)
         J, Je = legit_error_trace(ss, ch.gamma_bar, mu), eaves_error_trace(ss, ch.gamma_e, mu)
         steady = {"paths": P, "steps": 600, "burn_in": 100, "seed": ctx.seed, "J": J,
                   "J_mc": st.J_mc, "J_mc_ci": list(st.J_mc_ci), "J_e": Je,
@@ -235,7 +239,7 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
         one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
                        paths=min(ctx.options.paths, 200), steps=steps, seed=ctx.seed + 2,
                        attack_time=attack, detector="shiryaev", h=h, kappa=det.kappa,
-                       keep_paths=1)
+                       keep_paths=1, key=key)
         tau = int(one.detection_times[0])
         on = tau + 1 if tau >= 0 else None
         hi = min(steps, attack + 150)  # the paper's window: 50 before, 150 after
@@ -261,3 +265,17 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
         ctx.notes.append("no detector threshold: the single-path trace with the Shiryaev "
                          "alarm is omitted")
     return blocks, data
+
+
+def _simulation_key(spec: Any, seed: int) -> bytes:
+    """The indicator key of the report's simulations.
+
+    The spec's ``encoding.key`` when it has one; otherwise a key derived from
+    the root seed, so that the same seed reproduces every number of the
+    report.  A derived key is fine for a simulation and useless for a
+    deployment (anyone who knows the seed knows it; SPEC section 6).
+    """
+    if spec.encoding.key:
+        return bytes.fromhex(spec.encoding.key)
+    return hashlib.blake2b(f"eavesguard report simulation key, seed {seed}".encode(),
+                           digest_size=32).digest()

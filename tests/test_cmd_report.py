@@ -40,6 +40,21 @@ def test_report_json_and_replacing_an_earlier_report(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]  # no temporary left over
 
 
+def test_same_seed_gives_the_same_report(tmp_path, capsys):
+    """Every number of the report, Monte Carlo included, is reproduced by its seed: the
+    indicator key of the report's simulations is derived from the seed when the spec has none."""
+    def sampled(name):  # the sampled sections (solver round-off elsewhere may differ at 1e-14)
+        data = json.loads((tmp_path / name / "data.json").read_text())
+        return data["closed_loop"], data["detection"], data["summary"]
+
+    for name, seed in (("a", "11"), ("b", "11"), ("c", "12")):
+        assert main(["report", "--out", str(tmp_path / name), *FAST, "--seed", seed]) == 0
+    capsys.readouterr()
+    assert sampled("a") == sampled("b")
+    assert sampled("a") != sampled("c")
+    assert "derived from the root seed" in sampled("a")[0]["indicator_key"]
+
+
 def test_report_spec_file(tmp_path, capsys):
     from models.specfile import paper_example_path
 
