@@ -7,7 +7,7 @@ Run ``python benchmarks/bench_design.py`` (or ``--quick``).  Measures, in one ru
    that calls ``scipy.linalg.solve_discrete_lyapunov`` for ``J`` and ``J_e`` at
    each point; the error in ``mu`` of both against a reference optimum
    (golden-free: the analytic optimum refined to 1e-12);
-2. the robust channel-interval design (tests/data/robust.toml);
+2. the robust channel-interval design (examples/robust.toml);
 3. the cost of a DPP re-solve of the LMIs against rebuilding the problem;
 4. the batched grid design over 51 x 51 channels (for studies).
 
@@ -108,10 +108,10 @@ def main() -> None:
           "the grid's error is up to half its spacing, 5e-5, so the comparison favours the grid.\n")
 
     # 2. robust design
-    rspec = load_spec(ROOT / "tests" / "data" / "robust.toml")
+    rspec = load_spec(ROOT / "examples" / "robust.toml")
     design_mu(rspec.plant, rspec.channel, rspec.design)
     t_rob, dr = best_of(lambda: design_mu(rspec.plant, rspec.channel, rspec.design), rep)
-    mspec = load_spec(ROOT / "tests" / "data" / "multiplant.toml")
+    mspec = load_spec(ROOT / "examples" / "multiplant.toml")
     t_multi, dm = best_of(lambda: design_mu(mspec.plants, mspec.channel, mspec.design), rep)
     print("## Robust and multi-plant designs\n")
     print("| case | time [ms] | outer [ms] | certificates + worst case [ms] | notes |")

@@ -13,7 +13,7 @@ from numpy.testing import assert_allclose
 from models.expectations import steady_state
 from reports.cli import main
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "examples"
 
 
 def run_cli(capsys, *argv):

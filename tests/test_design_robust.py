@@ -24,7 +24,7 @@ from models.errors import InfeasibleDesignError
 from models.expectations import steady_state
 from models.specfile import DesignSpec, load_spec
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "examples"
 
 
 def lyap_J(ss, gamma_bar, mu):

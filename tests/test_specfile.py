@@ -56,6 +56,14 @@ def test_examples_folder_holds_the_shipped_specs():
     assert det.detector.kappa == 5e-6
 
 
+@pytest.mark.parametrize("name", ["paper.toml", "paper_detection.toml", "robust.toml",
+                                  "multiplant.toml"])
+def test_every_example_loads(name):
+    from pathlib import Path
+    spec = load_spec(Path(__file__).resolve().parents[1] / "examples" / name)
+    assert spec.plants and spec.channel.gamma_bar is not None
+
+
 def test_minimal_spec_defaults(tmp_path):
     spec = load_spec(write(tmp_path, BASE))
     assert spec.detector is None
