@@ -1,11 +1,18 @@
 """eavesguard models: plant, Kalman steady state, Lyapunov solutions, channels,
-encoding, expected covariances and spec files.
+encoding, expected covariances, detector, keyed indicator, Monte Carlo loop and
+spec files.
 
 Nothing here imports ``design`` or ``reports`` (SPEC section 7).
 """
 
 from .analysis import Analysis, MuInterval, admissible_interval, analyse
 from .channels import ChannelSpec, Interval
+from .detector import (
+    ShiryaevRecursion,
+    moving_average,
+    shiryaev_posterior,
+    stopping_times,
+)
 from .encoding import EncodingSpec, noise_covariance
 from .errors import (
                      AssumptionWarning,
@@ -31,8 +38,10 @@ from .expectations import (
                      paper_mu_open_loop,
                      steady_state,
 )
+from .indicator import KeyedIndicator
 from .kalman import SteadyStateFilter, steady_state_filter, time_varying_posteriors
 from .lyapunov import ScaledLyapunovTraces, lyapunov_solution
+from .montecarlo import SimulationResult, simulate, simulate_spec
 from .plant import PlantSpec
 from .specfile import (
                      DesignSpec,
@@ -58,4 +67,6 @@ __all__ = [
     "ScaledLyapunovTraces", "lyapunov_solution", "PlantSpec",
     "DesignSpec", "DetectorSpec", "SimulationSpec", "Spec", "load_spec", "paper_example_path",
     "parse_spec", "CovarianceTrajectory", "expected_covariance_trajectory",
+    "ShiryaevRecursion", "moving_average", "shiryaev_posterior", "stopping_times",
+    "KeyedIndicator", "SimulationResult", "simulate", "simulate_spec",
 ]
