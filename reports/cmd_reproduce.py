@@ -23,19 +23,20 @@ def run(args: argparse.Namespace) -> int:
 
     from .html import fmt
     from .output import format_table, print_json
-    from .reproduce import ReproduceOptions, reproduce_values, write_reproduction
+    from .reproduce import ReproduceOptions, write_reproduction
 
     options = ReproduceOptions(paths=as_positive_int(args.paths, "--paths", minimum=10),
                                seed=as_positive_int(args.seed, "--seed", minimum=0))
     write_reproduction(args.out, options)
-    if args.json:
-        print_json(reproduce_values(options).to_dict() | {"out": args.out})
-        return 0
     import json
     from pathlib import Path
 
-    rows = json.loads((Path(args.out) / "data.json").read_text())["reproduction"]["rows"]
-    print(format_table([(r["quantity"][:60], fmt(r["paper"]), fmt(r["computed"]),
+    table = json.loads((Path(args.out) / "data.json").read_text())["reproduction"]
+    if args.json:
+        print_json(table | {"out": args.out})
+        return 0
+    rows = table["rows"]
+    print(format_table([(r["quantity"], fmt(r["paper"]), fmt(r["computed"]),
                          fmt(r["relative_difference"], 3), fmt(r["agrees"])) for r in rows],
                        header=("quantity", "paper", "computed", "rel. diff.", "agrees")))
     print(f"wrote {args.out}/report.html (open it in a browser), report.md, data.json, figures/")
