@@ -16,7 +16,10 @@ upper bound at the requested confidence is at most the target ``pfa`` (up
 to a relative ``1e-9`` on the log-odds axis below the next order statistic).
 The delay at that ``h`` comes from continuing the same paths after the change
 (fresh observations from ``f1``), so the delay statistics are **conditional on
-no false alarm**; the false-alarm fraction is reported beside them.
+no false alarm**; the false-alarm fraction is reported beside them.  When every
+path false-alarms (sampled) or the no-false-alarm probability is below
+``NO_FALSE_ALARM_MIN = 1e-12`` (exact), the conditional statistics are
+undefined and every one of them, ``never`` included, is ``None`` (JSON null).
 
 Exact method: :mod:`design.threshold_exact` (a grid on the log-odds axis).
 The Bayesian criterion of eq:cost is in :mod:`design.threshold_bayes`.
@@ -40,6 +43,7 @@ from models.validation import as_positive_int, as_probability
 
 from .threshold_exact import DEFAULT_GRID, first_passage
 from .threshold_sampled import (
+    NO_FALSE_ALARM_MIN,
     DelayStats,
     PreChangeSample,
     clopper_pearson_lower,
@@ -91,7 +95,8 @@ class ThresholdDesign:
     grid : int or None
         Grid cells of the exact method.
     delay_pmf : ndarray
-        ``P(delay = d, detected | no false alarm)``, ``d = 0 .. horizon - 1 - attack_time``.
+        ``P(delay = d, detected | no false alarm)``, ``d = 0 .. horizon - 1 - attack_time``;
+        empty when the conditioning event is empty (``delay.never is None``).
     delay_samples : ndarray or None
         Delays of the detected sampled paths (for histograms); not in ``to_dict``.
     """
@@ -244,7 +249,8 @@ def _sampled_design(detector: DetectorSpec, params: DetectorParameters, pfa: flo
     delays = tau[tau >= 0]
     t2 = time.perf_counter()
     stats = delay_from_samples(delays, int((tau < 0).sum()), count, paths)
-    pmf = np.bincount(delays, minlength=post_steps)[:post_steps] / max(tau.size, 1)
+    pmf = (np.bincount(delays, minlength=post_steps)[:post_steps] / tau.size if tau.size
+           else np.zeros(0))                                   # empty: every path false-alarmed
     return ThresholdDesign(
         h=h, pfa=count / paths,
         pfa_upper=float(clopper_pearson_upper(count, paths, detector.confidence)),
@@ -309,7 +315,10 @@ def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float
     out = []
     for r in runs:
         fa = float(r.alarm_pmf[:pre].sum())
-        cond = max(1.0 - fa, 1e-300)
+        cond = 1.0 - fa                                        # P(no false alarm)
+        if cond < NO_FALSE_ALARM_MIN:                          # nothing to condition on
+            out.append((fa, delay_from_pmf(None, None, fa), np.zeros(0)))
+            continue
         out.append((fa, delay_from_pmf(r.alarm_pmf[pre:] / cond, r.survival / cond, fa),
                     r.alarm_pmf[pre:] / cond))
     fa, stats, pmf = out[0]

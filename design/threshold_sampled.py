@@ -26,7 +26,12 @@ __all__ = [
     "clopper_pearson_lower",
     "delay_from_samples",
     "delay_from_pmf",
+    "NO_FALSE_ALARM_MIN",
 ]
+
+#: Exact method: below this no-false-alarm probability the conditional delay statistics are
+#: reported as undefined (``None``); dividing by it would only amplify round-off.
+NO_FALSE_ALARM_MIN = 1e-12
 
 
 def clopper_pearson_upper(count: np.ndarray | int, n: int, confidence: float) -> np.ndarray:
@@ -50,8 +55,11 @@ class DelayStats:
     mean, median, p10, p90 : float or None
         Over the detected paths (alarm within the horizon); quantiles are the
         smallest delay whose CDF reaches the level.  ``None`` if none detected.
-    never : float
+    never : float or None
         Fraction (of paths without a false alarm) not detected by ``k = horizon - 1``.
+        ``None`` when no path (sampled) or no probability mass (exact, below
+        :data:`NO_FALSE_ALARM_MIN`) is free of false alarms: then every delay
+        statistic, being conditional on no false alarm, is undefined and ``None``.
     mean_stderr : float or None
         Standard error of ``mean`` (sampled); ``None`` for exact.
     false_alarm : float
@@ -62,36 +70,57 @@ class DelayStats:
     median: float | None
     p10: float | None
     p90: float | None
-    never: float
+    never: float | None
     mean_stderr: float | None = None
     false_alarm: float = 0.0
+
+    @property
+    def undefined(self) -> bool:
+        """True when every path (or all mass) false-alarms: nothing to condition on."""
+        return self.never is None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready fields."""
         return {"mean": self.mean, "median": self.median, "p10": self.p10, "p90": self.p90,
                 "never": self.never, "mean_stderr": self.mean_stderr,
                 "false_alarm": self.false_alarm,
-                "conditioning": "no false alarm; mean and quantiles over detected paths"}
+                "conditioning": ("no false alarm; mean and quantiles over detected paths"
+                                 + ("; undefined (null): no path or probability mass is free "
+                                    "of false alarms" if self.never is None else ""))}
 
 
 def delay_from_samples(delays: np.ndarray, never: int, false_alarms: int,
                         paths: int) -> DelayStats:
-    """Delay statistics from the delays of detected paths (see :class:`DelayStats`)."""
+    """Delay statistics from the delays of detected paths (see :class:`DelayStats`).
+
+    ``never`` is the number of paths without a false alarm that were not detected; if
+    no path is free of false alarms (``delays.size + never == 0``) every statistic,
+    ``never`` included, is ``None``.
+    """
     cond = delays.size + never
     fa = false_alarms / paths
+    if cond == 0:
+        return DelayStats(None, None, None, None, None, None, fa)
     if delays.size == 0:
-        return DelayStats(None, None, None, None, never / cond if cond else 0.0, None, fa)
+        return DelayStats(None, None, None, None, never / cond, None, fa)
     q = np.quantile(delays, [0.5, 0.1, 0.9], method="inverted_cdf")
     se = float(delays.std(ddof=1) / math.sqrt(delays.size)) if delays.size > 1 else None
     return DelayStats(float(delays.mean()), float(q[0]), float(q[1]), float(q[2]),
                       never / cond, se, fa)
 
 
-def delay_from_pmf(pmf: np.ndarray, never: float, false_alarm: float) -> DelayStats:
-    """``pmf[d]`` = P(delay = d, detected | no false alarm)."""
+def delay_from_pmf(pmf: np.ndarray | None, never: float | None,
+                   false_alarm: float) -> DelayStats:
+    """``pmf[d]`` = P(delay = d, detected | no false alarm).
+
+    ``pmf = None`` (or ``never = None``) means the no-false-alarm probability is below
+    :data:`NO_FALSE_ALARM_MIN`: the conditional statistics are all ``None``.
+    """
+    if pmf is None or never is None:
+        return DelayStats(None, None, None, None, None, None, false_alarm)
     total = float(pmf.sum())
     if total <= 0:
-        return DelayStats(None, None, None, None, 1.0, None, false_alarm)
+        return DelayStats(None, None, None, None, float(never), None, false_alarm)
     cdf = np.cumsum(pmf) / total
     d = np.arange(pmf.size)
 

@@ -93,12 +93,20 @@ def run(args: argparse.Namespace) -> int:
     def num(x):
         return "-" if x is None else f"{x:g}"
 
-    rows += [
-        ("delay mean", num(d.mean), "tau - attack_time, given no false alarm"
-         + (f" (+/- {d.mean_stderr:.2g} s.e.)" if d.mean_stderr else "")),
-        ("delay median", num(d.median), ""),
-        ("delay p10, p90", f"{num(d.p10)}, {num(d.p90)}", "10% and 90% quantiles"),
-        ("never detected", d.never, f"fraction not detected by k = {design.horizon - 1}"),
-    ]
+    if d.never is None:
+        what = ("every path false-alarms" if design.method == "sampled"
+                else "the false-alarm probability is 1 (to 1e-12)")
+        rows.append(("delay statistics", "undefined", "conditional on no false alarm: see note"))
+    else:
+        rows += [
+            ("delay mean", num(d.mean), "tau - attack_time, given no false alarm"
+             + (f" (+/- {d.mean_stderr:.2g} s.e.)" if d.mean_stderr else "")),
+            ("delay median", num(d.median), ""),
+            ("delay p10, p90", f"{num(d.p10)}, {num(d.p90)}", "10% and 90% quantiles"),
+            ("never detected", d.never, f"fraction not detected by k = {design.horizon - 1}"),
+        ]
     print(format_table(rows, header=("quantity", "value", "meaning")))
+    if d.never is None:
+        print("note: the delay statistics are conditional on no false alarm and undefined "
+              f"here ({what}); lower h to get detections")
     return 0

@@ -59,6 +59,20 @@ def test_h_overrides_spec_pfa_and_pfa_overrides_spec_h(capsys, tmp_path):
     assert out["target_pfa"] == 0.05 and out["confidence"] == 0.9 and out["h"] != 3e-3
 
 
+@pytest.mark.parametrize("method", ["sampled", "exact"])
+def test_delay_reported_undefined_when_all_false_alarm(capsys, method):
+    path = str(paper_example_path("paper_detection.toml"))
+    argv = ["threshold", path, "--h", "0.999999", "--method", method]
+    argv += ["--paths", "1000"] if method == "sampled" else []
+    out = _run_json(capsys, [*argv, "--json"])
+    assert out["pfa"] == 1.0 and out["delay"]["never"] is None
+    assert all(out["delay"][k] is None for k in ("mean", "median", "p10", "p90"))
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert re.search(r"^delay statistics +undefined", text, flags=re.M)
+    assert "never detected" not in text and "undefined here" in text
+
+
 def _error(capsys, argv, match):
     try:
         status = main(argv)

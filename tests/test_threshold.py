@@ -137,6 +137,31 @@ def test_sampled_delay_matches_exact_delay(paper_detector):
     assert "delay_samples" not in out and out["delay"]["median"] == s.delay.median
 
 
+@pytest.mark.parametrize("method", ["sampled", "exact"])
+def test_delay_is_undefined_when_every_path_false_alarms(paper_detector, method):
+    # h = 0.999999 is above the largest reachable posterior: alarm at k = 1 on every path
+    # (sampled) and with all the mass (exact), so nothing is left to condition on.
+    d = threshold_design(paper_detector, **PAPER, h=0.999999, method=method, paths=1000)
+    assert d.pfa == 1.0
+    assert d.delay.never is None and d.delay.undefined
+    assert (d.delay.mean, d.delay.median, d.delay.p10, d.delay.p90) == (None,) * 4
+    assert d.delay.false_alarm == 1.0 and d.delay_pmf.size == 0
+    out = json.loads(json.dumps(d.to_dict(), allow_nan=False))
+    assert out["delay"]["never"] is None and "undefined" in out["delay"]["conditioning"]
+
+
+def test_delay_statistics_from_empty_and_undetected_sets():
+    from design.threshold_sampled import delay_from_pmf, delay_from_samples
+
+    none = np.zeros(0, dtype=np.int64)
+    assert delay_from_samples(none, 0, 5, 5).never is None           # all false alarms
+    undetected = delay_from_samples(none, 3, 2, 5)                   # 3 clean, none detected
+    assert undetected.never == 1.0 and undetected.mean is None
+    assert_allclose(undetected.false_alarm, 0.4, rtol=1e-15)
+    assert delay_from_pmf(None, None, 1.0).never is None
+    assert delay_from_pmf(np.zeros(4), 1.0, 0.5).never == 1.0
+
+
 def test_bayes_bound_holds_under_the_prior():
     curve = bayes_false_alarm(0.1, **PAPER, kappa=0.01, paths=3000, horizon=2500, seed=4,
                               confidence=CONF)
