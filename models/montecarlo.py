@@ -92,6 +92,11 @@ class SimulationResult:
         Trajectories of the first ``keep_paths`` paths.
     chunk_paths, block_paths : int
         Paths per chunk and per generator block.
+    confidence : float
+        Level of the confidence intervals.
+    nominal_note : str or None
+        Set by :func:`simulate_spec` when the spec had interval channels and
+        the simulation ran at their nominal midpoints.
     """
 
     paths: int
@@ -127,6 +132,7 @@ class SimulationResult:
     chunk_paths: int
     block_paths: int
     confidence: float = 0.95
+    nominal_note: str | None = None
 
     def to_dict(self, *, series: bool = True) -> dict[str, Any]:
         """JSON-ready summary; ``series`` adds the per-step means and standard errors."""
@@ -145,6 +151,7 @@ class SimulationResult:
             "J_e_mc_ci": None if self.J_e_mc_ci is None else list(self.J_e_mc_ci),
             "detection": None if self.detection is None else self.detection.to_dict(),
             "chunk_paths": self.chunk_paths, "block_paths": self.block_paths,
+            "nominal_note": self.nominal_note,
         }
         if series:  # standard errors are undefined (None) for a single path
             out.update({k: [float(v) if np.isfinite(v) else None for v in getattr(self, k)]
@@ -382,8 +389,8 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
 
     ``[simulation]`` gives paths, steps, seed, burn-in, attack time, detector
     and sensor; ``[encoding]`` mu, noise and key; ``[detector]`` kappa and h;
-    interval channels use their nominal midpoints.  Keyword arguments that
-    are not ``None`` override the spec.
+    interval channels use their nominal midpoints, and the result says so in
+    ``nominal_note``.  Keyword arguments that are not ``None`` override the spec.
     """
     overrides = {k: v for k, v in (("paths", paths), ("steps", steps), ("seed", seed),
                                    ("attack_time", attack_time), ("detector", detector),
@@ -395,6 +402,11 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
                         "('eavesguard design')")
     plant = spec.plant
     channel = spec.channel.nominal()
+    note = None
+    if spec.channel.is_interval:
+        note = ("channel has intervals " + ", ".join(
+            f"{k} = {v}" for k, v in spec.channel.to_dict().items() if isinstance(v, list))
+            + "; simulated at the nominal midpoint")
     kappa = None
     if sim.detector == "shiryaev":
         if spec.detector is None:
@@ -406,10 +418,11 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
             raise SpecError("simulation.detector 'shiryaev' needs a threshold: set detector.h, "
                             "or design it from detector.pfa with 'eavesguard threshold'")
     ss = steady_state(plant, spec.encoding.noise)
-    return simulate(ss, gamma=channel.gamma, gamma_bar=channel.gamma_bar,
+    result = simulate(ss, gamma=channel.gamma, gamma_bar=channel.gamma_bar,
                     gamma_e=channel.gamma_e, mu=mu, paths=sim.paths, steps=sim.steps,
                     seed=sim.seed, attack_time=sim.attack_time, detector=sim.detector, h=h,
                     kappa=kappa, burn_in=sim.burn_in,
                     key=spec.encoding.key if key is None else key, sensor=sim.sensor,
                     Sigma0=plant.Sigma0, keep_paths=keep_paths, chunk_paths=chunk_paths,
                     progress=progress, form=form, processes=processes)
+    return result if note is None else replace(result, nominal_note=note)

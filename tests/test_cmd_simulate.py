@@ -115,6 +115,24 @@ def test_argparse_errors_are_one_line_exit_2(capsys, argv, match):
     assert_one_line_error(exc.value.code, err, match)
 
 
+def test_interval_channel_is_simulated_at_the_midpoint_and_says_so(capsys, tmp_path):
+    text = paper_example_path("paper.toml").read_text()
+    assert "gamma_e = 0.3 " in text
+    spec = tmp_path / "interval.toml"
+    spec.write_text(text.replace("gamma_e = 0.3 ", "gamma_e = [0.2, 0.4] "))
+    code, out, _ = run_cli(capsys, "simulate", str(spec), *SMALL, "--key", KEY, "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["gamma_e"] == pytest.approx(0.3, rel=1e-15, abs=0)
+    assert "gamma_e = [0.2, 0.4]" in d["nominal_note"] and "midpoint" in d["nominal_note"]
+    code, out, _ = run_cli(capsys, "simulate", str(spec), *SMALL, "--key", KEY)
+    notes = [line for line in out.splitlines() if line.startswith("note: channel has interv")]
+    assert len(notes) == 1 and "nominal midpoint" in notes[0]
+    # a point channel has no such note
+    code, out, _ = run_cli(capsys, "simulate", *SMALL, "--key", KEY, "--json")
+    assert json.loads(out)["nominal_note"] is None
+
+
 def test_shiryaev_without_threshold_is_one_line(capsys, tmp_path):
     text = paper_example_path("paper_detection.toml").read_text()
     spec = tmp_path / "noh.toml"

@@ -247,6 +247,7 @@ def test_single_path_has_no_interval_and_edge_channels(paper_ss):
 def test_simulate_spec_defaults_overrides_and_interval_midpoint(paper_spec):
     r = simulate_spec(paper_spec, paths=1024, steps=120, burn_in=20)
     assert (r.seed, r.mu, r.paths, r.steps, r.gamma_bar) == (2024, 0.8, 1024, 120, 0.5)
+    assert r.nominal_note is None and r.to_dict()["nominal_note"] is None
     doc = dict(paper_spec.raw)
     doc["channel"] = {"gamma": 0.1, "gamma_bar": [0.4, 0.6], "gamma_e": [0.2, 0.4]}
     doc["encoding"] = {"noise": "matched", "key": KEY}
@@ -258,6 +259,9 @@ def test_simulate_spec_defaults_overrides_and_interval_midpoint(paper_spec):
     assert (r2.mu, r2.noise, r2.seed) == (0.5, "matched", 7)
     np.testing.assert_allclose([r2.gamma_bar, r2.gamma_e], [0.5, 0.3], rtol=1e-15, atol=0)
     assert r2.key_source == "given"
+    note = r2.to_dict()["nominal_note"]
+    assert "gamma_bar = [0.4, 0.6]" in note and "gamma_e = [0.2, 0.4]" in note
+    assert "nominal midpoint" in note
     with pytest.raises(SpecError, match="simulation.burn_in must be shorter"):
         simulate_spec(paper_spec, steps=50, burn_in=50)
 
