@@ -18,7 +18,11 @@ of :func:`models.trajectory.expected_covariance_trajectory`.
   :mod:`models.montecarlo_loop`), so memory is bounded by the chunk and a
   seed gives the same result for every chunk size.  Confidence intervals
   treat paths as independent: the per-path time averages over
-  ``k >= burn_in`` are i.i.d. across paths.
+  ``k >= burn_in`` are i.i.d. across paths, and the 95 % interval of their
+  mean is ``mean +- t se`` with the Student t quantile for ``paths - 1``
+  degrees of freedom (exact for normal averages; 1.96 would cover only
+  about 88 % with 5 paths).  One path has no interval (``None``, with
+  ``ci_note``).
 """
 
 from __future__ import annotations
@@ -43,18 +47,23 @@ from .montecarlo_stats import (
     detection_stats,
     mean_ci,
     per_step,
+    t_quantile,
 )
 from .trajectory import SENSOR_CHOICES
 from .validation import as_positive_int, as_probability, check_covariance
 
 __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
-           "DetectionStats", "DETECTOR_CHOICES", "FORM_CHOICES", "DEFAULT_CHUNK_PATHS"]
+           "DetectionStats", "DETECTOR_CHOICES", "FORM_CHOICES", "DEFAULT_CHUNK_PATHS",
+           "CONFIDENCE"]
 
 DETECTOR_CHOICES = ("known", "shiryaev")
 FORM_CHOICES = ("auto", "direct", "innovation")
 #: Default chunk: 4 blocks of 1024 paths (working arrays stay in the L2 cache for n = 2).
 DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
-_Z95 = 1.959963984540054  # two-sided 95 % normal quantile
+#: Level of the confidence intervals (Student t with ``paths - 1`` degrees of freedom).
+CONFIDENCE = 0.95
+_NO_CI_NOTE = ("one path: no standard error or confidence interval exists (they need paths "
+               ">= 2); run more paths")
 
 
 @dataclass(frozen=True)
@@ -83,7 +92,8 @@ class SimulationResult:
     J_mc_se, J_e_mc_se : float or None
         Standard errors (``None`` for one path).
     J_mc_ci, J_e_mc_ci : (float, float) or None
-        95 % confidence intervals ``mean +- 1.96 se``.
+        95 % confidence intervals ``mean +- t se`` with the Student t quantile
+        ``t = t_{0.975, paths - 1}`` (``ci_quantile``); ``None`` for one path.
     detection_times : (paths,) int ndarray or None
         Alarm step ``tau`` per path (-1: none); ``None`` for ``"known"``.
     detection : DetectionStats or None
@@ -94,6 +104,10 @@ class SimulationResult:
         Paths per chunk and per generator block.
     confidence : float
         Level of the confidence intervals.
+    ci_quantile : float or None
+        The Student t quantile used (``None`` for one path).
+    ci_note : str or None
+        Why there is no interval (one path).
     nominal_note : str or None
         Set by :func:`simulate_spec` when the spec had interval channels and
         the simulation ran at their nominal midpoints.
@@ -131,7 +145,9 @@ class SimulationResult:
     samples: SimulationSamples | None = field(repr=False)
     chunk_paths: int
     block_paths: int
-    confidence: float = 0.95
+    confidence: float = CONFIDENCE
+    ci_quantile: float | None = None
+    ci_note: str | None = None
     nominal_note: str | None = None
 
     def to_dict(self, *, series: bool = True) -> dict[str, Any]:
@@ -144,7 +160,9 @@ class SimulationResult:
             "mu": self.mu, "detector": self.detector, "h": self.h, "kappa": self.kappa,
             "noise": self.noise, "sensor": self.sensor, "form": self.form,
             "key_fingerprint": self.key_fingerprint, "key_source": self.key_source,
-            "confidence": self.confidence,
+            "confidence": self.confidence, "ci_quantile": self.ci_quantile,
+            "ci_method": None if self.ci_quantile is None else
+            f"Student t, {self.paths - 1} degrees of freedom", "ci_note": self.ci_note,
             "J_mc": self.J_mc, "J_mc_se": self.J_mc_se,
             "J_mc_ci": None if self.J_mc_ci is None else list(self.J_mc_ci),
             "J_e_mc": self.J_e_mc, "J_e_mc_se": self.J_e_mc_se,
@@ -333,8 +351,8 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     mse_l, mse_l_se = per_step(stack["step_legit"], stack["step_legit_sq"], paths)
     mse_e, mse_e_se = per_step(stack["step_eaves"], stack["step_eaves_sq"], paths)
     avg = steps - burn_in
-    J, J_se, J_ci = mean_ci(stack["path_legit"] / avg, _Z95)
-    Je, Je_se, Je_ci = mean_ci(stack["path_eaves"] / avg, _Z95)
+    J, J_se, J_ci = mean_ci(stack["path_legit"] / avg, CONFIDENCE)
+    Je, Je_se, Je_ci = mean_ci(stack["path_eaves"] / avg, CONFIDENCE)
     tau = np.concatenate([p.detection for p in parts]) if detector == "shiryaev" else None
     samples = None
     if keep:
@@ -349,7 +367,9 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         J_mc=J, J_mc_se=J_se, J_mc_ci=J_ci, J_e_mc=Je, J_e_mc_se=Je_se, J_e_mc_ci=Je_ci,
         detection_times=tau,
         detection=None if tau is None else detection_stats(tau, attack, steps),
-        samples=samples, chunk_paths=blocks_per_chunk * BLOCK_PATHS, block_paths=BLOCK_PATHS)
+        samples=samples, chunk_paths=blocks_per_chunk * BLOCK_PATHS, block_paths=BLOCK_PATHS,
+        confidence=CONFIDENCE, ci_quantile=t_quantile(paths, CONFIDENCE),
+        ci_note=_NO_CI_NOTE if paths < 2 else None)
 
 
 def _run_in_processes(cfg: LoopConfig, chunks: list[range], processes: int,

@@ -15,8 +15,8 @@ from .expectations import SteadyState
 from .indicator import KeyedIndicator
 from .trajectory import sensor_covariances
 
-__all__ = ["DetectionStats", "SimulationSamples", "per_step", "mean_ci", "detection_stats",
-           "build_samples"]
+__all__ = ["DetectionStats", "SimulationSamples", "per_step", "mean_ci", "t_quantile",
+           "detection_stats", "build_samples"]
 
 
 def per_step(sums: np.ndarray, sq_sums: np.ndarray, paths: int) -> tuple[np.ndarray, np.ndarray]:
@@ -33,14 +33,32 @@ def per_step(sums: np.ndarray, sq_sums: np.ndarray, paths: int) -> tuple[np.ndar
     return mean, np.sqrt(var / paths)
 
 
-def mean_ci(values: np.ndarray, z: float) -> tuple[float, float | None,
-                                                  tuple[float, float] | None]:
-    """Mean, standard error and ``mean +- z se`` of i.i.d. values (``None`` for one value)."""
+def t_quantile(count: int, confidence: float = 0.95) -> float | None:
+    """Two-sided Student t quantile ``t_{(1 + confidence) / 2, count - 1}`` (``None`` if < 2).
+
+    The interval ``mean +- t se`` of ``count`` i.i.d. normal values covers
+    their mean with probability ``confidence`` exactly; the normal quantile
+    1.96 would cover only about 88 % with 5 values.
+    """
+    if count < 2:
+        return None
+    from scipy.stats import t
+
+    return float(t.ppf(0.5 + 0.5 * confidence, count - 1))
+
+
+def mean_ci(values: np.ndarray, confidence: float = 0.95) -> tuple[
+        float, float | None, tuple[float, float] | None]:
+    """Mean, standard error and ``mean +- t se`` of i.i.d. values (``None`` for one value).
+
+    ``t`` is :func:`t_quantile` with ``values.size - 1`` degrees of freedom.
+    """
     mean = float(np.mean(values))
-    if values.size < 2:
+    q = t_quantile(values.size, confidence)
+    if q is None:
         return mean, None, None
     se = float(np.std(values, ddof=1) / np.sqrt(values.size))
-    return mean, se, (mean - z * se, mean + z * se)
+    return mean, se, (mean - q * se, mean + q * se)
 
 
 @dataclass(frozen=True)

@@ -168,6 +168,8 @@ def run(args: argparse.Namespace) -> int:
                                      "(MC - analytic) / se")))
     print("a 95 % interval misses the true value in 1 run out of 20; |z| > 4 would point to a "
           "real disagreement")
+    if result.ci_note:
+        print(f"note: {result.ci_note}")
     if result.nominal_note:
         print(f"note: {result.nominal_note}")
     if result.attack_time > result.burn_in or result.detector != "known":

@@ -141,6 +141,18 @@ def test_shiryaev_without_threshold_is_one_line(capsys, tmp_path):
     assert_one_line_error(code, err, "needs a threshold")
 
 
+def test_one_path_has_no_interval_and_says_so(capsys):
+    code, out, _ = run_cli(capsys, "simulate", "--paths", "1", "--steps", "50", "--burn-in",
+                           "5", "--key", KEY, "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["J_mc_ci"] is None and d["J_mc_se"] is None and d["J_z"] is None
+    assert "paths >= 2" in d["ci_note"] and "NaN" not in out
+    code, out, _ = run_cli(capsys, "simulate", "--paths", "1", "--steps", "50", "--burn-in",
+                           "5", "--key", KEY)
+    assert code == 0 and "note: one path: no standard error" in out
+
+
 def test_same_seed_and_key_same_numbers_other_key_other_indicator(capsys):
     args = ("simulate", "--paths", "1024", "--steps", "200", "--burn-in", "50", "--seed", "4",
             "--json")

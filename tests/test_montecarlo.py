@@ -12,7 +12,7 @@ import json
 import numpy as np
 import pytest
 from conftest import random_stable_plant
-from scipy.stats import norm
+from scipy.stats import norm, t
 
 from models.channels import ChannelSpec
 from models.detector import shiryaev_posterior, stopping_times
@@ -51,7 +51,24 @@ def test_steady_state_paper_plant_matches_lemmas_2_3(paper_plant, noise, form):
     assert_outside(r.J_e_mc, r.J_e_mc_se, eaves_error_trace(ss, 0.3, mu - 0.05))
     lo, hi = r.J_mc_ci
     half_width_z = (hi - lo) / 2 / r.J_mc_se
-    assert abs(half_width_z - norm.ppf(0.975)) < 1e-9
+    assert abs(half_width_z - t.ppf(0.975, 4095)) < 1e-9  # Student t, paths - 1 dof
+
+
+def test_few_paths_use_the_student_t_quantile(paper_ss):
+    r = simulate(paper_ss, **CH, mu=0.8, paths=5, steps=60, seed=3, burn_in=10, key=KEY)
+    q = t.ppf(0.975, 4)
+    assert q > 2.7  # 1.96 would cover only ~88 % with 5 paths
+    assert r.ci_quantile == pytest.approx(q, rel=1e-12, abs=0) and r.ci_note is None
+    for mc, se, ci in ((r.J_mc, r.J_mc_se, r.J_mc_ci), (r.J_e_mc, r.J_e_mc_se, r.J_e_mc_ci)):
+        np.testing.assert_allclose(ci, (mc - q * se, mc + q * se), rtol=1e-12, atol=0)
+    d = r.to_dict(series=False)
+    assert d["ci_method"] == "Student t, 4 degrees of freedom" and d["ci_note"] is None
+    # the same interval as scipy's t.interval of the per-path averages (kept paths)
+    r5 = simulate(paper_ss, **CH, mu=0.8, paths=5, steps=60, seed=3, burn_in=10, key=KEY,
+                  keep_paths=5, form="direct")
+    avg = r5.samples.sq_err_legit[:, 10:].mean(axis=1)
+    ref = t.interval(0.95, 4, loc=avg.mean(), scale=avg.std(ddof=1) / np.sqrt(5))
+    np.testing.assert_allclose(r5.J_mc_ci, ref, rtol=1e-10, atol=0)
 
 
 @pytest.mark.parametrize("n, noise, seed", [
@@ -228,9 +245,11 @@ def test_result_to_dict_is_strict_json_and_hides_the_key(paper_ss):
 
 def test_single_path_has_no_interval_and_edge_channels(paper_ss):
     r = simulate(paper_ss, **CH, mu=0.8, paths=1, steps=20, seed=1, key=KEY)
-    assert r.J_mc_se is None and r.J_mc_ci is None
+    assert r.J_mc_se is None and r.J_mc_ci is None and r.ci_quantile is None
+    assert "no standard error or confidence interval" in r.ci_note
     d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
     assert d["mse_legit_se"] == [None] * 20 and d["J_e_mc_ci"] is None
+    assert d["ci_quantile"] is None and "paths >= 2" in d["ci_note"]
     # an attack after the horizon: the eavesdropper never listens, it predicts from 0
     late = simulate(paper_ss, **CH, mu=0.8, paths=1024, steps=40, seed=1, key=KEY,
                     attack_time=100, keep_paths=4)
