@@ -23,6 +23,17 @@ undefined and every one of them, ``never`` included, is ``None`` (JSON null).
 
 Exact method: :mod:`design.threshold_exact` (a grid on the log-odds axis).
 The Bayesian criterion of eq:cost is in :mod:`design.threshold_bayes`.
+
+Size limits (:func:`check_work`, called before any work): both methods loop in
+Python over the steps and keep per-step arrays, so a mistyped horizon would hang
+or end in a ``MemoryError``.  A design is refused with a :class:`SpecError`
+naming the field when ``horizon > MAX_HORIZON = 10^7`` steps, ``paths >
+MAX_PATHS = 10^7`` (about 0.5 GB of per-path arrays), or its estimated work is
+beyond ``MAX_WORK = 10^10`` path-steps (sampled: ``paths x (horizon - 1)``,
+a few minutes at the measured 5e7 path-steps/s) or grid cell-steps (exact:
+``1.75 N x (horizon - 1)`` for the ``N``, ``N/2`` and ``N/4`` runs, plus
+``8 N x (attack_time - 1)`` for the root search of a ``pfa`` target; about
+3e8 cell-steps/s).
 """
 
 from __future__ import annotations
@@ -55,6 +66,10 @@ from .threshold_sampled import (
 )
 
 __all__ = [
+    "MAX_HORIZON",
+    "MAX_PATHS",
+    "MAX_WORK",
+    "check_work",
     "DelayStats",
     "ThresholdDesign",
     "PreChangeSample",
@@ -65,6 +80,65 @@ __all__ = [
     "clopper_pearson_upper",
     "clopper_pearson_lower",
 ]
+
+
+#: Largest ``horizon`` (observations per path) any threshold computation accepts.
+MAX_HORIZON = 10**7
+#: Largest number of sampled paths (each keeps a few float64 arrays of length ``paths``).
+MAX_PATHS = 10**7
+#: Largest estimated work: sampled path-steps or exact grid cell-steps.
+MAX_WORK = 10**10
+
+
+def check_work(*, steps: int, steps_name: str, value: int | None = None,
+               paths: int | None = None, paths_name: str = "paths", grid: int | None = None,
+               search_steps: int = 0, curves: int = 1) -> None:
+    """Refuse a computation beyond :data:`MAX_HORIZON`, :data:`MAX_PATHS` or :data:`MAX_WORK`.
+
+    Parameters
+    ----------
+    steps : int
+        Steps per path (or per grid propagation).
+    steps_name, value : str, int
+        The field that sets ``steps`` and its value (default ``steps``), for the
+        messages: ``"detector.horizon"``, ``horizon`` for ``steps = horizon - 1``.
+    paths : int, optional
+        Sampled paths (``paths_name`` names the field); ``None`` for the exact method.
+    grid : int, optional
+        Exact method: cells ``N``; the work is ``1.75 N`` cell-steps per step
+        (the ``N``, ``N/2`` and ``N/4`` runs) plus ``8 N x search_steps`` for the
+        root search of a ``pfa`` target.
+    curves : int
+        Independent repetitions (thresholds of an exact false-alarm curve).
+
+    Raises
+    ------
+    SpecError
+        Naming the field, the limit and the fix.
+    """
+    value = steps if value is None else value
+    if value > MAX_HORIZON:
+        raise SpecError(f"{steps_name} = {value} is beyond the limit of {MAX_HORIZON:.0e} "
+                        f"steps per path (design.threshold.MAX_HORIZON); use {steps_name} "
+                        f"<= {MAX_HORIZON}")
+    if paths is not None:
+        if paths > MAX_PATHS:
+            raise SpecError(f"{paths_name} = {paths} is beyond the limit of {MAX_PATHS:.0e} "
+                            f"sampled paths (design.threshold.MAX_PATHS, memory); use "
+                            f"{paths_name} <= {MAX_PATHS}, or method = 'exact'")
+        work = paths * steps * curves
+        if work > MAX_WORK:
+            raise SpecError(f"{paths_name} x {steps_name} = {paths} x {value} = {work:.2g} "
+                            f"path-steps is beyond the limit of {MAX_WORK:.0e} "
+                            f"(design.threshold.MAX_WORK); reduce {paths_name} or "
+                            f"{steps_name}, or use method = 'exact'")
+    if grid is not None:
+        work = (1.75 * steps + 8 * search_steps) * grid * curves
+        if work > MAX_WORK:
+            raise SpecError(f"the exact method on {grid} cells over {steps_name} = {value} "
+                            f"needs about {work:.2g} grid cell-steps, beyond the limit of "
+                            f"{MAX_WORK:.0e} (design.threshold.MAX_WORK); reduce "
+                            f"{steps_name} or use method = 'sampled'")
 
 
 @dataclass(frozen=True)
@@ -199,11 +273,20 @@ def threshold_design(detector: DetectorSpec, *, gamma: float, gamma_bar: float,
     Raises
     ------
     SpecError
-        Bad parameters, both or neither of ``pfa`` and ``h``.
+        Bad parameters, both or neither of ``pfa`` and ``h``, or a computation beyond
+        the size limits (:func:`check_work`).
     InfeasibleDesignError
         Too few paths for the target even with zero false alarms.
     """
+    paths_name = "detector.paths" if paths is None else "paths"
     pfa, h, method, paths, seed = _resolve(detector, pfa, h, method, paths, seed)
+    if method == "exact":
+        check_work(steps=detector.horizon - 1, steps_name="detector.horizon",
+                   value=detector.horizon, grid=as_positive_int(grid, "grid", minimum=4),
+                   search_steps=0 if pfa is None else detector.attack_time - 1)
+    else:
+        check_work(steps=detector.horizon - 1, steps_name="detector.horizon",
+                   value=detector.horizon, paths=paths, paths_name=paths_name)
     params = DetectorParameters(gamma, gamma_bar, detector.kappa)
     if method == "exact":
         return _exact_design(detector, params, pfa, h, grid)
@@ -380,6 +463,12 @@ def false_alarm_curve(h: np.ndarray, *, gamma: float, gamma_bar: float, kappa: f
         as_probability(float(v), "h")
     params = DetectorParameters(gamma, gamma_bar, kappa)
     steps = as_positive_int(attack_time, "attack_time", minimum=2) - 1
+    if method == "exact":
+        check_work(steps=steps, steps_name="attack_time", value=steps + 1,
+                   grid=as_positive_int(grid, "grid", minimum=4), curves=h.size)
+    elif method == "sampled" and sample is None:
+        check_work(steps=steps, steps_name="attack_time", value=steps + 1,
+                   paths=as_positive_int(paths, "paths"))
     if method == "exact":
         p = np.array([[_exact_pfa(params, float(logit(v)), steps, g)
                        for g in (grid, grid // 2, grid // 4)] for v in h])

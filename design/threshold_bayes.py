@@ -37,6 +37,7 @@ from models.detector import DetectorParameters
 from models.errors import SpecError
 from models.validation import as_positive_int, as_probability
 
+from .threshold import check_work
 from .threshold_sampled import clopper_pearson_lower, clopper_pearson_upper
 
 __all__ = ["BayesRiskCurve", "BayesRiskDesign", "bayes_risk_curve", "bayes_false_alarm",
@@ -148,6 +149,12 @@ def bayes_risk_curve(h: np.ndarray, *, gamma: float, gamma_bar: float, kappa: fl
         ``c``, the cost per step of delay.
     confidence : float
         Of the Clopper-Pearson bounds.
+
+    Raises
+    ------
+    SpecError
+        Bad parameters, or ``paths x horizon`` beyond the limits of
+        :func:`design.threshold.check_work`.
     """
     params = DetectorParameters(gamma, gamma_bar, kappa)
     paths = as_positive_int(paths, "paths")
@@ -156,6 +163,7 @@ def bayes_risk_curve(h: np.ndarray, *, gamma: float, gamma_bar: float, kappa: fl
     h = np.sort(np.atleast_1d(np.asarray(h, dtype=float)))
     for v in h:
         as_probability(float(v), "h")
+    check_work(steps=horizon, steps_name="horizon", paths=paths)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     change = rng.geometric(kappa, size=paths)                  # Lambda ~ prior, support 1, 2, ..
     cs_desc = logit(h)[::-1]

@@ -109,6 +109,8 @@ def test_cli_usage_errors(capsys, argv, match):
     ("\nh = 3e-3", "\nh = 3e-3\npfa = 0.01", r"give pfa .* or h .*, not both"),
     ("\nh = 3e-3", "\npfa = 2.0", r"detector.pfa must be in \(0, 1\); got 2.0"),
     ("\nh = 3e-3", "", r"no threshold: give --pfa or --h, or pfa or h in the \[detector\]"),
+    ("horizon = 2000\n", "horizon = 2000000000\n",
+     r"detector.horizon = 2000000000 is beyond the limit of 1e\+07 steps per path"),
 ])
 def test_spec_errors(capsys, tmp_path, old, new, match):
     _error(capsys, ["threshold", _spec(tmp_path, old, new)], match)
@@ -117,3 +119,10 @@ def test_spec_errors(capsys, tmp_path, old, new, match):
 def test_spec_without_detector_section(capsys, tmp_path):
     _error(capsys, ["threshold", _spec(tmp_path, drop_detector=True), "--h", "0.1"],
            r"has no \[detector\] section; add one with kappa, attack_time, horizon")
+
+
+@pytest.mark.parametrize("method", ["exact", "sampled"])
+def test_huge_horizon_is_one_line_error_in_both_methods(capsys, tmp_path, method):
+    path = _spec(tmp_path, "horizon = 2000\n", "horizon = 2000000000\n")
+    _error(capsys, ["threshold", path, "--method", method],
+           r"detector.horizon = 2000000000 is beyond the limit .* use detector.horizon <= ")

@@ -218,6 +218,43 @@ def test_bad_design_input(kw, err, match):
         threshold_design(det, **args)
 
 
+@pytest.mark.parametrize("det, kw, match", [
+    (dict(horizon=2_000_000_000), dict(method="exact"),
+     r"detector.horizon = 2000000000 is beyond the limit of 1e\+07 steps per path "
+     r".*use detector.horizon <= 10000000"),
+    (dict(horizon=2_000_000_000), dict(method="sampled"), r"detector.horizon = 2000000000 is"),
+    (dict(horizon=3_000_000), dict(method="exact"),
+     r"exact method on 8192 cells over detector.horizon = 3000000 needs about 4.3e\+10 grid "
+     r"cell-steps, beyond the limit of 1e\+10 .*reduce detector.horizon"),
+    (dict(horizon=600_000, attack_time=500_000), dict(method="exact", pfa=0.01),
+     r"needs about 4.1e\+10 grid cell-steps"),           # the root search counts
+    (dict(horizon=2000), dict(paths=6_000_000),
+     r"paths x detector.horizon = 6000000 x 2000 = 1.2e\+10 path-steps is beyond the limit "
+     r"of 1e\+10 .*reduce paths or detector.horizon, or use method = 'exact'"),
+    (dict(horizon=2000, paths=6_000_000), {}, r"detector.paths x detector.horizon = 6000000"),
+    (dict(horizon=200), dict(paths=20_000_000),
+     r"paths = 20000000 is beyond the limit of 1e\+07 sampled paths .*use paths <= 10000000"),
+])
+def test_size_limits_refused_before_any_work(det, kw, match):
+    spec = DetectorSpec(kappa=5e-6, attack_time=det.pop("attack_time", 100), h=0.1, **det)
+    with pytest.raises(SpecError, match=match):
+        threshold_design(spec, **PAPER, **kw)
+
+
+def test_size_limits_of_curves_and_bayes():
+    with pytest.raises(SpecError, match=r"attack_time = 20000000 is beyond the limit"):
+        false_alarm_curve(np.array([0.1]), **PAPER, kappa=5e-6, attack_time=20_000_000)
+    with pytest.raises(SpecError, match=r"over attack_time = 800000 needs about 2.3e\+10"):
+        false_alarm_curve(np.array([0.1, 0.2]), **PAPER, kappa=5e-6, attack_time=800_000,
+                          method="exact")
+    with pytest.raises(SpecError, match=r"paths x horizon = 100000 x 1000000 = 1e\+11"):
+        bayes_false_alarm(0.1, **PAPER, kappa=5e-6, paths=100_000, horizon=1_000_000, seed=0)
+    # Within the limits the same kind of call runs (a cheap coarse grid here).
+    ok = threshold_design(DetectorSpec(kappa=5e-6, attack_time=50, horizon=10_000, h=0.1),
+                          **PAPER, method="exact", grid=64)
+    assert ok.horizon == 10_000 and ok.delay.never is not None
+
+
 def test_neither_pfa_nor_h_and_short_attack_time():
     with pytest.raises(SpecError, match="no threshold: give detector.pfa"):
         threshold_design(DetectorSpec(), **PAPER)
