@@ -1,8 +1,15 @@
-"""Benchmark: trace L(sqrt(a) A, U) for many a, fast evaluation vs a scipy loop.
+"""Benchmark: J and J_e on 10^6 values of mu, fast path vs a scipy loop (issue 2).
 
-Baseline (same run): one ``scipy.linalg.solve_discrete_lyapunov`` per value of
-``a``.  Candidate: :class:`models.lyapunov.ScaledLyapunovTraces` (one
-decomposition, then O(n^2) per value; Schur fallback for defective ``A``).
+Baseline (same run): for each value of ``mu``, ``J`` and ``J_e`` from two
+``scipy.linalg.solve_discrete_lyapunov`` calls (the fixed points of SPEC
+section 2), timed on a subset of the values.  Candidate: the fast path,
+``models.expectations.legit_error_trace`` / ``eaves_error_trace`` on all
+10^6 values at once (one eigendecomposition of ``A`` and ``O(n^2)`` per
+value; for a defective or nearly defective ``A`` a Schur solve at Chebyshev
+points and a checked interpolant).  Goals: at least 300 times faster per
+value and agreement to 1e-10 (relative) with the baseline, including on a
+defective ``A``.  The script prints a table and exits with status 1 if a
+goal is missed.
 
     python benchmarks/bench_lyapunov.py [--quick]
 """
@@ -10,57 +17,79 @@ decomposition, then O(n^2) per value; Schur fallback for defective ``A``).
 from __future__ import annotations
 
 import argparse
+import sys
 import time
-import warnings
 
 import numpy as np
 import scipy.linalg
 
-from models.lyapunov import ScaledLyapunovTraces
+from models.expectations import eaves_error_trace, legit_error_trace, steady_state
+from models.plant import PlantSpec
+
+GAMMA_BAR, GAMMA_E = 0.5, 0.3
 
 
-def best_of(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+def cases(rng: np.random.Generator) -> list[tuple[str, PlantSpec]]:
+    out = [("paper plant", PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=0.01, R=0.01))]
+    A = rng.standard_normal((6, 6))
+    A *= 0.9 / np.max(np.abs(np.linalg.eigvals(A)))
+    out.append(("random, n = 6", PlantSpec(A=A, C=rng.standard_normal((2, 6)), Q=0.01 * np.eye(6),
+                                           R=0.01 * np.eye(2))))
+    jordan = 0.9 * np.eye(3) + np.diag([1.0, 1.0], 1)  # defective: one Jordan block
+    out.append(("Jordan block, n = 3", PlantSpec(A=jordan, C=[[1.0, 0.0, 0.0]], Q=0.01, R=0.01)))
+    near = np.array([[0.9, 1.0, 0.0], [0.0, 0.902, 1.0], [0.0, 0.0, 0.904]])
+    out.append(("nearly defective, n = 3", PlantSpec(A=near, C=[[1.0, 0.0, 0.0]], Q=0.01,
+                                                     R=0.01)))
+    return out
 
 
-def main() -> None:
+def baseline(ss, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """J and J_e per value of mu, two scipy Lyapunov solves each (the fixed points)."""
+    A, Q, Pb, Pn = ss.plant.A, ss.plant.Q, ss.P_bar, ss.P_noise
+    J, Je = np.empty(mu.size), np.empty(mu.size)
+    for i, m in enumerate(mu):
+        a = GAMMA_BAR + (1 - GAMMA_BAR) * m
+        X = scipy.linalg.solve_discrete_lyapunov(np.sqrt(a) * A, a * Q + (1 - a) * Pb)
+        U = GAMMA_E * Q + (1 - GAMMA_E) * ((1 - m) * Pb + m * Pn)
+        Y = scipy.linalg.solve_discrete_lyapunov(np.sqrt(GAMMA_E) * A, U)
+        J[i], Je[i] = np.trace(X), np.trace(Y)
+    return J, Je
+
+
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="10^5 values, 500 baseline values")
     args = ap.parse_args()
-    # scipy warns (rightly) that I - T (x) T is ill-conditioned for the Jordan block near a_max.
-    warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+    n_values = 100_000 if args.quick else 1_000_000
+    n_loop = 500 if args.quick else 3_000
     rng = np.random.default_rng(0)
-    n_values = 10_000 if args.quick else 100_000
-    n_loop = 200 if args.quick else 2_000
-    print(f"{'case':<22}{'n':>4}{'values':>9}{'scipy loop s/value':>20}{'fast s/value':>14}"
-          f"{'speed-up':>10}{'max rel err':>13}")
-    cases = [("paper plant", np.array([[0.5, 0.1], [0.4, 0.6]]))]
-    for n in (10, 50):
-        A = rng.standard_normal((n, n))
-        cases.append((f"random n={n}", 0.9 * A / np.max(np.abs(np.linalg.eigvals(A)))))
-    cases.append(("Jordan block n=6", 0.9 * np.eye(6) + np.diag(np.ones(5), 1)))
-    for name, A in cases:
-        n = A.shape[0]
-        G = rng.standard_normal((n, n))
-        U = G @ G.T + np.eye(n)
-        ev = ScaledLyapunovTraces(A)
-        a = np.linspace(0.0, 0.99 * min(ev.a_max, 1.0 / 0.81), n_values)
-        count = n_values if ev.method == "eigen" else max(n_values // 100, 100)
-        fast = best_of(lambda: ev.traces(a[:count], U), 3) / count  # noqa: B023
-        idx = np.linspace(0, n_values - 1, n_loop).astype(int)
-        loop = best_of(lambda: [np.trace(scipy.linalg.solve_discrete_lyapunov(  # noqa: B023
-            np.sqrt(x) * A, U)) for x in a[idx]], 1) / n_loop  # noqa: B023
-        ref = np.array([np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(x) * A, U))
-                        for x in a[idx[:50]]])
-        err = np.max(np.abs(ev.traces(a[idx[:50]], U) - ref) / np.abs(ref))
-        print(f"{name + ' (' + ev.method + ')':<22}{n:>4}{count:>9}{loop:>20.3e}{fast:>14.3e}"
-              f"{loop / fast:>10.0f}{err:>13.1e}")
+    mu = np.linspace(0.0, 0.999, n_values)
+    idx = np.linspace(0, n_values - 1, n_loop).astype(int)
+    print(f"J and J_e on {n_values} values of mu (gamma_bar = {GAMMA_BAR}, gamma_e = {GAMMA_E}); "
+          f"baseline on {n_loop} of them")
+    print(f"{'case':<26}{'method':<8}{'fast total s':>13}{'fast s/value':>14}"
+          f"{'scipy s/value':>15}{'speed-up':>10}{'max rel err':>13}  verdict")
+    ok_all = True
+    for name, plant in cases(rng):
+        ss = steady_state(plant, "paper")
+        legit_error_trace(ss, GAMMA_BAR, mu[:10])  # warm-up
+        t0 = time.perf_counter()
+        J = legit_error_trace(ss, GAMMA_BAR, mu)
+        Je = eaves_error_trace(ss, GAMMA_E, mu)
+        fast = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        Jr, Jer = baseline(ss, mu[idx])
+        loop = (time.perf_counter() - t0) / n_loop
+        err = max(np.max(np.abs(J[idx] - Jr) / np.abs(Jr)),
+                  np.max(np.abs(Je[idx] - Jer) / np.abs(Jer)))
+        speed = loop / (fast / n_values)
+        ok = speed >= 300 and err <= 1e-10
+        ok_all &= ok
+        print(f"{name:<26}{ss.traces.method:<8}{fast:>13.3f}{fast / n_values:>14.2e}"
+              f"{loop:>15.2e}{speed:>10.0f}{err:>13.1e}  {'ok' if ok else 'MISSED'}")
+    print("goals (>= 300x per value, <= 1e-10):", "met" if ok_all else "MISSED")
+    return 0 if ok_all else 1
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -12,11 +12,17 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from .chebyshev import chebyshev_interpolate
 from .errors import SolverFailure, SpecError
 from .tolerances import EIGVEC_COND_MAX, RESIDUAL_RTOL, STABILITY_MARGIN, TINY
 from .validation import spectral_radius
 
 __all__ = ["lyapunov_solution", "lyapunov_residual", "ScaledLyapunovTraces"]
+
+#: Up to this many eigen terms ``n^2`` the closed form is evaluated at every value of
+#: ``a``; above it, at Chebyshev points only, and a checked interpolant gives the rest
+#: (``O(N)`` per value instead of ``O(n^2)``).
+_EIGEN_DIRECT_MAX_TERMS = 9
 
 
 def lyapunov_residual(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> float:
@@ -71,12 +77,18 @@ class ScaledLyapunovTraces:
     With ``A = V diag(d) V^-1`` and ``U~ = V^-1 U V^-H``,
     ``L(sqrt(a) A, U) = V [U~_ik / (1 - a d_i conj(d_k))] V^H``, so its trace is
     ``sum_ik G_ik / (1 - a d_i conj(d_k))`` with ``G = U~ * (V^H V)^T``: one
-    ``O(n^3)`` decomposition, then ``O(n^2)`` per value of ``a``.
+    ``O(n^3)`` decomposition, then ``O(n^2)`` per value of ``a`` (for ``n > 3``,
+    evaluated at Chebyshev points of the range of ``a`` only and interpolated,
+    with the accuracy checked, :mod:`models.chebyshev`).
 
     For a defective or nearly defective ``A`` (eigenvector condition number
     above ``EIGVEC_COND_MAX``, e.g. a Jordan block) the eigen-based formula
-    is garbage, so a complex Schur form ``A = Z T Z^H`` is used instead and the
-    triangular Stein equation is solved column by column, batched over ``a``.
+    loses about ``cond(V)^2`` times the machine precision, so a complex Schur
+    form ``A = Z T Z^H`` is used instead: the triangular Stein equation is
+    solved column by column, batched over ``a``, at Chebyshev points of the
+    requested range of ``a``, and an adaptive Chebyshev interpolant (checked
+    against exact solves between the nodes, :mod:`models.chebyshev`) gives the
+    other values in ``O(N)`` each.
 
     Parameters
     ----------
@@ -134,14 +146,18 @@ class ScaledLyapunovTraces:
         a_arr = np.asarray(a, dtype=float)
         flat = a_arr.ravel()
         self._check_a(flat)
-        out = np.empty(flat.shape)
-        for start in range(0, flat.size, chunk):
-            part = flat[start:start + chunk]
-            if self.method == "eigen":
-                out[start:start + chunk] = self._traces_eigen(part, U)
-            else:
-                out[start:start + chunk] = self._traces_schur(part, U)
-        return out.reshape(a_arr.shape)
+        if self.method == "schur":  # one interpolant for the whole range (chunked inside)
+            return self._traces_schur(flat, U).reshape(a_arr.shape)
+
+        def exact(t: np.ndarray) -> np.ndarray:
+            out = np.empty(t.shape)
+            for start in range(0, t.size, chunk):
+                out[start:start + chunk] = self._traces_eigen(t[start:start + chunk], U)
+            return out[None, :]
+
+        if self.n * self.n > _EIGEN_DIRECT_MAX_TERMS:  # O(N) per value beats O(n^2)
+            return chebyshev_interpolate(exact, flat)[0].reshape(a_arr.shape)
+        return exact(flat)[0].reshape(a_arr.shape)
 
     def _traces_eigen(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
         Ut = self._Vinv @ U @ self._Vinv.conj().T  # U~ = V^-1 U V^-H
@@ -174,14 +190,19 @@ class ScaledLyapunovTraces:
         a_arr = np.asarray(a, dtype=float)
         flat = a_arr.ravel()
         self._check_a(flat)
-        tr, dtr = np.empty(flat.shape), np.empty(flat.shape)
-        for start in range(0, flat.size, chunk):
-            part = flat[start:start + chunk]
-            if self.method == "eigen":
-                tr[start:start + chunk], dtr[start:start + chunk] = self._affine_eigen(part, U0, U1)
-            else:
-                tr[start:start + chunk], dtr[start:start + chunk] = self._affine_schur(part, U0, U1)
-        return tr.reshape(a_arr.shape), dtr.reshape(a_arr.shape)
+        if self.method == "schur":  # one interpolant for the whole range
+            tr, dtr = self._affine_schur(flat, U0, U1)
+            return tr.reshape(a_arr.shape), dtr.reshape(a_arr.shape)
+
+        def exact(t: np.ndarray) -> np.ndarray:
+            out = np.empty((2, t.size))
+            for start in range(0, t.size, chunk):
+                out[:, start:start + chunk] = self._affine_eigen(t[start:start + chunk], U0, U1)
+            return out
+
+        both = (chebyshev_interpolate(exact, flat) if self.n * self.n > _EIGEN_DIRECT_MAX_TERMS
+                else exact(flat))
+        return both[0].reshape(a_arr.shape), both[1].reshape(a_arr.shape)
 
     def _affine_eigen(self, a: np.ndarray, U0: np.ndarray, U1: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
@@ -197,16 +218,25 @@ class ScaledLyapunovTraces:
                       ) -> tuple[np.ndarray, np.ndarray]:
         T, Z = self._T, self._Z
         U0t, U1t = Z.conj().T @ U0 @ Z, Z.conj().T @ U1 @ Z  # Schur coordinates
-        rhs = (1.0 - a)[:, None, None] * U0t + a[:, None, None] * U1t
-        X = self._solve_schur(a, rhs)
-        Xp = self._solve_schur(a, T @ X @ T.conj().T + (U1t - U0t))  # A X A' + U1 - U0
-        return (np.real(np.trace(X, axis1=1, axis2=2)),
-                np.real(np.trace(Xp, axis1=1, axis2=2)))
+
+        def exact(t: np.ndarray) -> np.ndarray:
+            rhs = (1.0 - t)[:, None, None] * U0t + t[:, None, None] * U1t
+            X = self._solve_schur(t, rhs)
+            Xp = self._solve_schur(t, T @ X @ T.conj().T + (U1t - U0t))  # A X A' + U1 - U0
+            return np.real(np.stack([np.trace(X, axis1=1, axis2=2),
+                                     np.trace(Xp, axis1=1, axis2=2)]))
+
+        both = chebyshev_interpolate(exact, a)
+        return both[0], both[1]
 
     def _traces_schur(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
         Ut = self._Z.conj().T @ U @ self._Z  # X~ = a T X~ T^H + U~ in Schur coordinates
-        X = self._solve_schur(a, np.broadcast_to(Ut, (a.size,) + Ut.shape))
-        return np.real(np.trace(X, axis1=1, axis2=2))
+
+        def exact(t: np.ndarray) -> np.ndarray:
+            X = self._solve_schur(t, np.broadcast_to(Ut, (t.size,) + Ut.shape))
+            return np.real(np.trace(X, axis1=1, axis2=2))[None, :]
+
+        return chebyshev_interpolate(exact, a)[0]
 
     def _solve_schur(self, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
         """Solve ``X = a T X T^H + Ut`` for a batch of ``a`` and right-hand sides ``(N, n, n)``."""

@@ -22,8 +22,10 @@ RESIDUAL_RTOL = 1e-9
 
 #: Condition number of the eigenvector matrix above which the eigen-based
 #: fast Lyapunov trace evaluation is not trusted (defective or nearly
-#: defective ``A``) and a batched Schur solve is used instead.
-EIGVEC_COND_MAX = 1e6
+#: defective ``A``) and a batched Schur solve is used instead.  The eigen
+#: formula's relative error grows like ``cond(V)^2 * eps``: 1e2 keeps it near
+#: 1e-12.
+EIGVEC_COND_MAX = 1e2
 
 #: Smallest singular value (relative) of the observability/controllability
 #: matrix below which the pair is reported as unobservable/uncontrollable.

@@ -101,3 +101,45 @@ def test_affine_traces_and_derivative(A):
     eps = 1e-6
     assert_allclose(tr, [ref(x) for x in a], rtol=1e-9, atol=1e-12)
     assert_allclose(dtr, [(ref(x + eps) - ref(x - eps)) / (2 * eps) for x in a], rtol=1e-6)
+
+
+def nearly_defective(e: float) -> np.ndarray:
+    """Eigenvalues 0.9, 0.9 + e, 0.9 + 2e with unit couplings: a Jordan block at e = 0."""
+    return np.array([[0.9, 1.0, 0.0], [0.0, 0.9 + e, 1.0], [0.0, 0.0, 0.9 + 2 * e]])
+
+
+@pytest.mark.parametrize("e", [0.5, 0.1, 0.02, 0.002, 1e-4, 0.0])
+def test_accurate_to_1e10_across_the_defective_transition(e):
+    """The eigen formula loses cond(V)^2 eps; above EIGVEC_COND_MAX the Schur path with a
+    checked Chebyshev interpolant takes over. Both must agree with a Kronecker solve to 1e-10
+    on many values of a (which exercises the interpolant)."""
+    A = nearly_defective(e)
+    ev = ScaledLyapunovTraces(A)
+    cond = np.linalg.cond(np.linalg.eig(A)[1])
+    assert ev.method == ("eigen" if cond <= 1e2 else "schur")
+    a = np.linspace(0.0, 0.95 * ev.a_max, 20001)
+    U = np.diag([1.0, 2.0, 0.5])
+    tr = ev.traces(a, U)
+    idx = np.arange(0, a.size, 401)
+    ref = np.array([np.trace(kron_lyapunov(np.sqrt(x) * A, U)) for x in a[idx]])
+    assert_allclose(tr[idx], ref, rtol=1e-10, atol=0)
+    tr2, dtr = ev.affine_traces(a, U, np.eye(3))
+    ref2 = np.array([np.trace(kron_lyapunov(np.sqrt(x) * A, (1 - x) * U + x * np.eye(3)))
+                     for x in a[idx]])
+    assert_allclose(tr2[idx], ref2, rtol=1e-10, atol=0)
+    assert np.all(np.isfinite(dtr))
+
+
+def test_chebyshev_interpolant_is_checked_and_subdivides():
+    from models.chebyshev import chebyshev_interpolate
+    x = np.linspace(0.0, 1.0, 5001)
+    calls = []
+
+    def f(t):  # a pole just beyond the interval forces subdivision
+        calls.append(t.size)
+        return np.stack([1.0 / (1.0001 - t), np.sin(5 * t)])
+
+    out = chebyshev_interpolate(f, x)
+    assert_allclose(out[0], 1.0 / (1.0001 - x), rtol=1e-12)
+    assert_allclose(out[1], np.sin(5 * x), rtol=0, atol=1e-12)
+    assert sum(calls) < x.size  # it interpolated instead of evaluating everywhere
