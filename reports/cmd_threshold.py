@@ -15,8 +15,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pfa", type=float, help="false-alarm target P(tau < attack_time) "
                    "(default: detector.pfa)")
     p.add_argument("--confidence", type=float,
-                   help="confidence of the one-sided Clopper-Pearson bound (default: "
-                        "detector.confidence)")
+                   help="confidence of the one-sided Clopper-Pearson bound (sampled; with --h "
+                        "it only sets the reported bound; default: detector.confidence)")
     p.add_argument("--h", type=float, help="evaluate this threshold instead of designing one")
     p.add_argument("--paths", type=int, help="pre-change paths (sampled; default: detector.paths)")
     p.add_argument("--seed", type=int, help="root seed (sampled; default: detector.seed)")
@@ -25,14 +25,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def _warn(message: str) -> None:
+    """One ``eavesguard: warning: ...`` line (the CLI's warning format), every time."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.warn(message, UserWarning, stacklevel=3)
+
+
+def _ignored_flags(args: argparse.Namespace, method: str) -> None:
+    """Warn about flags given on the command line that the chosen method does not use."""
+    if method != "exact":
+        return
+    for flag, value, why in (("--paths", args.paths, "samples no paths"),
+                             ("--seed", args.seed, "uses no random numbers"),
+                             ("--confidence", args.confidence,
+                              "has no sampling error and no confidence bound")):
+        if value is not None:
+            _warn(f"{flag} {value} has no effect with the exact method (the grid method "
+                  f"{why}); drop {flag} or use --method sampled")
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``threshold``."""
     import dataclasses
 
-    from design.threshold import threshold_design
+    from design.threshold import check_work, threshold_design
     from models.channels import Interval
     from models.specfile import load_spec
-    from models.validation import as_probability
+    from models.validation import as_positive_int, as_probability
 
     from .cli import fail
     from .output import format_table, print_json
@@ -41,14 +63,22 @@ def run(args: argparse.Namespace) -> int:
         raise fail("give --pfa (a false-alarm target) or --h (a fixed threshold), not both")
     pfa = None if args.pfa is None else as_probability(args.pfa, "--pfa")
     h = None if args.h is None else as_probability(args.h, "--h")
+    paths = None if args.paths is None else as_positive_int(args.paths, "--paths")
+    seed = None if args.seed is None else as_positive_int(args.seed, "--seed", minimum=0)
+    confidence = (None if args.confidence is None
+                  else as_probability(args.confidence, "--confidence"))
     spec = load_spec(args.spec)
     if spec.detector is None:
         raise fail(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
                    "attack_time, horizon and pfa (or h)")
     det = spec.detector
-    if args.confidence is not None:
-        det = dataclasses.replace(det, confidence=as_probability(args.confidence,
-                                                                 "--confidence"))
+    method = args.method or det.method
+    _ignored_flags(args, method)
+    if method == "sampled" and paths is not None:            # the size limit, naming --paths
+        check_work(steps=det.horizon - 1, steps_name="detector.horizon", value=det.horizon,
+                   paths=paths, paths_name="--paths")
+    if confidence is not None:
+        det = dataclasses.replace(det, confidence=confidence)
     if pfa is None and h is None and det.pfa is None and det.h is None:
         raise fail(f"no threshold: give --pfa or --h, or pfa or h in the [detector] section of "
                    f"'{spec.source}'")
@@ -60,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         gamma, gamma_bar = nominal.gamma, nominal.gamma_bar
         notes.append("channel intervals replaced by their midpoints")
     design = threshold_design(det, gamma=gamma, gamma_bar=gamma_bar, pfa=pfa, h=h,
-                              method=args.method, paths=args.paths, seed=args.seed)
+                              method=method, paths=paths, seed=seed)
     if args.json:
         out = design.to_dict()
         out["source"] = spec.source

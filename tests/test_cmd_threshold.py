@@ -92,6 +92,11 @@ def _error(capsys, argv, match):
     (["--pfa", "0.01", "--h", "0.1"], r"give --pfa .* or --h .*, not both"),
     (["--confidence", "1.5"], r"--confidence must be in \(0, 1\); got 1.5"),
     (["--pfa", "1e-4", "--paths", "100"], r"too few for pfa = 0.0001 .* use paths >= 29956"),
+    (["--paths", "0"], r"error: --paths must be an integer >= 1; got 0$"),
+    (["--paths", "-5", "--method", "exact"], r"error: --paths must be an integer >= 1; got -5"),
+    (["--seed", "-1"], r"error: --seed must be an integer >= 0; got -1$"),
+    (["--paths", "20000000"], r"--paths = 20000000 is beyond the limit of 1e\+07 sampled paths"),
+    (["--paths", "6000000"], r"--paths x detector.horizon = 6000000 x 2000 = 1.2e\+10 path-steps"),
     (["--method", "grid"], r"invalid choice: 'grid'"),
     (["no_such_file.toml"], r"spec file 'no_such_file.toml' not found"),
 ])
@@ -126,3 +131,37 @@ def test_huge_horizon_is_one_line_error_in_both_methods(capsys, tmp_path, method
     path = _spec(tmp_path, "horizon = 2000\n", "horizon = 2000000000\n")
     _error(capsys, ["threshold", path, "--method", method],
            r"detector.horizon = 2000000000 is beyond the limit .* use detector.horizon <= ")
+
+
+def test_flags_without_effect_warn_one_line_each(capsys, tmp_path):
+    path = str(paper_example_path("paper_detection.toml"))
+    out = _run_json(capsys, ["threshold", path, "--method", "exact", "--json"])
+    assert main(["threshold", path, "--method", "exact", "--paths", "100", "--seed", "3",
+                 "--confidence", "0.9", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["pfa"] == out["pfa"]           # really no effect
+    lines = captured.err.strip("\n").split("\n")
+    assert len(lines) == 3 and all(x.startswith("eavesguard: warning: ") for x in lines)
+    for line, flag in zip(lines, ("--paths 100", "--seed 3", "--confidence 0.9"), strict=True):
+        assert re.match(rf"eavesguard: warning: {flag} has no effect with the exact method",
+                        line), line
+    # The spec's method counts too, and no warning when every flag is used.
+    exact_spec = _spec(tmp_path, "window = 100", "window = 100\nmethod = \"exact\"")
+    assert main(["threshold", "--paths", "50", exact_spec]) == 0
+    assert "warning: --paths 50 has no effect" in capsys.readouterr().err
+    assert main(["threshold", path, "--paths", "500", "--seed", "1", "--confidence", "0.9"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_confidence_with_h_sets_the_reported_bound(capsys):
+    # With --h the sampled method still reports a Clopper-Pearson bound at --confidence,
+    # so the flag has an effect there (no warning).
+    runs = []
+    for conf in ("0.5", "0.99"):
+        assert main(["threshold", "--h", "0.5", "--paths", "2000", "--confidence", conf,
+                     "--json"]) == 0
+        captured = capsys.readouterr()
+        assert captured.err == ""
+        runs.append(json.loads(captured.out))
+    a, b = runs
+    assert a["pfa"] == b["pfa"] and a["pfa_upper"] < b["pfa_upper"]
