@@ -165,7 +165,11 @@ class ThresholdDesign:
         Paths with a false alarm (sampled).
     pfa_error : float or None
         Discretisation error estimate of ``pfa`` (exact: the largest deviation of the
-        ``N/2``- and ``N/4``-cell results from the ``N``-cell one).
+        ``N/2``- and ``N/4``-cell results from the ``N``-cell one).  An empirical
+        estimate, not a bound: against full enumeration of short horizons the true
+        error stayed within 1.4x of it (the tests require within 10x).
+    delay_mean_error : float or None
+        The same estimate for ``delay.mean`` (exact; ``None`` when a mean is undefined).
     grid : int or None
         Grid cells of the exact method.
     delay_pmf : ndarray

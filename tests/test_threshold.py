@@ -64,9 +64,36 @@ def test_exact_grid_matches_enumeration_of_all_sequences(gamma, gamma_bar, kappa
     c, steps = float(logit(h)), 12
     ref = _enumerate_alarm_pmf(params, c, change_time, steps)
     got = first_passage(params, c, change_time=change_time, steps=steps, grid=8192)
-    assert_allclose(got.alarm_pmf, ref, rtol=0, atol=2e-3)
+    # Observed largest errors on 8192 cells: 1.4e-5, 1.8e-5 and 1e-16 for the three cases
+    # (4096 cells: 1.2e-4, 2.8e-5, 1.2e-5), so 5e-5 is honest and still tells grids apart.
+    assert_allclose(got.alarm_pmf, ref, rtol=0, atol=5e-5)
     assert_allclose(got.alarm_pmf.sum() + got.survival, 1.0, rtol=0, atol=1e-12)
     assert ref.sum() > 0.05          # the case exercises alarms
+
+
+def test_stated_grid_errors_are_honest_against_enumeration():
+    """pfa_error and delay_mean_error are estimates (N vs N/2, N/4 cells), not bounds; the
+    true error against all 2^13 sequences must stay within 10x of them (seen: within 1.4x)."""
+    worst_pfa = worst_mean = 0.0
+    for gamma, gamma_bar, kappa in ((0.2, 0.3, 0.05), (0.2, 0.5, 0.02), (0.1, 0.6, 0.1)):
+        params = DetectorParameters(gamma, gamma_bar, kappa)
+        for h in (0.03, 0.1, 0.2, 0.3, 0.5):
+            for attack_time in (13, 5):
+                ref = _enumerate_alarm_pmf(params, float(logit(h)), attack_time, 13)
+                d = threshold_design(DetectorSpec(kappa=kappa, attack_time=attack_time,
+                                                  horizon=14, h=h),
+                                     gamma=gamma, gamma_bar=gamma_bar, method="exact")
+                fa = ref[:attack_time - 1].sum()
+                err = abs(d.pfa - fa)
+                assert err <= 10 * d.pfa_error + 1e-12, (gamma, h, attack_time, err)
+                worst_pfa = max(worst_pfa, err)
+                pmf = ref[attack_time - 1:] / (1 - fa)
+                if attack_time == 5 and pmf.sum() > 0:
+                    mean = np.arange(pmf.size) @ pmf / pmf.sum()
+                    err = abs(d.delay.mean - mean)
+                    assert err <= 10 * d.delay_mean_error + 1e-12, (gamma, h, err)
+                    worst_mean = max(worst_mean, err)
+    assert worst_pfa > 1e-5 and worst_mean > 5e-4       # the check is not vacuous
 
 
 def test_sampled_and_exact_false_alarm_curves_agree(paper_detector):
