@@ -11,7 +11,9 @@ statistically identical to the estimate; ``"matched"`` uses ``P_OP - P_bar``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from numbers import Real
 from typing import Any
 
 import numpy as np
@@ -29,10 +31,11 @@ def noise_covariance(noise: Any, P_bar: np.ndarray, P_open_loop: np.ndarray) -> 
 
     Parameters
     ----------
-    noise : {"paper", "matched"} or (n, n) array_like
+    noise : {"paper", "matched"}, float or (n, n) array_like
         ``"paper"``: ``Sigma_n = P_bar`` (the paper's choice, sec. 4.1);
         ``"matched"``: ``Sigma_n = P_OP - P_bar``, the covariance of the true
-        estimate; a matrix: that covariance (symmetric positive semidefinite).
+        estimate; a matrix: that covariance (symmetric positive semidefinite);
+        a number ``s``: ``s I``.
     P_bar, P_open_loop : (n, n) ndarray
         The sensor's a-posteriori and the open-loop covariance.
     """
@@ -58,7 +61,7 @@ class EncodingSpec:
     mu : float, optional
         Probability ``P(u_k = 0)`` of sending noise once the attack is
         detected, in ``[0, 1)``.  ``None``: to be designed.
-    noise : {"paper", "matched"} or (n, n) array_like, optional
+    noise : {"paper", "matched"}, float or (n, n) array_like, optional
         Noise covariance choice, see :func:`noise_covariance`.  Default ``"paper"``.
     key : str, optional
         Hex-encoded secret key of the indicator PRF shared by sensor and user
@@ -77,6 +80,12 @@ class EncodingSpec:
             if self.noise not in NOISE_CHOICES:
                 raise SpecError(f"encoding.noise must be one of {', '.join(NOISE_CHOICES)} or a "
                                 f"matrix; got {self.noise!r}")
+        elif isinstance(self.noise, Real) and not isinstance(self.noise, bool):
+            s = float(self.noise)  # a multiple of the identity, expanded per plant
+            if not (math.isfinite(s) and s >= 0):
+                raise SpecError(f"encoding.noise as a number (a multiple of I) must be finite "
+                                f"and >= 0; got {self.noise}")
+            object.__setattr__(self, "noise", s)
         else:
             M = as_matrix(self.noise, "encoding.noise", square=True)
             object.__setattr__(self, "noise", check_covariance(M, "encoding.noise",

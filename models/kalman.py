@@ -63,8 +63,28 @@ def _relative(R: np.ndarray, X: np.ndarray) -> float:
     return float(np.linalg.norm(R) / max(np.linalg.norm(X), TINY))
 
 
+#: Riccati-iteration steps allowed to polish the DARE solution after the solver.
+_POLISH_STEPS = 50
+
+
+def _riccati_step(A, C, Q, R, M) -> np.ndarray:
+    P, _ = _posterior(M, C, R)  # measurement update
+    M = A @ P @ A.T + Q  # time update
+    return 0.5 * (M + M.T)
+
+
+def _dare_residual(A, C, Q, R, M) -> float:
+    S = C @ M @ C.T + R
+    res = A @ M @ A.T - A @ M @ C.T @ np.linalg.solve(S, C @ M @ A.T) + Q - M
+    return _relative(res, M)
+
+
 def steady_state_filter(plant: PlantSpec) -> SteadyStateFilter:
     """Compute the sensor's steady-state filter (eq:pbar), with residual checks.
+
+    The DARE is solved for unit-scale noise (it is homogeneous in ``(Q, R)``)
+    and the solution polished by Riccati iterations while its residual
+    decreases, so the result does not depend on the units of the plant.
 
     Parameters
     ----------
@@ -81,11 +101,26 @@ def steady_state_filter(plant: PlantSpec) -> SteadyStateFilter:
         If the DARE residual exceeds ``RESIDUAL_RTOL``.
     """
     A, C, Q, R = plant.A, plant.C, plant.Q, plant.R
-    M = scipy.linalg.solve_discrete_are(A.T, C.T, Q, R)  # filtering DARE (dual of control)
-    M = 0.5 * (M + M.T)
+    # The filtering DARE is homogeneous: M(s Q, s R) = s M(Q, R).  Solve it for unit-scale
+    # noise so that the solver's absolute tolerances do not depend on the user's units.
+    scale = max(float(np.max(np.abs(Q))), float(np.max(np.abs(R))))
+    Qs, Rs = Q / scale, R / scale
+    try:
+        Ms = scipy.linalg.solve_discrete_are(A.T, C.T, Qs, Rs)  # filtering DARE (dual)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverFailure(f"the Riccati equation of plant '{plant.name}' could not be solved "
+                            f"({exc}); check that Q and R are well scaled") from None
+    Ms = 0.5 * (Ms + Ms.T)
+    res = _dare_residual(A, C, Qs, Rs, Ms)
+    for _ in range(_POLISH_STEPS):  # Riccati iteration: a contraction near the solution
+        nxt = _riccati_step(A, C, Qs, Rs, Ms)
+        nres = _dare_residual(A, C, Qs, Rs, nxt)
+        if not nres < res:
+            break
+        Ms, res = nxt, nres
+    M = scale * Ms
     S = C @ M @ C.T + R
-    dare = A @ M @ A.T - A @ M @ C.T @ np.linalg.solve(S, C @ M @ A.T) + Q - M
-    dare_res = _relative(dare, M)
+    dare_res = res
     P_bar, K = _posterior(M, C, R)
     M_next = A @ P_bar @ A.T + Q  # time update of P_bar is M again
     P_again, _ = _posterior(M_next, C, R)

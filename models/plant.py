@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .errors import AssumptionWarning, SpecError
-from .tolerances import RANK_RTOL
+from .tolerances import COVARIANCE_SCALE_MAX, COVARIANCE_SCALE_MIN, RANK_RTOL
 from .validation import as_matrix, check_covariance, check_stable
 
 __all__ = ["PlantSpec", "is_observable"]
@@ -87,6 +87,12 @@ class PlantSpec:
         if self.Sigma0 is not None:
             Sigma0 = check_covariance(as_matrix(self.Sigma0, f"{p}.Sigma0", n=n, shape=(n, n)),
                                       f"{p}.Sigma0")
+        for key, M in (("Q", Q), ("R", R)):
+            size = float(np.max(np.abs(M)))
+            if not COVARIANCE_SCALE_MIN <= size <= COVARIANCE_SCALE_MAX:
+                raise SpecError(f"{p}.{key} has entries of size {size:.3g}, outside "
+                                f"[{COVARIANCE_SCALE_MIN:g}, {COVARIANCE_SCALE_MAX:g}]; rescale "
+                                "the state and output units")
         rho = check_stable(A, f"{p}.A")
         observable = is_observable(A, C)
         if not observable:

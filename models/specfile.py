@@ -19,6 +19,8 @@ from numbers import Real
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .channels import ChannelSpec
 from .encoding import EncodingSpec
 from .errors import SpecError
@@ -307,7 +309,7 @@ def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
             raise SpecError(f"[channel] is missing the key '{key}'")
     channel = ChannelSpec(**ch)
     encoding = _section(doc, "encoding", EncodingSpec, ("mu", "noise", "key"))
-    if not isinstance(encoding.noise, str):
+    if isinstance(encoding.noise, np.ndarray):
         for p in plants:
             if encoding.noise.shape != (p.n, p.n):
                 raise SpecError(f"encoding.noise must be {p.n} x {p.n} like plant '{p.name}'.A; "

@@ -33,3 +33,8 @@ RANK_RTOL = 1e-10
 
 #: A tiny positive number guarding divisions by a norm.
 TINY = 1e-300
+
+#: Accepted range of the largest entry of ``Q`` and ``R``: the analysis is
+#: scale-free, but squares of entries beyond it overflow or underflow.
+COVARIANCE_SCALE_MIN = 1e-100
+COVARIANCE_SCALE_MAX = 1e100

@@ -142,8 +142,8 @@ def check_stable(A: np.ndarray, name: str = "plant.A") -> float:
     rho = spectral_radius(A)
     if not rho < 1.0 - STABILITY_MARGIN:
         raise UnstableSystemError(
-            f"{name} must be Schur stable (spectral radius < 1, the paper's rho(A) < 1); "
-            f"got spectral radius {rho:.6g}"
+            f"{name} must be Schur stable (spectral radius below 1 by at least "
+            f"{STABILITY_MARGIN:g}, the paper's rho(A) < 1); got spectral radius {rho:.12g}"
         )
     return rho
 

@@ -5,8 +5,11 @@ Each sub-command lives in its own module ``reports/cmd_<name>.py`` with
 Those modules import heavy libraries (cvxpy, matplotlib, dask) only inside
 ``run``, so parsing stays fast.  The CLI holds no mathematics.
 
-Any :class:`models.errors.EavesguardError` (and file-system errors) become
-one line on standard error, ``eavesguard: error: ...``, exit status 2.
+Any :class:`models.errors.EavesguardError` (and file-system errors, and
+running out of memory) become one line on standard error,
+``eavesguard: error: ...``, exit status 2.  Anything else is a bug: it
+becomes one line ``eavesguard: internal error: ...``, exit status 1
+(``EAVESGUARD_DEBUG=1`` shows the traceback instead).
 """
 
 from __future__ import annotations
@@ -94,9 +97,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         text = " ".join(str(exc).split())
         sys.stderr.write(f"eavesguard: error: {text}\n")
         return 2
+    except MemoryError:
+        if os.environ.get("EAVESGUARD_DEBUG"):
+            raise
+        sys.stderr.write("eavesguard: error: out of memory; make the problem smaller (fewer "
+                         "paths or steps, a coarser grid)\n")
+        return 2
     except KeyboardInterrupt:
         sys.stderr.write("eavesguard: interrupted\n")
         return 130
+    except Exception as exc:  # a bug: still one line, and the way to see more
+        if os.environ.get("EAVESGUARD_DEBUG"):
+            raise
+        text = " ".join(str(exc).split())
+        sys.stderr.write(f"eavesguard: internal error: {type(exc).__name__}: {text} (a bug; "
+                         "please report it; EAVESGUARD_DEBUG=1 shows the traceback)\n")
+        return 1
 
 
 def entry_point() -> None:

@@ -120,3 +120,45 @@ def test_installed_entry_point():
     res = subprocess.run([str(exe), "analyse", "--json"], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode == 0 and json.loads(res.stdout)["mu"] == 0.8
+
+
+def _bad_cases():
+    from test_specfile import BAD
+    return [(old, new, match) for old, new, _exc, match in BAD]
+
+
+@pytest.mark.parametrize("old, new, match", _bad_cases(), ids=[c[2][:40] for c in _bad_cases()])
+def test_every_bad_spec_is_one_line_on_the_command_line(tmp_path, capsys, old, new, match):
+    """The end-to-end contract for every bad-spec case of test_specfile: exit 2, one line."""
+    import re
+    path = tmp_path / "spec.toml"
+    path.write_text(BASE.replace(old, new, 1))
+    code = main(["analyse", str(path)])
+    _, err = capsys.readouterr()
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("eavesguard: error: ") and re.search(match, err), err
+
+
+def test_unexpected_exception_is_one_line_with_status_1(monkeypatch, capsys):
+    import reports.cmd_analyse
+
+    def broken(args):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(reports.cmd_analyse, "run", broken)
+    code = main(["analyse"])
+    _, err = capsys.readouterr()
+    assert code == 1
+    assert err.strip() == ("eavesguard: internal error: ZeroDivisionError: division by zero "
+                           "(a bug; please report it; EAVESGUARD_DEBUG=1 shows the traceback)")
+
+
+def test_out_of_memory_is_one_line_with_status_2(monkeypatch, capsys):
+    import reports.cmd_analyse
+
+    def hungry(args):
+        raise MemoryError()
+
+    monkeypatch.setattr(reports.cmd_analyse, "run", hungry)
+    assert main(["analyse"]) == 2
+    assert capsys.readouterr().err.startswith("eavesguard: error: out of memory")

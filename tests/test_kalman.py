@@ -43,3 +43,36 @@ def test_time_varying_filter_converges_to_P_bar(paper_plant):
     S = paper_plant.C @ paper_plant.C.T + paper_plant.R
     assert_allclose(P[0], np.eye(2) - paper_plant.C.T @ np.linalg.inv(S) @ paper_plant.C,
                     rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("scale", [1e-60, 1e-12, 1e-10, 1.0, 1e12, 1e30, 1e60])
+def test_filter_and_costs_do_not_depend_on_units(scale):
+    """Scaling Q and R by s scales P_bar, P_OP, J and J_e by s (the problem is homogeneous);
+    the residual checks must pass at every scale."""
+    from models.expectations import eaves_error_trace, legit_error_trace, steady_state
+    from models.plant import PlantSpec
+    base = steady_state(PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=0.01, R=0.01))
+    ss = steady_state(PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=0.01 * scale,
+                                R=0.01 * scale))
+    assert_allclose(ss.P_bar / scale, base.P_bar, rtol=1e-10)
+    assert_allclose(ss.P_open_loop / scale, base.P_open_loop, rtol=1e-10)
+    assert_allclose(legit_error_trace(ss, 0.5, 0.8) / scale, legit_error_trace(base, 0.5, 0.8),
+                    rtol=1e-10)
+    assert_allclose(eaves_error_trace(ss, 0.3, 0.8) / scale, eaves_error_trace(base, 0.3, 0.8),
+                    rtol=1e-10)
+
+
+def test_badly_scaled_noise_pair_still_solves():
+    """Q = 1e-10 I with R = I: a very noisy sensor; the polished DARE still checks."""
+    from models.plant import PlantSpec
+    plant = PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=1e-10, R=1.0)
+    kf = steady_state_filter(plant)
+    M_it, P_it = riccati_iteration(plant.A, plant.C, plant.Q, plant.R)
+    assert_allclose(kf.P_bar, P_it, rtol=1e-9)
+
+
+def test_covariances_beyond_the_float_range_are_refused():
+    from models.errors import SpecError
+    from models.plant import PlantSpec
+    with pytest.raises(SpecError, match=r"plant\.Q has entries of size 1e\+160, outside"):
+        PlantSpec(A=[[0.5]], C=[[1.0]], Q=1e160, R=1e160)

@@ -49,3 +49,13 @@ def test_imports_go_one_way(package, forbidden):
 def test_packages_are_listed_explicitly():
     text = (ROOT / "pyproject.toml").read_text()
     assert re.search(r'packages = \["models", "design", "reports"\]', text)
+
+
+def test_readme_worked_example_is_what_analyse_prints(capsys):
+    from reports.cli import main
+    assert main(["analyse"]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()
+    readme = (ROOT / "README.md").read_text().splitlines()
+    start = readme.index("    $ eavesguard analyse")
+    shown = [ln[4:] for ln in readme[start + 1:start + 1 + len(printed)]]
+    assert shown == printed

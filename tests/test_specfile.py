@@ -64,6 +64,13 @@ def test_every_example_loads(name):
     assert spec.plants and spec.channel.gamma_bar is not None
 
 
+def test_noise_as_a_number_is_a_multiple_of_the_identity(tmp_path):
+    from models.expectations import steady_state
+    spec = load_spec(write(tmp_path, BASE.replace("mu = 0.8", "mu = 0.8\nnoise = 0.005")))
+    ss = steady_state(spec.plant, spec.encoding.noise)
+    assert_allclose(ss.Sigma_noise, 0.005 * np.eye(2), rtol=0, atol=0)
+
+
 def test_minimal_spec_defaults(tmp_path):
     spec = load_spec(write(tmp_path, BASE))
     assert spec.detector is None
@@ -104,6 +111,10 @@ def test_from_statespace():
 BAD = [
     ("A = [[0.5, 0.1], [0.4, 0.6]]", "A = [[1.2, 0.0], [0.0, 0.5]]",
      UnstableSystemError, r"plant\.A must be Schur stable .*spectral radius 1\.2"),
+    ("A = [[0.5, 0.1], [0.4, 0.6]]", "A = [[0.999999999, 0.0], [0.0, 0.5]]",
+     UnstableSystemError, r"below 1 by at least 1e-09.*got spectral radius 0\.999999999"),
+    ("mu = 0.8", "mu = 0.8\nnoise = -1.0", SpecError,
+     r"encoding\.noise as a number \(a multiple of I\) must be finite and >= 0"),
     ("gamma_e = 0.3", "gamma_e = 1.3", SpecError,
      r"channel\.gamma_e must be in \(0, 1\); got 1\.3"),
     ("gamma = 0.2", "gamma = 0.0", SpecError, r"channel\.gamma must be in \(0, 1\); got 0\.0"),
