@@ -45,7 +45,8 @@ import scipy.sparse as sp
 
 from models.detector import DetectorParameters
 
-__all__ = ["ExactPassage", "ExactBayes", "first_passage", "bayes_passage", "DEFAULT_GRID"]
+__all__ = ["ExactPassage", "ExactBayes", "LogOddsDistribution", "first_passage",
+           "bayes_passage", "log_odds_distribution", "DEFAULT_GRID"]
 
 #: Default number of grid cells on the log-odds axis.
 DEFAULT_GRID = 8192
@@ -165,6 +166,61 @@ def first_passage(params: DetectorParameters, c: float, *, change_time: int, ste
         pmf[k - 1] = out[0]                                    # alarms at step k
         v = out[1:]                                            # surviving mass
     return ExactPassage(pmf, float(v.sum()), g.N)
+
+
+@dataclass(frozen=True)
+class LogOddsDistribution:
+    """Distribution of ``L_k`` after ``steps`` observations, on one grid.
+
+    Attributes
+    ----------
+    x, mass : (N,) ndarray
+        Cell centres on ``(lower, L_max]`` and the probability mass of each.
+    below : float
+        Mass that fell to ``lower`` or below (not followed further).
+    steps, grid : int
+    """
+
+    x: np.ndarray
+    mass: np.ndarray
+    below: float
+    steps: int
+    grid: int
+
+    def quantile(self, level: float) -> float:
+        """Smallest cell centre whose CDF (of the mass above ``lower``) reaches ``level``."""
+        cdf = np.cumsum(self.mass) / self.mass.sum()
+        return float(self.x[min(int(np.searchsorted(cdf, level)), self.x.size - 1)])
+
+
+def log_odds_distribution(params: DetectorParameters, steps: int, *, lower: float,
+                          change_time: int | None = None,
+                          grid: int = DEFAULT_GRID) -> LogOddsDistribution:
+    """Law of the log-odds ``L_steps`` (no stopping), by the grid propagation above.
+
+    Parameters
+    ----------
+    params : DetectorParameters
+    steps : int
+        Observations ``k = 1 .. steps``.
+    lower : float
+        Lower edge of the grid; mass reaching it is counted in ``below`` (choose it
+        low enough for ``below`` to be negligible).
+    change_time : int, optional
+        ``Lambda`` as in :func:`first_passage`; default: no change.
+    grid : int
+        Cells; the resolution is ``(L_max - lower) / grid``.
+    """
+    change_time = steps + 1 if change_time is None else change_time
+    g = _Grid(params, lower, max(int(grid), 4))
+    pre, post = 1.0 - params.gamma, 1.0 - params.gamma_bar
+    below, v = g.first_step(pre if change_time > 1 else post)
+    T_pre, T_post = g.matrix(pre), g.matrix(post)
+    for k in range(2, steps + 1):
+        out = (T_pre if k < change_time else T_post) @ v
+        below += out[0]
+        v = out[1:]
+    return LogOddsDistribution(g.x, v, float(below), steps, g.N)
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from design.threshold import (
     threshold_design,
 )
 from design.threshold_bayes import bayes_false_alarm, bayes_risk_curve, minimise_bayes_risk
-from design.threshold_exact import bayes_passage, first_passage
+from design.threshold_exact import bayes_passage, first_passage, log_odds_distribution
 from models.detector import DetectorParameters, shiryaev_log_odds
 from models.errors import InfeasibleDesignError, SpecError
 from models.specfile import DetectorSpec, load_spec, paper_example_path
@@ -302,13 +302,29 @@ def _quoted() -> dict[str, float]:
     return {k: float(v) for k, v in rows}
 
 
+def _prose() -> str:
+    """The README's detection section with line breaks folded into spaces."""
+    text = README.read_text(encoding="utf-8")
+    return " ".join(text.split("## The detection example (paper_detection.toml)")[1].split())
+
+
+def _sci(x: float, digits: int) -> str:
+    """``x`` as the README prints it: ``1.8e-4``, ``3e-6`` (``digits`` significant)."""
+    mant, exp = f"{x:.{digits - 1}e}".split("e")
+    return f"{mant}e{int(exp)}"
+
+
 def test_readme_numbers_are_current(paper_detector):
     q = _quoted()
+    text = _prose()
     assert {"exact_pfa", "exact_delay_mean", "exact_delay_median", "exact_delay_p10",
-            "exact_delay_p90", "exact_never", "exact_p_delay_le_79", "sampled_paths"} <= set(q)
+            "exact_delay_p90", "exact_never", "exact_p_delay_le_79", "sampled_paths",
+            "sampled_delay_median", "sampled_delay_p10", "sampled_delay_p90", "sampled_never",
+            "log_odds_699_median", "log_odds_699_p10", "log_odds_699_p90", "exact_pfa_h_082",
+            "exact_h_pfa_001"} <= set(q)
     e = threshold_design(paper_detector, **PAPER, method="exact")
     assert_allclose(e.pfa, q["exact_pfa"], rtol=0.01)
-    assert_allclose(e.delay.mean, q["exact_delay_mean"], rtol=0, atol=0.05)
+    assert_allclose(e.delay.mean, q["exact_delay_mean"], rtol=0, atol=0.005)
     for key in ("median", "p10", "p90"):
         assert getattr(e.delay, key) == q[f"exact_delay_{key}"]
     assert_allclose(e.delay.never, q["exact_never"], rtol=0.01)
@@ -318,11 +334,66 @@ def test_readme_numbers_are_current(paper_detector):
     d3 = threshold_design(paper_detector, **PAPER, pfa=1e-3, method="exact")
     assert_allclose(d3.h, q["exact_h_pfa_0001"], rtol=2e-4)
     assert d3.delay.median == q["exact_median_pfa_0001"]
-    # The sampled figures quoted (100,000 paths) against a low-count re-run, within 5 s.e.
-    s = threshold_design(replace(paper_detector, paths=3000, seed=11), **PAPER)
-    se = s.delay.mean_stderr * math.sqrt(1 + 3000 / q["sampled_paths"])
-    assert abs(s.delay.mean - q["sampled_delay_mean"]) < 5 * se
-    assert q["sampled_false_alarms"] == 0 and s.false_alarms == 0
+    at082 = threshold_design(paper_detector, **PAPER, h=0.82, method="exact")
+    assert_allclose(at082.pfa, q["exact_pfa_h_082"], rtol=1e-3)
+    d2 = threshold_design(paper_detector, **PAPER, pfa=1e-2, method="exact")
+    assert_allclose(d2.h, q["exact_h_pfa_001"], rtol=2e-4)
+    # The prose: delay figures, and the false-alarm probabilities to printed precision.
+    assert (f"median **{e.delay.median:g}** and 10%-90% range "
+            f"**{e.delay.p10:g}-{e.delay.p90:g}**") in text
+    p79 = e.delay_pmf[:80].sum()
+    assert f"probability about **{_sci(p79, 1)}** (roughly one run in " \
+           f"{round(1 / p79, -3):,.0f})" in text
+    assert (f"probability is {_sci(e.pfa, 1)} at `h = 3e-3`, {_sci(at01.pfa, 2)} at `h = 0.1`, "
+            f"{_sci(1e-3, 1)} at `h = {d3.h:.2f}` and {_sci(at082.pfa, 1)} at "
+            f"`h = {d2.h:.2f}`") in text
+    assert f"with probability {(1 - at01.pfa) ** 1000:.2f} (`(1 - {_sci(at01.pfa, 2)})^1000`)" \
+        in text
+    assert f"median delay is {d3.delay.median:g} instead of {e.delay.median:g}" in text
+    # The quoted sampled run itself (100,000 paths, seed 2024): every printed figure.
+    n = int(q["sampled_paths"])
+    s = threshold_design(replace(paper_detector, paths=n, seed=2024), **PAPER)
+    assert s.false_alarms == q["sampled_false_alarms"] == 0
+    assert f"(95% upper bound {s.pfa_upper:.1e})" in README.read_text(encoding="utf-8")
+    assert f"{s.delay.mean:.2f}" == f"{q['sampled_delay_mean']:.2f}"
+    assert f"(s.e. {s.delay.mean_stderr:.2f})" in README.read_text(encoding="utf-8")
+    for key in ("median", "p10", "p90"):
+        assert getattr(s.delay, key) == q[f"sampled_delay_{key}"]
+    assert f"{s.delay.never:.3g}" == f"{q['sampled_never']:.3g}"
+    assert (f"seed 2024) gives median {s.delay.median:g}, p10 {s.delay.p10:g}, p90 "
+            f"{s.delay.p90:g} and \"never\" {s.delay.never:.3g}") in text
+    # The log-odds just before the attack: L_699 after the 699 pre-change observations.
+    params = DetectorParameters(0.2, 0.3, 5e-6)
+    dist = log_odds_distribution(params, 699, lower=-20.0)
+    assert dist.below < 1e-9                                   # nothing lost below the grid
+    quant = {lv: dist.quantile(lv) for lv in (0.1, 0.5, 0.9)}
+    for lv, key in ((0.1, "p10"), (0.5, "median"), (0.9, "p90")):
+        assert f"{quant[lv]:.2f}" == f"{q[f'log_odds_699_{key}']:.2f}"
+    # ... and an independent simulation agrees within 5-sigma order-statistic intervals.
+    m = 20_000
+    sim = np.sort(simulate_pre_change(params, paths=m, steps=699,
+                                      rng=np.random.default_rng(77)).final_log_odds)
+    for lv, v in quant.items():
+        half = 5 * math.sqrt(lv * (1 - lv) * m)
+        lo, hi = sim[int(lv * m - half)], sim[int(lv * m + half)]
+        assert lo - 0.005 <= v <= hi + 0.005, (lv, lo, v, hi)
+    assert (f"median **{quant[0.5]:.2f}** (10%-90%: **{quant[0.1]:.2f}-{quant[0.9]:.2f}**"
+            in text)
+    # The explanation's constants: KL divergences, the balance point, the distance.
+    kl0 = 0.8 * math.log(0.8 / 0.7) + 0.2 * math.log(0.2 / 0.3)          # KL(f0 || f1)
+    kl1 = 0.7 * math.log(0.7 / 0.8) + 0.3 * math.log(0.3 / 0.2)          # KL(f1 || f0)
+    first = math.log((1 - 5e-6) / 5e-6) + math.log(0.8 / 0.7)           # L_1, received
+    assert_allclose(float(shiryaev_log_odds(np.ones(1), **PAPER, kappa=5e-6)[0]), first,
+                    rtol=1e-12)
+    c = float(logit(3e-3))
+    gap = quant[0.5] - c
+    for phrase in (f"log-odds {first:.1f} after a first received packet",
+                   f"`KL(f0 || f1) = {kl0:.3f}`", f"`KL(f1 || f0) = {kl1:.3f}`",
+                   f"`L = log({kl0:.3f} / kappa) = {math.log(kl0 / 5e-6):.1f}`",
+                   f"covering the {gap:.2f} from the median down to "
+                   f"`log(h / (1 - h)) = {c:.2f}` takes about {round(gap / kl1, -1):.0f} steps",
+                   f"so the median delay is {e.delay.median:g}"):
+        assert phrase in text, phrase
 
 
 def test_readme_moving_average_false_alarm_rate():
@@ -333,3 +404,4 @@ def test_readme_moving_average_false_alarm_rate():
     tau = moving_average_stopping_times(lam, 100, 0.75)
     rate = float(np.mean(tau >= 1))
     assert abs(rate - q) < 5 * math.sqrt(q * (1 - q) / 2000) + 0.005
+    assert f"on about {round(100 * q)}% of paths" in _prose()
