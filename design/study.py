@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -42,7 +43,7 @@ from models.plant import PlantSpec
 from models.specfile import DesignSpec
 
 __all__ = ["parse_grid", "StudyResult", "StudyClusterError", "run_study", "MAX_GRID_POINTS",
-           "BINDING_CHOICES", "DEFAULT_TASKS"]
+           "BINDING_CHOICES", "DEFAULT_TASKS", "max_workers"]
 
 #: Largest number of points on one grid axis.
 MAX_GRID_POINTS = 2000
@@ -51,6 +52,15 @@ MAX_GRID_POINTS = 2000
 DEFAULT_TASKS = 12
 #: Values of ``StudyResult.binding``.
 BINDING_CHOICES = ("budget", "confidentiality", "none", "infeasible")
+
+
+def max_workers() -> int:
+    """Largest ``workers`` of a local cluster: ``4 * os.cpu_count()``, at most 64.
+
+    More worker processes than this only add start-up time and memory (each is a
+    Python process); a request above it is refused rather than left to hang.
+    """
+    return min(64, 4 * (os.cpu_count() or 1))
 
 
 class StudyClusterError(EavesguardError, ConnectionError):
@@ -92,6 +102,10 @@ def parse_grid(text: str, name: str) -> np.ndarray:
         raise SpecError(f"{name} must have finite LO and HI; got {text!r}")
     if not (0.0 < lo < 1.0 and 0.0 < hi < 1.0):
         raise SpecError(f"{name} values must be dropout probabilities in (0, 1); got {text!r}")
+    if lo == hi:
+        raise SpecError(f"{name} must have LO < HI (a range, not one value); got LO = HI = "
+                        f"{lo:g}: widen it, e.g. {max(lo - 0.1, lo / 2):g}:"
+                        f"{min(hi + 0.1, (1 + hi) / 2):g}:{num}")
     if not lo < hi:
         raise SpecError(f"{name} must have LO < HI; got LO = {lo:g}, HI = {hi:g} "
                         f"(write {hi:g}:{lo:g}:{num})")
@@ -266,6 +280,10 @@ def run_study(plant: PlantSpec, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
                         "or client")
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise SpecError(f"workers must be a positive integer; got {workers!r}")
+    if workers is not None and workers > max_workers():
+        raise SpecError(f"workers must be at most {max_workers()} (4 x the {os.cpu_count()} "
+                        f"CPUs, at most 64); got {workers}: use fewer workers, or --scheduler "
+                        "for a larger cluster")
     if gb.size < 1 or ge.size < 1:
         raise SpecError("the study grid is empty: give at least one gamma_bar and one gamma_e")
     if float(gb.min()) <= gamma:

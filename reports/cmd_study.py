@@ -14,16 +14,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("spec", nargs="?", help="TOML spec file (default: built-in paper example)")
     p.add_argument("--gamma-bar", metavar="LO:HI:N",
                    help="grid of the user's dropout probability under attack, 0 < LO < HI < 1, "
-                        "every value above the spec's gamma (default: the spec's interval, "
-                        "21 points)")
+                        "every value above the spec's gamma (default: 21 points over the "
+                        "spec's channel.gamma_bar interval; required when the spec gives a "
+                        "single value)")
     p.add_argument("--gamma-e", metavar="LO:HI:N",
                    help="grid of the eavesdropper's dropout probability, 0 < LO < HI < 1 "
-                        "(default: the spec's interval, 21 points)")
+                        "(default: 21 points over the spec's channel.gamma_e interval; "
+                        "required when the spec gives a single value)")
     p.add_argument("--out", metavar="DIR",
                    help="write heatmaps, report.md, report.html and data.json into DIR")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N",
-                       help="run on a local Dask cluster of N worker processes")
+                       help="run on a local Dask cluster of N worker processes "
+                            "(at most 4 x the CPUs, at most 64)")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="run on the Dask scheduler at ADDRESS (tcp://host:port)")
     p.add_argument("--timeout", type=float, default=10.0,
@@ -67,7 +70,7 @@ def _axis(text: str | None, spec, field: str, flag: str):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``study``."""
-    from design.study import run_study
+    from design.study import max_workers, run_study
     from models.specfile import load_spec
 
     from .cli import fail
@@ -78,6 +81,10 @@ def run(args: argparse.Namespace) -> int:
     gamma_e = _axis(args.gamma_e, spec, "gamma_e", "--gamma-e")
     if args.workers is not None and args.workers < 1:
         raise fail(f"--workers must be at least 1; got {args.workers}")
+    if args.workers is not None and args.workers > max_workers():
+        raise fail(f"--workers must be at most {max_workers()} (4 x the CPUs, at most 64); "
+                   f"got {args.workers}: use fewer workers, or --scheduler ADDRESS for a larger "
+                   "cluster")
     if not args.timeout > 0:
         raise fail(f"--timeout must be positive; got {args.timeout}")
     if args.out is not None:

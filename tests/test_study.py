@@ -77,6 +77,9 @@ def test_parse_grid(text, values):
     ("0.2:0.5:2.5", r"with an integer N"),
     ("0.2:0.5", r"must be LO:HI:N"),
     ("nan:0.5:3", r"finite LO and HI"),
+    ("0.3:0.3:3", r"LO < HI \(a range, not one value\); got LO = HI = 0.3: widen it, "
+                  r"e.g. 0.2:0.4:3"),
+    ("0.95:0.95:3", r"got LO = HI = 0.95: widen it, e.g. 0.85:0.975:3"),
 ])
 def test_parse_grid_rejects(text, match):
     with pytest.raises(SpecError, match=match):
@@ -199,12 +202,33 @@ def test_cli_out_writes_heatmaps_and_report(tmp_path, capsys):
     (["--gamma-e", "0.1:0.5:3"], "--gamma-bar LO:HI:N is required"),
     (["--gamma-bar", "0.3:0.7:4", "--gamma-e", "0.1:0.5:3", "--workers", "0"],
      "--workers must be at least 1"),
+    (["--gamma-bar", "0.3:0.7:4", "--gamma-e", "0.1:0.5:3", "--workers", "100000"],
+     r"--workers must be at most \d+ \(4 x the CPUs, at most 64\); got 100000"),
+    (["--gamma-bar", "0.3:0.3:4", "--gamma-e", "0.1:0.5:3"], r"LO < HI \(a range"),
     (["--gamma-bar", "0.3:0.7:4", "--gamma-e", "0.1:0.5:3", "--timeout", "0"],
      "--timeout must be positive"),
 ])
 def test_cli_bad_input(argv, match, capsys):
     assert main(["study", *argv]) == 2
     assert re.search(match, _one_error_line(capsys))
+
+
+def test_run_study_refuses_too_many_workers(paper_plant):
+    from design.study import max_workers
+
+    assert 1 <= max_workers() <= 64
+    with pytest.raises(SpecError, match=rf"workers must be at most {max_workers()} .*got "
+                                        rf"{max_workers() + 1}"):
+        run_study(paper_plant, gamma_bar=[0.4, 0.5], gamma_e=[0.2, 0.3], gamma=0.2,
+                  workers=max_workers() + 1)
+
+
+def test_study_help_says_when_the_grid_is_required(capsys):
+    with pytest.raises(SystemExit):
+        main(["study", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert text.count("required when the spec gives a single value") == 2
+    assert "(default: the spec's interval, 21 points)" not in text
 
 
 def test_cli_progress_bar_on_stderr(capsys):
