@@ -39,7 +39,7 @@ import numpy as np
 from .errors import SpecError
 from .expectations import SteadyState, steady_state
 from .indicator import KeyedIndicator, bernoulli_threshold, parse_key, random_key
-from .montecarlo_loop import BLOCK_PATHS, LoopConfig, run_chunk
+from .montecarlo_loop import BLOCK_PATHS, LoopConfig, check_run_size, run_chunk
 from .montecarlo_stats import (
     DetectionStats,
     SimulationSamples,
@@ -211,7 +211,7 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
              Sigma0: np.ndarray | None = None, keep_paths: int = 0,
              chunk_paths: int | None = None, progress: Callable[[int, int], None] | None = None,
              form: str = "auto", workers: int | None = None,
-             processes: int = 1) -> SimulationResult:
+             processes: int = 1, memory_reserve: int = 0) -> SimulationResult:
     """Simulate the whole loop on many paths and estimate ``J`` and ``J_e``.
 
     Parameters
@@ -264,10 +264,20 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         The result does not depend on ``processes``.  As with any
         ``multiprocessing`` code, a script calling this must guard its entry
         point with ``if __name__ == "__main__":``.
+    memory_reserve : int, optional
+        Bytes the caller needs besides the run (e.g. an analytic trajectory
+        over the same steps), counted against the memory limit.
 
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    SpecError
+        Bad input, or a run beyond the size limits of
+        :func:`models.montecarlo_loop.check_run_size` (steps above 10^8,
+        paths x steps above 10^12, or more than 4 GiB of memory).
     """
     paths = as_positive_int(paths, "paths")
     steps = as_positive_int(steps, "steps")
@@ -295,6 +305,10 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     # enough chunks to keep every worker busy; chunking does not change the result
     blocks_per_chunk = max(1, min(-(-chunk // BLOCK_PATHS),
                                   -(-n_blocks // max(workers, processes))))
+    check_run_size(paths=paths, steps=steps, n=ss.plant.A.shape[0], m=ss.plant.C.shape[0],
+                   blocks_per_chunk=blocks_per_chunk, concurrent=max(workers, processes),
+                   keep_paths=keep, shiryaev=detector == "shiryaev",
+                   time_varying=sensor != "steady", extra_bytes=memory_reserve)
     det_args = None
     if detector == "shiryaev":
         if h is None or kappa is None:
@@ -404,7 +418,7 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
                   progress: Callable[[int, int], None] | None = None,
                   key: str | bytes | None = None, h: float | None = None,
                   chunk_paths: int | None = None, form: str = "auto",
-                  processes: int = 1) -> SimulationResult:
+                  processes: int = 1, memory_reserve: int = 0) -> SimulationResult:
     """:func:`simulate` with the defaults of a :class:`~models.specfile.Spec`.
 
     ``[simulation]`` gives paths, steps, seed, burn-in, attack time, detector
@@ -444,5 +458,6 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
                     kappa=kappa, burn_in=sim.burn_in,
                     key=spec.encoding.key if key is None else key, sensor=sim.sensor,
                     Sigma0=plant.Sigma0, keep_paths=keep_paths, chunk_paths=chunk_paths,
-                    progress=progress, form=form, processes=processes)
+                    progress=progress, form=form, processes=processes,
+                    memory_reserve=memory_reserve)
     return result if note is None else replace(result, nominal_note=note)

@@ -105,10 +105,13 @@ def run(args: argparse.Namespace) -> int:
     show = not args.no_progress and paths * steps >= PROGRESS_MIN_WORK and (
         not args.json or sys.stderr.isatty())
     designed_h = _h_from_spec(spec, detector)
+    n = spec.plant.A.shape[0]
+    # the analytic trajectory below (known alarm): four (steps, n, n) float64 arrays
+    reserve = 4 * 8 * n * n * steps if detector == "known" else 0
     result = simulate_spec(spec, mu=args.mu, paths=paths, steps=steps, seed=args.seed,
                            attack_time=args.attack_time, detector=detector, burn_in=burn_in,
                            key=args.key, h=designed_h, form=args.form,
-                           processes=args.processes,
+                           processes=args.processes, memory_reserve=reserve,
                            progress=_ProgressBar(sys.stderr) if show else None)
     ss = steady_state(spec.plant, spec.encoding.noise)
     J = float(legit_error_trace(ss, result.gamma_bar, result.mu))

@@ -115,6 +115,20 @@ def test_argparse_errors_are_one_line_exit_2(capsys, argv, match):
     assert_one_line_error(exc.value.code, err, match)
 
 
+@pytest.mark.parametrize("argv, match", [
+    (("--steps", "2000000000", "--paths", "1", "--burn-in", "0"),
+     "steps = 2,000,000,000 is above the limit of 100,000,000 steps per path"),
+    (("--paths", "100000000000", "--steps", "10", "--burn-in", "0"),
+     "GiB of memory (most of it per path"),
+    (("--paths", "1000000000", "--steps", "10000", "--burn-in", "0"),
+     "is above the limit of 1e+12 per run"),
+])
+def test_huge_runs_are_refused_in_one_line(capsys, argv, match):
+    code, _, err = run_cli(capsys, "simulate", *argv)
+    assert_one_line_error(code, err, match)
+    assert "MemoryError" not in err
+
+
 def test_interval_channel_is_simulated_at_the_midpoint_and_says_so(capsys, tmp_path):
     text = paper_example_path("paper.toml").read_text()
     assert "gamma_e = 0.3 " in text

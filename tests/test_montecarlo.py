@@ -20,6 +20,7 @@ from models.errors import SpecError
 from models.expectations import eaves_error_trace, legit_error_trace, steady_state
 from models.indicator import KeyedIndicator
 from models.montecarlo import simulate, simulate_spec
+from models.montecarlo_loop import check_run_size, run_memory_bytes
 from models.specfile import parse_spec
 from models.trajectory import expected_covariance_trajectory
 
@@ -285,6 +286,20 @@ def test_simulate_spec_defaults_overrides_and_interval_midpoint(paper_spec):
         simulate_spec(paper_spec, steps=50, burn_in=50)
 
 
+def test_run_size_estimate_of_the_benchmark_run_is_small():
+    # 100,000 paths x 1,000 steps (benchmarks/montecarlo.md: peak RSS about 104 MB)
+    parts = run_memory_bytes(paths=100_000, steps=1000, n=2, m=2, blocks_per_chunk=4)
+    assert 10 * 2**20 < sum(parts.values()) < 100 * 2**20
+    assert check_run_size(paths=100_000, steps=1000, n=2, m=2, blocks_per_chunk=4) == sum(
+        parts.values())
+    # one padded block of 1024 paths is what runs: its work counts
+    # 9,999,999 x 10^5 < 10^12, but whole blocks of 1024 paths are simulated
+    with pytest.raises(SpecError, match=r"paths 9,999,999 run as 10,000,384, whole blocks"):
+        check_run_size(paths=9_999_999, steps=10**5, n=2, m=2, blocks_per_chunk=4)
+    with pytest.raises(SpecError, match=r"the caller's reserve: 8 GiB"):
+        check_run_size(paths=10, steps=10, n=2, m=2, blocks_per_chunk=1, extra_bytes=2**33)
+
+
 @pytest.mark.parametrize("kw, match", [
     ({"paths": 0}, "paths must be an integer >= 1"),
     ({"paths": -5}, "paths must be an integer >= 1"),
@@ -299,6 +314,11 @@ def test_simulate_spec_defaults_overrides_and_interval_midpoint(paper_spec):
     ({"sensor": "exact"}, "sensor must be one of"),
     ({"keep_paths": 11}, "keep_paths must be at most paths"),
     ({"key": "abc"}, "key must be a hex string"),
+    ({"steps": 2_000_000_000}, r"steps = 2,000,000,000 is above the limit of 100,000,000"),
+    ({"paths": 10**11, "steps": 10}, r"needs about .*e\+03 GiB of memory \(most of it per "
+                                     r"path.*above the limit of 4 GiB; lower paths"),
+    ({"paths": 10**9, "steps": 10**4}, r"paths x steps = .* above the limit of 1e\+12"),
+    ({"paths": 1, "steps": 10**8}, r"\(most of it per step: .* above the limit of 4 GiB"),
 ])
 def test_bad_input_raises_spec_error_naming_the_field(paper_ss, kw, match):
     args = dict(**CH, mu=0.5, paths=10, steps=50, seed=0, key=KEY) | kw
