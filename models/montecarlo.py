@@ -1,10 +1,15 @@
 """Monte Carlo of the whole loop: plant, sensor filter, channels, alarm, encoding, estimators.
 
 Simulates many independent paths of the system of the paper on the time line
-of :mod:`models.trajectory` and measures the **real** squared errors
+of :mod:`models.trajectory` and averages the squared errors
 ``|x_k - x_hat_k|^2`` of the legitimate user (eq:estlegitimate) and of the
-naive eavesdropper (eq:eveasdropperestimation), not the covariance
-recursions.  Their steady-state averages estimate ``J`` and ``J_e``
+naive eavesdropper (eq:eveasdropperestimation) along the simulated
+estimators, not the covariance recursions.  The **direct** form samples
+``|x - x_hat|^2`` itself; the **innovation** form (the default where it
+applies) samples ``|x_s - x_hat|^2`` and adds ``tr P_bar``, since
+``E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2`` (SPEC section 2, fact 6):
+exact in expectation, with a smaller variance, but not the squared error of
+one realised ``x``.  Their steady-state averages estimate ``J`` and ``J_e``
 (eq:tracelegitimate, eq:treavesdropper); per-step means estimate the traces
 of :func:`models.trajectory.expected_covariance_trajectory`.
 
@@ -54,7 +59,7 @@ from .validation import as_positive_int, as_probability, check_covariance
 
 __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DETECTOR_CHOICES", "FORM_CHOICES", "DEFAULT_CHUNK_PATHS",
-           "CONFIDENCE"]
+           "CONFIDENCE", "METHODS"]
 
 DETECTOR_CHOICES = ("known", "shiryaev")
 FORM_CHOICES = ("auto", "direct", "innovation")
@@ -62,6 +67,13 @@ FORM_CHOICES = ("auto", "direct", "innovation")
 DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
 #: Level of the confidence intervals (Student t with ``paths - 1`` degrees of freedom).
 CONFIDENCE = 0.95
+#: What each form averages (the ``method`` of :meth:`SimulationResult.to_dict`).
+METHODS = {
+    "direct": "Monte Carlo, direct form: mean of |x - x_hat|^2 over simulated x and estimators",
+    "innovation": "Monte Carlo, innovation form: E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2 "
+                  "(SPEC section 2, fact 6), the second term averaged over simulated "
+                  "estimators",
+}
 _NO_CI_NOTE = ("one path: no standard error or confidence interval exists (they need paths "
                ">= 2); run more paths")
 
@@ -84,7 +96,9 @@ class SimulationResult:
     key_fingerprint, key_source : str
         Fingerprint of the indicator key (never the key), ``"given"`` or ``"random"``.
     mse_legit, mse_eaves : (steps,) ndarray
-        Per-step means of ``|x_k - x_hat_k|^2`` over paths (user, eavesdropper).
+        Per-step means of ``|x_k - x_hat_k|^2`` over paths (user, eavesdropper);
+        in the innovation form of ``tr P_bar + |x_s,k - x_hat_k|^2`` (same
+        expectation, SPEC section 2, fact 6).
     mse_legit_se, mse_eaves_se : (steps,) ndarray
         Their standard errors.
     J_mc, J_e_mc : float
@@ -153,7 +167,7 @@ class SimulationResult:
     def to_dict(self, *, series: bool = True) -> dict[str, Any]:
         """JSON-ready summary; ``series`` adds the per-step means and standard errors."""
         out: dict[str, Any] = {
-            "method": f"Monte Carlo ({self.form} form), real squared errors",
+            "method": METHODS[self.form],
             "paths": self.paths, "steps": self.steps, "seed": self.seed,
             "burn_in": self.burn_in, "attack_time": self.attack_time,
             "gamma": self.gamma, "gamma_bar": self.gamma_bar, "gamma_e": self.gamma_e,

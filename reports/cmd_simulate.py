@@ -6,7 +6,8 @@ import argparse
 import sys
 import time
 
-HELP = "Monte Carlo of the closed loop (real squared errors) against the analytic J and J_e"
+HELP = ("Monte Carlo of the closed loop (simulated estimators, not the covariance recursions) "
+        "against the analytic J and J_e")
 
 #: Runs at least this long (path-steps) show a progress bar.
 PROGRESS_MIN_WORK = 2_000_000
@@ -27,7 +28,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="steps left out of the steady-state averages")
     p.add_argument("--key", help="indicator key, hex (default: encoding.key, else random)")
     p.add_argument("--form", choices=("auto", "direct", "innovation"), default="auto",
-                   help="plant side: direct, or innovation form (SPEC 2, fact 6)")
+                   help="plant side: 'direct' averages |x - x_hat|^2; 'innovation' averages "
+                   "tr P_bar + |x_s - x_hat|^2, equal in expectation with less variance "
+                   "(SPEC 2, fact 6); 'auto' (default): innovation where it applies (steady "
+                   "filter, stationary start)")
     p.add_argument("--processes", type=int, default=1,
                    help="worker processes (default 1; 2 uses a second CPU on long runs)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -156,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
           f"{result.burn_in}, attack at k = {result.attack_time}, detector {result.detector}, "
           f"mu = {result.mu:g}, {result.noise} noise, {result.form} form, indicator key "
           f"{result.key_source} (fingerprint {result.key_fingerprint})")
+    print(f"method: {result.to_dict(series=False)['method']}")
     ref_name = "this run's expectation"
     def z_text(mc, se, ref):
         z = _z(mc, se, ref)

@@ -46,6 +46,26 @@ def test_json_has_mc_and_analytic_values(capsys, paper_spec):
     assert KEY not in out and d["key_source"] == "given" and d["detection"] is None
 
 
+def test_method_says_what_each_form_averages(capsys):
+    code, out, _ = run_cli(capsys, "simulate", *SMALL, "--key", KEY, "--json")
+    d = json.loads(out)
+    assert code == 0 and d["form"] == "innovation"
+    assert "E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2" in d["method"]
+    assert "real squared errors" not in out
+    code, out, _ = run_cli(capsys, "simulate", *SMALL, "--key", KEY, "--form", "direct",
+                           "--json")
+    d = json.loads(out)
+    assert "direct form: mean of |x - x_hat|^2" in d["method"] and "P_bar" not in d["method"]
+    code, out, _ = run_cli(capsys, "simulate", *SMALL, "--key", KEY)
+    assert "method: Monte Carlo, innovation form: E|x - x_hat|^2 = tr P_bar" in out
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert "'innovation' averages tr P_bar + |x_s - x_hat|^2" in help_text
+    assert "'direct' averages |x - x_hat|^2" in help_text
+    assert "real squared errors" not in help_text
+
+
 def test_overrides_reach_the_simulation(capsys):
     code, out, _ = run_cli(capsys, "simulate", *SMALL, "--mu", "0.5", "--attack-time", "50",
                            "--seed", "3", "--form", "direct", "--json")
