@@ -18,14 +18,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("spec", nargs="?", help="TOML spec file (default: built-in paper example)")
     p.add_argument("--paths", type=int, help="independent paths (default: simulation.paths)")
     p.add_argument("--steps", type=int, help="steps per path (default: simulation.steps)")
-    p.add_argument("--seed", type=int, help="root seed of the simulation noise")
+    p.add_argument("--seed", type=int,
+                   help="root seed of the simulation noise (default: simulation.seed)")
     p.add_argument("--mu", type=float, help="noise probability (default: encoding.mu)")
     p.add_argument("--attack-time", type=int, dest="attack_time",
                    help="first attacked step (default: simulation.attack_time)")
     p.add_argument("--detector", choices=("known", "shiryaev"),
-                   help="alarm known at the attack time, or the Shiryaev detector")
+                   help="alarm known at the attack time, or the Shiryaev detector "
+                   "(default: simulation.detector)")
     p.add_argument("--burn-in", type=int, dest="burn_in",
-                   help="steps left out of the steady-state averages")
+                   help="steps left out of the steady-state averages "
+                   "(default: simulation.burn_in)")
     p.add_argument("--key", help="indicator key, hex (default: encoding.key, else random)")
     p.add_argument("--form", choices=("auto", "direct", "innovation"), default="auto",
                    help="plant side: 'direct' averages |x - x_hat|^2; 'innovation' averages "
@@ -102,8 +105,11 @@ def run(args: argparse.Namespace) -> int:
     steps = sim.steps if args.steps is None else args.steps
     burn_in = sim.burn_in if args.burn_in is None else args.burn_in
     if burn_in >= steps:
-        raise fail(f"--burn-in must be shorter than the run: got burn-in {burn_in}, "
-                   f"steps {steps}; lower --burn-in or raise --steps")
+        b_src = "--burn-in" if args.burn_in is not None else "simulation.burn_in (from the spec)"
+        s_src = "--steps" if args.steps is not None else "simulation.steps (from the spec)"
+        fix = "lower --burn-in" if args.burn_in is not None else "pass a smaller --burn-in"
+        raise fail(f"{b_src} = {burn_in} must be shorter than the run ({s_src} = {steps}); "
+                   f"{fix} or raise --steps")
     paths = sim.paths if args.paths is None else args.paths
     detector = sim.detector if args.detector is None else args.detector
     show = not args.no_progress and paths * steps >= PROGRESS_MIN_WORK and (

@@ -111,8 +111,13 @@ def test_text_table_and_progress_bar(capsys):
     (("--steps", "0"), "--steps must be an integer >= 1; got 0"),
     (("--mu", "1.0"), "--mu must be in [0, 1); got 1.0"),
     (("--mu", "-0.1"), "--mu must be in [0, 1); got -0.1"),
-    (("--steps", "100", "--burn-in", "100"), "--burn-in must be shorter than the run"),
-    (("--burn-in", "5000"), "--burn-in must be shorter than the run"),
+    (("--steps", "100", "--burn-in", "100"), "error: --burn-in = 100 must be shorter than the "
+     "run (--steps = 100); lower --burn-in or raise --steps"),
+    (("--burn-in", "5000"), "error: --burn-in = 5000 must be shorter than the run "
+     "(simulation.steps (from the spec) = 1000); lower --burn-in"),
+    # the paper spec's simulation.burn_in = 100: the user did not pass --burn-in
+    (("--steps", "50"), "error: simulation.burn_in (from the spec) = 100 must be shorter than "
+     "the run (--steps = 50); pass a smaller --burn-in or raise --steps"),
     (("--seed", "-1"), "--seed must be an integer >= 0"),
     (("--processes", "0"), "--processes must be an integer >= 1; got 0"),
     (("--key", "xyz"), "key must be a hex string"),
@@ -122,6 +127,18 @@ def test_text_table_and_progress_bar(capsys):
 def test_bad_input_is_one_line_exit_2(capsys, argv, match):
     code, _, err = run_cli(capsys, "simulate", *argv)
     assert_one_line_error(code, err, match)
+
+
+def test_help_names_the_defaults(capsys):
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for flag, default in (("--seed", "simulation.seed"), ("--burn-in", "simulation.burn_in"),
+                          ("--paths", "simulation.paths"), ("--steps", "simulation.steps"),
+                          ("--detector", "simulation.detector"), ("--mu", "encoding.mu")):
+        start = text.rindex(f"{flag} {flag.lstrip('-').upper().replace('-', '_')}"
+                           if flag != "--detector" else "--detector {known,shiryaev} ")
+        assert f"(default: {default})" in text[start:start + 200], flag
 
 
 @pytest.mark.parametrize("argv, match", [
