@@ -20,17 +20,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
 
+from design.detection_stats import detection_summary, moving_average_statistics
+from design.reproduction import crossing_mu, zero_alarm_edge
 from models.detector import (
     channel_outcomes,
     moving_average,
-    moving_average_stopping_times,
     shiryaev_posterior,
     stopping_times,
 )
 from models.expectations import (
-    SteadyState,
     eaves_error_trace,
     legit_error_trace,
     mu_open_loop,
@@ -39,7 +38,19 @@ from models.expectations import (
 from models.specfile import Spec, load_spec, paper_example_path
 
 __all__ = ["PaperValue", "PAPER_VALUES", "ReproductionRow", "Reproduction", "reproduce_values",
-           "crossing", "zero_alarm_edge", "ReproduceOptions", "write_reproduction"]
+           "ReproduceOptions", "write_reproduction", "ESTERRORDIRECT_WINDOW", "share_text"]
+
+#: The window of k shown by the paper's fig:esterrordirect.
+ESTERRORDIRECT_WINDOW = (650, 850)
+
+
+def share_text(count: int, total: int) -> str:
+    """``"0.05 % (1 of 1997 paths)"``: a fraction with enough digits to be non-zero when it is."""
+    if total <= 0:
+        return "no paths"
+    pct = 100.0 * count / total
+    digits = 0 if count == 0 or pct >= 10 else max(1, -int(np.floor(np.log10(pct))))
+    return f"{pct:.{digits}f} % ({count} of {total} paths)"
 
 
 @dataclass(frozen=True)
@@ -171,35 +182,6 @@ class Reproduction:
                 "notes": list(self.notes)}
 
 
-def crossing(ss: SteadyState, gamma_bar: float, gamma_e: float) -> float | None:
-    """The ``mu`` in ``(0, 1)`` where ``J_e(mu) - J(mu)`` changes sign (None if it does not).
-
-    ``J_e - J`` is concave (SPEC section 2), so it changes sign at most twice;
-    the first sign change on a fine grid is refined with ``brentq``.
-    """
-    def diff(m: float) -> float:
-        return float(eaves_error_trace(ss, gamma_e, m) - legit_error_trace(ss, gamma_bar, m))
-
-    grid = np.linspace(0.0, 1.0, 1001)
-    d = np.asarray(eaves_error_trace(ss, gamma_e, grid)) - np.asarray(
-        legit_error_trace(ss, gamma_bar, grid))
-    idx = np.nonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0)[0]
-    if idx.size == 0:
-        return None
-    i = int(idx[0])
-    return float(brentq(diff, grid[i], grid[i + 1], xtol=1e-14))
-
-
-def zero_alarm_edge(posterior: np.ndarray, attack_time: int) -> float:
-    """Largest ``h`` with no false alarm on the sampled paths: ``min`` of ``M_k``, ``k < Lambda``.
-
-    Column ``j`` of ``posterior`` is time ``k = j + 1``; an alarm at ``k <
-    attack_time`` is false.  The rule stops at ``M_k <= h``, so any ``h``
-    below the smallest pre-attack posterior raises no false alarm.
-    """
-    return float(np.min(posterior[:, : attack_time - 1]))
-
-
 def _agree(pv: PaperValue, value: float | None) -> bool | None:
     if value is None:
         return None
@@ -233,8 +215,9 @@ def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
     v["trace_P_open_loop"] = tr_op
     for ge in (0.7, 0.5, 0.3):
         v[f"mu_op_{ge}"] = float(mu_open_loop(ss, ge))
-    v["crossing_0.3"] = crossing(ss, 0.5, 0.3)
-    cut = crossing(ss, 1.0, 0.0)
+    cross = crossing_mu(ss, 0.5, 0.3)
+    v["crossing_0.3"] = cross.mu
+    cut = crossing_mu(ss, 1.0, 0.0).mu
     v["mu_cut_off"] = None if cut is None else max(cut, float(mu_open_loop(ss, 0.0)))
     rel = {}
     for gb, ge in ((0.5, 0.7), (0.5, 0.5), (0.5, 0.3), (1.0, 0.0)):
@@ -252,38 +235,47 @@ def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
     rng = np.random.default_rng(np.random.SeedSequence(opt.seed, spawn_key=(1,)))
     lam = channel_outcomes(rng, gamma=ch.gamma, gamma_bar=ch.gamma_bar, paths=opt.paths,
                            steps=T, change_time=attack)
-    v["mean_before"] = float(lam[:, : attack - 1].mean())
-    v["mean_after"] = float(lam[:, attack - 1:].mean())
-    level = 1.0 - 0.5 * (ch.gamma + ch.gamma_bar)
-    ma = moving_average_stopping_times(lam, det.window, level)
-    ma_false = ma[(ma >= 1) & (ma < attack)]
-    v["movav_false_alarm"] = float(np.median(ma_false)) if ma_false.size else None
+    ma = moving_average_statistics(lam, window=det.window, gamma=ch.gamma,
+                                   gamma_bar=ch.gamma_bar, attack_time=attack)
+    v["mean_before"], v["mean_after"] = ma.mean_before, ma.mean_after
+    level = ma.level
+    v["movav_false_alarm"] = ma.first_false_alarm_median
     notes["movav_false_alarm"] = (
         f"one draw in the paper, alarm level unstated; computed: median first false alarm of "
-        f"the moving-average test at level {level:g} on the {ma_false.size} of {opt.paths} "
-        "sampled paths that raise one")
+        f"the moving-average test at level {level:g} on the {ma.summary.false_alarms} of "
+        f"{opt.paths} sampled paths that raise one")
     M = shiryaev_posterior(lam, gamma=ch.gamma, gamma_bar=ch.gamma_bar, kappa=det.kappa)
-    v["h_zero_alarm"] = zero_alarm_edge(M, attack)
+    edge = zero_alarm_edge(M, attack)
+    v["h_zero_alarm"] = edge.h
     notes["h_zero_alarm"] = (f"largest h without false alarm on {opt.paths} sampled paths "
                              "(depends on the number of paths)")
     h = det.h
     tau = stopping_times(M, h)
-    delays = tau[tau >= attack] - attack
+    stats = detection_summary(tau, attack)
+    delays = stats.delays
     series.update({"lam": lam[0], "posterior": M[0], "tau": int(tau[0]), "delays": delays,
-                   "false_alarms": int(np.sum((tau >= 1) & (tau < attack))),
-                   "missed": int(np.sum(tau < 0)),
+                   "false_alarms": stats.false_alarms, "missed": stats.missed,
                    "average": moving_average(lam[0], det.window), "h": h, "level": level,
                    "attack_time": attack, "gamma": ch.gamma, "gamma_bar": ch.gamma_bar,
-                   "window": det.window})
-    med = float(np.median(delays)) if delays.size else None
+                   "window": det.window, "detection": stats.to_dict(), "detection_stats": stats,
+                   "moving_average": ma.to_dict(), "zero_alarm_edge": edge.to_dict(),
+                   "crossing": cross.to_dict()})
+    med = stats.delay_median
     v["detection_delay"] = med
     v["detection_time"] = None if med is None else attack + med
-    share = float(np.mean(delays <= 79)) if delays.size else 0.0
-    notes["detection_delay"] = notes["detection_time"] = (
-        f"the paper's value is one draw; computed: median over {delays.size} detections "
-        f"(10-90 % range {np.quantile(delays, 0.1):g}-{np.quantile(delays, 0.9):g}; "
-        f"{100 * share:.0f} % of paths detect within 79 steps)" if delays.size else
-        "no detection on the sampled paths")
+    if stats.detections:
+        within = share_text(*stats.within(79))
+        notes["detection_delay"] = (
+            f"the paper's 79 is far in the lower tail, atypical of the stated parameters; "
+            f"computed: median over {stats.detections} detections (10-90 % range "
+            f"{stats.delay_p10:g}-{stats.delay_p90:g}); {within} detect within 79 steps")
+        notes["detection_time"] = (
+            f"the paper's 779 is far in the lower tail, atypical of the stated parameters; "
+            f"computed: {attack} + median delay over {stats.detections} detections (alarm "
+            f"time 10-90 % range {stats.alarm_p10:g}-{stats.alarm_p90:g}); {within} alarm "
+            f"by k = 779")
+    else:
+        notes["detection_delay"] = notes["detection_time"] = "no detection on the sampled paths"
     threshold_design = optional("design.threshold", "threshold_design")
     if threshold_design is not None:
         td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar, h=h,
@@ -375,7 +367,7 @@ def write_reproduction(out: Path | str, options: ReproduceOptions | None = None)
         figures.delay_histogram(fig / names[3], delays=s["delays"], h=s["h"],
                                 paths=rep.options.paths, missed=s["missed"],
                                 false_alarms=s["false_alarms"],
-                                title="detection delays at h = 3e-3 (the paper: one draw, 79)")
+                                title="detection delays at h = 3e-3 (the paper's draw: 79)")
         blocks = [Heading("Reproduction of the paper", 1),
                   Paragraph("Paper vs computed for every number the paper prints. Computed "
                             "values come from the models (never from the printed ones); "
@@ -394,12 +386,17 @@ def write_reproduction(out: Path | str, options: ReproduceOptions | None = None)
                          "path (the paper shows one draw too).", "fig:movav"),
                   Figure("figures/" + names[2], "fig:QCD: the no-change posterior of the same "
                          "path with h = 3e-3.", "fig:QCD"),
-                  Figure("figures/" + names[3], "Detection delays over the sampled paths: the "
-                         "paper's 79 is one draw from this distribution.", "delays")]
+                  Figure("figures/" + names[3], "Detection delays over the sampled paths. The "
+                         "paper's delay of 79 is far in the lower tail of this distribution "
+                         "and atypical of the stated parameters: the lower decile is "
+                         f"{fmt(s['detection']['delay_p10'])} and "
+                         f"{share_text(*s['detection_stats'].within(79))} detect within 79 steps.",
+                         "delays")]
         if "path_legit" in s:
             names.append("esterrordirect.png")
             alarm = s["path_alarm"]
-            lo, hi = 650, min(len(s["path_legit"]), max(851, alarm + 31))  # show the alarm
+            lo, hi = ESTERRORDIRECT_WINDOW[0], min(len(s["path_legit"]),
+                                                   ESTERRORDIRECT_WINDOW[1] + 1)
             kk = np.arange(lo, hi)
             s["window_end"] = hi - 1
             figures.closed_loop_traces(
@@ -414,18 +411,22 @@ def write_reproduction(out: Path | str, options: ReproduceOptions | None = None)
                                  f"traces from k = 650 to {hi - 1} of the simulated path (of "
                                  f"{len(s['path_alarms'])}, seed {rep.options.seed + 2}) whose "
                                  f"alarm (k = {alarm}) is closest to the paper's draw; the "
-                                 "encoding starts the step after the alarm.",
+                                 "encoding starts the step after the alarm (the paper's "
+                                 "window, k = 650 to 850).",
                                  "fig:esterrordirect"))
         for n in rep.notes:
             blocks.append(Paragraph(f"Note: {n}."))
         data = {"reproduction": rep.to_dict(), "versions": package_versions(),
-                "esterrordirect_path": {"index": s.get("path_index"), "window_start": 650,
+                "esterrordirect_path": {"index": s.get("path_index"),
+                                        "window_start": ESTERRORDIRECT_WINDOW[0],
                                         "window_end": s.get("window_end"),
                                         "alarm": s.get("path_alarm"),
                                         "seed": rep.options.seed + 2,
                                         "alarms": s.get("path_alarms")},
                 "detection_counts": {"false_alarms": s["false_alarms"], "missed": s["missed"],
                                      "detections": int(len(s["delays"]))},
+                "detection": s["detection"], "moving_average": s["moving_average"],
+                "zero_alarm_edge": s["zero_alarm_edge"], "crossing": s["crossing"],
                 "seed": rep.options.seed}
         return write_documents(tmp, blocks, data, title="eavesguard reproduction",
                                figures=[f"figures/{n}" for n in names])

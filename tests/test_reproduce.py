@@ -10,7 +10,14 @@ from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
 from scipy.optimize import brentq
 
 from models.detector import channel_outcomes, shiryaev_posterior, stopping_times
-from reports.reproduce import PAPER_VALUES, ReproduceOptions, reproduce_values, write_reproduction
+from models.errors import SpecError
+from reports.reproduce import (
+    PAPER_VALUES,
+    ReproduceOptions,
+    reproduce_values,
+    share_text,
+    write_reproduction,
+)
 
 A = np.array([[0.5, 0.1], [0.4, 0.6]])
 Q = R = 0.01 * np.eye(2)
@@ -104,7 +111,71 @@ def test_detection_rows_equal_the_detector_on_the_same_paths(rep):
     assert_allclose(rep.row("detection_time").computed, 700 + np.median(delays), rtol=0, atol=0)
     assert_allclose(rep.row("h_zero_alarm").computed, M[:, :699].min(), rtol=0, atol=0)
     assert_allclose(rep.row("mean_before").computed, lam[:, :699].mean(), rtol=1e-12, atol=0)
-    assert "one draw" in rep.row("detection_delay").note
+    # each row has its own range: the delays' deciles, and the alarm times' (700 + delays)
+    d10, d90 = np.quantile(delays, [0.1, 0.9])
+    assert f"10-90 % range {d10:g}-{d90:g})" in rep.row("detection_delay").note
+    assert f"alarm time 10-90 % range {700 + d10:g}-{700 + d90:g})" in \
+        rep.row("detection_time").note
+    assert f"{d10:g}-{d90:g})" not in rep.row("detection_time").note
+    within = int(np.sum(delays <= 79))
+    assert f"({within} of {delays.size} paths) detect within 79 steps" in \
+        rep.row("detection_delay").note
+    assert "far in the lower tail, atypical of the stated parameters" in \
+        rep.row("detection_delay").note
+
+
+@pytest.mark.parametrize("count, total, text", [
+    (1, 1997, "0.05 % (1 of 1997 paths)"), (0, 400, "0 % (0 of 400 paths)"),
+    (3, 100, "3.0 % (3 of 100 paths)"), (1, 400, "0.2 % (1 of 400 paths)"),
+    (50, 100, "50 % (50 of 100 paths)"), (0, 0, "no paths"),
+])
+def test_share_text_never_rounds_a_nonzero_share_to_zero(count, total, text):
+    assert share_text(count, total) == text
+
+
+def test_crossing_mu_equals_an_independent_root():
+    from design.reproduction import crossing_mu
+    from models.expectations import steady_state
+    from models.specfile import load_spec
+
+    _, _, _, J, J_e = _independent()
+    ss = steady_state(load_spec(None).plant, "paper")
+    c = crossing_mu(ss, 0.5, 0.3)
+    ref = brentq(lambda m: J_e(0.3, m) - J(0.5, m), 0.01, 0.6, xtol=1e-14)
+    assert_allclose(c.mu, ref, rtol=1e-9, atol=0)
+    assert c.sign_before == -1 and c.to_dict()["mu"] == c.mu
+    # eavesdropper worse (gamma_e = 0.7): J_e > J everywhere, no crossing
+    none = crossing_mu(ss, 0.5, 0.7)
+    assert none.mu is None and none.sign_before == 0
+    with pytest.raises(SpecError, match="points must be at least 3; got 2"):
+        crossing_mu(ss, 0.5, 0.3, points=2)
+
+
+def test_zero_alarm_edge_and_summaries_on_hand_made_paths():
+    from design.detection_stats import detection_summary, moving_average_statistics
+    from design.reproduction import zero_alarm_edge
+
+    M = np.array([[1.0, 0.5, 0.2, 0.01], [0.9, 0.3, 0.1, 0.05]])
+    e = zero_alarm_edge(M, 3)  # pre-attack columns k = 1, 2
+    assert (e.h, e.path, e.time, e.paths) == (0.3, 1, 2, 2)
+    with pytest.raises(SpecError, match=r"attack_time must be in \[2, 5\]"):
+        zero_alarm_edge(M, 1)
+    s = detection_summary([5, 10, 14, -1, 2, 30], 10)  # delays 0, 4, 20
+    assert (s.false_alarms, s.missed, s.detections) == (2, 1, 3)
+    assert_allclose([s.delay_mean, s.delay_median, s.delay_p10, s.delay_p90],
+                    [8.0, 4.0, 0.8, 16.8], rtol=1e-12, atol=0)
+    assert s.alarm_p10 == 10.8 and s.within(4) == (2, 3)
+    assert "delays" not in s.to_dict() and len(s.to_dict(with_delays=True)["delays"]) == 3
+    with pytest.raises(SpecError, match="at least one stopping time"):
+        detection_summary([], 10)
+    # window 2, level 1 - (0.2 + 0.4) / 2 = 0.7: path 0 averages 1, 0.5 at k = 3 (false alarm);
+    # path 1 first falls to 0.5 at k = 5 (attack at k = 5: delay 0)
+    lam = np.array([[1, 1, 0, 1, 1, 1], [1, 1, 1, 1, 0, 0]])
+    ma = moving_average_statistics(lam, window=2, gamma=0.2, gamma_bar=0.4, attack_time=5)
+    assert_allclose(ma.level, 0.7, rtol=1e-12, atol=0)
+    assert (ma.summary.false_alarms, ma.summary.detections, ma.warm_up) == (1, 1, 1)
+    assert ma.first_false_alarm_median == 3.0 and ma.summary.delay_median == 0.0
+    assert_allclose([ma.mean_before, ma.mean_after], [7 / 8, 2 / 4], rtol=1e-12, atol=0)
 
 
 def test_monte_carlo_rows(rep):
@@ -125,9 +196,15 @@ def test_write_reproduction(tmp_path):
     assert {"report.md", "report.html", "data.json", "figures/relperformance.png",
             "figures/movav.png", "figures/qcd.png"} <= set(files)
     images = check_html(out / "report.html")
+    md = (out / "report.md").read_text()
+    assert "far in the lower tail of this distribution and atypical" in md
+    assert "one draw from this distribution" not in md
     assert "figures/relperformance.png" in images
     data = strict_json(out / "data.json")
     assert len(data["reproduction"]["rows"]) == len(PAPER_VALUES)
+    if data["esterrordirect_path"]["index"] is not None:  # the paper's window, k = 650..850
+        assert (data["esterrordirect_path"]["window_start"],
+                data["esterrordirect_path"]["window_end"]) == (650, 850)
     known: set[str] = set()
     _flatten(data, known)
     assert [n for n in numbers_shown((out / "report.md").read_text()) if n not in known] == []
