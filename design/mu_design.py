@@ -28,6 +28,7 @@ analytically for a whole grid of point channels at once, for robustness studies.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -206,12 +207,35 @@ def _certify(p: _Plant, mu: float, points: int) -> tuple[Certificate, WorstCase 
                        solver=solver, status=status, inaccurate=inacc)
     worst = None
     if robust:
+        mu_op, g_op = _true_threshold(p.ss, ges, p.tr)
+        mu_lo = mu_op if p.target_e == p.tr else _true_threshold(p.ss, ges, p.target_e)[0]
         worst = WorstCase(J=J_ref, gamma_bar=float(gbs[i]), J_e=Je_ref, gamma_e=float(ges[k]),
                           objective=float("nan"), points=points, J_gap=cert.J_gap,
                           J_e_gap=cert.J_e_gap,
                           budget_met=bool(J_ref <= p.target_j * (1 + CERT_RTOL)),
-                          confidentiality_met=bool(Je_ref >= p.target_e * (1 - CERT_RTOL)))
+                          confidentiality_met=bool(Je_ref >= p.target_e * (1 - CERT_RTOL)),
+                          mu_open_loop=mu_op, gamma_e_threshold=g_op,
+                          mu_open_loop_certified=p.mu_open_loop,
+                          mu_open_loop_gap=p.mu_open_loop - mu_op, feasible_lo=mu_lo,
+                          feasible_lo_certified=p.lo, feasible_lo_gap=p.lo - mu_lo)
     return cert, worst
+
+
+def _true_threshold(ss: SteadyState, gamma_e: np.ndarray, level: float) -> tuple[float, float]:
+    """Smallest ``mu`` in ``[0, 1)`` with ``J_e(g, mu) >= level`` at every ``g`` (dense truth).
+
+    ``J_e`` is affine in ``mu`` at each ``gamma_e`` (Lemma 3), so each point
+    gives ``mu_g = (level - J_e(g, 0)) / (J_e(g, 1) - J_e(g, 0))`` exactly
+    (Theorem 1 for ``level = tr P_OP``); the answer is the largest, and where.
+    NaN if some ``g`` cannot reach ``level`` for any ``mu < 1``.
+    """
+    line = EavesLine(ss, gamma_e)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu_g = np.where(line.c0 >= level, 0.0, (level - line.c0) / line.slope)
+    mu_g = np.where((line.c0 < level) & (line.c0 + line.slope < level), np.inf, mu_g)
+    k = int(np.argmax(mu_g))
+    mu = float(mu_g[k])
+    return (mu if np.isfinite(mu) and mu < 1.0 else float("nan")), float(gamma_e[k])
 
 
 def _plant_designs(probs: list[_Plant], mu: float, name: str) -> list[PlantDesign]:
@@ -232,6 +256,22 @@ def _plant_designs(probs: list[_Plant], mu: float, name: str) -> list[PlantDesig
                                    trace_P_open_loop=p.tr, objective=obj,
                                    feasible=(p.lo, p.hi), certificate=cert, worst_case=worst))
     return designs
+
+
+def _shared_worst_case(worst: WorstCase | None, designs: list[PlantDesign], lo: float
+                       ) -> WorstCase | None:
+    """The critical plant's worst case with the thresholds shared over the plants."""
+    if worst is None or len(designs) == 1:
+        return worst
+    ws = [d.worst_case for d in designs]
+    k = int(np.argmax([w.mu_open_loop for w in ws]))
+    mu_op = max(w.mu_open_loop for w in ws)
+    cert_op = max(d.mu_open_loop for d in designs)
+    mu_lo = max(w.feasible_lo for w in ws)
+    return dataclasses.replace(worst, mu_open_loop=mu_op, gamma_e_threshold=ws[k].gamma_e_threshold,
+                               mu_open_loop_certified=cert_op, mu_open_loop_gap=cert_op - mu_op,
+                               feasible_lo=mu_lo, feasible_lo_certified=lo,
+                               feasible_lo_gap=lo - mu_lo)
 
 
 def certify_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec, mu: float,
@@ -391,13 +431,14 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
     status = ("optimal_inaccurate" if any(d.certificate.inaccurate for d in designs)
               else "optimal")
     solver = "+".join(sorted({d.certificate.solver for d in designs}))
+    worst = _shared_worst_case(crit.worst_case, designs, lo)
     return MuDesign(mu=mu, J=crit.J, J_e=crit.J_e,
                     mu_open_loop=max(d.mu_open_loop for d in designs), feasible=(lo, hi),
                     objective=total, objective_name=name, aggregate=how, binding=binding,
                     binding_plant=binding_plant, critical_plant=crit.name,
                     certificate=crit.certificate, solver=solver, status=status, method=method,
                     iterations=iters, verification=verification, timings=timings,
-                    worst_case=crit.worst_case, plants=tuple(designs), threshold=threshold,
+                    worst_case=worst, plants=tuple(designs), threshold=threshold,
                     notes=tuple(notes), robust=robust, channel=channel.to_dict(),
                     design=dict(design.__dict__),
                     noise=states[0].noise)

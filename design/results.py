@@ -102,6 +102,25 @@ class WorstCase:
         Certified bound minus truth: ``J_upper - J`` and ``J_e - J_e_lower``.
     budget_met, confidentiality_met : bool
         The constraints hold at the true worst case.
+    mu_open_loop : float
+        True worst-case confidentiality threshold: the smallest ``mu`` with
+        ``J_e(gamma_e, mu) >= tr P_OP`` for all ``points`` values of
+        ``gamma_e`` in its interval, i.e. ``max_gamma_e mu_OP(gamma_e)``
+        (Theorem 1 at the worst ``gamma_e``; ``J_e`` is affine in ``mu`` at
+        each ``gamma_e``, so this is exact on the grid).  NaN if no ``mu < 1``
+        reaches it.
+    gamma_e_threshold : float
+        The ``gamma_e`` where that threshold is attained.
+    mu_open_loop_certified : float
+        The certified threshold (the LMI's, what the design guarantees;
+        ``MuDesign.mu_open_loop``).
+    mu_open_loop_gap : float
+        ``mu_open_loop_certified - mu_open_loop`` (``>= 0``: the price of
+        one ``Y`` for the whole ``gamma_e`` interval).
+    feasible_lo, feasible_lo_certified, feasible_lo_gap : float
+        The same for the lower end of the feasible interval (the level
+        ``(1 + eaves_margin) tr P_OP``); the upper end (budget) has no gap:
+        its worst case is the ``gamma_bar`` upper end exactly (design.lmi).
     """
 
     J: float
@@ -114,6 +133,13 @@ class WorstCase:
     J_e_gap: float
     budget_met: bool
     confidentiality_met: bool
+    mu_open_loop: float = float("nan")
+    gamma_e_threshold: float = float("nan")
+    mu_open_loop_certified: float = float("nan")
+    mu_open_loop_gap: float = float("nan")
+    feasible_lo: float = float("nan")
+    feasible_lo_certified: float = float("nan")
+    feasible_lo_gap: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -131,8 +157,10 @@ class PlantDesign:
         Point channel: analytic ``J(mu)``, ``J_e(mu)``.  Interval channel:
         the certified bounds ``J_upper``, ``J_e_lower``.
     mu_open_loop : float
-        Smallest ``mu`` with ``J_e >= tr P_OP`` (Theorem 1; certified
-        over the ``gamma_e`` interval for an interval channel).
+        Smallest ``mu`` with ``J_e >= tr P_OP`` (Theorem 1; for an interval
+        channel the *certified* threshold over the ``gamma_e`` interval, which
+        is conservative: the true worst-case threshold and the gap are in
+        ``worst_case``).
     trace_P_open_loop : float
     objective : float
         This plant's objective at ``mu``.
@@ -173,8 +201,13 @@ class MuDesign:
         Of the critical plant (see :class:`PlantDesign` for their meaning).
     mu_open_loop : float
         Largest ``mu_OP`` over the plants: the shared Theorem-1 threshold.
+        For an interval channel this is the *certified* threshold (what the
+        design guarantees for every ``gamma_e`` in the interval); the true
+        worst-case threshold by dense evaluation is ``worst_case.mu_open_loop``.
     feasible : (float, float)
-        Shared interval of ``mu`` meeting every plant's constraints.
+        Shared interval of ``mu`` meeting every plant's constraints (its
+        lower end certified for an interval channel; the true one is
+        ``worst_case.feasible_lo``).
     objective : float
         Aggregated objective value at ``mu``.
     objective_name, aggregate : str
@@ -198,7 +231,10 @@ class MuDesign:
     timings : dict
         Seconds per stage.
     worst_case : WorstCase or None
-        Of the critical plant, for interval channels.
+        For interval channels: the critical plant's dense worst case, with
+        ``mu_open_loop``/``feasible_lo`` (and their certified values and gaps)
+        shared over the plants like ``mu_open_loop``/``feasible`` above (the
+        largest over the plants; each plant's own are in ``plants``).
     plants : tuple of PlantDesign
     threshold : ThresholdDesign or None
         Detector threshold ``h`` (design.threshold), when the detector has a target.

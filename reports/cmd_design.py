@@ -31,6 +31,19 @@ def _overrides(args: argparse.Namespace) -> dict:
     return out
 
 
+def _threshold_meaning(d) -> str:
+    """Meaning of the mu_open_loop row: Theorem 1, or the certified robust threshold."""
+    many = " (largest over plants)" if len(d.plants) > 1 else ""
+    w = d.worst_case
+    if w is None:
+        return "Theorem 1 threshold" + many
+    if len(d.certificate.gamma_e_vertices) < 2:  # gamma_bar interval only: no gap
+        return "Theorem 1 threshold (gamma_e is a point)" + many
+    return ("certified confidentiality threshold over the gamma_e interval" + many
+            + f" (Theorem 1 at the worst gamma_e = {w.gamma_e_threshold:g} would give "
+            f"{w.mu_open_loop:.6g})")
+
+
 def _text(d, source: str) -> None:
     from .output import format_table
 
@@ -47,11 +60,10 @@ def _text(d, source: str) -> None:
         bind += f" of plant '{d.binding_plant}'"
     rows = [
         ("mu", d.mu, "designed probability of sending noise"),
-        ("feasible mu", f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]", "meets both constraints"),
+        ("feasible mu", f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]", "meets both constraints"
+         + (" (certified over the channel intervals)" if d.robust else "")),
         ("binding constraint", d.binding, bind),
-        ("mu_open_loop", d.mu_open_loop, "Theorem 1 threshold"
-         + (" (certified over the gamma_e interval)" if d.robust else "")
-         + (" (largest over plants)" if len(d.plants) > 1 else "")),
+        ("mu_open_loop", d.mu_open_loop, _threshold_meaning(d)),
         ("J", d.J, "user: " + ("certified worst case" if d.robust else "tr E[P] (Lemma 2)")),
         ("J_e", d.J_e, "eavesdropper: " + ("certified worst case" if d.robust
                                             else "tr E[P^e] (Lemma 3)")),
@@ -70,6 +82,12 @@ def _text(d, source: str) -> None:
             ("J", w.J, f"at gamma_bar = {w.gamma_bar:g}; certified bound - truth = {w.J_gap:.3g}"),
             ("J_e", w.J_e, f"at gamma_e = {w.gamma_e:g}; truth - certified bound = "
                            f"{w.J_e_gap:.3g}"),
+            ("mu_open_loop", w.mu_open_loop,
+             f"true worst-case threshold (Theorem 1 at gamma_e = {w.gamma_e_threshold:g}); "
+             f"certified - truth = {w.mu_open_loop_gap:.3g}"),
+            ("feasible mu lower end", w.feasible_lo,
+             f"true worst case; certified {w.feasible_lo_certified:.6g}, "
+             f"certified - truth = {w.feasible_lo_gap:.3g}"),
             ("constraints met", w.budget_met and w.confidentiality_met,
              "budget and confidentiality at the true worst case"),
         ], header=("quantity", "value", "meaning")))

@@ -74,8 +74,19 @@ def test_robust_spec_reports_worst_case(capsys):
     assert set(data["worst_case"]) >= {"J", "J_e", "gamma_bar", "gamma_e", "J_gap", "J_e_gap"}
     assert data["worst_case"]["J"] <= data["certificate"]["J_upper"] * (1 + 1e-9)
     assert data["worst_case"]["J_e"] >= data["certificate"]["J_e_lower"] * (1 - 1e-9)
+    w = data["worst_case"]
+    assert data["mu_open_loop"] == pytest.approx(0.74885, abs=1e-5)  # certified
+    assert w["mu_open_loop"] == pytest.approx(0.73169, abs=1e-5)  # true, dense
+    assert w["mu_open_loop_certified"] == data["mu_open_loop"]
+    assert w["mu_open_loop_gap"] == pytest.approx(data["mu_open_loop"] - w["mu_open_loop"],
+                                                  rel=1e-9)
+    assert w["feasible_lo"] == pytest.approx(w["mu_open_loop"], rel=1e-12)
     code, out, _ = run_cli(capsys, "design", str(DATA / "robust.toml"))
     assert "true worst case by dense evaluation" in out
+    assert "Theorem 1 threshold" not in out
+    assert (f"certified confidentiality threshold over the gamma_e interval (Theorem 1 at the "
+            f"worst gamma_e = 0.6 would give {w['mu_open_loop']:.6g})") in out
+    assert "certified - truth = 0.0172" in out
 
 
 def test_multiplant_spec_lists_plants(capsys):

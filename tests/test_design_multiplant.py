@@ -108,3 +108,21 @@ def test_robust_multiplant_certificates(spec):
         assert p.certificate.J_e_lower <= min(Jes) * (1 + 1e-9)
         assert max(Js) <= 0.97 * tr * (1 + 1e-9) and min(Jes) >= tr * (1 - 1e-9)
         assert p.worst_case is not None and p.worst_case.confidentiality_met
+
+
+def test_robust_multiplant_thresholds_are_the_largest_over_plants(spec):
+    ch = ChannelSpec(0.2, [0.45, 0.55], [0.35, 0.45])
+    d = design_mu(spec.plants, ch, DesignSpec(legit_budget=0.97))
+    truths = []
+    for plant in spec.plants:  # independent: Theorem 1 at 201 gamma_e per plant, by scipy
+        ss = steady_state(plant)
+        tr = ss.trace_P_open_loop
+        ge = np.linspace(0.35, 0.45, d.worst_case.points)
+        J0 = np.array([traces(ss, 0.5, g, [0.0])[1][0] for g in ge])
+        J1 = np.array([traces(ss, 0.5, g, [1.0])[1][0] for g in ge])
+        truths.append(float(np.max((tr - J0) / (J1 - J0))))
+    w = d.worst_case
+    assert w.mu_open_loop == pytest.approx(max(truths), rel=1e-8)
+    assert [p.worst_case.mu_open_loop for p in d.plants] == pytest.approx(truths, rel=1e-8)
+    assert w.mu_open_loop_certified == d.mu_open_loop >= w.mu_open_loop
+    assert w.mu_open_loop_gap == pytest.approx(d.mu_open_loop - max(truths), rel=1e-6, abs=1e-12)

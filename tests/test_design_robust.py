@@ -159,3 +159,62 @@ def test_property_certificates_bound_the_dense_truth(seed, n, ends, mu):
     assert p.certificate.J_upper >= Js.max() * (1 - 1e-8)
     assert p.certificate.J_e_lower <= Jes.min() * (1 + 1e-8)
     assert p.certificate.valid
+
+
+def dense_threshold(ss, lo, hi, level, points):
+    """max over gamma_e of Theorem 1's mu at that gamma_e, by scipy (J_e affine in mu)."""
+    best, where = -np.inf, None
+    for g in np.linspace(lo, hi, points):
+        j0, j1 = lyap_Je(ss, g, 0.0), lyap_Je(ss, g, 1.0)
+        m = (level - j0) / (j1 - j0)
+        if m > best:
+            best, where = m, g
+    return best, where
+
+
+def test_robust_example_reports_certified_and_true_thresholds_and_their_gap():
+    # audit: mu_open_loop 0.74885 is the certified value; the truth over [0.2, 0.6] is 0.73169
+    spec = load_spec(DATA / "robust.toml")
+    d = design_mu(spec.plant, spec.channel, spec.design)
+    ss = steady_state(spec.plant)
+    w = d.worst_case
+    ref, g_ref = dense_threshold(ss, 0.2, 0.6, ss.trace_P_open_loop, w.points)
+    assert_allclose(w.mu_open_loop, ref, rtol=1e-9, atol=0)
+    assert w.gamma_e_threshold == pytest.approx(g_ref)
+    assert_allclose(w.mu_open_loop, 0.73169, atol=1e-5, rtol=0)
+    assert_allclose(d.mu_open_loop, 0.74885, atol=1e-5, rtol=0)  # certified
+    assert w.mu_open_loop_certified == d.mu_open_loop
+    assert d.mu_open_loop >= w.mu_open_loop  # certified is conservative
+    assert_allclose(w.mu_open_loop_gap, d.mu_open_loop - ref, rtol=1e-7, atol=1e-12)
+    assert w.mu_open_loop_gap > 0.01
+    # margin 0: the feasible lower end is the threshold, both certified and true
+    assert d.feasible[0] == w.feasible_lo_certified == d.mu_open_loop
+    assert_allclose([w.feasible_lo, w.feasible_lo_gap], [ref, d.feasible[0] - ref], rtol=1e-7)
+    # the truth is tight: a little below it some gamma_e in the interval sees J_e < tr P_OP
+    Jes = dense(ss, 0.2, 0.6, ref - 1e-4, lyap_Je, points=w.points)
+    assert Jes.min() < ss.trace_P_open_loop and dense(
+        ss, 0.2, 0.6, ref, lyap_Je, points=w.points).min() >= ss.trace_P_open_loop * (1 - 1e-9)
+
+
+def test_robust_feasible_lower_end_with_margin_random_plant():
+    rng = np.random.default_rng(8)
+    for _ in range(40):
+        plant = random_stable_plant(rng, 2)
+        try:
+            d = design_mu(plant, ChannelSpec(0.1, 0.5, [0.2, 0.5]),
+                          DesignSpec(legit_budget=0.99, eaves_margin=0.02))
+        except InfeasibleDesignError:
+            continue
+        break
+    else:
+        pytest.fail("no feasible random plant")
+    ss = steady_state(plant)
+    w = d.worst_case
+    tr = ss.trace_P_open_loop
+    ref_lo, _ = dense_threshold(ss, 0.2, 0.5, 1.02 * tr, w.points)
+    ref_op, _ = dense_threshold(ss, 0.2, 0.5, tr, w.points)
+    assert_allclose([w.feasible_lo, w.mu_open_loop], [max(ref_lo, 0), max(ref_op, 0)],
+                    rtol=1e-8, atol=1e-12)
+    assert d.feasible[0] >= w.feasible_lo - 1e-12 and w.feasible_lo_gap >= -1e-12
+    assert_allclose(w.feasible_lo_gap, d.feasible[0] - w.feasible_lo, rtol=1e-9, atol=1e-15)
+    assert w.feasible_lo > w.mu_open_loop  # the margin asks for more noise
