@@ -98,11 +98,57 @@ def test_different_keys_and_paths_give_unrelated_sequences(mu):
     assert lo <= (a == c).sum() <= hi
 
 
+def _small_seed_predictions(mu, seeds, count):
+    """What an eavesdropper guessing a small integer seed would predict for ``u_k = 0``.
+
+    For each seed, the first ``count`` decisions of four numpy recipes:
+    ``Generator.random() < mu``, ``Generator.integers(0, 2)`` (bits),
+    ``RandomState.random_sample() < mu`` and ``RandomState.randint(0, 2)``.
+    Returns a ``(4, seeds, count)`` bool array.
+    """
+    out = np.empty((4, seeds, count), dtype=bool)
+    rs = np.random.RandomState()
+    for s in range(seeds):
+        g = np.random.default_rng(s)
+        state = g.bit_generator.state
+        out[0, s] = g.random(count) < mu
+        g.bit_generator.state = state  # the same seed's first draws again
+        out[1, s] = g.integers(0, 2, count) == 1
+        rs.seed(s)  # legacy seeding, as np.random.seed(s) / RandomState(s)
+        out[2, s] = rs.random_sample(count) < mu
+        rs.seed(s)
+        out[3, s] = rs.randint(0, 2, count) == 1
+    return out
+
+
+def _best_agreement(predictions, bits):
+    """Most decisions (of ``count``) any prediction gets right on any path, either polarity."""
+    X = predictions.reshape(-1, predictions.shape[-1]).astype(np.float32)
+    B = bits.astype(np.float32)
+    agree = X @ B.T + (1 - X) @ (1 - B).T  # exact: small integers in float32
+    count = bits.shape[1]
+    return int(np.maximum(agree, count - agree).max())
+
+
 def test_not_reproducible_from_numpy_seeded_with_small_integers():
-    bits = KeyedIndicator(KEY_A, 0.5).noise_mask([0], 0, 64)[0]
-    for seed in range(10_000):
-        assert not np.array_equal(np.random.default_rng(seed).random(64) < 0.5, bits)
-        assert not np.array_equal(np.random.RandomState(seed).random_sample(64) < 0.5, bits)
+    mu, paths, count, seeds = 0.5, 8, 64, 1 << 16
+    bits = KeyedIndicator(KEY_A, mu).noise_mask(range(paths), 0, count)
+    pred = _small_seed_predictions(mu, seeds, count)
+    np.testing.assert_array_equal(pred[0, 7], np.random.default_rng(7).random(count) < mu)
+    np.testing.assert_array_equal(pred[2, 7],
+                                  np.random.RandomState(7).random_sample(count) < mu)
+    # positive control: bits that did come from a small seed are found, all 64 of them
+    planted = np.vstack([bits[:-1], np.random.RandomState(40_000).randint(0, 2, count) == 1])
+    assert _best_agreement(pred, planted) == count
+    # The PRF's bits are independent of every prediction: each of the
+    # 4 recipes x 2^16 seeds x 8 paths x 2 polarities = 2^22 comparisons
+    # agrees on Binomial(64, 1/2) of the 64 decisions, and
+    # P(Bin(64, 1/2) >= 57) = 3.8e-11, so a sound indicator exceeds 56 with
+    # probability below 2^22 x 3.8e-11 = 1.6e-4 (union bound); the typical
+    # best is about 51 (53 here) and below 40 only if the comparison were broken.
+    # With the fixed key the result is deterministic.
+    best = _best_agreement(pred, bits)
+    assert 40 <= best <= 56, best
 
 
 def test_key_parsing_and_errors():
