@@ -17,8 +17,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paths", type=int, default=2000,
                    help="Monte Carlo paths of the closed-loop and detection sections "
                         "(default 2000)")
-    p.add_argument("--threshold-paths", type=int, default=5000,
-                   help="pre-change paths of the sampled threshold design (default 5000)")
+    p.add_argument("--threshold-paths", type=int, default=None,
+                   help="pre-change paths of the sampled threshold design (default: the "
+                        "spec's detector.paths, as eavesguard design; seed detector.seed)")
     p.add_argument("--seed", type=int, help="root seed (default: the spec's simulation.seed)")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
 
@@ -33,8 +34,9 @@ def run(args: argparse.Namespace) -> int:
 
     spec = load_spec(args.spec)
     options = ReportOptions(paths=as_positive_int(args.paths, "--paths", minimum=10),
-                            threshold_paths=as_positive_int(args.threshold_paths,
-                                                            "--threshold-paths", minimum=10),
+                            threshold_paths=None if args.threshold_paths is None else
+                            as_positive_int(args.threshold_paths, "--threshold-paths",
+                                            minimum=10),
                             seed=None if args.seed is None else
                             as_positive_int(args.seed, "--seed", minimum=0))
     result = build_report(spec, args.out, options)

@@ -99,10 +99,22 @@ def relative_performance(path: Path, *, mu: np.ndarray, cases: Sequence[tuple[st
 def moving_average_figure(path: Path, *, k: np.ndarray, average: np.ndarray, attack_time: int,
                           mean_before: float, mean_after: float, window: int,
                           title: str) -> Path:
-    """Moving average of the user's packet outcomes (fig:movav)."""
+    """Moving average of the user's packet outcomes (fig:movav).
+
+    The first ``window - 1`` averages are over partial windows
+    (:func:`models.detector.moving_average`): that warm-up is shaded and drawn
+    in grey, not as part of the test's curve.
+    """
     fig = _new()
     ax = fig.add_subplot()
-    ax.plot(k, average, color="tab:blue", lw=1.2, label=f"moving average, window {window}")
+    k, average = np.asarray(k), np.asarray(average)
+    warm = k < window
+    if warm.any():
+        ax.axvspan(k[0] - 0.5, window - 0.5, color="0.88", lw=0,
+                   label=f"warm-up k < {window}: partial windows (not tested)")
+        ax.plot(k[warm], average[warm], color="0.5", lw=1.0)
+    ax.plot(k[~warm], average[~warm], color="tab:blue", lw=1.2,
+            label=f"moving average, window {window}")
     ax.axvline(attack_time, color="tab:red", lw=1.5, label=f"attack time {attack_time}")
     ax.axhline(mean_before, color="black", ls="--", lw=1,
                label=rf"$1-\gamma$ = {mean_before:g} (no attack)")

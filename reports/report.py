@@ -81,8 +81,10 @@ class ReportOptions:
     ----------
     paths : int
         Monte Carlo paths of the closed-loop simulations.
-    threshold_paths : int
-        Pre-change paths of the sampled threshold design.
+    threshold_paths : int, optional
+        Pre-change paths of the sampled threshold design (default: the spec's
+        ``detector.paths``, so that the report's ``h`` is the one
+        ``eavesguard design`` gives; its seed is always ``detector.seed``).
     seed : int, optional
         Root seed (default: the spec's ``simulation.seed``).
     mu_points : int
@@ -92,7 +94,7 @@ class ReportOptions:
     """
 
     paths: int = 2000
-    threshold_paths: int = 5000
+    threshold_paths: int | None = None
     seed: int | None = None
     mu_points: int = 201
     after_attack: int = 300

@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 
+from design.detection_stats import detection_summary, moving_average_statistics
 from models.detector import (
     channel_outcomes,
     moving_average,
-    moving_average_stopping_times,
     shiryaev_posterior,
     stopping_times,
 )
@@ -39,20 +39,7 @@ from . import figures
 from .html import Block, Figure, Heading, Paragraph, Table, fmt
 from .report_sections import Context, _optional, _table, scalars
 
-__all__ = ["section_detection", "section_closed_loop", "detection_statistics"]
-
-
-def detection_statistics(tau: np.ndarray, attack_time: int) -> dict[str, Any]:
-    """Counts and delay quantiles of stopping times ``tau`` (1-based, -1 never)."""
-    tau = np.asarray(tau)
-    det = tau[tau >= attack_time]
-    delays = det - attack_time
-    q = (lambda p: float(np.quantile(delays, p))) if delays.size else (lambda p: None)
-    return {"paths": int(tau.size), "false_alarms": int(np.sum((tau >= 1) & (tau < attack_time))),
-            "missed": int(np.sum(tau < 0)), "detections": int(delays.size),
-            "delay_mean": float(delays.mean()) if delays.size else None,
-            "delay_median": q(0.5), "delay_p10": q(0.1), "delay_p90": q(0.9),
-            "delays": delays}
+__all__ = ["section_detection", "section_closed_loop"]
 
 
 def section_detection(ctx: Context) -> tuple[list[Block], dict]:
@@ -72,8 +59,11 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
     td = None
     if threshold_design is not None:
         try:
+            # detector.paths and detector.seed unless --threshold-paths: the same h as
+            # `eavesguard design` (design_mu designs it with the spec's defaults)
             td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
                                   paths=ctx.options.threshold_paths, seed=det.seed)
+            ctx.cache["threshold"] = td
         except (InfeasibleDesignError, SolverFailure) as exc:
             msg = " ".join(str(exc).split())
             ctx.notes.append(f"threshold design failed: {msg}")
@@ -99,15 +89,16 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
         ctx.notes.append("threshold design (design.threshold) not available: the spec's "
                          "detector.h is used without a false-alarm estimate")
     ctx.cache["h"] = h
+    ctx.cache["detection"] = True
     paths, T, attack = ctx.options.paths, det.horizon, det.attack_time
     seed_seq = np.random.SeedSequence(ctx.seed, spawn_key=(1,))
     lam = channel_outcomes(np.random.default_rng(seed_seq), gamma=ch.gamma,
                            gamma_bar=ch.gamma_bar, paths=paths, steps=T, change_time=attack)
     M = shiryaev_posterior(lam, gamma=ch.gamma, gamma_bar=ch.gamma_bar, kappa=det.kappa)
-    stats = detection_statistics(stopping_times(M, h), attack)
-    level = 1.0 - 0.5 * (ch.gamma + ch.gamma_bar)  # midpoint of the two means
-    ma_tau = moving_average_stopping_times(lam, det.window, level)
-    ma_stats = detection_statistics(ma_tau, attack)
+    stats = detection_summary(stopping_times(M, h), attack).to_dict(with_delays=True)
+    ma = moving_average_statistics(lam, window=det.window, gamma=ch.gamma,
+                                   gamma_bar=ch.gamma_bar, attack_time=attack)
+    level, ma_stats = ma.level, ma.to_dict()
     k = np.arange(1, T + 1)
     tau0 = int(stopping_times(M[:1], h)[0])
     avg0 = moving_average(lam[0], det.window)
@@ -135,14 +126,15 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
     blocks += [
         _table(rows),
         Figure("figures/movav.png", f"Moving average (window {det.window}) of one sampled "
-               "path of the user's packet outcomes, with the means before and under attack.",
-               "moving average"),
+               "path of the user's packet outcomes, with the means before and under attack; "
+               f"the shaded warm-up k < {det.window} averages partial windows (the test "
+               "ignores it).", "moving average"),
         Figure("figures/posterior.png", "No-change posterior of the same path (log scale) "
                "with the threshold h and the alarm.", "no-change posterior"),
         Figure("figures/delays.png", f"Detection delays over {paths} sampled paths at the "
                "designed h.", "delay histogram")]
     data.update({"h": h, "seed": ctx.seed, "spawn_key": 1, "statistics": stats,
-                 "moving_average": {"level": level, **ma_stats}, "path_alarm": tau0,
+                 "moving_average": ma_stats, "path_alarm": tau0,
                  "path_lambda": lam[0].astype(int), "path_average": avg0,
                  "path_posterior": M[0]})
     return blocks, data
@@ -195,6 +187,8 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
             se = np.asarray(se)[lo:]
             ok = se > 0
             z[who] = float(np.max(np.abs(np.asarray(mean)[lo:] - ref[lo:])[ok] / se[ok]))
+        ctx.cache.setdefault("simulation_seeds", {}).update(
+            {"closed_loop_mean": ctx.seed + 1, "steady_state": ctx.seed})
         data.update({"mc_paths": P, "mc_seed": ctx.seed + 1,
                      "mc_legit": np.asarray(mc.mse_legit)[lo:],
                      "mc_eaves": np.asarray(mc.mse_eaves)[lo:], "max_z": z,
@@ -241,6 +235,7 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
                        attack_time=attack, detector="shiryaev", h=h, kappa=det.kappa,
                        keep_paths=1, key=key)
         tau = int(one.detection_times[0])
+        ctx.cache.setdefault("simulation_seeds", {})["closed_loop_path"] = ctx.seed + 2
         on = tau + 1 if tau >= 0 else None
         hi = min(steps, attack + 150)  # the paper's window: 50 before, 150 after
         tl = np.asarray(one.samples.trace_P_legit)[0][lo:hi]

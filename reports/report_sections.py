@@ -380,15 +380,36 @@ def section_reproducibility(ctx: Context) -> tuple[list[Block], dict]:
     from .report import package_versions
 
     o = ctx.options
-    rows = [("root seed", ctx.seed, "spec simulation.seed unless --seed"),
-            ("Monte Carlo paths", o.paths, "closed loop and detection sections"),
-            ("threshold design paths", o.threshold_paths, "pre-change paths"),
-            ("mu grid points", o.mu_points, "curves"),
-            ("steps after the attack", o.after_attack, "closed-loop simulations")]
+    det, td = ctx.spec.detector, ctx.cache.get("threshold")
+    s = ctx.seed
+    seeds: dict[str, Any] = {"root": s}
+    rows = [("root seed", s, "spec simulation.seed unless --seed")]
+    if det is not None:
+        tseed = td.seed if td is not None else det.seed
+        tpaths = td.paths if td is not None else (o.threshold_paths or det.paths)
+        seeds["threshold_design"] = tseed
+        rows += [("threshold design seed", tseed, "detector.seed (as eavesguard design)"),
+                 ("threshold design paths", tpaths, "pre-change paths (detector.paths unless "
+                  "--threshold-paths)")]
+        if "detection" in ctx.cache:
+            seeds["detection_paths"] = {"seed": s, "spawn_key": [1]}
+            rows.append(("detection paths seed", s, "SeedSequence(root, spawn_key=(1,)): "
+                         "packet outcomes of the detection section"))
+    else:
+        tpaths = None
+    for key, seed, use in (("closed_loop_mean", s + 1, "closed-loop Monte Carlo means over time"),
+                           ("steady_state", s, "steady-state Monte Carlo under attack"),
+                           ("closed_loop_path", s + 2, "one closed-loop path with the alarm")):
+        if key in ctx.cache.get("simulation_seeds", {}):
+            seeds[key] = seed
+            rows.append((f"simulation seed, {key.replace('_', ' ')}", seed, use))
+    rows += [("Monte Carlo paths", o.paths, "closed loop and detection sections"),
+             ("mu grid points", o.mu_points, "curves"),
+             ("steps after the attack", o.after_attack, "closed-loop simulations")]
     versions = package_versions()
     blocks: list[Block] = [Heading("Reproducibility"), _table(rows, ("item", "value", "use")),
                            Table(header=("package", "version"),
                                  rows=tuple((k, v) for k, v in versions.items()))]
-    return blocks, {"seed": ctx.seed, "paths": o.paths, "threshold_paths": o.threshold_paths,
+    return blocks, {"seed": s, "seeds": seeds, "paths": o.paths, "threshold_paths": tpaths,
                     "mu_points": o.mu_points, "after_attack": o.after_attack,
                     "versions": versions}

@@ -383,7 +383,8 @@ def write_reproduction(out: Path | str, options: ReproduceOptions | None = None)
                   Figure("figures/" + names[0], "fig:relperformance for the paper's plant.",
                          "fig:relperformance"),
                   Figure("figures/" + names[1], "fig:movav: moving average of one sampled "
-                         "path (the paper shows one draw too).", "fig:movav"),
+                         "path (the paper shows one draw too); the shaded warm-up "
+                         f"k < {s['window']} averages partial windows.", "fig:movav"),
                   Figure("figures/" + names[2], "fig:QCD: the no-change posterior of the same "
                          "path with h = 3e-3.", "fig:QCD"),
                   Figure("figures/" + names[3], "Detection delays over the sampled paths. The "

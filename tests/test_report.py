@@ -149,6 +149,42 @@ def test_data_json_has_spec_seeds_and_versions(report):
     assert data["detection"]["statistics"]["paths"] == SMALL.paths
     assert data["closed_loop"]["steady"]["paths"] == SMALL.paths
     assert data["notes"] == list(result.notes)
+    # every seed behind a number is listed, the threshold design's (detector.seed) included
+    seeds = data["reproducibility"]["seeds"]
+    assert seeds == {"root": 2024, "threshold_design": 0,
+                     "detection_paths": {"seed": 2024, "spawn_key": [1]},
+                     "closed_loop_mean": 2025, "steady_state": 2024, "closed_loop_path": 2026}
+    assert data["detection"]["threshold"]["seed"] == seeds["threshold_design"]
+    assert data["closed_loop"]["mc_seed"] == seeds["closed_loop_mean"]
+    assert data["closed_loop"]["path_seed"] == seeds["closed_loop_path"]
+    assert data["reproducibility"]["threshold_paths"] == SMALL.threshold_paths
+    md = (out / "report.md").read_text()
+    assert "| threshold design seed | 0 | detector.seed" in md
+    assert "| simulation seed, closed loop path | 2026 |" in md
+
+
+def test_report_threshold_is_the_design_threshold_by_default(tmp_path):
+    """With no --threshold-paths the report designs h as `eavesguard design` does."""
+    from design.mu_design import design_mu
+    from reports.report_dynamics import section_detection
+    from reports.report_sections import Context
+
+    spec = load_spec(None)
+    ctx = Context(spec=spec, options=ReportOptions(paths=20), figdir=tmp_path)
+    _, data = section_detection(ctx)
+    d = design_mu(list(spec.plants), spec.channel, spec.design, noise=spec.encoding.noise,
+                  detector=spec.detector)
+    assert data["h"] == d.threshold.h
+    assert data["threshold"]["paths"] == spec.detector.paths == d.threshold.paths
+    assert data["threshold"]["seed"] == spec.detector.seed == d.threshold.seed
+
+
+def test_moving_average_warm_up_is_marked(report):
+    out, _ = report
+    md = (out / "report.md").read_text()
+    assert "the shaded warm-up k < 100 averages partial windows (the test ignores it)" in md
+    data = strict_json(out / "data.json")
+    assert data["detection"]["moving_average"]["warm_up"] == 99
 
 
 def test_values_are_the_layers_values(report, paper_plant):
