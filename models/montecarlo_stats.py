@@ -42,9 +42,11 @@ def t_quantile(count: int, confidence: float = 0.95) -> float | None:
     """
     if count < 2:
         return None
-    from scipy.stats import t
+    # scipy.stats.t.ppf evaluates this same function; scipy.special is already
+    # loaded, while importing scipy.stats costs about 0.4 s
+    from scipy.special import stdtrit
 
-    return float(t.ppf(0.5 + 0.5 * confidence, count - 1))
+    return float(stdtrit(count - 1, 0.5 + 0.5 * confidence))
 
 
 def mean_ci(values: np.ndarray, confidence: float = 0.95) -> tuple[
