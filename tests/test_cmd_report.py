@@ -113,3 +113,57 @@ def test_reproduce(tmp_path, capsys):
     assert main(["reproduce", "--out", str(out), "--paths", "200", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)["rows"]
     assert {r["key"] for r in rows} >= {"trace_P_bar", "mu_op_0.3", "detection_delay"}
+
+
+def test_sigterm_during_the_write_leaves_no_temporary_folder(tmp_path):
+    """A real SIGTERM to a real `eavesguard report` process while it writes."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "r"
+    proc = subprocess.Popen([sys.executable, "-m", "reports.cli", "report", "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(tmp_path.glob(".r.tmp-*")):
+            assert proc.poll() is None, "the report finished before a temporary folder was seen"
+            assert time.monotonic() < deadline, "no temporary folder appeared"
+            time.sleep(0.005)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert list(tmp_path.iterdir()) == []  # neither the temporary folder nor --out
+    assert not out.exists()
+
+
+def test_report_folder_modes_follow_the_umask(tmp_path):
+    import os
+    import stat
+
+    from reports.report import write_folder
+
+    def build(tmp):
+        (tmp / "figures").mkdir()
+        (tmp / "figures" / "a.png").write_bytes(b"x")
+        (tmp / "report.md").write_text("x")
+        return ["report.md", "figures/a.png"]
+
+    import signal
+
+    before = signal.getsignal(signal.SIGTERM)
+    old = os.umask(0o027)
+    try:
+        write_folder(tmp_path / "r", build)
+    finally:
+        os.umask(old)
+    assert signal.getsignal(signal.SIGTERM) is before  # the SIGTERM handler is restored
+    mode = {p.relative_to(tmp_path).as_posix(): stat.S_IMODE(p.stat().st_mode)
+            for p in [tmp_path / "r", *(tmp_path / "r").rglob("*")]}
+    assert mode == {"r": 0o750, "r/figures": 0o750, "r/figures/a.png": 0o640,
+                    "r/report.md": 0o640}
