@@ -20,7 +20,8 @@ from scipy.optimize import brentq
 from models.errors import SpecError
 from models.expectations import SteadyState, eaves_error_trace, legit_error_trace
 
-__all__ = ["Crossing", "crossing_mu", "ZeroAlarmEdge", "zero_alarm_edge"]
+__all__ = ["Crossing", "crossing_mu", "EqualTraces", "equal_traces", "ZeroAlarmEdge",
+           "zero_alarm_edge"]
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,70 @@ def crossing_mu(ss: SteadyState, gamma_bar: float, gamma_e: float, *,
     mu = float(brentq(diff, grid[i], grid[i + 1], xtol=xtol))
     return Crossing(mu, float(gamma_bar), float(gamma_e), int(points), float(xtol),
                     int(np.sign(d[i])))
+
+
+@dataclass(frozen=True)
+class EqualTraces:
+    """Every ``mu`` in ``[0, 1]`` where ``J_e(mu) = J(mu)`` (the table of fig:relperformance).
+
+    Attributes
+    ----------
+    mu : tuple of float
+        Increasing; a sign change of ``J_e - J`` (refined by ``brentq``) or a
+        grid point where ``|J_e - J| <= rtol * J`` (e.g. ``mu = 0`` for equal
+        channels, where ``J_e = J`` exactly without a sign change).
+    gamma_bar, gamma_e : float
+    grid_points : int
+    rtol : float
+    """
+
+    mu: tuple[float, ...]
+    gamma_bar: float
+    gamma_e: float
+    grid_points: int
+    rtol: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return {"mu": list(self.mu), "gamma_bar": self.gamma_bar, "gamma_e": self.gamma_e,
+                "grid_points": self.grid_points, "rtol": self.rtol,
+                "method": "sign changes on a uniform grid refined by brentq, and grid points "
+                          "with |J_e - J| <= rtol J"}
+
+
+def equal_traces(ss: SteadyState, gamma_bar: float, gamma_e: float, *, points: int = 1001,
+                 rtol: float = 1e-12) -> EqualTraces:
+    """Every ``mu`` in ``[0, 1]`` with ``J_e(mu) = J(mu)`` (Lemmas 2-3; at most two, SPEC 2).
+
+    Parameters
+    ----------
+    ss : models.expectations.SteadyState
+    gamma_bar, gamma_e : float
+    points : int
+        Grid on ``[0, 1]`` (at least 3).
+    rtol : float
+        Grid points with ``|J_e - J| <= rtol * J`` count as equal.
+
+    Returns
+    -------
+    EqualTraces
+    """
+    if points < 3:
+        raise SpecError(f"points must be at least 3; got {points}")
+    grid = np.linspace(0.0, 1.0, int(points))
+    J = np.asarray(legit_error_trace(ss, gamma_bar, grid))
+    d = np.asarray(eaves_error_trace(ss, gamma_e, grid)) - J
+    exact = np.abs(d) <= rtol * np.abs(J)
+    found = [float(m) for m in grid[exact]]
+
+    def diff(m: float) -> float:
+        return float(eaves_error_trace(ss, gamma_e, m) - legit_error_trace(ss, gamma_bar, m))
+
+    for i in np.nonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0)[0]:
+        if not (exact[i] or exact[i + 1]):
+            found.append(float(brentq(diff, grid[i], grid[i + 1], xtol=1e-14)))
+    return EqualTraces(tuple(sorted(found)), float(gamma_bar), float(gamma_e), int(points),
+                       float(rtol))
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from design.reproduction import equal_traces
 from models.analysis import admissible_interval, analyse
 from models.errors import InfeasibleDesignError, SolverFailure
 from models.expectations import (
@@ -29,7 +30,7 @@ from models.expectations import (
 from . import figures
 from .html import Block, BulletList, Figure, Heading, Paragraph, Table, fmt
 
-__all__ = ["Context", "intro_text", "summary", "scalars", "sign_changes",
+__all__ = ["Context", "intro_text", "summary", "scalars",
            "RELPERFORMANCE_CASES"]
 
 #: The channel cases of the paper's fig:relperformance: (label, gamma_bar, gamma_e).
@@ -96,13 +97,6 @@ def scalars(obj: Any, prefix: str = "") -> dict[str, Any]:
         elif isinstance(v, dict) and not prefix:
             out.update(scalars(v, prefix=f"{k}."))
     return out
-
-
-def sign_changes(x: np.ndarray, y: np.ndarray) -> list[float]:
-    """Abscissae where ``y`` changes sign, by linear interpolation between grid points."""
-    s = np.sign(y)
-    idx = np.nonzero(s[:-1] * s[1:] < 0)[0]
-    return [float(x[i] - y[i] * (x[i + 1] - x[i]) / (y[i + 1] - y[i])) for i in idx]
 
 
 def _table(rows: list[tuple[str, Any, str]], header=("quantity", "value", "meaning")) -> Table:
@@ -224,6 +218,7 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
                   if p.get("name") == crit and p.get("trace_P_open_loop")),
                  ctx.ss(0).trace_P_open_loop)  # tr P_OP of the plant J and J_e are for
     feas = getattr(d, "feasible", None)
+    bplant = getattr(d, "binding_plant", None)
     rows = [("designed mu", d.mu, f"maximises the {d.objective_name} objective"),
             ("J(mu)", d.J, "user, tr E[P] (Lemma 2)"),
             ("J_e(mu)", d.J_e, "naive eavesdropper, tr E[P^e] (Lemma 3)"),
@@ -233,7 +228,8 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
             ("feasible mu from", feas[0] if feas else None, "confidentiality end"),
             ("feasible mu to", feas[1] if feas else None, "budget end"),
             ("objective value", d.objective, d.objective_name),
-            ("binding constraint", d.binding, "which constraint holds with equality"),
+            ("binding constraint", d.binding, "which constraint holds with equality"
+             + (f", of plant {bplant}" if bplant is not None else "")),
             ("solver", d.solver, "certificate LMIs"), ("status", d.status, "solver status")]
     blocks.append(_table(rows))
     cert = scalars(getattr(d, "certificate", None))
@@ -249,7 +245,11 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
                             rows=tuple((k, fmt(v)) for k, v in worst.items())))
     if len(per_plant) > 1:
         blocks.append(Paragraph(f"Per plant (J and J_e above are for the critical plant "
-                                f"{crit}):"))
+                                f"{crit}, the one with the smallest objective; the binding "
+                                f"{d.binding} constraint is plant {bplant}'s):"
+                                if bplant is not None else
+                                f"Per plant (J and J_e above are for the critical plant "
+                                f"{crit}; no constraint binds):"))
         keys = [k for k in ("name", "J", "J_e", "mu_open_loop", "trace_P_open_loop",
                             "objective", "certificate.valid", "worst_case.gamma_bar",
                             "worst_case.gamma_e") if k in per_plant[0]]
@@ -261,7 +261,8 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
     data.update({"critical_plant": crit, "mu": d.mu, "J": d.J, "J_e": d.J_e, "J_ratio": d.J / tr_op,
                  "J_e_ratio": d.J_e / tr_op, "mu_open_loop": d.mu_open_loop,
                  "feasible": list(feas) if feas else None, "objective": d.objective,
-                 "objective_name": d.objective_name, "binding": d.binding, "solver": d.solver,
+                 "objective_name": d.objective_name, "binding": d.binding, "binding_plant": bplant,
+                 "solver": d.solver,
                  "status": d.status, "certificate": cert, "worst_case": worst,
                  "plants": per_plant, "result": d.to_dict()})
     return blocks, data
@@ -303,7 +304,7 @@ def section_relative(ctx: Context) -> tuple[list[Block], dict]:
         J = np.asarray(legit_error_trace(ss, gb, mu))
         Je = np.asarray(eaves_error_trace(ss, ge, mu))
         rel = (Je - J) / J
-        cross = sign_changes(mu, Je - J)
+        cross = list(equal_traces(ss, gb, ge).mu)
         mop = float(mu_open_loop(ss, ge))
         curves.append((f"{label}: gamma_bar = {gb:g}, gamma_e = {ge:g}", rel))
         cases.append({"label": label, "gamma_bar": gb, "gamma_e": ge, "mu": mu,
@@ -318,7 +319,7 @@ def section_relative(ctx: Context) -> tuple[list[Block], dict]:
         Figure(f"figures/{name}", "Relative difference (J_e - J)/J against mu for the channel "
                "cases of the paper's fig:relperformance, naive eavesdropper.",
                "relative performance"),
-        Table(header=("case", "gamma_bar", "gamma_e", "mu_OP", "J_e = J at mu"),
+        Table(header=("case", "gamma_bar", "gamma_e", "mu_OP", "J_e = J at mu (in [0, 1])"),
               rows=tuple(rows))]
     return blocks, {"cases": cases}
 
@@ -347,7 +348,10 @@ def summary(data: dict[str, Any]) -> tuple[list[Block], dict]:
     des, det, cl = data.get("design", {}), data.get("detection", {}), data.get("closed_loop", {})
     rows: list[tuple[str, Any, str]] = []
     if "mu" in des:
-        rows += [("designed mu", des["mu"], f"{des['binding']} constraint binds"),
+        bp = des.get("binding_plant")
+        rows += [("designed mu", des["mu"], f"{des['binding']} constraint binds"
+                  + (f" (plant {bp})" if bp is not None and len(des.get("plants") or ()) > 1
+                     else "")),
                  ("J / tr P_OP", des["J_ratio"], "user, at most the budget"),
                  ("J_e / tr P_OP", des["J_e_ratio"], "naive eavesdropper, above one is "
                                                       "confidential")]

@@ -179,6 +179,22 @@ def test_report_threshold_is_the_design_threshold_by_default(tmp_path):
     assert data["threshold"]["seed"] == spec.detector.seed == d.threshold.seed
 
 
+def test_multi_plant_report_names_the_binding_plant(tmp_path):
+    from design.mu_design import design_mu
+
+    spec = load_spec(Path(__file__).parents[1] / "examples" / "multiplant.toml")
+    out = tmp_path / "r"
+    build_report(spec, out, ReportOptions(paths=50, mu_points=51))
+    d = design_mu(list(spec.plants), spec.channel, spec.design, noise=spec.encoding.noise)
+    assert d.binding_plant is not None and d.binding_plant != d.critical_plant
+    data = strict_json(out / "data.json")
+    assert data["design"]["binding_plant"] == d.binding_plant
+    md = (out / "report.md").read_text()
+    assert (f"| binding constraint | {d.binding} | which constraint holds with equality, of "
+            f"plant {d.binding_plant} |") in md
+    assert f"{d.binding} constraint binds (plant {d.binding_plant})" in md
+
+
 def test_moving_average_warm_up_is_marked(report):
     out, _ = report
     md = (out / "report.md").read_text()
@@ -211,9 +227,16 @@ def test_values_are_the_layers_values(report, paper_plant):
     assert_allclose(rel["relative"], (eaves_error_trace(ss, 0.3, mu) - J) / J, rtol=1e-12, atol=0)
     assert len(rel["crossings"]) == 1
     c = rel["crossings"][0]
-    # the linear interpolation is within one grid step of the true sign change
+    # a root of J_e - J (brentq), with J_e < J below it and J_e > J above
+    assert_allclose(eaves_error_trace(ss, 0.3, c), legit_error_trace(ss, 0.5, c), rtol=1e-10,
+                    atol=0)
     assert (eaves_error_trace(ss, 0.3, c - 0.005) - legit_error_trace(ss, 0.5, c - 0.005)) < 0
     assert (eaves_error_trace(ss, 0.3, c + 0.005) - legit_error_trace(ss, 0.5, c + 0.005)) > 0
+    # equal channels: J_e = J exactly at mu = 0 (Lemmas 2-3 coincide there), not "none"
+    eq = data["relative"]["cases"][1]
+    assert (eq["gamma_bar"], eq["gamma_e"], eq["crossings"]) == (0.5, 0.5, [0.0])
+    assert re.search(r"\| equal channels \| 0\.5 \| 0\.5 \| [\d.]+ \| 0 \|",
+                     (out / "report.md").read_text())
 
 
 def test_monte_carlo_within_its_interval(report):

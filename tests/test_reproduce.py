@@ -151,6 +151,21 @@ def test_crossing_mu_equals_an_independent_root():
         crossing_mu(ss, 0.5, 0.3, points=2)
 
 
+def test_equal_traces_finds_touching_and_crossing_points():
+    from design.reproduction import equal_traces
+    from models.expectations import steady_state
+    from models.specfile import load_spec
+
+    _, _, _, J, J_e = _independent()
+    ss = steady_state(load_spec(None).plant, "paper")
+    assert equal_traces(ss, 0.5, 0.5).mu == (0.0,)  # equal channels: J_e(0) = J(0), no sign change
+    assert_allclose(J_e(0.5, 0.0), J(0.5, 0.0), rtol=1e-12, atol=0)
+    assert equal_traces(ss, 0.5, 0.7).mu == ()
+    (c,) = equal_traces(ss, 0.5, 0.3).mu
+    assert_allclose(c, brentq(lambda m: J_e(0.3, m) - J(0.5, m), 0.01, 0.6, xtol=1e-14),
+                    rtol=1e-9, atol=0)
+
+
 def test_zero_alarm_edge_and_summaries_on_hand_made_paths():
     from design.detection_stats import detection_summary, moving_average_statistics
     from design.reproduction import zero_alarm_edge
