@@ -58,6 +58,7 @@ __all__ = [
     "check_legit",
     "check_eaves",
     "cached_lmi",
+    "solve_counts",
     "PRIMARY_SOLVER",
     "FALLBACK_SOLVER",
 ]
@@ -66,6 +67,8 @@ PRIMARY_SOLVER = "CLARABEL"
 FALLBACK_SOLVER = "SCS"
 #: SCS settings of the fallback: tight tolerances (SCS is a fallback, not a default).
 FALLBACK_OPTIONS: dict[str, Any] = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iters": 200_000}
+#: Per-thread state: the problem cache of :func:`cached_lmi`, the counts of :func:`solve_counts`.
+_LOCAL = threading.local()
 
 
 @dataclass(frozen=True)
@@ -83,7 +86,14 @@ class SolveInfo:
     attempts : tuple of (solver, status)
         Every attempt, in order.
     solve_time, compilation_time : float
-        Seconds, from cvxpy.
+        Seconds, from cvxpy (``compilation_time`` is cvxpy's timing of
+        ``get_problem_data``, which it reports on DPP re-solves too: it is not
+        a test for recompilation; ``compiled`` is).
+    compiled : bool
+        Whether this solve (re)compiled the problem: cvxpy's cached parametric
+        program (``problem._cache.param_prog``, cvxpy 1.9) was absent or
+        replaced.  ``False`` means a DPP re-solve that only applied new
+        parameter values.
     """
 
     solver: str
@@ -92,12 +102,13 @@ class SolveInfo:
     attempts: tuple[tuple[str, str], ...]
     solve_time: float
     compilation_time: float
+    compiled: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
         return {"solver": self.solver, "status": self.status, "inaccurate": self.inaccurate,
                 "attempts": [list(a) for a in self.attempts], "solve_time": self.solve_time,
-                "compilation_time": self.compilation_time}
+                "compilation_time": self.compilation_time, "compiled": self.compiled}
 
 
 def _attempt(problem: cp.Problem, solver: str, options: dict[str, Any]) -> str:
@@ -108,6 +119,32 @@ def _attempt(problem: cp.Problem, solver: str, options: dict[str, Any]) -> str:
     except cp.error.SolverError as exc:
         return f"solver_error: {str(exc).splitlines()[0] if str(exc) else 'no message'}"
     return str(problem.status)
+
+
+def solve_counts() -> dict[str, int]:
+    """This thread's running counts of LMI solves and of the compilations among them.
+
+    Incremented by :func:`solve_problem` (the first attempt of each call): a
+    solve counts as a compilation when cvxpy built a new parametric program
+    for it (:attr:`SolveInfo.compiled`), else it was a DPP re-solve.  Take
+    differences around a computation to count its solves and compilations.
+    """
+    counts = getattr(_LOCAL, "counts", None)
+    if counts is None:
+        counts = _LOCAL.counts = {"solves": 0, "compilations": 0}
+    return counts
+
+
+def _param_prog(problem: cp.Problem) -> Any:
+    """cvxpy's cached parametric program of ``problem`` (None before the first solve)."""
+    cache = getattr(problem, "_cache", None)
+    return getattr(cache, "param_prog", None)
+
+
+def _recompiled(problem: cp.Problem, before: Any) -> bool:
+    """Whether a solve built a new parametric program (a compilation, not a re-solve)."""
+    after = _param_prog(problem)
+    return before is None or after is not before
 
 
 def solve_problem(problem: cp.Problem, *, what: str,
@@ -133,13 +170,17 @@ def solve_problem(problem: cp.Problem, *, what: str,
         With the status and the solver name.
     """
     t0 = time.perf_counter()
+    prog = _param_prog(problem)
+    counts = solve_counts()
     attempts = []
     status = _attempt(problem, PRIMARY_SOLVER, dict(solver_options or {}))
     attempts.append((PRIMARY_SOLVER, status))
     comp = float(problem.compilation_time or 0.0)
+    counts["solves"] += 1
+    counts["compilations"] += int(_recompiled(problem, prog))
     if status == cp.OPTIMAL:
         return SolveInfo(PRIMARY_SOLVER, status, False, tuple(attempts),
-                         time.perf_counter() - t0, comp)
+                         time.perf_counter() - t0, comp, _recompiled(problem, prog))
     if status != cp.OPTIMAL_INACCURATE:
         raise SolverFailure(f"{what}: solver {PRIMARY_SOLVER} returned status '{status}'; "
                             "no certificate (check the plant and channel values)")
@@ -149,14 +190,14 @@ def solve_problem(problem: cp.Problem, *, what: str,
     attempts.append((FALLBACK_SOLVER, status2))
     if status2 == cp.OPTIMAL:
         return SolveInfo(FALLBACK_SOLVER, status2, True, tuple(attempts),
-                         time.perf_counter() - t0, comp)
+                         time.perf_counter() - t0, comp, True)
     status3 = _attempt(problem, PRIMARY_SOLVER, dict(solver_options or {}))  # keep Clarabel's
     attempts.append((PRIMARY_SOLVER, status3))
     if status3 not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         raise SolverFailure(f"{what}: solver {PRIMARY_SOLVER} returned status '{status3}' on "
                             f"the retry after {FALLBACK_SOLVER} returned '{status2}'")
     return SolveInfo(PRIMARY_SOLVER, cp.OPTIMAL_INACCURATE, True, tuple(attempts),
-                     time.perf_counter() - t0, comp)
+                     time.perf_counter() - t0, comp, True)
 
 
 def _sym(M: np.ndarray) -> np.ndarray:
@@ -189,6 +230,10 @@ class LegitBound:
     slack_norm : tuple of float
         ``|slack|_F / |X|_F`` per vertex (0 at a tight optimum).
     solve : SolveInfo
+    slope : tuple of float
+        ``d(min tr X)/d a_v`` per vertex from the duals ``Lambda_v``:
+        ``<Lambda_v, A X A' + Q - P_bar>`` (for one vertex, ``dJ/da``; the
+        outer LMI search multiplies by ``1 - gamma_bar`` for ``dJ/dmu``).
     """
 
     X: np.ndarray = field(repr=False)
@@ -198,6 +243,7 @@ class LegitBound:
     min_eig: tuple[float, ...]
     slack_norm: tuple[float, ...]
     solve: SolveInfo
+    slope: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -220,8 +266,8 @@ class EavesBound:
     solve: SolveInfo
 
 
-def check_legit(X: np.ndarray, ss: SteadyState, a: tuple[float, ...], solve: SolveInfo
-                ) -> LegitBound:
+def check_legit(X: np.ndarray, ss: SteadyState, a: tuple[float, ...], solve: SolveInfo,
+                slope: tuple[float, ...] = ()) -> LegitBound:
     """Check ``X >= a (A X A' + Q) + (1 - a) P_bar`` with numpy at each vertex ``a``."""
     A, Q, P = ss.plant.A, ss.plant.Q, ss.P_bar
     X = _sym(np.asarray(X, dtype=float))
@@ -234,7 +280,8 @@ def check_legit(X: np.ndarray, ss: SteadyState, a: tuple[float, ...], solve: Sol
     # X + deficit L(sqrt(a) A, I) >= E[P] for all a in the hull; tr L increases with a
     J_upper = float(np.trace(X)) + (deficit * _lyap_identity_trace(A, max(a)) if deficit else 0.0)
     return LegitBound(X=X, trace_X=float(np.trace(X)), J_upper=J_upper, a=tuple(a),
-                      min_eig=tuple(eigs), slack_norm=tuple(norms), solve=solve)
+                      min_eig=tuple(eigs), slack_norm=tuple(norms), solve=solve,
+                      slope=tuple(slope))
 
 
 def check_eaves(Y: np.ndarray, ss: SteadyState, gamma_e: tuple[float, ...], mu: float,
@@ -276,12 +323,13 @@ class LegitUpperLMI:
         A = ss.plant.A
         Qs, Ps = ss.plant.Q / self.scale, ss.P_bar / self.scale
         self.X = cp.Variable((n, n), symmetric=True, name="X")
+        self._A, self._Qs, self._Ps = A, Qs, Ps
         self.a = [cp.Parameter(nonneg=True, name=f"a{v}") for v in range(vertices)]
-        cons = []
+        self.cons = []
         for av in self.a:
             S = self.X - av * (A @ self.X @ A.T + Qs - Ps) - Ps  # slack, affine in a
-            cons.append(0.5 * (S + S.T) >> 0)
-        self.problem = cp.Problem(cp.Minimize(cp.trace(self.X)), cons)
+            self.cons.append(0.5 * (S + S.T) >> 0)
+        self.problem = cp.Problem(cp.Minimize(cp.trace(self.X)), self.cons)
 
     def solve(self, a: tuple[float, ...], *, solver_options: dict[str, Any] | None = None
               ) -> LegitBound:
@@ -290,7 +338,11 @@ class LegitUpperLMI:
             p.value = float(v)
         info = solve_problem(self.problem, what="upper-bound LMI on J (Lemma 2)",
                              solver_options=solver_options)
-        return check_legit(self.X.value * self.scale, self.ss, tuple(a), info)
+        Xs = self.X.value
+        dS = self._A @ Xs @ self._A.T + self._Qs - self._Ps  # -d(slack)/da at the optimum
+        slope = tuple(float(np.sum(np.asarray(c.dual_value) * dS)) * self.scale
+                      if c.dual_value is not None else float("nan") for c in self.cons)
+        return check_legit(Xs * self.scale, self.ss, tuple(a), info, slope=slope)
 
 
 class EavesLowerLMI:
@@ -369,7 +421,6 @@ class RobustConfidentialityLMI:
         return float(self.mu.value), info
 
 
-_LOCAL = threading.local()
 #: Problems kept per thread by :func:`cached_lmi` (least recently used dropped).
 CACHE_SIZE = 64
 

@@ -22,6 +22,18 @@ How (SPEC section 2, facts 1-5):
    against the analytic values (point channel) or against the true worst
    case by dense evaluation over the intervals (interval channel).
 
+With ``outer="lmi"`` (point channels, unimodal objectives) steps 1-2 run
+on LMI values instead (:class:`design.outer.LmiPlant`): every outer step
+re-solves the DPP LMIs written once per plant (``J`` from the X LMI, ``J_e`` from the Y
+LMI, slopes from their duals; the lower end from the joint ``(Y, mu)`` SDP)
+and :func:`design.outer.secant_bracket` brackets the optimum to
+``LMI_MU_TOL``; ``MuDesign.lmi_counts`` proves that nothing is recompiled.
+The default stays ``"analytic"``: both meet the 5x goal against the 10^4-point
+grid search, but the analytic search is several times faster still, more
+accurate (bracket 1e-11 vs 1e-7) and covers interval channels and the
+multimodal case, and its end point is certified by the same LMIs
+(benchmarks/design.md).
+
 ``design_mu_grid`` (:mod:`design.grid`, re-exported here) runs steps 1-2
 analytically for a whole grid of point channels at once, for robustness studies.
 """
@@ -44,16 +56,19 @@ from models.specfile import DesignSpec, DetectorSpec
 from .curves import EavesLine, PlantCurves, budget_mu
 from .grid import design_mu_grid
 from .outer import (
+    LmiPlant,
     aggregate,
     bisect_supergradient,
     grid_then_bisect,
     is_unimodal,
     objective_and_slope,
+    secant_bracket,
     verification_grid,
 )
 from .results import Certificate, MuDesign, PlantDesign, WorstCase
 from .settings import (
     CERT_RTOL,
+    LMI_MU_TOL,
     MU_TOL,
     MU_UPPER_MARGIN,
     MULTIMODAL_POINTS,
@@ -126,8 +141,8 @@ class _Plant:
             mu = min(1.0, mu + (level - val[0]) / max(slope[0], 1e-300) + 1e-12)
         return float(mu)
 
-    def interval(self) -> tuple[float, float]:
-        """This plant's feasible ``[lo, hi]``; raises when a constraint alone is infeasible."""
+    def check(self) -> None:
+        """Raise when a constraint alone is infeasible (from ``J(0)`` and ``J_e(1)``)."""
         where = (f" over gamma_e in [{self.ge_vertices[0]:g}, {self.ge_vertices[-1]:g}] "
                  "(certified)" if self.robust_e else "")
         if self.J_e_at_one < self.target_e:
@@ -143,6 +158,10 @@ class _Plant:
                 f"legit_budget {self.target_j / self.tr:g} is below J(0)/tr P_OP = {r:.6g} for "
                 f"plant '{self.name}' (the user's error under attack with no noise at all, "
                 f"gamma_bar = {self.gb_worst:g}); raise the budget to at least {r:.4g}")
+
+    def interval(self) -> tuple[float, float]:
+        """This plant's feasible ``[lo, hi]``; raises when a constraint alone is infeasible."""
+        self.check()
         self.lo = self.min_mu_for(self.target_e)
         self.mu_open_loop = (self.lo if self.target_e == self.tr else self.min_mu_for(self.tr))
         self.hi = float(budget_mu(self.curves, np.array([self.gb_worst]),
@@ -324,7 +343,7 @@ def _threshold(detector: DetectorSpec | None, channel: ChannelSpec) -> tuple[Any
 def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
               design: DesignSpec = DEFAULT_DESIGN, *, noise: object = "paper",
               detector: DetectorSpec | None = None,
-              solver_options: dict | None = None) -> MuDesign:
+              solver_options: dict | None = None, outer: str = "analytic") -> MuDesign:
     """Design ``mu`` for one or several plants, point or interval channels (module docstring).
 
     Parameters
@@ -345,6 +364,18 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
         too (``design.threshold``) at the nominal ``gamma`` and ``gamma_bar``.
     solver_options : dict, optional
         Extra Clarabel options for every LMI.
+    outer : {"analytic", "lmi"}
+        The outer search in ``mu``.  ``"analytic"`` (default): bisection on
+        the slope sign with the fast analytic traces (module docstring, step
+        2), then the LMI certificates.  ``"lmi"`` (point channels only,
+        unimodal objectives): the feasible interval and every outer step come
+        from DPP re-solves of the LMIs written once per plant
+        (:class:`design.outer.LmiPlant`: ``J`` from the X LMI, ``J_e`` from
+        the Y LMI, slopes from their duals, the lower end from the joint
+        ``(Y, mu)`` SDP), bracketed by
+        :func:`design.outer.secant_bracket` to ``LMI_MU_TOL``; the counts of
+        re-solves and compilations are in ``lmi_counts``.  It is several times
+        slower than ``"analytic"`` (benchmarks/design.md), hence not the default.
 
     Returns
     -------
@@ -363,14 +394,29 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
         raise SpecError(f"channel must be a ChannelSpec; got {type(channel).__name__}")
     if not isinstance(design, DesignSpec):
         raise SpecError(f"design must be a DesignSpec; got {type(design).__name__}")
+    if outer not in ("analytic", "lmi"):
+        raise SpecError(f"outer must be 'analytic' or 'lmi'; got {outer!r}")
+    if outer == "lmi" and any(isinstance(getattr(channel, k), Interval)
+                              for k in ("gamma_bar", "gamma_e")):
+        raise SpecError("outer='lmi' is the nominal search and needs point values of "
+                        "gamma_bar and gamma_e; got an interval channel (robust designs "
+                        "already re-solve the J_e LMI at every step): use outer='analytic'")
+    if outer == "lmi" and not is_unimodal(design.objective, design.aggregate, len(plist)):
+        raise SpecError("outer='lmi' needs a unimodal objective; objective 'relative' with "
+                        "aggregate 'sum' over several plants may be multimodal: use "
+                        "outer='analytic' (dense grid then bisection)")
+    from .lmi import solve_counts
+
+    counts0 = dict(solve_counts())
     timings: dict[str, float] = {}
     t = time.perf_counter()
     states = [steady_state(p, noise) for p in plist]
     timings["steady_state"] = time.perf_counter() - t
     t = time.perf_counter()
     probs = [_Plant(ss, channel, design, solver_options) for ss in states]
-    for p in probs:
-        p.interval()
+    lmis = [LmiPlant(p) for p in probs] if outer == "lmi" else None
+    for k, p in enumerate(probs):
+        (lmis[k] if lmis else p).interval()
     lo, hi = max(p.lo for p in probs), min(p.hi for p in probs)
     if lo > hi:
         raise InfeasibleDesignError(_infeasible_gap(probs, design, lo, hi))
@@ -389,8 +435,18 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
     def slope(mu: np.ndarray) -> np.ndarray:
         return aggregate(*per_plant(np.atleast_1d(mu)), how)[1]
 
+    def lmi_slope(mu: float) -> float:
+        vs, ss_ = zip(*(lp.objective(name, mu) for lp in lmis), strict=True)
+        return float(aggregate(np.array(vs)[:, None], np.array(ss_)[:, None], how)[1][0])
+
     t = time.perf_counter()
-    if is_unimodal(name, how, len(probs)):
+    counts1 = dict(solve_counts())
+    evals = 0
+    if lmis:
+        mu, binding, iters, evals = secant_bracket(lmi_slope, lo, hi, tol=LMI_MU_TOL)
+        method = ("LMI outer search: regula falsi (Illinois) on the slope sign from the LMI "
+                  "optimal values and dual slopes, DPP re-solves")
+    elif is_unimodal(name, how, len(probs)):
         mu_a, bind_a, iters = bisect_supergradient(slope, np.array([lo]), np.array([hi]),
                                                    tol=MU_TOL)
         mu, binding = float(mu_a[0]), str(bind_a[0])
@@ -400,8 +456,10 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
             value, slope, lo, hi, points=MULTIMODAL_POINTS_SDP if sdp else MULTIMODAL_POINTS,
             tol=MU_TOL)
         method = "grid then bisection (relative objective summed: possibly multimodal)"
-    method += (", certified J_e lower bound by DPP LMI re-solves" if sdp
-               else ", analytic traces")
+    if not lmis:
+        method += (", certified J_e lower bound by DPP LMI re-solves" if sdp
+                   else ", analytic traces")
+    counts2 = dict(solve_counts())
     verification = verification_grid(value, lo, hi, mu,
                                      points=VERIFY_POINTS_SDP if sdp else VERIFY_POINTS)
     timings["outer"] = time.perf_counter() - t
@@ -427,6 +485,19 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
                      "paper's strict mu < 1; Lemma 4: J < tr P_OP for every mu < 1)")
     if not all(d.certificate.valid for d in designs):
         notes.append("a certificate does not check out against its reference: see certificate")
+    counts3 = dict(solve_counts())
+    lmi_counts = {"solves": counts3["solves"] - counts0["solves"],
+                  "compilations": counts3["compilations"] - counts0["compilations"],
+                  "outer_solves": counts2["solves"] - counts1["solves"],
+                  "outer_compilations": counts2["compilations"] - counts1["compilations"],
+                  "outer_evaluations": evals}
+    if lmis:
+        notes.append(f"LMI outer search: {evals} slope evaluations, "
+                     f"{lmi_counts['outer_solves']} LMI re-solves and "
+                     f"{lmi_counts['outer_compilations']} compilations in the outer search; "
+                     f"{lmi_counts['solves']} LMI solves and {lmi_counts['compilations']} "
+                     "compilations in the whole design (each problem is compiled once per "
+                     "plant and thread, then only re-solved)")
     timings["total"] = time.perf_counter() - t_start
     status = ("optimal_inaccurate" if any(d.certificate.inaccurate for d in designs)
               else "optimal")
@@ -441,4 +512,4 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
                     worst_case=worst, plants=tuple(designs), threshold=threshold,
                     notes=tuple(notes), robust=robust, channel=channel.to_dict(),
                     design=dict(design.__dict__),
-                    noise=states[0].noise)
+                    noise=states[0].noise, outer=outer, lmi_counts=lmi_counts)

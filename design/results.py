@@ -244,6 +244,15 @@ class MuDesign:
     channel, design : dict
         The inputs.
     noise : str
+    outer : {"analytic", "lmi"}
+        Which outer search ran (``design_mu(outer=...)``).
+    lmi_counts : dict
+        LMI solves in this design (from :func:`design.lmi.solve_counts`):
+        ``solves`` and ``compilations`` (a compilation is a solve for which
+        cvxpy built a new parametric program; every other solve is a DPP
+        re-solve), the same restricted to the outer search
+        (``outer_solves``, ``outer_compilations``), and ``outer_evaluations``
+        (slope evaluations of the LMI outer search; 0 for ``"analytic"``).
     """
 
     mu: float
@@ -272,6 +281,8 @@ class MuDesign:
     channel: dict
     design: dict
     noise: str
+    outer: str = "analytic"
+    lmi_counts: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -288,7 +299,8 @@ class MuDesign:
             "plants": [p.to_dict() for p in self.plants],
             "threshold": None if self.threshold is None else self.threshold.to_dict(),
             "notes": list(self.notes), "robust": self.robust, "channel": dict(self.channel),
-            "design": dict(self.design), "noise": self.noise,
+            "design": dict(self.design), "noise": self.noise, "outer": self.outer,
+            "lmi_counts": dict(self.lmi_counts),
         }
 
 

@@ -9,6 +9,12 @@ from __future__ import annotations
 #: promises the optimum to 1e-6; the bracket is far tighter).
 MU_TOL = 1e-11
 
+#: Final bracket width of the LMI-driven outer search (``design_mu(outer="lmi")``)
+#: and of its budget end: each step is an LMI re-solve, and the LMI values are
+#: accurate to ~1e-9 relative, so 1e-7 (error <= 5e-8 in mu, inside the
+#: promised 1e-6) rather than MU_TOL.
+LMI_MU_TOL = 1e-7
+
 #: ``mu`` is kept in ``[0, 1 - MU_UPPER_MARGIN]``: the paper's strict
 #: ``mu < 1`` with a margin (no strict inequalities in a solver).
 MU_UPPER_MARGIN = 1e-9

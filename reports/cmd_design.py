@@ -16,6 +16,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--legit-budget", type=float, help="override design.legit_budget")
     p.add_argument("--eaves-margin", type=float, help="override design.eaves_margin")
     p.add_argument("--aggregate", choices=("min", "sum"), help="override design.aggregate")
+    p.add_argument("--outer", choices=("analytic", "lmi"), default="analytic",
+                   help="outer search in mu: analytic traces (default) or LMI re-solves "
+                        "(point channels)")
     p.add_argument("--no-threshold", action="store_true",
                    help="design mu only, even if [detector] has a pfa target")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -121,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     design = DesignSpec(**{**dataclasses.asdict(spec.design), **_overrides(args)})
     detector = None if args.no_threshold else spec.detector
     d = design_mu(spec.plants, spec.channel, design, noise=spec.encoding.noise,
-                  detector=detector)
+                  detector=detector, outer=args.outer)
     if args.json:
         out = d.to_dict()
         out["source"] = spec.source

@@ -114,3 +114,16 @@ def test_bad_override_is_one_line_error(capsys):
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("eavesguard: error: design.legit_budget")
+
+
+def test_outer_lmi_flag_counts_re_solves(capsys):
+    code, out, _ = run_cli(capsys, "design", "--json", "--outer", "lmi", "--no-threshold")
+    data = json.loads(out)
+    assert code == 0 and data["outer"] == "lmi"
+    assert data["method"].startswith("LMI outer search")
+    assert data["lmi_counts"]["outer_compilations"] == 0
+    assert data["lmi_counts"]["solves"] > data["lmi_counts"]["compilations"]
+    code, _, err = run_cli(capsys, "design", str(DATA / "robust.toml"), "--outer", "lmi")
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1
+    assert lines[0].startswith("eavesguard: error: outer='lmi' is the nominal search")

@@ -237,3 +237,97 @@ def test_detector_without_target_designs_no_threshold(paper_plant):
 
     d = design_mu(paper_plant, ChannelSpec(0.2, 0.5, 0.3), detector=DetectorSpec())
     assert d.threshold is None and d.notes == ()
+
+
+# ---- the LMI-driven outer search (design_mu(..., outer="lmi")) ----------------------------
+
+@pytest.mark.parametrize("gamma_e, objective", [(0.7, "difference"), (0.5, "difference"),
+                                                (0.3, "difference"), (0.3, "relative")])
+def test_lmi_outer_search_agrees_with_analytic_and_brute_force(paper_plant, paper_ss, gamma_e,
+                                                               objective):
+    design = DesignSpec(legit_budget=0.9, objective=objective)
+    ch = ChannelSpec(0.2, 0.5, gamma_e)
+    a = design_mu(paper_plant, ch, design)
+    d = design_mu(paper_plant, ch, design, outer="lmi")
+    mu_ref, f_ref = brute_force(paper_ss, 0.5, gamma_e, design)
+    assert d.outer == "lmi" and a.outer == "analytic"
+    assert abs(d.mu - a.mu) < 1e-6 and abs(d.mu - mu_ref) < 1e-4
+    assert d.binding == a.binding
+    assert_allclose(d.feasible, a.feasible, rtol=0, atol=1e-6)
+    assert_allclose(d.mu_open_loop, a.mu_open_loop, rtol=0, atol=1e-6)
+    assert d.objective >= f_ref - 1e-9 * abs(f_ref)
+    assert d.certificate.valid and d.verification["passed"]
+    c = d.lmi_counts  # every outer step re-solved, never recompiled
+    assert c["outer_compilations"] == 0
+    assert c["outer_solves"] <= 2 * c["outer_evaluations"]
+    assert c["solves"] > c["compilations"]
+    assert any("LMI outer search" in n for n in d.notes)
+
+
+def test_lmi_outer_search_random_plant_and_counts_one_compilation_per_problem():
+    import design.lmi as lmi_mod
+
+    rng = np.random.default_rng(41)
+    while True:
+        plant = random_stable_plant(rng, 3)
+        design = DesignSpec(legit_budget=0.97)
+        try:
+            a = design_mu(plant, ChannelSpec(0.1, 0.45, 0.35), design)
+        except InfeasibleDesignError:
+            continue
+        if a.binding == "none":  # an interior optimum: the outer search really iterates
+            break
+    ss = steady_state(plant)
+    lmi_mod._LOCAL.cache.clear()  # nothing compiled for this plant yet
+    d = design_mu(plant, ChannelSpec(0.1, 0.45, 0.35), design, outer="lmi")
+    mu_ref, _ = brute_force(ss, 0.45, 0.35, design)
+    assert abs(d.mu - a.mu) < 1e-6 and abs(d.mu - mu_ref) < 1e-4 and d.binding == "none"
+    c = d.lmi_counts
+    # three problems (X LMI, Y LMI, joint (Y, mu) SDP), each compiled exactly once
+    assert c["compilations"] == 3 and c["outer_compilations"] == 0
+    assert c["outer_evaluations"] >= 3 and c["outer_solves"] >= c["outer_evaluations"]
+    assert c["solves"] >= c["outer_solves"] + 3
+    d2 = design_mu(plant, ChannelSpec(0.1, 0.5, 0.3), design, outer="lmi")  # same plant again
+    assert d2.lmi_counts["compilations"] == 0 and d2.lmi_counts["solves"] > 0
+
+
+def test_lmi_outer_search_budget_one_and_multiplant_min(paper_plant):
+    d = design_mu(paper_plant, ChannelSpec(0.2, 0.5, 0.3), DesignSpec(legit_budget=1.0),
+                  outer="lmi")
+    assert d.binding == "budget" and abs(d.mu - (1 - 1e-9)) < 1e-6
+    slow = PlantSpec(A=[[0.9, 0.0], [0.1, 0.8]], C=np.eye(2), Q=0.01, R=0.01, name="slow")
+    design = DesignSpec(legit_budget=0.99)
+    a = design_mu([paper_plant, slow], ChannelSpec(0.2, 0.5, 0.4), design)
+    m = design_mu([paper_plant, slow], ChannelSpec(0.2, 0.5, 0.4), design, outer="lmi")
+    assert abs(m.mu - a.mu) < 1e-6 and m.binding == a.binding
+
+
+def test_lmi_outer_search_refuses_what_it_does_not_cover(paper_plant):
+    from models.errors import SpecError
+
+    with pytest.raises(SpecError, match=r"outer='lmi' is the nominal search .* got an interval "
+                                        r"channel .* use outer='analytic'"):
+        design_mu(paper_plant, ChannelSpec(0.2, [0.4, 0.6], 0.3), outer="lmi")
+    with pytest.raises(SpecError, match=r"outer='lmi' needs a unimodal objective.*'relative' "
+                                        r"with aggregate 'sum'"):
+        design_mu([paper_plant, PlantSpec(A=[[0.8]], C=[[1.0]], Q=0.01, R=0.01, name="s")],
+                  ChannelSpec(0.2, 0.5, 0.3),
+                  DesignSpec(objective="relative", aggregate="sum"), outer="lmi")
+    with pytest.raises(SpecError, match=r"outer must be 'analytic' or 'lmi'; got 'golden'"):
+        design_mu(paper_plant, ChannelSpec(0.2, 0.5, 0.3), outer="golden")
+
+
+def test_secant_bracket_and_convex_level_bracket_closed_forms():
+    from design.outer import convex_level_bracket, secant_bracket
+
+    # F(mu) = -(mu - r)^4 / 4 - (mu - r)^2 / 2: F' = -(mu - r)^3 - (mu - r), root r
+    for r in (0.1234567, 0.5, 0.987654):
+        mu, bind, _, evals = secant_bracket(lambda m, r=r: -(m - r) ** 3 - (m - r), 0.0, 1.0,
+                                            tol=1e-8)
+        assert abs(mu - r) <= 5e-9 and bind == "none" and evals < 40
+    assert secant_bracket(lambda m: 1.0 - m, 0.0, 0.5)[1] == "budget"
+    assert secant_bracket(lambda m: -1.0, 0.0, 0.5)[:2] == (0.0, "confidentiality")
+    # exp(3 x) <= e^1.5 for x <= 0.5 exactly
+    x, _ = convex_level_bracket(lambda v: (np.exp(3 * v), 3 * np.exp(3 * v)), 0.0, 1.0,
+                                np.exp(1.5), tol=1e-9)
+    assert 0.5 - 1e-9 <= x <= 0.5 + 1e-15

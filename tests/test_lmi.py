@@ -189,3 +189,29 @@ def test_infeasible_sdp_raises_solver_failure_naming_status(paper_ss):
     with pytest.raises(SolverFailure, match=r"robust confidentiality SDP .*solver CLARABEL "
                                             r"returned status 'infeasible'"):
         RobustConfidentialityLMI(paper_ss).solve((0.2, 0.6), 2 * paper_ss.trace_P_open_loop)
+
+
+def test_legit_dual_slope_matches_the_analytic_derivative(paper_ss):
+    # dJ/da = tr X'(a), X' = a A X' A' + (A X A' + Q - P_bar): scipy, independent of the duals
+    A, Q, P = paper_ss.plant.A, paper_ss.plant.Q, paper_ss.P_bar
+    lmi = LegitUpperLMI(paper_ss)
+    for a in (0.3, 0.75, 0.99):
+        X = scipy.linalg.solve_discrete_lyapunov(np.sqrt(a) * A, a * Q + (1 - a) * P)
+        dX = scipy.linalg.solve_discrete_lyapunov(np.sqrt(a) * A, A @ X @ A.T + Q - P)
+        assert_allclose(lmi.solve((a,)).slope[0], np.trace(dX), rtol=1e-6, atol=0)
+
+
+def test_solve_info_tells_compilation_from_re_solve(paper_ss):
+    from design.lmi import solve_counts
+
+    before = dict(solve_counts())
+    lmi = EavesLowerLMI(paper_ss)
+    first = lmi.solve((0.4,), 0.5)
+    second = lmi.solve((0.4,), 0.6)
+    third = EavesLowerLMI(paper_ss).solve((0.4,), 0.6)  # a new problem compiles again
+    assert (first.solve.compiled, second.solve.compiled, third.solve.compiled) == (True, False,
+                                                                                   True)
+    after = solve_counts()
+    assert after["solves"] - before["solves"] == 3
+    assert after["compilations"] - before["compilations"] == 2
+    assert_allclose(second.J_e_lower, third.J_e_lower, rtol=1e-10, atol=0)
