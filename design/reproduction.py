@@ -1,12 +1,14 @@
-"""Derived numbers of the paper's examples: the crossing of ``J_e`` and ``J``, the edge of zero
-false alarms.
+"""Derived numbers and curves the reports print: the crossing of ``J_e`` and ``J``, the edge of
+zero false alarms, the worst-case curves over channel intervals.
 
 sec:relative states that for ``gamma_bar = 0.5``, ``gamma_e = 0.3`` the naive
 eavesdropper's ``J_e`` (Lemma 3) exceeds the user's ``J`` (Lemma 2) only
 beyond ``mu ~ 0.14``, and sec:examples that ``h = 3e-3`` is the edge of zero
 false alarms (fig:QCD).  :func:`crossing_mu` and :func:`zero_alarm_edge`
 compute these from the models; ``eavesguard reproduce`` prints them next to
-the paper's values.
+the paper's values.  :func:`worst_case_curves` gives ``J`` and ``J_e``
+against ``mu`` at the worst channel of an interval (the curves a robust
+design is held to), for the report's figure.
 """
 
 from __future__ import annotations
@@ -17,11 +19,12 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
+from models.channels import Interval
 from models.errors import SpecError
 from models.expectations import SteadyState, eaves_error_trace, legit_error_trace
 
 __all__ = ["Crossing", "crossing_mu", "EqualTraces", "equal_traces", "ZeroAlarmEdge",
-           "zero_alarm_edge"]
+           "zero_alarm_edge", "WorstCaseCurves", "worst_case_curves"]
 
 
 @dataclass(frozen=True)
@@ -215,3 +218,94 @@ def zero_alarm_edge(posterior: Any, attack_time: int) -> ZeroAlarmEdge:
     p, j = np.unravel_index(flat, pre.shape)
     return ZeroAlarmEdge(h=float(pre[p, j]), paths=int(M.shape[0]),
                          attack_time=int(attack_time), path=int(p), time=int(j) + 1)
+
+
+@dataclass(frozen=True)
+class WorstCaseCurves:
+    """``J`` and ``J_e`` against ``mu`` at the worst channel of the intervals (dense evaluation).
+
+    Attributes
+    ----------
+    mu : (m,) ndarray
+    J : (m,) ndarray
+        ``max J(gamma_bar, mu)`` over ``points`` values of the ``gamma_bar``
+        interval (Lemma 2; ``J`` grows with ``gamma_bar``, so this is its upper end).
+    gamma_bar : (m,) ndarray
+        Where the maximum is attained, per ``mu``.
+    J_e : (m,) ndarray
+        ``min J_e(gamma_e, mu)`` over ``points`` values of the ``gamma_e``
+        interval (Lemma 3; not monotone in ``gamma_e``: interior minima are found).
+    gamma_e : (m,) ndarray
+        Where the minimum is attained, per ``mu``.
+    mu_open_loop : float
+        Smallest ``mu`` with ``J_e >= tr P_OP`` at every ``gamma_e`` of the grid
+        (Theorem 1 for the worst eavesdropper channel); NaN if none below 1.
+    gamma_bar_interval, gamma_e_interval : (float, float)
+    points : int
+    """
+
+    mu: np.ndarray
+    J: np.ndarray
+    gamma_bar: np.ndarray
+    J_e: np.ndarray
+    gamma_e: np.ndarray
+    mu_open_loop: float
+    gamma_bar_interval: tuple[float, float]
+    gamma_e_interval: tuple[float, float]
+    points: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return {"mu": self.mu, "J": self.J, "gamma_bar": self.gamma_bar, "J_e": self.J_e,
+                "gamma_e": self.gamma_e, "mu_open_loop": self.mu_open_loop,
+                "gamma_bar_interval": list(self.gamma_bar_interval),
+                "gamma_e_interval": list(self.gamma_e_interval), "points": self.points,
+                "method": "dense evaluation of Lemmas 2-3 over each interval: max J over "
+                          "gamma_bar, min J_e over gamma_e, at every mu"}
+
+
+def _ends(v: Any) -> tuple[float, float]:
+    return (float(v.lo), float(v.hi)) if isinstance(v, Interval) else (float(v), float(v))
+
+
+def worst_case_curves(ss: SteadyState, gamma_bar: Any, gamma_e: Any, mu: Any, *,
+                      points: int = 201) -> WorstCaseCurves:
+    """``J`` and ``J_e`` at the worst channel of the intervals, for every ``mu`` (Lemmas 2-3).
+
+    Parameters
+    ----------
+    ss : models.expectations.SteadyState
+    gamma_bar, gamma_e : float or models.channels.Interval
+        The user's dropout probability under attack and the eavesdropper's; a
+        float is a one-point interval.
+    mu : (m,) array_like
+        Values of ``mu`` in ``[0, 1]``.
+    points : int
+        Points per interval (the design's ``WORST_CASE_POINTS`` is 201).
+
+    Returns
+    -------
+    WorstCaseCurves
+    """
+    if points < 2:
+        raise SpecError(f"points must be at least 2; got {points}")
+    mu = np.asarray(mu, dtype=float).ravel()
+    gbi, gei = _ends(gamma_bar), _ends(gamma_e)
+    gbs = np.linspace(gbi[0], gbi[1], points if gbi[0] < gbi[1] else 1)
+    ges = np.linspace(gei[0], gei[1], points if gei[0] < gei[1] else 1)
+    G, Mu = np.meshgrid(gbs, mu, indexing="ij")
+    Js = np.asarray(legit_error_trace(ss, G.ravel(), Mu.ravel())).reshape(G.shape)
+    G, Mu = np.meshgrid(ges, mu, indexing="ij")
+    Jes = np.asarray(eaves_error_trace(ss, G.ravel(), Mu.ravel())).reshape(G.shape)
+    i, k = np.argmax(Js, axis=0), np.argmin(Jes, axis=0)
+    cols = np.arange(mu.size)
+    # J_e is affine in mu at each gamma_e (Lemma 3): each g reaches tr P_OP at one mu
+    c0 = np.asarray(eaves_error_trace(ss, ges, np.zeros_like(ges)))
+    c1 = np.asarray(eaves_error_trace(ss, ges, np.ones_like(ges)))
+    tr = ss.trace_P_open_loop
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu_g = np.where(c0 >= tr, 0.0, np.where(c1 > tr, (tr - c0) / (c1 - c0), np.inf))
+    mop = float(np.max(mu_g))
+    return WorstCaseCurves(mu=mu, J=Js[i, cols], gamma_bar=gbs[i], J_e=Jes[k, cols],
+                           gamma_e=ges[k], mu_open_loop=mop if mop < 1.0 else float("nan"),
+                           gamma_bar_interval=gbi, gamma_e_interval=gei, points=int(points))

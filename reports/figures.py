@@ -49,19 +49,28 @@ def _save(fig: Figure, path: Path) -> Path:
 
 def j_vs_mu(path: Path, *, mu: np.ndarray, J: np.ndarray, J_e: np.ndarray, trace_open_loop: float,
             mu_open_loop: float, budget: float | None, mu_design: float | None,
-            title: str, feasible: tuple[float, float] | None = None) -> Path:
-    """``J(mu)`` and ``J_e(mu)`` with ``tr P_OP``, ``mu_OP``, the budget and the design."""
+            title: str, feasible: tuple[float, float] | None = None,
+            J_label: str = r"$J(\mu)$ user (Lemma 2)",
+            J_e_label: str = r"$J_e(\mu)$ naive eavesdropper (Lemma 3)",
+            mu_open_loop_label: str = "Theorem 1",
+            extra: Sequence[tuple[str, np.ndarray, dict]] = ()) -> Path:
+    """``J(mu)`` and ``J_e(mu)`` with ``tr P_OP``, ``mu_OP``, the budget and the design.
+
+    ``extra`` adds thinner curves ``(label, values, matplotlib style)``, e.g. the
+    nominal-midpoint curves next to the worst-case ones of a robust design.
+    """
     fig = _new()
     ax = fig.add_subplot()
-    ax.plot(mu, J, color="tab:blue", lw=2, label=r"$J(\mu)$ user (Lemma 2)")
-    ax.plot(mu, J_e, color="tab:orange", lw=2, ls="-.",
-            label=r"$J_e(\mu)$ naive eavesdropper (Lemma 3)")
+    ax.plot(mu, J, color="tab:blue", lw=2, label=J_label)
+    ax.plot(mu, J_e, color="tab:orange", lw=2, ls="-.", label=J_e_label)
+    for label, values, style in extra:
+        ax.plot(mu, values, label=label, **{"lw": 1, **style})
     ax.axhline(trace_open_loop, color="black", ls="--", lw=1, label=r"tr $P_{OP}$ (open loop)")
     if budget is not None:
         ax.axhline(budget * trace_open_loop, color="tab:green", ls=":", lw=1.5,
                    label=f"user budget {budget:g} tr $P_{{OP}}$")
     ax.axvline(mu_open_loop, color="tab:red", ls="--", lw=1,
-               label=rf"$\mu_{{OP}}$ = {mu_open_loop:.4f} (Theorem 1)")
+               label=rf"$\mu_{{OP}}$ = {mu_open_loop:.4f} ({mu_open_loop_label})")
     if feasible is not None and feasible[0] < feasible[1]:
         ax.axvspan(feasible[0], feasible[1], color="tab:green", alpha=0.12,
                    label="admissible mu (budget and confidentiality)")

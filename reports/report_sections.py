@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from design.reproduction import equal_traces
+from design.reproduction import equal_traces, worst_case_curves
 from models.analysis import admissible_interval, analyse
 from models.errors import InfeasibleDesignError, SolverFailure
 from models.expectations import (
@@ -256,8 +256,9 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
         blocks.append(Table(header=tuple(keys),
                             rows=tuple(tuple(fmt(p.get(k)) for k in keys) for p in per_plant)))
     if spec.channel.is_interval:
-        ctx.notes.append("channel intervals: the design is robust over them; the curves and "
-                         "the time-domain sections use the nominal midpoints")
+        ctx.notes.append("channel intervals: the design is robust over them; the J and J_e "
+                         "curves show the worst case (midpoints dotted), the relative "
+                         "performance and the time-domain sections use the nominal midpoints")
     data.update({"critical_plant": crit, "mu": d.mu, "J": d.J, "J_e": d.J_e, "J_ratio": d.J / tr_op,
                  "J_e_ratio": d.J_e / tr_op, "mu_open_loop": d.mu_open_loop,
                  "feasible": list(feas) if feas else None, "objective": d.objective,
@@ -274,6 +275,7 @@ def section_curves(ctx: Context) -> tuple[list[Block], dict]:
     ch = ctx.channel
     mu = np.linspace(0.0, 1.0, ctx.options.mu_points)
     out = []
+    robust = ctx.spec.channel.is_interval
     for i, p in enumerate(ctx.spec.plants):
         ss = ctx.ss(i)
         J = np.asarray(legit_error_trace(ss, ch.gamma_bar, mu))
@@ -282,16 +284,47 @@ def section_curves(ctx: Context) -> tuple[list[Block], dict]:
         name = f"j_vs_mu_{i}.png" if len(ctx.spec.plants) > 1 else "j_vs_mu.png"
         mdes = ctx.cache["mu"] if "design" in ctx.cache else None
         feasible = ctx.cache.get("interval") if i == 0 else None
-        figures.j_vs_mu(ctx.figure(name), mu=mu, J=J, J_e=Je, feasible=feasible,
-                        trace_open_loop=ss.trace_P_open_loop, mu_open_loop=mop,
-                        budget=ctx.spec.design.legit_budget, mu_design=mdes,
-                        title=rf"plant {p.name}: $\bar\gamma$ = {ch.gamma_bar:g}, "
-                              rf"$\gamma_e$ = {ch.gamma_e:g}")
-        blocks.append(Figure(f"figures/{name}", f"J (user) and J_e (naive eavesdropper of the "
-                             f"paper) against mu for plant {p.name}, with tr P_OP, mu_OP, the "
-                             "user budget and the designed mu.", f"J and J_e against mu, {p.name}"))
-        out.append({"plant": p.name, "mu": mu, "J": J, "J_e": Je, "mu_open_loop": mop,
-                    "trace_P_open_loop": ss.trace_P_open_loop, "mu_design": mdes})
+        entry: dict[str, Any] = {"plant": p.name, "mu": mu, "J": J, "J_e": Je,
+                                 "mu_open_loop": mop,
+                                 "trace_P_open_loop": ss.trace_P_open_loop, "mu_design": mdes}
+        if robust:
+            # the robust design is held to the worst channel of the intervals: plot those
+            # curves (dense evaluation, design.reproduction), the midpoint ones thin
+            sc = ctx.spec.channel
+            w = worst_case_curves(ss, sc.gamma_bar, sc.gamma_e, mu)
+            gb, ge = w.gamma_bar_interval, w.gamma_e_interval
+            figures.j_vs_mu(
+                ctx.figure(name), mu=mu, J=w.J, J_e=w.J_e, feasible=feasible,
+                trace_open_loop=ss.trace_P_open_loop, mu_open_loop=w.mu_open_loop,
+                budget=ctx.spec.design.legit_budget, mu_design=mdes,
+                J_label=rf"worst-case $J$ user, $\bar\gamma$ = {gb[1]:g} (Lemma 2)",
+                J_e_label=rf"worst-case $J_e$, min over $\gamma_e$ in [{ge[0]:g}, {ge[1]:g}]",
+                mu_open_loop_label="worst-case Theorem 1",
+                extra=[(rf"midpoint $J$, $\bar\gamma$ = {ch.gamma_bar:g}", J,
+                        {"color": "tab:blue", "ls": ":", "alpha": 0.7}),
+                       (rf"midpoint $J_e$, $\gamma_e$ = {ch.gamma_e:g}", Je,
+                        {"color": "tab:orange", "ls": ":", "alpha": 0.7})],
+                title=rf"plant {p.name}: worst case over $\bar\gamma$ in [{gb[0]:g}, "
+                      rf"{gb[1]:g}], $\gamma_e$ in [{ge[0]:g}, {ge[1]:g}]")
+            caption = (f"Worst-case J (user, at gamma_bar = {gb[1]:g}, the top of its interval) "
+                       f"and worst-case J_e (naive eavesdropper of the paper, the minimum over "
+                       f"gamma_e in [{ge[0]:g}, {ge[1]:g}] at each mu) against mu for plant "
+                       f"{p.name}: the curves the robust design is held to, with tr P_OP, the "
+                       "worst-case mu_OP, the user budget, the robust admissible interval "
+                       "(certified) and the designed mu. Dotted: the curves at the nominal "
+                       f"midpoints gamma_bar = {ch.gamma_bar:g}, gamma_e = {ch.gamma_e:g}.")
+            entry["worst_case"] = w.to_dict()
+        else:
+            figures.j_vs_mu(ctx.figure(name), mu=mu, J=J, J_e=Je, feasible=feasible,
+                            trace_open_loop=ss.trace_P_open_loop, mu_open_loop=mop,
+                            budget=ctx.spec.design.legit_budget, mu_design=mdes,
+                            title=rf"plant {p.name}: $\bar\gamma$ = {ch.gamma_bar:g}, "
+                                  rf"$\gamma_e$ = {ch.gamma_e:g}")
+            caption = (f"J (user) and J_e (naive eavesdropper of the paper) against mu for "
+                       f"plant {p.name}, with tr P_OP, mu_OP, the user budget and the designed "
+                       "mu.")
+        blocks.append(Figure(f"figures/{name}", caption, f"J and J_e against mu, {p.name}"))
+        out.append(entry)
     return blocks, {"plants": out}
 
 

@@ -195,6 +195,31 @@ def test_multi_plant_report_names_the_binding_plant(tmp_path):
     assert f"{d.binding} constraint binds (plant {d.binding_plant})" in md
 
 
+def test_robust_report_plots_the_worst_case_curves(tmp_path, paper_plant):
+    """Interval channels: j_vs_mu shows J at the worst gamma_bar and the dense worst J_e."""
+    from design.mu_design import design_mu
+
+    spec = load_spec(Path(__file__).parents[1] / "examples" / "robust.toml")
+    out = tmp_path / "r"
+    build_report(spec, out, ReportOptions(paths=50, mu_points=101))
+    data = strict_json(out / "data.json")
+    w = data["curves"]["plants"][0]["worst_case"]
+    mu = np.asarray(w["mu"])
+    ss = steady_state(paper_plant, "paper")
+    assert_allclose(w["J"], legit_error_trace(ss, 0.6, mu), rtol=1e-12, atol=0)
+    ge = np.linspace(0.2, 0.6, 201)
+    dense = np.array([np.min(eaves_error_trace(ss, ge, np.full_like(ge, m))) for m in mu])
+    assert_allclose(w["J_e"], dense, rtol=1e-12, atol=0)
+    d = design_mu(spec.plant, spec.channel, spec.design, noise="paper")
+    assert d.binding == "budget"
+    # the binding budget is visible: the plotted worst-case J meets it at the designed mu
+    assert_allclose(np.interp(d.mu, mu, w["J"]), 0.9 * ss.trace_P_open_loop, rtol=2e-3, atol=0)
+    assert_allclose(w["mu_open_loop"], d.worst_case.mu_open_loop, rtol=1e-9, atol=0)
+    md = (out / "report.md").read_text()
+    assert "Worst-case J (user, at gamma_bar = 0.6, the top of its interval)" in md
+    assert "Dotted: the curves at the nominal midpoints gamma_bar = 0.5, gamma_e = 0.4" in md
+
+
 def test_moving_average_warm_up_is_marked(report):
     out, _ = report
     md = (out / "report.md").read_text()
