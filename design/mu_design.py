@@ -12,7 +12,11 @@ How (SPEC section 2, facts 1-5):
    For a ``gamma_e`` interval the lower end is one SDP
    (:class:`design.lmi.RobustConfidentialityLMI`), jointly linear in ``(Y, mu)``.
 2. The outer problem in ``mu`` is unimodal (:mod:`design.outer`) and solved
-   by bisection on the sign of the slope, with the fast analytic traces
+   by bisection on the sign of the slope -- except for ``objective =
+   "relative"`` with ``aggregate = "sum"`` over two or more plants, the
+   only case that may be multimodal, which uses a dense grid (2049 points;
+   129 with a ``gamma_e`` interval) then bisection in the best bracket
+   (:mod:`design.outer` docstring) -- with the fast analytic traces
    (:mod:`design.curves`); for a ``gamma_e`` interval the eavesdropper's
    term is the certified lower bound, one DPP re-solve per step, its slope
    from the LMI duals.  The ``gamma_bar`` interval's worst case is its upper
@@ -357,6 +361,10 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
         ``gamma`` (before the attack) only matters for the threshold design.
     design : DesignSpec
         ``legit_budget``, ``eaves_margin``, ``objective``, ``aggregate``.
+        ``objective = "relative"`` with ``aggregate = "sum"`` and two or more
+        plants is the one case searched on a dense grid of ``mu`` (2049
+        points, 129 with a ``gamma_e`` interval) before bisection; all others
+        bisect only (``MuDesign.method`` says which ran).
     noise : {"paper", "matched"} or (n, n) array_like
         Noise covariance choice (:func:`models.encoding.noise_covariance`).
     detector : DetectorSpec, optional
@@ -450,12 +458,14 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
         mu_a, bind_a, iters = bisect_supergradient(slope, np.array([lo]), np.array([hi]),
                                                    tol=MU_TOL)
         mu, binding = float(mu_a[0]), str(bind_a[0])
-        method = "bisection on the slope sign (unimodal objective)"
+        method = ("bisection on the slope sign (unimodal objective: "
+                  + ("concave" if name == "difference" else "pseudo-concave") + "; no grid)")
     else:
-        mu, binding, iters = grid_then_bisect(
-            value, slope, lo, hi, points=MULTIMODAL_POINTS_SDP if sdp else MULTIMODAL_POINTS,
-            tol=MU_TOL)
-        method = "grid then bisection (relative objective summed: possibly multimodal)"
+        points = MULTIMODAL_POINTS_SDP if sdp else MULTIMODAL_POINTS
+        mu, binding, iters = grid_then_bisect(value, slope, lo, hi, points=points, tol=MU_TOL)
+        method = (f"dense grid of {points} mu values, then bisection in the best bracket "
+                  f"(objective 'relative' summed over {len(probs)} plants: a sum of "
+                  "pseudo-concave functions may be multimodal)")
     if not lmis:
         method += (", certified J_e lower bound by DPP LMI re-solves" if sdp
                    else ", analytic traces")

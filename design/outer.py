@@ -9,8 +9,9 @@ Every design objective is a function ``F(mu)`` on an interval ``[lo, hi]``:
   ``{J_e / J >= t} = {J_e - t J >= 0}`` is convex, and ``J_e / J > 0`` so
   levels ``t < 0`` are the whole interval.  It is even pseudo-concave: the
   sign of ``F'`` is the sign of ``phi(mu) = J_e' J - J_e J'``, and
-  ``phi' = -J_e J'' <= 0`` (nominal ``J_e`` affine), so ``F'`` changes sign
-  at most once and the maximiser is unique;
+  ``phi' = J_e'' J - J_e J'' <= 0`` (``J_e'' = 0`` for a point channel,
+  ``<= 0`` for the concave certified bound of a ``gamma_e`` interval), so
+  ``F'`` changes sign at most once and the maximiser is unique;
 * aggregate ``"min"`` over plants keeps (quasi-)concavity; ``"sum"`` keeps
   concavity of ``"difference"`` but not the quasi-concavity of
   ``"relative"`` (a sum of quasi-concave functions may have several peaks).
@@ -21,9 +22,24 @@ a supergradient: if an active piece increases at ``mu`` every maximiser is
 step, to ``tol`` in ``mu`` after ``log2((hi - lo) / tol)`` steps, vectorised
 over many independent cells at once.  Sign-based bisection is accurate to
 the rounding of the slope, where a comparison of objective values (golden
-section) would stall at ``sqrt(eps)`` relative.  The ``"relative"``/``"sum"``
-case uses :func:`grid_then_bisect` (a dense grid, then bisection in the best
-bracket), and every design is checked against :func:`verification_grid`.
+section) would stall at ``sqrt(eps)`` relative.
+
+**When the dense-grid fallback is used** (:func:`is_unimodal` is False):
+exactly when ``objective = "relative"`` **and** ``aggregate = "sum"`` **and**
+there are two or more plants, whatever the channel.  Then
+:func:`grid_then_bisect` evaluates the objective on a dense grid of
+``MULTIMODAL_POINTS = 2049`` values of ``mu`` over the feasible interval
+(``MULTIMODAL_POINTS_SDP = 129`` when a ``gamma_e`` interval makes every
+evaluation an LMI solve) and bisects on the slope sign in the bracket around
+the best grid point; it finds the global maximum up to peaks narrower than
+the grid spacing.  Every other case -- ``"relative"`` for one plant, or with
+``aggregate = "min"``, or ``"sum"`` over one plant; ``"difference"`` with
+either aggregate; point or interval channels -- is unimodal and uses
+bisection only (no grid).  Independently of the search, every design is
+checked against :func:`verification_grid` (``VERIFY_POINTS = 1025`` analytic
+values, 33 for LMI evaluations), which is a check reported in
+``MuDesign.verification``, not a search.  ``design_mu(outer="lmi")`` refuses
+the grid case (SpecError).
 
 When every evaluation is an LMI solve (``design_mu(..., outer="lmi")``),
 evaluations are expensive and :func:`secant_bracket` (regula falsi with the
@@ -96,7 +112,12 @@ def aggregate(values: np.ndarray, slopes: np.ndarray, how: str) -> tuple[np.ndar
 
 
 def is_unimodal(objective: str, how: str, plants: int) -> bool:
-    """Whether the aggregated objective is known to be unimodal (module docstring)."""
+    """Whether the aggregated objective is known to be unimodal (module docstring).
+
+    False only for ``objective = "relative"`` with ``aggregate = "sum"`` over
+    two or more plants: the case that uses the dense-grid fallback
+    :func:`grid_then_bisect`.
+    """
     return not (objective == "relative" and how == "sum" and plants > 1)
 
 

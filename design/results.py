@@ -223,7 +223,9 @@ class MuDesign:
     solver, status : str
         Of the certificate LMIs (``"CLARABEL"``; ``"optimal"``).
     method : str
-        How the outer search ran.
+        How the outer search ran: bisection only, or (objective
+        ``"relative"``, aggregate ``"sum"``, two or more plants) the dense
+        grid with its size, or the LMI outer search.
     iterations : int
         Outer iterations.
     verification : dict

@@ -26,8 +26,9 @@ CERT_RTOL = 1e-7
 #: Points per channel interval of the dense worst-case evaluation.
 WORST_CASE_POINTS = 201
 
-#: Grid of the analytic verification of every design, and of the
-#: grid-then-bisect search used where the objective may be multimodal.
+#: Grid of the analytic verification of every design (a check), and of the
+#: grid-then-bisect search used only for objective "relative" with aggregate
+#: "sum" over two or more plants (the one possibly multimodal case).
 VERIFY_POINTS = 1025
 MULTIMODAL_POINTS = 2049
 

@@ -126,3 +126,27 @@ def test_robust_multiplant_thresholds_are_the_largest_over_plants(spec):
     assert [p.worst_case.mu_open_loop for p in d.plants] == pytest.approx(truths, rel=1e-8)
     assert w.mu_open_loop_certified == d.mu_open_loop >= w.mu_open_loop
     assert w.mu_open_loop_gap == pytest.approx(d.mu_open_loop - max(truths), rel=1e-6, abs=1e-12)
+
+
+@pytest.mark.parametrize("objective, aggregate, plants, grid", [
+    ("relative", "sum", 3, True), ("relative", "min", 3, False), ("difference", "sum", 3, False),
+    ("relative", "sum", 1, False)])
+def test_method_says_when_the_dense_grid_fallback_is_used(spec, objective, aggregate, plants,
+                                                         grid):
+    design = DesignSpec(legit_budget=1.0, objective=objective, aggregate=aggregate)
+    d = design_mu(spec.plants[:plants], spec.channel, design)
+    if grid:
+        assert d.method.startswith("dense grid of 2049 mu values, then bisection in the best "
+                                   "bracket (objective 'relative' summed over 3 plants")
+    else:
+        assert d.method.startswith("bisection on the slope sign (unimodal objective: "
+                                   + ("pseudo-concave" if objective == "relative"
+                                      else "concave") + "; no grid)")
+
+
+def test_dense_grid_fallback_with_a_gamma_e_interval_uses_the_lmi_grid(spec):
+    ch = ChannelSpec(0.2, 0.5, [0.38, 0.42])
+    design = DesignSpec(legit_budget=1.0, objective="relative", aggregate="sum")
+    d = design_mu(spec.plants[:2], ch, design)
+    assert d.method.startswith("dense grid of 129 mu values")
+    assert d.verification["points"] == 33 and d.verification["passed"]
