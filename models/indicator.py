@@ -32,8 +32,9 @@ import secrets
 import struct
 from dataclasses import dataclass, field
 from fractions import Fraction
-from functools import partial
-from operator import itemgetter, methodcaller
+from itertools import repeat
+from operator import itemgetter
+from typing import Any
 
 import numpy as np
 
@@ -108,6 +109,23 @@ def key_fingerprint(key: bytes) -> str:
     return hashlib.blake2b(key, digest_size=8, person=_PERSON_FP).hexdigest()
 
 
+def _prf_many(base: Any, counters: np.ndarray) -> bytes:
+    """Digests of ``base`` (a keyed BLAKE2b state) updated with each 16-byte counter.
+
+    ``counters`` is a ``<u8`` array whose last axis holds the two counter words.
+
+    Same bytes as ``blake2b(counter, key=..., digest_size=..., person=...)``
+    per counter; copying the prepared state skips parsing the parameters and
+    the key on every call (about 10 % faster), and the iteration runs at C
+    level (``map``), with no Python frame per call.
+    """
+    blake = type(base)
+    states = list(map(blake.copy, repeat(base, counters.size // 2)))
+    any(map(blake.update, states, map(itemgetter(0), struct.iter_unpack(
+        "16s", counters.tobytes()))))  # update returns None: consumes every state
+    return b"".join(map(blake.digest, states))
+
+
 @dataclass(frozen=True)
 class KeyedIndicator:
     """The indicator ``u_k`` of eq:scheme for many paths, from a secret key.
@@ -131,12 +149,23 @@ class KeyedIndicator:
     mu: float
     threshold: int = field(init=False)
     fingerprint: str = field(init=False)
+    _base_hi: Any = field(init=False, repr=False, compare=False)
+    _base_lo: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "key", parse_key(self.key))
         object.__setattr__(self, "mu", as_probability(self.mu, "mu", low_open=False))
         object.__setattr__(self, "threshold", bernoulli_threshold(self.mu))
         object.__setattr__(self, "fingerprint", key_fingerprint(self.key))
+        # keyed, personalised BLAKE2b states before any counter; copied per call
+        object.__setattr__(self, "_base_hi", hashlib.blake2b(
+            key=self.key, digest_size=64, person=_PERSON_HI))
+        object.__setattr__(self, "_base_lo", hashlib.blake2b(
+            key=self.key, digest_size=8, person=_PERSON_LO))
+
+    def __reduce__(self):
+        """Pickle as ``(key, mu)`` (hash states do not pickle; worker processes rebuild them)."""
+        return (type(self), (self.key, self.mu))
 
     def _high_bytes(self, paths: np.ndarray, start: int, count: int) -> np.ndarray:
         """High bytes ``W(p, k) >> 56`` for ``paths`` x ``start .. start+count-1``."""
@@ -144,10 +173,7 @@ class KeyedIndicator:
         ctr = np.empty((len(paths), b1 - b0, 2), dtype="<u8")  # counters p || block
         ctr[:, :, 0] = np.asarray(paths)[:, None]
         ctr[:, :, 1] = np.arange(b0, b1)[None, :]
-        prf = partial(hashlib.blake2b, key=self.key, digest_size=64, person=_PERSON_HI)
-        # C-level iteration (map) over the 16-byte counters: no Python frame per call
-        counters = map(itemgetter(0), struct.iter_unpack("16s", ctr.tobytes()))
-        data = b"".join(map(methodcaller("digest"), map(prf, counters)))
+        data = _prf_many(self._base_hi, ctr)
         arr = np.frombuffer(data, dtype=np.uint8).reshape(len(paths), -1)
         off = start - b0 * STEPS_PER_BLOCK
         return arr[:, off:off + count]
@@ -160,10 +186,7 @@ class KeyedIndicator:
     def _low_bits_many(self, paths: np.ndarray, steps: np.ndarray) -> np.ndarray:
         ctr = np.empty((paths.size, 2), dtype="<u8")  # counters p || k
         ctr[:, 0], ctr[:, 1] = paths, steps
-        prf = partial(hashlib.blake2b, key=self.key, digest_size=8, person=_PERSON_LO)
-        counters = map(itemgetter(0), struct.iter_unpack("16s", ctr.tobytes()))
-        d = np.frombuffer(b"".join(map(methodcaller("digest"), map(prf, counters))),
-                          dtype=">u8")
+        d = np.frombuffer(_prf_many(self._base_lo, ctr), dtype=">u8")
         return d >> np.uint64(8)  # first 7 bytes, big endian
 
     def noise_mask(self, paths: np.ndarray | range, start: int, count: int) -> np.ndarray:

@@ -1,5 +1,9 @@
 """The keyed indicator u_k of eq:scheme / eq:muchoice (models/indicator.py, SPEC section 6)."""
 
+import hashlib
+import pickle
+import struct
+
 import numpy as np
 import pytest
 
@@ -66,6 +70,28 @@ def test_lazy_comparison_equals_full_64_bit_comparison():
     assert ties.sum() >= 3  # the tie branch is exercised
     expected = words < np.uint64(ind.threshold)
     np.testing.assert_array_equal(ind.noise_mask(paths, 0, steps), expected)
+
+
+def test_words_follow_the_prf_definition_of_spec_section_6():
+    # independent reference: one hashlib call per word, straight from the definition
+    def word(key, p, k):
+        hi = hashlib.blake2b(struct.pack("<QQ", p, k // 64), key=key, digest_size=64,
+                             person=b"eavesguard:u:hi").digest()[k % 64]
+        lo = hashlib.blake2b(struct.pack("<QQ", p, k), key=key, digest_size=8,
+                             person=b"eavesguard:u:lo").digest()[:7]
+        return (hi << 56) | int.from_bytes(lo, "big")
+
+    ind = KeyedIndicator(KEY_A, 0.8)
+    paths, start, count = [0, 3, 1025], 60, 9  # crosses a 64-step block
+    ref = np.array([[word(KEY_A, p, start + j) for j in range(count)] for p in paths],
+                   dtype=np.uint64)
+    np.testing.assert_array_equal(ind.words(paths, start, count), ref)
+    np.testing.assert_array_equal(ind.noise_mask(paths, start, count),
+                                  ref < np.uint64(ind.threshold))
+    # worker processes get the indicator by pickling: same key, same words
+    again = pickle.loads(pickle.dumps(ind))
+    assert again == ind and again.fingerprint == ind.fingerprint
+    np.testing.assert_array_equal(again.words(paths, start, count), ref)
 
 
 def test_words_are_uniform_64_bit():
