@@ -223,8 +223,10 @@ class _Blocks:
             u1 *= _DRAW(-2.0)
             np.sqrt(u1, out=u1)  # r
             flat = arr[b].reshape(-1)
-            np.multiply(u1, np.cos(theta), out=flat[:half])
-            np.multiply(u1, np.sin(theta), out=flat[half:])
+            np.cos(theta, out=flat[:half])  # cos and sin into place: no temporaries
+            flat[:half] *= u1
+            np.sin(theta, out=theta)
+            np.multiply(u1, theta, out=flat[half:])
         return np.moveaxis(arr, 0, -2)
 
     def received(self, thresholds: np.ndarray) -> np.ndarray:
