@@ -2,11 +2,13 @@
 
 Run ``python benchmarks/bench_design.py`` (or ``--quick``).  Measures, in one run:
 
-1. the nominal design ``design_mu`` of the paper example (analytic search +
-   LMI certificates), against a plain grid search of ``mu`` over 10^4 points
-   that calls ``scipy.linalg.solve_discrete_lyapunov`` for ``J`` and ``J_e`` at
-   each point; the error in ``mu`` of both against a reference optimum
-   (golden-free: the analytic optimum refined to 1e-12);
+1. the nominal design ``design_mu`` of the paper example, with the default
+   analytic outer search (+ LMI certificates) and with the LMI-driven one
+   (``outer="lmi"``: every step DPP LMI re-solves), against a plain grid
+   search of ``mu`` over 10^4 points that calls
+   ``scipy.linalg.solve_discrete_lyapunov`` for ``J`` and ``J_e`` at each
+   point; the error in ``mu`` of the LMI search and of the grid against the
+   analytic optimum (bracket 1e-11), and whether each meets the 5x goal;
 2. the robust channel-interval design (examples/robust.toml);
 3. the cost of a DPP re-solve of the LMIs against rebuilding the problem;
 4. the batched grid design over 51 x 51 channels (for studies).
@@ -75,37 +77,54 @@ def main() -> None:
 
     # 1. nominal design vs grid search, three channels of the paper (gamma_bar = 0.5)
     design_mu(spec.plant, spec.channel, spec.design)  # warm-up: imports cvxpy, first compile
-    for gamma_e, objective in ((0.3, "difference"), (0.5, "difference"), (0.3, "relative")):
+    design_mu(spec.plant, spec.channel, spec.design, outer="lmi")
+    for gamma_e, objective in ((0.7, "difference"), (0.3, "difference"), (0.5, "difference"),
+                               (0.3, "relative")):
         ch = ChannelSpec(0.2, 0.5, gamma_e)
         des = DesignSpec(legit_budget=0.9, objective=objective)
         t_design, d = best_of(lambda ch=ch, des=des: design_mu(spec.plant, ch, des), rep)
+        t_lmi, dl = best_of(lambda ch=ch, des=des: design_mu(spec.plant, ch, des, outer="lmi"),
+                            rep)
         t_grid, mu_grid = best_of(lambda g=gamma_e, des=des: grid_search(ss, 0.5, g, des, 10_000),
                                   1 if args.quick else 2)
         mu_ref = d.mu  # bracket 1e-11; agrees with fine brute force to 1e-6 (tests)
-        rows.append((f"nominal, gamma_e = {gamma_e}, {objective} ({d.binding})",
-                     t_design, t_grid, abs(mu_grid - mu_ref), d.timings["outer"],
-                     d.timings["certificate"]))
+        rows.append((f"gamma_e = {gamma_e}, {objective} ({d.binding})", t_design, t_lmi, t_grid,
+                     abs(dl.mu - mu_ref), abs(mu_grid - mu_ref), dl.lmi_counts))
     import design.lmi as lmi_mod
 
-    cold = []
-    for _ in range(rep):
-        lmi_mod._LOCAL.cache.clear()  # no compiled LMI problem kept
-        t = time.perf_counter()
-        design_mu(spec.plant, spec.channel, spec.design)
-        cold.append(time.perf_counter() - t)
+    cold = {}
+    for outer in ("analytic", "lmi"):
+        ts = []
+        for _ in range(rep):
+            lmi_mod._LOCAL.cache.clear()  # no compiled LMI problem kept
+            t = time.perf_counter()
+            dc = design_mu(spec.plant, spec.channel, spec.design, outer=outer)
+            ts.append(time.perf_counter() - t)
+        cold[outer] = (min(ts), dc.lmi_counts)
     print("## Nominal design vs plain grid search (10^4 mu values, 2 scipy solves each)\n")
-    print("| case | design_mu [ms] | grid search [ms] | speed-up | grid error in mu | "
-          "outer search [ms] | LMI certificates [ms] |")
-    print("|---|---|---|---|---|---|---|")
-    for name, td, tg, err, to, tc in rows:
-        print(f"| {name} | {td * 1e3:.2f} | {tg * 1e3:.0f} | {tg / td:.0f}x | {err:.1e} | "
-              f"{to * 1e3:.2f} | {tc * 1e3:.2f} |")
+    print("Paper plant, gamma_bar = 0.5, legit_budget 0.9. `analytic`: the default outer search "
+          "(analytic traces) + 2 LMI certificates; `lmi`: `design_mu(..., outer=\"lmi\")`, "
+          "every outer step two DPP LMI re-solves. Error in mu against the analytic optimum "
+          "(bracket 1e-11).\n")
+    print("| case | analytic [ms] | lmi [ms] | grid search [ms] | speed-up analytic | "
+          "speed-up lmi | >= 5x (analytic / lmi) | lmi error in mu | grid error in mu | "
+          "lmi solves (outer) / compilations |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name, td, tl, tg, err_l, err_g, c in rows:
+        print(f"| {name} | {td * 1e3:.2f} | {tl * 1e3:.2f} | {tg * 1e3:.0f} | {tg / td:.0f}x | "
+              f"{tg / tl:.0f}x | {'yes' if tg / td >= 5 else 'NO'} / "
+              f"{'yes' if tg / tl >= 5 else 'NO'} | {err_l:.1e} | {err_g:.1e} | "
+              f"{c['solves']} ({c['outer_solves']}) / {c['compilations']} |")
+    tg0 = rows[1][3]  # the paper case (gamma_e = 0.3, difference)
     print(f"\nAbove, design_mu re-solves LMIs compiled for the plant by an earlier call (DPP "
-          f"cache); with the cache emptied first (cold: build + compile two LMIs) it takes "
-          f"{min(cold) * 1e3:.1f} ms (best of {rep}), "
-          f"{rows[0][2] / min(cold):.0f}x faster than the grid search.")
-    print("\ndesign_mu's error in mu is below 1e-6 (bracket 1e-11, tests against brute force); "
-          "the grid's error is up to half its spacing, 5e-5, so the comparison favours the grid.\n")
+          f"cache). With the cache emptied first (cold: build + compile every LMI), the paper "
+          f"case takes {cold['analytic'][0] * 1e3:.1f} ms with `analytic` "
+          f"({cold['analytic'][1]['compilations']} compilations, {tg0 / cold['analytic'][0]:.0f}x "
+          f"faster than the grid search) and {cold['lmi'][0] * 1e3:.1f} ms with `lmi` "
+          f"({cold['lmi'][1]['compilations']} compilations in "
+          f"{cold['lmi'][1]['solves']} solves, {tg0 / cold['lmi'][0]:.0f}x), best of {rep}.")
+    print("\nBoth design_mu searches are within 1e-6 in mu (tests against brute force); the "
+          "grid's error is up to half its spacing, 5e-5, so the comparison favours the grid.\n")
 
     # 2. robust design
     rspec = load_spec(ROOT / "examples" / "robust.toml")
@@ -118,7 +137,9 @@ def main() -> None:
     print("|---|---|---|---|---|")
     print(f"| robust, gamma_bar in [0.4, 0.6], gamma_e in [0.2, 0.6] | {t_rob * 1e3:.1f} | "
           f"{dr.timings['outer'] * 1e3:.1f} | {dr.timings['certificate'] * 1e3:.1f} | "
-          f"J_e gap {dr.worst_case.J_e_gap:.1e}, {dr.binding} binds |")
+          f"J_e gap {dr.worst_case.J_e_gap:.1e}, {dr.binding} binds; mu_open_loop certified "
+          f"{dr.mu_open_loop:.5f}, true (dense) {dr.worst_case.mu_open_loop:.5f}, gap "
+          f"{dr.worst_case.mu_open_loop_gap:.4f} |")
     print(f"| 3 plants, nominal, aggregate min | {t_multi * 1e3:.1f} | "
           f"{dm.timings['outer'] * 1e3:.1f} | {dm.timings['certificate'] * 1e3:.1f} | "
           f"{dm.binding} of '{dm.binding_plant}' binds |\n")
