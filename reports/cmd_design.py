@@ -106,7 +106,9 @@ def _text(d, source: str) -> None:
         print(f"\ndetector threshold h = {t.h:.6g} ({t.method}; false alarms before the attack: "
               f"{t.pfa:.4g}" + (f", upper bound {t.pfa_upper:.4g} at confidence "
                                 f"{t.confidence:g}" if t.pfa_upper is not None else "")
-              + f"); detection delay mean {t.delay.mean:.4g}, median {t.delay.median:.4g}")
+              + (f"); detection delay mean {t.delay.mean:.4g}, median {t.delay.median:.4g}"
+                 if t.delay.mean is not None else
+                 "); detection delay undefined (no path detected without a false alarm)"))
     for note in d.notes:
         print(f"note: {note}")
     print("against the naive eavesdropper of the paper (one that knows the scheme never does "

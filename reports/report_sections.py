@@ -224,13 +224,21 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
             ("J_e(mu)", d.J_e, "naive eavesdropper, tr E[P^e] (Lemma 3)"),
             ("J / tr P_OP", d.J / tr_op, "at most design.legit_budget"),
             ("J_e / tr P_OP", d.J_e / tr_op, "at least one plus design.eaves_margin"),
-            ("mu_OP", d.mu_open_loop, "Theorem 1"),
+            ("mu_OP", d.mu_open_loop,
+             "Theorem 1" if getattr(d, "worst_case", None) is None else
+             "certified confidentiality threshold over the channel intervals"),
             ("feasible mu from", feas[0] if feas else None, "confidentiality end"),
             ("feasible mu to", feas[1] if feas else None, "budget end"),
             ("objective value", d.objective, d.objective_name),
             ("binding constraint", d.binding, "which constraint holds with equality"
              + (f", of plant {bplant}" if bplant is not None else "")),
             ("solver", d.solver, "certificate LMIs"), ("status", d.status, "solver status")]
+    wc = getattr(d, "worst_case", None)
+    if wc is not None and np.isfinite(getattr(wc, "mu_open_loop", float("nan"))):
+        rows.insert(6, ("mu_OP, true worst case", wc.mu_open_loop,
+                        f"Theorem 1 at the worst gamma_e = {fmt(wc.gamma_e_threshold)} "
+                        f"(dense evaluation); the certificate is {fmt(wc.mu_open_loop_gap)} "
+                        "more conservative"))
     blocks.append(_table(rows))
     cert = scalars(getattr(d, "certificate", None))
     if cert:
