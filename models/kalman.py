@@ -149,4 +149,7 @@ def time_varying_posteriors(plant: PlantSpec, steps: int, Sigma0: np.ndarray) ->
     for k in range(steps):
         out[k], _ = _posterior(M, C, R)  # measurement update at time k
         M = A @ out[k] @ A.T + Q  # time update to k + 1
+        if k >= 1 and np.array_equal(out[k], out[k - 1]):
+            out[k + 1:] = out[k]  # a floating-point fixed point repeats exactly
+            break
     return out

@@ -78,6 +78,8 @@ def sensor_covariances(ss: SteadyState, steps: int, *, Sigma0: np.ndarray | None
     Pi[0] = ss.P_open_loop if Sigma0 is None else Sigma0
     for k in range(1, steps):
         Pi[k] = A @ Pi[k - 1] @ A.T + Q  # state covariance
+        if _settled(Pi, k):
+            break
     if sensor == "time-varying":
         prior = ss.P_open_loop if Sigma0 is None else Sigma0
         return Pi, time_varying_posteriors(ss.plant, steps, prior)
@@ -90,7 +92,22 @@ def sensor_covariances(ss: SteadyState, steps: int, *, Sigma0: np.ndarray | None
     for k in range(steps):
         Ps[k] = IKC @ prior @ IKC.T + KRK  # fixed-gain (Joseph) update
         prior = A @ Ps[k] @ A.T + Q
+        if _settled(Ps, k):
+            break
     return Pi, Ps
+
+
+def _settled(X: np.ndarray, k: int) -> bool:
+    """If ``X[k]`` equals ``X[k-1]`` to the last bit, fill ``X[k+1:]`` with it and say so.
+
+    Used on recursions whose coefficients no longer change after ``k``: a floating-point
+    fixed point repeats exactly, so the filled values are those the loop would compute,
+    and long horizons cost only the transient.
+    """
+    if k < 1 or not np.array_equal(X[k], X[k - 1]):
+        return False
+    X[k + 1:] = X[k]
+    return True
 
 
 def expected_covariance_trajectory(ss: SteadyState, *, gamma: float, gamma_bar: float,
@@ -150,6 +167,10 @@ def expected_covariance_trajectory(ss: SteadyState, *, gamma: float, gamma_bar: 
             P_noise_k = Pi[k] + ss.Sigma_noise  # eq:covuppereavesdropper at time k
             recv = (1.0 - noise) * Ps[k] + noise * P_noise_k
             eaves[k] = (1.0 - ge) * recv + ge * pred_e  # E of eq:esteavesdropper
+        if (k > max(attack, detect) and np.array_equal(Pi[k], Pi[k - 1])
+                and np.array_equal(Ps[k], Ps[k - 1]) and _settled(legit, k)
+                and _settled(eaves, k)):
+            break  # every input is constant from here on: the rest repeats exactly
     return CovarianceTrajectory(legit=legit, eaves=eaves,
                                 trace_legit=np.trace(legit, axis1=1, axis2=2),
                                 trace_eaves=np.trace(eaves, axis1=1, axis2=2),

@@ -103,3 +103,33 @@ def test_bad_arguments(paper_ss, kwargs, match):
     base.update(kwargs)
     with pytest.raises(SpecError, match=match):
         expected_covariance_trajectory(paper_ss, **base)
+
+
+@pytest.mark.parametrize("sigma0", [None, np.diag([0.05, 0.02])])
+def test_long_horizon_shortcut_is_exact(paper_ss, sigma0):
+    """Once every input is constant the recursion repeats to the last bit; the shortcut
+    that fills the rest must give exactly what the step-by-step recursion gives."""
+    A, Q = paper_ss.plant.A, paper_ss.plant.Q
+    steps, attack, detect = 600, 50, 80
+    traj = expected_covariance_trajectory(paper_ss, gamma=0.2, gamma_bar=0.5, gamma_e=0.3,
+                                          mu=0.8, steps=steps, attack_time=attack,
+                                          detection_time=detect, Sigma0=sigma0)
+    Pi = paper_ss.P_open_loop if sigma0 is None else sigma0
+    K, C, R = paper_ss.filter.K, paper_ss.plant.C, paper_ss.plant.R
+    IKC = np.eye(2) - K @ C
+    prior = Pi
+    L = E = Pik = None
+    for k in range(steps):  # the plain recursion, every step
+        Ps = paper_ss.P_bar if sigma0 is None else IKC @ prior @ IKC.T + K @ R @ K.T
+        if sigma0 is not None:
+            prior = A @ Ps @ A.T + Q
+        Pik = Pi if k == 0 else A @ Pik @ A.T + Q
+        pl = Pik if k == 0 else A @ L @ A.T + Q
+        pe = Pik if k == 0 else A @ E @ A.T + Q
+        drop, noise = (0.5 if k >= attack else 0.2), (0.8 if k >= detect else 0.0)
+        p = (1 - drop) * (1 - noise)
+        L = p * Ps + (1 - p) * pl
+        E = pe if k < attack else 0.7 * ((1 - noise) * Ps + noise * (Pik + paper_ss.Sigma_noise)) \
+            + 0.3 * pe
+        assert_allclose(traj.legit[k], L, rtol=1e-13, atol=0)
+        assert_allclose(traj.eaves[k], E, rtol=1e-13, atol=0)
