@@ -55,7 +55,7 @@ from .montecarlo_stats import (
     t_quantile,
 )
 from .trajectory import SENSOR_CHOICES
-from .validation import as_positive_int, as_probability, check_covariance
+from .validation import as_choice, as_positive_int, as_probability, check_covariance
 
 __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DETECTOR_CHOICES", "FORM_CHOICES", "DEFAULT_CHUNK_PATHS",
@@ -211,12 +211,6 @@ def _gains(ss: SteadyState, steps: int, sensor: str, prior: np.ndarray) -> np.nd
     return out
 
 
-def _choice(value: str, name: str, choices: tuple[str, ...]) -> str:
-    if value not in choices:
-        raise SpecError(f"{name} must be one of {', '.join(repr(c) for c in choices)}; "
-                        f"got {value!r}")
-    return value
-
 
 def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float, mu: float,
              paths: int, steps: int, seed: int, attack_time: int = 0, detector: str = "known",
@@ -305,9 +299,9 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     gb = as_probability(gamma_bar, "gamma_bar", low_open=False, high_open=False)
     ge = as_probability(gamma_e, "gamma_e", low_open=False, high_open=False)
     m = as_probability(mu, "mu", low_open=False)
-    _choice(detector, "detector", DETECTOR_CHOICES)
-    _choice(sensor, "sensor", SENSOR_CHOICES)
-    _choice(form, "form", FORM_CHOICES)
+    as_choice(detector, "detector", DETECTOR_CHOICES)
+    as_choice(sensor, "sensor", SENSOR_CHOICES)
+    as_choice(form, "form", FORM_CHOICES)
     keep = as_positive_int(keep_paths, "keep_paths", minimum=0)
     if keep > paths:
         raise SpecError(f"keep_paths must be at most paths = {paths}; got {keep}")

@@ -26,7 +26,7 @@ from .encoding import EncodingSpec
 from .errors import SpecError
 from .plant import PlantSpec
 from .trajectory import SENSOR_CHOICES
-from .validation import as_positive_int, as_probability
+from .validation import as_choice, as_positive_int, as_probability
 
 __all__ = [
     "Spec",
@@ -62,12 +62,6 @@ def _number(value: Any, name: str, *, positive: bool = False, nonneg: bool = Fal
     return v
 
 
-def _choice(value: Any, name: str, choices: tuple[str, ...]) -> str:
-    if value not in choices:
-        raise SpecError(f"{name} must be one of {', '.join(repr(c) for c in choices)}; "
-                        f"got {value!r}")
-    return value
-
 
 @dataclass(frozen=True)
 class DesignSpec:
@@ -99,8 +93,8 @@ class DesignSpec:
         object.__setattr__(self, "legit_budget", b)
         object.__setattr__(self, "eaves_margin",
                            _number(self.eaves_margin, "design.eaves_margin", nonneg=True))
-        _choice(self.objective, "design.objective", OBJECTIVES)
-        _choice(self.aggregate, "design.aggregate", AGGREGATES)
+        as_choice(self.objective, "design.objective", OBJECTIVES)
+        as_choice(self.aggregate, "design.aggregate", AGGREGATES)
 
 
 @dataclass(frozen=True)
@@ -164,7 +158,7 @@ class DetectorSpec:
         object.__setattr__(self, "window", as_positive_int(self.window, "detector.window"))
         object.__setattr__(self, "paths", as_positive_int(self.paths, "detector.paths"))
         object.__setattr__(self, "seed", as_positive_int(self.seed, "detector.seed", minimum=0))
-        _choice(self.method, "detector.method", THRESHOLD_METHODS)
+        as_choice(self.method, "detector.method", THRESHOLD_METHODS)
 
 
 @dataclass(frozen=True)
@@ -206,8 +200,8 @@ class SimulationSpec:
         for key, val in (("paths", p), ("steps", s), ("burn_in", b), ("attack_time", at),
                          ("seed", as_positive_int(self.seed, "simulation.seed", minimum=0))):
             object.__setattr__(self, key, val)
-        _choice(self.detector, "simulation.detector", DETECTORS)
-        _choice(self.sensor, "simulation.sensor", SENSOR_CHOICES)
+        as_choice(self.detector, "simulation.detector", DETECTORS)
+        as_choice(self.sensor, "simulation.sensor", SENSOR_CHOICES)
 
 
 @dataclass(frozen=True)

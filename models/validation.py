@@ -19,6 +19,7 @@ __all__ = [
     "as_matrix",
     "as_probability",
     "as_positive_int",
+    "as_choice",
     "check_covariance",
     "check_stable",
     "readonly",
@@ -181,3 +182,11 @@ def as_positive_int(value: object, name: str, *, minimum: int = 1) -> int:
     if int(value) < minimum:
         raise SpecError(f"{name} must be an integer >= {minimum}; got {value}")
     return int(value)
+
+
+def as_choice(value: object, name: str, choices: tuple[str, ...]) -> str:
+    """Check ``value`` is one of ``choices``; the message lists the valid ones."""
+    if value not in choices:
+        raise SpecError(f"{name} must be one of {', '.join(repr(c) for c in choices)}; "
+                        f"got {value!r}")
+    return value  # type: ignore[return-value]

@@ -44,3 +44,24 @@ def random_stable_plant(rng: np.random.Generator, n: int, m: int | None = None,
     H = rng.standard_normal((m, m))
     R = H @ H.T / m + 0.05 * np.eye(m)
     return PlantSpec(A=A, C=C, Q=Q, R=R, name=f"random{n}x{m}")
+
+
+def run_cli(capsys, *argv):
+    """Run the command line in-process; return ``(status, stdout, stderr)``."""
+    from reports.cli import main
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:  # argparse usage errors exit from inside parse_args
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(code, err, match):
+    """The error contract: status 2, one line ``eavesguard: error: ...`` containing ``match``."""
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("eavesguard: error: ")
+    assert match in lines[0], lines[0]
+    assert "Traceback" not in err

@@ -6,26 +6,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import assert_one_line_error, run_cli
 from numpy.testing import assert_allclose
 from test_specfile import BASE
 
 from models.expectations import eaves_error_trace, legit_error_trace, mu_open_loop, steady_state
 from reports.cli import main
-
-
-def run_cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def assert_one_line_error(code, err, match):
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("eavesguard: error: ")
-    assert match in lines[0], lines[0]
-    assert "Traceback" not in err
 
 
 def test_json_has_the_documented_keys_and_computed_values(capsys, paper_spec):

@@ -3,6 +3,7 @@
 import json
 
 import pytest
+from conftest import assert_one_line_error, run_cli
 
 from models.expectations import eaves_error_trace, legit_error_trace, steady_state
 from models.specfile import paper_example_path
@@ -10,21 +11,6 @@ from reports.cli import main
 
 KEY = "0123456789abcdef" * 4
 SMALL = ("--paths", "1024", "--steps", "300", "--burn-in", "100")
-
-
-def run_cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def assert_one_line_error(code, err, match):
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("eavesguard: error: ")
-    assert match in lines[0], lines[0]
-    assert "Traceback" not in err
 
 
 def test_json_has_mc_and_analytic_values(capsys, paper_spec):
