@@ -160,8 +160,12 @@ def posterior_figure(path: Path, *, k: np.ndarray, posterior: np.ndarray, attack
 
 
 def delay_histogram(path: Path, *, delays: np.ndarray, h: float, paths: int, missed: int,
-                    false_alarms: int, title: str) -> Path:
-    """Histogram of detection delays ``tau - Lambda`` over Monte Carlo paths."""
+                    false_alarms: int, title: str, marker: tuple[float, str] | None = None
+                    ) -> Path:
+    """Histogram of detection delays ``tau - Lambda`` over Monte Carlo paths.
+
+    ``marker``: an optional ``(delay, label)`` drawn as a vertical line (the paper's run).
+    """
     fig = _new()
     ax = fig.add_subplot()
     if delays.size:
@@ -170,6 +174,8 @@ def delay_histogram(path: Path, *, delays: np.ndarray, h: float, paths: int, mis
                 label=f"{delays.size} detections (h = {h:.3g})")
         ax.axvline(float(np.median(delays)), color="black", ls="--", lw=1,
                    label=f"median {np.median(delays):g}")
+    if marker is not None:
+        ax.axvline(marker[0], color="tab:red", lw=1.5, label=marker[1])
     ax.plot([], [], " ", label=f"{paths} paths: {false_alarms} false alarms, {missed} missed")
     ax.set_xlabel("detection delay (samples after the attack)")
     ax.set_ylabel("number of paths")

@@ -367,7 +367,8 @@ def write_reproduction(out: Path | str, options: ReproduceOptions | None = None)
         figures.delay_histogram(fig / names[3], delays=s["delays"], h=s["h"],
                                 paths=rep.options.paths, missed=s["missed"],
                                 false_alarms=s["false_alarms"],
-                                title="detection delays at h = 3e-3 (the paper's draw: 79)")
+                                title="detection delays at h = 3e-3",
+                                marker=(79, "the paper's single run: 79 (far in the lower tail)"))
         blocks = [Heading("Reproduction of the paper", 1),
                   Paragraph("Paper vs computed for every number the paper prints. Computed "
                             "values come from the models (never from the printed ones); "
