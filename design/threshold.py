@@ -233,8 +233,8 @@ def _resolve(detector: DetectorSpec, pfa: float | None, h: float | None, method:
     if pfa is None and h is None:
         pfa, h = detector.pfa, detector.h
     if pfa is None and h is None:
-        raise SpecError("no threshold: give detector.pfa (a false-alarm target) or detector.h "
-                        "(a fixed threshold) in [detector], or pfa= / h=")
+        raise SpecError("no threshold: give pfa (a false-alarm target) or h (a fixed "
+                        "threshold) in [detector], or --pfa / --h on the command line")
     pfa = None if pfa is None else as_probability(pfa, "pfa")
     h = None if h is None else as_probability(h, "h")
     method = detector.method if method is None else method
@@ -297,6 +297,22 @@ def threshold_design(detector: DetectorSpec, *, gamma: float, gamma_bar: float,
     return _sampled_design(detector, params, pfa, h, paths, seed)
 
 
+#: A designed threshold must keep ``1 - h`` above this, or ``h`` (a float near 1) no longer
+#: carries the log-odds threshold it stands for (``logit(h)`` would round).
+H_GAP_MIN = 1e-10
+
+
+def _representable(h: float, detector: DetectorSpec) -> float:
+    """Refuse a designed ``h`` too close to 1 to be a faithful float (tiny ``kappa``)."""
+    if not 1.0 - h >= H_GAP_MIN:
+        raise SpecError(
+            f"detector.kappa = {detector.kappa:g} is so small that the designed threshold h is "
+            f"within {1.0 - h:.1e} of 1 (log-odds {float(logit(h)) if h < 1 else float('inf'):.4g}"
+            f"), beyond what a probability in floating point can carry (1 - h >= "
+            f"{H_GAP_MIN:g}); use a larger kappa (a prior attack rate of at least about 1e-9)")
+    return h
+
+
 def _choose_h(sample: PreChangeSample, pfa: float, confidence: float) -> float:
     """Largest ``h`` whose Clopper-Pearson upper bound is ``<= pfa``."""
     n = sample.paths
@@ -305,7 +321,8 @@ def _choose_h(sample: PreChangeSample, pfa: float, confidence: float) -> float:
         raise InfeasibleDesignError(
             f"paths = {n} is too few for pfa = {pfa:g} at confidence {confidence:g}: "
             f"even zero false alarms give an upper bound of "
-            f"{float(clopper_pearson_upper(0, n, confidence)):.3g}; use paths >= {need}")
+            f"{float(clopper_pearson_upper(0, n, confidence)):.3g}; use paths >= "
+            f"{need if need < 10**9 else format(need, '.3g')}")
     lo, hi = 0, n - 1                                          # largest x with upper(x) <= pfa
     while lo < hi:
         mid = (lo + hi + 1) // 2
@@ -326,7 +343,7 @@ def _sampled_design(detector: DetectorSpec, params: DetectorParameters, pfa: flo
                                  rng=np.random.default_rng(pre_seed), seed=seed)
     t1 = time.perf_counter()
     if pfa is not None:
-        h = _choose_h(sample, pfa, detector.confidence)
+        h = _representable(_choose_h(sample, pfa, detector.confidence), detector)
     c = float(logit(h))
     fa = sample.min_log_odds <= c
     count = int(fa.sum())
@@ -392,7 +409,7 @@ def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float
         c_lo = float(logit(pfa * math.exp(pre * params.log_keep)))
         c_hi = params.log_odds_max - 1e-9
         c = _solve_exact_threshold(params, pfa, pre, grid, c_lo, c_hi)
-        h = float(expit(c))
+        h = _representable(float(expit(c)), detector)
     c = float(logit(h))
     steps = detector.horizon - 1
     t1 = time.perf_counter()

@@ -165,3 +165,19 @@ def test_confidence_with_h_sets_the_reported_bound(capsys):
         runs.append(json.loads(captured.out))
     a, b = runs
     assert a["pfa"] == b["pfa"] and a["pfa_upper"] < b["pfa_upper"]
+
+
+@pytest.mark.parametrize("method", ["exact", "sampled"])
+def test_tiny_kappa_is_refused_rather_than_rounding_h_to_one(tmp_path, capsys, method):
+    """kappa = 1e-20 puts the designed h within 1e-15 of 1, where h no longer carries its
+    log-odds threshold (the false-alarm target was silently missed before)."""
+    from reports.cli import main
+    spec = tmp_path / "k.toml"
+    spec.write_text("[plant]\nA = [[0.5, 0.1], [0.4, 0.6]]\nC = 1.0\nQ = 0.01\nR = 0.01\n"
+                    "[channel]\ngamma = 0.2\ngamma_bar = 0.3\ngamma_e = 0.3\n"
+                    "[detector]\nkappa = 1e-20\npfa = 0.01\n")
+    extra = ["--paths", "2000"] if method == "sampled" else []
+    code = main(["threshold", str(spec), "--method", method, *extra])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "detector.kappa = 1e-20 is so small that the designed threshold h is within" in err

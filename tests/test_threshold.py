@@ -283,7 +283,7 @@ def test_size_limits_of_curves_and_bayes():
 
 
 def test_neither_pfa_nor_h_and_short_attack_time():
-    with pytest.raises(SpecError, match="no threshold: give detector.pfa"):
+    with pytest.raises(SpecError, match=r"no threshold: give pfa .* in \[detector\], or --pfa"):
         threshold_design(DetectorSpec(), **PAPER)
     with pytest.raises(SpecError, match="attack_time must be >= 2"):
         threshold_design(DetectorSpec(attack_time=1, h=0.1), **PAPER)
