@@ -352,8 +352,13 @@ def mu_open_loop(ss: SteadyState, gamma_e: float | np.ndarray) -> np.ndarray | f
     j1 = np.asarray(eaves_error_trace(ss, gamma_e, 1.0))
     slope = j1 - j0
     if np.any(slope <= 0) or np.any(j1 <= ss.trace_P_open_loop):
-        raise SpecError("the noise covariance is zero: no mu drives the eavesdropper to open "
-                        "loop; choose encoding.noise 'paper', 'matched' or a nonzero matrix")
+        hint = ("with 'paper' noise Sigma_n = P_bar, which is almost zero for this almost "
+                "noiseless sensor; use encoding.noise = 'matched' or a larger matrix"
+                if ss.noise == "paper" else "use a larger encoding.noise")
+        raise SpecError(f"the noise covariance (encoding.noise '{ss.noise}', tr Sigma_n = "
+                        f"{float(np.trace(ss.Sigma_noise)):.3g}) is too small to push the "
+                        f"eavesdropper above tr P_OP = {ss.trace_P_open_loop:.3g}: no mu reaches "
+                        f"open loop; {hint}")
     out = (ss.trace_P_open_loop - j0) / slope
     return float(out) if out.ndim == 0 else out
 

@@ -8,6 +8,7 @@ consistent, entries finite.  ``(A, C)`` unobservable gives an
 
 from __future__ import annotations
 
+import re
 import warnings
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,6 +20,9 @@ from .tolerances import COVARIANCE_SCALE_MAX, COVARIANCE_SCALE_MIN, RANK_RTOL
 from .validation import as_matrix, check_covariance, check_stable
 
 __all__ = ["PlantSpec", "is_observable"]
+
+#: Plant names: printable, safe in text tables, Markdown and HTML.
+_NAME = re.compile(r"[\w .+\-()/,:]{1,64}")
 
 
 def is_observable(A: np.ndarray, C: np.ndarray) -> bool:
@@ -76,6 +80,9 @@ class PlantSpec:
     observable: bool = field(init=False)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not _NAME.fullmatch(self.name):
+            raise SpecError(f"plant name must be 1-64 letters, digits, spaces or . _ + - ( ) / , : "
+                            f"(it appears in tables and reports); got {self.name!r}")
         p = f"plant '{self.name}'" if self.name != "plant" else "plant"
         A = as_matrix(self.A, f"{p}.A", n=1, square=True)  # a number is a 1-state plant
         n = A.shape[0]

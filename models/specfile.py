@@ -12,6 +12,9 @@ ones.  The paper's example ships inside the package
 from __future__ import annotations
 
 import math
+import os
+import select
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -282,8 +285,11 @@ def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
         plants: tuple[PlantSpec, ...] = (_plant(doc["plant"], "plant", "plant"),)
     elif "plants" in doc:
         tables = doc["plants"]
-        if not isinstance(tables, list) or not tables:
+        if not isinstance(tables, list):
             raise SpecError("[[plants]] must be an array of tables, each with a name")
+        if not tables:
+            raise SpecError("[[plants]] must hold at least one plant (a [[plants]] table with a "
+                            "name, A, C, Q and R)")
         plist = []
         for i, t in enumerate(tables):
             if not isinstance(t, dict) or "name" not in t:
@@ -330,6 +336,32 @@ def paper_example_path(name: str = "paper.toml") -> Path:
     return path
 
 
+#: Seconds to wait for a writer when the spec is a named pipe (FIFO).
+FIFO_WAIT_SECONDS = 10.0
+
+
+def _read_text(p: Path) -> str:
+    """Read a spec file; a FIFO (``<(cat spec)``) is read without blocking forever."""
+    mode = os.stat(p).st_mode
+    if stat.S_ISDIR(mode):
+        raise IsADirectoryError(str(p))
+    if not stat.S_ISFIFO(mode):
+        return p.read_text(encoding="utf-8")
+    fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)  # opening a FIFO does not wait for a writer
+    try:
+        ready, _, _ = select.select([fd], [], [], FIFO_WAIT_SECONDS)
+        if not ready:
+            raise SpecError(f"spec file '{p}' is a named pipe and nothing wrote to it within "
+                            f"{FIFO_WAIT_SECONDS:g} s")
+        os.set_blocking(fd, True)
+        chunks = []
+        while chunk := os.read(fd, 65536):
+            chunks.append(chunk)
+    finally:
+        os.close(fd)
+    return b"".join(chunks).decode("utf-8")
+
+
 def load_spec(path: str | Path | None = None) -> Spec:
     """Read and validate a TOML spec file; ``None`` loads the paper example.
 
@@ -341,7 +373,7 @@ def load_spec(path: str | Path | None = None) -> Spec:
     """
     p = paper_example_path() if path is None else Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = _read_text(p)
     except FileNotFoundError:
         raise SpecError(f"spec file '{p}' not found") from None
     except IsADirectoryError:

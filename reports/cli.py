@@ -65,13 +65,13 @@ def build_parser() -> argparse.ArgumentParser:
         ver = version("eavesguard")
     except PackageNotFoundError:
         ver = "unknown"
-    parser = _Parser(prog="eavesguard",
+    parser = _Parser(prog="eavesguard", allow_abbrev=False,
                      description="Design and check noise-injection privacy for remote state "
                                  "estimation against active eavesdroppers.")
     parser.add_argument("--version", action="version", version=f"eavesguard {ver}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, mod in _command_modules().items():
-        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
+        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP, allow_abbrev=False)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
     return parser
@@ -84,13 +84,24 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        where = f"eavesguard {args.command}" if getattr(args, "command", None) else "eavesguard"
+        sys.stderr.write(f"eavesguard: error: unrecognized arguments: {' '.join(extra)} "
+                         f"(see '{where} --help')\n")
+        return 2
     if getattr(args, "_run", None) is None:
         parser.print_help(sys.stderr)
         return 2
     warnings.showwarning = _one_line_warning
     try:
         return int(args._run(args) or 0)
+    except BrokenPipeError:  # e.g. 'eavesguard analyse | head -1': the reader has gone
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        except OSError:
+            pass
+        return 0
     except (EavesguardError, OSError) as exc:
         if os.environ.get("EAVESGUARD_DEBUG"):
             raise

@@ -148,3 +148,25 @@ def test_out_of_memory_is_one_line_with_status_2(monkeypatch, capsys):
     monkeypatch.setattr(reports.cmd_analyse, "run", hungry)
     assert main(["analyse"]) == 2
     assert capsys.readouterr().err.startswith("eavesguard: error: out of memory")
+
+
+def test_options_are_not_abbreviated_and_extras_name_the_command(capsys):
+    """'--out' must not silently mean '--outer'; unknown options point to the command's help."""
+    code, _, err = run_cli(capsys, "design", "--out", "x")
+    assert_one_line_error(code, err, "unrecognized arguments: --out (see 'eavesguard design "
+                                     "--help')")
+    code, _, err = run_cli(capsys, "analyse", "--js")
+    assert_one_line_error(code, err, "unrecognized arguments: --js (see 'eavesguard analyse")
+
+
+def test_a_closed_pipe_is_not_an_error():
+    """'eavesguard study ... --json | head -1' (megabytes of output) ends quietly, status 0."""
+    exe = Path(sys.executable).with_name("eavesguard")
+    if not exe.exists():
+        pytest.skip("console script not installed in this interpreter's environment")
+    cmd = (f"'{exe}' study --gamma-bar 0.25:0.95:300 --gamma-e 0.05:0.95:300 --json | head -1; "
+           "echo status ${PIPESTATUS[0]} >&2")
+    res = subprocess.run(cmd, shell=True, capture_output=True, text=True, timeout=300,
+                         executable="/bin/bash")
+    assert res.stdout.strip() == "{"
+    assert res.stderr.strip() == "status 0"

@@ -121,7 +121,15 @@ def test_edge_cases_of_the_paper():
 
 def test_zero_noise_has_no_mu_open_loop(paper_plant):
     ss = steady_state(paper_plant, np.zeros((2, 2)))
-    with pytest.raises(SpecError, match="noise covariance is zero"):
+    with pytest.raises(SpecError, match=r"noise covariance \(encoding.noise 'matrix', tr Sigma_n = "
+                                        r"0\) is too small .* use a larger encoding.noise"):
+        mu_open_loop(ss, 0.3)
+
+
+def test_almost_noiseless_sensor_with_paper_noise_says_why():
+    from models.plant import PlantSpec
+    ss = steady_state(PlantSpec(A=[[0.5]], C=[[1.0]], Q=1.0, R=1e-30), "paper")
+    with pytest.raises(SpecError, match=r"'paper' noise Sigma_n = P_bar, which is almost zero"):
         mu_open_loop(ss, 0.3)
 
 

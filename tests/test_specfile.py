@@ -189,3 +189,40 @@ def test_unobservable_pair_warns_with_the_papers_assumption(tmp_path):
     with pytest.warns(AssumptionWarning, match=r"\(A, C\) is not observable; the paper assumes"):
         spec = load_spec(write(tmp_path, text))
     assert not spec.plant.observable
+
+
+def test_spec_from_a_named_pipe(tmp_path, monkeypatch):
+    """A FIFO (as from '<(cat spec)') is read; one with no writer fails instead of hanging."""
+    import os
+    import threading
+
+    import models.specfile as specfile
+    fifo = tmp_path / "spec.fifo"
+    os.mkfifo(fifo)
+
+    def writer():
+        with open(fifo, "w") as f:
+            f.write(BASE)
+
+    t = threading.Thread(target=writer)
+    t.start()
+    spec = load_spec(fifo)
+    t.join(timeout=10)
+    assert spec.channel.gamma_bar == 0.5
+    monkeypatch.setattr(specfile, "FIFO_WAIT_SECONDS", 0.2)
+    with pytest.raises(SpecError, match=r"is a named pipe and nothing wrote to it within 0\.2 s"):
+        load_spec(fifo)
+
+
+@pytest.mark.parametrize("name", ["x\ny", "<script>", "a`b", "", "n" * 65])
+def test_plant_names_are_safe_in_tables_and_reports(tmp_path, name):
+    import json
+    text = BASE.replace("[plant]", f"[plant]\nname = {json.dumps(name)}")
+    with pytest.raises(SpecError, match=r"name must be"):
+        load_spec(write(tmp_path, text))
+
+
+def test_empty_plants_array(tmp_path):
+    text = "plants = []\n" + "[channel]" + BASE.split("[channel]")[1]
+    with pytest.raises(SpecError, match=r"\[\[plants\]\] must hold at least one plant"):
+        load_spec(write(tmp_path, text))
