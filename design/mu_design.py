@@ -329,8 +329,11 @@ def certify_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec, mu
 
 
 def _threshold(detector: DetectorSpec | None, channel: ChannelSpec) -> tuple[Any, list[str]]:
-    if detector is None or (detector.pfa is None and detector.h is None):
+    if detector is None:
         return None, []
+    if detector.pfa is None and detector.h is None:
+        return None, ["detector threshold not designed: [detector] gives neither pfa (a "
+                      "false-alarm target) nor h (a fixed threshold)"]
     try:
         from .threshold import threshold_design
     except ModuleNotFoundError as exc:

@@ -57,6 +57,12 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
     data: dict[str, Any] = {"available": True}
     h = det.h
     td = None
+    if det.pfa is None and det.h is None:
+        ctx.notes.append("[detector] gives neither pfa (a false-alarm target) nor h (a fixed "
+                         "threshold): detection omitted")
+        blocks.append(Paragraph("The detector section gives neither a false-alarm target "
+                                "(pfa) nor a threshold (h); detection is omitted."))
+        return blocks, {**data, "available": False}
     if threshold_design is not None:
         try:
             # detector.paths and detector.seed unless --threshold-paths: the same h as

@@ -167,3 +167,15 @@ def test_report_folder_modes_follow_the_umask(tmp_path):
             for p in [tmp_path / "r", *(tmp_path / "r").rglob("*")]}
     assert mode == {"r": 0o750, "r/figures": 0o750, "r/figures/a.png": 0o640,
                     "r/report.md": 0o640}
+
+
+def test_detector_without_pfa_or_h_is_a_note_not_an_abort(tmp_path, capsys):
+    from models.specfile import paper_example_path
+    text = paper_example_path().read_text().replace("pfa = 0.01", "")
+    spec = tmp_path / "s.toml"
+    spec.write_text(text)
+    assert main(["report", str(spec), "--out", str(tmp_path / "r"), *FAST]) == 0
+    err = capsys.readouterr().err
+    assert "neither pfa" in err
+    data = json.loads((tmp_path / "r" / "data.json").read_text())
+    assert data["detection"]["available"] is False
