@@ -236,7 +236,9 @@ def test_detector_without_target_designs_no_threshold(paper_plant):
     from models.specfile import DetectorSpec
 
     d = design_mu(paper_plant, ChannelSpec(0.2, 0.5, 0.3), detector=DetectorSpec())
-    assert d.threshold is None and d.notes == ()
+    assert d.threshold is None
+    assert d.notes == ("detector threshold not designed: [detector] gives neither pfa (a "
+                       "false-alarm target) nor h (a fixed threshold)",)
 
 
 # ---- the LMI-driven outer search (design_mu(..., outer="lmi")) ----------------------------
