@@ -45,6 +45,7 @@ analytically for a whole grid of point channels at once, for robustness studies.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -155,13 +156,14 @@ class _Plant:
                 f"eaves_margin {self.target_e / self.tr - 1:g} cannot be met for plant "
                 f"'{self.name}': even mu = 1 gives J_e/tr P_OP = {r:.6g}{where}, below "
                 f"1 + eaves_margin = {self.target_e / self.tr:g}; lower eaves_margin to at most "
-                f"{r - 1:.4g}")
+                f"{_rounded(r - 1, up=False):g}")
         if self.J_at_zero > self.target_j:
             r = self.J_at_zero / self.tr
             raise InfeasibleDesignError(
                 f"legit_budget {self.target_j / self.tr:g} is below J(0)/tr P_OP = {r:.6g} for "
                 f"plant '{self.name}' (the user's error under attack with no noise at all, "
-                f"gamma_bar = {self.gb_worst:g}); raise the budget to at least {r:.4g}")
+                f"gamma_bar = {self.gb_worst:g}); raise the budget to at least "
+                f"{_rounded(r, up=True):g}")
 
     def interval(self) -> tuple[float, float]:
         """This plant's feasible ``[lo, hi]``; raises when a constraint alone is infeasible."""
@@ -200,7 +202,16 @@ def _infeasible_gap(plants: list[_Plant], design: DesignSpec, lo: float, hi: flo
             f"'{p_hi.name}', where {what} = {lo:.6g} is the smallest mu meeting the "
             f"confidentiality constraint J_e >= (1 + eaves_margin) tr P_OP{other} (eaves_margin "
             f"= {design.eaves_margin:g}); lower eaves_margin or raise the budget to at least "
-            f"{r:.4g}")
+            f"{_rounded(r, up=True):g}")
+
+
+def _rounded(x: float, *, up: bool, digits: int = 6) -> float:
+    """``x`` to ``digits`` significant digits, rounded up or down (advice that stays true)."""
+    if x == 0 or not math.isfinite(x):
+        return x
+    k = digits - 1 - math.floor(math.log10(abs(x)))
+    step = 10.0 ** -k
+    return (math.ceil(x / step) if up else math.floor(x / step)) * step
 
 
 def _certify(p: _Plant, mu: float, points: int) -> tuple[Certificate, WorstCase | None]:

@@ -48,9 +48,9 @@ def run(args: argparse.Namespace) -> int:
             ("mu", r.mu, "probability of sending noise"),
             ("J(mu)", r.J, "user: tr E[P] (Lemma 2)"),
             ("J_e(mu)", r.J_e, "naive eavesdropper: tr E[P^e] (Lemma 3)"),
-            ("J / tr P_OP", r.J / r.trace_P_open_loop, "< 1: user beats open loop"),
+            ("J / tr P_OP", r.J / r.trace_P_open_loop, "below 1: the user beats open loop"),
             ("J_e / tr P_OP", r.J_e / r.trace_P_open_loop,
-             "> 1: eavesdropper worse than open loop"),
+             "above 1: the eavesdropper does worse than open loop"),
             ("mu_open_loop", r.mu_open_loop, "Theorem 1: confidential for mu_OP < mu < 1"),
         ]
         print(format_table(rows, header=("quantity", "value", "meaning")))
