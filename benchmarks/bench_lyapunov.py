@@ -83,11 +83,14 @@ def main() -> int:
         err = max(np.max(np.abs(J[idx] - Jr) / np.abs(Jr)),
                   np.max(np.abs(Je[idx] - Jer) / np.abs(Jer)))
         speed = loop / (fast / n_values)
-        ok = speed >= 300 and err <= 1e-10
+        fallback_ok = ss.traces.method == "schur" if "defective" in name or "Jordan" in name \
+            else True  # a defective A must take the Schur fallback
+        ok = speed >= 300 and err <= 1e-10 and fallback_ok
         ok_all &= ok
         print(f"{name:<26}{ss.traces.method:<8}{fast:>13.3f}{fast / n_values:>14.2e}"
               f"{loop:>15.2e}{speed:>10.0f}{err:>13.1e}  {'ok' if ok else 'MISSED'}")
-    print("goals (>= 300x per value, <= 1e-10):", "met" if ok_all else "MISSED")
+    print("goals (>= 300x per value, <= 1e-10, Schur fallback on defective A):",
+          "met" if ok_all else "MISSED")
     return 0 if ok_all else 1
 
 
