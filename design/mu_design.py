@@ -324,6 +324,11 @@ def certify_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec, mu
         As :func:`design_mu`.
     mu : float
         Probability of sending noise, in ``[0, 1)``.
+
+    Returns
+    -------
+    MuDesign
+        With the certificates at the given ``mu`` (no optimisation).
     """
     plist = _as_plants(plants)
     m = float(mu)

@@ -53,6 +53,24 @@ def admissible_interval(ss: SteadyState, gamma_bar: float, gamma_e: float, *,
     (SPEC section 2, facts 1-2), so both sets are intervals.  With
     ``legit_budget = 1`` and ``eaves_margin = 0`` this is Theorem 1's
     ``mu_OP < mu < 1``.
+
+    Parameters
+    ----------
+    ss : SteadyState
+        Plant matrices and noise covariance (:func:`steady_state`).
+    gamma_bar : float or ndarray
+        User's dropout probability under attack, in ``[0, 1]``.
+    gamma_e : float or ndarray
+        Eavesdropper's dropout probability, in ``[0, 1]``.
+    legit_budget : float, optional
+        User budget as a fraction of ``tr P_OP`` (1: the paper's ``J < tr P_OP``).
+    eaves_margin : float, optional
+        Required ``J_e / tr P_OP - 1`` (0: ``mu >= mu_OP``).
+
+    Returns
+    -------
+    MuInterval
+        The interval, with ``empty`` set when no ``mu`` meets both.
     """
     tr_op = ss.trace_P_open_loop
     j0 = eaves_error_trace(ss, gamma_e, 0.0)
@@ -125,6 +143,23 @@ def analyse(plant: PlantSpec, channel: ChannelSpec, *, mu: float, noise: object 
 
     Interval channels are analysed at their midpoints and the result says so
     in ``nominal_note``.
+
+    Parameters
+    ----------
+    plant : PlantSpec
+        The plant.
+    channel : ChannelSpec
+        Channel qualities (intervals: their midpoints are used).
+    mu : float
+        Probability of sending noise, in ``[0, 1)``.
+    noise : {"paper", "matched"}, float or (n, n) array_like, optional
+        Noise choice.
+    ss : SteadyState, optional
+        Precomputed steady state of ``plant`` with ``noise``.
+
+    Returns
+    -------
+    Analysis
     """
     if mu is None:
         raise SpecError("no mu to analyse: set encoding.mu in the spec or pass --mu")

@@ -38,6 +38,10 @@ def noise_covariance(noise: Any, P_bar: np.ndarray, P_open_loop: np.ndarray) -> 
         a number ``s``: ``s I``.
     P_bar, P_open_loop : (n, n) ndarray
         The sensor's a-posteriori and the open-loop covariance.
+
+    Returns
+    -------
+    Sigma_n : (n, n) ndarray
     """
     if isinstance(noise, str):
         if noise == "paper":

@@ -103,6 +103,10 @@ def steady_state(plant: PlantSpec, noise: object = "paper") -> SteadyState:
         The plant (eq:lti).
     noise : {"paper", "matched"} or (n, n) array_like, optional
         Noise choice, see :func:`models.encoding.noise_covariance`.
+
+    Returns
+    -------
+    SteadyState
     """
     kf = steady_state_filter(plant)
     P_op = lyapunov_solution(plant.A, plant.Q, name="A")  # P_OP = L(A, Q), eq:openloop
@@ -126,6 +130,18 @@ def legit_loss_probability(gamma_bar: float | np.ndarray, mu: float | np.ndarray
 
     ``1 - a = (1 - gamma_bar)(1 - mu)`` is the return probability of the
     legitimate Markov chain of sec:markov.
+
+    Parameters
+    ----------
+    gamma_bar : float or ndarray
+        User's dropout probability under attack, in ``[0, 1]``.
+    mu : float or ndarray
+        Probability of sending noise, in ``[0, 1]``.
+
+    Returns
+    -------
+    a : ndarray
+        Broadcast shape of the inputs.
     """
     gb = _closed_probability(gamma_bar, "gamma_bar")
     m = _closed_probability(mu, "mu")
@@ -186,6 +202,19 @@ def paper_legit_covariance(ss: SteadyState, gamma_bar: float, mu: float) -> np.n
 
     ``(1 - gamma_bar)(1 - mu) W + (gamma_bar + (1 - gamma_bar) mu) S`` with
     ``W = L(sqrt(a) A, P_bar)`` and ``S = L(sqrt(a) A, Q)``.
+
+    Parameters
+    ----------
+    ss : SteadyState
+        Plant matrices and noise covariance (:func:`steady_state`).
+    gamma_bar : float
+        User's dropout probability under attack, in ``[0, 1]``.
+    mu : float
+        Probability of sending noise, in ``[0, 1]``.
+
+    Returns
+    -------
+    (n, n) ndarray
     """
     a = float(legit_loss_probability(gamma_bar, mu))
     T = np.sqrt(a) * ss.plant.A
@@ -200,6 +229,19 @@ def paper_eaves_covariance(ss: SteadyState, gamma_e: float, mu: float) -> np.nda
     ``(1 - gamma_e)(1 - mu) W^e + gamma_e S^e + (1 - gamma_e) mu H^e`` with
     ``W^e = L(sqrt(gamma_e) A, P_bar)``, ``S^e = L(sqrt(gamma_e) A, Q)`` and
     ``H^e = L(sqrt(gamma_e) A, P_n)``.
+
+    Parameters
+    ----------
+    ss : SteadyState
+        Plant matrices and noise covariance (:func:`steady_state`).
+    gamma_e : float
+        Eavesdropper's dropout probability, in ``[0, 1]``.
+    mu : float
+        Probability of sending noise, in ``[0, 1]``.
+
+    Returns
+    -------
+    (n, n) ndarray
     """
     T = np.sqrt(gamma_e) * ss.plant.A
     We = lyapunov_solution(T, ss.P_bar, name="sqrt(gamma_e) A")
@@ -277,6 +319,23 @@ def eaves_covariance_series(ss: SteadyState, gamma_e: float, mu: float, *,
     conditional covariance is ``P_OP + A^j Sigma_n A'^j <= (1 + c) P_OP`` in
     trace, with ``c = lambda_max(P_OP^-1 Sigma_n)``, so the tail after ``N``
     pairs has trace at most ``gamma_e^N (1 + mu c) tr P_OP``.
+
+    Parameters
+    ----------
+    ss : SteadyState
+        Plant matrices and noise covariance (:func:`steady_state`).
+    gamma_e : float
+        Eavesdropper's dropout probability, in ``[0, 1]``.
+    mu : float
+        Probability of sending noise, in ``[0, 1]``.
+    terms : int, optional
+        Number of pairs of terms; default: enough for a tail below ``rtol * tr P_OP``.
+    rtol, max_terms : float, int, optional
+        Target relative tail and a cap on the terms.
+
+    Returns
+    -------
+    SeriesResult
     """
     ge = float(_closed_probability(gamma_e, "gamma_e"))
     m = float(_closed_probability(mu, "mu"))
@@ -312,6 +371,11 @@ def legit_error_trace(ss: SteadyState, gamma_bar: float | np.ndarray,
         User's dropout probability under attack, in ``[0, 1]``.
     mu : float or ndarray
         Noise probability, in ``[0, 1]``; broadcast against ``gamma_bar``.
+
+    Returns
+    -------
+    J : float or ndarray
+        A float for scalar inputs, else the broadcast shape.
     """
     a = legit_loss_probability(gamma_bar, mu)
     t_q = ss.traces.traces(a, ss.plant.Q)
@@ -326,6 +390,20 @@ def eaves_error_trace(ss: SteadyState, gamma_e: float | np.ndarray,
 
     ``J_e = gamma_e t_Q + (1 - gamma_e)((1 - mu) t_Pbar + mu t_Pn)`` with
     ``t_U = tr L(sqrt(gamma_e) A, U)``.
+
+    Parameters
+    ----------
+    ss : SteadyState
+        Plant matrices and noise covariance (:func:`steady_state`).
+    gamma_e : float or ndarray
+        Eavesdropper's dropout probability, in ``[0, 1]``.
+    mu : float or ndarray
+        Probability of sending noise, in ``[0, 1]``.
+
+    Returns
+    -------
+    J_e : float or ndarray
+        A float for scalar inputs, else the broadcast shape.
     """
     ge = _closed_probability(gamma_e, "gamma_e")
     m = _closed_probability(mu, "mu")
@@ -342,6 +420,17 @@ def mu_open_loop(ss: SteadyState, gamma_e: float | np.ndarray) -> np.ndarray | f
     ``J_e`` is affine in ``mu``, so ``mu_OP = (tr P_OP - J_e(0)) / (J_e(1) - J_e(0))``.
     ``J_e(1) - tr P_OP = (1 - gamma_e) tr L(sqrt(gamma_e) A, Sigma_n) > 0``
     for any nonzero noise, so ``mu_OP`` lies in ``[0, 1)``.
+
+    Parameters
+    ----------
+    ss : SteadyState
+        Plant matrices and noise covariance (:func:`steady_state`).
+    gamma_e : float or ndarray
+        Eavesdropper's dropout probability, in ``[0, 1]``.
+
+    Returns
+    -------
+    mu_OP : float or ndarray
 
     Raises
     ------
@@ -367,6 +456,17 @@ def paper_mu_open_loop(ss: SteadyState, gamma_e: float) -> float:
     """``mu_OP`` by the formula printed in Theorem 1.
 
     ``(gamma_e (tr S^e - tr W^e) + tr W^e - tr P_OP) / ((gamma_e - 1)(tr H^e - tr W^e))``.
+
+    Parameters
+    ----------
+    ss : SteadyState
+        Plant matrices and noise covariance (:func:`steady_state`).
+    gamma_e : float
+        Eavesdropper's dropout probability, in ``(0, 1)``.
+
+    Returns
+    -------
+    float
     """
     T = np.sqrt(gamma_e) * ss.plant.A
     tW = np.trace(lyapunov_solution(T, ss.P_bar, name="sqrt(gamma_e) A"))

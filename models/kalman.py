@@ -139,6 +139,15 @@ def time_varying_posteriors(plant: PlantSpec, steps: int, Sigma0: np.ndarray) ->
     The a-priori covariance at ``k = 0`` is ``Sigma0`` (the prior of ``x_0``);
     ``P^s_k`` converges to ``P_bar`` exponentially fast.
 
+    Parameters
+    ----------
+    plant : PlantSpec
+        The plant.
+    steps : int
+        Number of steps.
+    Sigma0 : (n, n) ndarray
+        Prior covariance of ``x_0`` (the a-priori covariance at ``k = 0``).
+
     Returns
     -------
     P : (steps, n, n) ndarray

@@ -433,6 +433,19 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
     and sensor; ``[encoding]`` mu, noise and key; ``[detector]`` kappa and h;
     interval channels use their nominal midpoints, and the result says so in
     ``nominal_note``.  Keyword arguments that are not ``None`` override the spec.
+
+    Parameters
+    ----------
+    spec : Spec
+        A single-plant spec.
+    mu, paths, steps, seed, attack_time, detector, burn_in : optional
+        Overrides of ``encoding.mu`` and of the ``[simulation]`` section.
+    keep_paths, progress, key, h, chunk_paths, form, processes, memory_reserve : optional
+        Passed to :func:`simulate` (``key`` and ``h`` default to the spec's).
+
+    Returns
+    -------
+    SimulationResult
     """
     overrides = {k: v for k, v in (("paths", paths), ("steps", steps), ("seed", seed),
                                    ("attack_time", attack_time), ("detector", detector),

@@ -277,7 +277,24 @@ def _section(doc: dict, name: str, cls: type, keys: tuple[str, ...]) -> Any:
 
 
 def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
-    """Build a :class:`Spec` from a parsed TOML document (a dict)."""
+    """Build a :class:`Spec` from a parsed TOML document (a dict).
+
+    Parameters
+    ----------
+    doc : dict
+        The parsed TOML.
+    source : str, optional
+        Where it came from (for messages and reports).
+
+    Returns
+    -------
+    Spec
+
+    Raises
+    ------
+    SpecError
+        Unknown keys or sections, missing sections, or any invalid field.
+    """
     _check_keys(doc, "top level", _SECTIONS)
     if "plant" in doc and "plants" in doc:
         raise SpecError("give either [plant] or [[plants]], not both")
@@ -329,7 +346,17 @@ def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
 
 
 def paper_example_path(name: str = "paper.toml") -> Path:
-    """Path of a spec shipped with the package (``paper.toml``, ``paper_detection.toml``)."""
+    """Path of a spec shipped with the package (``paper.toml``, ``paper_detection.toml``).
+
+    Parameters
+    ----------
+    name : str, optional
+        File name inside ``models/examples``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     path = Path(str(resources.files("models").joinpath("examples", name)))
     if not path.is_file():
         raise SpecError(f"no built-in example named '{name}'")
@@ -364,6 +391,15 @@ def _read_text(p: Path) -> str:
 
 def load_spec(path: str | Path | None = None) -> Spec:
     """Read and validate a TOML spec file; ``None`` loads the paper example.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A TOML file (a named pipe works too); ``None``: the built-in paper example.
+
+    Returns
+    -------
+    Spec
 
     Raises
     ------
