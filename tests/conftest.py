@@ -65,3 +65,12 @@ def assert_one_line_error(code, err, match):
     assert lines[0].startswith("eavesguard: error: ")
     assert match in lines[0], lines[0]
     assert "Traceback" not in err
+
+
+def one_error_line(capsys) -> str:
+    """The single stderr line of a failed command (asserting it is one ``eavesguard: error:``)."""
+    err = capsys.readouterr().err
+    lines = err.strip("\n").split("\n")
+    assert len(lines) == 1, err
+    assert lines[0].startswith("eavesguard: error: ")
+    return lines[0]

@@ -39,3 +39,17 @@ def ref_Je(A, Q, P_bar, P_n, gamma_e, mu):
     """Reference ``J_e`` from the fixed point, by Kronecker solve."""
     U = gamma_e * Q + (1 - gamma_e) * ((1 - mu) * P_bar + mu * P_n)
     return float(np.trace(kron_lyapunov(np.sqrt(gamma_e) * A, U)))
+
+
+def scipy_traces(ss, gamma_bar, gamma_e, mus):
+    """J(mu), J_e(mu) on an array of mu, one ``scipy.linalg.solve_discrete_lyapunov`` each
+    (the fixed points of SPEC section 2, independent of the fast traces under test)."""
+    import scipy.linalg
+    A, Q, P, Pn = ss.plant.A, ss.plant.Q, ss.P_bar, ss.P_noise
+    J, Je = np.empty(len(mus)), np.empty(len(mus))
+    for i, mu in enumerate(mus):
+        a = gamma_bar + (1 - gamma_bar) * mu
+        J[i] = np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(a) * A, a * Q + (1 - a) * P))
+        U = gamma_e * Q + (1 - gamma_e) * ((1 - mu) * P + mu * Pn)
+        Je[i] = np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(gamma_e) * A, U))
+    return J, Je

@@ -6,18 +6,11 @@ from __future__ import annotations
 import json
 
 import pytest
+from conftest import one_error_line
 
 from reports.cli import main
 
 FAST = ["--paths", "200", "--threshold-paths", "500"]
-
-
-def _one_error_line(capsys) -> str:
-    err = capsys.readouterr().err
-    lines = err.strip("\n").split("\n")
-    assert len(lines) == 1, err
-    assert lines[0].startswith("eavesguard: error: ")
-    return lines[0]
 
 
 def test_report_default_spec(tmp_path, capsys):
@@ -71,17 +64,17 @@ def test_unwritable_out(tmp_path, capsys, cmd):
     f = tmp_path / "file"
     f.write_text("x")
     assert main([cmd, "--out", str(f / "sub"), "--paths", "200"]) == 2
-    assert "does not exist or is not a folder" in _one_error_line(capsys)
+    assert "does not exist or is not a folder" in one_error_line(capsys)
     assert main([cmd, "--out", "/proc/eavesguard-report-test", "--paths", "200"]) == 2
-    assert "cannot write in /proc" in _one_error_line(capsys)
+    assert "cannot write in /proc" in one_error_line(capsys)
     assert main([cmd, "--out", str(f), "--paths", "200"]) == 2
-    assert "exists and is not a folder" in _one_error_line(capsys)
+    assert "exists and is not a folder" in one_error_line(capsys)
 
 
 def test_foreign_folder(tmp_path, capsys):
     (tmp_path / "notes.txt").write_text("keep")
     assert main(["report", "--out", str(tmp_path), *FAST]) == 2
-    assert "not an eavesguard report" in _one_error_line(capsys)
+    assert "not an eavesguard report" in one_error_line(capsys)
     assert (tmp_path / "notes.txt").read_text() == "keep"
 
 
@@ -93,7 +86,7 @@ def test_foreign_folder(tmp_path, capsys):
 ])
 def test_report_bad_flags(tmp_path, capsys, argv, match):
     assert main(["report", *argv, "--out", str(tmp_path / "r")]) == 2
-    assert match in _one_error_line(capsys)
+    assert match in one_error_line(capsys)
     assert not (tmp_path / "r").exists()
 
 
@@ -101,7 +94,7 @@ def test_report_requires_out(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["report"])
     assert exc.value.code == 2
-    assert "--out" in _one_error_line(capsys)
+    assert "--out" in one_error_line(capsys)
 
 
 def test_reproduce(tmp_path, capsys):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import scipy.linalg
+from reference import scipy_traces
 
 from design import design_mu
 from models.channels import ChannelSpec
@@ -23,15 +23,7 @@ from models.specfile import DesignSpec, load_spec
 DATA = Path(__file__).resolve().parents[1] / "examples"
 
 
-def traces(ss, gamma_bar, gamma_e, mus):
-    A, Q, P, Pn = ss.plant.A, ss.plant.Q, ss.P_bar, ss.P_noise
-    J, Je = np.empty(len(mus)), np.empty(len(mus))
-    for i, mu in enumerate(mus):
-        a = gamma_bar + (1 - gamma_bar) * mu
-        J[i] = np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(a) * A, a * Q + (1 - a) * P))
-        U = gamma_e * Q + (1 - gamma_e) * ((1 - mu) * P + mu * Pn)
-        Je[i] = np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(gamma_e) * A, U))
-    return J, Je
+traces = scipy_traces  # J, J_e by scipy, one solve per mu (tests/reference.py)
 
 
 def brute_force(states, gamma_bar, gamma_e, design, lo, hi, points):

@@ -11,9 +11,9 @@ import json
 
 import numpy as np
 import pytest
-import scipy.linalg
 from conftest import random_stable_plant
 from numpy.testing import assert_allclose
+from reference import scipy_traces
 
 from design import design_mu, design_mu_grid
 from models.channels import ChannelSpec
@@ -23,17 +23,7 @@ from models.plant import PlantSpec
 from models.specfile import DesignSpec
 from reports.output import to_jsonable
 
-
-def lyap_traces(ss, gamma_bar, gamma_e, mus):
-    """J(mu), J_e(mu) on an array of mu, one scipy Lyapunov solve each."""
-    A, Q, P, Pn = ss.plant.A, ss.plant.Q, ss.P_bar, ss.P_noise
-    J, Je = np.empty(len(mus)), np.empty(len(mus))
-    for i, mu in enumerate(mus):
-        a = gamma_bar + (1 - gamma_bar) * mu
-        J[i] = np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(a) * A, a * Q + (1 - a) * P))
-        U = gamma_e * Q + (1 - gamma_e) * ((1 - mu) * P + mu * Pn)
-        Je[i] = np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(gamma_e) * A, U))
-    return J, Je
+lyap_traces = scipy_traces  # J, J_e by scipy, one solve per mu (tests/reference.py)
 
 
 def brute_force(ss, gamma_bar, gamma_e, design, lo=0.0, hi=1 - 1e-9):

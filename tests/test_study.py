@@ -9,6 +9,7 @@ import socket
 
 import numpy as np
 import pytest
+from conftest import one_error_line
 from numpy.testing import assert_allclose
 
 from design.study import DEFAULT_TASKS, StudyClusterError, parse_grid, run_study
@@ -47,14 +48,6 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def _one_error_line(capsys) -> str:
-    err = capsys.readouterr().err
-    lines = err.strip("\n").split("\n")
-    assert len(lines) == 1, err
-    assert lines[0].startswith("eavesguard: error: ")
-    return lines[0]
 
 
 @pytest.mark.parametrize("text, values", [
@@ -210,7 +203,7 @@ def test_cli_out_writes_heatmaps_and_report(tmp_path, capsys):
 ])
 def test_cli_bad_input(argv, match, capsys):
     assert main(["study", *argv]) == 2
-    assert re.search(match, _one_error_line(capsys))
+    assert re.search(match, one_error_line(capsys))
 
 
 def test_run_study_refuses_too_many_workers(paper_plant):
@@ -241,7 +234,7 @@ def test_cli_workers_and_scheduler_are_exclusive(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["study", *GRID, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"])
     assert exc.value.code == 2
-    assert "not allowed with argument" in _one_error_line(capsys)
+    assert "not allowed with argument" in one_error_line(capsys)
 
 
 def test_cli_multi_plant_spec_is_refused(tmp_path, capsys):
@@ -265,13 +258,13 @@ gamma_bar = 0.5
 gamma_e = 0.3
 """)
     assert main(["study", str(spec), *GRID]) == 2
-    assert "this spec has 2 plants" in _one_error_line(capsys)
+    assert "this spec has 2 plants" in one_error_line(capsys)
 
 
 def test_cli_unreachable_scheduler(capsys):
     addr = f"tcp://127.0.0.1:{_free_port()}"
     assert main(["study", *GRID, "--scheduler", addr, "--timeout", "1"]) == 2
-    line = _one_error_line(capsys)
+    line = one_error_line(capsys)
     assert "cannot reach the Dask scheduler" in line and addr in line
 
 
@@ -279,9 +272,9 @@ def test_cli_unwritable_out(tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")
     assert main(["study", *GRID, "--out", str(f / "study")]) == 2
-    assert "does not exist or is not a folder" in _one_error_line(capsys)
+    assert "does not exist or is not a folder" in one_error_line(capsys)
     assert main(["study", *GRID, "--out", "/proc/eavesguard-study"]) == 2
-    assert "cannot write in /proc" in _one_error_line(capsys)
+    assert "cannot write in /proc" in one_error_line(capsys)
 
 
 def test_cli_interval_spec_gives_the_default_grid(tmp_path, capsys):
