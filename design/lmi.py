@@ -210,6 +210,19 @@ def _lyap_identity_trace(A: np.ndarray, scale: float) -> float:
                                                                np.eye(A.shape[0]))))
 
 
+def _scaled(ss: SteadyState) -> tuple[float, int, np.ndarray, np.ndarray, np.ndarray,
+                                       np.ndarray]:
+    """``(scale, n, A, Q, P_bar, P_n - P_bar)`` with covariances in units of ``tr P_OP``.
+
+    The LMIs are posed on unit-scale data so that the solver's tolerances do not
+    depend on the plant's units; ``P_n - P_bar`` is ``d/dmu`` of the covariance
+    of an accepted packet (Lemma 3).
+    """
+    scale = ss.trace_P_open_loop
+    return (scale, ss.plant.n, ss.plant.A, ss.plant.Q / scale, ss.P_bar / scale,
+            (ss.P_noise - ss.P_bar) / scale)
+
+
 @dataclass(frozen=True)
 class LegitBound:
     """A checked certificate ``X >= E[P]`` on a set of vertices ``a``.
@@ -318,10 +331,7 @@ class LegitUpperLMI:
 
     def __init__(self, ss: SteadyState, *, vertices: int = 1):
         self.ss = ss
-        self.scale = ss.trace_P_open_loop  # covariances in units of tr P_OP
-        n = ss.plant.n
-        A = ss.plant.A
-        Qs, Ps = ss.plant.Q / self.scale, ss.P_bar / self.scale
+        self.scale, n, A, Qs, Ps, _ = _scaled(ss)
         self.X = cp.Variable((n, n), symmetric=True, name="X")
         self._A, self._Qs, self._Ps = A, Qs, Ps
         self.a = [cp.Parameter(nonneg=True, name=f"a{v}") for v in range(vertices)]
@@ -355,11 +365,7 @@ class EavesLowerLMI:
 
     def __init__(self, ss: SteadyState, *, vertices: int = 1):
         self.ss = ss
-        self.scale = ss.trace_P_open_loop
-        n = ss.plant.n
-        A = ss.plant.A
-        Qs, Ps = ss.plant.Q / self.scale, ss.P_bar / self.scale
-        self._D = (ss.P_noise - ss.P_bar) / self.scale  # d/dmu of the accepted-packet covariance
+        self.scale, n, A, Qs, Ps, self._D = _scaled(ss)
         self.Y = cp.Variable((n, n), symmetric=True, name="Y")
         self.g = [cp.Parameter(nonneg=True, name=f"g{v}") for v in range(vertices)]
         self.w = [cp.Parameter(nonneg=True, name=f"w{v}") for v in range(vertices)]
@@ -395,11 +401,7 @@ class RobustConfidentialityLMI:
 
     def __init__(self, ss: SteadyState, *, vertices: int = 2):
         self.ss = ss
-        self.scale = ss.trace_P_open_loop
-        n = ss.plant.n
-        A = ss.plant.A
-        Qs, Ps = ss.plant.Q / self.scale, ss.P_bar / self.scale
-        D = (ss.P_noise - ss.P_bar) / self.scale
+        self.scale, n, A, Qs, Ps, D = _scaled(ss)
         self.Y = cp.Variable((n, n), symmetric=True, name="Y")
         self.mu = cp.Variable(name="mu")
         self.g = [cp.Parameter(nonneg=True, name=f"g{v}") for v in range(vertices)]
