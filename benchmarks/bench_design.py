@@ -26,11 +26,11 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from design import design_mu, design_mu_grid
-from design.lmi import EavesLowerLMI, LegitUpperLMI
-from models.channels import ChannelSpec
-from models.expectations import steady_state
-from models.specfile import DesignSpec, load_spec
+from eavesguard.design import design_mu, design_mu_grid
+from eavesguard.design.lmi import EavesLowerLMI, LegitUpperLMI
+from eavesguard.models.channels import ChannelSpec
+from eavesguard.models.expectations import steady_state
+from eavesguard.models.specfile import DesignSpec, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -90,7 +90,7 @@ def main() -> None:
         mu_ref = d.mu  # bracket 1e-11; agrees with fine brute force to 1e-6 (tests)
         rows.append((f"gamma_e = {gamma_e}, {objective} ({d.binding})", t_design, t_lmi, t_grid,
                      abs(dl.mu - mu_ref), abs(mu_grid - mu_ref), dl.lmi_counts))
-    import design.lmi as lmi_mod
+    import eavesguard.design.lmi as lmi_mod
 
     cold = {}
     for outer in ("analytic", "lmi"):

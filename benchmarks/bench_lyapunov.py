@@ -1,8 +1,8 @@
 """Benchmark: J and J_e on 10^6 values of mu, fast path vs a scipy loop (issue 2).
 
 Baseline (same run): for each value of ``mu``, ``J`` and ``J_e`` from two
-``scipy.linalg.solve_discrete_lyapunov`` calls (the fixed points of SPEC
-section 2), timed on a subset of the values.  Candidate: the fast path,
+``scipy.linalg.solve_discrete_lyapunov`` calls (the fixed points of docs/theory.md
+§2), timed on a subset of the values.  Candidate: the fast path,
 ``models.expectations.legit_error_trace`` / ``eaves_error_trace`` on all
 10^6 values at once (one eigendecomposition of ``A`` and ``O(n^2)`` per
 value; for a defective or nearly defective ``A`` a Schur solve at Chebyshev
@@ -23,8 +23,8 @@ import time
 import numpy as np
 import scipy.linalg
 
-from models.expectations import eaves_error_trace, legit_error_trace, steady_state
-from models.plant import PlantSpec
+from eavesguard.models.expectations import eaves_error_trace, legit_error_trace, steady_state
+from eavesguard.models.plant import PlantSpec
 
 GAMMA_BAR, GAMMA_E = 0.5, 0.3
 

@@ -39,15 +39,13 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
-from models.expectations import (  # noqa: E402
+from eavesguard.models.expectations import (  # noqa: E402
     eaves_error_trace,
     legit_error_trace,
     steady_state,
 )
-from models.plant import PlantSpec  # noqa: E402
+from eavesguard.models.plant import PlantSpec  # noqa: E402
 
 CH = {"gamma": 0.2, "gamma_bar": 0.5, "gamma_e": 0.3}
 MU = 0.8
@@ -182,7 +180,7 @@ def run_variant(name, paths, steps, seed, burn_in):
     monitor.start()
     t0 = time.perf_counter()
     if name.startswith("engine"):
-        from models.montecarlo import simulate
+        from eavesguard.models.montecarlo import simulate
 
         form = "direct" if name == "engine-direct" else "auto"
         workers = 2 if name == "engine-2" else 1

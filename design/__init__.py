@@ -1,6 +1,6 @@
 """eavesguard design: optimisation of mu and h, threshold design, studies.
 
-Imports ``models``; never ``reports`` (SPEC section 7).  The LMI layer
+Imports ``models``; never ``reports`` (docs/theory.md §7).  The LMI layer
 (:mod:`design.lmi`, cvxpy) is imported only when a design needs it.
 """
 

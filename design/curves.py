@@ -2,7 +2,7 @@
 
 The design layer searches ``mu`` with the analytic traces and certifies the
 result with LMIs (:mod:`design.lmi`).  With ``a = gamma_bar + (1 - gamma_bar) mu``
-(Lemma 2, as a fixed point, SPEC section 2)
+(Lemma 2, as a fixed point, docs/theory.md §2)
 
     X(a)  = a A X A' + a Q + (1 - a) P_bar,        J = tr X,
     X'(a) = a A X' A' + (A X A' + Q - P_bar),       dJ/da = tr X',
@@ -10,9 +10,9 @@ result with LMIs (:mod:`design.lmi`).  With ``a = gamma_bar + (1 - gamma_bar) mu
 so ``dJ/dmu = (1 - gamma_bar) tr X'``.  Both come from
 :meth:`models.lyapunov.ScaledLyapunovTraces.affine_traces`: ``O(n^2)`` per
 value of ``a`` after one eigendecomposition, or a batched Schur solve for a
-defective or nearly defective ``A`` (a Jordan block, SPEC section 8).
+defective or nearly defective ``A`` (a Jordan block, docs/theory.md §8).
 
-``J_e`` is affine in ``mu`` (Lemma 3, SPEC section 2 fact 1):
+``J_e`` is affine in ``mu`` (Lemma 3, docs/theory.md §2 fact 1):
 ``J_e(mu) = J_e(0) + mu (J_e(1) - J_e(0))``, with the two ends from
 :func:`models.expectations.eaves_error_trace` (vectorised over ``gamma_e``).
 """
@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.expectations import SteadyState, eaves_error_trace
-from models.lyapunov import ScaledLyapunovTraces
+from eavesguard.models.expectations import SteadyState, eaves_error_trace
+from eavesguard.models.lyapunov import ScaledLyapunovTraces
 
 from .settings import MU_UPPER_MARGIN
 
@@ -85,7 +85,7 @@ class EavesLine:
         ge = np.asarray(gamma_e, dtype=float)
         self.c0 = np.asarray(eaves_error_trace(ss, ge, np.zeros_like(ge)), dtype=float)  # J_e(0)
         c1 = np.asarray(eaves_error_trace(ss, ge, np.ones_like(ge)), dtype=float)  # J_e(1)
-        self.slope = c1 - self.c0  # affine in mu (SPEC section 2, fact 1)
+        self.slope = c1 - self.c0  # affine in mu (docs/theory.md §2, fact 1)
 
     def value(self, mu: np.ndarray | float) -> np.ndarray:
         """``J_e(mu)``."""
@@ -123,7 +123,7 @@ class PlantCurves:
 def budget_mu(curves: PlantCurves, gamma_bar: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Largest ``mu`` in ``[0, MU_MAX]`` with ``J(mu) <= target``, batched over cells.
 
-    ``J`` increases with ``mu`` (SPEC section 2, fact 2), so bisection to rounding.
+    ``J`` increases with ``mu`` (docs/theory.md §2, fact 2), so bisection to rounding.
     Cells with ``J(0) > target`` get ``-inf``; cells with ``J(MU_MAX) <= target`` get
     ``MU_MAX = 1 - MU_UPPER_MARGIN`` (the strict ``mu < 1``; Lemma 4).
     """

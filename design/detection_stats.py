@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from models.detector import moving_average_stopping_times
-from models.errors import SpecError
+from eavesguard.models.detector import moving_average_stopping_times
+from eavesguard.models.errors import SpecError
 
 __all__ = ["DetectionSummary", "detection_summary", "MovingAverageStats",
            "moving_average_statistics"]

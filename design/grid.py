@@ -2,7 +2,7 @@
 
 For robustness studies (design/study.py): the same closed-form feasible
 interval and the same bisection on the sign of the slope as
-:func:`design.mu_design.design_mu` (SPEC section 2, facts 1-3), batched over
+:func:`design.mu_design.design_mu` (docs/theory.md §2, facts 1-3), batched over
 every ``(gamma_bar, gamma_e)`` cell together; no LMIs (certify a chosen cell
 with ``design_mu`` or ``certify_mu``).
 """
@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from models.errors import SpecError
-from models.expectations import steady_state
-from models.plant import PlantSpec
-from models.specfile import DesignSpec
+from eavesguard.models.errors import SpecError
+from eavesguard.models.expectations import steady_state
+from eavesguard.models.plant import PlantSpec
+from eavesguard.models.specfile import DesignSpec
 
 from .curves import EavesLine, PlantCurves, budget_mu
 from .outer import bisect_supergradient, objective_and_slope

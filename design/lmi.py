@@ -1,4 +1,4 @@
-"""Lyapunov LMIs that bound ``J`` from above and ``J_e`` from below (SPEC section 2, fact 4).
+"""Lyapunov LMIs that bound ``J`` from above and ``J_e`` from below (docs/theory.md §2, fact 4).
 
 For the user (Lemma 2), with ``a = gamma_bar + (1 - gamma_bar) mu``,
 
@@ -20,7 +20,7 @@ minimum of ``tr X`` equals ``J(gamma_bar = hi)``: ``E[P](a_hi)`` also meets
 the ``a_lo`` LMI, since its slack there is ``(a_hi - a_lo)(A X A' + Q -
 P_bar) >= 0`` (``A X A' + Q >= A P_bar A' + Q = M >= P_bar``).  For
 ``gamma_e`` intervals the certified bound can lie strictly below the true
-worst case (``J_e`` is not monotone in ``gamma_e``, SPEC section 2 note).
+worst case (``J_e`` is not monotone in ``gamma_e``, docs/theory.md §2 note).
 
 The problems are built once per plant with cvxpy ``Parameter`` s for every
 scalar (DPP), so re-solves skip the compilation; covariances are divided by
@@ -44,8 +44,8 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg
 
-from models.errors import InaccurateSolutionWarning, SolverFailure
-from models.expectations import SteadyState
+from eavesguard.models.errors import InaccurateSolutionWarning, SolverFailure
+from eavesguard.models.expectations import SteadyState
 
 __all__ = [
     "SolveInfo",

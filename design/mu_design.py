@@ -2,10 +2,10 @@
 
 ``design_mu`` maximises ``J_e - J`` (or ``(J_e - J) / J``, fig:relperformance)
 subject to the user budget ``J <= legit_budget tr P_OP``, the confidentiality
-condition ``J_e >= (1 + eaves_margin) tr P_OP`` and ``0 <= mu < 1`` (SPEC
-section 2, fact 3; the paper's Lemma 4 makes ``J < tr P_OP`` never active).
+condition ``J_e >= (1 + eaves_margin) tr P_OP`` and ``0 <= mu < 1`` (docs/theory.md
+§2, fact 3; the paper's Lemma 4 makes ``J < tr P_OP`` never active).
 
-How (SPEC section 2, facts 1-5):
+How (docs/theory.md §2, facts 1-5):
 
 1. The feasible interval of ``mu`` is found in closed form: ``J_e`` is
    affine in ``mu``, ``J`` is increasing (bisection on the budget).
@@ -52,11 +52,16 @@ from typing import Any
 
 import numpy as np
 
-from models.channels import ChannelSpec, Interval
-from models.errors import InfeasibleDesignError, SpecError
-from models.expectations import SteadyState, eaves_error_trace, legit_error_trace, steady_state
-from models.plant import PlantSpec
-from models.specfile import DesignSpec, DetectorSpec
+from eavesguard.models.channels import ChannelSpec, Interval
+from eavesguard.models.errors import InfeasibleDesignError, SpecError
+from eavesguard.models.expectations import (
+    SteadyState,
+    eaves_error_trace,
+    legit_error_trace,
+    steady_state,
+)
+from eavesguard.models.plant import PlantSpec
+from eavesguard.models.specfile import DesignSpec, DetectorSpec
 
 from .curves import EavesLine, PlantCurves, budget_mu
 from .grid import design_mu_grid
@@ -353,7 +358,7 @@ def _threshold(detector: DetectorSpec | None, channel: ChannelSpec) -> tuple[Any
     try:
         from .threshold import threshold_design
     except ModuleNotFoundError as exc:
-        if exc.name not in ("design.threshold",):
+        if exc.name not in ("eavesguard.design.threshold",):
             raise
         return None, ["detector threshold not designed: design.threshold is not available"]
 

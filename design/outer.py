@@ -1,4 +1,4 @@
-"""The one-dimensional outer search in ``mu`` (SPEC section 2, facts 1-3).
+"""The one-dimensional outer search in ``mu`` (docs/theory.md §2, facts 1-3).
 
 Every design objective is a function ``F(mu)`` on an interval ``[lo, hi]``:
 
@@ -345,8 +345,8 @@ class LmiPlant:
 
     Every value is an LMI optimum re-solved with new DPP parameter values:
     ``J(mu)`` is ``min tr X`` of :class:`design.lmi.LegitUpperLMI` at
-    ``a = gamma_bar + (1 - gamma_bar) mu`` (exact for a point channel, SPEC
-    section 2 fact 5) with ``dJ/dmu = (1 - gamma_bar) <Lambda, A X A' + Q -
+    ``a = gamma_bar + (1 - gamma_bar) mu`` (exact for a point channel, docs/theory.md
+    §2 fact 5) with ``dJ/dmu = (1 - gamma_bar) <Lambda, A X A' + Q -
     P_bar>`` from its dual; ``J_e(mu)`` is ``max tr Y`` of
     :class:`design.lmi.EavesLowerLMI` with its dual slope; the smallest
     ``mu`` meeting a level of ``J_e`` is the joint ``(Y, mu)`` SDP

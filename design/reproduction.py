@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from models.channels import Interval
-from models.errors import SpecError
-from models.expectations import SteadyState, eaves_error_trace, legit_error_trace
+from eavesguard.models.channels import Interval
+from eavesguard.models.errors import SpecError
+from eavesguard.models.expectations import SteadyState, eaves_error_trace, legit_error_trace
 
 __all__ = ["Crossing", "crossing_mu", "EqualTraces", "equal_traces", "ZeroAlarmEdge",
            "zero_alarm_edge", "WorstCaseCurves", "worst_case_curves"]
@@ -63,7 +63,7 @@ def crossing_mu(ss: SteadyState, gamma_bar: float, gamma_e: float, *,
                 points: int = 1001, xtol: float = 1e-14) -> Crossing:
     """The ``mu`` where ``J_e(mu) - J(mu)`` first changes sign (sec:relative, fig:relperformance).
 
-    ``J_e`` is affine in ``mu`` and ``J`` convex (SPEC section 2), so
+    ``J_e`` is affine in ``mu`` and ``J`` convex (docs/theory.md §2), so
     ``J_e - J`` is concave and changes sign at most twice; the first sign
     change on a grid of ``points`` values is refined with ``brentq``.
 
@@ -130,7 +130,9 @@ class EqualTraces:
 
 def equal_traces(ss: SteadyState, gamma_bar: float, gamma_e: float, *, points: int = 1001,
                  rtol: float = 1e-12) -> EqualTraces:
-    """Every ``mu`` in ``[0, 1]`` with ``J_e(mu) = J(mu)`` (Lemmas 2-3; at most two, SPEC 2).
+    """Every ``mu`` in ``[0, 1]`` with ``J_e(mu) = J(mu)`` (Lemmas 2-3; at most two).
+
+    At most two by docs/theory.md §2.
 
     Parameters
     ----------

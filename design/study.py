@@ -18,7 +18,7 @@ Each cell depends on its own channel only; the grid is split into the same
 row batches (:data:`DEFAULT_TASKS`) in every backend, so in-process and Dask
 give bit-identical numbers (with more than four workers, three batches per
 worker: equal to the design's bisection tolerance).  A few large tasks per
-worker keep the Dask overhead (about 2 ms per task, SPEC section 8)
+worker keep the Dask overhead (about 2 ms per task, docs/theory.md §8)
 negligible.
 
 Cells with ``gamma_bar <= gamma`` (the attack must degrade the user's
@@ -38,9 +38,9 @@ from typing import Any
 
 import numpy as np
 
-from models.errors import EavesguardError, SpecError
-from models.plant import PlantSpec
-from models.specfile import DesignSpec
+from eavesguard.models.errors import EavesguardError, SpecError
+from eavesguard.models.plant import PlantSpec
+from eavesguard.models.specfile import DesignSpec
 
 __all__ = ["parse_grid", "StudyResult", "StudyClusterError", "run_study", "MAX_GRID_POINTS",
            "BINDING_CHOICES", "DEFAULT_TASKS", "max_workers"]
@@ -195,7 +195,7 @@ class StudyResult:
 def _rows(plant: PlantSpec, gamma_bar: np.ndarray, gamma_e: np.ndarray, design: DesignSpec,
           noise: object) -> dict[str, np.ndarray]:
     """One task: the grid design for a batch of ``gamma_bar`` rows (runs on a worker)."""
-    from design.mu_design import design_mu_grid
+    from eavesguard.design.mu_design import design_mu_grid
 
     g = design_mu_grid(plant, gamma_bar=gamma_bar, gamma_e=gamma_e, design=design, noise=noise)
     shape = (len(gamma_bar), len(gamma_e))
@@ -323,7 +323,7 @@ def run_study(plant: PlantSpec, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
     cat = {k: np.concatenate([p[k] for p in parts], axis=0) for k in parts[0]}
     tr_op = None
     try:
-        from models.expectations import steady_state
+        from eavesguard.models.expectations import steady_state
 
         tr_op = steady_state(plant, noise).trace_P_open_loop
     except EavesguardError:  # pragma: no cover - the grid design already validated the plant

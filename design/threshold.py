@@ -8,7 +8,7 @@ paper's example, ``attack_time = 700``).  A **false alarm** is
 ``tau < attack_time``; an alarm at ``tau >= attack_time`` is a detection with
 delay ``tau - attack_time >= 0`` (the paper: alarm at ``k = 779``, delay 79).
 
-Sampled method (SPEC section 3): ``paths`` pre-change paths are simulated
+Sampled method (docs/theory.md §3): ``paths`` pre-change paths are simulated
 once and each path's running minimum of the log-odds ``L_k`` is kept, so
 ``PFA(h) = P(min_k L_k <= log(h / (1 - h)))`` is one empirical CDF for every
 ``h``.  The designed ``h`` is the largest one whose one-sided Clopper-Pearson
@@ -47,10 +47,10 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import expit, logit
 
-from models.detector import DetectorParameters
-from models.errors import InfeasibleDesignError, SpecError
-from models.specfile import THRESHOLD_METHODS, DetectorSpec
-from models.validation import as_positive_int, as_probability
+from eavesguard.models.detector import DetectorParameters
+from eavesguard.models.errors import InfeasibleDesignError, SpecError
+from eavesguard.models.specfile import THRESHOLD_METHODS, DetectorSpec
+from eavesguard.models.validation import as_positive_int, as_probability
 
 from .threshold_exact import DEFAULT_GRID, first_passage
 from .threshold_sampled import (

@@ -2,7 +2,7 @@
 
 Under the prior ``P(Lambda = k) = (1 - kappa)^(k-1) kappa`` the Shiryaev rule
 ``tau = inf{k >= 1 : M_k <= h}`` satisfies ``P(tau < Lambda) <= h`` (since
-``P(tau < Lambda) = E[M_tau; tau < inf]``; SPEC section 3).  The functions
+``P(tau < Lambda) = E[M_tau; tau < inf]``; docs/theory.md §3).  The functions
 here estimate ``P(tau < Lambda)`` and the Bayes risk
 
     J(tau) = c E[(tau - Lambda)^+] + P(tau < Lambda)          (eq:cost)
@@ -33,9 +33,9 @@ from typing import Any
 import numpy as np
 from scipy.special import logit
 
-from models.detector import DetectorParameters
-from models.errors import SpecError
-from models.validation import as_positive_int, as_probability
+from eavesguard.models.detector import DetectorParameters
+from eavesguard.models.errors import SpecError
+from eavesguard.models.validation import as_positive_int, as_probability
 
 from .threshold import check_work
 from .threshold_sampled import clopper_pearson_lower, clopper_pearson_upper

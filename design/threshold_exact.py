@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from models.detector import DetectorParameters
+from eavesguard.models.detector import DetectorParameters
 
 __all__ = ["ExactPassage", "ExactBayes", "LogOddsDistribution", "first_passage",
            "bayes_passage", "log_odds_distribution", "DEFAULT_GRID"]

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.special import logit
 from scipy.stats import beta
 
-from models.detector import DetectorParameters
+from eavesguard.models.detector import DetectorParameters
 
 __all__ = [
     "DelayStats",

@@ -2,7 +2,7 @@
 encoding, expected covariances, detector, keyed indicator, Monte Carlo loop and
 spec files.
 
-Nothing here imports ``design`` or ``reports`` (SPEC section 7).
+Nothing here imports ``design`` or ``reports`` (docs/theory.md §7).
 """
 
 from .analysis import Analysis, MuInterval, admissible_interval, analyse

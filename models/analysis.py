@@ -50,7 +50,7 @@ def admissible_interval(ss: SteadyState, gamma_bar: float, gamma_e: float, *,
     """The ``mu`` with ``J(mu) <= legit_budget tr P_OP`` and ``J_e(mu) >= (1 + margin) tr P_OP``.
 
     ``J_e`` is affine and increasing in ``mu`` and ``J`` is increasing
-    (SPEC section 2, facts 1-2), so both sets are intervals.  With
+    (docs/theory.md §2, facts 1-2), so both sets are intervals.  With
     ``legit_budget = 1`` and ``eaves_margin = 0`` this is Theorem 1's
     ``mu_OP < mu < 1``.
 

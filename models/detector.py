@@ -5,7 +5,7 @@ The legitimate user observes ``lambda_k`` (1: packet received) for
 i.i.d. ``f0 = Bernoulli(1 - gamma)``, from ``k = Lambda`` on they are
 ``f1 = Bernoulli(1 - gamma_bar)`` (eq:legitchannel).  With the geometric prior
 ``P(Lambda = k) = (1 - kappa)^(k-1) kappa`` the no-change posterior
-``M_k = P(k < Lambda | F_k)``, ``M_0 = 1``, obeys (SPEC section 3)::
+``M_k = P(k < Lambda | F_k)``, ``M_0 = 1``, obeys (docs/theory.md §3)::
 
     M_k = (1 - kappa) f0(lambda_k) M_{k-1}
           / [(1 - kappa) f0(lambda_k) M_{k-1} + (1 - (1 - kappa) M_{k-1}) f1(lambda_k)]
@@ -160,7 +160,7 @@ class ShiryaevRecursion:
         if lam_k.shape != (self.paths,):
             raise SpecError(f"lam_k must have shape ({self.paths},); got {lam_k.shape}")
         p = self.params
-        # L_k = log(1-kappa) - log(e^{-L_{k-1}} + kappa) + log f0/f1   (SPEC section 3)
+        # L_k = log(1-kappa) - log(e^{-L_{k-1}} + kappa) + log f0/f1   (docs/theory.md §3)
         self.log_odds = p.prior_map(self.log_odds) + np.where(lam_k != 0, p.llr_received,
                                                               p.llr_lost)
         self.k += 1

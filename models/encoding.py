@@ -69,7 +69,7 @@ class EncodingSpec:
         Noise covariance choice, see :func:`noise_covariance`.  Default ``"paper"``.
     key : str, optional
         Hex-encoded secret key of the indicator PRF shared by sensor and user
-        (SPEC section 6).  ``None``: a random key is drawn when one is needed.
+        (docs/theory.md §6).  ``None``: a random key is drawn when one is needed.
     """
 
     mu: float | None = None

@@ -1,7 +1,7 @@
 """Steady-state expected error covariances of the user and the eavesdropper.
 
 Lemma 2 (eq:esterrorlegitimatefull) and Lemma 3 (eq:esterroreavesdropperfull)
-written as fixed points (SPEC section 2).  With ``a = gamma_bar + (1 -
+written as fixed points (docs/theory.md §2).  With ``a = gamma_bar + (1 -
 gamma_bar) mu`` the probability that the user gets no estimate in a step,
 
     E[P]   = X,  X = a (A X A' + Q) + (1 - a) P_bar

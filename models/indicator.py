@@ -2,7 +2,7 @@
 
 The sensor and the legitimate user share a secret key.  For path ``p`` and
 step ``k`` both derive a uniform 64-bit word ``W(p, k)`` from a keyed
-BLAKE2b PRF (SPEC section 6) and set
+BLAKE2b PRF (docs/theory.md §6) and set
 
     u_k = 0  (send noise)  iff  W(p, k) < t,   t = round(mu * 2^64),
 

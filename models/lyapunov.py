@@ -172,7 +172,7 @@ class ScaledLyapunovTraces:
         Differentiating ``X = a A X A' + (1 - a) U0 + a U1`` gives
         ``X' = a A X' A' + (A X A' + U1 - U0)``, a second Lyapunov equation
         with the same operator.  With ``U0 = P_bar`` and ``U1 = Q`` this is
-        ``J`` of Lemma 2 as a function of ``a`` and ``dJ/da`` (SPEC section 2,
+        ``J`` of Lemma 2 as a function of ``a`` and ``dJ/da`` (docs/theory.md §2,
         fact 2: ``J`` is convex and increasing in ``a``).
 
         Parameters

@@ -7,14 +7,14 @@ naive eavesdropper (eq:eveasdropperestimation) along the simulated
 estimators, not the covariance recursions.  The **direct** form samples
 ``|x - x_hat|^2`` itself; the **innovation** form (the default where it
 applies) samples ``|x_s - x_hat|^2`` and adds ``tr P_bar``, since
-``E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2`` (SPEC section 2, fact 6):
+``E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2`` (docs/theory.md §2, fact 6):
 exact in expectation, with a smaller variance, but not the squared error of
 one realised ``x``.  Their steady-state averages estimate ``J`` and ``J_e``
 (eq:tracelegitimate, eq:treavesdropper); per-step means estimate the traces
 of :func:`models.trajectory.expected_covariance_trajectory`.
 
 * The alarm ``nu_k`` is either known (encoding from ``attack_time``) or
-  raised by the Shiryaev detector of SPEC section 3 on the user's packet
+  raised by the Shiryaev detector of docs/theory.md §3 on the user's packet
   arrivals ``lambda_k``, ``k >= 1``; with an alarm at ``tau`` the encoding is
   active from ``tau + 1``.
 * The indicator ``u_k`` of eq:scheme comes from the keyed PRF of
@@ -71,7 +71,7 @@ CONFIDENCE = 0.95
 METHODS = {
     "direct": "Monte Carlo, direct form: mean of |x - x_hat|^2 over simulated x and estimators",
     "innovation": "Monte Carlo, innovation form: E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2 "
-                  "(SPEC section 2, fact 6), the second term averaged over simulated "
+                  "(docs/theory.md §2, fact 6), the second term averaged over simulated "
                   "estimators",
 }
 _NO_CI_NOTE = ("one path: no standard error or confidence interval exists (they need paths "
@@ -98,7 +98,7 @@ class SimulationResult:
     mse_legit, mse_eaves : (steps,) ndarray
         Per-step means of ``|x_k - x_hat_k|^2`` over paths (user, eavesdropper);
         in the innovation form of ``tr P_bar + |x_s,k - x_hat_k|^2`` (same
-        expectation, SPEC section 2, fact 6).
+        expectation, docs/theory.md §2, fact 6).
     mse_legit_se, mse_eaves_se : (steps,) ndarray
         Their standard errors.
     J_mc, J_e_mc : float
@@ -256,7 +256,7 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     progress : callable, optional
         ``progress(done, total)`` in path-steps, called during the run.
     form : {"auto", "direct", "innovation"}
-        Plant side: simulate ``x`` directly, or in innovation form (SPEC section
+        Plant side: simulate ``x`` directly, or in innovation form (docs/theory.md section
         2, fact 6; steady filter and stationary start only).  ``"auto"``: the
         innovation form where it applies.
     workers : int, optional

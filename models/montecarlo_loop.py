@@ -9,7 +9,7 @@ blocks, so the result does not depend on the chunk size.  Products with the
 plant matrices are written as element-wise numpy operations (no BLAS), which
 give the same bits for every array length.
 
-Two forms of the plant side (SPEC section 2, fact 6):
+Two forms of the plant side (docs/theory.md §2, fact 6):
 
 * ``"direct"``: ``x+ = A x + w``, ``y = C x + v``, the sensor's filter
   ``x_s = x_pred + K_k (y - C x_pred)``, ``x_pred = A x_s_prev``; the errors

@@ -135,7 +135,7 @@ class SimulationSamples:
     sq_err_legit, sq_err_eaves : (K, steps) ndarray
         Squared errors ``|x_k - x_hat_k|^2``.  In the innovation form these
         are ``tr P_bar + |x_s - x_hat|^2``, the squared errors averaged over
-        the sensor's own error (SPEC section 2, fact 6).
+        the sensor's own error (docs/theory.md §2, fact 6).
     trace_P_legit, trace_P_eaves : (K, steps) ndarray
         Traces of the covariance recursions eq:estlegitimate and
         eq:esteavesdropper along each path's realised outcomes.

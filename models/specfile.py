@@ -68,7 +68,7 @@ def _number(value: Any, name: str, *, positive: bool = False, nonneg: bool = Fal
 
 @dataclass(frozen=True)
 class DesignSpec:
-    """Constraints and objective of the design of ``mu`` (SPEC section 2, fact 3).
+    """Constraints and objective of the design of ``mu`` (docs/theory.md §2, fact 3).
 
     Parameters
     ----------
@@ -357,7 +357,7 @@ def paper_example_path(name: str = "paper.toml") -> Path:
     -------
     pathlib.Path
     """
-    path = Path(str(resources.files("models").joinpath("examples", name)))
+    path = Path(str(resources.files("eavesguard.models").joinpath("examples", name)))
     if not path.is_file():
         raise SpecError(f"no built-in example named '{name}'")
     return path

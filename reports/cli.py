@@ -21,7 +21,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from models.errors import EavesguardError
+from eavesguard.models.errors import EavesguardError
 
 __all__ = ["main", "build_parser", "COMMANDS", "fail"]
 
@@ -50,9 +50,9 @@ def _command_modules() -> dict[str, object]:
     mods = {}
     for name in COMMANDS:
         try:
-            mods[name] = importlib.import_module(f"reports.cmd_{name}")
+            mods[name] = importlib.import_module(f"eavesguard.reports.cmd_{name}")
         except ModuleNotFoundError as exc:
-            if exc.name != f"reports.cmd_{name}":
+            if exc.name != f"eavesguard.reports.cmd_{name}":
                 raise
     return mods
 

@@ -16,9 +16,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``analyse``."""
-    from models.analysis import analyse
-    from models.specfile import load_spec
-    from models.validation import as_probability
+    from eavesguard.models.analysis import analyse
+    from eavesguard.models.specfile import load_spec
+    from eavesguard.models.validation import as_probability
 
     from .output import format_table, print_json
 
@@ -56,5 +56,5 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(rows, header=("quantity", "value", "meaning")))
         verdict = ("confidential" if r.J_e > r.trace_P_open_loop else "NOT confidential")
         print(f"verdict at mu = {r.mu:g}: {verdict} against the naive eavesdropper of the paper "
-              "(one that knows the scheme never does worse than open loop; SPEC section 5)\n")
+              "(one that knows the scheme never does worse than open loop; docs/theory.md §5)\n")
     return 0

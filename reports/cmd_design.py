@@ -112,13 +112,13 @@ def _text(d, source: str) -> None:
     for note in d.notes:
         print(f"note: {note}")
     print("against the naive eavesdropper of the paper (one that knows the scheme never does "
-          "worse than open loop; SPEC section 5)")
+          "worse than open loop; docs/theory.md §5)")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``design``."""
-    from design.mu_design import design_mu
-    from models.specfile import DesignSpec, load_spec
+    from eavesguard.design.mu_design import design_mu
+    from eavesguard.models.specfile import DesignSpec, load_spec
 
     from .output import print_json
 

@@ -26,8 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``report``."""
-    from models.specfile import load_spec
-    from models.validation import as_positive_int
+    from eavesguard.models.specfile import load_spec
+    from eavesguard.models.validation import as_positive_int
 
     from .output import print_json
     from .report import ReportOptions, build_report

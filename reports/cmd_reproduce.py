@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``reproduce``."""
-    from models.validation import as_positive_int
+    from eavesguard.models.validation import as_positive_int
 
     from .html import fmt
     from .output import format_table, print_json

@@ -33,7 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--form", choices=("auto", "direct", "innovation"), default="auto",
                    help="plant side: 'direct' averages |x - x_hat|^2; 'innovation' averages "
                    "tr P_bar + |x_s - x_hat|^2, equal in expectation with less variance "
-                   "(SPEC 2, fact 6); 'auto' (default): innovation where it applies (steady "
+                   "(docs/theory.md §2, fact 6); 'auto' (default): innovation where it applies "
+                   "(steady "
                    "filter, stationary start)")
     p.add_argument("--processes", type=int, default=1,
                    help="worker processes (default 1; 2 uses a second CPU on long runs)")
@@ -78,7 +79,7 @@ def _h_from_spec(spec, sim_detector: str):
     det = spec.detector
     if sim_detector != "shiryaev" or det is None or det.h is not None or det.pfa is None:
         return None
-    from design.threshold import threshold_design
+    from eavesguard.design.threshold import threshold_design
 
     ch = spec.channel.nominal()
     return threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar).h
@@ -91,10 +92,10 @@ def _z(mc: float, se: float | None, ref: float | None) -> float | None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``simulate``."""
-    from models.expectations import eaves_error_trace, legit_error_trace, steady_state
-    from models.montecarlo import simulate_spec
-    from models.specfile import load_spec
-    from models.trajectory import expected_covariance_trajectory
+    from eavesguard.models.expectations import eaves_error_trace, legit_error_trace, steady_state
+    from eavesguard.models.montecarlo import simulate_spec
+    from eavesguard.models.specfile import load_spec
+    from eavesguard.models.trajectory import expected_covariance_trajectory
 
     from .cli import fail
     from .output import format_table, print_json

@@ -54,8 +54,8 @@ class _Bar:
 
 
 def _axis(text: str | None, spec, field: str, flag: str):
-    from design.study import parse_grid
-    from models.channels import Interval
+    from eavesguard.design.study import parse_grid
+    from eavesguard.models.channels import Interval
 
     from .cli import fail
 
@@ -70,8 +70,8 @@ def _axis(text: str | None, spec, field: str, flag: str):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``study``."""
-    from design.study import max_workers, run_study
-    from models.specfile import load_spec
+    from eavesguard.design.study import max_workers, run_study
+    from eavesguard.models.specfile import load_spec
 
     from .cli import fail
     from .output import print_json

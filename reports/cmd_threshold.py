@@ -51,10 +51,10 @@ def run(args: argparse.Namespace) -> int:
     """Run ``threshold``."""
     import dataclasses
 
-    from design.threshold import check_work, threshold_design
-    from models.channels import Interval
-    from models.specfile import load_spec
-    from models.validation import as_positive_int, as_probability
+    from eavesguard.design.threshold import check_work, threshold_design
+    from eavesguard.models.channels import Interval
+    from eavesguard.models.specfile import load_spec
+    from eavesguard.models.validation import as_positive_int, as_probability
 
     from .cli import fail
     from .output import format_table, print_json

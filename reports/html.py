@@ -166,7 +166,7 @@ def render_html(blocks: list[Block], *, title: str) -> str:
             body.append(f"<ul>{items}</ul>")
         else:  # pragma: no cover
             raise TypeError(f"unknown report block {b!r}")
-    template = Template(resources.files("reports").joinpath("templates", "report.html")
+    template = Template(resources.files("eavesguard.reports").joinpath("templates", "report.html")
                         .read_text(encoding="utf-8"))
     return template.substitute(title=html.escape(title), header=header, toc="\n".join(toc),
                                body="\n".join(body))

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from models.errors import SpecError
+from eavesguard.models.errors import SpecError
 
 from .html import Block, Heading, Paragraph, render_html, render_markdown
 from .output import to_jsonable

@@ -24,16 +24,16 @@ from typing import Any
 
 import numpy as np
 
-from design.detection_stats import detection_summary, moving_average_statistics
-from models.detector import (
+from eavesguard.design.detection_stats import detection_summary, moving_average_statistics
+from eavesguard.models.detector import (
     channel_outcomes,
     moving_average,
     shiryaev_posterior,
     stopping_times,
 )
-from models.errors import InfeasibleDesignError, SolverFailure
-from models.expectations import eaves_error_trace, legit_error_trace
-from models.trajectory import expected_covariance_trajectory
+from eavesguard.models.errors import InfeasibleDesignError, SolverFailure
+from eavesguard.models.expectations import eaves_error_trace, legit_error_trace
+from eavesguard.models.trajectory import expected_covariance_trajectory
 
 from . import figures
 from .html import Block, Figure, Heading, Paragraph, Table, fmt
@@ -53,7 +53,7 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
         blocks.append(Paragraph("The spec has no detector section; detection is omitted."))
         return blocks, {"available": False}
     ch = ctx.channel
-    threshold_design = _optional("design.threshold", "threshold_design")
+    threshold_design = _optional("eavesguard.design.threshold", "threshold_design")
     data: dict[str, Any] = {"available": True}
     h = det.h
     td = None
@@ -167,7 +167,7 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
                             "steps": steps, "window": [int(lo), int(steps - 1)],
                             "analytic_legit": known.trace_legit[lo:],
                             "analytic_eaves": known.trace_eaves[lo:]}
-    simulate = _optional("models.montecarlo", "simulate")
+    simulate = _optional("eavesguard.models.montecarlo", "simulate")
     key = _simulation_key(spec, ctx.seed)
     data["indicator_key"] = ("encoding.key of the spec" if spec.encoding.key else
                              "derived from the root seed (a simulation key, not for deployment)")
@@ -274,7 +274,7 @@ def _simulation_key(spec: Any, seed: int) -> bytes:
     The spec's ``encoding.key`` when it has one; otherwise a key derived from
     the root seed, so that the same seed reproduces every number of the
     report.  A derived key is fine for a simulation and useless for a
-    deployment (anyone who knows the seed knows it; SPEC section 6).
+    deployment (anyone who knows the seed knows it; docs/theory.md §6).
     """
     if spec.encoding.key:
         return bytes.fromhex(spec.encoding.key)

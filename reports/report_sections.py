@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from design.reproduction import equal_traces, worst_case_curves
-from models.analysis import admissible_interval, analyse
-from models.errors import InfeasibleDesignError, SolverFailure
-from models.expectations import (
+from eavesguard.design.reproduction import equal_traces, worst_case_curves
+from eavesguard.models.analysis import admissible_interval, analyse
+from eavesguard.models.errors import InfeasibleDesignError, SolverFailure
+from eavesguard.models.expectations import (
     SteadyState,
     eaves_error_trace,
     legit_error_trace,
@@ -180,7 +180,7 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
     """The design of ``mu``, its certificates and the binding constraint."""
     spec = ctx.spec
     blocks: list[Block] = [Heading("Design of mu")]
-    design_mu = _optional("design.mu_design", "design_mu")
+    design_mu = _optional("eavesguard.design.mu_design", "design_mu")
     ch = ctx.channel
     iv = admissible_interval(ctx.ss(0), ch.gamma_bar, ch.gamma_e,
                              legit_budget=spec.design.legit_budget,
@@ -242,7 +242,8 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
     blocks.append(_table(rows))
     cert = scalars(getattr(d, "certificate", None))
     if cert:
-        blocks.append(Paragraph("Certificates (LMIs of SPEC fact 4, checked with numpy): an "
+        blocks.append(Paragraph("Certificates (LMIs of docs/theory.md §2, fact 4, checked with "
+                                "numpy): an "
                                 "upper bound on J and a lower bound on J_e at the designed mu."))
         blocks.append(Table(header=("certificate field", "value"),
                             rows=tuple((k, fmt(v)) for k, v in cert.items())))
@@ -366,7 +367,7 @@ def section_relative(ctx: Context) -> tuple[list[Block], dict]:
 
 
 def section_limits(ctx: Context) -> tuple[list[Block], dict]:
-    """The limits of the guarantee (SPEC section 5)."""
+    """The limits of the guarantee (docs/theory.md §5)."""
     items = (
         "Every J_e in this report is for the **naive eavesdropper of the paper**, which trusts "
         "every packet (eq:esteavesdropper). The confidentiality guarantee (Theorem 1) is a "

@@ -5,7 +5,7 @@ with the section or figure it comes from.  The computed values come from
 ``models`` (steady state, Lemmas 2-3, Theorem 1, the detector) and the
 Monte Carlo engine; nothing printed by the paper is used as a result.  The
 table shows paper vs computed with the relative difference, and a note
-where they disagree (SPEC section 4: several printed values do not follow
+where they disagree (docs/theory.md §4: several printed values do not follow
 from the stated parameters).
 
 A printed number "agrees" when the computed value, rounded to the printed
@@ -21,21 +21,21 @@ from typing import Any
 
 import numpy as np
 
-from design.detection_stats import detection_summary, moving_average_statistics
-from design.reproduction import crossing_mu, zero_alarm_edge
-from models.detector import (
+from eavesguard.design.detection_stats import detection_summary, moving_average_statistics
+from eavesguard.design.reproduction import crossing_mu, zero_alarm_edge
+from eavesguard.models.detector import (
     channel_outcomes,
     moving_average,
     shiryaev_posterior,
     stopping_times,
 )
-from models.expectations import (
+from eavesguard.models.expectations import (
     eaves_error_trace,
     legit_error_trace,
     mu_open_loop,
     steady_state,
 )
-from models.specfile import Spec, load_spec, paper_example_path
+from eavesguard.models.specfile import Spec, load_spec, paper_example_path
 
 __all__ = ["PaperValue", "PAPER_VALUES", "ReproductionRow", "Reproduction", "reproduce_values",
            "ReproduceOptions", "write_reproduction", "ESTERRORDIRECT_WINDOW", "share_text"]
@@ -276,7 +276,7 @@ def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
             f"by k = 779")
     else:
         notes["detection_delay"] = notes["detection_time"] = "no detection on the sampled paths"
-    threshold_design = optional("design.threshold", "threshold_design")
+    threshold_design = optional("eavesguard.design.threshold", "threshold_design")
     if threshold_design is not None:
         td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar, h=h,
                               paths=opt.threshold_paths, seed=opt.seed)
@@ -292,7 +292,7 @@ def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
     v["mu_0.8_admissible"] = 0.8 - float(mu_open_loop(ss, ch.gamma_e))
     notes["mu_0.8_admissible"] = "claim holds" if v["mu_0.8_admissible"] > 0 else "claim fails"
 
-    simulate = optional("models.montecarlo", "simulate")
+    simulate = optional("eavesguard.models.montecarlo", "simulate")
     v["legit_below_open_loop"] = v["eaves_after_noise"] = None
     if simulate is None:
         notes["legit_below_open_loop"] = notes["eaves_after_noise"] = (
@@ -327,7 +327,7 @@ def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
         ag = _agree(pv, c)
         note = notes.get(pv.key, "")
         if ag is False and not note:
-            note = "does not follow from the stated parameters (SPEC section 4)"
+            note = "does not follow from the stated parameters (docs/theory.md §4)"
         rows.append(ReproductionRow(key=pv.key, quantity=pv.quantity, source=pv.source,
                                     paper=pv.paper, computed=c, relative_difference=rd,
                                     agrees=ag, note=note))

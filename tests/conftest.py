@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from models.expectations import steady_state
-from models.plant import PlantSpec
-from models.specfile import load_spec
+from eavesguard.models.expectations import steady_state
+from eavesguard.models.plant import PlantSpec
+from eavesguard.models.specfile import load_spec
 
 #: The plant of the paper's sec:relative.
 PAPER_A = np.array([[0.5, 0.1], [0.4, 0.6]])
@@ -48,7 +48,7 @@ def random_stable_plant(rng: np.random.Generator, n: int, m: int | None = None,
 
 def run_cli(capsys, *argv):
     """Run the command line in-process; return ``(status, stdout, stderr)``."""
-    from reports.cli import main
+    from eavesguard.reports.cli import main
     try:
         code = main(list(argv))
     except SystemExit as exc:  # argparse usage errors exit from inside parse_args

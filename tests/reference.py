@@ -43,7 +43,7 @@ def ref_Je(A, Q, P_bar, P_n, gamma_e, mu):
 
 def scipy_traces(ss, gamma_bar, gamma_e, mus):
     """J(mu), J_e(mu) on an array of mu, one ``scipy.linalg.solve_discrete_lyapunov`` each
-    (the fixed points of SPEC section 2, independent of the fast traces under test)."""
+    (the fixed points of docs/theory.md §2, independent of the fast traces under test)."""
     import scipy.linalg
     A, Q, P, Pn = ss.plant.A, ss.plant.Q, ss.P_bar, ss.P_noise
     J, Je = np.empty(len(mus)), np.empty(len(mus))

@@ -2,10 +2,11 @@
 
 import numpy as np
 import pytest
-from reference import ref_J, ref_Je
 
-from models.analysis import admissible_interval, analyse
-from models.errors import SpecError
+from eavesguard.models.analysis import admissible_interval, analyse
+from eavesguard.models.errors import SpecError
+
+from reference import ref_J, ref_Je
 
 
 @pytest.mark.parametrize("gamma_e, budget, margin", [(0.3, 1.0, 0.0), (0.3, 0.9, 0.0),

@@ -48,8 +48,8 @@ def driver(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def report_dir(tmp_path_factory):
-    from models.specfile import load_spec
-    from reports.report import ReportOptions, build_report
+    from eavesguard.models.specfile import load_spec
+    from eavesguard.reports.report import ReportOptions, build_report
 
     out = tmp_path_factory.mktemp("browser") / "report"
     build_report(load_spec(None), out, ReportOptions(paths=200, threshold_paths=500))

@@ -6,12 +6,19 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import assert_one_line_error, run_cli
 from numpy.testing import assert_allclose
-from test_specfile import BASE
 
-from models.expectations import eaves_error_trace, legit_error_trace, mu_open_loop, steady_state
-from reports.cli import main
+from eavesguard.models.expectations import (
+    eaves_error_trace,
+    legit_error_trace,
+    mu_open_loop,
+    steady_state,
+)
+from eavesguard.reports import cmd_analyse
+from eavesguard.reports.cli import main
+
+from conftest import assert_one_line_error, run_cli
+from test_specfile import BASE
 
 
 def test_json_has_the_documented_keys_and_computed_values(capsys, paper_spec):
@@ -89,7 +96,8 @@ def test_warning_is_one_line_and_run_continues(tmp_path, capsys):
 
 def test_console_script_runs_without_cvxpy_or_matplotlib():
     """analyse must start fast: it imports neither cvxpy nor matplotlib."""
-    code = ("import sys; from reports.cli import main; rc = main(['analyse', '--json']); "
+    code = ("import sys; from eavesguard.reports.cli import main; "
+            "rc = main(['analyse', '--json']); "
             "bad = [m for m in ('cvxpy', 'matplotlib', 'dask') if m in sys.modules]; "
             "print('HEAVY', bad, file=sys.stderr); sys.exit(rc)")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -126,12 +134,11 @@ def test_every_bad_spec_is_one_line_on_the_command_line(tmp_path, capsys, old, n
 
 
 def test_unexpected_exception_is_one_line_with_status_1(monkeypatch, capsys):
-    import reports.cmd_analyse
 
     def broken(args):
         raise ZeroDivisionError("division by zero")
 
-    monkeypatch.setattr(reports.cmd_analyse, "run", broken)
+    monkeypatch.setattr(cmd_analyse, "run", broken)
     code = main(["analyse"])
     _, err = capsys.readouterr()
     assert code == 1
@@ -140,12 +147,11 @@ def test_unexpected_exception_is_one_line_with_status_1(monkeypatch, capsys):
 
 
 def test_out_of_memory_is_one_line_with_status_2(monkeypatch, capsys):
-    import reports.cmd_analyse
 
     def hungry(args):
         raise MemoryError()
 
-    monkeypatch.setattr(reports.cmd_analyse, "run", hungry)
+    monkeypatch.setattr(cmd_analyse, "run", hungry)
     assert main(["analyse"]) == 2
     assert capsys.readouterr().err.startswith("eavesguard: error: out of memory")
 

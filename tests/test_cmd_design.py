@@ -10,8 +10,8 @@ import pytest
 import scipy.linalg
 from numpy.testing import assert_allclose
 
-from models.expectations import steady_state
-from reports.cli import main
+from eavesguard.models.expectations import steady_state
+from eavesguard.reports.cli import main
 
 DATA = Path(__file__).resolve().parents[1] / "examples"
 

@@ -6,9 +6,10 @@ from __future__ import annotations
 import json
 
 import pytest
-from conftest import one_error_line
 
-from reports.cli import main
+from eavesguard.reports.cli import main
+
+from conftest import one_error_line
 
 FAST = ["--paths", "200", "--threshold-paths", "500"]
 
@@ -49,7 +50,7 @@ def test_same_seed_gives_the_same_report(tmp_path, capsys):
 
 
 def test_report_spec_file(tmp_path, capsys):
-    from models.specfile import paper_example_path
+    from eavesguard.models.specfile import paper_example_path
 
     out = tmp_path / "r"
     spec = str(paper_example_path("paper_detection.toml"))
@@ -116,7 +117,8 @@ def test_sigterm_during_the_write_leaves_no_temporary_folder(tmp_path):
     import time
 
     out = tmp_path / "r"
-    proc = subprocess.Popen([sys.executable, "-m", "reports.cli", "report", "--out", str(out)],
+    proc = subprocess.Popen([sys.executable, "-m", "eavesguard.reports.cli", "report",
+                             "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 120
@@ -139,7 +141,7 @@ def test_report_folder_modes_follow_the_umask(tmp_path):
     import os
     import stat
 
-    from reports.report import write_folder
+    from eavesguard.reports.report import write_folder
 
     def build(tmp):
         (tmp / "figures").mkdir()
@@ -163,7 +165,7 @@ def test_report_folder_modes_follow_the_umask(tmp_path):
 
 
 def test_detector_without_pfa_or_h_is_a_note_not_an_abort(tmp_path, capsys):
-    from models.specfile import paper_example_path
+    from eavesguard.models.specfile import paper_example_path
     text = paper_example_path().read_text().replace("pfa = 0.01", "")
     spec = tmp_path / "s.toml"
     spec.write_text(text)

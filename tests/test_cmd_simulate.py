@@ -3,11 +3,12 @@
 import json
 
 import pytest
-from conftest import assert_one_line_error, run_cli
 
-from models.expectations import eaves_error_trace, legit_error_trace, steady_state
-from models.specfile import paper_example_path
-from reports.cli import main
+from eavesguard.models.expectations import eaves_error_trace, legit_error_trace, steady_state
+from eavesguard.models.specfile import paper_example_path
+from eavesguard.reports.cli import main
+
+from conftest import assert_one_line_error, run_cli
 
 KEY = "0123456789abcdef" * 4
 SMALL = ("--paths", "1024", "--steps", "300", "--burn-in", "100")

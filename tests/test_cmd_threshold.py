@@ -7,8 +7,8 @@ import re
 
 import pytest
 
-from models.specfile import paper_example_path
-from reports.cli import main
+from eavesguard.models.specfile import paper_example_path
+from eavesguard.reports.cli import main
 
 BASE = paper_example_path("paper_detection.toml").read_text(encoding="utf-8")
 
@@ -171,7 +171,7 @@ def test_confidence_with_h_sets_the_reported_bound(capsys):
 def test_tiny_kappa_is_refused_rather_than_rounding_h_to_one(tmp_path, capsys, method):
     """kappa = 1e-20 puts the designed h within 1e-15 of 1, where h no longer carries its
     log-odds threshold (the false-alarm target was silently missed before)."""
-    from reports.cli import main
+    from eavesguard.reports.cli import main
     spec = tmp_path / "k.toml"
     spec.write_text("[plant]\nA = [[0.5, 0.1], [0.4, 0.6]]\nC = 1.0\nQ = 0.01\nR = 0.01\n"
                     "[channel]\ngamma = 0.2\ngamma_bar = 0.3\ngamma_e = 0.3\n"

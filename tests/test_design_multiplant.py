@@ -12,13 +12,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from reference import scipy_traces
 
-from design import design_mu
-from models.channels import ChannelSpec
-from models.errors import InfeasibleDesignError
-from models.expectations import steady_state
-from models.specfile import DesignSpec, load_spec
+from eavesguard.design import design_mu
+from eavesguard.models.channels import ChannelSpec
+from eavesguard.models.errors import InfeasibleDesignError
+from eavesguard.models.expectations import steady_state
+from eavesguard.models.specfile import DesignSpec, load_spec
+
+from reference import scipy_traces
 
 DATA = Path(__file__).resolve().parents[1] / "examples"
 

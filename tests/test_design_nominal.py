@@ -1,8 +1,8 @@
 """Nominal design of mu: optimum vs brute force, binding constraints, errors, grid design.
 
 The brute-force reference evaluates J and J_e on fine grids of mu with
-``scipy.linalg.solve_discrete_lyapunov`` on the fixed points of SPEC
-section 2 (independent of design/), and keeps the best feasible point.
+``scipy.linalg.solve_discrete_lyapunov`` on the fixed points of docs/theory.md
+§2 (independent of design/), and keeps the best feasible point.
 """
 
 from __future__ import annotations
@@ -11,17 +11,18 @@ import json
 
 import numpy as np
 import pytest
-from conftest import random_stable_plant
 from numpy.testing import assert_allclose
-from reference import scipy_traces
 
-from design import design_mu, design_mu_grid
-from models.channels import ChannelSpec
-from models.errors import InfeasibleDesignError
-from models.expectations import steady_state
-from models.plant import PlantSpec
-from models.specfile import DesignSpec
-from reports.output import to_jsonable
+from eavesguard.design import design_mu, design_mu_grid
+from eavesguard.models.channels import ChannelSpec
+from eavesguard.models.errors import InfeasibleDesignError
+from eavesguard.models.expectations import steady_state
+from eavesguard.models.plant import PlantSpec
+from eavesguard.models.specfile import DesignSpec
+from eavesguard.reports.output import to_jsonable
+
+from conftest import random_stable_plant
+from reference import scipy_traces
 
 lyap_traces = scipy_traces  # J, J_e by scipy, one solve per mu (tests/reference.py)
 
@@ -223,7 +224,7 @@ def test_grid_design_marks_infeasible_cells(paper_plant):
 
 
 def test_detector_without_target_designs_no_threshold(paper_plant):
-    from models.specfile import DetectorSpec
+    from eavesguard.models.specfile import DetectorSpec
 
     d = design_mu(paper_plant, ChannelSpec(0.2, 0.5, 0.3), detector=DetectorSpec())
     assert d.threshold is None
@@ -257,7 +258,7 @@ def test_lmi_outer_search_agrees_with_analytic_and_brute_force(paper_plant, pape
 
 
 def test_lmi_outer_search_random_plant_and_counts_one_compilation_per_problem():
-    import design.lmi as lmi_mod
+    import eavesguard.design.lmi as lmi_mod
 
     rng = np.random.default_rng(41)
     while True:
@@ -295,7 +296,7 @@ def test_lmi_outer_search_budget_one_and_multiplant_min(paper_plant):
 
 
 def test_lmi_outer_search_refuses_what_it_does_not_cover(paper_plant):
-    from models.errors import SpecError
+    from eavesguard.models.errors import SpecError
 
     with pytest.raises(SpecError, match=r"outer='lmi' is the nominal search .* got an interval "
                                         r"channel .* use outer='analytic'"):
@@ -310,7 +311,7 @@ def test_lmi_outer_search_refuses_what_it_does_not_cover(paper_plant):
 
 
 def test_secant_bracket_and_convex_level_bracket_closed_forms():
-    from design.outer import convex_level_bracket, secant_bracket
+    from eavesguard.design.outer import convex_level_bracket, secant_bracket
 
     # F(mu) = -(mu - r)^4 / 4 - (mu - r)^2 / 2: F' = -(mu - r)^3 - (mu - r), root r
     for r in (0.1234567, 0.5, 0.987654):

@@ -1,7 +1,7 @@
 """Robust design over channel intervals: certificates vs dense evaluation, worst cases.
 
 References: ``scipy.linalg.solve_discrete_lyapunov`` on the fixed points of
-SPEC section 2 at 201 points per interval, and an eavesdropper LMI written
+docs/theory.md §2 at 201 points per interval, and an eavesdropper LMI written
 out again here in plain cvxpy.
 """
 
@@ -13,16 +13,17 @@ import cvxpy as cp
 import numpy as np
 import pytest
 import scipy.linalg
-from conftest import random_stable_plant
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from design import certify_mu, design_mu
-from models.channels import ChannelSpec
-from models.errors import InfeasibleDesignError
-from models.expectations import steady_state
-from models.specfile import DesignSpec, load_spec
+from eavesguard.design import certify_mu, design_mu
+from eavesguard.models.channels import ChannelSpec
+from eavesguard.models.errors import InfeasibleDesignError
+from eavesguard.models.expectations import steady_state
+from eavesguard.models.specfile import DesignSpec, load_spec
+
+from conftest import random_stable_plant
 
 DATA = Path(__file__).resolve().parents[1] / "examples"
 
@@ -112,7 +113,7 @@ def test_gamma_bar_interval_alone_equals_the_nominal_design_at_its_upper_end(pap
 
 
 def test_dense_worst_case_finds_an_interior_minimum_of_J_e():
-    # SPEC note: J_e is not monotone in gamma_e; here its minimum is inside the interval
+    # docs/theory.md §2 note: J_e is not monotone in gamma_e; here the minimum is interior
     rng = np.random.default_rng(1)
     for _ in range(4):
         plant = random_stable_plant(rng, 3)

@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from models.detector import (
+from eavesguard.models.detector import (
     ShiryaevRecursion,
     channel_outcomes,
     log_odds_stopping_times,
@@ -24,7 +24,7 @@ from models.detector import (
     shiryaev_posterior,
     stopping_times,
 )
-from models.errors import SpecError
+from eavesguard.models.errors import SpecError
 
 
 def bayes_no_change(lam, gamma, gamma_bar, kappa) -> Fraction:

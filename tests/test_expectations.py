@@ -1,16 +1,14 @@
 """Lemmas 2-3: fixed-point, W/S/H and series forms, and the structural facts of
-SPEC section 2, on the paper plant and on random stable plants (hypothesis)."""
+docs/theory.md §2, on the paper plant and on random stable plants (hypothesis)."""
 
 import numpy as np
 import pytest
-from conftest import random_stable_plant
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
-from reference import kron_lyapunov, ref_J, ref_Je
 
-from models.errors import SpecError
-from models.expectations import (
+from eavesguard.models.errors import SpecError
+from eavesguard.models.expectations import (
     eaves_covariance_series,
     eaves_error_trace,
     expected_eaves_covariance,
@@ -23,6 +21,9 @@ from models.expectations import (
     paper_mu_open_loop,
     steady_state,
 )
+
+from conftest import random_stable_plant
+from reference import kron_lyapunov, ref_J, ref_Je
 
 NOISES = ["paper", "matched"]
 
@@ -112,7 +113,7 @@ def test_matched_noise_gives_mu_open_loop_one_half(paper_plant):
 
 def test_edge_cases_of_the_paper():
     """gamma_bar = 1 or mu = 1: E[P] = P_OP (sec:markov); gamma_e = 1: E[P^e] = P_OP."""
-    from models.plant import PlantSpec
+    from eavesguard.models.plant import PlantSpec
     ss = steady_state(PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=0.01, R=0.01))
     assert_allclose(expected_legit_covariance(ss, 1.0, 0.3), ss.P_open_loop, rtol=1e-12)
     assert_allclose(expected_legit_covariance(ss, 0.4, 1.0), ss.P_open_loop, rtol=1e-12)
@@ -127,7 +128,7 @@ def test_zero_noise_has_no_mu_open_loop(paper_plant):
 
 
 def test_almost_noiseless_sensor_with_paper_noise_says_why():
-    from models.plant import PlantSpec
+    from eavesguard.models.plant import PlantSpec
     ss = steady_state(PlantSpec(A=[[0.5]], C=[[1.0]], Q=1.0, R=1e-30), "paper")
     with pytest.raises(SpecError, match=r"'paper' noise Sigma_n = P_bar, which is almost zero"):
         mu_open_loop(ss, 0.3)

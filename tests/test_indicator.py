@@ -1,4 +1,4 @@
-"""The keyed indicator u_k of eq:scheme / eq:muchoice (models/indicator.py, SPEC section 6)."""
+"""The keyed indicator u_k of eq:scheme / eq:muchoice (models/indicator.py, docs/theory.md §6)."""
 
 import hashlib
 import pickle
@@ -7,8 +7,8 @@ import struct
 import numpy as np
 import pytest
 
-from models.errors import SpecError
-from models.indicator import (
+from eavesguard.models.errors import SpecError
+from eavesguard.models.indicator import (
     KeyedIndicator,
     bernoulli_threshold,
     key_fingerprint,

@@ -3,17 +3,18 @@
 import control
 import numpy as np
 import pytest
-from conftest import random_stable_plant
 from numpy.testing import assert_allclose
-from reference import riccati_iteration
 
-from models.kalman import steady_state_filter, time_varying_posteriors
+from eavesguard.models.kalman import steady_state_filter, time_varying_posteriors
+
+from conftest import random_stable_plant
+from reference import riccati_iteration
 
 
 def test_paper_plant_against_dlqe_and_iteration(paper_plant):
     kf = steady_state_filter(paper_plant)
     A, C, Q, R = paper_plant.A, paper_plant.C, paper_plant.Q, paper_plant.R
-    # python-control's dlqe returns the a-priori covariance (SPEC section 8).
+    # python-control's dlqe returns the a-priori covariance (docs/theory.md §8).
     _, M_ctrl, _ = control.dlqe(A, np.eye(2), C, Q, R)
     assert_allclose(kf.M, M_ctrl, rtol=1e-10, atol=1e-14)
     M_it, P_it = riccati_iteration(A, C, Q, R)
@@ -49,8 +50,8 @@ def test_time_varying_filter_converges_to_P_bar(paper_plant):
 def test_filter_and_costs_do_not_depend_on_units(scale):
     """Scaling Q and R by s scales P_bar, P_OP, J and J_e by s (the problem is homogeneous);
     the residual checks must pass at every scale."""
-    from models.expectations import eaves_error_trace, legit_error_trace, steady_state
-    from models.plant import PlantSpec
+    from eavesguard.models.expectations import eaves_error_trace, legit_error_trace, steady_state
+    from eavesguard.models.plant import PlantSpec
     base = steady_state(PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=0.01, R=0.01))
     ss = steady_state(PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=0.01 * scale,
                                 R=0.01 * scale))
@@ -64,7 +65,7 @@ def test_filter_and_costs_do_not_depend_on_units(scale):
 
 def test_badly_scaled_noise_pair_still_solves():
     """Q = 1e-10 I with R = I: a very noisy sensor; the polished DARE still checks."""
-    from models.plant import PlantSpec
+    from eavesguard.models.plant import PlantSpec
     plant = PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=1e-10, R=1.0)
     kf = steady_state_filter(plant)
     M_it, P_it = riccati_iteration(plant.A, plant.C, plant.Q, plant.R)
@@ -72,7 +73,7 @@ def test_badly_scaled_noise_pair_still_solves():
 
 
 def test_covariances_beyond_the_float_range_are_refused():
-    from models.errors import SpecError
-    from models.plant import PlantSpec
+    from eavesguard.models.errors import SpecError
+    from eavesguard.models.plant import PlantSpec
     with pytest.raises(SpecError, match=r"plant\.Q has entries of size 1e\+160, outside"):
         PlantSpec(A=[[0.5]], C=[[1.0]], Q=1e160, R=1e160)

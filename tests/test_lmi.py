@@ -1,7 +1,7 @@
 """The Lyapunov LMIs of design/lmi.py: exactness, vertex property, checks, status, DPP.
 
 References are independent: ``scipy.linalg.solve_discrete_lyapunov`` on the
-fixed points of SPEC section 2, evaluated densely over channel intervals.
+fixed points of docs/theory.md §2, evaluated densely over channel intervals.
 """
 
 from __future__ import annotations
@@ -12,18 +12,19 @@ import cvxpy as cp
 import numpy as np
 import pytest
 import scipy.linalg
-from conftest import random_stable_plant
 from numpy.testing import assert_allclose
 
-from design.lmi import (
+from eavesguard.design.lmi import (
     EavesLowerLMI,
     LegitUpperLMI,
     RobustConfidentialityLMI,
     check_eaves,
     check_legit,
 )
-from models.errors import InaccurateSolutionWarning, SolverFailure
-from models.expectations import steady_state
+from eavesguard.models.errors import InaccurateSolutionWarning, SolverFailure
+from eavesguard.models.expectations import steady_state
+
+from conftest import random_stable_plant
 
 
 def lyap_J(ss, gamma_bar, mu):
@@ -49,7 +50,7 @@ def random_states(seed, count, n):
 @pytest.mark.parametrize("gamma_bar, gamma_e, mu", [(0.5, 0.3, 0.8), (0.3, 0.7, 0.75),
                                                      (0.6, 0.5, 0.1)])
 def test_nominal_lmis_equal_the_analytic_traces_paper_plant(paper_ss, gamma_bar, gamma_e, mu):
-    # SPEC section 2 fact 5: for fixed mu the LMI optimum is the analytic value
+    # docs/theory.md §2 fact 5: for fixed mu the LMI optimum is the analytic value
     bx = LegitUpperLMI(paper_ss).solve((gamma_bar + (1 - gamma_bar) * mu,))
     by = EavesLowerLMI(paper_ss).solve((gamma_e,), mu)
     assert_allclose(bx.J_upper, lyap_J(paper_ss, gamma_bar, mu), rtol=1e-8, atol=0)
@@ -170,9 +171,9 @@ def test_inaccurate_solution_warns_and_retries_with_scs(paper_ss):
 
 
 def test_designing_the_same_plant_again_reuses_the_compiled_lmis(paper_plant, paper_ss):
-    from design import design_mu
-    from design.lmi import cached_lmi
-    from models.channels import ChannelSpec
+    from eavesguard.design import design_mu
+    from eavesguard.design.lmi import cached_lmi
+    from eavesguard.models.channels import ChannelSpec
 
     design_mu(paper_plant, ChannelSpec(0.2, 0.5, 0.3))
     lmi = cached_lmi(LegitUpperLMI, paper_ss, vertices=1)
@@ -202,7 +203,7 @@ def test_legit_dual_slope_matches_the_analytic_derivative(paper_ss):
 
 
 def test_solve_info_tells_compilation_from_re_solve(paper_ss):
-    from design.lmi import solve_counts
+    from eavesguard.design.lmi import solve_counts
 
     before = dict(solve_counts())
     lmi = EavesLowerLMI(paper_ss)

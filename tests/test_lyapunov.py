@@ -2,12 +2,13 @@
 
 import numpy as np
 import pytest
-from conftest import PAPER_A
 from numpy.testing import assert_allclose
-from reference import kron_lyapunov
 
-from models.errors import SpecError
-from models.lyapunov import ScaledLyapunovTraces, lyapunov_residual, lyapunov_solution
+from eavesguard.models.errors import SpecError
+from eavesguard.models.lyapunov import ScaledLyapunovTraces, lyapunov_residual, lyapunov_solution
+
+from conftest import PAPER_A
+from reference import kron_lyapunov
 
 
 def jordan(lam: float, n: int) -> np.ndarray:
@@ -131,7 +132,7 @@ def test_accurate_to_1e10_across_the_defective_transition(e):
 
 
 def test_chebyshev_interpolant_is_checked_and_subdivides():
-    from models.chebyshev import chebyshev_interpolate
+    from eavesguard.models.chebyshev import chebyshev_interpolate
     x = np.linspace(0.0, 1.0, 5001)
     calls = []
 

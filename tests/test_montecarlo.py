@@ -11,18 +11,19 @@ import json
 
 import numpy as np
 import pytest
-from conftest import random_stable_plant
 from scipy.stats import norm, t
 
-from models.channels import ChannelSpec
-from models.detector import shiryaev_posterior, stopping_times
-from models.errors import SpecError
-from models.expectations import eaves_error_trace, legit_error_trace, steady_state
-from models.indicator import KeyedIndicator
-from models.montecarlo import simulate, simulate_spec
-from models.montecarlo_loop import check_run_size, run_memory_bytes
-from models.specfile import parse_spec
-from models.trajectory import expected_covariance_trajectory
+from eavesguard.models.channels import ChannelSpec
+from eavesguard.models.detector import shiryaev_posterior, stopping_times
+from eavesguard.models.errors import SpecError
+from eavesguard.models.expectations import eaves_error_trace, legit_error_trace, steady_state
+from eavesguard.models.indicator import KeyedIndicator
+from eavesguard.models.montecarlo import simulate, simulate_spec
+from eavesguard.models.montecarlo_loop import check_run_size, run_memory_bytes
+from eavesguard.models.specfile import parse_spec
+from eavesguard.models.trajectory import expected_covariance_trajectory
+
+from conftest import random_stable_plant
 
 KEY = "0123456789abcdef" * 4
 Z = 4.5
@@ -142,7 +143,7 @@ def test_direct_and_innovation_forms_agree_and_innovation_has_less_variance(pape
     i = simulate(paper_ss, form="innovation", **kw)
     assert abs(d.J_mc - i.J_mc) <= Z * np.hypot(d.J_mc_se, i.J_mc_se)
     assert abs(d.J_e_mc - i.J_e_mc) <= Z * np.hypot(d.J_e_mc_se, i.J_e_mc_se)
-    assert i.J_mc_se < d.J_mc_se and i.J_e_mc_se < d.J_e_mc_se  # SPEC section 2, fact 6
+    assert i.J_mc_se < d.J_mc_se and i.J_e_mc_se < d.J_e_mc_se  # docs/theory.md §2, fact 6
 
 
 @pytest.mark.parametrize("form, detector", [("innovation", "known"), ("direct", "shiryaev")])

@@ -13,11 +13,12 @@ asserted too, so the comments below cannot go stale.
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from reference import kron_lyapunov, ref_J, ref_Je, riccati_iteration
 from scipy.optimize import brentq
 
-from models.expectations import eaves_error_trace, legit_error_trace, mu_open_loop
-from models.validation import spectral_radius
+from eavesguard.models.expectations import eaves_error_trace, legit_error_trace, mu_open_loop
+from eavesguard.models.validation import spectral_radius
+
+from reference import kron_lyapunov, ref_J, ref_Je, riccati_iteration
 
 A = np.array([[0.5, 0.1], [0.4, 0.6]])
 C = np.eye(2)

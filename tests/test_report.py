@@ -14,11 +14,16 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from models.errors import SpecError
-from models.expectations import eaves_error_trace, legit_error_trace, mu_open_loop, steady_state
-from models.specfile import load_spec
-from reports.html import fmt
-from reports.report import MARKER_KEY, ReportOptions, build_report, optional
+from eavesguard.models.errors import SpecError
+from eavesguard.models.expectations import (
+    eaves_error_trace,
+    legit_error_trace,
+    mu_open_loop,
+    steady_state,
+)
+from eavesguard.models.specfile import load_spec
+from eavesguard.reports.html import fmt
+from eavesguard.reports.report import MARKER_KEY, ReportOptions, build_report, optional
 
 SMALL = ReportOptions(paths=300, threshold_paths=1000)
 _VOID = {"meta", "link", "img", "br", "hr", "input"}
@@ -165,9 +170,9 @@ def test_data_json_has_spec_seeds_and_versions(report):
 
 def test_report_threshold_is_the_design_threshold_by_default(tmp_path):
     """With no --threshold-paths the report designs h as `eavesguard design` does."""
-    from design.mu_design import design_mu
-    from reports.report_dynamics import section_detection
-    from reports.report_sections import Context
+    from eavesguard.design.mu_design import design_mu
+    from eavesguard.reports.report_dynamics import section_detection
+    from eavesguard.reports.report_sections import Context
 
     spec = load_spec(None)
     ctx = Context(spec=spec, options=ReportOptions(paths=20), figdir=tmp_path)
@@ -180,7 +185,7 @@ def test_report_threshold_is_the_design_threshold_by_default(tmp_path):
 
 
 def test_multi_plant_report_names_the_binding_plant(tmp_path):
-    from design.mu_design import design_mu
+    from eavesguard.design.mu_design import design_mu
 
     spec = load_spec(Path(__file__).parents[1] / "examples" / "multiplant.toml")
     out = tmp_path / "r"
@@ -197,7 +202,7 @@ def test_multi_plant_report_names_the_binding_plant(tmp_path):
 
 def test_robust_report_plots_the_worst_case_curves(tmp_path, paper_plant):
     """Interval channels: j_vs_mu shows J at the worst gamma_bar and the dense worst J_e."""
-    from design.mu_design import design_mu
+    from eavesguard.design.mu_design import design_mu
 
     spec = load_spec(Path(__file__).parents[1] / "examples" / "robust.toml")
     out = tmp_path / "r"
@@ -240,7 +245,7 @@ def test_values_are_the_layers_values(report, paper_plant):
     mu = np.asarray(curve["mu"])
     assert_allclose(curve["J"], legit_error_trace(ss, 0.5, mu), rtol=1e-12, atol=0)
     assert_allclose(curve["J_e"], eaves_error_trace(ss, 0.3, mu), rtol=1e-12, atol=0)
-    design_mu = optional("design.mu_design", "design_mu")
+    design_mu = optional("eavesguard.design.mu_design", "design_mu")
     if design_mu is not None:
         spec = load_spec(None)
         d = design_mu(list(spec.plants), spec.channel, spec.design, noise="paper")
@@ -290,7 +295,7 @@ def test_markdown_says_which_eavesdropper(report):
 
 
 def test_failure_midway_leaves_out_untouched(tmp_path, monkeypatch):
-    from reports import figures
+    from eavesguard.reports import figures
 
     def boom(*args, **kwargs):
         raise RuntimeError("figure step failed")
@@ -306,7 +311,7 @@ def test_failure_midway_leaves_out_untouched(tmp_path, monkeypatch):
 def test_failure_keeps_the_previous_report(tmp_path, monkeypatch, report):
     import shutil
 
-    from reports import figures
+    from eavesguard.reports import figures
 
     out = tmp_path / "rep"
     shutil.copytree(report[0], out)
@@ -361,9 +366,9 @@ def test_failed_threshold_design_degrades_and_says_so(tmp_path):
 
 
 def test_optional_distinguishes_missing_from_broken():
-    assert optional("models.no_such_module_xyz", "f") is None
-    assert optional("models.expectations", "no_such_function") is None
-    assert optional("models.expectations", "steady_state") is steady_state
+    assert optional("eavesguard.models.no_such_module_xyz", "f") is None
+    assert optional("eavesguard.models.expectations", "no_such_function") is None
+    assert optional("eavesguard.models.expectations", "steady_state") is steady_state
 
 
 def test_fmt_is_what_the_report_prints():

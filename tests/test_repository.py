@@ -25,14 +25,20 @@ def test_readme_gives_exactly_two_commands_and_ci_runs_the_test_one():
     assert test_cmd in ci.splitlines()
 
 
+def _layer(module: str) -> str:
+    """``eavesguard.design.lmi`` -> ``design``; ``cvxpy.atoms`` -> ``cvxpy``."""
+    parts = module.split(".")
+    return parts[1] if parts[0] == "eavesguard" and len(parts) > 1 else parts[0]
+
+
 def imports_of(path: Path) -> set[str]:
     tree = ast.parse(path.read_text())
     names = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            names.update(a.name.split(".")[0] for a in node.names)
+            names.update(_layer(a.name) for a in node.names)
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module.split(".")[0])
+            names.add(_layer(node.module))
     return names
 
 
@@ -48,11 +54,12 @@ def test_imports_go_one_way(package, forbidden):
 
 def test_packages_are_listed_explicitly():
     text = (ROOT / "pyproject.toml").read_text()
-    assert re.search(r'packages = \["models", "design", "reports"\]', text)
+    assert re.search(r'packages = \["eavesguard", "eavesguard.models", "eavesguard.design", '
+                     r'"eavesguard.reports"\]', text)
 
 
 def test_readme_worked_example_is_what_analyse_prints(capsys):
-    from reports.cli import main
+    from eavesguard.reports.cli import main
     assert main(["analyse"]) == 0
     printed = capsys.readouterr().out.strip().splitlines()
     readme = (ROOT / "README.md").read_text().splitlines()

@@ -9,9 +9,9 @@ from numpy.testing import assert_allclose
 from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
 from scipy.optimize import brentq
 
-from models.detector import channel_outcomes, shiryaev_posterior, stopping_times
-from models.errors import SpecError
-from reports.reproduce import (
+from eavesguard.models.detector import channel_outcomes, shiryaev_posterior, stopping_times
+from eavesguard.models.errors import SpecError
+from eavesguard.reports.reproduce import (
     PAPER_VALUES,
     ReproduceOptions,
     reproduce_values,
@@ -25,7 +25,7 @@ OPT = ReproduceOptions(paths=400, threshold_paths=1000, seed=779)
 
 
 def _independent():
-    """P_bar, P_OP, P_n and J, J_e by scipy, without eavesguard (SPEC section 2)."""
+    """P_bar, P_OP, P_n and J, J_e by scipy, without eavesguard (docs/theory.md §2)."""
     M = solve_discrete_are(A.T, np.eye(2), Q, R)  # a-priori DARE (C = I)
     P_bar = M - M @ np.linalg.inv(M + R) @ M
     P_op = solve_discrete_lyapunov(A, Q)
@@ -87,7 +87,7 @@ def test_steady_state_rows_equal_independent_values(rep):
 
 @pytest.mark.parametrize("key, agrees", [
     ("spectral_radius", True), ("trace_P_open_loop", True),  # follow from the parameters
-    ("trace_P_bar", False), ("mu_op_0.7", False), ("crossing_0.3", False),  # SPEC section 4
+    ("trace_P_bar", False), ("mu_op_0.7", False), ("crossing_0.3", False),  # docs/theory.md §4
     ("min_rel_0.7", True), ("rel_at_0_0.5", True), ("mu_0.8_admissible", True),
 ])
 def test_agreement_flags(rep, key, agrees):
@@ -134,9 +134,9 @@ def test_share_text_never_rounds_a_nonzero_share_to_zero(count, total, text):
 
 
 def test_crossing_mu_equals_an_independent_root():
-    from design.reproduction import crossing_mu
-    from models.expectations import steady_state
-    from models.specfile import load_spec
+    from eavesguard.design.reproduction import crossing_mu
+    from eavesguard.models.expectations import steady_state
+    from eavesguard.models.specfile import load_spec
 
     _, _, _, J, J_e = _independent()
     ss = steady_state(load_spec(None).plant, "paper")
@@ -152,9 +152,9 @@ def test_crossing_mu_equals_an_independent_root():
 
 
 def test_equal_traces_finds_touching_and_crossing_points():
-    from design.reproduction import equal_traces
-    from models.expectations import steady_state
-    from models.specfile import load_spec
+    from eavesguard.design.reproduction import equal_traces
+    from eavesguard.models.expectations import steady_state
+    from eavesguard.models.specfile import load_spec
 
     _, _, _, J, J_e = _independent()
     ss = steady_state(load_spec(None).plant, "paper")
@@ -167,8 +167,8 @@ def test_equal_traces_finds_touching_and_crossing_points():
 
 
 def test_zero_alarm_edge_and_summaries_on_hand_made_paths():
-    from design.detection_stats import detection_summary, moving_average_statistics
-    from design.reproduction import zero_alarm_edge
+    from eavesguard.design.detection_stats import detection_summary, moving_average_statistics
+    from eavesguard.design.reproduction import zero_alarm_edge
 
     M = np.array([[1.0, 0.5, 0.2, 0.01], [0.9, 0.3, 0.1, 0.05]])
     e = zero_alarm_edge(M, 3)  # pre-attack columns k = 1, 2

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from models.channels import Interval
-from models.errors import AssumptionWarning, SpecError, UnstableSystemError
-from models.plant import PlantSpec
-from models.specfile import load_spec, paper_example_path
+from eavesguard.models.channels import Interval
+from eavesguard.models.errors import AssumptionWarning, SpecError, UnstableSystemError
+from eavesguard.models.plant import PlantSpec
+from eavesguard.models.specfile import load_spec, paper_example_path
 
 BASE = """
 [plant]
@@ -65,7 +65,7 @@ def test_every_example_loads(name):
 
 
 def test_noise_as_a_number_is_a_multiple_of_the_identity(tmp_path):
-    from models.expectations import steady_state
+    from eavesguard.models.expectations import steady_state
     spec = load_spec(write(tmp_path, BASE.replace("mu = 0.8", "mu = 0.8\nnoise = 0.005")))
     ss = steady_state(spec.plant, spec.encoding.noise)
     assert_allclose(ss.Sigma_noise, 0.005 * np.eye(2), rtol=0, atol=0)
@@ -196,7 +196,7 @@ def test_spec_from_a_named_pipe(tmp_path, monkeypatch):
     import os
     import threading
 
-    import models.specfile as specfile
+    import eavesguard.models.specfile as specfile
     fifo = tmp_path / "spec.fifo"
     os.mkfifo(fifo)
 

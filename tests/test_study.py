@@ -9,14 +9,15 @@ import socket
 
 import numpy as np
 import pytest
-from conftest import one_error_line
 from numpy.testing import assert_allclose
 
-from design.study import DEFAULT_TASKS, StudyClusterError, parse_grid, run_study
-from models.channels import ChannelSpec
-from models.errors import InfeasibleDesignError, SpecError
-from models.specfile import DesignSpec
-from reports.cli import main
+from eavesguard.design.study import DEFAULT_TASKS, StudyClusterError, parse_grid, run_study
+from eavesguard.models.channels import ChannelSpec
+from eavesguard.models.errors import InfeasibleDesignError, SpecError
+from eavesguard.models.specfile import DesignSpec
+from eavesguard.reports.cli import main
+
+from conftest import one_error_line
 
 GB = np.linspace(0.25, 0.95, 9)
 GE = np.linspace(0.05, 0.95, 7)
@@ -80,7 +81,7 @@ def test_parse_grid_rejects(text, match):
 
 
 def test_inprocess_equals_one_vectorised_call(inprocess, paper_plant):
-    from design.mu_design import design_mu_grid
+    from eavesguard.design.mu_design import design_mu_grid
 
     g = design_mu_grid(paper_plant, gamma_bar=GB, gamma_e=GE, design=DesignSpec())
     for key in KEYS:
@@ -101,7 +102,7 @@ def test_grid_has_feasible_and_infeasible_cells(inprocess):
 
 @pytest.mark.parametrize("i, j", [(0, 0), (3, 2), (4, 6), (8, 3)])
 def test_cell_equals_design_mu(inprocess, paper_plant, i, j):
-    from design.mu_design import design_mu
+    from eavesguard.design.mu_design import design_mu
 
     channel = ChannelSpec(gamma=0.2, gamma_bar=float(GB[i]), gamma_e=float(GE[j]))
     if inprocess.binding[i, j] == "infeasible":
@@ -207,7 +208,7 @@ def test_cli_bad_input(argv, match, capsys):
 
 
 def test_run_study_refuses_too_many_workers(paper_plant):
-    from design.study import max_workers
+    from eavesguard.design.study import max_workers
 
     assert 1 <= max_workers() <= 64
     with pytest.raises(SpecError, match=rf"workers must be at most {max_workers()} .*got "

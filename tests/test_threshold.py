@@ -16,18 +16,22 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.special import logit
 
-from design.threshold import (
+from eavesguard.design.threshold import (
     clopper_pearson_lower,
     clopper_pearson_upper,
     false_alarm_curve,
     simulate_pre_change,
     threshold_design,
 )
-from design.threshold_bayes import bayes_false_alarm, bayes_risk_curve, minimise_bayes_risk
-from design.threshold_exact import bayes_passage, first_passage, log_odds_distribution
-from models.detector import DetectorParameters, shiryaev_log_odds
-from models.errors import InfeasibleDesignError, SpecError
-from models.specfile import DetectorSpec, load_spec, paper_example_path
+from eavesguard.design.threshold_bayes import (
+    bayes_false_alarm,
+    bayes_risk_curve,
+    minimise_bayes_risk,
+)
+from eavesguard.design.threshold_exact import bayes_passage, first_passage, log_odds_distribution
+from eavesguard.models.detector import DetectorParameters, shiryaev_log_odds
+from eavesguard.models.errors import InfeasibleDesignError, SpecError
+from eavesguard.models.specfile import DetectorSpec, load_spec, paper_example_path
 
 PAPER = dict(gamma=0.2, gamma_bar=0.3)
 #: Two-sided intervals from one-sided bounds at this confidence: ~5 sigma, cannot fail
@@ -178,7 +182,7 @@ def test_delay_is_undefined_when_every_path_false_alarms(paper_detector, method)
 
 
 def test_delay_statistics_from_empty_and_undetected_sets():
-    from design.threshold_sampled import delay_from_pmf, delay_from_samples
+    from eavesguard.design.threshold_sampled import delay_from_pmf, delay_from_samples
 
     none = np.zeros(0, dtype=np.int64)
     assert delay_from_samples(none, 0, 5, 5).never is None           # all false alarms
@@ -397,7 +401,7 @@ def test_readme_numbers_are_current(paper_detector):
 
 
 def test_readme_moving_average_false_alarm_rate():
-    from models.detector import channel_outcomes, moving_average_stopping_times
+    from eavesguard.models.detector import channel_outcomes, moving_average_stopping_times
 
     q = _quoted()["ma_false_alarm"]
     lam = channel_outcomes(np.random.default_rng(21), **PAPER, paths=2000, steps=699)

@@ -5,11 +5,12 @@ import itertools
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from reference import kron_lyapunov
 
-from models.errors import SpecError
-from models.expectations import expected_eaves_covariance, expected_legit_covariance
-from models.trajectory import expected_covariance_trajectory
+from eavesguard.models.errors import SpecError
+from eavesguard.models.expectations import expected_eaves_covariance, expected_legit_covariance
+from eavesguard.models.trajectory import expected_covariance_trajectory
+
+from reference import kron_lyapunov
 
 
 def enumerate_expectations(A, Q, Pi, Ps, Sigma_n, gamma, gamma_bar, gamma_e, mu, attack, detect):
