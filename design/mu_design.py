@@ -422,6 +422,42 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
     """
     t_start = time.perf_counter()
     plist = _as_plants(plants)
+    _check_design_inputs(plist, channel, design, outer)
+    from .lmi import solve_counts
+
+    counts = [dict(solve_counts())]
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+    states = [steady_state(p, noise) for p in plist]
+    timings["steady_state"] = time.perf_counter() - t
+    t = time.perf_counter()
+    probs = [_Plant(ss, channel, design, solver_options) for ss in states]
+    lmis = [LmiPlant(p) for p in probs] if outer == "lmi" else None
+    lo, hi = _feasible_interval(probs, lmis, design)
+    timings["feasible_interval"] = time.perf_counter() - t
+    t = time.perf_counter()
+    counts.append(dict(solve_counts()))
+    search = _outer_search(probs, lmis, design, lo, hi)
+    counts.append(dict(solve_counts()))
+    timings["outer"] = time.perf_counter() - t
+    t = time.perf_counter()
+    designs = _plant_designs(probs, search.mu, design.objective)
+    timings["certificate"] = time.perf_counter() - t
+    t = time.perf_counter()
+    threshold, notes = _threshold(detector, channel)
+    timings["threshold"] = time.perf_counter() - t
+    counts.append(dict(solve_counts()))
+    lmi_counts = _lmi_counts(counts, search.evaluations)
+    notes += _design_notes(design, search, designs, lmi_counts, outer)
+    timings["total"] = time.perf_counter() - t_start
+    return _assemble(probs, designs, search, design, channel, states[0].noise, outer,
+                     threshold=threshold, notes=notes, timings=timings, lmi_counts=lmi_counts,
+                     feasible=(lo, hi))
+
+
+def _check_design_inputs(plist: tuple[PlantSpec, ...], channel: ChannelSpec,
+                         design: DesignSpec, outer: str) -> None:
+    """Step 0 of :func:`design_mu`: the argument types and the ``outer`` choice."""
     if not isinstance(channel, ChannelSpec):
         raise SpecError(f"channel must be a ChannelSpec; got {type(channel).__name__}")
     if not isinstance(design, DesignSpec):
@@ -437,23 +473,34 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
         raise SpecError("outer='lmi' needs a unimodal objective; objective 'relative' with "
                         "aggregate 'sum' over several plants may be multimodal: use "
                         "outer='analytic' (dense grid then bisection)")
-    from .lmi import solve_counts
 
-    counts0 = dict(solve_counts())
-    timings: dict[str, float] = {}
-    t = time.perf_counter()
-    states = [steady_state(p, noise) for p in plist]
-    timings["steady_state"] = time.perf_counter() - t
-    t = time.perf_counter()
-    probs = [_Plant(ss, channel, design, solver_options) for ss in states]
-    lmis = [LmiPlant(p) for p in probs] if outer == "lmi" else None
+
+def _feasible_interval(probs: list[_Plant], lmis: list[LmiPlant] | None,
+                       design: DesignSpec) -> tuple[float, float]:
+    """Step 1: the shared feasible interval of ``mu`` (raises when it is empty)."""
     for k, p in enumerate(probs):
         (lmis[k] if lmis else p).interval()
     lo, hi = max(p.lo for p in probs), min(p.hi for p in probs)
     if lo > hi:
         raise InfeasibleDesignError(_infeasible_gap(probs, design, lo, hi))
-    timings["feasible_interval"] = time.perf_counter() - t
+    return lo, hi
 
+
+@dataclasses.dataclass(frozen=True)
+class _Search:
+    """What the outer search in ``mu`` found (step 2 of :func:`design_mu`)."""
+
+    mu: float
+    binding: str
+    iterations: int
+    evaluations: int
+    method: str
+    verification: dict
+
+
+def _outer_search(probs: list[_Plant], lmis: list[LmiPlant] | None, design: DesignSpec,
+                  lo: float, hi: float) -> _Search:
+    """Step 2: maximise the aggregated objective over ``[lo, hi]`` (module docstring)."""
     name, how = design.objective, design.aggregate
     sdp = any(p.robust_e for p in probs)
 
@@ -471,8 +518,6 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
         vs, ss_ = zip(*(lp.objective(name, mu) for lp in lmis), strict=True)
         return float(aggregate(np.array(vs)[:, None], np.array(ss_)[:, None], how)[1][0])
 
-    t = time.perf_counter()
-    counts1 = dict(solve_counts())
     evals = 0
     if lmis:
         mu, binding, iters, evals = secant_bracket(lmi_slope, lo, hi, tol=LMI_MU_TOL)
@@ -493,57 +538,67 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
     if not lmis:
         method += (", certified J_e lower bound by DPP LMI re-solves" if sdp
                    else ", analytic traces")
-    counts2 = dict(solve_counts())
     verification = verification_grid(value, lo, hi, mu,
                                      points=VERIFY_POINTS_SDP if sdp else VERIFY_POINTS)
-    timings["outer"] = time.perf_counter() - t
+    return _Search(mu=mu, binding=binding, iterations=iters, evaluations=evals, method=method,
+                   verification=verification)
 
-    t = time.perf_counter()
-    designs = _plant_designs(probs, mu, name)
-    timings["certificate"] = time.perf_counter() - t
-    robust = any(len(p.gb_vertices) == 2 or p.robust_e for p in probs)
-    objs = np.array([d.objective for d in designs])
-    total = float(objs.sum() if how == "sum" else objs.min())
-    crit = designs[int(np.argmin(objs))]
-    binding_plant = None
-    if binding == "budget":
-        binding_plant = min(probs, key=lambda p: p.hi).name
-    elif binding == "confidentiality":
-        binding_plant = max(probs, key=lambda p: p.lo).name
 
-    t = time.perf_counter()
-    threshold, notes = _threshold(detector, channel)
-    timings["threshold"] = time.perf_counter() - t
-    if design.legit_budget >= 1.0 and binding == "budget":
+def _lmi_counts(counts: list[dict[str, int]], evaluations: int) -> dict[str, int]:
+    """LMI solves and compilations of the whole design and of its outer search."""
+    c0, c1, c2, c3 = counts
+    return {"solves": c3["solves"] - c0["solves"],
+            "compilations": c3["compilations"] - c0["compilations"],
+            "outer_solves": c2["solves"] - c1["solves"],
+            "outer_compilations": c2["compilations"] - c1["compilations"],
+            "outer_evaluations": evaluations}
+
+
+def _design_notes(design: DesignSpec, search: _Search, designs: list[PlantDesign],
+                  lmi_counts: dict[str, int], outer: str) -> list[str]:
+    """Step 4: the notes a reader of the design needs (margins, certificates, LMI counts)."""
+    notes = []
+    if design.legit_budget >= 1.0 and search.binding == "budget":
         notes.append(f"legit_budget = 1: the upper end is mu = 1 - {MU_UPPER_MARGIN:g} (the "
                      "paper's strict mu < 1; Lemma 4: J < tr P_OP for every mu < 1)")
     if not all(d.certificate.valid for d in designs):
         notes.append("a certificate does not check out against its reference: see certificate")
-    counts3 = dict(solve_counts())
-    lmi_counts = {"solves": counts3["solves"] - counts0["solves"],
-                  "compilations": counts3["compilations"] - counts0["compilations"],
-                  "outer_solves": counts2["solves"] - counts1["solves"],
-                  "outer_compilations": counts2["compilations"] - counts1["compilations"],
-                  "outer_evaluations": evals}
-    if lmis:
-        notes.append(f"LMI outer search: {evals} slope evaluations, "
+    if outer == "lmi":
+        notes.append(f"LMI outer search: {search.evaluations} slope evaluations, "
                      f"{lmi_counts['outer_solves']} LMI re-solves and "
                      f"{lmi_counts['outer_compilations']} compilations in the outer search; "
                      f"{lmi_counts['solves']} LMI solves and {lmi_counts['compilations']} "
                      "compilations in the whole design (each problem is compiled once per "
                      "plant and thread, then only re-solved)")
-    timings["total"] = time.perf_counter() - t_start
+    return notes
+
+
+def _assemble(probs: list[_Plant], designs: list[PlantDesign], search: _Search,
+              design: DesignSpec, channel: ChannelSpec, noise: str, outer: str, *,
+              threshold: Any, notes: list[str], timings: dict[str, float],
+              lmi_counts: dict[str, int], feasible: tuple[float, float]) -> MuDesign:
+    """Step 5: the :class:`MuDesign` from the per-plant designs (critical plant first)."""
+    how = design.aggregate
+    robust = any(len(p.gb_vertices) == 2 or p.robust_e for p in probs)
+    objs = np.array([d.objective for d in designs])
+    total = float(objs.sum() if how == "sum" else objs.min())
+    crit = designs[int(np.argmin(objs))]
+    binding_plant = None
+    if search.binding == "budget":
+        binding_plant = min(probs, key=lambda p: p.hi).name
+    elif search.binding == "confidentiality":
+        binding_plant = max(probs, key=lambda p: p.lo).name
     status = ("optimal_inaccurate" if any(d.certificate.inaccurate for d in designs)
               else "optimal")
     solver = "+".join(sorted({d.certificate.solver for d in designs}))
-    worst = _shared_worst_case(crit.worst_case, designs, lo)
-    return MuDesign(mu=mu, J=crit.J, J_e=crit.J_e,
-                    mu_open_loop=max(d.mu_open_loop for d in designs), feasible=(lo, hi),
-                    objective=total, objective_name=name, aggregate=how, binding=binding,
-                    binding_plant=binding_plant, critical_plant=crit.name,
-                    certificate=crit.certificate, solver=solver, status=status, method=method,
-                    iterations=iters, verification=verification, timings=timings,
-                    worst_case=worst, plants=tuple(designs), threshold=threshold,
-                    notes=tuple(notes), robust=robust, channel=channel.to_dict(),
-                    design=dict(design.__dict__),
-                    noise=states[0].noise, outer=outer, lmi_counts=lmi_counts)
+    worst = _shared_worst_case(crit.worst_case, designs, feasible[0])
+    return MuDesign(mu=search.mu, J=crit.J, J_e=crit.J_e,
+                    mu_open_loop=max(d.mu_open_loop for d in designs), feasible=feasible,
+                    objective=total, objective_name=design.objective, aggregate=how,
+                    binding=search.binding, binding_plant=binding_plant,
+                    critical_plant=crit.name, certificate=crit.certificate, solver=solver,
+                    status=status, method=search.method, iterations=search.iterations,
+                    verification=search.verification, timings=timings, worst_case=worst,
+                    plants=tuple(designs), threshold=threshold, notes=tuple(notes),
+                    robust=robust, channel=channel.to_dict(), design=dict(design.__dict__),
+                    noise=noise, outer=outer, lmi_counts=lmi_counts)
