@@ -16,6 +16,7 @@ from typing import Any
 _EXPORTS: dict[str, tuple[str, str]] = {
     "Plant": ("eavesguard.models.plant", "PlantSpec"),
     "Channel": ("eavesguard.models.channels", "ChannelSpec"),
+    "GilbertElliott": ("eavesguard.models.markov_channel", "GilbertElliott"),
     "Spec": ("eavesguard.models.specfile", "Spec"),
     "EavesguardError": ("eavesguard.models.errors", "EavesguardError"),
     "SpecError": ("eavesguard.models.errors", "SpecError"),

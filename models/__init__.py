@@ -41,6 +41,15 @@ from .expectations import (
 from .indicator import KeyedIndicator
 from .kalman import SteadyStateFilter, steady_state_filter, time_varying_posteriors
 from .lyapunov import ScaledLyapunovTraces, lyapunov_solution
+from .markov_channel import GilbertElliott
+from .markov_expectations import (
+                     CoupledLyapunov,
+                     markov_eaves_covariances,
+                     markov_eaves_error_trace,
+                     markov_legit_covariances,
+                     markov_legit_error_trace,
+                     markov_mu_open_loop,
+)
 from .montecarlo import SimulationResult, simulate, simulate_spec
 from .plant import PlantSpec
 from .specfile import (
@@ -69,4 +78,6 @@ __all__ = [
     "parse_spec", "CovarianceTrajectory", "expected_covariance_trajectory",
     "ShiryaevRecursion", "moving_average", "shiryaev_posterior", "stopping_times",
     "KeyedIndicator", "SimulationResult", "simulate", "simulate_spec",
+    "GilbertElliott", "CoupledLyapunov", "markov_eaves_covariances", "markov_eaves_error_trace",
+    "markov_legit_covariances", "markov_legit_error_trace", "markov_mu_open_loop",
 ]

@@ -14,8 +14,14 @@ from .expectations import (
     SteadyState,
     eaves_error_trace,
     legit_error_trace,
+    legit_loss_probability,
     mu_open_loop,
     steady_state,
+)
+from .markov_expectations import (
+    markov_eaves_covariances,
+    markov_legit_covariances,
+    markov_mu_open_loop,
 )
 from .plant import PlantSpec
 
@@ -113,6 +119,14 @@ class Analysis:
         Noise choice.
     nominal_note : str or None
         Set when the spec had interval channels and the midpoint was analysed.
+    channel_model : {"iid", "gilbert-elliott"}
+        Channel model; for Gilbert-Elliott channels ``gamma, gamma_bar,
+        gamma_e`` are the stationary loss probabilities and ``J, J_e`` come
+        from the coupled Lyapunov equations (docs/theory.md §10).
+    boundedness_margin : float
+        ``1 - rho`` of the (coupled) Lyapunov operators, the smaller of the
+        user's and the eavesdropper's: the expectations are finite iff it is
+        positive (``rho = a rho(A)^2`` and ``gamma_e rho(A)^2`` for i.i.d.).
     """
 
     plant: str
@@ -131,6 +145,8 @@ class Analysis:
     admissible_hi: float
     noise: str
     nominal_note: str | None = None
+    channel_model: str = "iid"
+    boundedness_margin: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -171,7 +187,11 @@ def analyse(plant: PlantSpec, channel: ChannelSpec, *, mu: float, noise: object 
                 + "; analysed at the nominal midpoint")
         channel = channel.nominal()
     ss = ss if ss is not None else steady_state(plant, noise)
+    if channel.is_markov:
+        return _analyse_markov(plant, channel, float(mu), ss, note)
     mu_op = mu_open_loop(ss, channel.gamma_e)
+    a = float(legit_loss_probability(channel.gamma_bar, mu))
+    margin = 1.0 - max(a, channel.gamma_e) * plant.spectral_radius ** 2
     return Analysis(plant=plant.name, spectral_radius=plant.spectral_radius,
                     trace_P_bar=ss.trace_P_bar, trace_P_open_loop=ss.trace_P_open_loop,
                     trace_P_noise=ss.trace_P_noise, gamma=channel.gamma,
@@ -179,4 +199,21 @@ def analyse(plant: PlantSpec, channel: ChannelSpec, *, mu: float, noise: object 
                     J=float(legit_error_trace(ss, channel.gamma_bar, mu)),
                     J_e=float(eaves_error_trace(ss, channel.gamma_e, mu)),
                     mu_open_loop=float(mu_op), admissible_lo=float(mu_op), admissible_hi=1.0,
-                    noise=ss.noise, nominal_note=note)
+                    noise=ss.noise, nominal_note=note, boundedness_margin=margin)
+
+
+def _analyse_markov(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: SteadyState,
+                    note: str | None) -> Analysis:
+    """:func:`analyse` for Gilbert-Elliott channels: coupled Lyapunov equations (§10)."""
+    before, after = channel.user_chains()
+    eaves = channel.eaves_chain()
+    user = markov_legit_covariances(ss, after, mu)
+    eav = markov_eaves_covariances(ss, eaves, mu)
+    mu_op = markov_mu_open_loop(ss, eaves)
+    return Analysis(plant=plant.name, spectral_radius=plant.spectral_radius,
+                    trace_P_bar=ss.trace_P_bar, trace_P_open_loop=ss.trace_P_open_loop,
+                    trace_P_noise=ss.trace_P_noise, gamma=before.mean_loss,
+                    gamma_bar=after.mean_loss, gamma_e=eaves.mean_loss, mu=mu, J=user.trace,
+                    J_e=eav.trace, mu_open_loop=mu_op, admissible_lo=mu_op, admissible_hi=1.0,
+                    noise=ss.noise, nominal_note=note, channel_model="gilbert-elliott",
+                    boundedness_margin=min(user.margin, eav.margin))

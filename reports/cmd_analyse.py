@@ -37,6 +37,9 @@ def run(args: argparse.Namespace) -> int:
     for r in results:
         if r.nominal_note:
             print(f"note: {r.nominal_note}")
+        markov = r.channel_model == "gilbert-elliott"
+        lemma2, lemma3 = ("coupled Lyapunov, docs/theory.md §10",) * 2 if markov else (
+            "Lemma 2", "Lemma 3")
         rows = [
             ("plant", r.plant, ""),
             ("spectral radius rho(A)", r.spectral_radius, "stable if < 1"),
@@ -44,14 +47,17 @@ def run(args: argparse.Namespace) -> int:
             ("tr P_OP", r.trace_P_open_loop, "open loop (eq:openloop)"),
             ("tr P_n", r.trace_P_noise, f"eavesdropper after a noise packet ({r.noise} noise)"),
             ("gamma, gamma_bar, gamma_e", f"{r.gamma:g}, {r.gamma_bar:g}, {r.gamma_e:g}",
-             "dropout probabilities"),
+             "stationary loss probabilities (gilbert-elliott)" if markov
+             else "dropout probabilities"),
             ("mu", r.mu, "probability of sending noise"),
-            ("J(mu)", r.J, "user: tr E[P] (Lemma 2)"),
-            ("J_e(mu)", r.J_e, "naive eavesdropper: tr E[P^e] (Lemma 3)"),
+            ("J(mu)", r.J, f"user: tr E[P] ({lemma2})"),
+            ("J_e(mu)", r.J_e, f"naive eavesdropper: tr E[P^e] ({lemma3})"),
             ("J / tr P_OP", r.J / r.trace_P_open_loop, "below 1: the user beats open loop"),
             ("J_e / tr P_OP", r.J_e / r.trace_P_open_loop,
              "above 1: the eavesdropper does worse than open loop"),
             ("mu_open_loop", r.mu_open_loop, "Theorem 1: confidential for mu_OP < mu < 1"),
+            ("boundedness margin", r.boundedness_margin,
+             "1 - rho(Lyapunov operators); finite iff > 0"),
         ]
         print(format_table(rows, header=("quantity", "value", "meaning")))
         verdict = ("confidential" if r.J_e > r.trace_P_open_loop else "NOT confidential")

@@ -123,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
     from .output import print_json
 
     spec = load_spec(args.spec)
+    spec.channel.require_iid("eavesguard design")
     design = DesignSpec(**{**dataclasses.asdict(spec.design), **_overrides(args)})
     detector = None if args.no_threshold else spec.detector
     d = design_mu(spec.plants, spec.channel, design, noise=spec.encoding.noise,

@@ -33,6 +33,7 @@ def run(args: argparse.Namespace) -> int:
     from .report import ReportOptions, build_report
 
     spec = load_spec(args.spec)
+    spec.channel.require_iid("eavesguard report")
     options = ReportOptions(paths=as_positive_int(args.paths, "--paths", minimum=10),
                             threshold_paths=None if args.threshold_paths is None else
                             as_positive_int(args.threshold_paths, "--threshold-paths",

@@ -77,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from .output import print_json
 
     spec = load_spec(args.spec)
+    spec.channel.require_iid("eavesguard study")
     gamma_bar = _axis(args.gamma_bar, spec, "gamma_bar", "--gamma-bar")
     gamma_e = _axis(args.gamma_e, spec, "gamma_e", "--gamma-e")
     if args.workers is not None and args.workers < 1:

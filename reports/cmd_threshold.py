@@ -68,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
     confidence = (None if args.confidence is None
                   else as_probability(args.confidence, "--confidence"))
     spec = load_spec(args.spec)
+    spec.channel.require_iid("eavesguard threshold")
     if spec.detector is None:
         raise fail(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
                    "attack_time, horizon and pfa (or h)")

@@ -53,3 +53,21 @@ def scipy_traces(ss, gamma_bar, gamma_e, mus):
         U = gamma_e * Q + (1 - gamma_e) * ((1 - mu) * P + mu * Pn)
         Je[i] = np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(gamma_e) * A, U))
     return J, Je
+
+
+def renewal_markov_trace(A, Q, start, loss, P, pi, *, terms: int = 4000) -> float:
+    """``tr lim E[P_k]`` under a Markov loss chain by the renewal series over the time
+    ``G`` since the last usable packet (the sec:markov argument with a hidden chain).
+
+    ``P(G = j, s_k) = ((pi * (1 - loss)) (P diag(loss))^j)``: a packet at step ``k - j``,
+    then ``j`` steps without; given ``G = j`` the covariance is
+    ``A^j start A'^j + sum_{i<j} A^i Q A'^i``.  Independent of the coupled equations.
+    """
+    v = pi * (1.0 - loss)  # joint probability of a packet at step k - j and the state then
+    cond = np.array(start, dtype=float)
+    total = 0.0
+    for _ in range(terms):
+        total += v.sum() * np.trace(cond)
+        v = (v @ P) * loss  # one more step without a usable packet
+        cond = A @ cond @ A.T + Q
+    return float(total)
