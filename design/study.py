@@ -28,9 +28,7 @@ error naming the smallest admissible value.
 
 from __future__ import annotations
 
-import logging
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -39,8 +37,11 @@ from typing import Any
 import numpy as np
 
 from eavesguard.models.errors import EavesguardError, SpecError
+from eavesguard.models.mapping import serial_map
 from eavesguard.models.plant import PlantSpec
 from eavesguard.models.specfile import DesignSpec
+
+from .distributed import ClusterError, check_cluster_args, dask_mapper, max_workers
 
 __all__ = ["parse_grid", "StudyResult", "StudyClusterError", "run_study", "MAX_GRID_POINTS",
            "BINDING_CHOICES", "DEFAULT_TASKS", "max_workers"]
@@ -54,17 +55,8 @@ DEFAULT_TASKS = 12
 BINDING_CHOICES = ("budget", "confidentiality", "none", "infeasible")
 
 
-def max_workers() -> int:
-    """Largest ``workers`` of a local cluster: ``4 * os.cpu_count()``, at most 64.
-
-    More worker processes than this only add start-up time and memory (each is a
-    Python process); a request above it is refused rather than left to hang.
-    """
-    return min(64, 4 * (os.cpu_count() or 1))
-
-
-class StudyClusterError(EavesguardError, ConnectionError):
-    """The Dask cluster could not be started or reached."""
+#: The Dask cluster could not be started or reached (the name studies raised before).
+StudyClusterError = ClusterError
 
 
 def parse_grid(text: str, name: str) -> np.ndarray:
@@ -206,33 +198,17 @@ def _rows(plant: PlantSpec, gamma_bar: np.ndarray, gamma_e: np.ndarray, design: 
             "binding": np.asarray(g.binding, dtype=str).reshape(shape)}
 
 
-def _batches(n_rows: int, n_tasks: int) -> list[np.ndarray]:
-    return [b for b in np.array_split(np.arange(n_rows), max(1, min(n_rows, n_tasks))) if b.size]
+def _rows_task(task: tuple) -> dict[str, np.ndarray]:
+    """One mapper task (:mod:`models.mapping`): :func:`_rows` on its arguments."""
+    return _rows(*task)
 
 
-def _client(workers: int | None, scheduler: str | None, timeout: float):
-    """A Dask client and the cluster it owns (or None), with clear errors."""
-    try:
-        from distributed import Client, LocalCluster
-    except ModuleNotFoundError:
-        raise StudyClusterError("Dask is not installed: install eavesguard[distributed] "
-                                "(dask[distributed]) or run the study in-process") from None
-    if scheduler is not None:
-        try:
-            return Client(scheduler, timeout=timeout), None
-        except (OSError, TimeoutError, ValueError) as exc:
-            text = " ".join(str(exc).split()) or type(exc).__name__
-            raise StudyClusterError(
-                f"cannot reach the Dask scheduler at {scheduler!r} within {timeout:g} s "
-                f"({text}); start one with 'dask scheduler' or use --workers N") from None
-    try:
-        cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
-                               host="127.0.0.1", dashboard_address=None,
-                               silence_logs=logging.ERROR)
-        return Client(cluster, timeout=timeout), cluster
-    except (OSError, TimeoutError, RuntimeError) as exc:
-        raise StudyClusterError(f"cannot start a Dask LocalCluster of {workers} workers: "
-                                f"{' '.join(str(exc).split())}") from None
+def _tasks(plant: PlantSpec, gb: np.ndarray, ge: np.ndarray, design: DesignSpec,
+           noise: object, n_tasks: int) -> list[tuple]:
+    """The grid split into about ``n_tasks`` batches of whole ``gamma_bar`` rows."""
+    n_rows = gb.size
+    return [(plant, gb[rows], ge, design, noise) for rows in
+            np.array_split(np.arange(n_rows), max(1, min(n_rows, n_tasks))) if rows.size]
 
 
 def run_study(plant: PlantSpec, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
@@ -275,15 +251,7 @@ def run_study(plant: PlantSpec, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
     design = DesignSpec() if design is None else design
     gb = np.asarray(gamma_bar, dtype=float).ravel()
     ge = np.asarray(gamma_e, dtype=float).ravel()
-    if sum(x is not None for x in (workers, scheduler, client)) > 1:
-        raise SpecError("give at most one of workers (a local cluster), scheduler (an address) "
-                        "or client")
-    if workers is not None and not (isinstance(workers, int) and workers >= 1):
-        raise SpecError(f"workers must be a positive integer; got {workers!r}")
-    if workers is not None and workers > max_workers():
-        raise SpecError(f"workers must be at most {max_workers()} (4 x the {os.cpu_count()} "
-                        f"CPUs, at most 64); got {workers}: use fewer workers, or --scheduler "
-                        "for a larger cluster")
+    check_cluster_args(workers=workers, scheduler=scheduler, client=client, timeout=timeout)
     if gb.size < 1 or ge.size < 1:
         raise SpecError("the study grid is empty: give at least one gamma_bar and one gamma_e")
     if float(gb.min()) <= gamma:
@@ -291,35 +259,24 @@ def run_study(plant: PlantSpec, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
                         f"{gamma:g} (the attack degrades the user's channel, eq:legitchannel); "
                         f"got gamma_bar from {gb.min():g}: start the grid above {gamma:g}")
     start = time.perf_counter()
-    results: dict[int, dict[str, np.ndarray]] = {}
+    finished = [0]
+
+    def batch_done(i: int) -> None:
+        finished[0] += 1
+        if progress is not None:
+            progress(finished[0], len(tasks))
+
     if workers is None and scheduler is None and client is None:
         backend, n_workers = "in-process", 1
-        batches = _batches(gb.size, DEFAULT_TASKS)
-        for i, rows in enumerate(batches):
-            results[i] = _rows(plant, gb[rows], ge, design, noise)
-            if progress is not None:
-                progress(i + 1, len(batches))
+        tasks = _tasks(plant, gb, ge, design, noise, DEFAULT_TASKS)
+        parts = serial_map(_rows_task, tasks, done=batch_done)
     else:
-        own_client, cluster = (client, None) if client is not None else \
-            _client(workers, scheduler, timeout)
-        try:
-            from distributed import as_completed
-
-            n_workers = max(1, len(own_client.scheduler_info().get("workers", {})))
-            backend = "dask-local" if scheduler is None else "dask-scheduler"
-            batches = _batches(gb.size, max(DEFAULT_TASKS, n_workers * tasks_per_worker))
-            futures = {own_client.submit(_rows, plant, gb[rows], ge, design, noise,
-                                         pure=False): i for i, rows in enumerate(batches)}
-            for done, fut in enumerate(as_completed(list(futures)), start=1):
-                results[futures[fut]] = fut.result()
-                if progress is not None:
-                    progress(done, len(batches))
-        finally:
-            if client is None:
-                own_client.close()
-                if cluster is not None:
-                    cluster.close()
-    parts = [results[i] for i in range(len(batches))]
+        with dask_mapper(workers=workers, scheduler=scheduler, client=client,
+                         timeout=timeout) as mapper:
+            backend, n_workers = mapper.backend, mapper.workers
+            tasks = _tasks(plant, gb, ge, design, noise,
+                           max(DEFAULT_TASKS, n_workers * tasks_per_worker))
+            parts = mapper(_rows_task, tasks, done=batch_done)
     cat = {k: np.concatenate([p[k] for p in parts], axis=0) for k in parts[0]}
     tr_op = None
     try:
@@ -332,5 +289,5 @@ def run_study(plant: PlantSpec, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
                        J=cat["J"], J_e=cat["J_e"], binding=cat["binding"], plant=plant.name,
                        gamma=float(gamma), trace_P_open_loop=tr_op, design=design,
                        noise=noise if isinstance(noise, str) else "matrix", backend=backend,
-                       workers=n_workers, tasks=len(batches),
+                       workers=n_workers, tasks=len(tasks),
                        seconds=time.perf_counter() - start)

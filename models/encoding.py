@@ -69,7 +69,8 @@ class EncodingSpec:
         Noise covariance choice, see :func:`noise_covariance`.  Default ``"paper"``.
     key : str, optional
         Hex-encoded secret key of the indicator PRF shared by sensor and user
-        (docs/theory.md §6).  ``None``: a random key is drawn when one is needed.
+        (docs/theory.md §6).  ``None``: a simulation derives the key from its seed
+        (:func:`models.indicator.key_from_seed`; a random one with ``--key random``).
     """
 
     mu: float | None = None

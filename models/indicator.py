@@ -42,7 +42,8 @@ from .errors import SpecError
 from .validation import as_probability
 
 __all__ = ["KeyedIndicator", "bernoulli_threshold", "parse_key", "random_key",
-           "key_fingerprint", "KEY_BYTES", "STEPS_PER_BLOCK"]
+           "key_from_seed", "resolve_key", "key_fingerprint", "KEY_BYTES", "STEPS_PER_BLOCK",
+           "KEY_SOURCES"]
 
 #: Length of a randomly drawn key (bytes).
 KEY_BYTES = 32
@@ -54,6 +55,12 @@ _PERSON_LO = b"eavesguard:u:lo"
 _PERSON_FP = b"eavesguard:fp"
 _LOW_BITS = 56
 _LOW_MASK = (1 << _LOW_BITS) - 1
+#: Spawn key of the indicator key's stream in a run's ``SeedSequence`` (the generator
+#: blocks of :mod:`models.montecarlo_loop` use the one-element keys ``(b,)``).
+_KEY_SPAWN = (0x6B6579, 0)
+#: How a run's key was made: given by the caller, read from the spec, derived from the
+#: run's seed (the default), or drawn at random on request.
+KEY_SOURCES = ("given", "spec", "derived from seed", "random")
 
 
 def bernoulli_threshold(mu: float) -> int:
@@ -102,6 +109,42 @@ def parse_key(key: str | bytes, name: str = "key") -> bytes:
 def random_key() -> bytes:
     """A fresh random key from the operating system (``secrets``), ``KEY_BYTES`` long."""
     return secrets.token_bytes(KEY_BYTES)
+
+
+def key_from_seed(seed: int) -> bytes:
+    """The ``KEY_BYTES``-long key a run with root seed ``seed`` uses when given none.
+
+    Drawn from ``SeedSequence(seed, spawn_key=(0x6B6579, 0))``, a stream
+    apart from every generator block of the simulation, so the same seed gives
+    the same key and the same numbers on every run.  Such a key is as secret
+    as the seed, which is right for a reproducible study and wrong for a
+    deployed sensor (which needs :func:`random_key`).
+    """
+    state = np.random.SeedSequence(seed, spawn_key=_KEY_SPAWN).generate_state(KEY_BYTES // 4)
+    return state.astype("<u4").tobytes()
+
+
+def resolve_key(key: str | bytes | None, seed: int) -> tuple[bytes, str]:
+    """The key of a run and how it was made (one of :data:`KEY_SOURCES`).
+
+    Parameters
+    ----------
+    key : str, bytes or None
+        ``None``: derived from ``seed`` (:func:`key_from_seed`); ``"random"``:
+        a fresh random key; otherwise a key for :func:`parse_key`.
+    seed : int
+        Root seed of the run.
+
+    Returns
+    -------
+    (bytes, str)
+        The key and ``"derived from seed"``, ``"random"`` or ``"given"``.
+    """
+    if key is None:
+        return key_from_seed(seed), "derived from seed"
+    if isinstance(key, str) and key.strip().lower() == "random":
+        return random_key(), "random"
+    return parse_key(key, "key"), "given"
 
 
 def key_fingerprint(key: bytes) -> str:

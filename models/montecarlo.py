@@ -32,19 +32,20 @@ of :func:`models.trajectory.expected_covariance_trajectory`.
 
 from __future__ import annotations
 
-import multiprocessing
 import threading
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from .errors import SpecError
 from .expectations import SteadyState, steady_state
-from .indicator import KeyedIndicator, bernoulli_threshold, parse_key, random_key
-from .montecarlo_loop import BLOCK_PATHS, LoopConfig, check_run_size, run_chunk
+from .indicator import KeyedIndicator, bernoulli_threshold, resolve_key
+from .mapping import Mapper, available_cpus, process_pool_mapper, thread_pool_mapper
+from .montecarlo_limits import check_run_size
+from .montecarlo_loop import BLOCK_PATHS, ChunkOutput, LoopConfig, run_chunk
+from .montecarlo_result import CONFIDENCE, METHODS, NO_CI_NOTE, SimulationResult
 from .montecarlo_stats import (
     DetectionStats,
     SimulationSamples,
@@ -59,138 +60,15 @@ from .validation import as_choice, as_positive_int, as_probability, check_covari
 
 __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DETECTOR_CHOICES", "FORM_CHOICES", "DEFAULT_CHUNK_PATHS",
-           "CONFIDENCE", "METHODS"]
+           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes"]
 
 DETECTOR_CHOICES = ("known", "shiryaev")
 FORM_CHOICES = ("auto", "direct", "innovation")
 #: Default chunk: 4 blocks of 1024 paths (working arrays stay in the L2 cache for n = 2).
 DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
-#: Level of the confidence intervals (Student t with ``paths - 1`` degrees of freedom).
-CONFIDENCE = 0.95
-#: What each form averages (the ``method`` of :meth:`SimulationResult.to_dict`).
-METHODS = {
-    "direct": "Monte Carlo, direct form: mean of |x - x_hat|^2 over simulated x and estimators",
-    "innovation": "Monte Carlo, innovation form: E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2 "
-                  "(docs/theory.md §2, fact 6), the second term averaged over simulated "
-                  "estimators",
-}
-_NO_CI_NOTE = ("one path: no standard error or confidence interval exists (they need paths "
-               ">= 2); run more paths")
-
-
-@dataclass(frozen=True)
-class SimulationResult:
-    """Monte Carlo estimates of the user's and the eavesdropper's squared errors.
-
-    Attributes
-    ----------
-    paths, steps, seed, burn_in, attack_time : int
-        Run size, root seed of the ``SeedSequence``, steps left out of the
-        steady-state averages, first attacked step.
-    gamma, gamma_bar, gamma_e, mu : float
-        Channel dropout probabilities and the noise probability.
-    detector : str
-        ``"known"`` or ``"shiryaev"``; ``h``, ``kappa`` the detector's threshold and prior.
-    noise, sensor, form : str
-        Noise choice, sensor filter, ``"direct"`` or ``"innovation"`` simulation.
-    key_fingerprint, key_source : str
-        Fingerprint of the indicator key (never the key), ``"given"`` or ``"random"``.
-    mse_legit, mse_eaves : (steps,) ndarray
-        Per-step means of ``|x_k - x_hat_k|^2`` over paths (user, eavesdropper);
-        in the innovation form of ``tr P_bar + |x_s,k - x_hat_k|^2`` (same
-        expectation, docs/theory.md §2, fact 6).
-    mse_legit_se, mse_eaves_se : (steps,) ndarray
-        Their standard errors.
-    J_mc, J_e_mc : float
-        Means over paths of the per-path averages over ``k >= burn_in``.
-    J_mc_se, J_e_mc_se : float or None
-        Standard errors (``None`` for one path).
-    J_mc_ci, J_e_mc_ci : (float, float) or None
-        95 % confidence intervals ``mean +- t se`` with the Student t quantile
-        ``t = t_{0.975, paths - 1}`` (``ci_quantile``); ``None`` for one path.
-    detection_times : (paths,) int ndarray or None
-        Alarm step ``tau`` per path (-1: none); ``None`` for ``"known"``.
-    detection : DetectionStats or None
-        Summary of ``detection_times``.
-    samples : SimulationSamples or None
-        Trajectories of the first ``keep_paths`` paths.
-    chunk_paths, block_paths : int
-        Paths per chunk and per generator block.
-    confidence : float
-        Level of the confidence intervals.
-    ci_quantile : float or None
-        The Student t quantile used (``None`` for one path).
-    ci_note : str or None
-        Why there is no interval (one path).
-    nominal_note : str or None
-        Set by :func:`simulate_spec` when the spec had interval channels and
-        the simulation ran at their nominal midpoints.
-    """
-
-    paths: int
-    steps: int
-    seed: int
-    burn_in: int
-    attack_time: int
-    gamma: float
-    gamma_bar: float
-    gamma_e: float
-    mu: float
-    detector: str
-    h: float | None
-    kappa: float | None
-    noise: str
-    sensor: str
-    form: str
-    key_fingerprint: str
-    key_source: str
-    mse_legit: np.ndarray = field(repr=False)
-    mse_eaves: np.ndarray = field(repr=False)
-    mse_legit_se: np.ndarray = field(repr=False)
-    mse_eaves_se: np.ndarray = field(repr=False)
-    J_mc: float
-    J_mc_se: float | None
-    J_mc_ci: tuple[float, float] | None
-    J_e_mc: float
-    J_e_mc_se: float | None
-    J_e_mc_ci: tuple[float, float] | None
-    detection_times: np.ndarray | None = field(repr=False)
-    detection: DetectionStats | None
-    samples: SimulationSamples | None = field(repr=False)
-    chunk_paths: int
-    block_paths: int
-    confidence: float = CONFIDENCE
-    ci_quantile: float | None = None
-    ci_note: str | None = None
-    nominal_note: str | None = None
-
-    def to_dict(self, *, series: bool = True) -> dict[str, Any]:
-        """JSON-ready summary; ``series`` adds the per-step means and standard errors."""
-        out: dict[str, Any] = {
-            "method": METHODS[self.form],
-            "paths": self.paths, "steps": self.steps, "seed": self.seed,
-            "burn_in": self.burn_in, "attack_time": self.attack_time,
-            "gamma": self.gamma, "gamma_bar": self.gamma_bar, "gamma_e": self.gamma_e,
-            "mu": self.mu, "detector": self.detector, "h": self.h, "kappa": self.kappa,
-            "noise": self.noise, "sensor": self.sensor, "form": self.form,
-            "key_fingerprint": self.key_fingerprint, "key_source": self.key_source,
-            "confidence": self.confidence, "ci_quantile": self.ci_quantile,
-            "ci_method": None if self.ci_quantile is None else
-            f"Student t, {self.paths - 1} degrees of freedom", "ci_note": self.ci_note,
-            "J_mc": self.J_mc, "J_mc_se": self.J_mc_se,
-            "J_mc_ci": None if self.J_mc_ci is None else list(self.J_mc_ci),
-            "J_e_mc": self.J_e_mc, "J_e_mc_se": self.J_e_mc_se,
-            "J_e_mc_ci": None if self.J_e_mc_ci is None else list(self.J_e_mc_ci),
-            "detection": None if self.detection is None else self.detection.to_dict(),
-            "chunk_paths": self.chunk_paths, "block_paths": self.block_paths,
-            "nominal_note": self.nominal_note,
-        }
-        if series:  # standard errors are undefined (None) for a single path
-            out.update({k: [float(v) if np.isfinite(v) else None for v in getattr(self, k)]
-                        for k in ("mse_legit", "mse_eaves", "mse_legit_se", "mse_eaves_se")})
-        return out
-
-
+#: Runs of at least this many path-steps use every CPU when ``processes`` is not given
+#: (about 1.5 s in one process; starting the workers costs about 0.5 s).
+AUTO_PROCESSES_WORK = 2 * 10**7
 def _sqrt_psd(M: np.ndarray) -> np.ndarray:
     """``L`` with ``L L' = M`` for a symmetric positive semidefinite ``M``."""
     w, V = np.linalg.eigh(0.5 * (M + M.T))
@@ -212,6 +90,181 @@ def _gains(ss: SteadyState, steps: int, sensor: str, prior: np.ndarray) -> np.nd
 
 
 
+@dataclass(frozen=True)
+class _Run:
+    """The checked settings of one run (the first step of :func:`simulate`)."""
+
+    paths: int
+    steps: int
+    seed: int
+    attack: int
+    burn_in: int
+    gamma: float
+    gamma_bar: float
+    gamma_e: float
+    mu: float
+    detector: str
+    h: float | None
+    kappa: float | None
+    sensor: str
+    form: str
+    stationary: bool
+    keep: int
+    detector_args: dict | None
+
+
+def _check_run(*, paths, steps, seed, attack_time, burn_in, gamma, gamma_bar, gamma_e, mu,
+               detector, h, kappa, sensor, form, keep_paths, Sigma0) -> _Run:
+    """Validate the settings of :func:`simulate` and resolve ``form="auto"``."""
+    paths = as_positive_int(paths, "paths")
+    steps = as_positive_int(steps, "steps")
+    burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
+    if burn_in >= steps:
+        raise SpecError(f"burn_in must be shorter than the run: got burn_in = {burn_in}, "
+                        f"steps = {steps}; lower burn_in or run more steps")
+    as_choice(detector, "detector", DETECTOR_CHOICES)
+    as_choice(sensor, "sensor", SENSOR_CHOICES)
+    as_choice(form, "form", FORM_CHOICES)
+    keep = as_positive_int(keep_paths, "keep_paths", minimum=0)
+    if keep > paths:
+        raise SpecError(f"keep_paths must be at most paths = {paths}; got {keep}")
+    g = as_probability(gamma, "gamma", low_open=False)
+    gb = as_probability(gamma_bar, "gamma_bar", low_open=False, high_open=False)
+    det_args = None
+    if detector == "shiryaev":
+        if h is None or kappa is None:
+            raise SpecError("detector 'shiryaev' needs the threshold h and the prior rate kappa "
+                            "(set detector.h and detector.kappa in the spec)")
+        h, kappa = as_probability(h, "h"), as_probability(kappa, "kappa")
+        det_args = {"gamma": g, "gamma_bar": gb, "kappa": kappa}
+    stationary = Sigma0 is None and sensor == "steady"
+    if form == "innovation" and not stationary:
+        raise SpecError("form 'innovation' needs the steady sensor filter and a stationary "
+                        "start (no Sigma0); use form 'direct'")
+    return _Run(paths=paths, steps=steps, seed=as_positive_int(seed, "seed", minimum=0),
+                attack=as_positive_int(attack_time, "attack_time", minimum=0), burn_in=burn_in,
+                gamma=g, gamma_bar=gb,
+                gamma_e=as_probability(gamma_e, "gamma_e", low_open=False, high_open=False),
+                mu=as_probability(mu, "mu", low_open=False), detector=detector, h=h,
+                kappa=kappa, sensor=sensor,
+                form=("innovation" if stationary else "direct") if form == "auto" else form,
+                stationary=stationary, keep=keep, detector_args=det_args)
+
+
+def default_processes(paths: int, steps: int) -> int:
+    """Worker processes of a run when none are given: every CPU for a long run, else 1.
+
+    A run of at least :data:`AUTO_PROCESSES_WORK` path-steps uses
+    :func:`models.mapping.available_cpus` processes (starting them costs about
+    half a second, benchmarks/montecarlo.md); a shorter one stays in this process.
+    """
+    return available_cpus() if paths * steps >= AUTO_PROCESSES_WORK else 1
+
+
+def _plan_chunks(run: _Run, ss: SteadyState, *, chunk_paths: int | None, concurrent: int,
+                 memory_reserve: int) -> list[range]:
+    """Split the generator blocks into chunks (enough to keep every worker busy) and
+    refuse runs beyond the size limits.  Chunking does not change the result."""
+    chunk = DEFAULT_CHUNK_PATHS if chunk_paths is None else as_positive_int(chunk_paths,
+                                                                            "chunk_paths")
+    n_blocks = -(-run.paths // BLOCK_PATHS)
+    per_chunk = max(1, min(-(-chunk // BLOCK_PATHS), -(-n_blocks // concurrent)))
+    check_run_size(paths=run.paths, steps=run.steps, n=ss.plant.A.shape[0],
+                   m=ss.plant.C.shape[0], blocks_per_chunk=per_chunk, concurrent=concurrent,
+                   keep_paths=run.keep, shiryaev=run.detector == "shiryaev",
+                   time_varying=run.sensor != "steady", extra_bytes=memory_reserve)
+    return [range(b0, min(b0 + per_chunk, n_blocks)) for b0 in range(0, n_blocks, per_chunk)]
+
+
+def _loop_config(ss: SteadyState, run: _Run, prior: np.ndarray,
+                 indicator: KeyedIndicator) -> LoopConfig:
+    """The prepared matrices, square roots, gains and thresholds of the loop."""
+    kf, st = ss.filter, run.stationary
+    return LoopConfig(
+        A=np.array(ss.plant.A), C=np.array(ss.plant.C),
+        L_Q=np.linalg.cholesky(ss.plant.Q), L_R=np.linalg.cholesky(ss.plant.R),
+        L_noise=_sqrt_psd(ss.Sigma_noise), gains=_gains(ss, run.steps, run.sensor, prior),
+        G_innov=kf.K @ np.linalg.cholesky(kf.innovation_cov),  # K eps, eps ~ N(0, C M C' + R)
+        L_est0=_sqrt_psd(ss.P_open_loop - ss.P_bar) if st else None,
+        L_err0=_sqrt_psd(ss.P_bar) if st else None,
+        L_state0=np.linalg.cholesky(prior), trace_P_bar=ss.trace_P_bar, form=run.form,
+        stationary=st, paths=run.paths, steps=run.steps, burn_in=run.burn_in,
+        attack_time=run.attack, seed=run.seed, t_gamma=bernoulli_threshold(run.gamma),
+        t_gamma_bar=_lossless(run.gamma_bar), t_gamma_e=_lossless(run.gamma_e),
+        indicator=indicator, detector=run.detector, detector_args=run.detector_args,
+        h=run.h, keep_paths=run.keep)
+
+
+def _chunk_task(task: tuple[LoopConfig, range]) -> ChunkOutput:
+    """One mapper task: :func:`models.montecarlo_loop.run_chunk` on ``(cfg, blocks)``."""
+    cfg, blocks = task
+    return run_chunk(cfg, blocks)
+
+
+def _run_chunks(cfg: LoopConfig, chunks: list[range], *, mapper: Mapper | None,
+                processes: int, workers: int,
+                progress: Callable[[int, int], None] | None) -> list[ChunkOutput]:
+    """Run the chunks on ``mapper``, or in this process / a local pool; results in order."""
+    done, total, lock = [0], cfg.paths * cfg.steps, threading.Lock()
+
+    def tick(count: int) -> None:
+        with lock:
+            done[0] += count
+            progress(done[0], total)
+
+    def chunk_done(i: int) -> None:  # progress of a mapper: whole chunks as they finish
+        if progress is not None:
+            tick(min(cfg.paths - chunks[i].start * BLOCK_PATHS, len(chunks[i]) * BLOCK_PATHS)
+                 * cfg.steps)
+
+    tasks = [(cfg, blocks) for blocks in chunks]
+    if mapper is not None:
+        return mapper(_chunk_task, tasks, done=chunk_done)
+    if processes > 1 and len(chunks) > 1:
+        with process_pool_mapper(processes) as pool_map:
+            return pool_map(_chunk_task, tasks, done=chunk_done)
+    step_tick = tick if progress is not None else None
+    if workers == 1 or len(chunks) == 1:
+        return [run_chunk(cfg, blocks, step_tick) for blocks in chunks]
+    with thread_pool_mapper(workers) as thread_map:
+        return thread_map(lambda task: run_chunk(*task, step_tick), tasks)
+
+
+def _summarise(ss: SteadyState, run: _Run, parts: list[ChunkOutput], *,
+               indicator: KeyedIndicator, key_source: str, Sigma0: np.ndarray | None,
+               chunk_paths: int) -> SimulationResult:
+    """Per-step means, steady-state averages with intervals, detection and samples."""
+    stack = {name: np.concatenate([getattr(p, name) for p in parts])
+             for name in ("step_legit", "step_legit_sq", "step_eaves", "step_eaves_sq",
+                          "path_legit", "path_eaves")}
+    mse_l, mse_l_se = per_step(stack["step_legit"], stack["step_legit_sq"], run.paths)
+    mse_e, mse_e_se = per_step(stack["step_eaves"], stack["step_eaves_sq"], run.paths)
+    avg = run.steps - run.burn_in
+    J, J_se, J_ci = mean_ci(stack["path_legit"] / avg, CONFIDENCE)
+    Je, Je_se, Je_ci = mean_ci(stack["path_eaves"] / avg, CONFIDENCE)
+    tau = (np.concatenate([p.detection for p in parts]) if run.detector == "shiryaev"
+           else None)
+    samples = None
+    if run.keep:
+        samples = build_samples(ss, [p.kept for p in parts if p.kept is not None], indicator,
+                                steps=run.steps, attack_time=run.attack, Sigma0=Sigma0,
+                                sensor=run.sensor, form=run.form)
+    return SimulationResult(
+        paths=run.paths, steps=run.steps, seed=run.seed, burn_in=run.burn_in,
+        attack_time=run.attack, gamma=run.gamma, gamma_bar=run.gamma_bar,
+        gamma_e=run.gamma_e, mu=run.mu, detector=run.detector, h=run.h, kappa=run.kappa,
+        noise=ss.noise, sensor=run.sensor, form=run.form,
+        key_fingerprint=indicator.fingerprint, key_source=key_source,
+        key_hex=indicator.key.hex() if key_source == "random" else None,
+        mse_legit=mse_l, mse_eaves=mse_e, mse_legit_se=mse_l_se, mse_eaves_se=mse_e_se,
+        J_mc=J, J_mc_se=J_se, J_mc_ci=J_ci, J_e_mc=Je, J_e_mc_se=Je_se, J_e_mc_ci=Je_ci,
+        detection_times=tau,
+        detection=None if tau is None else detection_stats(tau, run.attack, run.steps),
+        samples=samples, chunk_paths=chunk_paths, block_paths=BLOCK_PATHS,
+        confidence=CONFIDENCE, ci_quantile=t_quantile(run.paths, CONFIDENCE),
+        ci_note=NO_CI_NOTE if run.paths < 2 else None)
+
+
 def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float, mu: float,
              paths: int, steps: int, seed: int, attack_time: int = 0, detector: str = "known",
              h: float | None = None, kappa: float | None = None, burn_in: int = 0,
@@ -219,8 +272,14 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
              Sigma0: np.ndarray | None = None, keep_paths: int = 0,
              chunk_paths: int | None = None, progress: Callable[[int, int], None] | None = None,
              form: str = "auto", workers: int | None = None,
-             processes: int = 1, memory_reserve: int = 0) -> SimulationResult:
+             processes: int | None = None, mapper: Mapper | None = None,
+             memory_reserve: int = 0) -> SimulationResult:
     """Simulate the whole loop on many paths and estimate ``J`` and ``J_e``.
+
+    The steps: check the settings, plan the chunks (and refuse runs beyond
+    the size limits), make the indicator key, prepare the loop
+    configuration, run the chunks (:func:`models.montecarlo_loop.run_chunk`)
+    on a mapper (:mod:`models.mapping`), summarise.
 
     Parameters
     ----------
@@ -235,7 +294,8 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     paths, steps : int
         Independent paths and steps ``k = 0 .. steps-1``.
     seed : int
-        Root of the ``SeedSequence`` of the simulation noise.
+        Root of the ``SeedSequence`` of the simulation noise (and of the key
+        when ``key`` is ``None``).
     attack_time : int, optional
         First attacked step ``Lambda``.
     detector : {"known", "shiryaev"}
@@ -244,7 +304,10 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     burn_in : int, optional
         Steps left out of the steady-state averages, ``< steps``.
     key : str or bytes, optional
-        Indicator key (hex or bytes); ``None`` draws a random key.
+        Indicator key (hex or bytes).  ``None`` (default): derived from
+        ``seed`` (:func:`models.indicator.key_from_seed`), so the same seed
+        gives the same numbers; ``"random"``: a fresh random key, returned in
+        ``key_hex`` so that the run can be repeated.
     sensor : {"steady", "time-varying"}
         Sensor filter; the time-varying one starts from ``Sigma0`` (or ``P_OP``).
     Sigma0 : (n, n) array_like, optional
@@ -256,22 +319,23 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     progress : callable, optional
         ``progress(done, total)`` in path-steps, called during the run.
     form : {"auto", "direct", "innovation"}
-        Plant side: simulate ``x`` directly, or in innovation form (docs/theory.md section
-        2, fact 6; steady filter and stationary start only).  ``"auto"``: the
+        Plant side: simulate ``x`` directly, or in innovation form (docs/theory.md §2,
+        fact 6; steady filter and stationary start only).  ``"auto"``: the
         innovation form where it applies.
     workers : int, optional
-        Threads running chunks at once (default 1).  numpy releases the GIL in
-        the random draws and the array arithmetic, but the PRF calls and the
-        per-step Python work hold it; on the 2-CPU benchmark machine two
-        threads were no faster (benchmarks/montecarlo.md).  The result does
-        not depend on ``workers``.
+        Threads running chunks at once (default 1).  The PRF calls and the
+        per-step Python work hold the GIL; on the 2-CPU benchmark machine two
+        threads were no faster (benchmarks/montecarlo.md).
     processes : int, optional
-        Worker processes running chunks at once (default 1: none).  Each
-        starts its own interpreter (about half a second), so this pays off for
-        long runs; it is what uses a second CPU (benchmarks/montecarlo.md).
-        The result does not depend on ``processes``.  As with any
-        ``multiprocessing`` code, a script calling this must guard its entry
-        point with ``if __name__ == "__main__":``.
+        Worker processes running chunks at once; ``None`` (default):
+        :func:`default_processes` (every CPU for runs of at least
+        :data:`AUTO_PROCESSES_WORK` path-steps, else none).  A script calling
+        this with processes must guard its entry point with
+        ``if __name__ == "__main__":``.
+    mapper : callable, optional
+        Run the chunks on this mapper (:mod:`models.mapping`; e.g. a Dask
+        mapper from :func:`design.distributed.dask_mapper`) instead;
+        ``processes`` and ``workers`` then only size the chunks.
     memory_reserve : int, optional
         Bytes the caller needs besides the run (e.g. an analytic trajectory
         over the same steps), counted against the memory limit.
@@ -279,139 +343,35 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     Returns
     -------
     SimulationResult
+        The same bits for every ``chunk_paths``, ``workers``, ``processes``
+        and ``mapper``.
 
     Raises
     ------
     SpecError
         Bad input, or a run beyond the size limits of
-        :func:`models.montecarlo_loop.check_run_size` (steps above 10^8,
+        :func:`models.montecarlo_limits.check_run_size` (steps above 10^8,
         paths x steps above 10^12, or more than 4 GiB of memory).
     """
-    paths = as_positive_int(paths, "paths")
-    steps = as_positive_int(steps, "steps")
-    seed = as_positive_int(seed, "seed", minimum=0)
-    attack = as_positive_int(attack_time, "attack_time", minimum=0)
-    burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
-    if burn_in >= steps:
-        raise SpecError(f"burn_in must be shorter than the run: got burn_in = {burn_in}, "
-                        f"steps = {steps}; lower burn_in or run more steps")
-    g = as_probability(gamma, "gamma", low_open=False)
-    gb = as_probability(gamma_bar, "gamma_bar", low_open=False, high_open=False)
-    ge = as_probability(gamma_e, "gamma_e", low_open=False, high_open=False)
-    m = as_probability(mu, "mu", low_open=False)
-    as_choice(detector, "detector", DETECTOR_CHOICES)
-    as_choice(sensor, "sensor", SENSOR_CHOICES)
-    as_choice(form, "form", FORM_CHOICES)
-    keep = as_positive_int(keep_paths, "keep_paths", minimum=0)
-    if keep > paths:
-        raise SpecError(f"keep_paths must be at most paths = {paths}; got {keep}")
-    chunk = DEFAULT_CHUNK_PATHS if chunk_paths is None else as_positive_int(chunk_paths,
-                                                                            "chunk_paths")
+    run = _check_run(paths=paths, steps=steps, seed=seed, attack_time=attack_time,
+                     burn_in=burn_in, gamma=gamma, gamma_bar=gamma_bar, gamma_e=gamma_e, mu=mu,
+                     detector=detector, h=h, kappa=kappa, sensor=sensor, form=form,
+                     keep_paths=keep_paths, Sigma0=Sigma0)
     workers = 1 if workers is None else as_positive_int(workers, "workers")
-    processes = as_positive_int(processes, "processes")
-    n_blocks = -(-paths // BLOCK_PATHS)
-    # enough chunks to keep every worker busy; chunking does not change the result
-    blocks_per_chunk = max(1, min(-(-chunk // BLOCK_PATHS),
-                                  -(-n_blocks // max(workers, processes))))
-    check_run_size(paths=paths, steps=steps, n=ss.plant.A.shape[0], m=ss.plant.C.shape[0],
-                   blocks_per_chunk=blocks_per_chunk, concurrent=max(workers, processes),
-                   keep_paths=keep, shiryaev=detector == "shiryaev",
-                   time_varying=sensor != "steady", extra_bytes=memory_reserve)
-    det_args = None
-    if detector == "shiryaev":
-        if h is None or kappa is None:
-            raise SpecError("detector 'shiryaev' needs the threshold h and the prior rate kappa "
-                            "(set detector.h and detector.kappa in the spec)")
-        h = as_probability(h, "h")
-        kappa = as_probability(kappa, "kappa")
-        det_args = {"gamma": g, "gamma_bar": gb, "kappa": kappa}
-    stationary = Sigma0 is None and sensor == "steady"
-    if form == "innovation" and not stationary:
-        raise SpecError("form 'innovation' needs the steady sensor filter and a stationary "
-                        "start (no Sigma0); use form 'direct'")
-    form = ("innovation" if stationary else "direct") if form == "auto" else form
+    processes = (default_processes(run.paths, run.steps) if processes is None
+                 else as_positive_int(processes, "processes"))
+    concurrent = max(workers, processes, getattr(mapper, "workers", 1))
+    chunks = _plan_chunks(run, ss, chunk_paths=chunk_paths, concurrent=concurrent,
+                          memory_reserve=memory_reserve)
     prior = ss.P_open_loop if Sigma0 is None else check_covariance(
         np.asarray(Sigma0, dtype=float), "Sigma0")
-    if key is None:
-        key_bytes, key_source = random_key(), "random"
-    else:
-        key_bytes, key_source = parse_key(key, "key"), "given"
-    indicator = KeyedIndicator(key_bytes, m)
-    kf = ss.filter
-    cfg = LoopConfig(
-        A=np.array(ss.plant.A), C=np.array(ss.plant.C),
-        L_Q=np.linalg.cholesky(ss.plant.Q), L_R=np.linalg.cholesky(ss.plant.R),
-        L_noise=_sqrt_psd(ss.Sigma_noise), gains=_gains(ss, steps, sensor, prior),
-        G_innov=kf.K @ np.linalg.cholesky(kf.innovation_cov),  # K eps, eps ~ N(0, C M C' + R)
-        L_est0=_sqrt_psd(ss.P_open_loop - ss.P_bar) if stationary else None,
-        L_err0=_sqrt_psd(ss.P_bar) if stationary else None,
-        L_state0=np.linalg.cholesky(prior), trace_P_bar=ss.trace_P_bar, form=form,
-        stationary=stationary, paths=paths, steps=steps, burn_in=burn_in, attack_time=attack,
-        seed=seed, t_gamma=bernoulli_threshold(g), t_gamma_bar=_lossless(gb),
-        t_gamma_e=_lossless(ge), indicator=indicator, detector=detector,
-        detector_args=det_args, h=h, keep_paths=keep)
-    done, total, lock = [0], paths * steps, threading.Lock()
-
-    def tick(count: int) -> None:
-        with lock:
-            done[0] += count
-            progress(done[0], total)
-
-    chunks = [range(b0, min(b0 + blocks_per_chunk, n_blocks))
-              for b0 in range(0, n_blocks, blocks_per_chunk)]
-    tick_or_none = tick if progress is not None else None
-    if processes > 1 and len(chunks) > 1:
-        parts = _run_in_processes(cfg, chunks, processes, tick_or_none)
-    elif workers == 1 or len(chunks) == 1:
-        parts = [run_chunk(cfg, blocks, tick_or_none) for blocks in chunks]
-    else:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            parts = list(pool.map(lambda blocks: run_chunk(cfg, blocks, tick_or_none), chunks))
-    stack = {name: np.concatenate([getattr(p, name) for p in parts])
-             for name in ("step_legit", "step_legit_sq", "step_eaves", "step_eaves_sq",
-                          "path_legit", "path_eaves")}
-    mse_l, mse_l_se = per_step(stack["step_legit"], stack["step_legit_sq"], paths)
-    mse_e, mse_e_se = per_step(stack["step_eaves"], stack["step_eaves_sq"], paths)
-    avg = steps - burn_in
-    J, J_se, J_ci = mean_ci(stack["path_legit"] / avg, CONFIDENCE)
-    Je, Je_se, Je_ci = mean_ci(stack["path_eaves"] / avg, CONFIDENCE)
-    tau = np.concatenate([p.detection for p in parts]) if detector == "shiryaev" else None
-    samples = None
-    if keep:
-        samples = build_samples(ss, [p.kept for p in parts if p.kept is not None], indicator,
-                                steps=steps, attack_time=attack, Sigma0=Sigma0, sensor=sensor,
-                                form=form)
-    return SimulationResult(
-        paths=paths, steps=steps, seed=seed, burn_in=burn_in, attack_time=attack, gamma=g,
-        gamma_bar=gb, gamma_e=ge, mu=m, detector=detector, h=h, kappa=kappa, noise=ss.noise,
-        sensor=sensor, form=form, key_fingerprint=indicator.fingerprint, key_source=key_source,
-        mse_legit=mse_l, mse_eaves=mse_e, mse_legit_se=mse_l_se, mse_eaves_se=mse_e_se,
-        J_mc=J, J_mc_se=J_se, J_mc_ci=J_ci, J_e_mc=Je, J_e_mc_se=Je_se, J_e_mc_ci=Je_ci,
-        detection_times=tau,
-        detection=None if tau is None else detection_stats(tau, attack, steps),
-        samples=samples, chunk_paths=blocks_per_chunk * BLOCK_PATHS, block_paths=BLOCK_PATHS,
-        confidence=CONFIDENCE, ci_quantile=t_quantile(paths, CONFIDENCE),
-        ci_note=_NO_CI_NOTE if paths < 2 else None)
-
-
-def _run_in_processes(cfg: LoopConfig, chunks: list[range], processes: int,
-                      tick: Callable[[int], None] | None) -> list:
-    """Run the chunks in a pool of worker processes (``forkserver``, else ``spawn``).
-
-    The configuration (with the indicator key) goes to the workers by pickling
-    on this machine; progress is reported as chunks complete.
-    """
-    methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    with ProcessPoolExecutor(max_workers=processes, mp_context=ctx) as pool:
-        futures = [pool.submit(run_chunk, cfg, blocks) for blocks in chunks]
-        parts = []
-        for fut, blocks in zip(futures, chunks, strict=True):
-            parts.append(fut.result())
-            if tick is not None:
-                tick(min(cfg.paths - blocks.start * BLOCK_PATHS, len(blocks) * BLOCK_PATHS)
-                     * cfg.steps)
-    return parts
+    key_bytes, key_source = resolve_key(key, run.seed)
+    indicator = KeyedIndicator(key_bytes, run.mu)
+    cfg = _loop_config(ss, run, prior, indicator)
+    parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes, workers=workers,
+                        progress=progress)
+    return _summarise(ss, run, parts, indicator=indicator, key_source=key_source,
+                      Sigma0=Sigma0, chunk_paths=len(chunks[0]) * BLOCK_PATHS)
 
 
 def _lossless(p: float) -> int:
@@ -426,7 +386,8 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
                   progress: Callable[[int, int], None] | None = None,
                   key: str | bytes | None = None, h: float | None = None,
                   chunk_paths: int | None = None, form: str = "auto",
-                  processes: int = 1, memory_reserve: int = 0) -> SimulationResult:
+                  processes: int | None = None, mapper: Mapper | None = None,
+                  memory_reserve: int = 0) -> SimulationResult:
     """:func:`simulate` with the defaults of a :class:`~models.specfile.Spec`.
 
     ``[simulation]`` gives paths, steps, seed, burn-in, attack time, detector
@@ -440,8 +401,10 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
         A single-plant spec.
     mu, paths, steps, seed, attack_time, detector, burn_in : optional
         Overrides of ``encoding.mu`` and of the ``[simulation]`` section.
-    keep_paths, progress, key, h, chunk_paths, form, processes, memory_reserve : optional
-        Passed to :func:`simulate` (``key`` and ``h`` default to the spec's).
+    keep_paths, progress, key, h, chunk_paths, form, processes, mapper, memory_reserve : optional
+        Passed to :func:`simulate` (``key`` and ``h`` default to the spec's; a
+        key from the spec has ``key_source = "spec"``, no key at all is
+        derived from the seed).
 
     Returns
     -------
@@ -473,12 +436,15 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
             raise SpecError("simulation.detector 'shiryaev' needs a threshold: set detector.h, "
                             "or design it from detector.pfa with 'eavesguard threshold'")
     ss = steady_state(plant, spec.encoding.noise)
+    from_spec = key is None and spec.encoding.key is not None
     result = simulate(ss, gamma=channel.gamma, gamma_bar=channel.gamma_bar,
                     gamma_e=channel.gamma_e, mu=mu, paths=sim.paths, steps=sim.steps,
                     seed=sim.seed, attack_time=sim.attack_time, detector=sim.detector, h=h,
                     kappa=kappa, burn_in=sim.burn_in,
-                    key=spec.encoding.key if key is None else key, sensor=sim.sensor,
+                    key=spec.encoding.key if from_spec else key, sensor=sim.sensor,
                     Sigma0=plant.Sigma0, keep_paths=keep_paths, chunk_paths=chunk_paths,
-                    progress=progress, form=form, processes=processes,
+                    progress=progress, form=form, processes=processes, mapper=mapper,
                     memory_reserve=memory_reserve)
+    if from_spec:
+        result = replace(result, key_source="spec")
     return result if note is None else replace(result, nominal_note=note)

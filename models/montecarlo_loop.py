@@ -28,95 +28,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SpecError
 from .indicator import STEPS_PER_BLOCK, KeyedIndicator
 
-__all__ = ["LoopConfig", "ChunkOutput", "run_chunk", "BLOCK_PATHS", "run_memory_bytes",
-           "check_run_size", "MAX_STEPS", "MAX_PATH_STEPS", "MAX_MEMORY_BYTES"]
+__all__ = ["LoopConfig", "ChunkOutput", "run_chunk", "BLOCK_PATHS"]
 
 #: Paths per generator block (fixed: changing it changes the random numbers).
 BLOCK_PATHS = 1024
 _DRAW = np.float32  # normals are drawn in float32
 _INNOVATION_DTYPE = np.float32  # state of the innovation form (see run_chunk)
-#: Longest path: the per-step statistics take memory and time in proportion to ``steps``.
-MAX_STEPS = 10**8
-#: Most work per run, simulated path-steps (whole blocks of paths x steps; about 20 hours
-#: at 1.4e7 path-steps/s).
-MAX_PATH_STEPS = 10**12
-#: Most memory a run may need (:func:`run_memory_bytes`).
-MAX_MEMORY_BYTES = 4 * 2**30
-
-
-def run_memory_bytes(*, paths: int, steps: int, n: int, m: int, blocks_per_chunk: int,
-                     concurrent: int = 1, keep_paths: int = 0, shiryaev: bool = False,
-                     time_varying: bool = False) -> dict[str, int]:
-    """Bytes a run needs, by part (an upper estimate of the arrays of this module).
-
-    * per path (O(paths)): the per-path averages of both estimators in the
-      chunks' outputs, their concatenation, the division by the averaging
-      length and the variance (7 float64), and the alarm times for Shiryaev;
-    * per step (O(blocks x steps)): four per-block sums in the chunks' outputs
-      and again in their concatenation (8 float64 per block and step), a few
-      (steps,) results, and the time-varying gains;
-    * per chunk (O(chunk x n)): the state stack, temporaries and one block of
-      ``STEPS_PER_BLOCK`` steps of draws and masks, for each chunk running at once;
-    * kept paths (O(keep_paths x steps)).
-    """
-    n_blocks = -(-paths // BLOCK_PATHS)
-    chunk = blocks_per_chunk * BLOCK_PATHS
-    draws = STEPS_PER_BLOCK * ((3 * n + m) * 4 + 8 * 8)  # float32 normals, bool + float masks
-    return {
-        "per path": paths * (56 + (24 if shiryaev else 0)),
-        "per step": steps * (64 * n_blocks + 12 * 8 + (8 * n * m if time_varying else 0)),
-        "per chunk": concurrent * chunk * (draws + 8 * (16 * n + 2 * m + 12)),
-        "kept paths": keep_paths * steps * 64 + (16 * n * n * steps if keep_paths else 0),
-    }
-
-
-def check_run_size(*, paths: int, steps: int, extra_bytes: int = 0, **memory_args) -> int:
-    """Refuse runs beyond :data:`MAX_STEPS`, :data:`MAX_PATH_STEPS` or :data:`MAX_MEMORY_BYTES`.
-
-    ``memory_args`` go to :func:`run_memory_bytes`; ``extra_bytes`` is memory
-    the caller needs besides (e.g. an analytic trajectory over the steps).
-
-    Returns
-    -------
-    int
-        The estimated bytes.
-
-    Raises
-    ------
-    SpecError
-        Naming the field, the limit and the fix.
-    """
-    if steps > MAX_STEPS:
-        raise SpecError(f"steps = {steps:,} is above the limit of {MAX_STEPS:,} steps per path "
-                        "(the per-step statistics take memory and time in proportion to steps); "
-                        "lower steps (--steps or simulation.steps): the steady-state averages "
-                        "settle within a few hundred steps")
-    simulated = -(-paths // BLOCK_PATHS) * BLOCK_PATHS  # whole blocks (padded)
-    work = simulated * steps
-    if work > MAX_PATH_STEPS:
-        blocks = "" if simulated == paths else f" (paths {paths:,} run as {simulated:,}, " \
-            f"whole blocks of {BLOCK_PATHS})"
-        raise SpecError(f"paths x steps = {simulated:,} x {steps:,} = {work:.3g} path-steps"
-                        f"{blocks} is above the limit of {MAX_PATH_STEPS:.0e} per run (about 20 "
-                        "hours at 1.4e7 path-steps/s); lower paths or steps (--paths, --steps or "
-                        "simulation.paths, simulation.steps)")
-    parts = run_memory_bytes(paths=paths, steps=steps, **memory_args)
-    if extra_bytes:
-        parts["the caller's reserve"] = extra_bytes
-    total = sum(parts.values())
-    if total > MAX_MEMORY_BYTES:
-        big = max(parts, key=parts.get)
-        raise SpecError(f"the run needs about {total / 2**30:.3g} GiB of memory (most of it "
-                        f"{big}: {parts[big] / 2**30:.3g} GiB), above the limit of "
-                        f"{MAX_MEMORY_BYTES / 2**30:g} GiB; lower paths (--paths or "
-                        "simulation.paths) or steps (--steps or simulation.steps), or split the "
-                        "run into several seeds")
-    return total
-
-
 @dataclass(frozen=True)
 class LoopConfig:
     """Everything the loop needs, prepared once by :func:`models.montecarlo.simulate`.
@@ -260,146 +179,241 @@ def _alarm(cfg, rec, alarmed, tau, lam, ks):
     return active
 
 
-def run_chunk(cfg: LoopConfig, blocks: range,
-              progress: Callable[[int], None] | None = None) -> ChunkOutput:
-    """Simulate the paths of ``blocks`` over all steps and return their sums."""
-    bl = _Blocks(cfg, blocks)
-    nb, B = bl.nb, BLOCK_PATHS
-    n, m, steps, attack = cfg.A.shape[0], cfg.C.shape[0], cfg.steps, cfg.attack_time
-    first = blocks.start * B
-    gpaths = np.arange(first, first + nb * B)
-    direct = cfg.form == "direct"
-    step_sum = np.zeros((2, nb, steps))  # user, eavesdropper
-    step_sq = np.zeros((2, nb, steps))
-    acc = np.zeros((2, nb, B))  # per-path sums over k >= burn_in
-    keep = max(0, min(cfg.keep_paths - first, bl.valid))
-    kept = None
-    if keep:
-        kept = {k: np.zeros((keep, steps), dtype=np.int8) for k in ("lam", "lam_e", "nu")}
-        kept.update({k: np.zeros((keep, steps)) for k in ("sq_err_legit", "sq_err_eaves")})
-    shiryaev = cfg.detector == "shiryaev"
-    if shiryaev:
-        from .detector import ShiryaevRecursion
-        rec = ShiryaevRecursion(**cfg.detector_args, paths=nb * B)
-        alarmed = np.zeros((nb, B), dtype=bool)
-        tau = np.full((nb, B), -1, dtype=np.int64)
-    # State stack: innovation (x_s, d_user, d_eaves) with d = x_s - x_hat;
-    # direct (x, x_s, x_hat_user, x_hat_eaves).
-    # The innovation form runs its state in float32 (half the memory traffic;
-    # relative rounding 1e-7, far below the Monte Carlo error); direct: float64.
-    dt = np.float64 if direct else _INNOVATION_DTYPE
-    A, G, L_noise = (np.asarray(M, dtype=dt) for M in (cfg.A, cfg.G_innov, cfg.L_noise))
-    S = np.zeros((4 if direct else 3, n, nb, B), dtype=dt)
-    Sp, T = np.empty_like(S), np.empty_like(S)
-    tn, tn2 = np.empty((n, nb, B), dtype=dt), np.empty((n, nb, B), dtype=dt)
-    tm, tm2 = np.empty((m, nb, B)), np.empty((m, nb, B))
-    sq = np.empty((2, n, nb, B), dtype=dt)
-    e, e_dt = np.empty((2, nb, B)), np.empty((2, nb, B), dtype=dt)
-    # --- k = 0 draws: stationary start (sensor error ~ N(0, P_bar) independent of
-    # the estimate ~ N(0, P_OP - P_bar)), or x_0 ~ N(0, Sigma0) ---
-    if cfg.stationary:
-        z0 = bl.normals((2, n))
-        _mat(cfg.L_est0.astype(dt), z0[0], S[1] if direct else S[0], tn)
-        if direct:
-            S[0] = S[1] + _mat(cfg.L_err0, z0[1], tn2, tn)
-    else:
-        z0 = bl.normals((1, n))
-        _mat(cfg.L_state0, z0[0], S[0], tn)
-    for s0 in range(0, steps, STEPS_PER_BLOCK):
-        cnt = min(STEPS_PER_BLOCK, steps - s0)
-        ks = range(s0, s0 + cnt)
+@dataclass
+class _StepBlock:
+    """The draws and masks of one block of ``STEPS_PER_BLOCK`` steps ``s0 .. s0 + cnt - 1``.
+
+    ``e0`` is the first step of the block the eavesdropper listens to (the
+    arrays of the eavesdropper start there); ``f_*`` are 0/1 masks as numbers
+    (multiplying is far faster than ``np.copyto(..., where=)``).
+    """
+
+    ks: range
+    e0: int
+    lam: np.ndarray
+    lam_e: np.ndarray
+    w: np.ndarray | None
+    v: np.ndarray | None
+    z: np.ndarray | None
+    packets: np.ndarray
+    active: np.ndarray
+    f_got: np.ndarray
+    f_nogot: np.ndarray
+    f_nore: np.ndarray
+    f_nz: np.ndarray
+    f_est: np.ndarray
+
+
+class _Chunk:
+    """One chunk of paths run over all steps, in named steps (see :func:`run_chunk`).
+
+    State stack ``S``: innovation form ``(x_s, d_user, d_eaves)`` with
+    ``d = x_s - x_hat``; direct form ``(x, x_s, x_hat_user, x_hat_eaves)``.
+    The innovation form runs its state in float32 (half the memory traffic;
+    relative rounding 1e-7, far below the Monte Carlo error); direct: float64.
+    """
+
+    def __init__(self, cfg: LoopConfig, blocks: range) -> None:
+        self.cfg, self.blocks = cfg, blocks
+        self.bl = bl = _Blocks(cfg, blocks)
+        nb, B = bl.nb, BLOCK_PATHS
+        self.n, self.m = n, m = cfg.A.shape[0], cfg.C.shape[0]
+        self.first = blocks.start * B
+        self.gpaths = np.arange(self.first, self.first + nb * B)
+        self.direct = direct = cfg.form == "direct"
+        self.step_sum = np.zeros((2, nb, cfg.steps))  # user, eavesdropper
+        self.step_sq = np.zeros((2, nb, cfg.steps))
+        self.acc = np.zeros((2, nb, B))  # per-path sums over k >= burn_in
+        self.keep = keep = max(0, min(cfg.keep_paths - self.first, bl.valid))
+        self.kept = None
+        if keep:
+            self.kept = {k: np.zeros((keep, cfg.steps), dtype=np.int8)
+                         for k in ("lam", "lam_e", "nu")}
+            self.kept.update({k: np.zeros((keep, cfg.steps))
+                              for k in ("sq_err_legit", "sq_err_eaves")})
+        self.shiryaev = cfg.detector == "shiryaev"
+        if self.shiryaev:
+            from .detector import ShiryaevRecursion
+            self.rec = ShiryaevRecursion(**cfg.detector_args, paths=nb * B)
+            self.alarmed = np.zeros((nb, B), dtype=bool)
+            self.tau = np.full((nb, B), -1, dtype=np.int64)
+        self.dt = dt = np.float64 if direct else _INNOVATION_DTYPE
+        self.A, self.G, self.L_noise = (np.asarray(M, dtype=dt)
+                                        for M in (cfg.A, cfg.G_innov, cfg.L_noise))
+        self.S = np.zeros((4 if direct else 3, n, nb, B), dtype=dt)
+        self.Sp, self.T = np.empty_like(self.S), np.empty_like(self.S)
+        self.tn, self.tn2 = np.empty((n, nb, B), dtype=dt), np.empty((n, nb, B), dtype=dt)
+        self.tm, self.tm2 = np.empty((m, nb, B)), np.empty((m, nb, B))
+        self.sq = np.empty((2, n, nb, B), dtype=dt)
+        self.e, self.e_dt = np.empty((2, nb, B)), np.empty((2, nb, B), dtype=dt)
+
+    def draw_initial_state(self) -> None:
+        """``k = 0`` draws: the stationary start (sensor error ``~ N(0, P_bar)``
+        independent of the estimate ``~ N(0, P_OP - P_bar)``), or ``x_0 ~ N(0, Sigma0)``."""
+        cfg, bl, S, tn = self.cfg, self.bl, self.S, self.tn
+        if cfg.stationary:
+            z0 = bl.normals((2, self.n))
+            _mat(cfg.L_est0.astype(self.dt), z0[0], S[1] if self.direct else S[0], tn)
+            if self.direct:
+                S[0] = S[1] + _mat(cfg.L_err0, z0[1], self.tn2, tn)
+        else:
+            z0 = bl.normals((1, self.n))
+            _mat(cfg.L_state0, z0[0], S[0], tn)
+
+    def draw_channels(self, s0: int, cnt: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """Packet arrivals of the step block: the user's ``lambda_k`` (eq:legitchannel,
+        loss ``gamma`` before the attack, ``gamma_bar`` from it) and the
+        eavesdropper's (eq:eavesdropperchannel, from ``attack_time`` on).
+
+        Returns ``(lam, lam_e, e0)``: ``(cnt, nb, B)`` and ``(s0 + cnt - e0, nb, B)``
+        booleans, ``e0`` the first step the eavesdropper listens to.
+        """
+        cfg, attack = self.cfg, self.cfg.attack_time
         ka = np.arange(s0, s0 + cnt)
         thr = np.where(ka < attack, np.uint64(cfg.t_gamma), np.uint64(cfg.t_gamma_bar))
-        lam = bl.received(thr)  # user receives, eq:legitchannel
-        e0 = min(max(attack, s0), s0 + cnt)  # the eavesdropper listens from attack_time
-        lam_e = bl.received(np.full(s0 + cnt - e0, cfg.t_gamma_e, dtype=np.uint64))
-        if direct:
-            w, v = bl.normals((cnt, n)), bl.normals((cnt, m))
-        else:
-            z = bl.normals((cnt, m))
-        packets = bl.normals((s0 + cnt - e0, n))
-        # --- alarm and indicator: noise[j] where (nu_k, u_k) = (0, 0), eq:scheme ---
+        lam = self.bl.received(thr)
+        e0 = min(max(attack, s0), s0 + cnt)
+        lam_e = self.bl.received(np.full(s0 + cnt - e0, cfg.t_gamma_e, dtype=np.uint64))
+        return lam, lam_e, e0
+
+    def encoding(self, lam: np.ndarray, s0: int, cnt: int) -> tuple[np.ndarray, np.ndarray]:
+        """Alarm and indicator: ``(active, noise)``, noise where ``(nu_k, u_k) = (0, 0)``
+        (eq:scheme); the alarm is known (``attack_time``) or Shiryaev's."""
+        cfg, bl, attack = self.cfg, self.bl, self.cfg.attack_time
+        nb, B = bl.nb, BLOCK_PATHS
         noise = np.zeros((cnt, nb, B), dtype=bool)
-        if shiryaev:
-            active = _alarm(cfg, rec, alarmed, tau, lam, ks)
+        if self.shiryaev:
+            active = _alarm(cfg, self.rec, self.alarmed, self.tau, lam, range(s0, s0 + cnt))
             rows = np.flatnonzero(active.any(axis=0))
             if rows.size:
                 flat = noise.reshape(cnt, -1)
-                flat[:, rows] = cfg.indicator.noise_mask(gpaths[rows], s0, cnt).T
+                flat[:, rows] = cfg.indicator.noise_mask(self.gpaths[rows], s0, cnt).T
             noise &= active
         else:
+            ka = np.arange(s0, s0 + cnt)
             active = np.broadcast_to((ka >= attack)[:, None, None], (cnt, nb, B))
             a0 = min(max(attack, s0), s0 + cnt)
             if a0 < s0 + cnt:
-                noise[a0 - s0:] = cfg.indicator.noise_mask(gpaths, a0, s0 + cnt - a0).T.reshape(
-                    s0 + cnt - a0, nb, B)
+                noise[a0 - s0:] = cfg.indicator.noise_mask(
+                    self.gpaths, a0, s0 + cnt - a0).T.reshape(s0 + cnt - a0, nb, B)
+        return active, noise
+
+    def draw_block(self, s0: int, cnt: int) -> _StepBlock:
+        """Every draw of one step block, in the fixed order of the block generators:
+        channels, plant noises (``w``, ``v``; or the innovations ``z``), noise packets."""
+        bl, dt = self.bl, self.dt
+        lam, lam_e, e0 = self.draw_channels(s0, cnt)
+        w = v = z = None
+        if self.direct:
+            w, v = bl.normals((cnt, self.n)), bl.normals((cnt, self.m))
+        else:
+            z = bl.normals((cnt, self.m))
+        packets = bl.normals((s0 + cnt - e0, self.n))
+        active, noise = self.encoding(lam, s0, cnt)
         got = lam & ~noise  # the user gets the estimate, eq:estlegitimate
-        # 0/1 masks as numbers: multiplying is far faster than np.copyto(..., where=)
         f_got = got.astype(dt)
-        f_nogot = 1 - f_got
         f_re = lam_e.astype(dt)
-        f_nore = 1 - f_re
         f_nz = (lam_e & noise[e0 - s0:]).astype(dt)
-        f_est = f_re - f_nz
-        for j, k in enumerate(ks):
-            if direct:
-                if k == 0:
-                    if not cfg.stationary:  # x_s = K_0 y_0 with y_0 = C x_0 + v_0
-                        _mat(cfg.C, S[0], tm, tm2)
-                        tm += _mat(cfg.L_R, v[j], tm2, np.empty_like(tm))
-                        _mat(cfg.gains[0], tm, S[1], tn)
-                    Sp[:] = S
-                    Sp[2:] = 0.0  # no packet yet: prior mean 0
-                else:
-                    _mat(A, S, Sp, T)  # A x, x_pred = A x_s, A x_hat (both estimators)
-                    Sp[0] += _mat(cfg.L_Q, w[j], tn, tn2)  # x+ = A x + w
-                    _mat(cfg.C, Sp[0] - Sp[1], tm, tm2)  # y - C x_pred = C (x - x_pred) + v
-                    tm += _mat(cfg.L_R, v[j], tm2, np.empty_like(tm))
-                    Sp[1] += _mat(cfg.gains[k], tm, tn, tn2)  # x_s = x_pred + K (y - C x_pred)
-                Sp[2] *= f_nogot[j]  # eq:estlegitimate: x_s if the estimate arrives, else A x_hat
-                Sp[2] += np.multiply(Sp[1], f_got[j], out=tn)
-                if k >= attack:  # eq:eveasdropperestimation: copy what arrives, else predict
-                    i = k - e0
-                    Sp[3] *= f_nore[i]
-                    Sp[3] += np.multiply(Sp[1], f_est[i], out=tn)
-                    packet = _mat(L_noise, packets[i], tn, tn2)  # n_k ~ N(0, Sigma_n)
-                    Sp[3] += np.multiply(packet, f_nz[i], out=tn2)
-                S, Sp = Sp, S
-                np.subtract(S[0], S[2:4], out=sq)  # x - x_hat
-                np.square(sq, out=sq)
-            else:
-                if k == 0:
-                    Sp[:] = S[0]  # d = x_s - 0 before any packet
-                else:
-                    gz = _mat(G, z[j], tn, tn2)  # K eps, eps ~ N(0, C M C' + R)
-                    _mat(A, S, Sp, T)
-                    Sp += gz  # x_s+ = A x_s + K eps+,  d+ = A d + K eps+ (fact 6)
-                Sp[1] *= f_nogot[j]  # an estimate: x_hat = x_s, d = 0
-                if k >= attack:
-                    i = k - e0
-                    Sp[2] *= f_nore[i]  # the eavesdropper copies what arrives
-                    # it copied a noise packet: d = x_s - n_k
-                    packet = np.subtract(Sp[0], _mat(L_noise, packets[i], tn, tn2), out=tn2)
-                    Sp[2] += np.multiply(packet, f_nz[i], out=tn2)
-                S, Sp = Sp, S
-                np.square(S[1:3], out=sq)
-            np.add.reduce(sq, axis=1, out=e_dt)  # |x - x_hat|^2, or |d|^2
-            # E|x - x_hat|^2 = tr P_bar + E|d|^2 in the innovation form (fact 6)
-            np.add(e_dt, 0.0 if direct else cfg.trace_P_bar, out=e, dtype=np.float64)
-            step_sum[:, :, k] = bl.sums(e)
-            step_sq[:, :, k] = bl.sums(np.square(e))
-            if k >= cfg.burn_in:
-                acc += e
-            if kept is not None:
-                kept["lam"][:, k] = lam[j].reshape(-1)[:keep]
-                if k >= attack:
-                    kept["lam_e"][:, k] = lam_e[k - e0].reshape(-1)[:keep]
-                kept["nu"][:, k] = ~active[j].reshape(-1)[:keep]
-                kept["sq_err_legit"][:, k] = e[0].reshape(-1)[:keep]
-                kept["sq_err_eaves"][:, k] = e[1].reshape(-1)[:keep]
+        return _StepBlock(ks=range(s0, s0 + cnt), e0=e0, lam=lam, lam_e=lam_e, w=w, v=v, z=z,
+                          packets=packets, active=active, f_got=f_got, f_nogot=1 - f_got,
+                          f_nore=1 - f_re, f_nz=f_nz, f_est=f_re - f_nz)
+
+    def step_direct(self, blk: _StepBlock, j: int, k: int) -> None:
+        """One step of the direct form: plant, sensor filter, both estimators."""
+        cfg, S, Sp, T, tn, tn2, tm, tm2 = (self.cfg, self.S, self.Sp, self.T, self.tn,
+                                           self.tn2, self.tm, self.tm2)
+        if k == 0:
+            if not cfg.stationary:  # x_s = K_0 y_0 with y_0 = C x_0 + v_0
+                _mat(cfg.C, S[0], tm, tm2)
+                tm += _mat(cfg.L_R, blk.v[j], tm2, np.empty_like(tm))
+                _mat(cfg.gains[0], tm, S[1], tn)
+            Sp[:] = S
+            Sp[2:] = 0.0  # no packet yet: prior mean 0
+        else:
+            _mat(self.A, S, Sp, T)  # A x, x_pred = A x_s, A x_hat (both estimators)
+            Sp[0] += _mat(cfg.L_Q, blk.w[j], tn, tn2)  # x+ = A x + w
+            _mat(cfg.C, Sp[0] - Sp[1], tm, tm2)  # y - C x_pred = C (x - x_pred) + v
+            tm += _mat(cfg.L_R, blk.v[j], tm2, np.empty_like(tm))
+            Sp[1] += _mat(cfg.gains[k], tm, tn, tn2)  # x_s = x_pred + K (y - C x_pred)
+        Sp[2] *= blk.f_nogot[j]  # eq:estlegitimate: x_s if the estimate arrives, else A x_hat
+        Sp[2] += np.multiply(Sp[1], blk.f_got[j], out=tn)
+        if k >= cfg.attack_time:  # eq:eveasdropperestimation: copy what arrives, else predict
+            i = k - blk.e0
+            Sp[3] *= blk.f_nore[i]
+            Sp[3] += np.multiply(Sp[1], blk.f_est[i], out=tn)
+            packet = _mat(self.L_noise, blk.packets[i], tn, tn2)  # n_k ~ N(0, Sigma_n)
+            Sp[3] += np.multiply(packet, blk.f_nz[i], out=tn2)
+        self.S, self.Sp = Sp, S
+        np.subtract(self.S[0], self.S[2:4], out=self.sq)  # x - x_hat
+        np.square(self.sq, out=self.sq)
+
+    def step_innovation(self, blk: _StepBlock, j: int, k: int) -> None:
+        """One step of the innovation form: ``x_s`` and the differences ``d`` (fact 6)."""
+        S, Sp, tn, tn2 = self.S, self.Sp, self.tn, self.tn2
+        if k == 0:
+            Sp[:] = S[0]  # d = x_s - 0 before any packet
+        else:
+            gz = _mat(self.G, blk.z[j], tn, tn2)  # K eps, eps ~ N(0, C M C' + R)
+            _mat(self.A, S, Sp, self.T)
+            Sp += gz  # x_s+ = A x_s + K eps+,  d+ = A d + K eps+ (fact 6)
+        Sp[1] *= blk.f_nogot[j]  # an estimate: x_hat = x_s, d = 0
+        if k >= self.cfg.attack_time:
+            i = k - blk.e0
+            Sp[2] *= blk.f_nore[i]  # the eavesdropper copies what arrives
+            # it copied a noise packet: d = x_s - n_k
+            packet = np.subtract(Sp[0], _mat(self.L_noise, blk.packets[i], tn, tn2), out=tn2)
+            Sp[2] += np.multiply(packet, blk.f_nz[i], out=tn2)
+        self.S, self.Sp = Sp, S
+        np.square(self.S[1:3], out=self.sq)
+
+    def record(self, blk: _StepBlock, j: int, k: int) -> None:
+        """Squared errors of step ``k`` into the per-step and per-path sums (and kept paths)."""
+        e, bl = self.e, self.bl
+        np.add.reduce(self.sq, axis=1, out=self.e_dt)  # |x - x_hat|^2, or |d|^2
+        # E|x - x_hat|^2 = tr P_bar + E|d|^2 in the innovation form (fact 6)
+        np.add(self.e_dt, 0.0 if self.direct else self.cfg.trace_P_bar, out=e,
+               dtype=np.float64)
+        self.step_sum[:, :, k] = bl.sums(e)
+        self.step_sq[:, :, k] = bl.sums(np.square(e))
+        if k >= self.cfg.burn_in:
+            self.acc += e
+        kept, keep = self.kept, self.keep
+        if kept is not None:
+            kept["lam"][:, k] = blk.lam[j].reshape(-1)[:keep]
+            if k >= self.cfg.attack_time:
+                kept["lam_e"][:, k] = blk.lam_e[k - blk.e0].reshape(-1)[:keep]
+            kept["nu"][:, k] = ~blk.active[j].reshape(-1)[:keep]
+            kept["sq_err_legit"][:, k] = e[0].reshape(-1)[:keep]
+            kept["sq_err_eaves"][:, k] = e[1].reshape(-1)[:keep]
+
+    def output(self) -> ChunkOutput:
+        """The sums of the chunk over its valid paths."""
+        V, acc = self.bl.valid, self.acc
+        return ChunkOutput(self.blocks, self.step_sum[0], self.step_sq[0], self.step_sum[1],
+                           self.step_sq[1], acc[0].reshape(-1)[:V].copy(),
+                           acc[1].reshape(-1)[:V].copy(),
+                           self.tau.reshape(-1)[:V].copy() if self.shiryaev else None,
+                           self.kept)
+
+
+def run_chunk(cfg: LoopConfig, blocks: range,
+              progress: Callable[[int], None] | None = None) -> ChunkOutput:
+    """Simulate the paths of ``blocks`` over all steps and return their sums.
+
+    The steps: the initial state; then per block of ``STEPS_PER_BLOCK`` steps
+    the draws (:meth:`_Chunk.draw_channels`, the plant noises, the noise
+    packets) and the encoding masks, then for each step the recursion of the
+    form and the recording of the squared errors.
+    """
+    chunk = _Chunk(cfg, blocks)
+    chunk.draw_initial_state()
+    step = chunk.step_direct if chunk.direct else chunk.step_innovation
+    for s0 in range(0, cfg.steps, STEPS_PER_BLOCK):
+        cnt = min(STEPS_PER_BLOCK, cfg.steps - s0)
+        blk = chunk.draw_block(s0, cnt)
+        for j, k in enumerate(blk.ks):
+            step(blk, j, k)
+            chunk.record(blk, j, k)
         if progress is not None:
-            progress(bl.valid * cnt)
-    V = bl.valid
-    return ChunkOutput(blocks, step_sum[0], step_sq[0], step_sum[1], step_sq[1],
-                       acc[0].reshape(-1)[:V].copy(), acc[1].reshape(-1)[:V].copy(),
-                       tau.reshape(-1)[:V].copy() if shiryaev else None, kept)
+            progress(chunk.bl.valid * cnt)
+    return chunk.output()

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
 
 HELP = ("Monte Carlo of the closed loop (simulated estimators, not the covariance recursions) "
         "against the analytic J and J_e")
 
+#: How the indicator key was made, in the text output.
+_KEY_TEXT = {"given": "from --key", "spec": "from encoding.key",
+             "derived from seed": "derived from the seed", "random": "drawn at random"}
 #: Runs at least this long (path-steps) show a progress bar.
 PROGRESS_MIN_WORK = 2_000_000
 
@@ -29,15 +33,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--burn-in", type=int, dest="burn_in",
                    help="steps left out of the steady-state averages "
                    "(default: simulation.burn_in)")
-    p.add_argument("--key", help="indicator key, hex (default: encoding.key, else random)")
+    p.add_argument("--key", metavar="HEX|random",
+                   help="indicator key, hex; 'random' draws a fresh key and prints it so the "
+                   "run can be repeated (default: encoding.key, else a key derived from the "
+                   "seed, so the same seed gives the same numbers)")
     p.add_argument("--form", choices=("auto", "direct", "innovation"), default="auto",
                    help="plant side: 'direct' averages |x - x_hat|^2; 'innovation' averages "
                    "tr P_bar + |x_s - x_hat|^2, equal in expectation with less variance "
                    "(docs/theory.md §2, fact 6); 'auto' (default): innovation where it applies "
                    "(steady "
                    "filter, stationary start)")
-    p.add_argument("--processes", type=int, default=1,
-                   help="worker processes (default 1; 2 uses a second CPU on long runs)")
+    p.add_argument("--processes", type=int,
+                   help="worker processes on this machine (default: every CPU for runs of "
+                   "at least 2e7 path-steps, else 1); the numbers do not depend on it")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="run the chunks on a local Dask cluster of N worker processes "
+                       "(same numbers as in-process)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the chunks on the Dask scheduler at ADDRESS (tcp://host:port; "
+                       "its workers need eavesguard installed)")
+    p.add_argument("--timeout", type=float, default=10.0,
+                   help="seconds to wait for the Dask scheduler (default 10)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -67,11 +84,14 @@ class _ProgressBar:
 def _check_flags(args: argparse.Namespace, fail) -> None:
     for flag, val, low in (("--paths", args.paths, 1), ("--steps", args.steps, 1),
                            ("--seed", args.seed, 0), ("--attack-time", args.attack_time, 0),
-                           ("--burn-in", args.burn_in, 0), ("--processes", args.processes, 1)):
+                           ("--burn-in", args.burn_in, 0), ("--processes", args.processes, 1),
+                           ("--workers", args.workers, 1)):
         if val is not None and val < low:
             raise fail(f"{flag} must be an integer >= {low}; got {val}")
     if args.mu is not None and not 0.0 <= args.mu < 1.0:
         raise fail(f"--mu must be in [0, 1); got {args.mu}")
+    if (args.workers is not None or args.scheduler is not None) and args.processes is not None:
+        raise fail("--processes runs on this machine, --workers/--scheduler on Dask: give one")
 
 
 def _h_from_spec(spec, sim_detector: str):
@@ -88,6 +108,15 @@ def _h_from_spec(spec, sim_detector: str):
 def _z(mc: float, se: float | None, ref: float | None) -> float | None:
     """``(mc - ref) / se``, the deviation in standard errors (``None`` if undefined)."""
     return None if se is None or ref is None or se == 0 else (mc - ref) / se
+
+
+def _mapper(args: argparse.Namespace):
+    """A Dask mapper for ``--workers`` / ``--scheduler``, else no mapper (``None``)."""
+    if args.workers is None and args.scheduler is None:
+        return contextlib.nullcontext(None)
+    from eavesguard.design.distributed import dask_mapper
+
+    return dask_mapper(workers=args.workers, scheduler=args.scheduler, timeout=args.timeout)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -120,11 +149,13 @@ def run(args: argparse.Namespace) -> int:
     n = spec.plant.A.shape[0]
     # the analytic trajectory below (known alarm): four (steps, n, n) float64 arrays
     reserve = 4 * 8 * n * n * steps if detector == "known" else 0
-    result = simulate_spec(spec, mu=args.mu, paths=paths, steps=steps, seed=args.seed,
-                           attack_time=args.attack_time, detector=detector, burn_in=burn_in,
-                           key=args.key, h=designed_h, form=args.form,
-                           processes=args.processes, memory_reserve=reserve,
-                           progress=_ProgressBar(sys.stderr) if show else None)
+    with _mapper(args) as mapper:
+        result = simulate_spec(spec, mu=args.mu, paths=paths, steps=steps, seed=args.seed,
+                               attack_time=args.attack_time, detector=detector,
+                               burn_in=burn_in, key=args.key, h=designed_h, form=args.form,
+                               processes=args.processes, mapper=mapper,
+                               memory_reserve=reserve,
+                               progress=_ProgressBar(sys.stderr) if show else None)
     ss = steady_state(spec.plant, spec.encoding.noise)
     J = float(legit_error_trace(ss, result.gamma_bar, result.mu))
     Je = float(eaves_error_trace(ss, result.gamma_e, result.mu))
@@ -167,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"{result.paths} paths x {result.steps} steps, seed {result.seed}, burn-in "
           f"{result.burn_in}, attack at k = {result.attack_time}, detector {result.detector}, "
           f"mu = {result.mu:g}, {result.noise} noise, {result.form} form, indicator key "
-          f"{result.key_source} (fingerprint {result.key_fingerprint})")
+          f"{_KEY_TEXT[result.key_source]} (fingerprint {result.key_fingerprint})")
     print(f"method: {result.to_dict(series=False)['method']}")
     ref_name = "this run's expectation"
     def z_text(mc, se, ref):
@@ -202,6 +233,6 @@ def run(args: argparse.Namespace) -> int:
                   f"{d.delay_median:.0f}, 10-90 % [{d.delay_p10:.0f}, {d.delay_p90:.0f}] steps")
     print(f"tr P_OP = {ss.trace_P_open_loop:.6g} (open loop)")
     if result.key_source == "random":
-        print("note: the indicator key was drawn at random, so the same --seed gives other "
-              "numbers next time; give --key HEX or encoding.key to reproduce a run")
+        print(f"note: the indicator key was drawn at random: {result.key_hex}; repeat this run "
+              f"with --seed {result.seed} --key {result.key_hex}")
     return 0

@@ -74,3 +74,18 @@ def one_error_line(capsys) -> str:
     assert len(lines) == 1, err
     assert lines[0].startswith("eavesguard: error: ")
     return lines[0]
+
+
+@pytest.fixture(scope="session")
+def cluster():
+    """One real two-worker LocalCluster on loopback (cluster, client), shared by the session."""
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    cl = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                  host="127.0.0.1", dashboard_address=None,
+                                  silence_logs=logging.ERROR)
+    client = distributed.Client(cl)
+    yield cl, client
+    client.close()
+    cl.close()

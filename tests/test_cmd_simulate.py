@@ -86,10 +86,10 @@ def test_text_table_and_progress_bar(capsys):
     assert "drawn at random" not in out  # a given key reproduces the run
     code, out, err = run_cli(capsys, "simulate", "--paths", "4096", "--steps", "500", "--json")
     assert code == 0 and err == ""  # --json and stderr not a terminal: no bar
-    assert json.loads(out)["key_source"] == "random"
+    assert json.loads(out)["key_source"] == "derived from seed"
     code, out, _ = run_cli(capsys, "simulate", "--paths", "1024", "--steps", "100",
                            "--burn-in", "10")
-    assert code == 0 and "drawn at random" in out
+    assert code == 0 and "derived from the seed" in out and "drawn at random" not in out
 
 
 @pytest.mark.parametrize("argv, match", [

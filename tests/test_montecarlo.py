@@ -19,7 +19,7 @@ from eavesguard.models.errors import SpecError
 from eavesguard.models.expectations import eaves_error_trace, legit_error_trace, steady_state
 from eavesguard.models.indicator import KeyedIndicator
 from eavesguard.models.montecarlo import simulate, simulate_spec
-from eavesguard.models.montecarlo_loop import check_run_size, run_memory_bytes
+from eavesguard.models.montecarlo_limits import check_run_size, run_memory_bytes
 from eavesguard.models.specfile import parse_spec
 from eavesguard.models.trajectory import expected_covariance_trajectory
 
@@ -239,7 +239,9 @@ def test_result_to_dict_is_strict_json_and_hides_the_key(paper_ss):
     d = json.loads(text)
     assert d["paths"] == 1024 and d["seed"] == 1 and len(d["mse_legit"]) == 50
     assert d["J_mc_ci"][0] < d["J_mc"] < d["J_mc_ci"][1]
-    rand = simulate(paper_ss, **CH, mu=0.8, paths=1024, steps=50, seed=1, burn_in=10)
+    assert d["key_hex"] is None  # a given key is never echoed
+    rand = simulate(paper_ss, **CH, mu=0.8, paths=1024, steps=50, seed=1, burn_in=10,
+                    key="random")
     assert rand.key_source == "random" and rand.key_fingerprint != r.key_fingerprint
     # the random key changes the indicator, not the simulation noise: close, not equal
     assert rand.J_mc != r.J_mc
@@ -279,7 +281,7 @@ def test_simulate_spec_defaults_overrides_and_interval_midpoint(paper_spec):
     r2 = simulate_spec(spec, mu=0.5, paths=1024, steps=120, burn_in=20, seed=7)
     assert (r2.mu, r2.noise, r2.seed) == (0.5, "matched", 7)
     np.testing.assert_allclose([r2.gamma_bar, r2.gamma_e], [0.5, 0.3], rtol=1e-15, atol=0)
-    assert r2.key_source == "given"
+    assert r2.key_source == "spec"
     note = r2.to_dict()["nominal_note"]
     assert "gamma_bar = [0.4, 0.6]" in note and "gamma_e = [0.2, 0.4]" in note
     assert "nominal midpoint" in note

@@ -26,21 +26,6 @@ KEYS = ("mu_open_loop", "mu", "J", "J_e")
 
 
 @pytest.fixture(scope="module")
-def cluster():
-    """One real two-worker LocalCluster on loopback for the module."""
-    distributed = pytest.importorskip("distributed")
-    import logging
-
-    cl = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                  host="127.0.0.1", dashboard_address=None,
-                                  silence_logs=logging.ERROR)
-    client = distributed.Client(cl)
-    yield cl, client
-    client.close()
-    cl.close()
-
-
-@pytest.fixture(scope="module")
 def inprocess(paper_plant):
     return run_study(paper_plant, gamma_bar=GB, gamma_e=GE, gamma=0.2, design=DesignSpec())
 

@@ -1,0 +1,175 @@
+"""Dask for the chunked computations: one place for the client code.
+
+:func:`dask_mapper` yields a mapper in the sense of :mod:`models.mapping`
+(``mapper(fn, tasks, *, done=None)`` returns ``[fn(t) for t in tasks]`` in
+task order) that runs the tasks on Dask:
+
+* ``workers = N``: a new ``distributed.LocalCluster`` of ``N`` worker
+  processes (one thread each) on the loopback interface, closed on exit;
+* ``scheduler = ADDRESS``: an existing Dask scheduler (its workers must
+  have eavesguard installed);
+* ``client``: an existing ``distributed.Client`` (left open on exit).
+
+The results come back in task order whatever order the workers finish in,
+so a computation whose tasks do not depend on where they run (the Monte
+Carlo chunks of :func:`models.montecarlo.simulate`, the row batches of
+:func:`design.study.run_study`) gives the same bits as in-process.  Every
+failure to start or reach a cluster is a :class:`ClusterError` with one
+line saying what to do.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+from eavesguard.models.errors import EavesguardError, SpecError
+
+__all__ = ["ClusterError", "DaskMapper", "dask_mapper", "max_workers", "check_cluster_args",
+           "DEFAULT_TIMEOUT"]
+
+#: Seconds to wait for a scheduler (or for a local cluster to start).
+DEFAULT_TIMEOUT = 10.0
+
+
+class ClusterError(EavesguardError, ConnectionError):
+    """The Dask cluster could not be started or reached."""
+
+
+def max_workers() -> int:
+    """Largest ``workers`` of a local cluster: ``4 * os.cpu_count()``, at most 64.
+
+    More worker processes than this only add start-up time and memory (each is a
+    Python process); a request above it is refused rather than left to hang.
+    """
+    return min(64, 4 * (os.cpu_count() or 1))
+
+
+def check_cluster_args(*, workers: int | None = None, scheduler: str | None = None,
+                       client: Any = None, timeout: float = DEFAULT_TIMEOUT) -> float:
+    """Refuse a bad choice of cluster before any work; return ``timeout`` as a float.
+
+    Raises
+    ------
+    SpecError
+        More than one of ``workers``, ``scheduler``, ``client``; ``workers``
+        not an integer in ``[1, max_workers()]``; ``timeout`` not a finite
+        positive number of seconds.
+    """
+    if sum(x is not None for x in (workers, scheduler, client)) > 1:
+        raise SpecError("give at most one of workers (a local cluster), scheduler (an address) "
+                        "or client")
+    if workers is not None and not (isinstance(workers, int) and not isinstance(workers, bool)
+                                    and workers >= 1):
+        raise SpecError(f"workers must be a positive integer; got {workers!r}")
+    if workers is not None and workers > max_workers():
+        raise SpecError(f"workers must be at most {max_workers()} (4 x the {os.cpu_count()} "
+                        f"CPUs, at most 64); got {workers}: use fewer workers, or --scheduler "
+                        "for a larger cluster")
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) \
+            or not math.isfinite(timeout) or timeout <= 0:
+        raise SpecError(f"the Dask timeout must be a finite number of seconds above 0; got "
+                        f"{timeout!r} (e.g. --timeout 30)")
+    return float(timeout)
+
+
+def _client(workers: int | None, scheduler: str | None, timeout: float):
+    """A Dask client and the cluster it owns (or None), with clear errors."""
+    try:
+        from distributed import Client, LocalCluster
+    except ModuleNotFoundError:
+        raise ClusterError("Dask is not installed: install eavesguard[distributed] "
+                           "(dask[distributed]) or run in-process") from None
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout=timeout), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            text = " ".join(str(exc).split()) or type(exc).__name__
+            raise ClusterError(
+                f"cannot reach the Dask scheduler at {scheduler[:200]!r} within {timeout:g} s "
+                f"({text[:300]}); start one with 'dask scheduler' or use --workers N") from None
+    try:
+        cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
+                               host="127.0.0.1", dashboard_address=None,
+                               silence_logs=logging.ERROR)
+        return Client(cluster, timeout=timeout), cluster
+    except (OSError, TimeoutError, RuntimeError) as exc:
+        raise ClusterError(f"cannot start a Dask LocalCluster of {workers} workers: "
+                           f"{' '.join(str(exc).split())[:300]}") from None
+
+
+class DaskMapper:
+    """A mapper (:mod:`models.mapping`) on a Dask client.
+
+    Attributes
+    ----------
+    client : distributed.Client
+    workers : int
+        Workers of the cluster when it was opened (at least 1).
+    backend : str
+        ``"dask-local"`` (a local cluster, or a given client) or ``"dask-scheduler"``.
+    """
+
+    def __init__(self, client: Any, backend: str) -> None:
+        self.client, self.backend = client, backend
+        self.workers = max(1, len(client.scheduler_info().get("workers", {})))
+
+    def __call__(self, fn: Callable[[Any], Any], tasks: Sequence[Any], *,
+                 done: Callable[[int], None] | None = None) -> list:
+        """``[fn(t) for t in tasks]`` on the cluster, in task order; ``done(i)`` as each ends."""
+        from distributed import as_completed
+
+        futures = {self.client.submit(fn, task, pure=False): i for i, task in enumerate(tasks)}
+        results: list[Any] = [None] * len(futures)
+        for fut in as_completed(list(futures)):
+            i = futures[fut]
+            results[i] = fut.result()
+            if done is not None:
+                done(i)
+        return results
+
+
+@contextmanager
+def dask_mapper(*, scheduler: str | None = None, workers: int | None = None,
+                client: Any = None, timeout: float = DEFAULT_TIMEOUT) -> Iterator[DaskMapper]:
+    """A :class:`DaskMapper` on a new local cluster, a scheduler or a given client.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:port``).
+    workers : int, optional
+        Start a ``LocalCluster`` of this many worker processes (default when
+        neither ``scheduler`` nor ``client`` is given: Dask's default size).
+    client : distributed.Client, optional
+        Use this client (tests share one cluster this way); it stays open.
+    timeout : float
+        Seconds to wait for the scheduler, finite and above 0.
+
+    Yields
+    ------
+    DaskMapper
+
+    Raises
+    ------
+    SpecError
+        A bad choice of arguments (:func:`check_cluster_args`).
+    ClusterError
+        Dask missing, the scheduler unreachable, or the cluster not started.
+    """
+    timeout = check_cluster_args(workers=workers, scheduler=scheduler, client=client,
+                                 timeout=timeout)
+    if client is not None:
+        yield DaskMapper(client, "dask-local")
+        return
+    own, cluster = _client(workers, scheduler, timeout)
+    try:
+        yield DaskMapper(own, "dask-local" if scheduler is None else "dask-scheduler")
+    finally:
+        own.close()
+        if cluster is not None:
+            cluster.close()
