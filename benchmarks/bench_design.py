@@ -90,7 +90,7 @@ def main() -> None:
         mu_ref = d.mu  # bracket 1e-11; agrees with fine brute force to 1e-6 (tests)
         rows.append((f"gamma_e = {gamma_e}, {objective} ({d.binding})", t_design, t_lmi, t_grid,
                      abs(dl.mu - mu_ref), abs(mu_grid - mu_ref), dl.lmi_counts))
-    import eavesguard.design.lmi as lmi_mod
+    from eavesguard.design import lmi as lmi_mod
 
     cold = {}
     for outer in ("analytic", "lmi"):

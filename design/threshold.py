@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -252,7 +253,8 @@ def _resolve(detector: DetectorSpec, pfa: float | None, h: float | None, method:
 def threshold_design(detector: DetectorSpec, *, gamma: float, gamma_bar: float,
                      pfa: float | None = None, h: float | None = None, method: str | None = None,
                      paths: int | None = None, seed: int | None = None,
-                     grid: int = DEFAULT_GRID) -> ThresholdDesign:
+                     grid: int = DEFAULT_GRID,
+                     progress: Callable[[int, int], None] | None = None) -> ThresholdDesign:
     """Design ``h`` for a false-alarm target, or evaluate a given ``h`` (eq:stop).
 
     Parameters
@@ -269,6 +271,9 @@ def threshold_design(detector: DetectorSpec, *, gamma: float, gamma_bar: float,
         Sampled method: paths and root seed (``SeedSequence``).
     grid : int, optional
         Exact method: grid cells on the log-odds axis.
+    progress : callable, optional
+        Sampled method: called as ``progress(done, total)`` with the steps of
+        the recursion run so far (a progress bar).
 
     Returns
     -------
@@ -294,7 +299,7 @@ def threshold_design(detector: DetectorSpec, *, gamma: float, gamma_bar: float,
     params = DetectorParameters(gamma, gamma_bar, detector.kappa)
     if method == "exact":
         return _exact_design(detector, params, pfa, h, grid)
-    return _sampled_design(detector, params, pfa, h, paths, seed)
+    return _sampled_design(detector, params, pfa, h, paths, seed, progress)
 
 
 #: A designed threshold must keep ``1 - h`` above this, or ``h`` (a float near 1) no longer
@@ -335,12 +340,27 @@ def _choose_h(sample: PreChangeSample, pfa: float, confidence: float) -> float:
     return float(expit(nxt - 1e-9 * max(1.0, abs(nxt))))
 
 
+def _counter(progress: Callable[[int, int], None] | None, total: int) -> Callable[[], None] | None:
+    """A ``tick()`` that reports ``progress(done, total)`` (``None`` without ``progress``)."""
+    if progress is None:
+        return None
+    done = 0
+
+    def tick() -> None:
+        nonlocal done
+        done += 1
+        progress(done, total)
+    return tick
+
+
 def _sampled_design(detector: DetectorSpec, params: DetectorParameters, pfa: float | None,
-                    h: float | None, paths: int, seed: int) -> ThresholdDesign:
+                    h: float | None, paths: int, seed: int,
+                    progress: Callable[[int, int], None] | None = None) -> ThresholdDesign:
     t0 = time.perf_counter()
     pre_seed, post_seed = np.random.SeedSequence(seed).spawn(2)
+    tick = _counter(progress, detector.horizon - 1)
     sample = simulate_pre_change(params, paths=paths, steps=detector.attack_time - 1,
-                                 rng=np.random.default_rng(pre_seed), seed=seed)
+                                 rng=np.random.default_rng(pre_seed), seed=seed, tick=tick)
     t1 = time.perf_counter()
     if pfa is not None:
         h = _representable(_choose_h(sample, pfa, detector.confidence), detector)
@@ -349,7 +369,7 @@ def _sampled_design(detector: DetectorSpec, params: DetectorParameters, pfa: flo
     count = int(fa.sum())
     post_steps = detector.horizon - detector.attack_time       # k = attack_time .. horizon-1
     tau = continue_after_change(params, sample.final_log_odds[~fa], c, steps=post_steps,
-                                 rng=np.random.default_rng(post_seed))
+                                 rng=np.random.default_rng(post_seed), tick=tick)
     delays = tau[tau >= 0]
     t2 = time.perf_counter()
     stats = delay_from_samples(delays, int((tau < 0).sum()), count, paths)

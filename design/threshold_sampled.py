@@ -8,6 +8,7 @@ comes in as a ``numpy.random.Generator``; nothing here is seeded globally.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -156,12 +157,18 @@ class PreChangeSample:
 
 
 def simulate_pre_change(params: DetectorParameters, *, paths: int, steps: int,
-                        rng: np.random.Generator, seed: int | None = None) -> PreChangeSample:
-    """Run the log-odds recursion on ``paths`` pre-change paths for ``steps`` observations."""
+                        rng: np.random.Generator, seed: int | None = None,
+                        tick: Callable[[], None] | None = None) -> PreChangeSample:
+    """Run the log-odds recursion on ``paths`` pre-change paths for ``steps`` observations.
+
+    ``tick``, if given, is called after every step (a progress bar).
+    """
     L = np.full(paths, np.inf)
     low = np.full(paths, np.inf)
     q = 1.0 - params.gamma
     for _ in range(steps):
+        if tick is not None:
+            tick()
         lam = rng.random(paths) < q                            # lambda_k ~ f0
         L = params.prior_map(L) + np.where(lam, params.llr_received, params.llr_lost)
         np.minimum(low, L, out=low)                            # running minimum of L_k
@@ -169,12 +176,18 @@ def simulate_pre_change(params: DetectorParameters, *, paths: int, steps: int,
 
 
 def continue_after_change(params: DetectorParameters, L: np.ndarray, c: float, *, steps: int,
-                           rng: np.random.Generator) -> np.ndarray:
-    """Alarm step (0-based after the change) of each path, ``-1`` if none in ``steps``."""
+                           rng: np.random.Generator,
+                           tick: Callable[[], None] | None = None) -> np.ndarray:
+    """Alarm step (0-based after the change) of each path, ``-1`` if none in ``steps``.
+
+    ``tick``, if given, is called after every step (a progress bar).
+    """
     tau = np.full(L.size, -1, dtype=np.int64)
     idx = np.arange(L.size)
     q = 1.0 - params.gamma_bar
     for j in range(steps):
+        if tick is not None:
+            tick()
         if idx.size == 0:
             break
         lam = rng.random(idx.size) < q                         # lambda_k ~ f1

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import SpecError
+from .errors import SpecError, SpecTypeError
 from .validation import as_matrix, as_probability, check_covariance
 
 __all__ = ["EncodingSpec", "NOISE_CHOICES", "noise_covariance"]
@@ -97,7 +97,7 @@ class EncodingSpec:
                                                                definite=False))
         if self.key is not None:
             if not isinstance(self.key, str):
-                raise SpecError(f"encoding.key must be a hex string; got {self.key!r}")
+                raise SpecTypeError(f"encoding.key must be a hex string; got {self.key!r}")
             try:
                 raw = bytes.fromhex(self.key)
             except ValueError:

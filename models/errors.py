@@ -12,6 +12,7 @@ from __future__ import annotations
 __all__ = [
     "EavesguardError",
     "SpecError",
+    "SpecTypeError",
     "UnstableSystemError",
     "InfeasibleDesignError",
     "SolverFailure",
@@ -26,6 +27,15 @@ class EavesguardError(Exception):
 
 class SpecError(EavesguardError, ValueError):
     """A specification (plant, channel, encoding, design, detector) is invalid."""
+
+
+class SpecTypeError(SpecError, TypeError):
+    """A specification field has the wrong type (a string where a number belongs).
+
+    Both a :class:`SpecError` (so the command line reports it in one line, exit
+    status 2) and a built-in :class:`TypeError` (so Python callers can catch
+    wrong types as such).
+    """
 
 
 class UnstableSystemError(SpecError):

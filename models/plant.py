@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import AssumptionWarning, SpecError
+from .errors import AssumptionWarning, SpecError, SpecTypeError
 from .tolerances import COVARIANCE_SCALE_MAX, COVARIANCE_SCALE_MIN, RANK_RTOL
 from .validation import as_matrix, check_covariance, check_stable
 
@@ -80,7 +80,9 @@ class PlantSpec:
     observable: bool = field(init=False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not _NAME.fullmatch(self.name):
+        if not isinstance(self.name, str):
+            raise SpecTypeError(f"plant name must be a string; got {self.name!r}")
+        if not _NAME.fullmatch(self.name):
             raise SpecError(f"plant name must be 1-64 letters, digits, spaces or . _ + - ( ) / , : "
                             f"(it appears in tables and reports); got {self.name!r}")
         p = f"plant '{self.name}'" if self.name != "plant" else "plant"

@@ -26,7 +26,7 @@ import numpy as np
 
 from .channels import ChannelSpec
 from .encoding import EncodingSpec
-from .errors import SpecError
+from .errors import SpecError, SpecTypeError
 from .plant import PlantSpec
 from .trajectory import SENSOR_CHOICES
 from .validation import as_choice, as_positive_int, as_probability
@@ -56,7 +56,9 @@ _SECTIONS = ("plant", "plants", "channel", "encoding", "design", "detector", "si
 
 def _number(value: Any, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(float(value)):
-        raise SpecError(f"{name} must be a finite number; got {value!r}")
+        if isinstance(value, Real) and not isinstance(value, bool):
+            raise SpecError(f"{name} must be a finite number; got {value!r}")
+        raise SpecTypeError(f"{name} must be a finite number; got {value!r}")
     v = float(value)
     if positive and not v > 0:
         raise SpecError(f"{name} must be > 0; got {value}")
@@ -209,12 +211,19 @@ class SimulationSpec:
 
 @dataclass(frozen=True)
 class Spec:
-    """A whole specification file.
+    """A whole specification: plants, channel, encoding, design, detector, simulation.
+
+    Validated on construction with the messages of the TOML parser, so a spec
+    built in Python fails as clearly as a file: a field of the wrong type
+    raises :class:`~eavesguard.models.errors.SpecTypeError` (a ``TypeError``)
+    naming it, a wrong value or shape a :class:`SpecError` naming it.  Read a
+    file with :meth:`from_toml`, a parsed document with :meth:`from_dict`.
 
     Attributes
     ----------
     plants : tuple of PlantSpec
-        One plant (``[plant]``) or several (``[[plants]]``).
+        One plant (``[plant]``) or several (``[[plants]]``) with unique names; a
+        single :class:`PlantSpec` is accepted and stored as a 1-tuple.
     channel : ChannelSpec
     encoding : EncodingSpec
     design : DesignSpec
@@ -227,14 +236,47 @@ class Spec:
         The parsed TOML, for reports.
     """
 
-    plants: tuple[PlantSpec, ...]
-    channel: ChannelSpec
+    plants: tuple[PlantSpec, ...] = None  # type: ignore[assignment]  # checked below
+    channel: ChannelSpec = None  # type: ignore[assignment]
     encoding: EncodingSpec = field(default_factory=EncodingSpec)
     design: DesignSpec = field(default_factory=DesignSpec)
     detector: DetectorSpec | None = None
     simulation: SimulationSpec = field(default_factory=SimulationSpec)
     source: str = "<python>"
     raw: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "plants", _as_plants(self.plants))
+        if self.channel is None:
+            raise SpecError(_MISSING_CHANNEL)
+        for name, cls, optional in (("channel", ChannelSpec, False),
+                                    ("encoding", EncodingSpec, False),
+                                    ("design", DesignSpec, False),
+                                    ("detector", DetectorSpec, True),
+                                    ("simulation", SimulationSpec, False)):
+            value = getattr(self, name)
+            if not (isinstance(value, cls) or (optional and value is None)):
+                raise SpecTypeError(f"Spec.{name} must be a {cls.__name__} (the [{name}] "
+                                    f"section); got {type(value).__name__}; Spec.from_dict "
+                                    "builds one from plain tables")
+        if not isinstance(self.source, str):
+            raise SpecTypeError(f"Spec.source must be a string; got {self.source!r}")
+        noise = self.encoding.noise
+        if isinstance(noise, np.ndarray):
+            for p in self.plants:
+                if noise.shape != (p.n, p.n):
+                    raise SpecError(f"encoding.noise must be {p.n} x {p.n} like plant "
+                                    f"'{p.name}'.A; got shape {noise.shape}")
+
+    @classmethod
+    def from_toml(cls, path: str | Path | None = None) -> Spec:
+        """Read and validate a TOML spec file (:func:`load_spec`); ``None``: the paper example."""
+        return load_spec(path)
+
+    @classmethod
+    def from_dict(cls, doc: dict, *, source: str = "<dict>") -> Spec:
+        """Build from a dict shaped like the TOML file (:func:`parse_spec`)."""
+        return parse_spec(doc, source=source)
 
     @property
     def plant(self) -> PlantSpec:
@@ -248,6 +290,32 @@ class Spec:
     def multi_plant(self) -> bool:
         """Whether the spec has several plants."""
         return len(self.plants) > 1
+
+
+_MISSING_PLANT = "the spec is missing the section [plant] (or [[plants]])"
+_MISSING_CHANNEL = "the spec is missing the section [channel] (gamma, gamma_bar, gamma_e)"
+
+
+def _as_plants(plants: Any) -> tuple[PlantSpec, ...]:
+    """``Spec.plants`` as a non-empty tuple of plants with unique names."""
+    if plants is None:
+        raise SpecError(_MISSING_PLANT)
+    if isinstance(plants, PlantSpec):
+        return (plants,)
+    if not isinstance(plants, (list, tuple)):
+        raise SpecTypeError(f"Spec.plants must be a PlantSpec or a list of them; got "
+                            f"{type(plants).__name__}")
+    if not plants:
+        raise SpecError("[[plants]] must hold at least one plant (a [[plants]] table with a "
+                        "name, A, C, Q and R)")
+    for i, p in enumerate(plants):
+        if not isinstance(p, PlantSpec):
+            raise SpecTypeError(f"Spec.plants entry {i + 1} must be a PlantSpec; got "
+                                f"{type(p).__name__}")
+    names = [p.name for p in plants]
+    if len(set(names)) != len(names):
+        raise SpecError(f"[[plants]] names must be unique; got {names}")
+    return tuple(plants)
 
 
 def _check_keys(table: Any, section: str, valid: tuple[str, ...]) -> dict:
@@ -304,33 +372,22 @@ def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
         tables = doc["plants"]
         if not isinstance(tables, list):
             raise SpecError("[[plants]] must be an array of tables, each with a name")
-        if not tables:
-            raise SpecError("[[plants]] must hold at least one plant (a [[plants]] table with a "
-                            "name, A, C, Q and R)")
         plist = []
         for i, t in enumerate(tables):
             if not isinstance(t, dict) or "name" not in t:
                 raise SpecError(f"[[plants]] entry {i + 1} needs a 'name'")
             plist.append(_plant(t, f"plants.{t['name']}", t["name"]))
-        names = [p.name for p in plist]
-        if len(set(names)) != len(names):
-            raise SpecError(f"[[plants]] names must be unique; got {names}")
         plants = tuple(plist)
     else:
-        raise SpecError("the spec is missing the section [plant] (or [[plants]])")
+        raise SpecError(_MISSING_PLANT)
     if "channel" not in doc:
-        raise SpecError("the spec is missing the section [channel] (gamma, gamma_bar, gamma_e)")
+        raise SpecError(_MISSING_CHANNEL)
     ch = _check_keys(doc["channel"], "channel", ("gamma", "gamma_bar", "gamma_e"))
     for key in ("gamma", "gamma_bar", "gamma_e"):
         if key not in ch:
             raise SpecError(f"[channel] is missing the key '{key}'")
     channel = ChannelSpec(**ch)
     encoding = _section(doc, "encoding", EncodingSpec, ("mu", "noise", "key"))
-    if isinstance(encoding.noise, np.ndarray):
-        for p in plants:
-            if encoding.noise.shape != (p.n, p.n):
-                raise SpecError(f"encoding.noise must be {p.n} x {p.n} like plant '{p.name}'.A; "
-                                f"got shape {encoding.noise.shape}")
     design = _section(doc, "design", DesignSpec,
                       ("legit_budget", "eaves_margin", "objective", "aggregate"))
     detector = None

@@ -1,8 +1,10 @@
 """Input checks shared by every spec: matrices, covariances, probabilities.
 
 Modelled on scikit-learn's ``sklearn/utils/validation.py``: each check either
-returns a clean, read-only copy of its input or raises a
-:class:`~models.errors.SpecError` whose message names the field.
+returns a clean, read-only copy of its input or raises an
+error whose message names the field: :class:`~eavesguard.models.errors.SpecTypeError`
+(a ``TypeError``) for a value of the wrong type, :class:`~eavesguard.models.errors.SpecError`
+for a wrong value or shape.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from numbers import Real
 
 import numpy as np
 
-from .errors import SpecError, UnstableSystemError
+from .errors import SpecError, SpecTypeError, UnstableSystemError
 from .tolerances import POSDEF_RTOL, STABILITY_MARGIN, SYMMETRY_RTOL, TINY
 
 __all__ = [
@@ -62,7 +64,7 @@ def as_matrix(value: object, name: str, *, n: int | None = None, square: bool = 
         A read-only float64 copy.
     """
     if isinstance(value, bool) or isinstance(value, str):
-        raise SpecError(f"{name} must be a matrix or a number; got {_describe(value)}")
+        raise SpecTypeError(f"{name} must be a matrix or a number; got {_describe(value)}")
     if isinstance(value, Real) and not isinstance(value, np.ndarray):
         if n is None:
             raise SpecError(f"{name} is a number, which needs a known dimension; give a matrix")
@@ -72,7 +74,7 @@ def as_matrix(value: object, name: str, *, n: int | None = None, square: bool = 
     try:
         M = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise SpecError(
+        raise SpecTypeError(
             f"{name} must be a matrix of numbers (a list of rows); got {_describe(value)}"
         ) from None
     if M.ndim == 0:
@@ -164,7 +166,8 @@ def as_probability(value: object, name: str, *, low_open: bool = True,
     """
     lo_b, hi_b = ("(" if low_open else "["), (")" if high_open else "]")
     if isinstance(value, bool) or not isinstance(value, Real):
-        raise SpecError(f"{name} must be a number in {lo_b}0, 1{hi_b}; got {_describe(value)}")
+        raise SpecTypeError(f"{name} must be a number in {lo_b}0, 1{hi_b}; got "
+                            f"{_describe(value)}")
     p = float(value)
     ok = math.isfinite(p) and (p > 0 if low_open else p >= 0) and (p < 1 if high_open else p <= 1)
     if not ok:
@@ -178,7 +181,8 @@ def as_positive_int(value: object, name: str, *, minimum: int = 1) -> int:
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         else:
-            raise SpecError(f"{name} must be an integer >= {minimum}; got {_describe(value)}")
+            raise SpecTypeError(f"{name} must be an integer >= {minimum}; got "
+                                f"{_describe(value)}")
     if int(value) < minimum:
         raise SpecError(f"{name} must be an integer >= {minimum}; got {value}")
     return int(value)
@@ -186,6 +190,9 @@ def as_positive_int(value: object, name: str, *, minimum: int = 1) -> int:
 
 def as_choice(value: object, name: str, choices: tuple[str, ...]) -> str:
     """Check ``value`` is one of ``choices``; the message lists the valid ones."""
+    if not isinstance(value, str):
+        raise SpecTypeError(f"{name} must be a string, one of "
+                            f"{', '.join(repr(c) for c in choices)}; got {_describe(value)}")
     if value not in choices:
         raise SpecError(f"{name} must be one of {', '.join(repr(c) for c in choices)}; "
                         f"got {value!r}")

@@ -1,9 +1,12 @@
 """The ``eavesguard`` command line: a thin argparse front end.
 
 Each sub-command lives in its own module ``reports/cmd_<name>.py`` with
-``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``.
-Those modules import heavy libraries (cvxpy, matplotlib, dask) only inside
-``run``, so parsing stays fast.  The CLI holds no mathematics.
+``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``;
+``run`` checks the flags, calls the command's function of the Python API
+(:mod:`eavesguard.reports.api`) and prints its result.  Those modules import
+heavy libraries (cvxpy, matplotlib, dask) only inside ``run``, so parsing
+stays fast.  The CLI holds no mathematics.  Imports go one way: this module
+loads the command modules by name; they import :mod:`.usage`, never this module.
 
 Any :class:`models.errors.EavesguardError` (and file-system errors, and
 running out of memory) become one line on standard error,
@@ -23,19 +26,12 @@ from collections.abc import Sequence
 
 from eavesguard.models.errors import EavesguardError
 
-__all__ = ["main", "build_parser", "COMMANDS", "fail"]
+from .usage import CommandError, fail
+
+__all__ = ["main", "build_parser", "COMMANDS", "fail", "CommandError"]
 
 #: Sub-commands, in the order ``--help`` lists them; ``reports.cmd_<name>``.
 COMMANDS = ("analyse", "simulate", "threshold", "design", "report", "reproduce", "study")
-
-
-class CommandError(EavesguardError):
-    """A usage error detected by a command (bad flag combination, bad value)."""
-
-
-def fail(message: str) -> CommandError:
-    """Build the error a command raises for bad usage: ``raise fail("...")``."""
-    return CommandError(message)
 
 
 class _Parser(argparse.ArgumentParser):

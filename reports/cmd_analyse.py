@@ -16,25 +16,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``analyse``."""
-    from eavesguard.models.analysis import analyse
     from eavesguard.models.specfile import load_spec
     from eavesguard.models.validation import as_probability
 
+    from .api import analyse
     from .output import format_table, print_json
 
     spec = load_spec(args.spec)
-    mu = spec.encoding.mu if args.mu is None else as_probability(args.mu, "--mu", low_open=False)
-    results = [analyse(p, spec.channel, mu=mu, noise=spec.encoding.noise) for p in spec.plants]
+    mu = None if args.mu is None else as_probability(args.mu, "--mu", low_open=False)
+    result = analyse(spec, mu=mu)
     if args.json:
-        if len(results) == 1:
-            out = results[0].to_dict()
-        else:
-            out = {"plants": [r.to_dict() for r in results]}
-        out["source"] = spec.source
-        print_json(out)
+        print_json(result.to_dict())
         return 0
     print(f"eavesguard analyse: {spec.source}")
-    for r in results:
+    for r in result.plants:
         if r.nominal_note:
             print(f"note: {r.nominal_note}")
         markov = r.channel_model == "gilbert-elliott"

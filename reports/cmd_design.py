@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 HELP = "design mu (and h when [detector] has a pfa target) for a spec (default: paper example)"
 
@@ -22,16 +21,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-threshold", action="store_true",
                    help="design mu only, even if [detector] has a pfa target")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-
-
-def _overrides(args: argparse.Namespace) -> dict:
-    out = {}
-    for flag, key in (("objective", "objective"), ("legit_budget", "legit_budget"),
-                      ("eaves_margin", "eaves_margin"), ("aggregate", "aggregate")):
-        val = getattr(args, flag)
-        if val is not None:
-            out[key] = val
-    return out
 
 
 def _threshold_meaning(d) -> str:
@@ -117,21 +106,18 @@ def _text(d, source: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``design``."""
-    from eavesguard.design.mu_design import design_mu
-    from eavesguard.models.specfile import DesignSpec, load_spec
+    from eavesguard.models.specfile import load_spec
 
+    from .api import design
     from .output import print_json
 
     spec = load_spec(args.spec)
     spec.channel.require_iid("eavesguard design")
-    design = DesignSpec(**{**dataclasses.asdict(spec.design), **_overrides(args)})
-    detector = None if args.no_threshold else spec.detector
-    d = design_mu(spec.plants, spec.channel, design, noise=spec.encoding.noise,
-                  detector=detector, outer=args.outer)
+    result = design(spec, objective=args.objective, legit_budget=args.legit_budget,
+                    eaves_margin=args.eaves_margin, aggregate=args.aggregate, outer=args.outer,
+                    threshold=not args.no_threshold)
     if args.json:
-        out = d.to_dict()
-        out["source"] = spec.source
-        print_json(out)
+        print_json(result.to_dict())
         return 0
-    _text(d, spec.source)
+    _text(result.design, spec.source)
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .progress import add_progress_argument
+
 HELP = "write the design report of a spec (default: the paper example) into a folder"
 
 
@@ -22,6 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "spec's detector.paths, as eavesguard design; seed detector.seed)")
     p.add_argument("--seed", type=int, help="root seed (default: the spec's simulation.seed)")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
+    add_progress_argument(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -29,18 +32,18 @@ def run(args: argparse.Namespace) -> int:
     from eavesguard.models.specfile import load_spec
     from eavesguard.models.validation import as_positive_int
 
+    from .api import report
     from .output import print_json
-    from .report import ReportOptions, build_report
+    from .progress import wants_progress
 
     spec = load_spec(args.spec)
     spec.channel.require_iid("eavesguard report")
-    options = ReportOptions(paths=as_positive_int(args.paths, "--paths", minimum=10),
-                            threshold_paths=None if args.threshold_paths is None else
-                            as_positive_int(args.threshold_paths, "--threshold-paths",
-                                            minimum=10),
-                            seed=None if args.seed is None else
-                            as_positive_int(args.seed, "--seed", minimum=0))
-    result = build_report(spec, args.out, options)
+    result = report(spec, args.out, paths=as_positive_int(args.paths, "--paths", minimum=10),
+                    threshold_paths=None if args.threshold_paths is None else
+                    as_positive_int(args.threshold_paths, "--threshold-paths", minimum=10),
+                    seed=None if args.seed is None else
+                    as_positive_int(args.seed, "--seed", minimum=0),
+                    progress=wants_progress(args))
     if args.json:
         print_json(result.to_dict())
         return 0

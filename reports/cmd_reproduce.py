@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from .progress import add_progress_argument
+
 HELP = "reproduce the paper: every printed number (paper vs computed) and its data figures"
 
 
@@ -15,29 +17,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="sampled paths of the detection rows (default 2000)")
     p.add_argument("--seed", type=int, default=779, help="root seed (default 779)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
+    add_progress_argument(p)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``reproduce``."""
     from eavesguard.models.validation import as_positive_int
 
+    from .api import reproduce
     from .html import fmt
     from .output import format_table, print_json
-    from .reproduce import ReproduceOptions, write_reproduction
+    from .progress import wants_progress
 
-    options = ReproduceOptions(paths=as_positive_int(args.paths, "--paths", minimum=10),
-                               seed=as_positive_int(args.seed, "--seed", minimum=0))
-    write_reproduction(args.out, options)
-    import json
-    from pathlib import Path
-
-    table = json.loads((Path(args.out) / "data.json").read_text())["reproduction"]
+    result = reproduce(args.out, paths=as_positive_int(args.paths, "--paths", minimum=10),
+                       seed=as_positive_int(args.seed, "--seed", minimum=0),
+                       progress=wants_progress(args))
     if args.json:
-        print_json(table | {"out": args.out})
+        print_json(result.to_dict())
         return 0
-    rows = table["rows"]
-    print(format_table([(r["quantity"], fmt(r["paper"]), fmt(r["computed"]),
-                         fmt(r["relative_difference"], 3), fmt(r["agrees"])) for r in rows],
+    print(format_table([(r.quantity, fmt(r.paper), fmt(r.computed),
+                         fmt(r.relative_difference, 3), fmt(r.agrees))
+                        for r in result.reproduction.rows],
                        header=("quantity", "paper", "computed", "rel. diff.", "agrees")))
     print(f"wrote {args.out}/report.html (open it in a browser), report.md, data.json, figures/")
     return 0

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
-import sys
-import time
+
+from .progress import add_progress_argument
 
 HELP = ("Monte Carlo of the closed loop (simulated estimators, not the covariance recursions) "
         "against the analytic J and J_e")
@@ -13,8 +12,6 @@ HELP = ("Monte Carlo of the closed loop (simulated estimators, not the covarianc
 #: How the indicator key was made, in the text output.
 _KEY_TEXT = {"given": "from --key", "spec": "from encoding.key",
              "derived from seed": "derived from the seed", "random": "drawn at random"}
-#: Runs at least this long (path-steps) show a progress bar.
-PROGRESS_MIN_WORK = 2_000_000
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -55,30 +52,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                        "its workers need eavesguard installed)")
     p.add_argument("--timeout", type=float, default=10.0,
                    help="seconds to wait for the Dask scheduler (default 10)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_progress_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
-
-
-class _ProgressBar:
-    """A one-line textual bar on stderr, redrawn with ``\\r`` at most 5 times a second."""
-
-    def __init__(self, stream, width: int = 30) -> None:
-        self.stream, self.width = stream, width
-        self.start = self.last = time.monotonic()
-
-    def __call__(self, done: int, total: int) -> None:
-        now = time.monotonic()
-        if done < total and now - self.last < 0.2:
-            return
-        self.last = now
-        frac = done / total
-        fill = int(round(self.width * frac))
-        eta = (now - self.start) * (1 - frac) / frac if frac > 0 else 0.0
-        self.stream.write(f"\rsimulate [{'#' * fill}{'.' * (self.width - fill)}] "
-                          f"{100 * frac:5.1f}%  eta {eta:5.1f} s")
-        if done >= total:
-            self.stream.write("\n")
-        self.stream.flush()
 
 
 def _check_flags(args: argparse.Namespace, fail) -> None:
@@ -94,40 +69,14 @@ def _check_flags(args: argparse.Namespace, fail) -> None:
         raise fail("--processes runs on this machine, --workers/--scheduler on Dask: give one")
 
 
-def _h_from_spec(spec, sim_detector: str):
-    """``h`` for the Shiryaev detector: the spec's, or designed from ``detector.pfa``."""
-    det = spec.detector
-    if sim_detector != "shiryaev" or det is None or det.h is not None or det.pfa is None:
-        return None
-    from eavesguard.design.threshold import threshold_design
-
-    ch = spec.channel.nominal()
-    return threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar).h
-
-
-def _z(mc: float, se: float | None, ref: float | None) -> float | None:
-    """``(mc - ref) / se``, the deviation in standard errors (``None`` if undefined)."""
-    return None if se is None or ref is None or se == 0 else (mc - ref) / se
-
-
-def _mapper(args: argparse.Namespace):
-    """A Dask mapper for ``--workers`` / ``--scheduler``, else no mapper (``None``)."""
-    if args.workers is None and args.scheduler is None:
-        return contextlib.nullcontext(None)
-    from eavesguard.design.distributed import dask_mapper
-
-    return dask_mapper(workers=args.workers, scheduler=args.scheduler, timeout=args.timeout)
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``simulate``."""
-    from eavesguard.models.expectations import eaves_error_trace, legit_error_trace, steady_state
-    from eavesguard.models.montecarlo import simulate_spec
     from eavesguard.models.specfile import load_spec
-    from eavesguard.models.trajectory import expected_covariance_trajectory
 
-    from .cli import fail
+    from .api import simulate
     from .output import format_table, print_json
+    from .progress import wants_progress
+    from .usage import fail
 
     _check_flags(args, fail)
     spec = load_spec(args.spec)
@@ -141,52 +90,16 @@ def run(args: argparse.Namespace) -> int:
         fix = "lower --burn-in" if args.burn_in is not None else "pass a smaller --burn-in"
         raise fail(f"{b_src} = {burn_in} must be shorter than the run ({s_src} = {steps}); "
                    f"{fix} or raise --steps")
-    paths = sim.paths if args.paths is None else args.paths
-    detector = sim.detector if args.detector is None else args.detector
-    show = not args.no_progress and paths * steps >= PROGRESS_MIN_WORK and (
-        not args.json or sys.stderr.isatty())
-    designed_h = _h_from_spec(spec, detector)
-    n = spec.plant.A.shape[0]
-    # the analytic trajectory below (known alarm): four (steps, n, n) float64 arrays
-    reserve = 4 * 8 * n * n * steps if detector == "known" else 0
-    with _mapper(args) as mapper:
-        result = simulate_spec(spec, mu=args.mu, paths=paths, steps=steps, seed=args.seed,
-                               attack_time=args.attack_time, detector=detector,
-                               burn_in=burn_in, key=args.key, h=designed_h, form=args.form,
-                               processes=args.processes, mapper=mapper,
-                               memory_reserve=reserve,
-                               progress=_ProgressBar(sys.stderr) if show else None)
-    ss = steady_state(spec.plant, spec.encoding.noise)
-    J = float(legit_error_trace(ss, result.gamma_bar, result.mu))
-    Je = float(eaves_error_trace(ss, result.gamma_e, result.mu))
-    # The expected value of this run's averages over k >= burn_in (known alarm only).
-    J_run = Je_run = None
-    if result.detector == "known":
-        tr = expected_covariance_trajectory(
-            ss, gamma=result.gamma, gamma_bar=result.gamma_bar, gamma_e=result.gamma_e,
-            mu=result.mu, steps=steps, attack_time=result.attack_time,
-            Sigma0=spec.plant.Sigma0, sensor=result.sensor)
-        J_run = float(tr.trace_legit[burn_in:].mean())
-        Je_run = float(tr.trace_eaves[burn_in:].mean())
-
-    def inside(ci, value):
-        return None if ci is None or value is None else bool(ci[0] <= value <= ci[1])
-
-    # With the Shiryaev alarm the run's expectation has no closed form: no verdict.
-    ref_l = None if result.detector != "known" else J_run
-    ref_e = None if result.detector != "known" else Je_run
+    out = simulate(spec, mu=args.mu, paths=args.paths, steps=args.steps, seed=args.seed,
+                   attack_time=args.attack_time, detector=args.detector, burn_in=args.burn_in,
+                   key=args.key, form=args.form, processes=args.processes,
+                   workers=args.workers, scheduler=args.scheduler, timeout=args.timeout,
+                   progress=wants_progress(args))
     if args.json:
-        out = result.to_dict(series=False)
-        out.update(J=J, J_e=Je, J_run_expected=J_run, J_e_run_expected=Je_run,
-                   J_z=_z(result.J_mc, result.J_mc_se, ref_l),
-                   J_e_z=_z(result.J_e_mc, result.J_e_mc_se, ref_e),
-                   J_inside_ci=inside(result.J_mc_ci, ref_l),
-                   J_e_inside_ci=inside(result.J_e_mc_ci, ref_e),
-                   trace_P_open_loop=ss.trace_P_open_loop, source=spec.source,
-                   h_source=None if result.h is None else (
-                       "detector.h" if designed_h is None else "designed from detector.pfa"))
-        print_json(out)
+        print_json(out.to_dict())
         return 0
+    result = out.simulation
+    J, Je, J_run, Je_run = out.J, out.J_e, out.J_run_expected, out.J_e_run_expected
 
     def ci_text(ci):
         return "-" if ci is None else f"[{ci[0]:.6g}, {ci[1]:.6g}]"
@@ -201,15 +114,14 @@ def run(args: argparse.Namespace) -> int:
           f"{_KEY_TEXT[result.key_source]} (fingerprint {result.key_fingerprint})")
     print(f"method: {result.to_dict(series=False)['method']}")
     ref_name = "this run's expectation"
-    def z_text(mc, se, ref):
-        z = _z(mc, se, ref)
+
+    def z_text(z):
         return "-" if z is None else f"{z:+.2f}"
 
     rows = [("J (user)", result.J_mc, ci_text(result.J_mc_ci), J, "-" if J_run is None else J_run,
-             yes_no(inside(result.J_mc_ci, ref_l)), z_text(result.J_mc, result.J_mc_se, ref_l)),
+             yes_no(out.J_inside_ci), z_text(out.J_z)),
             ("J_e (naive eavesdropper)", result.J_e_mc, ci_text(result.J_e_mc_ci), Je,
-             "-" if Je_run is None else Je_run, yes_no(inside(result.J_e_mc_ci, ref_e)),
-             z_text(result.J_e_mc, result.J_e_mc_se, ref_e))]
+             "-" if Je_run is None else Je_run, yes_no(out.J_e_inside_ci), z_text(out.J_e_z))]
     print(format_table(rows, header=("quantity", "Monte Carlo", "95% CI", "analytic (steady)",
                                      "analytic (this run)", f"inside CI ({ref_name})",
                                      "(MC - analytic) / se")))
@@ -224,14 +136,14 @@ def run(args: argparse.Namespace) -> int:
               "need not equal the steady-state J and J_e under attack")
     if result.detection is not None:
         d = result.detection
-        how = "" if designed_h is None else ", designed from detector.pfa"
+        how = ", designed from detector.pfa" if out.h_source.startswith("designed") else ""
         print(f"\ndetection (Shiryaev, h = {result.h:.3g}{how}, kappa = {result.kappa:.3g}): "
               f"{d.detected} detected, {d.false_alarms} false alarms "
               f"({100 * d.false_alarm_rate:.2f} %), {d.never} never")
         if d.delay_mean is not None:
             print(f"delay after the attack: mean {d.delay_mean:.1f}, median "
                   f"{d.delay_median:.0f}, 10-90 % [{d.delay_p10:.0f}, {d.delay_p90:.0f}] steps")
-    print(f"tr P_OP = {ss.trace_P_open_loop:.6g} (open loop)")
+    print(f"tr P_OP = {out.trace_P_open_loop:.6g} (open loop)")
     if result.key_source == "random":
         print(f"note: the indicator key was drawn at random: {result.key_hex}; repeat this run "
               f"with --seed {result.seed} --key {result.key_hex}")

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import sys
+
+from .progress import add_progress_argument
 
 HELP = ("robustness study: mu_OP, the designed mu, J and J_e over a (gamma_bar, gamma_e) grid, "
         "in-process or on Dask")
@@ -31,55 +32,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                        help="run on the Dask scheduler at ADDRESS (tcp://host:port)")
     p.add_argument("--timeout", type=float, default=10.0,
                    help="seconds to wait for the Dask scheduler (default 10)")
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress bar on stderr (default: when stderr is a terminal)")
+    add_progress_argument(p)
     p.add_argument("--json", action="store_true",
                    help="print the axes gamma_bar, gamma_e and the arrays mu_open_loop, mu, J, "
                         "J_e (rows follow gamma_bar; null where infeasible)")
 
 
-class _Bar:
-    """A one-line progress bar on standard error."""
-
-    def __init__(self, label: str) -> None:
-        self.label = label
-
-    def __call__(self, done: int, total: int) -> None:
-        width = 30
-        fill = int(width * done / max(total, 1))
-        sys.stderr.write(f"\r{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{total}")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
-def _axis(text: str | None, spec, field: str, flag: str):
-    from eavesguard.design.study import parse_grid
-    from eavesguard.models.channels import Interval
-
-    from .cli import fail
-
-    if text is not None:
-        return parse_grid(text, flag)
-    value = getattr(spec.channel, field)
-    if isinstance(value, Interval):
-        return value.grid(21)
-    raise fail(f"{flag} LO:HI:N is required: the spec's channel.{field} is a single value "
-               f"({value:g}), not an interval")
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``study``."""
-    from eavesguard.design.study import max_workers, run_study
+    from eavesguard.design.study import max_workers
     from eavesguard.models.specfile import load_spec
 
-    from .cli import fail
+    from .api import study
     from .output import print_json
+    from .progress import wants_progress
+    from .usage import fail
 
     spec = load_spec(args.spec)
     spec.channel.require_iid("eavesguard study")
-    gamma_bar = _axis(args.gamma_bar, spec, "gamma_bar", "--gamma-bar")
-    gamma_e = _axis(args.gamma_e, spec, "gamma_e", "--gamma-e")
     if args.workers is not None and args.workers < 1:
         raise fail(f"--workers must be at least 1; got {args.workers}")
     if args.workers is not None and args.workers > max_workers():
@@ -88,26 +58,14 @@ def run(args: argparse.Namespace) -> int:
                    "cluster")
     if not args.timeout > 0:
         raise fail(f"--timeout must be positive; got {args.timeout}")
-    if args.out is not None:
-        from .report import _check_out
-
-        _check_out(args.out)  # fail before the computation, not after
-    show = sys.stderr.isatty() if args.progress is None else args.progress
-    result = run_study(spec.plant, gamma_bar=gamma_bar, gamma_e=gamma_e,
-                       gamma=spec.channel.interval("gamma").hi, design=spec.design,
-                       noise=spec.encoding.noise, workers=args.workers,
-                       scheduler=args.scheduler, timeout=args.timeout,
-                       progress=_Bar("eavesguard study") if show else None)
-    if args.out is not None:
-        from .report import write_study
-
-        write_study(args.out, result, spec)
+    gamma_bar = _axis(args.gamma_bar, spec, "gamma_bar", "--gamma-bar")
+    gamma_e = _axis(args.gamma_e, spec, "gamma_e", "--gamma-e")
+    run = study(spec, gamma_bar=gamma_bar, gamma_e=gamma_e, out=args.out, workers=args.workers,
+                scheduler=args.scheduler, timeout=args.timeout, progress=wants_progress(args))
     if args.json:
-        d = result.to_dict()
-        print_json({k: d[k] for k in ("gamma_bar", "gamma_e", "mu_open_loop", "mu", "J", "J_e",
-                                      "binding", "backend", "workers", "tasks",
-                                      "feasible_fraction")})
+        print_json(run.to_dict())
         return 0
+    result = run.study
     nb, ne = result.mu.shape
     print(f"eavesguard study: {spec.source}, plant {result.plant}")
     print(f"grid {nb} x {ne} (gamma_bar {gamma_bar[0]:g}..{gamma_bar[-1]:g}, gamma_e "
@@ -119,3 +77,19 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         print(f"wrote {args.out}/report.html, report.md, data.json, figures/")
     return 0
+
+
+def _axis(text: str | None, spec, field: str, flag: str):
+    """A grid axis from ``LO:HI:N`` (errors name the flag), or the spec's interval."""
+    from eavesguard.design.study import parse_grid
+    from eavesguard.models.channels import Interval
+
+    from .usage import fail
+
+    if text is not None:
+        return parse_grid(text, flag)
+    value = getattr(spec.channel, field)
+    if isinstance(value, Interval):
+        return value.grid(21)
+    raise fail(f"{flag} LO:HI:N is required: the spec's channel.{field} is a single value "
+               f"({value:g}), not an interval")

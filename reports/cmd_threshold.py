@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from .progress import add_progress_argument
+
 HELP = ("detector threshold h from a false-alarm target (sampled Clopper-Pearson or exact grid), "
         "with the detection-delay distribution")
 
@@ -23,6 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", choices=("sampled", "exact"),
                    help="sampled paths or exact grid propagation (default: detector.method)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_progress_argument(p)
 
 
 def _warn(message: str) -> None:
@@ -49,15 +52,14 @@ def _ignored_flags(args: argparse.Namespace, method: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``threshold``."""
-    import dataclasses
-
-    from eavesguard.design.threshold import check_work, threshold_design
-    from eavesguard.models.channels import Interval
+    from eavesguard.design.threshold import check_work
     from eavesguard.models.specfile import load_spec
     from eavesguard.models.validation import as_positive_int, as_probability
 
-    from .cli import fail
+    from .api import threshold
     from .output import format_table, print_json
+    from .progress import wants_progress
+    from .usage import fail
 
     if args.pfa is not None and args.h is not None:
         raise fail("give --pfa (a false-alarm target) or --h (a fixed threshold), not both")
@@ -69,35 +71,24 @@ def run(args: argparse.Namespace) -> int:
                   else as_probability(args.confidence, "--confidence"))
     spec = load_spec(args.spec)
     spec.channel.require_iid("eavesguard threshold")
-    if spec.detector is None:
+    det = spec.detector
+    if det is None:
         raise fail(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
                    "attack_time, horizon and pfa (or h)")
-    det = spec.detector
     method = args.method or det.method
     _ignored_flags(args, method)
     if method == "sampled" and paths is not None:            # the size limit, naming --paths
         check_work(steps=det.horizon - 1, steps_name="detector.horizon", value=det.horizon,
                    paths=paths, paths_name="--paths")
-    if confidence is not None:
-        det = dataclasses.replace(det, confidence=confidence)
     if pfa is None and h is None and det.pfa is None and det.h is None:
         raise fail(f"no threshold: give --pfa or --h, or pfa or h in the [detector] section of "
                    f"'{spec.source}'")
-    ch = spec.channel
-    notes = []
-    gamma, gamma_bar = ch.gamma, ch.gamma_bar
-    if isinstance(gamma, Interval) or isinstance(gamma_bar, Interval):
-        nominal = ch.nominal()
-        gamma, gamma_bar = nominal.gamma, nominal.gamma_bar
-        notes.append("channel intervals replaced by their midpoints")
-    design = threshold_design(det, gamma=gamma, gamma_bar=gamma_bar, pfa=pfa, h=h,
-                              method=method, paths=paths, seed=seed)
+    result = threshold(spec, pfa=pfa, h=h, confidence=confidence, paths=paths, seed=seed,
+                       method=method, progress=wants_progress(args) and method == "sampled")
     if args.json:
-        out = design.to_dict()
-        out["source"] = spec.source
-        out["notes"] = notes
-        print_json(out)
+        print_json(result.to_dict())
         return 0
+    design, notes = result.threshold, result.notes
     d = design.delay
     print(f"eavesguard threshold: {spec.source}")
     for n in notes:

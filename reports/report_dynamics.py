@@ -36,8 +36,8 @@ from eavesguard.models.expectations import eaves_error_trace, legit_error_trace
 from eavesguard.models.trajectory import expected_covariance_trajectory
 
 from . import figures
+from ._context import Context, optional, scalars, table
 from .html import Block, Figure, Heading, Paragraph, Table, fmt
-from .report_sections import Context, _optional, _table, scalars
 
 __all__ = ["section_detection", "section_closed_loop"]
 
@@ -46,14 +46,14 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
     """Threshold design, moving average, posterior and delay histogram."""
     det = ctx.spec.detector
     blocks: list[Block] = [Heading("Detection")]
-    ctx.cache["h"] = None
+    ctx.h = None
     if det is None:
         ctx.notes.append("the spec has no [detector] section: detection omitted, and the "
                          "closed-loop traces assume the alarm at the attack time")
         blocks.append(Paragraph("The spec has no detector section; detection is omitted."))
         return blocks, {"available": False}
     ch = ctx.channel
-    threshold_design = _optional("eavesguard.design.threshold", "threshold_design")
+    threshold_design = optional("eavesguard.design.threshold", "threshold_design")
     data: dict[str, Any] = {"available": True}
     h = det.h
     td = None
@@ -69,7 +69,7 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
             # `eavesguard design` (design_mu designs it with the spec's defaults)
             td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
                                   paths=ctx.options.threshold_paths, seed=det.seed)
-            ctx.cache["threshold"] = td
+            ctx.threshold = td
         except (InfeasibleDesignError, SolverFailure) as exc:
             msg = " ".join(str(exc).split())
             ctx.notes.append(f"threshold design failed: {msg}")
@@ -94,8 +94,8 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
     elif threshold_design is None:
         ctx.notes.append("threshold design (design.threshold) not available: the spec's "
                          "detector.h is used without a false-alarm estimate")
-    ctx.cache["h"] = h
-    ctx.cache["detection"] = True
+    ctx.h = h
+    ctx.detection_ran = True
     paths, T, attack = ctx.options.paths, det.horizon, det.attack_time
     seed_seq = np.random.SeedSequence(ctx.seed, spawn_key=(1,))
     lam = channel_outcomes(np.random.default_rng(seed_seq), gamma=ch.gamma,
@@ -130,7 +130,7 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
             ("moving-average false alarms", ma_stats["false_alarms"], "same paths"),
             ("moving-average median delay", ma_stats["delay_median"], "samples")]
     blocks += [
-        _table(rows),
+        table(rows),
         Figure("figures/movav.png", f"Moving average (window {det.window}) of one sampled "
                "path of the user's packet outcomes, with the means before and under attack; "
                f"the shaded warm-up k < {det.window} averages partial windows (the test "
@@ -150,7 +150,7 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
     """Closed-loop error traces around attack and detection (fig:esterrordirect)."""
     spec, det, ch = ctx.spec, ctx.spec.detector, ctx.channel
     blocks: list[Block] = [Heading("Closed loop around attack and detection")]
-    mu = ctx.cache.get("mu")
+    mu = ctx.mu
     if mu is None:
         ctx.notes.append("no mu (no design and no encoding.mu): closed-loop traces omitted")
         blocks.append(Paragraph("No mu to simulate; closed-loop traces are omitted."))
@@ -163,11 +163,11 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
     known = expected_covariance_trajectory(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
                                            gamma_e=ch.gamma_e, mu=mu, steps=steps,
                                            attack_time=attack, detection_time=attack)
-    data: dict[str, Any] = {"mu": mu, "mu_source": ctx.cache["mu_source"], "attack_time": attack,
+    data: dict[str, Any] = {"mu": mu, "mu_source": ctx.mu_source, "attack_time": attack,
                             "steps": steps, "window": [int(lo), int(steps - 1)],
                             "analytic_legit": known.trace_legit[lo:],
                             "analytic_eaves": known.trace_eaves[lo:]}
-    simulate = _optional("eavesguard.models.montecarlo", "simulate")
+    simulate = optional("eavesguard.models.montecarlo", "simulate")
     key = _simulation_key(spec, ctx.seed)
     data["indicator_key"] = ("encoding.key of the spec" if spec.encoding.key else
                              "derived from the root seed (a simulation key, not for deployment)")
@@ -193,7 +193,7 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
             se = np.asarray(se)[lo:]
             ok = se > 0
             z[who] = float(np.max(np.abs(np.asarray(mean)[lo:] - ref[lo:])[ok] / se[ok]))
-        ctx.cache.setdefault("simulation_seeds", {}).update(
+        ctx.simulation_seeds.update(
             {"closed_loop_mean": ctx.seed + 1, "steady_state": ctx.seed})
         data.update({"mc_paths": P, "mc_seed": ctx.seed + 1,
                      "mc_legit": np.asarray(mc.mse_legit)[lo:],
@@ -234,14 +234,14 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
                          "and the naive eavesdropper with the alarm at the attack time: the "
                          f"analytic trajectory (models.trajectory) and {mc_text}.",
                          "expected squared errors over time"))
-    h = ctx.cache.get("h")
+    h = ctx.h
     if simulate is not None and h is not None and det is not None:
         one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
                        paths=min(ctx.options.paths, 200), steps=steps, seed=ctx.seed + 2,
                        attack_time=attack, detector="shiryaev", h=h, kappa=det.kappa,
                        keep_paths=1, key=key)
         tau = int(one.detection_times[0])
-        ctx.cache.setdefault("simulation_seeds", {})["closed_loop_path"] = ctx.seed + 2
+        ctx.simulation_seeds["closed_loop_path"] = ctx.seed + 2
         on = tau + 1 if tau >= 0 else None
         hi = min(steps, attack + 150)  # the paper's window: 50 before, 150 after
         tl = np.asarray(one.samples.trace_P_legit)[0][lo:hi]

@@ -10,8 +10,6 @@ every number it shows.  Nothing here computes the model: ratios to
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,19 +17,16 @@ import numpy as np
 from eavesguard.design.reproduction import equal_traces, worst_case_curves
 from eavesguard.models.analysis import admissible_interval, analyse
 from eavesguard.models.errors import InfeasibleDesignError, SolverFailure
-from eavesguard.models.expectations import (
-    SteadyState,
-    eaves_error_trace,
-    legit_error_trace,
-    mu_open_loop,
-    steady_state,
-)
+from eavesguard.models.expectations import eaves_error_trace, legit_error_trace, mu_open_loop
 
 from . import figures
+from ._context import Context, optional, scalars, table
+from .folder import package_versions
 from .html import Block, BulletList, Figure, Heading, Paragraph, Table, fmt
 
-__all__ = ["Context", "intro_text", "summary", "scalars",
-           "RELPERFORMANCE_CASES"]
+__all__ = ["intro_text", "summary", "RELPERFORMANCE_CASES", "section_spec",
+           "section_steady_state", "section_design", "section_curves", "section_relative",
+           "section_limits", "section_reproducibility"]
 
 #: The channel cases of the paper's fig:relperformance: (label, gamma_bar, gamma_e).
 RELPERFORMANCE_CASES = (
@@ -40,73 +35,6 @@ RELPERFORMANCE_CASES = (
     ("eavesdropper better", 0.5, 0.3),
     ("user cut off, eavesdropper perfect", 1.0, 0.0),
 )
-
-
-@dataclass
-class Context:
-    """State shared by the sections of one report."""
-
-    spec: Any
-    options: Any
-    figdir: Path
-    notes: list[str] = field(default_factory=list)
-    figures: list[str] = field(default_factory=list)
-    cache: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def seed(self) -> int:
-        """Root seed of the sampled parts."""
-        s = self.options.seed
-        return int(self.spec.simulation.seed if s is None else s)
-
-    @property
-    def channel(self) -> Any:
-        """The nominal (point) channel."""
-        ch = self.spec.channel
-        return ch.nominal() if ch.is_interval else ch
-
-    def ss(self, i: int = 0) -> SteadyState:
-        """Steady state of plant ``i`` with the spec's noise."""
-        key = f"ss{i}"
-        if key not in self.cache:
-            self.cache[key] = steady_state(self.spec.plants[i], self.spec.encoding.noise)
-        return self.cache[key]
-
-    def figure(self, name: str) -> Path:
-        """Path for a new figure ``name`` (registered for the file list)."""
-        self.figures.append(name)
-        return self.figdir / name
-
-
-def scalars(obj: Any, prefix: str = "") -> dict[str, Any]:
-    """The scalar fields of a result object (nested one level), for tables."""
-    if obj is None:
-        return {}
-    if hasattr(obj, "to_dict"):
-        d = obj.to_dict()
-    elif dataclasses.is_dataclass(obj):
-        d = dataclasses.asdict(obj)
-    elif isinstance(obj, dict):
-        d = obj
-    else:
-        return {}
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, (bool, int, float, str, np.floating, np.integer)) or v is None:
-            out[prefix + str(k)] = v.item() if isinstance(v, np.generic) else v
-        elif isinstance(v, dict) and not prefix:
-            out.update(scalars(v, prefix=f"{k}."))
-    return out
-
-
-def _table(rows: list[tuple[str, Any, str]], header=("quantity", "value", "meaning")) -> Table:
-    return Table(header=tuple(header), rows=tuple((a, fmt(b), c) for a, b, c in rows))
-
-
-def _optional(module: str, attr: str) -> Any:
-    from .report import optional
-
-    return optional(module, attr)
 
 
 # -- sections ---------------------------------------------------------------------------------
@@ -147,7 +75,7 @@ def section_spec(ctx: Context) -> tuple[list[Block], dict]:
                          else np.asarray(enc.noise).tolist()},
             "design": dataclasses.asdict(d), "detector": det,
             "simulation": dataclasses.asdict(spec.simulation)}
-    return [Heading("Specification"), _table(rows, ("field", "value", "meaning"))], data
+    return [Heading("Specification"), table(rows, ("field", "value", "meaning"))], data
 
 
 def section_steady_state(ctx: Context) -> tuple[list[Block], dict]:
@@ -162,7 +90,7 @@ def section_steady_state(ctx: Context) -> tuple[list[Block], dict]:
         out.append(d)
         if a.nominal_note:
             blocks.append(Paragraph(f"Note: {a.nominal_note}."))
-        blocks.append(_table([
+        blocks.append(table([
             ("plant", a.plant, ""),
             ("rho(A)", a.spectral_radius, "spectral radius, stable if below one"),
             ("tr P_bar", a.trace_P_bar, "sensor, a-posteriori (eq:pbar)"),
@@ -180,16 +108,14 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
     """The design of ``mu``, its certificates and the binding constraint."""
     spec = ctx.spec
     blocks: list[Block] = [Heading("Design of mu")]
-    design_mu = _optional("eavesguard.design.mu_design", "design_mu")
+    design_mu = optional("eavesguard.design.mu_design", "design_mu")
     ch = ctx.channel
     iv = admissible_interval(ctx.ss(0), ch.gamma_bar, ch.gamma_e,
                              legit_budget=spec.design.legit_budget,
                              eaves_margin=spec.design.eaves_margin)
     data: dict[str, Any] = {"available": design_mu is not None,
                             "interval": {"lo": iv.lo, "hi": iv.hi, "empty": iv.empty}}
-    ctx.cache["mu"] = spec.encoding.mu
-    ctx.cache["interval"] = None if iv.empty else (iv.lo, iv.hi)
-    ctx.cache["mu_source"] = "encoding.mu of the spec"
+    ctx.interval = None if iv.empty else (iv.lo, iv.hi)
     if design_mu is None:
         ctx.notes.append("design of mu (design.mu_design) not available: no designed mu; the "
                          "admissible interval is shown and the spec's encoding.mu is used")
@@ -207,11 +133,11 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
         data["infeasible"] = msg
         blocks.append(Paragraph(f"**No feasible mu**: {msg}"))
         return blocks, data
-    ctx.cache["design"] = d
+    ctx.design = d
     if getattr(d, "feasible", None):
-        ctx.cache["interval"] = (float(d.feasible[0]), float(d.feasible[1]))
-    ctx.cache["mu"] = float(d.mu)
-    ctx.cache["mu_source"] = "designed mu"
+        ctx.interval = (float(d.feasible[0]), float(d.feasible[1]))
+    ctx.mu = float(d.mu)
+    ctx.mu_source = "designed mu"
     per_plant = [scalars(p) for p in (getattr(d, "plants", None) or ())]
     crit = getattr(d, "critical_plant", None)
     tr_op = next((p["trace_P_open_loop"] for p in per_plant
@@ -239,7 +165,7 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
                         f"Theorem 1 at the worst gamma_e = {fmt(wc.gamma_e_threshold)} "
                         f"(dense evaluation); the certificate is {fmt(wc.mu_open_loop_gap)} "
                         "more conservative"))
-    blocks.append(_table(rows))
+    blocks.append(table(rows))
     cert = scalars(getattr(d, "certificate", None))
     if cert:
         blocks.append(Paragraph("Certificates (LMIs of docs/theory.md §2, fact 4, checked with "
@@ -291,8 +217,8 @@ def section_curves(ctx: Context) -> tuple[list[Block], dict]:
         Je = np.asarray(eaves_error_trace(ss, ch.gamma_e, mu))
         mop = float(mu_open_loop(ss, ch.gamma_e))
         name = f"j_vs_mu_{i}.png" if len(ctx.spec.plants) > 1 else "j_vs_mu.png"
-        mdes = ctx.cache["mu"] if "design" in ctx.cache else None
-        feasible = ctx.cache.get("interval") if i == 0 else None
+        mdes = ctx.mu if ctx.design is not None else None
+        feasible = ctx.interval if i == 0 else None
         entry: dict[str, Any] = {"plant": p.name, "mu": mu, "J": J, "J_e": Je,
                                  "mu_open_loop": mop,
                                  "trace_P_open_loop": ss.trace_P_open_loop, "mu_design": mdes}
@@ -410,7 +336,7 @@ def summary(data: dict[str, Any]) -> tuple[list[Block], dict]:
         rows += [("J, Monte Carlo", steady["J_mc"], "closed loop, against Lemma 2"),
                  ("J_e, Monte Carlo", steady["J_e_mc"], "closed loop, against Lemma 3")]
     out = {k: v for k, v, _ in rows}
-    return [Heading("Summary"), _table(rows)], out
+    return [Heading("Summary"), table(rows)], out
 
 
 def intro_text(ctx: Context) -> str:
@@ -423,10 +349,8 @@ def intro_text(ctx: Context) -> str:
 
 def section_reproducibility(ctx: Context) -> tuple[list[Block], dict]:
     """Seeds, sample sizes and package versions behind the numbers."""
-    from .report import package_versions
-
     o = ctx.options
-    det, td = ctx.spec.detector, ctx.cache.get("threshold")
+    det, td = ctx.spec.detector, ctx.threshold
     s = ctx.seed
     seeds: dict[str, Any] = {"root": s}
     rows = [("root seed", s, "spec simulation.seed unless --seed")]
@@ -437,7 +361,7 @@ def section_reproducibility(ctx: Context) -> tuple[list[Block], dict]:
         rows += [("threshold design seed", tseed, "detector.seed (as eavesguard design)"),
                  ("threshold design paths", tpaths, "pre-change paths (detector.paths unless "
                   "--threshold-paths)")]
-        if "detection" in ctx.cache:
+        if ctx.detection_ran:
             seeds["detection_paths"] = {"seed": s, "spawn_key": [1]}
             rows.append(("detection paths seed", s, "SeedSequence(root, spawn_key=(1,)): "
                          "packet outcomes of the detection section"))
@@ -446,14 +370,14 @@ def section_reproducibility(ctx: Context) -> tuple[list[Block], dict]:
     for key, seed, use in (("closed_loop_mean", s + 1, "closed-loop Monte Carlo means over time"),
                            ("steady_state", s, "steady-state Monte Carlo under attack"),
                            ("closed_loop_path", s + 2, "one closed-loop path with the alarm")):
-        if key in ctx.cache.get("simulation_seeds", {}):
+        if key in ctx.simulation_seeds:
             seeds[key] = seed
             rows.append((f"simulation seed, {key.replace('_', ' ')}", seed, use))
     rows += [("Monte Carlo paths", o.paths, "closed loop and detection sections"),
              ("mu grid points", o.mu_points, "curves"),
              ("steps after the attack", o.after_attack, "closed-loop simulations")]
     versions = package_versions()
-    blocks: list[Block] = [Heading("Reproducibility"), _table(rows, ("item", "value", "use")),
+    blocks: list[Block] = [Heading("Reproducibility"), table(rows, ("item", "value", "use")),
                            Table(header=("package", "version"),
                                  rows=tuple((k, v) for k, v in versions.items()))]
     return blocks, {"seed": s, "seeds": seeds, "paths": o.paths, "threshold_paths": tpaths,

@@ -15,6 +15,7 @@ the computed quantity has the claimed property.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,7 @@ import numpy as np
 
 from eavesguard.design.detection_stats import detection_summary, moving_average_statistics
 from eavesguard.design.reproduction import crossing_mu, zero_alarm_edge
+from eavesguard.design.threshold import threshold_design
 from eavesguard.models.detector import (
     channel_outcomes,
     moving_average,
@@ -30,12 +32,16 @@ from eavesguard.models.detector import (
     stopping_times,
 )
 from eavesguard.models.expectations import (
+    SteadyState,
     eaves_error_trace,
     legit_error_trace,
     mu_open_loop,
     steady_state,
 )
+from eavesguard.models.montecarlo import simulate
 from eavesguard.models.specfile import Spec, load_spec, paper_example_path
+
+from .folder import package_versions, write_documents, write_folder
 
 __all__ = ["PaperValue", "PAPER_VALUES", "ReproductionRow", "Reproduction", "reproduce_values",
            "ReproduceOptions", "write_reproduction", "ESTERRORDIRECT_WINDOW", "share_text"]
@@ -196,25 +202,67 @@ def _agree(pv: PaperValue, value: float | None) -> bool | None:
     return bool(round(value, pv.decimals) == round(pv.paper, pv.decimals))
 
 
-def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
-    """Compute every number the paper prints (see :data:`PAPER_VALUES`)."""
-    from .report import optional
+@dataclass
+class _Values:
+    """What the steps of :func:`reproduce_values` compute: values and notes by row key."""
 
+    values: dict[str, float | None] = field(default_factory=dict)
+    notes: dict[str, str] = field(default_factory=dict)
+    series: dict[str, Any] = field(default_factory=dict)
+
+
+def reproduce_values(options: ReproduceOptions | None = None, *,
+                     progress: Callable[[int, int], None] | None = None) -> Reproduction:
+    """Compute every number the paper prints (see :data:`PAPER_VALUES`).
+
+    Parameters
+    ----------
+    options : ReproduceOptions, optional
+        Sampling sizes and the root seed.
+    progress : callable, optional
+        ``progress(done, total)`` after each of the steps below.
+
+    Returns
+    -------
+    Reproduction
+        The steps, in order: the steady state and Theorem 1's thresholds
+        (:func:`_steady_values`), fig:relperformance (:func:`_relative_values`),
+        the detection example (:func:`_detection_values`), the false-alarm
+        probability at the paper's ``h`` (:func:`_threshold_values`) and the
+        closed-loop paths (:func:`_closed_loop_values`).
+    """
     opt = options or ReproduceOptions()
     relative: Spec = load_spec(None)
     detection: Spec = load_spec(paper_example_path("paper_detection.toml"))
-    plant = relative.plant
-    ss = steady_state(plant, "paper")
-    tr_op = ss.trace_P_open_loop
-    mu = np.linspace(0.0, 1.0, 401)
-    v: dict[str, float | None] = {}
-    notes: dict[str, str] = {}
-    series: dict[str, Any] = {"mu": mu}
-    v["spectral_radius"] = plant.spectral_radius
+    ss = steady_state(relative.plant, "paper")
+    out = _Values(series={"mu": np.linspace(0.0, 1.0, 401)})
+    steps: list[Callable[[], Any]] = [
+        lambda: _steady_values(out, relative.plant.spectral_radius, ss),
+        lambda: _relative_values(out, ss),
+        lambda: _detection_values(out, detection, opt),
+        lambda: _threshold_values(out, detection, opt, ss),
+        lambda: _closed_loop_values(out, detection, opt, ss),
+    ]
+    for i, step in enumerate(steps):
+        step()
+        if progress is not None:
+            progress(i + 1, len(steps))
+    return Reproduction(rows=_rows(out), series=out.series, options=opt, notes=())
+
+
+def _steady_values(out: _Values, spectral_radius: float, ss: SteadyState) -> None:
+    """rho(A), the traces of eq:pbar/eq:openloop/eq:covuppereavesdropper, mu_OP (Theorem 1)."""
+    v = out.values
+    v["spectral_radius"] = spectral_radius
     v["trace_P_bar"], v["trace_P_noise"] = ss.trace_P_bar, ss.trace_P_noise
-    v["trace_P_open_loop"] = tr_op
+    v["trace_P_open_loop"] = ss.trace_P_open_loop
     for ge in (0.7, 0.5, 0.3):
         v[f"mu_op_{ge}"] = float(mu_open_loop(ss, ge))
+
+
+def _relative_values(out: _Values, ss: SteadyState) -> None:
+    """fig:relperformance: ``(J_e - J) / J`` for the four channel cases and its crossings."""
+    v, mu = out.values, out.series["mu"]
     cross = crossing_mu(ss, 0.5, 0.3)
     v["crossing_0.3"] = cross.mu
     cut = crossing_mu(ss, 1.0, 0.0).mu
@@ -223,13 +271,16 @@ def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
     for gb, ge in ((0.5, 0.7), (0.5, 0.5), (0.5, 0.3), (1.0, 0.0)):
         J = np.asarray(legit_error_trace(ss, gb, mu))
         rel[(gb, ge)] = (np.asarray(eaves_error_trace(ss, ge, mu)) - J) / J
-    series["relative"] = rel
+    out.series.update(relative=rel, crossing=cross.to_dict())
     v["min_rel_0.7"] = float(np.min(rel[(0.5, 0.7)]))
     v["rel_at_0_0.5"] = float(rel[(0.5, 0.5)][0])
-    notes["min_rel_0.7"] = ("claim holds: J_e > J for every mu" if v["min_rel_0.7"] > 0
-                            else "claim fails")
+    out.notes["min_rel_0.7"] = ("claim holds: J_e > J for every mu" if v["min_rel_0.7"] > 0
+                                else "claim fails")
 
-    # Detection example (sec:examples): sampled packet outcomes and the Shiryaev posterior.
+
+def _detection_values(out: _Values, detection: Spec, opt: ReproduceOptions) -> None:
+    """sec:examples: sampled packet outcomes, moving average, Shiryaev posterior, delays."""
+    v, notes = out.values, out.notes
     det, ch = detection.detector, detection.channel
     attack, T = det.attack_time, det.horizon
     rng = np.random.default_rng(np.random.SeedSequence(opt.seed, spawn_key=(1,)))
@@ -238,111 +289,121 @@ def reproduce_values(options: ReproduceOptions | None = None) -> Reproduction:
     ma = moving_average_statistics(lam, window=det.window, gamma=ch.gamma,
                                    gamma_bar=ch.gamma_bar, attack_time=attack)
     v["mean_before"], v["mean_after"] = ma.mean_before, ma.mean_after
-    level = ma.level
     v["movav_false_alarm"] = ma.first_false_alarm_median
     notes["movav_false_alarm"] = (
         f"one draw in the paper, alarm level unstated; computed: median first false alarm of "
-        f"the moving-average test at level {level:g} on the {ma.summary.false_alarms} of "
+        f"the moving-average test at level {ma.level:g} on the {ma.summary.false_alarms} of "
         f"{opt.paths} sampled paths that raise one")
     M = shiryaev_posterior(lam, gamma=ch.gamma, gamma_bar=ch.gamma_bar, kappa=det.kappa)
     edge = zero_alarm_edge(M, attack)
     v["h_zero_alarm"] = edge.h
     notes["h_zero_alarm"] = (f"largest h without false alarm on {opt.paths} sampled paths "
                              "(depends on the number of paths)")
-    h = det.h
-    tau = stopping_times(M, h)
+    tau = stopping_times(M, det.h)
     stats = detection_summary(tau, attack)
-    delays = stats.delays
-    series.update({"lam": lam[0], "posterior": M[0], "tau": int(tau[0]), "delays": delays,
-                   "false_alarms": stats.false_alarms, "missed": stats.missed,
-                   "average": moving_average(lam[0], det.window), "h": h, "level": level,
-                   "attack_time": attack, "gamma": ch.gamma, "gamma_bar": ch.gamma_bar,
-                   "window": det.window, "detection": stats.to_dict(), "detection_stats": stats,
-                   "moving_average": ma.to_dict(), "zero_alarm_edge": edge.to_dict(),
-                   "crossing": cross.to_dict()})
+    out.series.update({"lam": lam[0], "posterior": M[0], "tau": int(tau[0]),
+                       "delays": stats.delays, "false_alarms": stats.false_alarms,
+                       "missed": stats.missed, "average": moving_average(lam[0], det.window),
+                       "h": det.h, "level": ma.level, "attack_time": attack, "gamma": ch.gamma,
+                       "gamma_bar": ch.gamma_bar, "window": det.window,
+                       "detection": stats.to_dict(), "detection_stats": stats,
+                       "moving_average": ma.to_dict(), "zero_alarm_edge": edge.to_dict()})
     med = stats.delay_median
     v["detection_delay"] = med
     v["detection_time"] = None if med is None else attack + med
-    if stats.detections:
-        within = share_text(*stats.within(79))
-        notes["detection_delay"] = (
-            f"the paper's 79 is far in the lower tail, atypical of the stated parameters; "
-            f"computed: median over {stats.detections} detections (10-90 % range "
-            f"{stats.delay_p10:g}-{stats.delay_p90:g}); {within} detect within 79 steps")
-        notes["detection_time"] = (
-            f"the paper's 779 is far in the lower tail, atypical of the stated parameters; "
-            f"computed: {attack} + median delay over {stats.detections} detections (alarm "
-            f"time 10-90 % range {stats.alarm_p10:g}-{stats.alarm_p90:g}); {within} alarm "
-            f"by k = 779")
-    else:
+    if not stats.detections:
         notes["detection_delay"] = notes["detection_time"] = "no detection on the sampled paths"
-    threshold_design = optional("eavesguard.design.threshold", "threshold_design")
-    if threshold_design is not None:
-        td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar, h=h,
-                              paths=opt.threshold_paths, seed=opt.seed)
-        v["pfa_at_h"] = float(td.pfa)
-        upper = getattr(td, "pfa_upper", None)
-        notes["pfa_at_h"] = (f"{td.method} estimate on {td.paths} pre-change paths"
-                             + (f", one-sided {100 * td.confidence:g} % upper bound "
-                                f"{upper:.3g}" if upper is not None else ""))
-    else:
-        v["pfa_at_h"] = float(np.mean((tau >= 1) & (tau < attack)))
-        notes["pfa_at_h"] = (f"threshold design not available; fraction of the {opt.paths} "
-                             "sampled paths with a false alarm")
-    v["mu_0.8_admissible"] = 0.8 - float(mu_open_loop(ss, ch.gamma_e))
-    notes["mu_0.8_admissible"] = "claim holds" if v["mu_0.8_admissible"] > 0 else "claim fails"
+        return
+    within = share_text(*stats.within(79))
+    notes["detection_delay"] = (
+        f"the paper's 79 is far in the lower tail, atypical of the stated parameters; "
+        f"computed: median over {stats.detections} detections (10-90 % range "
+        f"{stats.delay_p10:g}-{stats.delay_p90:g}); {within} detect within 79 steps")
+    notes["detection_time"] = (
+        f"the paper's 779 is far in the lower tail, atypical of the stated parameters; "
+        f"computed: {attack} + median delay over {stats.detections} detections (alarm "
+        f"time 10-90 % range {stats.alarm_p10:g}-{stats.alarm_p90:g}); {within} alarm "
+        f"by k = 779")
 
-    simulate = optional("eavesguard.models.montecarlo", "simulate")
-    v["legit_below_open_loop"] = v["eaves_after_noise"] = None
-    if simulate is None:
-        notes["legit_below_open_loop"] = notes["eaves_after_noise"] = (
-            "Monte Carlo engine not available")
-    else:
-        one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e,
-                       mu=detection.encoding.mu, paths=200, steps=1000, seed=opt.seed + 2,
-                       attack_time=attack, detector="shiryaev", h=h, kappa=det.kappa,
-                       keep_paths=200)
-        s = one.samples
-        tl, te = np.asarray(s.trace_P_legit), np.asarray(s.trace_P_eaves)
-        v["legit_below_open_loop"] = float(np.max(tl) - tr_op)
-        notes["legit_below_open_loop"] = (f"over {tl.shape[0]} simulated paths of 1000 steps; "
+
+def _threshold_values(out: _Values, detection: Spec, opt: ReproduceOptions,
+                      ss: SteadyState) -> None:
+    """The false-alarm probability at the paper's ``h`` and the admissibility of mu = 0.8."""
+    det, ch = detection.detector, detection.channel
+    td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar, h=det.h,
+                          paths=opt.threshold_paths, seed=opt.seed)
+    out.values["pfa_at_h"] = float(td.pfa)
+    out.notes["pfa_at_h"] = (f"{td.method} estimate on {td.paths} pre-change paths"
+                             + (f", one-sided {100 * td.confidence:g} % upper bound "
+                                f"{td.pfa_upper:.3g}" if td.pfa_upper is not None else ""))
+    admissible = 0.8 - float(mu_open_loop(ss, ch.gamma_e))
+    out.values["mu_0.8_admissible"] = admissible
+    out.notes["mu_0.8_admissible"] = "claim holds" if admissible > 0 else "claim fails"
+
+
+def _closed_loop_values(out: _Values, detection: Spec, opt: ReproduceOptions,
+                        ss: SteadyState) -> None:
+    """fig:esterrordirect: 200 simulated paths with the Shiryaev alarm at the paper's ``h``."""
+    det, ch = detection.detector, detection.channel
+    tr_op = ss.trace_P_open_loop
+    one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e,
+                   mu=detection.encoding.mu, paths=200, steps=1000, seed=opt.seed + 2,
+                   attack_time=det.attack_time, detector="shiryaev", h=det.h, kappa=det.kappa,
+                   keep_paths=200)
+    s = one.samples
+    tl, te = np.asarray(s.trace_P_legit), np.asarray(s.trace_P_eaves)
+    out.values["legit_below_open_loop"] = float(np.max(tl) - tr_op)
+    out.notes["legit_below_open_loop"] = (f"over {tl.shape[0]} simulated paths of 1000 steps; "
                                           + ("claim holds" if np.max(tl) <= tr_op * (1 + 1e-12)
                                              else "claim fails"))
-        noise_rx = (np.asarray(s.nu) == 0) & (np.asarray(s.u) == 0) & (np.asarray(s.lam_e) == 1)
-        v["eaves_after_noise"] = float(np.mean(te[noise_rx])) if noise_rx.any() else None
-        notes["eaves_after_noise"] = (f"mean over {int(noise_rx.sum())} accepted noise packets; "
+    noise_rx = (np.asarray(s.nu) == 0) & (np.asarray(s.u) == 0) & (np.asarray(s.lam_e) == 1)
+    out.values["eaves_after_noise"] = float(np.mean(te[noise_rx])) if noise_rx.any() else None
+    out.notes["eaves_after_noise"] = (f"mean over {int(noise_rx.sum())} accepted noise packets; "
                                       f"the computed tr P_n is {ss.trace_P_noise:.4g}")
-        # The paper's figure shows a draw with the alarm at k = 779; show the simulated path
-        # whose alarm is closest to it (typical delays are longer: see the delay rows).
-        alarms = np.asarray(one.detection_times)[: tl.shape[0]]
-        dist = np.where(alarms >= attack, np.abs(alarms - 779), np.iinfo(np.int64).max)
-        pick = int(np.argmin(dist))
-        series.update({"path_legit": tl[pick], "path_eaves": te[pick], "path_index": pick,
+    # The paper's figure shows a draw with the alarm at k = 779; show the simulated path
+    # whose alarm is closest to it (typical delays are longer: see the delay rows).
+    alarms = np.asarray(one.detection_times)[: tl.shape[0]]
+    dist = np.where(alarms >= det.attack_time, np.abs(alarms - 779), np.iinfo(np.int64).max)
+    pick = int(np.argmin(dist))
+    out.series.update({"path_legit": tl[pick], "path_eaves": te[pick], "path_index": pick,
                        "path_alarm": int(alarms[pick]), "trace_P_open_loop": tr_op,
                        "path_alarms": alarms})
+
+
+def _rows(out: _Values) -> tuple[ReproductionRow, ...]:
+    """The paper-vs-computed table, one row per :data:`PAPER_VALUES` entry."""
     rows = []
     for pv in PAPER_VALUES:
-        c = v.get(pv.key)
+        c = out.values.get(pv.key)
         rd = None if c is None or pv.paper == 0 else (c - pv.paper) / abs(pv.paper)
         ag = _agree(pv, c)
-        note = notes.get(pv.key, "")
+        note = out.notes.get(pv.key, "")
         if ag is False and not note:
             note = "does not follow from the stated parameters (docs/theory.md §4)"
         rows.append(ReproductionRow(key=pv.key, quantity=pv.quantity, source=pv.source,
                                     paper=pv.paper, computed=c, relative_difference=rd,
                                     agrees=ag, note=note))
-    return Reproduction(rows=tuple(rows), series=series, options=opt,
-                        notes=() if simulate is not None else
-                        ("Monte Carlo engine not available: fig:esterrordirect omitted",))
+    return tuple(rows)
 
 
-def write_reproduction(out: Path | str, options: ReproduceOptions | None = None) -> list[str]:
-    """Write the reproduction folder (``report.md``, ``report.html``, ``data.json``, figures)."""
+def write_reproduction(out: Path | str, rep: Reproduction) -> list[str]:
+    """Write the folder of a reproduction (``report.md``, ``report.html``, ``data.json``, figures).
+
+    Parameters
+    ----------
+    out : path
+        Folder (written atomically, :func:`~eavesguard.reports.folder.write_folder`).
+    rep : Reproduction
+        From :func:`reproduce_values`.
+
+    Returns
+    -------
+    list of str
+        The files written, relative to ``out``.
+    """
     from . import figures
     from .html import Figure, Heading, Paragraph, Table, fmt
-    from .report import package_versions, write_documents, write_folder
 
-    rep = reproduce_values(options)
     s = rep.series
 
     def build(tmp: Path) -> list[str]:

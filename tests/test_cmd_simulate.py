@@ -78,14 +78,18 @@ def test_shiryaev_detection_statistics(capsys):
 
 def test_text_table_and_progress_bar(capsys):
     code, out, err = run_cli(capsys, "simulate", "--paths", "4096", "--steps", "500",
-                             "--key", KEY)
+                             "--key", KEY, "--progress")
     assert code == 0
     assert "Monte Carlo" in out and "95% CI" in out and "J_e (naive eavesdropper)" in out
     assert "yes" in out and "fingerprint" in out
-    assert "simulate [" in err and "100.0%" in err  # long run: bar on stderr
+    last = err.split("\r")[-1]  # the tqdm bar on stderr, finished
+    assert last.startswith("eavesguard simulate: 100%") and "2048000/2048000" in last
     assert "drawn at random" not in out  # a given key reproduces the run
+    code, out, err = run_cli(capsys, "simulate", "--paths", "4096", "--steps", "500", "--key",
+                             KEY)
+    assert code == 0 and err == ""  # stderr not a terminal: no bar
     code, out, err = run_cli(capsys, "simulate", "--paths", "4096", "--steps", "500", "--json")
-    assert code == 0 and err == ""  # --json and stderr not a terminal: no bar
+    assert code == 0 and err == ""  # --json: no bar
     assert json.loads(out)["key_source"] == "derived from seed"
     code, out, _ = run_cli(capsys, "simulate", "--paths", "1024", "--steps", "100",
                            "--burn-in", "10")

@@ -258,7 +258,7 @@ def test_lmi_outer_search_agrees_with_analytic_and_brute_force(paper_plant, pape
 
 
 def test_lmi_outer_search_random_plant_and_counts_one_compilation_per_problem():
-    import eavesguard.design.lmi as lmi_mod
+    from eavesguard.design import lmi as lmi_mod
 
     rng = np.random.default_rng(41)
     while True:

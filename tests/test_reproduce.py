@@ -203,10 +203,10 @@ def test_monte_carlo_rows(rep):
     assert_allclose(rep.row("eaves_after_noise").computed, np.trace(P_n), rtol=1e-9, atol=0)
 
 
-def test_write_reproduction(tmp_path):
+def test_write_reproduction(tmp_path, rep):
     from test_report import _flatten, check_html, numbers_shown, strict_json
 
-    files = write_reproduction(tmp_path / "rep", OPT)
+    files = write_reproduction(tmp_path / "rep", rep)
     out = tmp_path / "rep"
     assert {"report.md", "report.html", "data.json", "figures/relperformance.png",
             "figures/movav.png", "figures/qcd.png"} <= set(files)

@@ -213,7 +213,8 @@ def test_study_help_says_when_the_grid_is_required(capsys):
 def test_cli_progress_bar_on_stderr(capsys):
     assert main(["study", *GRID, "--progress"]) == 0
     err = capsys.readouterr().err
-    assert err.endswith("] 9/9\n") and err.count("\r") == 9
+    last = err.split("\r")[-1]  # the tqdm bar, finished
+    assert last.startswith("eavesguard study: 100%") and " 9/9 " in last and err.endswith("\n")
 
 
 def test_cli_workers_and_scheduler_are_exclusive(capsys):

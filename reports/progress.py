@@ -1,0 +1,75 @@
+"""The one progress bar of the long commands (report, reproduce, study, threshold, simulate).
+
+The layers report progress through a plain callback ``progress(done, total)``;
+:func:`progress_bar` turns it into a `tqdm <https://tqdm.github.io>`_ bar on
+standard error.  The command line shows it only when standard error is a
+terminal, never with ``--json`` or ``--no-progress``, and always with
+``--progress`` (:func:`wants_progress`), so piped and tested output never
+changes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+__all__ = ["ProgressBar", "progress_bar", "add_progress_argument", "wants_progress"]
+
+
+class ProgressBar:
+    """A ``progress(done, total)`` callback drawing one tqdm bar (created on first call).
+
+    Parameters
+    ----------
+    desc : str
+        Label in front of the bar.
+    enabled : bool
+        ``False``: every call does nothing.
+    """
+
+    def __init__(self, desc: str, *, enabled: bool) -> None:
+        self.desc, self.enabled = desc, enabled
+        self._bar: Any = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        if self._bar is None:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, desc=self.desc, file=sys.stderr, leave=True,
+                             dynamic_ncols=True, mininterval=0.2)
+        self._bar.update(done - self._bar.n)
+
+    def close(self) -> None:
+        """Finish the bar (its last state stays on screen)."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
+@contextmanager
+def progress_bar(desc: str, *, enabled: bool) -> Iterator[ProgressBar]:
+    """A :class:`ProgressBar` that is closed on leaving the block, also on errors."""
+    bar = ProgressBar(desc, enabled=enabled)
+    try:
+        yield bar
+    finally:
+        bar.close()
+
+
+def add_progress_argument(p: argparse.ArgumentParser) -> None:
+    """``--progress`` / ``--no-progress`` (default: a bar when standard error is a terminal)."""
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr (default: when stderr is a terminal and "
+                        "--json is not given)")
+
+
+def wants_progress(args: argparse.Namespace) -> bool:
+    """Whether a command shows its bar: ``--progress`` forces it, ``--json`` turns it off."""
+    if getattr(args, "progress", None) is not None:
+        return bool(args.progress)
+    return not getattr(args, "json", False) and sys.stderr.isatty()
