@@ -5,25 +5,13 @@ Markov chain (:mod:`models.detector`)::
 
     L_k = g(L_{k-1}) + log f0(lambda_k)/f1(lambda_k),   g(L) = log(1-kappa) - log(e^{-L} + kappa)
 
-with two successors per value.  The values after ``k`` steps depend on the
-order of the observations, not only on their counts (``g`` is nonlinear), so
-the exact support has up to ``2^k`` points and does not collapse onto a
-lattice.  This module therefore propagates the probability mass of ``L_k``
-on a fine grid, with absorption at the threshold ``c = log(h / (1 - h))``
-(eq:stop: the alarm is raised when ``M_k <= h``, i.e. ``L_k <= c``):
-
-* the grid has ``N`` cell centres ``x_i = c + (i - 1/2) dx``, ``i = 1..N``,
-  with the top centre at the largest reachable value
-  ``L_max = log(1-kappa) - log(kappa) + log f0(1)/f1(1)``, so nothing is
-  truncated at the top;
-* each centre is mapped exactly through ``g`` and the two shifts; a mapped
-  value ``y <= c`` is absorbed (an alarm at this step), otherwise its mass
-  is split linearly between the two neighbouring centres (clamped to the
-  lowest centre just above ``c``, so the alarm decision is exact for the
-  representative point);
-* one step is a sparse matrix-vector product (at most four entries per
-  column); the transition matrices before (``f0``) and after (``f1``) the
-  change are built once.
+with two successors per value.  Its exact support has up to ``2^k`` points
+that do not collapse onto a lattice, so its probability mass is propagated on
+a fine grid with absorption at the threshold ``c = log(h / (1 - h))``
+(eq:stop), by :class:`models.detector_grid.LogOddsGrid` (the grid, the exact
+map of each cell centre and the linear split between neighbouring cells are
+described there); one step is a sparse matrix-vector product, with the
+matrices before (``f0``) and after (``f1``) the change built once.
 
 The discretisation error is stated by repeating the computation with
 ``N / 2`` and ``N / 4`` cells: the largest deviation from the ``N``-cell
@@ -41,15 +29,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
 from eavesguard.models.detector import DetectorParameters
+from eavesguard.models.detector_grid import DEFAULT_GRID
+from eavesguard.models.detector_grid import LogOddsGrid as _Grid
 
 __all__ = ["ExactPassage", "ExactBayes", "LogOddsDistribution", "first_passage",
            "bayes_passage", "log_odds_distribution", "DEFAULT_GRID"]
-
-#: Default number of grid cells on the log-odds axis.
-DEFAULT_GRID = 8192
 
 
 @dataclass(frozen=True)
@@ -69,66 +55,6 @@ class ExactPassage:
     alarm_pmf: np.ndarray
     survival: float
     grid: int
-
-
-class _Grid:
-    """Cell-centred grid on ``(c, L_max]`` and its transition matrices."""
-
-    def __init__(self, params: DetectorParameters, c: float, N: int) -> None:
-        self.params, self.c, self.N = params, float(c), int(N)
-        top = params.log_odds_max
-        if not top > self.c:
-            self.dx = 0.0      # every value is at or below the threshold: alarm at k = 1
-            return
-        self.dx = (top - self.c) / (self.N - 0.5)
-        self.x = self.c + (np.arange(1, self.N + 1) - 0.5) * self.dx
-        self._mats: dict[float, sp.csr_matrix] = {}
-
-    def _locate(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Absorbed mask, lower cell index (0-based) and weight of the upper cell."""
-        absorbed = y <= self.c
-        u = np.clip((y - self.c) / self.dx - 0.5, 0.0, self.N - 1.0)   # fractional cell index
-        j = np.minimum(np.floor(u).astype(np.int64), self.N - 2)
-        w = u - j
-        return absorbed, j, w
-
-    def matrix(self, received: float) -> sp.csr_matrix:
-        """Transition of one step whose observation is ``lambda = 1`` w.p. ``received``.
-
-        An ``(N + 1, N)`` matrix: row 0 collects the absorbed mass (alarms at this
-        step), rows ``1..N`` the surviving mass of cells ``0..N-1``.
-        """
-        if received in self._mats:
-            return self._mats[received]
-        p, N = self.params, self.N
-        gx = p.prior_map(self.x)                               # g(x_i), the prior step
-        rows, cols, vals = [], [], []
-        cells = np.arange(N)
-        for llr, q in ((p.llr_received, received), (p.llr_lost, 1.0 - received)):
-            absorbed, j, w = self._locate(gx + llr)            # y = g(x) + log f0/f1
-            keep = ~absorbed
-            rows += [np.zeros(int(absorbed.sum()), dtype=np.int64), j[keep] + 1, j[keep] + 2]
-            cols += [cells[absorbed], cells[keep], cells[keep]]
-            vals += [np.full(int(absorbed.sum()), q), q * (1.0 - w[keep]), q * w[keep]]
-        T = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(N + 1, N))
-        self._mats[received] = T
-        return T
-
-    def first_step(self, received: float) -> tuple[float, np.ndarray]:
-        """Absorbed mass and cell masses after ``k = 1`` (from ``L_0 = +inf``)."""
-        p = self.params
-        v = np.zeros(self.N)
-        absorbed_mass = 0.0
-        base = p.log_keep - p.log_kappa                        # g(+inf)
-        for llr, q in ((p.llr_received, received), (p.llr_lost, 1.0 - received)):
-            absorbed, j, w = self._locate(np.array([base + llr]))
-            if absorbed[0]:
-                absorbed_mass += q
-            else:
-                v[j[0]] += q * (1.0 - w[0])
-                v[j[0] + 1] += q * w[0]
-        return absorbed_mass, v
 
 
 def first_passage(params: DetectorParameters, c: float, *, change_time: int, steps: int,
