@@ -83,12 +83,16 @@ class DesignSpec:
         Maximise ``J_e - J`` or ``(J_e - J) / J`` (fig:relperformance).
     aggregate : {"min", "sum"}
         Over several plants: the worst plant, or the sum.
+    window : int
+        Steps from the attack over which the transient metrics are averaged
+        (docs/theory.md §9), ``>= 1``.
     """
 
     legit_budget: float = 0.9
     eaves_margin: float = 0.0
     objective: str = "difference"
     aggregate: str = "min"
+    window: int = 300
 
     def __post_init__(self) -> None:
         b = _number(self.legit_budget, "design.legit_budget", positive=True)
@@ -100,6 +104,7 @@ class DesignSpec:
                            _number(self.eaves_margin, "design.eaves_margin", nonneg=True))
         as_choice(self.objective, "design.objective", OBJECTIVES)
         as_choice(self.aggregate, "design.aggregate", AGGREGATES)
+        object.__setattr__(self, "window", as_positive_int(self.window, "design.window"))
 
 
 @dataclass(frozen=True)
@@ -389,7 +394,7 @@ def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
     channel = ChannelSpec(**ch)
     encoding = _section(doc, "encoding", EncodingSpec, ("mu", "noise", "key"))
     design = _section(doc, "design", DesignSpec,
-                      ("legit_budget", "eaves_margin", "objective", "aggregate"))
+                      ("legit_budget", "eaves_margin", "objective", "aggregate", "window"))
     detector = None
     if "detector" in doc:
         detector = _section(doc, "detector", DetectorSpec,

@@ -232,17 +232,22 @@ def legit_traces(stream: AlarmStream, ss: SteadyState, mu: float | np.ndarray) -
     """
     mus = _as_mus(mu)
     A, Q = ss.plant.A, ss.plant.Q
+    n2 = A.size
+    AA = np.kron(A, A).T  # vec(A Z A') = (A kron A) vec(Z), on rows
     on = stream.alarmed_before
+    Ps = stream.sensor_cov.reshape(-1, n2)
+    fixed = np.trace(stream.alarm_moment + stream.surviving_moment, axis1=1, axis2=2)
+    alarm = stream.alarm_moment.reshape(-1, n2)
+    diag = np.eye(A.shape[0]).reshape(n2)  # tr Z = vec(Z) . vec(I)
     out = np.empty((mus.size, stream.steps))
-    Z = np.zeros((mus.size,) + A.shape)  # E[P_{k-1} 1{tau <= k-1}]
+    Z = np.zeros((mus.size, n2))  # vec E[P_{k-1} 1{tau <= k-1}], one row per mu
     for k in range(stream.steps):
-        a = 1.0 - stream.received[k] * (1.0 - mus)  # no estimate once encoded
+        a = (1.0 - stream.received[k] * (1.0 - mus))[:, None]  # no estimate once encoded
         # W_k = (1 - a) P(tau < k) P^s_k + a (A Z A' + Q P(tau < k))
-        W = (((1.0 - a) * on[k])[:, None, None] * stream.sensor_cov[k]
-             + a[:, None, None] * (A @ Z @ A.T + Q * on[k]))
-        Z = W + stream.alarm_moment[k]
-        out[:, k] = np.trace(Z, axis1=1, axis2=2) + np.trace(stream.surviving_moment[k])
-    return out
+        W = (1.0 - a) * (on[k] * Ps[k]) + a * (Z @ AA + on[k] * Q.reshape(n2))
+        out[:, k] = W @ diag
+        Z = W + alarm[k]
+    return out + fixed  # + tr E[P_k 1{tau = k}] + tr E[P_k 1{tau > k}]
 
 
 def _shortcut_recursion(stream: AlarmStream, ss: SteadyState, mus: np.ndarray, *,

@@ -36,7 +36,7 @@ from .transient import (
 )
 from .validation import as_positive_int, as_probability
 
-__all__ = ["TransientExpectation", "transient_expectation", "window_metrics", "check_window",
+__all__ = ["TransientExpectation", "transient_expectation", "WindowMetrics", "check_window",
            "METRIC_NAMES"]
 
 #: The window metrics, in the order of tables and JSON.
@@ -62,46 +62,59 @@ def check_window(window: int, attack_time: int, steps: int) -> int:
     return window
 
 
-def window_metrics(stream: AlarmStream, ss: SteadyState, mu: float | np.ndarray, *,
-                   gamma_e: float, window: int) -> dict[str, np.ndarray]:
-    """The window metrics of the module docstring for each ``mu`` (one grid pass for all).
+class WindowMetrics:
+    """The window metrics of the module docstring as a function of ``mu``, at one ``h``.
+
+    One grid pass (``stream``) serves every ``mu``: the eavesdropper's traces are
+    affine in ``mu`` (computed once at ``mu = 0`` and ``mu = 1/2``), the user's
+    unencoded traces (``mu = 0``, for the false-alarm cost) once; each call runs
+    the user's post-alarm recursion for a batch of ``mu``.
 
     Parameters
     ----------
     stream : AlarmStream
         Grid pass at the threshold ``h`` (:func:`models.transient.alarm_stream`).
     ss : SteadyState
-    mu : float or (M,) array_like
-        Noise probabilities.
     gamma_e : float
         Eavesdropper's dropout probability.
     window : int
         Steps from ``attack_time``.
-
-    Returns
-    -------
-    dict of (M,) ndarray
-        Keyed by :data:`METRIC_NAMES`, plus ``"objective"`` (eaves minus user window mean).
     """
-    Lam = stream.attack_time
-    window = check_window(window, Lam, stream.steps)
-    mus = np.atleast_1d(np.asarray(mu, dtype=float))
-    legit = legit_traces(stream, ss, np.concatenate([mus, [0.0]]))
-    eaves = eaves_traces(stream, ss, mus, gamma_e=gamma_e)
-    sl = slice(Lam, Lam + window)
-    trace_open = float(np.trace(ss.P_open_loop))
-    off = 1.0 - stream.alarmed_before[sl]  # P(tau >= k): encoding off at k
-    ones = np.ones(mus.size)
-    out = {
-        "user_window_mean": legit[:-1, sl].mean(axis=1),
-        "eaves_window_mean": eaves[:, sl].mean(axis=1),
-        "leakage": np.clip(trace_open - eaves[:, sl], 0.0, None).sum(axis=1),
-        "exposed_steps": float(off.sum()) * ones,
-        "false_alarm_cost": (legit[:-1, :Lam] - legit[-1, :Lam]).sum(axis=1),
-        "false_alarm_probability": float(stream.alarm_pmf[:Lam].sum()) * ones,
-    }
-    out["objective"] = out["eaves_window_mean"] - out["user_window_mean"]
-    return out
+
+    def __init__(self, stream: AlarmStream, ss: SteadyState, *, gamma_e: float,
+                 window: int) -> None:
+        Lam = stream.attack_time
+        self.window = check_window(window, Lam, stream.steps)
+        self.stream, self.ss = stream, ss
+        self.sl = slice(Lam, Lam + self.window)
+        e0, e_half = eaves_traces(stream, ss, [0.0, 0.5], gamma_e=gamma_e)
+        self.eaves0, self.eaves_slope = e0, 2.0 * (e_half - e0)  # E tr P^e_k affine in mu
+        self.unencoded = legit_traces(stream, ss, 0.0)[0, :Lam]
+        self.trace_open = float(np.trace(ss.P_open_loop))
+        self.exposed = float((1.0 - stream.alarmed_before[self.sl]).sum())  # P(tau >= k)
+        self.false_alarm = float(stream.alarm_pmf[:Lam].sum())
+
+    def eaves(self, mu: np.ndarray) -> np.ndarray:
+        """``E tr P^e_k`` for each ``mu``, ``(M, steps)``."""
+        return self.eaves0 + np.asarray(mu, dtype=float)[:, None] * self.eaves_slope
+
+    def __call__(self, mu: float | np.ndarray) -> dict[str, np.ndarray]:
+        """Metrics for each ``mu``: dict of ``(M,)`` arrays keyed by :data:`METRIC_NAMES`
+        and ``"objective"`` (eaves minus user window mean)."""
+        mus = np.atleast_1d(np.asarray(mu, dtype=float))
+        legit = legit_traces(self.stream, self.ss, mus)
+        eaves = self.eaves(mus)[:, self.sl]
+        Lam, ones = self.stream.attack_time, np.ones(mus.size)
+        out = {
+            "user_window_mean": legit[:, self.sl].mean(axis=1),
+            "eaves_window_mean": eaves.mean(axis=1),
+            "leakage": np.clip(self.trace_open - eaves, 0.0, None).sum(axis=1),
+            "exposed_steps": self.exposed * ones,
+            "false_alarm_cost": (legit[:, :Lam] - self.unencoded).sum(axis=1),
+            "false_alarm_probability": self.false_alarm * ones,
+        }
+        out["objective"] = out["eaves_window_mean"] - out["user_window_mean"]
+        return out
 
 
 @dataclass(frozen=True)
@@ -233,12 +246,12 @@ def transient_expectation(ss: SteadyState, *, gamma: float, gamma_bar: float, ga
     kw = {"gamma": gamma, "gamma_bar": gamma_bar, "kappa": kappa, "h": h,
           "attack_time": attack_time, "steps": steps, "Sigma0": Sigma0, "sensor": sensor}
     stream = alarm_stream(ss, grid=grid, **kw)
-    values = {k: float(v[0]) for k, v in window_metrics(stream, ss, m, gamma_e=gamma_e,
-                                                        window=window).items()}
+    values = {k: float(v[0]) for k, v in WindowMetrics(stream, ss, gamma_e=gamma_e,
+                                                       window=window)(m).items()}
     error = None
     if error_estimate:
-        coarse = [window_metrics(alarm_stream(ss, grid=max(grid // d, 4), **kw), ss, m,
-                                 gamma_e=gamma_e, window=window) for d in (2, 4)]
+        coarse = [WindowMetrics(alarm_stream(ss, grid=max(grid // d, 4), **kw), ss,
+                                gamma_e=gamma_e, window=window)(m) for d in (2, 4)]
         error = {k: max(abs(float(c[k][0]) - values[k]) for c in coarse) for k in METRIC_NAMES}
     legit = legit_traces(stream, ss, m)[0]
     return TransientExpectation(
