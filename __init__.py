@@ -41,6 +41,8 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "report": ("eavesguard.reports.api", "report"),
     "study": ("eavesguard.reports.api", "study"),
     "reproduce": ("eavesguard.reports.api", "reproduce"),
+    "transient": ("eavesguard.reports.api_transient", "transient"),
+    "design_transient": ("eavesguard.reports.api_transient", "design_transient"),
 }
 
 __all__ = sorted(_EXPORTS)

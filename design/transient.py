@@ -39,9 +39,10 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.channels import ChannelSpec, Interval
+from eavesguard.models.channels import ChannelSpec
 from eavesguard.models.errors import InfeasibleDesignError, SpecError
 from eavesguard.models.expectations import SteadyState, steady_state
+from eavesguard.models.interval import Interval
 from eavesguard.models.plant import PlantSpec
 from eavesguard.models.specfile import DesignSpec, DetectorSpec
 from eavesguard.models.transient import TRANSIENT_GRID, alarm_stream
@@ -68,7 +69,7 @@ H_REFINE_STEPS = 10
 #: Points of each bracket of the inner search in ``mu``.
 MU_POINTS = 129
 #: Width at which the inner brackets in ``mu`` stop.
-MU_BRACKET_TOL = 1e-9
+MU_BRACKET_TOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,9 @@ class TransientDesign:
         ``h = h_max`` from the false-alarm target.
     binding : {"window budget", "steady interval", "none"}
         What stops ``mu`` at the optimum.
+    h_binding : {"false-alarm target", "scan floor", "interior"}
+        Where ``h`` sits: at ``h_max``, at the bottom of the scanned range (the
+        objective prefers an alarm after the window), or inside.
     feasible_mu : (float, float)
         Steady feasible interval of ``mu`` (:func:`design.mu_design.design_mu`).
     h_max : float
@@ -111,6 +115,7 @@ class TransientDesign:
     transient: TransientExpectation
     separate: TransientExpectation
     binding: str
+    h_binding: str
     feasible_mu: tuple[float, float]
     h_max: float
     pfa_target: float
@@ -123,6 +128,7 @@ class TransientDesign:
     evaluations: int
     grid: int
     timings: dict = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
     @property
     def gain(self) -> float:
@@ -177,31 +183,36 @@ class _Problem:
             steps=self.steps, window=self.window, grid=self.grid, error_estimate=True)
 
 
-def _bracket(f: Any, lo: float, hi: float) -> tuple[float, float]:
-    """Bracket of the maximiser of a concave ``f`` (vectorised) on ``[lo, hi]``.
+def _inner(metrics: WindowMetrics, lo: float, hi: float, budget: float
+           ) -> tuple[float, float, str] | None:
+    """Best ``mu`` at one ``h``: ``(mu, objective, binding)``, or ``None`` if the budget fails.
 
-    Concavity keeps the maximiser between the neighbours of the best of
-    :data:`MU_POINTS` points, so each round shrinks the bracket by ``(MU_POINTS - 1) / 2``.
+    The objective is concave and the user's window mean increasing in ``mu``, so the
+    objective restricted to the budget (``-inf`` beyond it) is unimodal on ``[lo, hi]``:
+    its maximiser stays between the neighbours of the best of :data:`MU_POINTS` points, and
+    each round shrinks the bracket by ``(MU_POINTS - 1) / 2``.  The answer is the best
+    evaluated point of the last round, so it meets the budget exactly.
     """
-    while hi - lo > MU_BRACKET_TOL:
-        mus = np.linspace(lo, hi, MU_POINTS)
-        i = int(np.argmax(f(mus)))
-        lo, hi = float(mus[max(i - 1, 0)]), float(mus[min(i + 1, MU_POINTS - 1)])
-    return lo, hi
-
-
-def _inner(metrics: Any, lo: float, hi: float, budget: float) -> tuple[float, float, str] | None:
-    """Best ``mu`` at one ``h``: ``(mu, objective, binding)``, or ``None`` if the budget fails."""
-    if metrics(lo)["user_window_mean"][0] > budget:
-        return None
-    a, b = _bracket(lambda m: metrics(m)["objective"], lo, hi)
-    mu, binding = (lo, "steady interval") if a == lo else (hi, "steady interval") if b == hi \
-        else (0.5 * (a + b), "none")
-    if metrics(mu)["user_window_mean"][0] > budget:  # the objective increases up to the root
-        mu = _bracket(lambda m: np.where(metrics(m)["user_window_mean"] <= budget, m, -1.0),
-                      lo, mu)[0]  # the largest mu meeting the budget: the feasible end
+    a, b = lo, hi
+    while True:
+        mus = np.linspace(a, b, MU_POINTS)
+        m = metrics(mus)
+        ok = m["user_window_mean"] <= budget
+        if not ok[0] and a == lo:
+            return None  # even the smallest feasible mu breaks the window budget
+        value = np.where(ok, m["objective"], -np.inf)
+        i = int(np.argmax(value))
+        if b - a <= MU_BRACKET_TOL:
+            break
+        a, b = float(mus[max(i - 1, 0)]), float(mus[min(i + 1, MU_POINTS - 1)])
+    mu = float(mus[i])
+    if i + 1 < MU_POINTS and not ok[i + 1]:
         binding = "window budget"
-    return mu, float(metrics(mu)["objective"][0]), binding
+    elif mu in (lo, hi):
+        binding = "steady interval"
+    else:
+        binding = "none"
+    return mu, float(value[i]), binding
 
 
 def _golden(value: Any, a: float, b: float) -> tuple[float, float]:
@@ -228,6 +239,7 @@ def _check_inputs(plant: PlantSpec, channel: ChannelSpec, detector: DetectorSpec
     if not isinstance(plant, PlantSpec):
         raise SpecError("the transient design is for one plant ([plant]); got "
                         f"{type(plant).__name__}")
+    channel.require_iid("the transient design")
     if any(isinstance(getattr(channel, k), Interval) for k in ("gamma", "gamma_bar",
                                                                "gamma_e")):
         raise SpecError("the transient design needs point channels (gamma, gamma_bar, "
@@ -246,9 +258,11 @@ def _scan(problem: _Problem, lo: float, hi: float, budget: float, h_max: float
 
     def value(log_h: float) -> float:
         metrics = problem.metrics(math.exp(log_h))
-        cheapest[0] = min(cheapest[0], float(metrics(lo)["user_window_mean"][0]))
         results[log_h] = best = _inner(metrics, lo, hi, budget)
-        return -math.inf if best is None else best[1]
+        if best is None:  # for the message: how far the budget is from feasible
+            cheapest[0] = min(cheapest[0], float(metrics(np.array([lo]))["user_window_mean"][0]))
+            return -math.inf
+        return best[1]
 
     top = math.log(h_max)
     grid = top - np.arange(H_DECADES * H_POINTS_PER_DECADE + 1) * math.log(10.0) / \
@@ -263,6 +277,19 @@ def _scan(problem: _Problem, lo: float, hi: float, budget: float, h_max: float
         log_h = float(grid[i])
     mu, _, binding = results[log_h]
     return mu, math.exp(log_h), binding, cheapest[0]
+
+
+def _h_binding(h: float, h_max: float) -> tuple[str, tuple[str, ...]]:
+    floor = h_max * 10.0 ** -H_DECADES
+    if h == h_max:
+        return "false-alarm target", ()
+    if h <= floor * (1.0 + 1e-12):
+        return "scan floor", (
+            f"h sits at the bottom of the scanned range (h_max x 1e-{H_DECADES}): the window "
+            "objective E tr P^e - E tr P prefers the alarm after the window, because the "
+            "encoding costs the user more than the eavesdropper there; the eavesdropper "
+            "then reads true estimates for most of the window (exposed_steps, leakage)",)
+    return "interior", ()
 
 
 def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec, *,
@@ -317,6 +344,7 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
             f"feasible mu) gives a window mean of {cheapest:.6g} = {need:.6g} tr P_OP at the "
             f"best threshold; raise design.legit_budget to at least {math.ceil(need * 1e6) / 1e6:g}"
             " or shorten design.window")
+    h_binding, notes = _h_binding(h, threshold.h)
     t2 = time.perf_counter()
     joint, separate = problem.expectation(mu, h), problem.expectation(steady.mu, threshold.h)
     curve = false_alarm_curve(np.array([h]), gamma=channel.gamma, gamma_bar=channel.gamma_bar,
@@ -325,9 +353,10 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
                               confidence=detector.confidence)
     t3 = time.perf_counter()
     return TransientDesign(
-        mu=mu, h=h, transient=joint, separate=separate, binding=binding,
+        mu=mu, h=h, transient=joint, separate=separate, binding=binding, h_binding=h_binding,
         feasible_mu=(lo, hi), h_max=threshold.h, pfa_target=detector.pfa,
         confidence=detector.confidence, pfa_sampled=float(curve.pfa[0]),
         pfa_upper=float(curve.pfa_upper[0]), paths=detector.paths, seed=detector.seed,
         budget=budget, evaluations=problem.evaluations, grid=grid,
-        timings={"steady_and_threshold_s": t1 - t0, "search_s": t2 - t1, "final_s": t3 - t2})
+        timings={"steady_and_threshold_s": t1 - t0, "search_s": t2 - t1, "final_s": t3 - t2},
+        notes=notes)

@@ -209,8 +209,9 @@ def _propagate(g: LogOddsGrid, v: np.ndarray, X: np.ndarray, A: np.ndarray, Q: n
 
 def _as_mus(mu: float | np.ndarray) -> np.ndarray:
     mus = np.atleast_1d(np.asarray(mu, dtype=float))
-    for m in mus:
-        as_probability(float(m), "mu", low_open=False)
+    if mus.ndim != 1 or not np.all((mus >= 0.0) & (mus < 1.0)):
+        bad = mus[~((mus >= 0.0) & (mus < 1.0))]
+        raise SpecError(f"mu must be in [0, 1); got {bad.ravel()[0] if bad.size else mu!r}")
     return mus
 
 

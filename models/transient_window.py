@@ -142,6 +142,8 @@ class TransientExpectation:
         ``E tr P_k`` (exact), ``E tr P^e_k``, and the user's independence shortcut.
     alarm_pmf : (steps,) ndarray
         ``P(tau = k)``.
+    notes : tuple of str
+        Where the inputs came from (e.g. a threshold designed from a target).
     """
 
     mu: float
@@ -167,6 +169,7 @@ class TransientExpectation:
     trace_legit_independent: np.ndarray = field(default_factory=lambda: np.zeros(0),
                                                 repr=False)
     alarm_pmf: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    notes: tuple[str, ...] = ()
 
     @property
     def objective(self) -> float:
@@ -187,7 +190,7 @@ class TransientExpectation:
                 if series:
                     out[f.name] = value.tolist()
             else:
-                out[f.name] = value
+                out[f.name] = list(value) if isinstance(value, tuple) else value
         out["objective"] = self.objective
         return out
 

@@ -31,7 +31,8 @@ from .usage import CommandError, fail
 __all__ = ["main", "build_parser", "COMMANDS", "fail", "CommandError"]
 
 #: Sub-commands, in the order ``--help`` lists them; ``reports.cmd_<name>``.
-COMMANDS = ("analyse", "simulate", "threshold", "design", "report", "reproduce", "study")
+COMMANDS = ("analyse", "simulate", "threshold", "design", "transient", "report", "reproduce",
+            "study")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -20,6 +20,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(point channels)")
     p.add_argument("--no-threshold", action="store_true",
                    help="design mu only, even if [detector] has a pfa target")
+    p.add_argument("--transient", action="store_true",
+                   help="design (mu, h) jointly for the window through the attack "
+                        "(docs/theory.md §9; needs detector.pfa)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -113,6 +116,10 @@ def run(args: argparse.Namespace) -> int:
 
     spec = load_spec(args.spec)
     spec.channel.require_iid("eavesguard design")
+    if args.transient:
+        from .design_transient_text import run_transient
+
+        return run_transient(spec, args)
     result = design(spec, objective=args.objective, legit_budget=args.legit_budget,
                     eaves_margin=args.eaves_margin, aggregate=args.aggregate, outer=args.outer,
                     threshold=not args.no_threshold)
