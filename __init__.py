@@ -8,7 +8,8 @@ The mathematics is in ``docs/theory.md``; the Python API in ``docs/api.md``.
 
 ``eg.Plant``, ``eg.Channel``, ``eg.Spec`` build a specification (or
 ``eg.Spec.from_toml(path)``); ``eg.analyse``, ``eg.design``, ``eg.threshold``,
-``eg.simulate``, ``eg.report``, ``eg.study`` and ``eg.reproduce`` are the commands.
+``eg.simulate``, ``eg.report``, ``eg.study`` and ``eg.reproduce`` are the commands;
+``eg.transient`` and ``eg.design_transient`` are ``transient`` and ``design --transient``.
 
 The name ``eavesguard.design`` is the *function* :func:`eavesguard.reports.api.design`;
 the design layer is the subpackage of the same name, imported as

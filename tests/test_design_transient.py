@@ -165,17 +165,30 @@ def test_transient_command_json_keys_and_figure(tmp_path, capsys):
     assert (tmp_path / "f" / "transient.png").stat().st_size > 10_000
 
 
-def test_design_transient_command(tmp_path, capsys, designs):
-    code, out, _ = run_cli(capsys, "design", _spec(tmp_path), "--transient", "--json")
-    assert code == 0
-    data = json.loads(out)
-    assert {"mu", "h", "transient", "separate"} <= set(data)
-    assert set(data["separate"]) >= {"mu", "h", "leakage", "exposed_steps"}
+def test_design_transient_text(capsys, designs):
     from eavesguard.reports.design_transient_text import _text
 
     _text(designs["late alarm"][0], "spec.toml")  # the text form (same code as the command)
     out = capsys.readouterr().out
     assert "gain of the joint design" in out and "note: h sits at the bottom" in out
+
+
+def test_python_api_equals_the_commands_json(tmp_path, capsys):
+    import eavesguard as eg
+
+    path = _spec(tmp_path)
+    spec = eg.Spec.from_toml(path)
+    r = eg.transient(spec, mu=0.7, h=0.02)
+    code, out, _ = run_cli(capsys, "transient", path, "--mu", "0.7", "--h", "0.02", "--json")
+    assert code == 0 and json.loads(out) == r.to_dict()
+    assert r.expectation.trace_legit.size == 300 and "window 100" in str(r)
+    d = eg.design_transient(spec)
+    code, out, _ = run_cli(capsys, "design", path, "--transient", "--json")
+    cli, ours = json.loads(out), json.loads(json.dumps(d.to_dict()))
+    for key in ("mu", "h", "transient", "separate", "source"):
+        assert cli[key] == ours[key], key
+    assert set(cli["separate"]) >= {"mu", "h", "leakage", "exposed_steps"}
+    assert "gain" in str(d)
 
 
 @pytest.mark.parametrize("argv, kw, match", [
