@@ -26,7 +26,7 @@ from .errors import SpecError
 from .kalman import SteadyStateFilter, steady_state_filter
 from .lyapunov import ScaledLyapunovTraces, lyapunov_solution
 from .plant import PlantSpec
-from .validation import readonly
+from .validation import readonly, require_finite
 
 __all__ = [
     "SteadyState",
@@ -94,6 +94,10 @@ class SteadyState:
         return float(np.trace(self.P_noise))
 
 
+_LOWER_NOISE = "use a smaller encoding.noise (J_e grows linearly with it)"
+_RESCALE_PLANT = "express the plant in other units so that Q, R and the states are smaller"
+
+
 def steady_state(plant: PlantSpec, noise: object = "paper") -> SteadyState:
     """Compute ``P_bar``, ``P_OP``, ``Sigma_n`` and ``P_n`` for a plant.
 
@@ -110,8 +114,14 @@ def steady_state(plant: PlantSpec, noise: object = "paper") -> SteadyState:
     """
     kf = steady_state_filter(plant)
     P_op = lyapunov_solution(plant.A, plant.Q, name="A")  # P_OP = L(A, Q), eq:openloop
+    require_finite([kf.P_bar, P_op, np.trace(P_op)], "the plant's steady-state covariances "
+                   "(P_bar, P_OP = L(A, Q))", _RESCALE_PLANT)
     Sigma_n = noise_covariance(noise, kf.P_bar, P_op)
-    P_n = P_op + Sigma_n  # eq:covuppereavesdropper, general noise covariance
+    with np.errstate(over="ignore", invalid="ignore"):  # refused below, in one line
+        P_n = P_op + Sigma_n  # eq:covuppereavesdropper, general noise covariance
+        tr_n = np.trace(P_n)
+    require_finite([P_n, tr_n], "tr P_n = tr(P_OP + Sigma_n), the eavesdropper's "
+                   "covariance after a noise packet", _LOWER_NOISE)
     label = noise if isinstance(noise, str) else "matrix"
     return SteadyState(plant=plant, filter=kf, P_bar=kf.P_bar, P_open_loop=readonly(P_op),
                        Sigma_noise=readonly(Sigma_n), P_noise=readonly(P_n), noise=label,
@@ -381,6 +391,7 @@ def legit_error_trace(ss: SteadyState, gamma_bar: float | np.ndarray,
     t_q = ss.traces.traces(a, ss.plant.Q)
     t_p = ss.traces.traces(a, ss.P_bar)
     J = a * t_q + (1.0 - a) * t_p  # tr(a S + (1 - a) W)
+    require_finite(J, "the user's J", _RESCALE_PLANT)
     return float(J) if J.ndim == 0 else J
 
 
@@ -411,6 +422,7 @@ def eaves_error_trace(ss: SteadyState, gamma_e: float | np.ndarray,
     t_p = ss.traces.traces(ge, ss.P_bar)  # tr W^e
     t_n = ss.traces.traces(ge, ss.P_noise)  # tr H^e
     Je = ge * t_q + (1.0 - ge) * ((1.0 - m) * t_p + m * t_n)
+    require_finite(Je, "the eavesdropper's J_e", _LOWER_NOISE)
     return float(Je) if np.ndim(Je) == 0 else Je
 
 

@@ -108,7 +108,7 @@ class ScaledLyapunovTraces:
         self.n = self.A.shape[0]
         d, V = np.linalg.eig(self.A)
         rho = float(np.max(np.abs(d)))
-        self.a_max = np.inf if rho == 0 else 1.0 / rho**2
+        self.a_max = np.inf if rho * rho == 0 else 1.0 / (rho * rho)  # rho^2 may underflow
         cond = np.linalg.cond(V)
         if np.isfinite(cond) and cond <= EIGVEC_COND_MAX:
             self.method = "eigen"

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from contextlib import contextmanager
@@ -79,8 +80,22 @@ def process_pool_mapper(processes: int) -> Iterator[Mapper]:
     """
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    with ProcessPoolExecutor(max_workers=processes, mp_context=ctx) as pool:
+    pool = ProcessPoolExecutor(max_workers=processes, mp_context=ctx,
+                               initializer=_ignore_sigint)
+    try:
         yield _pool_mapper(pool)
+    except BaseException:  # e.g. Ctrl-C: stop the workers now rather than finish their chunks
+        workers = getattr(pool, "_processes", None) or {}  # pid -> process (CPython)
+        for proc in list(workers.values()):
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _ignore_sigint() -> None:
+    """Worker processes leave Ctrl-C to the parent (which stops them): no tracebacks."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @contextmanager

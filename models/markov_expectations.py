@@ -26,7 +26,7 @@ from .errors import SolverFailure, SpecError
 from .expectations import SeriesResult, SteadyState
 from .markov_channel import GilbertElliott
 from .tolerances import RESIDUAL_RTOL, STABILITY_MARGIN, TINY
-from .validation import spectral_radius
+from .validation import require_finite, spectral_radius
 
 __all__ = [
     "CoupledLyapunov",
@@ -117,7 +117,8 @@ def _check_bounded(rho: float, what: str, c: np.ndarray, P: np.ndarray, A: np.nd
         raise UnboundedExpectationError(
             f"{what} is unbounded: the coupled Lyapunov operator has spectral radius "
             f"rho(diag(c) P') rho(A)^2 = {spectral_radius(np.diag(c) @ P.T):.6g} x "
-            f"{spectral_radius(A):.6g}^2 = {rho:.6g} >= 1 (finite iff < 1, docs/theory.md §10)")
+            f"{spectral_radius(A):.6g}^2 = {rho:.6g} >= 1 (the expectation is finite iff this "
+            "is below 1)")
 
 
 def solve_coupled_lyapunov(A: np.ndarray, c: np.ndarray, P: np.ndarray, R: np.ndarray, *,
@@ -156,10 +157,13 @@ def solve_coupled_lyapunov(A: np.ndarray, c: np.ndarray, P: np.ndarray, R: np.nd
     rho = coupled_operator_radius(A, c, P)
     _check_bounded(rho, what, c, P, A)
     M = np.eye(S * n * n) - np.kron(np.diag(c) @ P.T, np.kron(A, A))  # I - T, Kronecker form
-    X = np.linalg.solve(M, R.reshape(-1)).reshape(S, n, n)
+    # solve for R / 2^e (exact, the same bits) so that huge covariances cannot overflow
+    scale = 2.0 ** np.floor(np.log2(max(float(np.max(np.abs(R))), TINY)))
+    X = np.linalg.solve(M, (R / scale).reshape(-1)).reshape(S, n, n)
     X = 0.5 * (X + np.swapaxes(X, 1, 2))
-    res = float(np.linalg.norm(X - _operator(A, c, P, X) - R)
+    res = float(np.linalg.norm(X - _operator(A, c, P, X) - R / scale)
                 / max(np.linalg.norm(X), TINY))
+    X = require_finite(X * scale, what, "use a smaller encoding.noise")
     if not res <= RESIDUAL_RTOL:
         raise SolverFailure(f"coupled Lyapunov solve for {what} has relative residual {res:.3g} "
                             f"> {RESIDUAL_RTOL:g}; the chain is too close to unbounded")

@@ -56,7 +56,13 @@ from .montecarlo_stats import (
     t_quantile,
 )
 from .trajectory import SENSOR_CHOICES
-from .validation import as_choice, as_positive_int, as_probability, check_covariance
+from .validation import (
+    as_choice,
+    as_positive_int,
+    as_probability,
+    check_covariance,
+    require_finite,
+)
 
 __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DETECTOR_CHOICES", "FORM_CHOICES", "DEFAULT_CHUNK_PATHS",
@@ -114,8 +120,12 @@ class _Run:
 
 
 def _check_run(*, paths, steps, seed, attack_time, burn_in, gamma, gamma_bar, gamma_e, mu,
-               detector, h, kappa, sensor, form, keep_paths, Sigma0) -> _Run:
-    """Validate the settings of :func:`simulate` and resolve ``form="auto"``."""
+               detector, h, kappa, sensor, form, keep_paths, Sigma0, float32_ok) -> _Run:
+    """Validate the settings of :func:`simulate` and resolve ``form="auto"``.
+
+    ``float32_ok``: the covariances fit the float32 state of the innovation form
+    (:func:`_fits_float32`); otherwise ``"auto"`` runs the direct form in float64.
+    """
     paths = as_positive_int(paths, "paths")
     steps = as_positive_int(steps, "steps")
     burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
@@ -141,14 +151,30 @@ def _check_run(*, paths, steps, seed, attack_time, burn_in, gamma, gamma_bar, ga
     if form == "innovation" and not stationary:
         raise SpecError("form 'innovation' needs the steady sensor filter and a stationary "
                         "start (no Sigma0); use form 'direct'")
+    if form == "innovation" and not float32_ok:
+        raise SpecError(f"form 'innovation' runs in float32, whose range cannot hold this run "
+                        f"(tr P_OP, tr P_n outside [{_FLOAT32_SAFE[0]:g}, "
+                        f"{_FLOAT32_SAFE[1]:g}]); use form 'direct' (float64)")
+    stationary_f32 = stationary and float32_ok
     return _Run(paths=paths, steps=steps, seed=as_positive_int(seed, "seed", minimum=0),
                 attack=as_positive_int(attack_time, "attack_time", minimum=0), burn_in=burn_in,
                 gamma=g, gamma_bar=gb,
                 gamma_e=as_probability(gamma_e, "gamma_e", low_open=False, high_open=False),
                 mu=as_probability(mu, "mu", low_open=False), detector=detector, h=h,
                 kappa=kappa, sensor=sensor,
-                form=("innovation" if stationary else "direct") if form == "auto" else form,
+                form=("innovation" if stationary_f32 else "direct") if form == "auto" else form,
                 stationary=stationary, keep=keep, detector_args=det_args)
+
+
+#: Covariance traces the float32 state of the innovation form holds with room for the
+#: squares of 6.7-sigma draws (float32 spans about 1.2e-38 to 3.4e38).
+_FLOAT32_SAFE = (1e-15, 1e15)
+
+
+def _fits_float32(ss: SteadyState) -> bool:
+    """Whether ``tr P_OP`` and ``tr P_n`` lie in :data:`_FLOAT32_SAFE`."""
+    lo, hi = _FLOAT32_SAFE
+    return all(lo <= t <= hi for t in (ss.trace_P_open_loop, ss.trace_P_noise))
 
 
 def default_processes(paths: int, steps: int) -> int:
@@ -237,11 +263,17 @@ def _summarise(ss: SteadyState, run: _Run, parts: list[ChunkOutput], *,
     stack = {name: np.concatenate([getattr(p, name) for p in parts])
              for name in ("step_legit", "step_legit_sq", "step_eaves", "step_eaves_sq",
                           "path_legit", "path_eaves")}
-    mse_l, mse_l_se = per_step(stack["step_legit"], stack["step_legit_sq"], run.paths)
-    mse_e, mse_e_se = per_step(stack["step_eaves"], stack["step_eaves_sq"], run.paths)
-    avg = run.steps - run.burn_in
-    J, J_se, J_ci = mean_ci(stack["path_legit"] / avg, CONFIDENCE)
-    Je, Je_se, Je_ci = mean_ci(stack["path_eaves"] / avg, CONFIDENCE)
+    with np.errstate(over="ignore", invalid="ignore"):  # refused below, in one line
+        mse_l, mse_l_se = per_step(stack["step_legit"], stack["step_legit_sq"], run.paths)
+        mse_e, mse_e_se = per_step(stack["step_eaves"], stack["step_eaves_sq"], run.paths)
+        avg = run.steps - run.burn_in
+        J, J_se, J_ci = mean_ci(stack["path_legit"] / avg, CONFIDENCE)
+        Je, Je_se, Je_ci = mean_ci(stack["path_eaves"] / avg, CONFIDENCE)
+    require_finite([mse_l, mse_e, J, Je] + [x for x in (J_se, Je_se) if x is not None],
+                   f"the simulated squared errors (tr P_n = {ss.trace_P_noise:.3g}; their sums "
+                   "of squares give the standard errors)",
+                   "use a smaller encoding.noise; the analytic J and J_e ('eavesguard analyse') "
+                   "need no simulation")
     tau = (np.concatenate([p.detection for p in parts]) if run.detector == "shiryaev"
            else None)
     samples = None
@@ -356,7 +388,7 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     run = _check_run(paths=paths, steps=steps, seed=seed, attack_time=attack_time,
                      burn_in=burn_in, gamma=gamma, gamma_bar=gamma_bar, gamma_e=gamma_e, mu=mu,
                      detector=detector, h=h, kappa=kappa, sensor=sensor, form=form,
-                     keep_paths=keep_paths, Sigma0=Sigma0)
+                     keep_paths=keep_paths, Sigma0=Sigma0, float32_ok=_fits_float32(ss))
     workers = 1 if workers is None else as_positive_int(workers, "workers")
     processes = (default_processes(run.paths, run.steps) if processes is None
                  else as_positive_int(processes, "processes"))

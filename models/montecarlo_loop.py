@@ -406,14 +406,16 @@ def run_chunk(cfg: LoopConfig, blocks: range,
     form and the recording of the squared errors.
     """
     chunk = _Chunk(cfg, blocks)
-    chunk.draw_initial_state()
-    step = chunk.step_direct if chunk.direct else chunk.step_innovation
-    for s0 in range(0, cfg.steps, STEPS_PER_BLOCK):
-        cnt = min(STEPS_PER_BLOCK, cfg.steps - s0)
-        blk = chunk.draw_block(s0, cnt)
-        for j, k in enumerate(blk.ks):
-            step(blk, j, k)
-            chunk.record(blk, j, k)
-        if progress is not None:
-            progress(chunk.bl.valid * cnt)
+    # an overflow (a huge noise covariance) is refused after the run, in one line
+    with np.errstate(over="ignore", invalid="ignore"):
+        chunk.draw_initial_state()
+        step = chunk.step_direct if chunk.direct else chunk.step_innovation
+        for s0 in range(0, cfg.steps, STEPS_PER_BLOCK):
+            cnt = min(STEPS_PER_BLOCK, cfg.steps - s0)
+            blk = chunk.draw_block(s0, cnt)
+            for j, k in enumerate(blk.ks):
+                step(blk, j, k)
+                chunk.record(blk, j, k)
+            if progress is not None:
+                progress(chunk.bl.valid * cnt)
     return chunk.output()

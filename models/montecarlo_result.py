@@ -24,8 +24,8 @@ CONFIDENCE = 0.95
 METHODS = {
     "direct": "Monte Carlo, direct form: mean of |x - x_hat|^2 over simulated x and estimators",
     "innovation": "Monte Carlo, innovation form: E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2 "
-                  "(docs/theory.md §2, fact 6), the second term averaged over simulated "
-                  "estimators",
+                  "(the sensor's error is orthogonal to its estimates), the second term "
+                  "averaged over simulated estimators",
 }
 NO_CI_NOTE = ("one path: no standard error or confidence interval exists (they need paths "
                ">= 2); run more paths")

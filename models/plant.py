@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import AssumptionWarning, SpecError, SpecTypeError
 from .tolerances import COVARIANCE_SCALE_MAX, COVARIANCE_SCALE_MIN, RANK_RTOL
-from .validation import as_matrix, check_covariance, check_stable
+from .validation import as_matrix, check_covariance, check_stable, shorten
 
 __all__ = ["PlantSpec", "is_observable"]
 
@@ -84,7 +84,8 @@ class PlantSpec:
             raise SpecTypeError(f"plant name must be a string; got {self.name!r}")
         if not _NAME.fullmatch(self.name):
             raise SpecError(f"plant name must be 1-64 letters, digits, spaces or . _ + - ( ) / , : "
-                            f"(it appears in tables and reports); got {self.name!r}")
+                            f"(it appears in tables and reports); got "
+                            f"{shorten(repr(self.name), 80)}")
         p = f"plant '{self.name}'" if self.name != "plant" else "plant"
         A = as_matrix(self.A, f"{p}.A", n=1, square=True)  # a number is a 1-state plant
         n = A.shape[0]

@@ -15,6 +15,7 @@ import math
 import os
 import select
 import stat
+import time
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -29,7 +30,7 @@ from .encoding import EncodingSpec
 from .errors import SpecError, SpecTypeError
 from .plant import PlantSpec
 from .trajectory import SENSOR_CHOICES
-from .validation import as_choice, as_positive_int, as_probability
+from .validation import as_choice, as_positive_int, as_probability, shorten
 
 __all__ = [
     "Spec",
@@ -425,30 +426,55 @@ def paper_example_path(name: str = "paper.toml") -> Path:
     return path
 
 
-#: Seconds to wait for a writer when the spec is a named pipe (FIFO).
+#: Seconds to wait for a whole spec when it is a named pipe (FIFO): the writer must
+#: send it and close the pipe within this time.
 FIFO_WAIT_SECONDS = 10.0
+#: Most bytes read from a named pipe.
+MAX_PIPE_BYTES = 16 * 2**20
 
 
 def _read_text(p: Path) -> str:
-    """Read a spec file; a FIFO (``<(cat spec)``) is read without blocking forever."""
+    """Read a spec file as UTF-8 (a byte-order mark is dropped).
+
+    A FIFO (``<(cat spec)``) is read without blocking forever: the whole spec
+    must arrive, and the writer close the pipe, within :data:`FIFO_WAIT_SECONDS`.
+    """
     mode = os.stat(p).st_mode
     if stat.S_ISDIR(mode):
         raise IsADirectoryError(str(p))
     if not stat.S_ISFIFO(mode):
-        return p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8-sig")
+    return _read_fifo(p, FIFO_WAIT_SECONDS).decode("utf-8-sig")
+
+
+def _read_fifo(p: Path, wait: float) -> bytes:
+    """The bytes of a named pipe up to its end of file, within ``wait`` seconds."""
+    deadline = time.monotonic() + wait
     fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)  # opening a FIFO does not wait for a writer
+    chunks: list[bytes] = []
+    got = 0
     try:
-        ready, _, _ = select.select([fd], [], [], FIFO_WAIT_SECONDS)
-        if not ready:
-            raise SpecError(f"spec file '{p}' is a named pipe and nothing wrote to it within "
-                            f"{FIFO_WAIT_SECONDS:g} s")
-        os.set_blocking(fd, True)
-        chunks = []
-        while chunk := os.read(fd, 65536):
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([fd], [], [], left)[0]:
+                what = ("nothing wrote to it" if not got else
+                        f"its writer sent {got} bytes but did not close it")
+                raise SpecError(f"spec file '{shorten(str(p))}' is a named pipe and {what} "
+                                f"within {wait:g} s; write the whole spec and close the pipe")
+            try:
+                chunk = os.read(fd, 65536)
+            except BlockingIOError:  # woken without data
+                continue
+            if not chunk:  # the writer closed the pipe
+                return b"".join(chunks)
             chunks.append(chunk)
+            got += len(chunk)
+            if got > MAX_PIPE_BYTES:
+                raise SpecError(f"spec file '{shorten(str(p))}' is a named pipe that sent more "
+                                f"than {MAX_PIPE_BYTES // 2**20} MiB; a spec is a small TOML "
+                                "file")
     finally:
         os.close(fd)
-    return b"".join(chunks).decode("utf-8")
 
 
 def load_spec(path: str | Path | None = None) -> Spec:
@@ -470,17 +496,19 @@ def load_spec(path: str | Path | None = None) -> Spec:
         invalid field.
     """
     p = paper_example_path() if path is None else Path(path)
+    shown = shorten(str(p))  # a path in an error line is capped at MAX_ECHO characters
     try:
         text = _read_text(p)
     except FileNotFoundError:
-        raise SpecError(f"spec file '{p}' not found") from None
+        raise SpecError(f"spec file '{shown}' not found") from None
     except IsADirectoryError:
-        raise SpecError(f"spec file '{p}' is a directory, not a TOML file") from None
+        raise SpecError(f"spec file '{shown}' is a directory, not a TOML file") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"cannot read spec file '{p}': {exc}") from None
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise SpecError(f"cannot read spec file '{shown}': {shorten(why)}") from None
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"spec file '{p}' is not valid TOML: {exc}") from None
+        raise SpecError(f"spec file '{shown}' is not valid TOML: {shorten(str(exc))}") from None
     source = "built-in paper example" if path is None else str(p)
     return parse_spec(doc, source=source)

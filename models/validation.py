@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from numbers import Real
+from typing import Any
 
 import numpy as np
 
@@ -19,12 +20,16 @@ from .tolerances import POSDEF_RTOL, STABILITY_MARGIN, SYMMETRY_RTOL, TINY
 
 __all__ = [
     "as_matrix",
+    "require_finite",
     "as_probability",
     "as_positive_int",
+    "MAX_INT",
     "as_choice",
     "check_covariance",
     "check_stable",
     "readonly",
+    "shorten",
+    "MAX_ECHO",
     "spectral_radius",
 ]
 
@@ -36,9 +41,28 @@ def readonly(M: np.ndarray) -> np.ndarray:
     return out
 
 
+#: Longest user text (a name, a path) echoed in an error line.
+MAX_ECHO = 200
+
+
+def shorten(text: str, limit: int = MAX_ECHO) -> str:
+    """``text`` cut to ``limit`` characters with an ellipsis (for echoing user input)."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def _describe(value: object) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+    return shorten(repr(value), 60)
+
+
+def _holds_bool(value: object) -> bool:
+    """Whether a nested list (or array) holds a boolean, which numpy would read as 0 or 1."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype == bool
+    if isinstance(value, (list, tuple)):
+        return any(_holds_bool(v) for v in value)
+    return False
 
 
 def as_matrix(value: object, name: str, *, n: int | None = None, square: bool = False,
@@ -71,6 +95,9 @@ def as_matrix(value: object, name: str, *, n: int | None = None, square: bool = 
         if not math.isfinite(float(value)):
             raise SpecError(f"{name} must be finite; got {value}")
         return readonly(float(value) * np.eye(n))
+    if _holds_bool(value):
+        raise SpecError(f"{name} must be a matrix of numbers; true/false are not numbers; got "
+                        f"{_describe(value)}")
     try:
         M = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -87,7 +114,8 @@ def as_matrix(value: object, name: str, *, n: int | None = None, square: bool = 
     if M.size == 0:
         raise SpecError(f"{name} must not be empty")
     if not np.all(np.isfinite(M)):
-        raise SpecError(f"{name} must have finite entries; got NaN or inf in {M.tolist()}")
+        raise SpecError(f"{name} must have finite entries; got NaN or inf in "
+                        f"{_describe(M.tolist())}")
     if square and M.shape[0] != M.shape[1]:
         raise SpecError(f"{name} must be square; got shape {M.shape}")
     if shape is not None:
@@ -120,11 +148,11 @@ def check_covariance(M: np.ndarray, name: str, *, definite: bool = True) -> np.n
         ``0.5 (M + M')``, read-only.
     """
     scale = max(float(np.max(np.abs(M))), TINY)
-    asym = float(np.max(np.abs(M - M.T)))
-    if asym > SYMMETRY_RTOL * scale:
-        raise SpecError(f"{name} must be symmetric; largest |M - M'| entry is {asym:.3g} "
-                        f"(relative {asym / scale:.3g})")
-    S = 0.5 * (M + M.T)
+    rel = float(np.max(np.abs(M / scale - M.T / scale)))  # scaled: no overflow near 1e308
+    if rel > SYMMETRY_RTOL:
+        raise SpecError(f"{name} must be symmetric; largest |M - M'| entry is "
+                        f"{rel * scale:.3g} (relative {rel:.3g})")
+    S = 0.5 * M + 0.5 * M.T  # the same bits as 0.5 (M + M'), without overflow
     eig = np.linalg.eigvalsh(S)
     lo, hi = float(eig[0]), float(eig[-1])
     if definite and (hi <= 0 or lo <= POSDEF_RTOL * hi):
@@ -175,8 +203,18 @@ def as_probability(value: object, name: str, *, low_open: bool = True,
     return p
 
 
-def as_positive_int(value: object, name: str, *, minimum: int = 1) -> int:
-    """Check an integer count is at least ``minimum``."""
+#: Largest count or seed accepted anywhere (a signed 64-bit integer, what numpy holds).
+MAX_INT = 2**63 - 1
+
+
+def _describe_int(value: int) -> str:
+    text = str(value)
+    return text if len(text) <= 30 else f"an integer of {len(text)} digits"
+
+
+def as_positive_int(value: object, name: str, *, minimum: int = 1,
+                    maximum: int = MAX_INT) -> int:
+    """Check an integer count lies in ``[minimum, maximum]`` (default: below 2^63)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         if isinstance(value, float) and value.is_integer():
             value = int(value)
@@ -184,7 +222,10 @@ def as_positive_int(value: object, name: str, *, minimum: int = 1) -> int:
             raise SpecTypeError(f"{name} must be an integer >= {minimum}; got "
                                 f"{_describe(value)}")
     if int(value) < minimum:
-        raise SpecError(f"{name} must be an integer >= {minimum}; got {value}")
+        raise SpecError(f"{name} must be an integer >= {minimum}; got {_describe_int(value)}")
+    if int(value) > maximum:
+        raise SpecError(f"{name} must be an integer from {minimum} to {maximum:,}; got "
+                        f"{_describe_int(value)}")
     return int(value)
 
 
@@ -197,3 +238,22 @@ def as_choice(value: object, name: str, choices: tuple[str, ...]) -> str:
         raise SpecError(f"{name} must be one of {', '.join(repr(c) for c in choices)}; "
                         f"got {value!r}")
     return value  # type: ignore[return-value]
+
+
+def require_finite(value: Any, what: str, fix: str) -> Any:
+    """Return ``value`` (an array, or a list of arrays) if every entry is finite, else
+    refuse the overflow in one line.
+
+    A computed quantity that overflows double precision (``inf``, or the
+    ``nan`` of ``inf - inf``) must never reach the user as a number or a
+    verdict; the message says what overflowed and how to avoid it.
+
+    Raises
+    ------
+    SpecError
+        ``"overflow in {what} (beyond double precision, 1.8e308); {fix}"``.
+    """
+    parts = value if isinstance(value, (list, tuple)) else [value]
+    if not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in parts):
+        raise SpecError(f"overflow in {what} (beyond double precision, 1.8e308); {fix}")
+    return value

@@ -285,14 +285,18 @@ def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: i
     -------
     eavesguard.reports.report.ReportResult
     """
+    from eavesguard.design.threshold import MAX_PATHS as _MAX_PATHS
+
     from .progress import progress_bar
     from .report import ReportOptions, build_report
 
     spec = _spec(spec)
     spec.channel.require_iid("eavesguard report")
-    options = ReportOptions(paths=as_positive_int(paths, "paths", minimum=10),
+    options = ReportOptions(paths=as_positive_int(paths, "paths", minimum=10,
+                                                  maximum=_MAX_PATHS),
                             threshold_paths=_optional(threshold_paths, as_positive_int,
-                                                      "threshold_paths", minimum=10),
+                                                      "threshold_paths", minimum=10,
+                                                      maximum=_MAX_PATHS),
                             seed=_optional(seed, as_positive_int, "seed", minimum=0))
     with progress_bar("eavesguard report", enabled=progress) as bar:
         return build_report(spec, out, options, progress=bar)
@@ -386,10 +390,13 @@ def reproduce(out: str | Path, *, paths: int = 2000, seed: int = 779,
     -------
     ReproduceResult
     """
+    from eavesguard.design.threshold import MAX_PATHS as _MAX_PATHS
+
     from .progress import progress_bar
     from .reproduce import ReproduceOptions, reproduce_values, write_reproduction
 
-    options = ReproduceOptions(paths=as_positive_int(paths, "paths", minimum=10),
+    options = ReproduceOptions(paths=as_positive_int(paths, "paths", minimum=10,
+                                                     maximum=_MAX_PATHS),
                                seed=as_positive_int(seed, "seed", minimum=0))
     with progress_bar("eavesguard reproduce", enabled=progress) as bar:
         rep = reproduce_values(options, progress=bar)

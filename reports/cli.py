@@ -20,10 +20,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
+import threading
 import warnings
 from collections.abc import Sequence
 
+from eavesguard._console import EXIT_INTERRUPTED, INTERRUPTED
 from eavesguard.models.errors import EavesguardError
 
 from .usage import CommandError, fail
@@ -39,7 +42,7 @@ class _Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one line, ``eavesguard: error: ...``, exit 2."""
 
     def error(self, message: str) -> None:  # noqa: D102 - argparse API
-        sys.stderr.write(f"eavesguard: error: {message} (see '{self.prog} --help')\n")
+        sys.stderr.write(f"eavesguard: error: {_one_line(message)} (see '{self.prog} --help')\n")
         raise SystemExit(2)
 
 
@@ -74,8 +77,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Longest word (a name, a path) and longest message echoed in an error line.
+_MAX_WORD, _MAX_LINE = 200, 2000
+
+
+def _one_line(text: str) -> str:
+    """An error message on one line, every word capped at 200 characters (with an
+    ellipsis) and the whole at 2000, however long the names or paths it echoes."""
+    words = [w if len(w) <= _MAX_WORD else w[:_MAX_WORD - 3] + "..." for w in text.split()]
+    line = " ".join(words)
+    return line if len(line) <= _MAX_LINE else line[:_MAX_LINE - 3] + "..."
+
+
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    sys.stderr.write(f"eavesguard: warning: {message}\n")
+    sys.stderr.write(f"eavesguard: warning: {_one_line(str(message))}\n")
+
+
+def _python_sigint() -> None:
+    """From here a Ctrl-C is a ``KeyboardInterrupt`` (cleanups run; one line, exit 130).
+
+    Before, the console script's handler (:mod:`eavesguard._console`) ends the
+    process at once, so an interrupt during the imports prints no traceback.
+    """
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -84,13 +109,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:
         where = f"eavesguard {args.command}" if getattr(args, "command", None) else "eavesguard"
-        sys.stderr.write(f"eavesguard: error: unrecognized arguments: {' '.join(extra)} "
+        sys.stderr.write(f"eavesguard: error: unrecognized arguments: {_one_line(' '.join(extra))} "
                          f"(see '{where} --help')\n")
         return 2
     if getattr(args, "_run", None) is None:
         parser.print_help(sys.stderr)
         return 2
     warnings.showwarning = _one_line_warning
+    _python_sigint()
     try:
         return int(args._run(args) or 0)
     except BrokenPipeError:  # e.g. 'eavesguard analyse | head -1': the reader has gone
@@ -102,8 +128,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (EavesguardError, OSError) as exc:
         if os.environ.get("EAVESGUARD_DEBUG"):
             raise
-        text = " ".join(str(exc).split())
-        sys.stderr.write(f"eavesguard: error: {text}\n")
+        sys.stderr.write(f"eavesguard: error: {_one_line(str(exc))}\n")
         return 2
     except MemoryError:
         if os.environ.get("EAVESGUARD_DEBUG"):
@@ -112,20 +137,22 @@ def main(argv: Sequence[str] | None = None) -> int:
                          "paths or steps, a coarser grid)\n")
         return 2
     except KeyboardInterrupt:
-        sys.stderr.write("eavesguard: interrupted\n")
-        return 130
+        sys.stderr.write(INTERRUPTED)
+        return EXIT_INTERRUPTED
     except Exception as exc:  # a bug: still one line, and the way to see more
         if os.environ.get("EAVESGUARD_DEBUG"):
             raise
-        text = " ".join(str(exc).split())
+        text = _one_line(str(exc))
         sys.stderr.write(f"eavesguard: internal error: {type(exc).__name__}: {text} (a bug; "
                          "please report it; EAVESGUARD_DEBUG=1 shows the traceback)\n")
         return 1
 
 
 def entry_point() -> None:
-    """Console-script entry point."""
-    raise SystemExit(main())
+    """Console-script entry point (kept for older installs; see :mod:`eavesguard._console`)."""
+    from eavesguard._console import entry_point as console
+
+    console()
 
 
 if __name__ == "__main__":

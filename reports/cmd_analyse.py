@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
         if r.nominal_note:
             print(f"note: {r.nominal_note}")
         markov = r.channel_model == "gilbert-elliott"
-        lemma2, lemma3 = ("coupled Lyapunov, docs/theory.md §10",) * 2 if markov else (
+        lemma2, lemma3 = ("coupled Lyapunov equations of the bursty channel",) * 2 if markov else (
             "Lemma 2", "Lemma 3")
         rows = [
             ("plant", r.plant, ""),
@@ -57,5 +57,6 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(rows, header=("quantity", "value", "meaning")))
         verdict = ("confidential" if r.J_e > r.trace_P_open_loop else "NOT confidential")
         print(f"verdict at mu = {r.mu:g}: {verdict} against the naive eavesdropper of the paper "
-              "(one that knows the scheme never does worse than open loop; docs/theory.md §5)\n")
+              "(one that knows the scheme can ignore the packets, so it never does worse than "
+              "open loop)\n")
     return 0

@@ -103,8 +103,8 @@ def _text(d, source: str) -> None:
                  "); detection delay undefined (no path detected without a false alarm)"))
     for note in d.notes:
         print(f"note: {note}")
-    print("against the naive eavesdropper of the paper (one that knows the scheme never does "
-          "worse than open loop; docs/theory.md §5)")
+    print("against the naive eavesdropper of the paper (one that knows the scheme can ignore "
+          "the packets, so it never does worse than open loop)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -29,6 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``report``."""
+    from eavesguard.design.threshold import MAX_PATHS
     from eavesguard.models.specfile import load_spec
     from eavesguard.models.validation import as_positive_int
 
@@ -38,9 +39,11 @@ def run(args: argparse.Namespace) -> int:
 
     spec = load_spec(args.spec)
     spec.channel.require_iid("eavesguard report")
-    result = report(spec, args.out, paths=as_positive_int(args.paths, "--paths", minimum=10),
+    result = report(spec, args.out, paths=as_positive_int(args.paths, "--paths", minimum=10,
+                                                          maximum=MAX_PATHS),
                     threshold_paths=None if args.threshold_paths is None else
-                    as_positive_int(args.threshold_paths, "--threshold-paths", minimum=10),
+                    as_positive_int(args.threshold_paths, "--threshold-paths", minimum=10,
+                                    maximum=MAX_PATHS),
                     seed=None if args.seed is None else
                     as_positive_int(args.seed, "--seed", minimum=0),
                     progress=wants_progress(args))

@@ -22,6 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``reproduce``."""
+    from eavesguard.design.threshold import MAX_PATHS
     from eavesguard.models.validation import as_positive_int
 
     from .api import reproduce
@@ -29,7 +30,8 @@ def run(args: argparse.Namespace) -> int:
     from .output import format_table, print_json
     from .progress import wants_progress
 
-    result = reproduce(args.out, paths=as_positive_int(args.paths, "--paths", minimum=10),
+    result = reproduce(args.out, paths=as_positive_int(args.paths, "--paths", minimum=10,
+                                                       maximum=MAX_PATHS),
                        seed=as_positive_int(args.seed, "--seed", minimum=0),
                        progress=wants_progress(args))
     if args.json:

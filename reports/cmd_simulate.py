@@ -37,9 +37,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--form", choices=("auto", "direct", "innovation"), default="auto",
                    help="plant side: 'direct' averages |x - x_hat|^2; 'innovation' averages "
                    "tr P_bar + |x_s - x_hat|^2, equal in expectation with less variance "
-                   "(docs/theory.md §2, fact 6); 'auto' (default): innovation where it applies "
-                   "(steady "
-                   "filter, stationary start)")
+                   "(the sensor's error is orthogonal to its estimates); 'auto' (default): "
+                   "innovation where it applies (steady filter, stationary start)")
     p.add_argument("--processes", type=int,
                    help="worker processes on this machine (default: every CPU for runs of "
                    "at least 2e7 path-steps, else 1); the numbers do not depend on it")
@@ -57,12 +56,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _check_flags(args: argparse.Namespace, fail) -> None:
+    from eavesguard.models.validation import as_positive_int
+
     for flag, val, low in (("--paths", args.paths, 1), ("--steps", args.steps, 1),
                            ("--seed", args.seed, 0), ("--attack-time", args.attack_time, 0),
                            ("--burn-in", args.burn_in, 0), ("--processes", args.processes, 1),
                            ("--workers", args.workers, 1)):
-        if val is not None and val < low:
-            raise fail(f"{flag} must be an integer >= {low}; got {val}")
+        if val is not None:
+            as_positive_int(val, flag, minimum=low)  # one line, also for 400-digit integers
     if args.mu is not None and not 0.0 <= args.mu < 1.0:
         raise fail(f"--mu must be in [0, 1); got {args.mu}")
     if (args.workers is not None or args.scheduler is not None) and args.processes is not None:

@@ -168,8 +168,8 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
     blocks.append(table(rows))
     cert = scalars(getattr(d, "certificate", None))
     if cert:
-        blocks.append(Paragraph("Certificates (LMIs of docs/theory.md §2, fact 4, checked with "
-                                "numpy): an "
+        blocks.append(Paragraph("Certificates (linear matrix inequalities whose solutions "
+                                "bound the expected covariances, checked with numpy): an "
                                 "upper bound on J and a lower bound on J_e at the designed mu."))
         blocks.append(Table(header=("certificate field", "value"),
                             rows=tuple((k, fmt(v)) for k, v in cert.items())))

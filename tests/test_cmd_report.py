@@ -141,7 +141,7 @@ def test_report_folder_modes_follow_the_umask(tmp_path):
     import os
     import stat
 
-    from eavesguard.reports.report import write_folder
+    from eavesguard.reports.folder import write_folder
 
     def build(tmp):
         (tmp / "figures").mkdir()

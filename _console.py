@@ -1,0 +1,39 @@
+"""The ``eavesguard`` console script: Ctrl-C handled before the heavy imports.
+
+The command line imports numpy, scipy and the command modules before it
+runs; a Ctrl-C during that first half second must end as every interrupt
+does, with one line ``eavesguard: interrupted`` and exit status 130, not a
+Python traceback from inside an import.  So this module (imported through
+the light package ``__init__``, nothing else) installs a SIGINT handler
+that writes the line and exits at once, then imports the CLI.
+:func:`eavesguard.reports.cli.main` restores Python's handler (a
+``KeyboardInterrupt`` it turns into the same line) once the command runs,
+so that cleanups (temporary report folders, Dask clusters) still run.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+
+__all__ = ["entry_point", "INTERRUPTED", "EXIT_INTERRUPTED"]
+
+#: The line printed on Ctrl-C, and the exit status (128 + SIGINT).
+INTERRUPTED = "eavesguard: interrupted\n"
+EXIT_INTERRUPTED = 130
+
+
+def _interrupted_while_starting(signum: int, frame: object) -> None:
+    """SIGINT before the command runs: one line on stderr, exit 130 now."""
+    try:
+        os.write(2, INTERRUPTED.encode())
+    finally:
+        os._exit(EXIT_INTERRUPTED)
+
+
+def entry_point() -> None:
+    """Console-script entry point (``[project.scripts]``)."""
+    signal.signal(signal.SIGINT, _interrupted_while_starting)
+    from eavesguard.reports.cli import main
+
+    raise SystemExit(main())
