@@ -65,7 +65,7 @@ def transient_from_spec(spec: Spec, *, mu: float | None = None, h: float | None 
         No ``[detector]``, no ``mu``, no threshold, a window longer than the horizon
         after the attack, or any invalid value.
     """
-    spec.channel.require_iid("the transient (docs/theory.md §9)")
+    spec.channel.require_iid("the transient through the attack")
     if spec.detector is None:
         raise SpecError("the transient needs a [detector] section (kappa, attack_time, horizon "
                         "and h or pfa)")

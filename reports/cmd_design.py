@@ -22,7 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="design mu only, even if [detector] has a pfa target")
     p.add_argument("--transient", action="store_true",
                    help="design (mu, h) jointly for the window through the attack "
-                        "(docs/theory.md §9; needs detector.pfa)")
+                        "(needs detector.pfa)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 

@@ -40,7 +40,8 @@ def _text(d, source: str) -> None:
           f"{d.h_max:.6g}")
     for note in d.notes:
         print(f"note: {note}")
-    print("against the naive eavesdropper of the paper (docs/theory.md §5)")
+    print("against the naive eavesdropper of the paper (one that knows the scheme can ignore "
+          "the packets, so it never does worse than open loop)")
 
 
 def run_transient(spec, args: argparse.Namespace) -> int:

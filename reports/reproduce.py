@@ -379,7 +379,7 @@ def _rows(out: _Values) -> tuple[ReproductionRow, ...]:
         ag = _agree(pv, c)
         note = out.notes.get(pv.key, "")
         if ag is False and not note:
-            note = "does not follow from the stated parameters (docs/theory.md §4)"
+            note = "does not follow from the stated parameters (computed here from them)"
         rows.append(ReproductionRow(key=pv.key, quantity=pv.quantity, source=pv.source,
                                     paper=pv.paper, computed=c, relative_difference=rd,
                                     agrees=ag, note=note))
