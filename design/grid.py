@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.errors import SpecError
+from eavesguard.models.choices import Binding
+from eavesguard.models.errors import SpecError, SpecTypeError
 from eavesguard.models.expectations import steady_state
 from eavesguard.models.plant import PlantSpec
 from eavesguard.models.specfile import DesignSpec
@@ -53,7 +54,7 @@ def design_mu_grid(plant: PlantSpec, *, gamma_bar: Any, gamma_e: Any,
         Arrays shaped ``(Nb, Ne)``; NaN and ``"infeasible"`` where no ``mu`` is admissible.
     """
     if not isinstance(plant, PlantSpec):
-        raise SpecError(f"plant must be a PlantSpec; got {type(plant).__name__}")
+        raise SpecTypeError(f"plant must be a PlantSpec; got {type(plant).__name__}")
     gb = np.atleast_1d(np.asarray(gamma_bar, dtype=float))
     ge = np.atleast_1d(np.asarray(gamma_e, dtype=float))
     for arr, nm in ((gb, "gamma_bar"), (ge, "gamma_e")):
@@ -92,6 +93,6 @@ def design_mu_grid(plant: PlantSpec, *, gamma_bar: Any, gamma_e: Any,
                       mu_open_loop=((tr - c0) / s_e).reshape(shape),
                       mu=cell(mu), J=cell(J), J_e=cell(J_e), objective=cell(obj),
                       feasible_lo=cell(lo_s), feasible_hi=cell(hi_s),
-                      binding=np.where(feas, binding, "infeasible").reshape(shape),
+                      binding=np.where(feas, binding, Binding.INFEASIBLE.value).reshape(shape),
                       objective_name=design.objective, design=dict(design.__dict__),
                       iterations=iters)

@@ -53,13 +53,15 @@ from typing import Any
 import numpy as np
 
 from eavesguard.models.channels import ChannelSpec, Interval
-from eavesguard.models.errors import InfeasibleDesignError, SpecError
+from eavesguard.models.choices import Aggregate, Binding, Objective, Outer
+from eavesguard.models.errors import InfeasibleDesignError, SpecError, SpecTypeError
 from eavesguard.models.expectations import (
     SteadyState,
     steady_state,
 )
 from eavesguard.models.plant import PlantSpec
 from eavesguard.models.specfile import DesignSpec, DetectorSpec
+from eavesguard.models.validation import as_choice
 
 from .certify import plant_designs, shared_worst_case
 from .curves import EavesLine, PlantCurves, budget_mu
@@ -274,7 +276,7 @@ def _threshold(detector: DetectorSpec | None, channel: ChannelSpec) -> tuple[Any
 def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
               design: DesignSpec = DEFAULT_DESIGN, *, noise: object = "paper",
               detector: DetectorSpec | None = None,
-              solver_options: dict | None = None, outer: str = "analytic") -> MuDesign:
+              solver_options: dict | None = None, outer: str = Outer.ANALYTIC) -> MuDesign:
     """Design ``mu`` for one or several plants, point or interval channels (module docstring).
 
     Parameters
@@ -335,7 +337,7 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
     timings["steady_state"] = time.perf_counter() - t
     t = time.perf_counter()
     probs = [_Plant(ss, channel, design, solver_options) for ss in states]
-    lmis = [LmiPlant(p) for p in probs] if outer == "lmi" else None
+    lmis = [LmiPlant(p) for p in probs] if outer == Outer.LMI else None
     lo, hi = _feasible_interval(probs, lmis, design)
     timings["feasible_interval"] = time.perf_counter() - t
     t = time.perf_counter()
@@ -362,17 +364,16 @@ def _check_design_inputs(plist: tuple[PlantSpec, ...], channel: ChannelSpec,
                          design: DesignSpec, outer: str) -> None:
     """Step 0 of :func:`design_mu`: the argument types and the ``outer`` choice."""
     if not isinstance(channel, ChannelSpec):
-        raise SpecError(f"channel must be a ChannelSpec; got {type(channel).__name__}")
+        raise SpecTypeError(f"channel must be a ChannelSpec; got {type(channel).__name__}")
     if not isinstance(design, DesignSpec):
-        raise SpecError(f"design must be a DesignSpec; got {type(design).__name__}")
-    if outer not in ("analytic", "lmi"):
-        raise SpecError(f"outer must be 'analytic' or 'lmi'; got {outer!r}")
-    if outer == "lmi" and any(isinstance(getattr(channel, k), Interval)
-                              for k in ("gamma_bar", "gamma_e")):
+        raise SpecTypeError(f"design must be a DesignSpec; got {type(design).__name__}")
+    outer = as_choice(outer, "outer", Outer)
+    if outer == Outer.LMI and any(isinstance(getattr(channel, k), Interval)
+                                  for k in ("gamma_bar", "gamma_e")):
         raise SpecError("outer='lmi' is the nominal search and needs point values of "
                         "gamma_bar and gamma_e; got an interval channel (robust designs "
                         "already re-solve the J_e LMI at every step): use outer='analytic'")
-    if outer == "lmi" and not is_unimodal(design.objective, design.aggregate, len(plist)):
+    if outer == Outer.LMI and not is_unimodal(design.objective, design.aggregate, len(plist)):
         raise SpecError("outer='lmi' needs a unimodal objective; objective 'relative' with "
                         "aggregate 'sum' over several plants may be multimodal: use "
                         "outer='analytic' (dense grid then bisection)")
@@ -430,8 +431,8 @@ def _outer_search(probs: list[_Plant], lmis: list[LmiPlant] | None, design: Desi
         mu_a, bind_a, iters = bisect_supergradient(slope, np.array([lo]), np.array([hi]),
                                                    tol=MU_TOL)
         mu, binding = float(mu_a[0]), str(bind_a[0])
-        method = ("bisection on the slope sign (unimodal objective: "
-                  + ("concave" if name == "difference" else "pseudo-concave") + "; no grid)")
+        shape = "concave" if name == Objective.DIFFERENCE else "pseudo-concave"
+        method = f"bisection on the slope sign (unimodal objective: {shape}; no grid)"
     else:
         points = MULTIMODAL_POINTS_SDP if sdp else MULTIMODAL_POINTS
         mu, binding, iters = grid_then_bisect(value, slope, lo, hi, points=points, tol=MU_TOL)
@@ -461,12 +462,12 @@ def _design_notes(design: DesignSpec, search: _Search, designs: list[PlantDesign
                   lmi_counts: dict[str, int], outer: str) -> list[str]:
     """Step 4: the notes a reader of the design needs (margins, certificates, LMI counts)."""
     notes = []
-    if design.legit_budget >= 1.0 and search.binding == "budget":
+    if design.legit_budget >= 1.0 and search.binding == Binding.BUDGET:
         notes.append(f"legit_budget = 1: the upper end is mu = 1 - {MU_UPPER_MARGIN:g} (the "
                      "paper's strict mu < 1; Lemma 4: J < tr P_OP for every mu < 1)")
     if not all(d.certificate.valid for d in designs):
         notes.append("a certificate does not check out against its reference: see certificate")
-    if outer == "lmi":
+    if outer == Outer.LMI:
         notes.append(f"LMI outer search: {search.evaluations} slope evaluations, "
                      f"{lmi_counts['outer_solves']} LMI re-solves and "
                      f"{lmi_counts['outer_compilations']} compilations in the outer search; "
@@ -484,12 +485,12 @@ def _assemble(probs: list[_Plant], designs: list[PlantDesign], search: _Search,
     how = design.aggregate
     robust = any(len(p.gb_vertices) == 2 or p.robust_e for p in probs)
     objs = np.array([d.objective for d in designs])
-    total = float(objs.sum() if how == "sum" else objs.min())
+    total = float(objs.sum() if how == Aggregate.SUM else objs.min())
     crit = designs[int(np.argmin(objs))]
     binding_plant = None
-    if search.binding == "budget":
+    if search.binding == Binding.BUDGET:
         binding_plant = min(probs, key=lambda p: p.hi).name
-    elif search.binding == "confidentiality":
+    elif search.binding == Binding.CONFIDENTIALITY:
         binding_plant = max(probs, key=lambda p: p.lo).name
     status = ("optimal_inaccurate" if any(d.certificate.inaccurate for d in designs)
               else "optimal")

@@ -56,6 +56,8 @@ from typing import Any
 
 import numpy as np
 
+from eavesguard.models.choices import Aggregate, Binding, Objective
+
 from .curves import MU_MAX
 from .settings import LMI_MU_TOL
 
@@ -69,13 +71,9 @@ __all__ = [
     "secant_bracket",
     "convex_level_bracket",
     "LmiPlant",
-    "BINDING",
 ]
 
 ScalarFn = Callable[[float], float]
-
-#: Names of the constraint that decides the optimum.
-BINDING = ("budget", "confidentiality", "none")
 
 SlopeFn = Callable[[np.ndarray], np.ndarray]
 
@@ -93,7 +91,7 @@ def objective_and_slope(name: str, J: np.ndarray, dJ: np.ndarray, J_e: np.ndarra
     J_e, dJ_e : ndarray
         Eavesdropper's ``tr E[P^e]`` (or certified lower bound) and its slope.
     """
-    if name == "difference":
+    if name == Objective.DIFFERENCE:
         return J_e - J, dJ_e - dJ
     return (J_e - J) / J, (dJ_e * J - J_e * dJ) / J**2  # d/dmu (J_e / J)
 
@@ -104,7 +102,7 @@ def aggregate(values: np.ndarray, slopes: np.ndarray, how: str) -> tuple[np.ndar
     ``"min"``: the worst plant and the slope of an active (minimising) plant,
     a supergradient of the minimum; ``"sum"``: sums.
     """
-    if how == "sum":
+    if how == Aggregate.SUM:
         return values.sum(axis=0), slopes.sum(axis=0)
     k = np.argmin(values, axis=0)
     cols = np.arange(values.shape[1])
@@ -118,7 +116,7 @@ def is_unimodal(objective: str, how: str, plants: int) -> bool:
     two or more plants: the case that uses the dense-grid fallback
     :func:`grid_then_bisect`.
     """
-    return not (objective == "relative" and how == "sum" and plants > 1)
+    return not (objective == Objective.RELATIVE and how == Aggregate.SUM and plants > 1)
 
 
 def bisect_supergradient(slope: SlopeFn, lo: np.ndarray, hi: np.ndarray, *,
@@ -152,7 +150,8 @@ def bisect_supergradient(slope: SlopeFn, lo: np.ndarray, hi: np.ndarray, *,
     at_hi = s_hi >= 0  # still increasing at the upper end: the upper constraint binds
     s_lo = slope(lo)
     at_lo = (s_lo <= 0) & ~at_hi  # already decreasing at the lower end
-    binding = np.where(at_hi, "budget", np.where(at_lo, "confidentiality", "none"))
+    binding = np.where(at_hi, Binding.BUDGET.value,
+                       np.where(at_lo, Binding.CONFIDENTIALITY.value, Binding.NONE.value))
     a, b = lo.copy(), hi.copy()
     active = ~(at_hi | at_lo)
     it = 0
@@ -187,7 +186,8 @@ def grid_then_bisect(value: SlopeFn, slope: SlopeFn, lo: float, hi: float, *,
     a, b = grid[max(i - 1, 0)], grid[min(i + 1, points - 1)]
     mu, bind, it = bisect_supergradient(slope, np.array([a]), np.array([b]), tol=tol)
     m = float(mu[0])
-    binding = "budget" if m >= hi else "confidentiality" if m <= lo else "none"
+    binding = (Binding.BUDGET if m >= hi else Binding.CONFIDENTIALITY if m <= lo
+               else Binding.NONE)
     return m, binding, it
 
 
@@ -244,10 +244,10 @@ def secant_bracket(slope: ScalarFn, lo: float, hi: float, *, tol: float = 1e-7,
     """
     s_hi = slope(hi)
     if s_hi >= 0:
-        return hi, "budget", 0, 1
+        return hi, Binding.BUDGET, 0, 1
     s_lo = slope(lo)
     if s_lo <= 0:
-        return lo, "confidentiality", 0, 2
+        return lo, Binding.CONFIDENTIALITY, 0, 2
     a, fa, b, fb = float(lo), float(s_lo), float(hi), float(s_hi)
     kept, it, evals, widths = 0, 0, 2, [b - a]
     while b - a > tol and it < max_iter:
@@ -271,7 +271,7 @@ def secant_bracket(slope: ScalarFn, lo: float, hi: float, *, tol: float = 1e-7,
                 fa *= 0.5
             kept = -1
         widths.append(b - a)
-    return 0.5 * (a + b), "none", it, evals
+    return 0.5 * (a + b), Binding.NONE, it, evals
 
 
 def convex_level_bracket(f: Callable[[float], tuple[float, float]], a: float, b: float,

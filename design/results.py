@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from eavesguard.models.choices import Outer
+
 __all__ = ["Certificate", "WorstCase", "PlantDesign", "MuDesign", "GridDesign"]
 
 
@@ -283,7 +285,7 @@ class MuDesign:
     channel: dict
     design: dict
     noise: str
-    outer: str = "analytic"
+    outer: str = Outer.ANALYTIC
     lmi_counts: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:

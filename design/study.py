@@ -44,7 +44,7 @@ from eavesguard.models.specfile import DesignSpec
 from .distributed import ClusterError, check_cluster_args, dask_mapper, max_workers
 
 __all__ = ["parse_grid", "StudyResult", "StudyClusterError", "run_study", "MAX_GRID_POINTS",
-           "BINDING_CHOICES", "DEFAULT_TASKS", "max_workers"]
+           "DEFAULT_TASKS", "max_workers"]
 
 #: Largest number of points on one grid axis.
 MAX_GRID_POINTS = 2000
@@ -52,7 +52,6 @@ MAX_GRID_POINTS = 2000
 #: in-process and Dask give bit-identical numbers; more workers get three batches each).
 DEFAULT_TASKS = 12
 #: Values of ``StudyResult.binding``.
-BINDING_CHOICES = ("budget", "confidentiality", "none", "infeasible")
 
 
 #: The Dask cluster could not be started or reached (the name studies raised before).

@@ -48,10 +48,11 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import expit, logit
 
+from eavesguard.models.choices import ThresholdMethod
 from eavesguard.models.detector import DetectorParameters
-from eavesguard.models.errors import InfeasibleDesignError, SpecError
-from eavesguard.models.specfile import THRESHOLD_METHODS, DetectorSpec
-from eavesguard.models.validation import as_positive_int, as_probability
+from eavesguard.models.errors import InfeasibleDesignError, SpecError, SpecTypeError
+from eavesguard.models.specfile import DetectorSpec
+from eavesguard.models.validation import as_choice, as_positive_int, as_probability
 
 from .threshold_exact import DEFAULT_GRID, first_passage
 from .threshold_sampled import (
@@ -227,7 +228,7 @@ def _resolve(detector: DetectorSpec, pfa: float | None, h: float | None, method:
              paths: int | None, seed: int | None) -> tuple[float | None, float | None, str, int,
                                                           int]:
     if not isinstance(detector, DetectorSpec):
-        raise SpecError(f"detector must be a DetectorSpec ([detector] section); got "
+        raise SpecTypeError(f"detector must be a DetectorSpec ([detector] section); got "
                         f"{type(detector).__name__}")
     if pfa is not None and h is not None:
         raise SpecError("give pfa (a false-alarm target) or h (a fixed threshold), not both")
@@ -238,10 +239,7 @@ def _resolve(detector: DetectorSpec, pfa: float | None, h: float | None, method:
                         "threshold) in [detector], or --pfa / --h on the command line")
     pfa = None if pfa is None else as_probability(pfa, "pfa")
     h = None if h is None else as_probability(h, "h")
-    method = detector.method if method is None else method
-    if method not in THRESHOLD_METHODS:
-        raise SpecError(f"method must be one of {', '.join(repr(m) for m in THRESHOLD_METHODS)}; "
-                        f"got {method!r}")
+    method = as_choice(detector.method if method is None else method, "method", ThresholdMethod)
     paths = as_positive_int(detector.paths if paths is None else paths, "paths")
     seed = as_positive_int(detector.seed if seed is None else seed, "seed", minimum=0)
     if detector.attack_time < 2:
@@ -289,7 +287,7 @@ def threshold_design(detector: DetectorSpec, *, gamma: float, gamma_bar: float,
     """
     paths_name = "detector.paths" if paths is None else "paths"
     pfa, h, method, paths, seed = _resolve(detector, pfa, h, method, paths, seed)
-    if method == "exact":
+    if method == ThresholdMethod.EXACT:
         check_work(steps=detector.horizon - 1, steps_name="detector.horizon",
                    value=detector.horizon, grid=as_positive_int(grid, "grid", minimum=4),
                    search_steps=0 if pfa is None else detector.attack_time - 1)
@@ -297,7 +295,7 @@ def threshold_design(detector: DetectorSpec, *, gamma: float, gamma_bar: float,
         check_work(steps=detector.horizon - 1, steps_name="detector.horizon",
                    value=detector.horizon, paths=paths, paths_name=paths_name)
     params = DetectorParameters(gamma, gamma_bar, detector.kappa)
-    if method == "exact":
+    if method == ThresholdMethod.EXACT:
         return _exact_design(detector, params, pfa, h, grid)
     return _sampled_design(detector, params, pfa, h, paths, seed, progress)
 
@@ -378,7 +376,7 @@ def _sampled_design(detector: DetectorSpec, params: DetectorParameters, pfa: flo
     return ThresholdDesign(
         h=h, pfa=count / paths,
         pfa_upper=float(clopper_pearson_upper(count, paths, detector.confidence)),
-        confidence=detector.confidence, method="sampled", paths=paths, seed=seed,
+        confidence=detector.confidence, method=ThresholdMethod.SAMPLED, paths=paths, seed=seed,
         delay=stats, target_pfa=pfa, kappa=detector.kappa, gamma=params.gamma,
         gamma_bar=params.gamma_bar, attack_time=detector.attack_time, horizon=detector.horizon,
         false_alarms=count, timings={"pre_change_s": t1 - t0, "delay_s": t2 - t1},
@@ -450,7 +448,8 @@ def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float
     mean_err = (max(abs(stats.mean - o[1].mean) for o in out[1:])
                 if all(o[1].mean is not None for o in out) else None)
     return ThresholdDesign(
-        h=h, pfa=fa, pfa_upper=None, confidence=None, method="exact", paths=None, seed=None,
+        h=h, pfa=fa, pfa_upper=None, confidence=None, method=ThresholdMethod.EXACT, paths=None,
+        seed=None,
         delay=stats, target_pfa=pfa, kappa=detector.kappa, gamma=params.gamma,
         gamma_bar=params.gamma_bar, attack_time=detector.attack_time, horizon=detector.horizon,
         pfa_error=pfa_err, delay_mean_error=mean_err, grid=runs[0].grid,
@@ -490,7 +489,8 @@ class FalseAlarmCurve:
 
 
 def false_alarm_curve(h: np.ndarray, *, gamma: float, gamma_bar: float, kappa: float,
-                      attack_time: int, method: str = "sampled", paths: int = 20_000,
+                      attack_time: int, method: str = ThresholdMethod.SAMPLED,
+                      paths: int = 20_000,
                       seed: int = 0, confidence: float = 0.95, grid: int = DEFAULT_GRID,
                       sample: PreChangeSample | None = None) -> FalseAlarmCurve:
     """``PFA(h)`` before ``attack_time`` for an array of thresholds.
@@ -504,26 +504,25 @@ def false_alarm_curve(h: np.ndarray, *, gamma: float, gamma_bar: float, kappa: f
         as_probability(float(v), "h")
     params = DetectorParameters(gamma, gamma_bar, kappa)
     steps = as_positive_int(attack_time, "attack_time", minimum=2) - 1
-    if method == "exact":
+    method = as_choice(method, "method", ThresholdMethod)
+    if method == ThresholdMethod.EXACT:
         check_work(steps=steps, steps_name="attack_time", value=steps + 1,
                    grid=as_positive_int(grid, "grid", minimum=4), curves=h.size)
-    elif method == "sampled" and sample is None:
+    elif method == ThresholdMethod.SAMPLED and sample is None:
         check_work(steps=steps, steps_name="attack_time", value=steps + 1,
                    paths=as_positive_int(paths, "paths"))
-    if method == "exact":
+    if method == ThresholdMethod.EXACT:
         p = np.array([[_exact_pfa(params, float(logit(v)), steps, g)
                        for g in (grid, grid // 2, grid // 4)] for v in h])
         err = np.abs(p[:, 1:] - p[:, :1]).max(axis=1)
-        return FalseAlarmCurve(h, p[:, 0], "exact", steps, pfa_error=err, grid=grid)
-    if method != "sampled":
-        raise SpecError(f"method must be 'sampled' or 'exact'; got {method!r}")
+        return FalseAlarmCurve(h, p[:, 0], ThresholdMethod.EXACT, steps, pfa_error=err, grid=grid)
     if sample is None:
         pre_seed = np.random.SeedSequence(seed).spawn(2)[0]
         sample = simulate_pre_change(params, paths=paths, steps=steps,
                                      rng=np.random.default_rng(pre_seed), seed=seed)
     counts = sample.false_alarms(h)
     n = sample.paths
-    return FalseAlarmCurve(h, counts / n, "sampled", steps,
+    return FalseAlarmCurve(h, counts / n, ThresholdMethod.SAMPLED, steps,
                            pfa_lower=clopper_pearson_lower(counts, n, confidence),
                            pfa_upper=clopper_pearson_upper(counts, n, confidence),
                            confidence=confidence, paths=n, seed=sample.seed)

@@ -9,6 +9,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .channels import ChannelSpec
+from .choices import ChannelModel
 from .errors import SpecError
 from .expectations import (
     SteadyState,
@@ -145,7 +146,7 @@ class Analysis:
     admissible_hi: float
     noise: str
     nominal_note: str | None = None
-    channel_model: str = "iid"
+    channel_model: str = ChannelModel.IID
     boundedness_margin: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
@@ -215,5 +216,5 @@ def _analyse_markov(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: Stead
                     trace_P_noise=ss.trace_P_noise, gamma=before.mean_loss,
                     gamma_bar=after.mean_loss, gamma_e=eaves.mean_loss, mu=mu, J=user.trace,
                     J_e=eav.trace, mu_open_loop=mu_op, admissible_lo=mu_op, admissible_hi=1.0,
-                    noise=ss.noise, nominal_note=note, channel_model="gilbert-elliott",
+                    noise=ss.noise, nominal_note=note, channel_model=ChannelModel.GILBERT_ELLIOTT,
                     boundedness_margin=min(user.margin, eav.margin))

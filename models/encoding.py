@@ -18,12 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from .choices import Noise
 from .errors import SpecError, SpecTypeError
 from .validation import as_matrix, as_probability, check_covariance
 
-__all__ = ["EncodingSpec", "NOISE_CHOICES", "noise_covariance"]
-
-NOISE_CHOICES = ("paper", "matched")
+__all__ = ["EncodingSpec", "noise_covariance"]
 
 
 def noise_covariance(noise: Any, P_bar: np.ndarray, P_open_loop: np.ndarray) -> np.ndarray:
@@ -44,16 +43,23 @@ def noise_covariance(noise: Any, P_bar: np.ndarray, P_open_loop: np.ndarray) -> 
     Sigma_n : (n, n) ndarray
     """
     if isinstance(noise, str):
-        if noise == "paper":
+        choice = _noise_choice(noise)
+        if choice is Noise.PAPER:
             return P_bar
-        if noise == "matched":
-            S = P_open_loop - P_bar
-            return 0.5 * (S + S.T)
-        raise SpecError(f"encoding.noise must be one of {', '.join(NOISE_CHOICES)} or a matrix; "
-                        f"got {noise!r}")
+        S = P_open_loop - P_bar  # Noise.MATCHED
+        return 0.5 * (S + S.T)
     n = P_bar.shape[0]
     M = as_matrix(noise, "encoding.noise", n=n, shape=(n, n))
     return check_covariance(M, "encoding.noise", definite=False)
+
+
+def _noise_choice(noise: str) -> Noise:
+    """The named noise ``noise``; the message also offers a matrix."""
+    try:
+        return Noise(noise)
+    except ValueError:
+        raise SpecError(f"encoding.noise must be one of {', '.join(Noise)} or a matrix; "
+                        f"got {noise!r}") from None
 
 
 @dataclass(frozen=True)
@@ -82,9 +88,7 @@ class EncodingSpec:
             object.__setattr__(self, "mu", as_probability(self.mu, "encoding.mu",
                                                           low_open=False, high_open=True))
         if isinstance(self.noise, str):
-            if self.noise not in NOISE_CHOICES:
-                raise SpecError(f"encoding.noise must be one of {', '.join(NOISE_CHOICES)} or a "
-                                f"matrix; got {self.noise!r}")
+            object.__setattr__(self, "noise", _noise_choice(self.noise))
         elif isinstance(self.noise, Real) and not isinstance(self.noise, bool):
             s = float(self.noise)  # a multiple of the identity, expanded per plant
             if not (math.isfinite(s) and s >= 0):

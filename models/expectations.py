@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .choices import Noise
 from .encoding import noise_covariance
 from .errors import SpecError
 from .kalman import SteadyStateFilter, steady_state_filter
@@ -122,7 +123,7 @@ def steady_state(plant: PlantSpec, noise: object = "paper") -> SteadyState:
         tr_n = np.trace(P_n)
     require_finite([P_n, tr_n], "tr P_n = tr(P_OP + Sigma_n), the eavesdropper's "
                    "covariance after a noise packet", _LOWER_NOISE)
-    label = noise if isinstance(noise, str) else "matrix"
+    label = Noise(noise) if isinstance(noise, str) else "matrix"  # checked above
     return SteadyState(plant=plant, filter=kf, P_bar=kf.P_bar, P_open_loop=readonly(P_op),
                        Sigma_noise=readonly(Sigma_n), P_noise=readonly(P_n), noise=label,
                        traces=ScaledLyapunovTraces(plant.A))
@@ -455,7 +456,7 @@ def mu_open_loop(ss: SteadyState, gamma_e: float | np.ndarray) -> np.ndarray | f
     if np.any(slope <= 0) or np.any(j1 <= ss.trace_P_open_loop):
         hint = ("with 'paper' noise Sigma_n = P_bar, which is almost zero for this almost "
                 "noiseless sensor; use encoding.noise = 'matched' or a larger matrix"
-                if ss.noise == "paper" else "use a larger encoding.noise")
+                if ss.noise == Noise.PAPER else "use a larger encoding.noise")
         raise SpecError(f"the noise covariance (encoding.noise '{ss.noise}', tr Sigma_n = "
                         f"{float(np.trace(ss.Sigma_noise)):.3g}) is too small to push the "
                         f"eavesdropper above tr P_OP = {ss.trace_P_open_loop:.3g}: no mu reaches "

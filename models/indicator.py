@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import SpecError
+from .errors import SpecError, SpecTypeError
 from .validation import as_probability
 
 __all__ = ["KeyedIndicator", "bernoulli_threshold", "parse_key", "random_key",
@@ -96,7 +96,7 @@ def parse_key(key: str | bytes, name: str = "key") -> bytes:
             raise SpecError(f"{name} must be a hex string (0-9, a-f); got a string of "
                             f"{len(key)} characters that is not hex") from None
     else:
-        raise SpecError(f"{name} must be a hex string or bytes; got {type(key).__name__}")
+        raise SpecTypeError(f"{name} must be a hex string or bytes; got {type(key).__name__}")
     if len(raw) < _MIN_KEY_BYTES:
         raise SpecError(f"{name} must hold at least {_MIN_KEY_BYTES} bytes "
                         f"({2 * _MIN_KEY_BYTES} hex digits); got {len(raw)} bytes")

@@ -22,15 +22,13 @@ from typing import Any
 
 import numpy as np
 
+from .choices import ChannelModel, values
 from .errors import SpecError
 from .interval import Interval
 from .validation import as_probability
 
-__all__ = ["GilbertElliott", "MODELS", "gilbert_elliott_from_table",
+__all__ = ["GilbertElliott", "gilbert_elliott_from_table",
            "probability_or_interval"]
-
-#: Channel models a spec table may name.
-MODELS = ("gilbert-elliott", "iid")
 
 _KEYS = ("model", "loss", "p_gb", "p_bg")
 
@@ -213,7 +211,7 @@ class GilbertElliott:
 
     def to_dict(self) -> dict[str, Any]:
         """The spec table form (intervals as ``[lo, hi]``)."""
-        return {"model": "gilbert-elliott",
+        return {"model": ChannelModel.GILBERT_ELLIOTT.value,
                 "loss": [_plain(self.loss_good), _plain(self.loss_bad)],
                 "p_gb": _plain(self.p_gb), "p_bg": _plain(self.p_bg)}
 
@@ -241,12 +239,12 @@ def gilbert_elliott_from_table(table: dict, name: str) -> Any:
         if key not in _KEYS:
             raise SpecError(f"unknown key '{key}' in {name}; valid keys: {', '.join(_KEYS)}")
     model = table.get("model")
-    if model not in MODELS:
-        raise SpecError(f"{name}.model must be one of {', '.join(repr(m) for m in MODELS)}; "
-                        f"got {model!r}")
+    if model not in values(ChannelModel):
+        raise SpecError(f"{name}.model must be one of "
+                        f"{', '.join(repr(m) for m in values(ChannelModel))}; got {model!r}")
     if "loss" not in table:
         raise SpecError(f"{name} is missing the key 'loss'")
-    if model == "iid":
+    if model == ChannelModel.IID:
         extra = [k for k in ("p_gb", "p_bg") if k in table]
         if extra:
             raise SpecError(f"{name}: model 'iid' takes only 'loss'; got {', '.join(extra)}")

@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from .choices import DetectorKind, Form, Sensor
 from .errors import SpecError
 from .expectations import SteadyState, steady_state
 from .indicator import KeyedIndicator, bernoulli_threshold, resolve_key
@@ -55,7 +56,6 @@ from .montecarlo_stats import (
     per_step,
     t_quantile,
 )
-from .trajectory import SENSOR_CHOICES
 from .validation import (
     as_choice,
     as_positive_int,
@@ -65,11 +65,9 @@ from .validation import (
 )
 
 __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
-           "DetectionStats", "DETECTOR_CHOICES", "FORM_CHOICES", "DEFAULT_CHUNK_PATHS",
+           "DetectionStats", "DEFAULT_CHUNK_PATHS",
            "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes"]
 
-DETECTOR_CHOICES = ("known", "shiryaev")
-FORM_CHOICES = ("auto", "direct", "innovation")
 #: Default chunk: 4 blocks of 1024 paths (working arrays stay in the L2 cache for n = 2).
 DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
 #: Runs of at least this many path-steps use every CPU when ``processes`` is not given
@@ -83,7 +81,7 @@ def _sqrt_psd(M: np.ndarray) -> np.ndarray:
 
 def _gains(ss: SteadyState, steps: int, sensor: str, prior: np.ndarray) -> np.ndarray:
     """Sensor gains ``K_k`` (steady, or the Riccati recursion from ``prior``)."""
-    if sensor == "steady":
+    if sensor == Sensor.STEADY:
         return np.broadcast_to(ss.filter.K, (steps,) + ss.filter.K.shape)
     A, C, Q, R = ss.plant.A, ss.plant.C, ss.plant.Q, ss.plant.R
     out, M = np.empty((steps,) + ss.filter.K.shape), np.array(prior, dtype=float)
@@ -132,23 +130,23 @@ def _check_run(*, paths, steps, seed, attack_time, burn_in, gamma, gamma_bar, ga
     if burn_in >= steps:
         raise SpecError(f"burn_in must be shorter than the run: got burn_in = {burn_in}, "
                         f"steps = {steps}; lower burn_in or run more steps")
-    as_choice(detector, "detector", DETECTOR_CHOICES)
-    as_choice(sensor, "sensor", SENSOR_CHOICES)
-    as_choice(form, "form", FORM_CHOICES)
+    detector = as_choice(detector, "detector", DetectorKind)
+    sensor = as_choice(sensor, "sensor", Sensor)
+    form = as_choice(form, "form", Form)
     keep = as_positive_int(keep_paths, "keep_paths", minimum=0)
     if keep > paths:
         raise SpecError(f"keep_paths must be at most paths = {paths}; got {keep}")
     g = as_probability(gamma, "gamma", low_open=False)
     gb = as_probability(gamma_bar, "gamma_bar", low_open=False, high_open=False)
     det_args = None
-    if detector == "shiryaev":
+    if detector is DetectorKind.SHIRYAEV:
         if h is None or kappa is None:
             raise SpecError("detector 'shiryaev' needs the threshold h and the prior rate kappa "
                             "(set detector.h and detector.kappa in the spec)")
         h, kappa = as_probability(h, "h"), as_probability(kappa, "kappa")
         det_args = {"gamma": g, "gamma_bar": gb, "kappa": kappa}
-    stationary = Sigma0 is None and sensor == "steady"
-    if form == "innovation" and not stationary:
+    stationary = Sigma0 is None and sensor is Sensor.STEADY
+    if form is Form.INNOVATION and not stationary:
         raise SpecError("form 'innovation' needs the steady sensor filter and a stationary "
                         "start (no Sigma0); use form 'direct'")
     if form == "innovation" and not float32_ok:
@@ -162,7 +160,8 @@ def _check_run(*, paths, steps, seed, attack_time, burn_in, gamma, gamma_bar, ga
                 gamma_e=as_probability(gamma_e, "gamma_e", low_open=False, high_open=False),
                 mu=as_probability(mu, "mu", low_open=False), detector=detector, h=h,
                 kappa=kappa, sensor=sensor,
-                form=("innovation" if stationary_f32 else "direct") if form == "auto" else form,
+                form=(Form.INNOVATION if stationary_f32 else Form.DIRECT) if form is Form.AUTO
+                else form,
                 stationary=stationary, keep=keep, detector_args=det_args)
 
 
@@ -197,8 +196,8 @@ def _plan_chunks(run: _Run, ss: SteadyState, *, chunk_paths: int | None, concurr
     per_chunk = max(1, min(-(-chunk // BLOCK_PATHS), -(-n_blocks // concurrent)))
     check_run_size(paths=run.paths, steps=run.steps, n=ss.plant.A.shape[0],
                    m=ss.plant.C.shape[0], blocks_per_chunk=per_chunk, concurrent=concurrent,
-                   keep_paths=run.keep, shiryaev=run.detector == "shiryaev",
-                   time_varying=run.sensor != "steady", extra_bytes=memory_reserve)
+                   keep_paths=run.keep, shiryaev=run.detector is DetectorKind.SHIRYAEV,
+                   time_varying=run.sensor is not Sensor.STEADY, extra_bytes=memory_reserve)
     return [range(b0, min(b0 + per_chunk, n_blocks)) for b0 in range(0, n_blocks, per_chunk)]
 
 
@@ -274,7 +273,7 @@ def _summarise(ss: SteadyState, run: _Run, parts: list[ChunkOutput], *,
                    "of squares give the standard errors)",
                    "use a smaller encoding.noise; the analytic J and J_e ('eavesguard analyse') "
                    "need no simulation")
-    tau = (np.concatenate([p.detection for p in parts]) if run.detector == "shiryaev"
+    tau = (np.concatenate([p.detection for p in parts]) if run.detector is DetectorKind.SHIRYAEV
            else None)
     samples = None
     if run.keep:
@@ -458,7 +457,7 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
             f"{k} = {v}" for k, v in spec.channel.to_dict().items() if isinstance(v, list))
             + "; simulated at the nominal midpoint")
     kappa = None
-    if sim.detector == "shiryaev":
+    if sim.detector == DetectorKind.SHIRYAEV:
         if spec.detector is None:
             raise SpecError("simulation.detector 'shiryaev' needs a [detector] section with "
                             "kappa and h")

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .choices import DetectorKind, Form
 from .indicator import STEPS_PER_BLOCK, KeyedIndicator
 
 __all__ = ["LoopConfig", "ChunkOutput", "run_chunk", "BLOCK_PATHS"]
@@ -220,7 +221,7 @@ class _Chunk:
         self.n, self.m = n, m = cfg.A.shape[0], cfg.C.shape[0]
         self.first = blocks.start * B
         self.gpaths = np.arange(self.first, self.first + nb * B)
-        self.direct = direct = cfg.form == "direct"
+        self.direct = direct = cfg.form == Form.DIRECT
         self.step_sum = np.zeros((2, nb, cfg.steps))  # user, eavesdropper
         self.step_sq = np.zeros((2, nb, cfg.steps))
         self.acc = np.zeros((2, nb, B))  # per-path sums over k >= burn_in
@@ -231,7 +232,7 @@ class _Chunk:
                          for k in ("lam", "lam_e", "nu")}
             self.kept.update({k: np.zeros((keep, cfg.steps))
                               for k in ("sq_err_legit", "sq_err_eaves")})
-        self.shiryaev = cfg.detector == "shiryaev"
+        self.shiryaev = cfg.detector == DetectorKind.SHIRYAEV
         if self.shiryaev:
             from .detector import ShiryaevRecursion
             self.rec = ShiryaevRecursion(**cfg.detector_args, paths=nb * B)

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from .choices import Form
 from .montecarlo_stats import DetectionStats, SimulationSamples
 
 __all__ = ["SimulationResult", "CONFIDENCE", "METHODS", "NO_CI_NOTE"]
@@ -22,8 +23,8 @@ __all__ = ["SimulationResult", "CONFIDENCE", "METHODS", "NO_CI_NOTE"]
 CONFIDENCE = 0.95
 #: What each form averages (the ``method`` of :meth:`SimulationResult.to_dict`).
 METHODS = {
-    "direct": "Monte Carlo, direct form: mean of |x - x_hat|^2 over simulated x and estimators",
-    "innovation": "Monte Carlo, innovation form: E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2 "
+    Form.DIRECT: "Monte Carlo, direct form: mean of |x - x_hat|^2 over simulated x and estimators",
+    Form.INNOVATION: "Monte Carlo, innovation form: E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2 "
                   "(the sensor's error is orthogonal to its estimates), the second term "
                   "averaged over simulated estimators",
 }

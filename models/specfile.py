@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 
 from .channels import ChannelSpec
+from .choices import Aggregate, DetectorKind, Objective, Sensor, ThresholdMethod
 from .encoding import EncodingSpec
 from .errors import SpecError, SpecTypeError
 from .plant import PlantSpec
-from .trajectory import SENSOR_CHOICES
 from .validation import as_choice, as_positive_int, as_probability, shorten
 
 __all__ = [
@@ -40,16 +40,7 @@ __all__ = [
     "load_spec",
     "parse_spec",
     "paper_example_path",
-    "OBJECTIVES",
-    "AGGREGATES",
-    "DETECTORS",
-    "THRESHOLD_METHODS",
 ]
-
-OBJECTIVES = ("difference", "relative")
-AGGREGATES = ("min", "sum")
-DETECTORS = ("known", "shiryaev")
-THRESHOLD_METHODS = ("sampled", "exact")
 
 _PLANT_KEYS = ("A", "C", "Q", "R", "Sigma0")
 _SECTIONS = ("plant", "plants", "channel", "encoding", "design", "detector", "simulation")
@@ -91,8 +82,8 @@ class DesignSpec:
 
     legit_budget: float = 0.9
     eaves_margin: float = 0.0
-    objective: str = "difference"
-    aggregate: str = "min"
+    objective: Objective = Objective.DIFFERENCE
+    aggregate: Aggregate = Aggregate.MIN
     window: int = 300
 
     def __post_init__(self) -> None:
@@ -103,8 +94,10 @@ class DesignSpec:
         object.__setattr__(self, "legit_budget", b)
         object.__setattr__(self, "eaves_margin",
                            _number(self.eaves_margin, "design.eaves_margin", nonneg=True))
-        as_choice(self.objective, "design.objective", OBJECTIVES)
-        as_choice(self.aggregate, "design.aggregate", AGGREGATES)
+        object.__setattr__(self, "objective",
+                           as_choice(self.objective, "design.objective", Objective))
+        object.__setattr__(self, "aggregate",
+                           as_choice(self.aggregate, "design.aggregate", Aggregate))
         object.__setattr__(self, "window", as_positive_int(self.window, "design.window"))
 
 
@@ -146,7 +139,7 @@ class DetectorSpec:
     window: int = 100
     paths: int = 20_000
     seed: int = 0
-    method: str = "sampled"
+    method: ThresholdMethod = ThresholdMethod.SAMPLED
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kappa", as_probability(self.kappa, "detector.kappa"))
@@ -169,7 +162,8 @@ class DetectorSpec:
         object.__setattr__(self, "window", as_positive_int(self.window, "detector.window"))
         object.__setattr__(self, "paths", as_positive_int(self.paths, "detector.paths"))
         object.__setattr__(self, "seed", as_positive_int(self.seed, "detector.seed", minimum=0))
-        as_choice(self.method, "detector.method", THRESHOLD_METHODS)
+        object.__setattr__(self, "method",
+                           as_choice(self.method, "detector.method", ThresholdMethod))
 
 
 @dataclass(frozen=True)
@@ -197,8 +191,8 @@ class SimulationSpec:
     seed: int = 0
     burn_in: int = 100
     attack_time: int = 0
-    detector: str = "known"
-    sensor: str = "steady"
+    detector: DetectorKind = DetectorKind.KNOWN
+    sensor: Sensor = Sensor.STEADY
 
     def __post_init__(self) -> None:
         p = as_positive_int(self.paths, "simulation.paths")
@@ -211,8 +205,9 @@ class SimulationSpec:
         for key, val in (("paths", p), ("steps", s), ("burn_in", b), ("attack_time", at),
                          ("seed", as_positive_int(self.seed, "simulation.seed", minimum=0))):
             object.__setattr__(self, key, val)
-        as_choice(self.detector, "simulation.detector", DETECTORS)
-        as_choice(self.sensor, "simulation.sensor", SENSOR_CHOICES)
+        object.__setattr__(self, "detector",
+                           as_choice(self.detector, "simulation.detector", DetectorKind))
+        object.__setattr__(self, "sensor", as_choice(self.sensor, "simulation.sensor", Sensor))
 
 
 @dataclass(frozen=True)

@@ -29,15 +29,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SpecError
+from .choices import Sensor
 from .expectations import SteadyState
 from .kalman import time_varying_posteriors
-from .validation import as_positive_int, as_probability
+from .validation import as_choice, as_positive_int, as_probability
 
-__all__ = ["CovarianceTrajectory", "sensor_covariances", "expected_covariance_trajectory",
-           "SENSOR_CHOICES"]
-
-SENSOR_CHOICES = ("steady", "time-varying")
+__all__ = ["CovarianceTrajectory", "sensor_covariances", "expected_covariance_trajectory"]
 
 
 @dataclass(frozen=True)
@@ -70,8 +67,7 @@ def sensor_covariances(ss: SteadyState, steps: int, *, Sigma0: np.ndarray | None
     -------
     Pi, Ps : (steps, n, n) ndarray
     """
-    if sensor not in SENSOR_CHOICES:
-        raise SpecError(f"sensor must be one of {', '.join(SENSOR_CHOICES)}; got {sensor!r}")
+    sensor = as_choice(sensor, "sensor", Sensor)
     A, C, Q, R = ss.plant.A, ss.plant.C, ss.plant.Q, ss.plant.R
     n = A.shape[0]
     Pi = np.empty((steps, n, n))
@@ -80,7 +76,7 @@ def sensor_covariances(ss: SteadyState, steps: int, *, Sigma0: np.ndarray | None
         Pi[k] = A @ Pi[k - 1] @ A.T + Q  # state covariance
         if _settled(Pi, k):
             break
-    if sensor == "time-varying":
+    if sensor is Sensor.TIME_VARYING:
         prior = ss.P_open_loop if Sigma0 is None else Sigma0
         return Pi, time_varying_posteriors(ss.plant, steps, prior)
     if Sigma0 is None:

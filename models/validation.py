@@ -10,13 +10,16 @@ for a wrong value or shape.
 from __future__ import annotations
 
 import math
+from enum import StrEnum
 from numbers import Real
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 from .errors import SpecError, SpecTypeError, UnstableSystemError
 from .tolerances import POSDEF_RTOL, STABILITY_MARGIN, SYMMETRY_RTOL, TINY
+
+E = TypeVar("E", bound=StrEnum)
 
 __all__ = [
     "as_matrix",
@@ -229,15 +232,19 @@ def as_positive_int(value: object, name: str, *, minimum: int = 1,
     return int(value)
 
 
-def as_choice(value: object, name: str, choices: tuple[str, ...]) -> str:
-    """Check ``value`` is one of ``choices``; the message lists the valid ones."""
+def as_choice(value: object, name: str, choices: type[E]) -> E:
+    """The member of the choice ``choices`` (:mod:`models.choices`) named by ``value``.
+
+    Raises :class:`SpecTypeError` for a value that is not a string and
+    :class:`SpecError` for an unknown one; both messages list the valid values.
+    """
+    valid = ", ".join(repr(c.value) for c in choices)
     if not isinstance(value, str):
-        raise SpecTypeError(f"{name} must be a string, one of "
-                            f"{', '.join(repr(c) for c in choices)}; got {_describe(value)}")
-    if value not in choices:
-        raise SpecError(f"{name} must be one of {', '.join(repr(c) for c in choices)}; "
-                        f"got {value!r}")
-    return value  # type: ignore[return-value]
+        raise SpecTypeError(f"{name} must be a string, one of {valid}; got {_describe(value)}")
+    try:
+        return choices(value)
+    except ValueError:
+        raise SpecError(f"{name} must be one of {valid}; got {value!r}") from None
 
 
 def require_finite(value: Any, what: str, fix: str) -> Any:

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from eavesguard.models.choices import DetectorKind
 from eavesguard.models.errors import SpecError, SpecTypeError
 from eavesguard.models.specfile import DesignSpec, Spec
 from eavesguard.models.validation import as_positive_int, as_probability
@@ -162,7 +163,7 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
 def _designed_h(spec: Spec, detector: str) -> float | None:
     """``h`` for the Shiryaev detector designed from ``detector.pfa`` (``None``: not needed)."""
     det = spec.detector
-    if detector != "shiryaev" or det is None or det.h is not None or det.pfa is None:
+    if detector != DetectorKind.SHIRYAEV or det is None or det.h is not None or det.pfa is None:
         return None
     from eavesguard.design.threshold import threshold_design
 
@@ -236,7 +237,7 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
     n_steps = spec.simulation.steps if steps is None else as_positive_int(steps, "steps")
     h = _designed_h(spec, kind)
     n = spec.plant.n
-    reserve = 4 * 8 * n * n * n_steps if kind == "known" else 0  # the trajectory below
+    reserve = 4 * 8 * n * n * n_steps if kind == DetectorKind.KNOWN else 0  # the trajectory
     with _mapper(workers, scheduler, timeout) as mapper, \
             progress_bar("eavesguard simulate", enabled=progress) as bar:
         r = simulate_spec(spec, mu=mu, paths=paths, steps=steps, seed=seed,
@@ -245,7 +246,7 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
                           keep_paths=keep_paths, memory_reserve=reserve, progress=bar)
     ss = steady_state(spec.plant, spec.encoding.noise)
     J_run = Je_run = None
-    if r.detector == "known":  # with the Shiryaev alarm the run's expectation has no closed form
+    if r.detector == DetectorKind.KNOWN:  # with the Shiryaev alarm: no closed form
         tr = expected_covariance_trajectory(
             ss, gamma=r.gamma, gamma_bar=r.gamma_bar, gamma_e=r.gamma_e, mu=r.mu, steps=r.steps,
             attack_time=r.attack_time, Sigma0=spec.plant.Sigma0, sensor=r.sensor)

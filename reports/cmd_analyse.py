@@ -16,6 +16,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``analyse``."""
+    from eavesguard.models.choices import ChannelModel
     from eavesguard.models.specfile import load_spec
     from eavesguard.models.validation import as_probability
 
@@ -32,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     for r in result.plants:
         if r.nominal_note:
             print(f"note: {r.nominal_note}")
-        markov = r.channel_model == "gilbert-elliott"
+        markov = r.channel_model == ChannelModel.GILBERT_ELLIOTT
         lemma2, lemma3 = ("coupled Lyapunov equations of the bursty channel",) * 2 if markov else (
             "Lemma 2", "Lemma 3")
         rows = [

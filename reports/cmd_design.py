@@ -4,18 +4,20 @@ from __future__ import annotations
 
 import argparse
 
+from eavesguard.models.choices import Aggregate, Binding, Objective, Outer, values
+
 HELP = "design mu (and h when [detector] has a pfa target) for a spec (default: paper example)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``design``."""
     p.add_argument("spec", nargs="?", help="TOML spec file (default: built-in paper example)")
-    p.add_argument("--objective", choices=("difference", "relative"),
+    p.add_argument("--objective", choices=values(Objective),
                    help="override design.objective")
     p.add_argument("--legit-budget", type=float, help="override design.legit_budget")
     p.add_argument("--eaves-margin", type=float, help="override design.eaves_margin")
-    p.add_argument("--aggregate", choices=("min", "sum"), help="override design.aggregate")
-    p.add_argument("--outer", choices=("analytic", "lmi"), default="analytic",
+    p.add_argument("--aggregate", choices=values(Aggregate), help="override design.aggregate")
+    p.add_argument("--outer", choices=values(Outer), default=Outer.ANALYTIC.value,
                    help="outer search in mu: analytic traces (default) or LMI re-solves "
                         "(point channels)")
     p.add_argument("--no-threshold", action="store_true",
@@ -48,9 +50,9 @@ def _text(d, source: str) -> None:
         kind += f", {len(d.plants)} plants, aggregate '{d.aggregate}'"
     print(f"design: {kind}; objective '{d.objective_name}'; noise '{d.noise}'")
     c = d.certificate
-    bind = {"budget": "the user budget J <= legit_budget tr P_OP",
-            "confidentiality": "confidentiality J_e >= (1 + eaves_margin) tr P_OP",
-            "none": "none (interior optimum)"}[d.binding]
+    bind = {Binding.BUDGET: "the user budget J <= legit_budget tr P_OP",
+            Binding.CONFIDENTIALITY: "confidentiality J_e >= (1 + eaves_margin) tr P_OP",
+            Binding.NONE: "none (interior optimum)"}[d.binding]
     if d.binding_plant and len(d.plants) > 1:
         bind += f" of plant '{d.binding_plant}'"
     rows = [

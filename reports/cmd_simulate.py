@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from eavesguard.models.choices import DetectorKind, Form, values
+
 from .progress import add_progress_argument
 
 HELP = ("Monte Carlo of the closed loop (simulated estimators, not the covariance recursions) "
@@ -24,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mu", type=float, help="noise probability (default: encoding.mu)")
     p.add_argument("--attack-time", type=int, dest="attack_time",
                    help="first attacked step (default: simulation.attack_time)")
-    p.add_argument("--detector", choices=("known", "shiryaev"),
+    p.add_argument("--detector", choices=values(DetectorKind),
                    help="alarm known at the attack time, or the Shiryaev detector "
                    "(default: simulation.detector)")
     p.add_argument("--burn-in", type=int, dest="burn_in",
@@ -34,7 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="indicator key, hex; 'random' draws a fresh key and prints it so the "
                    "run can be repeated (default: encoding.key, else a key derived from the "
                    "seed, so the same seed gives the same numbers)")
-    p.add_argument("--form", choices=("auto", "direct", "innovation"), default="auto",
+    p.add_argument("--form", choices=values(Form), default=Form.AUTO.value,
                    help="plant side: 'direct' averages |x - x_hat|^2; 'innovation' averages "
                    "tr P_bar + |x_s - x_hat|^2, equal in expectation with less variance "
                    "(the sensor's error is orthogonal to its estimates); 'auto' (default): "
@@ -132,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"note: {result.ci_note}")
     if result.nominal_note:
         print(f"note: {result.nominal_note}")
-    if result.attack_time > result.burn_in or result.detector != "known":
+    if result.attack_time > result.burn_in or result.detector != DetectorKind.KNOWN:
         print("note: the averages include steps before the attack or before the alarm, so they "
               "need not equal the steady-state J and J_e under attack")
     if result.detection is not None:

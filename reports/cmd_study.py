@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from eavesguard.models.choices import Binding
+
 from .progress import add_progress_argument
 
 HELP = ("robustness study: mu_OP, the designed mu, J and J_e over a (gamma_bar, gamma_e) grid, "
@@ -72,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
           f"{gamma_e[0]:g}..{gamma_e[-1]:g}) on {result.backend} ({result.workers} worker(s), "
           f"{result.tasks} task(s)) in {result.seconds:.2f} s")
     print(f"feasible cells: {result.feasible_fraction:.1%}")
-    for b in ("budget", "confidentiality", "none", "infeasible"):
+    for b in Binding:
         print(f"  binding {b}: {int((result.binding == b).sum())}")
     if args.out is not None:
         print(f"wrote {args.out}/report.html, report.md, data.json, figures/")

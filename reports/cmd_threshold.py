@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from eavesguard.models.choices import ThresholdMethod, values
+
 from .progress import add_progress_argument
 
 HELP = ("detector threshold h from a false-alarm target (sampled Clopper-Pearson or exact grid), "
@@ -22,7 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--h", type=float, help="evaluate this threshold instead of designing one")
     p.add_argument("--paths", type=int, help="pre-change paths (sampled; default: detector.paths)")
     p.add_argument("--seed", type=int, help="root seed (sampled; default: detector.seed)")
-    p.add_argument("--method", choices=("sampled", "exact"),
+    p.add_argument("--method", choices=values(ThresholdMethod),
                    help="sampled paths or exact grid propagation (default: detector.method)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_progress_argument(p)
@@ -39,7 +41,7 @@ def _warn(message: str) -> None:
 
 def _ignored_flags(args: argparse.Namespace, method: str) -> None:
     """Warn about flags given on the command line that the chosen method does not use."""
-    if method != "exact":
+    if method != ThresholdMethod.EXACT:
         return
     for flag, value, why in (("--paths", args.paths, "samples no paths"),
                              ("--seed", args.seed, "uses no random numbers"),
@@ -75,16 +77,17 @@ def run(args: argparse.Namespace) -> int:
     if det is None:
         raise fail(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
                    "attack_time, horizon and pfa (or h)")
-    method = args.method or det.method
+    method = ThresholdMethod(args.method or det.method)
+    sampled = method == ThresholdMethod.SAMPLED
     _ignored_flags(args, method)
-    if method == "sampled" and paths is not None:            # the size limit, naming --paths
+    if sampled and paths is not None:                        # the size limit, naming --paths
         check_work(steps=det.horizon - 1, steps_name="detector.horizon", value=det.horizon,
                    paths=paths, paths_name="--paths")
     if pfa is None and h is None and det.pfa is None and det.h is None:
         raise fail(f"no threshold: give --pfa or --h, or pfa or h in the [detector] section of "
                    f"'{spec.source}'")
     result = threshold(spec, pfa=pfa, h=h, confidence=confidence, paths=paths, seed=seed,
-                       method=method, progress=wants_progress(args) and method == "sampled")
+                       method=method, progress=wants_progress(args) and sampled)
     if args.json:
         print_json(result.to_dict())
         return 0
@@ -93,7 +96,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"eavesguard threshold: {spec.source}")
     for n in notes:
         print(f"note: {n}")
-    how = (f"{design.paths} pre-change paths, seed {design.seed}" if design.method == "sampled"
+    sampled = design.method == ThresholdMethod.SAMPLED
+    how = (f"{design.paths} pre-change paths, seed {design.seed}" if sampled
            else f"grid of {design.grid} cells on the log-odds axis")
     rows = [
         ("method", design.method, how),
@@ -104,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
         ("target pfa", "-" if design.target_pfa is None else design.target_pfa,
          "h given" if design.target_pfa is None else "designed: largest h meeting it"),
         ("h", design.h, "alarm when M_k <= h (eq:stop)"),
-        ("pfa", design.pfa, "estimate" if design.method == "sampled"
+        ("pfa", design.pfa, "estimate" if sampled
          else f"grid error ~ {design.pfa_error:.2g}"),
     ]
     if design.pfa_upper is not None:
@@ -116,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         return "-" if x is None else f"{x:g}"
 
     if d.never is None:
-        what = ("every path false-alarms" if design.method == "sampled"
+        what = ("every path false-alarms" if sampled
                 else "the false-alarm probability is 1 (to 1e-12)")
         rows.append(("delay statistics", "undefined", "conditional on no false alarm: see note"))
     else:

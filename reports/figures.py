@@ -20,6 +20,8 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from eavesguard.models.choices import Binding  # noqa: E402
+
 __all__ = ["j_vs_mu", "relative_performance", "moving_average_figure", "posterior_figure",
            "delay_histogram", "closed_loop_traces", "study_heatmaps", "DPI"]
 
@@ -236,7 +238,7 @@ def study_heatmaps(path: Path, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
         ax.set_visible(False)
     items: list[tuple[str, np.ndarray, bool]] = [(label, v, False) for label, v in panels]
     if binding is not None:
-        names = ("budget", "confidentiality", "none")
+        names = (Binding.BUDGET, Binding.CONFIDENTIALITY, Binding.NONE)
         codes = np.full(binding.shape, np.nan)
         for i, name in enumerate(names):
             codes[binding == name] = i
@@ -253,7 +255,7 @@ def study_heatmaps(path: Path, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
                        norm=norm, interpolation="nearest")
         if categorical:
             bar = fig.colorbar(im, ax=ax, ticks=[0, 1, 2])
-            bar.ax.set_yticklabels(["budget", "confidentiality", "none"], fontsize=8)
+            bar.ax.set_yticklabels([str(b) for b in names], fontsize=8)
         else:
             fig.colorbar(im, ax=ax, label=label)
         ax.set_xlabel(r"eavesdropper dropout $\gamma_e$ (probability)")

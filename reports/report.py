@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from eavesguard.models.choices import Binding
 from eavesguard.models.records import record_dict
 
 from . import report_dynamics as dyn
@@ -145,8 +146,7 @@ def write_study(out: Path | str, result: Any, spec: Any) -> list[str]:
 
     tr = result.trace_P_open_loop
     nb, ne = result.mu.shape
-    counts = {b: int((result.binding == b).sum()) for b in
-              ("budget", "confidentiality", "none", "infeasible")}
+    counts = {b.value: int((result.binding == b).sum()) for b in Binding}
     finite = np.isfinite(result.mu)
     summary = {"cells": nb * ne, "feasible_fraction": result.feasible_fraction,
                "binding_counts": counts,

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from eavesguard.design.detection_stats import detection_summary, moving_average_statistics
+from eavesguard.models.choices import DetectorKind
 from eavesguard.models.detector import (
     channel_outcomes,
     moving_average,
@@ -182,7 +183,7 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
         P = ctx.options.paths
         mc = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
                       paths=P, steps=steps, seed=ctx.seed + 1, attack_time=attack,
-                      detector="known", key=key)
+                      detector=DetectorKind.KNOWN, key=key)
         series += [("MC mean squared error, user", np.asarray(mc.mse_legit)[lo:],
                     {"color": "tab:blue", "lw": 1, "alpha": 0.7}),
                    ("MC mean squared error, eavesdropper", np.asarray(mc.mse_eaves)[lo:],
@@ -206,7 +207,7 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
                                 f"{fmt(z['eaves'])} for the eavesdropper (for independent "
                                 "steps, values up to about four are expected)."))
         st = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
-                      paths=P, steps=600, seed=ctx.seed, attack_time=0, detector="known",
+                      paths=P, steps=600, seed=ctx.seed, attack_time=0, detector=DetectorKind.KNOWN,
                       burn_in=100, key=key)
         J, Je = legit_error_trace(ss, ch.gamma_bar, mu), eaves_error_trace(ss, ch.gamma_e, mu)
         steady = {"paths": P, "steps": 600, "burn_in": 100, "seed": ctx.seed, "J": J,
@@ -238,7 +239,7 @@ def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
     if simulate is not None and h is not None and det is not None:
         one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
                        paths=min(ctx.options.paths, 200), steps=steps, seed=ctx.seed + 2,
-                       attack_time=attack, detector="shiryaev", h=h, kappa=det.kappa,
+                       attack_time=attack, detector=DetectorKind.SHIRYAEV, h=h, kappa=det.kappa,
                        keep_paths=1, key=key)
         tau = int(one.detection_times[0])
         ctx.simulation_seeds["closed_loop_path"] = ctx.seed + 2

@@ -25,6 +25,7 @@ import numpy as np
 from eavesguard.design.detection_stats import detection_summary, moving_average_statistics
 from eavesguard.design.reproduction import crossing_mu, zero_alarm_edge
 from eavesguard.design.threshold import threshold_design
+from eavesguard.models.choices import DetectorKind
 from eavesguard.models.detector import (
     channel_outcomes,
     moving_average,
@@ -348,8 +349,8 @@ def _closed_loop_values(out: _Values, detection: Spec, opt: ReproduceOptions,
     tr_op = ss.trace_P_open_loop
     one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e,
                    mu=detection.encoding.mu, paths=200, steps=1000, seed=opt.seed + 2,
-                   attack_time=det.attack_time, detector="shiryaev", h=det.h, kappa=det.kappa,
-                   keep_paths=200)
+                   attack_time=det.attack_time, detector=DetectorKind.SHIRYAEV, h=det.h,
+                   kappa=det.kappa, keep_paths=200)
     s = one.samples
     tl, te = np.asarray(s.trace_P_legit), np.asarray(s.trace_P_eaves)
     out.values["legit_below_open_loop"] = float(np.max(tl) - tr_op)

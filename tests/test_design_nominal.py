@@ -306,7 +306,7 @@ def test_lmi_outer_search_refuses_what_it_does_not_cover(paper_plant):
         design_mu([paper_plant, PlantSpec(A=[[0.8]], C=[[1.0]], Q=0.01, R=0.01, name="s")],
                   ChannelSpec(0.2, 0.5, 0.3),
                   DesignSpec(objective="relative", aggregate="sum"), outer="lmi")
-    with pytest.raises(SpecError, match=r"outer must be 'analytic' or 'lmi'; got 'golden'"):
+    with pytest.raises(SpecError, match=r"outer must be one of 'analytic', 'lmi'; got 'golden'"):
         design_mu(paper_plant, ChannelSpec(0.2, 0.5, 0.3), outer="golden")
 
 

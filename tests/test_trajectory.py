@@ -97,7 +97,7 @@ def test_before_the_attack_the_eavesdropper_is_open_loop(paper_ss):
     (dict(steps=0), r"steps must be an integer >= 1"),
     (dict(mu=1.0), r"mu must be in \[0, 1\)"),
     (dict(attack_time=-1), r"attack_time must be an integer >= 0"),
-    (dict(sensor="ideal"), r"sensor must be one of steady, time-varying"),
+    (dict(sensor="ideal"), r"sensor must be one of 'steady', 'time-varying'; got 'ideal'"),
 ])
 def test_bad_arguments(paper_ss, kwargs, match):
     base = dict(gamma=0.2, gamma_bar=0.5, gamma_e=0.3, mu=0.8, steps=10)
