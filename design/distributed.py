@@ -94,7 +94,7 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
                 f"({text[:300]}); start one with 'dask scheduler' or use --workers N") from None
     try:
         cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
-                               host="127.0.0.1", dashboard_address=None,
+                               host="127.0.0.1", dashboard_address=":0",  # any free port
                                silence_logs=logging.ERROR)
         return Client(cluster, timeout=timeout), cluster
     except (OSError, TimeoutError, RuntimeError) as exc:

@@ -83,7 +83,7 @@ def cluster():
     import logging
 
     cl = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                  host="127.0.0.1", dashboard_address=None,
+                                  host="127.0.0.1", dashboard_address=":0",
                                   silence_logs=logging.ERROR)
     client = distributed.Client(cl)
     yield cl, client

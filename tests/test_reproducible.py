@@ -125,7 +125,7 @@ def test_cli_workers_runs_on_dask_with_the_same_numbers(capsys):
     pytest.importorskip("distributed")
     base = json.loads(run_cli(capsys, "simulate", *SMALL)[1])
     code, out, err = run_cli(capsys, "simulate", *SMALL, "--workers", "2")
-    assert code == 0, err
+    assert code == 0 and err == "", err  # no warning line (e.g. a dashboard port in use)
     dask = json.loads(out)
     assert (dask["J_mc"], dask["J_mc_ci"], dask["J_e_mc"]) == (base["J_mc"], base["J_mc_ci"],
                                                                base["J_e_mc"])
