@@ -3,12 +3,13 @@
 Path-steps per second for the paper plant (sec:relative, mu = 0.8, alarm
 known, attacked throughout), in one run:
 
-* ``engine``: :func:`models.montecarlo.simulate` (defaults: innovation form, keyed
-  BLAKE2b indicator, chunks of 4,096 paths, one thread);
-* ``engine-2``: the same with two worker threads;
-* ``engine-2proc``: the same with two worker processes (timed from the call, so including
-  the start of the worker interpreters);
-* ``engine-direct``: the same with ``form="direct"``;
+* ``engine-default``: :func:`models.montecarlo.simulate` exactly as a user calls it:
+  no key (derived from the seed), ``processes`` not given (every CPU for a run this
+  long), innovation form, keyed BLAKE2b indicator, chunks of 4,096 paths; timed from the
+  call, so including the start of the worker interpreters (goal: >= 5x ``numpy``);
+* ``engine``: the same in one process (``processes=1``; goal >= 3x ``numpy``);
+* ``engine-2``: one process with two worker threads;
+* ``engine-direct``: one process, ``form="direct"``;
 * ``numpy``: a plain vectorised numpy loop written here, all paths at once
   (direct simulation of x, filter, channels, indicator from ``rng.random``);
 * ``python``: a per-path Python loop (numpy 2x2 algebra per step), on fewer paths.
@@ -17,6 +18,10 @@ Each variant runs in its own subprocess, which reports its peak resident
 memory (``ru_maxrss``, and the peak of the summed RSS of it and its worker
 processes, sampled every 50 ms from ``/proc``) and its CPU time (``per CPU-s``
 counts the main process only).
+
+``--pairs K`` runs ``numpy`` and ``engine-default`` K times more, alternately, and
+also reports the median of the K paired ratios (the load of a shared machine moves
+between runs).  The script exits 1 when a goal is missed.
 
 Usage::
 
@@ -182,13 +187,20 @@ def run_variant(name, paths, steps, seed, burn_in):
     if name.startswith("engine"):
         from eavesguard.models.montecarlo import simulate
 
-        form = "direct" if name == "engine-direct" else "auto"
-        workers = 2 if name == "engine-2" else 1
-        processes = 2 if name == "engine-2proc" else 1
-        r = simulate(ss, **CH, mu=MU, paths=paths, steps=steps, seed=seed, burn_in=burn_in,
-                     key=KEY, form=form, workers=workers, processes=processes)
+        if name == "engine-default":  # as a user calls it: no key, no processes
+            from eavesguard.models.montecarlo import default_processes
+
+            r = simulate(ss, **CH, mu=MU, paths=paths, steps=steps, seed=seed, burn_in=burn_in)
+            procs = default_processes(paths, steps)
+        else:
+            form = "direct" if name == "engine-direct" else "auto"
+            workers = 2 if name == "engine-2" else 1
+            r = simulate(ss, **CH, mu=MU, paths=paths, steps=steps, seed=seed, burn_in=burn_in,
+                         key=KEY, form=form, workers=workers, processes=1)
+            procs = 1
         J, Je, extra = r.J_mc, r.J_e_mc, {"form": r.form, "J_mc_se": r.J_mc_se,
-                                          "J_e_mc_se": r.J_e_mc_se}
+                                          "J_e_mc_se": r.J_e_mc_se, "processes": procs,
+                                          "key_source": r.key_source}
     elif name == "numpy":
         (J, Je), extra = plain_numpy(ss, paths, steps, seed, burn_in), {}
     elif name == "python":
@@ -215,6 +227,8 @@ def main(argv=None):
     p.add_argument("--python-paths", type=int, help="paths of the per-path loop")
     p.add_argument("--variant", help=argparse.SUPPRESS)  # internal: run one variant
     p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--pairs", type=int, default=0,
+                   help="extra alternating numpy / engine-default runs (median ratio)")
     a = p.parse_args(argv)
     paths = a.paths or (10_000 if a.quick else 100_000)
     steps = a.steps or (200 if a.quick else 1_000)
@@ -226,17 +240,23 @@ def main(argv=None):
     py_paths = a.python_paths or (20 if a.quick else 100)
     results = []
     load = os.getloadavg()
-    for name, np_ in (("engine", paths), ("engine-2", paths), ("engine-2proc", paths),
-                      ("engine-direct", paths),
-                      ("numpy", paths), ("python", py_paths)):
-        cmd = [sys.executable, __file__, "--variant", name, "--paths", str(np_),
+    def run(name, n_paths):
+        cmd = [sys.executable, __file__, "--variant", name, "--paths", str(n_paths),
                "--steps", str(steps)]
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
-        results.append(json.loads(out))
-        last = results[-1]
-        print(f"  {name:14s} {last['path_steps_per_s']:12.4g} path-steps/s  "
-              f"{last['seconds']:8.2f} s  peak RSS {last['peak_tree_rss_mb']:7.1f} MB",
-              file=sys.stderr)
+        out = json.loads(subprocess.run(cmd, check=True, capture_output=True,
+                                        text=True).stdout)
+        print(f"  {name:14s} {out['path_steps_per_s']:12.4g} path-steps/s  "
+              f"{out['seconds']:8.2f} s  peak RSS {out['peak_tree_rss_mb']:7.1f} MB  "
+              f"load {os.getloadavg()[0]:.2f}", file=sys.stderr)
+        return out
+
+    for name, np_ in (("engine-default", paths), ("engine", paths), ("engine-2", paths),
+                      ("engine-direct", paths), ("numpy", paths), ("python", py_paths)):
+        results.append(run(name, np_))
+    paired = []
+    for _ in range(a.pairs):
+        base, fast = run("numpy", paths), run("engine-default", paths)
+        paired.append(fast["path_steps_per_s"] / base["path_steps_per_s"])
     load_after = os.getloadavg()
     ss = paper_ss()
     by = {r["variant"]: r for r in results}
@@ -249,8 +269,11 @@ def main(argv=None):
         "speedup_vs_python": by["engine"]["path_steps_per_s"] / by["python"]["path_steps_per_s"],
         "two_workers_speedup_vs_numpy": (by["engine-2"]["path_steps_per_s"]
                                          / by["numpy"]["path_steps_per_s"]),
-        "two_processes_speedup_vs_numpy": (by["engine-2proc"]["path_steps_per_s"]
-                                           / by["numpy"]["path_steps_per_s"]),
+        "default_speedup_vs_numpy": (by["engine-default"]["path_steps_per_s"]
+                                     / by["numpy"]["path_steps_per_s"]),
+        "default_processes": by["engine-default"]["processes"],
+        "paired_default_speedups": paired,
+        "paired_default_speedup_median": float(np.median(paired)) if paired else None,
         "direct_speedup_vs_numpy": (by["engine-direct"]["path_steps_per_s"]
                                     / by["numpy"]["path_steps_per_s"]),
         "results": results,
@@ -268,12 +291,23 @@ def main(argv=None):
             print(f"{r['variant']:14s} {r['path_steps_per_s']:14.4g} "
                   f"{r['path_steps_per_cpu_s']:12.4g} {r['seconds']:9.2f} "
                   f"{r['peak_tree_rss_mb']:12.1f} {r['J_mc']:10.6g} {r['J_e_mc']:10.6g}")
-        print(f"engine / numpy  = {summary['speedup_vs_numpy']:.2f}x (goal >= 3)")
+        print(f"engine-default / numpy = {summary['default_speedup_vs_numpy']:.2f}x "
+              f"({summary['default_processes']} processes; goal >= 5)")
+        if paired:
+            print(f"paired runs engine-default / numpy: "
+                  f"{', '.join(f'{x:.2f}x' for x in paired)} (median "
+                  f"{summary['paired_default_speedup_median']:.2f}x)")
+        print(f"engine / numpy  = {summary['speedup_vs_numpy']:.2f}x (one process; goal >= 3)")
         print(f"engine-2 / numpy = {summary['two_workers_speedup_vs_numpy']:.2f}x (two threads)")
-        print(f"engine-2proc / numpy = {summary['two_processes_speedup_vs_numpy']:.2f}x "
-              "(two processes)")
         print(f"engine / python = {summary['speedup_vs_python']:.0f}x (goal >= 100)")
         print(f"engine-direct / numpy = {summary['direct_speedup_vs_numpy']:.2f}x")
+    goals = {"engine-default >= 5x numpy": summary["default_speedup_vs_numpy"] >= 5,
+             "engine >= 3x numpy": summary["speedup_vs_numpy"] >= 3,
+             "engine >= 100x python": summary["speedup_vs_python"] >= 100}
+    missed = [g for g, ok in goals.items() if not ok]
+    if missed:
+        print(f"goal missed: {'; '.join(missed)}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -352,7 +352,8 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     form : {"auto", "direct", "innovation"}
         Plant side: simulate ``x`` directly, or in innovation form (docs/theory.md §2,
         fact 6; steady filter and stationary start only).  ``"auto"``: the
-        innovation form where it applies.
+        innovation form where it applies and the covariance traces fit its
+        float32 state (``1e-15 <= tr P_OP, tr P_n <= 1e15``), else direct.
     workers : int, optional
         Threads running chunks at once (default 1).  The PRF calls and the
         per-step Python work hold the GIL; on the 2-CPU benchmark machine two

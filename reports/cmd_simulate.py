@@ -40,7 +40,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="plant side: 'direct' averages |x - x_hat|^2; 'innovation' averages "
                    "tr P_bar + |x_s - x_hat|^2, equal in expectation with less variance "
                    "(the sensor's error is orthogonal to its estimates); 'auto' (default): "
-                   "innovation where it applies (steady filter, stationary start)")
+                   "innovation where it applies (steady filter, stationary start, tr P_OP and "
+                   "tr P_n within 1e-15..1e15 for its float32 state), else direct")
     p.add_argument("--processes", type=int,
                    help="worker processes on this machine (default: every CPU for runs of "
                    "at least 2e7 path-steps, else 1); the numbers do not depend on it")
