@@ -23,12 +23,9 @@ import numpy as np
 
 from eavesguard.models.expectations import SteadyState, eaves_error_trace
 from eavesguard.models.lyapunov import ScaledLyapunovTraces
+from eavesguard.models.tolerances import MU_MAX
 
-from .settings import MU_UPPER_MARGIN
-
-__all__ = ["LegitCurve", "EavesLine", "PlantCurves", "budget_mu", "MU_MAX"]
-
-MU_MAX = 1.0 - MU_UPPER_MARGIN
+__all__ = ["LegitCurve", "EavesLine", "PlantCurves", "MU_MAX"]
 
 
 class LegitCurve:
@@ -118,28 +115,3 @@ class PlantCurves:
         a = gb + (1.0 - gb) * np.asarray(mu, dtype=float)  # a = gamma_bar + (1-gamma_bar) mu
         J, dJda = self.legit_curve.values(np.minimum(a, 1.0))
         return J, (1.0 - gb) * dJda  # chain rule: da/dmu = 1 - gamma_bar
-
-
-def budget_mu(curves: PlantCurves, gamma_bar: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Largest ``mu`` in ``[0, MU_MAX]`` with ``J(mu) <= target``, batched over cells.
-
-    ``J`` increases with ``mu`` (docs/theory.md §2, fact 2), so bisection to rounding.
-    Cells with ``J(0) > target`` get ``-inf``; cells with ``J(MU_MAX) <= target`` get
-    ``MU_MAX = 1 - MU_UPPER_MARGIN`` (the strict ``mu < 1``; Lemma 4).
-    """
-    gb = np.asarray(gamma_bar, dtype=float)
-    target = np.broadcast_to(np.asarray(target, dtype=float), gb.shape)
-    J0, _ = curves.J(gb, np.zeros_like(gb))
-    J1, _ = curves.J(gb, np.full_like(gb, MU_MAX))
-    a, b = np.zeros_like(gb), np.full_like(gb, MU_MAX)
-    todo = (J0 <= target) & (J1 > target)
-    for _ in range(60):  # 2^-60 < 1e-18: to rounding
-        if not np.any(todo):
-            break
-        mid = 0.5 * (a + b)
-        Jm, _ = curves.J(gb, mid)
-        ok = Jm <= target
-        a = np.where(todo & ok, mid, a)
-        b = np.where(todo & ~ok, mid, b)
-    out = np.where(J1 <= target, MU_MAX, a)
-    return np.where(J0 > target, -np.inf, out)

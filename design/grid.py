@@ -13,13 +13,14 @@ from typing import Any
 
 import numpy as np
 
+from eavesguard.models.analysis import admissible_interval
 from eavesguard.models.choices import Binding
 from eavesguard.models.errors import SpecError, SpecTypeError
 from eavesguard.models.expectations import steady_state
 from eavesguard.models.plant import PlantSpec
 from eavesguard.models.specfile import DesignSpec
 
-from .curves import EavesLine, PlantCurves, budget_mu
+from .curves import EavesLine, PlantCurves
 from .outer import bisect_supergradient, objective_and_slope
 from .results import GridDesign
 from .settings import MU_TOL
@@ -68,12 +69,10 @@ def design_mu_grid(plant: PlantSpec, *, gamma_bar: Any, gamma_e: Any,
     c0 = np.broadcast_to(line.c0, GB.shape).ravel()
     s_e = np.broadcast_to(line.slope, GB.shape).ravel()
     gbf = GB.ravel()
-    lo_e = np.maximum(((1 + design.eaves_margin) * tr - c0) / s_e, 0.0)  # affine J_e
-    conf_ok = c0 + s_e >= (1 + design.eaves_margin) * tr
-    hi_b = budget_mu(curves, gb, design.legit_budget * tr)  # per gamma_bar
-    hi = np.broadcast_to(hi_b[:, None], GB.shape).ravel()
-    feas = conf_ok & np.isfinite(hi) & (lo_e <= hi)
-    lo_s, hi_s = np.where(feas, lo_e, 0.0), np.where(feas, hi, 0.0)
+    iv = admissible_interval(ss, gb[:, None], ge[None, :], legit_budget=design.legit_budget,
+                             eaves_margin=design.eaves_margin)
+    feas = ~iv.empty.ravel()
+    lo_s, hi_s = np.where(feas, iv.lo.ravel(), 0.0), np.where(feas, iv.hi.ravel(), 0.0)
 
     def slope(mu: np.ndarray) -> np.ndarray:
         J, dJ = curves.J(gbf, mu)

@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from eavesguard.models.analysis import admissible_interval
 from eavesguard.models.channels import ChannelSpec, Interval
 from eavesguard.models.choices import Aggregate, Binding, Objective, Outer
 from eavesguard.models.errors import InfeasibleDesignError, SpecError, SpecTypeError
@@ -64,7 +65,7 @@ from eavesguard.models.specfile import DesignSpec, DetectorSpec
 from eavesguard.models.validation import as_choice
 
 from .certify import plant_designs, shared_worst_case
-from .curves import EavesLine, PlantCurves, budget_mu
+from .curves import EavesLine, PlantCurves
 from .grid import design_mu_grid
 from .outer import (
     LmiPlant,
@@ -111,6 +112,7 @@ class _Plant:
         self.gb_worst = gb.hi  # J increases with gamma_bar (design.lmi docstring)
         self.robust_e = len(self.ge_vertices) == 2
         self.opts = solver_options
+        self.design = design
         self.target_e = (1.0 + design.eaves_margin) * self.tr
         self.target_j = design.legit_budget * self.tr
         self._cache: dict[float, Any] = {}
@@ -170,12 +172,18 @@ class _Plant:
                 f"{_rounded(r, up=True):g}")
 
     def interval(self) -> tuple[float, float]:
-        """This plant's feasible ``[lo, hi]``; raises when a constraint alone is infeasible."""
+        """This plant's feasible ``[lo, hi]``; raises when a constraint alone is infeasible.
+
+        :func:`models.analysis.admissible_interval` at the worst ``gamma_bar``;
+        with a ``gamma_e`` interval the lower end is the certified one instead.
+        """
         self.check()
-        self.lo = self.min_mu_for(self.target_e)
+        iv = admissible_interval(self.ss, self.gb_worst, self.ge_vertices[0],
+                                 legit_budget=self.design.legit_budget,
+                                 eaves_margin=self.design.eaves_margin)
+        self.lo = self.min_mu_for(self.target_e) if self.robust_e else iv.lo
         self.mu_open_loop = (self.lo if self.target_e == self.tr else self.min_mu_for(self.tr))
-        self.hi = float(budget_mu(self.curves, np.array([self.gb_worst]),
-                                   np.array([self.target_j]))[0])
+        self.hi = iv.hi
         return self.lo, self.hi
 
     def objective(self, name: str, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -5,6 +5,10 @@ Change a value here, not at the call site.
 
 from __future__ import annotations
 
+#: ``mu`` is kept in ``[0, 1 - MU_UPPER_MARGIN]`` (models.tolerances, shared with the
+#: feasible interval of :func:`models.analysis.admissible_interval`).
+from eavesguard.models.tolerances import MU_UPPER_MARGIN  # noqa: F401
+
 #: Width of the final bracket of the outer bisection in ``mu`` (the design
 #: promises the optimum to 1e-6; the bracket is far tighter).
 MU_TOL = 1e-11
@@ -15,9 +19,6 @@ MU_TOL = 1e-11
 #: promised 1e-6) rather than MU_TOL.
 LMI_MU_TOL = 1e-7
 
-#: ``mu`` is kept in ``[0, 1 - MU_UPPER_MARGIN]``: the paper's strict
-#: ``mu < 1`` with a margin (no strict inequalities in a solver).
-MU_UPPER_MARGIN = 1e-9
 
 #: Relative tolerance accepted when a certified bound is compared with an
 #: analytic or densely evaluated value, and when a constraint is checked.

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from eavesguard.models.channels import ChannelSpec
+from eavesguard.models.choices import ThresholdMethod
 from eavesguard.models.errors import InfeasibleDesignError, SpecError
 from eavesguard.models.expectations import SteadyState, steady_state
 from eavesguard.models.interval import Interval
@@ -330,7 +331,7 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
     steady = design_mu(plant, channel, design, noise=noise)
     lo, hi = steady.feasible[0], min(steady.feasible[1], 1.0 - MU_UPPER_MARGIN)
     threshold = threshold_design(detector, gamma=channel.gamma, gamma_bar=channel.gamma_bar,
-                                 pfa=detector.pfa, method="sampled")
+                                 pfa=detector.pfa, method=ThresholdMethod.SAMPLED)
     t1 = time.perf_counter()
     ss = steady_state(plant, noise)
     problem = _Problem(ss, channel, detector, window, grid)

@@ -6,7 +6,6 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .channels import ChannelSpec
 from .choices import ChannelModel
@@ -25,8 +24,9 @@ from .markov_expectations import (
     markov_mu_open_loop,
 )
 from .plant import PlantSpec
+from .tolerances import MU_MAX
 
-__all__ = ["MuInterval", "Analysis", "admissible_interval", "analyse"]
+__all__ = ["MuInterval", "Analysis", "admissible_interval", "budget_mu", "analyse"]
 
 
 @dataclass(frozen=True)
@@ -35,30 +35,60 @@ class MuInterval:
 
     Attributes
     ----------
-    lo, hi : float
+    lo, hi : float or ndarray
         Ends.  ``lo`` is where ``J_e = (1 + eaves_margin) tr P_OP``
-        (``mu_OP`` for a zero margin, Theorem 1); ``hi`` is where
-        ``J = legit_budget tr P_OP``, or 1 (excluded) for a budget of 1
-        (Lemma 4).
-    empty : bool
-        ``lo >= hi``: no ``mu`` meets both.
+        (``mu_OP`` for a zero margin, Theorem 1), at least 0; ``hi`` is the
+        largest ``mu <= MU_MAX = 1 - 1e-9`` with ``J <= legit_budget tr P_OP``
+        (``MU_MAX`` for a budget of 1, Lemma 4: the strict ``mu < 1``), ``-inf``
+        when even ``mu = 0`` exceeds the budget.
+    empty : bool or ndarray
+        ``lo > hi``: no ``mu`` meets both.
     """
 
-    lo: float
-    hi: float
-    empty: bool
+    lo: Any
+    hi: Any
+    empty: Any
 
     def __str__(self) -> str:
-        return "empty" if self.empty else f"({self.lo:.6g}, {self.hi:.6g})"
+        if np.ndim(self.lo):
+            return f"intervals of mu over {np.shape(self.lo)} channels"
+        return "empty" if self.empty else f"[{self.lo:.6g}, {self.hi:.6g}]"
 
 
-def admissible_interval(ss: SteadyState, gamma_bar: float, gamma_e: float, *,
+def budget_mu(ss: SteadyState, gamma_bar: Any, target: Any) -> np.ndarray:
+    """Largest ``mu`` in ``[0, MU_MAX]`` with ``J(mu) <= target``, batched over channels.
+
+    ``J`` increases with ``mu`` (docs/theory.md §2, fact 2), so bisection, to
+    rounding.  ``-inf`` where ``J(0) > target``; ``MU_MAX`` where
+    ``J(MU_MAX) <= target`` (Lemma 4: a budget of ``tr P_OP`` always holds).
+    """
+    gb = np.asarray(gamma_bar, dtype=float)
+    target = np.broadcast_to(np.asarray(target, dtype=float), gb.shape)
+    J0 = np.asarray(legit_error_trace(ss, gb, np.zeros_like(gb)))
+    J1 = np.asarray(legit_error_trace(ss, gb, np.full_like(gb, MU_MAX)))
+    a, b = np.zeros_like(gb), np.full_like(gb, MU_MAX)
+    todo = (J0 <= target) & (J1 > target)
+    for _ in range(60):  # 2^-60 < 1e-18: to rounding
+        if not np.any(todo):
+            break
+        mid = 0.5 * (a + b)
+        ok = np.asarray(legit_error_trace(ss, gb, mid)) <= target
+        a = np.where(todo & ok, mid, a)
+        b = np.where(todo & ~ok, mid, b)
+    out = np.where(J1 <= target, MU_MAX, a)
+    return np.where(J0 > target, -np.inf, out)
+
+
+def admissible_interval(ss: SteadyState, gamma_bar: Any, gamma_e: Any, *,
                         legit_budget: float = 1.0, eaves_margin: float = 0.0) -> MuInterval:
     """The ``mu`` with ``J(mu) <= legit_budget tr P_OP`` and ``J_e(mu) >= (1 + margin) tr P_OP``.
 
-    ``J_e`` is affine and increasing in ``mu`` and ``J`` is increasing
-    (docs/theory.md §2, facts 1-2), so both sets are intervals.  With
-    ``legit_budget = 1`` and ``eaves_margin = 0`` this is Theorem 1's
+    The one place the feasible interval of ``mu`` is computed: the report, the
+    design of ``mu`` (point channels) and the grid design of the studies call
+    it.  ``J_e`` is affine and increasing in ``mu`` and ``J`` is increasing
+    (docs/theory.md §2, facts 1-2), so both sets are intervals: the lower end
+    solves the affine equation, the upper end comes from :func:`budget_mu`.
+    With ``legit_budget = 1`` and ``eaves_margin = 0`` this is Theorem 1's
     ``mu_OP < mu < 1``.
 
     Parameters
@@ -68,7 +98,7 @@ def admissible_interval(ss: SteadyState, gamma_bar: float, gamma_e: float, *,
     gamma_bar : float or ndarray
         User's dropout probability under attack, in ``[0, 1]``.
     gamma_e : float or ndarray
-        Eavesdropper's dropout probability, in ``[0, 1]``.
+        Eavesdropper's dropout probability, in ``[0, 1]``; broadcast against ``gamma_bar``.
     legit_budget : float, optional
         User budget as a fraction of ``tr P_OP`` (1: the paper's ``J < tr P_OP``).
     eaves_margin : float, optional
@@ -77,22 +107,22 @@ def admissible_interval(ss: SteadyState, gamma_bar: float, gamma_e: float, *,
     Returns
     -------
     MuInterval
-        The interval, with ``empty`` set when no ``mu`` meets both.
+        Floats for scalar channels, else arrays of the broadcast shape.
     """
+    gb, ge = np.broadcast_arrays(np.asarray(gamma_bar, dtype=float),
+                                 np.asarray(gamma_e, dtype=float))
     tr_op = ss.trace_P_open_loop
-    j0 = eaves_error_trace(ss, gamma_e, 0.0)
-    j1 = eaves_error_trace(ss, gamma_e, 1.0)
-    lo = (((1.0 + eaves_margin) * tr_op) - j0) / (j1 - j0)  # affine J_e
-    target = legit_budget * tr_op
-    if legit_budget >= 1.0:
-        hi = 1.0  # Lemma 4: J(mu) < tr P_OP for every mu < 1
-    elif legit_error_trace(ss, gamma_bar, 0.0) > target:
-        hi = -np.inf
-    else:
-        hi = brentq(lambda m: legit_error_trace(ss, gamma_bar, m) - target, 0.0, 1.0,
-                    xtol=1e-14, rtol=1e-14)
-    lo_c = max(lo, 0.0)
-    return MuInterval(lo=float(lo_c), hi=float(hi), empty=bool(not lo_c < hi))
+    target_e = (1.0 + eaves_margin) * tr_op
+    j0 = np.asarray(eaves_error_trace(ss, ge, 0.0))
+    slope = np.asarray(eaves_error_trace(ss, ge, 1.0)) - j0  # J_e affine in mu
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = np.where(j0 >= target_e, 0.0,
+                      np.where(slope > 0, (target_e - j0) / slope, np.inf))
+    hi = budget_mu(ss, gb, legit_budget * tr_op)
+    empty = ~(lo <= hi)
+    if lo.ndim == 0:
+        return MuInterval(lo=float(lo), hi=float(hi), empty=bool(empty))
+    return MuInterval(lo=lo, hi=hi, empty=empty)
 
 
 @dataclass(frozen=True)

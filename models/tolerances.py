@@ -31,6 +31,13 @@ EIGVEC_COND_MAX = 1e2
 #: matrix below which the pair is reported as unobservable/uncontrollable.
 RANK_RTOL = 1e-10
 
+#: ``mu`` is kept in ``[0, 1 - MU_UPPER_MARGIN]``: the paper's strict
+#: ``mu < 1`` with a margin (no strict inequalities in a solver).
+MU_UPPER_MARGIN = 1e-9
+
+#: Largest ``mu`` any design or interval uses.
+MU_MAX = 1.0 - MU_UPPER_MARGIN
+
 #: A tiny positive number guarding divisions by a norm.
 TINY = 1e-300
 

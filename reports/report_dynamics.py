@@ -20,6 +20,7 @@ and ``s + 2``; all are recorded in ``data.json``.
 from __future__ import annotations
 
 import hashlib
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,7 @@ from eavesguard.models.detector import (
 )
 from eavesguard.models.errors import InfeasibleDesignError, SolverFailure
 from eavesguard.models.expectations import eaves_error_trace, legit_error_trace
+from eavesguard.models.montecarlo import simulate
 from eavesguard.models.trajectory import expected_covariance_trajectory
 
 from . import figures
@@ -147,126 +149,161 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
     return blocks, data
 
 
+@dataclass(frozen=True)
+class _Window:
+    """The time axis of the closed-loop section: attack, run length, the steps shown."""
+
+    attack: int
+    steps: int
+    lo: int
+
+    @property
+    def k(self) -> np.ndarray:
+        """The steps shown, ``lo .. steps - 1``."""
+        return np.arange(self.lo, self.steps)
+
+
 def section_closed_loop(ctx: Context) -> tuple[list[Block], dict]:
-    """Closed-loop error traces around attack and detection (fig:esterrordirect)."""
-    spec, det, ch = ctx.spec, ctx.spec.detector, ctx.channel
+    """Closed-loop error traces around attack and detection (fig:esterrordirect).
+
+    Named steps: the analytic expected trajectory (:func:`_expected_trajectory`),
+    the Monte Carlo means against it (:func:`_mean_against_analytic`), the
+    steady state under attack against Lemmas 2-3 (:func:`_steady_under_attack`),
+    the figure of the means (:func:`_mean_figure`) and one path with the
+    Shiryaev alarm (:func:`_one_path`).
+    """
     blocks: list[Block] = [Heading("Closed loop around attack and detection")]
-    mu = ctx.mu
-    if mu is None:
+    if ctx.mu is None:
         ctx.notes.append("no mu (no design and no encoding.mu): closed-loop traces omitted")
         blocks.append(Paragraph("No mu to simulate; closed-loop traces are omitted."))
         return blocks, {"available": False}
-    ss = ctx.ss(0)
+    det, spec = ctx.spec.detector, ctx.spec
     attack = det.attack_time if det is not None else max(spec.simulation.attack_time, 100)
-    steps = attack + ctx.options.after_attack
-    lo = max(0, attack - 50)
-    k = np.arange(lo, steps)
-    known = expected_covariance_trajectory(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
-                                           gamma_e=ch.gamma_e, mu=mu, steps=steps,
-                                           attack_time=attack, detection_time=attack)
-    data: dict[str, Any] = {"mu": mu, "mu_source": ctx.mu_source, "attack_time": attack,
-                            "steps": steps, "window": [int(lo), int(steps - 1)],
-                            "analytic_legit": known.trace_legit[lo:],
-                            "analytic_eaves": known.trace_eaves[lo:]}
-    simulate = optional("eavesguard.models.montecarlo", "simulate")
+    win = _Window(attack=attack, steps=attack + ctx.options.after_attack, lo=max(0, attack - 50))
     key = _simulation_key(spec, ctx.seed)
+    known, data = _expected_trajectory(ctx, win)
     data["indicator_key"] = ("encoding.key of the spec" if spec.encoding.key else
                              "derived from the root seed (a simulation key, not for deployment)")
-    series = [("E tr P_k user, analytic", known.trace_legit[lo:],
-               {"color": "tab:blue", "lw": 2}),
-              ("E tr P^e_k naive eavesdropper, analytic", known.trace_eaves[lo:],
-               {"color": "tab:orange", "lw": 2, "ls": "-."})]
-    if simulate is None:
-        ctx.notes.append("Monte Carlo engine (models.montecarlo) not available: closed-loop "
-                         "traces omitted; only the analytic expected trajectory is shown")
+    series, mean_blocks, mean_data = _mean_against_analytic(ctx, win, known, key)
+    steady_blocks, data["steady"] = _steady_under_attack(ctx, key)
+    blocks += mean_blocks + steady_blocks + [_mean_figure(ctx, win, series)]
+    data.update(mean_data)
+    if ctx.h is not None and det is not None:
+        path_blocks, path_data = _one_path(ctx, win, key)
+        blocks += path_blocks
+        data.update(path_data)
     else:
-        P = ctx.options.paths
-        mc = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
-                      paths=P, steps=steps, seed=ctx.seed + 1, attack_time=attack,
-                      detector=DetectorKind.KNOWN, key=key)
-        series += [("MC mean squared error, user", np.asarray(mc.mse_legit)[lo:],
-                    {"color": "tab:blue", "lw": 1, "alpha": 0.7}),
-                   ("MC mean squared error, eavesdropper", np.asarray(mc.mse_eaves)[lo:],
-                    {"color": "tab:orange", "lw": 1, "alpha": 0.7})]
-        z = {}
-        for who, mean, se, ref in (("legit", mc.mse_legit, mc.mse_legit_se, known.trace_legit),
-                                   ("eaves", mc.mse_eaves, mc.mse_eaves_se, known.trace_eaves)):
-            se = np.asarray(se)[lo:]
-            ok = se > 0
-            z[who] = float(np.max(np.abs(np.asarray(mean)[lo:] - ref[lo:])[ok] / se[ok]))
-        ctx.simulation_seeds.update(
-            {"closed_loop_mean": ctx.seed + 1, "steady_state": ctx.seed})
-        data.update({"mc_paths": P, "mc_seed": ctx.seed + 1,
-                     "mc_legit": np.asarray(mc.mse_legit)[lo:],
-                     "mc_eaves": np.asarray(mc.mse_eaves)[lo:], "max_z": z,
-                     "steps_shown": len(k)})
-        blocks.append(Paragraph(f"Monte Carlo means over time ({P} paths, seed {ctx.seed + 1}) "
-                                f"against the analytic trajectory over the {len(k)} steps "
-                                "shown: the largest deviation is "
-                                f"{fmt(z['legit'])} standard errors for the user and "
-                                f"{fmt(z['eaves'])} for the eavesdropper (for independent "
-                                "steps, values up to about four are expected)."))
-        st = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
-                      paths=P, steps=600, seed=ctx.seed, attack_time=0, detector=DetectorKind.KNOWN,
-                      burn_in=100, key=key)
-        J, Je = legit_error_trace(ss, ch.gamma_bar, mu), eaves_error_trace(ss, ch.gamma_e, mu)
-        steady = {"paths": P, "steps": 600, "burn_in": 100, "seed": ctx.seed, "J": J,
-                  "J_mc": st.J_mc, "J_mc_ci": list(st.J_mc_ci), "J_e": Je,
-                  "J_e_mc": st.J_e_mc, "J_e_mc_ci": list(st.J_e_mc_ci)}
-        data["steady"] = steady
-        blocks.append(Paragraph(f"Steady state under attack with the alarm known at the attack "
-                                f"time: Monte Carlo of the closed loop ({P} paths, 600 steps, "
-                                f"burn-in 100, seed {ctx.seed}) against Lemmas 2-3 at mu = "
-                                f"{fmt(mu)}."))
-        blocks.append(Table(header=("quantity", "analytic", "Monte Carlo",
-                                    "confidence interval of the mean"),
-                            rows=(("J", fmt(J), fmt(st.J_mc),
-                                   f"[{fmt(st.J_mc_ci[0])}, {fmt(st.J_mc_ci[1])}]"),
-                                  ("J_e", fmt(Je), fmt(st.J_e_mc),
-                                   f"[{fmt(st.J_e_mc_ci[0])}, {fmt(st.J_e_mc_ci[1])}]"))))
-    figures.closed_loop_traces(ctx.figure("closed_loop_mean.png"), k=k, series=series,
-                               attack_time=attack, detection_time=attack,
-                               trace_open_loop=ss.trace_P_open_loop,
-                               title=f"expected squared errors, mu = {mu:.4f}, alarm at attack",
-                               ylabel="expected squared error (state units)$^2$")
-    mc_text = (f"the Monte Carlo mean over {ctx.options.paths} closed-loop paths (seed "
-               f"{ctx.seed + 1})" if simulate is not None else "no Monte Carlo (engine missing)")
-    blocks.append(Figure("figures/closed_loop_mean.png", "Expected squared errors of the user "
-                         "and the naive eavesdropper with the alarm at the attack time: the "
-                         f"analytic trajectory (models.trajectory) and {mc_text}.",
-                         "expected squared errors over time"))
-    h = ctx.h
-    if simulate is not None and h is not None and det is not None:
-        one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
-                       paths=min(ctx.options.paths, 200), steps=steps, seed=ctx.seed + 2,
-                       attack_time=attack, detector=DetectorKind.SHIRYAEV, h=h, kappa=det.kappa,
-                       keep_paths=1, key=key)
-        tau = int(one.detection_times[0])
-        ctx.simulation_seeds["closed_loop_path"] = ctx.seed + 2
-        on = tau + 1 if tau >= 0 else None
-        hi = min(steps, attack + 150)  # the paper's window: 50 before, 150 after
-        tl = np.asarray(one.samples.trace_P_legit)[0][lo:hi]
-        te = np.asarray(one.samples.trace_P_eaves)[0][lo:hi]
-        path_series = [("tr P_k user, one path (eq:estlegitimate)", tl,
-                        {"color": "tab:blue", "lw": 1.5}),
-                       ("tr P^e_k naive eavesdropper, one path (eq:esteavesdropper)", te,
-                        {"color": "tab:orange", "lw": 1.2, "ls": "-.", "alpha": 0.9})]
-        figures.closed_loop_traces(ctx.figure("closed_loop_path.png"), k=np.arange(lo, hi),
-                                   series=path_series,
-                                   attack_time=attack, detection_time=on,
-                                   trace_open_loop=ss.trace_P_open_loop,
-                                   title=f"one path with the Shiryaev alarm, h = {h:.3g}")
-        blocks.append(Figure("figures/closed_loop_path.png", "Covariance traces along one "
-                             "simulated closed-loop path (fig:esterrordirect; not the path of "
-                             "the detection figures) with the Shiryaev detector at the "
-                             "designed h; the encoding starts the step after the alarm.",
-                             "one path of covariance traces"))
-        data.update({"path_seed": ctx.seed + 2, "path_alarm": tau, "path_encoding_on": on,
-                     "path_legit": tl, "path_eaves": te})
-    elif simulate is not None:
         ctx.notes.append("no detector threshold: the single-path trace with the Shiryaev "
                          "alarm is omitted")
     return blocks, data
+
+
+def _expected_trajectory(ctx: Context, win: _Window) -> tuple[Any, dict[str, Any]]:
+    """Step 1: ``E tr P_k`` and ``E tr P^e_k`` with the alarm at the attack (models.trajectory)."""
+    ch = ctx.channel
+    known = expected_covariance_trajectory(ctx.ss(0), gamma=ch.gamma, gamma_bar=ch.gamma_bar,
+                                           gamma_e=ch.gamma_e, mu=ctx.mu, steps=win.steps,
+                                           attack_time=win.attack, detection_time=win.attack)
+    data: dict[str, Any] = {"mu": ctx.mu, "mu_source": ctx.mu_source, "attack_time": win.attack,
+                            "steps": win.steps, "window": [int(win.lo), int(win.steps - 1)],
+                            "analytic_legit": known.trace_legit[win.lo:],
+                            "analytic_eaves": known.trace_eaves[win.lo:]}
+    return known, data
+
+
+def _mean_against_analytic(ctx: Context, win: _Window, known: Any, key: bytes
+                           ) -> tuple[list, list[Block], dict[str, Any]]:
+    """Step 2: Monte Carlo means over time (seed ``s + 1``) and their largest deviation."""
+    ch, P, lo = ctx.channel, ctx.options.paths, win.lo
+    mc = simulate(ctx.ss(0), gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e,
+                  mu=ctx.mu, paths=P, steps=win.steps, seed=ctx.seed + 1,
+                  attack_time=win.attack, detector=DetectorKind.KNOWN, key=key)
+    series = [("E tr P_k user, analytic", known.trace_legit[lo:],
+               {"color": "tab:blue", "lw": 2}),
+              ("E tr P^e_k naive eavesdropper, analytic", known.trace_eaves[lo:],
+               {"color": "tab:orange", "lw": 2, "ls": "-."}),
+              ("MC mean squared error, user", np.asarray(mc.mse_legit)[lo:],
+               {"color": "tab:blue", "lw": 1, "alpha": 0.7}),
+              ("MC mean squared error, eavesdropper", np.asarray(mc.mse_eaves)[lo:],
+               {"color": "tab:orange", "lw": 1, "alpha": 0.7})]
+    z = {}
+    for who, mean, se, ref in (("legit", mc.mse_legit, mc.mse_legit_se, known.trace_legit),
+                               ("eaves", mc.mse_eaves, mc.mse_eaves_se, known.trace_eaves)):
+        se = np.asarray(se)[lo:]
+        ok = se > 0
+        z[who] = float(np.max(np.abs(np.asarray(mean)[lo:] - ref[lo:])[ok] / se[ok]))
+    ctx.simulation_seeds.update({"closed_loop_mean": ctx.seed + 1, "steady_state": ctx.seed})
+    data = {"mc_paths": P, "mc_seed": ctx.seed + 1, "mc_legit": np.asarray(mc.mse_legit)[lo:],
+            "mc_eaves": np.asarray(mc.mse_eaves)[lo:], "max_z": z, "steps_shown": len(win.k)}
+    text = (f"Monte Carlo means over time ({P} paths, seed {ctx.seed + 1}) against the "
+            f"analytic trajectory over the {len(win.k)} steps shown: the largest deviation is "
+            f"{fmt(z['legit'])} standard errors for the user and {fmt(z['eaves'])} for the "
+            "eavesdropper (for independent steps, values up to about four are expected).")
+    return series, [Paragraph(text)], data
+
+
+def _steady_under_attack(ctx: Context, key: bytes) -> tuple[list[Block], dict[str, Any]]:
+    """Step 3: 600 steps attacked throughout (seed ``s``) against Lemmas 2-3 at ``mu``."""
+    ss, ch, mu, P = ctx.ss(0), ctx.channel, ctx.mu, ctx.options.paths
+    st = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
+                  paths=P, steps=600, seed=ctx.seed, attack_time=0, detector=DetectorKind.KNOWN,
+                  burn_in=100, key=key)
+    J, Je = legit_error_trace(ss, ch.gamma_bar, mu), eaves_error_trace(ss, ch.gamma_e, mu)
+    steady = {"paths": P, "steps": 600, "burn_in": 100, "seed": ctx.seed, "J": J,
+              "J_mc": st.J_mc, "J_mc_ci": list(st.J_mc_ci), "J_e": Je,
+              "J_e_mc": st.J_e_mc, "J_e_mc_ci": list(st.J_e_mc_ci)}
+    blocks: list[Block] = [
+        Paragraph(f"Steady state under attack with the alarm known at the attack time: Monte "
+                  f"Carlo of the closed loop ({P} paths, 600 steps, burn-in 100, seed "
+                  f"{ctx.seed}) against Lemmas 2-3 at mu = {fmt(mu)}."),
+        Table(header=("quantity", "analytic", "Monte Carlo", "confidence interval of the mean"),
+              rows=(("J", fmt(J), fmt(st.J_mc), f"[{fmt(st.J_mc_ci[0])}, {fmt(st.J_mc_ci[1])}]"),
+                    ("J_e", fmt(Je), fmt(st.J_e_mc),
+                     f"[{fmt(st.J_e_mc_ci[0])}, {fmt(st.J_e_mc_ci[1])}]")))]
+    return blocks, steady
+
+
+def _mean_figure(ctx: Context, win: _Window, series: list) -> Figure:
+    """Step 4: the analytic and Monte Carlo means around the attack, as a figure."""
+    figures.closed_loop_traces(ctx.figure("closed_loop_mean.png"), k=win.k, series=series,
+                               attack_time=win.attack, detection_time=win.attack,
+                               trace_open_loop=ctx.ss(0).trace_P_open_loop,
+                               title=f"expected squared errors, mu = {ctx.mu:.4f}, alarm at "
+                                     "attack",
+                               ylabel="expected squared error (state units)$^2$")
+    return Figure("figures/closed_loop_mean.png", "Expected squared errors of the user and the "
+                  "naive eavesdropper with the alarm at the attack time: the analytic "
+                  "trajectory (models.trajectory) and the Monte Carlo mean over "
+                  f"{ctx.options.paths} closed-loop paths (seed {ctx.seed + 1}).",
+                  "expected squared errors over time")
+
+
+def _one_path(ctx: Context, win: _Window, key: bytes) -> tuple[list[Block], dict[str, Any]]:
+    """Step 5: one simulated path (seed ``s + 2``) with the Shiryaev alarm at ``h``."""
+    ss, ch, det, h = ctx.ss(0), ctx.channel, ctx.spec.detector, ctx.h
+    one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=ctx.mu,
+                   paths=min(ctx.options.paths, 200), steps=win.steps, seed=ctx.seed + 2,
+                   attack_time=win.attack, detector=DetectorKind.SHIRYAEV, h=h, kappa=det.kappa,
+                   keep_paths=1, key=key)
+    tau = int(one.detection_times[0])
+    ctx.simulation_seeds["closed_loop_path"] = ctx.seed + 2
+    on = tau + 1 if tau >= 0 else None
+    lo, hi = win.lo, min(win.steps, win.attack + 150)  # the paper's window: 50 before, 150 after
+    tl = np.asarray(one.samples.trace_P_legit)[0][lo:hi]
+    te = np.asarray(one.samples.trace_P_eaves)[0][lo:hi]
+    series = [("tr P_k user, one path (eq:estlegitimate)", tl, {"color": "tab:blue", "lw": 1.5}),
+              ("tr P^e_k naive eavesdropper, one path (eq:esteavesdropper)", te,
+               {"color": "tab:orange", "lw": 1.2, "ls": "-.", "alpha": 0.9})]
+    figures.closed_loop_traces(ctx.figure("closed_loop_path.png"), k=np.arange(lo, hi),
+                               series=series, attack_time=win.attack, detection_time=on,
+                               trace_open_loop=ss.trace_P_open_loop,
+                               title=f"one path with the Shiryaev alarm, h = {h:.3g}")
+    block = Figure("figures/closed_loop_path.png", "Covariance traces along one simulated "
+                   "closed-loop path (fig:esterrordirect; not the path of the detection "
+                   "figures) with the Shiryaev detector at the designed h; the encoding starts "
+                   "the step after the alarm.", "one path of covariance traces")
+    return [block], {"path_seed": ctx.seed + 2, "path_alarm": tau, "path_encoding_on": on,
+                     "path_legit": tl, "path_eaves": te}
 
 
 def _simulation_key(spec: Any, seed: int) -> bytes:

@@ -35,3 +35,27 @@ def test_tight_budget_gives_an_empty_interval(paper_ss):
 def test_analyse_needs_mu(paper_spec):
     with pytest.raises(SpecError, match="no mu to analyse"):
         analyse(paper_spec.plant, paper_spec.channel, mu=None)
+
+
+def test_every_feasible_interval_is_admissible_interval(paper_plant, paper_ss):
+    """The design of mu, the grid design of the studies and the report use one function."""
+    from eavesguard.design.grid import design_mu_grid
+    from eavesguard.design.mu_design import design_mu
+    from eavesguard.models.channels import ChannelSpec
+    from eavesguard.models.specfile import DesignSpec
+
+    design = DesignSpec(legit_budget=0.95, eaves_margin=0.02)
+    iv = admissible_interval(paper_ss, 0.5, 0.3, legit_budget=0.95, eaves_margin=0.02)
+    d = design_mu(paper_plant, ChannelSpec(0.2, 0.5, 0.3), design)
+    assert d.feasible == (iv.lo, iv.hi)
+    gb, ge = np.array([0.4, 0.5, 0.97]), np.array([0.1, 0.3, 0.6])  # 0.97: J(0) over budget
+    g = design_mu_grid(paper_plant, gamma_bar=gb, gamma_e=ge, design=design)
+    ivs = admissible_interval(paper_ss, gb[:, None], ge[None, :], legit_budget=0.95,
+                              eaves_margin=0.02)
+    assert ivs.lo.shape == (3, 3) and ivs.empty.any() and not ivs.empty.all()
+    assert np.array_equal(np.isnan(g.mu), ivs.empty)
+    assert np.array_equal(g.feasible_lo[~ivs.empty], ivs.lo[~ivs.empty])
+    assert np.array_equal(g.feasible_hi[~ivs.empty], ivs.hi[~ivs.empty])
+    for i, j in zip(*np.nonzero(~ivs.empty), strict=True):  # the batch is the scalar call
+        one = admissible_interval(paper_ss, gb[i], ge[j], legit_budget=0.95, eaves_margin=0.02)
+        assert (one.lo, one.hi) == (ivs.lo[i, j], ivs.hi[i, j])
