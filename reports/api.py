@@ -136,7 +136,6 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
     from .progress import progress_bar
 
     spec = _spec(spec)
-    spec.channel.require_iid("eavesguard threshold")
     if spec.detector is None:
         raise SpecError(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
                         "attack_time, horizon and pfa (or h)")
@@ -147,6 +146,15 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
         raise SpecError(f"no threshold: give pfa or h, or pfa or h in the [detector] section "
                         f"of '{spec.source}'")
     ch, notes = spec.channel, []
+    if ch.is_markov:  # the hidden-Markov detector, docs/theory.md §10.3
+        from eavesguard.design.hmm_threshold import hmm_threshold_design
+
+        b = hmm_threshold_design(det, ch, pfa=_optional(pfa, as_probability, "pfa"),
+                                 h=_optional(h, as_probability, "h"), method=method,
+                                 paths=_optional(paths, as_positive_int, "paths"),
+                                 seed=_optional(seed, as_positive_int, "seed", minimum=0))
+        return ThresholdResult(threshold=b.design, source=spec.source, notes=b.notes,
+                               hidden_markov=b)
     if ch.is_interval:
         ch = ch.nominal()
         notes.append("channel intervals replaced by their midpoints")

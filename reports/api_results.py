@@ -106,11 +106,15 @@ class ThresholdResult:
         Where the spec came from.
     notes : tuple of str
         Simplifications made (interval channels replaced by their midpoints).
+    hidden_markov : BurstyThresholdDesign or None
+        Gilbert-Elliott channels: the grid result and the i.i.d. detector measured
+        under the bursts (docs/theory.md §10.3).
     """
 
     threshold: ThresholdDesign = field(metadata=_FLAT)
     source: str
     notes: tuple[str, ...] = ()
+    hidden_markov: Any = None
 
     @property
     def h(self) -> float:

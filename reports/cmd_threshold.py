@@ -9,7 +9,8 @@ from eavesguard.models.choices import ThresholdMethod, values
 from .progress import add_progress_argument
 
 HELP = ("detector threshold h from a false-alarm target (sampled Clopper-Pearson or exact grid), "
-        "with the detection-delay distribution")
+        "with the detection-delay distribution; gilbert-elliott channels: the hidden-Markov "
+        "detector, and the i.i.d. detector's false alarms under the bursts")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -52,6 +53,18 @@ def _ignored_flags(args: argparse.Namespace, method: str) -> None:
                   f"{why}); drop {flag} or use --method sampled")
 
 
+def _iid_rows(iid) -> list[tuple]:
+    """Rows for the i.i.d. detector measured under bursty losses."""
+    return [
+        ("i.i.d. detector h", iid.h, f"designed as if losses were i.i.d. ({iid.gamma:g}, "
+         f"{iid.gamma_bar:g})"),
+        ("i.i.d. pfa, designed", iid.designed_pfa, "its estimate on i.i.d. paths"),
+        ("i.i.d. pfa, under bursts", iid.measured_pfa,
+         f"measured on {iid.paths} bursty paths; {iid.confidence:g} Clopper-Pearson "
+         f"[{iid.measured_lower:.3g}, {iid.measured_upper:.3g}]"),
+    ]
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``threshold``."""
     from eavesguard.design.threshold import check_work
@@ -72,7 +85,6 @@ def run(args: argparse.Namespace) -> int:
     confidence = (None if args.confidence is None
                   else as_probability(args.confidence, "--confidence"))
     spec = load_spec(args.spec)
-    spec.channel.require_iid("eavesguard threshold")
     det = spec.detector
     if det is None:
         raise fail(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
@@ -99,10 +111,14 @@ def run(args: argparse.Namespace) -> int:
     sampled = design.method == ThresholdMethod.SAMPLED
     how = (f"{design.paths} pre-change paths, seed {design.seed}" if sampled
            else f"grid of {design.grid} cells on the log-odds axis")
+    bursty = result.hidden_markov
+    if bursty is not None and bursty.exact is not None:
+        how = "grid {} x {} x {} of (u, v, L)".format(*bursty.exact.grid)
     rows = [
         ("method", design.method, how),
         ("gamma, gamma_bar, kappa", f"{design.gamma:g}, {design.gamma_bar:g}, {design.kappa:g}",
-         "dropout before/after the attack, prior rate"),
+         "dropout before/after the attack, prior rate" if bursty is None
+         else "stationary loss before/after (gilbert-elliott), prior rate"),
         ("attack_time, horizon", f"{design.attack_time}, {design.horizon}",
          "false alarm: tau < attack_time"),
         ("target pfa", "-" if design.target_pfa is None else design.target_pfa,
@@ -131,6 +147,11 @@ def run(args: argparse.Namespace) -> int:
             ("delay p10, p90", f"{num(d.p10)}, {num(d.p90)}", "10% and 90% quantiles"),
             ("never detected", d.never, f"fraction not detected by k = {design.horizon - 1}"),
         ]
+    if bursty is not None:
+        rows.insert(0, ("detector", "hidden-markov", "Shiryaev filter over (change, channel "
+                        "state), docs/theory.md §10.3"))
+        if bursty.iid is not None:
+            rows += _iid_rows(bursty.iid)
     print(format_table(rows, header=("quantity", "value", "meaning")))
     if d.never is None:
         print("note: the delay statistics are conditional on no false alarm and undefined "
