@@ -335,6 +335,10 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
     """
     t_start = time.perf_counter()
     plist = _as_plants(plants)
+    if isinstance(channel, ChannelSpec) and channel.is_markov:  # docs/theory.md §10.4
+        from .markov_design import design_mu_markov
+        return design_mu_markov(plist, channel, design, noise=noise, detector=detector,
+                                solver_options=solver_options)
     _check_design_inputs(plist, channel, design, outer)
     from .lmi import solve_counts
 

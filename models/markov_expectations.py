@@ -318,10 +318,35 @@ def markov_legit_error_trace(ss: SteadyState, chain: GilbertElliott,
     Returns
     -------
     float or ndarray
+
+    Notes
+    -----
+    Arrays are solved as batches of the ``2 n^2`` Kronecker systems (the
+    single-``mu`` path, with its residual check, is :func:`markov_legit_covariances`).
     """
     mus = np.asarray(mu, dtype=float)
-    out = np.array([markov_legit_covariances(ss, chain, float(m)).trace for m in mus.ravel()])
-    return float(out[0]) if mus.ndim == 0 else out.reshape(mus.shape)
+    if mus.ndim == 0:
+        return markov_legit_covariances(ss, chain, float(mus)).trace
+    flat = mus.ravel()
+    A, n = ss.plant.A, ss.plant.n
+    P = _legit_data(ss, chain, 0.0)[1]  # checks the chain is a point chain
+    loss, pi = chain.losses, chain.stationary
+    kron_aa = np.kron(A, A)
+    size = 2 * n * n
+    out = np.empty(flat.size)
+    step = max(1, int(4e6 // size**2))  # batches of about 32 MB
+    for i in range(0, flat.size, step):
+        m = flat[i:i + step]
+        cs = loss[None, :] + (1.0 - loss[None, :]) * m[:, None]  # c_s(mu)
+        if np.max(cs) * spectral_radius(A) ** 2 >= 1.0 - STABILITY_MARGIN:
+            return np.array([markov_legit_covariances(ss, chain, float(x)).trace
+                             for x in flat]).reshape(mus.shape)  # the checked path raises
+        T = np.einsum("ks,rs,ij->ksirj", cs, P, kron_aa).reshape(m.size, size, size)
+        rhs = pi[None, :, None, None] * (cs[:, :, None, None] * ss.plant.Q
+                                         + (1.0 - cs)[:, :, None, None] * ss.P_bar)
+        X = np.linalg.solve(np.eye(size) - T, rhs.reshape(m.size, size, 1))[..., 0]
+        out[i:i + step] = np.einsum("ksii->k", X.reshape(m.size, 2, n, n))  # tr(X_g + X_b)
+    return out.reshape(mus.shape)
 
 
 def markov_eaves_error_trace(ss: SteadyState, chain: GilbertElliott,

@@ -94,7 +94,6 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
     from eavesguard.design.mu_design import design_mu
 
     spec = _spec(spec)
-    spec.channel.require_iid("eavesguard design")
     overrides = {k: v for k, v in (("objective", objective), ("legit_budget", legit_budget),
                                    ("eaves_margin", eaves_margin), ("aggregate", aggregate))
                  if v is not None}

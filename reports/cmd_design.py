@@ -117,8 +117,8 @@ def run(args: argparse.Namespace) -> int:
     from .output import print_json
 
     spec = load_spec(args.spec)
-    spec.channel.require_iid("eavesguard design")
     if args.transient:
+        spec.channel.require_iid("eavesguard design --transient")
         from .design_transient_text import run_transient
 
         return run_transient(spec, args)
@@ -128,5 +128,28 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result.to_dict())
         return 0
+    if spec.channel.is_markov:
+        _text_markov(result.design, spec.source)
+        return 0
     _text(result.design, spec.source)
     return 0
+
+
+def _text_markov(d, source: str) -> None:
+    """Text output of a Gilbert-Elliott design (docs/theory.md §10.4)."""
+    from .output import format_table
+
+    print(f"eavesguard design: {source} (gilbert-elliott channels, coupled-Lyapunov LMIs)")
+    print(f"mu = {d.mu:.6g}  ({d.objective} = {d.value:.6g}; binding: {d.binding}; feasible "
+          f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]; {d.evaluations} evaluations)")
+    print(format_table([(p.name, p.J, p.J_upper, p.J_e, p.J_e_lower, p.J / p.trace_P_open_loop,
+                         p.J_e / p.trace_P_open_loop, p.mu_open_loop) for p in d.plants],
+                       header=("plant", "J", "J certified <=", "J_e", "J_e certified >=",
+                               "J/trP_OP", "J_e/trP_OP", "mu_open_loop")))
+    if d.threshold is not None:
+        t = d.threshold
+        print(f"\nhidden-Markov detector threshold h = {t.h:.6g} (false alarms {t.pfa:.4g}, "
+              f"upper bound {t.pfa_upper:.4g} at confidence {t.confidence:g})")
+    for note in d.notes:
+        print(f"note: {note}")
+    print("against the naive eavesdropper of the paper (docs/theory.md §5)")

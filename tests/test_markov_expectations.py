@@ -151,3 +151,11 @@ def test_analyse_markov_channel_keeps_keys_and_adds_margin(paper_plant):
     assert i.boundedness_margin == pytest.approx(1 - max(0.5 + 0.5 * 0.8, 0.3) * rho_a)
     user = markov_legit_covariances(ss, spec_channel.user_chains()[1], 0.8)
     assert r.boundedness_margin == pytest.approx(min(user.margin, 1 - 0.3 * rho_a))
+
+
+def test_batched_traces_equal_the_checked_single_solves(plant3):
+    ss = steady_state(plant3, "matched")
+    mus = np.linspace(0.0, 1.0, 7)
+    batched = markov_legit_error_trace(ss, CHAINS[2], mus)
+    single = [markov_legit_covariances(ss, CHAINS[2], m).trace for m in mus]
+    assert np.allclose(batched, single, rtol=1e-12, atol=0)
