@@ -25,13 +25,14 @@ not a bound.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 
 from eavesguard.models.errors import SpecError
 from eavesguard.models.hmm_detector import HmmDetectorModel
+from eavesguard.models.records import record_dict
 
 __all__ = ["HmmExactFalseAlarm", "hmm_false_alarm_exact", "DEFAULT_HMM_GRID"]
 
@@ -57,15 +58,15 @@ class HmmExactFalseAlarm:
 
     pfa: float
     error: float
-    alarm_pmf: np.ndarray
-    grid: tuple[int, int, int]
+    alarm_pmf: np.ndarray = field(metadata={"json": False})
+    grid: tuple[int, int, int] = (0, 0, 0)
 
     def __str__(self) -> str:
         return f"HmmExactFalseAlarm(pfa = {self.pfa:.6g} +/- {self.error:.2g}, grid {self.grid})"
 
     def to_dict(self) -> dict:
-        """JSON-ready form."""
-        return {"pfa": self.pfa, "error": self.error, "grid": list(self.grid)}
+        """JSON-ready form (the per-step pmf left out)."""
+        return record_dict(self)
 
 
 def _top(model: HmmDetectorModel) -> float:

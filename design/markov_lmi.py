@@ -39,6 +39,7 @@ import numpy as np
 from eavesguard.models.errors import SolverFailure
 from eavesguard.models.expectations import SteadyState
 from eavesguard.models.markov_channel import GilbertElliott
+from eavesguard.models.records import record_dict
 
 from .lmi import SolveInfo, _lyap_identity_trace, _scaled, solve_problem
 
@@ -82,9 +83,7 @@ class MarkovBound:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready fields."""
-        return {"kind": self.kind, "mu": self.mu, "bound": self.bound, "raw": self.raw,
-                "min_slack": self.min_slack, "vertices": self.vertices,
-                "Z": self.Z.tolist(), "solve": self.solve.to_dict()}
+        return record_dict(self)
 
 
 def _pi_ends(box: GilbertElliott) -> tuple[float, float]:

@@ -25,6 +25,7 @@ import numpy as np
 from .errors import SolverFailure, SpecError
 from .expectations import SeriesResult, SteadyState
 from .markov_channel import GilbertElliott
+from .records import record_dict
 from .tolerances import RESIDUAL_RTOL, STABILITY_MARGIN, TINY
 from .validation import require_finite, spectral_radius
 
@@ -93,9 +94,8 @@ class CoupledLyapunov:
         return f"CoupledLyapunov(trace = {self.trace:.6g}, rho = {self.spectral_radius:.4g})"
 
     def to_dict(self) -> dict:
-        """JSON-ready form."""
-        return {"X": self.X.tolist(), "stationary": self.stationary.tolist(),
-                "spectral_radius": self.spectral_radius, "residual": self.residual}
+        """JSON-ready form (the fields, and the margin)."""
+        return {**record_dict(self), "margin": self.margin}
 
 
 def coupled_operator_radius(A: np.ndarray, c: np.ndarray, P: np.ndarray) -> float:
