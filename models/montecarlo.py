@@ -39,13 +39,15 @@ from typing import Any
 
 import numpy as np
 
+from .channels import ChannelSpec
 from .choices import DetectorKind, Form, Sensor
 from .errors import SpecError
 from .expectations import SteadyState, steady_state
 from .indicator import KeyedIndicator, bernoulli_threshold, resolve_key
 from .mapping import Mapper, available_cpus, process_pool_mapper, thread_pool_mapper
+from .markov_channel import GilbertElliott
 from .montecarlo_limits import check_run_size
-from .montecarlo_loop import BLOCK_PATHS, ChunkOutput, LoopConfig, run_chunk
+from .montecarlo_loop import BLOCK_PATHS, ChunkOutput, LoopConfig, MarkovLoss, run_chunk
 from .montecarlo_result import CONFIDENCE, METHODS, NO_CI_NOTE, SimulationResult
 from .montecarlo_stats import (
     DetectionStats,
@@ -201,8 +203,22 @@ def _plan_chunks(run: _Run, ss: SteadyState, *, chunk_paths: int | None, concurr
     return [range(b0, min(b0 + per_chunk, n_blocks)) for b0 in range(0, n_blocks, per_chunk)]
 
 
+def _markov_loss(chains: tuple | None) -> MarkovLoss | None:
+    """64-bit thresholds of the Gilbert-Elliott chains ``(before, after, eaves)``."""
+    if chains is None:
+        return None
+
+    def thresholds(ch: GilbertElliott) -> tuple[int, int, int, int, int]:
+        if ch.is_interval:
+            raise SpecError(f"{ch.name} has interval probabilities; simulate a point chain "
+                            "(its nominal())")
+        return tuple(_lossless(float(p)) for p in (ch.stationary[1], ch.p_gb, ch.p_bg,
+                                                   ch.loss_good, ch.loss_bad))
+    return MarkovLoss(*(thresholds(ch) for ch in chains))
+
+
 def _loop_config(ss: SteadyState, run: _Run, prior: np.ndarray,
-                 indicator: KeyedIndicator) -> LoopConfig:
+                 indicator: KeyedIndicator, markov: tuple | None = None) -> LoopConfig:
     """The prepared matrices, square roots, gains and thresholds of the loop."""
     kf, st = ss.filter, run.stationary
     return LoopConfig(
@@ -217,7 +233,7 @@ def _loop_config(ss: SteadyState, run: _Run, prior: np.ndarray,
         attack_time=run.attack, seed=run.seed, t_gamma=bernoulli_threshold(run.gamma),
         t_gamma_bar=_lossless(run.gamma_bar), t_gamma_e=_lossless(run.gamma_e),
         indicator=indicator, detector=run.detector, detector_args=run.detector_args,
-        h=run.h, keep_paths=run.keep)
+        h=run.h, keep_paths=run.keep, markov=_markov_loss(markov))
 
 
 def _chunk_task(task: tuple[LoopConfig, range]) -> ChunkOutput:
@@ -304,7 +320,7 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
              chunk_paths: int | None = None, progress: Callable[[int, int], None] | None = None,
              form: str = "auto", workers: int | None = None,
              processes: int | None = None, mapper: Mapper | None = None,
-             memory_reserve: int = 0) -> SimulationResult:
+             memory_reserve: int = 0, markov: tuple | None = None) -> SimulationResult:
     """Simulate the whole loop on many paths and estimate ``J`` and ``J_e``.
 
     The steps: check the settings, plan the chunks (and refuse runs beyond
@@ -399,7 +415,11 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         np.asarray(Sigma0, dtype=float), "Sigma0")
     key_bytes, key_source = resolve_key(key, run.seed)
     indicator = KeyedIndicator(key_bytes, run.mu)
-    cfg = _loop_config(ss, run, prior, indicator)
+    if markov is not None and run.detector != "known":
+        raise SpecError("simulate with gilbert-elliott channels needs detector 'known' (the "
+                        "in-loop Shiryaev detector assumes i.i.d. losses; the hidden-Markov "
+                        "detector is measured by 'eavesguard threshold')")
+    cfg = _loop_config(ss, run, prior, indicator, markov)
     parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes, workers=workers,
                         progress=progress)
     return _summarise(ss, run, parts, indicator=indicator, key_source=key_source,
@@ -452,6 +472,11 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
                         "('eavesguard design')")
     plant = spec.plant
     channel = spec.channel.nominal()
+    markov = None
+    if channel.is_markov:  # docs/theory.md §10.1: the chains, reported by their mean losses
+        before, after = channel.user_chains()
+        markov = (before, after, channel.eaves_chain())
+        channel = ChannelSpec(before.mean_loss, after.mean_loss, markov[2].mean_loss)
     note = None
     if spec.channel.is_interval:
         note = ("channel has intervals " + ", ".join(
@@ -476,7 +501,7 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
                     key=spec.encoding.key if from_spec else key, sensor=sim.sensor,
                     Sigma0=plant.Sigma0, keep_paths=keep_paths, chunk_paths=chunk_paths,
                     progress=progress, form=form, processes=processes, mapper=mapper,
-                    memory_reserve=memory_reserve)
+                    memory_reserve=memory_reserve, markov=markov)
     if from_spec:
         result = replace(result, key_source="spec")
     return result if note is None else replace(result, nominal_note=note)

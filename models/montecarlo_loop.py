@@ -31,12 +31,26 @@ import numpy as np
 from .choices import DetectorKind, Form
 from .indicator import STEPS_PER_BLOCK, KeyedIndicator
 
-__all__ = ["LoopConfig", "ChunkOutput", "run_chunk", "BLOCK_PATHS"]
+__all__ = ["LoopConfig", "ChunkOutput", "MarkovLoss", "run_chunk", "BLOCK_PATHS"]
 
 #: Paths per generator block (fixed: changing it changes the random numbers).
 BLOCK_PATHS = 1024
 _DRAW = np.float32  # normals are drawn in float32
 _INNOVATION_DTYPE = np.float32  # state of the innovation form (see run_chunk)
+@dataclass(frozen=True)
+class MarkovLoss:
+    """64-bit thresholds of Gilbert-Elliott channels (docs/theory.md §10.1).
+
+    Each of ``before``, ``after`` (the user's chain before / from the attack)
+    and ``eaves`` is ``(t_bad_start, t_gb, t_bg, t_loss_good, t_loss_bad)``:
+    an event of probability ``p`` happens iff a 64-bit word is below ``t``.
+    """
+
+    before: tuple[int, int, int, int, int]
+    after: tuple[int, int, int, int, int]
+    eaves: tuple[int, int, int, int, int]
+
+
 @dataclass(frozen=True)
 class LoopConfig:
     """Everything the loop needs, prepared once by :func:`models.montecarlo.simulate`.
@@ -73,6 +87,7 @@ class LoopConfig:
     detector_args: dict | None
     h: float | None
     keep_paths: int
+    markov: MarkovLoss | None = None  # Gilbert-Elliott channels; None: i.i.d. (bit-identical)
 
 
 @dataclass
@@ -159,6 +174,13 @@ class _Blocks:
         for b, g in enumerate(self.gens):
             np.greater_equal(g.bit_generator.random_raw((count, BLOCK_PATHS)),
                              thresholds[:, None], out=arr[b])
+        return np.moveaxis(arr, 0, 1)
+
+    def words(self, count: int) -> np.ndarray:
+        """Raw 64-bit words ``(count, nb, B)`` from the block generators."""
+        arr = np.empty((self.nb, count, BLOCK_PATHS), dtype=np.uint64)
+        for b, g in enumerate(self.gens):
+            arr[b] = g.bit_generator.random_raw((count, BLOCK_PATHS))
         return np.moveaxis(arr, 0, 1)
 
     def sums(self, v: np.ndarray) -> np.ndarray:
@@ -270,12 +292,44 @@ class _Chunk:
         booleans, ``e0`` the first step the eavesdropper listens to.
         """
         cfg, attack = self.cfg, self.cfg.attack_time
+        if cfg.markov is not None:
+            return self.draw_markov_channels(s0, cnt)
         ka = np.arange(s0, s0 + cnt)
         thr = np.where(ka < attack, np.uint64(cfg.t_gamma), np.uint64(cfg.t_gamma_bar))
         lam = self.bl.received(thr)
         e0 = min(max(attack, s0), s0 + cnt)
         lam_e = self.bl.received(np.full(s0 + cnt - e0, cfg.t_gamma_e, dtype=np.uint64))
         return lam, lam_e, e0
+
+    def draw_markov_channels(self, s0: int, cnt: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """:meth:`draw_channels` for Gilbert-Elliott chains (docs/theory.md §10.1).
+
+        ``s_0`` is stationary; ``s_k`` moves with the transitions of the regime
+        of step ``k`` and the packet of step ``k`` is lost with that regime's
+        loss in ``s_k``.  The user's chain keeps its state at the attack; the
+        eavesdropper's runs from ``k = 0`` (stationary, so its law at the attack
+        is its stationary one) and only its arrivals from ``attack_time`` are used.
+        Four words per path and step: user transition and loss, eavesdropper's.
+        """
+        attack, mk = self.cfg.attack_time, self.cfg.markov
+        if s0 == 0:
+            w0 = self.bl.words(2)
+            self.bad = [w0[0] < np.uint64(mk.before[0]), w0[1] < np.uint64(mk.eaves[0])]
+        w = self.bl.words(4 * cnt).reshape(cnt, 4, self.bl.nb, BLOCK_PATHS)
+        lam = np.empty((cnt, self.bl.nb, BLOCK_PATHS), dtype=bool)
+        got_e = np.empty_like(lam)
+        for j, k in enumerate(range(s0, s0 + cnt)):
+            for i, (t, out) in enumerate((((mk.before if k < attack else mk.after), lam),
+                                          (mk.eaves, got_e))):
+                bad = self.bad[i]
+                if k > 0:  # s_k from s_(k-1): leave bad w.p. p_bg, enter it w.p. p_gb
+                    bad = np.where(bad, w[j, 2 * i] >= np.uint64(t[2]),
+                                   w[j, 2 * i] < np.uint64(t[1]))
+                    self.bad[i] = bad
+                lost = w[j, 2 * i + 1] < np.where(bad, np.uint64(t[4]), np.uint64(t[3]))
+                np.logical_not(lost, out=out[j])
+        e0 = min(max(attack, s0), s0 + cnt)
+        return lam, got_e[e0 - s0:], e0
 
     def encoding(self, lam: np.ndarray, s0: int, cnt: int) -> tuple[np.ndarray, np.ndarray]:
         """Alarm and indicator: ``(active, noise)``, noise where ``(nu_k, u_k) = (0, 0)``

@@ -239,7 +239,6 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
     from .progress import progress_bar
 
     spec = _spec(spec)
-    spec.channel.require_iid("eavesguard simulate")
     kind = spec.simulation.detector if detector is None else detector
     n_steps = spec.simulation.steps if steps is None else as_positive_int(steps, "steps")
     h = _designed_h(spec, kind)
@@ -252,6 +251,8 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
                           h=h, form=form, processes=processes, mapper=mapper,
                           keep_paths=keep_paths, memory_reserve=reserve, progress=bar)
     ss = steady_state(spec.plant, spec.encoding.noise)
+    if spec.channel.is_markov:  # coupled Lyapunov references, docs/theory.md §10.2
+        return _simulate_markov(spec, r, ss, h)
     J_run = Je_run = None
     if r.detector == DetectorKind.KNOWN:  # with the Shiryaev alarm: no closed form
         tr = expected_covariance_trajectory(
@@ -268,6 +269,30 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
         J_e_z=_z(r.J_e_mc, r.J_e_mc_se, Je_run), J_inside_ci=_inside(r.J_mc_ci, J_run),
         J_e_inside_ci=_inside(r.J_e_mc_ci, Je_run), trace_P_open_loop=ss.trace_P_open_loop,
         source=spec.source, h_source=h_source)
+
+
+def _simulate_markov(spec: Spec, r: Any, ss: Any, h: float | None) -> SimulateResult:
+    """:func:`simulate`'s references for Gilbert-Elliott channels: the coupled Lyapunov
+    ``J``, ``J_e`` and the run's exact expectation (:mod:`models.markov_trajectory`)."""
+    from eavesguard.models.markov_expectations import (
+        markov_eaves_error_trace,
+        markov_legit_error_trace,
+    )
+    from eavesguard.models.markov_trajectory import markov_covariance_trajectory
+
+    channel = spec.channel.nominal()
+    before, after = channel.user_chains()
+    eaves = channel.eaves_chain()
+    tr = markov_covariance_trajectory(ss, before, after, eaves, mu=r.mu, steps=r.steps,
+                                      attack_time=r.attack_time)
+    J_run, Je_run = tr.mean(r.burn_in)
+    return SimulateResult(
+        simulation=r, J=float(markov_legit_error_trace(ss, after, r.mu)),
+        J_e=float(markov_eaves_error_trace(ss, eaves, r.mu)), J_run_expected=J_run,
+        J_e_run_expected=Je_run, J_z=_z(r.J_mc, r.J_mc_se, J_run),
+        J_e_z=_z(r.J_e_mc, r.J_e_mc_se, Je_run), J_inside_ci=_inside(r.J_mc_ci, J_run),
+        J_e_inside_ci=_inside(r.J_e_mc_ci, Je_run), trace_P_open_loop=ss.trace_P_open_loop,
+        source=spec.source, h_source=None if r.h is None else "detector.h")
 
 
 def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: int | None = None,

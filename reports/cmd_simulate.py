@@ -84,7 +84,6 @@ def run(args: argparse.Namespace) -> int:
 
     _check_flags(args, fail)
     spec = load_spec(args.spec)
-    spec.channel.require_iid("eavesguard simulate")
     sim = spec.simulation
     steps = sim.steps if args.steps is None else args.steps
     burn_in = sim.burn_in if args.burn_in is None else args.burn_in
