@@ -369,7 +369,7 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
     from .report import write_study
 
     spec = _spec(spec)
-    spec.channel.require_iid("eavesguard study")
+    spec.channel.require_iid("eavesguard study without --burst")
     axes = [_axis(v, spec, name) for v, name in ((gamma_bar, "gamma_bar"), (gamma_e, "gamma_e"))]
     if workers is not None and not 1 <= as_positive_int(workers, "workers") <= max_workers():
         raise SpecError(f"workers must be at most {max_workers()} (4 x the CPUs, at most 64); "
@@ -386,6 +386,39 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
     if out is not None:
         write_study(out, result, spec)
     return StudyRun(study=result, source=spec.source, out=None if out is None else Path(out))
+
+
+def burst_study(spec: Spec, *, bursts: Any) -> Any:
+    """Design ``mu`` over mean burst lengths of the user's channel at a fixed average loss
+    (docs/theory.md §10.6).
+
+    Parameters
+    ----------
+    spec : Spec
+        A single-plant spec whose ``channel.gamma_bar`` is a Gilbert-Elliott chain.
+    bursts : array_like or str
+        Mean burst lengths in steps, or ``"LO:HI:N"``.
+
+    Returns
+    -------
+    design.markov_study.BurstSweep
+    """
+    from eavesguard.design.markov_study import burst_sweep
+
+    spec = _spec(spec)
+    if isinstance(bursts, str):
+        parts = bursts.split(":")
+        try:
+            lo, hi, num = float(parts[0]), float(parts[1]), int(parts[2])
+        except (ValueError, IndexError):
+            raise SpecError(f"burst lengths must be LO:HI:N (steps, N >= 2); got {bursts!r}"
+                            ) from None
+        if len(parts) != 3 or not (1.0 <= lo < hi and num >= 2):
+            raise SpecError(f"burst lengths must be LO:HI:N with 1 <= LO < HI and N >= 2; got "
+                            f"{bursts!r}")
+        bursts = np.linspace(lo, hi, num)
+    return burst_sweep(spec.plant, spec.channel, spec.design, bursts=np.asarray(bursts, float),
+                       noise=spec.encoding.noise)
 
 
 def _axis(value: Any, spec: Spec, name: str) -> np.ndarray:

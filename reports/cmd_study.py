@@ -24,6 +24,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="grid of the eavesdropper's dropout probability, 0 < LO < HI < 1 "
                         "(default: 21 points over the spec's channel.gamma_e interval; "
                         "required when the spec gives a single value)")
+    p.add_argument("--burst", metavar="LO:HI:N",
+                   help="gilbert-elliott channels: sweep the mean burst length (steps in the "
+                        "bad state) of the user's channel at a fixed average loss rate, "
+                        "N points from LO to HI (docs/theory.md §10.6)")
     p.add_argument("--out", metavar="DIR",
                    help="write heatmaps, report.md, report.html and data.json into DIR")
     where = p.add_mutually_exclusive_group()
@@ -40,6 +44,33 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "J_e (rows follow gamma_bar; null where infeasible)")
 
 
+def _burst(spec, args: argparse.Namespace) -> int:
+    """The burst-length sweep (``--burst``)."""
+    from .api import burst_study
+    from .output import format_table, print_json
+
+    sweep = burst_study(spec, bursts=args.burst)
+    if args.json:
+        print_json({**sweep.to_dict(), "source": spec.source})
+        return 0
+    print(f"eavesguard study: {spec.source}, plant {sweep.plant}: burst length of the user's "
+          f"channel at average loss {sweep.mean_loss:.4g} (bad share {sweep.bad_share:.4g}; "
+          f"independent states at burst {sweep.iid_burst:.4g})")
+
+    def g(x):
+        return "-" if x is None else f"{x:.6g}"
+
+    tr = sweep.trace_P_open_loop
+    print(format_table([(f"{p.burst:.4g}", g(p.p_gb), g(p.p_bg), g(p.mu), g(p.J), g(p.J_e),
+                         "-" if p.J is None else f"{p.J / tr:.4g}",
+                         "-" if p.J_e is None else f"{p.J_e / tr:.4g}", p.binding or "infeasible")
+                        for p in sweep.points],
+                       header=("burst", "p_gb", "p_bg", "mu", "J", "J_e", "J/trP_OP",
+                               "J_e/trP_OP", "binding")))
+    print(f"{len(sweep.points)} designs in {sweep.seconds:.2f} s (coupled-Lyapunov LMIs)")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``study``."""
     from eavesguard.design.study import max_workers
@@ -51,7 +82,9 @@ def run(args: argparse.Namespace) -> int:
     from .usage import fail
 
     spec = load_spec(args.spec)
-    spec.channel.require_iid("eavesguard study")
+    if args.burst is not None:
+        return _burst(spec, args)
+    spec.channel.require_iid("eavesguard study without --burst")
     if args.workers is not None and args.workers < 1:
         raise fail(f"--workers must be at least 1; got {args.workers}")
     if args.workers is not None and args.workers > max_workers():

@@ -94,7 +94,7 @@ def test_periodic_chain_is_allowed_where_it_does_not_matter():
 
 def test_commands_without_a_markov_form_refuse_it_in_one_line(capsys):
     code, _, err = run_cli(capsys, "study", "examples/bursty.toml")
-    assert_one_line_error(code, err, "eavesguard study does not support gilbert-elliott")
+    assert_one_line_error(code, err, "eavesguard study without --burst does not support gilbert")
 
 
 def test_bad_probability_on_the_command_line(tmp_path, capsys):
