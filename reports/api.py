@@ -324,13 +324,16 @@ def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: i
     from .report import ReportOptions, build_report
 
     spec = _spec(spec)
-    spec.channel.require_iid("eavesguard report")
     options = ReportOptions(paths=as_positive_int(paths, "paths", minimum=10,
                                                   maximum=_MAX_PATHS),
                             threshold_paths=_optional(threshold_paths, as_positive_int,
                                                       "threshold_paths", minimum=10,
                                                       maximum=_MAX_PATHS),
                             seed=_optional(seed, as_positive_int, "seed", minimum=0))
+    if spec.channel.is_markov:  # docs/theory.md §10
+        from .report_bursty import build_bursty_report
+        with progress_bar("eavesguard report", enabled=progress) as bar:
+            return build_bursty_report(spec, out, options, progress=bar)
     with progress_bar("eavesguard report", enabled=progress) as bar:
         return build_report(spec, out, options, progress=bar)
 

@@ -38,7 +38,6 @@ def run(args: argparse.Namespace) -> int:
     from .progress import wants_progress
 
     spec = load_spec(args.spec)
-    spec.channel.require_iid("eavesguard report")
     result = report(spec, args.out, paths=as_positive_int(args.paths, "--paths", minimum=10,
                                                           maximum=MAX_PATHS),
                     threshold_paths=None if args.threshold_paths is None else

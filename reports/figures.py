@@ -211,6 +211,24 @@ def closed_loop_traces(path: Path, *, k: np.ndarray, series: Sequence[tuple[str,
     return _save(fig, path)
 
 
+def burst_sweep_figure(path: Path, *, burst: np.ndarray, J_ratio: np.ndarray,
+                       J_e_ratio: np.ndarray, mu: np.ndarray, iid_burst: float) -> Path:
+    """Designed ``mu``, ``J / tr P_OP`` and ``J_e / tr P_OP`` against the mean burst length
+    of the user's channel at a fixed average loss (docs/theory.md §10.6)."""
+    fig = _new()
+    ax = fig.add_subplot()
+    ax.plot(burst, J_ratio, marker="o", label=r"$J$ / tr $P_{OP}$ (user)")
+    ax.plot(burst, J_e_ratio, marker="s", label=r"$J_e$ / tr $P_{OP}$ (eavesdropper)")
+    ax.plot(burst, mu, ls="--", marker="^", label=r"designed $\mu$")
+    ax.axvline(iid_burst, color="grey", ls=":", lw=1, label="independent states (i.i.d.)")
+    ax.set_xlabel("mean burst length of the user's channel (steps in the bad state)")
+    ax.set_ylabel("ratio to tr P_OP, and mu")
+    ax.set_title("Design against burst length, same average loss")
+    ax.grid(alpha=0.3)
+    _legend(fig, ax)
+    return _save(fig, path)
+
+
 def _edges(x: np.ndarray) -> tuple[float, float]:
     """Outer edges of a grid axis, so that each cell is centred on its value."""
     step = float(x[1] - x[0]) if len(x) > 1 else 0.01
