@@ -47,6 +47,7 @@ from .markov_lmi import (
     MarkovBound,
     MarkovEavesLowerLMI,
     MarkovLegitUpperLMI,
+    cached_markov_lmi,
     markov_confidential_mu,
 )
 from .settings import CERT_RTOL, MU_UPPER_MARGIN
@@ -158,26 +159,33 @@ class _MarkovPlant:
         self.ss, self.opts = ss, solver_options
         self.name, self.tr = ss.plant.name, ss.trace_P_open_loop
         self.user, self.eav = channel.user_chains()[1], channel.eaves_chain()
-        self.user_lmi = MarkovLegitUpperLMI(ss, self.user)
-        self.eaves_lmi = MarkovEavesLowerLMI(ss, self.eav)
+        self.user_lmi = cached_markov_lmi(MarkovLegitUpperLMI, ss, self.user)
+        self.eaves_lmi = cached_markov_lmi(MarkovEavesLowerLMI, ss, self.eav)
         self.target_e = (1.0 + design.eaves_margin) * self.tr
         self.target_j = design.legit_budget * self.tr
 
-    def J(self, mu: float) -> float:
-        if self.user.is_interval:
-            return self.user_lmi.solve(mu, solver_options=self.opts).bound
-        return float(markov_legit_error_trace(self.ss, self.user, mu))
+        self._line = (None if self.eav.is_interval else
+                      markov_eaves_error_trace(self.ss, self.eav, np.array([0.0, 1.0])))
 
-    def J_e(self, mu: float) -> float:
-        if self.eav.is_interval:
-            return self.eaves_lmi.solve(mu, solver_options=self.opts).bound
-        return float(markov_eaves_error_trace(self.ss, self.eav, mu))
+    def J(self, mu: float | np.ndarray) -> float | np.ndarray:
+        """Exact ``J`` (point chain; arrays batched) or the certified ``max J`` (box)."""
+        if self.user.is_interval:
+            return _each(lambda m: self.user_lmi.solve(m, solver_options=self.opts).bound, mu)
+        return markov_legit_error_trace(self.ss, self.user, mu)
+
+    def J_e(self, mu: float | np.ndarray) -> float | np.ndarray:
+        """Exact ``J_e`` (point chain: affine in ``mu``) or the certified ``min J_e`` (box)."""
+        if self._line is None:
+            return _each(lambda m: self.eaves_lmi.solve(m, solver_options=self.opts).bound, mu)
+        j0, j1 = self._line
+        return j0 + np.asarray(mu, dtype=float) * (j1 - j0) if np.ndim(mu) else \
+            float(j0 + mu * (j1 - j0))
 
     def min_mu_for(self, level: float) -> float:
         if self.eav.is_interval:
             return markov_confidential_mu(self.ss, self.eav, level, solver_options=self.opts)
         j0, j1 = self.J_e(0.0), self.J_e(1.0)
-        return float("inf") if j1 < level else max(0.0, (level - j0) / (j1 - j0))
+        return float("inf") if j1 < level else float(max(0.0, (level - j0) / (j1 - j0)))
 
     def interval(self, design: DesignSpec) -> tuple[float, float]:
         lo = self.min_mu_for(self.target_e)
@@ -197,7 +205,14 @@ class _MarkovPlant:
         return lo, brentq(lambda m: self.J(m) - self.target_j, 0.0, top, xtol=1e-12)
 
 
-def _objective(name: str, J: float, J_e: float) -> float:
+def _each(f: Callable[[float], float], mu: float | np.ndarray) -> float | np.ndarray:
+    """``f`` at a scalar, or at every entry of an array (one SDP each)."""
+    if np.ndim(mu) == 0:
+        return f(float(mu))
+    return np.array([f(float(m)) for m in np.ravel(mu)]).reshape(np.shape(mu))
+
+
+def _objective(name: str, J: Any, J_e: Any) -> Any:
     return J_e - J if name == "difference" else (J_e - J) / J
 
 
@@ -207,7 +222,7 @@ def _search(f: Callable[[float], float], lo: float, hi: float, points: int,
     if hi - lo <= xatol:
         return lo, 1
     grid = np.linspace(lo, hi, points)
-    vals = np.array([f(m) for m in grid])
+    vals = np.asarray(f(grid), dtype=float)  # the whole grid at once
     k = int(np.argmax(vals))
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, points - 1)]
     res = minimize_scalar(lambda m: -f(m), bounds=(a, b), method="bounded",
@@ -256,9 +271,10 @@ def design_mu_markov(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSp
             f"{hi:.6g}; lower eaves_margin or raise the budget")
     robust = channel.is_interval
 
-    def value(mu: float) -> float:
-        vals = [_objective(design.objective, p.J(mu), p.J_e(mu)) for p in probs]
-        return min(vals) if design.aggregate == "min" else sum(vals)
+    def value(mu: Any) -> Any:
+        vals = np.array([_objective(design.objective, p.J(mu), p.J_e(mu)) for p in probs])
+        out = vals.min(axis=0) if design.aggregate == "min" else vals.sum(axis=0)
+        return float(out) if np.ndim(out) == 0 else out
 
     t1 = time.perf_counter()
     mu, evaluations = _search(value, lo, hi, OUTER_POINTS[1 if robust else 0],

@@ -13,6 +13,7 @@ Examples are in ``docs/api.md`` (run as doctests).
 from __future__ import annotations
 
 import contextlib
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -333,7 +334,8 @@ def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: i
     if spec.channel.is_markov:  # docs/theory.md §10
         from .report_bursty import build_bursty_report
         with progress_bar("eavesguard report", enabled=progress) as bar:
-            return build_bursty_report(spec, out, options, progress=bar)
+            return build_bursty_report(spec, out, options, api=sys.modules[__name__],
+                                       progress=bar)
     with progress_bar("eavesguard report", enabled=progress) as bar:
         return build_report(spec, out, options, progress=bar)
 

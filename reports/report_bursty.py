@@ -29,7 +29,7 @@ __all__ = ["build_bursty_report", "BURST_POINTS"]
 BURST_POINTS = 6
 
 
-def _chains(spec: Any) -> tuple[list[Block], dict]:
+def _chains(spec: Any, api: Any) -> tuple[list[Block], dict]:
     ch = spec.channel.nominal()
     before, after = ch.user_chains()
     rows, data = [], {}
@@ -50,10 +50,8 @@ def _chains(spec: Any) -> tuple[list[Block], dict]:
     return blocks, data
 
 
-def _steady(spec: Any) -> tuple[list[Block], dict]:
-    from .api import analyse
-
-    a = analyse(spec).plants[0]
+def _steady(spec: Any, api: Any) -> tuple[list[Block], dict]:
+    a = api.analyse(spec).plants[0]
     tr = a.trace_P_open_loop
     rows = (("J (user)", fmt(a.J), fmt(a.J / tr)), ("J_e (naive eavesdropper)", fmt(a.J_e),
                                                    fmt(a.J_e / tr)),
@@ -65,10 +63,8 @@ def _steady(spec: Any) -> tuple[list[Block], dict]:
              Table(("quantity", "value", "/ tr P_OP"), rows)], a.to_dict())
 
 
-def _design(spec: Any) -> tuple[list[Block], dict]:
-    from .api import design
-
-    d = design(spec, threshold=False).design
+def _design(spec: Any, api: Any) -> tuple[list[Block], dict]:
+    d = api.design(spec, threshold=False).design
     rows = tuple((p.name, fmt(p.J), fmt(p.J_upper), fmt(p.J_e), fmt(p.J_e_lower),
                   fmt(p.legit.min_slack), fmt(p.eaves.min_slack)) for p in d.plants)
     blocks = [Heading("Design"),
@@ -81,13 +77,11 @@ def _design(spec: Any) -> tuple[list[Block], dict]:
     return blocks, d.to_dict()
 
 
-def _detection(spec: Any, options: ReportOptions) -> tuple[list[Block], dict]:
+def _detection(spec: Any, options: ReportOptions, api: Any) -> tuple[list[Block], dict]:
     if spec.detector is None or (spec.detector.pfa is None and spec.detector.h is None):
         return ([Heading("Detection"), Paragraph("No `[detector]` target in the spec: detection "
                                                  "omitted.")], {"omitted": True})
-    from .api import threshold
-
-    r = threshold(spec, paths=options.threshold_paths)
+    r = api.threshold(spec, paths=options.threshold_paths)
     t, iid = r.threshold, r.hidden_markov.iid
     rows = (("hidden-Markov detector", fmt(t.h), fmt(t.pfa), fmt(t.pfa_upper)),
             ("i.i.d. detector, its design", fmt(iid.h), fmt(iid.designed_pfa),
@@ -108,10 +102,8 @@ def _detection(spec: Any, options: ReportOptions) -> tuple[list[Block], dict]:
     return blocks, r.to_dict()
 
 
-def _closed_loop(spec: Any, options: ReportOptions) -> tuple[list[Block], dict]:
-    from .api import simulate
-
-    r = simulate(spec, paths=options.paths, seed=options.seed, detector="known")
+def _closed_loop(spec: Any, options: ReportOptions, api: Any) -> tuple[list[Block], dict]:
+    r = api.simulate(spec, paths=options.paths, seed=options.seed, detector="known")
     s = r.simulation
     rows = (("J", fmt(s.J_mc), f"[{fmt(s.J_mc_ci[0])}, {fmt(s.J_mc_ci[1])}]", fmt(r.J_run_expected),
              fmt(r.J_z)),
@@ -123,10 +115,8 @@ def _closed_loop(spec: Any, options: ReportOptions) -> tuple[list[Block], dict]:
              Table(("quantity", "Monte Carlo", "95% CI", "expected", "z"), rows)], r.to_dict())
 
 
-def _bursts(spec: Any, figdir: Path) -> tuple[list[Block], dict, list[str]]:
+def _bursts(spec: Any, figdir: Path, api: Any) -> tuple[list[Block], dict, list[str]]:
     from eavesguard.models.markov_channel import GilbertElliott
-
-    from .api import burst_study
 
     after = spec.channel.user_chains()[1]
     if not isinstance(spec.channel.gamma_bar, GilbertElliott) or after.is_interval:
@@ -134,7 +124,7 @@ def _bursts(spec: Any, figdir: Path) -> tuple[list[Block], dict, list[str]]:
     share = float(after.stationary[1])
     lo = max(1.0, share / (1.0 - share), 1.0 / (1.0 - share))
     hi = max(4.0 * after.mean_burst, lo + 1.0)
-    sweep = burst_study(spec, bursts=np.linspace(lo, hi, BURST_POINTS))
+    sweep = api.burst_study(spec, bursts=np.linspace(lo, hi, BURST_POINTS))
     tr = sweep.trace_P_open_loop
     ok = [p for p in sweep.points if p.mu is not None]
     from .figures import burst_sweep_figure
@@ -156,7 +146,7 @@ def _bursts(spec: Any, figdir: Path) -> tuple[list[Block], dict, list[str]]:
 
 
 def build_bursty_report(spec: Any, out: Path | str, options: ReportOptions | None = None, *,
-                        progress: Callable[[int, int], None] | None = None) -> Any:
+                        api: Any, progress: Callable[[int, int], None] | None = None) -> Any:
     """Write the report of a spec with Gilbert-Elliott channels into ``out`` (atomically).
 
     Parameters
@@ -165,6 +155,9 @@ def build_bursty_report(spec: Any, out: Path | str, options: ReportOptions | Non
         A single-plant spec with at least one Gilbert-Elliott channel.
     out : path
     options : ReportOptions, optional
+    api : module
+        :mod:`reports.api`, whose functions compute every section (passed in, so
+        that this module does not import it back).
     progress : callable, optional
         ``progress(done, total)`` after each section.
 
@@ -182,16 +175,13 @@ def build_bursty_report(spec: Any, out: Path | str, options: ReportOptions | Non
         blocks: list[Block] = [Heading("eavesguard design report (bursty channels)", 1)]
         data: dict[str, Any] = {"generated": _dt.datetime.now(_dt.UTC).isoformat(
             timespec="seconds"), "versions": package_versions(), "source": spec.source}
-        for name, fn in (("channels", _chains), ("steady_state", _steady)):
-            b, data[name] = fn(spec)
+        for name, fn in (("channels", _chains), ("steady_state", _steady), ("design", _design)):
+            b, data[name] = fn(spec, api)
             blocks += b
-        b, data["design"] = _design(spec)
-        blocks += b
-        for name, fn in (("detection", lambda: _detection(spec, options)),
-                         ("closed_loop", lambda: _closed_loop(spec, options))):
-            b, data[name] = fn()
+        for name, fn in (("detection", _detection), ("closed_loop", _closed_loop)):
+            b, data[name] = fn(spec, options, api)
             blocks += b
-        b, data["bursts"], figs = _bursts(spec, tmp / "figures")
+        b, data["bursts"], figs = _bursts(spec, tmp / "figures", api)
         blocks += b
         if progress is not None:
             progress(1, 1)
