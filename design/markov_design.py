@@ -321,5 +321,5 @@ def _notes(results: tuple[MarkovPlantDesign, ...], robust: bool) -> list[str]:
                          f"{r.J_e_lower:.8g} vs {r.J_e:.8g})")
     if robust:
         notes.append("interval chain probabilities: J and J_e are the certified worst cases "
-                     "over the boxes (vertex certificates, docs/theory.md §10.4)")
+                     "over the boxes (vertex certificates)")
     return notes

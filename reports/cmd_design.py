@@ -152,4 +152,5 @@ def _text_markov(d, source: str) -> None:
               f"upper bound {t.pfa_upper:.4g} at confidence {t.confidence:g})")
     for note in d.notes:
         print(f"note: {note}")
-    print("against the naive eavesdropper of the paper (docs/theory.md §5)")
+    print("against the naive eavesdropper of the paper (one that knows the scheme never does "
+          "worse than open loop)")

@@ -27,7 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--burst", metavar="LO:HI:N",
                    help="gilbert-elliott channels: sweep the mean burst length (steps in the "
                         "bad state) of the user's channel at a fixed average loss rate, "
-                        "N points from LO to HI (docs/theory.md §10.6)")
+                        "N points from LO to HI")
     p.add_argument("--out", metavar="DIR",
                    help="write heatmaps, report.md, report.html and data.json into DIR")
     where = p.add_mutually_exclusive_group()

@@ -149,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
         ]
     if bursty is not None:
         rows.insert(0, ("detector", "hidden-markov", "Shiryaev filter over (change, channel "
-                        "state), docs/theory.md §10.3"))
+                        "state)"))
         if bursty.iid is not None:
             rows += _iid_rows(bursty.iid)
     print(format_table(rows, header=("quantity", "value", "meaning")))

@@ -40,8 +40,7 @@ def _chains(spec: Any, api: Any) -> tuple[list[Block], dict]:
         data[label] = c.to_dict()
     blocks = [Heading("Channels (Gilbert-Elliott)"),
               Paragraph("Each channel is a two-state Markov chain; the user's keeps its state "
-                        "at the attack and switches to the `gamma_bar` parameters "
-                        "(docs/theory.md §10.1)."),
+                        "at the attack and switches to the `gamma_bar` parameters."),
               Table(("channel", "loss good, bad", "p_gb", "p_bg", "bad share", "mean loss",
                      "mean burst"), tuple(rows))]
     if spec.channel.is_interval:
@@ -58,8 +57,8 @@ def _steady(spec: Any, api: Any) -> tuple[list[Block], dict]:
             ("mu_open_loop", fmt(a.mu_open_loop), ""),
             ("boundedness margin 1 - rho", fmt(a.boundedness_margin), ""))
     return ([Heading("Steady state"),
-             Paragraph(f"At `mu = {fmt(a.mu)}`, from the coupled Lyapunov equations "
-                       "(docs/theory.md §10.2); finite iff the margin is positive."),
+             Paragraph(f"At `mu = {fmt(a.mu)}`, from the coupled Lyapunov equations; finite "
+                       "iff the margin is positive."),
              Table(("quantity", "value", "/ tr P_OP"), rows)], a.to_dict())
 
 
@@ -71,7 +70,7 @@ def _design(spec: Any, api: Any) -> tuple[list[Block], dict]:
               Paragraph(f"Designed `mu = {fmt(d.mu)}` ({d.objective} {fmt(d.value)}, binding: "
                         f"{d.binding}; feasible [{fmt(d.feasible[0])}, {fmt(d.feasible[1])}]). "
                         "Certificates `Z_s >= E[P | s]` and `Y_s <= E[P^e | s]` hold at every "
-                        "vertex of the channel boxes (docs/theory.md §10.4)."),
+                        "vertex of the channel boxes."),
               Table(("plant", "J", "J certified <=", "J_e", "J_e certified >=",
                      "min slack (user)", "min slack (eaves)"), rows)]
     return blocks, d.to_dict()
@@ -90,10 +89,10 @@ def _detection(spec: Any, options: ReportOptions, api: Any) -> tuple[list[Block]
              fmt(iid.measured_upper)))
     blocks = [Heading("Detection under bursts"),
               Paragraph("The Shiryaev detector over (change, channel state) and the i.i.d. "
-                        "detector of docs/theory.md §3, designed for the same false-alarm target "
+                        "detector, designed for the same false-alarm target "
                         f"({fmt(t.target_pfa)}) as if losses were i.i.d.; the latter's false-"
                         f"alarm rate is measured on {iid.paths} bursty pre-change paths "
-                        f"(Clopper-Pearson at {fmt(iid.confidence)}; docs/theory.md §10.3)."),
+                        f"(Clopper-Pearson at {fmt(iid.confidence)})."),
               Table(("detector", "h", "false alarms", "upper bound"), rows),
               BulletList((f"hidden-Markov detection delay: mean {fmt(t.delay.mean)}, median "
                           f"{fmt(t.delay.median)} steps (given no false alarm)",
@@ -111,7 +110,7 @@ def _closed_loop(spec: Any, options: ReportOptions, api: Any) -> tuple[list[Bloc
              fmt(r.J_e_run_expected), fmt(r.J_e_z)))
     return ([Heading("Closed loop (Monte Carlo)"),
              Paragraph(f"{s.paths} paths x {s.steps} steps, seed {s.seed}, against this run's "
-                       "exact expectation (docs/theory.md §10.5)."),
+                       "exact expectation."),
              Table(("quantity", "Monte Carlo", "95% CI", "expected", "z"), rows)], r.to_dict())
 
 
@@ -138,7 +137,7 @@ def _bursts(spec: Any, figdir: Path, api: Any) -> tuple[list[Block], dict, list[
     return ([Heading("Burst length at the same average loss"),
              Paragraph(f"The user's chain keeps its losses and its bad share {fmt(share)} "
                        f"(average loss {fmt(sweep.mean_loss)}); burst {fmt(sweep.iid_burst)} "
-                       "is the i.i.d. channel (docs/theory.md §10.6)."),
+                       "is the i.i.d. channel."),
              Table(("mean burst", "mu", "J", "J_e", "binding"), rows),
              Figure("figures/bursts.png", "Design against the mean burst length",
                     "J, J_e and mu against the burst length")],
