@@ -173,18 +173,31 @@ def _continue(model: HmmDetectorModel, run: _HmmPaths, keep: np.ndarray, c: floa
 
 def _exact_threshold(model: HmmDetectorModel, pfa: float, pre: int,
                      grid: tuple[int, int, int]) -> float:
-    """Log-odds threshold meeting ``pfa`` on the grid (Brent on ``log PFA``)."""
-    def f(c: float) -> float:
-        p = hmm_false_alarm_exact(model, float(expit(c)), steps=pre, grid=grid,
+    """Log-odds threshold meeting ``pfa`` on the grid: Brent on ``log PFA`` with a grid of
+    half the nodes, then secant steps on the full grid."""
+    def f(c: float, g: tuple[int, int, int]) -> float:
+        p = hmm_false_alarm_exact(model, float(expit(c)), steps=pre, grid=g,
                                   error_estimate=False).pfa
         return math.log(max(p, 1e-300)) - math.log(pfa)
 
+    coarse = tuple(max(5, (n + 1) // 2) for n in grid)
     # P(tau < attack_time | no change by then) <= h / (1 - kappa)^pre for any observation law
     c_lo = float(logit(pfa * math.exp(pre * model.log_keep)))
+    if f(c_lo, grid) >= 0:
+        return c_lo
     c_hi = c_lo + 1.0
-    while f(c_hi) < 0 and c_hi < 60:
+    while f(c_hi, coarse) < 0 and c_hi < 60:
         c_hi += 2.0
-    return brentq(f, c_lo, c_hi, xtol=1e-3) if f(c_lo) < 0 else c_lo
+    a = brentq(lambda c: f(c, coarse), c_lo, c_hi, xtol=1e-3)
+    fa = f(a, grid)
+    b = a - 0.05 if fa > 0 else a + 0.05
+    fb = f(b, grid)
+    for _ in range(6):  # secant on the full grid, towards log PFA = log pfa
+        if abs(fb) < 1e-4 or fb == fa:
+            break
+        a, fa, b = b, fb, b - fb * (b - a) / (fb - fa)
+        fb = f(b, grid)
+    return b if fb <= 1e-4 else min((a, fa), (b, fb), key=lambda t: t[1])[0]
 
 
 def hmm_threshold_design(detector: DetectorSpec, channel: ChannelSpec, *,
@@ -251,7 +264,7 @@ def hmm_threshold_design(detector: DetectorSpec, channel: ChannelSpec, *,
     if method == "exact":
         exact = hmm_false_alarm_exact(model, h, steps=pre, grid=grid)
         design = replace(design, method="exact", pfa=exact.pfa, pfa_error=exact.error,
-                         grid=int(np.prod(grid)))
+                         pfa_upper=None, false_alarms=None, grid=int(np.prod(grid)))
         notes.append(f"false alarms from the grid {grid[0]} x {grid[1]} x {grid[2]} of (u, v, L);"
                      f" delay statistics from {paths} sampled paths")
     iid = (iid_false_alarm_under_bursts(detector, channel, h=None if target else h, pfa=target,

@@ -29,13 +29,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import expit
 
 from .errors import SpecError
 from .markov_channel import GilbertElliott
 from .validation import as_probability
 
-__all__ = ["HmmDetectorModel", "hmm_detector_model", "hmm_log_odds", "chain_step",
-           "bursty_arrivals"]
+__all__ = ["HmmDetectorModel", "HmmShiryaevRecursion", "hmm_detector_model", "hmm_log_odds",
+           "chain_step", "bursty_arrivals"]
 
 
 @dataclass(frozen=True)
@@ -111,6 +112,28 @@ class HmmDetectorModel:
     def log_odds(state: np.ndarray) -> np.ndarray:
         """``L = log M - log(1 - M)``, the last row of the state."""
         return state[2]
+
+
+class HmmShiryaevRecursion:
+    """Streaming hidden-Markov no-change posterior for many paths (the loop's alarm).
+
+    The interface of :class:`models.detector.ShiryaevRecursion`: :meth:`step`
+    takes the arrivals of one step and returns ``M_k`` for every path.
+
+    Parameters
+    ----------
+    model : HmmDetectorModel
+    paths : int
+    """
+
+    def __init__(self, *, model: HmmDetectorModel, paths: int) -> None:
+        self.model = model
+        self.state = model.initial(int(paths))
+
+    def step(self, lam_k: np.ndarray) -> np.ndarray:
+        """Consume ``lambda_k`` (0/1 per path); return ``M_k`` per path."""
+        self.state = self.model.step(self.state, np.asarray(lam_k, dtype=bool))
+        return expit(self.state[2])  # M = 1 / (1 + exp(-L))
 
 
 def hmm_detector_model(before: GilbertElliott, after: GilbertElliott, *,

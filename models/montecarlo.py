@@ -415,10 +415,10 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         np.asarray(Sigma0, dtype=float), "Sigma0")
     key_bytes, key_source = resolve_key(key, run.seed)
     indicator = KeyedIndicator(key_bytes, run.mu)
-    if markov is not None and run.detector != "known":
-        raise SpecError("simulate with gilbert-elliott channels needs detector 'known' (the "
-                        "in-loop Shiryaev detector assumes i.i.d. losses; the hidden-Markov "
-                        "detector is measured by 'eavesguard threshold')")
+    if markov is not None and run.detector == "shiryaev":  # the hidden-Markov alarm, §10.3
+        from .hmm_detector import hmm_detector_model
+        run = replace(run, detector_args={"model": hmm_detector_model(
+            markov[0], markov[1], kappa=run.kappa)})
     cfg = _loop_config(ss, run, prior, indicator, markov)
     parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes, workers=workers,
                         progress=progress)

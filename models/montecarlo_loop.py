@@ -256,8 +256,11 @@ class _Chunk:
                               for k in ("sq_err_legit", "sq_err_eaves")})
         self.shiryaev = cfg.detector == DetectorKind.SHIRYAEV
         if self.shiryaev:
-            from .detector import ShiryaevRecursion
-            self.rec = ShiryaevRecursion(**cfg.detector_args, paths=nb * B)
+            if "model" in cfg.detector_args:  # hidden-Markov alarm (docs/theory.md §10.3)
+                from .hmm_detector import HmmShiryaevRecursion as Recursion
+            else:
+                from .detector import ShiryaevRecursion as Recursion
+            self.rec = Recursion(**cfg.detector_args, paths=nb * B)
             self.alarmed = np.zeros((nb, B), dtype=bool)
             self.tau = np.full((nb, B), -1, dtype=np.int64)
         self.dt = dt = np.float64 if direct else _INNOVATION_DTYPE

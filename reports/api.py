@@ -173,6 +173,9 @@ def _designed_h(spec: Spec, detector: str) -> float | None:
     det = spec.detector
     if detector != DetectorKind.SHIRYAEV or det is None or det.h is not None or det.pfa is None:
         return None
+    if spec.channel.is_markov:  # the hidden-Markov detector, docs/theory.md §10.3
+        from eavesguard.design.hmm_threshold import hmm_threshold_design
+        return hmm_threshold_design(det, spec.channel, iid_check=False).design.h
     from eavesguard.design.threshold import threshold_design
 
     ch = spec.channel.nominal()
@@ -284,16 +287,19 @@ def _simulate_markov(spec: Spec, r: Any, ss: Any, h: float | None) -> SimulateRe
     channel = spec.channel.nominal()
     before, after = channel.user_chains()
     eaves = channel.eaves_chain()
-    tr = markov_covariance_trajectory(ss, before, after, eaves, mu=r.mu, steps=r.steps,
-                                      attack_time=r.attack_time)
-    J_run, Je_run = tr.mean(r.burn_in)
+    J_run = Je_run = None
+    if r.detector == "known":  # with the Shiryaev alarm the run's expectation has no closed form
+        tr = markov_covariance_trajectory(ss, before, after, eaves, mu=r.mu, steps=r.steps,
+                                          attack_time=r.attack_time)
+        J_run, Je_run = tr.mean(r.burn_in)
     return SimulateResult(
         simulation=r, J=float(markov_legit_error_trace(ss, after, r.mu)),
         J_e=float(markov_eaves_error_trace(ss, eaves, r.mu)), J_run_expected=J_run,
         J_e_run_expected=Je_run, J_z=_z(r.J_mc, r.J_mc_se, J_run),
         J_e_z=_z(r.J_e_mc, r.J_e_mc_se, Je_run), J_inside_ci=_inside(r.J_mc_ci, J_run),
         J_e_inside_ci=_inside(r.J_e_mc_ci, Je_run), trace_P_open_loop=ss.trace_P_open_loop,
-        source=spec.source, h_source=None if r.h is None else "detector.h")
+        source=spec.source, h_source=None if r.h is None else (
+            "detector.h" if h is None else "designed from detector.pfa (hidden-Markov)"))
 
 
 def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: int | None = None,

@@ -134,3 +134,23 @@ def test_threshold_command_with_bursty_channels(capsys):
     assert res["hidden_markov"]["detector"] == "hidden-markov" and res["pfa_upper"] <= 0.01
     iid = res["hidden_markov"]["iid"]
     assert iid["measured_lower"] > 10 * iid["designed_upper"]
+
+
+def test_in_loop_hidden_markov_alarm_matches_the_threshold_design(paper_ss):
+    """The loop's alarm with bursty channels is the hidden-Markov detector: its false-alarm
+    fraction in a Monte Carlo of the whole loop agrees with the design's exact value."""
+    from eavesguard.models.montecarlo import simulate
+
+    model = hmm_detector_model(BEFORE, AFTER, kappa=KAPPA)
+    h = 0.3
+    exact = hmm_false_alarm_exact(model, h, steps=STEPS, grid=(9, 9, 200))
+    eav = GilbertElliott(0.1, 0.9, 0.1, 0.3)
+    r = simulate(paper_ss, gamma=BEFORE.mean_loss, gamma_bar=AFTER.mean_loss,
+                 gamma_e=eav.mean_loss, mu=0.8, paths=6144, steps=STEPS + 60, seed=9,
+                 attack_time=STEPS + 1, detector="shiryaev", h=h, kappa=KAPPA,
+                 markov=(BEFORE, AFTER, eav), processes=1)
+    n, fa = r.detection.paths, r.detection.false_alarms
+    lo = clopper_pearson_lower(fa, n, 0.999) - 3 * exact.error
+    hi = clopper_pearson_upper(fa, n, 0.999) + 3 * exact.error
+    assert lo <= exact.pfa <= hi, (fa / n, exact)
+    assert r.detection.detected > 0.5 * n  # the jammer is found after the attack

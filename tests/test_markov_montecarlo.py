@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from eavesguard.models.errors import SpecError
 from eavesguard.models.expectations import steady_state
 from eavesguard.models.markov_channel import GilbertElliott
 from eavesguard.models.markov_expectations import (
@@ -82,13 +81,6 @@ def test_iid_path_is_bit_identical_to_before_markov_channels(paper_ss):
         r = simulate(paper_ss, gamma=0.2, gamma_bar=0.5, gamma_e=0.3, mu=0.8, paths=1500,
                      steps=300, seed=11, attack_time=50, burn_in=60, form=form, processes=1)
         assert (r.J_mc.hex(), r.J_e_mc.hex()) == (j, je)
-
-
-def test_markov_channels_with_the_in_loop_shiryaev_detector_are_refused(paper_ss):
-    with pytest.raises(SpecError, match="simulate with gilbert-elliott channels needs detector "
-                                        "'known'"):
-        simulate(paper_ss, gamma=0.2, gamma_bar=0.5, gamma_e=0.3, mu=0.8, paths=10, steps=10,
-                 seed=1, detector="shiryaev", h=0.01, kappa=1e-3, markov=LONG)
 
 
 def test_simulate_command_on_the_bursty_example(capsys):
