@@ -41,19 +41,10 @@ from eavesguard.models.montecarlo import simulate
 from eavesguard.models.specfile import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from bench_design import best_of  # noqa: E402  (the same best-of timer)
+
 TARGET_RSE = 1e-3
-
-
-def best_of(fn, repeats: int) -> tuple[float, object]:
-    """Smallest wall time of ``repeats`` calls, and the result of that call."""
-    best, out = np.inf, None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        res = fn()
-        dt = time.perf_counter() - t
-        if dt < best:
-            best, out = dt, res
-    return best, out
 
 
 def _mc(ss, chains, mu, paths, steps, burn_in):

@@ -58,6 +58,7 @@ __all__ = [
     "check_legit",
     "check_eaves",
     "cached_lmi",
+    "cached_problem",
     "solve_counts",
     "PRIMARY_SOLVER",
     "FALLBACK_SOLVER",
@@ -435,14 +436,23 @@ def cached_lmi(cls: type, ss: SteadyState, *, vertices: int) -> Any:
     plant again is a DPP re-solve, not a recompilation.  The cache is per
     thread (a cvxpy problem holds its parameter values and solution).
     """
+    key = (cls.__name__, int(vertices), ss.plant.A.tobytes(), ss.plant.Q.tobytes(),
+           ss.P_bar.tobytes(), ss.P_noise.tobytes())
+    return cached_problem(key, ss, lambda: cls(ss, vertices=vertices))
+
+
+def cached_problem(key: tuple, ss: SteadyState, build: Any) -> Any:
+    """The problem cached under ``key`` in this thread, built by ``build()`` if absent.
+
+    The cache keeps the :data:`CACHE_SIZE` most recently used problems; a reused
+    problem gets ``ss`` (the same matrices, possibly a new object).
+    """
     cache = getattr(_LOCAL, "cache", None)
     if cache is None:
         cache = _LOCAL.cache = OrderedDict()
-    key = (cls.__name__, int(vertices), ss.plant.A.tobytes(), ss.plant.Q.tobytes(),
-           ss.P_bar.tobytes(), ss.P_noise.tobytes())
     lmi = cache.get(key)
     if lmi is None:
-        lmi = cache[key] = cls(ss, vertices=vertices)
+        lmi = cache[key] = build()
         if len(cache) > CACHE_SIZE:
             cache.popitem(last=False)
     else:

@@ -30,8 +30,6 @@ every slack at every vertex turns into the rigorous correction
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,14 +41,10 @@ from eavesguard.models.expectations import SteadyState
 from eavesguard.models.markov_channel import GilbertElliott
 from eavesguard.models.records import record_dict
 
-from .lmi import SolveInfo, _lyap_identity_trace, _scaled, solve_problem
+from .lmi import SolveInfo, _lyap_identity_trace, _scaled, cached_problem, solve_problem
 
 __all__ = ["MarkovBound", "MarkovLegitUpperLMI", "MarkovEavesLowerLMI",
            "markov_confidential_mu", "check_markov_bound", "cached_markov_lmi"]
-
-#: Built problems kept per thread (a cvxpy problem holds its parameter values).
-_LOCAL = threading.local()
-CACHE_SIZE = 32
 
 
 @dataclass(frozen=True)
@@ -257,19 +251,8 @@ def cached_markov_lmi(cls: type, ss: SteadyState, box: GilbertElliott) -> _Coupl
 
     Keyed by the matrices held as constants (``A``, ``Q``, ``P_bar``, ``P_n``)
     and the box, so designing the same plant and channel again is a DPP
-    re-solve, not a recompilation (as :func:`design.lmi.cached_lmi`).
+    re-solve, not a recompilation (:func:`design.lmi.cached_problem`).
     """
-    cache = getattr(_LOCAL, "cache", None)
-    if cache is None:
-        cache = _LOCAL.cache = OrderedDict()
     key = (cls.__name__, ss.plant.A.tobytes(), ss.plant.Q.tobytes(), ss.P_bar.tobytes(),
            ss.P_noise.tobytes(), repr(box.to_dict()))
-    lmi = cache.get(key)
-    if lmi is None:
-        lmi = cache[key] = cls(ss, box)
-        if len(cache) > CACHE_SIZE:
-            cache.popitem(last=False)
-    else:
-        cache.move_to_end(key)
-        lmi.ss = ss
-    return lmi
+    return cached_problem(key, ss, lambda: cls(ss, box))
