@@ -131,6 +131,15 @@ def test_cli_workers_runs_on_dask_with_the_same_numbers(capsys):
                                                                base["J_e_mc"])
 
 
+def test_cli_scheduler_runs_on_a_running_cluster_with_the_same_numbers(capsys, cluster):
+    base = json.loads(run_cli(capsys, "simulate", *SMALL)[1])
+    code, out, err = run_cli(capsys, "simulate", *SMALL, "--scheduler",
+                             cluster[0].scheduler_address)
+    assert code == 0 and err == "", err
+    remote = json.loads(out)
+    assert (remote["J_mc"], remote["J_e_mc_ci"]) == (base["J_mc"], base["J_e_mc_ci"])
+
+
 @pytest.mark.parametrize("argv, match", [
     (("--workers", "2", "--processes", "2"), "--processes runs on this machine"),
     (("--workers", "0"), "--workers must be an integer >= 1; got 0"),
