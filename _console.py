@@ -13,27 +13,16 @@ so that cleanups (temporary report folders, Dask clusters) still run.
 
 from __future__ import annotations
 
-import os
 import signal
 
+from ._interrupt import EXIT_INTERRUPTED, INTERRUPTED, interrupted_while_starting
+
 __all__ = ["entry_point", "INTERRUPTED", "EXIT_INTERRUPTED"]
-
-#: The line printed on Ctrl-C, and the exit status (128 + SIGINT).
-INTERRUPTED = "eavesguard: interrupted\n"
-EXIT_INTERRUPTED = 130
-
-
-def _interrupted_while_starting(signum: int, frame: object) -> None:
-    """SIGINT before the command runs: one line on stderr, exit 130 now."""
-    try:
-        os.write(2, INTERRUPTED.encode())
-    finally:
-        os._exit(EXIT_INTERRUPTED)
 
 
 def entry_point() -> None:
     """Console-script entry point (``[project.scripts]``)."""
-    signal.signal(signal.SIGINT, _interrupted_while_starting)
+    signal.signal(signal.SIGINT, interrupted_while_starting)
     from eavesguard.reports.cli import main
 
     raise SystemExit(main())

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from eavesguard.models.choices import Outer
+from eavesguard.models.records import record_dict
 
 __all__ = ["Certificate", "WorstCase", "PlantDesign", "MuDesign", "GridDesign"]
 
@@ -289,23 +290,8 @@ class MuDesign:
     lmi_counts: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict."""
-        return {
-            "mu": self.mu, "J": self.J, "J_e": self.J_e, "mu_open_loop": self.mu_open_loop,
-            "feasible": list(self.feasible), "objective": self.objective,
-            "objective_name": self.objective_name, "aggregate": self.aggregate,
-            "binding": self.binding, "binding_plant": self.binding_plant,
-            "critical_plant": self.critical_plant, "certificate": self.certificate.to_dict(),
-            "solver": self.solver, "status": self.status, "method": self.method,
-            "iterations": self.iterations, "verification": dict(self.verification),
-            "timings": dict(self.timings),
-            "worst_case": None if self.worst_case is None else self.worst_case.to_dict(),
-            "plants": [p.to_dict() for p in self.plants],
-            "threshold": None if self.threshold is None else self.threshold.to_dict(),
-            "notes": list(self.notes), "robust": self.robust, "channel": dict(self.channel),
-            "design": dict(self.design), "noise": self.noise, "outer": self.outer,
-            "lmi_counts": dict(self.lmi_counts),
-        }
+        """JSON-ready dict of the fields (a field added later is in it too)."""
+        return record_dict(self)
 
 
 @dataclass(frozen=True)

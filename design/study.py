@@ -39,6 +39,7 @@ import numpy as np
 from eavesguard.models.errors import EavesguardError, SpecError
 from eavesguard.models.mapping import serial_map
 from eavesguard.models.plant import PlantSpec
+from eavesguard.models.records import record_dict
 from eavesguard.models.specfile import DesignSpec
 
 from .distributed import ClusterError, check_cluster_args, dask_mapper, max_workers
@@ -166,21 +167,15 @@ class StudyResult:
         return float(np.mean(np.isfinite(self.mu)))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (NaN become ``None`` through :func:`reports.output.to_jsonable`)."""
+        """JSON-ready dict of the fields (grids as nested lists, NaN as ``None``) and the
+        feasible fraction."""
         def grid(a: np.ndarray) -> list:
             return [[None if not np.isfinite(v) else float(v) for v in row] for row in a]
-        return {
-            "gamma_bar": self.gamma_bar.tolist(), "gamma_e": self.gamma_e.tolist(),
-            "mu_open_loop": grid(self.mu_open_loop), "mu": grid(self.mu), "J": grid(self.J),
-            "J_e": grid(self.J_e), "binding": self.binding.tolist(), "plant": self.plant,
-            "gamma": self.gamma, "trace_P_open_loop": self.trace_P_open_loop,
-            "design": {"legit_budget": self.design.legit_budget,
-                       "eaves_margin": self.design.eaves_margin,
-                       "objective": self.design.objective, "aggregate": self.design.aggregate},
-            "noise": self.noise, "backend": self.backend, "workers": self.workers,
-            "tasks": self.tasks, "seconds": self.seconds,
-            "feasible_fraction": self.feasible_fraction,
-        }
+        out = record_dict(self)
+        out.update({k: grid(getattr(self, k)) for k in ("mu_open_loop", "mu", "J", "J_e")},
+                   gamma_bar=self.gamma_bar.tolist(), gamma_e=self.gamma_e.tolist(),
+                   binding=self.binding.tolist(), feasible_fraction=self.feasible_fraction)
+        return out
 
 
 def _rows(plant: PlantSpec, gamma_bar: np.ndarray, gamma_e: np.ndarray, design: DesignSpec,

@@ -51,6 +51,7 @@ from scipy.special import expit, logit
 from eavesguard.models.choices import ThresholdMethod
 from eavesguard.models.detector import DetectorParameters
 from eavesguard.models.errors import InfeasibleDesignError, SpecError, SpecTypeError
+from eavesguard.models.records import record_dict
 from eavesguard.models.specfile import DetectorSpec
 from eavesguard.models.validation import as_choice, as_positive_int, as_probability
 
@@ -200,8 +201,9 @@ class ThresholdDesign:
     delay_mean_error: float | None = None
     grid: int | None = None
     timings: dict = field(default_factory=dict)
-    delay_pmf: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
-    delay_samples: np.ndarray | None = field(default=None, repr=False)
+    delay_pmf: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False,
+                                  metadata={"json": False})
+    delay_samples: np.ndarray | None = field(default=None, repr=False, metadata={"json": False})
 
     @property
     def log_odds_threshold(self) -> float:
@@ -209,19 +211,10 @@ class ThresholdDesign:
         return float(logit(self.h))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (the delay samples and pmf are summarised by ``delay``)."""
-        return {
-            "h": self.h, "log_odds_threshold": self.log_odds_threshold, "pfa": self.pfa,
-            "pfa_upper": self.pfa_upper, "confidence": self.confidence, "method": self.method,
-            "paths": self.paths, "seed": self.seed, "target_pfa": self.target_pfa,
-            "false_alarms": self.false_alarms, "pfa_error": self.pfa_error,
-            "delay_mean_error": self.delay_mean_error, "grid": self.grid,
-            "delay": self.delay.to_dict(),
-            "false_alarm_definition": f"tau < attack_time = {self.attack_time}",
-            "kappa": self.kappa, "gamma": self.gamma, "gamma_bar": self.gamma_bar,
-            "attack_time": self.attack_time, "horizon": self.horizon,
-            "timings": dict(self.timings),
-        }
+        """JSON-ready summary from the fields (the delay samples and pmf, summarised by
+        ``delay``, stay out), with the log-odds threshold and the false-alarm event."""
+        return {**record_dict(self), "log_odds_threshold": self.log_odds_threshold,
+                "false_alarm_definition": f"tau < attack_time = {self.attack_time}"}
 
 
 def _resolve(detector: DetectorSpec, pfa: float | None, h: float | None, method: str | None,

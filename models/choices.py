@@ -12,7 +12,7 @@ from __future__ import annotations
 from enum import StrEnum
 
 __all__ = ["Objective", "Aggregate", "DetectorKind", "ThresholdMethod", "Noise", "Sensor",
-           "Binding", "Outer", "Form", "ChannelModel", "values"]
+           "Binding", "Outer", "Form", "ChannelModel", "KeySource", "values"]
 
 
 class Objective(StrEnum):
@@ -86,6 +86,15 @@ class ChannelModel(StrEnum):
 
     GILBERT_ELLIOTT = "gilbert-elliott"
     IID = "iid"
+
+
+class KeySource(StrEnum):
+    """How the indicator key of a simulation was made (docs/theory.md §6)."""
+
+    GIVEN = "given"
+    SPEC = "spec"
+    DERIVED = "derived from seed"
+    RANDOM = "random"
 
 
 def values(choice: type[StrEnum]) -> tuple[str, ...]:

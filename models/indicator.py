@@ -38,12 +38,13 @@ from typing import Any
 
 import numpy as np
 
+from .choices import KeySource
 from .errors import SpecError, SpecTypeError
 from .validation import as_probability
 
 __all__ = ["KeyedIndicator", "bernoulli_threshold", "parse_key", "random_key",
            "key_from_seed", "resolve_key", "key_fingerprint", "KEY_BYTES", "STEPS_PER_BLOCK",
-           "KEY_SOURCES"]
+]
 
 #: Length of a randomly drawn key (bytes).
 KEY_BYTES = 32
@@ -58,9 +59,6 @@ _LOW_MASK = (1 << _LOW_BITS) - 1
 #: Spawn key of the indicator key's stream in a run's ``SeedSequence`` (the generator
 #: blocks of :mod:`models.montecarlo_loop` use the one-element keys ``(b,)``).
 _KEY_SPAWN = (0x6B6579, 0)
-#: How a run's key was made: given by the caller, read from the spec, derived from the
-#: run's seed (the default), or drawn at random on request.
-KEY_SOURCES = ("given", "spec", "derived from seed", "random")
 
 
 def bernoulli_threshold(mu: float) -> int:
@@ -125,7 +123,7 @@ def key_from_seed(seed: int) -> bytes:
 
 
 def resolve_key(key: str | bytes | None, seed: int) -> tuple[bytes, str]:
-    """The key of a run and how it was made (one of :data:`KEY_SOURCES`).
+    """The key of a run and how it was made (a :class:`~models.choices.KeySource`).
 
     Parameters
     ----------
@@ -141,10 +139,10 @@ def resolve_key(key: str | bytes | None, seed: int) -> tuple[bytes, str]:
         The key and ``"derived from seed"``, ``"random"`` or ``"given"``.
     """
     if key is None:
-        return key_from_seed(seed), "derived from seed"
-    if isinstance(key, str) and key.strip().lower() == "random":
-        return random_key(), "random"
-    return parse_key(key, "key"), "given"
+        return key_from_seed(seed), KeySource.DERIVED
+    if isinstance(key, str) and key.strip().lower() == KeySource.RANDOM:
+        return random_key(), KeySource.RANDOM
+    return parse_key(key, "key"), KeySource.GIVEN
 
 
 def key_fingerprint(key: bytes) -> str:

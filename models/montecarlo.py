@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from .channels import ChannelSpec
-from .choices import DetectorKind, Form, Sensor
+from .choices import DetectorKind, Form, KeySource, Sensor
 from .errors import SpecError
 from .expectations import SteadyState, steady_state
 from .indicator import KeyedIndicator, bernoulli_threshold, resolve_key
@@ -302,7 +302,7 @@ def _summarise(ss: SteadyState, run: _Run, parts: list[ChunkOutput], *,
         gamma_e=run.gamma_e, mu=run.mu, detector=run.detector, h=run.h, kappa=run.kappa,
         noise=ss.noise, sensor=run.sensor, form=run.form,
         key_fingerprint=indicator.fingerprint, key_source=key_source,
-        key_hex=indicator.key.hex() if key_source == "random" else None,
+        key_hex=indicator.key.hex() if key_source == KeySource.RANDOM else None,
         mse_legit=mse_l, mse_eaves=mse_e, mse_legit_se=mse_l_se, mse_eaves_se=mse_e_se,
         J_mc=J, J_mc_se=J_se, J_mc_ci=J_ci, J_e_mc=Je, J_e_mc_se=Je_se, J_e_mc_ci=Je_ci,
         detection_times=tau,
@@ -503,5 +503,5 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
                     progress=progress, form=form, processes=processes, mapper=mapper,
                     memory_reserve=memory_reserve, markov=markov)
     if from_spec:
-        result = replace(result, key_source="spec")
+        result = replace(result, key_source=KeySource.SPEC)
     return result if note is None else replace(result, nominal_note=note)

@@ -16,6 +16,7 @@ import numpy as np
 
 from .choices import Form
 from .montecarlo_stats import DetectionStats, SimulationSamples
+from .records import record_dict
 
 __all__ = ["SimulationResult", "CONFIDENCE", "METHODS", "NO_CI_NOTE"]
 
@@ -30,6 +31,11 @@ METHODS = {
 }
 NO_CI_NOTE = ("one path: no standard error or confidence interval exists (they need paths "
                ">= 2); run more paths")
+
+
+#: Field metadata: large per-step or per-path arrays that ``to_dict`` leaves out
+#: (the series are added with ``series=True``).
+_SERIES = _NO_JSON = {"json": False}
 
 
 @dataclass(frozen=True)
@@ -49,7 +55,7 @@ class SimulationResult:
         Noise choice, sensor filter, ``"direct"`` or ``"innovation"`` simulation.
     key_fingerprint, key_source : str
         Fingerprint of the indicator key, and how the key was made
-        (:data:`models.indicator.KEY_SOURCES`: ``"derived from seed"`` by
+        (:class:`models.choices.KeySource`: ``"derived from seed"`` by
         default, ``"given"``, ``"spec"`` or ``"random"``).
     key_hex : str or None
         The key itself, only when it was drawn at random (so the run can be
@@ -104,19 +110,19 @@ class SimulationResult:
     key_fingerprint: str
     key_source: str
     key_hex: str | None
-    mse_legit: np.ndarray = field(repr=False)
-    mse_eaves: np.ndarray = field(repr=False)
-    mse_legit_se: np.ndarray = field(repr=False)
-    mse_eaves_se: np.ndarray = field(repr=False)
+    mse_legit: np.ndarray = field(repr=False, metadata=_SERIES)
+    mse_eaves: np.ndarray = field(repr=False, metadata=_SERIES)
+    mse_legit_se: np.ndarray = field(repr=False, metadata=_SERIES)
+    mse_eaves_se: np.ndarray = field(repr=False, metadata=_SERIES)
     J_mc: float
     J_mc_se: float | None
     J_mc_ci: tuple[float, float] | None
     J_e_mc: float
     J_e_mc_se: float | None
     J_e_mc_ci: tuple[float, float] | None
-    detection_times: np.ndarray | None = field(repr=False)
+    detection_times: np.ndarray | None = field(repr=False, metadata=_NO_JSON)
     detection: DetectionStats | None
-    samples: SimulationSamples | None = field(repr=False)
+    samples: SimulationSamples | None = field(repr=False, metadata=_NO_JSON)
     chunk_paths: int
     block_paths: int
     confidence: float = CONFIDENCE
@@ -125,27 +131,11 @@ class SimulationResult:
     nominal_note: str | None = None
 
     def to_dict(self, *, series: bool = True) -> dict[str, Any]:
-        """JSON-ready summary; ``series`` adds the per-step means and standard errors."""
-        out: dict[str, Any] = {
-            "method": METHODS[self.form],
-            "paths": self.paths, "steps": self.steps, "seed": self.seed,
-            "burn_in": self.burn_in, "attack_time": self.attack_time,
-            "gamma": self.gamma, "gamma_bar": self.gamma_bar, "gamma_e": self.gamma_e,
-            "mu": self.mu, "detector": self.detector, "h": self.h, "kappa": self.kappa,
-            "noise": self.noise, "sensor": self.sensor, "form": self.form,
-            "key_fingerprint": self.key_fingerprint, "key_source": self.key_source,
-            "key_hex": self.key_hex,
-            "confidence": self.confidence, "ci_quantile": self.ci_quantile,
-            "ci_method": None if self.ci_quantile is None else
-            f"Student t, {self.paths - 1} degrees of freedom", "ci_note": self.ci_note,
-            "J_mc": self.J_mc, "J_mc_se": self.J_mc_se,
-            "J_mc_ci": None if self.J_mc_ci is None else list(self.J_mc_ci),
-            "J_e_mc": self.J_e_mc, "J_e_mc_se": self.J_e_mc_se,
-            "J_e_mc_ci": None if self.J_e_mc_ci is None else list(self.J_e_mc_ci),
-            "detection": None if self.detection is None else self.detection.to_dict(),
-            "chunk_paths": self.chunk_paths, "block_paths": self.block_paths,
-            "nominal_note": self.nominal_note,
-        }
+        """JSON-ready summary from the fields; ``series`` adds the per-step means and
+        standard errors (the per-path alarm times and kept trajectories stay out)."""
+        out: dict[str, Any] = {"method": METHODS[self.form], **record_dict(self)}
+        out["ci_method"] = (None if self.ci_quantile is None else
+                            f"Student t, {self.paths - 1} degrees of freedom")
         if series:  # standard errors are undefined (None) for a single path
             out.update({k: [float(v) if np.isfinite(v) else None for v in getattr(self, k)]
                         for k in ("mse_legit", "mse_eaves", "mse_legit_se", "mse_eaves_se")})

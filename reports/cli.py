@@ -26,7 +26,7 @@ import threading
 import warnings
 from collections.abc import Sequence
 
-from eavesguard._console import EXIT_INTERRUPTED, INTERRUPTED
+from eavesguard._interrupt import EXIT_INTERRUPTED, INTERRUPTED, interrupted_while_starting
 from eavesguard.models.errors import EavesguardError
 
 from .usage import CommandError, fail
@@ -149,10 +149,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def entry_point() -> None:
-    """Console-script entry point (kept for older installs; see :mod:`eavesguard._console`)."""
-    from eavesguard._console import entry_point as console
+    """Console-script entry point (kept for older installs; see :mod:`eavesguard._console`).
 
-    console()
+    The same as :func:`eavesguard._console.entry_point`, without importing it
+    (that module imports this one).
+    """
+    signal.signal(signal.SIGINT, interrupted_while_starting)
+    raise SystemExit(main())
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from eavesguard.models.choices import DetectorKind, Form, values
+from eavesguard.models.choices import DetectorKind, Form, KeySource, values
 
 from .progress import add_progress_argument
 
@@ -12,8 +12,8 @@ HELP = ("Monte Carlo of the closed loop (simulated estimators, not the covarianc
         "against the analytic J and J_e")
 
 #: How the indicator key was made, in the text output.
-_KEY_TEXT = {"given": "from --key", "spec": "from encoding.key",
-             "derived from seed": "derived from the seed", "random": "drawn at random"}
+_KEY_TEXT = {KeySource.GIVEN: "from --key", KeySource.SPEC: "from encoding.key",
+             KeySource.DERIVED: "derived from the seed", KeySource.RANDOM: "drawn at random"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -147,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"delay after the attack: mean {d.delay_mean:.1f}, median "
                   f"{d.delay_median:.0f}, 10-90 % [{d.delay_p10:.0f}, {d.delay_p90:.0f}] steps")
     print(f"tr P_OP = {out.trace_P_open_loop:.6g} (open loop)")
-    if result.key_source == "random":
+    if result.key_source == KeySource.RANDOM:
         print(f"note: the indicator key was drawn at random: {result.key_hex}; repeat this run "
               f"with --seed {result.seed} --key {result.key_hex}")
     return 0

@@ -272,3 +272,19 @@ def test_import_eavesguard_and_analyse_stay_light():
                          timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == [repr(eg.analyse(eg.Spec.from_toml()).plants[0].J), "[]"]
+
+
+def test_the_wrapped_results_json_holds_every_field():
+    """MuDesign, ThresholdDesign, SimulationResult, StudyResult: to_dict from the fields."""
+    spec = eg.Spec.from_toml(EXAMPLES / "paper_detection.toml")
+    results = [eg.design(spec).design, eg.threshold(spec, h=0.003, method="exact").threshold,
+               eg.simulate(eg.Spec.from_toml(EXAMPLES / "paper.toml"), paths=64, steps=40,
+                           burn_in=5).simulation,
+               eg.study(spec, gamma_bar="0.3:0.9:2", gamma_e="0.1:0.9:2").study]
+    for r in results:
+        d = r.to_dict()
+        kept = [f.name for f in dataclasses.fields(r) if f.metadata.get("json", True)]
+        assert [k for k in kept if k not in d] == [], type(r).__name__
+        left_out = [f.name for f in dataclasses.fields(r) if not f.metadata.get("json", True)]
+        assert all(k not in d for k in left_out if k not in ("mse_legit", "mse_eaves",
+                                                             "mse_legit_se", "mse_eaves_se"))

@@ -73,6 +73,9 @@ def test_readme_worked_example_is_what_analyse_prints(capsys):
 def _module_names() -> dict[str, Path]:
     """Every module of the installed package: ``eavesguard.reports.cli`` -> its file."""
     out = {"eavesguard": ROOT / "__init__.py"}
+    for path in sorted(ROOT.glob("*.py")):  # modules at the root, such as _console
+        if path.name != "__init__.py":
+            out[f"eavesguard.{path.stem}"] = path
     for layer in ("models", "design", "reports"):
         for path in sorted((ROOT / layer).rglob("*.py")):
             parts = path.relative_to(ROOT).with_suffix("").parts
