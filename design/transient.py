@@ -66,11 +66,11 @@ H_DECADES = 6
 #: Scanned thresholds per decade (log-spaced).
 H_POINTS_PER_DECADE = 4
 #: Golden-section steps in log ``h`` around the best scanned threshold.
-H_REFINE_STEPS = 10
+H_REFINE_STEPS = 8
 #: Points of each bracket of the inner search in ``mu``.
 MU_POINTS = 129
 #: Width at which the inner brackets in ``mu`` stop.
-MU_BRACKET_TOL = 1e-8
+MU_BRACKET_TOL = 1e-7
 
 
 @dataclass(frozen=True)

@@ -193,13 +193,16 @@ def _propagate(g: LogOddsGrid, v: np.ndarray, X: np.ndarray, A: np.ndarray, Q: n
     S1, S0 = g.move(True), g.move(False)
     AA, Qv = np.kron(A, A).T, Q.reshape(1, n * n)  # vec(A X A') = (A kron A) vec(X)
     X = X.reshape(N, n * n)
+    block = np.empty((N, 1 + n * n))  # [mass | vec(A P A' + Q) per cell], moved by S0
     for k in range(2, q.size):
         m1 = S1 @ v  # mass after an arrival (row 0: absorbed)
-        m0 = S0 @ v  # after a loss
-        pred = X @ AA + v[:, None] * Qv  # no estimate: A P A' + Q, per cell
+        block[:, 0] = v
+        np.matmul(X, AA, out=block[:, 1:])
+        block[:, 1:] += v[:, None] * Qv  # no estimate: A P A' + Q, per cell
+        lost = S0 @ block  # after a loss: mass and moments
         # an arrival before the alarm is an estimate: P_k = P^s_k (eq:estlegitimate)
-        Xk = (q[k] * m1[:, None]) * Ps[k].reshape(1, n * n) + (1.0 - q[k]) * (S0 @ pred)
-        vk = q[k] * m1 + (1.0 - q[k]) * m0
+        Xk = (q[k] * m1[:, None]) * Ps[k].reshape(1, n * n) + (1.0 - q[k]) * lost[:, 1:]
+        vk = q[k] * m1 + (1.0 - q[k]) * lost[:, 0]
         pmf[k], alarm_mom[k] = vk[0], Xk[0].reshape(n, n)  # absorbed: tau = k
         v, X = vk[1:], Xk[1:]
         surv[k], surv_mom[k] = v.sum(), X.sum(axis=0).reshape(n, n)

@@ -23,7 +23,7 @@ def transient_figure(path: Path, *, trace_legit: np.ndarray, trace_eaves: np.nda
                      alarm_pmf: np.ndarray, title: str,
                      band_legit: tuple[np.ndarray, np.ndarray] | None = None,
                      band_eaves: tuple[np.ndarray, np.ndarray] | None = None,
-                     band_paths: int | None = None) -> Path:
+                     band_paths: int | None = None, start: int = 0) -> Path:
     """Exact ``E tr P_k`` and ``E tr P^e_k`` through the attack, with optional Monte Carlo bands.
 
     Parameters
@@ -42,8 +42,15 @@ def transient_figure(path: Path, *, trace_legit: np.ndarray, trace_eaves: np.nda
         10 % and 90 % quantiles over simulated paths of the per-step squared errors.
     band_paths : int, optional
         Number of simulated paths behind the bands (legend).
+    start : int, optional
+        First step shown (the paper's figure starts 50 steps before the attack).
     """
     k = np.arange(trace_legit.size)
+    sl = slice(start, None)
+    k, trace_legit, trace_eaves = k[sl], trace_legit[sl], trace_eaves[sl]
+    cdf = np.cumsum(alarm_pmf)[sl]
+    band_legit = None if band_legit is None else (band_legit[0][sl], band_legit[1][sl])
+    band_eaves = None if band_eaves is None else (band_eaves[0][sl], band_eaves[1][sl])
     fig = _new((8.0, 5.2))
     ax = fig.add_subplot()
     ax.axvspan(attack_time, attack_time + window - 1, color="0.92", lw=0,
@@ -62,9 +69,9 @@ def transient_figure(path: Path, *, trace_legit: np.ndarray, trace_eaves: np.nda
     ax.set_ylabel(_ERR)
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.set_xlim(0, k[-1])
+    ax.set_xlim(k[0], k[-1])
     top = ax.twinx()
-    top.plot(k, np.cumsum(alarm_pmf), color="tab:green", lw=1.2, ls=":",
+    top.plot(k, cdf, color="tab:green", lw=1.2, ls=":",
              label=r"$P(\tau \leq k)$, alarm by step k (right axis)")
     top.set_ylabel("probability (dimensionless)")
     top.set_ylim(0.0, 1.02)

@@ -43,13 +43,10 @@ from eavesguard.models.montecarlo import simulate
 from eavesguard.models.specfile import Spec, load_spec, paper_example_path
 
 from .folder import package_versions, write_documents, write_folder
+from .reproduce_transient import transient_blocks, transient_data, transient_series
 
 __all__ = ["PaperValue", "PAPER_VALUES", "ReproductionRow", "Reproduction", "reproduce_values",
-           "ReproduceOptions", "write_reproduction", "ESTERRORDIRECT_WINDOW", "share_text"]
-
-#: The window of k shown by the paper's fig:esterrordirect.
-ESTERRORDIRECT_WINDOW = (650, 850)
-
+           "ReproduceOptions", "write_reproduction", "share_text"]
 
 def share_text(count: int, total: int) -> str:
     """``"0.05 % (1 of 1997 paths)"``: a fraction with enough digits to be non-zero when it is."""
@@ -155,6 +152,8 @@ class ReproduceOptions:
     paths: int = 2000
     threshold_paths: int = 5000
     seed: int = 779
+    #: Log-odds grid cells of the transient expectations and the joint design (§9).
+    transient_grid: int = 2048
 
 
 @dataclass(frozen=True)
@@ -243,6 +242,8 @@ def reproduce_values(options: ReproduceOptions | None = None, *,
         lambda: _detection_values(out, detection, opt),
         lambda: _threshold_values(out, detection, opt, ss),
         lambda: _closed_loop_values(out, detection, opt, ss),
+        lambda: out.series.update(transient=transient_series(
+            detection, ss, seed=opt.seed + 3, grid=opt.transient_grid)),
     ]
     for i, step in enumerate(steps):
         step()
@@ -344,7 +345,8 @@ def _threshold_values(out: _Values, detection: Spec, opt: ReproduceOptions,
 
 def _closed_loop_values(out: _Values, detection: Spec, opt: ReproduceOptions,
                         ss: SteadyState) -> None:
-    """fig:esterrordirect: 200 simulated paths with the Shiryaev alarm at the paper's ``h``."""
+    """The claims of fig:esterrordirect on 200 simulated paths with the alarm at the paper's
+    ``h`` (the figure itself: :mod:`reports.reproduce_transient`)."""
     det, ch = detection.detector, detection.channel
     tr_op = ss.trace_P_open_loop
     one = simulate(ss, gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e,
@@ -361,14 +363,6 @@ def _closed_loop_values(out: _Values, detection: Spec, opt: ReproduceOptions,
     out.values["eaves_after_noise"] = float(np.mean(te[noise_rx])) if noise_rx.any() else None
     out.notes["eaves_after_noise"] = (f"mean over {int(noise_rx.sum())} accepted noise packets; "
                                       f"the computed tr P_n is {ss.trace_P_noise:.4g}")
-    # The paper's figure shows a draw with the alarm at k = 779; show the simulated path
-    # whose alarm is closest to it (typical delays are longer: see the delay rows).
-    alarms = np.asarray(one.detection_times)[: tl.shape[0]]
-    dist = np.where(alarms >= det.attack_time, np.abs(alarms - 779), np.iinfo(np.int64).max)
-    pick = int(np.argmin(dist))
-    out.series.update({"path_legit": tl[pick], "path_eaves": te[pick], "path_index": pick,
-                       "path_alarm": int(alarms[pick]), "trace_P_open_loop": tr_op,
-                       "path_alarms": alarms})
 
 
 def _rows(out: _Values) -> tuple[ReproductionRow, ...]:
@@ -456,37 +450,14 @@ def write_reproduction(out: Path | str, rep: Reproduction) -> list[str]:
                          f"{fmt(s['detection']['delay_p10'])} and "
                          f"{share_text(*s['detection_stats'].within(79))} detect within 79 steps.",
                          "delays")]
-        if "path_legit" in s:
-            names.append("esterrordirect.png")
-            alarm = s["path_alarm"]
-            lo, hi = ESTERRORDIRECT_WINDOW[0], min(len(s["path_legit"]),
-                                                   ESTERRORDIRECT_WINDOW[1] + 1)
-            kk = np.arange(lo, hi)
-            s["window_end"] = hi - 1
-            figures.closed_loop_traces(
-                fig / names[-1], k=kk,
-                series=[("tr P_k user", s["path_legit"][lo:hi], {"color": "tab:blue"}),
-                        ("tr P^e_k naive eavesdropper", s["path_eaves"][lo:hi],
-                         {"color": "tab:orange", "ls": "-."})],
-                attack_time=s["attack_time"], detection_time=alarm + 1 if alarm >= 0 else None,
-                trace_open_loop=s["trace_P_open_loop"],
-                title="fig:esterrordirect, one simulated path, mu = 0.8")
-            blocks.append(Figure("figures/" + names[-1], "fig:esterrordirect: covariance "
-                                 f"traces from k = 650 to {hi - 1} of the simulated path (of "
-                                 f"{len(s['path_alarms'])}, seed {rep.options.seed + 2}) whose "
-                                 f"alarm (k = {alarm}) is closest to the paper's draw; the "
-                                 "encoding starts the step after the alarm (the paper's "
-                                 "window, k = 650 to 850).",
-                                 "fig:esterrordirect"))
+        if "transient" in s:  # fig:esterrordirect over alarm times (docs/theory.md §9)
+            more, tblocks = transient_blocks(fig, s["transient"])
+            names += more
+            blocks += tblocks
         for n in rep.notes:
             blocks.append(Paragraph(f"Note: {n}."))
         data = {"reproduction": rep.to_dict(), "versions": package_versions(),
-                "esterrordirect_path": {"index": s.get("path_index"),
-                                        "window_start": ESTERRORDIRECT_WINDOW[0],
-                                        "window_end": s.get("window_end"),
-                                        "alarm": s.get("path_alarm"),
-                                        "seed": rep.options.seed + 2,
-                                        "alarms": s.get("path_alarms")},
+                "transient": transient_data(s["transient"]) if "transient" in s else None,
                 "detection_counts": {"false_alarms": s["false_alarms"], "missed": s["missed"],
                                      "detections": int(len(s["delays"]))},
                 "detection": s["detection"], "moving_average": s["moving_average"],

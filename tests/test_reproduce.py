@@ -21,7 +21,7 @@ from eavesguard.reports.reproduce import (
 
 A = np.array([[0.5, 0.1], [0.4, 0.6]])
 Q = R = 0.01 * np.eye(2)
-OPT = ReproduceOptions(paths=400, threshold_paths=1000, seed=779)
+OPT = ReproduceOptions(paths=400, threshold_paths=1000, seed=779, transient_grid=512)
 
 
 def _independent():
@@ -217,9 +217,16 @@ def test_write_reproduction(tmp_path, rep):
     assert "figures/relperformance.png" in images
     data = strict_json(out / "data.json")
     assert len(data["reproduction"]["rows"]) == len(PAPER_VALUES)
-    if data["esterrordirect_path"]["index"] is not None:  # the paper's window, k = 650..850
-        assert (data["esterrordirect_path"]["window_start"],
-                data["esterrordirect_path"]["window_end"]) == (650, 850)
+    # fig:esterrordirect over alarm times (docs/theory.md §9): both designs, figure and table
+    assert {"figures/esterrordirect.png", "figures/esterrordirect_joint.png"} <= set(files)
+    cases = data["transient"]["cases"]
+    assert [c["label"] for c in cases] == ["paper's example", "joint design"]
+    assert (cases[0]["mu"], cases[0]["h"]) == (0.8, 3e-3)
+    joint = data["transient"]["joint_design"]
+    assert (cases[1]["mu"], cases[1]["h"]) == (joint["mu"], joint["h"])
+    assert cases[1]["objective"] >= cases[0]["objective"] and joint["gain"] >= 0
+    assert joint["pfa_upper"] <= joint["pfa_target"]
+    assert "| transient metric |" in md and "exposed_steps" in md
     known: set[str] = set()
     _flatten(data, known)
     assert [n for n in numbers_shown((out / "report.md").read_text()) if n not in known] == []
