@@ -47,6 +47,8 @@ class ReportOptions:
         Points of the ``mu`` axis of the curves.
     after_attack : int
         Steps simulated after the attack time.
+    transient_grid : int
+        Log-odds grid cells of the transient section (docs/theory.md §9).
     """
 
     paths: int = 2000
@@ -54,6 +56,7 @@ class ReportOptions:
     seed: int | None = None
     mu_points: int = 201
     after_attack: int = 300
+    transient_grid: int = 2048
 
 
 @dataclass

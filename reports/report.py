@@ -33,6 +33,7 @@ from . import report_sections as sections
 from ._context import Context, ReportOptions, optional
 from .folder import MARKER_KEY, package_versions, write_documents, write_folder
 from .html import Block, Heading, Paragraph
+from .report_transient import section_transient
 
 __all__ = ["ReportOptions", "ReportResult", "write_folder", "build_report", "write_study",
            "optional", "package_versions", "MARKER_KEY"]
@@ -44,6 +45,7 @@ SECTIONS = (("spec", sections.section_spec),
             ("relative", sections.section_relative),
             ("detection", dyn.section_detection),
             ("closed_loop", dyn.section_closed_loop),
+            ("transient", section_transient),
             ("limits", sections.section_limits),
             ("reproducibility", sections.section_reproducibility))
 

@@ -25,7 +25,8 @@ from eavesguard.models.montecarlo import simulate
 from eavesguard.models.specfile import Spec
 from eavesguard.models.transient_window import METRIC_NAMES, transient_expectation
 
-__all__ = ["transient_series", "transient_blocks", "PAPER_PFA", "BAND_PATHS"]
+__all__ = ["transient_series", "transient_blocks", "transient_data", "band_case",
+           "PAPER_PFA", "BAND_PATHS"]
 
 #: The false-alarm target of the paper's design spec (examples/paper.toml).
 PAPER_PFA = 0.01
@@ -33,9 +34,10 @@ PAPER_PFA = 0.01
 BAND_PATHS = 400
 
 
-def _case(label: str, ss: SteadyState, detection: Spec, mu: float, h: float, *, seed: int,
-          grid: int) -> dict[str, Any]:
-    det, ch = detection.detector, detection.channel
+def band_case(label: str, ss: SteadyState, detection: Spec, mu: float, h: float, *, seed: int,
+              grid: int, channel: Any = None) -> dict[str, Any]:
+    """Exact expectations at ``(mu, h)`` and the 10-90 % bands of :data:`BAND_PATHS` paths."""
+    det, ch = detection.detector, channel or detection.channel
     steps, window = det.attack_time + detection.design.window, detection.design.window
     kw = dict(gamma=ch.gamma, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e, mu=mu,
               kappa=det.kappa, h=h, attack_time=det.attack_time)
@@ -73,9 +75,10 @@ def transient_series(detection: Spec, ss: SteadyState, *, seed: int,
     det = dataclasses.replace(detection.detector, h=None, pfa=PAPER_PFA)
     joint = design_transient(detection.plant, detection.channel, detection.design,
                              detector=det, noise=detection.encoding.noise, grid=grid)
-    cases = [_case("paper's example", ss, detection, detection.encoding.mu, detection.detector.h,
-                   seed=seed, grid=grid),
-             _case("joint design", ss, detection, joint.mu, joint.h, seed=seed + 1, grid=grid)]
+    cases = [band_case("paper's example", ss, detection, detection.encoding.mu,
+                       detection.detector.h, seed=seed, grid=grid),
+             band_case("joint design", ss, detection, joint.mu, joint.h, seed=seed + 1,
+                       grid=grid)]
     return {"cases": cases, "design": joint}
 
 
@@ -84,6 +87,7 @@ def transient_data(series: dict[str, Any]) -> dict[str, Any]:
     d = series["design"]
     return {"cases": [{"label": c["label"], **c["exact"].metrics(),
                        "objective": c["exact"].objective, "band_paths": BAND_PATHS,
+                       "band_percent": [10, 90],
                        "band_seed": c["seed"],
                        "mc_user_window_mean": c["mc_user_window_mean"],
                        "mc_eaves_window_mean": c["mc_eaves_window_mean"]}
@@ -94,23 +98,27 @@ def transient_data(series: dict[str, Any]) -> dict[str, Any]:
                              "binding": d.binding, "h_binding": d.h_binding}}
 
 
-def transient_blocks(fig_dir: Path, series: dict[str, Any]) -> tuple[list[str], list[Any]]:
-    """Write the two figures and return ``(file names, report blocks)``."""
+def transient_blocks(fig_dir: Path | Any, series: dict[str, Any],
+                     names: tuple[str, ...] = ("esterrordirect.png", "esterrordirect_joint.png")
+                     ) -> tuple[list[str], list[Any]]:
+    """Write one figure per case and return ``(file names, report blocks)``.
+
+    ``fig_dir`` is a folder, or a callable giving the path of a new figure by name.
+    """
     from .figures_transient import transient_figure
     from .html import Figure, Paragraph, Table, fmt
 
-    names, blocks = [], []
-    for i, c in enumerate(series["cases"]):
+    path = fig_dir if callable(fig_dir) else (lambda name: fig_dir / name)
+    blocks = []
+    for name, c in zip(names, series["cases"], strict=True):
         e = c["exact"]
-        name = "esterrordirect.png" if i == 0 else "esterrordirect_joint.png"
-        transient_figure(fig_dir / name, trace_legit=e.trace_legit, trace_eaves=e.trace_eaves,
+        transient_figure(path(name), trace_legit=e.trace_legit, trace_eaves=e.trace_eaves,
                          trace_open_loop=e.trace_P_open_loop, attack_time=e.attack_time,
                          window=e.window, alarm_pmf=e.alarm_pmf, band_legit=c["band_legit"],
                          band_eaves=c["band_eaves"], band_paths=BAND_PATHS,
                          start=max(e.attack_time - 100, 0),
                          title=f"fig:esterrordirect over alarm times, {c['label']} "
                                f"(mu = {fmt(e.mu)}, h = {fmt(e.h)})")
-        names.append(name)
         blocks.append(Figure(
             "figures/" + name, f"fig:esterrordirect, {c['label']}: the exact expected squared "
             "errors over the channels, the indicator and the alarm time (lines), on the 10-90 % "
@@ -130,4 +138,4 @@ def transient_blocks(fig_dir: Path, series: dict[str, Any]) -> tuple[list[str], 
         f"{fmt(d.pfa_sampled)}, upper bound {fmt(d.pfa_upper)}); the separate design (mu "
         f"{fmt(d.separate.mu)} from the steady design, h {fmt(d.h_max)} from the target) "
         f"reaches an objective lower by {fmt(d.gain)} (docs/theory.md, section 9)."))
-    return names, blocks
+    return list(names), blocks

@@ -25,7 +25,7 @@ from eavesguard.models.specfile import load_spec
 from eavesguard.reports.html import fmt
 from eavesguard.reports.report import MARKER_KEY, ReportOptions, build_report, optional
 
-SMALL = ReportOptions(paths=300, threshold_paths=1000)
+SMALL = ReportOptions(paths=300, threshold_paths=1000, transient_grid=512)
 _VOID = {"meta", "link", "img", "br", "hr", "input"}
 _NUMBER = re.compile(r"(?<![\w.^$])[-+]?(?:\d+\.\d+|\.\d+|\d+)(?:e[-+]?\d+)?(?![\w])")
 _REFERENCE = re.compile(r"(Lemmas?|Theorem|section|fact|figure|Figure)\s+\d+(-\d+)?")
