@@ -53,7 +53,7 @@ def section_transient(ctx: Context) -> tuple[list[Block], dict]:
     intro = Paragraph(
         "The eavesdropper reads true estimates from the attack until the alarm, and a false "
         "alarm costs the user accuracy before any attack: exact expectations over the "
-        "channels, the indicator and the alarm time (docs/theory.md, section 9), for the "
+        "channels, the indicator and the alarm time, for the "
         "separate design and for mu and h designed jointly.")
     return [Heading("Through the attack"), intro, *blocks], {"available": True,
                                                               **transient_data(series)}

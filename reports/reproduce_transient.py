@@ -137,5 +137,5 @@ def transient_blocks(fig_dir: Path | Any, series: dict[str, Any],
         f"constraints and the false-alarm target pfa = {fmt(d.pfa_target)} (sampled "
         f"{fmt(d.pfa_sampled)}, upper bound {fmt(d.pfa_upper)}); the separate design (mu "
         f"{fmt(d.separate.mu)} from the steady design, h {fmt(d.h_max)} from the target) "
-        f"reaches an objective lower by {fmt(d.gain)} (docs/theory.md, section 9)."))
+        f"reaches an objective lower by {fmt(d.gain)}."))
     return list(names), blocks
