@@ -9,22 +9,26 @@ How (docs/theory.md §2, facts 1-5):
 
 1. The feasible interval of ``mu`` is found in closed form: ``J_e`` is
    affine in ``mu``, ``J`` is increasing (bisection on the budget).
-   For a ``gamma_e`` interval the lower end is one SDP
-   (:class:`design.lmi.RobustConfidentialityLMI`), jointly linear in ``(Y, mu)``.
+   For a ``gamma_e`` interval the lower end is the true worst-case
+   threshold ``min {mu : min_g J_e(g, mu) >= level}`` (:mod:`design.worst_case`).
 2. The outer problem in ``mu`` is unimodal (:mod:`design.outer`) and solved
    by bisection on the sign of the slope -- except for ``objective =
    "relative"`` with ``aggregate = "sum"`` over two or more plants, the
-   only case that may be multimodal, which uses a dense grid (2049 points;
-   129 with a ``gamma_e`` interval) then bisection in the best bracket
-   (:mod:`design.outer` docstring) -- with the fast analytic traces
-   (:mod:`design.curves`); for a ``gamma_e`` interval the eavesdropper's
-   term is the certified lower bound, one DPP re-solve per step, its slope
-   from the LMI duals.  The ``gamma_bar`` interval's worst case is its upper
-   end exactly (:mod:`design.lmi`, vertex property).
+   only case that may be multimodal, which uses a dense grid (2049
+   points) then bisection in the best bracket (:mod:`design.outer`
+   docstring) -- with the fast analytic traces (:mod:`design.curves`); for a
+   ``gamma_e`` interval the eavesdropper's term is the TRUE worst case
+   ``min_g J_e(g, mu)`` (dense grid in ``g`` + Newton, exact; concave in ``mu``
+   with supergradient ``J_e(g*, 1) - J_e(g*, 0)``).  The ``gamma_bar``
+   interval's worst case is its upper end exactly (:mod:`design.lmi`, vertex
+   property; ``J`` increases with ``a`` and ``a`` with ``gamma_bar``).
 3. At the optimum, every plant gets LMI certificates ``X >= E[P]`` and
    ``Y <= E[P^e]`` valid on the whole channel intervals, checked with numpy
-   against the analytic values (point channel) or against the true worst
-   case by dense evaluation over the intervals (interval channel).
+   against the analytic values (point channel) or the true worst case
+   (interval channel); for a ``gamma_e`` interval the certificate is
+   subdivided until it is within ``EAVES_CERT_RTOL = 1e-6`` of the true worst
+   case (:mod:`design.eaves_pieces`), and the thresholds it proves are
+   reported beside the true ones (:mod:`design.certify`).
 
 With ``outer="lmi"`` (point channels, unimodal objectives) steps 1-2 run
 on LMI values instead (:class:`design.outer.LmiPlant`): every outer step
@@ -64,7 +68,7 @@ from eavesguard.models.plant import PlantSpec
 from eavesguard.models.specfile import DesignSpec, DetectorSpec
 from eavesguard.models.validation import as_choice
 
-from .certify import plant_designs, shared_worst_case
+from .certify import certified_threshold, plant_designs, shared_worst_case
 from .curves import EavesLine, PlantCurves
 from .grid import design_mu_grid
 from .outer import (
@@ -83,10 +87,9 @@ from .settings import (
     MU_TOL,
     MU_UPPER_MARGIN,
     MULTIMODAL_POINTS,
-    MULTIMODAL_POINTS_SDP,
     VERIFY_POINTS,
-    VERIFY_POINTS_SDP,
 )
+from .worst_case import EavesWorstCase
 
 __all__ = ["design_mu", "design_mu_grid", "certify_mu"]
 
@@ -96,12 +99,10 @@ DEFAULT_DESIGN = DesignSpec()
 
 
 class _Plant:
-    """Per-plant state of one design: analytic curves, LMIs, feasible interval."""
+    """Per-plant state of one design: analytic curves, true worst case, feasible interval."""
 
     def __init__(self, ss: SteadyState, channel: ChannelSpec, design: DesignSpec,
                  solver_options: dict | None):
-        from .lmi import EavesLowerLMI, RobustConfidentialityLMI, cached_lmi
-
         self.ss = ss
         self.name = ss.plant.name
         self.tr = ss.trace_P_open_loop
@@ -115,47 +116,31 @@ class _Plant:
         self.design = design
         self.target_e = (1.0 + design.eaves_margin) * self.tr
         self.target_j = design.legit_budget * self.tr
-        self._cache: dict[float, Any] = {}
-        if self.robust_e:
-            self.eaves_lmi = cached_lmi(EavesLowerLMI, ss, vertices=2)
-            self._conf_lmi = cached_lmi(RobustConfidentialityLMI, ss, vertices=2)
-            self.J_e_at_one = self.eaves(np.array([1.0]))[0][0]
+        if self.robust_e:  # the true worst case over the interval (design.worst_case)
+            self.worst = EavesWorstCase(ss, ge.lo, ge.hi)
+            self.J_e_at_one = float(self.worst.minimum(1.0)[0])
         else:
             self.line = EavesLine(ss, self.ge_vertices[0])
             self.J_e_at_one = float(self.line.value(1.0))
         self.J_at_zero = float(self.curves.J(self.gb_worst, 0.0)[0])
 
     def eaves(self, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``J_e`` (or its certified lower bound) and slope at each ``mu``."""
+        """``J_e`` (its true worst case over a ``gamma_e`` interval) and slope at each ``mu``."""
         if not self.robust_e:
             return self.line.value(mu), np.broadcast_to(self.line.slope, np.shape(mu))
-        vals, slopes = np.empty(mu.size), np.empty(mu.size)
-        for i, m in enumerate(np.asarray(mu, dtype=float).ravel()):
-            key = float(m)
-            if key not in self._cache:  # one DPP re-solve per new mu
-                self._cache[key] = self.eaves_lmi.solve(self.ge_vertices, key,
-                                                        solver_options=self.opts)
-            b = self._cache[key]
-            vals[i], slopes[i] = b.J_e_lower, b.slope
-        return vals.reshape(np.shape(mu)), slopes.reshape(np.shape(mu))
+        vals, slopes, _ = self.worst.minimum(mu)
+        return vals, slopes
 
     def min_mu_for(self, level: float) -> float:
-        """Smallest ``mu`` with (certified) ``J_e >= level``."""
+        """Smallest ``mu`` with ``J_e >= level`` (at the worst ``gamma_e`` of an interval)."""
         if not self.robust_e:
             return float(max(self.line.mu_at(level), 0.0))
-        mu, _ = self._conf_lmi.solve(self.ge_vertices, level, solver_options=self.opts)
-        mu = min(max(mu, 0.0), 1.0)
-        for _ in range(20):  # the SDP's answer to its tolerance: step up until certified
-            val, slope = self.eaves(np.array([mu]))
-            if val[0] >= level or mu >= 1.0:
-                break
-            mu = min(1.0, mu + (level - val[0]) / max(slope[0], 1e-300) + 1e-12)
-        return float(mu)
+        return self.worst.threshold(level)[0]
 
     def check(self) -> None:
         """Raise when a constraint alone is infeasible (from ``J(0)`` and ``J_e(1)``)."""
-        where = (f" over gamma_e in [{self.ge_vertices[0]:g}, {self.ge_vertices[-1]:g}] "
-                 "(certified)" if self.robust_e else "")
+        where = (f" at the worst gamma_e = {float(self.worst.minimum(1.0)[2]):.6g} of "
+                 f"[{self.ge_vertices[0]:g}, {self.ge_vertices[-1]:g}]" if self.robust_e else "")
         if self.J_e_at_one < self.target_e:
             r = self.J_e_at_one / self.tr
             raise InfeasibleDesignError(
@@ -175,7 +160,8 @@ class _Plant:
         """This plant's feasible ``[lo, hi]``; raises when a constraint alone is infeasible.
 
         :func:`models.analysis.admissible_interval` at the worst ``gamma_bar``;
-        with a ``gamma_e`` interval the lower end is the certified one instead.
+        with a ``gamma_e`` interval the lower end is the true worst-case threshold
+        instead (:mod:`design.worst_case`).
         """
         self.check()
         iv = admissible_interval(self.ss, self.gb_worst, self.ge_vertices[0],
@@ -210,11 +196,18 @@ def _infeasible_gap(plants: list[_Plant], design: DesignSpec, lo: float, hi: flo
     r = float(p_hi.curves.J(p_hi.gb_worst, lo)[0]) / p_hi.tr
     what = ("mu_open_loop" if design.eaves_margin == 0 and not p_lo.robust_e else "mu_lo")
     other = f" of plant '{p_lo.name}'" if p_lo is not p_hi else ""
+    worst = ""
+    if p_lo.robust_e:
+        cert = certified_threshold(p_lo, p_lo.target_e, lo)
+        worst = (f" at the true worst gamma_e = {p_lo.worst.threshold(p_lo.target_e)[1]:.6g} "
+                 f"of [{p_lo.ge_vertices[0]:g}, {p_lo.ge_vertices[1]:g}]")
+        if not cert == lo:
+            worst += f" (the LMI certificate reaches it from mu = {cert:.6g})"
     return (f"legit_budget {design.legit_budget:g} is below J({what})/tr P_OP = {r:.6g} for plant "
             f"'{p_hi.name}', where {what} = {lo:.6g} is the smallest mu meeting the "
-            f"confidentiality constraint J_e >= (1 + eaves_margin) tr P_OP{other} (eaves_margin "
-            f"= {design.eaves_margin:g}); lower eaves_margin or raise the budget to at least "
-            f"{_rounded(r, up=True):g}")
+            f"confidentiality constraint J_e >= (1 + eaves_margin) tr P_OP{other}{worst} "
+            f"(eaves_margin = {design.eaves_margin:g}); lower eaves_margin or raise the budget "
+            f"to at least {_rounded(r, up=True):g}")
 
 
 def _rounded(x: float, *, up: bool, digits: int = 6) -> float:
@@ -300,7 +293,7 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
         ``legit_budget``, ``eaves_margin``, ``objective``, ``aggregate``.
         ``objective = "relative"`` with ``aggregate = "sum"`` and two or more
         plants is the one case searched on a dense grid of ``mu`` (2049
-        points, 129 with a ``gamma_e`` interval) before bisection; all others
+        points) before bisection; all others
         bisect only (``MuDesign.method`` says which ran).
     noise : {"paper", "matched"} or (n, n) array_like
         Noise covariance choice (:func:`models.encoding.noise_covariance`).
@@ -418,7 +411,7 @@ def _outer_search(probs: list[_Plant], lmis: list[LmiPlant] | None, design: Desi
                   lo: float, hi: float) -> _Search:
     """Step 2: maximise the aggregated objective over ``[lo, hi]`` (module docstring)."""
     name, how = design.objective, design.aggregate
-    sdp = any(p.robust_e for p in probs)
+    robust_e = any(p.robust_e for p in probs)
 
     def per_plant(mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         vs, ss_ = zip(*(p.objective(name, mu) for p in probs), strict=True)
@@ -446,16 +439,15 @@ def _outer_search(probs: list[_Plant], lmis: list[LmiPlant] | None, design: Desi
         shape = "concave" if name == Objective.DIFFERENCE else "pseudo-concave"
         method = f"bisection on the slope sign (unimodal objective: {shape}; no grid)"
     else:
-        points = MULTIMODAL_POINTS_SDP if sdp else MULTIMODAL_POINTS
+        points = MULTIMODAL_POINTS
         mu, binding, iters = grid_then_bisect(value, slope, lo, hi, points=points, tol=MU_TOL)
         method = (f"dense grid of {points} mu values, then bisection in the best bracket "
                   f"(objective 'relative' summed over {len(probs)} plants: a sum of "
                   "pseudo-concave functions may be multimodal)")
     if not lmis:
-        method += (", certified J_e lower bound by DPP LMI re-solves" if sdp
-                   else ", analytic traces")
-    verification = verification_grid(value, lo, hi, mu,
-                                     points=VERIFY_POINTS_SDP if sdp else VERIFY_POINTS)
+        method += (", analytic traces" + (", the true worst case of J_e over the gamma_e "
+                                          "interval (dense grid + Newton)" if robust_e else ""))
+    verification = verification_grid(value, lo, hi, mu, points=VERIFY_POINTS)
     return _Search(mu=mu, binding=binding, iterations=iters, evaluations=evals, method=method,
                    verification=verification)
 

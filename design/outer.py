@@ -3,14 +3,15 @@
 Every design objective is a function ``F(mu)`` on an interval ``[lo, hi]``:
 
 * ``"difference"``: ``J_e - J`` is concave (``J_e`` affine or, for interval
-  channels, the concave certified lower bound; ``J`` convex);
+  channels, its true worst case ``min_g J_e(g, mu)``, a minimum of affine
+  functions of ``mu``, :mod:`design.worst_case`; ``J`` convex);
 * ``"relative"``: ``(J_e - J) / J = J_e / J - 1`` with ``J_e > 0``
   concave and ``J > 0`` convex is **quasi-concave**: for ``t >= 0`` the set
   ``{J_e / J >= t} = {J_e - t J >= 0}`` is convex, and ``J_e / J > 0`` so
   levels ``t < 0`` are the whole interval.  It is even pseudo-concave: the
   sign of ``F'`` is the sign of ``phi(mu) = J_e' J - J_e J'``, and
   ``phi' = J_e'' J - J_e J'' <= 0`` (``J_e'' = 0`` for a point channel,
-  ``<= 0`` for the concave certified bound of a ``gamma_e`` interval), so
+  ``<= 0`` for the concave worst case over a ``gamma_e`` interval), so
   ``F'`` changes sign at most once and the maximiser is unique;
 * aggregate ``"min"`` over plants keeps (quasi-)concavity; ``"sum"`` keeps
   concavity of ``"difference"`` but not the quasi-concavity of
@@ -29,15 +30,15 @@ exactly when ``objective = "relative"`` **and** ``aggregate = "sum"`` **and**
 there are two or more plants, whatever the channel.  Then
 :func:`grid_then_bisect` evaluates the objective on a dense grid of
 ``MULTIMODAL_POINTS = 2049`` values of ``mu`` over the feasible interval
-(``MULTIMODAL_POINTS_SDP = 129`` when a ``gamma_e`` interval makes every
-evaluation an LMI solve) and bisects on the slope sign in the bracket around
-the best grid point; it finds the global maximum up to peaks narrower than
+(analytic for interval channels too: the true worst case needs no LMI) and
+bisects on the slope sign in the bracket around the best grid point; it finds
+the global maximum up to peaks narrower than
 the grid spacing.  Every other case -- ``"relative"`` for one plant, or with
 ``aggregate = "min"``, or ``"sum"`` over one plant; ``"difference"`` with
 either aggregate; point or interval channels -- is unimodal and uses
 bisection only (no grid).  Independently of the search, every design is
 checked against :func:`verification_grid` (``VERIFY_POINTS = 1025`` analytic
-values, 33 for LMI evaluations), which is a check reported in
+values), which is a check reported in
 ``MuDesign.verification``, not a search.  ``design_mu(outer="lmi")`` refuses
 the grid case (SpecError).
 

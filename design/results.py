@@ -49,6 +49,10 @@ class Certificate:
         Solver and status (the worse of the two LMIs).
     inaccurate : bool
         Whether either solve was inaccurate (flagged, retried with SCS).
+    pieces : design.eaves_pieces.EavesPieces or None
+        For a ``gamma_e`` interval: the subdivided certificate (pieces, their
+        bounds, the certified bound and the true worst case, gap <= 1e-6);
+        ``Y`` is then the critical piece's ``Y(g)`` at its smaller-trace end.
     """
 
     J_upper: float
@@ -69,6 +73,7 @@ class Certificate:
     solver: str
     status: str
     inaccurate: bool
+    pieces: Any = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (matrices as nested lists)."""
@@ -79,22 +84,25 @@ class Certificate:
                 "slack_X": list(self.slack_X), "slack_Y": list(self.slack_Y),
                 "J_reference": self.J_reference, "J_e_reference": self.J_e_reference,
                 "J_gap": self.J_gap, "J_e_gap": self.J_e_gap, "valid": self.valid,
-                "solver": self.solver, "status": self.status, "inaccurate": self.inaccurate}
+                "solver": self.solver, "status": self.status, "inaccurate": self.inaccurate,
+                "pieces": None if self.pieces is None else self.pieces.to_dict()}
 
 
 @dataclass(frozen=True)
 class WorstCase:
-    """True worst case over the channel intervals by dense evaluation (analytic traces).
+    """True worst case over the channel intervals (analytic traces).
 
     Attributes
     ----------
     J : float
-        ``max J`` over ``points`` values of ``gamma_bar`` in its interval.
+        ``max J`` over ``points`` values of ``gamma_bar`` in its interval
+        (the top end: ``J`` increases with ``gamma_bar``).
     gamma_bar : float
         Where it is attained.
     J_e : float
-        ``min J_e`` over ``points`` values of ``gamma_e`` (``J_e`` is not
-        monotone in ``gamma_e``: interior minima are found, not assumed away).
+        ``min J_e`` over the ``gamma_e`` interval, exact (dense grid and
+        Newton, :mod:`design.worst_case`; ``J_e`` is not monotone in
+        ``gamma_e``: interior minima are found, not assumed away).
     gamma_e : float
         Where it is attained.
     objective : float
@@ -107,19 +115,19 @@ class WorstCase:
         The constraints hold at the true worst case.
     mu_open_loop : float
         True worst-case confidentiality threshold: the smallest ``mu`` with
-        ``J_e(gamma_e, mu) >= tr P_OP`` for all ``points`` values of
-        ``gamma_e`` in its interval, i.e. ``max_gamma_e mu_OP(gamma_e)``
-        (Theorem 1 at the worst ``gamma_e``; ``J_e`` is affine in ``mu`` at
-        each ``gamma_e``, so this is exact on the grid).  NaN if no ``mu < 1``
-        reaches it.
+        ``J_e(gamma_e, mu) >= tr P_OP`` for every ``gamma_e`` in its interval,
+        i.e. ``max_gamma_e mu_OP(gamma_e)`` (Theorem 1 at the worst
+        ``gamma_e``; Newton on the concave worst case, :mod:`design.worst_case`).
+        NaN if no ``mu < 1`` reaches it.
     gamma_e_threshold : float
         The ``gamma_e`` where that threshold is attained.
     mu_open_loop_certified : float
-        The certified threshold (the LMI's, what the design guarantees;
-        ``MuDesign.mu_open_loop``).
+        A ``mu`` from which the subdivided LMI certificate proves
+        ``J_e >= tr P_OP`` on the whole interval
+        (:func:`design.certify.certified_threshold`).
     mu_open_loop_gap : float
-        ``mu_open_loop_certified - mu_open_loop`` (``>= 0``: the price of
-        one ``Y`` for the whole ``gamma_e`` interval).
+        ``mu_open_loop_certified - mu_open_loop`` (``>= 0``, of the order of
+        the certificate's tolerance).
     feasible_lo, feasible_lo_certified, feasible_lo_gap : float
         The same for the lower end of the feasible interval (the level
         ``(1 + eaves_margin) tr P_OP``); the upper end (budget) has no gap:
@@ -158,12 +166,11 @@ class PlantDesign:
     name : str
     J, J_e : float
         Point channel: analytic ``J(mu)``, ``J_e(mu)``.  Interval channel:
-        the certified bounds ``J_upper``, ``J_e_lower``.
+        the true worst case (``J`` at the top of the ``gamma_bar`` interval,
+        ``min_g J_e``); the certified bounds are in ``certificate``.
     mu_open_loop : float
         Smallest ``mu`` with ``J_e >= tr P_OP`` (Theorem 1; for an interval
-        channel the *certified* threshold over the ``gamma_e`` interval, which
-        is conservative: the true worst-case threshold and the gap are in
-        ``worst_case``).
+        channel at the worst ``gamma_e``; the certified one is in ``worst_case``).
     trace_P_open_loop : float
     objective : float
         This plant's objective at ``mu``.
@@ -203,14 +210,13 @@ class MuDesign:
     J, J_e : float
         Of the critical plant (see :class:`PlantDesign` for their meaning).
     mu_open_loop : float
-        Largest ``mu_OP`` over the plants: the shared Theorem-1 threshold.
-        For an interval channel this is the *certified* threshold (what the
-        design guarantees for every ``gamma_e`` in the interval); the true
-        worst-case threshold by dense evaluation is ``worst_case.mu_open_loop``.
+        Largest ``mu_OP`` over the plants: the shared Theorem-1 threshold,
+        for an interval channel at the worst ``gamma_e`` (the true worst
+        case; ``worst_case.mu_open_loop_certified`` is where the LMI
+        certificate proves it).
     feasible : (float, float)
-        Shared interval of ``mu`` meeting every plant's constraints (its
-        lower end certified for an interval channel; the true one is
-        ``worst_case.feasible_lo``).
+        Shared interval of ``mu`` meeting every plant's constraints at the
+        true worst case over the channel intervals.
     objective : float
         Aggregated objective value at ``mu``.
     objective_name, aggregate : str
@@ -236,7 +242,7 @@ class MuDesign:
     timings : dict
         Seconds per stage.
     worst_case : WorstCase or None
-        For interval channels: the critical plant's dense worst case, with
+        For interval channels: the critical plant's true worst case, with
         ``mu_open_loop``/``feasible_lo`` (and their certified values and gaps)
         shared over the plants like ``mu_open_loop``/``feasible`` above (the
         largest over the plants; each plant's own are in ``plants``).

@@ -33,6 +33,13 @@ WORST_CASE_POINTS = 201
 VERIFY_POINTS = 1025
 MULTIMODAL_POINTS = 2049
 
-#: The same two grids when each evaluation is an SDP (robust eavesdropper bound).
-VERIFY_POINTS_SDP = 33
-MULTIMODAL_POINTS_SDP = 129
+#: Dense grid in ``gamma_e`` of the true worst case of ``J_e`` over an interval,
+#: before the Newton refinement (:mod:`design.worst_case`).
+GAMMA_E_POINTS = 257
+
+#: The certified lower bound on ``J_e`` over a ``gamma_e`` interval must come
+#: within this relative tolerance of the true worst case (:mod:`design.eaves_pieces`).
+EAVES_CERT_RTOL = 1e-6
+
+#: Most pieces the ``gamma_e`` interval may be cut into for that certificate.
+EAVES_MAX_PIECES = 64

@@ -29,16 +29,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _threshold_meaning(d) -> str:
-    """Meaning of the mu_open_loop row: Theorem 1, or the certified robust threshold."""
+    """Meaning of the mu_open_loop row: Theorem 1, or the true robust threshold."""
     many = " (largest over plants)" if len(d.plants) > 1 else ""
     w = d.worst_case
     if w is None:
         return "Theorem 1 threshold" + many
     if len(d.certificate.gamma_e_vertices) < 2:  # gamma_bar interval only: no gap
         return "Theorem 1 threshold (gamma_e is a point)" + many
-    return ("certified confidentiality threshold over the gamma_e interval" + many
-            + f" (Theorem 1 at the worst gamma_e = {w.gamma_e_threshold:g} would give "
-            f"{w.mu_open_loop:.6g})")
+    return ("true worst-case confidentiality threshold over the gamma_e interval" + many
+            + f" (Theorem 1 at the worst gamma_e = {w.gamma_e_threshold:.6g}; the LMI "
+            f"certificate proves it from mu = {w.mu_open_loop_certified:.6g})")
 
 
 def _text(d, source: str) -> None:
@@ -58,30 +58,33 @@ def _text(d, source: str) -> None:
     rows = [
         ("mu", d.mu, "designed probability of sending noise"),
         ("feasible mu", f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]", "meets both constraints"
-         + (" (certified over the channel intervals)" if d.robust else "")),
+         + (" at the true worst case over the channel intervals" if d.robust else "")),
         ("binding constraint", d.binding, bind),
         ("mu_open_loop", d.mu_open_loop, _threshold_meaning(d)),
-        ("J", d.J, "user: " + ("certified worst case" if d.robust else "tr E[P] (Lemma 2)")),
-        ("J_e", d.J_e, "eavesdropper: " + ("certified worst case" if d.robust
+        ("J", d.J, "user: " + ("true worst case" if d.robust else "tr E[P] (Lemma 2)")),
+        ("J_e", d.J_e, "eavesdropper: " + ("true worst case" if d.robust
                                             else "tr E[P^e] (Lemma 3)")),
         ("objective", d.objective, d.objective_name),
         ("certificate J_upper", c.J_upper, f"LMI X >= E[P], min eig {min(c.min_eig_X):.2g}"),
         ("certificate J_e_lower", c.J_e_lower, f"LMI Y <= E[P^e], min eig {min(c.min_eig_Y):.2g}"),
         ("certificate valid", c.valid,
-         "checked against " + ("dense worst case" if d.robust else "analytic values")),
+         "checked against " + ("the true worst case" if d.robust else "analytic values")
+         + (f"; {c.pieces}" if c.pieces is not None else "")),
         ("solver / status", f"{d.solver} / {d.status}", d.method),
     ]
     print(format_table(rows, header=("quantity", "value", "meaning")))
     if d.worst_case is not None:
         w = d.worst_case
-        print(f"\ntrue worst case by dense evaluation ({w.points} points per interval):")
+        print("\ntrue worst case (J at the top of the gamma_bar interval, checked at "
+              f"{w.points} points; J_e minimised over gamma_e by a dense grid and Newton):")
         print(format_table([
             ("J", w.J, f"at gamma_bar = {w.gamma_bar:g}; certified bound - truth = {w.J_gap:.3g}"),
             ("J_e", w.J_e, f"at gamma_e = {w.gamma_e:g}; truth - certified bound = "
                            f"{w.J_e_gap:.3g}"),
             ("mu_open_loop", w.mu_open_loop,
-             f"true worst-case threshold (Theorem 1 at gamma_e = {w.gamma_e_threshold:g}); "
-             f"certified - truth = {w.mu_open_loop_gap:.3g}"),
+             f"true worst-case threshold (Theorem 1 at gamma_e = {w.gamma_e_threshold:.6g}); "
+             f"certified from {w.mu_open_loop_certified:.6g}, certified - truth = "
+             f"{w.mu_open_loop_gap:.3g}"),
             ("feasible mu lower end", w.feasible_lo,
              f"true worst case; certified {w.feasible_lo_certified:.6g}, "
              f"certified - truth = {w.feasible_lo_gap:.3g}"),

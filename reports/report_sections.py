@@ -152,7 +152,7 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
             ("J_e / tr P_OP", d.J_e / tr_op, "at least one plus design.eaves_margin"),
             ("mu_OP", d.mu_open_loop,
              "Theorem 1" if getattr(d, "worst_case", None) is None else
-             "certified confidentiality threshold over the channel intervals"),
+             "true worst-case confidentiality threshold over the channel intervals"),
             ("feasible mu from", feas[0] if feas else None, "confidentiality end"),
             ("feasible mu to", feas[1] if feas else None, "budget end"),
             ("objective value", d.objective, d.objective_name),
@@ -161,10 +161,10 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
             ("solver", d.solver, "certificate LMIs"), ("status", d.status, "solver status")]
     wc = getattr(d, "worst_case", None)
     if wc is not None and np.isfinite(getattr(wc, "mu_open_loop", float("nan"))):
-        rows.insert(6, ("mu_OP, true worst case", wc.mu_open_loop,
-                        f"Theorem 1 at the worst gamma_e = {fmt(wc.gamma_e_threshold)} "
-                        f"(dense evaluation); the certificate is {fmt(wc.mu_open_loop_gap)} "
-                        "more conservative"))
+        rows.insert(6, ("mu_OP, certified", wc.mu_open_loop_certified,
+                        f"the subdivided LMI certificate proves J_e >= tr P_OP from here "
+                        f"({fmt(wc.mu_open_loop_gap)} above the true threshold, Theorem 1 at "
+                        f"the worst gamma_e = {fmt(wc.gamma_e_threshold)})"))
     blocks.append(table(rows))
     cert = scalars(getattr(d, "certificate", None))
     if cert:
@@ -246,7 +246,7 @@ def section_curves(ctx: Context) -> tuple[list[Block], dict]:
                        f"gamma_e in [{ge[0]:g}, {ge[1]:g}] at each mu) against mu for plant "
                        f"{p.name}: the curves the robust design is held to, with tr P_OP, the "
                        "worst-case mu_OP, the user budget, the robust admissible interval "
-                       "(certified) and the designed mu. Dotted: the curves at the nominal "
+                       "(true worst case) and the designed mu. Dotted: the curves at the nominal "
                        f"midpoints gamma_bar = {ch.gamma_bar:g}, gamma_e = {ch.gamma_e:g}.")
             entry["worst_case"] = w.to_dict()
         else:

@@ -75,18 +75,20 @@ def test_robust_spec_reports_worst_case(capsys):
     assert data["worst_case"]["J"] <= data["certificate"]["J_upper"] * (1 + 1e-9)
     assert data["worst_case"]["J_e"] >= data["certificate"]["J_e_lower"] * (1 - 1e-9)
     w = data["worst_case"]
-    assert data["mu_open_loop"] == pytest.approx(0.74885, abs=1e-5)  # certified
-    assert w["mu_open_loop"] == pytest.approx(0.73169, abs=1e-5)  # true, dense
-    assert w["mu_open_loop_certified"] == data["mu_open_loop"]
-    assert w["mu_open_loop_gap"] == pytest.approx(data["mu_open_loop"] - w["mu_open_loop"],
+    assert data["mu_open_loop"] == w["mu_open_loop"] == pytest.approx(0.73169, abs=1e-5)
+    assert w["mu_open_loop_certified"] >= data["mu_open_loop"]
+    assert w["mu_open_loop_gap"] == pytest.approx(w["mu_open_loop_certified"] - w["mu_open_loop"],
                                                   rel=1e-9)
+    pieces = data["certificate"]["pieces"]
+    assert pieces["gap"] <= pieces["rtol"] == 1e-6 and len(pieces["pieces"]) >= 1
     assert w["feasible_lo"] == pytest.approx(w["mu_open_loop"], rel=1e-12)
     code, out, _ = run_cli(capsys, "design", str(DATA / "robust.toml"))
-    assert "true worst case by dense evaluation" in out
+    assert "true worst case (J at the top of the gamma_bar interval" in out
     assert "Theorem 1 threshold" not in out
-    assert (f"certified confidentiality threshold over the gamma_e interval (Theorem 1 at the "
-            f"worst gamma_e = 0.6 would give {w['mu_open_loop']:.6g})") in out
-    assert "certified - truth = 0.0172" in out
+    assert (f"true worst-case confidentiality threshold over the gamma_e interval (Theorem 1 at "
+            f"the worst gamma_e = 0.6; the LMI certificate proves it from mu = "
+            f"{w['mu_open_loop_certified']:.6g})") in out
+    assert "certified on" in out and "pieces" in out
 
 
 def test_multiplant_spec_lists_plants(capsys):

@@ -117,8 +117,10 @@ def test_robust_multiplant_thresholds_are_the_largest_over_plants(spec):
     w = d.worst_case
     assert w.mu_open_loop == pytest.approx(max(truths), rel=1e-8)
     assert [p.worst_case.mu_open_loop for p in d.plants] == pytest.approx(truths, rel=1e-8)
-    assert w.mu_open_loop_certified == d.mu_open_loop >= w.mu_open_loop
-    assert w.mu_open_loop_gap == pytest.approx(d.mu_open_loop - max(truths), rel=1e-6, abs=1e-12)
+    assert d.mu_open_loop == w.mu_open_loop  # the design uses the true threshold
+    assert w.mu_open_loop_certified >= w.mu_open_loop
+    assert w.mu_open_loop_gap == pytest.approx(w.mu_open_loop_certified - max(truths), rel=1e-6,
+                                               abs=1e-12)
 
 
 @pytest.mark.parametrize("objective, aggregate, plants, grid", [
@@ -137,9 +139,10 @@ def test_method_says_when_the_dense_grid_fallback_is_used(spec, objective, aggre
                                       else "concave") + "; no grid)")
 
 
-def test_dense_grid_fallback_with_a_gamma_e_interval_uses_the_lmi_grid(spec):
+def test_dense_grid_fallback_with_a_gamma_e_interval_uses_the_true_worst_case(spec):
     ch = ChannelSpec(0.2, 0.5, [0.38, 0.42])
     design = DesignSpec(legit_budget=1.0, objective="relative", aggregate="sum")
     d = design_mu(spec.plants[:2], ch, design)
-    assert d.method.startswith("dense grid of 129 mu values")
-    assert d.verification["points"] == 33 and d.verification["passed"]
+    assert d.method.startswith("dense grid of 2049 mu values")
+    assert "true worst case of J_e over the gamma_e interval" in d.method
+    assert d.verification["points"] == 1025 and d.verification["passed"]

@@ -140,7 +140,7 @@ def test_robust_mu_open_loop_dominates_both_ends(paper_plant, paper_ss):
 def test_robust_infeasible_margin_names_the_interval(paper_plant):
     with pytest.raises(InfeasibleDesignError,
                        match=r"eaves_margin 0.2 cannot be met for plant 'paper': even mu = 1 .*"
-                             r"over gamma_e in \[0.2, 0.9\] \(certified\)"):
+                             r"at the worst gamma_e = 0.9 of \[0.2, 0.9\]"):
         design_mu(paper_plant, ChannelSpec(0.2, 0.5, [0.2, 0.9]), DesignSpec(eaves_margin=0.2))
 
 
@@ -174,23 +174,22 @@ def dense_threshold(ss, lo, hi, level, points):
 
 
 def test_robust_example_reports_certified_and_true_thresholds_and_their_gap():
-    # audit: mu_open_loop 0.74885 is the certified value; the truth over [0.2, 0.6] is 0.73169
+    # issue 14: the design uses the true threshold 0.73169 (a single shared Y certified only
+    # 0.74885); the subdivided certificate proves it to within its tolerance
     spec = load_spec(DATA / "robust.toml")
     d = design_mu(spec.plant, spec.channel, spec.design)
     ss = steady_state(spec.plant)
     w = d.worst_case
     ref, g_ref = dense_threshold(ss, 0.2, 0.6, ss.trace_P_open_loop, w.points)
-    assert_allclose(w.mu_open_loop, ref, rtol=1e-9, atol=0)
+    assert_allclose([w.mu_open_loop, d.mu_open_loop], ref, rtol=1e-9, atol=0)
     assert w.gamma_e_threshold == pytest.approx(g_ref)
     assert_allclose(w.mu_open_loop, 0.73169, atol=1e-5, rtol=0)
-    assert_allclose(d.mu_open_loop, 0.74885, atol=1e-5, rtol=0)  # certified
-    assert w.mu_open_loop_certified == d.mu_open_loop
-    assert d.mu_open_loop >= w.mu_open_loop  # certified is conservative
-    assert_allclose(w.mu_open_loop_gap, d.mu_open_loop - ref, rtol=1e-7, atol=1e-12)
-    assert w.mu_open_loop_gap > 0.01
-    # margin 0: the feasible lower end is the threshold, both certified and true
-    assert d.feasible[0] == w.feasible_lo_certified == d.mu_open_loop
-    assert_allclose([w.feasible_lo, w.feasible_lo_gap], [ref, d.feasible[0] - ref], rtol=1e-7)
+    assert 0 <= w.mu_open_loop_gap < 1e-5  # the certificate reaches it just above the truth
+    assert_allclose(w.mu_open_loop_gap, w.mu_open_loop_certified - ref, rtol=1e-7, atol=1e-15)
+    assert d.feasible[0] == w.feasible_lo == d.mu_open_loop  # margin 0: the threshold
+    # the certificate at mu_open_loop_certified holds over the whole gamma_e interval
+    (p,) = certify_mu(spec.plant, spec.channel, w.mu_open_loop_certified, spec.design)
+    assert p.certificate.J_e_lower >= ss.trace_P_open_loop * (1 - 1e-12)
     # the truth is tight: a little below it some gamma_e in the interval sees J_e < tr P_OP
     Jes = dense(ss, 0.2, 0.6, ref - 1e-4, lyap_Je, points=w.points)
     assert Jes.min() < ss.trace_P_open_loop and dense(
@@ -216,6 +215,8 @@ def test_robust_feasible_lower_end_with_margin_random_plant():
     ref_op, _ = dense_threshold(ss, 0.2, 0.5, tr, w.points)
     assert_allclose([w.feasible_lo, w.mu_open_loop], [max(ref_lo, 0), max(ref_op, 0)],
                     rtol=1e-8, atol=1e-12)
-    assert d.feasible[0] >= w.feasible_lo - 1e-12 and w.feasible_lo_gap >= -1e-12
-    assert_allclose(w.feasible_lo_gap, d.feasible[0] - w.feasible_lo, rtol=1e-9, atol=1e-15)
+    assert d.feasible[0] == w.feasible_lo  # the design's lower end is the true one
+    assert 0 <= w.feasible_lo_gap < 1e-5  # and the certificate proves it just above
+    assert_allclose(w.feasible_lo_gap, w.feasible_lo_certified - w.feasible_lo, rtol=1e-9,
+                    atol=1e-15)
     assert w.feasible_lo > w.mu_open_loop  # the margin asks for more noise
