@@ -48,7 +48,8 @@ import numpy as np
 from eavesguard.models.errors import SolverFailure
 from eavesguard.models.expectations import SteadyState
 
-from .lmi import SolveInfo, _lyap_identity_trace, _scaled, _sym, cached_lmi, solve_problem
+from .balance import balanced
+from .lmi import SolveInfo, _sym, cached_lmi, solve_problem
 from .settings import EAVES_CERT_RTOL, EAVES_MAX_PIECES
 
 __all__ = ["AffineEavesLMI", "EavesPiece", "EavesPieces", "subdivided_eaves_bound"]
@@ -139,12 +140,14 @@ class AffineEavesLMI:
     """``max t`` s.t. ``t <= tr Y(c -+ h)`` and the S-procedure LMI (module docstring).
 
     Parameters ``c``, ``h``, ``h^2``, ``1 - c``, ``mu`` and ``(1 - c) mu`` keep it
-    DPP; covariances in units of ``tr P_OP`` (:func:`design.lmi._scaled`).
+    DPP; posed in balanced coordinates with traces in the original ones
+    (:mod:`design.balance`).
     """
 
     def __init__(self, ss: SteadyState, *, vertices: int = 2):
         self.ss = ss
-        self.scale, n, A, Qs, Ps, D = _scaled(ss)
+        self.bal = b = balanced(ss)
+        self.scale, n, A, Qs, Ps, D = b.scale, b.n, b.A, b.Q, b.P, b.D
         self.Y0 = cp.Variable((n, n), symmetric=True, name="Y0")
         self.Y1 = cp.Variable((n, n), symmetric=True, name="Y1")
         self.G = cp.Variable((n, n), symmetric=True, name="G")
@@ -158,7 +161,7 @@ class AffineEavesLMI:
         F1 = AY0 + Qs + c * AY1 - Ps - mu * D - self.Y1
         N = 0.5 * F1 + (self.Z - self.Z.T)
         M = cp.bmat([[F0 - h2 * self.G, N], [N.T, AY1 + self.G]])
-        tr0, tr1 = cp.trace(self.Y0), cp.trace(self.Y1)
+        tr0, tr1 = cp.sum(cp.multiply(b.W, self.Y0)), cp.sum(cp.multiply(b.W, self.Y1))
         cons = [0.5 * (M + M.T) >> 0, self.G >> 0, self.t <= tr0 - h * tr1,
                 self.t <= tr0 + h * tr1]
         self.problem = cp.Problem(cp.Maximize(self.t), cons)
@@ -177,7 +180,8 @@ class AffineEavesLMI:
 
     def _check(self, lo: float, hi: float, mu: float) -> EavesPiece:
         """Rebuild ``M`` and ``G`` with numpy and correct the bound for negative eigenvalues."""
-        _, n, A, Qs, Ps, D = _scaled(self.ss)
+        b = self.bal
+        A, Qs, Ps, D = b.A, b.Q, b.P, b.D
         c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
         Y0, Y1 = _sym(self.Y0.value), _sym(self.Y1.value)
         G, Z = _sym(self.G.value), np.asarray(self.Z.value)
@@ -189,12 +193,12 @@ class AffineEavesLMI:
         M = _sym(np.block([[F0 - h * h * G, N], [N.T, AY1 + G]]))
         eM, eG = float(np.linalg.eigvalsh(M)[0]), float(np.linalg.eigvalsh(G)[0])
         deficit = max(0.0, -eM) * (1.0 + h * h) + max(0.0, -eG) * h * h
-        lower = min(np.trace(Y0) - h * np.trace(Y1), np.trace(Y0) + h * np.trace(Y1))
-        if deficit:
-            lower -= deficit * _lyap_identity_trace(A, hi)
-        s = self.scale
-        return EavesPiece(lo=float(lo), hi=float(hi), bound=float(lower) * s, min_eig=min(eM, eG),
-                          Y_lo=(Y0 - h * Y1) * s, Y_hi=(Y0 + h * Y1) * s)
+        t0, t1 = b.trace(Y0), b.trace(Y1)  # traces in the original coordinates
+        lower = min(t0 - h * t1, t0 + h * t1)
+        if deficit:  # F(t) >= -deficit I (balanced): Y(g) <= E + deficit L(sqrt(g) A, P_OP)
+            lower -= deficit * b.deficit_weight(hi)
+        return EavesPiece(lo=float(lo), hi=float(hi), bound=float(lower), min_eig=min(eM, eG),
+                          Y_lo=b.to_original(Y0 - h * Y1), Y_hi=b.to_original(Y0 + h * Y1))
 
 
 def subdivided_eaves_bound(ss: SteadyState, lo: float, hi: float, mu: float, worst: Any, *,

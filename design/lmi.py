@@ -23,12 +23,15 @@ P_bar) >= 0`` (``A X A' + Q >= A P_bar A' + Q = M >= P_bar``).  For
 worst case (``J_e`` is not monotone in ``gamma_e``, docs/theory.md §2 note).
 
 The problems are built once per plant with cvxpy ``Parameter`` s for every
-scalar (DPP), so re-solves skip the compilation; covariances are divided by
-``tr P_OP`` so that Clarabel's tolerances are relative.  :func:`solve_problem`
-maps the solver status explicitly, and every returned matrix is checked with
-numpy (:func:`check_legit`, :func:`check_eaves`): the certified bound is
-``tr X + max(0, -lambda_min(slack)) tr L(sqrt(a_max) A, I)`` (resp. minus for
-``Y``), rigorous whatever the solver's accuracy.
+scalar (DPP), so re-solves skip the compilation; they are posed in balanced
+coordinates (:mod:`design.balance`: the similarity ``L`` with ``L L' = P_OP``,
+every matrix of order one, traces in the original coordinates), so that
+Clarabel's tolerances are relative and ill-conditioned plants stay well
+posed.  :func:`solve_problem` maps the solver status explicitly, and every
+returned matrix is checked with numpy (:func:`check_legit`,
+:func:`check_eaves`): the certified bound is
+``tr X + max(0, -lambda_min(slack~)) tr L(sqrt(a_max) A, P_OP)`` (resp. minus
+for ``Y``), rigorous whatever the solver's accuracy.
 """
 
 from __future__ import annotations
@@ -42,10 +45,11 @@ from typing import Any
 
 import cvxpy as cp
 import numpy as np
-import scipy.linalg
 
 from eavesguard.models.errors import InaccurateSolutionWarning, SolverFailure
 from eavesguard.models.expectations import SteadyState
+
+from .balance import Balanced, balanced
 
 __all__ = [
     "SolveInfo",
@@ -205,25 +209,6 @@ def _sym(M: np.ndarray) -> np.ndarray:
     return 0.5 * (M + M.T)
 
 
-def _lyap_identity_trace(A: np.ndarray, scale: float) -> float:
-    """``tr L(sqrt(scale) A, I)``: turns an eigenvalue deficit into a trace correction."""
-    return float(np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(scale) * A,
-                                                               np.eye(A.shape[0]))))
-
-
-def _scaled(ss: SteadyState) -> tuple[float, int, np.ndarray, np.ndarray, np.ndarray,
-                                       np.ndarray]:
-    """``(scale, n, A, Q, P_bar, P_n - P_bar)`` with covariances in units of ``tr P_OP``.
-
-    The LMIs are posed on unit-scale data so that the solver's tolerances do not
-    depend on the plant's units; ``P_n - P_bar`` is ``d/dmu`` of the covariance
-    of an accepted packet (Lemma 3).
-    """
-    scale = ss.trace_P_open_loop
-    return (scale, ss.plant.n, ss.plant.A, ss.plant.Q / scale, ss.P_bar / scale,
-            (ss.P_noise - ss.P_bar) / scale)
-
-
 @dataclass(frozen=True)
 class LegitBound:
     """A checked certificate ``X >= E[P]`` on a set of vertices ``a``.
@@ -240,7 +225,8 @@ class LegitBound:
     a : tuple of float
         Vertices.
     min_eig : tuple of float
-        ``lambda_min`` of the slack ``X - a (A X A' + Q) - (1 - a) P_bar`` per vertex.
+        ``lambda_min`` of the slack ``X - a (A X A' + Q) - (1 - a) P_bar`` per vertex,
+        in balanced coordinates (:mod:`design.balance`: relative to ``P_OP``).
     slack_norm : tuple of float
         ``|slack|_F / |X|_F`` per vertex (0 at a tight optimum).
     solve : SolveInfo
@@ -280,39 +266,49 @@ class EavesBound:
     solve: SolveInfo
 
 
-def check_legit(X: np.ndarray, ss: SteadyState, a: tuple[float, ...], solve: SolveInfo,
-                slope: tuple[float, ...] = ()) -> LegitBound:
-    """Check ``X >= a (A X A' + Q) + (1 - a) P_bar`` with numpy at each vertex ``a``."""
-    A, Q, P = ss.plant.A, ss.plant.Q, ss.P_bar
-    X = _sym(np.asarray(X, dtype=float))
+def check_legit(X: np.ndarray | None, ss: SteadyState, a: tuple[float, ...], solve: SolveInfo,
+                slope: tuple[float, ...] = (), *, Xb: np.ndarray | None = None,
+                bal: Balanced | None = None) -> LegitBound:
+    """Check ``X >= a (A X A' + Q) + (1 - a) P_bar`` with numpy at each vertex ``a``.
+
+    In balanced coordinates (:mod:`design.balance`; pass ``Xb`` to skip the
+    transformation of ``X``): ``lambda_min(S~) >= -d`` gives ``X + d L(sqrt(a) A,
+    P_OP) >= E[P]``, so ``J_upper = tr X + d tr L(sqrt(a_max) A, P_OP)``.
+    """
+    b = bal if bal is not None else balanced(ss)
+    Xb = _sym(np.asarray(Xb, dtype=float)) if Xb is not None else b.to_balanced(X)
     eigs, norms = [], []
     for av in a:
-        S = _sym(X - av * (A @ X @ A.T + Q) - (1.0 - av) * P)  # slack of the LMI
+        S = _sym(Xb - av * (b.A @ Xb @ b.A.T + b.Q) - (1.0 - av) * b.P)  # slack, balanced
         eigs.append(float(np.linalg.eigvalsh(S)[0]))
-        norms.append(float(np.linalg.norm(S) / max(np.linalg.norm(X), 1e-300)))
+        norms.append(float(np.linalg.norm(S) / max(np.linalg.norm(Xb), 1e-300)))
     deficit = max(0.0, -min(eigs))
-    # X + deficit L(sqrt(a) A, I) >= E[P] for all a in the hull; tr L increases with a
-    J_upper = float(np.trace(X)) + (deficit * _lyap_identity_trace(A, max(a)) if deficit else 0.0)
-    return LegitBound(X=X, trace_X=float(np.trace(X)), J_upper=J_upper, a=tuple(a),
+    tr = b.trace(Xb)  # tr L(sqrt(a) A, P_OP) increases with a: the largest vertex covers all
+    J_upper = tr + (deficit * b.deficit_weight(max(a)) if deficit else 0.0)
+    return LegitBound(X=b.to_original(Xb), trace_X=tr, J_upper=J_upper, a=tuple(a),
                       min_eig=tuple(eigs), slack_norm=tuple(norms), solve=solve,
                       slope=tuple(slope))
 
 
-def check_eaves(Y: np.ndarray, ss: SteadyState, gamma_e: tuple[float, ...], mu: float,
-                solve: SolveInfo, slope: float = float("nan")) -> EavesBound:
-    """Check ``Y <= gamma_e (A Y A' + Q) + (1 - gamma_e)((1 - mu) P_bar + mu P_n)`` with numpy."""
-    A, Q = ss.plant.A, ss.plant.Q
-    Pm = (1.0 - mu) * ss.P_bar + mu * ss.P_noise  # packet accepted: estimate or noise
-    Y = _sym(np.asarray(Y, dtype=float))
+def check_eaves(Y: np.ndarray | None, ss: SteadyState, gamma_e: tuple[float, ...], mu: float,
+                solve: SolveInfo, slope: float = float("nan"), *, Yb: np.ndarray | None = None,
+                bal: Balanced | None = None) -> EavesBound:
+    """Check ``Y <= gamma_e (A Y A' + Q) + (1 - gamma_e)((1 - mu) P_bar + mu P_n)`` with numpy.
+
+    In balanced coordinates, like :func:`check_legit`.
+    """
+    b = bal if bal is not None else balanced(ss)
+    Yb = _sym(np.asarray(Yb, dtype=float)) if Yb is not None else b.to_balanced(Y)
+    Pm = b.P + mu * b.D  # packet accepted: estimate or noise
     eigs, norms = [], []
     for g in gamma_e:
-        S = _sym(g * (A @ Y @ A.T + Q) + (1.0 - g) * Pm - Y)  # slack of the LMI
+        S = _sym(g * (b.A @ Yb @ b.A.T + b.Q) + (1.0 - g) * Pm - Yb)  # slack, balanced
         eigs.append(float(np.linalg.eigvalsh(S)[0]))
-        norms.append(float(np.linalg.norm(S) / max(np.linalg.norm(Y), 1e-300)))
+        norms.append(float(np.linalg.norm(S) / max(np.linalg.norm(Yb), 1e-300)))
     deficit = max(0.0, -min(eigs))
-    lower = float(np.trace(Y)) - (deficit * _lyap_identity_trace(A, max(gamma_e))
-                                  if deficit else 0.0)
-    return EavesBound(Y=Y, trace_Y=float(np.trace(Y)), J_e_lower=lower, gamma_e=tuple(gamma_e),
+    tr = b.trace(Yb)
+    lower = tr - (deficit * b.deficit_weight(max(gamma_e)) if deficit else 0.0)
+    return EavesBound(Y=b.to_original(Yb), trace_Y=tr, J_e_lower=lower, gamma_e=tuple(gamma_e),
                       mu=float(mu), min_eig=tuple(eigs), slack_norm=tuple(norms),
                       slope=float(slope), solve=solve)
 
@@ -332,7 +328,8 @@ class LegitUpperLMI:
 
     def __init__(self, ss: SteadyState, *, vertices: int = 1):
         self.ss = ss
-        self.scale, n, A, Qs, Ps, _ = _scaled(ss)
+        self.bal = b = balanced(ss)
+        self.scale, n, A, Qs, Ps = b.scale, b.n, b.A, b.Q, b.P
         self.X = cp.Variable((n, n), symmetric=True, name="X")
         self._A, self._Qs, self._Ps = A, Qs, Ps
         self.a = [cp.Parameter(nonneg=True, name=f"a{v}") for v in range(vertices)]
@@ -340,7 +337,7 @@ class LegitUpperLMI:
         for av in self.a:
             S = self.X - av * (A @ self.X @ A.T + Qs - Ps) - Ps  # slack, affine in a
             self.cons.append(0.5 * (S + S.T) >> 0)
-        self.problem = cp.Problem(cp.Minimize(cp.trace(self.X)), self.cons)
+        self.problem = cp.Problem(cp.Minimize(cp.sum(cp.multiply(b.W, self.X))), self.cons)
 
     def solve(self, a: tuple[float, ...], *, solver_options: dict[str, Any] | None = None
               ) -> LegitBound:
@@ -353,7 +350,7 @@ class LegitUpperLMI:
         dS = self._A @ Xs @ self._A.T + self._Qs - self._Ps  # -d(slack)/da at the optimum
         slope = tuple(float(np.sum(np.asarray(c.dual_value) * dS)) * self.scale
                       if c.dual_value is not None else float("nan") for c in self.cons)
-        return check_legit(Xs * self.scale, self.ss, tuple(a), info, slope=slope)
+        return check_legit(None, self.ss, tuple(a), info, slope=slope, Xb=Xs, bal=self.bal)
 
 
 class EavesLowerLMI:
@@ -366,7 +363,8 @@ class EavesLowerLMI:
 
     def __init__(self, ss: SteadyState, *, vertices: int = 1):
         self.ss = ss
-        self.scale, n, A, Qs, Ps, self._D = _scaled(ss)
+        self.bal = b = balanced(ss)
+        self.scale, n, A, Qs, Ps, self._D = b.scale, b.n, b.A, b.Q, b.P, b.D
         self.Y = cp.Variable((n, n), symmetric=True, name="Y")
         self.g = [cp.Parameter(nonneg=True, name=f"g{v}") for v in range(vertices)]
         self.w = [cp.Parameter(nonneg=True, name=f"w{v}") for v in range(vertices)]
@@ -374,7 +372,7 @@ class EavesLowerLMI:
         for g, w in zip(self.g, self.w, strict=True):
             S = g * (A @ self.Y @ A.T + Qs) + (1 - g) * Ps + w * self._D - self.Y
             self.cons.append(0.5 * (S + S.T) >> 0)
-        self.problem = cp.Problem(cp.Maximize(cp.trace(self.Y)), self.cons)
+        self.problem = cp.Problem(cp.Maximize(cp.sum(cp.multiply(b.W, self.Y))), self.cons)
 
     def solve(self, gamma_e: tuple[float, ...], mu: float, *,
               solver_options: dict[str, Any] | None = None) -> EavesBound:
@@ -389,8 +387,8 @@ class EavesLowerLMI:
             lam = c.dual_value
             if lam is not None:  # dp/dmu = sum_v <Lambda_v, dS_v/dmu>, in units of tr P_OP
                 slope += (1.0 - gv) * float(np.sum(np.asarray(lam) * self._D))
-        return check_eaves(self.Y.value * self.scale, self.ss, tuple(gamma_e), mu, info,
-                           slope=slope * self.scale)
+        return check_eaves(None, self.ss, tuple(gamma_e), mu, info, slope=slope * self.scale,
+                           Yb=self.Y.value, bal=self.bal)
 
 
 class RobustConfidentialityLMI:
@@ -402,12 +400,13 @@ class RobustConfidentialityLMI:
 
     def __init__(self, ss: SteadyState, *, vertices: int = 2):
         self.ss = ss
-        self.scale, n, A, Qs, Ps, D = _scaled(ss)
+        b = balanced(ss)
+        self.scale, n, A, Qs, Ps, D = b.scale, b.n, b.A, b.Q, b.P, b.D
         self.Y = cp.Variable((n, n), symmetric=True, name="Y")
         self.mu = cp.Variable(name="mu")
         self.g = [cp.Parameter(nonneg=True, name=f"g{v}") for v in range(vertices)]
         self.target = cp.Parameter(name="target")
-        cons = [self.mu >= 0, self.mu <= 1, cp.trace(self.Y) >= self.target]
+        cons = [self.mu >= 0, self.mu <= 1, cp.sum(cp.multiply(b.W, self.Y)) >= self.target]
         for g in self.g:
             S = g * (A @ self.Y @ A.T + Qs) + (1 - g) * Ps + ((1 - g) * self.mu) * D - self.Y
             cons.append(0.5 * (S + S.T) >> 0)

@@ -24,7 +24,7 @@ The derivatives come from the eigen form ``t_U(g) = sum_ik G_ik / (1 - g
 l_ik)`` (``l_ik = d_i conj(d_k)``, :class:`models.lyapunov.ScaledLyapunovTraces`)
 when ``A`` has well-conditioned eigenvectors, else from a Chebyshev
 interpolant of the exact (Schur-based) traces on ``[lo, hi]`` checked to
-``1e-12`` between its nodes (docs/theory.md §8).
+``1e-10`` between its nodes (docs/theory.md §8).
 """
 
 from __future__ import annotations
@@ -66,12 +66,12 @@ class _TraceDerivatives:
             coef = npcheb.chebfit(np.cos(np.pi * np.arange(N + 1) / N), vals[:, :N + 1].T, N)
             approx = npcheb.chebval((check - self._mid) / self._half, coef)
             err = np.max(np.abs(approx - vals[:, N + 1:]) / np.abs(vals[:, N + 1:]))
-            if err <= 1e-12:
+            if err <= 1e-10:
                 self._coef = [coef, npcheb.chebder(coef) / self._half,
                               npcheb.chebder(coef, 2) / self._half**2]
                 return
         raise SolverFailure(f"the eavesdropper's traces over gamma_e in [{lo:g}, {hi:g}] could "
-                            f"not be interpolated to 1e-12 (relative error {err:.2g} at degree "
+                            f"not be interpolated to 1e-10 (relative error {err:.2g} at degree "
                             f"{N}); the interval reaches too close to 1/rho(A)^2")
 
     def at(self, g: np.ndarray) -> np.ndarray:

@@ -53,10 +53,33 @@ class SteadyStateFilter:
 
 
 def _posterior(M: np.ndarray, C: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    S = C @ M @ C.T + R  # innovation covariance
-    K = np.linalg.solve(S, C @ M).T  # M C' S^-1 (S, M symmetric)
-    P = M - K @ C @ M  # measurement update
-    return 0.5 * (P + P.T), K
+    """Measurement update ``P = M - M C' (C M C' + R)^-1 C M`` and gain ``K = P C' R^-1``.
+
+    In information form through square roots, never by the subtraction:
+    with ``R = L_R L_R'``, ``M = L L'`` and ``G = L_R^-1 C L = U diag(s) V'``,
+    ``P = (M^-1 + C' R^-1 C)^-1 = (L V) diag(1 / (1 + s^2)) (L V)'``, a sum of PSD
+    terms with no cancellation however large ``M`` is against ``P`` (docs/theory.md §8).
+    """
+    L = _psd_sqrt(M)
+    LR = np.linalg.cholesky(R)
+    Cw = scipy.linalg.solve_triangular(LR, C, lower=True)  # whitened C: R^-1/2 C
+    _, sv, Vt = np.linalg.svd(Cw @ L)  # full V: n x n
+    d = np.ones(L.shape[1])
+    d[:sv.size] = 1.0 / (1.0 + sv * sv)
+    F = L @ Vt.T
+    P = (F * d) @ F.T
+    P = 0.5 * (P + P.T)
+    K = scipy.linalg.solve_triangular(LR, Cw @ P, lower=True, trans="T").T  # P C' R^-1
+    return P, K
+
+
+def _psd_sqrt(M: np.ndarray) -> np.ndarray:
+    """A square root ``L L' = M`` of a PSD matrix (Cholesky, or eigen for a singular one)."""
+    try:
+        return np.linalg.cholesky(0.5 * (M + M.T))
+    except np.linalg.LinAlgError:
+        w, V = np.linalg.eigh(0.5 * (M + M.T))
+        return V * np.sqrt(np.maximum(w, 0.0))
 
 
 def _relative(R: np.ndarray, X: np.ndarray) -> float:
@@ -74,17 +97,32 @@ def _riccati_step(A, C, Q, R, M) -> np.ndarray:
 
 
 def _dare_residual(A, C, Q, R, M) -> float:
-    S = C @ M @ C.T + R
-    res = A @ M @ A.T - A @ M @ C.T @ np.linalg.solve(S, C @ M @ A.T) + Q - M
-    return _relative(res, M)
+    """``|A P(M) A' + Q - M| / |M|`` with the stable update :func:`_posterior`."""
+    return _relative(_riccati_step(A, C, Q, R, M) - M, M)
+
+
+def _normalised(plant: PlantSpec) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(Cs, Qs, q)``: the filtering DARE with ``R = I`` and ``Q`` of unit size.
+
+    The DARE's solution is unchanged by whitening the output (``C -> L_R^-1 C``,
+    ``R -> I``) and ``M(Q, C, I) = q M(Q / q, sqrt(q) C, I)``; so the solver sees
+    data of unit scale whatever the units and the conditioning of ``R``.
+    """
+    LR = np.linalg.cholesky(plant.R)
+    Cw = scipy.linalg.solve_triangular(LR, plant.C, lower=True)
+    q = float(np.max(np.abs(plant.Q)))
+    return np.sqrt(q) * Cw, plant.Q / q, q
 
 
 def steady_state_filter(plant: PlantSpec) -> SteadyStateFilter:
     """Compute the sensor's steady-state filter (eq:pbar), with residual checks.
 
-    The DARE is solved for unit-scale noise (it is homogeneous in ``(Q, R)``)
-    and the solution polished by Riccati iterations while its residual
-    decreases, so the result does not depend on the units of the plant.
+    The DARE is solved on normalised data (:func:`_normalised`: whitened output,
+    unit-size ``Q``), polished by Riccati iterations while its residual
+    decreases, and the measurement update is taken in information form
+    (:func:`_posterior`), so that valid plants with ``Q``, ``R`` anywhere in
+    the accepted range and ill-conditioned covariances keep their accuracy
+    (docs/theory.md §8).
 
     Parameters
     ----------
@@ -98,38 +136,38 @@ def steady_state_filter(plant: PlantSpec) -> SteadyStateFilter:
     Raises
     ------
     SolverFailure
-        If the DARE residual exceeds ``RESIDUAL_RTOL``.
+        If the DARE or the ``P_bar`` fixed point residual exceeds ``RESIDUAL_RTOL``.
     """
-    A, C, Q, R = plant.A, plant.C, plant.Q, plant.R
-    # The filtering DARE is homogeneous: M(s Q, s R) = s M(Q, R).  Solve it for unit-scale
-    # noise so that the solver's absolute tolerances do not depend on the user's units.
-    scale = max(float(np.max(np.abs(Q))), float(np.max(np.abs(R))))
-    Qs, Rs = Q / scale, R / scale
+    A = plant.A
+    Cs, Qs, q = _normalised(plant)
+    Is = np.eye(Cs.shape[0])
     try:
-        Ms = scipy.linalg.solve_discrete_are(A.T, C.T, Qs, Rs)  # filtering DARE (dual)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise SolverFailure(f"the Riccati equation of plant '{plant.name}' could not be solved "
-                            f"({exc}); check that Q and R are well scaled") from None
-    Ms = 0.5 * (Ms + Ms.T)
-    res = _dare_residual(A, C, Qs, Rs, Ms)
-    for _ in range(_POLISH_STEPS):  # Riccati iteration: a contraction near the solution
-        nxt = _riccati_step(A, C, Qs, Rs, Ms)
-        nres = _dare_residual(A, C, Qs, Rs, nxt)
+        Ms = scipy.linalg.solve_discrete_are(A.T, Cs.T, Qs, Is)  # filtering DARE (dual)
+        Ms = 0.5 * (Ms + Ms.T)
+        res = _dare_residual(A, Cs, Qs, Is, Ms)
+    except (np.linalg.LinAlgError, ValueError):
+        Ms, res = Qs.copy(), np.inf  # Riccati iteration from Q alone
+    if not np.isfinite(res):
+        Ms, res = Qs.copy(), _dare_residual(A, Cs, Qs, Is, Qs)
+    steps = _POLISH_STEPS if res < 1e-3 else 2000  # far off: iterate (a contraction)
+    for _ in range(steps):
+        nxt = _riccati_step(A, Cs, Qs, Is, Ms)
+        nres = _dare_residual(A, Cs, Qs, Is, nxt)
         if not nres < res:
             break
         Ms, res = nxt, nres
-    M = scale * Ms
-    S = C @ M @ C.T + R
-    dare_res = res
-    P_bar, K = _posterior(M, C, R)
-    M_next = A @ P_bar @ A.T + Q  # time update of P_bar is M again
-    P_again, _ = _posterior(M_next, C, R)
+    M = q * Ms
+    S = plant.C @ M @ plant.C.T + plant.R
+    P_bar, K = _posterior(M, plant.C, plant.R)
+    P_again, _ = _posterior(A @ P_bar @ A.T + plant.Q, plant.C, plant.R)  # time update is M
     pbar_res = _relative(P_again - P_bar, P_bar)
-    if not (dare_res <= RESIDUAL_RTOL and pbar_res <= RESIDUAL_RTOL):
+    if not (res <= RESIDUAL_RTOL and pbar_res <= RESIDUAL_RTOL):
         raise SolverFailure(f"steady-state Kalman filter of plant '{plant.name}' does not check: "
-                            f"DARE residual {dare_res:.3g}, P_bar residual {pbar_res:.3g}")
+                            f"DARE residual {res:.3g}, P_bar residual {pbar_res:.3g} (relative, "
+                            f"above {RESIDUAL_RTOL:g}); the Riccati equation is too "
+                            "ill-conditioned in double precision: rescale the state or the outputs")
     return SteadyStateFilter(M=readonly(M), P_bar=readonly(P_bar), K=readonly(K),
-                             innovation_cov=readonly(S), dare_residual=dare_res,
+                             innovation_cov=readonly(S), dare_residual=res,
                              pbar_residual=pbar_res)
 
 

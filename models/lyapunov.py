@@ -9,12 +9,20 @@ values of ``a`` at once from one decomposition of ``A``.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.linalg
 
 from .chebyshev import chebyshev_interpolate
-from .errors import SolverFailure, SpecError
-from .tolerances import EIGVEC_COND_MAX, RESIDUAL_RTOL, STABILITY_MARGIN, TINY
+from .errors import InaccurateSolutionWarning, SolverFailure, SpecError
+from .tolerances import (
+    EIGVEC_COND_MAX,
+    LYAPUNOV_WARN_RTOL,
+    RESIDUAL_RTOL,
+    STABILITY_MARGIN,
+    TINY,
+)
 from .validation import spectral_radius
 
 __all__ = ["lyapunov_solution", "lyapunov_residual", "ScaledLyapunovTraces"]
@@ -26,16 +34,78 @@ _EIGEN_DIRECT_MAX_TERMS = 9
 
 
 def lyapunov_residual(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> float:
-    """Relative residual ``|V - T V T' - U|_F / |V|_F`` of eq:lyap."""
-    R = V - T @ V @ T.T - U
-    return float(np.linalg.norm(R) / max(np.linalg.norm(V), TINY))
+    """Relative residual ``|V - T V T' - U|_F / |V|_F`` of eq:lyap, in extended precision.
+
+    The products are formed in ``numpy.longdouble`` (64-bit mantissa on x86-64
+    Linux; plain double where the platform has no wider type), so the residual
+    of an accurate solution is not swamped by the rounding of ``T V T'``.
+    """
+    Tl, Vl = T.astype(np.longdouble), V.astype(np.longdouble)
+    R = Vl - Tl @ Vl @ Tl.T - U.astype(np.longdouble)
+    return float(np.linalg.norm(R.astype(float)) / max(np.linalg.norm(V), TINY))
+
+
+def _stein_schur(T: np.ndarray, U: np.ndarray, schur: tuple | None = None) -> np.ndarray:
+    """``V = T V T' + U`` through the complex Schur form ``T = Z S Z^H`` (backward stable).
+
+    The triangular Stein equation is solved column by column
+    (:func:`_solve_triangular_stein`); unlike the Kronecker solve of
+    ``(I - T (x) T) vec V = vec U`` it does not form the (possibly nearly
+    singular, badly scaled) ``n^2 x n^2`` matrix.  ``schur`` reuses ``(S, Z)``.
+    """
+    S, Z = schur if schur is not None else _schur(T)
+    Ut = Z.conj().T @ U @ Z
+    X = _solve_triangular_stein(S, np.ones(1), Ut[None])[0]
+    V = np.real(Z @ X @ Z.conj().T)
+    return 0.5 * (V + V.T)
+
+
+def _schur(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return scipy.linalg.schur(np.asarray(T, dtype=float).astype(complex), output="complex")
+
+
+#: Steps of iterative refinement after the Schur solve (each kept only if it helps).
+_REFINE_STEPS = 3
+
+
+def _backward_error(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> tuple[float, np.ndarray]:
+    """``|R| / (|T|^2 |V| + |U|)`` with ``R = U + T V T' - V`` in extended precision, and ``R``."""
+    Tl, Vl = T.astype(np.longdouble), V.astype(np.longdouble)
+    R = (U.astype(np.longdouble) + Tl @ Vl @ Tl.T - Vl).astype(float)
+    scale = np.linalg.norm(T) ** 2 * np.linalg.norm(V) + np.linalg.norm(U)
+    return float(np.linalg.norm(R) / max(scale, TINY)), 0.5 * (R + R.T)
+
+
+def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float]:
+    """Schur solve, then refinement ``V += L(T, R)`` with ``R`` in extended precision.
+
+    Returns the solution and its backward error (:func:`_backward_error`); a
+    step is kept only when it halves the backward error, so refinement never
+    makes a solution worse, and stops at the extended-precision floor.
+    """
+    schur = _schur(T)
+    V = _stein_schur(T, U, schur)
+    err, R = _backward_error(T, U, V)
+    for _ in range(_REFINE_STEPS):
+        if err <= 1e-17:
+            break
+        nxt = (V.astype(np.longdouble) + _stein_schur(T, R, schur)).astype(float)
+        nerr, nR = _backward_error(T, U, nxt)
+        if not nerr < 0.5 * err:
+            break
+        V, err, R = 0.5 * (nxt + nxt.T), nerr, nR
+    return V, err
 
 
 def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.ndarray:
     """Solve ``V = T V T' + U`` (eq:lyap), the paper's ``L(T, U)`` (eq:lyapsol).
 
     The existence condition ``rho(T) < 1`` is checked before the solve and the
-    relative residual after it (python-control's ``dlyap`` does neither).
+    relative residual after it (python-control's ``dlyap`` does neither).  The
+    solve is a complex Schur (Bartels-Stewart/Kitagawa) solve followed by
+    iterative refinement with the residual in extended precision, which keeps
+    its accuracy for ill-conditioned eigenvectors where the Kronecker solve
+    loses many digits (docs/theory.md §8).
 
     Parameters
     ----------
@@ -57,18 +127,48 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
         If ``rho(T) >= 1`` (no stabilising solution: the series diverges).
     SolverFailure
         If the residual exceeds ``RESIDUAL_RTOL``.
+
+    Warns
+    -----
+    InaccurateSolutionWarning
+        If the refined backward error ``|R| / (|T|^2 |V| + |U|)`` stays above
+        ``LYAPUNOV_WARN_RTOL`` (the answer may have lost digits; the achieved
+        relative residual is in the message).
     """
     rho = spectral_radius(T)
     if not rho < 1.0 - STABILITY_MARGIN:
         raise SpecError(f"L({name}, U) needs rho({name}) < 1 (eq:lyapsum converges only then); "
                         f"got rho = {rho:.6g}")
-    V = scipy.linalg.solve_discrete_lyapunov(T, U)  # V - T V T' = U
-    V = 0.5 * (V + V.T)
+    T = np.asarray(T, dtype=float)
+    U = np.asarray(U, dtype=float)
+    V, err = _refined(T, U)
     res = lyapunov_residual(T, U, V)
     if not res <= RESIDUAL_RTOL:
         raise SolverFailure(f"Lyapunov solve for L({name}, U) has relative residual {res:.3g} "
                             f"> {RESIDUAL_RTOL:g}; {name} is too close to instability")
+    if err > LYAPUNOV_WARN_RTOL:
+        warnings.warn(f"Lyapunov solve for L({name}, U): relative residual {res:.3g} (backward "
+                      f"error {err:.3g}, above {LYAPUNOV_WARN_RTOL:g}) after iterative "
+                      f"refinement; {name} is so ill-conditioned that the solution may have lost "
+                      "digits", InaccurateSolutionWarning, stacklevel=2)
     return V
+
+
+def _solve_triangular_stein(T: np.ndarray, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
+    """Solve ``X = a T X T^H + Ut`` for upper-triangular ``T``, a batch of ``a``, ``(N, n, n)``."""
+    n = T.shape[0]
+    N = a.size
+    X = np.zeros((N, n, n), dtype=complex)
+    eye = np.eye(n)
+    for j in range(n - 1, -1, -1):
+        # column j: (I - a conj(T_jj) T) x_j = U~_j + a sum_{l>j} conj(T_jl) T x_l
+        rhs = np.array(Ut[:, :, j], dtype=complex)
+        if j < n - 1:
+            tail = X[:, :, j + 1:] @ T[j, j + 1:].conj()  # sum_l conj(T_jl) x_l
+            rhs += a[:, None] * (tail @ T.T)
+        lhs = eye[None] - (a * np.conj(T[j, j]))[:, None, None] * T[None]
+        X[:, :, j] = np.linalg.solve(lhs, rhs[..., None])[..., 0]
+    return X
 
 
 class ScaledLyapunovTraces:
@@ -240,16 +340,4 @@ class ScaledLyapunovTraces:
 
     def _solve_schur(self, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
         """Solve ``X = a T X T^H + Ut`` for a batch of ``a`` and right-hand sides ``(N, n, n)``."""
-        T, n = self._T, self.n
-        N = a.size
-        X = np.zeros((N, n, n), dtype=complex)
-        eye = np.eye(n)
-        for j in range(n - 1, -1, -1):
-            # column j: (I - a conj(T_jj) T) x_j = U~_j + a sum_{l>j} conj(T_jl) T x_l
-            rhs = np.array(Ut[:, :, j], dtype=complex)
-            if j < n - 1:
-                tail = X[:, :, j + 1:] @ T[j, j + 1:].conj()  # sum_l conj(T_jl) x_l
-                rhs += a[:, None] * (tail @ T.T)
-            lhs = eye[None] - (a * np.conj(T[j, j]))[:, None, None] * T[None]
-            X[:, :, j] = np.linalg.solve(lhs, rhs[..., None])[..., 0]
-        return X
+        return _solve_triangular_stein(self._T, a, Ut)

@@ -104,7 +104,7 @@ def test_certificate_matches_the_analytic_values(paper_plant, paper_spec):
     assert_allclose(c.J_upper, d.J, rtol=1e-8, atol=0)
     assert_allclose(c.J_e_lower, d.J_e, rtol=1e-8, atol=0)
     assert c.J_upper >= d.J * (1 - 1e-12) and c.J_e_lower <= d.J_e * (1 + 1e-12)
-    assert min(c.min_eig_X) > -1e-9 * d.plants[0].trace_P_open_loop
+    assert min(c.min_eig_X) > -1e-9  # balanced slack, relative to P_OP (design.balance)
     assert d.worst_case is None and not d.robust
     text = json.dumps(to_jsonable(d.to_dict()), allow_nan=False)
     assert '"J_upper"' in text

@@ -57,8 +57,7 @@ def test_nominal_lmis_equal_the_analytic_traces_paper_plant(paper_ss, gamma_bar,
     assert_allclose(by.J_e_lower, lyap_Je(paper_ss, gamma_e, mu), rtol=1e-8, atol=0)
     assert bx.J_upper >= lyap_J(paper_ss, gamma_bar, mu) * (1 - 1e-12)
     assert by.J_e_lower <= lyap_Je(paper_ss, gamma_e, mu) * (1 + 1e-12)
-    tr = paper_ss.trace_P_open_loop
-    assert min(bx.min_eig) > -1e-9 * tr and min(by.min_eig) > -1e-9 * tr
+    assert min(bx.min_eig) > -1e-9 and min(by.min_eig) > -1e-9  # balanced: relative to P_OP
     assert bx.solve.solver == "CLARABEL" and bx.solve.status == "optimal"
 
 

@@ -1,0 +1,66 @@
+"""High-precision references (mpmath, 60 digits) for the numerics tests of issue 14.
+
+Independent of eavesguard: the Lyapunov equation is solved as its Kronecker
+linear system ``(I - A (x) A) vec P = vec Q`` by LU in 60-digit arithmetic
+(exact to far beyond double precision whatever the eigenvector conditioning),
+and the filtering Riccati equation by the doubling algorithm (structure-
+preserving, quadratically convergent) in the same arithmetic, then
+``P_bar = M - M C' (C M C' + R)^-1 C M`` (no cancellation at 60 digits).
+"""
+
+from __future__ import annotations
+
+import mpmath as mp
+import numpy as np
+
+DPS = 60
+
+
+def _mat(X) -> mp.matrix:
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    return mp.matrix([[mp.mpf(float(v)) for v in row] for row in X])
+
+
+def _trace(M: mp.matrix) -> mp.mpf:
+    return mp.fsum(M[i, i] for i in range(M.rows))
+
+
+def lyapunov_trace(A, Q) -> float:
+    """``tr P`` with ``P = A P A' + Q``, to 60 digits, as a float."""
+    with mp.workdps(DPS):
+        A, Q = _mat(A), _mat(Q)
+        n = A.rows
+        K = mp.matrix(n * n, n * n)
+        for i in range(n):
+            for j in range(n):
+                for k in range(n):
+                    for m in range(n):
+                        K[i * n + j, k * n + m] = (1 if (i == k and j == m) else 0) \
+                            - A[i, k] * A[j, m]
+        q = mp.matrix([Q[i, j] for i in range(n) for j in range(n)])
+        p = mp.lu_solve(K, q)
+        return float(mp.fsum(p[i * n + i] for i in range(n)))
+
+
+def posterior_trace(A, C, Q, R, *, steps: int = 80) -> float:
+    """``tr P_bar`` of the steady-state filter by 60-digit doubling (module docstring).
+
+    Doubling for the filtering DARE ``M = A M A' - A M C' (C M C' + R)^-1 C M A' + Q``:
+    ``A_{k+1} = A_k (I + G_k H_k)^-1 A_k``, ``G_{k+1} = G_k + A_k (I + G_k H_k)^-1 G_k A_k'``,
+    ``H_{k+1} = H_k + A_k' H_k (I + G_k H_k)^-1 A_k`` with ``A_0 = A'``,
+    ``G_0 = C' R^-1 C``, ``H_0 = Q``; ``H_k -> M``.
+    """
+    with mp.workdps(DPS):
+        A, C, Q, R = _mat(A), _mat(C), _mat(Q), _mat(R)
+        n = A.rows
+        I = mp.eye(n)
+        Ak, Gk, Hk = A.T, C.T * mp.inverse(R) * C, Q
+        for _ in range(steps):
+            W = mp.inverse(I + Gk * Hk)
+            Ak, Gk, Hk = (Ak * W * Ak, Gk + Ak * W * Gk * Ak.T, Hk + Ak.T * Hk * W * Ak)
+            if mp.mnorm(Ak, 1) < mp.mpf(10) ** (-DPS + 5):
+                break
+        M = Hk
+        S = C * M * C.T + R
+        P = M - M * C.T * mp.inverse(S) * C * M
+        return float(_trace(P))
