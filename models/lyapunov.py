@@ -76,25 +76,29 @@ def _backward_error(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> tuple[float,
     return float(np.linalg.norm(R) / max(scale, TINY)), 0.5 * (R + R.T)
 
 
-def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float]:
+def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float, float]:
     """Schur solve, then refinement ``V += L(T, R)`` with ``R`` in extended precision.
 
-    Returns the solution and its backward error (:func:`_backward_error`); a
-    step is kept only when it halves the backward error, so refinement never
-    makes a solution worse, and stops at the extended-precision floor.
+    Returns the solution, its backward error (:func:`_backward_error`) and an
+    estimate of its relative error, ``|L(T, R)| / |V|`` (the correction a
+    further step would make, the usual estimate of iterative refinement).  A
+    refinement step is kept
+    only when it halves the backward error, so it never makes a solution
+    worse, and refinement stops at the extended-precision floor.
     """
     schur = _schur(T)
     V = _stein_schur(T, U, schur)
     err, R = _backward_error(T, U, V)
     for _ in range(_REFINE_STEPS):
-        if err <= 1e-17:
+        if err <= 1e-18:
             break
         nxt = (V.astype(np.longdouble) + _stein_schur(T, R, schur)).astype(float)
         nerr, nR = _backward_error(T, U, nxt)
         if not nerr < 0.5 * err:
             break
         V, err, R = 0.5 * (nxt + nxt.T), nerr, nR
-    return V, err
+    nxt = _stein_schur(T, R, schur)  # the next correction estimates the remaining error
+    return V, err, float(np.linalg.norm(nxt) / max(np.linalg.norm(V), TINY))
 
 
 def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.ndarray:
@@ -131,9 +135,9 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
     Warns
     -----
     InaccurateSolutionWarning
-        If the refined backward error ``|R| / (|T|^2 |V| + |U|)`` stays above
-        ``LYAPUNOV_WARN_RTOL`` (the answer may have lost digits; the achieved
-        relative residual is in the message).
+        If the error estimate ``|L(T, R)| / |V|`` of the refined solution stays
+        above ``LYAPUNOV_WARN_RTOL`` (the achieved relative residual and the
+        estimate are in the message).
     """
     rho = spectral_radius(T)
     if not rho < 1.0 - STABILITY_MARGIN:
@@ -141,16 +145,16 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
                         f"got rho = {rho:.6g}")
     T = np.asarray(T, dtype=float)
     U = np.asarray(U, dtype=float)
-    V, err = _refined(T, U)
+    V, err, estimate = _refined(T, U)
     res = lyapunov_residual(T, U, V)
     if not res <= RESIDUAL_RTOL:
         raise SolverFailure(f"Lyapunov solve for L({name}, U) has relative residual {res:.3g} "
                             f"> {RESIDUAL_RTOL:g}; {name} is too close to instability")
-    if err > LYAPUNOV_WARN_RTOL:
-        warnings.warn(f"Lyapunov solve for L({name}, U): relative residual {res:.3g} (backward "
-                      f"error {err:.3g}, above {LYAPUNOV_WARN_RTOL:g}) after iterative "
-                      f"refinement; {name} is so ill-conditioned that the solution may have lost "
-                      "digits", InaccurateSolutionWarning, stacklevel=2)
+    if estimate > LYAPUNOV_WARN_RTOL:
+        warnings.warn(f"Lyapunov solve for L({name}, U): relative residual {res:.3g} after "
+                      f"iterative refinement, but {name} is so ill-conditioned that the relative "
+                      f"error is about {estimate:.3g} (above {LYAPUNOV_WARN_RTOL:g})",
+                      InaccurateSolutionWarning, stacklevel=2)
     return V
 
 

@@ -20,11 +20,11 @@ STABILITY_MARGIN = 1e-9
 #: Lyapunov or Riccati solve.
 RESIDUAL_RTOL = 1e-9
 
-#: Backward error ``|V - T V T' - U| / (|T|^2 |V| + |U|)`` (residual in extended
-#: precision, after iterative refinement) above which a Lyapunov solution is
-#: returned with an ``InaccurateSolutionWarning``: an accurate solve reaches
-#: the rounding of ``V`` itself, about 1e-16.
-LYAPUNOV_WARN_RTOL = 1e-13
+#: Estimated relative error ``|L(T, R)| / |V|`` of a refined Lyapunov solution
+#: (``R`` its residual in extended precision: the correction one more step of
+#: refinement would make) above which it is returned with an
+#: ``InaccurateSolutionWarning``.
+LYAPUNOV_WARN_RTOL = 1e-8
 
 #: Condition number of the eigenvector matrix above which the eigen-based
 #: fast Lyapunov trace evaluation is not trusted (defective or nearly
