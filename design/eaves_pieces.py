@@ -52,7 +52,8 @@ from .balance import balanced
 from .lmi import SolveInfo, _sym, cached_lmi, solve_problem
 from .settings import EAVES_CERT_RTOL, EAVES_MAX_PIECES
 
-__all__ = ["AffineEavesLMI", "EavesPiece", "EavesPieces", "subdivided_eaves_bound"]
+__all__ = ["AffineEavesLMI", "EavesPiece", "EavesPieces", "subdivided_eaves_bound",
+           "check_positive"]
 
 
 @dataclass(frozen=True)
@@ -249,8 +250,7 @@ def subdivided_eaves_bound(ss: SteadyState, lo: float, hi: float, mu: float, wor
                 f"the certificate of J_e over gamma_e in [{lo:g}, {hi:g}] at mu = {mu:.6g} is "
                 f"{bound:.6g}, below the true worst case {W:.6g} by {(W - bound) / abs(W):.2g} "
                 f"relative after {len(done)} pieces (tolerance {rtol:g}, at most {max_pieces} "
-                "pieces); the LMIs are too inaccurate for this plant: narrow the interval or "
-                "loosen the tolerance")
+                "pieces): it could not be made tight; narrow the gamma_e interval")
         todo = []
         for k in bad:
             del done[k]
@@ -259,10 +259,21 @@ def subdivided_eaves_bound(ss: SteadyState, lo: float, hi: float, mu: float, wor
     ordered = sorted(done.items())
     crit = min(ordered, key=lambda kv: kv[1][0].bound)[1]
     bound = crit[0].bound
-    if not bound > 0:
-        raise SolverFailure(f"the certified lower bound on J_e over gamma_e in [{lo:g}, {hi:g}] "
-                            f"at mu = {mu:.6g} came out {bound:.6g} (not positive; true worst "
-                            f"case {W:.6g}): no certificate")
+    check_positive(bound, W, lo, hi, mu)
     return EavesPieces(pieces=tuple(p for _, (p, _) in ordered), bound=bound, worst_case=W,
                        gamma_e=g_w, rtol=rtol, gap=(W - bound) / abs(W), mu=float(mu),
                        solves=solves, solve=crit[1])
+
+
+def check_positive(bound: float, worst: float, lo: float, hi: float, mu: float) -> None:
+    """Refuse a certified lower bound on ``J_e`` that is not positive (no certificate).
+
+    Raises
+    ------
+    SolverFailure
+        With the bound, the true worst case and the interval.
+    """
+    if not bound > 0:
+        raise SolverFailure(f"the certified lower bound on J_e over gamma_e in [{lo:g}, {hi:g}] "
+                            f"at mu = {mu:.6g} came out {bound:.6g} (not positive; true worst "
+                            f"case {worst:.6g}): no certificate")

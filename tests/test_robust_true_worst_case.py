@@ -194,3 +194,22 @@ def test_J_is_increasing_in_gamma_bar_so_its_worst_case_is_the_top():
         for mu in (0.0, 0.4, 0.9):
             J = legit_error_trace(ss, gbs, np.full_like(gbs, mu))
             assert np.all(np.diff(J) >= -1e-13 * J[1:])
+
+
+def test_certificate_errors_are_errors_not_results():
+    from eavesguard.design.eaves_pieces import check_positive, subdivided_eaves_bound
+    from eavesguard.design.worst_case import EavesWorstCase
+    from eavesguard.models.errors import SolverFailure
+
+    ss = steady_state(issue_like_plant())
+    ge = (0.3681, 0.8556)
+    wc = EavesWorstCase(ss, *ge)
+    # the subdivision limit: a gap still above the tolerance is refused, with the numbers
+    with pytest.raises(SolverFailure, match=r"the certificate of J_e over gamma_e in \[0.3681, "
+                       r"0.8556\] at mu = 0.884 is \S+, below the true worst case \S+ by \S+ "
+                       r"relative after \d+ pieces \(tolerance 1e-06, at most 3 pieces\): it "
+                       r"could not be made tight"):
+        subdivided_eaves_bound(ss, *ge, 0.884, wc, max_pieces=3)
+    with pytest.raises(SolverFailure, match=r"came out -2739 \(not positive; true worst case 1\)"):
+        check_positive(-2739.0, 1.0, *ge, 1.0)  # the issue's negative bound (times tr P_OP)
+    check_positive(1e-300, 1.0, *ge, 1.0)  # positive passes
