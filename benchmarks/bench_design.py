@@ -137,9 +137,11 @@ def main() -> None:
     print("|---|---|---|---|---|")
     print(f"| robust, gamma_bar in [0.4, 0.6], gamma_e in [0.2, 0.6] | {t_rob * 1e3:.1f} | "
           f"{dr.timings['outer'] * 1e3:.1f} | {dr.timings['certificate'] * 1e3:.1f} | "
-          f"J_e gap {dr.worst_case.J_e_gap:.1e}, {dr.binding} binds; mu_open_loop certified "
-          f"{dr.mu_open_loop:.5f}, true (dense) {dr.worst_case.mu_open_loop:.5f}, gap "
-          f"{dr.worst_case.mu_open_loop_gap:.4f} |")
+          f"J_e gap {dr.worst_case.J_e_gap:.1e} ({len(dr.certificate.pieces.pieces)} "
+          f"certificate pieces), {dr.binding} binds; mu_open_loop true "
+          f"{dr.worst_case.mu_open_loop:.5f}, certified from "
+          f"{dr.worst_case.mu_open_loop_certified:.5f}, gap "
+          f"{dr.worst_case.mu_open_loop_gap:.1e} |")
     print(f"| 3 plants, nominal, aggregate min | {t_multi * 1e3:.1f} | "
           f"{dm.timings['outer'] * 1e3:.1f} | {dm.timings['certificate'] * 1e3:.1f} | "
           f"{dm.binding} of '{dm.binding_plant}' binds |\n")
