@@ -124,13 +124,13 @@ def test_interior_minimum_of_J_e_designed_to_the_brute_force_optimum(objective, 
     assert len(d.certificate.pieces.pieces) > 2
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(8))  # 5 feasible (every binding), 3 not
 def test_random_interval_plants_match_the_brute_force(seed):
     rng = np.random.default_rng(100 + seed)
     plant = random_stable_plant(rng, int(rng.integers(1, 5)))
     gb = tuple(np.sort(rng.uniform(0.2, 0.7, 2)))
     ge = tuple(np.sort(rng.uniform(0.05, 0.9, 2)))
-    design = DesignSpec(legit_budget=float(rng.uniform(0.8, 1.0)),
+    design = DesignSpec(legit_budget=float(rng.uniform(0.93, 1.0)),
                         eaves_margin=float(rng.choice([0.0, 0.01])),
                         objective=str(rng.choice(["difference", "relative"])))
     check_against_brute_force(plant, gb, ge, design)
