@@ -19,8 +19,10 @@ matrix function is concave).  For ``gamma_bar in [lo, hi]`` the robust
 minimum of ``tr X`` equals ``J(gamma_bar = hi)``: ``E[P](a_hi)`` also meets
 the ``a_lo`` LMI, since its slack there is ``(a_hi - a_lo)(A X A' + Q -
 P_bar) >= 0`` (``A X A' + Q >= A P_bar A' + Q = M >= P_bar``).  For
-``gamma_e`` intervals the certified bound can lie strictly below the true
-worst case (``J_e`` is not monotone in ``gamma_e``, docs/theory.md §2 note).
+``gamma_e`` intervals one shared ``Y`` can lie well below the true worst
+case (``J_e`` is not monotone in ``gamma_e``, docs/theory.md §2 note): the
+design uses the subdivided, affine-in-``gamma_e`` certificate of
+:mod:`design.eaves_pieces` instead.
 
 The problems are built once per plant with cvxpy ``Parameter`` s for every
 scalar (DPP), so re-solves skip the compilation; they are posed in balanced
