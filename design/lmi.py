@@ -47,6 +47,7 @@ from typing import Any
 
 import cvxpy as cp
 import numpy as np
+import scipy.linalg
 
 from eavesguard.models.errors import InaccurateSolutionWarning, SolverFailure
 from eavesguard.models.expectations import SteadyState
@@ -209,6 +210,24 @@ def solve_problem(problem: cp.Problem, *, what: str,
 
 def _sym(M: np.ndarray) -> np.ndarray:
     return 0.5 * (M + M.T)
+
+
+def _lyap_identity_trace(A: np.ndarray, scale: float) -> float:
+    """``tr L(sqrt(scale) A, I)``: turns an eigenvalue deficit into a trace correction."""
+    return float(np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(scale) * A,
+                                                               np.eye(A.shape[0]))))
+
+
+def _scaled(ss: SteadyState) -> tuple[float, int, np.ndarray, np.ndarray, np.ndarray,
+                                       np.ndarray]:
+    """``(scale, n, A, Q, P_bar, P_n - P_bar)`` with covariances in units of ``tr P_OP``.
+
+    Unit-scale data in the original coordinates (used by :mod:`design.markov_lmi`);
+    the LMIs of this module use the balanced coordinates of :mod:`design.balance`.
+    """
+    scale = ss.trace_P_open_loop
+    return (scale, ss.plant.n, ss.plant.A, ss.plant.Q / scale, ss.P_bar / scale,
+            (ss.P_noise - ss.P_bar) / scale)
 
 
 @dataclass(frozen=True)
