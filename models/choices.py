@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-__all__ = ["Objective", "Aggregate", "DetectorKind", "ThresholdMethod", "Noise", "Sensor",
-           "Binding", "Outer", "Form", "ChannelModel", "KeySource", "values"]
+__all__ = ["Objective", "Aggregate", "DetectorKind", "ThresholdMethod", "Noise", "Against",
+           "Sensor", "Binding", "Outer", "Form", "ChannelModel", "KeySource", "values"]
 
 
 class Objective(StrEnum):
@@ -44,10 +44,22 @@ class ThresholdMethod(StrEnum):
 
 
 class Noise(StrEnum):
-    """Named noise covariances of the encoding (eq:scheme): ``P_bar``, or ``P_OP - P_bar``."""
+    """Named noise covariances of the encoding (eq:scheme): ``P_bar``, or ``P_OP - P_bar``.
+
+    ``DECOY``: decoy tracks (docs/theory.md §5), whose marginal law is ``P_OP - P_bar``.
+    """
 
     PAPER = "paper"
     MATCHED = "matched"
+    DECOY = "decoy"
+
+
+class Against(StrEnum):
+    """The eavesdropper a design is against (docs/theory.md §5)."""
+
+    NAIVE = "naive"
+    MMSE = "mmse"
+    CERTIFIED = "certified"
 
 
 class Sensor(StrEnum):

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .channels import ChannelSpec
-from .choices import Aggregate, DetectorKind, Objective, Sensor, ThresholdMethod
+from .choices import Against, Aggregate, DetectorKind, Objective, Sensor, ThresholdMethod
 from .encoding import EncodingSpec
 from .errors import SpecError, SpecTypeError
 from .plant import PlantSpec
@@ -78,6 +78,13 @@ class DesignSpec:
     window : int
         Steps from the attack over which the transient metrics are averaged
         (docs/theory.md §9), ``>= 1``.
+    against : {"naive", "mmse", "certified"}
+        The eavesdropper designed against (docs/theory.md §5): the paper's
+        naive one; the exact MMSE one, measured by Monte Carlo; or any
+        eavesdropper, through the decoy certificate ``L_K``.
+    eaves_epsilon : float
+        With ``against = "mmse"``: target ``J_e* >= (1 - eaves_epsilon) tr P_OP``,
+        in ``[0, 1)``.
     """
 
     legit_budget: float = 0.9
@@ -85,6 +92,8 @@ class DesignSpec:
     objective: Objective = Objective.DIFFERENCE
     aggregate: Aggregate = Aggregate.MIN
     window: int = 300
+    against: Against = Against.NAIVE
+    eaves_epsilon: float = 0.05
 
     def __post_init__(self) -> None:
         b = _number(self.legit_budget, "design.legit_budget", positive=True)
@@ -99,6 +108,12 @@ class DesignSpec:
         object.__setattr__(self, "aggregate",
                            as_choice(self.aggregate, "design.aggregate", Aggregate))
         object.__setattr__(self, "window", as_positive_int(self.window, "design.window"))
+        object.__setattr__(self, "against", as_choice(self.against, "design.against", Against))
+        eps = _number(self.eaves_epsilon, "design.eaves_epsilon", nonneg=True)
+        if eps >= 1:
+            raise SpecError(f"design.eaves_epsilon must be in [0, 1) (the target is J_e* >= "
+                            f"(1 - eaves_epsilon) tr P_OP); got {self.eaves_epsilon}")
+        object.__setattr__(self, "eaves_epsilon", eps)
 
 
 @dataclass(frozen=True)
@@ -388,9 +403,10 @@ def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
         if key not in ch:
             raise SpecError(f"[channel] is missing the key '{key}'")
     channel = ChannelSpec(**ch)
-    encoding = _section(doc, "encoding", EncodingSpec, ("mu", "noise", "key"))
+    encoding = _section(doc, "encoding", EncodingSpec, ("mu", "noise", "key", "decoys"))
     design = _section(doc, "design", DesignSpec,
-                      ("legit_budget", "eaves_margin", "objective", "aggregate", "window"))
+                      ("legit_budget", "eaves_margin", "objective", "aggregate", "window",
+                       "against", "eaves_epsilon"))
     detector = None
     if "detector" in doc:
         detector = _section(doc, "detector", DetectorSpec,

@@ -137,7 +137,7 @@ BAD = [
      r"plant\.A must be a matrix of numbers"),
     ("mu = 0.8", "mu = 1.0", SpecError, r"encoding\.mu must be in \[0, 1\); got 1\.0"),
     ("mu = 0.8", "mu = 0.8\nnoise = \"fancy\"", SpecError,
-     r"encoding\.noise must be one of paper, matched or a matrix; got 'fancy'"),
+     r"encoding\.noise must be one of paper, matched, decoy or a matrix; got 'fancy'"),
     ("mu = 0.8", "mu = 0.8\nkey = \"zz\"", SpecError, r"encoding\.key must be a hex string"),
     ("gamma_e = 0.3", "gamma_e = 0.3\ngama = 0.1", SpecError,
      r"unknown key 'gama' in \[channel\]; valid keys: gamma, gamma_bar, gamma_e"),

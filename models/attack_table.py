@@ -1,0 +1,365 @@
+"""The attack table: every eavesdropper against every encoding (docs/theory.md §5).
+
+:func:`simulate_attack` builds the tasks of :mod:`models.attack`, runs them
+through a ``mapper(fn, tasks) -> results in order`` (in-process by default, a
+process pool, or a Dask cluster from the design layer) and combines them into
+an :class:`AttackTable`: for each encoding (column) and eavesdropper (row)
+the steady-state error with a confidence interval, its ratio to ``tr P_OP``,
+the eavesdropper's gain relative to the user's, and the error against steps
+after the switch; with the user's ``J``, the oracle's analytic value and, for
+decoys, the certificate ``L_K(s)``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from .attack import (
+    BLOCK_PATHS,
+    STEP_SCALE,
+    STEP_SQ_SCALE,
+    AttackConfig,
+    EncodingColumn,
+    attack_tasks,
+    combine_chunks,
+    run_attack_task,
+)
+from .decoys import (
+    certificate_bound,
+    certificate_steady,
+    decoy_mu,
+    oracle_error,
+    parse_encoding_name,
+)
+from .eavesdroppers import DECOY_ONLY, LABELLED, EavesdropperModel, check_eavesdroppers
+from .errors import SpecError
+from .expectations import SteadyState, legit_error_trace
+from .indicator import parse_key
+from .montecarlo_stats import mean_ci
+from .validation import as_positive_int, as_probability
+
+__all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "Mapper"]
+
+Mapper = Callable[[Callable[[Any], Any], Sequence[Any]], list]
+CONFIDENCE = 0.95
+#: The mmse window is doubled until the pilot error moves by less than this (x tr P_OP).
+WINDOW_RTOL = 1e-5
+_WINDOW_START, _WINDOW_MAX = 8, 512
+
+
+@dataclass(frozen=True)
+class AttackCell:
+    """One eavesdropper against one encoding.
+
+    Attributes
+    ----------
+    noise, eavesdropper : str
+        Column and row.
+    mse : float
+        Steady-state mean squared error (steps after the burn-in, all paths).
+    mse_ci : (float, float)
+        Its 95 % t interval over paths.
+    ratio : float
+        ``mse / tr P_OP``.
+    gain : float
+        ``(tr P_OP - mse) / (tr P_OP - J)``: the share of the user's gain over
+        open loop the eavesdropper also gets.
+    level : float or None
+        The optimised threshold of a gate (``None`` otherwise).
+    diff_mmse : (float, float, float) or None
+        ``mse - mse(mmse)`` on the same paths with its interval (paired).
+    step_mean, step_se : (steps,) ndarray
+        Error at each step after the switch and its standard error.
+    """
+
+    noise: str
+    eavesdropper: str
+    mse: float
+    mse_ci: tuple[float, float]
+    ratio: float
+    gain: float
+    level: float | None
+    diff_mmse: tuple[float, float, float] | None
+    step_mean: np.ndarray = field(repr=False)
+    step_se: np.ndarray = field(repr=False)
+
+    def to_dict(self, *, series: bool = False) -> dict[str, Any]:
+        """JSON-ready fields (per-step series only with ``series=True``)."""
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                if series:
+                    out[f.name] = v.tolist()
+                continue
+            out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+
+@dataclass(frozen=True)
+class AttackTable:
+    """Eavesdroppers (rows) against encodings (columns); see :func:`simulate_attack`.
+
+    Attributes
+    ----------
+    cells : tuple of AttackCell
+    noises, eavesdroppers : tuple of str
+    mu : dict
+        Share of non-real packets per encoding.
+    J : dict
+        The user's steady error per encoding (Lemma 2, analytic).
+    oracle : dict
+        The oracle's analytic error per encoding (docs/theory.md §5).
+    certificate : dict
+        ``L_K`` per decoy encoding.
+    certificate_steps : dict
+        ``L_K(s)``, ``s = 0 .. steps-1``, per decoy encoding.
+    windows : dict
+        The mmse window ``W`` per encoding and the last change of the pilot error.
+    trace_P_open_loop, trace_P_bar, gamma_e, gamma_bar : float
+    paths, steps, burn_in, seed : int
+    key_fingerprint : str
+    """
+
+    cells: tuple[AttackCell, ...]
+    noises: tuple[str, ...]
+    eavesdroppers: tuple[str, ...]
+    mu: dict
+    J: dict
+    oracle: dict
+    certificate: dict
+    certificate_steps: dict = field(repr=False)
+    windows: dict
+    trace_P_open_loop: float
+    trace_P_bar: float
+    gamma_e: float
+    gamma_bar: float
+    paths: int
+    steps: int
+    burn_in: int
+    seed: int
+    key_fingerprint: str
+
+    def cell(self, noise: str, eavesdropper: str) -> AttackCell:
+        """The cell of one encoding and eavesdropper."""
+        for c in self.cells:
+            if c.noise == noise and c.eavesdropper == eavesdropper:
+                return c
+        raise KeyError(f"no cell ({noise}, {eavesdropper})")
+
+    def __str__(self) -> str:
+        best = [f"{nz}: mmse {self.cell(nz, 'mmse').ratio:.3f}" for nz in self.noises
+                if any(c.noise == nz and c.eavesdropper == "mmse" for c in self.cells)]
+        return (f"AttackTable({len(self.eavesdroppers)} eavesdroppers x {len(self.noises)} "
+                f"encodings, {self.paths} paths x {self.steps} steps; ratios to tr P_OP: "
+                f"{'; '.join(best) or 'no mmse row'})")
+
+    def to_dict(self, *, series: bool = False) -> dict[str, Any]:
+        """JSON-ready fields (``trace_P_open_loop``, ``J``, ``cells``, ``certificate``, ...)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "cells":
+                out["cells"] = [c.to_dict(series=series) for c in v]
+            elif f.name == "certificate_steps":
+                if series:
+                    out[f.name] = {k: np.asarray(s).tolist() for k, s in v.items()}
+            else:
+                out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+
+def _default_mapper(fn, tasks):
+    return [fn(t) for t in tasks]
+
+
+def process_mapper(processes: int) -> Mapper:
+    """A mapper over a pool of ``processes`` worker processes (results in order)."""
+    def mapper(fn, tasks):
+        if processes <= 1 or len(tasks) <= 1:
+            return _default_mapper(fn, tasks)
+        methods = multiprocessing.get_all_start_methods()
+        ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        with ProcessPoolExecutor(max_workers=processes, mp_context=ctx) as pool:
+            return list(pool.map(fn, tasks))
+    return mapper
+
+
+__all__ += ["process_mapper"]
+
+
+def _column(ss: SteadyState, name: str, mu: float, gamma_e: float, eaves: tuple[str, ...],
+            window: int) -> EncodingColumn:
+    kind, K = parse_encoding_name(name)
+    P_cond = ss.P_open_loop - ss.P_bar
+    if kind == "decoy":
+        mu_c, Sig = decoy_mu(K), P_cond  # a decoy packet's marginal law
+        rows = eaves
+    else:
+        mu_c = mu
+        Sig = ss.P_bar if kind == "paper" else P_cond
+        rows = tuple(e for e in eaves if e not in DECOY_ONLY)
+    Sig = 0.5 * (Sig + Sig.T)
+    kf = ss.filter
+    model = EavesdropperModel(A=ss.plant.A, U=kf.K @ kf.innovation_cov @ kf.K.T,
+                              P_cond=0.5 * (P_cond + P_cond.T), Sigma_noise=Sig, mu=mu_c,
+                              decoys=K or 0, window=window)
+    return EncodingColumn(name=name, mu=mu_c, decoys=K or 0, L_noise=np.linalg.cholesky(Sig),
+                          model=model, eavesdroppers=rows)
+
+
+def _config(ss, columns, *, gamma_e, key, seed, paths, steps, burn_in) -> AttackConfig:
+    kf = ss.filter
+    P_cond = ss.P_open_loop - ss.P_bar
+    return AttackConfig(A=ss.plant.A, B_innov=kf.K @ np.linalg.cholesky(kf.innovation_cov),
+                        L_state=np.linalg.cholesky(0.5 * (P_cond + P_cond.T)),
+                        trace_P_bar=ss.trace_P_bar, trace_P_open_loop=ss.trace_P_open_loop,
+                        gamma_e=gamma_e, columns=tuple(columns), key=key, seed=seed,
+                        paths=paths, steps=steps, burn_in=burn_in)
+
+
+def choose_window(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key: bytes,
+                  seed: int, steps: int, burn_in: int) -> tuple[int, float]:
+    """Grow the mmse window ``W`` (doubling) until the pilot error stops moving.
+
+    Pilot: one block of paths, ``min(steps, burn_in + 400)`` steps, the same
+    paths for every ``W``; stops when two windows differ by at most
+    ``WINDOW_RTOL tr P_OP``.
+
+    Returns
+    -------
+    (W, change) : the window and the last change of the pilot error (units of ``tr P_OP``).
+    """
+    p_steps = min(steps, burn_in + 400)
+    prev, W = None, _WINDOW_START
+    while True:
+        col = _column(ss, name, mu, gamma_e, ("mmse",), W)
+        cfg = _config(ss, [col], gamma_e=gamma_e, key=key, seed=seed, paths=BLOCK_PATHS,
+                      steps=p_steps, burn_in=burn_in)
+        val = float(run_attack_task(attack_tasks(cfg, blocks_per_task=1)[0])
+                    .path_mean[0][0].mean()) / ss.trace_P_open_loop
+        if prev is not None and (abs(val - prev) <= WINDOW_RTOL or 2 * W > _WINDOW_MAX):
+            return W // 2 if abs(val - prev) <= WINDOW_RTOL else W, abs(val - prev)
+        prev, W = val, 2 * W
+
+
+def _cells(ss, cfg, chunk, J, paths) -> list[AttackCell]:
+    tr_op = ss.trace_P_open_loop
+    cells = []
+    for ci, col in enumerate(cfg.columns):
+        means = chunk.path_mean[ci]
+        mm = {nm: i for i, nm in enumerate(col.eavesdroppers)}.get("mmse")
+        for ei, nm in enumerate(col.eavesdroppers):
+            v = int(np.argmin(means[ei].mean(axis=0)))  # best threshold of a gate
+            vals = means[ei][:, v]
+            m, _, ci_ = mean_ci(vals, CONFIDENCE)
+            ci_ = ci_ if ci_ is not None else (float("nan"), float("nan"))
+            diff = None
+            if mm is not None:
+                dm, _, dci = mean_ci(vals - means[mm][:, 0], CONFIDENCE)
+                diff = (dm, *(dci if dci is not None else (float("nan"),) * 2))
+            s1 = chunk.step_sum[ci][ei][:, v] / STEP_SCALE * tr_op
+            s2 = chunk.step_sq[ci][ei][:, v] / STEP_SQ_SCALE * tr_op**2
+            sm = s1 / paths
+            var = np.clip(s2 / paths - sm**2, 0.0, None) * paths / max(paths - 1, 1)
+            levels = col.model.gate_levels(nm) if nm in ("gated", "lr-gated") else None
+            cells.append(AttackCell(
+                noise=col.name, eavesdropper=nm, mse=m, mse_ci=tuple(ci_), ratio=m / tr_op,
+                gain=(tr_op - m) / (tr_op - J[col.name]),
+                level=None if levels is None else float(levels[v]), diff_mmse=diff,
+                step_mean=sm, step_se=np.sqrt(var / paths)))
+    return cells
+
+
+def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: float,
+                    noises: Sequence[str] = ("paper", "matched", "decoy:4"),
+                    eavesdroppers: Sequence[str] | None = None, paths: int = 10_000,
+                    steps: int = 1_000, burn_in: int = 100, seed: int = 0,
+                    key: bytes | str, window: int | None = None, blocks_per_task: int = 4,
+                    mapper: Mapper | None = None) -> AttackTable:
+    """Every eavesdropper against every encoding on the same paths (docs/theory.md §5).
+
+    Parameters
+    ----------
+    ss : SteadyState
+        The plant's steady state (its noise choice is not used: each column has its own).
+    gamma_e : float
+        Eavesdropper's dropout probability.
+    gamma_bar : float
+        User's dropout probability under attack (for the user's ``J``).
+    mu : float
+        Share of noise packets of the ``paper`` and ``matched`` columns (decoys:
+        ``K / (K + 1)``), in ``(0, 1)``.
+    noises : sequence of str
+        ``"paper"``, ``"matched"``, ``"decoy:K"``.
+    eavesdroppers : sequence of str, optional
+        Rows (default all of :data:`models.eavesdroppers.EAVESDROPPERS`);
+        ``tracks`` and ``full`` run on decoy columns only.
+    paths, steps, burn_in, seed : int
+        Monte Carlo size; averages over steps ``burn_in .. steps-1``.
+    key : bytes or str
+        The indicator / track-choice key (hex string or bytes).
+    window : int, optional
+        The mmse window; ``None``: grown per encoding by :func:`choose_window`.
+    blocks_per_task : int
+        Blocks of :data:`models.attack.BLOCK_PATHS` paths per task.
+    mapper : callable, optional
+        ``mapper(fn, tasks) -> results in order``; default in-process.
+
+    Returns
+    -------
+    AttackTable
+    """
+    from .eavesdroppers import EAVESDROPPERS
+    from .indicator import key_fingerprint
+
+    ge = as_probability(gamma_e, "gamma_e", low_open=False, high_open=True)
+    gb = as_probability(gamma_bar, "gamma_bar", low_open=False)
+    mu = as_probability(mu, "mu")
+    paths = as_positive_int(paths, "paths", minimum=2)
+    steps = as_positive_int(steps, "steps")
+    burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
+    if burn_in >= steps:
+        raise SpecError(f"burn_in must be shorter than steps; got burn_in = {burn_in}, "
+                        f"steps = {steps}")
+    eaves = check_eavesdroppers(list(eavesdroppers if eavesdroppers is not None
+                                     else EAVESDROPPERS))
+    names = tuple(dict.fromkeys(noises))
+    if not names:
+        raise SpecError("give at least one noise (paper, matched, decoy:K)")
+    for nm in names:
+        parse_encoding_name(nm)
+    raw_key = parse_key(key, "key")
+    windows, columns = {}, []
+    for nm in names:
+        W, change = (window, None) if window is not None else choose_window(
+            ss, nm, mu=mu, gamma_e=ge, key=raw_key, seed=seed, steps=steps, burn_in=burn_in)
+        if "mmse" in eaves:
+            windows[nm] = {"window": W, "change": change}
+        columns.append(_column(ss, nm, mu, ge, eaves, W))
+    cfg = _config(ss, columns, gamma_e=ge, key=raw_key, seed=seed, paths=paths, steps=steps,
+                  burn_in=burn_in)
+    tasks = attack_tasks(cfg, blocks_per_task=as_positive_int(blocks_per_task,
+                                                              "blocks_per_task"))
+    chunk = combine_chunks((mapper or _default_mapper)(run_attack_task, tasks))
+    J = {c.name: float(legit_error_trace(ss, gb, c.mu)) for c in columns}
+    s = np.arange(steps)
+    return AttackTable(
+        cells=tuple(_cells(ss, cfg, chunk, J, paths)), noises=names, eavesdroppers=eaves,
+        mu={c.name: c.mu for c in columns}, J=J,
+        oracle={c.name: float(oracle_error(ss, ge, c.mu)) for c in columns},
+        certificate={c.name: certificate_steady(ss, c.decoys) for c in columns if c.decoys},
+        certificate_steps={c.name: certificate_bound(ss, c.decoys, s)
+                           for c in columns if c.decoys},
+        windows=windows, trace_P_open_loop=ss.trace_P_open_loop, trace_P_bar=ss.trace_P_bar,
+        gamma_e=ge, gamma_bar=gb, paths=paths, steps=steps, burn_in=burn_in, seed=seed,
+        key_fingerprint=key_fingerprint(raw_key))
+
+
+__all__ += ["LABELLED"]

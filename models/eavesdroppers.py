@@ -1,0 +1,451 @@
+"""Eavesdroppers who know the scheme (docs/theory.md §5), vectorised over paths.
+
+Every estimator works in innovation form (docs/theory.md §2, fact 6): it
+estimates the sensor's estimate ``x_s``, and its squared error is
+``tr P_bar + |x_s - x_hat|^2`` because ``x - x_s`` is orthogonal to every
+packet.  Each step it sees, per path, whether a packet arrived and the
+packet; the oracle is also told whether the packet is real (``u_k``), the
+``tracks`` eavesdropper which track it came from, the full-information one
+every track at every step, labelled.  An estimator has ``variants`` (the
+thresholds of a gate; 1 for the others) and returns ``(paths, variants, n)``.
+
+Names: ``naive`` (eq:esteavesdropper: trusts every packet), ``open-loop``
+(ignores them), ``oracle``, ``gated`` (Mahalanobis test against its own
+prediction), ``lr-gated`` (likelihood ratio of "estimate" vs "noise"),
+``gpb1`` (two-hypothesis moment matching), ``mmse`` (the exact Bayes mixture
+over the time of the last real packet), ``tracks`` and ``full`` (decoys only).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SpecError
+
+__all__ = ["EavesdropperModel", "Observation", "EAVESDROPPERS", "DECOY_ONLY", "LABELLED",
+           "make_eavesdropper", "check_eavesdroppers", "window_covariances"]
+
+#: Estimators run by ``eavesguard attack`` (in table order).
+EAVESDROPPERS = ("naive", "open-loop", "oracle", "gated", "lr-gated", "gpb1", "mmse",
+                 "tracks", "full")
+#: Estimators that exist only for decoy encodings.
+DECOY_ONLY = ("tracks", "full")
+#: Estimators told more than a real eavesdropper sees (floors, not attacks).
+LABELLED = ("oracle", "tracks", "full")
+_LOG2PI = math.log(2.0 * math.pi)
+
+
+def check_eavesdroppers(names: list[str] | tuple[str, ...]) -> tuple[str, ...]:
+    """Validate eavesdropper names; unknown names list the valid ones."""
+    for nm in names:
+        if nm not in EAVESDROPPERS:
+            raise SpecError(f"unknown eavesdropper '{nm}'; valid: {', '.join(EAVESDROPPERS)}")
+    if not names:
+        raise SpecError(f"give at least one eavesdropper ({', '.join(EAVESDROPPERS)})")
+    return tuple(dict.fromkeys(names))
+
+
+def window_covariances(A: np.ndarray, U: np.ndarray, P_cond: np.ndarray,
+                       window: int) -> np.ndarray:
+    """``G_a = sum_{i<a} A^i U A'^i`` for ``a = 0 .. window``, then ``G_inf``.
+
+    ``U = K_f S K_f'``; ``G_a`` is the covariance of ``x_s(k) - A^a x_s(k-a)``
+    and ``G_inf = P_cond = P_OP - P_bar`` that of ``x_s`` itself.
+
+    Returns
+    -------
+    (window + 2, n, n) ndarray (``G_0 = 0``, unused).
+    """
+    n = A.shape[0]
+    G = np.zeros((window + 2, n, n))
+    term = U.copy()
+    for a in range(1, window + 1):
+        G[a] = G[a - 1] + term
+        term = A @ term @ A.T
+    G[window + 1] = P_cond
+    return 0.5 * (G + np.swapaxes(G, 1, 2))
+
+
+def _inv_logdet(G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverses and log-determinants of a stack of positive definite matrices."""
+    sign, logdet = np.linalg.slogdet(G)
+    if np.any(sign <= 0):
+        raise SpecError("a covariance of the eavesdropper model is singular; the noise "
+                        "covariance must be positive definite")
+    return np.linalg.inv(G), logdet
+
+
+@dataclass(frozen=True)
+class EavesdropperModel:
+    """What an eavesdropper who knows the scheme knows (Kerckhoffs: all but the key).
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+        Plant matrix.
+    U : (n, n) ndarray
+        ``K_f S K_f'``, the covariance of one innovation step of ``x_s``.
+    P_cond : (n, n) ndarray
+        ``P_OP - P_bar``, the covariance of ``x_s``.
+    Sigma_noise : (n, n) ndarray
+        Law of a non-real packet (for decoys its marginal law, ``P_OP - P_bar``).
+    mu : float
+        Share of non-real packets.
+    decoys : int
+        ``K`` for decoy encodings, 0 otherwise.
+    window : int
+        Window ``W`` of the mmse mixture and of the gates' covariance table.
+    thresholds : int
+        Number of gate thresholds tried (the best is kept).
+    """
+
+    A: np.ndarray
+    U: np.ndarray
+    P_cond: np.ndarray
+    Sigma_noise: np.ndarray
+    mu: float
+    decoys: int = 0
+    window: int = 32
+    thresholds: int = 9
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return self.A.shape[0]
+
+    def gate_levels(self, kind: str) -> np.ndarray:
+        """Thresholds tried by a gate, from "reject every packet" to "accept every packet".
+
+        ``gated``: Mahalanobis distances ``d' G^-1 d`` at chi-square-like
+        multiples of ``n``; ``lr-gated``: log likelihood ratios around the
+        Bayes point ``log(mu / (1 - mu))``.
+        """
+        inner = self.thresholds - 2
+        if kind == "gated":
+            mid = self.n * np.geomspace(0.25, 16.0, inner)
+            return np.concatenate([[-np.inf], mid, [np.inf]])  # -inf: reject all; inf: naive
+        base = math.log(self.mu / (1.0 - self.mu)) if 0 < self.mu < 1 else 0.0
+        mid = base + np.linspace(-6.0, 6.0, inner)
+        return np.concatenate([[np.inf], mid, [-np.inf]])  # accept iff log LR >= level
+
+
+@dataclass
+class Observation:
+    """What reaches the eavesdroppers at one step, for every path.
+
+    Attributes
+    ----------
+    received : (P,) bool ndarray
+        A packet arrived (eavesdropper's channel).
+    z : (P, n) ndarray
+        The packet (meaningless where nothing arrived).
+    real : (P,) bool ndarray
+        The packet is the true estimate (the oracle's extra knowledge).
+    track : (P,) int ndarray or None
+        Track of the packet (decoys: 0 is real).
+    all_tracks : (P, K + 1, n) ndarray or None
+        Every track's value (the full-information eavesdropper).
+    """
+
+    received: np.ndarray
+    z: np.ndarray
+    real: np.ndarray
+    track: np.ndarray | None = None
+    all_tracks: np.ndarray | None = None
+
+
+class _Estimator:
+    """Base: state for ``P`` paths; ``step`` returns ``(P, variants, n)``."""
+
+    variants = 1
+
+    def __init__(self, model: EavesdropperModel, paths: int) -> None:
+        self.model = model
+        self.paths = paths
+
+    def levels(self) -> np.ndarray | None:
+        """The variants' thresholds (``None``: one variant)."""
+        return None
+
+
+class _Naive(_Estimator):
+    """eq:esteavesdropper: every packet is the estimate; predict otherwise."""
+
+    def __init__(self, model, paths):
+        super().__init__(model, paths)
+        self.x = np.zeros((paths, model.n))
+
+    def _accept(self, obs: Observation) -> np.ndarray:
+        return obs.received
+
+    def step(self, obs: Observation) -> np.ndarray:
+        pred = self.x @ self.model.A.T  # x_hat = A x_hat_prev
+        self.x = np.where(self._accept(obs)[:, None], obs.z, pred)
+        return self.x[:, None, :]
+
+
+class _Oracle(_Naive):
+    """Told ``u_k``: keeps the real packets only (a floor for every eavesdropper)."""
+
+    def _accept(self, obs):
+        return obs.received & obs.real
+
+
+class _OpenLoop(_Estimator):
+    """Ignores the packets: ``x_hat = E x_s = 0``, error ``tr P_OP``."""
+
+    def step(self, obs):
+        return np.zeros((self.paths, 1, self.model.n))
+
+
+class _Gate(_Estimator):
+    """Accepts a packet when a test against its own prediction passes, one state per level.
+
+    The prediction ``A^a z_last`` of a real packet has error covariance ``G_a``
+    (:func:`window_covariances`), ``a`` the steps since the last accepted packet.
+    """
+
+    kind = "gated"
+
+    def __init__(self, model, paths):
+        super().__init__(model, paths)
+        self._levels = model.gate_levels(self.kind)
+        self.variants = self._levels.size
+        G = window_covariances(model.A, model.U, model.P_cond, model.window)
+        G[0] = G[1]  # never used: ages start at 1
+        self.Ginv, self.logdet = _inv_logdet(G)
+        Sinv, self.logdet_n = _inv_logdet(model.Sigma_noise[None])
+        self.Sinv = Sinv[0]
+        self.x = np.zeros((paths, self.variants, model.n))
+        self.age = np.full((paths, self.variants), model.window + 1)  # nothing accepted yet
+
+    def levels(self):
+        return self._levels
+
+    def _score(self, d: np.ndarray, z: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        # Mahalanobis distance d' G_a^-1 d of the packet from the prediction
+        return _quad(d, self.Ginv[idx])
+
+    def _passes(self, score):
+        return score <= self._levels[None, :]
+
+    def step(self, obs):
+        W = self.model.window
+        pred = _apply(self.model.A, self.x)  # A^a z_last
+        self.age = np.minimum(self.age + 1, W + 1)
+        d = obs.z[:, None, :] - pred
+        score = self._score(d, obs.z, self.age)
+        acc = obs.received[:, None] & self._passes(score)
+        self.x = np.where(acc[:, :, None], obs.z[:, None, :], pred)
+        self.age = np.where(acc, 0, self.age)
+        return self.x
+
+
+class _LRGate(_Gate):
+    """Accepts when ``log N(z; A^a z_last, G_a) - log N(z; 0, Sigma_n)`` reaches the level."""
+
+    kind = "lr-gated"
+
+    def _score(self, d, z, idx):
+        q_real = _quad(d, self.Ginv[idx]) + self.logdet[idx]
+        q_noise = _quad(z, self.Sinv) + self.logdet_n[0]
+        return 0.5 * (q_noise[:, None] - q_real)  # log likelihood ratio
+
+    def _passes(self, score):
+        return score >= self._levels[None, :]
+
+
+def _loglik(d: np.ndarray, Pc: np.ndarray) -> np.ndarray:
+    """``log N(d; 0, Pc)`` for a stack ``d (P, n)``, ``Pc (P, n, n)``."""
+    if d.shape[1] == 2:  # closed form for the common case
+        a, b, c = Pc[:, 0, 0], Pc[:, 0, 1], Pc[:, 1, 1]
+        det = a * c - b * b
+        q = (c * d[:, 0] ** 2 - 2.0 * b * d[:, 0] * d[:, 1] + a * d[:, 1] ** 2) / det
+        return -0.5 * (q + np.log(det) + 2 * _LOG2PI)
+    q = _quad(d, np.linalg.inv(Pc))
+    return -0.5 * (q + np.linalg.slogdet(Pc)[1] + d.shape[1] * _LOG2PI)
+
+
+class _GPB1(_Estimator):
+    """Two hypotheses per packet (real / not), merged by moment matching (GPB1).
+
+    Belief ``N(x, Pc)`` on ``x_s``: predict ``x = A x``, ``Pc = A Pc A' + U``;
+    a packet is real with posterior ``w = (1-mu) N(z; x, Pc) / ((1-mu) N(z; x, Pc)
+    + mu N(z; 0, Sigma_n))``; then ``x <- w z + (1-w) x`` and
+    ``Pc <- (1-w) Pc + w (1-w) (z-x)(z-x)'``.
+    """
+
+    def __init__(self, model, paths):
+        super().__init__(model, paths)
+        self.x = np.zeros((paths, model.n))
+        self.Pc = np.broadcast_to(model.P_cond, (paths, model.n, model.n)).copy()
+        Sinv, logdet = _inv_logdet(model.Sigma_noise[None])
+        self.Sinv, self.logdet_n = Sinv[0], float(logdet[0])
+
+    def step(self, obs):
+        m, A = self.model, self.model.A
+        x = self.x @ A.T
+        Pc = _apply(A, _apply(A, self.Pc).swapaxes(1, 2)) + m.U  # A Pc A' + U
+        d = obs.z - x
+        ll_real = _loglik(d, Pc)
+        ll_noise = -0.5 * (_quad(obs.z, self.Sinv) + self.logdet_n + m.n * _LOG2PI)
+        w = _posterior_real(m.mu, ll_real, ll_noise)
+        w = np.where(obs.received, w, 0.0)
+        self.x = x + w[:, None] * d  # w z + (1 - w) x
+        self.Pc = ((1.0 - w)[:, None, None] * Pc
+                   + (w * (1.0 - w))[:, None, None] * d[:, :, None] * d[:, None, :])
+        return self.x[:, None, :]
+
+
+def _posterior_real(mu: float, ll_real: np.ndarray, ll_noise: np.ndarray) -> np.ndarray:
+    """``P(real | z)`` from the two log-likelihoods and the prior share ``1 - mu``."""
+    if mu <= 0.0:
+        return np.ones_like(ll_real)
+    log_odds = math.log1p(-mu) - math.log(mu) + ll_real - ll_noise
+    return 0.5 * (1.0 + np.tanh(0.5 * np.clip(log_odds, -700, 700)))  # sigmoid, no overflow
+
+
+class _MMSE(_Estimator):
+    """The exact Bayes eavesdropper for i.i.d. non-real packets (docs/theory.md §5).
+
+    Hypothesis ``H_a``: the last real packet received came ``a`` steps ago
+    (``a = 0 .. W``), plus ``H_inf``: none in the window.  Under ``H_a`` the
+    law of ``x_s(k)`` is ``N(A^a z_{k-a}, G_a)`` and later packets are noise;
+    under ``H_inf`` it is ``N(0, P_OP - P_bar)``.  A received packet ``z``
+    moves the weights to ``H_0`` with ``(1 - mu) sum_a w_a N(z; A^a z_{k-a}, G_a)``
+    and keeps ``mu N(z; 0, Sigma_n) w_a`` on each old hypothesis.  The
+    estimate is ``sum_a w_a A^a z_{k-a}``.  For decoy encodings the decoys are
+    modelled by their marginal law (then this estimator is not exact).
+
+    The hypotheses live in a ring of ``W + 1`` slots (slot ``k mod (W + 1)``
+    takes the packet of step ``k`` after its previous content, now ``W + 1``
+    steps old, has joined ``H_inf``), so nothing is shifted.
+    """
+
+    def __init__(self, model, paths):
+        super().__init__(model, paths)
+        W, n = model.window, model.n
+        G = window_covariances(model.A, model.U, model.P_cond, W)
+        G[0] = G[1]  # age 0 is the slot being overwritten: its weight is zero
+        inv, logdet = _inv_logdet(G)
+        self.Ginv, self.half_logdet = inv, 0.5 * (logdet + n * _LOG2PI)
+        Sinv, ld = _inv_logdet(model.Sigma_noise[None])
+        self.Sinv, self.half_logdet_n = Sinv[0], 0.5 * (float(ld[0]) + n * _LOG2PI)
+        self.mean = np.zeros((paths, W + 1, n))  # A^a z_{k-a} per slot
+        self.logw = np.full((paths, W + 1), -np.inf)
+        self.logw_inf = np.zeros(paths)  # before any packet: H_inf
+        self.k = 0
+        mu = model.mu
+        self.log_real = math.log1p(-mu)
+        self.log_noise = math.log(mu) if mu > 0 else -np.inf
+
+    def step(self, obs):
+        W, A, k = self.model.window, self.model.A, self.k
+        slot = k % (W + 1)
+        ages = (k - np.arange(W + 1)) % (W + 1)  # steps since each slot's packet
+        self.k += 1
+        mean = _apply(A, self.mean)  # every hypothesis predicts: A^(a+1) z
+        logw = self.logw
+        logw_inf = np.logaddexp(self.logw_inf, logw[:, slot])  # W + 1 steps old: H_inf
+        logw[:, slot] = -np.inf
+        z = obs.z
+        ll = -0.5 * _quad(z[:, None, :] - mean, self.Ginv[ages]) - self.half_logdet[ages]
+        ll_inf = -0.5 * _quad(z, self.Ginv[W + 1]) - self.half_logdet[W + 1]
+        ll_noise = self.log_noise - 0.5 * _quad(z, self.Sinv) - self.half_logdet_n
+        new0 = self.log_real + _logsumexp(logw + ll, logw_inf + ll_inf)
+        rest, rest_inf = logw + ll_noise[:, None], logw_inf + ll_noise
+        total = np.logaddexp(new0, _logsumexp(rest, rest_inf))
+        rec = obs.received
+        logw = np.where(rec[:, None], rest - total[:, None], logw)
+        logw[:, slot] = np.where(rec, new0 - total, -np.inf)
+        self.logw_inf = np.where(rec, rest_inf - total, logw_inf)
+        self.logw = logw
+        mean[:, slot] = z
+        self.mean = mean
+        w = np.exp(logw)
+        out = np.empty((z.shape[0], 1, z.shape[1]))
+        for i in range(z.shape[1]):  # sum_a w_a A^a z_{k-a}
+            out[:, 0, i] = np.einsum("pa,pa->p", w, mean[..., i])
+        return out
+
+
+def _apply(A: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``A x`` for every vector on the last axis of ``X``, element-wise (small ``n``)."""
+    n = A.shape[0]
+    out = np.empty_like(X)
+    for i in range(n):
+        acc = A[i, 0] * X[..., 0]
+        for j in range(1, n):
+            acc += A[i, j] * X[..., j]
+        out[..., i] = acc
+    return out
+
+
+def _quad(d: np.ndarray, Ginv: np.ndarray) -> np.ndarray:
+    """``d' G^-1 d`` on the last axis; ``Ginv`` is ``(n, n)`` or one per slot ``(S, n, n)``.
+
+    Written element-wise over the ``n (n + 1) / 2`` distinct terms (faster
+    than ``einsum`` for the small ``n`` of a plant).
+    """
+    n = d.shape[-1]
+    q = Ginv[..., 0, 0] * d[..., 0] ** 2
+    for i in range(n):
+        for j in range(i, n):
+            if i == j == 0:
+                continue
+            c = Ginv[..., i, j] * (1.0 if i == j else 2.0)
+            q += c * d[..., i] * d[..., j]
+    return q
+
+
+def _logsumexp(X: np.ndarray, x_inf: np.ndarray) -> np.ndarray:
+    """``log(sum_a exp X[:, a] + exp x_inf)`` per row (rows hold at least one finite value)."""
+    m = np.maximum(np.max(X, axis=1), x_inf)
+    return m + np.log(np.sum(np.exp(X - m[:, None]), axis=1) + np.exp(x_inf - m))
+
+
+class _Tracks(_Estimator):
+    """Decoys, told each packet's track (not which is real): averages the track predictions.
+
+    Given the labelled packets the ``K + 1`` tracks are exchangeable, so the
+    posterior over the real one is uniform and the estimate is the mean of
+    each track's prediction ``A^a z_j`` (docs/theory.md §5).
+    """
+
+    def __init__(self, model, paths):
+        super().__init__(model, paths)
+        if model.decoys < 1:
+            raise SpecError("the 'tracks' eavesdropper needs a decoy encoding (decoy:K)")
+        self.x = np.zeros((paths, model.decoys + 1, model.n))
+
+    def step(self, obs):
+        self.x = self.x @ self.model.A.T
+        rows = np.nonzero(obs.received)[0]
+        self.x[rows, obs.track[rows]] = obs.z[rows]
+        return self.x.mean(axis=1)[:, None, :]
+
+
+class _Full(_Estimator):
+    """Decoys, sees every track at every step, labelled: the mean of the tracks.
+
+    Its error is exactly ``L_K(s)`` (docs/theory.md §5, the certificate).
+    """
+
+    def step(self, obs):
+        return obs.all_tracks.mean(axis=1)[:, None, :]
+
+
+_CLASSES = {"naive": _Naive, "open-loop": _OpenLoop, "oracle": _Oracle, "gated": _Gate,
+            "lr-gated": _LRGate, "gpb1": _GPB1, "mmse": _MMSE, "tracks": _Tracks,
+            "full": _Full}
+
+
+def make_eavesdropper(name: str, model: EavesdropperModel, paths: int) -> _Estimator:
+    """A fresh estimator ``name`` for ``paths`` paths (see :data:`EAVESDROPPERS`)."""
+    check_eavesdroppers([name])
+    if name in DECOY_ONLY and model.decoys < 1:
+        raise SpecError(f"the '{name}' eavesdropper exists only for decoy encodings (decoy:K)")
+    return _CLASSES[name](model, paths)
