@@ -44,6 +44,8 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "reproduce": ("eavesguard.reports.api", "reproduce"),
     "transient": ("eavesguard.reports.api_transient", "transient"),
     "design_transient": ("eavesguard.reports.api_transient", "design_transient"),
+    "attack": ("eavesguard.reports.attack_api", "attack"),
+    "AttackResult": ("eavesguard.reports.attack_api", "AttackResult"),
 }
 
 __all__ = sorted(_EXPORTS)

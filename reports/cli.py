@@ -35,7 +35,7 @@ __all__ = ["main", "build_parser", "COMMANDS", "fail", "CommandError"]
 
 #: Sub-commands, in the order ``--help`` lists them; ``reports.cmd_<name>``.
 COMMANDS = ("analyse", "simulate", "threshold", "design", "transient", "report", "reproduce",
-            "study")
+            "study", "attack")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,152 @@
+"""``eavesguard.attack(spec, ...)``: the attack table of a spec (docs/theory.md §5).
+
+The Python face of ``eavesguard attack``: reads the defaults from the spec
+(``[simulation]`` sizes and seed, ``[encoding]`` mu, decoys and key,
+``[channel]`` gamma_e and gamma_bar) and runs
+:func:`eavesguard.models.attack_table.simulate_attack`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any
+
+from eavesguard.models.attack_table import AttackTable
+
+__all__ = ["AttackResult", "attack", "default_noises"]
+
+#: Said with every table: which guarantee each number carries.
+GUARANTEES = (
+    "naive: the paper's eavesdropper, which trusts every packet (the J_e of the other "
+    "commands)",
+    "mmse and the other rows: eavesdroppers who know the scheme but not the key, measured "
+    "by Monte Carlo on the same paths",
+    "L_K (decoy columns): a floor for every eavesdropper without the key, proved "
+    "(docs/theory.md §5)",
+)
+_DECOY_MMSE_NOTE = ("decoy columns: the mmse row models the decoys by their marginal law "
+                    "(exact for i.i.d. noise only), so it bounds the exact MMSE error from above")
+
+
+@dataclass(frozen=True)
+class AttackResult:
+    """The attack table of one spec, with where its inputs came from.
+
+    Attributes
+    ----------
+    table : AttackTable
+        Cells, ``J``, oracle, certificates (:mod:`eavesguard.models.attack_table`).
+    source : str
+        The spec's origin.
+    plant : str
+        Plant name.
+    key_source : str
+        ``"--key"``, ``"encoding.key"`` or ``"random"`` (then the table cannot be reproduced).
+    notes : tuple of str
+        The guarantees and the limits of the rows.
+    """
+
+    table: AttackTable
+    source: str
+    plant: str
+    key_source: str
+    notes: tuple[str, ...]
+
+    def __str__(self) -> str:
+        return f"AttackResult({self.plant}: {self.table})"
+
+    def to_dict(self, *, series: bool = False) -> dict[str, Any]:
+        """The table's fields (``trace_P_open_loop``, ``J``, ``cells``, ...) and the others."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "table":
+                out.update(v.to_dict(series=series))
+            else:
+                out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+
+def default_noises(spec: Any) -> tuple[str, ...]:
+    """``paper``, ``matched`` and ``decoy:K`` with ``K`` the spec's decoys or ``mu / (1 - mu)``."""
+    enc = spec.encoding
+    K = enc.decoys if enc.decoys else max(1, round(enc.mu / (1.0 - enc.mu)))
+    return ("paper", "matched", f"decoy:{K}")
+
+
+def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
+           paths: int | None = None, steps: int | None = None, seed: int | None = None,
+           burn_in: int | None = None, mu: float | None = None, key: str | None = None,
+           window: int | None = None, mapper: Any = None) -> AttackResult:
+    """Every eavesdropper against every encoding, for the spec's plant (docs/theory.md §5).
+
+    Parameters
+    ----------
+    spec : Spec, str or path, optional
+        A spec or a TOML file (default: the built-in paper example).
+    noises, eavesdroppers : sequence of str, optional
+        Columns (default :func:`default_noises`) and rows (default all).
+    paths, steps, seed, burn_in : int, optional
+        Monte Carlo size (default ``[simulation]``).
+    mu : float, optional
+        Noise share of the i.i.d. columns (default ``encoding.mu``).
+    key : str, optional
+        Indicator / track-choice key, hex (default ``encoding.key``, else random).
+    window : int, optional
+        The mmse window (default: grown until stable).
+    mapper : callable, optional
+        ``mapper(fn, tasks) -> results in order`` (default in-process).
+
+    Returns
+    -------
+    AttackResult
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> r = eg.attack(None, noises=["paper"], eavesdroppers=["naive", "oracle"],
+    ...               paths=64, steps=40, burn_in=10, key="ab" * 16)
+    >>> round(r.table.cell("paper", "naive").ratio, 1) > 0
+    True
+    """
+    from eavesguard.models.attack_table import simulate_attack
+    from eavesguard.models.errors import SpecError
+    from eavesguard.models.expectations import steady_state
+    from eavesguard.models.indicator import random_key
+    from eavesguard.models.specfile import Spec, load_spec
+
+    spec = spec if isinstance(spec, Spec) else load_spec(spec)
+    sim, enc = spec.simulation, spec.encoding
+    mu = enc.mu if mu is None else mu
+    if mu is None:
+        raise SpecError("attack needs a noise share: set encoding.mu in the spec or pass mu")
+    if key is not None:
+        key_source = "--key"
+    elif enc.key is not None:
+        key, key_source = enc.key, "encoding.key"
+    else:
+        key, key_source = random_key(), "random"
+    steps = sim.steps if steps is None else steps
+    burn_in = min(sim.burn_in, steps // 2) if burn_in is None else burn_in
+    names = tuple(noises) if noises else default_noises(
+        spec if enc.mu is not None else _with_mu(spec, mu))
+    ch = spec.channel.nominal()
+    ss = steady_state(spec.plant)
+    table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=ch.gamma_bar, mu=mu,
+                            noises=names, eavesdroppers=eavesdroppers,
+                            paths=sim.paths if paths is None else paths, steps=steps,
+                            burn_in=burn_in, seed=sim.seed if seed is None else seed, key=key,
+                            window=window, mapper=mapper)
+    notes = GUARANTEES + ((_DECOY_MMSE_NOTE,) if any(
+        n.startswith("decoy") for n in table.noises)
+        and "mmse" in table.eavesdroppers else ())
+    if spec.channel.is_interval:
+        notes += ("the channel is given as intervals: the table uses their nominal values",)
+    return AttackResult(table=table, source=spec.source, plant=spec.plant.name,
+                        key_source=key_source, notes=notes)
+
+
+def _with_mu(spec, mu):
+    from dataclasses import replace
+
+    return replace(spec, encoding=replace(spec.encoding, mu=mu))
