@@ -12,9 +12,8 @@ decoys, the certificate ``L_K(s)``.
 
 from __future__ import annotations
 
-import multiprocessing
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -37,16 +36,16 @@ from .decoys import (
     oracle_error,
     parse_encoding_name,
 )
-from .eavesdroppers import DECOY_ONLY, LABELLED, EavesdropperModel, check_eavesdroppers
+from .eavesdroppers import DECOY_ONLY, EavesdropperModel, check_eavesdroppers
 from .errors import SpecError
 from .expectations import SteadyState, legit_error_trace
 from .indicator import parse_key
+from .mapping import Mapper, process_pool_mapper, serial_map
 from .montecarlo_stats import mean_ci
 from .validation import as_positive_int, as_probability
 
-__all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "Mapper"]
+__all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window"]
 
-Mapper = Callable[[Callable[[Any], Any], Sequence[Any]], list]
 CONFIDENCE = 0.95
 #: The mmse window is doubled until the pilot error moves by less than this (x tr P_OP).
 WINDOW_RTOL = 1e-5
@@ -175,25 +174,6 @@ class AttackTable:
         return out
 
 
-def _default_mapper(fn, tasks):
-    return [fn(t) for t in tasks]
-
-
-def process_mapper(processes: int) -> Mapper:
-    """A mapper over a pool of ``processes`` worker processes (results in order)."""
-    def mapper(fn, tasks):
-        if processes <= 1 or len(tasks) <= 1:
-            return _default_mapper(fn, tasks)
-        methods = multiprocessing.get_all_start_methods()
-        ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-        with ProcessPoolExecutor(max_workers=processes, mp_context=ctx) as pool:
-            return list(pool.map(fn, tasks))
-    return mapper
-
-
-__all__ += ["process_mapper"]
-
-
 def _column(ss: SteadyState, name: str, mu: float, gamma_e: float, eaves: tuple[str, ...],
             window: int) -> EncodingColumn:
     kind, K = parse_encoding_name(name)
@@ -282,7 +262,7 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
                     eavesdroppers: Sequence[str] | None = None, paths: int = 10_000,
                     steps: int = 1_000, burn_in: int = 100, seed: int = 0,
                     key: bytes | str, window: int | None = None, blocks_per_task: int = 4,
-                    mapper: Mapper | None = None) -> AttackTable:
+                    mapper: Mapper | None = None, processes: int = 1) -> AttackTable:
     """Every eavesdropper against every encoding on the same paths (docs/theory.md §5).
 
     Parameters
@@ -310,7 +290,11 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     blocks_per_task : int
         Blocks of :data:`models.attack.BLOCK_PATHS` paths per task.
     mapper : callable, optional
-        ``mapper(fn, tasks) -> results in order``; default in-process.
+        ``mapper(fn, tasks) -> results in task order`` (:mod:`models.mapping`,
+        or a Dask mapper of :mod:`design.distributed`); default in-process.
+    processes : int
+        Without a mapper: worker processes on this machine (1: in-process).
+        The table does not depend on ``mapper``, ``processes`` or ``blocks_per_task``.
 
     Returns
     -------
@@ -347,7 +331,12 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
                   burn_in=burn_in)
     tasks = attack_tasks(cfg, blocks_per_task=as_positive_int(blocks_per_task,
                                                               "blocks_per_task"))
-    chunk = combine_chunks((mapper or _default_mapper)(run_attack_task, tasks))
+    processes = as_positive_int(processes, "processes")
+    pool = nullcontext(mapper) if mapper is not None else (
+        process_pool_mapper(processes) if processes > 1 and len(tasks) > 1
+        else nullcontext(serial_map))
+    with pool as run:
+        chunk = combine_chunks(run(run_attack_task, tasks))
     J = {c.name: float(legit_error_trace(ss, gb, c.mu)) for c in columns}
     s = np.arange(steps)
     return AttackTable(
@@ -361,5 +350,3 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
         gamma_e=ge, gamma_bar=gb, paths=paths, steps=steps, burn_in=burn_in, seed=seed,
         key_fingerprint=key_fingerprint(raw_key))
 
-
-__all__ += ["LABELLED"]

@@ -41,7 +41,10 @@ class AttackResult:
     plant : str
         Plant name.
     key_source : str
-        ``"--key"``, ``"encoding.key"`` or ``"random"`` (then the table cannot be reproduced).
+        ``"given"``, ``"spec"`` (``encoding.key``), ``"derived from seed"`` or
+        ``"random"`` (then ``key_hex`` repeats the table).
+    key_hex : str or None
+        The key of a ``"random"`` run (a study key, not a deployed one).
     notes : tuple of str
         The guarantees and the limits of the rows.
     """
@@ -50,6 +53,7 @@ class AttackResult:
     source: str
     plant: str
     key_source: str
+    key_hex: str | None
     notes: tuple[str, ...]
 
     def __str__(self) -> str:
@@ -77,7 +81,7 @@ def default_noises(spec: Any) -> tuple[str, ...]:
 def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
            paths: int | None = None, steps: int | None = None, seed: int | None = None,
            burn_in: int | None = None, mu: float | None = None, key: str | None = None,
-           window: int | None = None, mapper: Any = None) -> AttackResult:
+           window: int | None = None, mapper: Any = None, processes: int = 1) -> AttackResult:
     """Every eavesdropper against every encoding, for the spec's plant (docs/theory.md §5).
 
     Parameters
@@ -91,11 +95,14 @@ def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
     mu : float, optional
         Noise share of the i.i.d. columns (default ``encoding.mu``).
     key : str, optional
-        Indicator / track-choice key, hex (default ``encoding.key``, else random).
+        Indicator / track-choice key, hex, or ``"random"`` (default ``encoding.key``,
+        else derived from the seed, :func:`eavesguard.models.indicator.resolve_key`).
     window : int, optional
         The mmse window (default: grown until stable).
     mapper : callable, optional
         ``mapper(fn, tasks) -> results in order`` (default in-process).
+    processes : int, optional
+        Worker processes when no mapper is given (default 1).
 
     Returns
     -------
@@ -112,7 +119,7 @@ def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
     from eavesguard.models.attack_table import simulate_attack
     from eavesguard.models.errors import SpecError
     from eavesguard.models.expectations import steady_state
-    from eavesguard.models.indicator import random_key
+    from eavesguard.models.indicator import resolve_key
     from eavesguard.models.specfile import Spec, load_spec
 
     spec = spec if isinstance(spec, Spec) else load_spec(spec)
@@ -120,12 +127,11 @@ def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
     mu = enc.mu if mu is None else mu
     if mu is None:
         raise SpecError("attack needs a noise share: set encoding.mu in the spec or pass mu")
-    if key is not None:
-        key_source = "--key"
-    elif enc.key is not None:
-        key, key_source = enc.key, "encoding.key"
+    seed = sim.seed if seed is None else seed
+    if key is None and enc.key is not None:
+        raw, key_source = resolve_key(enc.key, seed)[0], "spec"
     else:
-        key, key_source = random_key(), "random"
+        raw, key_source = resolve_key(key, seed)
     steps = sim.steps if steps is None else steps
     burn_in = min(sim.burn_in, steps // 2) if burn_in is None else burn_in
     names = tuple(noises) if noises else default_noises(
@@ -135,15 +141,16 @@ def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
     table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=ch.gamma_bar, mu=mu,
                             noises=names, eavesdroppers=eavesdroppers,
                             paths=sim.paths if paths is None else paths, steps=steps,
-                            burn_in=burn_in, seed=sim.seed if seed is None else seed, key=key,
-                            window=window, mapper=mapper)
+                            burn_in=burn_in, seed=seed, key=raw, window=window, mapper=mapper,
+                            processes=processes)
     notes = GUARANTEES + ((_DECOY_MMSE_NOTE,) if any(
         n.startswith("decoy") for n in table.noises)
         and "mmse" in table.eavesdroppers else ())
     if spec.channel.is_interval:
         notes += ("the channel is given as intervals: the table uses their nominal values",)
     return AttackResult(table=table, source=spec.source, plant=spec.plant.name,
-                        key_source=key_source, notes=notes)
+                        key_source=key_source,
+                        key_hex=raw.hex() if key_source == "random" else None, notes=notes)
 
 
 def _with_mu(spec, mu):

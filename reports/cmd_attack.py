@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 
 HELP = ("Privacy against eavesdroppers who know the scheme: every eavesdropper (rows) against "
         "every encoding (columns) on the same simulated paths")
@@ -23,9 +24,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "half the steps)")
     p.add_argument("--mu", type=float, help="noise share of paper/matched (default: "
                    "encoding.mu)")
-    p.add_argument("--key", help="indicator key, hex (default: encoding.key, else random)")
+    p.add_argument("--key", help="indicator and track-choice key, hex, or 'random' (default: "
+                   "encoding.key, else derived from the seed)")
     p.add_argument("--window", type=int, help="mmse window (default: grown until stable)")
-    p.add_argument("--processes", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--processes", type=int,
+                   help="worker processes on this machine (default 1); the table does not "
+                   "depend on it")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="run the tasks on a local Dask cluster of N worker processes "
+                       "(same table as in-process)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the tasks on the Dask scheduler at ADDRESS (tcp://host:port; "
+                       "its workers need eavesguard installed)")
+    p.add_argument("--timeout", type=float, default=10.0,
+                   help="seconds to wait for the Dask scheduler (default 10)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -38,14 +51,26 @@ def _list(text: str | None) -> list[str] | None:
 def _check_flags(args, fail) -> None:
     for flag, val, low in (("--paths", args.paths, 2), ("--steps", args.steps, 2),
                            ("--seed", args.seed, 0), ("--burn-in", args.burn_in, 0),
-                           ("--processes", args.processes, 1), ("--window", args.window, 1)):
+                           ("--processes", args.processes, 1), ("--window", args.window, 1),
+                           ("--workers", args.workers, 1)):
         if val is not None and val < low:
             raise fail(f"{flag} must be an integer >= {low}; got {val}")
     if args.mu is not None and not 0.0 < args.mu < 1.0:
         raise fail(f"--mu must be in (0, 1); got {args.mu}")
+    if (args.workers is not None or args.scheduler is not None) and args.processes is not None:
+        raise fail("--processes runs on this machine, --workers/--scheduler on Dask: give one")
     for flag, val in (("--noise", args.noise), ("--eavesdroppers", args.eavesdroppers)):
         if val is not None and not _list(val):
             raise fail(f"{flag} needs at least one name; got {val!r}")
+
+
+def _mapper(args: argparse.Namespace):
+    """A Dask mapper for ``--workers`` / ``--scheduler``, else none."""
+    if args.workers is None and args.scheduler is None:
+        return contextlib.nullcontext(None)
+    from eavesguard.design.distributed import dask_mapper
+
+    return dask_mapper(workers=args.workers, scheduler=args.scheduler, timeout=args.timeout)
 
 
 def _cell_text(c) -> list[str]:
@@ -82,23 +107,22 @@ def _print_table(result) -> None:
     for note in result.notes:
         print(f"note: {note}")
     if result.key_source == "random":
-        print("note: the key was drawn at random, so the same --seed gives other numbers next "
-              "time; give --key HEX or encoding.key to reproduce the table")
+        print(f"note: the key was drawn at random; --key {result.key_hex} repeats this table")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``attack``."""
-    from eavesguard.models.attack_table import process_mapper
-
     from .attack_api import attack
     from .cli import fail
     from .output import print_json
 
     _check_flags(args, fail)
-    result = attack(args.spec, noises=_list(args.noise), eavesdroppers=_list(args.eavesdroppers),
-                    paths=args.paths, steps=args.steps, seed=args.seed, burn_in=args.burn_in,
-                    mu=args.mu, key=args.key, window=args.window,
-                    mapper=process_mapper(args.processes))
+    with _mapper(args) as mapper:
+        result = attack(args.spec, noises=_list(args.noise),
+                        eavesdroppers=_list(args.eavesdroppers), paths=args.paths,
+                        steps=args.steps, seed=args.seed, burn_in=args.burn_in, mu=args.mu,
+                        key=args.key, window=args.window, mapper=mapper,
+                        processes=args.processes or 1)
     if args.json:
         print_json(result.to_dict())
         return 0

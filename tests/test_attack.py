@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.stats import binom
 
-from eavesguard.models.attack_table import choose_window, process_mapper, simulate_attack
+from eavesguard.models.attack_table import choose_window, simulate_attack
 from eavesguard.models.decoys import (
     KeyedTrackChoice,
     certificate_bound,
@@ -142,10 +142,19 @@ def _small(ss, **kw):
 
 def test_same_seed_same_table_any_chunking(paper_ss):
     a = _small(paper_ss, blocks_per_task=1)
-    b = _small(paper_ss, blocks_per_task=3, mapper=process_mapper(2))
+    b = _small(paper_ss, blocks_per_task=3, processes=2)
     assert a.to_dict(series=True) == b.to_dict(series=True)
     c = _small(paper_ss, seed=10, blocks_per_task=3)
     assert c.cell("paper", "naive").mse != a.cell("paper", "naive").mse
+
+
+def test_in_process_and_a_dask_local_cluster_give_the_same_table(paper_ss, cluster):
+    from eavesguard.design.distributed import dask_mapper
+
+    a = _small(paper_ss, blocks_per_task=1)
+    with dask_mapper(client=cluster[1]) as mapper:
+        b = _small(paper_ss, blocks_per_task=1, mapper=mapper)
+    assert a.to_dict(series=True) == b.to_dict(series=True)
 
 
 def test_certificate_closed_forms(paper_ss):

@@ -36,6 +36,14 @@ def test_same_key_same_table(capsys):
     assert outs[0] == outs[1]
 
 
+def test_cli_workers_equal_in_process(capsys):
+    argv = ("attack", *SMALL, "--noise", "paper", "--eavesdroppers", "naive,mmse", "--json")
+    local = run_cli(capsys, *argv)[1]
+    code, dask, err = run_cli(capsys, *argv, "--workers", "2")
+    assert code == 0, err
+    assert json.loads(dask) == json.loads(local)
+
+
 def test_text_table(capsys):
     code, out, err = run_cli(capsys, "attack", *SMALL, "--noise", "paper,decoy:1",
                              "--eavesdroppers", "naive,gated,tracks")
@@ -51,7 +59,10 @@ def test_python_api():
     assert "AttackResult(paper" in str(r)
     d = r.to_dict()
     assert d["certificate"]["decoy:3"] == r.table.certificate["decoy:3"]
-    assert d["key_source"] == "--key"
+    assert d["key_source"] == "given" and d["key_hex"] is None
+    derived = eg.attack(None, noises=["paper"], eavesdroppers=["naive"], paths=64, steps=20,
+                        burn_in=5)
+    assert derived.key_source == "derived from seed"
 
 
 @pytest.mark.parametrize("argv, match", [
@@ -62,6 +73,7 @@ def test_python_api():
     (("--eavesdroppers", ","), "--eavesdroppers needs at least one name"),
     (("--mu", "1.0"), "--mu must be in (0, 1)"),
     (("--paths", "1"), "--paths must be an integer >= 2"),
+    (("--workers", "2", "--processes", "2"), "--processes runs on this machine"),
 ])
 def test_bad_input(capsys, argv, match):
     code, _, err = run_cli(capsys, "attack", *SMALL, *argv)
