@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
-from eavesguard.models.choices import Aggregate, Binding, Objective, Outer, values
+from eavesguard.models.choices import Against, Aggregate, Binding, Objective, Outer, values
 
 HELP = "design mu (and h when [detector] has a pfa target) for a spec (default: paper example)"
 
@@ -25,6 +26,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--transient", action="store_true",
                    help="design (mu, h) jointly for the window through the attack "
                         "(needs detector.pfa)")
+    p.add_argument("--against", choices=values(Against),
+                   help="override design.against: the eavesdropper designed against (naive: "
+                   "the paper's; mmse: measured; certified: decoys, any eavesdropper)")
+    p.add_argument("--paths", type=int, help="against mmse: Monte Carlo paths "
+                   "(default: simulation.paths)")
+    p.add_argument("--steps", type=int, help="against mmse: steps (default: simulation.steps)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -125,6 +132,13 @@ def run(args: argparse.Namespace) -> int:
         from .design_transient_text import run_transient
 
         return run_transient(spec, args)
+    against = args.against or spec.design.against
+    if against != "naive":  # a scheme-aware eavesdropper (docs/theory.md §5)
+        from .design_against_text import run_against
+
+        budget = spec.design.legit_budget if args.legit_budget is None else args.legit_budget
+        return run_against(spec, dataclasses.replace(spec.design, against=against,
+                                                     legit_budget=budget), args)
     result = design(spec, objective=args.objective, legit_budget=args.legit_budget,
                     eaves_margin=args.eaves_margin, aggregate=args.aggregate, outer=args.outer,
                     threshold=not args.no_threshold)
