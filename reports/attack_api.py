@@ -1,17 +1,23 @@
 """``eavesguard.attack(spec, ...)``: the attack table of a spec (docs/theory.md §5).
 
-The Python face of ``eavesguard attack``: reads the defaults from the spec
-(``[simulation]`` sizes and seed, ``[encoding]`` mu, decoys and key,
+The Python face of ``eavesguard attack``, in the pattern of :mod:`reports.api`
+(a :class:`~eavesguard.Spec` in, a result whose ``to_dict()`` is built from its
+fields and is exactly the command's ``--json``): reads the defaults from the
+spec (``[simulation]`` sizes and seed, ``[encoding]`` mu, decoys and key,
 ``[channel]`` gamma_e and gamma_bar) and runs
 :func:`eavesguard.models.attack_table.simulate_attack`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 from eavesguard.models.attack_table import AttackTable
+from eavesguard.models.records import record_dict
+from eavesguard.models.specfile import Spec
+
+from .api import _mapper, _spec
 
 __all__ = ["AttackResult", "attack", "default_noises"]
 
@@ -49,7 +55,7 @@ class AttackResult:
         The guarantees and the limits of the rows.
     """
 
-    table: AttackTable
+    table: AttackTable = field(metadata={"flatten": True})
     source: str
     plant: str
     key_source: str
@@ -59,16 +65,9 @@ class AttackResult:
     def __str__(self) -> str:
         return f"AttackResult({self.plant}: {self.table})"
 
-    def to_dict(self, *, series: bool = False) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """The table's fields (``trace_P_open_loop``, ``J``, ``cells``, ...) and the others."""
-        out: dict[str, Any] = {}
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "table":
-                out.update(v.to_dict(series=series))
-            else:
-                out[f.name] = list(v) if isinstance(v, tuple) else v
-        return out
+        return record_dict(self)
 
 
 def default_noises(spec: Any) -> tuple[str, ...]:
@@ -78,16 +77,17 @@ def default_noises(spec: Any) -> tuple[str, ...]:
     return ("paper", "matched", f"decoy:{K}")
 
 
-def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
+def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
            paths: int | None = None, steps: int | None = None, seed: int | None = None,
            burn_in: int | None = None, mu: float | None = None, key: str | None = None,
-           window: int | None = None, mapper: Any = None, processes: int = 1) -> AttackResult:
+           window: int | None = None, processes: int = 1, workers: int | None = None,
+           scheduler: str | None = None, timeout: float = 10.0) -> AttackResult:
     """Every eavesdropper against every encoding, for the spec's plant (docs/theory.md §5).
 
     Parameters
     ----------
-    spec : Spec, str or path, optional
-        A spec or a TOML file (default: the built-in paper example).
+    spec : Spec
+        A single-plant spec.
     noises, eavesdroppers : sequence of str, optional
         Columns (default :func:`default_noises`) and rows (default all).
     paths, steps, seed, burn_in : int, optional
@@ -99,10 +99,11 @@ def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
         else derived from the seed, :func:`eavesguard.models.indicator.resolve_key`).
     window : int, optional
         The mmse window (default: grown until stable).
-    mapper : callable, optional
-        ``mapper(fn, tasks) -> results in order`` (default in-process).
     processes : int, optional
-        Worker processes when no mapper is given (default 1).
+        Worker processes on this machine (default 1).
+    workers, scheduler, timeout : optional
+        Run the tasks on a local Dask cluster of ``workers`` processes, or on the
+        scheduler at ``scheduler`` (waiting ``timeout`` seconds); the same table.
 
     Returns
     -------
@@ -111,7 +112,7 @@ def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
     Examples
     --------
     >>> import eavesguard as eg
-    >>> r = eg.attack(None, noises=["paper"], eavesdroppers=["naive", "oracle"],
+    >>> r = eg.attack(eg.Spec.from_toml(), noises=["paper"], eavesdroppers=["naive", "oracle"],
     ...               paths=64, steps=40, burn_in=10, key="ab" * 16)
     >>> round(r.table.cell("paper", "naive").ratio, 1) > 0
     True
@@ -120,9 +121,9 @@ def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
     from eavesguard.models.errors import SpecError
     from eavesguard.models.expectations import steady_state
     from eavesguard.models.indicator import resolve_key
-    from eavesguard.models.specfile import Spec, load_spec
 
-    spec = spec if isinstance(spec, Spec) else load_spec(spec)
+    spec = _spec(spec)
+    spec.channel.require_iid("eavesguard attack")
     sim, enc = spec.simulation, spec.encoding
     mu = enc.mu if mu is None else mu
     if mu is None:
@@ -138,11 +139,12 @@ def attack(spec: Any = None, *, noises: Any = None, eavesdroppers: Any = None,
         spec if enc.mu is not None else _with_mu(spec, mu))
     ch = spec.channel.nominal()
     ss = steady_state(spec.plant)
-    table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=ch.gamma_bar, mu=mu,
-                            noises=names, eavesdroppers=eavesdroppers,
-                            paths=sim.paths if paths is None else paths, steps=steps,
-                            burn_in=burn_in, seed=seed, key=raw, window=window, mapper=mapper,
-                            processes=processes)
+    with _mapper(workers, scheduler, timeout) as mapper:
+        table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=ch.gamma_bar, mu=mu,
+                                noises=names, eavesdroppers=eavesdroppers,
+                                paths=sim.paths if paths is None else paths, steps=steps,
+                                burn_in=burn_in, seed=seed, key=raw, window=window,
+                                mapper=mapper, processes=processes)
     notes = GUARANTEES + ((_DECOY_MMSE_NOTE,) if any(
         n.startswith("decoy") for n in table.noises)
         and "mmse" in table.eavesdroppers else ())

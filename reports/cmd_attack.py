@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 
 HELP = ("Privacy against eavesdroppers who know the scheme: every eavesdropper (rows) against "
         "every encoding (columns) on the same simulated paths")
@@ -64,15 +63,6 @@ def _check_flags(args, fail) -> None:
             raise fail(f"{flag} needs at least one name; got {val!r}")
 
 
-def _mapper(args: argparse.Namespace):
-    """A Dask mapper for ``--workers`` / ``--scheduler``, else none."""
-    if args.workers is None and args.scheduler is None:
-        return contextlib.nullcontext(None)
-    from eavesguard.design.distributed import dask_mapper
-
-    return dask_mapper(workers=args.workers, scheduler=args.scheduler, timeout=args.timeout)
-
-
 def _cell_text(c) -> list[str]:
     return [f"{c.mse:.5g}", f"[{c.mse_ci[0]:.5g}, {c.mse_ci[1]:.5g}]", f"{c.ratio:.3f}",
             f"{c.gain:+.2f}"]
@@ -112,17 +102,18 @@ def _print_table(result) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``attack``."""
+    from eavesguard.models.specfile import load_spec
+
     from .attack_api import attack
     from .cli import fail
     from .output import print_json
 
     _check_flags(args, fail)
-    with _mapper(args) as mapper:
-        result = attack(args.spec, noises=_list(args.noise),
-                        eavesdroppers=_list(args.eavesdroppers), paths=args.paths,
-                        steps=args.steps, seed=args.seed, burn_in=args.burn_in, mu=args.mu,
-                        key=args.key, window=args.window, mapper=mapper,
-                        processes=args.processes or 1)
+    result = attack(load_spec(args.spec), noises=_list(args.noise),
+                    eavesdroppers=_list(args.eavesdroppers), paths=args.paths, steps=args.steps,
+                    seed=args.seed, burn_in=args.burn_in, mu=args.mu, key=args.key,
+                    window=args.window, processes=args.processes or 1, workers=args.workers,
+                    scheduler=args.scheduler, timeout=args.timeout)
     if args.json:
         print_json(result.to_dict())
         return 0

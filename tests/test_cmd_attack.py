@@ -53,16 +53,19 @@ def test_text_table(capsys):
 
 
 def test_python_api():
-    r = eg.attack(None, noises=["decoy:3"], eavesdroppers=["full"], paths=64, steps=20,
+    spec = eg.Spec.from_toml()
+    r = eg.attack(spec, noises=["decoy:3"], eavesdroppers=["full"], paths=64, steps=20,
                   burn_in=5, key=KEY)
     assert isinstance(r, eg.AttackResult)
     assert "AttackResult(paper" in str(r)
     d = r.to_dict()
     assert d["certificate"]["decoy:3"] == r.table.certificate["decoy:3"]
     assert d["key_source"] == "given" and d["key_hex"] is None
-    derived = eg.attack(None, noises=["paper"], eavesdroppers=["naive"], paths=64, steps=20,
+    derived = eg.attack(spec, noises=["paper"], eavesdroppers=["naive"], paths=64, steps=20,
                         burn_in=5)
     assert derived.key_source == "derived from seed"
+    with pytest.raises(eg.SpecTypeError, match="spec must be an eavesguard.Spec"):
+        eg.attack("paper.toml")
 
 
 @pytest.mark.parametrize("argv, match", [
