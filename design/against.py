@@ -182,7 +182,7 @@ def design_mmse(ss: SteadyState, *, gamma_e: float, gamma_bar: float, legit_budg
     run = dict(paths=paths, steps=steps, burn_in=burn_in, seed=seed, key=key, mapper=mapper)
     k_max = int(np.floor(mu_max / (1.0 - mu_max) + 1e-9))
     # one mmse window per encoding, grown at the largest share (the longest memory)
-    pilot = dict(gamma_e=gamma_e, key=key, seed=seed, steps=steps, burn_in=burn_in)
+    pilot = dict(gamma_e=gamma_e, key=key, seed=seed, steps=steps, burn_in=burn_in, paths=paths)
     W = choose_window(ss, "matched", mu=mu_max, **pilot)[0]
     meas = dict(gamma_e=gamma_e, gamma_bar=gamma_bar, run=run, window=W)
     mus = list(np.linspace(mu_max / grid, mu_max, grid))

@@ -205,10 +205,11 @@ def _config(ss, columns, *, gamma_e, key, seed, paths, steps, burn_in) -> Attack
 
 
 def choose_window(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key: bytes,
-                  seed: int, steps: int, burn_in: int) -> tuple[int, float]:
+                  seed: int, steps: int, burn_in: int,
+                  paths: int = BLOCK_PATHS) -> tuple[int, float]:
     """Grow the mmse window ``W`` (doubling) until the pilot error stops moving.
 
-    Pilot: one block of paths, ``min(steps, burn_in + 400)`` steps, the same
+    Pilot: ``min(paths, BLOCK_PATHS)`` paths, ``min(steps, burn_in + 400)`` steps, the same
     paths for every ``W``; stops when two windows differ by at most
     ``WINDOW_RTOL tr P_OP``.
 
@@ -220,8 +221,8 @@ def choose_window(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key:
     prev, W = None, _WINDOW_START
     while True:
         col = _column(ss, name, mu, gamma_e, ("mmse",), W)
-        cfg = _config(ss, [col], gamma_e=gamma_e, key=key, seed=seed, paths=BLOCK_PATHS,
-                      steps=p_steps, burn_in=burn_in)
+        cfg = _config(ss, [col], gamma_e=gamma_e, key=key, seed=seed,
+                      paths=max(2, min(paths, BLOCK_PATHS)), steps=p_steps, burn_in=burn_in)
         val = float(run_attack_task(attack_tasks(cfg, blocks_per_task=1)[0])
                     .path_mean[0][0].mean()) / ss.trace_P_open_loop
         if prev is not None and (abs(val - prev) <= WINDOW_RTOL or 2 * W > _WINDOW_MAX):
@@ -323,7 +324,8 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     windows, columns = {}, []
     for nm in names:
         W, change = (window, None) if window is not None else choose_window(
-            ss, nm, mu=mu, gamma_e=ge, key=raw_key, seed=seed, steps=steps, burn_in=burn_in)
+            ss, nm, mu=mu, gamma_e=ge, key=raw_key, seed=seed, steps=steps, burn_in=burn_in,
+            paths=paths)
         if "mmse" in eaves:
             windows[nm] = {"window": W, "change": change}
         columns.append(_column(ss, nm, mu, ge, eaves, W))

@@ -148,12 +148,12 @@ class EncodingSpec:
     def _check_decoys(self) -> None:
         """``noise = "decoy"`` needs ``decoys = K`` and fixes ``mu = K / (K + 1)``."""
         if self.decoys is None:
-            if self.noise == "decoy":
+            if self.noise_label == "decoy":
                 raise SpecError('encoding.noise = "decoy" needs encoding.decoys = K (an '
                                 "integer >= 1, the number of decoy tracks)")
             return
         K = parse_decoys(self.decoys, "encoding.decoys")
-        if self.noise != "decoy":
+        if self.noise_label != "decoy":
             raise SpecError(f'encoding.decoys needs encoding.noise = "decoy"; got noise = '
                             f"{self.noise_label!r}")
         share = decoy_mu(K)

@@ -28,6 +28,7 @@ from typing import Any
 from eavesguard.models.choices import Binding
 from eavesguard.models.records import record_dict
 
+from . import report_attack as attack
 from . import report_dynamics as dyn
 from . import report_sections as sections
 from ._context import Context, ReportOptions, optional
@@ -46,6 +47,7 @@ SECTIONS = (("spec", sections.section_spec),
             ("detection", dyn.section_detection),
             ("closed_loop", dyn.section_closed_loop),
             ("transient", section_transient),
+            ("attack", attack.section_attack),
             ("limits", sections.section_limits),
             ("reproducibility", sections.section_reproducibility))
 
