@@ -49,17 +49,24 @@ def _run(ctx: Context, *, sweep: bool = False, **kw: Any):
                            seed=ctx.seed + 2, key=key, **size, **kw)
 
 
-def _table_blocks(tab) -> list[Block]:
+def _ratios(tab) -> dict[str, dict[str, float | None]]:
+    """Per encoding: the user's J, the oracle and L_K as ratios to ``tr P_OP`` (shown and kept)."""
     tr = tab.trace_P_open_loop
+    return {nz: {"J": tab.J[nz] / tr, "oracle": tab.oracle[nz] / tr,
+                 "certificate": tab.certificate[nz] / tr if nz in tab.certificate else None}
+            for nz in tab.noises}
+
+
+def _table_blocks(tab, ratios) -> list[Block]:
     rows = []
     for c in tab.cells:
         rows.append((c.noise, c.eavesdropper + (" (the paper's)" if c.eavesdropper == "naive"
                                                 else ""),
                      fmt(c.mse), f"[{fmt(c.mse_ci[0])}, {fmt(c.mse_ci[1])}]",
-                     f"{c.ratio:.3f}", f"{c.gain:+.2f}"))
-    extra = [(nz, f"{tab.J[nz] / tr:.3f}", f"{tab.oracle[nz] / tr:.3f}",
-              f"{tab.certificate[nz] / tr:.3f}" if nz in tab.certificate else "-")
-             for nz in tab.noises]
+                     fmt(c.ratio), fmt(c.gain)))
+    extra = [(nz, fmt(r["J"]), fmt(r["oracle"]),
+              "-" if r["certificate"] is None else fmt(r["certificate"]))
+             for nz, r in ratios.items()]
     return [Table(header=("encoding", "eavesdropper", "error", "95% CI", "/ tr P_OP",
                           "gain vs user"), rows=tuple(rows)),
             Table(header=("encoding", "user J / tr P_OP", "oracle (analytic) / tr P_OP",
@@ -119,6 +126,7 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
     figures_attack.error_after_switch(
         ctx.figure(name), s=s, series=series, certificate=tab.certificate_steps[dec],
         trace_open_loop=tr, title=f"plant {ctx.spec.plant.name}: {dec}, after the switch")
+    ratios = _ratios(tab)
     W = {nz: v["window"] for nz, v in tab.windows.items()}
     W["decoy"] = W.get(dec)
     curves, mu_data = _mu_curves(ctx, W)
@@ -136,8 +144,8 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
                   f"All on the same {tab.paths} paths x {tab.steps} steps (burn-in "
                   f"{tab.burn_in}, seed {tab.seed}); gain vs user = (tr P_OP - error) / "
                   "(tr P_OP - J). The certificate L_K is proved for every eavesdropper "
-                  "without the key (docs/theory.md §5.2); the other rows are measured."),
-        *_table_blocks(tab),
+                  "without the key (docs/theory.md, section 5); the other rows are measured."),
+        *_table_blocks(tab, ratios),
         Figure(f"figures/{name}", f"Mean error against steps after the switch, {dec}: the "
                "naive, mmse, tracks and full-information eavesdroppers (measured) above the "
                "certificate L_K(s).", "error after the switch"),
@@ -145,5 +153,6 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
                "paper and matched noise and for decoys (measured on "
                f"{mu_data['size']['paths']} paths x {SWEEP_STEPS} steps each), the "
                "certificate L_K, the oracle and the user's J (analytic).", "error against mu")]
-    data = {"available": True, "table": tab.to_dict(series=True), "against_mu": mu_data}
+    data = {"available": True, "table": tab.to_dict(series=True), "ratios": ratios,
+            "against_mu": mu_data}
     return blocks, data
