@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from .choices import Noise
 from .encoding import decoy_mu, parse_decoys
 from .errors import SpecError
 from .expectations import SteadyState, legit_error_trace
@@ -177,8 +178,8 @@ def parse_encoding_name(name: str) -> tuple[str, int | None]:
     SpecError
         Any other name, or a bad ``K``.
     """
-    if name in ("paper", "matched"):
-        return name, None
+    if name in (Noise.PAPER, Noise.MATCHED):
+        return str(name), None
     m = _DECOY_RE.match(name)
     if m is None:
         raise SpecError(f"unknown noise '{name}'; valid: paper, matched, decoy:K "
