@@ -32,8 +32,8 @@ __all__ = ["AgainstDesign", "design_certified", "design_mmse", "GUARANTEE", "MAX
 #: Largest number of decoy tracks tried (the budget stops the search long before).
 MAX_DECOYS = 10_000
 GUARANTEE = {
-    "certified": "every eavesdropper without the key: its error is at least L_K (proved, "
-                 "docs/theory.md §5.2)",
+    "certified": "every eavesdropper without the key: its error is at least L_K (proved by "
+                 "the exchangeability of the tracks)",
     "mmse": "the exact MMSE eavesdropper (i.i.d. noise; for decoys the i.i.d.-model mixture), "
             "measured by Monte Carlo: an estimate with a 95 % interval, not a bound",
 }

@@ -27,8 +27,8 @@ GUARANTEES = (
     "commands)",
     "mmse and the other rows: eavesdroppers who know the scheme but not the key, measured "
     "by Monte Carlo on the same paths",
-    "L_K (decoy columns): a floor for every eavesdropper without the key, proved "
-    "(docs/theory.md §5)",
+    "L_K (decoy columns): a floor for every eavesdropper without the key, proved (the tracks "
+    "are exchangeable)",
 )
 _DECOY_MMSE_NOTE = ("decoy columns: the mmse row models the decoys by their marginal law "
                     "(exact for i.i.d. noise only), so it bounds the exact MMSE error from above")

@@ -144,7 +144,7 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
                   f"All on the same {tab.paths} paths x {tab.steps} steps (burn-in "
                   f"{tab.burn_in}, seed {tab.seed}); gain vs user = (tr P_OP - error) / "
                   "(tr P_OP - J). The certificate L_K is proved for every eavesdropper "
-                  "without the key (docs/theory.md, section 5); the other rows are measured."),
+                  "without the key (the tracks are exchangeable); the other rows are measured."),
         *_table_blocks(tab, ratios),
         Figure(f"figures/{name}", f"Mean error against steps after the switch, {dec}: the "
                "naive, mmse, tracks and full-information eavesdroppers (measured) above the "
