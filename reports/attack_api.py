@@ -151,7 +151,7 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     if spec.channel.is_interval:
         notes += ("the channel is given as intervals: the table uses their nominal values",)
     return AttackResult(table=table, source=spec.source, plant=spec.plant.name,
-                        key_source=key_source,
+                        key_source=str(key_source),
                         key_hex=raw.hex() if key_source == "random" else None, notes=notes)
 
 
