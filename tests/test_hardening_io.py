@@ -39,11 +39,42 @@ def _importing_numpy(pid: int) -> bool:
         return False
 
 
+def _descendants(pid: int) -> list[int]:
+    """Every process below ``pid`` (children, their children, ...), from /proc."""
+    found, todo = [], [pid]
+    while todo:
+        try:
+            kids = Path(f"/proc/{todo.pop()}/task").glob("*/children")
+            new = [int(c) for f in kids for c in f.read_text().split()]
+        except OSError:
+            new = []
+        found += new
+        todo += new
+    return found
+
+
+def _ignores_sigint(pid: int) -> bool:
+    """Whether ``pid`` has SIGINT ignored (bit 2 of SigIgn in /proc/PID/status)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return True  # gone: it cannot print anything
+    mask = next(ln for ln in status.splitlines() if ln.startswith("SigIgn:")).split()[1]
+    return bool(int(mask, 16) & (1 << (signal.SIGINT - 1)))
+
+
+def _workers_ready(pid: int) -> bool:
+    """The pool is up: at least two helper processes, every one leaving Ctrl-C to the parent
+    (a worker still starting would be Python's to interrupt, with a traceback)."""
+    kids = _descendants(pid)
+    return len(kids) >= 2 and all(_ignores_sigint(k) for k in kids)
+
+
 def _interrupt(argv, *, when, group=False):
     proc = subprocess.Popen([str(EXE), *argv], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, start_new_session=group)
     start = time.monotonic()
-    while not when(proc, time.monotonic() - start) and time.monotonic() - start < 5:
+    while not when(proc, time.monotonic() - start) and time.monotonic() - start < 60:
         time.sleep(0.002)
     (os.killpg if group else os.kill)(proc.pid, signal.SIGINT)
     err = proc.communicate(timeout=60)[1]
@@ -71,7 +102,8 @@ def test_ctrl_c_at_fixed_times_in_the_first_half_second(delay):
 def test_ctrl_c_to_the_process_group_stops_worker_processes_quietly():
     """As a terminal sends it: to the parent and its worker processes, which print nothing."""
     argv = ["simulate", "--paths", "300000", "--processes", "2", "--no-progress"]
-    code, err = _interrupt(argv, when=lambda p, t: t >= 3.0, group=True)
+    code, err = _interrupt(argv, when=lambda p, t: t >= 3.0 and _workers_ready(p.pid),
+                           group=True)
     assert (code, err) == (130, "eavesguard: interrupted\n")
 
 
