@@ -69,8 +69,23 @@ def window_covariances(A: np.ndarray, U: np.ndarray, P_cond: np.ndarray,
     return 0.5 * (G + np.swapaxes(G, 1, 2))
 
 
+#: Relative floor on the eigenvalues of a packet covariance (see :func:`_inv_logdet`).
+SINGULAR_FLOOR = 1e-9
+
+
 def _inv_logdet(G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Inverses and log-determinants of a stack of positive definite matrices."""
+    """Inverses and log-determinants of a stack of positive semidefinite matrices.
+
+    With fewer outputs than states the one-step law of the sensor's estimate,
+    ``K_f S K_f'``, has rank ``m < n``: its density lives on a subspace.  Each
+    matrix gets ``SINGULAR_FLOOR`` times its largest eigenvalue added on the
+    diagonal, the density of the limit: a packet whose increment lies in that
+    subspace (a real one, up to rounding) becomes overwhelmingly likely, one off
+    it (noise) overwhelmingly unlikely, as in the singular law itself.
+    """
+    scale = np.linalg.eigvalsh(G)[..., -1]
+    G = G + (SINGULAR_FLOOR * np.maximum(scale, np.finfo(float).tiny))[..., None, None] \
+        * np.eye(G.shape[-1])
     sign, logdet = np.linalg.slogdet(G)
     if np.any(sign <= 0):
         raise SpecError("a covariance of the eavesdropper model is singular; the noise "
