@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from .usage import add_dask_arguments
+
 HELP = ("Privacy against eavesdroppers who know the scheme: every eavesdropper (rows) against "
         "every encoding (columns) on the same simulated paths")
 
@@ -29,15 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", type=int,
                    help="worker processes on this machine (default 1); the table does not "
                    "depend on it")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
-                       help="run the tasks on a local Dask cluster of N worker processes "
-                       "(same table as in-process)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run the tasks on the Dask scheduler at ADDRESS (tcp://host:port; "
-                       "its workers need eavesguard installed)")
-    p.add_argument("--timeout", type=float, default=10.0,
-                   help="seconds to wait for the Dask scheduler (default 10)")
+    add_dask_arguments(p, what="tasks", same="same table")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 

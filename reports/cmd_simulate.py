@@ -7,6 +7,7 @@ import argparse
 from eavesguard.models.choices import DetectorKind, Form, KeySource, values
 
 from .progress import add_progress_argument
+from .usage import add_dask_arguments
 
 HELP = ("Monte Carlo of the closed loop (simulated estimators, not the covariance recursions) "
         "against the analytic J and J_e")
@@ -45,15 +46,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", type=int,
                    help="worker processes on this machine (default: every CPU for runs of "
                    "at least 2e7 path-steps, else 1); the numbers do not depend on it")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
-                       help="run the chunks on a local Dask cluster of N worker processes "
-                       "(same numbers as in-process)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run the chunks on the Dask scheduler at ADDRESS (tcp://host:port; "
-                       "its workers need eavesguard installed)")
-    p.add_argument("--timeout", type=float, default=10.0,
-                   help="seconds to wait for the Dask scheduler (default 10)")
+    add_dask_arguments(p)
     add_progress_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 

@@ -7,6 +7,7 @@ import argparse
 from eavesguard.models.choices import Binding
 
 from .progress import add_progress_argument
+from .usage import add_dask_arguments
 
 HELP = ("robustness study: mu_OP, the designed mu, J and J_e over a (gamma_bar, gamma_e) grid, "
         "in-process or on Dask")
@@ -30,14 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "N points from LO to HI")
     p.add_argument("--out", metavar="DIR",
                    help="write heatmaps, report.md, report.html and data.json into DIR")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
-                       help="run on a local Dask cluster of N worker processes "
-                            "(at most 4 x the CPUs, at most 64)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on the Dask scheduler at ADDRESS (tcp://host:port)")
-    p.add_argument("--timeout", type=float, default=10.0,
-                   help="seconds to wait for the Dask scheduler (default 10)")
+    add_dask_arguments(p, what="study", same="same results")
     add_progress_argument(p)
     p.add_argument("--json", action="store_true",
                    help="print the axes gamma_bar, gamma_e and the arrays mu_open_loop, mu, J, "
