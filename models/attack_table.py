@@ -44,12 +44,18 @@ from .mapping import Mapper, process_pool_mapper, serial_map
 from .montecarlo_stats import mean_ci
 from .validation import as_positive_int, as_probability
 
-__all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window"]
+__all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "choose_hypotheses"]
 
 CONFIDENCE = 0.95
 #: The mmse window is doubled until the pilot error moves by less than this (x tr P_OP).
 WINDOW_RTOL = 1e-5
 _WINDOW_START, _WINDOW_MAX = 8, 512
+#: Decoy mmse: the window at most (a set of slots is a 63-bit mask).
+DECOY_WINDOW_MAX = 62
+#: Decoy mmse: the hypotheses kept are doubled until the pilot error moves by less than
+#: this (x tr P_OP; pruning only raises the error, so the sequence falls to the exact one).
+HYPOTHESES_RTOL = 1e-4
+_HYPOTHESES_START, _HYPOTHESES_MAX = 8, 64
 
 
 @dataclass(frozen=True)
@@ -175,7 +181,7 @@ class AttackTable:
 
 
 def _column(ss: SteadyState, name: str, mu: float, gamma_e: float, eaves: tuple[str, ...],
-            window: int) -> EncodingColumn:
+            window: int, hypotheses: int = _HYPOTHESES_START) -> EncodingColumn:
     kind, K = parse_encoding_name(name)
     P_cond = ss.P_open_loop - ss.P_bar
     if kind == "decoy":
@@ -189,7 +195,7 @@ def _column(ss: SteadyState, name: str, mu: float, gamma_e: float, eaves: tuple[
     kf = ss.filter
     model = EavesdropperModel(A=ss.plant.A, U=kf.K @ kf.innovation_cov @ kf.K.T,
                               P_cond=0.5 * (P_cond + P_cond.T), Sigma_noise=Sig, mu=mu_c,
-                              decoys=K or 0, window=window)
+                              decoys=K or 0, window=window, hypotheses=hypotheses)
     return EncodingColumn(name=name, mu=mu_c, decoys=K or 0, L_noise=np.linalg.cholesky(Sig),
                           model=model, eavesdroppers=rows)
 
@@ -204,6 +210,31 @@ def _config(ss, columns, *, gamma_e, key, seed, paths, steps, burn_in) -> Attack
                         paths=paths, steps=steps, burn_in=burn_in)
 
 
+def _pilot(ss, name, *, mu, gamma_e, key, seed, steps, burn_in, paths, window,
+           hypotheses) -> float:
+    """The mmse error (x tr P_OP) of one column on the pilot paths."""
+    col = _column(ss, name, mu, gamma_e, ("mmse",), window, hypotheses)
+    cfg = _config(ss, [col], gamma_e=gamma_e, key=key, seed=seed,
+                  paths=max(2, min(paths, BLOCK_PATHS)), steps=min(steps, burn_in + 400),
+                  burn_in=burn_in)
+    return float(run_attack_task(attack_tasks(cfg, blocks_per_task=1)[0])
+                 .path_mean[0][0].mean()) / ss.trace_P_open_loop
+
+
+def _grow(value, start, limit, tol) -> tuple[int, float]:
+    """Double a size from ``start`` until ``value(size)`` moves by at most ``tol``."""
+    prev, size = value(start), start
+    while True:
+        nxt = min(2 * size, limit)
+        val = value(nxt)
+        change = abs(val - prev)
+        if change <= tol:
+            return size, change
+        if nxt == limit:
+            return nxt, change
+        prev, size = val, nxt
+
+
 def choose_window(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key: bytes,
                   seed: int, steps: int, burn_in: int,
                   paths: int = BLOCK_PATHS) -> tuple[int, float]:
@@ -211,23 +242,55 @@ def choose_window(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key:
 
     Pilot: ``min(paths, BLOCK_PATHS)`` paths, ``min(steps, burn_in + 400)`` steps, the same
     paths for every ``W``; stops when two windows differ by at most
-    ``WINDOW_RTOL tr P_OP``.
+    ``WINDOW_RTOL tr P_OP`` (decoy columns: at most :data:`DECOY_WINDOW_MAX`, with
+    :data:`_HYPOTHESES_START` hypotheses).
 
     Returns
     -------
     (W, change) : the window and the last change of the pilot error (units of ``tr P_OP``).
     """
-    p_steps = min(steps, burn_in + 400)
-    prev, W = None, _WINDOW_START
-    while True:
-        col = _column(ss, name, mu, gamma_e, ("mmse",), W)
-        cfg = _config(ss, [col], gamma_e=gamma_e, key=key, seed=seed,
-                      paths=max(2, min(paths, BLOCK_PATHS)), steps=p_steps, burn_in=burn_in)
-        val = float(run_attack_task(attack_tasks(cfg, blocks_per_task=1)[0])
-                    .path_mean[0][0].mean()) / ss.trace_P_open_loop
-        if prev is not None and (abs(val - prev) <= WINDOW_RTOL or 2 * W > _WINDOW_MAX):
-            return W // 2 if abs(val - prev) <= WINDOW_RTOL else W, abs(val - prev)
-        prev, W = val, 2 * W
+    limit = DECOY_WINDOW_MAX if parse_encoding_name(name)[0] == "decoy" else _WINDOW_MAX
+    return _grow(lambda W: _pilot(ss, name, mu=mu, gamma_e=gamma_e, key=key, seed=seed,
+                                  steps=steps, burn_in=burn_in, paths=paths, window=W,
+                                  hypotheses=_HYPOTHESES_START),
+                 _WINDOW_START, limit, WINDOW_RTOL)
+
+
+def choose_hypotheses(ss: SteadyState, name: str, *, window: int, mu: float, gamma_e: float,
+                      key: bytes, seed: int, steps: int, burn_in: int,
+                      paths: int = BLOCK_PATHS) -> tuple[int, float]:
+    """Grow the hypotheses ``M`` of the decoy mmse filter until the pilot error stops moving.
+
+    Doubling from 8 to at most 64 on the pilot of :func:`choose_window`, until
+    two sizes differ by at most ``HYPOTHESES_RTOL tr P_OP``.  Keeping fewer sets
+    only raises the error, so the pilot errors fall towards the exact MMSE
+    error and the one reported is an upper bound on it.
+
+    Returns
+    -------
+    (M, change) : the hypotheses kept and the last change (units of ``tr P_OP``).
+    """
+    return _grow(lambda M: _pilot(ss, name, mu=mu, gamma_e=gamma_e, key=key, seed=seed,
+                                  steps=steps, burn_in=burn_in, paths=paths, window=window,
+                                  hypotheses=M),
+                 _HYPOTHESES_START, _HYPOTHESES_MAX, HYPOTHESES_RTOL)
+
+
+def _mixture_sizes(ss, name, eaves, *, window, hypotheses, **pilot) -> dict:
+    """The mmse window (and for decoys the hypotheses), given or grown; {} without mmse."""
+    if "mmse" not in eaves:
+        return {}
+    decoy = parse_encoding_name(name)[0] == "decoy"
+    if window is not None and decoy and window > DECOY_WINDOW_MAX:
+        raise SpecError(f"the mmse window of a decoy encoding must be at most "
+                        f"{DECOY_WINDOW_MAX}; got {window}")
+    W, change = (window, None) if window is not None else choose_window(ss, name, **pilot)
+    info = {"window": W, "change": change}
+    if decoy:
+        M, mchange = (hypotheses, None) if hypotheses is not None else choose_hypotheses(
+            ss, name, window=W, **pilot)
+        info.update(hypotheses=M, hypotheses_change=mchange)
+    return info
 
 
 def _cells(ss, cfg, chunk, J, paths) -> list[AttackCell]:
@@ -262,7 +325,8 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
                     noises: Sequence[str] = ("paper", "matched", "decoy:4"),
                     eavesdroppers: Sequence[str] | None = None, paths: int = 10_000,
                     steps: int = 1_000, burn_in: int = 100, seed: int = 0,
-                    key: bytes | str, window: int | None = None, blocks_per_task: int = 4,
+                    key: bytes | str, window: int | None = None,
+                    hypotheses: int | None = None, blocks_per_task: int = 4,
                     mapper: Mapper | None = None, processes: int = 1) -> AttackTable:
     """Every eavesdropper against every encoding on the same paths (docs/theory.md §5).
 
@@ -288,6 +352,9 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
         The indicator / track-choice key (hex string or bytes).
     window : int, optional
         The mmse window; ``None``: grown per encoding by :func:`choose_window`.
+    hypotheses : int, optional
+        Sets kept by the decoy mmse filter; ``None``: grown per decoy encoding by
+        :func:`choose_hypotheses`.
     blocks_per_task : int
         Blocks of :data:`models.attack.BLOCK_PATHS` paths per task.
     mapper : callable, optional
@@ -321,14 +388,21 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     for nm in names:
         parse_encoding_name(nm)
     raw_key = parse_key(key, "key")
+    if window is not None:
+        window = as_positive_int(window, "window")
+    if hypotheses is not None:
+        hypotheses = as_positive_int(hypotheses, "hypotheses")
     windows, columns = {}, []
     for nm in names:
-        W, change = (window, None) if window is not None else choose_window(
-            ss, nm, mu=mu, gamma_e=ge, key=raw_key, seed=seed, steps=steps, burn_in=burn_in,
-            paths=paths)
-        if "mmse" in eaves:
-            windows[nm] = {"window": W, "change": change}
-        columns.append(_column(ss, nm, mu, ge, eaves, W))
+        W, M = window, hypotheses
+        info = _mixture_sizes(ss, nm, eaves, mu=mu, gamma_e=ge, key=raw_key, seed=seed,
+                              steps=steps, burn_in=burn_in, paths=paths, window=W,
+                              hypotheses=M)
+        if info:
+            windows[nm] = info
+            W, M = info["window"], info.get("hypotheses", M)
+        columns.append(_column(ss, nm, mu, ge, eaves, W or _WINDOW_START,
+                               M or _HYPOTHESES_START))
     cfg = _config(ss, columns, gamma_e=ge, key=raw_key, seed=seed, paths=paths, steps=steps,
                   burn_in=burn_in)
     tasks = attack_tasks(cfg, blocks_per_task=as_positive_int(blocks_per_task,

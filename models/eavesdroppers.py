@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import eaves_kernels as kernels
 from .errors import SpecError
 
 __all__ = ["EavesdropperModel", "Observation", "EAVESDROPPERS", "DECOY_ONLY", "LABELLED",
@@ -115,6 +116,8 @@ class EavesdropperModel:
         Window ``W`` of the mmse mixture and of the gates' covariance table.
     thresholds : int
         Number of gate thresholds tried (the best is kept).
+    hypotheses : int
+        ``M``, the hypotheses kept by the decoy mmse filter (decoys only).
     """
 
     A: np.ndarray
@@ -125,6 +128,7 @@ class EavesdropperModel:
     decoys: int = 0
     window: int = 32
     thresholds: int = 9
+    hypotheses: int = 32
 
     @property
     def n(self) -> int:
@@ -220,7 +224,9 @@ class _Gate(_Estimator):
     """Accepts a packet when a test against its own prediction passes, one state per level.
 
     The prediction ``A^a z_last`` of a real packet has error covariance ``G_a``
-    (:func:`window_covariances`), ``a`` the steps since the last accepted packet.
+    (:func:`window_covariances`), ``a`` the steps since the last accepted
+    packet; ``gated`` accepts when ``d' G_a^-1 d`` is at most the level
+    (kernel :func:`models.eaves_kernels.gate_step`).
     """
 
     kind = "gated"
@@ -232,30 +238,18 @@ class _Gate(_Estimator):
         G = window_covariances(model.A, model.U, model.P_cond, model.window)
         G[0] = G[1]  # never used: ages start at 1
         self.Ginv, self.logdet = _inv_logdet(G)
-        Sinv, self.logdet_n = _inv_logdet(model.Sigma_noise[None])
-        self.Sinv = Sinv[0]
+        self.Sinv, logdet_n = _inv_logdet(model.Sigma_noise[None])
+        self.logdet_n = float(logdet_n[0])
         self.x = np.zeros((paths, self.variants, model.n))
-        self.age = np.full((paths, self.variants), model.window + 1)  # nothing accepted yet
+        self.age = np.full((paths, self.variants), model.window + 1, dtype=np.int64)
 
     def levels(self):
         return self._levels
 
-    def _score(self, d: np.ndarray, z: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        # Mahalanobis distance d' G_a^-1 d of the packet from the prediction
-        return _quad(d, self.Ginv[idx])
-
-    def _passes(self, score):
-        return score <= self._levels[None, :]
-
     def step(self, obs):
-        W = self.model.window
-        pred = _apply(self.model.A, self.x)  # A^a z_last
-        self.age = np.minimum(self.age + 1, W + 1)
-        d = obs.z[:, None, :] - pred
-        score = self._score(d, obs.z, self.age)
-        acc = obs.received[:, None] & self._passes(score)
-        self.x = np.where(acc[:, :, None], obs.z[:, None, :], pred)
-        self.age = np.where(acc, 0, self.age)
+        kernels.gate_step(self.model.A, self.Ginv, self.logdet, self.Sinv, self.logdet_n,
+                          self._levels, self.kind == "lr-gated", self.x, self.age,
+                          _rows(obs.z), obs.received)
         return self.x
 
 
@@ -264,24 +258,10 @@ class _LRGate(_Gate):
 
     kind = "lr-gated"
 
-    def _score(self, d, z, idx):
-        q_real = _quad(d, self.Ginv[idx]) + self.logdet[idx]
-        q_noise = _quad(z, self.Sinv) + self.logdet_n[0]
-        return 0.5 * (q_noise[:, None] - q_real)  # log likelihood ratio
 
-    def _passes(self, score):
-        return score >= self._levels[None, :]
-
-
-def _loglik(d: np.ndarray, Pc: np.ndarray) -> np.ndarray:
-    """``log N(d; 0, Pc)`` for a stack ``d (P, n)``, ``Pc (P, n, n)``."""
-    if d.shape[1] == 2:  # closed form for the common case
-        a, b, c = Pc[:, 0, 0], Pc[:, 0, 1], Pc[:, 1, 1]
-        det = a * c - b * b
-        q = (c * d[:, 0] ** 2 - 2.0 * b * d[:, 0] * d[:, 1] + a * d[:, 1] ** 2) / det
-        return -0.5 * (q + np.log(det) + 2 * _LOG2PI)
-    q = _quad(d, np.linalg.inv(Pc))
-    return -0.5 * (q + np.linalg.slogdet(Pc)[1] + d.shape[1] * _LOG2PI)
+def _rows(z: np.ndarray) -> np.ndarray:
+    """``z`` as a C-contiguous float array (what the kernels take)."""
+    return np.ascontiguousarray(z, dtype=float)
 
 
 class _GPB1(_Estimator):
@@ -290,54 +270,32 @@ class _GPB1(_Estimator):
     Belief ``N(x, Pc)`` on ``x_s``: predict ``x = A x``, ``Pc = A Pc A' + U``;
     a packet is real with posterior ``w = (1-mu) N(z; x, Pc) / ((1-mu) N(z; x, Pc)
     + mu N(z; 0, Sigma_n))``; then ``x <- w z + (1-w) x`` and
-    ``Pc <- (1-w) Pc + w (1-w) (z-x)(z-x)'``.
+    ``Pc <- (1-w) Pc + w (1-w) (z-x)(z-x)'`` (kernel
+    :func:`models.eaves_kernels.gpb1_step`).
     """
 
     def __init__(self, model, paths):
         super().__init__(model, paths)
         self.x = np.zeros((paths, model.n))
         self.Pc = np.broadcast_to(model.P_cond, (paths, model.n, model.n)).copy()
-        Sinv, logdet = _inv_logdet(model.Sigma_noise[None])
-        self.Sinv, self.logdet_n = Sinv[0], float(logdet[0])
+        self.Sinv, logdet = _inv_logdet(model.Sigma_noise[None])
+        self.logdet_n = float(logdet[0])
+        mu = model.mu
+        self.log_real = math.log1p(-mu)
+        self.log_noise = math.log(mu) if mu > 0 else -np.inf
 
     def step(self, obs):
-        m, A = self.model, self.model.A
-        x = self.x @ A.T
-        Pc = _apply(A, _apply(A, self.Pc).swapaxes(1, 2)) + m.U  # A Pc A' + U
-        d = obs.z - x
-        ll_real = _loglik(d, Pc)
-        ll_noise = -0.5 * (_quad(obs.z, self.Sinv) + self.logdet_n + m.n * _LOG2PI)
-        w = _posterior_real(m.mu, ll_real, ll_noise)
-        w = np.where(obs.received, w, 0.0)
-        self.x = x + w[:, None] * d  # w z + (1 - w) x
-        self.Pc = ((1.0 - w)[:, None, None] * Pc
-                   + (w * (1.0 - w))[:, None, None] * d[:, :, None] * d[:, None, :])
+        m = self.model
+        kernels.gpb1_step(m.A, m.U, self.Sinv, self.logdet_n, self.log_real, self.log_noise,
+                          self.x, self.Pc, _rows(obs.z), obs.received)
         return self.x[:, None, :]
 
 
-def _posterior_real(mu: float, ll_real: np.ndarray, ll_noise: np.ndarray) -> np.ndarray:
-    """``P(real | z)`` from the two log-likelihoods and the prior share ``1 - mu``."""
-    if mu <= 0.0:
-        return np.ones_like(ll_real)
-    log_odds = math.log1p(-mu) - math.log(mu) + ll_real - ll_noise
-    return 0.5 * (1.0 + np.tanh(0.5 * np.clip(log_odds, -700, 700)))  # sigmoid, no overflow
+class _Ring(_Estimator):
+    """A ring of ``W + 1`` packet slots, ``A^a z`` per slot, shared by both mmse filters.
 
-
-class _MMSE(_Estimator):
-    """The exact Bayes eavesdropper for i.i.d. non-real packets (docs/theory.md §5).
-
-    Hypothesis ``H_a``: the last real packet received came ``a`` steps ago
-    (``a = 0 .. W``), plus ``H_inf``: none in the window.  Under ``H_a`` the
-    law of ``x_s(k)`` is ``N(A^a z_{k-a}, G_a)`` and later packets are noise;
-    under ``H_inf`` it is ``N(0, P_OP - P_bar)``.  A received packet ``z``
-    moves the weights to ``H_0`` with ``(1 - mu) sum_a w_a N(z; A^a z_{k-a}, G_a)``
-    and keeps ``mu N(z; 0, Sigma_n) w_a`` on each old hypothesis.  The
-    estimate is ``sum_a w_a A^a z_{k-a}``.  For decoy encodings the decoys are
-    modelled by their marginal law (then this estimator is not exact).
-
-    The hypotheses live in a ring of ``W + 1`` slots (slot ``k mod (W + 1)``
-    takes the packet of step ``k`` after its previous content, now ``W + 1``
-    steps old, has joined ``H_inf``), so nothing is shifted.
+    Slot ``k mod (W + 1)`` takes the packet of step ``k`` after its previous
+    content, now ``W + 1`` steps old, has left the window, so nothing is shifted.
     """
 
     def __init__(self, model, paths):
@@ -347,79 +305,90 @@ class _MMSE(_Estimator):
         G[0] = G[1]  # age 0 is the slot being overwritten: its weight is zero
         inv, logdet = _inv_logdet(G)
         self.Ginv, self.half_logdet = inv, 0.5 * (logdet + n * _LOG2PI)
-        Sinv, ld = _inv_logdet(model.Sigma_noise[None])
-        self.Sinv, self.half_logdet_n = Sinv[0], 0.5 * (float(ld[0]) + n * _LOG2PI)
         self.mean = np.zeros((paths, W + 1, n))  # A^a z_{k-a} per slot
-        self.logw = np.full((paths, W + 1), -np.inf)
-        self.logw_inf = np.zeros(paths)  # before any packet: H_inf
         self.k = 0
+        self.out = np.empty((paths, n))
+
+    def _advance(self) -> tuple[int, np.ndarray]:
+        """Propagate every slot one step; the slot of this step and every slot's age."""
+        W, k = self.model.window, self.k
+        self.k += 1
+        kernels.propagate(self.model.A, self.mean)
+        return k % (W + 1), (k - np.arange(W + 1)) % (W + 1)
+
+
+class _MMSE(_Ring):
+    """The exact Bayes eavesdropper for i.i.d. non-real packets (docs/theory.md §5).
+
+    Hypothesis ``H_a``: the last real packet received came ``a`` steps ago
+    (``a = 0 .. W``), plus ``H_inf``: none in the window.  Under ``H_a`` the
+    law of ``x_s(k)`` is ``N(A^a z_{k-a}, G_a)`` and later packets are noise;
+    under ``H_inf`` it is ``N(0, P_OP - P_bar)``.  A received packet ``z``
+    moves the weights to ``H_0`` with ``(1 - mu) sum_a w_a N(z; A^a z_{k-a}, G_a)``
+    and keeps ``mu N(z; 0, Sigma_n) w_a`` on each old hypothesis.  The
+    estimate is ``sum_a w_a A^a z_{k-a}`` (kernel
+    :func:`models.eaves_kernels.mmse_step`).  Decoy encodings use
+    :class:`_DecoyMMSE`.
+    """
+
+    def __init__(self, model, paths):
+        super().__init__(model, paths)
+        self.Sinv, ld = _inv_logdet(model.Sigma_noise[None])
+        self.half_logdet_n = 0.5 * (float(ld[0]) + model.n * _LOG2PI)
+        self.w = np.zeros((paths, model.window + 1))
+        self.w_inf = np.ones(paths)  # before any packet: H_inf
         mu = model.mu
         self.log_real = math.log1p(-mu)
         self.log_noise = math.log(mu) if mu > 0 else -np.inf
 
     def step(self, obs):
-        W, A, k = self.model.window, self.model.A, self.k
-        slot = k % (W + 1)
-        ages = (k - np.arange(W + 1)) % (W + 1)  # steps since each slot's packet
-        self.k += 1
-        mean = _apply(A, self.mean)  # every hypothesis predicts: A^(a+1) z
-        logw = self.logw
-        logw_inf = np.logaddexp(self.logw_inf, logw[:, slot])  # W + 1 steps old: H_inf
-        logw[:, slot] = -np.inf
-        z = obs.z
-        ll = -0.5 * _quad(z[:, None, :] - mean, self.Ginv[ages]) - self.half_logdet[ages]
-        ll_inf = -0.5 * _quad(z, self.Ginv[W + 1]) - self.half_logdet[W + 1]
-        ll_noise = self.log_noise - 0.5 * _quad(z, self.Sinv) - self.half_logdet_n
-        new0 = self.log_real + _logsumexp(logw + ll, logw_inf + ll_inf)
-        rest, rest_inf = logw + ll_noise[:, None], logw_inf + ll_noise
-        total = np.logaddexp(new0, _logsumexp(rest, rest_inf))
-        rec = obs.received
-        logw = np.where(rec[:, None], rest - total[:, None], logw)
-        logw[:, slot] = np.where(rec, new0 - total, -np.inf)
-        self.logw_inf = np.where(rec, rest_inf - total, logw_inf)
-        self.logw = logw
-        mean[:, slot] = z
-        self.mean = mean
-        w = np.exp(logw)
-        out = np.empty((z.shape[0], 1, z.shape[1]))
-        for i in range(z.shape[1]):  # sum_a w_a A^a z_{k-a}
-            out[:, 0, i] = np.einsum("pa,pa->p", w, mean[..., i])
-        return out
+        slot, ages = self._advance()
+        kernels.mmse_step(self.Ginv, self.half_logdet, self.Sinv, self.half_logdet_n,
+                          self.log_real, self.log_noise, slot, ages, self.mean, self.w,
+                          self.w_inf, _rows(obs.z), obs.received, self.out)
+        return self.out[:, None, :]
 
 
-def _apply(A: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """``A x`` for every vector on the last axis of ``X``, element-wise (small ``n``)."""
-    n = A.shape[0]
-    out = np.empty_like(X)
-    for i in range(n):
-        acc = A[i, 0] * X[..., 0]
-        for j in range(1, n):
-            acc += A[i, j] * X[..., j]
-        out[..., i] = acc
-    return out
+class _DecoyMMSE(_Ring):
+    """The exact Bayes eavesdropper for ``K`` exchangeable decoy tracks (docs/theory.md §5).
 
-
-def _quad(d: np.ndarray, Ginv: np.ndarray) -> np.ndarray:
-    """``d' G^-1 d`` on the last axis; ``Ginv`` is ``(n, n)`` or one per slot ``(S, n, n)``.
-
-    Written element-wise over the ``n (n + 1) / 2`` distinct terms (faster
-    than ``einsum`` for the small ``n`` of a plant).
+    Each received packet belongs to one of the ``K + 1`` tracks (uniform,
+    independent of everything); given which packets share a track, the tracks
+    are independent Gauss-Markov chains.  A hypothesis is the set of window
+    slots that hold the last packet of each track seen in the window (a
+    sufficient statistic: the next packet continues one of them, law
+    ``N(A^a z_t, G_a)``, or starts an unseen one, law ``N(0, P_OP - P_bar)``).
+    Sets reached by different histories are merged; the ``M`` heaviest of the
+    ``M (K + 2)`` children are kept (``M = model.hypotheses``, grown with the
+    window until the answer stops moving).  By exchangeability the real track
+    is any of the ``K + 1`` with probability ``1 / (K + 1)`` given the sets, so
+    the estimate is ``sum_S w_S sum_{t in S} A^a z_t / (K + 1)`` (kernel
+    :func:`models.eaves_kernels.decoy_mmse_step`).
     """
-    n = d.shape[-1]
-    q = Ginv[..., 0, 0] * d[..., 0] ** 2
-    for i in range(n):
-        for j in range(i, n):
-            if i == j == 0:
-                continue
-            c = Ginv[..., i, j] * (1.0 if i == j else 2.0)
-            q += c * d[..., i] * d[..., j]
-    return q
 
+    def __init__(self, model, paths):
+        super().__init__(model, paths)
+        M, K = model.hypotheses, model.decoys
+        if model.window + 1 > 63:
+            raise SpecError("the decoy mmse window must be at most 62 steps")
+        self.masks = np.zeros((paths, M), dtype=np.int64)  # start: no track seen
+        self.weights = np.zeros((paths, M))
+        self.weights[:, 0] = 1.0
+        self.counts = np.zeros((paths, M), dtype=np.int64)
+        self.slots = np.zeros((paths, M, K + 1), dtype=np.int64)
+        self.nh = np.ones(paths, dtype=np.int64)
+        size = 1 << int(math.ceil(math.log2(2 * M * (K + 2))))
+        self.table = (np.zeros(size, dtype=np.int64), np.zeros(size),
+                      np.zeros(size, dtype=np.int64), np.zeros((size, K + 1), dtype=np.int64),
+                      np.zeros(size, dtype=np.int64), np.zeros(size, dtype=np.int64))
 
-def _logsumexp(X: np.ndarray, x_inf: np.ndarray) -> np.ndarray:
-    """``log(sum_a exp X[:, a] + exp x_inf)`` per row (rows hold at least one finite value)."""
-    m = np.maximum(np.max(X, axis=1), x_inf)
-    return m + np.log(np.sum(np.exp(X - m[:, None]), axis=1) + np.exp(x_inf - m))
+    def step(self, obs):
+        slot, ages = self._advance()
+        kernels.decoy_mmse_step(self.Ginv, self.half_logdet, self.model.decoys + 1, slot,
+                                ages, self.mean, self.masks, self.weights, self.counts,
+                                self.slots, self.nh, *self.table, self.k, _rows(obs.z),
+                                obs.received, self.out)
+        return self.out[:, None, :]
 
 
 class _Tracks(_Estimator):
@@ -463,4 +432,6 @@ def make_eavesdropper(name: str, model: EavesdropperModel, paths: int) -> _Estim
     check_eavesdroppers([name])
     if name in DECOY_ONLY and model.decoys < 1:
         raise SpecError(f"the '{name}' eavesdropper exists only for decoy encodings (decoy:K)")
+    if name == "mmse" and model.decoys >= 1:
+        return _DecoyMMSE(model, paths)
     return _CLASSES[name](model, paths)

@@ -30,8 +30,10 @@ GUARANTEES = (
     "L_K (decoy columns): a floor for every eavesdropper without the key, proved (the tracks "
     "are exchangeable)",
 )
-_DECOY_MMSE_NOTE = ("decoy columns: the mmse row models the decoys by their marginal law "
-                    "(exact for i.i.d. noise only), so it bounds the exact MMSE error from above")
+_DECOY_MMSE_NOTE = ("decoy columns: the mmse row keeps the heaviest sets of track "
+                    "assignments (hypotheses kept, above); dropping sets only raises its error, "
+                    "so it bounds the exact MMSE error from above, and the labelled 'tracks' "
+                    "row bounds it from below")
 
 
 @dataclass(frozen=True)
@@ -80,7 +82,8 @@ def default_noises(spec: Any) -> tuple[str, ...]:
 def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
            paths: int | None = None, steps: int | None = None, seed: int | None = None,
            burn_in: int | None = None, mu: float | None = None, key: str | None = None,
-           window: int | None = None, processes: int = 1, workers: int | None = None,
+           window: int | None = None, hypotheses: int | None = None, processes: int = 1,
+           workers: int | None = None,
            scheduler: str | None = None, timeout: float = 10.0) -> AttackResult:
     """Every eavesdropper against every encoding, for the spec's plant (docs/theory.md §5).
 
@@ -99,6 +102,8 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
         else derived from the seed, :func:`eavesguard.models.indicator.resolve_key`).
     window : int, optional
         The mmse window (default: grown until stable).
+    hypotheses : int, optional
+        Sets kept by the decoy mmse filter (default: grown until stable).
     processes : int, optional
         Worker processes on this machine (default 1).
     workers, scheduler, timeout : optional
@@ -144,7 +149,7 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
                                 noises=names, eavesdroppers=eavesdroppers,
                                 paths=sim.paths if paths is None else paths, steps=steps,
                                 burn_in=burn_in, seed=seed, key=raw, window=window,
-                                mapper=mapper, processes=processes)
+                                hypotheses=hypotheses, mapper=mapper, processes=processes)
     notes = GUARANTEES + ((_DECOY_MMSE_NOTE,) if any(
         n.startswith("decoy") for n in table.noises)
         and "mmse" in table.eavesdroppers else ())

@@ -28,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--key", help="indicator and track-choice key, hex, or 'random' (default: "
                    "encoding.key, else derived from the seed)")
     p.add_argument("--window", type=int, help="mmse window (default: grown until stable)")
+    p.add_argument("--hypotheses", type=int,
+                   help="sets kept by the decoy mmse filter (default: grown until stable)")
     p.add_argument("--processes", type=int,
                    help="worker processes on this machine (default 1); the table does not "
                    "depend on it")
@@ -45,7 +47,7 @@ def _check_flags(args, fail) -> None:
     for flag, val, low in (("--paths", args.paths, 2), ("--steps", args.steps, 2),
                            ("--seed", args.seed, 0), ("--burn-in", args.burn_in, 0),
                            ("--processes", args.processes, 1), ("--window", args.window, 1),
-                           ("--workers", args.workers, 1)):
+                           ("--hypotheses", args.hypotheses, 1), ("--workers", args.workers, 1)):
         if val is not None and val < low:
             raise fail(f"{flag} must be an integer >= {low}; got {val}")
     if args.mu is not None and not 0.0 < args.mu < 1.0:
@@ -82,6 +84,8 @@ def _print_table(result) -> None:
             if nz in t.certificate else ""
         win = t.windows.get(nz)
         wtext = f", mmse window W = {win['window']}" if win else ""
+        if win and win.get("hypotheses"):
+            wtext += f", {win['hypotheses']} hypotheses kept"
         print(f"\n{nz} (mu = {t.mu[nz]:.4g}): user J = {t.J[nz]:.5g} ({t.J[nz] / tr:.3f}), "
               f"oracle (analytic) = {t.oracle[nz]:.5g} ({t.oracle[nz] / tr:.3f}){extra}{wtext}")
         print(format_table(rows, header=("eavesdropper", "error", "95% CI", "/ tr P_OP",
@@ -106,7 +110,8 @@ def run(args: argparse.Namespace) -> int:
     result = attack(load_spec(args.spec), noises=_list(args.noise),
                     eavesdroppers=_list(args.eavesdroppers), paths=args.paths, steps=args.steps,
                     seed=args.seed, burn_in=args.burn_in, mu=args.mu, key=args.key,
-                    window=args.window, processes=args.processes or 1, workers=args.workers,
+                    window=args.window, hypotheses=args.hypotheses,
+                    processes=args.processes or 1, workers=args.workers,
                     scheduler=args.scheduler, timeout=args.timeout)
     if args.json:
         print_json(result.to_dict())

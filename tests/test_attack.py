@@ -37,7 +37,7 @@ def table(paper_ss):
     """All eavesdroppers, paper plant, gamma_e = 0.3, mu = 0.8, four encodings."""
     return simulate_attack(paper_ss, gamma_e=0.3, gamma_bar=0.5, mu=0.8,
                            noises=("paper", "matched", "decoy:1", "decoy:3"), paths=2048,
-                           steps=260, burn_in=60, seed=11, key=KEY, window=16)
+                           steps=260, burn_in=60, seed=11, key=KEY, window=16, hypotheses=16)
 
 
 def test_oracle_matches_analytic(table, paper_ss):
@@ -94,13 +94,10 @@ def test_every_eavesdropper_above_the_floors(table):
                 assert c.step_mean[s] + Z_STEP * c.step_se[s] >= ref[s], (c.eavesdropper, s)
 
 
-@pytest.mark.parametrize("noise", ["paper", "matched", "decoy:1"])
+@pytest.mark.parametrize("noise", ["paper", "matched", "decoy:1", "decoy:3"])
 def test_mmse_is_best(table, noise):
-    """Paired on the same paths: no eavesdropper is significantly better than mmse.
-
-    For ``decoy:K`` with ``K >= 2`` the mixture models decoys by their
-    marginal law and is not exact (docs/theory.md §5), so it is not claimed there.
-    """
+    """Paired on the same paths: no eavesdropper without labels is significantly better
+    than mmse (the exact mixture for i.i.d. noise, over track assignments for decoys)."""
     for c in table.cells:
         if c.noise == noise and c.eavesdropper not in LABELLED:
             assert c.diff_mmse[2] >= 0.0, (c.eavesdropper, c.diff_mmse)
@@ -135,7 +132,7 @@ def test_track_choice_uniform():
 def _small(ss, **kw):
     args = dict(gamma_e=0.3, gamma_bar=0.5, mu=0.8, noises=("paper", "decoy:2"),
                 eavesdroppers=("naive", "gated", "mmse", "tracks"), paths=2 * 2048 + 7,
-                steps=24, burn_in=4, seed=9, key=KEY, window=8)
+                steps=24, burn_in=4, seed=9, key=KEY, window=8, hypotheses=8)
     args.update(kw)
     return simulate_attack(ss, **args)
 

@@ -1,0 +1,131 @@
+"""The decoy mmse filter against brute-force Bayes over every labelled track assignment.
+
+Independent computation: ``K + 1`` independent stationary Gauss-Markov tracks
+(``x+ = A x + w``, ``Cov w = K_f S K_f'``, stationary covariance
+``P_OP - P_bar``), each packet from a uniformly chosen track, some packets
+lost.  The brute force enumerates all ``(K + 1)^R`` labelled assignments of
+the ``R`` received packets, conditions the joint Gaussian of the packets and
+of the real track (track 0) now on the packets (dense covariance, no Markov
+recursion, no exchangeability argument), and mixes by the likelihoods.  The
+filter, with a window longer than the horizon and more sets than exist, must
+give the same estimate of the real track to rounding.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.stats import multivariate_normal
+
+from eavesguard.models.attack_table import choose_hypotheses, simulate_attack
+from eavesguard.models.eavesdroppers import EavesdropperModel, Observation, make_eavesdropper
+from eavesguard.models.errors import SpecError
+from eavesguard.models.expectations import steady_state
+
+from conftest import random_stable_plant
+
+
+def _model(ss, K, window, hypotheses):
+    kf = ss.filter
+    P_cond = ss.P_open_loop - ss.P_bar
+    P_cond = 0.5 * (P_cond + P_cond.T)
+    return EavesdropperModel(A=ss.plant.A, U=kf.K @ kf.innovation_cov @ kf.K.T, P_cond=P_cond,
+                             Sigma_noise=P_cond, mu=K / (K + 1), decoys=K, window=window,
+                             hypotheses=hypotheses)
+
+
+def _cross(A, P, t, s):
+    """``Cov(x(t), x(s))`` of one stationary track: ``A^(t-s) P`` for ``t >= s``."""
+    if t >= s:
+        return np.linalg.matrix_power(A, t - s) @ P
+    return (np.linalg.matrix_power(A, s - t) @ P).T
+
+
+def _brute_force(model, times, packets, now):
+    """``E[track_0(now) | packets]`` by enumerating every labelled assignment."""
+    A, P, n, tracks = model.A, model.P_cond, model.n, model.decoys + 1
+    R = len(times)
+    z = np.concatenate(packets)
+    num, den = np.zeros(n), 0.0
+    for labels in itertools.product(range(tracks), repeat=R):
+        C = np.zeros((R * n, R * n))
+        c0 = np.zeros((n, R * n))  # Cov(track_0(now), packets)
+        for a, (ta, la) in enumerate(zip(times, labels, strict=True)):
+            for b, (tb, lb) in enumerate(zip(times, labels, strict=True)):
+                if la == lb:
+                    C[a * n:(a + 1) * n, b * n:(b + 1) * n] = _cross(A, P, ta, tb)
+            if la == 0:
+                c0[:, a * n:(a + 1) * n] = _cross(A, P, now, ta)
+        like = multivariate_normal(np.zeros(R * n), C).pdf(z)
+        num += like * (c0 @ np.linalg.solve(C, z))
+        den += like
+    return num / den
+
+
+def _run_filter(model, times, packets, steps):
+    est = make_eavesdropper("mmse", model, 1)
+    sent = dict(zip(times, packets, strict=True))
+    out = None
+    for k in range(steps):
+        z = sent.get(k, np.zeros(model.n))
+        out = est.step(Observation(received=np.array([k in sent]), z=z[None, :],
+                                   real=np.array([False])))
+    return out[0, 0]
+
+
+@pytest.mark.parametrize("plant, K, seed", [("paper", 2, 0), ("paper", 1, 1), ("paper", 3, 2),
+                                            ("random", 2, 3)])
+def test_filter_equals_brute_force_bayes(paper_ss, plant, K, seed):
+    ss = paper_ss if plant == "paper" else steady_state(
+        random_stable_plant(np.random.default_rng(12), 3, rho=0.8))  # m = n: U is regular
+    steps = 8
+    model = _model(ss, K, window=steps + 1, hypotheses=4096)
+    rng = np.random.default_rng(seed)
+    L = np.linalg.cholesky(model.P_cond)
+    Lu = np.linalg.cholesky(model.U + 1e-12 * np.trace(model.U) * np.eye(model.n))
+    x = rng.standard_normal((K + 1, model.n)) @ L.T  # independent stationary tracks
+    times, packets = [], []
+    R_max = 7 if K <= 2 else 6
+    for k in range(steps):
+        if k:
+            x = x @ model.A.T + rng.standard_normal((K + 1, model.n)) @ Lu.T
+        if rng.random() < 0.8 and len(times) < R_max:
+            times.append(k)
+            packets.append(x[rng.integers(K + 1)].copy())
+    ref = _brute_force(model, times, packets, steps - 1)
+    got = _run_filter(model, times, packets, steps)
+    scale = np.sqrt(np.trace(model.P_cond))
+    # the filter's covariances carry a 1e-9 relative eigenvalue floor (SINGULAR_FLOOR),
+    # amplified by their condition number: 1e-7 of the scale, far below any error that matters
+    np.testing.assert_allclose(got, ref, atol=1e-7 * scale, rtol=0)
+    # pruning to one set is not exact: the comparison can fail
+    pruned = _run_filter(_model(ss, K, window=steps + 1, hypotheses=1), times, packets, steps)
+    assert np.max(np.abs(pruned - ref)) > 1e-6 * scale
+
+
+def test_hypotheses_grow_until_stable(paper_ss):
+    M, change = choose_hypotheses(paper_ss, "decoy:2", window=16, mu=0.8, gamma_e=0.3,
+                                  key=bytes(16), seed=1, steps=140, burn_in=40, paths=512)
+    assert M in (8, 16, 32, 64)
+    assert change <= 1e-4 or M == 64
+
+
+def test_decoy_mmse_beats_gpb1_and_stays_above_tracks(paper_ss):
+    """Paired on the same paths: the exact filter beats the marginal-law GPB1 on decoy:4,
+    and stays above the labelled 'tracks' eavesdropper (which is told more)."""
+    tab = simulate_attack(paper_ss, gamma_e=0.3, gamma_bar=0.5, mu=0.8, noises=("decoy:4",),
+                          eavesdroppers=("gpb1", "mmse", "tracks"), paths=2048, steps=200,
+                          burn_in=50, seed=21, key="0f" * 16, window=16, hypotheses=8)
+    assert tab.cell("decoy:4", "gpb1").diff_mmse[1] > 0.0  # gpb1 - mmse > 0, whole interval
+    assert tab.cell("decoy:4", "tracks").diff_mmse[2] < 0.0  # tracks - mmse < 0
+    assert tab.windows["decoy:4"] == {"window": 16, "change": None, "hypotheses": 8,
+                                      "hypotheses_change": None}
+
+
+def test_decoy_window_limit(paper_ss):
+    with pytest.raises(SpecError, match="window of a decoy encoding must be at most 62"):
+        simulate_attack(paper_ss, gamma_e=0.3, gamma_bar=0.5, mu=0.8, noises=("decoy:2",),
+                        eavesdroppers=("mmse",), paths=4, steps=4, burn_in=1, key="0f" * 16,
+                        window=63)

@@ -1,0 +1,73 @@
+"""The compiled eavesdropper kernels against the numpy reference (tests/eaves_reference.py).
+
+Both run on the same observations: a real estimate that follows its
+innovation law, i.i.d. noise packets with share ``mu``, packet losses.  The
+numpy reference computes in log space over whole arrays, the kernels
+normalise linear weights path by path, so agreement to rounding checks both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eavesguard.models.eavesdroppers import (
+    EavesdropperModel,
+    Observation,
+    make_eavesdropper,
+)
+from eavesguard.models.expectations import steady_state
+
+import eaves_reference as ref
+from conftest import random_stable_plant
+
+
+def _model(ss, mu, noise, window=12):
+    kf = ss.filter
+    P_cond = ss.P_open_loop - ss.P_bar
+    Sig = ss.P_bar if noise == "paper" else P_cond
+    return EavesdropperModel(A=ss.plant.A, U=kf.K @ kf.innovation_cov @ kf.K.T,
+                             P_cond=0.5 * (P_cond + P_cond.T), Sigma_noise=0.5 * (Sig + Sig.T),
+                             mu=mu, window=window)
+
+
+def _observations(model, paths, steps, seed):
+    """Packets of an i.i.d.-noise encoding: real estimates with share 1 - mu, losses 30 %."""
+    rng = np.random.default_rng(seed)
+    n = model.n
+    Lu = np.linalg.cholesky(model.U + 1e-15 * np.eye(n))
+    Ls = np.linalg.cholesky(model.Sigma_noise)
+    x = rng.standard_normal((paths, n)) @ np.linalg.cholesky(model.P_cond).T
+    for _ in range(steps):
+        x = x @ model.A.T + rng.standard_normal((paths, n)) @ Lu.T
+        noise = rng.random(paths) < model.mu
+        z = np.where(noise[:, None], rng.standard_normal((paths, n)) @ Ls.T, x)
+        yield Observation(received=rng.random(paths) >= 0.3, z=z, real=~noise)
+
+
+CASES = [("gated", ref.Gate), ("lr-gated", ref.LRGate), ("gpb1", ref.GPB1),
+         ("mmse", ref.MMSE)]
+
+
+@pytest.mark.parametrize("name, reference", CASES)
+@pytest.mark.parametrize("noise, mu", [("paper", 0.8), ("matched", 0.5)])
+def test_kernel_equals_numpy_reference_paper_plant(paper_ss, name, reference, noise, mu):
+    model = _model(paper_ss, mu, noise)
+    a, b = make_eavesdropper(name, model, 300), reference(model, 300)
+    worst = 0.0
+    for obs in _observations(model, 300, 120, seed=4):
+        xa, xb = a.step(obs), b.step(obs)
+        worst = max(worst, float(np.max(np.abs(xa - xb))))
+    scale = np.sqrt(np.trace(model.P_cond))
+    assert worst <= 1e-9 * scale, worst
+
+
+@pytest.mark.parametrize("name, reference", CASES)
+def test_kernel_equals_numpy_reference_random_plant(name, reference):
+    ss = steady_state(random_stable_plant(np.random.default_rng(8), 3, 2, rho=0.85))
+    model = _model(ss, 0.7, "matched", window=10)
+    a, b = make_eavesdropper(name, model, 200), reference(model, 200)
+    worst = 0.0
+    for obs in _observations(model, 200, 80, seed=5):
+        worst = max(worst, float(np.max(np.abs(a.step(obs) - b.step(obs)))))
+    assert worst <= 1e-8 * np.sqrt(np.trace(model.P_cond)), worst
