@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from eavesguard.models.attack_table import process_mapper, simulate_attack
+from eavesguard.models.attack_table import simulate_attack
 from eavesguard.models.expectations import steady_state
 from eavesguard.models.plant import PlantSpec
 
@@ -53,7 +53,7 @@ def _phase(args) -> None:
     tab = simulate_attack(ss, gamma_e=0.3, gamma_bar=0.5, mu=0.8, noises=NOISES,
                           eavesdroppers=eaves, paths=args.paths, steps=args.steps,
                           burn_in=args.burn_in, seed=7, key=KEY,
-                          mapper=process_mapper(args.processes))
+                          processes=args.processes)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     print(json.dumps({"wall": wall, "cpu": cpu,
                       "rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,

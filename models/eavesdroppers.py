@@ -13,7 +13,9 @@ Names: ``naive`` (eq:esteavesdropper: trusts every packet), ``open-loop``
 (ignores them), ``oracle``, ``gated`` (Mahalanobis test against its own
 prediction), ``lr-gated`` (likelihood ratio of "estimate" vs "noise"),
 ``gpb1`` (two-hypothesis moment matching), ``mmse`` (the exact Bayes mixture
-over the time of the last real packet), ``tracks`` and ``full`` (decoys only).
+over the time of the last real packet; for decoys over which packets share a
+track), ``tracks`` and ``full`` (decoys only).  The per-path loops are compiled
+(:mod:`models.eaves_kernels`).
 """
 
 from __future__ import annotations

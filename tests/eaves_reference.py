@@ -146,8 +146,7 @@ class MMSE(_Estimator):
     under ``H_inf`` it is ``N(0, P_OP - P_bar)``.  A received packet ``z``
     moves the weights to ``H_0`` with ``(1 - mu) sum_a w_a N(z; A^a z_{k-a}, G_a)``
     and keeps ``mu N(z; 0, Sigma_n) w_a`` on each old hypothesis.  The
-    estimate is ``sum_a w_a A^a z_{k-a}``.  For decoy encodings the decoys are
-    modelled by their marginal law (then this estimator is not exact).
+    estimate is ``sum_a w_a A^a z_{k-a}``.
 
     The hypotheses live in a ring of ``W + 1`` slots (slot ``k mod (W + 1)``
     takes the packet of step ``k`` after its previous content, now ``W + 1``
