@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.attack_table import choose_window, simulate_attack
+from eavesguard.models.attack_table import choose_hypotheses, choose_window, simulate_attack
 from eavesguard.models.decoys import certificate_steady
 from eavesguard.models.encoding import decoy_mu
 from eavesguard.models.errors import InfeasibleDesignError, SpecError
@@ -149,9 +149,9 @@ def _budget_mu(ss: SteadyState, gamma_bar: float, budget: float) -> float:
     return lo
 
 
-def _measure(ss, noise, mu, *, gamma_e, gamma_bar, run, window) -> dict:
+def _measure(ss, noise, mu, *, gamma_e, gamma_bar, run, window, hypotheses=None) -> dict:
     tab = simulate_attack(ss, gamma_e=gamma_e, gamma_bar=gamma_bar, mu=mu, noises=(noise,),
-                          eavesdroppers=("mmse",), window=window, **run)
+                          eavesdroppers=("mmse",), window=window, hypotheses=hypotheses, **run)
     c = tab.cell(noise, "mmse")
     return {"encoding": noise, "mu": tab.mu[noise], "J": tab.J[noise], "eaves_error": c.mse,
             "eaves_error_ci": c.mse_ci}
@@ -192,7 +192,10 @@ def design_mmse(ss: SteadyState, *, gamma_e: float, gamma_bar: float, legit_budg
     cands += [_measure(ss, "matched", m, **meas) for m in np.linspace(lo, hi, grid + 1)[1:-1]
               if all(abs(m - x) > 1e-12 for x in mus)]
     if k_max >= 1:
+        # the decoy filter's window and sets, grown once at the most tracks
         meas["window"] = choose_window(ss, f"decoy:{k_max}", mu=0.5, **pilot)[0]
+        meas["hypotheses"] = choose_hypotheses(ss, f"decoy:{k_max}", window=meas["window"],
+                                               mu=0.5, **pilot)[0]
         cands += [_measure(ss, f"decoy:{k}", 0.5, **meas)
                   for k in range(max(1, k_max - grid + 1), k_max + 1)]
     target = (1.0 - eaves_epsilon) * tr
