@@ -248,8 +248,9 @@ def mmse_step(Ginv, half_logdet, Sinv, half_logdet_n, log_real, log_noise, slot,
             out[p, i] = s
 
 
-#: Children lighter than this (relative to the heaviest) are not formed (log scale).
-LOG_NEGLIGIBLE = -30.0
+#: Children lighter than this (relative to the heaviest) are not formed.
+NEGLIGIBLE = 1e-13
+LOG_NEGLIGIBLE = math.log(NEGLIGIBLE)
 
 
 @nb.njit(**_JIT)
@@ -282,8 +283,36 @@ def _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, gen, mask, weight, s
 
 
 @nb.njit(**_JIT)
-def _compact(tab_keys, tab_vals, tab_cnts, tab_slots, scratch, used, masks, weights, counts,
-             slots, nh, p) -> None:
+def _kth_largest(v: np.ndarray, used: int, k: int) -> float:
+    """The ``k``-th largest of ``v[:used]`` (1-based), reordering ``v`` in place (quickselect)."""
+    target = used - k  # its index in ascending order
+    lo, hi = 0, used - 1
+    while lo < hi:
+        mid = (lo + hi) // 2  # median of three: no random pivot, the same answer every run
+        a, b, c = v[lo], v[mid], v[hi]
+        pivot = max(min(a, b), min(max(a, b), c))
+        i, j = lo, hi
+        while i <= j:
+            while v[i] < pivot:
+                i += 1
+            while v[j] > pivot:
+                j -= 1
+            if i <= j:
+                v[i], v[j] = v[j], v[i]
+                i += 1
+                j -= 1
+        if target <= j:
+            hi = j
+        elif target >= i:
+            lo = i
+        else:
+            break
+    return v[target]
+
+
+@nb.njit(**_JIT)
+def _compact(tab_keys, tab_vals, tab_cnts, tab_slots, scratch, vscratch, used, masks, weights,
+             counts, slots, nh, p) -> None:
     """Keep the ``masks.shape[1]`` heaviest listed sets, normalised, in row ``p``.
 
     The cut is the ``M``-th largest weight (a linear-time selection); sets
@@ -293,10 +322,9 @@ def _compact(tab_keys, tab_vals, tab_cnts, tab_slots, scratch, used, masks, weig
     M = masks.shape[1]
     cut = -1.0
     if used > M:
-        vals = np.empty(used)
         for i in range(used):
-            vals[i] = tab_vals[scratch[i]]
-        cut = np.partition(vals, used - M)[used - M]
+            vscratch[i] = tab_vals[scratch[i]]
+        cut = _kth_largest(vscratch, used, M)
     above = 0
     for i in range(used):
         if tab_vals[scratch[i]] > cut:
@@ -341,9 +369,61 @@ def _forget(masks, counts, slots, nh, p, slot) -> bool:
 
 
 @nb.njit(**_JIT)
+def _children_linear(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, scratch, masks,
+                     weights, counts, slots, nh, p, lin, l_new, unseen, floor, bit,
+                     slot) -> int:
+    """Form the children of every set of path ``p`` (linear weights); returns how many."""
+    used = 0
+    for h in range(nh[p]):
+        mk, ct, w = masks[p, h], counts[p, h], weights[p, h]
+        for t in range(ct):  # joins the track last seen at that slot
+            j = slots[p, h, t]
+            c = w * lin[j]
+            if c > floor:
+                used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g,
+                               (mk ^ (np.int64(1) << j)) | bit, c, slots, p, h, ct, t, slot,
+                               scratch, used)
+        c = w * l_new * unseen[ct]
+        if c > floor:  # joins an unseen track
+            used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, mk | bit, c,
+                           slots, p, h, ct, ct, slot, scratch, used)
+    return used
+
+
+@nb.njit(**_JIT)
+def _children_log(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, scratch, masks, weights,
+                  counts, slots, nh, p, ll, ll_new, tracks, bit, slot) -> int:
+    """:func:`_children_linear` in log scale, for the rare packet that underflows there."""
+    m = -np.inf  # the heaviest child
+    for h in range(nh[p]):
+        lw = math.log(weights[p, h])
+        if counts[p, h] < tracks:
+            m = max(m, lw + ll_new + math.log((tracks - counts[p, h]) / tracks))
+        for t in range(counts[p, h]):
+            m = max(m, lw + ll[slots[p, h, t]])
+    used = 0
+    for h in range(nh[p]):
+        mk, ct = masks[p, h], counts[p, h]
+        lw = math.log(weights[p, h]) - m
+        for t in range(ct):
+            j = slots[p, h, t]
+            lc = lw + ll[j]
+            if lc > LOG_NEGLIGIBLE:
+                used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g,
+                               (mk ^ (np.int64(1) << j)) | bit, math.exp(lc), slots, p, h, ct,
+                               t, slot, scratch, used)
+        if ct < tracks:
+            lc = lw + ll_new + math.log((tracks - ct) / tracks)
+            if lc > LOG_NEGLIGIBLE:
+                used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, mk | bit,
+                               math.exp(lc), slots, p, h, ct, ct, slot, scratch, used)
+    return used
+
+
+@nb.njit(**_JIT)
 def decoy_mmse_step(Ginv, half_logdet, tracks, slot, ages, mean, masks, weights, counts, slots,
-                    nh, tab_keys, tab_vals, tab_cnts, tab_slots, stamp, scratch, gen, z,
-                    received, out):
+                    nh, tab_keys, tab_vals, tab_cnts, tab_slots, stamp, scratch, vscratch, gen,
+                    z, received, out):
     """The exact Bayes eavesdropper for ``K`` exchangeable decoy tracks, one step, in place.
 
     A hypothesis is the set ``S`` of ring slots holding the last packet of each
@@ -353,8 +433,8 @@ def decoy_mmse_step(Ginv, half_logdet, tracks, slot, ages, mean, masks, weights,
     ``t in S`` with prior ``1 / (K + 1)`` and likelihood ``N(z; A^a z_t, G_a)``,
     or an unseen track with prior ``(K + 1 - |S|) / (K + 1)`` and likelihood
     ``N(z; 0, P_OP - P_bar)``.  Equal sets are merged (a set is a sufficient
-    statistic), the heaviest ``M`` kept; children below ``exp(LOG_NEGLIGIBLE)``
-    of the heaviest are not formed.  By exchangeability the real track is each
+    statistic), the heaviest ``M`` kept; children below ``NEGLIGIBLE`` times
+    the heaviest are not formed.  By exchangeability the real track is each
     of the ``K + 1`` with probability ``1 / (K + 1)`` given the sets, so
     ``out = sum_S w_S sum_{t in S} A^a z_t / (K + 1)``.  ``mean`` must already
     be propagated; ``gen`` is a fresh positive stamp per call.
@@ -366,10 +446,10 @@ def decoy_mmse_step(Ginv, half_logdet, tracks, slot, ages, mean, masks, weights,
     bit = np.int64(1) << np.int64(slot)
     inv_tracks = 1.0 / tracks
     log_tracks = math.log(tracks)
-    log_unseen = np.empty(tracks + 1)
+    unseen = np.empty(tracks + 1)  # prior of "an unseen track" given |S| = c
     for c in range(tracks + 1):
-        log_unseen[c] = math.log((tracks - c) * inv_tracks) if c < tracks else -np.inf
-    lw_h = np.empty(masks.shape[1])
+        unseen[c] = (tracks - c) * inv_tracks
+    lin = np.empty(S)
     for p in range(P):
         g = gen * P + p + 1  # a fresh stamp for every path and call
         stale = _forget(masks, counts, slots, nh, p, slot)
@@ -384,29 +464,30 @@ def decoy_mmse_step(Ginv, half_logdet, tracks, slot, ages, mean, masks, weights,
                         d[i] = z[p, i] - mean[p, j, i]
                     a = ages[j]
                     ll[j] = -0.5 * _quad(d, Ginv, a) - half_logdet[a] - log_tracks
-            used = 0
-            m = -np.inf  # the heaviest child: nothing underflows
+            mref = ll_new
+            for j in range(S):
+                if (union >> j) & 1:
+                    mref = max(mref, ll[j])
+            l_new = math.exp(ll_new - mref)
+            for j in range(S):
+                if (union >> j) & 1:
+                    lin[j] = math.exp(ll[j] - mref)
+            best = 0.0  # the heaviest child
             for h in range(nh[p]):
-                lw = math.log(weights[p, h])
-                lw_h[h] = lw
-                m = max(m, lw + ll_new + log_unseen[counts[p, h]])
+                w = weights[p, h]
+                best = max(best, w * l_new * unseen[counts[p, h]])
                 for t in range(counts[p, h]):
-                    m = max(m, lw + ll[slots[p, h, t]])
-            for h in range(nh[p]):
-                mk, ct, lw = masks[p, h], counts[p, h], lw_h[h] - m
-                for t in range(ct):  # joins the track last seen at that slot
-                    j = slots[p, h, t]
-                    lc = lw + ll[j]
-                    if lc > LOG_NEGLIGIBLE:
-                        used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g,
-                                       (mk ^ (np.int64(1) << j)) | bit, math.exp(lc),
-                                       slots, p, h, ct, t, slot, scratch, used)
-                lc = lw + ll_new + log_unseen[ct]
-                if lc > LOG_NEGLIGIBLE:  # joins an unseen track
-                    used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, mk | bit,
-                                   math.exp(lc), slots, p, h, ct, ct, slot, scratch, used)
-            _compact(tab_keys, tab_vals, tab_cnts, tab_slots, scratch, used, masks, weights,
-                     counts, slots, nh, p)
+                    best = max(best, w * lin[slots[p, h, t]])
+            if best > 1e-200:
+                used = _children_linear(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g,
+                                        scratch, masks, weights, counts, slots, nh, p, lin,
+                                        l_new, unseen, best * NEGLIGIBLE, bit, slot)
+            else:  # every child underflows in linear scale: the same in log scale
+                used = _children_log(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, scratch,
+                                     masks, weights, counts, slots, nh, p, ll, ll_new, tracks,
+                                     bit, slot)
+            _compact(tab_keys, tab_vals, tab_cnts, tab_slots, scratch, vscratch, used, masks,
+                     weights, counts, slots, nh, p)
             for i in range(n):
                 mean[p, slot, i] = z[p, i]
         elif stale:  # sets that now coincide merge
@@ -414,8 +495,8 @@ def decoy_mmse_step(Ginv, half_logdet, tracks, slot, ages, mean, masks, weights,
             for h in range(nh[p]):
                 used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, masks[p, h],
                                weights[p, h], slots, p, h, counts[p, h], -1, 0, scratch, used)
-            _compact(tab_keys, tab_vals, tab_cnts, tab_slots, scratch, used, masks, weights,
-                     counts, slots, nh, p)
+            _compact(tab_keys, tab_vals, tab_cnts, tab_slots, scratch, vscratch, used, masks,
+                     weights, counts, slots, nh, p)
         for i in range(n):
             out[p, i] = 0.0
         for h in range(nh[p]):

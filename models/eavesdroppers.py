@@ -382,7 +382,8 @@ class _DecoyMMSE(_Ring):
         size = 1 << int(math.ceil(math.log2(2 * M * (K + 2))))
         self.table = (np.zeros(size, dtype=np.int64), np.zeros(size),
                       np.zeros(size, dtype=np.int64), np.zeros((size, K + 1), dtype=np.int64),
-                      np.zeros(size, dtype=np.int64), np.zeros(size, dtype=np.int64))
+                      np.zeros(size, dtype=np.int64), np.zeros(size, dtype=np.int64),
+                      np.zeros(size))
 
     def step(self, obs):
         slot, ages = self._advance()
