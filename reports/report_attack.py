@@ -85,9 +85,10 @@ def _mu_curves(ctx: Context, W: dict) -> tuple[list, dict]:
         data[nz] = {"mu": list(MU_GRID), "mmse": vals}
     dmu = np.array([k / (k + 1.0) for k in DECOY_GRID])
     vals = [_run(ctx, sweep=True, mu=0.5, noises=(f"decoy:{k}",), eavesdroppers=("mmse",),
-                 window=W.get("decoy")).cell(f"decoy:{k}", "mmse").mse for k in DECOY_GRID]
+                 window=W.get("decoy"), hypotheses=W.get("hypotheses"))
+            .cell(f"decoy:{k}", "mmse").mse for k in DECOY_GRID]
     cert = [certificate_steady(ss, k) for k in DECOY_GRID]
-    curves += [("mmse eavesdropper, decoys (i.i.d. model; measured)", dmu, np.array(vals),
+    curves += [("mmse eavesdropper, decoys (exact filter; measured)", dmu, np.array(vals),
                 {"color": "tab:green"}),
                ("decoys: certificate L_K (every eavesdropper)", dmu, np.array(cert),
                 {"color": "black", "lw": 2}),
@@ -98,7 +99,8 @@ def _mu_curves(ctx: Context, W: dict) -> tuple[list, dict]:
                 np.asarray(legit_error_trace(ss, ch.gamma_bar, np.array(MU_GRID))),
                 {"color": "tab:blue", "lw": 2})]
     data["decoy"] = {"decoys": list(DECOY_GRID), "mu": dmu.tolist(), "mmse": vals,
-                     "certificate": cert}
+                     "certificate": cert, "window": W.get("decoy"),
+                     "hypotheses": W.get("hypotheses")}
     data["size"] = {"paths": min(max(ctx.options.paths, 2), SWEEP_PATHS), "steps": SWEEP_STEPS,
                     "burn_in": SWEEP_BURN_IN}
     return curves, data
@@ -129,6 +131,7 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
     ratios = _ratios(tab)
     W = {nz: v["window"] for nz, v in tab.windows.items()}
     W["decoy"] = W.get(dec)
+    W["hypotheses"] = tab.windows.get(dec, {}).get("hypotheses")  # the table's, for the sweep
     curves, mu_data = _mu_curves(ctx, W)
     name_mu = "attack_vs_mu.png"
     figures_attack.error_against_mu(ctx.figure(name_mu), curves=curves, trace_open_loop=tr,
@@ -139,7 +142,9 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
                   "every packet. An eavesdropper who knows the scheme (everything but the key) "
                   "never does worse than open loop. Rows: `naive`; `open-loop`; `oracle` (told "
                   "u_k, a floor); `gated` and `lr-gated` (best threshold); `gpb1`; `mmse` (the "
-                  "Bayes mixture over the last real packet, exact for i.i.d. noise); for decoys "
+                  "exact Bayes eavesdropper: a mixture over the last real packet for i.i.d. "
+                  "noise, a filter over which packets share a track for decoys, its heaviest "
+                  "sets kept, bounded below by `tracks`); for decoys "
                   "`tracks` (told each packet's track) and `full` (every track, every step). "
                   f"All on the same {tab.paths} paths x {tab.steps} steps (burn-in "
                   f"{tab.burn_in}, seed {tab.seed}); gain vs user = (tr P_OP - error) / "
