@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .decoys import KeyedTrackChoice
+from .eaves_kernels import record_errors
 from .eavesdroppers import EavesdropperModel, Observation, make_eavesdropper
 from .indicator import STEPS_PER_BLOCK, KeyedIndicator
 
@@ -191,26 +192,18 @@ def _packet(cfg, c: _Column, x_s, x_prev, dr, j, keyed) -> Observation:
     return Observation(received=dr["rec"], z=z, real=~keyed)
 
 
-def _sumsq(d: np.ndarray) -> np.ndarray:
-    """``|d|^2`` over the last (small) axis, element-wise."""
-    out = d[..., 0] ** 2
-    for i in range(1, d.shape[-1]):
-        out += d[..., i] ** 2
-    return out
-
-
 def _record(cfg: AttackConfig, c: _Column, k: int, x_s: np.ndarray, obs: Observation) -> None:
-    """Run every eavesdropper of the column one step and add its squared error."""
+    """Run every eavesdropper of the column one step and add its squared error.
+
+    Innovation form: the error is ``tr P_bar + |x_s - x_hat|^2``
+    (:func:`models.eaves_kernels.record_errors`); the per-step sums are fixed
+    point in units of ``tr P_OP``: exact sums, any grouping of blocks.
+    """
     scale = 1.0 / cfg.trace_P_open_loop
     for i, est in enumerate(c.est):
-        x_hat = est.step(obs)
-        d = x_s[:, None, :] - x_hat
-        err = cfg.trace_P_bar + _sumsq(d)  # innovation form: tr P_bar + |x_s - x_hat|^2
-        if k >= cfg.burn_in:
-            c.path_sum[i] += err
-        u = err * scale  # fixed point in units of tr P_OP: exact sums, any grouping
-        c.step_sum[i][k] = np.rint(u.sum(axis=0) * STEP_SCALE).astype(np.int64)
-        c.step_sq[i][k] = np.rint((u * u).sum(axis=0) * STEP_SQ_SCALE).astype(np.int64)
+        record_errors(x_s, est.step(obs), cfg.trace_P_bar, scale, k >= cfg.burn_in,
+                      c.path_sum[i], c.step_sum[i][k], c.step_sq[i][k], STEP_SCALE,
+                      STEP_SQ_SCALE)
 
 
 def _run_block(cfg: AttackConfig, block: int) -> list[_Column]:

@@ -505,3 +505,31 @@ def decoy_mmse_step(Ginv, half_logdet, tracks, slot, ages, mean, masks, weights,
                 j = slots[p, h, t]
                 for i in range(n):
                     out[p, i] += wt * mean[p, j, i]
+
+
+@nb.njit(**_JIT)
+def record_errors(x_s, x_hat, trace_P_bar, scale, add_path, path_sum, step_sum, step_sq,
+                  sum_scale, sq_scale) -> None:
+    """Squared errors ``tr P_bar + |x_s - x_hat|^2`` of every path and variant, accumulated.
+
+    ``path_sum[p, v]`` gains the error when ``add_path`` (after the burn-in);
+    ``step_sum[v]`` / ``step_sq[v]`` get the block's sums of the error and its
+    square in units of ``scale`` (``1 / tr P_OP``) as fixed-point integers
+    (scales ``sum_scale``, ``sq_scale``), which add exactly across blocks.
+    """
+    P, V, n = x_hat.shape
+    for v in range(V):
+        s1 = 0.0
+        s2 = 0.0
+        for p in range(P):
+            e = trace_P_bar
+            for i in range(n):
+                d = x_s[p, i] - x_hat[p, v, i]
+                e += d * d
+            if add_path:
+                path_sum[p, v] += e
+            u = e * scale
+            s1 += u
+            s2 += u * u
+        step_sum[v] = np.int64(np.rint(s1 * sum_scale))
+        step_sq[v] = np.int64(np.rint(s2 * sq_scale))
