@@ -56,6 +56,8 @@ DECOY_WINDOW_MAX = 62
 #: this (x tr P_OP; pruning only raises the error, so the sequence falls to the exact one).
 HYPOTHESES_RTOL = 1e-4
 _HYPOTHESES_START, _HYPOTHESES_MAX = 8, 64
+#: Decoy mmse: the sets kept at most when given (memory: 2,048 x M x (K + 1) integers a block).
+HYPOTHESES_LIMIT = 1024
 
 
 @dataclass(frozen=True)
@@ -392,6 +394,9 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
         window = as_positive_int(window, "window")
     if hypotheses is not None:
         hypotheses = as_positive_int(hypotheses, "hypotheses")
+        if hypotheses > HYPOTHESES_LIMIT:
+            raise SpecError(f"hypotheses must be at most {HYPOTHESES_LIMIT} (the sets of a "
+                            f"block of paths are held in memory); got {hypotheses}")
     windows, columns = {}, []
     for nm in names:
         W, M = window, hypotheses

@@ -77,6 +77,9 @@ def test_python_api():
     (("--mu", "1.0"), "--mu must be in (0, 1)"),
     (("--paths", "1"), "--paths must be an integer >= 2"),
     (("--workers", "2", "--processes", "2"), "--processes runs on this machine"),
+    (("--hypotheses", "0"), "--hypotheses must be an integer >= 1"),
+    (("--noise", "decoy:2", "--hypotheses", "5000"), "hypotheses must be at most 1024"),
+    (("--noise", "decoy:2", "--window", "70"), "window of a decoy encoding must be at most 62"),
 ])
 def test_bad_input(capsys, argv, match):
     code, _, err = run_cli(capsys, "attack", *SMALL, *argv)
