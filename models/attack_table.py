@@ -128,7 +128,9 @@ class AttackTable:
     certificate_steps : dict
         ``L_K(s)``, ``s = 0 .. steps-1``, per decoy encoding.
     windows : dict
-        The mmse window ``W`` per encoding and the last change of the pilot error.
+        Per encoding with an mmse row: ``window`` (``W``) and ``change`` (the last
+        change of the pilot error, ``None`` when ``W`` was given); for decoys also
+        ``hypotheses`` (the sets ``M`` kept) and ``hypotheses_change``.
     trace_P_open_loop, trace_P_bar, gamma_e, gamma_bar : float
     paths, steps, burn_in, seed : int
     key_fingerprint : str
