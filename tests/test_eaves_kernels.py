@@ -71,3 +71,20 @@ def test_kernel_equals_numpy_reference_random_plant(name, reference):
     for obs in _observations(model, 200, 80, seed=5):
         worst = max(worst, float(np.max(np.abs(a.step(obs) - b.step(obs)))))
     assert worst <= 1e-8 * np.sqrt(np.trace(model.P_cond)), worst
+
+
+def test_kth_largest_selection_equals_a_sort():
+    """The decoy filter's in-place quickselect against a sort, with and without ties."""
+    from eavesguard.models.eaves_kernels import _kth_largest
+
+    rng = np.random.default_rng(3)
+    for trial in range(400):
+        used = int(rng.integers(1, 120))
+        size = used + int(rng.integers(0, 5))
+        v = rng.random(size) if trial % 2 else rng.integers(0, 6, size).astype(float)
+        k = int(rng.integers(1, used + 1))
+        ref = np.sort(v[:used])[::-1][k - 1]
+        w = v.copy()
+        assert _kth_largest.py_func(w.copy(), used, k) == ref  # the Python source
+        assert _kth_largest(w, used, k) == ref  # the compiled kernel
+        assert np.array_equal(np.sort(w[:used]), np.sort(v[:used]))  # a permutation
