@@ -12,7 +12,7 @@ decoys, the certificate ``L_K(s)``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -331,7 +331,8 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
                     steps: int = 1_000, burn_in: int = 100, seed: int = 0,
                     key: bytes | str, window: int | None = None,
                     hypotheses: int | None = None, blocks_per_task: int = 4,
-                    mapper: Mapper | None = None, processes: int = 1) -> AttackTable:
+                    mapper: Mapper | None = None, processes: int = 1,
+                    progress: Callable[[int, int], None] | None = None) -> AttackTable:
     """Every eavesdropper against every encoding on the same paths (docs/theory.md §5).
 
     Parameters
@@ -367,6 +368,8 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     processes : int
         Without a mapper: worker processes on this machine (1: in-process).
         The table does not depend on ``mapper``, ``processes`` or ``blocks_per_task``.
+    progress : callable, optional
+        ``progress(done, total)`` in paths, called as each task ends (after the pilots).
 
     Returns
     -------
@@ -418,8 +421,16 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     pool = nullcontext(mapper) if mapper is not None else (
         process_pool_mapper(processes) if processes > 1 and len(tasks) > 1
         else nullcontext(serial_map))
+    total = paths
+
+    def done(i: int) -> None:
+        if progress is not None:
+            finished = sum(min(paths, t.blocks.stop * BLOCK_PATHS) - t.blocks.start * BLOCK_PATHS
+                           for t in tasks[:i + 1])
+            progress(finished, total)
+
     with pool as run:
-        chunk = combine_chunks(run(run_attack_task, tasks))
+        chunk = combine_chunks(run(run_attack_task, tasks, done=done))
     J = {c.name: float(legit_error_trace(ss, gb, c.mu)) for c in columns}
     s = np.arange(steps)
     return AttackTable(

@@ -83,7 +83,7 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
            paths: int | None = None, steps: int | None = None, seed: int | None = None,
            burn_in: int | None = None, mu: float | None = None, key: str | None = None,
            window: int | None = None, hypotheses: int | None = None, processes: int = 1,
-           workers: int | None = None,
+           workers: int | None = None, progress: bool = False,
            scheduler: str | None = None, timeout: float = 10.0) -> AttackResult:
     """Every eavesdropper against every encoding, for the spec's plant (docs/theory.md §5).
 
@@ -104,6 +104,8 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
         The mmse window (default: grown until stable).
     hypotheses : int, optional
         Sets kept by the decoy mmse filter (default: grown until stable).
+    progress : bool
+        A progress bar on standard error (paths done, after the pilots).
     processes : int, optional
         Worker processes on this machine (default 1).
     workers, scheduler, timeout : optional
@@ -144,12 +146,16 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
         spec if enc.mu is not None else _with_mu(spec, mu))
     ch = spec.channel.nominal()
     ss = steady_state(spec.plant)
-    with _mapper(workers, scheduler, timeout) as mapper:
+    from .progress import progress_bar
+
+    with _mapper(workers, scheduler, timeout) as mapper, \
+            progress_bar("eavesguard attack", enabled=progress) as bar:
         table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=ch.gamma_bar, mu=mu,
                                 noises=names, eavesdroppers=eavesdroppers,
                                 paths=sim.paths if paths is None else paths, steps=steps,
                                 burn_in=burn_in, seed=seed, key=raw, window=window,
-                                hypotheses=hypotheses, mapper=mapper, processes=processes)
+                                hypotheses=hypotheses, mapper=mapper, processes=processes,
+                                progress=bar)
     notes = GUARANTEES + ((_DECOY_MMSE_NOTE,) if any(
         n.startswith("decoy") for n in table.noises)
         and "mmse" in table.eavesdroppers else ())

@@ -17,6 +17,7 @@ becomes one line ``eavesguard: internal error: ...``, exit status 1
 
 from __future__ import annotations
 
+import _thread
 import argparse
 import importlib
 import os
@@ -93,14 +94,56 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
     sys.stderr.write(f"eavesguard: warning: {_one_line(str(message))}\n")
 
 
+#: Ctrl-Cs received while the command runs (see :func:`_python_sigint`).
+_INTERRUPTS = [0]
+
+
+def _count_and_raise(signum: int, frame: object) -> None:
+    """Python's SIGINT handler (``KeyboardInterrupt``), counting the interrupts."""
+    _INTERRUPTS[0] += 1
+    raise KeyboardInterrupt
+
+
+def _redeliver(default_hook):
+    """An unraisable hook that hands a swallowed ``KeyboardInterrupt`` back to the main thread.
+
+    Python raises ``KeyboardInterrupt`` wherever the main thread is when the
+    signal is handled; inside a callback whose errors are ignored (an import
+    lock's weakref callback, a ``__del__``) it would only be printed
+    ("Exception ignored in ...") and the command would go on.  The hook asks
+    for it again from a helper thread a millisecond later
+    (``_thread.interrupt_main``), when the main thread has left the callback
+    (asked from the hook itself, it would be raised inside it again).
+    """
+    def hook(unraisable) -> None:
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            threading.Timer(0.001, _thread.interrupt_main).start()
+            return
+        default_hook(unraisable)
+
+    return hook
+
+
 def _python_sigint() -> None:
     """From here a Ctrl-C is a ``KeyboardInterrupt`` (cleanups run; one line, exit 130).
 
     Before, the console script's handler (:mod:`eavesguard._console`) ends the
     process at once, so an interrupt during the imports prints no traceback.
+    An interrupt swallowed where Python ignores errors is raised again
+    (:func:`_redeliver`); one swallowed by a library is still counted, and
+    :func:`main` then ends with the same line and status.
     """
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        _INTERRUPTS[0] = 0
+        signal.signal(signal.SIGINT, _count_and_raise)
+        if not getattr(sys.unraisablehook, "_eavesguard", False):
+            sys.unraisablehook = _redeliver(sys.unraisablehook)
+            sys.unraisablehook._eavesguard = True
+
+
+def _interrupted() -> int:
+    sys.stderr.write(INTERRUPTED)
+    return EXIT_INTERRUPTED
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -118,7 +161,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.showwarning = _one_line_warning
     _python_sigint()
     try:
-        return int(args._run(args) or 0)
+        status = int(args._run(args) or 0)
+        if _INTERRUPTS[0]:  # a Ctrl-C that some library swallowed
+            raise KeyboardInterrupt
+        return status
     except BrokenPipeError:  # e.g. 'eavesguard analyse | head -1': the reader has gone
         try:
             sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
@@ -126,6 +172,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             pass
         return 0
     except (EavesguardError, OSError) as exc:
+        if _INTERRUPTS[0]:  # the consequence of a Ctrl-C (e.g. an import it broke)
+            return _interrupted()
         if os.environ.get("EAVESGUARD_DEBUG"):
             raise
         sys.stderr.write(f"eavesguard: error: {_one_line(str(exc))}\n")
@@ -137,9 +185,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                          "paths or steps, a coarser grid)\n")
         return 2
     except KeyboardInterrupt:
-        sys.stderr.write(INTERRUPTED)
-        return EXIT_INTERRUPTED
+        return _interrupted()
     except Exception as exc:  # a bug: still one line, and the way to see more
+        if _INTERRUPTS[0]:  # ... unless a Ctrl-C caused it ("ImportError: initialization
+            return _interrupted()  # failed" when it lands in an extension's start-up)
         if os.environ.get("EAVESGUARD_DEBUG"):
             raise
         text = _one_line(str(exc))

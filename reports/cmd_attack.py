@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from .progress import add_progress_argument
 from .usage import add_dask_arguments
 
 HELP = ("Privacy against eavesdroppers who know the scheme: every eavesdropper (rows) against "
@@ -34,6 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="worker processes on this machine (default 1); the table does not "
                    "depend on it")
     add_dask_arguments(p, what="tasks", same="same table")
+    add_progress_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -105,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
     from .attack_api import attack
     from .cli import fail
     from .output import print_json
+    from .progress import wants_progress
 
     _check_flags(args, fail)
     result = attack(load_spec(args.spec), noises=_list(args.noise),
@@ -112,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
                     seed=args.seed, burn_in=args.burn_in, mu=args.mu, key=args.key,
                     window=args.window, hypotheses=args.hypotheses,
                     processes=args.processes or 1, workers=args.workers,
-                    scheduler=args.scheduler, timeout=args.timeout)
+                    scheduler=args.scheduler, timeout=args.timeout,
+                    progress=wants_progress(args))
     if args.json:
         print_json(result.to_dict())
         return 0

@@ -1,4 +1,5 @@
-"""The one progress bar of the long commands (report, reproduce, study, threshold, simulate).
+"""The one progress bar of the long commands (report, reproduce, study, threshold, simulate,
+attack).
 
 The layers report progress through a plain callback ``progress(done, total)``;
 :func:`progress_bar` turns it into a `tqdm <https://tqdm.github.io>`_ bar on

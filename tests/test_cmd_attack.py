@@ -99,3 +99,21 @@ def test_bad_spec(capsys, tmp_path, text, match):
     f.write_text(base + text)
     code, _, err = run_cli(capsys, "attack", str(f), *SMALL)
     assert_one_line_error(code, err, match)
+
+
+def test_progress_counts_paths_to_the_end(paper_ss):
+    from eavesguard.models.attack_table import simulate_attack
+
+    calls = []
+    simulate_attack(paper_ss, gamma_e=0.3, gamma_bar=0.5, mu=0.8, noises=("paper",),
+                    eavesdroppers=("naive",), paths=3 * 2048 + 5, steps=6, burn_in=2,
+                    key=KEY, blocks_per_task=1, progress=lambda d, t: calls.append((d, t)))
+    assert calls == [(2048, 6149), (4096, 6149), (6144, 6149), (6149, 6149)]
+
+
+def test_cli_progress_bar_on_request_only(capsys):
+    argv = ("attack", *SMALL, "--noise", "paper", "--eavesdroppers", "naive")
+    code, out, err = run_cli(capsys, *argv, "--progress")
+    assert code == 0 and "eavesguard attack" in err and "64/64" in err
+    code, out, err = run_cli(capsys, *argv)  # stderr is not a terminal here: no bar
+    assert code == 0 and err == ""
