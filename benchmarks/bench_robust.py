@@ -24,14 +24,13 @@ from __future__ import annotations
 import argparse
 import platform
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import scipy.linalg
 
 from eavesguard.design import design_mu
-from eavesguard.design.curves import PlantCurves, budget_mu
+from eavesguard.design.curves import PlantCurves
 from eavesguard.design.lmi import (
     EavesLowerLMI,
     LegitUpperLMI,
@@ -40,10 +39,14 @@ from eavesguard.design.lmi import (
 )
 from eavesguard.design.outer import bisect_supergradient, objective_and_slope, verification_grid
 from eavesguard.design.settings import MU_TOL
+from eavesguard.models.analysis import budget_mu
 from eavesguard.models.channels import ChannelSpec
 from eavesguard.models.expectations import steady_state
 from eavesguard.models.plant import PlantSpec
 from eavesguard.models.specfile import DesignSpec, load_spec
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_design import best_of  # noqa: E402  (the same best-of timer)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -92,7 +95,7 @@ def previous_design(plant: PlantSpec, gb: tuple, ge: tuple, design: DesignSpec) 
 
     lo, _ = conf.solve(ge, (1 + design.eaves_margin) * tr)
     lo = min(max(lo, 0.0), 1.0)
-    hi = float(budget_mu(curves, np.array([gb[1]]), np.array([design.legit_budget * tr]))[0])
+    hi = float(budget_mu(ss, np.array([gb[1]]), np.array([design.legit_budget * tr]))[0])
     if lo > hi:
         return float("nan")
     mu, _, _ = bisect_supergradient(slope, np.array([lo]), np.array([hi]), tol=MU_TOL)
@@ -124,18 +127,6 @@ def brute_force(plant: PlantSpec, gb: tuple, ge: tuple, design: DesignSpec, *, m
             if f > best[1]:
                 best = (float(mu), float(f))
     return best
-
-
-def best_of(fn, repeats: int) -> tuple[float, object]:
-    """Smallest wall time of ``repeats`` calls, and the result of that call."""
-    best, out = np.inf, None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        res = fn()
-        dt = time.perf_counter() - t
-        if dt < best:
-            best, out = dt, res
-    return best, out
 
 
 def main() -> int:

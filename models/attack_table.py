@@ -36,7 +36,7 @@ from .decoys import (
     oracle_error,
     parse_encoding_name,
 )
-from .eavesdroppers import DECOY_ONLY, EavesdropperModel, check_eavesdroppers
+from .eavesdroppers import DECOY_ONLY, DECOY_WINDOW_MAX, EavesdropperModel, check_eavesdroppers
 from .errors import SpecError
 from .expectations import SteadyState, legit_error_trace
 from .indicator import parse_key
@@ -50,8 +50,6 @@ CONFIDENCE = 0.95
 #: The mmse window is doubled until the pilot error moves by less than this (x tr P_OP).
 WINDOW_RTOL = 1e-5
 _WINDOW_START, _WINDOW_MAX = 8, 512
-#: Decoy mmse: the window at most (a set of slots is a 63-bit mask).
-DECOY_WINDOW_MAX = 62
 #: Decoy mmse: the hypotheses kept are doubled until the pilot error moves by less than
 #: this (x tr P_OP; pruning only raises the error, so the sequence falls to the exact one).
 HYPOTHESES_RTOL = 1e-4
@@ -285,7 +283,7 @@ def _mixture_sizes(ss, name, eaves, *, window, hypotheses, **pilot) -> dict:
     if "mmse" not in eaves:
         return {}
     decoy = parse_encoding_name(name)[0] == "decoy"
-    if window is not None and decoy and window > DECOY_WINDOW_MAX:
+    if window is not None and decoy and window > DECOY_WINDOW_MAX:  # before any pilot
         raise SpecError(f"the mmse window of a decoy encoding must be at most "
                         f"{DECOY_WINDOW_MAX}; got {window}")
     W, change = (window, None) if window is not None else choose_window(ss, name, **pilot)
@@ -404,15 +402,13 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
                             f"block of paths are held in memory); got {hypotheses}")
     windows, columns = {}, []
     for nm in names:
-        W, M = window, hypotheses
         info = _mixture_sizes(ss, nm, eaves, mu=mu, gamma_e=ge, key=raw_key, seed=seed,
-                              steps=steps, burn_in=burn_in, paths=paths, window=W,
-                              hypotheses=M)
+                              steps=steps, burn_in=burn_in, paths=paths, window=window,
+                              hypotheses=hypotheses)
         if info:
             windows[nm] = info
-            W, M = info["window"], info.get("hypotheses", M)
-        columns.append(_column(ss, nm, mu, ge, eaves, W or _WINDOW_START,
-                               M or _HYPOTHESES_START))
+        columns.append(_column(ss, nm, mu, ge, eaves, info.get("window") or _WINDOW_START,
+                               info.get("hypotheses") or _HYPOTHESES_START))
     cfg = _config(ss, columns, gamma_e=ge, key=raw_key, seed=seed, paths=paths, steps=steps,
                   burn_in=burn_in)
     tasks = attack_tasks(cfg, blocks_per_task=as_positive_int(blocks_per_task,
@@ -421,13 +417,14 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     pool = nullcontext(mapper) if mapper is not None else (
         process_pool_mapper(processes) if processes > 1 and len(tasks) > 1
         else nullcontext(serial_map))
-    total = paths
+    sizes = [min(paths, t.blocks.stop * BLOCK_PATHS) - t.blocks.start * BLOCK_PATHS
+             for t in tasks]
+    finished = [0]
 
-    def done(i: int) -> None:
+    def done(i: int) -> None:  # tasks may end in any order (a Dask cluster)
         if progress is not None:
-            finished = sum(min(paths, t.blocks.stop * BLOCK_PATHS) - t.blocks.start * BLOCK_PATHS
-                           for t in tasks[:i + 1])
-            progress(finished, total)
+            finished[0] += sizes[i]
+            progress(finished[0], paths)
 
     with pool as run:
         chunk = combine_chunks(run(run_attack_task, tasks, done=done))

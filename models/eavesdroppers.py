@@ -29,7 +29,8 @@ from . import eaves_kernels as kernels
 from .errors import SpecError
 
 __all__ = ["EavesdropperModel", "Observation", "EAVESDROPPERS", "DECOY_ONLY", "LABELLED",
-           "make_eavesdropper", "check_eavesdroppers", "window_covariances"]
+           "make_eavesdropper", "check_eavesdroppers", "window_covariances",
+           "settled_window", "DECOY_WINDOW_MAX"]
 
 #: Estimators run by ``eavesguard attack`` (in table order).
 EAVESDROPPERS = ("naive", "open-loop", "oracle", "gated", "lr-gated", "gpb1", "mmse",
@@ -72,6 +73,23 @@ def window_covariances(A: np.ndarray, U: np.ndarray, P_cond: np.ndarray,
     return 0.5 * (G + np.swapaxes(G, 1, 2))
 
 
+def settled_window(A: np.ndarray, P_cond: np.ndarray, rtol: float = 1e-12,
+                   limit: int = 4096) -> int:
+    """The smallest ``a`` with ``tr(G_inf - G_a) = tr(A^a P_cond A'^a) <= rtol tr P_cond``.
+
+    Beyond it ``G_a`` is ``G_inf`` to ``rtol``: the gates' covariance table, which
+    must not depend on the mmse window (nor on which other rows a table has).
+    """
+    T, ref = P_cond.copy(), rtol * float(np.trace(P_cond))
+    for a in range(1, limit + 1):
+        T = A @ T @ A.T
+        if float(np.trace(T)) <= ref:
+            return a
+    return limit
+
+
+#: The decoy mmse filter's window at most (a set of window slots is a 63-bit mask).
+DECOY_WINDOW_MAX = 62
 #: Relative floor on the eigenvalues of a packet covariance (see :func:`_inv_logdet`).
 SINGULAR_FLOOR = 1e-9
 
@@ -115,7 +133,7 @@ class EavesdropperModel:
     decoys : int
         ``K`` for decoy encodings, 0 otherwise.
     window : int
-        Window ``W`` of the mmse mixture and of the gates' covariance table.
+        Window ``W`` of the mmse mixtures (the gates use :func:`settled_window`).
     thresholds : int
         Number of gate thresholds tried (the best is kept).
     hypotheses : int
@@ -237,13 +255,14 @@ class _Gate(_Estimator):
         super().__init__(model, paths)
         self._levels = model.gate_levels(self.kind)
         self.variants = self._levels.size
-        G = window_covariances(model.A, model.U, model.P_cond, model.window)
+        W = settled_window(model.A, model.P_cond)
+        G = window_covariances(model.A, model.U, model.P_cond, W)
         G[0] = G[1]  # never used: ages start at 1
         self.Ginv, self.logdet = _inv_logdet(G)
         self.Sinv, logdet_n = _inv_logdet(model.Sigma_noise[None])
         self.logdet_n = float(logdet_n[0])
         self.x = np.zeros((paths, self.variants, model.n))
-        self.age = np.full((paths, self.variants), model.window + 1, dtype=np.int64)
+        self.age = np.full((paths, self.variants), W + 1, dtype=np.int64)  # none accepted
 
     def levels(self):
         return self._levels
@@ -371,8 +390,9 @@ class _DecoyMMSE(_Ring):
     def __init__(self, model, paths):
         super().__init__(model, paths)
         M, K = model.hypotheses, model.decoys
-        if model.window + 1 > 63:
-            raise SpecError("the decoy mmse window must be at most 62 steps")
+        if model.window > DECOY_WINDOW_MAX:
+            raise SpecError(f"the mmse window of a decoy encoding must be at most "
+                            f"{DECOY_WINDOW_MAX}; got {model.window}")
         self.masks = np.zeros((paths, M), dtype=np.int64)  # start: no track seen
         self.weights = np.zeros((paths, M))
         self.weights[:, 0] = 1.0

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from eavesguard.models.eavesdroppers import _inv_logdet, window_covariances
+from eavesguard.models.eavesdroppers import _inv_logdet, settled_window, window_covariances
 
 _LOG2PI = math.log(2.0 * math.pi)
 
@@ -43,13 +43,14 @@ class Gate(_Estimator):
         super().__init__(model, paths)
         self._levels = model.gate_levels(self.kind)
         self.variants = self._levels.size
-        G = window_covariances(model.A, model.U, model.P_cond, model.window)
+        self.W = settled_window(model.A, model.P_cond)  # the kernel's table
+        G = window_covariances(model.A, model.U, model.P_cond, self.W)
         G[0] = G[1]  # never used: ages start at 1
         self.Ginv, self.logdet = _inv_logdet(G)
         Sinv, self.logdet_n = _inv_logdet(model.Sigma_noise[None])
         self.Sinv = Sinv[0]
         self.x = np.zeros((paths, self.variants, model.n))
-        self.age = np.full((paths, self.variants), model.window + 1)  # nothing accepted yet
+        self.age = np.full((paths, self.variants), self.W + 1)  # nothing accepted yet
 
     def levels(self):
         return self._levels
@@ -62,7 +63,7 @@ class Gate(_Estimator):
         return score <= self._levels[None, :]
 
     def step(self, obs):
-        W = self.model.window
+        W = self.W
         pred = _apply(self.model.A, self.x)  # A^a z_last
         self.age = np.minimum(self.age + 1, W + 1)
         d = obs.z[:, None, :] - pred
