@@ -149,9 +149,25 @@ def test_in_process_and_a_dask_local_cluster_give_the_same_table(paper_ss, clust
     from eavesguard.design.distributed import dask_mapper
 
     a = _small(paper_ss, blocks_per_task=1)
+    calls = []
     with dask_mapper(client=cluster[1]) as mapper:
-        b = _small(paper_ss, blocks_per_task=1, mapper=mapper)
+        b = _small(paper_ss, blocks_per_task=1, mapper=mapper,
+                   progress=lambda d, t: calls.append((d, t)))
     assert a.to_dict(series=True) == b.to_dict(series=True)
+    # tasks end in any order on a cluster; the count still climbs to every path
+    assert len(calls) == 3 and calls[-1] == (4103, 4103)
+    assert all(a[0] < b[0] for a, b in zip(calls, calls[1:], strict=False))
+
+
+def test_a_row_does_not_depend_on_the_other_rows(paper_ss):
+    """The gates' table is their own (not the mmse window): asking for mmse or not, and
+    for another window, leaves the gated rows as they were."""
+    rows = [_small(paper_ss, eavesdroppers=e, window=w) for e, w in
+            ((("gated", "lr-gated"), 8), (("gated", "lr-gated", "mmse"), 8),
+             (("gated", "lr-gated", "mmse"), 16))]
+    for nm in ("gated", "lr-gated"):
+        vals = {t.cell("paper", nm).mse for t in rows}
+        assert len(vals) == 1, (nm, vals)
 
 
 def test_certificate_closed_forms(paper_ss):
