@@ -44,7 +44,8 @@ from .mapping import Mapper, process_pool_mapper, serial_map
 from .montecarlo_stats import mean_ci
 from .validation import as_positive_int, as_probability
 
-__all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "choose_hypotheses"]
+__all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "choose_hypotheses",
+           "choose_gate_levels"]
 
 CONFIDENCE = 0.95
 #: The mmse window is doubled until the pilot error moves by less than this (x tr P_OP).
@@ -76,7 +77,8 @@ class AttackCell:
         ``(tr P_OP - mse) / (tr P_OP - J)``: the share of the user's gain over
         open loop the eavesdropper also gets.
     level : float or None
-        The optimised threshold of a gate (``None`` otherwise).
+        The threshold of a gate, the best on the pilot (``None`` otherwise;
+        :func:`choose_gate_levels`).
     diff_mmse : (float, float, float) or None
         ``mse - mse(mmse)`` on the same paths with its interval (paired).
     step_mean, step_se : (steps,) ndarray
@@ -183,7 +185,8 @@ class AttackTable:
 
 
 def _column(ss: SteadyState, name: str, mu: float, gamma_e: float, eaves: tuple[str, ...],
-            window: int, hypotheses: int = _HYPOTHESES_START) -> EncodingColumn:
+            window: int, hypotheses: int = _HYPOTHESES_START,
+            levels: dict[str, float] | None = None) -> EncodingColumn:
     kind, K = parse_encoding_name(name)
     P_cond = ss.P_open_loop - ss.P_bar
     if kind == "decoy":
@@ -197,7 +200,9 @@ def _column(ss: SteadyState, name: str, mu: float, gamma_e: float, eaves: tuple[
     kf = ss.filter
     model = EavesdropperModel(A=ss.plant.A, U=kf.K @ kf.innovation_cov @ kf.K.T,
                               P_cond=0.5 * (P_cond + P_cond.T), Sigma_noise=Sig, mu=mu_c,
-                              decoys=K or 0, window=window, hypotheses=hypotheses)
+                              decoys=K or 0, window=window, hypotheses=hypotheses,
+                              gated_level=(levels or {}).get("gated"),
+                              lr_level=(levels or {}).get("lr-gated"))
     return EncodingColumn(name=name, mu=mu_c, decoys=K or 0, L_noise=np.linalg.cholesky(Sig),
                           model=model, eavesdroppers=rows)
 
@@ -212,15 +217,44 @@ def _config(ss, columns, *, gamma_e, key, seed, paths, steps, burn_in) -> Attack
                         paths=paths, steps=steps, burn_in=burn_in)
 
 
+def _pilot_chunk(ss, col, *, gamma_e, key, seed, steps, burn_in, paths):
+    """One column on the pilot: ``min(paths, BLOCK_PATHS)`` x ``min(steps, burn_in + 400)``."""
+    cfg = _config(ss, [col], gamma_e=gamma_e, key=key, seed=seed,
+                  paths=max(2, min(paths, BLOCK_PATHS)), steps=min(steps, burn_in + 400),
+                  burn_in=burn_in)
+    return run_attack_task(attack_tasks(cfg, blocks_per_task=1)[0])
+
+
 def _pilot(ss, name, *, mu, gamma_e, key, seed, steps, burn_in, paths, window,
            hypotheses) -> float:
     """The mmse error (x tr P_OP) of one column on the pilot paths."""
     col = _column(ss, name, mu, gamma_e, ("mmse",), window, hypotheses)
-    cfg = _config(ss, [col], gamma_e=gamma_e, key=key, seed=seed,
-                  paths=max(2, min(paths, BLOCK_PATHS)), steps=min(steps, burn_in + 400),
-                  burn_in=burn_in)
-    return float(run_attack_task(attack_tasks(cfg, blocks_per_task=1)[0])
-                 .path_mean[0][0].mean()) / ss.trace_P_open_loop
+    chunk = _pilot_chunk(ss, col, gamma_e=gamma_e, key=key, seed=seed, steps=steps,
+                         burn_in=burn_in, paths=paths)
+    return float(chunk.path_mean[0][0].mean()) / ss.trace_P_open_loop
+
+
+def choose_gate_levels(ss: SteadyState, name: str, eaves: Sequence[str], *, mu: float,
+                       gamma_e: float, key: bytes, seed: int, steps: int, burn_in: int,
+                       paths: int = BLOCK_PATHS) -> dict[str, float]:
+    """The threshold of each gate in ``eaves`` with the least error on the pilot.
+
+    Every level of :meth:`EavesdropperModel.gate_levels` runs on the pilot
+    paths of :func:`choose_window` (the table's first block, shorter); the
+    table then runs the chosen one only, a ninth of the work of running them all.
+
+    Returns
+    -------
+    dict : ``{"gated": level, "lr-gated": level}`` for the gates in ``eaves``.
+    """
+    gates = tuple(e for e in ("gated", "lr-gated") if e in eaves)
+    if not gates:
+        return {}
+    col = _column(ss, name, mu, gamma_e, gates, _WINDOW_START)
+    chunk = _pilot_chunk(ss, col, gamma_e=gamma_e, key=key, seed=seed, steps=steps,
+                         burn_in=burn_in, paths=paths)
+    return {nm: float(col.model.gate_levels(nm)[int(np.argmin(m.mean(axis=0)))])
+            for nm, m in zip(gates, chunk.path_mean[0], strict=True)}
 
 
 def _grow(value, start, limit, tol) -> tuple[int, float]:
@@ -407,8 +441,10 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
                               hypotheses=hypotheses)
         if info:
             windows[nm] = info
+        levels = choose_gate_levels(ss, nm, eaves, mu=mu, gamma_e=ge, key=raw_key, seed=seed,
+                                    steps=steps, burn_in=burn_in, paths=paths)
         columns.append(_column(ss, nm, mu, ge, eaves, info.get("window") or _WINDOW_START,
-                               info.get("hypotheses") or _HYPOTHESES_START))
+                               info.get("hypotheses") or _HYPOTHESES_START, levels))
     cfg = _config(ss, columns, gamma_e=ge, key=raw_key, seed=seed, paths=paths, steps=steps,
                   burn_in=burn_in)
     tasks = attack_tasks(cfg, blocks_per_task=as_positive_int(blocks_per_task,

@@ -21,7 +21,7 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ["gate_step", "gpb1_step", "mmse_step", "decoy_mmse_step", "propagate"]
+__all__ = ["gate_step", "gpb1_step", "mmse_step", "tracks_step", "track_mean", "record_errors"]
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 #: Helpers are inlined into the kernels (numba IR): about 18 % faster than calls that pass
@@ -64,18 +64,6 @@ def _apply_at(A: np.ndarray, X: np.ndarray, p: int, j: int, out: np.ndarray) -> 
         for k in range(n):
             s += A[i, k] * X[p, j, k]
         out[i] = s
-
-
-@nb.njit(**_JIT)
-def propagate(A: np.ndarray, X: np.ndarray) -> None:
-    """``X[p, j] <- A X[p, j]`` in place for a ``(paths, slots, n)`` stack."""
-    P, S, n = X.shape
-    tmp = np.empty(n)
-    for p in range(P):
-        for j in range(S):
-            _apply_at(A, X, p, j, tmp)
-            for i in range(n):
-                X[p, j, i] = tmp[i]
 
 
 @nb.njit(**_JIT)
@@ -197,317 +185,127 @@ def gpb1_step(A, U, Sinv, logdet_n, log_real, log_noise, x, Pc, z, received):
 
 
 @nb.njit(**_JIT)
-def mmse_step(Ginv, half_logdet, Sinv, half_logdet_n, log_real, log_noise, slot, ages,
-              mean, w, w_inf, z, received, out):
+def _mmse_branches_log(w, w_inf, lq, lq_inf, ll_noise, p, S) -> tuple[float, float]:
+    """``(new0, keep)`` of :func:`mmse_step` in log scale, for a packet that underflows."""
+    m = ll_noise
+    if w_inf[p] > 0.0:
+        m = max(m, math.log(w_inf[p]) + lq_inf)
+    for j in range(S):
+        if w[p, j] > 0.0:
+            m = max(m, math.log(w[p, j]) + lq[j])
+    new0 = math.exp(math.log(w_inf[p]) + lq_inf - m) if w_inf[p] > 0.0 else 0.0
+    for j in range(S):
+        if w[p, j] > 0.0:
+            new0 += math.exp(math.log(w[p, j]) + lq[j] - m)
+    return new0, math.exp(ll_noise - m)
+
+
+@nb.njit(**_JIT)
+def mmse_step(A, GS, HL, Ginf, hl_inf, Sinv, half_logdet_n, log_real, log_noise, slot, mean,
+              w, w_inf, z, received, out):
     """The exact Bayes mixture for i.i.d. non-real packets, one step, in place.
 
     Hypothesis ``a`` (ring slot): the last real packet received came ``a`` steps
     ago, law ``N(A^a z, G_a)``; ``w_inf``: none in the window, law
     ``N(0, P_OP - P_bar)``.  The slot ``slot`` is ``W + 1`` steps old: its
-    weight joins ``w_inf`` and it takes this step's packet.  A packet moves
+    weight joins ``w_inf`` and it takes this step's packet.  Every slot is
+    propagated, ``mean[p, :, j] <- A mean[p, :, j]``.  A packet moves
     ``(1 - mu) sum_a w_a N(z; A^a z_a, G_a)`` to the new slot and keeps
     ``mu N(z; 0, Sigma_n) w_a`` on each old hypothesis; weights are normalised.
-    ``out = sum_a w_a A^a z_a``.  ``mean`` must already be propagated.
+    The branches are summed in linear scale relative to the likeliest one (in
+    log scale when that underflows).  ``out = sum_a w_a A^a z_a``.
+
+    Layout: ``mean`` is ``(paths, n, slots)`` and ``GS[:, :, j]``, ``HL[j]`` are
+    ``G_a^-1`` and half its log determinant (with ``n log 2 pi``) at slot
+    ``j``'s age, so the loops over slots run over contiguous memory.
+    ``Ginf`` is ``(1, n, n)``, the inverse of ``G_inf``.
     """
-    P, S, n = mean.shape
-    top = Ginv.shape[0] - 1
-    ll = np.empty(S)
-    d = np.empty(n)
+    P, n, S = mean.shape
+    tmp = np.empty((n, S))
+    q = np.empty(S)
+    lq = np.empty(S)
     for p in range(P):
         w_inf[p] += w[p, slot]
         w[p, slot] = 0.0
+        for i in range(n):  # a zero-weight slot is propagated too: cheaper than a test
+            for j in range(S):
+                tmp[i, j] = 0.0
+            for k in range(n):
+                a = A[i, k]
+                for j in range(S):
+                    tmp[i, j] += a * mean[p, k, j]
+        for i in range(n):
+            for j in range(S):
+                mean[p, i, j] = tmp[i, j]
         if received[p]:
-            # log weights of the branches: real after slot j / after none / noise
+            # log likelihoods of the branches: real after slot j / after none / noise
             ll_noise = log_noise - 0.5 * _quad_row(z, p, Sinv, 0) - half_logdet_n
-            ll_inf = -np.inf
+            lq_inf = log_real - 0.5 * _quad_row(z, p, Ginf, 0) - hl_inf
+            for j in range(S):
+                q[j] = 0.0
+            for i in range(n):
+                for k in range(n):
+                    zi, zk = z[p, i], z[p, k]
+                    for j in range(S):
+                        q[j] += (zi - mean[p, i, j]) * GS[i, k, j] * (zk - mean[p, k, j])
+            m = ll_noise
             if w_inf[p] > 0.0:
-                ll_inf = (log_real + math.log(w_inf[p]) - 0.5 * _quad_row(z, p, Ginv, top)
-                          - half_logdet[top])
-            m = max(ll_noise, ll_inf)
+                m = max(m, lq_inf)
+            for j in range(S):
+                lq[j] = log_real - 0.5 * q[j] - HL[j]
+                if w[p, j] > 0.0:
+                    m = max(m, lq[j])
+            new0 = w_inf[p] * math.exp(lq_inf - m)
             for j in range(S):
                 if w[p, j] > 0.0:
-                    for i in range(n):
-                        d[i] = z[p, i] - mean[p, j, i]
-                    a = ages[j]
-                    ll[j] = (log_real + math.log(w[p, j]) - 0.5 * _quad(d, Ginv, a)
-                             - half_logdet[a])
-                    m = max(m, ll[j])
-            new0 = math.exp(ll_inf - m)
-            for j in range(S):
-                if w[p, j] > 0.0:
-                    new0 += math.exp(ll[j] - m)
+                    new0 += w[p, j] * math.exp(lq[j] - m)
             keep = math.exp(ll_noise - m)  # each old hypothesis: w_a mu N(z; 0, Sigma_n)
+            if new0 + keep < 1e-250:  # the likeliest branch has a tiny weight
+                new0, keep = _mmse_branches_log(w, w_inf, lq, lq_inf, ll_noise, p, S)
             total = new0 + keep  # the old weights sum to one
             for j in range(S):
                 w[p, j] *= keep / total
             w_inf[p] *= keep / total
             w[p, slot] = new0 / total
             for i in range(n):
-                mean[p, slot, i] = z[p, i]
+                mean[p, i, slot] = z[p, i]
         for i in range(n):
             s = 0.0
             for j in range(S):
-                s += w[p, j] * mean[p, j, i]
+                s += w[p, j] * mean[p, i, j]
             out[p, i] = s
 
 
-#: Children lighter than this (relative to the heaviest) are not formed.
-NEGLIGIBLE = 1e-13
-LOG_NEGLIGIBLE = math.log(NEGLIGIBLE)
-
-
-@nb.njit(**_INLINE)
-def _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, gen, mask, weight, slots, p, src,
-            count, drop, put, scratch, used) -> int:
-    """Add ``weight`` to the set ``mask`` in an open-addressing table.
-
-    A new entry copies the parent's slot list ``slots[p, src]`` with entry ``drop`` replaced by
-    ``put`` (``drop = count``: ``put`` is appended; ``drop < 0``: copied as it is)
-    and is listed in ``scratch``; returns the number of entries listed.
-    """
-    size = tab_keys.shape[0]
-    h = ((mask * np.int64(-7046029254386353131)) >> 29) & (size - 1)  # Fibonacci hashing
-    while True:
-        if stamp[h] != gen:
-            stamp[h] = gen
-            tab_keys[h] = mask
-            tab_vals[h] = weight
-            tab_cnts[h] = count + 1 if drop == count else count
-            for i in range(count):
-                tab_slots[h, i] = slots[p, src, i]
-            if drop >= 0:
-                tab_slots[h, drop] = put
-            scratch[used] = h
-            return used + 1
-        if tab_keys[h] == mask:
-            tab_vals[h] += weight
-            return used
-        h = (h + 1) & (size - 1)
-
-
-@nb.njit(**_INLINE)
-def _kth_largest(v: np.ndarray, used: int, k: int) -> float:
-    """The ``k``-th largest of ``v[:used]`` (1-based), reordering ``v`` in place (quickselect)."""
-    target = used - k  # its index in ascending order
-    lo, hi = 0, used - 1
-    while lo < hi:
-        mid = (lo + hi) // 2  # median of three: no random pivot, the same answer every run
-        a, b, c = v[lo], v[mid], v[hi]
-        pivot = max(min(a, b), min(max(a, b), c))
-        i, j = lo, hi
-        while i <= j:
-            while v[i] < pivot:
-                i += 1
-            while v[j] > pivot:
-                j -= 1
-            if i <= j:
-                v[i], v[j] = v[j], v[i]
-                i += 1
-                j -= 1
-        if target <= j:
-            hi = j
-        elif target >= i:
-            lo = i
-        else:
-            break
-    return v[target]
-
-
-@nb.njit(**_INLINE)
-def _compact(tab_keys, tab_vals, tab_cnts, tab_slots, scratch, vscratch, used, masks, weights,
-             counts, slots, nh, p) -> None:
-    """Keep the ``masks.shape[1]`` heaviest listed sets, normalised, in row ``p``.
-
-    The cut is the ``M``-th largest weight (a linear-time selection); sets
-    above it are kept, then sets equal to it in table order, so the result
-    does not depend on anything but the weights and the table.
-    """
-    M = masks.shape[1]
-    cut = -1.0
-    if used > M:
-        for i in range(used):
-            vscratch[i] = tab_vals[scratch[i]]
-        cut = _kth_largest(vscratch, used, M)
-    above = 0
-    for i in range(used):
-        if tab_vals[scratch[i]] > cut:
-            above += 1
-    ties = M - above
-    c = 0
-    total = 0.0
-    for i in range(used):
-        h = scratch[i]
-        v = tab_vals[h]
-        if v > cut or (v == cut and ties > 0):
-            if v == cut:
-                ties -= 1
-            masks[p, c] = tab_keys[h]
-            weights[p, c] = v
-            counts[p, c] = tab_cnts[h]
-            for t in range(tab_cnts[h]):
-                slots[p, c, t] = tab_slots[h, t]
-            total += v
-            c += 1
-    for i in range(c):
-        weights[p, i] /= total
-    nh[p] = c
-
-
-@nb.njit(**_INLINE)
-def _forget(masks, counts, slots, nh, p, slot) -> bool:
-    """Drop ``slot`` (``W + 1`` steps old) from every set of path ``p``: its track is unseen."""
-    bit = np.int64(1) << np.int64(slot)
-    stale = False
-    for h in range(nh[p]):
-        if masks[p, h] & bit:
-            masks[p, h] &= ~bit
-            c = counts[p, h]
-            for t in range(c):
-                if slots[p, h, t] == slot:
-                    slots[p, h, t] = slots[p, h, c - 1]
-                    break
-            counts[p, h] = c - 1
-            stale = True
-    return stale
-
-
-@nb.njit(**_INLINE)
-def _children_linear(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, scratch, masks,
-                     weights, counts, slots, nh, p, lin, l_new, unseen, floor, bit,
-                     slot) -> int:
-    """Form the children of every set of path ``p`` (linear weights); returns how many."""
-    used = 0
-    for h in range(nh[p]):
-        mk, ct, w = masks[p, h], counts[p, h], weights[p, h]
-        for t in range(ct):  # joins the track last seen at that slot
-            j = slots[p, h, t]
-            c = w * lin[j]
-            if c > floor:
-                used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g,
-                               (mk ^ (np.int64(1) << j)) | bit, c, slots, p, h, ct, t, slot,
-                               scratch, used)
-        c = w * l_new * unseen[ct]
-        if c > floor:  # joins an unseen track
-            used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, mk | bit, c,
-                           slots, p, h, ct, ct, slot, scratch, used)
-    return used
-
-
 @nb.njit(**_JIT)
-def _children_log(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, scratch, masks, weights,
-                  counts, slots, nh, p, ll, ll_new, tracks, bit, slot) -> int:
-    """:func:`_children_linear` in log scale, for the rare packet that underflows there."""
-    m = -np.inf  # the heaviest child
-    for h in range(nh[p]):
-        lw = math.log(weights[p, h])
-        if counts[p, h] < tracks:
-            m = max(m, lw + ll_new + math.log((tracks - counts[p, h]) / tracks))
-        for t in range(counts[p, h]):
-            m = max(m, lw + ll[slots[p, h, t]])
-    used = 0
-    for h in range(nh[p]):
-        mk, ct = masks[p, h], counts[p, h]
-        lw = math.log(weights[p, h]) - m
-        for t in range(ct):
-            j = slots[p, h, t]
-            lc = lw + ll[j]
-            if lc > LOG_NEGLIGIBLE:
-                used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g,
-                               (mk ^ (np.int64(1) << j)) | bit, math.exp(lc), slots, p, h, ct,
-                               t, slot, scratch, used)
-        if ct < tracks:
-            lc = lw + ll_new + math.log((tracks - ct) / tracks)
-            if lc > LOG_NEGLIGIBLE:
-                used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, mk | bit,
-                               math.exp(lc), slots, p, h, ct, ct, slot, scratch, used)
-    return used
+def tracks_step(A, x, z, received, track, out):
+    """Decoys told each packet's track: predict every track, reset the one received, average.
 
-
-@nb.njit(**_JIT)
-def decoy_mmse_step(Ginv, half_logdet, tracks, slot, ages, mean, masks, weights, counts, slots,
-                    nh, tab_keys, tab_vals, tab_cnts, tab_slots, stamp, scratch, vscratch, gen,
-                    z, received, out):
-    """The exact Bayes eavesdropper for ``K`` exchangeable decoy tracks, one step, in place.
-
-    A hypothesis is the set ``S`` of ring slots holding the last packet of each
-    track seen in the window (``masks`` as bits, ``slots`` as a list of
-    ``counts`` entries); tracks not in ``S`` are unseen, law
-    ``N(0, P_OP - P_bar)``.  A packet ``z`` joins the track of slot
-    ``t in S`` with prior ``1 / (K + 1)`` and likelihood ``N(z; A^a z_t, G_a)``,
-    or an unseen track with prior ``(K + 1 - |S|) / (K + 1)`` and likelihood
-    ``N(z; 0, P_OP - P_bar)``.  Equal sets are merged (a set is a sufficient
-    statistic), the heaviest ``M`` kept; children below ``NEGLIGIBLE`` times
-    the heaviest are not formed.  By exchangeability the real track is each
-    of the ``K + 1`` with probability ``1 / (K + 1)`` given the sets, so
-    ``out = sum_S w_S sum_{t in S} A^a z_t / (K + 1)``.  ``mean`` must already
-    be propagated; ``gen`` is a fresh positive stamp per call.
+    ``x[p, t] <- A x[p, t]``; ``x[p, track[p]] <- z[p]`` when received;
+    ``out[p] = mean_t x[p, t]`` (the tracks are exchangeable given the labels).
     """
-    P, S, n = mean.shape
-    top = Ginv.shape[0] - 1
-    ll = np.empty(S)
-    d = np.empty(n)
-    bit = np.int64(1) << np.int64(slot)
-    inv_tracks = 1.0 / tracks
-    log_tracks = math.log(tracks)
-    unseen = np.empty(tracks + 1)  # prior of "an unseen track" given |S| = c
-    for c in range(tracks + 1):
-        unseen[c] = (tracks - c) * inv_tracks
-    lin = np.empty(S)
+    P, T, n = x.shape
+    tmp = np.empty(n)
     for p in range(P):
-        g = gen * P + p + 1  # a fresh stamp for every path and call
-        stale = _forget(masks, counts, slots, nh, p, slot)
-        if received[p]:
-            union = np.int64(0)
-            for h in range(nh[p]):
-                union |= masks[p, h]
-            ll_new = -0.5 * _quad_row(z, p, Ginv, top) - half_logdet[top]
-            for j in range(S):
-                if (union >> j) & 1:
-                    for i in range(n):
-                        d[i] = z[p, i] - mean[p, j, i]
-                    a = ages[j]
-                    ll[j] = -0.5 * _quad(d, Ginv, a) - half_logdet[a] - log_tracks
-            mref = ll_new
-            for j in range(S):
-                if (union >> j) & 1:
-                    mref = max(mref, ll[j])
-            l_new = math.exp(ll_new - mref)
-            for j in range(S):
-                if (union >> j) & 1:
-                    lin[j] = math.exp(ll[j] - mref)
-            best = 0.0  # the heaviest child
-            for h in range(nh[p]):
-                w = weights[p, h]
-                best = max(best, w * l_new * unseen[counts[p, h]])
-                for t in range(counts[p, h]):
-                    best = max(best, w * lin[slots[p, h, t]])
-            if best > 1e-200:
-                used = _children_linear(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g,
-                                        scratch, masks, weights, counts, slots, nh, p, lin,
-                                        l_new, unseen, best * NEGLIGIBLE, bit, slot)
-            else:  # every child underflows in linear scale: the same in log scale
-                used = _children_log(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, scratch,
-                                     masks, weights, counts, slots, nh, p, ll, ll_new, tracks,
-                                     bit, slot)
-            _compact(tab_keys, tab_vals, tab_cnts, tab_slots, scratch, vscratch, used, masks,
-                     weights, counts, slots, nh, p)
+        for t in range(T):
+            _apply_at(A, x, p, t, tmp)
             for i in range(n):
-                mean[p, slot, i] = z[p, i]
-        elif stale:  # sets that now coincide merge
-            used = 0
-            for h in range(nh[p]):
-                used = _insert(tab_keys, tab_vals, tab_cnts, tab_slots, stamp, g, masks[p, h],
-                               weights[p, h], slots, p, h, counts[p, h], -1, 0, scratch, used)
-            _compact(tab_keys, tab_vals, tab_cnts, tab_slots, scratch, vscratch, used, masks,
-                     weights, counts, slots, nh, p)
+                x[p, t, i] = tmp[i]
+        if received[p]:
+            for i in range(n):
+                x[p, track[p], i] = z[p, i]
+    track_mean(x, out)
+
+
+@nb.njit(**_JIT)
+def track_mean(x, out):
+    """``out[p] = mean_t x[p, t]`` (the full-information eavesdropper, docs/theory.md §5)."""
+    P, T, n = x.shape
+    for p in range(P):
         for i in range(n):
-            out[p, i] = 0.0
-        for h in range(nh[p]):
-            wt = weights[p, h] * inv_tracks
-            for t in range(counts[p, h]):
-                j = slots[p, h, t]
-                for i in range(n):
-                    out[p, i] += wt * mean[p, j, i]
+            s = 0.0
+            for t in range(T):
+                s += x[p, t, i]
+            out[p, i] = s / T
 
 
 @nb.njit(**_JIT)

@@ -15,7 +15,7 @@ prediction), ``lr-gated`` (likelihood ratio of "estimate" vs "noise"),
 ``gpb1`` (two-hypothesis moment matching), ``mmse`` (the exact Bayes mixture
 over the time of the last real packet; for decoys over which packets share a
 track), ``tracks`` and ``full`` (decoys only).  The per-path loops are compiled
-(:mod:`models.eaves_kernels`).
+(:mod:`models.eaves_kernels`, :mod:`models.decoy_kernel`).
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import eaves_kernels as kernels
+from .decoy_kernel import decoy_mmse_step
 from .errors import SpecError
 
 __all__ = ["EavesdropperModel", "Observation", "EAVESDROPPERS", "DECOY_ONLY", "LABELLED",
@@ -135,9 +136,12 @@ class EavesdropperModel:
     window : int
         Window ``W`` of the mmse mixtures (the gates use :func:`settled_window`).
     thresholds : int
-        Number of gate thresholds tried (the best is kept).
+        Number of gate thresholds tried (the best is kept; see ``gated_level``).
     hypotheses : int
         ``M``, the hypotheses kept by the decoy mmse filter (decoys only).
+    gated_level, lr_level : float, optional
+        A threshold already chosen for ``gated`` / ``lr-gated`` (the attack
+        table chooses it on its pilot): the gate then runs that one only.
     """
 
     A: np.ndarray
@@ -149,6 +153,8 @@ class EavesdropperModel:
     window: int = 32
     thresholds: int = 9
     hypotheses: int = 32
+    gated_level: float | None = None
+    lr_level: float | None = None
 
     @property
     def n(self) -> int:
@@ -160,8 +166,12 @@ class EavesdropperModel:
 
         ``gated``: Mahalanobis distances ``d' G^-1 d`` at chi-square-like
         multiples of ``n``; ``lr-gated``: log likelihood ratios around the
-        Bayes point ``log(mu / (1 - mu))``.
+        Bayes point ``log(mu / (1 - mu))``.  A chosen level
+        (``gated_level`` / ``lr_level``) is the only one.
         """
+        chosen = self.gated_level if kind == "gated" else self.lr_level
+        if chosen is not None:
+            return np.array([float(chosen)])
         inner = self.thresholds - 2
         if kind == "gated":
             mid = self.n * np.geomspace(0.25, 16.0, inner)
@@ -331,10 +341,9 @@ class _Ring(_Estimator):
         self.out = np.empty((paths, n))
 
     def _advance(self) -> tuple[int, np.ndarray]:
-        """Propagate every slot one step; the slot of this step and every slot's age."""
+        """The slot of this step and every slot's age (the kernels propagate the slots)."""
         W, k = self.model.window, self.k
         self.k += 1
-        kernels.propagate(self.model.A, self.mean)
         return k % (W + 1), (k - np.arange(W + 1)) % (W + 1)
 
 
@@ -356,17 +365,24 @@ class _MMSE(_Ring):
         super().__init__(model, paths)
         self.Sinv, ld = _inv_logdet(model.Sigma_noise[None])
         self.half_logdet_n = 0.5 * (float(ld[0]) + model.n * _LOG2PI)
-        self.w = np.zeros((paths, model.window + 1))
+        W, n = model.window, model.n
+        self.w = np.zeros((paths, W + 1))
         self.w_inf = np.ones(paths)  # before any packet: H_inf
+        self.mean = np.zeros((paths, n, W + 1))  # slots last: the kernel's loops run over them
+        ages = (np.arange(W + 1)[:, None] - np.arange(W + 1)) % (W + 1)  # [step mod W+1, slot]
+        self.GS = np.ascontiguousarray(self.Ginv[ages].transpose(0, 2, 3, 1))  # (W+1, n, n, S)
+        self.HL = self.half_logdet[ages]
+        self.Ginf = np.ascontiguousarray(self.Ginv[W + 1:W + 2])
         mu = model.mu
         self.log_real = math.log1p(-mu)
         self.log_noise = math.log(mu) if mu > 0 else -np.inf
 
     def step(self, obs):
-        slot, ages = self._advance()
-        kernels.mmse_step(self.Ginv, self.half_logdet, self.Sinv, self.half_logdet_n,
-                          self.log_real, self.log_noise, slot, ages, self.mean, self.w,
-                          self.w_inf, _rows(obs.z), obs.received, self.out)
+        slot, _ = self._advance()
+        kernels.mmse_step(self.model.A, self.GS[slot], self.HL[slot], self.Ginf,
+                          float(self.half_logdet[-1]), self.Sinv, self.half_logdet_n,
+                          self.log_real, self.log_noise, slot, self.mean, self.w, self.w_inf,
+                          _rows(obs.z), obs.received, self.out)
         return self.out[:, None, :]
 
 
@@ -384,7 +400,7 @@ class _DecoyMMSE(_Ring):
     window until the answer stops moving).  By exchangeability the real track
     is any of the ``K + 1`` with probability ``1 / (K + 1)`` given the sets, so
     the estimate is ``sum_S w_S sum_{t in S} A^a z_t / (K + 1)`` (kernel
-    :func:`models.eaves_kernels.decoy_mmse_step`).
+    :func:`models.decoy_kernel.decoy_mmse_step`).
     """
 
     def __init__(self, model, paths):
@@ -396,21 +412,18 @@ class _DecoyMMSE(_Ring):
         self.masks = np.zeros((paths, M), dtype=np.int64)  # start: no track seen
         self.weights = np.zeros((paths, M))
         self.weights[:, 0] = 1.0
-        self.counts = np.zeros((paths, M), dtype=np.int64)
-        self.slots = np.zeros((paths, M, K + 1), dtype=np.int64)
         self.nh = np.ones(paths, dtype=np.int64)
-        size = 1 << int(math.ceil(math.log2(2 * M * (K + 2))))
+        size = 1 << int(math.ceil(math.log2(2 * M * (K + 2))))  # keys, values, stamps, lists
         self.table = (np.zeros(size, dtype=np.int64), np.zeros(size),
-                      np.zeros(size, dtype=np.int64), np.zeros((size, K + 1), dtype=np.int64),
                       np.zeros(size, dtype=np.int64), np.zeros(size, dtype=np.int64),
                       np.zeros(size))
 
     def step(self, obs):
         slot, ages = self._advance()
-        kernels.decoy_mmse_step(self.Ginv, self.half_logdet, self.model.decoys + 1, slot,
-                                ages, self.mean, self.masks, self.weights, self.counts,
-                                self.slots, self.nh, *self.table, self.k, _rows(obs.z),
-                                obs.received, self.out)
+        decoy_mmse_step(self.model.A, self.Ginv, self.half_logdet, self.model.decoys + 1,
+                        slot, ages, self.mean, self.masks,
+                        self.weights, self.nh, *self.table, self.k, _rows(obs.z),
+                        obs.received, self.out)
         return self.out[:, None, :]
 
 
@@ -427,12 +440,12 @@ class _Tracks(_Estimator):
         if model.decoys < 1:
             raise SpecError("the 'tracks' eavesdropper needs a decoy encoding (decoy:K)")
         self.x = np.zeros((paths, model.decoys + 1, model.n))
+        self.out = np.empty((paths, model.n))
 
     def step(self, obs):
-        self.x = self.x @ self.model.A.T
-        rows = np.nonzero(obs.received)[0]
-        self.x[rows, obs.track[rows]] = obs.z[rows]
-        return self.x.mean(axis=1)[:, None, :]
+        kernels.tracks_step(self.model.A, self.x, _rows(obs.z), obs.received, obs.track,
+                            self.out)
+        return self.out[:, None, :]
 
 
 class _Full(_Estimator):
@@ -441,8 +454,13 @@ class _Full(_Estimator):
     Its error is exactly ``L_K(s)`` (docs/theory.md §5, the certificate).
     """
 
+    def __init__(self, model, paths):
+        super().__init__(model, paths)
+        self.out = np.empty((paths, model.n))
+
     def step(self, obs):
-        return obs.all_tracks.mean(axis=1)[:, None, :]
+        kernels.track_mean(obs.all_tracks, self.out)
+        return self.out[:, None, :]
 
 
 _CLASSES = {"naive": _Naive, "open-loop": _OpenLoop, "oracle": _Oracle, "gated": _Gate,

@@ -74,17 +74,31 @@ def test_kernel_equals_numpy_reference_random_plant(name, reference):
 
 
 def test_kth_largest_selection_equals_a_sort():
-    """The decoy filter's in-place quickselect against a sort, with and without ties."""
-    from eavesguard.models.eaves_kernels import _kth_largest
+    """The decoy filter's selections against a sort: ties, zeros, subnormals, wide ranges."""
+    from eavesguard.models.decoy_kernel import _kth_largest, _quickselect
 
     rng = np.random.default_rng(3)
-    for trial in range(400):
+    count, small = np.empty(64, dtype=np.int64), np.empty(130)
+    for trial in range(600):
         used = int(rng.integers(1, 120))
         size = used + int(rng.integers(0, 5))
-        v = rng.random(size) if trial % 2 else rng.integers(0, 6, size).astype(float)
+        kind = trial % 4
+        if kind == 0:
+            v = rng.integers(0, 6, size).astype(float)  # ties and zeros
+        elif kind == 1:
+            v = rng.random(size)
+        elif kind == 2:  # 10^-320 .. 10^2: more than 63 binades, subnormals
+            v = 10.0 ** rng.uniform(-320, 2, size)
+        else:
+            v = np.exp(rng.normal(0.0, 20.0, size))
         k = int(rng.integers(1, used + 1))
         ref = np.sort(v[:used])[::-1][k - 1]
         w = v.copy()
-        assert _kth_largest.py_func(w.copy(), used, k) == ref  # the Python source
-        assert _kth_largest(w, used, k) == ref  # the compiled kernel
+        assert _quickselect.py_func(w.copy(), used, k) == ref  # the Python source
+        assert _quickselect(w, used, k) == ref  # the compiled kernel
         assert np.array_equal(np.sort(w[:used]), np.sort(v[:used]))  # a permutation
+        for r in (float(np.max(v[:used])) or 1.0, 1.0, 1e-300, 1e300):  # any ref is exact
+            u = v.copy()
+            assert _kth_largest(u, used, k, count, small, r) == ref, (trial, r)
+            assert np.array_equal(u, v)  # not changed
+        assert _kth_largest.py_func(v.copy(), used, k, count, small, 1.0) == ref

@@ -1,0 +1,372 @@
+"""Compiled kernel of the exact decoy eavesdropper (docs/theory.md §5.1).
+
+A hypothesis is the set ``S`` of ring slots holding the last packet of each
+track seen in the window, stored as the bits of one ``int64`` (the window is
+at most 62 steps, :data:`models.eavesdroppers.DECOY_WINDOW_MAX`): the slots
+are the set bits, ``|S|`` their count.  Each step, for every path:
+
+1. the slot ``W + 1`` steps old leaves every set (its track is unseen again);
+2. the slots some set still holds are propagated, ``A^a z -> A^(a+1) z``
+   (a slot no set holds is never read again, so it is left alone);
+3. a received packet ``z`` forms the children of every set: it continues the
+   track of slot ``t in S`` (prior ``1 / (K + 1)``, likelihood
+   ``N(z; A^a z_t, G_a)``) or starts an unseen one (prior
+   ``(K + 1 - |S|) / (K + 1)``, likelihood ``N(z; 0, P_OP - P_bar)``); equal
+   children merge in an open-addressing table and the heaviest ``M`` are kept;
+4. the estimate is ``sum_S w_S sum_{t in S} A^a z_t / (K + 1)``, computed as
+   ``sum_t q_t A^a z_t / (K + 1)`` with the slot marginals ``q_t = sum_{S ni t} w_S``.
+
+Bits are walked with a count-trailing-zeros instruction, so a set costs its
+``|S|`` slots, not the window.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
+
+from .eaves_kernels import _JIT, _quad, _quad_row
+
+__all__ = ["decoy_mmse_step", "NEGLIGIBLE"]
+
+_INLINE = {**_JIT, "inline": "always"}
+#: Children lighter than this (relative to the heaviest) are not formed.
+NEGLIGIBLE = 1e-13
+LOG_NEGLIGIBLE = math.log(NEGLIGIBLE)
+_ONE = np.int64(1)
+_FIB = np.int64(-7046029254386353131)  # 2^64 / golden ratio, as a signed integer
+
+
+@nb.njit(**_INLINE)
+def _insert(keys, vals, stamp, g, mask, weight, scratch, used) -> int:
+    """Add ``weight`` to the set ``mask`` in the table; returns the number of sets listed.
+
+    An entry is live when its ``stamp`` is ``g`` (a fresh stamp per path and
+    step, so the table is never cleared); new entries are listed in ``scratch``.
+    """
+    size = keys.shape[0]
+    h = ((mask * _FIB) >> 29) & (size - 1)  # Fibonacci hashing
+    while True:
+        if stamp[h] != g:
+            stamp[h] = g
+            keys[h] = mask
+            vals[h] = weight
+            scratch[used] = h
+            return used + 1
+        if keys[h] == mask:
+            vals[h] += weight
+            return used
+        h = (h + 1) & (size - 1)
+
+
+@nb.njit(**_INLINE)
+def _quickselect(v: np.ndarray, used: int, k: int) -> float:
+    """The ``k``-th largest of ``v[:used]`` (1-based), reordering ``v`` in place."""
+    target = used - k  # its index in ascending order
+    lo, hi = 0, used - 1
+    while lo < hi:
+        mid = (lo + hi) // 2  # median of three: no random pivot, the same answer every run
+        a, b, c = v[lo], v[mid], v[hi]
+        pivot = max(min(a, b), min(max(a, b), c))
+        i, j = lo, hi
+        while i <= j:
+            while v[i] < pivot:
+                i += 1
+            while v[j] > pivot:
+                j -= 1
+            if i <= j:
+                v[i], v[j] = v[j], v[i]
+                i += 1
+                j -= 1
+        if target <= j:
+            hi = j
+        elif target >= i:
+            lo = i
+        else:
+            break
+    return v[target]
+
+
+@nb.njit(**_INLINE)
+def _binade(bits: np.int64, eref: np.int64) -> np.int64:
+    """How many binades below ``eref`` a non-negative float lies, clamped to ``[0, 63]``."""
+    return max(min(eref - (bits >> np.int64(52)), np.int64(63)), np.int64(0))
+
+
+@nb.njit(**_INLINE)
+def _kth_largest(v: np.ndarray, used: int, k: int, count: np.ndarray, small: np.ndarray,
+                 ref: float) -> float:
+    """The ``k``-th largest of the non-negative ``v[:used]`` (1-based); ``v`` is not changed.
+
+    The bit pattern of a non-negative float orders like the float and its top
+    bits are its binade, so the values are counted by binade below ``ref``
+    (``count``, 64 bins; values above ``ref`` share the first bin, values 63 or
+    more binades below it the last) and only the bin holding the answer is
+    selected in (:func:`_quickselect` on ``small``).  Any ``ref > 0`` gives the
+    exact answer; one near the largest value makes that bin small.  Measured on
+    the attack table: about a quarter of the cost of a quickselect over all.
+    """
+    bits = v.view(np.int64)
+    eref = np.int64(math.frexp(ref)[1] + 1022)  # the biased exponent, as in the bits
+    for b in range(64):
+        count[b] = 0
+    for i in range(used):
+        count[_binade(bits[i], eref)] += 1
+    above, B = 0, 0
+    while above + count[B] < k:
+        above += count[B]
+        B += 1
+    m = 0
+    for i in range(used):
+        if _binade(bits[i], eref) == B:
+            small[m] = v[i]
+            m += 1
+    return _quickselect(small, m, k - above)
+
+
+@nb.njit(**_INLINE)
+def _compact(keys, vals, scratch, vscratch, count, small, ref, used, masks, weights, nh,
+             p) -> None:
+    """Keep the ``masks.shape[1]`` heaviest listed sets, normalised, in row ``p``.
+
+    The cut is the ``M``-th largest weight (a linear-time selection, ``ref`` a
+    weight near the largest, :func:`_kth_largest`); sets
+    above it are kept, then sets equal to it in table order, so the result
+    depends on nothing but the weights and the table.
+    """
+    M = masks.shape[1]
+    cut = -1.0
+    if used > M:
+        for i in range(used):
+            vscratch[i] = vals[scratch[i]]
+        cut = _kth_largest(vscratch, used, M, count, small, ref)
+    ties = M
+    if used > M:
+        for i in range(used):
+            if vals[scratch[i]] > cut:
+                ties -= 1
+    c = 0
+    total = 0.0
+    for i in range(used):
+        h = scratch[i]
+        v = vals[h]
+        if v > cut or (v == cut and ties > 0):
+            if v == cut:
+                ties -= 1
+            masks[p, c] = keys[h]
+            weights[p, c] = v
+            total += v
+            c += 1
+    for i in range(c):
+        weights[p, i] /= total
+    nh[p] = c
+
+
+@nb.njit(**_INLINE)
+def _heaviest_child(masks, weights, nh, p, lin, l_new, unseen) -> float:
+    """The largest child weight of path ``p`` (linear scale)."""
+    best = 0.0
+    for h in range(nh[p]):
+        w = weights[p, h]
+        rest, c, top = masks[p, h], 0, 0.0
+        while rest:
+            top = max(top, lin[trailing_zeros(rest)])
+            rest &= rest - _ONE
+            c += 1
+        best = max(best, w * max(top, l_new * unseen[c]))
+    return best
+
+
+@nb.njit(**_INLINE)
+def _children(keys, vals, stamp, g, scratch, masks, weights, nh, p, lin, l_new, unseen,
+              floor, bit) -> int:
+    """Form and merge the children of every set of path ``p``; returns how many sets."""
+    used = 0
+    for h in range(nh[p]):
+        mk, w = masks[p, h], weights[p, h]
+        rest, c = mk, 0
+        while rest:  # joins the track last seen at slot j
+            j = trailing_zeros(rest)
+            rest &= rest - _ONE
+            c += 1
+            cw = w * lin[j]
+            if cw > floor:
+                used = _insert(keys, vals, stamp, g, (mk ^ (_ONE << j)) | bit, cw, scratch,
+                               used)
+        cw = w * l_new * unseen[c]
+        if cw > floor:  # joins an unseen track
+            used = _insert(keys, vals, stamp, g, mk | bit, cw, scratch, used)
+    return used
+
+
+@nb.njit(**_JIT)
+def _children_log(keys, vals, stamp, g, scratch, masks, weights, nh, p, ll, ll_new, tracks,
+                  bit) -> int:
+    """:func:`_children` in log scale, for the rare packet that underflows there."""
+    m = -np.inf  # the heaviest child
+    for h in range(nh[p]):
+        lw = math.log(weights[p, h])
+        rest, c = masks[p, h], 0
+        while rest:
+            m = max(m, lw + ll[trailing_zeros(rest)])
+            rest &= rest - _ONE
+            c += 1
+        if c < tracks:
+            m = max(m, lw + ll_new + math.log((tracks - c) / tracks))
+    used = 0
+    for h in range(nh[p]):
+        mk = masks[p, h]
+        lw = math.log(weights[p, h]) - m
+        rest, c = mk, 0
+        while rest:
+            j = trailing_zeros(rest)
+            rest &= rest - _ONE
+            c += 1
+            lc = lw + ll[j]
+            if lc > LOG_NEGLIGIBLE:
+                used = _insert(keys, vals, stamp, g, (mk ^ (_ONE << j)) | bit, math.exp(lc),
+                               scratch, used)
+        if c < tracks:
+            lc = lw + ll_new + math.log((tracks - c) / tracks)
+            if lc > LOG_NEGLIGIBLE:
+                used = _insert(keys, vals, stamp, g, mk | bit, math.exp(lc), scratch, used)
+    return used
+
+
+@nb.njit(**_INLINE)
+def _forget(masks, nh, p, bit) -> tuple[bool, np.int64]:
+    """Drop the slot ``bit`` from every set of path ``p``; (whether any held it, the union)."""
+    stale = False
+    union = np.int64(0)
+    for h in range(nh[p]):
+        mk = masks[p, h]
+        if mk & bit:
+            mk &= ~bit
+            masks[p, h] = mk
+            stale = True
+        union |= mk
+    return stale, union
+
+
+@nb.njit(**_INLINE)
+def _propagate_slots(A, mean, p, union, tmp) -> None:
+    """``mean[p, j] <- A mean[p, j]`` for the slots ``j`` in ``union``."""
+    n = A.shape[0]
+    rest = union
+    while rest:
+        j = trailing_zeros(rest)
+        rest &= rest - _ONE
+        for i in range(n):
+            s = 0.0
+            for k in range(n):
+                s += A[i, k] * mean[p, j, k]
+            tmp[i] = s
+        for i in range(n):
+            mean[p, j, i] = tmp[i]
+
+
+@nb.njit(**_INLINE)
+def _likelihoods(Ginv, half_logdet, ages, mean, z, p, union, log_tracks, ll, lin, d) -> float:
+    """Log and scaled likelihoods of joining each held slot; returns the new track's scaled one."""
+    n = z.shape[1]
+    top = Ginv.shape[0] - 1
+    ll_new = -0.5 * _quad_row(z, p, Ginv, top) - half_logdet[top]
+    mref = ll_new
+    rest = union
+    while rest:
+        j = trailing_zeros(rest)
+        rest &= rest - _ONE
+        for i in range(n):
+            d[i] = z[p, i] - mean[p, j, i]
+        a = ages[j]
+        ll[j] = -0.5 * _quad(d, Ginv, a) - half_logdet[a] - log_tracks
+        mref = max(mref, ll[j])
+    rest = union
+    while rest:
+        j = trailing_zeros(rest)
+        rest &= rest - _ONE
+        lin[j] = math.exp(ll[j] - mref)
+    ll[ll.shape[0] - 1] = ll_new  # the log-scale fallback reads it there
+    return math.exp(ll_new - mref)
+
+
+@nb.njit(**_INLINE)
+def _estimate(masks, weights, nh, p, mean, q, inv_tracks, out) -> None:
+    """``out[p] = sum_t q_t mean[p, t] / (K + 1)``, ``q_t`` the weight of the sets holding ``t``."""
+    n = mean.shape[2]
+    union = np.int64(0)
+    for h in range(nh[p]):
+        w = weights[p, h]
+        rest = masks[p, h]
+        while rest:
+            j = trailing_zeros(rest)
+            rest &= rest - _ONE
+            if not (union >> j) & _ONE:
+                q[j] = 0.0
+                union |= _ONE << j
+            q[j] += w
+    for i in range(n):
+        out[p, i] = 0.0
+    while union:
+        j = trailing_zeros(union)
+        union &= union - _ONE
+        wt = q[j] * inv_tracks
+        for i in range(n):
+            out[p, i] += wt * mean[p, j, i]
+
+
+@nb.njit(**_JIT)
+def decoy_mmse_step(A, Ginv, half_logdet, tracks, slot, ages, mean, masks, weights, nh, keys,
+                    vals, stamp, scratch, vscratch, gen, z, received, out):
+    """The exact Bayes eavesdropper for ``K`` exchangeable decoy tracks, one step, in place.
+
+    See the module docstring for the steps.  ``mean[p, j]`` is ``A^a z`` of the
+    packet in slot ``j`` (``a = ages[j]`` after this step's propagation, done
+    here); ``Ginv[a]``, ``half_logdet[a]`` belong to ``G_a`` (index ``W + 1``:
+    ``G_inf = P_OP - P_bar``); ``gen`` is a fresh positive stamp per call.
+    Children below :data:`NEGLIGIBLE` times the heaviest are not formed; when
+    every child underflows in linear scale they are formed in log scale.
+    """
+    P, S, n = mean.shape
+    ll = np.empty(S + 1)
+    lin = np.empty(S)
+    q = np.empty(S)
+    d = np.empty(n)
+    tmp = np.empty(n)
+    count = np.empty(64, dtype=np.int64)
+    small = np.empty(vscratch.shape[0])
+    bit = _ONE << np.int64(slot)
+    inv_tracks = 1.0 / tracks
+    log_tracks = math.log(tracks)
+    unseen = np.empty(tracks + 1)  # prior of "an unseen track" given |S| = c
+    for c in range(tracks + 1):
+        unseen[c] = (tracks - c) * inv_tracks
+    for p in range(P):
+        g = gen * P + p + 1  # a fresh stamp for every path and call
+        stale, union = _forget(masks, nh, p, bit)
+        _propagate_slots(A, mean, p, union, tmp)
+        used, ref = -1, 1.0  # ref: a weight near the heaviest set's
+        if received[p]:
+            l_new = _likelihoods(Ginv, half_logdet, ages, mean, z, p, union, log_tracks, ll,
+                                 lin, d)
+            best = _heaviest_child(masks, weights, nh, p, lin, l_new, unseen)
+            if best > 1e-200:
+                ref = best
+                used = _children(keys, vals, stamp, g, scratch, masks, weights, nh, p, lin,
+                                 l_new, unseen, best * NEGLIGIBLE, bit)
+            else:  # every child underflows in linear scale: the same in log scale
+                used = _children_log(keys, vals, stamp, g, scratch, masks, weights, nh, p, ll,
+                                     ll[S], tracks, bit)
+            for i in range(n):
+                mean[p, slot, i] = z[p, i]
+        elif stale:  # sets that now coincide merge
+            used = 0
+            for h in range(nh[p]):
+                used = _insert(keys, vals, stamp, g, masks[p, h], weights[p, h], scratch, used)
+        if used >= 0:
+            _compact(keys, vals, scratch, vscratch, count, small, ref, used, masks, weights,
+                     nh, p)
+        _estimate(masks, weights, nh, p, mean, q, inv_tracks, out)
