@@ -55,7 +55,7 @@ _WINDOW_START, _WINDOW_MAX = 8, 512
 #: this (x tr P_OP; pruning only raises the error, so the sequence falls to the exact one).
 HYPOTHESES_RTOL = 1e-4
 _HYPOTHESES_START, _HYPOTHESES_MAX = 8, 64
-#: Decoy mmse: the sets kept at most when given (memory: 2,048 x M x (K + 1) integers a block).
+#: Decoy mmse: the sets kept at most when given (memory: 2,048 x M sets and weights a block).
 HYPOTHESES_LIMIT = 1024
 
 
@@ -226,12 +226,21 @@ def _pilot_chunk(ss, col, *, gamma_e, key, seed, steps, burn_in, paths):
 
 
 def _pilot(ss, name, *, mu, gamma_e, key, seed, steps, burn_in, paths, window,
-           hypotheses) -> float:
-    """The mmse error (x tr P_OP) of one column on the pilot paths."""
+           hypotheses, memo=None) -> float:
+    """The mmse error (x tr P_OP) of one column on the pilot paths.
+
+    ``memo``: a dict of the sizes already run, ``(window, hypotheses) -> error``
+    (the window's last pilot is the first of the hypotheses').
+    """
+    if memo is not None and (window, hypotheses) in memo:
+        return memo[window, hypotheses]
     col = _column(ss, name, mu, gamma_e, ("mmse",), window, hypotheses)
     chunk = _pilot_chunk(ss, col, gamma_e=gamma_e, key=key, seed=seed, steps=steps,
                          burn_in=burn_in, paths=paths)
-    return float(chunk.path_mean[0][0].mean()) / ss.trace_P_open_loop
+    value = float(chunk.path_mean[0][0].mean()) / ss.trace_P_open_loop
+    if memo is not None:
+        memo[window, hypotheses] = value
+    return value
 
 
 def choose_gate_levels(ss: SteadyState, name: str, eaves: Sequence[str], *, mu: float,
@@ -272,8 +281,8 @@ def _grow(value, start, limit, tol) -> tuple[int, float]:
 
 
 def choose_window(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key: bytes,
-                  seed: int, steps: int, burn_in: int,
-                  paths: int = BLOCK_PATHS) -> tuple[int, float]:
+                  seed: int, steps: int, burn_in: int, paths: int = BLOCK_PATHS,
+                  memo: dict | None = None) -> tuple[int, float]:
     """Grow the mmse window ``W`` (doubling) until the pilot error stops moving.
 
     Pilot: ``min(paths, BLOCK_PATHS)`` paths, ``min(steps, burn_in + 400)`` steps, the same
@@ -288,13 +297,13 @@ def choose_window(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key:
     limit = DECOY_WINDOW_MAX if parse_encoding_name(name)[0] == "decoy" else _WINDOW_MAX
     return _grow(lambda W: _pilot(ss, name, mu=mu, gamma_e=gamma_e, key=key, seed=seed,
                                   steps=steps, burn_in=burn_in, paths=paths, window=W,
-                                  hypotheses=_HYPOTHESES_START),
+                                  hypotheses=_HYPOTHESES_START, memo=memo),
                  _WINDOW_START, limit, WINDOW_RTOL)
 
 
 def choose_hypotheses(ss: SteadyState, name: str, *, window: int, mu: float, gamma_e: float,
                       key: bytes, seed: int, steps: int, burn_in: int,
-                      paths: int = BLOCK_PATHS) -> tuple[int, float]:
+                      paths: int = BLOCK_PATHS, memo: dict | None = None) -> tuple[int, float]:
     """Grow the hypotheses ``M`` of the decoy mmse filter until the pilot error stops moving.
 
     Doubling from 8 to at most 64 on the pilot of :func:`choose_window`, until
@@ -308,7 +317,7 @@ def choose_hypotheses(ss: SteadyState, name: str, *, window: int, mu: float, gam
     """
     return _grow(lambda M: _pilot(ss, name, mu=mu, gamma_e=gamma_e, key=key, seed=seed,
                                   steps=steps, burn_in=burn_in, paths=paths, window=window,
-                                  hypotheses=M),
+                                  hypotheses=M, memo=memo),
                  _HYPOTHESES_START, _HYPOTHESES_MAX, HYPOTHESES_RTOL)
 
 
@@ -320,11 +329,13 @@ def _mixture_sizes(ss, name, eaves, *, window, hypotheses, **pilot) -> dict:
     if window is not None and decoy and window > DECOY_WINDOW_MAX:  # before any pilot
         raise SpecError(f"the mmse window of a decoy encoding must be at most "
                         f"{DECOY_WINDOW_MAX}; got {window}")
-    W, change = (window, None) if window is not None else choose_window(ss, name, **pilot)
+    memo: dict = {}  # pilot errors by (window, hypotheses): the same paths throughout
+    W, change = (window, None) if window is not None else choose_window(ss, name, memo=memo,
+                                                                        **pilot)
     info = {"window": W, "change": change}
     if decoy:
         M, mchange = (hypotheses, None) if hypotheses is not None else choose_hypotheses(
-            ss, name, window=W, **pilot)
+            ss, name, window=W, memo=memo, **pilot)
         info.update(hypotheses=M, hypotheses_change=mchange)
     return info
 

@@ -41,11 +41,13 @@ _FIB = np.int64(-7046029254386353131)  # 2^64 / golden ratio, as a signed intege
 
 
 @nb.njit(**_INLINE)
-def _insert(keys, vals, stamp, g, mask, weight, scratch, used) -> int:
-    """Add ``weight`` to the set ``mask`` in the table; returns the number of sets listed.
+def _insert(keys, pos, stamp, g, mask, weight, dkeys, dvals, used) -> int:
+    """Add ``weight`` to the set ``mask``; returns the number of distinct sets so far.
 
-    An entry is live when its ``stamp`` is ``g`` (a fresh stamp per path and
-    step, so the table is never cleared); new entries are listed in ``scratch``.
+    The open-addressing table (``keys``, ``pos``, ``stamp``) maps a set to its
+    place in the dense lists ``dkeys``, ``dvals`` (sets in the order first
+    formed).  An entry is live when its ``stamp`` is ``g`` (a fresh stamp per
+    path and step, so the table is never cleared).
     """
     size = keys.shape[0]
     h = ((mask * _FIB) >> 29) & (size - 1)  # Fibonacci hashing
@@ -53,11 +55,12 @@ def _insert(keys, vals, stamp, g, mask, weight, scratch, used) -> int:
         if stamp[h] != g:
             stamp[h] = g
             keys[h] = mask
-            vals[h] = weight
-            scratch[used] = h
+            pos[h] = used
+            dkeys[used] = mask
+            dvals[used] = weight
             return used + 1
         if keys[h] == mask:
-            vals[h] += weight
+            dvals[pos[h]] += weight
             return used
         h = (h + 1) & (size - 1)
 
@@ -90,10 +93,51 @@ def _quickselect(v: np.ndarray, used: int, k: int) -> float:
     return v[target]
 
 
+#: Bins of the selection: an eighth of a binade each (the exponent and 3 mantissa bits).
+_BIN_SHIFT = np.int64(52 - 3)
+_BINS = 64
+
+
 @nb.njit(**_INLINE)
-def _binade(bits: np.int64, eref: np.int64) -> np.int64:
-    """How many binades below ``eref`` a non-negative float lies, clamped to ``[0, 63]``."""
-    return max(min(eref - (bits >> np.int64(52)), np.int64(63)), np.int64(0))
+def _bin(bits: np.int64, eref: np.int64) -> np.int64:
+    """The selection bin of a non-negative float (its bits), counted down from ``eref``."""
+    return max(min(eref - (bits >> _BIN_SHIFT), np.int64(_BINS - 1)), np.int64(0))
+
+
+@nb.njit(**_INLINE)
+def _exponent(ref: float) -> np.int64:
+    """The bin key (``bits >> _BIN_SHIFT``) of the top of ``ref``'s binade."""
+    return (np.int64(math.frexp(ref)[1] + 1022) << np.int64(3)) + np.int64(7)
+
+
+@nb.njit(**_INLINE)
+def _select_in_bin(v, used, k, count, small, eref) -> tuple[float, int]:
+    """:func:`_kth_largest` once ``count`` holds the bin counts; also how many are above."""
+    bits = v.view(np.int64)
+    above, B = 0, 0
+    while above + count[B] < k:
+        above += count[B]
+        B += 1
+    m = 0
+    for i in range(used):
+        if _bin(bits[i], eref) == B:
+            small[m] = v[i]
+            m += 1
+    cut = _quickselect(small, m, k - above)
+    for i in range(m):
+        if small[i] > cut:
+            above += 1
+    return cut, above
+
+
+@nb.njit(**_INLINE)
+def _count_bins(v, used, count, eref) -> None:
+    """``count[b]``: how many of ``v[:used]`` lie in bin ``b`` (:func:`_bin`)."""
+    bits = v.view(np.int64)
+    for b in range(_BINS):
+        count[b] = 0
+    for i in range(used):
+        count[_bin(bits[i], eref)] += 1
 
 
 @nb.njit(**_INLINE)
@@ -101,90 +145,72 @@ def _kth_largest(v: np.ndarray, used: int, k: int, count: np.ndarray, small: np.
                  ref: float) -> float:
     """The ``k``-th largest of the non-negative ``v[:used]`` (1-based); ``v`` is not changed.
 
-    The bit pattern of a non-negative float orders like the float and its top
-    bits are its binade, so the values are counted by binade below ``ref``
-    (``count``, 64 bins; values above ``ref`` share the first bin, values 63 or
-    more binades below it the last) and only the bin holding the answer is
-    selected in (:func:`_quickselect` on ``small``).  Any ``ref > 0`` gives the
-    exact answer; one near the largest value makes that bin small.  Measured on
-    the attack table: about a quarter of the cost of a quickselect over all.
+    The bit pattern of a non-negative float orders like the float, so its top
+    bits (the exponent and 3 mantissa bits: an eighth of a binade) bin the
+    values in order.  They are counted in 64 bins below ``ref`` (``count``;
+    values above ``ref``'s binade share the first bin, values 8 or more binades
+    below it the last) and only the bin holding the answer is selected in
+    (:func:`_quickselect` on ``small``).  Any ``ref > 0`` gives the exact
+    answer; one near the largest value makes that bin small.  On the attack
+    table's weights (about 48 values over 7 binades, the 16th largest wanted)
+    this costs half of binning by whole binades and a third of a quickselect
+    over all of them (measured, development).
     """
-    bits = v.view(np.int64)
-    eref = np.int64(math.frexp(ref)[1] + 1022)  # the biased exponent, as in the bits
-    for b in range(64):
-        count[b] = 0
-    for i in range(used):
-        count[_binade(bits[i], eref)] += 1
-    above, B = 0, 0
-    while above + count[B] < k:
-        above += count[B]
-        B += 1
-    m = 0
-    for i in range(used):
-        if _binade(bits[i], eref) == B:
-            small[m] = v[i]
-            m += 1
-    return _quickselect(small, m, k - above)
+    eref = _exponent(ref)
+    _count_bins(v, used, count, eref)
+    return _select_in_bin(v, used, k, count, small, eref)[0]
 
 
 @nb.njit(**_INLINE)
-def _compact(keys, vals, scratch, vscratch, count, small, ref, used, masks, weights, nh,
-             p) -> None:
-    """Keep the ``masks.shape[1]`` heaviest listed sets, normalised, in row ``p``.
+def _compact(dkeys, dvals, count, small, ref, used, masks, weights, nh, p) -> None:
+    """Keep the ``masks.shape[1]`` heaviest of the ``used`` sets, normalised, in row ``p``.
 
-    The cut is the ``M``-th largest weight (a linear-time selection, ``ref`` a
-    weight near the largest, :func:`_kth_largest`); sets
-    above it are kept, then sets equal to it in table order, so the result
-    depends on nothing but the weights and the table.
+    The cut is the ``M``-th largest weight, selected as in :func:`_kth_largest`
+    (``ref`` a weight near the largest); sets above it are kept, then sets
+    equal to it in the order first formed, so the result depends on nothing
+    but the weights and that order.
     """
     M = masks.shape[1]
-    cut = -1.0
+    cut, ties = -1.0, M
     if used > M:
-        for i in range(used):
-            vscratch[i] = vals[scratch[i]]
-        cut = _kth_largest(vscratch, used, M, count, small, ref)
-    ties = M
-    if used > M:
-        for i in range(used):
-            if vals[scratch[i]] > cut:
-                ties -= 1
+        eref = _exponent(ref)
+        _count_bins(dvals, used, count, eref)
+        cut, above = _select_in_bin(dvals, used, M, count, small, eref)
+        ties = M - above
     c = 0
     total = 0.0
     for i in range(used):
-        h = scratch[i]
-        v = vals[h]
+        v = dvals[i]
         if v > cut or (v == cut and ties > 0):
             if v == cut:
                 ties -= 1
-            masks[p, c] = keys[h]
+            masks[p, c] = dkeys[i]
             weights[p, c] = v
             total += v
             c += 1
+    inv = 1.0 / total
     for i in range(c):
-        weights[p, i] /= total
+        weights[p, i] *= inv
     nh[p] = c
 
 
 @nb.njit(**_INLINE)
-def _heaviest_child(masks, weights, nh, p, lin, l_new, unseen) -> float:
-    """The largest child weight of path ``p`` (linear scale)."""
-    best = 0.0
-    for h in range(nh[p]):
-        w = weights[p, h]
-        rest, c, top = masks[p, h], 0, 0.0
-        while rest:
-            top = max(top, lin[trailing_zeros(rest)])
-            rest &= rest - _ONE
-            c += 1
-        best = max(best, w * max(top, l_new * unseen[c]))
-    return best
+def _heaviest_childs(masks, weights, p, hmax, lin, l_new, unseen) -> float:
+    """The largest child weight of the heaviest set ``hmax`` (at most the heaviest child)."""
+    rest, c, top = masks[p, hmax], 0, 0.0
+    while rest:
+        top = max(top, lin[trailing_zeros(rest)])
+        rest &= rest - _ONE
+        c += 1
+    return weights[p, hmax] * max(top, l_new * unseen[c])
 
 
 @nb.njit(**_INLINE)
-def _children(keys, vals, stamp, g, scratch, masks, weights, nh, p, lin, l_new, unseen,
-              floor, bit) -> int:
-    """Form and merge the children of every set of path ``p``; returns how many sets."""
+def _children(keys, pos, stamp, g, dkeys, dvals, masks, weights, nh, p, lin, l_new, unseen,
+              floor, bit) -> tuple[int, float]:
+    """Form and merge the children of every set of path ``p``; (how many sets, the heaviest)."""
     used = 0
+    mx = 0.0
     for h in range(nh[p]):
         mk, w = masks[p, h], weights[p, h]
         rest, c = mk, 0
@@ -194,16 +220,18 @@ def _children(keys, vals, stamp, g, scratch, masks, weights, nh, p, lin, l_new, 
             c += 1
             cw = w * lin[j]
             if cw > floor:
-                used = _insert(keys, vals, stamp, g, (mk ^ (_ONE << j)) | bit, cw, scratch,
-                               used)
+                mx = max(mx, cw)
+                used = _insert(keys, pos, stamp, g, (mk ^ (_ONE << j)) | bit, cw, dkeys,
+                               dvals, used)
         cw = w * l_new * unseen[c]
         if cw > floor:  # joins an unseen track
-            used = _insert(keys, vals, stamp, g, mk | bit, cw, scratch, used)
-    return used
+            mx = max(mx, cw)
+            used = _insert(keys, pos, stamp, g, mk | bit, cw, dkeys, dvals, used)
+    return used, mx
 
 
 @nb.njit(**_JIT)
-def _children_log(keys, vals, stamp, g, scratch, masks, weights, nh, p, ll, ll_new, tracks,
+def _children_log(keys, pos, stamp, g, dkeys, dvals, masks, weights, nh, p, ll, ll_new, tracks,
                   bit) -> int:
     """:func:`_children` in log scale, for the rare packet that underflows there."""
     m = -np.inf  # the heaviest child
@@ -227,20 +255,25 @@ def _children_log(keys, vals, stamp, g, scratch, masks, weights, nh, p, ll, ll_n
             c += 1
             lc = lw + ll[j]
             if lc > LOG_NEGLIGIBLE:
-                used = _insert(keys, vals, stamp, g, (mk ^ (_ONE << j)) | bit, math.exp(lc),
-                               scratch, used)
+                used = _insert(keys, pos, stamp, g, (mk ^ (_ONE << j)) | bit, math.exp(lc),
+                               dkeys, dvals, used)
         if c < tracks:
             lc = lw + ll_new + math.log((tracks - c) / tracks)
             if lc > LOG_NEGLIGIBLE:
-                used = _insert(keys, vals, stamp, g, mk | bit, math.exp(lc), scratch, used)
+                used = _insert(keys, pos, stamp, g, mk | bit, math.exp(lc), dkeys, dvals,
+                               used)
     return used
 
 
 @nb.njit(**_INLINE)
-def _forget(masks, nh, p, bit) -> tuple[bool, np.int64]:
-    """Drop the slot ``bit`` from every set of path ``p``; (whether any held it, the union)."""
+def _forget(masks, weights, nh, p, bit) -> tuple[bool, np.int64, int]:
+    """Drop the slot ``bit`` from every set of path ``p``.
+
+    Returns whether any set held it, the union of the sets and the heaviest set.
+    """
     stale = False
     union = np.int64(0)
+    hmax = 0
     for h in range(nh[p]):
         mk = masks[p, h]
         if mk & bit:
@@ -248,7 +281,9 @@ def _forget(masks, nh, p, bit) -> tuple[bool, np.int64]:
             masks[p, h] = mk
             stale = True
         union |= mk
-    return stale, union
+        if weights[p, h] > weights[p, hmax]:
+            hmax = h
+    return stale, union, hmax
 
 
 @nb.njit(**_INLINE)
@@ -320,15 +355,19 @@ def _estimate(masks, weights, nh, p, mean, q, inv_tracks, out) -> None:
 
 @nb.njit(**_JIT)
 def decoy_mmse_step(A, Ginv, half_logdet, tracks, slot, ages, mean, masks, weights, nh, keys,
-                    vals, stamp, scratch, vscratch, gen, z, received, out):
+                    pos, stamp, dkeys, dvals, gen, z, received, out):
     """The exact Bayes eavesdropper for ``K`` exchangeable decoy tracks, one step, in place.
 
     See the module docstring for the steps.  ``mean[p, j]`` is ``A^a z`` of the
     packet in slot ``j`` (``a = ages[j]`` after this step's propagation, done
     here); ``Ginv[a]``, ``half_logdet[a]`` belong to ``G_a`` (index ``W + 1``:
-    ``G_inf = P_OP - P_bar``); ``gen`` is a fresh positive stamp per call.
-    Children below :data:`NEGLIGIBLE` times the heaviest are not formed; when
-    every child underflows in linear scale they are formed in log scale.
+    ``G_inf = P_OP - P_bar``); ``gen`` is a fresh positive stamp per call;
+    ``out`` holds the previous estimate (zeros at the start: no track seen).
+    Children below :data:`NEGLIGIBLE` times the heaviest child of the heaviest
+    set (at most the heaviest child) are not formed; when every child
+    underflows in linear scale they are formed in log scale.  A step that
+    changes no set (no packet, no slot leaving a set) only propagates:
+    ``out <- A out``.
     """
     P, S, n = mean.shape
     ll = np.empty(S + 1)
@@ -336,8 +375,8 @@ def decoy_mmse_step(A, Ginv, half_logdet, tracks, slot, ages, mean, masks, weigh
     q = np.empty(S)
     d = np.empty(n)
     tmp = np.empty(n)
-    count = np.empty(64, dtype=np.int64)
-    small = np.empty(vscratch.shape[0])
+    count = np.empty(_BINS, dtype=np.int64)
+    small = np.empty(dvals.shape[0])
     bit = _ONE << np.int64(slot)
     inv_tracks = 1.0 / tracks
     log_tracks = math.log(tracks)
@@ -346,27 +385,33 @@ def decoy_mmse_step(A, Ginv, half_logdet, tracks, slot, ages, mean, masks, weigh
         unseen[c] = (tracks - c) * inv_tracks
     for p in range(P):
         g = gen * P + p + 1  # a fresh stamp for every path and call
-        stale, union = _forget(masks, nh, p, bit)
+        stale, union, hmax = _forget(masks, weights, nh, p, bit)
         _propagate_slots(A, mean, p, union, tmp)
         used, ref = -1, 1.0  # ref: a weight near the heaviest set's
         if received[p]:
             l_new = _likelihoods(Ginv, half_logdet, ages, mean, z, p, union, log_tracks, ll,
                                  lin, d)
-            best = _heaviest_child(masks, weights, nh, p, lin, l_new, unseen)
-            if best > 1e-200:
-                ref = best
-                used = _children(keys, vals, stamp, g, scratch, masks, weights, nh, p, lin,
-                                 l_new, unseen, best * NEGLIGIBLE, bit)
-            else:  # every child underflows in linear scale: the same in log scale
-                used = _children_log(keys, vals, stamp, g, scratch, masks, weights, nh, p, ll,
-                                     ll[S], tracks, bit)
+            floor = NEGLIGIBLE * _heaviest_childs(masks, weights, p, hmax, lin, l_new, unseen)
+            used, ref = _children(keys, pos, stamp, g, dkeys, dvals, masks, weights, nh, p, lin,
+                                  l_new, unseen, floor, bit)
+            if ref <= 1e-200:  # every child underflows in linear scale: the same in log scale
+                used, ref = _children_log(keys, pos, stamp, -g, dkeys, dvals, masks, weights, nh,
+                                          p, ll, ll[S], tracks, bit), 1.0
             for i in range(n):
                 mean[p, slot, i] = z[p, i]
         elif stale:  # sets that now coincide merge
             used = 0
             for h in range(nh[p]):
-                used = _insert(keys, vals, stamp, g, masks[p, h], weights[p, h], scratch, used)
+                used = _insert(keys, pos, stamp, g, masks[p, h], weights[p, h], dkeys, dvals,
+                               used)
         if used >= 0:
-            _compact(keys, vals, scratch, vscratch, count, small, ref, used, masks, weights,
-                     nh, p)
-        _estimate(masks, weights, nh, p, mean, q, inv_tracks, out)
+            _compact(dkeys, dvals, count, small, ref, used, masks, weights, nh, p)
+            _estimate(masks, weights, nh, p, mean, q, inv_tracks, out)
+        else:  # the same sets and weights, every slot propagated: out <- A out
+            for i in range(n):
+                tmp[i] = out[p, i]
+            for i in range(n):
+                s = 0.0
+                for k in range(n):
+                    s += A[i, k] * tmp[k]
+                out[p, i] = s

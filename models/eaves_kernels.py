@@ -106,8 +106,9 @@ def gate_step(A, Ginv, logdet, Sinv, logdet_n, levels, lr, x, age, z, received):
 
 
 @nb.njit(**_INLINE)
-def _chol_solve_logdet(M: np.ndarray, d: np.ndarray, L: np.ndarray) -> tuple[float, float]:
-    """``(d' M^-1 d, log det M)`` by a Cholesky factor written into ``L``."""
+def _chol_solve_logdet(M: np.ndarray, d: np.ndarray, L: np.ndarray,
+                       y: np.ndarray) -> tuple[float, float]:
+    """``(d' M^-1 d, log det M)`` by a Cholesky factor written into ``L`` (``y``: scratch)."""
     n = M.shape[0]
     logdet = 0.0
     for j in range(n):
@@ -124,7 +125,6 @@ def _chol_solve_logdet(M: np.ndarray, d: np.ndarray, L: np.ndarray) -> tuple[flo
                 t -= L[i, k] * L[j, k]
             L[i, j] = t / L[j, j]
     q = 0.0
-    y = np.empty(n)
     for i in range(n):  # L y = d: |y|^2 = d' M^-1 d
         t = d[i]
         for k in range(i):
@@ -148,6 +148,7 @@ def gpb1_step(A, U, Sinv, logdet_n, log_real, log_noise, x, Pc, z, received):
     Pp = np.empty((n, n))
     L = np.zeros((n, n))
     d = np.empty(n)
+    y = np.empty(n)
     for p in range(P):
         for i in range(n):
             s = 0.0
@@ -170,7 +171,7 @@ def gpb1_step(A, U, Sinv, logdet_n, log_real, log_noise, x, Pc, z, received):
         if received[p]:
             for i in range(n):
                 d[i] = z[p, i] - xp[i]
-            q, ld = _chol_solve_logdet(Pp, d, L)
+            q, ld = _chol_solve_logdet(Pp, d, L, y)
             ll_real = -0.5 * (q + ld)
             ll_noise = -0.5 * (_quad_row(z, p, Sinv, 0) + logdet_n)
             lo = log_real - log_noise + ll_real - ll_noise if log_noise > -np.inf else 700.0

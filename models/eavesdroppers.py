@@ -413,10 +413,11 @@ class _DecoyMMSE(_Ring):
         self.weights = np.zeros((paths, M))
         self.weights[:, 0] = 1.0
         self.nh = np.ones(paths, dtype=np.int64)
-        size = 1 << int(math.ceil(math.log2(2 * M * (K + 2))))  # keys, values, stamps, lists
-        self.table = (np.zeros(size, dtype=np.int64), np.zeros(size),
-                      np.zeros(size, dtype=np.int64), np.zeros(size, dtype=np.int64),
-                      np.zeros(size))
+        self.out = np.zeros((paths, model.n))  # the estimate before any packet
+        size = 1 << int(math.ceil(math.log2(2 * M * (K + 2))))
+        i64 = np.int64  # table keys, places, stamps; dense keys, dense weights
+        self.table = (np.zeros(size, dtype=i64), np.zeros(size, dtype=i64),
+                      np.zeros(size, dtype=i64), np.zeros(size, dtype=i64), np.zeros(size))
 
     def step(self, obs):
         slot, ages = self._advance()
