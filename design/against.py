@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.attack_table import choose_hypotheses, choose_window, simulate_attack
+from eavesguard.models.attack_table import choose_decoy_sizes, choose_window, simulate_attack
 from eavesguard.models.decoys import certificate_steady
 from eavesguard.models.encoding import decoy_mu
 from eavesguard.models.errors import InfeasibleDesignError, SpecError
@@ -192,10 +192,9 @@ def design_mmse(ss: SteadyState, *, gamma_e: float, gamma_bar: float, legit_budg
     cands += [_measure(ss, "matched", m, **meas) for m in np.linspace(lo, hi, grid + 1)[1:-1]
               if all(abs(m - x) > 1e-12 for x in mus)]
     if k_max >= 1:
-        # the decoy filter's window and sets, grown once at the most tracks
-        meas["window"] = choose_window(ss, f"decoy:{k_max}", mu=0.5, **pilot)[0]
-        meas["hypotheses"] = choose_hypotheses(ss, f"decoy:{k_max}", window=meas["window"],
-                                               mu=0.5, **pilot)[0]
+        # the decoy filter's window and sets, chosen once at the most tracks
+        sizes = choose_decoy_sizes(ss, f"decoy:{k_max}", mu=0.5, **pilot)
+        meas["window"], meas["hypotheses"] = sizes["window"], sizes["hypotheses"]
         cands += [_measure(ss, f"decoy:{k}", 0.5, **meas)
                   for k in range(max(1, k_max - grid + 1), k_max + 1)]
     target = (1.0 - eaves_epsilon) * tr

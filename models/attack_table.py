@@ -45,7 +45,7 @@ from .montecarlo_stats import mean_ci
 from .validation import as_positive_int, as_probability
 
 __all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "choose_hypotheses",
-           "choose_gate_levels"]
+           "choose_decoy_sizes", "choose_gate_levels"]
 
 CONFIDENCE = 0.95
 #: The mmse window is doubled until the pilot error moves by less than this (x tr P_OP).
@@ -130,7 +130,9 @@ class AttackTable:
     windows : dict
         Per encoding with an mmse row: ``window`` (``W``) and ``change`` (the last
         change of the pilot error, ``None`` when ``W`` was given); for decoys also
-        ``hypotheses`` (the sets ``M`` kept) and ``hypotheses_change``.
+        ``hypotheses`` (the sets ``M`` kept) and ``hypotheses_change``, and
+        ``change`` is how much doubling ``W`` would lower the pilot error
+        (:func:`choose_decoy_sizes`).
     trace_P_open_loop, trace_P_bar, gamma_e, gamma_bar : float
     paths, steps, burn_in, seed : int
     key_fingerprint : str
@@ -230,7 +232,7 @@ def _pilot(ss, name, *, mu, gamma_e, key, seed, steps, burn_in, paths, window,
     """The mmse error (x tr P_OP) of one column on the pilot paths.
 
     ``memo``: a dict of the sizes already run, ``(window, hypotheses) -> error``
-    (the window's last pilot is the first of the hypotheses').
+    (:func:`choose_decoy_sizes` asks for some twice).
     """
     if memo is not None and (window, hypotheses) in memo:
         return memo[window, hypotheses]
@@ -281,8 +283,8 @@ def _grow(value, start, limit, tol) -> tuple[int, float]:
 
 
 def choose_window(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key: bytes,
-                  seed: int, steps: int, burn_in: int, paths: int = BLOCK_PATHS,
-                  memo: dict | None = None) -> tuple[int, float]:
+                  seed: int, steps: int, burn_in: int,
+                  paths: int = BLOCK_PATHS) -> tuple[int, float]:
     """Grow the mmse window ``W`` (doubling) until the pilot error stops moving.
 
     Pilot: ``min(paths, BLOCK_PATHS)`` paths, ``min(steps, burn_in + 400)`` steps, the same
@@ -297,13 +299,13 @@ def choose_window(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key:
     limit = DECOY_WINDOW_MAX if parse_encoding_name(name)[0] == "decoy" else _WINDOW_MAX
     return _grow(lambda W: _pilot(ss, name, mu=mu, gamma_e=gamma_e, key=key, seed=seed,
                                   steps=steps, burn_in=burn_in, paths=paths, window=W,
-                                  hypotheses=_HYPOTHESES_START, memo=memo),
+                                  hypotheses=_HYPOTHESES_START),
                  _WINDOW_START, limit, WINDOW_RTOL)
 
 
 def choose_hypotheses(ss: SteadyState, name: str, *, window: int, mu: float, gamma_e: float,
                       key: bytes, seed: int, steps: int, burn_in: int,
-                      paths: int = BLOCK_PATHS, memo: dict | None = None) -> tuple[int, float]:
+                      paths: int = BLOCK_PATHS) -> tuple[int, float]:
     """Grow the hypotheses ``M`` of the decoy mmse filter until the pilot error stops moving.
 
     Doubling from 8 to at most 64 on the pilot of :func:`choose_window`, until
@@ -317,27 +319,60 @@ def choose_hypotheses(ss: SteadyState, name: str, *, window: int, mu: float, gam
     """
     return _grow(lambda M: _pilot(ss, name, mu=mu, gamma_e=gamma_e, key=key, seed=seed,
                                   steps=steps, burn_in=burn_in, paths=paths, window=window,
-                                  hypotheses=M, memo=memo),
+                                  hypotheses=M),
                  _HYPOTHESES_START, _HYPOTHESES_MAX, HYPOTHESES_RTOL)
+
+
+def choose_decoy_sizes(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key: bytes,
+                       seed: int, steps: int, burn_in: int, paths: int = BLOCK_PATHS,
+                       window: int | None = None, hypotheses: int | None = None) -> dict:
+    """The decoy filter's window ``W`` and sets ``M``, chosen together on the pilot.
+
+    With a fixed number of sets a longer window spends them on older tracks,
+    and the pilot error (an upper bound on the exact MMSE error: every pruned
+    filter is an estimator) can rise (paper plant, ``decoy:4``: 0.96673 at
+    ``W = 8``, 0.96681 at ``W = 16``, both with 16 sets).  So ``M`` is doubled
+    from 8 at ``W = 8`` until the pilot error moves by at most
+    :data:`HYPOTHESES_RTOL` (as :func:`choose_hypotheses`), then ``W`` is
+    doubled (at most :data:`DECOY_WINDOW_MAX`) while that lowers the pilot
+    error by more than :data:`HYPOTHESES_RTOL`.  A size given is kept.
+
+    Returns
+    -------
+    dict : ``window``, ``change`` (how much doubling ``W`` would lower the pilot
+    error; ``None`` when ``W`` was given), ``hypotheses``, ``hypotheses_change``
+    (``None`` when ``M`` was given); units of ``tr P_OP``.
+    """
+    memo: dict = {}  # the same paths throughout: a size is run once
+
+    def err(W: int, M: int) -> float:
+        return _pilot(ss, name, mu=mu, gamma_e=gamma_e, key=key, seed=seed, steps=steps,
+                      burn_in=burn_in, paths=paths, window=W, hypotheses=M, memo=memo)
+
+    W = window or _WINDOW_START
+    M, mchange = (hypotheses, None) if hypotheses is not None else _grow(
+        lambda m: err(W, m), _HYPOTHESES_START, _HYPOTHESES_MAX, HYPOTHESES_RTOL)
+    change = None
+    if window is None:
+        while 2 * W <= DECOY_WINDOW_MAX:
+            change = err(W, M) - err(2 * W, M)
+            if change <= HYPOTHESES_RTOL:
+                break
+            W *= 2
+    return {"window": W, "change": change, "hypotheses": M, "hypotheses_change": mchange}
 
 
 def _mixture_sizes(ss, name, eaves, *, window, hypotheses, **pilot) -> dict:
     """The mmse window (and for decoys the hypotheses), given or grown; {} without mmse."""
     if "mmse" not in eaves:
         return {}
-    decoy = parse_encoding_name(name)[0] == "decoy"
-    if window is not None and decoy and window > DECOY_WINDOW_MAX:  # before any pilot
-        raise SpecError(f"the mmse window of a decoy encoding must be at most "
-                        f"{DECOY_WINDOW_MAX}; got {window}")
-    memo: dict = {}  # pilot errors by (window, hypotheses): the same paths throughout
-    W, change = (window, None) if window is not None else choose_window(ss, name, memo=memo,
-                                                                        **pilot)
-    info = {"window": W, "change": change}
-    if decoy:
-        M, mchange = (hypotheses, None) if hypotheses is not None else choose_hypotheses(
-            ss, name, window=W, memo=memo, **pilot)
-        info.update(hypotheses=M, hypotheses_change=mchange)
-    return info
+    if parse_encoding_name(name)[0] == "decoy":
+        if window is not None and window > DECOY_WINDOW_MAX:  # before any pilot
+            raise SpecError(f"the mmse window of a decoy encoding must be at most "
+                            f"{DECOY_WINDOW_MAX}; got {window}")
+        return choose_decoy_sizes(ss, name, window=window, hypotheses=hypotheses, **pilot)
+    W, change = (window, None) if window is not None else choose_window(ss, name, **pilot)
+    return {"window": W, "change": change}
 
 
 def _cells(ss, cfg, chunk, J, paths) -> list[AttackCell]:

@@ -129,3 +129,35 @@ def test_decoy_window_limit(paper_ss):
         simulate_attack(paper_ss, gamma_e=0.3, gamma_bar=0.5, mu=0.8, noises=("decoy:2",),
                         eavesdroppers=("mmse",), paths=4, steps=4, burn_in=1, key="0f" * 16,
                         window=63)
+
+
+def test_decoy_sizes_are_the_lowest_pilot_error_found(paper_ss):
+    """The joint choice against pilot errors computed here, one size at a time.
+
+    The pilot error is an upper bound on the exact MMSE error, so the rule is:
+    ``M`` stable at ``W = 8`` within 1e-4, and doubling ``W`` would not lower the
+    error by more than 1e-4 (while every doubling taken lowered it by more).
+    """
+    from eavesguard.models.attack_table import _pilot, choose_decoy_sizes
+
+    pilot = dict(mu=0.8, gamma_e=0.3, key=bytes(16), seed=1, steps=140, burn_in=40, paths=512)
+    got = choose_decoy_sizes(paper_ss, "decoy:2", **pilot)
+    W, M = got["window"], got["hypotheses"]
+
+    def err(w, m):
+        return _pilot(paper_ss, "decoy:2", window=w, hypotheses=m, **pilot)
+
+    if M < 64:
+        assert abs(err(8, M) - err(8, 2 * M)) <= 1e-4
+        assert got["hypotheses_change"] == pytest.approx(abs(err(8, M) - err(8, 2 * M)))
+    assert M == 8 or abs(err(8, M // 2) - err(8, M)) > 1e-4
+    if 2 * W <= 62:
+        assert err(W, M) - err(2 * W, M) <= 1e-4
+        assert got["change"] == pytest.approx(err(W, M) - err(2 * W, M))
+    w = 8
+    while w < W:  # every doubling taken lowered the error by more than the tolerance
+        assert err(w, M) - err(2 * w, M) > 1e-4
+        w *= 2
+    # a size given is kept, the other chosen at it
+    fixed = choose_decoy_sizes(paper_ss, "decoy:2", window=16, hypotheses=8, **pilot)
+    assert fixed == {"window": 16, "change": None, "hypotheses": 8, "hypotheses_change": None}
