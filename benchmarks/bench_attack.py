@@ -4,8 +4,11 @@ The whole table (every eavesdropper, encodings ``paper``, ``matched``, ``decoy:4
 paper plant, ``gamma_e = 0.3``, ``mu = 0.8``) against the same simulation with the
 naive eavesdropper only: the same paths, steps, seed, key and engine, in one run.
 Each variant runs in its own subprocess, which reports its wall and CPU time and
-its peak resident memory (``ru_maxrss``).  Goal: all eavesdroppers together at
-most 5x the naive-only cost; memory bounded (below 2 GiB).
+its peak resident memory (``ru_maxrss``).  The naive-only run goes before and
+after the full table and the ratio is to the mean of the two: this machine's
+speed drifts by up to 15 % between minutes, and bracketing cancels a drift
+that is linear in time.  Goal: all eavesdroppers together at most 5x the
+naive-only cost; memory bounded (below 2 GiB).
 
 The table's ratios are printed beside an independent measurement (docs/theory.md
 §5: 20,000 paths x 2,000 steps, another program) for a loose comparison; they
@@ -81,15 +84,18 @@ def main() -> int:
     if args.phase:
         _phase(args)
         return 0
-    naive, full = _run("naive", args), _run("all", args)
+    before, full, after = _run("naive", args), _run("all", args), _run("naive", args)
+    naive = {k: 0.5 * (before[k] + after[k]) for k in ("wall", "cpu", "rss")}
     ratio = full["wall"] / naive["wall"]
     print(f"attack table, paper plant, {args.paths} paths x {args.steps} steps, "
           f"encodings {', '.join(NOISES)}, processes {args.processes}")
     print(f"{'variant':<22}{'wall s':>10}{'cpu s':>10}{'peak RSS MB':>14}")
-    for nm, r in (("naive only", naive), ("all eavesdroppers", full)):
+    for nm, r in (("naive only, before", before), ("all eavesdroppers", full),
+                  ("naive only, after", after), ("naive only, mean", naive)):
         print(f"{nm:<22}{r['wall']:>10.1f}{r['cpu']:>10.1f}{r['rss'] / 2**20:>14.0f}")
     print(f"cost ratio (wall) {ratio:.2f}x, cpu {full['cpu'] / naive['cpu']:.2f}x "
-          f"(goal <= {GOAL_RATIO:g}x)")
+          f"(goal <= {GOAL_RATIO:g}x; against the runs before / after: "
+          f"{full['cpu'] / before['cpu']:.2f}x / {full['cpu'] / after['cpu']:.2f}x cpu)")
     tab = full["table"]
     print(f"mmse windows: {tab['windows']}")
     print(f"\n{'encoding':<10}{'eavesdropper':<13}{'ratio':>8}{'95% CI':>20}{'indep.':>8}")
@@ -101,7 +107,7 @@ def main() -> int:
               f"{'' if ref is None else f'{ref:.3f}':>8}")
     print(f"user J / tr P_OP: { {k: round(v / tr, 4) for k, v in tab['J'].items()} }; "
           f"L_K / tr P_OP: { {k: round(v / tr, 4) for k, v in tab['certificate'].items()} }")
-    ok = ratio <= GOAL_RATIO and full["rss"] <= GOAL_MEMORY
+    ok = max(ratio, full["cpu"] / naive["cpu"]) <= GOAL_RATIO and full["rss"] <= GOAL_MEMORY
     print("goal met" if ok else "GOAL MISSED")
     return 0 if ok else 1
 

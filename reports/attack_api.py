@@ -101,9 +101,10 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
         Indicator / track-choice key, hex, or ``"random"`` (default ``encoding.key``,
         else derived from the seed, :func:`eavesguard.models.indicator.resolve_key`).
     window : int, optional
-        The mmse window (default: grown until stable).
+        The mmse window (default: chosen on a pilot; for decoys with the sets,
+        :func:`eavesguard.models.attack_table.choose_decoy_sizes`).
     hypotheses : int, optional
-        Sets kept by the decoy mmse filter (default: grown until stable).
+        Sets kept by the decoy mmse filter (default: chosen on a pilot with the window).
     progress : bool
         A progress bar on standard error (paths done, after the pilots).
     processes : int, optional

@@ -28,9 +28,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "encoding.mu)")
     p.add_argument("--key", help="indicator and track-choice key, hex, or 'random' (default: "
                    "encoding.key, else derived from the seed)")
-    p.add_argument("--window", type=int, help="mmse window (default: grown until stable)")
+    p.add_argument("--window", type=int,
+                   help="mmse window (default: chosen on a pilot; decoys: with the sets)")
     p.add_argument("--hypotheses", type=int,
-                   help="sets kept by the decoy mmse filter (default: grown until stable)")
+                   help="sets kept by the decoy mmse filter (default: chosen on a pilot "
+                   "with the window)")
     p.add_argument("--processes", type=int,
                    help="worker processes on this machine (default 1); the table does not "
                    "depend on it")
