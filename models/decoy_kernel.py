@@ -14,10 +14,14 @@ are the set bits, ``|S|`` their count.  Each step, for every path:
    ``(K + 1 - |S|) / (K + 1)``, likelihood ``N(z; 0, P_OP - P_bar)``); equal
    children merge in an open-addressing table and the heaviest ``M`` are kept;
 4. the estimate is ``sum_S w_S sum_{t in S} A^a z_t / (K + 1)``, computed as
-   ``sum_t q_t A^a z_t / (K + 1)`` with the slot marginals ``q_t = sum_{S ni t} w_S``.
+   ``sum_t q_t A^a z_t / (K + 1)`` with the slot marginals ``q_t = sum_{S ni t} w_S``;
+   a step that changes no set (no packet, no slot leaving a set) only
+   propagates it, ``out <- A out``.
 
 Bits are walked with a count-trailing-zeros instruction, so a set costs its
-``|S|`` slots, not the window.
+``|S|`` slots, not the window.  The ``M``-th heaviest child is found by
+counting the children in bins of an eighth of a binade and selecting only in
+the bin that holds it (:func:`_kth_largest`).
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from .eaves_kernels import _JIT, _quad, _quad_row
 __all__ = ["decoy_mmse_step", "NEGLIGIBLE"]
 
 _INLINE = {**_JIT, "inline": "always"}
-#: Children lighter than this (relative to the heaviest) are not formed.
+#: Children lighter than this (relative to the heaviest child of the heaviest set) are not formed.
 NEGLIGIBLE = 1e-13
 LOG_NEGLIGIBLE = math.log(NEGLIGIBLE)
 _ONE = np.int64(1)
@@ -195,8 +199,8 @@ def _compact(dkeys, dvals, count, small, ref, used, masks, weights, nh, p) -> No
 
 
 @nb.njit(**_INLINE)
-def _heaviest_childs(masks, weights, p, hmax, lin, l_new, unseen) -> float:
-    """The largest child weight of the heaviest set ``hmax`` (at most the heaviest child)."""
+def _best_child_of(masks, weights, p, hmax, lin, l_new, unseen) -> float:
+    """The largest child weight of the set ``hmax`` (the heaviest set: about the heaviest child)."""
     rest, c, top = masks[p, hmax], 0, 0.0
     while rest:
         top = max(top, lin[trailing_zeros(rest)])
@@ -391,7 +395,7 @@ def decoy_mmse_step(A, Ginv, half_logdet, tracks, slot, ages, mean, masks, weigh
         if received[p]:
             l_new = _likelihoods(Ginv, half_logdet, ages, mean, z, p, union, log_tracks, ll,
                                  lin, d)
-            floor = NEGLIGIBLE * _heaviest_childs(masks, weights, p, hmax, lin, l_new, unseen)
+            floor = NEGLIGIBLE * _best_child_of(masks, weights, p, hmax, lin, l_new, unseen)
             used, ref = _children(keys, pos, stamp, g, dkeys, dvals, masks, weights, nh, p, lin,
                                   l_new, unseen, floor, bit)
             if ref <= 1e-200:  # every child underflows in linear scale: the same in log scale

@@ -34,6 +34,8 @@ _DECOY_MMSE_NOTE = ("decoy columns: the mmse row keeps the heaviest sets of trac
                     "assignments (hypotheses kept, above); dropping sets only raises its error, "
                     "so it bounds the exact MMSE error from above, and the labelled 'tracks' "
                     "row bounds it from below")
+_GATE_NOTE = ("gated, lr-gated: the threshold with the least error on the pilot (the first "
+              "block of paths, shorter), then measured on all the paths")
 
 
 @dataclass(frozen=True)
@@ -160,6 +162,8 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     notes = GUARANTEES + ((_DECOY_MMSE_NOTE,) if any(
         n.startswith("decoy") for n in table.noises)
         and "mmse" in table.eavesdroppers else ())
+    if {"gated", "lr-gated"} & set(table.eavesdroppers):
+        notes += (_GATE_NOTE,)
     if spec.channel.is_interval:
         notes += ("the channel is given as intervals: the table uses their nominal values",)
     return AttackResult(table=table, source=spec.source, plant=spec.plant.name,

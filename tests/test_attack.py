@@ -170,6 +170,31 @@ def test_a_row_does_not_depend_on_the_other_rows(paper_ss):
         assert len(vals) == 1, (nm, vals)
 
 
+@pytest.mark.parametrize("noise", ["paper", "decoy:2"])
+def test_gate_level_is_the_best_on_the_pilot(paper_ss, noise):
+    """The threshold the table runs is the argmin of the pilot errors, each level computed
+    here on its own (a one-level gate per run), and the table measures it on every path."""
+    from dataclasses import replace
+
+    from eavesguard.models.attack_table import _column, _pilot_chunk, choose_gate_levels
+
+    pilot = dict(gamma_e=0.3, key=bytes.fromhex(KEY), seed=4, steps=700, burn_in=60,
+                 paths=600)
+    chosen = choose_gate_levels(paper_ss, noise, ("gated", "lr-gated"), mu=0.8, **pilot)
+    col = _column(paper_ss, noise, 0.8, 0.3, ("gated", "lr-gated"), 8)
+    for nm, field in (("gated", "gated_level"), ("lr-gated", "lr_level")):
+        errs = []
+        for level in col.model.gate_levels(nm):
+            one = replace(col, eavesdroppers=(nm,), model=replace(col.model, **{field: level}))
+            errs.append(float(_pilot_chunk(paper_ss, one, **pilot).path_mean[0][0].mean()))
+        assert chosen[nm] == col.model.gate_levels(nm)[int(np.argmin(errs))]
+        assert len(set(errs)) > 1  # the levels differ: the choice means something
+        tab = simulate_attack(paper_ss, gamma_e=0.3, gamma_bar=0.5, mu=0.8, noises=(noise,),
+                              eavesdroppers=(nm,), paths=600, steps=500, burn_in=60, seed=4,
+                              key=KEY)  # its pilot: the same 600 paths x 460 steps
+        assert tab.cell(noise, nm).level == chosen[nm]
+
+
 def test_certificate_closed_forms(paper_ss):
     Sig = innovation_sum_covariance(paper_ss, 500)
     np.testing.assert_allclose(Sig, paper_ss.P_open_loop - paper_ss.P_bar, rtol=1e-10,
