@@ -327,6 +327,7 @@ class _Ring(_Estimator):
 
     Slot ``k mod (W + 1)`` takes the packet of step ``k`` after its previous
     content, now ``W + 1`` steps old, has left the window, so nothing is shifted.
+    Each filter lays out its slots (``self.mean``) as its kernel reads them.
     """
 
     def __init__(self, model, paths):
@@ -336,9 +337,8 @@ class _Ring(_Estimator):
         G[0] = G[1]  # age 0 is the slot being overwritten: its weight is zero
         inv, logdet = _inv_logdet(G)
         self.Ginv, self.half_logdet = inv, 0.5 * (logdet + n * _LOG2PI)
-        self.mean = np.zeros((paths, W + 1, n))  # A^a z_{k-a} per slot
         self.k = 0
-        self.out = np.empty((paths, n))
+        self.out = np.zeros((paths, n))  # the estimate before any packet
 
     def _advance(self) -> tuple[int, np.ndarray]:
         """The slot of this step and every slot's age (the kernels propagate the slots)."""
@@ -368,7 +368,7 @@ class _MMSE(_Ring):
         W, n = model.window, model.n
         self.w = np.zeros((paths, W + 1))
         self.w_inf = np.ones(paths)  # before any packet: H_inf
-        self.mean = np.zeros((paths, n, W + 1))  # slots last: the kernel's loops run over them
+        self.mean = np.zeros((paths, n, W + 1))  # A^a z per slot, slots last (contiguous loops)
         ages = (np.arange(W + 1)[:, None] - np.arange(W + 1)) % (W + 1)  # [step mod W+1, slot]
         self.GS = np.ascontiguousarray(self.Ginv[ages].transpose(0, 2, 3, 1))  # (W+1, n, n, S)
         self.HL = self.half_logdet[ages]
@@ -396,10 +396,11 @@ class _DecoyMMSE(_Ring):
     sufficient statistic: the next packet continues one of them, law
     ``N(A^a z_t, G_a)``, or starts an unseen one, law ``N(0, P_OP - P_bar)``).
     Sets reached by different histories are merged; the ``M`` heaviest of the
-    ``M (K + 2)`` children are kept (``M = model.hypotheses``, grown with the
-    window until the answer stops moving).  By exchangeability the real track
-    is any of the ``K + 1`` with probability ``1 / (K + 1)`` given the sets, so
-    the estimate is ``sum_S w_S sum_{t in S} A^a z_t / (K + 1)`` (kernel
+    ``M (K + 2)`` children are kept (``M = model.hypotheses``, chosen with the
+    window on the pilot, :func:`models.attack_table.choose_decoy_sizes`).  By
+    exchangeability the real track is any of the ``K + 1`` with probability
+    ``1 / (K + 1)`` given the sets, so the estimate is
+    ``sum_S w_S sum_{t in S} A^a z_t / (K + 1)`` (kernel
     :func:`models.decoy_kernel.decoy_mmse_step`).
     """
 
@@ -413,7 +414,7 @@ class _DecoyMMSE(_Ring):
         self.weights = np.zeros((paths, M))
         self.weights[:, 0] = 1.0
         self.nh = np.ones(paths, dtype=np.int64)
-        self.out = np.zeros((paths, model.n))  # the estimate before any packet
+        self.mean = np.zeros((paths, model.window + 1, model.n))  # A^a z per slot
         size = 1 << int(math.ceil(math.log2(2 * M * (K + 2))))
         i64 = np.int64  # table keys, places, stamps; dense keys, dense weights
         self.table = (np.zeros(size, dtype=i64), np.zeros(size, dtype=i64),
@@ -422,9 +423,8 @@ class _DecoyMMSE(_Ring):
     def step(self, obs):
         slot, ages = self._advance()
         decoy_mmse_step(self.model.A, self.Ginv, self.half_logdet, self.model.decoys + 1,
-                        slot, ages, self.mean, self.masks,
-                        self.weights, self.nh, *self.table, self.k, _rows(obs.z),
-                        obs.received, self.out)
+                        slot, ages, self.mean, self.masks, self.weights, self.nh, *self.table,
+                        self.k, _rows(obs.z), obs.received, self.out)
         return self.out[:, None, :]
 
 
