@@ -434,10 +434,12 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     key : bytes or str
         The indicator / track-choice key (hex string or bytes).
     window : int, optional
-        The mmse window; ``None``: grown per encoding by :func:`choose_window`.
+        The mmse window; ``None``: grown per encoding by :func:`choose_window`
+        (decoy encodings: chosen with the sets by :func:`choose_decoy_sizes`).
     hypotheses : int, optional
-        Sets kept by the decoy mmse filter; ``None``: grown per decoy encoding by
-        :func:`choose_hypotheses`.
+        Sets kept by the decoy mmse filter; ``None``: chosen per decoy encoding by
+        :func:`choose_decoy_sizes`.  The gates' thresholds are chosen on the same
+        pilot (:func:`choose_gate_levels`).
     blocks_per_task : int
         Blocks of :data:`models.attack.BLOCK_PATHS` paths per task.
     mapper : callable, optional
