@@ -256,7 +256,7 @@ def mmse_step(A, GS, HL, Ginf, hl_inf, Sinv, half_logdet_n, log_real, log_noise,
                 lq[j] = log_real - 0.5 * q[j] - HL[j]
                 if w[p, j] > 0.0:
                     m = max(m, lq[j])
-            new0 = w_inf[p] * math.exp(lq_inf - m)
+            new0 = w_inf[p] * math.exp(lq_inf - m) if w_inf[p] > 0.0 else 0.0  # not 0 * inf
             for j in range(S):
                 if w[p, j] > 0.0:
                     new0 += w[p, j] * math.exp(lq[j] - m)

@@ -31,7 +31,7 @@ from .errors import SpecError
 
 __all__ = ["EavesdropperModel", "Observation", "EAVESDROPPERS", "DECOY_ONLY", "LABELLED",
            "make_eavesdropper", "check_eavesdroppers", "window_covariances",
-           "settled_window", "DECOY_WINDOW_MAX"]
+           "settled_window", "mixture_densities", "DECOY_WINDOW_MAX"]
 
 #: Estimators run by ``eavesguard attack`` (in table order).
 EAVESDROPPERS = ("naive", "open-loop", "oracle", "gated", "lr-gated", "gpb1", "mmse",
@@ -206,6 +206,18 @@ class Observation:
     all_tracks: np.ndarray | None = None
 
 
+def mixture_densities(model: EavesdropperModel) -> tuple[np.ndarray, np.ndarray]:
+    """``G_a^-1`` and ``log sqrt(det(2 pi G_a))`` for ``a = 0 .. W + 1`` (the mmse filters).
+
+    Index ``W + 1`` is ``G_inf``; age 0 is the slot being overwritten, whose
+    weight is zero, and gets the values of age 1 (:func:`window_covariances`).
+    """
+    G = window_covariances(model.A, model.U, model.P_cond, model.window)
+    G[0] = G[1]
+    inv, logdet = _inv_logdet(G)
+    return inv, 0.5 * (logdet + model.n * _LOG2PI)
+
+
 class _Estimator:
     """Base: state for ``P`` paths; ``step`` returns ``(P, variants, n)``."""
 
@@ -332,19 +344,17 @@ class _Ring(_Estimator):
 
     def __init__(self, model, paths):
         super().__init__(model, paths)
-        W, n = model.window, model.n
-        G = window_covariances(model.A, model.U, model.P_cond, W)
-        G[0] = G[1]  # age 0 is the slot being overwritten: its weight is zero
-        inv, logdet = _inv_logdet(G)
-        self.Ginv, self.half_logdet = inv, 0.5 * (logdet + n * _LOG2PI)
+        W = model.window
+        self.Ginv, self.half_logdet = mixture_densities(model)
+        self.ages = (np.arange(W + 1)[:, None] - np.arange(W + 1)) % (W + 1)  # [slot, j]
         self.k = 0
-        self.out = np.zeros((paths, n))  # the estimate before any packet
+        self.out = np.zeros((paths, model.n))  # the estimate before any packet
 
-    def _advance(self) -> tuple[int, np.ndarray]:
-        """The slot of this step and every slot's age (the kernels propagate the slots)."""
-        W, k = self.model.window, self.k
+    def _advance(self) -> int:
+        """The slot of this step (``self.ages[slot]``: every slot's age; kernels propagate)."""
+        k = self.k
         self.k += 1
-        return k % (W + 1), (k - np.arange(W + 1)) % (W + 1)
+        return k % (self.model.window + 1)
 
 
 class _MMSE(_Ring):
@@ -369,16 +379,15 @@ class _MMSE(_Ring):
         self.w = np.zeros((paths, W + 1))
         self.w_inf = np.ones(paths)  # before any packet: H_inf
         self.mean = np.zeros((paths, n, W + 1))  # A^a z per slot, slots last (contiguous loops)
-        ages = (np.arange(W + 1)[:, None] - np.arange(W + 1)) % (W + 1)  # [step mod W+1, slot]
-        self.GS = np.ascontiguousarray(self.Ginv[ages].transpose(0, 2, 3, 1))  # (W+1, n, n, S)
-        self.HL = self.half_logdet[ages]
+        self.GS = np.ascontiguousarray(self.Ginv[self.ages].transpose(0, 2, 3, 1))  # [slot]
+        self.HL = self.half_logdet[self.ages]
         self.Ginf = np.ascontiguousarray(self.Ginv[W + 1:W + 2])
         mu = model.mu
         self.log_real = math.log1p(-mu)
         self.log_noise = math.log(mu) if mu > 0 else -np.inf
 
     def step(self, obs):
-        slot, _ = self._advance()
+        slot = self._advance()
         kernels.mmse_step(self.model.A, self.GS[slot], self.HL[slot], self.Ginf,
                           float(self.half_logdet[-1]), self.Sinv, self.half_logdet_n,
                           self.log_real, self.log_noise, slot, self.mean, self.w, self.w_inf,
@@ -421,10 +430,10 @@ class _DecoyMMSE(_Ring):
                       np.zeros(size, dtype=i64), np.zeros(size, dtype=i64), np.zeros(size))
 
     def step(self, obs):
-        slot, ages = self._advance()
+        slot = self._advance()
         decoy_mmse_step(self.model.A, self.Ginv, self.half_logdet, self.model.decoys + 1,
-                        slot, ages, self.mean, self.masks, self.weights, self.nh, *self.table,
-                        self.k, _rows(obs.z), obs.received, self.out)
+                        slot, self.ages[slot], self.mean, self.masks, self.weights, self.nh,
+                        *self.table, self.k, _rows(obs.z), obs.received, self.out)
         return self.out[:, None, :]
 
 

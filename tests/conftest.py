@@ -89,3 +89,15 @@ def cluster():
     yield cl, client
     client.close()
     cl.close()
+
+
+def count_calls(monkeypatch, module, name: str) -> list[int]:
+    """Replace ``module.name`` by a wrapper that counts its calls; returns the counter."""
+    calls, inner = [0], getattr(module, name)
+
+    def counted(*args):
+        calls[0] += 1
+        return inner(*args)
+
+    monkeypatch.setattr(module, name, counted)
+    return calls

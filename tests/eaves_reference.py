@@ -15,7 +15,12 @@ import math
 
 import numpy as np
 
-from eavesguard.models.eavesdroppers import _inv_logdet, settled_window, window_covariances
+from eavesguard.models.eavesdroppers import (
+    _inv_logdet,
+    mixture_densities,
+    settled_window,
+    window_covariances,
+)
 
 _LOG2PI = math.log(2.0 * math.pi)
 
@@ -139,28 +144,14 @@ def _posterior_real(mu: float, ll_real: np.ndarray, ll_noise: np.ndarray) -> np.
 
 
 class MMSE(_Estimator):
-    """The exact Bayes eavesdropper for i.i.d. non-real packets (docs/theory.md §5).
-
-    Hypothesis ``H_a``: the last real packet received came ``a`` steps ago
-    (``a = 0 .. W``), plus ``H_inf``: none in the window.  Under ``H_a`` the
-    law of ``x_s(k)`` is ``N(A^a z_{k-a}, G_a)`` and later packets are noise;
-    under ``H_inf`` it is ``N(0, P_OP - P_bar)``.  A received packet ``z``
-    moves the weights to ``H_0`` with ``(1 - mu) sum_a w_a N(z; A^a z_{k-a}, G_a)``
-    and keeps ``mu N(z; 0, Sigma_n) w_a`` on each old hypothesis.  The
-    estimate is ``sum_a w_a A^a z_{k-a}``.
-
-    The hypotheses live in a ring of ``W + 1`` slots (slot ``k mod (W + 1)``
-    takes the packet of step ``k`` after its previous content, now ``W + 1``
-    steps old, has joined ``H_inf``), so nothing is shifted.
-    """
+    """The i.i.d. mmse filter of :class:`models.eavesdroppers._MMSE` (the same hypotheses),
+    in log scale over whole arrays: each weight kept as a logarithm, every branch
+    summed by log-sum-exp, every slot propagated."""
 
     def __init__(self, model, paths):
         super().__init__(model, paths)
         W, n = model.window, model.n
-        G = window_covariances(model.A, model.U, model.P_cond, W)
-        G[0] = G[1]  # age 0 is the slot being overwritten: its weight is zero
-        inv, logdet = _inv_logdet(G)
-        self.Ginv, self.half_logdet = inv, 0.5 * (logdet + n * _LOG2PI)
+        self.Ginv, self.half_logdet = mixture_densities(model)
         Sinv, ld = _inv_logdet(model.Sigma_noise[None])
         self.Sinv, self.half_logdet_n = Sinv[0], 0.5 * (float(ld[0]) + n * _LOG2PI)
         self.mean = np.zeros((paths, W + 1, n))  # A^a z_{k-a} per slot

@@ -24,7 +24,7 @@ from eavesguard.models.eavesdroppers import EavesdropperModel, Observation, make
 from eavesguard.models.errors import SpecError
 from eavesguard.models.expectations import steady_state
 
-from conftest import random_stable_plant
+from conftest import count_calls, random_stable_plant
 
 
 def _model(ss, K, window, hypotheses):
@@ -44,11 +44,11 @@ def _cross(A, P, t, s):
 
 
 def _brute_force(model, times, packets, now):
-    """``E[track_0(now) | packets]`` by enumerating every labelled assignment."""
+    """``E[track_0(now) | packets]`` by enumerating every labelled assignment (log scale)."""
     A, P, n, tracks = model.A, model.P_cond, model.n, model.decoys + 1
     R = len(times)
     z = np.concatenate(packets)
-    num, den = np.zeros(n), 0.0
+    logs, means = [], []
     for labels in itertools.product(range(tracks), repeat=R):
         C = np.zeros((R * n, R * n))
         c0 = np.zeros((n, R * n))  # Cov(track_0(now), packets)
@@ -58,10 +58,10 @@ def _brute_force(model, times, packets, now):
                     C[a * n:(a + 1) * n, b * n:(b + 1) * n] = _cross(A, P, ta, tb)
             if la == 0:
                 c0[:, a * n:(a + 1) * n] = _cross(A, P, now, ta)
-        like = multivariate_normal(np.zeros(R * n), C).pdf(z)
-        num += like * (c0 @ np.linalg.solve(C, z))
-        den += like
-    return num / den
+        logs.append(multivariate_normal(np.zeros(R * n), C).logpdf(z))
+        means.append(c0 @ np.linalg.solve(C, z))
+    w = np.exp(np.array(logs) - max(logs))  # in log scale: extreme packets do not underflow
+    return w @ np.array(means) / w.sum()
 
 
 def _run_filter(model, times, packets, steps):
@@ -161,3 +161,21 @@ def test_decoy_sizes_are_the_lowest_pilot_error_found(paper_ss):
     # a size given is kept, the other chosen at it
     fixed = choose_decoy_sizes(paper_ss, "decoy:2", window=16, hypotheses=8, **pilot)
     assert fixed == {"window": 16, "change": None, "hypotheses": 8, "hypotheses_change": None}
+
+
+def test_log_scale_fallback_equals_brute_force(paper_ss, monkeypatch):
+    """Both tracks seen, then a packet far from both predictions and likely as a new track,
+    which no set can start: every child underflows in linear scale, the log-scale pass runs
+    (counted), and the estimate is still the brute-force Bayes one."""
+    from eavesguard.models import decoy_kernel, eavesdroppers
+
+    calls = count_calls(monkeypatch, decoy_kernel, "_children_log")
+    monkeypatch.setattr(eavesdroppers, "decoy_mmse_step", decoy_kernel.decoy_mmse_step.py_func)
+    model = _model(paper_ss, 1, window=6, hypotheses=64)
+    s = np.sqrt(np.trace(model.P_cond))
+    times = [0, 1, 2]
+    packets = [np.array([40.0, 40.0]) * s, np.array([-40.0, -40.0]) * s, np.zeros(2)]
+    got = _run_filter(model, times, packets, 3)
+    assert calls[0] > 0
+    assert np.all(np.isfinite(got))
+    np.testing.assert_allclose(got, _brute_force(model, times, packets, 2), atol=1e-7 * s)

@@ -19,7 +19,7 @@ from eavesguard.models.eavesdroppers import (
 from eavesguard.models.expectations import steady_state
 
 import eaves_reference as ref
-from conftest import random_stable_plant
+from conftest import count_calls, random_stable_plant
 
 
 def _model(ss, mu, noise, window=12):
@@ -102,3 +102,31 @@ def test_kth_largest_selection_equals_a_sort():
             assert _kth_largest(u, used, k, count, small, r) == ref, (trial, r)
             assert np.array_equal(u, v)  # not changed
         assert _kth_largest.py_func(v.copy(), used, k, count, small, 1.0) == ref
+
+
+def test_mmse_log_fallback_equals_reference(paper_ss, monkeypatch):
+    """A state whose likeliest branch has a tiny weight: ``H_inf`` at 1e-280 meets a packet
+    far from the other slot's prediction and hopeless as noise, so every branch is below
+    1e-250 in linear scale and the kernel's log-scale fallback runs (counted).  The numpy
+    reference, put in the same state, keeps its weights as logarithms."""
+    from eavesguard.models import eaves_kernels as kernels
+
+    calls = count_calls(monkeypatch, kernels, "_mmse_branches_log")
+    monkeypatch.setattr(kernels, "mmse_step", kernels.mmse_step.py_func)  # sees the counter
+    model = _model(paper_ss, 0.8, "paper", window=6)
+    a, b = make_eavesdropper("mmse", model, 2), ref.MMSE(model, 2)
+    s = np.sqrt(np.trace(model.P_cond))
+    z = 40.0 * s * np.array([[1.0, 0.5], [1.0, 0.5]])
+    m0 = -10.0 * z[0]  # the packet of slot 0, a step old: its prediction A m0 is far from z
+    a.k = b.k = 1
+    w_inf = np.array([1e-280, 0.0])  # path 1: H_inf has no weight left (0 * exp(big) != nan)
+    a.w[:, 0], a.w_inf[:], a.mean[:, :, 0] = 1.0 - w_inf, w_inf, m0
+    with np.errstate(divide="ignore"):
+        b.logw[:, 0], b.logw_inf[:], b.mean[:, 0] = np.log1p(-w_inf), np.log(w_inf), m0
+    obs = Observation(received=np.ones(2, dtype=bool), z=z, real=np.zeros(2, dtype=bool))
+    xa, xb = a.step(obs), b.step(obs)
+    assert calls[0] == 1  # path 0 only
+    assert np.all(np.isfinite(xa))
+    np.testing.assert_allclose(xa, xb, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(a.w[:, 1], np.exp(b.logw[:, 1]), rtol=1e-12)  # the new slot
+    assert a.w[0, 1] > 0.99  # path 0: the packet came after "none in the window": real
