@@ -31,9 +31,9 @@ import time
 
 import numpy as np
 
-from eavesguard.models.attack_table import simulate_attack
-from eavesguard.models.expectations import steady_state
-from eavesguard.models.plant import PlantSpec
+from eavesguard.models.eavesdroppers.table import simulate_attack
+from eavesguard.models.expectations.steady import steady_state
+from eavesguard.models.system.plant import PlantSpec
 
 NOISES = ("paper", "matched", "decoy:4")
 KEY = "5eed" * 8

@@ -27,10 +27,10 @@ import numpy as np
 import scipy.linalg
 
 from eavesguard.design import design_mu, design_mu_grid
-from eavesguard.design.lmi import EavesLowerLMI, LegitUpperLMI
-from eavesguard.models.channels import ChannelSpec
-from eavesguard.models.expectations import steady_state
-from eavesguard.models.specfile import DesignSpec, load_spec
+from eavesguard.design.lmi.problems import EavesLowerLMI, LegitUpperLMI
+from eavesguard.models.expectations.steady import steady_state
+from eavesguard.models.system.channels import ChannelSpec
+from eavesguard.models.system.spec import DesignSpec, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -90,7 +90,7 @@ def main() -> None:
         mu_ref = d.mu  # bracket 1e-11; agrees with fine brute force to 1e-6 (tests)
         rows.append((f"gamma_e = {gamma_e}, {objective} ({d.binding})", t_design, t_lmi, t_grid,
                      abs(dl.mu - mu_ref), abs(mu_grid - mu_ref), dl.lmi_counts))
-    from eavesguard.design import lmi as lmi_mod
+    from eavesguard.design.lmi import problems as lmi_mod
 
     cold = {}
     for outer in ("analytic", "lmi"):

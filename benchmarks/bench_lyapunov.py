@@ -23,8 +23,8 @@ import time
 import numpy as np
 import scipy.linalg
 
-from eavesguard.models.expectations import eaves_error_trace, legit_error_trace, steady_state
-from eavesguard.models.plant import PlantSpec
+from eavesguard.models.expectations.steady import eaves_error_trace, legit_error_trace, steady_state
+from eavesguard.models.system.plant import PlantSpec
 
 GAMMA_BAR, GAMMA_E = 0.5, 0.3
 

@@ -4,8 +4,8 @@ Carlo, and the Markov-channel design vs a 10^4-point grid search.
 Run ``python benchmarks/bench_markov.py`` (or ``--quick``).  Measures, in one run:
 
 1. the coupled-Lyapunov evaluation of ``J`` and ``J_e`` (one ``2 n^2`` linear
-   system each, :mod:`models.markov_expectations`) against the Monte Carlo of
-   the whole loop (:func:`models.montecarlo.simulate` with Gilbert-Elliott
+   system each, :mod:`models.expectations.coupled`) against the Monte Carlo of
+   the whole loop (:func:`models.montecarlo.engine.simulate` with Gilbert-Elliott
    chains) sized to reach a relative standard error of 1e-3 on both: a pilot
    run sets the paths, the run at that size is timed and its error reported;
    goal 1000x;
@@ -30,15 +30,15 @@ import cvxpy  # noqa: F401  (imported before timing: "cold" pays the compilation
 import numpy as np
 
 from eavesguard.design import design_mu
-from eavesguard.models.expectations import steady_state
-from eavesguard.models.markov_expectations import (
+from eavesguard.models.expectations.coupled import (
     markov_eaves_covariances,
     markov_eaves_error_trace,
     markov_legit_covariances,
     markov_legit_error_trace,
 )
-from eavesguard.models.montecarlo import simulate
-from eavesguard.models.specfile import load_spec
+from eavesguard.models.expectations.steady import steady_state
+from eavesguard.models.montecarlo.engine import simulate
+from eavesguard.models.system.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))

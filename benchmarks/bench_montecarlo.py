@@ -3,7 +3,7 @@
 Path-steps per second for the paper plant (sec:relative, mu = 0.8, alarm
 known, attacked throughout), in one run:
 
-* ``engine-default``: :func:`models.montecarlo.simulate` exactly as a user calls it:
+* ``engine-default``: :func:`models.montecarlo.engine.simulate` exactly as a user calls it:
   no key (derived from the seed), ``processes`` not given (every CPU for a run this
   long), innovation form, keyed BLAKE2b indicator, chunks of 4,096 paths; timed from the
   call, so including the start of the worker interpreters (goal: >= 5x ``numpy``);
@@ -45,12 +45,12 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
-from eavesguard.models.expectations import (  # noqa: E402
+from eavesguard.models.expectations.steady import (  # noqa: E402
     eaves_error_trace,
     legit_error_trace,
     steady_state,
 )
-from eavesguard.models.plant import PlantSpec  # noqa: E402
+from eavesguard.models.system.plant import PlantSpec  # noqa: E402
 
 CH = {"gamma": 0.2, "gamma_bar": 0.5, "gamma_e": 0.3}
 MU = 0.8
@@ -185,10 +185,10 @@ def run_variant(name, paths, steps, seed, burn_in):
     monitor.start()
     t0 = time.perf_counter()
     if name.startswith("engine"):
-        from eavesguard.models.montecarlo import simulate
+        from eavesguard.models.montecarlo.engine import simulate
 
         if name == "engine-default":  # as a user calls it: no key, no processes
-            from eavesguard.models.montecarlo import default_processes
+            from eavesguard.models.montecarlo.engine import default_processes
 
             r = simulate(ss, **CH, mu=MU, paths=paths, steps=steps, seed=seed, burn_in=burn_in)
             procs = default_processes(paths, steps)

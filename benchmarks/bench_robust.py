@@ -30,20 +30,20 @@ import numpy as np
 import scipy.linalg
 
 from eavesguard.design import design_mu
-from eavesguard.design.curves import PlantCurves
-from eavesguard.design.lmi import (
+from eavesguard.design.lmi.problems import (
     EavesLowerLMI,
     LegitUpperLMI,
     RobustConfidentialityLMI,
     cached_lmi,
 )
-from eavesguard.design.outer import bisect_supergradient, objective_and_slope, verification_grid
+from eavesguard.design.mu.curves import PlantCurves
+from eavesguard.design.mu.outer import bisect_supergradient, objective_and_slope, verification_grid
 from eavesguard.design.settings import MU_TOL
-from eavesguard.models.analysis import budget_mu
-from eavesguard.models.channels import ChannelSpec
-from eavesguard.models.expectations import steady_state
-from eavesguard.models.plant import PlantSpec
-from eavesguard.models.specfile import DesignSpec, load_spec
+from eavesguard.models.expectations.analysis import budget_mu
+from eavesguard.models.expectations.steady import steady_state
+from eavesguard.models.system.channels import ChannelSpec
+from eavesguard.models.system.plant import PlantSpec
+from eavesguard.models.system.spec import DesignSpec, load_spec
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_design import best_of  # noqa: E402  (the same best-of timer)

@@ -37,8 +37,8 @@ def main() -> None:
 
     from distributed import Client, LocalCluster
 
-    from eavesguard.design.study import run_study
-    from eavesguard.models.specfile import load_spec
+    from eavesguard.design.studies.channel_grid import run_study
+    from eavesguard.models.system.spec import load_spec
 
     spec = load_spec(None)
     sizes = [50] if args.quick else [50, 200, 500]
@@ -53,7 +53,7 @@ def main() -> None:
     cluster = LocalCluster(n_workers=args.workers, processes=True, threads_per_worker=1,
                            host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
     client = Client(cluster)
-    client.run(lambda: __import__("eavesguard.design.mu_design"))  # warm the workers' imports
+    client.run(lambda: __import__("eavesguard.design.mu.design"))  # warm the workers' imports
     start = time.perf_counter() - t0
     rows = []
     try:

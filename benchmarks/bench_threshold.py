@@ -14,9 +14,13 @@ import time
 
 import numpy as np
 
-from eavesguard.design.threshold import false_alarm_curve, simulate_pre_change, threshold_design
-from eavesguard.models.detector import DetectorParameters
-from eavesguard.models.specfile import load_spec, paper_example_path
+from eavesguard.design.threshold.design import (
+    false_alarm_curve,
+    simulate_pre_change,
+    threshold_design,
+)
+from eavesguard.models.detection.shiryaev import DetectorParameters
+from eavesguard.models.system.spec import load_spec, paper_example_path
 
 PAPER = dict(gamma=0.2, gamma_bar=0.3)
 

@@ -28,11 +28,11 @@ import time
 import numpy as np
 from scipy.stats import norm
 
-from eavesguard.design.transient import design_transient
-from eavesguard.models.expectations import steady_state
-from eavesguard.models.montecarlo import default_processes, simulate
-from eavesguard.models.specfile import load_spec, paper_example_path
-from eavesguard.models.transient_window import transient_expectation
+from eavesguard.design.transient.design import design_transient
+from eavesguard.models.expectations.steady import steady_state
+from eavesguard.models.expectations.transient_window import transient_expectation
+from eavesguard.models.montecarlo.engine import default_processes, simulate
+from eavesguard.models.system.spec import load_spec, paper_example_path
 
 KEY = "be" * 32
 SPEEDUP_GOAL = 10.0

@@ -1,19 +1,39 @@
 """eavesguard design: optimisation of mu and h, threshold design, studies.
 
-Imports ``models``; never ``reports`` (docs/theory.md §7).  The LMI layer
-(:mod:`design.lmi`, cvxpy) is imported only when a design needs it.
+Imports ``models``; never ``reports`` (docs/architecture.md).  The LMI layer
+(:mod:`design.lmi.problems`, cvxpy) is imported only when a design needs it.
 """
 
-from .mu_design import certify_mu, design_mu, design_mu_grid
-from .results import Certificate, GridDesign, MuDesign, PlantDesign, WorstCase
+from __future__ import annotations
 
-__all__: list[str] = [
-    "design_mu",
-    "design_mu_grid",
-    "certify_mu",
-    "MuDesign",
-    "GridDesign",
-    "PlantDesign",
-    "Certificate",
-    "WorstCase",
-]
+import importlib
+from typing import Any
+
+#: Exported name -> the module that defines it, imported on first access.
+_EXPORTS: dict[str, str] = {
+    "certify_mu": "eavesguard.design.mu.design",
+    "design_mu": "eavesguard.design.mu.design",
+    "design_mu_grid": "eavesguard.design.mu.design",
+    "Certificate": "eavesguard.design.mu.results",
+    "GridDesign": "eavesguard.design.mu.results",
+    "MuDesign": "eavesguard.design.mu.results",
+    "PlantDesign": "eavesguard.design.mu.results",
+    "WorstCase": "eavesguard.design.mu.results",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    """Import an exported name on first use (PEP 562), so the layer loads light."""
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,6 +1,6 @@
 """Dask for the chunked computations: one place for the client code.
 
-:func:`dask_mapper` yields a mapper in the sense of :mod:`models.mapping`
+:func:`dask_mapper` yields a mapper in the sense of :mod:`models.base.executors`
 (``mapper(fn, tasks, *, done=None)`` returns ``[fn(t) for t in tasks]`` in
 task order) that runs the tasks on Dask:
 
@@ -12,8 +12,8 @@ task order) that runs the tasks on Dask:
 
 The results come back in task order whatever order the workers finish in,
 so a computation whose tasks do not depend on where they run (the Monte
-Carlo chunks of :func:`models.montecarlo.simulate`, the row batches of
-:func:`design.study.run_study`) gives the same bits as in-process.  Every
+Carlo chunks of :func:`models.montecarlo.engine.simulate`, the row batches of
+:func:`design.studies.channel_grid.run_study`) gives the same bits as in-process.  Every
 failure to start or reach a cluster is a :class:`ClusterError` with one
 line saying what to do.
 """
@@ -27,7 +27,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from eavesguard.models.errors import EavesguardError, SpecError
+from eavesguard.models.base.errors import EavesguardError, SpecError
 
 __all__ = ["ClusterError", "DaskMapper", "dask_mapper", "max_workers", "check_cluster_args",
            "DEFAULT_TIMEOUT"]
@@ -103,7 +103,7 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
 
 
 class DaskMapper:
-    """A mapper (:mod:`models.mapping`) on a Dask client.
+    """A mapper (:mod:`models.base.executors`) on a Dask client.
 
     Attributes
     ----------

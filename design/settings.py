@@ -6,8 +6,8 @@ Change a value here, not at the call site.
 from __future__ import annotations
 
 #: ``mu`` is kept in ``[0, 1 - MU_UPPER_MARGIN]`` (models.tolerances, shared with the
-#: feasible interval of :func:`models.analysis.admissible_interval`).
-from eavesguard.models.tolerances import MU_UPPER_MARGIN  # noqa: F401
+#: feasible interval of :func:`models.expectations.analysis.admissible_interval`).
+from eavesguard.models.base.tolerances import MU_UPPER_MARGIN  # noqa: F401
 
 #: Width of the final bracket of the outer bisection in ``mu`` (the design
 #: promises the optimum to 1e-6; the bracket is far tighter).
@@ -34,11 +34,11 @@ VERIFY_POINTS = 1025
 MULTIMODAL_POINTS = 2049
 
 #: Dense grid in ``gamma_e`` of the true worst case of ``J_e`` over an interval,
-#: before the Newton refinement (:mod:`design.worst_case`).
+#: before the Newton refinement (:mod:`design.mu.worst_case`).
 GAMMA_E_POINTS = 257
 
 #: The certified lower bound on ``J_e`` over a ``gamma_e`` interval must come
-#: within this relative tolerance of the true worst case (:mod:`design.eaves_pieces`).
+#: within this relative tolerance of the true worst case (:mod:`design.lmi.pieces`).
 EAVES_CERT_RTOL = 1e-6
 
 #: Most pieces the ``gamma_e`` interval may be cut into for that certificate.

@@ -2,82 +2,89 @@
 encoding, expected covariances, detector, keyed indicator, Monte Carlo loop and
 spec files.
 
-Nothing here imports ``design`` or ``reports`` (docs/theory.md §7).
+Nothing here imports ``design`` or ``reports`` (docs/architecture.md).
 """
 
-from .analysis import Analysis, MuInterval, admissible_interval, analyse
-from .channels import ChannelSpec, Interval
-from .detector import (
-    ShiryaevRecursion,
-    moving_average,
-    shiryaev_posterior,
-    stopping_times,
-)
-from .encoding import EncodingSpec, noise_covariance
-from .errors import (
-                     AssumptionWarning,
-                     EavesguardError,
-                     InaccurateSolutionWarning,
-                     InfeasibleDesignError,
-                     SolverFailure,
-                     SpecError,
-                     UnstableSystemError,
-)
-from .expectations import (
-                     SteadyState,
-                     eaves_covariance_series,
-                     eaves_error_trace,
-                     expected_eaves_covariance,
-                     expected_legit_covariance,
-                     legit_covariance_series,
-                     legit_error_trace,
-                     legit_loss_probability,
-                     mu_open_loop,
-                     paper_eaves_covariance,
-                     paper_legit_covariance,
-                     paper_mu_open_loop,
-                     steady_state,
-)
-from .indicator import KeyedIndicator
-from .kalman import SteadyStateFilter, steady_state_filter, time_varying_posteriors
-from .lyapunov import ScaledLyapunovTraces, lyapunov_solution
-from .markov_channel import GilbertElliott
-from .markov_expectations import (
-                     CoupledLyapunov,
-                     markov_eaves_covariances,
-                     markov_eaves_error_trace,
-                     markov_legit_covariances,
-                     markov_legit_error_trace,
-                     markov_mu_open_loop,
-)
-from .montecarlo import SimulationResult, simulate, simulate_spec
-from .plant import PlantSpec
-from .specfile import (
-                     DesignSpec,
-                     DetectorSpec,
-                     SimulationSpec,
-                     Spec,
-                     load_spec,
-                     paper_example_path,
-                     parse_spec,
-)
-from .trajectory import CovarianceTrajectory, expected_covariance_trajectory
+from __future__ import annotations
 
-__all__ = [
-    "Analysis", "MuInterval", "admissible_interval", "analyse",
-    "ChannelSpec", "Interval", "EncodingSpec", "noise_covariance",
-    "AssumptionWarning", "EavesguardError", "InaccurateSolutionWarning",
-    "InfeasibleDesignError", "SolverFailure", "SpecError", "UnstableSystemError",
-    "SteadyState", "eaves_covariance_series", "eaves_error_trace", "expected_eaves_covariance",
-    "expected_legit_covariance", "legit_covariance_series", "legit_error_trace",
-    "legit_loss_probability", "mu_open_loop", "paper_eaves_covariance", "paper_legit_covariance",
-    "paper_mu_open_loop", "steady_state",
-    "SteadyStateFilter", "steady_state_filter", "time_varying_posteriors",
-    "ScaledLyapunovTraces", "lyapunov_solution", "PlantSpec",
-    "DesignSpec", "DetectorSpec", "SimulationSpec", "Spec", "load_spec", "paper_example_path",
-    "parse_spec", "CovarianceTrajectory", "expected_covariance_trajectory",
-    "ShiryaevRecursion", "moving_average", "shiryaev_posterior", "stopping_times",
-    "KeyedIndicator", "SimulationResult", "simulate", "simulate_spec",
-    "GilbertElliott", "CoupledLyapunov", "markov_eaves_covariances", "markov_eaves_error_trace",
-    "markov_legit_covariances", "markov_legit_error_trace", "markov_mu_open_loop",
-]
+import importlib
+from typing import Any
+
+#: Exported name -> the module that defines it, imported on first access.
+_EXPORTS: dict[str, str] = {
+    "Analysis": "eavesguard.models.expectations.analysis",
+    "MuInterval": "eavesguard.models.expectations.analysis",
+    "admissible_interval": "eavesguard.models.expectations.analysis",
+    "analyse": "eavesguard.models.expectations.analysis",
+    "ChannelSpec": "eavesguard.models.system.channels",
+    "Interval": "eavesguard.models.system.channels",
+    "ShiryaevRecursion": "eavesguard.models.detection.shiryaev",
+    "moving_average": "eavesguard.models.detection.shiryaev",
+    "shiryaev_posterior": "eavesguard.models.detection.shiryaev",
+    "stopping_times": "eavesguard.models.detection.shiryaev",
+    "EncodingSpec": "eavesguard.models.system.encoding",
+    "noise_covariance": "eavesguard.models.system.encoding",
+    "AssumptionWarning": "eavesguard.models.base.errors",
+    "EavesguardError": "eavesguard.models.base.errors",
+    "InaccurateSolutionWarning": "eavesguard.models.base.errors",
+    "InfeasibleDesignError": "eavesguard.models.base.errors",
+    "SolverFailure": "eavesguard.models.base.errors",
+    "SpecError": "eavesguard.models.base.errors",
+    "UnstableSystemError": "eavesguard.models.base.errors",
+    "SteadyState": "eavesguard.models.expectations.steady",
+    "eaves_covariance_series": "eavesguard.models.expectations.steady",
+    "eaves_error_trace": "eavesguard.models.expectations.steady",
+    "expected_eaves_covariance": "eavesguard.models.expectations.steady",
+    "expected_legit_covariance": "eavesguard.models.expectations.steady",
+    "legit_covariance_series": "eavesguard.models.expectations.steady",
+    "legit_error_trace": "eavesguard.models.expectations.steady",
+    "legit_loss_probability": "eavesguard.models.expectations.steady",
+    "mu_open_loop": "eavesguard.models.expectations.steady",
+    "paper_eaves_covariance": "eavesguard.models.expectations.steady",
+    "paper_legit_covariance": "eavesguard.models.expectations.steady",
+    "paper_mu_open_loop": "eavesguard.models.expectations.steady",
+    "steady_state": "eavesguard.models.expectations.steady",
+    "KeyedIndicator": "eavesguard.models.system.indicator",
+    "SteadyStateFilter": "eavesguard.models.system.kalman",
+    "steady_state_filter": "eavesguard.models.system.kalman",
+    "time_varying_posteriors": "eavesguard.models.system.kalman",
+    "ScaledLyapunovTraces": "eavesguard.models.linalg.lyapunov",
+    "lyapunov_solution": "eavesguard.models.linalg.lyapunov",
+    "GilbertElliott": "eavesguard.models.system.gilbert_elliott",
+    "CoupledLyapunov": "eavesguard.models.expectations.coupled",
+    "markov_eaves_covariances": "eavesguard.models.expectations.coupled",
+    "markov_eaves_error_trace": "eavesguard.models.expectations.coupled",
+    "markov_legit_covariances": "eavesguard.models.expectations.coupled",
+    "markov_legit_error_trace": "eavesguard.models.expectations.coupled",
+    "markov_mu_open_loop": "eavesguard.models.expectations.coupled",
+    "SimulationResult": "eavesguard.models.montecarlo.engine",
+    "simulate": "eavesguard.models.montecarlo.engine",
+    "simulate_spec": "eavesguard.models.montecarlo.engine",
+    "PlantSpec": "eavesguard.models.system.plant",
+    "DesignSpec": "eavesguard.models.system.spec",
+    "DetectorSpec": "eavesguard.models.system.spec",
+    "SimulationSpec": "eavesguard.models.system.spec",
+    "Spec": "eavesguard.models.system.spec",
+    "load_spec": "eavesguard.models.system.spec",
+    "paper_example_path": "eavesguard.models.system.spec",
+    "parse_spec": "eavesguard.models.system.spec",
+    "CovarianceTrajectory": "eavesguard.models.expectations.trajectory",
+    "expected_covariance_trajectory": "eavesguard.models.expectations.trajectory",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    """Import an exported name on first use (PEP 562), so the layer loads light."""
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

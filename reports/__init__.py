@@ -3,10 +3,33 @@
 The top of the stack: imports ``models`` and ``design``.  Only this package
 imports matplotlib (lazily, so ``eavesguard analyse`` stays fast).  The
 command line is :func:`reports.cli.main`; the report writers are
-:mod:`reports.report` (``eavesguard report``) and :mod:`reports.reproduce`
+:mod:`reports.document.build` (``eavesguard report``) and :mod:`reports.paper.reproduce`
 (``eavesguard reproduce``), imported on use because they load matplotlib.
 """
 
-from .cli import main
+from __future__ import annotations
 
-__all__ = ["main"]
+import importlib
+from typing import Any
+
+#: Exported name -> the module that defines it, imported on first access.
+_EXPORTS: dict[str, str] = {
+    "main": "eavesguard.reports.cli",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    """Import an exported name on first use (PEP 562), so the layer loads light."""
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

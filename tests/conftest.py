@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from eavesguard.models.expectations import steady_state
-from eavesguard.models.plant import PlantSpec
-from eavesguard.models.specfile import load_spec
+# Test modules live in sub-folders mirroring the package (models/, design/, reports/, cli/,
+# system/); the shared helpers (this file, reference.py, ...) and the test modules other
+# tests import from are found from any of them.
+_HERE = Path(__file__).resolve().parent
+for _folder in [_HERE] + sorted(p for p in _HERE.iterdir() if p.is_dir() and p.name[0] != "_"):
+    if str(_folder) not in sys.path:
+        sys.path.insert(0, str(_folder))
+
+from eavesguard.models.expectations.steady import steady_state  # noqa: E402
+from eavesguard.models.system.plant import PlantSpec  # noqa: E402
+from eavesguard.models.system.spec import load_spec  # noqa: E402
 
 #: The plant of the paper's sec:relative.
 PAPER_A = np.array([[0.5, 0.1], [0.4, 0.6]])
@@ -101,3 +112,18 @@ def count_calls(monkeypatch, module, name: str) -> list[int]:
 
     monkeypatch.setattr(module, name, counted)
     return calls
+
+
+#: Test files whose every test is slow by construction (real processes, signals, wheels,
+#: browsers, whole reports).
+SLOW_FILES = {"test_browser.py", "test_packaging.py", "test_signals_pipes_and_folders.py"}
+#: Fixtures that make a test slow wherever it is used (a Dask cluster, a built wheel).
+SLOW_FIXTURES = {"cluster", "wheel"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark ``slow`` what is slow by construction, so ``-m "not slow"`` is the fast loop."""
+    for item in items:
+        fixtures = set(getattr(item, "fixturenames", ()))
+        if item.path.name in SLOW_FILES or fixtures & SLOW_FIXTURES:
+            item.add_marker(pytest.mark.slow)

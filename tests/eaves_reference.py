@@ -2,11 +2,11 @@
 
 These are the vectorised-over-paths numpy implementations of the ``gated``,
 ``lr-gated``, ``gpb1`` and ``mmse`` (i.i.d. noise) estimators that
-:mod:`eavesguard.models.eavesdroppers` ran before its per-path loops were
-compiled (:mod:`eavesguard.models.eaves_kernels`).  They compute in log space
+:mod:`eavesguard.models.eavesdroppers.estimators` ran before its per-path loops were
+compiled (:mod:`eavesguard.models.eavesdroppers.kernels`).  They compute in log space
 where the kernels normalise linear weights, element-wise over arrays where the
 kernels loop, so agreement to rounding is a check of both
-(tests/test_eaves_kernels.py).  Not the code under test.
+(tests/models/test_eaves_kernels.py).  Not the code under test.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from eavesguard.models.eavesdroppers import (
+from eavesguard.models.eavesdroppers.estimators import (
     _inv_logdet,
     mixture_densities,
     settled_window,
@@ -144,7 +144,7 @@ def _posterior_real(mu: float, ll_real: np.ndarray, ll_noise: np.ndarray) -> np.
 
 
 class MMSE(_Estimator):
-    """The i.i.d. mmse filter of :class:`models.eavesdroppers._MMSE` (the same hypotheses),
+    """The i.i.d. mmse filter of :class:`models.eavesdroppers.estimators._MMSE` (same hypotheses),
     in log scale over whole arrays: each weight kept as a logarithm, every branch
     summed by log-sum-exp, every slot propagated."""
 

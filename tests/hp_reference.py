@@ -1,4 +1,4 @@
-"""High-precision references (mpmath, 60 digits) for the numerics tests of issue 14.
+"""High-precision references (mpmath, 60 digits) for the numerics tests of ill-conditioned plants.
 
 Independent of eavesguard: the Lyapunov equation is solved as its Kronecker
 linear system ``(I - A (x) A) vec P = vec Q`` by LU in 60-digit arithmetic

@@ -1,0 +1,1 @@
+"""Designs against an eavesdropper who knows the scheme: certified decoys, measured MMSE."""

@@ -1,0 +1,3 @@
+"""Lyapunov LMIs (cvxpy + Clarabel) that certify the designs: i.i.d. and coupled (Gilbert-
+Elliott).
+"""

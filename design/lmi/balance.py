@@ -1,0 +1,92 @@
+"""Balanced coordinates for the LMIs of :mod:`design.lmi.problems` (docs/numerics.md).
+
+Every covariance of the problem lies below ``P_OP`` or ``P_n = P_OP + Sigma_n``,
+and ``A P_OP A' + Q = P_OP``.  With the similarity ``x = L z``, ``L L' = P_OP``
+(Cholesky),
+
+    A~ = L^-1 A L,   Q~ = L^-1 Q L^-T,   P_OP~ = I,   A~ A~' = I - Q~,
+
+so ``A~`` is a contraction and every matrix the solver sees (``X~ <= I``,
+``Q~, P_bar~ <= I``) is of order one, whatever the units, the conditioning of
+``P_OP`` or of the eigenvectors of ``A``.  The LMIs are congruences of the
+original ones (``S~ = L^-1 S L^-T``: the same sign), so certificates are
+unchanged; traces are taken in the ORIGINAL coordinates, ``tr X = <L' L, X~>``,
+written ``tr P_OP <W, X~>`` with ``W = L' L / tr P_OP`` (``tr W = 1``).  The
+numpy check of a certificate is done in these coordinates too: a slack with
+``lambda_min(S~) >= -d`` gives ``S >= -d P_OP`` and moves the bound by
+``d tr L(sqrt(a) A, P_OP) = d tr P_OP <W, L(sqrt(a) A~, I)>``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from eavesguard.models.expectations.steady import SteadyState
+
+__all__ = ["Balanced", "balanced"]
+
+
+@dataclass(frozen=True)
+class Balanced:
+    """The plant's LMI data in balanced coordinates (module docstring).
+
+    Attributes
+    ----------
+    scale : float
+        ``tr P_OP``: balanced traces ``<W, X~>`` are in units of it.
+    n : int
+    L : (n, n) ndarray
+        Lower-triangular, ``L L' = P_OP``.
+    A, Q, P, D : (n, n) ndarray
+        ``A~``, ``Q~``, ``P_bar~`` and ``(P_n - P_bar)~``.
+    W : (n, n) ndarray
+        Trace weights ``L' L / tr P_OP``.
+    """
+
+    scale: float
+    n: int
+    L: np.ndarray = field(repr=False)
+    A: np.ndarray = field(repr=False)
+    Q: np.ndarray = field(repr=False)
+    P: np.ndarray = field(repr=False)
+    D: np.ndarray = field(repr=False)
+    W: np.ndarray = field(repr=False)
+
+    def to_balanced(self, X: np.ndarray) -> np.ndarray:
+        """``L^-1 X L^-T``."""
+        Y = scipy.linalg.solve_triangular(self.L, X, lower=True)
+        Z = scipy.linalg.solve_triangular(self.L, Y.T, lower=True)
+        return 0.5 * (Z + Z.T)
+
+    def to_original(self, Xb: np.ndarray) -> np.ndarray:
+        """``L X~ L'``."""
+        X = self.L @ Xb @ self.L.T
+        return 0.5 * (X + X.T)
+
+    def trace(self, Xb: np.ndarray) -> float:
+        """``tr (L X~ L')`` in the original units."""
+        return float(np.sum(self.W * Xb)) * self.scale
+
+    def deficit_weight(self, a: float) -> float:
+        """``tr L(sqrt(a) A, P_OP)``: what a slack eigenvalue ``-1`` costs the bound."""
+        V = scipy.linalg.solve_discrete_lyapunov(np.sqrt(a) * self.A, np.eye(self.n))
+        return self.trace(V)
+
+
+def balanced(ss: SteadyState) -> Balanced:
+    """Balanced LMI data of a plant (module docstring)."""
+    P_op = 0.5 * (ss.P_open_loop + ss.P_open_loop.T)
+    L = np.linalg.cholesky(P_op)
+
+    def cong(M: np.ndarray) -> np.ndarray:
+        Y = scipy.linalg.solve_triangular(L, M, lower=True)
+        Z = scipy.linalg.solve_triangular(L, Y.T, lower=True)
+        return 0.5 * (Z + Z.T)
+
+    A = scipy.linalg.solve_triangular(L, ss.plant.A @ L, lower=True)
+    scale = ss.trace_P_open_loop
+    return Balanced(scale=scale, n=ss.plant.n, L=L, A=A, Q=cong(ss.plant.Q), P=cong(ss.P_bar),
+                    D=cong(ss.P_noise - ss.P_bar), W=(L.T @ L) / scale)

@@ -1,0 +1,1 @@
+"""The design of the noise probability mu: nominal, robust, several plants, Gilbert-Elliott."""

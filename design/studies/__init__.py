@@ -1,0 +1,1 @@
+"""Robustness studies: grids of channel qualities, burst-length sweeps."""

@@ -1,0 +1,1 @@
+"""The detector threshold h: sampled and exact false-alarm laws, Bayes risk, hidden-Markov."""

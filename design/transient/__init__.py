@@ -1,0 +1,1 @@
+"""The window through the attack: exact metrics and the joint design of (mu, h)."""

@@ -1,0 +1,91 @@
+"""Exact transient metrics of a spec at its (or the given) ``mu`` and ``h`` (docs/theory.md §9).
+
+What ``eavesguard transient`` and ``eavesguard.transient`` compute: the spec's
+plant, point channels and noise, ``[detector]`` ``kappa``, ``attack_time`` and
+``horizon``, ``[design] window``; ``mu`` from ``[encoding]`` unless given; ``h``
+given, or ``detector.h``, or designed from ``detector.pfa`` by
+:func:`design.threshold.design.threshold_design` (sampled, as ``eavesguard threshold``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from eavesguard.design.threshold.design import threshold_design
+from eavesguard.models.base.errors import SpecError
+from eavesguard.models.expectations.steady import steady_state
+from eavesguard.models.expectations.transient import TRANSIENT_GRID
+from eavesguard.models.expectations.transient_window import (
+    TransientExpectation,
+    transient_expectation,
+)
+from eavesguard.models.system.spec import Spec
+
+__all__ = ["transient_from_spec"]
+
+
+def _threshold(spec: Spec, h: float | None) -> tuple[float, tuple[str, ...]]:
+    det = spec.detector
+    if h is not None:
+        return h, ("h given",)
+    if det.h is not None:
+        return det.h, ("h from detector.h",)
+    if det.pfa is None:
+        raise SpecError("no threshold: give h (--h), or detector.h or a false-alarm target "
+                        "detector.pfa in [detector]")
+    t = threshold_design(det, gamma=spec.channel.gamma, gamma_bar=spec.channel.gamma_bar)
+    bound = "" if t.pfa_upper is None else f", upper bound {t.pfa_upper:.4g}"
+    return t.h, (f"h designed from detector.pfa = {det.pfa:g} ({t.method}: false alarms "
+                 f"{t.pfa:.4g}{bound})",)
+
+
+def transient_from_spec(spec: Spec, *, mu: float | None = None, h: float | None = None,
+                        window: int | None = None, grid: int = TRANSIENT_GRID,
+                        error_estimate: bool = True) -> TransientExpectation:
+    """Exact transient expectations and window metrics of a spec (module docstring).
+
+    Parameters
+    ----------
+    spec : Spec
+        One plant, point (or interval: nominal midpoint) i.i.d. channels, a ``[detector]``.
+    mu, h : float, optional
+        Override ``encoding.mu`` and the threshold.
+    window : int, optional
+        Override ``design.window``.
+    grid : int, optional
+        Log-odds grid cells.
+    error_estimate : bool, optional
+        Add the grid error estimate (two coarser runs).
+
+    Returns
+    -------
+    TransientExpectation
+
+    Raises
+    ------
+    SpecError
+        No ``[detector]``, no ``mu``, no threshold, a window longer than the horizon
+        after the attack, or any invalid value.
+    """
+    spec.channel.require_iid("the transient through the attack")
+    if spec.detector is None:
+        raise SpecError("the transient needs a [detector] section (kappa, attack_time, horizon "
+                        "and h or pfa)")
+    mu = spec.encoding.mu if mu is None else mu
+    if mu is None:
+        raise SpecError("encoding.mu is not set in the spec; give mu (--mu) or design it first "
+                        "('eavesguard design')")
+    notes: tuple[str, ...] = ()
+    channel = spec.channel
+    if channel.is_interval:
+        channel = channel.nominal()
+        notes += ("channel has intervals; evaluated at the nominal midpoint",)
+    h, how = _threshold(replace(spec, channel=channel), h)
+    det = spec.detector
+    result = transient_expectation(
+        steady_state(spec.plant, spec.encoding.noise), gamma=channel.gamma,
+        gamma_bar=channel.gamma_bar, gamma_e=channel.gamma_e, mu=mu, kappa=det.kappa, h=h,
+        attack_time=det.attack_time, steps=det.horizon,
+        window=spec.design.window if window is None else window, grid=grid,
+        error_estimate=error_estimate, Sigma0=spec.plant.Sigma0)
+    return replace(result, notes=notes + how)

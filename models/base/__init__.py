@@ -1,0 +1,3 @@
+"""Shared infrastructure of every layer: errors, validation, tolerances, choices, records,
+executors.
+"""

@@ -1,0 +1,3 @@
+"""Quickest change detection on packet arrivals: Shiryaev, its log-odds grid, the hidden-Markov
+twin.
+"""

@@ -1,0 +1,1 @@
+"""Eavesdroppers who know the scheme, decoy tracks, certificates and the attack table."""

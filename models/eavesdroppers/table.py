@@ -1,0 +1,532 @@
+"""The attack table: every eavesdropper against every encoding (docs/theory.md §5).
+
+:func:`simulate_attack` builds the tasks of :mod:`models.eavesdroppers.attack`, runs them
+through a ``mapper(fn, tasks) -> results in order`` (in-process by default, a
+process pool, or a Dask cluster from the design layer) and combines them into
+an :class:`AttackTable`: for each encoding (column) and eavesdropper (row)
+the steady-state error with a confidence interval, its ratio to ``tr P_OP``,
+the eavesdropper's gain relative to the user's, and the error against steps
+after the switch; with the user's ``J``, the oracle's analytic value and, for
+decoys, the certificate ``L_K(s)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from contextlib import nullcontext
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from eavesguard.models.base.errors import SpecError
+from eavesguard.models.base.executors import Mapper, process_pool_mapper, serial_map
+from eavesguard.models.base.validation import as_positive_int, as_probability
+from eavesguard.models.eavesdroppers.attack import (
+    BLOCK_PATHS,
+    STEP_SCALE,
+    STEP_SQ_SCALE,
+    AttackConfig,
+    EncodingColumn,
+    attack_tasks,
+    combine_chunks,
+    run_attack_task,
+)
+from eavesguard.models.eavesdroppers.decoys import (
+    certificate_bound,
+    certificate_steady,
+    decoy_mu,
+    oracle_error,
+    parse_encoding_name,
+)
+from eavesguard.models.eavesdroppers.estimators import (
+    DECOY_ONLY,
+    DECOY_WINDOW_MAX,
+    EavesdropperModel,
+    check_eavesdroppers,
+)
+from eavesguard.models.expectations.steady import SteadyState, legit_error_trace
+from eavesguard.models.montecarlo.stats import mean_ci
+from eavesguard.models.system.indicator import parse_key
+
+__all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "choose_hypotheses",
+           "choose_decoy_sizes", "choose_gate_levels"]
+
+CONFIDENCE = 0.95
+#: The mmse window is doubled until the pilot error moves by less than this (x tr P_OP).
+WINDOW_RTOL = 1e-5
+_WINDOW_START, _WINDOW_MAX = 8, 512
+#: Decoy mmse: the hypotheses kept are doubled until the pilot error moves by less than
+#: this (x tr P_OP; pruning only raises the error, so the sequence falls to the exact one).
+HYPOTHESES_RTOL = 1e-4
+_HYPOTHESES_START, _HYPOTHESES_MAX = 8, 64
+#: Decoy mmse: the sets kept at most when given (memory: 2,048 x M sets and weights a block).
+HYPOTHESES_LIMIT = 1024
+
+
+@dataclass(frozen=True)
+class AttackCell:
+    """One eavesdropper against one encoding.
+
+    Attributes
+    ----------
+    noise, eavesdropper : str
+        Column and row.
+    mse : float
+        Steady-state mean squared error (steps after the burn-in, all paths).
+    mse_ci : (float, float)
+        Its 95 % t interval over paths.
+    ratio : float
+        ``mse / tr P_OP``.
+    gain : float
+        ``(tr P_OP - mse) / (tr P_OP - J)``: the share of the user's gain over
+        open loop the eavesdropper also gets.
+    level : float or None
+        The threshold of a gate, the best on the pilot (``None`` otherwise;
+        :func:`choose_gate_levels`).
+    diff_mmse : (float, float, float) or None
+        ``mse - mse(mmse)`` on the same paths with its interval (paired).
+    step_mean, step_se : (steps,) ndarray
+        Error at each step after the switch and its standard error.
+    """
+
+    noise: str
+    eavesdropper: str
+    mse: float
+    mse_ci: tuple[float, float]
+    ratio: float
+    gain: float
+    level: float | None
+    diff_mmse: tuple[float, float, float] | None
+    step_mean: np.ndarray = field(repr=False)
+    step_se: np.ndarray = field(repr=False)
+
+    def to_dict(self, *, series: bool = False) -> dict[str, Any]:
+        """JSON-ready fields (per-step series only with ``series=True``)."""
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                if series:
+                    out[f.name] = v.tolist()
+                continue
+            out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+
+@dataclass(frozen=True)
+class AttackTable:
+    """Eavesdroppers (rows) against encodings (columns); see :func:`simulate_attack`.
+
+    Attributes
+    ----------
+    cells : tuple of AttackCell
+    noises, eavesdroppers : tuple of str
+    mu : dict
+        Share of non-real packets per encoding.
+    J : dict
+        The user's steady error per encoding (Lemma 2, analytic).
+    oracle : dict
+        The oracle's analytic error per encoding (docs/theory.md §5).
+    certificate : dict
+        ``L_K`` per decoy encoding.
+    certificate_steps : dict
+        ``L_K(s)``, ``s = 0 .. steps-1``, per decoy encoding.
+    windows : dict
+        Per encoding with an mmse row: ``window`` (``W``) and ``change`` (the last
+        change of the pilot error, ``None`` when ``W`` was given); for decoys also
+        ``hypotheses`` (the sets ``M`` kept) and ``hypotheses_change``, and
+        ``change`` is how much doubling ``W`` would lower the pilot error
+        (:func:`choose_decoy_sizes`).
+    trace_P_open_loop, trace_P_bar, gamma_e, gamma_bar : float
+    paths, steps, burn_in, seed : int
+    key_fingerprint : str
+    """
+
+    cells: tuple[AttackCell, ...]
+    noises: tuple[str, ...]
+    eavesdroppers: tuple[str, ...]
+    mu: dict
+    J: dict
+    oracle: dict
+    certificate: dict
+    certificate_steps: dict = field(repr=False)
+    windows: dict
+    trace_P_open_loop: float
+    trace_P_bar: float
+    gamma_e: float
+    gamma_bar: float
+    paths: int
+    steps: int
+    burn_in: int
+    seed: int
+    key_fingerprint: str
+
+    def cell(self, noise: str, eavesdropper: str) -> AttackCell:
+        """The cell of one encoding and eavesdropper."""
+        for c in self.cells:
+            if c.noise == noise and c.eavesdropper == eavesdropper:
+                return c
+        raise KeyError(f"no cell ({noise}, {eavesdropper})")
+
+    def __str__(self) -> str:
+        best = [f"{nz}: mmse {self.cell(nz, 'mmse').ratio:.3f}" for nz in self.noises
+                if any(c.noise == nz and c.eavesdropper == "mmse" for c in self.cells)]
+        return (f"AttackTable({len(self.eavesdroppers)} eavesdroppers x {len(self.noises)} "
+                f"encodings, {self.paths} paths x {self.steps} steps; ratios to tr P_OP: "
+                f"{'; '.join(best) or 'no mmse row'})")
+
+    def to_dict(self, *, series: bool = False) -> dict[str, Any]:
+        """JSON-ready fields (``trace_P_open_loop``, ``J``, ``cells``, ``certificate``, ...)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "cells":
+                out["cells"] = [c.to_dict(series=series) for c in v]
+            elif f.name == "certificate_steps":
+                if series:
+                    out[f.name] = {k: np.asarray(s).tolist() for k, s in v.items()}
+            else:
+                out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+
+def _column(ss: SteadyState, name: str, mu: float, gamma_e: float, eaves: tuple[str, ...],
+            window: int, hypotheses: int = _HYPOTHESES_START,
+            levels: dict[str, float] | None = None) -> EncodingColumn:
+    kind, K = parse_encoding_name(name)
+    P_cond = ss.P_open_loop - ss.P_bar
+    if kind == "decoy":
+        mu_c, Sig = decoy_mu(K), P_cond  # a decoy packet's marginal law
+        rows = eaves
+    else:
+        mu_c = mu
+        Sig = ss.P_bar if kind == "paper" else P_cond
+        rows = tuple(e for e in eaves if e not in DECOY_ONLY)
+    Sig = 0.5 * (Sig + Sig.T)
+    kf = ss.filter
+    model = EavesdropperModel(A=ss.plant.A, U=kf.K @ kf.innovation_cov @ kf.K.T,
+                              P_cond=0.5 * (P_cond + P_cond.T), Sigma_noise=Sig, mu=mu_c,
+                              decoys=K or 0, window=window, hypotheses=hypotheses,
+                              gated_level=(levels or {}).get("gated"),
+                              lr_level=(levels or {}).get("lr-gated"))
+    return EncodingColumn(name=name, mu=mu_c, decoys=K or 0, L_noise=np.linalg.cholesky(Sig),
+                          model=model, eavesdroppers=rows)
+
+
+def _config(ss, columns, *, gamma_e, key, seed, paths, steps, burn_in) -> AttackConfig:
+    kf = ss.filter
+    P_cond = ss.P_open_loop - ss.P_bar
+    return AttackConfig(A=ss.plant.A, B_innov=kf.K @ np.linalg.cholesky(kf.innovation_cov),
+                        L_state=np.linalg.cholesky(0.5 * (P_cond + P_cond.T)),
+                        trace_P_bar=ss.trace_P_bar, trace_P_open_loop=ss.trace_P_open_loop,
+                        gamma_e=gamma_e, columns=tuple(columns), key=key, seed=seed,
+                        paths=paths, steps=steps, burn_in=burn_in)
+
+
+def _pilot_chunk(ss, col, *, gamma_e, key, seed, steps, burn_in, paths):
+    """One column on the pilot: ``min(paths, BLOCK_PATHS)`` x ``min(steps, burn_in + 400)``."""
+    cfg = _config(ss, [col], gamma_e=gamma_e, key=key, seed=seed,
+                  paths=max(2, min(paths, BLOCK_PATHS)), steps=min(steps, burn_in + 400),
+                  burn_in=burn_in)
+    return run_attack_task(attack_tasks(cfg, blocks_per_task=1)[0])
+
+
+def _pilot(ss, name, *, mu, gamma_e, key, seed, steps, burn_in, paths, window,
+           hypotheses, memo=None) -> float:
+    """The mmse error (x tr P_OP) of one column on the pilot paths.
+
+    ``memo``: a dict of the sizes already run, ``(window, hypotheses) -> error``
+    (:func:`choose_decoy_sizes` asks for some twice).
+    """
+    if memo is not None and (window, hypotheses) in memo:
+        return memo[window, hypotheses]
+    col = _column(ss, name, mu, gamma_e, ("mmse",), window, hypotheses)
+    chunk = _pilot_chunk(ss, col, gamma_e=gamma_e, key=key, seed=seed, steps=steps,
+                         burn_in=burn_in, paths=paths)
+    value = float(chunk.path_mean[0][0].mean()) / ss.trace_P_open_loop
+    if memo is not None:
+        memo[window, hypotheses] = value
+    return value
+
+
+def choose_gate_levels(ss: SteadyState, name: str, eaves: Sequence[str], *, mu: float,
+                       gamma_e: float, key: bytes, seed: int, steps: int, burn_in: int,
+                       paths: int = BLOCK_PATHS) -> dict[str, float]:
+    """The threshold of each gate in ``eaves`` with the least error on the pilot.
+
+    Every level of :meth:`EavesdropperModel.gate_levels` runs on the pilot
+    paths of :func:`choose_window` (the table's first block, shorter); the
+    table then runs the chosen one only, a ninth of the work of running them all.
+
+    Returns
+    -------
+    dict : ``{"gated": level, "lr-gated": level}`` for the gates in ``eaves``.
+    """
+    gates = tuple(e for e in ("gated", "lr-gated") if e in eaves)
+    if not gates:
+        return {}
+    col = _column(ss, name, mu, gamma_e, gates, _WINDOW_START)
+    chunk = _pilot_chunk(ss, col, gamma_e=gamma_e, key=key, seed=seed, steps=steps,
+                         burn_in=burn_in, paths=paths)
+    return {nm: float(col.model.gate_levels(nm)[int(np.argmin(m.mean(axis=0)))])
+            for nm, m in zip(gates, chunk.path_mean[0], strict=True)}
+
+
+def _grow(value, start, limit, tol) -> tuple[int, float]:
+    """Double a size from ``start`` until ``value(size)`` moves by at most ``tol``."""
+    prev, size = value(start), start
+    while True:
+        nxt = min(2 * size, limit)
+        val = value(nxt)
+        change = abs(val - prev)
+        if change <= tol:
+            return size, change
+        if nxt == limit:
+            return nxt, change
+        prev, size = val, nxt
+
+
+def choose_window(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key: bytes,
+                  seed: int, steps: int, burn_in: int,
+                  paths: int = BLOCK_PATHS) -> tuple[int, float]:
+    """Grow the mmse window ``W`` (doubling) until the pilot error stops moving.
+
+    Pilot: ``min(paths, BLOCK_PATHS)`` paths, ``min(steps, burn_in + 400)`` steps, the same
+    paths for every ``W``; stops when two windows differ by at most
+    ``WINDOW_RTOL tr P_OP`` (decoy columns: at most :data:`DECOY_WINDOW_MAX`, with
+    :data:`_HYPOTHESES_START` hypotheses).
+
+    Returns
+    -------
+    (W, change) : the window and the last change of the pilot error (units of ``tr P_OP``).
+    """
+    limit = DECOY_WINDOW_MAX if parse_encoding_name(name)[0] == "decoy" else _WINDOW_MAX
+    return _grow(lambda W: _pilot(ss, name, mu=mu, gamma_e=gamma_e, key=key, seed=seed,
+                                  steps=steps, burn_in=burn_in, paths=paths, window=W,
+                                  hypotheses=_HYPOTHESES_START),
+                 _WINDOW_START, limit, WINDOW_RTOL)
+
+
+def choose_hypotheses(ss: SteadyState, name: str, *, window: int, mu: float, gamma_e: float,
+                      key: bytes, seed: int, steps: int, burn_in: int,
+                      paths: int = BLOCK_PATHS) -> tuple[int, float]:
+    """Grow the hypotheses ``M`` of the decoy mmse filter until the pilot error stops moving.
+
+    Doubling from 8 to at most 64 on the pilot of :func:`choose_window`, until
+    two sizes differ by at most ``HYPOTHESES_RTOL tr P_OP``.  Keeping fewer sets
+    only raises the error, so the pilot errors fall towards the exact MMSE
+    error and the one reported is an upper bound on it.
+
+    Returns
+    -------
+    (M, change) : the hypotheses kept and the last change (units of ``tr P_OP``).
+    """
+    return _grow(lambda M: _pilot(ss, name, mu=mu, gamma_e=gamma_e, key=key, seed=seed,
+                                  steps=steps, burn_in=burn_in, paths=paths, window=window,
+                                  hypotheses=M),
+                 _HYPOTHESES_START, _HYPOTHESES_MAX, HYPOTHESES_RTOL)
+
+
+def choose_decoy_sizes(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key: bytes,
+                       seed: int, steps: int, burn_in: int, paths: int = BLOCK_PATHS,
+                       window: int | None = None, hypotheses: int | None = None) -> dict:
+    """The decoy filter's window ``W`` and sets ``M``, chosen together on the pilot.
+
+    With a fixed number of sets a longer window spends them on older tracks,
+    and the pilot error (an upper bound on the exact MMSE error: every pruned
+    filter is an estimator) can rise (paper plant, ``decoy:4``: 0.96673 at
+    ``W = 8``, 0.96681 at ``W = 16``, both with 16 sets).  So ``M`` is doubled
+    from 8 at ``W = 8`` until the pilot error moves by at most
+    :data:`HYPOTHESES_RTOL` (as :func:`choose_hypotheses`), then ``W`` is
+    doubled (at most :data:`DECOY_WINDOW_MAX`) while that lowers the pilot
+    error by more than :data:`HYPOTHESES_RTOL`.  A size given is kept.
+
+    Returns
+    -------
+    dict : ``window``, ``change`` (how much doubling ``W`` would lower the pilot
+    error; ``None`` when ``W`` was given), ``hypotheses``, ``hypotheses_change``
+    (``None`` when ``M`` was given); units of ``tr P_OP``.
+    """
+    memo: dict = {}  # the same paths throughout: a size is run once
+
+    def err(W: int, M: int) -> float:
+        return _pilot(ss, name, mu=mu, gamma_e=gamma_e, key=key, seed=seed, steps=steps,
+                      burn_in=burn_in, paths=paths, window=W, hypotheses=M, memo=memo)
+
+    W = window or _WINDOW_START
+    M, mchange = (hypotheses, None) if hypotheses is not None else _grow(
+        lambda m: err(W, m), _HYPOTHESES_START, _HYPOTHESES_MAX, HYPOTHESES_RTOL)
+    change = None
+    if window is None:
+        while 2 * W <= DECOY_WINDOW_MAX:
+            change = err(W, M) - err(2 * W, M)
+            if change <= HYPOTHESES_RTOL:
+                break
+            W *= 2
+    return {"window": W, "change": change, "hypotheses": M, "hypotheses_change": mchange}
+
+
+def _mixture_sizes(ss, name, eaves, *, window, hypotheses, **pilot) -> dict:
+    """The mmse window (and for decoys the hypotheses), given or grown; {} without mmse."""
+    if "mmse" not in eaves:
+        return {}
+    if parse_encoding_name(name)[0] == "decoy":
+        if window is not None and window > DECOY_WINDOW_MAX:  # before any pilot
+            raise SpecError(f"the mmse window of a decoy encoding must be at most "
+                            f"{DECOY_WINDOW_MAX}; got {window}")
+        return choose_decoy_sizes(ss, name, window=window, hypotheses=hypotheses, **pilot)
+    W, change = (window, None) if window is not None else choose_window(ss, name, **pilot)
+    return {"window": W, "change": change}
+
+
+def _cells(ss, cfg, chunk, J, paths) -> list[AttackCell]:
+    tr_op = ss.trace_P_open_loop
+    cells = []
+    for ci, col in enumerate(cfg.columns):
+        means = chunk.path_mean[ci]
+        mm = {nm: i for i, nm in enumerate(col.eavesdroppers)}.get("mmse")
+        for ei, nm in enumerate(col.eavesdroppers):
+            v = int(np.argmin(means[ei].mean(axis=0)))  # best threshold of a gate
+            vals = means[ei][:, v]
+            m, _, ci_ = mean_ci(vals, CONFIDENCE)
+            ci_ = ci_ if ci_ is not None else (float("nan"), float("nan"))
+            diff = None
+            if mm is not None:
+                dm, _, dci = mean_ci(vals - means[mm][:, 0], CONFIDENCE)
+                diff = (dm, *(dci if dci is not None else (float("nan"),) * 2))
+            s1 = chunk.step_sum[ci][ei][:, v] / STEP_SCALE * tr_op
+            s2 = chunk.step_sq[ci][ei][:, v] / STEP_SQ_SCALE * tr_op**2
+            sm = s1 / paths
+            var = np.clip(s2 / paths - sm**2, 0.0, None) * paths / max(paths - 1, 1)
+            levels = col.model.gate_levels(nm) if nm in ("gated", "lr-gated") else None
+            cells.append(AttackCell(
+                noise=col.name, eavesdropper=nm, mse=m, mse_ci=tuple(ci_), ratio=m / tr_op,
+                gain=(tr_op - m) / (tr_op - J[col.name]),
+                level=None if levels is None else float(levels[v]), diff_mmse=diff,
+                step_mean=sm, step_se=np.sqrt(var / paths)))
+    return cells
+
+
+def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: float,
+                    noises: Sequence[str] = ("paper", "matched", "decoy:4"),
+                    eavesdroppers: Sequence[str] | None = None, paths: int = 10_000,
+                    steps: int = 1_000, burn_in: int = 100, seed: int = 0,
+                    key: bytes | str, window: int | None = None,
+                    hypotheses: int | None = None, blocks_per_task: int = 4,
+                    mapper: Mapper | None = None, processes: int = 1,
+                    progress: Callable[[int, int], None] | None = None) -> AttackTable:
+    """Every eavesdropper against every encoding on the same paths (docs/theory.md §5).
+
+    Parameters
+    ----------
+    ss : SteadyState
+        The plant's steady state (its noise choice is not used: each column has its own).
+    gamma_e : float
+        Eavesdropper's dropout probability.
+    gamma_bar : float
+        User's dropout probability under attack (for the user's ``J``).
+    mu : float
+        Share of noise packets of the ``paper`` and ``matched`` columns (decoys:
+        ``K / (K + 1)``), in ``(0, 1)``.
+    noises : sequence of str
+        ``"paper"``, ``"matched"``, ``"decoy:K"``.
+    eavesdroppers : sequence of str, optional
+        Rows (default all of :data:`models.eavesdroppers.estimators.EAVESDROPPERS`);
+        ``tracks`` and ``full`` run on decoy columns only.
+    paths, steps, burn_in, seed : int
+        Monte Carlo size; averages over steps ``burn_in .. steps-1``.
+    key : bytes or str
+        The indicator / track-choice key (hex string or bytes).
+    window : int, optional
+        The mmse window; ``None``: grown per encoding by :func:`choose_window`
+        (decoy encodings: chosen with the sets by :func:`choose_decoy_sizes`).
+    hypotheses : int, optional
+        Sets kept by the decoy mmse filter; ``None``: chosen per decoy encoding by
+        :func:`choose_decoy_sizes`.  The gates' thresholds are chosen on the same
+        pilot (:func:`choose_gate_levels`).
+    blocks_per_task : int
+        Blocks of :data:`models.eavesdroppers.attack.BLOCK_PATHS` paths per task.
+    mapper : callable, optional
+        ``mapper(fn, tasks) -> results in task order`` (:mod:`models.base.executors`,
+        or a Dask mapper of :mod:`design.distributed`); default in-process.
+    processes : int
+        Without a mapper: worker processes on this machine (1: in-process).
+        The table does not depend on ``mapper``, ``processes`` or ``blocks_per_task``.
+    progress : callable, optional
+        ``progress(done, total)`` in paths, called as each task ends (after the pilots).
+
+    Returns
+    -------
+    AttackTable
+    """
+    from eavesguard.models.eavesdroppers.estimators import EAVESDROPPERS
+    from eavesguard.models.system.indicator import key_fingerprint
+
+    ge = as_probability(gamma_e, "gamma_e", low_open=False, high_open=True)
+    gb = as_probability(gamma_bar, "gamma_bar", low_open=False)
+    mu = as_probability(mu, "mu")
+    paths = as_positive_int(paths, "paths", minimum=2)
+    steps = as_positive_int(steps, "steps")
+    burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
+    if burn_in >= steps:
+        raise SpecError(f"burn_in must be shorter than steps; got burn_in = {burn_in}, "
+                        f"steps = {steps}")
+    eaves = check_eavesdroppers(list(eavesdroppers if eavesdroppers is not None
+                                     else EAVESDROPPERS))
+    names = tuple(dict.fromkeys(noises))
+    if not names:
+        raise SpecError("give at least one noise (paper, matched, decoy:K)")
+    for nm in names:
+        parse_encoding_name(nm)
+    raw_key = parse_key(key, "key")
+    if window is not None:
+        window = as_positive_int(window, "window")
+    if hypotheses is not None:
+        hypotheses = as_positive_int(hypotheses, "hypotheses")
+        if hypotheses > HYPOTHESES_LIMIT:
+            raise SpecError(f"hypotheses must be at most {HYPOTHESES_LIMIT} (the sets of a "
+                            f"block of paths are held in memory); got {hypotheses}")
+    windows, columns = {}, []
+    for nm in names:
+        info = _mixture_sizes(ss, nm, eaves, mu=mu, gamma_e=ge, key=raw_key, seed=seed,
+                              steps=steps, burn_in=burn_in, paths=paths, window=window,
+                              hypotheses=hypotheses)
+        if info:
+            windows[nm] = info
+        levels = choose_gate_levels(ss, nm, eaves, mu=mu, gamma_e=ge, key=raw_key, seed=seed,
+                                    steps=steps, burn_in=burn_in, paths=paths)
+        columns.append(_column(ss, nm, mu, ge, eaves, info.get("window") or _WINDOW_START,
+                               info.get("hypotheses") or _HYPOTHESES_START, levels))
+    cfg = _config(ss, columns, gamma_e=ge, key=raw_key, seed=seed, paths=paths, steps=steps,
+                  burn_in=burn_in)
+    tasks = attack_tasks(cfg, blocks_per_task=as_positive_int(blocks_per_task,
+                                                              "blocks_per_task"))
+    processes = as_positive_int(processes, "processes")
+    pool = nullcontext(mapper) if mapper is not None else (
+        process_pool_mapper(processes) if processes > 1 and len(tasks) > 1
+        else nullcontext(serial_map))
+    sizes = [min(paths, t.blocks.stop * BLOCK_PATHS) - t.blocks.start * BLOCK_PATHS
+             for t in tasks]
+    finished = [0]
+
+    def done(i: int) -> None:  # tasks may end in any order (a Dask cluster)
+        if progress is not None:
+            finished[0] += sizes[i]
+            progress(finished[0], paths)
+
+    with pool as run:
+        chunk = combine_chunks(run(run_attack_task, tasks, done=done))
+    J = {c.name: float(legit_error_trace(ss, gb, c.mu)) for c in columns}
+    s = np.arange(steps)
+    return AttackTable(
+        cells=tuple(_cells(ss, cfg, chunk, J, paths)), noises=names, eavesdroppers=eaves,
+        mu={c.name: c.mu for c in columns}, J=J,
+        oracle={c.name: float(oracle_error(ss, ge, c.mu)) for c in columns},
+        certificate={c.name: certificate_steady(ss, c.decoys) for c in columns if c.decoys},
+        certificate_steps={c.name: certificate_bound(ss, c.decoys, s)
+                           for c in columns if c.decoys},
+        windows=windows, trace_P_open_loop=ss.trace_P_open_loop, trace_P_bar=ss.trace_P_bar,
+        gamma_e=ge, gamma_bar=gb, paths=paths, steps=steps, burn_in=burn_in, seed=seed,
+        key_fingerprint=key_fingerprint(raw_key))
+

@@ -1,0 +1,3 @@
+"""Exact expected error covariances: steady state, trajectories, the transient through the
+attack.
+"""

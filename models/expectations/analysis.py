@@ -1,0 +1,250 @@
+"""One-call steady-state analysis of a spec: what ``eavesguard analyse`` shows."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from eavesguard.models.base.choices import ChannelModel
+from eavesguard.models.base.errors import SpecError
+from eavesguard.models.base.tolerances import MU_MAX
+from eavesguard.models.expectations.coupled import (
+    markov_eaves_covariances,
+    markov_legit_covariances,
+    markov_mu_open_loop,
+)
+from eavesguard.models.expectations.steady import (
+    SteadyState,
+    eaves_error_trace,
+    legit_error_trace,
+    legit_loss_probability,
+    mu_open_loop,
+    steady_state,
+)
+from eavesguard.models.system.channels import ChannelSpec
+from eavesguard.models.system.plant import PlantSpec
+
+__all__ = ["MuInterval", "Analysis", "admissible_interval", "budget_mu", "analyse"]
+
+
+@dataclass(frozen=True)
+class MuInterval:
+    """Interval of ``mu`` meeting the user budget and the confidentiality condition.
+
+    Attributes
+    ----------
+    lo, hi : float or ndarray
+        Ends.  ``lo`` is where ``J_e = (1 + eaves_margin) tr P_OP``
+        (``mu_OP`` for a zero margin, Theorem 1), at least 0; ``hi`` is the
+        largest ``mu <= MU_MAX = 1 - 1e-9`` with ``J <= legit_budget tr P_OP``
+        (``MU_MAX`` for a budget of 1, Lemma 4: the strict ``mu < 1``), ``-inf``
+        when even ``mu = 0`` exceeds the budget.
+    empty : bool or ndarray
+        ``lo > hi``: no ``mu`` meets both.
+    """
+
+    lo: Any
+    hi: Any
+    empty: Any
+
+    def __str__(self) -> str:
+        if np.ndim(self.lo):
+            return f"intervals of mu over {np.shape(self.lo)} channels"
+        return "empty" if self.empty else f"[{self.lo:.6g}, {self.hi:.6g}]"
+
+
+def budget_mu(ss: SteadyState, gamma_bar: Any, target: Any) -> np.ndarray:
+    """Largest ``mu`` in ``[0, MU_MAX]`` with ``J(mu) <= target``, batched over channels.
+
+    ``J`` increases with ``mu`` (docs/theory.md §2, fact 2), so bisection, to
+    rounding.  ``-inf`` where ``J(0) > target``; ``MU_MAX`` where
+    ``J(MU_MAX) <= target`` (Lemma 4: a budget of ``tr P_OP`` always holds).
+    """
+    gb = np.asarray(gamma_bar, dtype=float)
+    target = np.broadcast_to(np.asarray(target, dtype=float), gb.shape)
+    J0 = np.asarray(legit_error_trace(ss, gb, np.zeros_like(gb)))
+    J1 = np.asarray(legit_error_trace(ss, gb, np.full_like(gb, MU_MAX)))
+    a, b = np.zeros_like(gb), np.full_like(gb, MU_MAX)
+    todo = (J0 <= target) & (J1 > target)
+    for _ in range(60):  # 2^-60 < 1e-18: to rounding
+        if not np.any(todo):
+            break
+        mid = 0.5 * (a + b)
+        ok = np.asarray(legit_error_trace(ss, gb, mid)) <= target
+        a = np.where(todo & ok, mid, a)
+        b = np.where(todo & ~ok, mid, b)
+    out = np.where(J1 <= target, MU_MAX, a)
+    return np.where(J0 > target, -np.inf, out)
+
+
+def admissible_interval(ss: SteadyState, gamma_bar: Any, gamma_e: Any, *,
+                        legit_budget: float = 1.0, eaves_margin: float = 0.0) -> MuInterval:
+    """The ``mu`` with ``J(mu) <= legit_budget tr P_OP`` and ``J_e(mu) >= (1 + margin) tr P_OP``.
+
+    The one place the feasible interval of ``mu`` is computed: the report, the
+    design of ``mu`` (point channels) and the grid design of the studies call
+    it.  ``J_e`` is affine and increasing in ``mu`` and ``J`` is increasing
+    (docs/theory.md §2, facts 1-2), so both sets are intervals: the lower end
+    solves the affine equation, the upper end comes from :func:`budget_mu`.
+    With ``legit_budget = 1`` and ``eaves_margin = 0`` this is Theorem 1's
+    ``mu_OP < mu < 1``.
+
+    Parameters
+    ----------
+    ss : SteadyState
+        Plant matrices and noise covariance (:func:`steady_state`).
+    gamma_bar : float or ndarray
+        User's dropout probability under attack, in ``[0, 1]``.
+    gamma_e : float or ndarray
+        Eavesdropper's dropout probability, in ``[0, 1]``; broadcast against ``gamma_bar``.
+    legit_budget : float, optional
+        User budget as a fraction of ``tr P_OP`` (1: the paper's ``J < tr P_OP``).
+    eaves_margin : float, optional
+        Required ``J_e / tr P_OP - 1`` (0: ``mu >= mu_OP``).
+
+    Returns
+    -------
+    MuInterval
+        Floats for scalar channels, else arrays of the broadcast shape.
+    """
+    gb, ge = np.broadcast_arrays(np.asarray(gamma_bar, dtype=float),
+                                 np.asarray(gamma_e, dtype=float))
+    tr_op = ss.trace_P_open_loop
+    target_e = (1.0 + eaves_margin) * tr_op
+    j0 = np.asarray(eaves_error_trace(ss, ge, 0.0))
+    slope = np.asarray(eaves_error_trace(ss, ge, 1.0)) - j0  # J_e affine in mu
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = np.where(j0 >= target_e, 0.0,
+                      np.where(slope > 0, (target_e - j0) / slope, np.inf))
+    hi = budget_mu(ss, gb, legit_budget * tr_op)
+    empty = ~(lo <= hi)
+    if lo.ndim == 0:
+        return MuInterval(lo=float(lo), hi=float(hi), empty=bool(empty))
+    return MuInterval(lo=lo, hi=hi, empty=empty)
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Steady-state quantities of one plant, channel and ``mu``.
+
+    Attributes
+    ----------
+    trace_P_bar, trace_P_open_loop, trace_P_noise : float
+        ``tr P_bar`` (eq:pbar), ``tr P_OP`` (eq:openloop), ``tr P_n``
+        (eq:covuppereavesdropper).
+    spectral_radius : float
+        ``rho(A)``.
+    gamma, gamma_bar, gamma_e : float
+        The (nominal) channel used.
+    mu : float
+        Noise probability analysed.
+    J, J_e : float
+        ``tr E[P]`` and ``tr E[P^e]`` at ``mu``.
+    mu_open_loop : float
+        ``mu_OP`` of Theorem 1.
+    admissible_lo, admissible_hi : float
+        Theorem 1's interval ``(mu_OP, 1)``.
+    noise : str
+        Noise choice.
+    nominal_note : str or None
+        Set when the spec had interval channels and the midpoint was analysed.
+    channel_model : {"iid", "gilbert-elliott"}
+        Channel model; for Gilbert-Elliott channels ``gamma, gamma_bar,
+        gamma_e`` are the stationary loss probabilities and ``J, J_e`` come
+        from the coupled Lyapunov equations (docs/theory.md §10).
+    boundedness_margin : float
+        ``1 - rho`` of the (coupled) Lyapunov operators, the smaller of the
+        user's and the eavesdropper's: the expectations are finite iff it is
+        positive (``rho = a rho(A)^2`` and ``gamma_e rho(A)^2`` for i.i.d.).
+    """
+
+    plant: str
+    spectral_radius: float
+    trace_P_bar: float
+    trace_P_open_loop: float
+    trace_P_noise: float
+    gamma: float
+    gamma_bar: float
+    gamma_e: float
+    mu: float
+    J: float
+    J_e: float
+    mu_open_loop: float
+    admissible_lo: float
+    admissible_hi: float
+    noise: str
+    nominal_note: str | None = None
+    channel_model: str = ChannelModel.IID
+    boundedness_margin: float = float("nan")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return asdict(self)
+
+
+def analyse(plant: PlantSpec, channel: ChannelSpec, *, mu: float, noise: object = "paper",
+            ss: SteadyState | None = None) -> Analysis:
+    """Steady-state analysis at ``mu`` (Lemmas 2-3, Theorem 1).
+
+    Interval channels are analysed at their midpoints and the result says so
+    in ``nominal_note``.
+
+    Parameters
+    ----------
+    plant : PlantSpec
+        The plant.
+    channel : ChannelSpec
+        Channel qualities (intervals: their midpoints are used).
+    mu : float
+        Probability of sending noise, in ``[0, 1)``.
+    noise : {"paper", "matched"}, float or (n, n) array_like, optional
+        Noise choice.
+    ss : SteadyState, optional
+        Precomputed steady state of ``plant`` with ``noise``.
+
+    Returns
+    -------
+    Analysis
+    """
+    if mu is None:
+        raise SpecError("no mu to analyse: set encoding.mu in the spec or pass --mu")
+    note = None
+    if channel.is_interval:
+        note = ("channel has intervals " + ", ".join(f"{k} = {v}" for k, v in
+                                                      channel.to_dict().items()
+                                                      if isinstance(v, list))
+                + "; analysed at the nominal midpoint")
+        channel = channel.nominal()
+    ss = ss if ss is not None else steady_state(plant, noise)
+    if channel.is_markov:
+        return _analyse_markov(plant, channel, float(mu), ss, note)
+    mu_op = mu_open_loop(ss, channel.gamma_e)
+    a = float(legit_loss_probability(channel.gamma_bar, mu))
+    margin = 1.0 - max(a, channel.gamma_e) * plant.spectral_radius ** 2
+    return Analysis(plant=plant.name, spectral_radius=plant.spectral_radius,
+                    trace_P_bar=ss.trace_P_bar, trace_P_open_loop=ss.trace_P_open_loop,
+                    trace_P_noise=ss.trace_P_noise, gamma=channel.gamma,
+                    gamma_bar=channel.gamma_bar, gamma_e=channel.gamma_e, mu=float(mu),
+                    J=float(legit_error_trace(ss, channel.gamma_bar, mu)),
+                    J_e=float(eaves_error_trace(ss, channel.gamma_e, mu)),
+                    mu_open_loop=float(mu_op), admissible_lo=float(mu_op), admissible_hi=1.0,
+                    noise=ss.noise, nominal_note=note, boundedness_margin=margin)
+
+
+def _analyse_markov(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: SteadyState,
+                    note: str | None) -> Analysis:
+    """:func:`analyse` for Gilbert-Elliott channels: coupled Lyapunov equations (§10)."""
+    before, after = channel.user_chains()
+    eaves = channel.eaves_chain()
+    user = markov_legit_covariances(ss, after, mu)
+    eav = markov_eaves_covariances(ss, eaves, mu)
+    mu_op = markov_mu_open_loop(ss, eaves)
+    return Analysis(plant=plant.name, spectral_radius=plant.spectral_radius,
+                    trace_P_bar=ss.trace_P_bar, trace_P_open_loop=ss.trace_P_open_loop,
+                    trace_P_noise=ss.trace_P_noise, gamma=before.mean_loss,
+                    gamma_bar=after.mean_loss, gamma_e=eaves.mean_loss, mu=mu, J=user.trace,
+                    J_e=eav.trace, mu_open_loop=mu_op, admissible_lo=mu_op, admissible_hi=1.0,
+                    noise=ss.noise, nominal_note=note, channel_model=ChannelModel.GILBERT_ELLIOTT,
+                    boundedness_margin=min(user.margin, eav.margin))

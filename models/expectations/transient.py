@@ -1,0 +1,310 @@
+"""Exact expected covariances through the attack and the alarm (docs/theory.md §9).
+
+The time line is the Monte Carlo engine's (:mod:`models.montecarlo.engine`,
+:mod:`models.expectations.trajectory`), ``k = 0 .. steps-1``:
+
+* the user's channel drops a packet with probability ``gamma`` for
+  ``k < attack_time`` and ``gamma_bar`` from ``attack_time`` on;
+* the Shiryaev detector consumes ``lambda_k`` for ``k >= 1`` (``lambda_0``
+  is not observed) and alarms at ``tau``, the first ``k >= 1`` with
+  ``M_k <= h`` (eq:stop); the encoding (eq:scheme) is on from ``tau + 1``;
+* the eavesdropper receives nothing before ``attack_time``, then drops with
+  probability ``gamma_e``.
+
+The expectations are over the channels, the indicator **and** the alarm time.
+
+*User.*  Its losses drive both its covariance and the detector.  Given the
+outcome ``(lambda_k, u_k)`` the update of ``P_k`` is affine (``P_k = P^s_k``
+when the estimate arrives, ``A P_{k-1} A' + Q`` otherwise, eq:estlegitimate)
+and the detector's grid cell moves with the same ``lambda_k``
+(:class:`models.detection.log_odds_grid.LogOddsGrid`).  So the moments
+``X_k(c) = E[P_k 1{L_k in cell c, tau > k}]`` obey, with ``q_k = 1 - P(loss)``
+and the unweighted moves ``S_1`` (received) and ``S_0`` (lost) of the grid::
+
+    v_k = q_k S_1 v_{k-1} + (1 - q_k) S_0 v_{k-1}
+    X_k = q_k (S_1 v_{k-1}) P^s_k + (1 - q_k) S_0 (A X_{k-1} A' + Q v_{k-1})
+
+(before the alarm the encoding is off, so an arrival is an estimate); the
+absorbed rows give ``P(tau = k)`` and ``E[P_k 1{tau = k}]``.  After the
+alarm the detector no longer matters and, with ``a_k = 1 - q_k (1 - mu)``::
+
+    W_k = E[P_k 1{tau < k}] = (1 - a_k) P(tau < k) P^s_k
+                              + a_k (A E[P_{k-1} 1{tau <= k-1}] A' + Q P(tau < k))
+
+The grid pass (:func:`alarm_stream`) does not depend on ``mu``; the
+post-alarm recursion is cheap and is run for many ``mu`` at once.
+
+*Eavesdropper.*  Its channel is independent of the user's losses, hence of
+``tau``: ``E[P^e_k] = sum_t P(tau = t) E[P^e_k | tau = t]``, each term the
+finite-horizon recursion of :mod:`models.expectations.trajectory` with the encoding on
+from ``t + 1``.  That recursion is affine in the encoding indicator, so the
+mixture is the same recursion with the noise probability ``mu P(tau < k)``
+(computed here in one pass; the tests check it against the explicit mixture).
+
+*Independence shortcut.*  The same substitution for the user (noise with
+probability ``mu P(tau < k)``) treats ``P_k`` and ``tau`` as independent; it
+is biased, because the alarm comes after a burst of losses, when ``P_k`` is
+large (:func:`independent_legit_traces`, for comparison only).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.special import logit
+
+from eavesguard.models.base.errors import SpecError
+from eavesguard.models.base.validation import as_positive_int, as_probability
+from eavesguard.models.detection.log_odds_grid import LogOddsGrid
+from eavesguard.models.detection.shiryaev import DetectorParameters
+from eavesguard.models.expectations.steady import SteadyState
+from eavesguard.models.expectations.trajectory import sensor_covariances
+
+__all__ = ["AlarmStream", "alarm_stream", "check_horizon", "legit_traces", "eaves_traces",
+           "independent_legit_traces", "TRANSIENT_GRID", "SURVIVAL_FLOOR"]
+
+#: Default log-odds grid cells of the transient; coarser than the threshold design's 8192:
+#: every cell carries an ``n x n`` moment, and on the paper's example the per-step traces
+#: at 2048 cells differ from those at 8192 by about 3e-6 (2e-4 relative), far below the
+#: standard error of a 10^5-path Monte Carlo (benchmarks/transient.md).
+TRANSIENT_GRID = 2048
+#: Surviving (not yet alarmed) mass below which the grid pass stops: the remaining
+#: contributions are below the rounding of the totals (which are of order one).
+SURVIVAL_FLOOR = 1e-18
+
+
+@dataclass(frozen=True)
+class AlarmStream:
+    """What the grid pass of the detector gives, independent of ``mu``.
+
+    Attributes
+    ----------
+    alarm_pmf : (steps,) ndarray
+        ``P(tau = k)`` (index ``k``; ``0`` at ``k = 0``).
+    survival : (steps,) ndarray
+        ``P(tau > k)``.
+    alarm_moment, surviving_moment : (steps, n, n) ndarray
+        ``E[P_k 1{tau = k}]`` and ``E[P_k 1{tau > k}]`` (encoding still off).
+    received : (steps,) ndarray
+        ``q_k``, the user's arrival probability at step ``k``.
+    state_cov, sensor_cov : (steps, n, n) ndarray
+        ``Pi_k`` and ``P^s_k`` (:func:`models.expectations.trajectory.sensor_covariances`).
+    attack_time, steps, grid : int
+    h, kappa, gamma, gamma_bar : float
+    """
+
+    alarm_pmf: np.ndarray = field(repr=False)
+    survival: np.ndarray = field(repr=False)
+    alarm_moment: np.ndarray = field(repr=False)
+    surviving_moment: np.ndarray = field(repr=False)
+    received: np.ndarray = field(repr=False)
+    state_cov: np.ndarray = field(repr=False)
+    sensor_cov: np.ndarray = field(repr=False)
+    attack_time: int
+    steps: int
+    grid: int
+    h: float
+    kappa: float
+    gamma: float
+    gamma_bar: float
+
+    @property
+    def alarmed_before(self) -> np.ndarray:
+        """``P(tau < k)``, the probability that the encoding is on at step ``k``."""
+        out = np.zeros(self.steps)
+        out[1:] = np.cumsum(self.alarm_pmf)[:-1]
+        return out
+
+
+def check_horizon(attack_time: int, steps: int) -> tuple[int, int]:
+    """Validated ``(attack_time, steps)``: the attack must fall inside the horizon."""
+    steps = as_positive_int(steps, "steps", minimum=2)
+    attack = as_positive_int(attack_time, "attack_time", minimum=0)
+    if attack >= steps:
+        raise SpecError(f"attack_time must be inside the horizon: got attack_time = {attack}, "
+                        f"steps = {steps}; use a longer horizon (detector.horizon)")
+    return attack, steps
+
+
+def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: float, h: float,
+                 attack_time: int, steps: int, grid: int = TRANSIENT_GRID,
+                 Sigma0: np.ndarray | None = None, sensor: str = "steady") -> AlarmStream:
+    """Propagate the user's covariance jointly with the detector's grid state.
+
+    Parameters
+    ----------
+    ss : SteadyState
+        Plant, sensor filter, noise covariance.
+    gamma, gamma_bar : float
+        User's dropout probability before and from ``attack_time`` (eq:legitchannel).
+    kappa : float
+        Rate of the geometric prior of the Shiryaev detector.
+    h : float
+        Threshold on the no-change posterior (eq:stop), in ``(0, 1)``.
+    attack_time, steps : int
+        ``Lambda`` and the horizon (``k = 0 .. steps-1``).
+    grid : int, optional
+        Cells of the log-odds grid (at least 4; default :data:`TRANSIENT_GRID`).
+    Sigma0, sensor : optional
+        Initial state covariance and sensor filter, as in
+        :func:`models.expectations.trajectory.expected_covariance_trajectory`.
+
+    Returns
+    -------
+    AlarmStream
+    """
+    attack, steps = check_horizon(attack_time, steps)
+    params = DetectorParameters(gamma, gamma_bar, kappa)
+    c = float(logit(as_probability(h, "h")))
+    g = LogOddsGrid(params, c, as_positive_int(grid, "grid", minimum=4))
+    A, Q = ss.plant.A, ss.plant.Q
+    n = A.shape[0]
+    Pi, Ps = sensor_covariances(ss, steps, Sigma0=Sigma0, sensor=sensor)
+    q = np.where(np.arange(steps) < attack, 1.0 - params.gamma, 1.0 - params.gamma_bar)
+    pmf, surv = np.zeros(steps), np.zeros(steps)
+    alarm_mom, surv_mom = np.zeros((steps, n, n)), np.zeros((steps, n, n))
+    P0 = q[0] * Ps[0] + (1.0 - q[0]) * Pi[0]  # k = 0: no detector step, no encoding
+    surv[0], surv_mom[0] = 1.0, P0
+    v, X = np.zeros(g.N), np.zeros((g.N, n, n))
+    for lam, mass, mom in ((True, q[1], q[1] * Ps[1]),
+                           (False, 1.0 - q[1], (1.0 - q[1]) * (A @ P0 @ A.T + Q))):
+        absorbed, weights = g.start(lam) if g.dx > 0 else (True, None)
+        if absorbed:  # alarm at k = 1
+            pmf[1] += mass
+            alarm_mom[1] += mom
+        else:
+            v += mass * weights
+            X += weights[:, None, None] * mom
+    surv[1], surv_mom[1] = v.sum(), X.sum(axis=0)
+    if g.dx > 0:
+        _propagate(g, v, X, A, Q, Ps, q, pmf, surv, alarm_mom, surv_mom)
+    return AlarmStream(alarm_pmf=pmf, survival=surv, alarm_moment=alarm_mom,
+                       surviving_moment=surv_mom, received=q, state_cov=Pi, sensor_cov=Ps,
+                       attack_time=attack, steps=steps, grid=g.N, h=float(h),
+                       kappa=params.kappa, gamma=params.gamma, gamma_bar=params.gamma_bar)
+
+
+def _propagate(g: LogOddsGrid, v: np.ndarray, X: np.ndarray, A: np.ndarray, Q: np.ndarray,
+               Ps: np.ndarray, q: np.ndarray, pmf: np.ndarray, surv: np.ndarray,
+               alarm_mom: np.ndarray, surv_mom: np.ndarray) -> None:
+    """Steps ``k = 2 ..`` of the joint recursion of the module docstring (in place)."""
+    N, n = X.shape[0], A.shape[0]
+    S1, S0 = g.move(True), g.move(False)
+    AA, Qv = np.kron(A, A).T, Q.reshape(1, n * n)  # vec(A X A') = (A kron A) vec(X)
+    X = X.reshape(N, n * n)
+    block = np.empty((N, 1 + n * n))  # [mass | vec(A P A' + Q) per cell], moved by S0
+    for k in range(2, q.size):
+        m1 = S1 @ v  # mass after an arrival (row 0: absorbed)
+        block[:, 0] = v
+        np.matmul(X, AA, out=block[:, 1:])
+        block[:, 1:] += v[:, None] * Qv  # no estimate: A P A' + Q, per cell
+        lost = S0 @ block  # after a loss: mass and moments
+        # an arrival before the alarm is an estimate: P_k = P^s_k (eq:estlegitimate)
+        Xk = (q[k] * m1[:, None]) * Ps[k].reshape(1, n * n) + (1.0 - q[k]) * lost[:, 1:]
+        vk = q[k] * m1 + (1.0 - q[k]) * lost[:, 0]
+        pmf[k], alarm_mom[k] = vk[0], Xk[0].reshape(n, n)  # absorbed: tau = k
+        v, X = vk[1:], Xk[1:]
+        surv[k], surv_mom[k] = v.sum(), X.sum(axis=0).reshape(n, n)
+        if surv[k] < SURVIVAL_FLOOR:
+            break  # nothing left to alarm: the rest stays zero
+
+
+def _as_mus(mu: float | np.ndarray) -> np.ndarray:
+    mus = np.atleast_1d(np.asarray(mu, dtype=float))
+    if mus.ndim != 1 or not np.all((mus >= 0.0) & (mus < 1.0)):
+        bad = mus[~((mus >= 0.0) & (mus < 1.0))]
+        raise SpecError(f"mu must be in [0, 1); got {bad.ravel()[0] if bad.size else mu!r}")
+    return mus
+
+
+def legit_traces(stream: AlarmStream, ss: SteadyState, mu: float | np.ndarray) -> np.ndarray:
+    """Exact ``E tr P_k`` for each ``mu`` (the post-alarm recursion of the module docstring).
+
+    Parameters
+    ----------
+    stream : AlarmStream
+        The grid pass at the threshold ``h``.
+    ss : SteadyState
+        The same plant.
+    mu : float or (M,) array_like
+        Noise probabilities once the encoding is on, in ``[0, 1)``.
+
+    Returns
+    -------
+    (M, steps) ndarray
+    """
+    mus = _as_mus(mu)
+    A, Q = ss.plant.A, ss.plant.Q
+    n2 = A.size
+    AA = np.kron(A, A).T  # vec(A Z A') = (A kron A) vec(Z), on rows
+    on = stream.alarmed_before
+    Ps = stream.sensor_cov.reshape(-1, n2)
+    fixed = np.trace(stream.alarm_moment + stream.surviving_moment, axis1=1, axis2=2)
+    alarm = stream.alarm_moment.reshape(-1, n2)
+    diag = np.eye(A.shape[0]).reshape(n2)  # tr Z = vec(Z) . vec(I)
+    out = np.empty((mus.size, stream.steps))
+    Z = np.zeros((mus.size, n2))  # vec E[P_{k-1} 1{tau <= k-1}], one row per mu
+    for k in range(stream.steps):
+        a = (1.0 - stream.received[k] * (1.0 - mus))[:, None]  # no estimate once encoded
+        # W_k = (1 - a) P(tau < k) P^s_k + a (A Z A' + Q P(tau < k))
+        W = (1.0 - a) * (on[k] * Ps[k]) + a * (Z @ AA + on[k] * Q.reshape(n2))
+        out[:, k] = W @ diag
+        Z = W + alarm[k]
+    return out + fixed  # + tr E[P_k 1{tau = k}] + tr E[P_k 1{tau > k}]
+
+
+def _shortcut_recursion(stream: AlarmStream, ss: SteadyState, mus: np.ndarray, *,
+                        eaves: bool, gamma_e: float = 1.0) -> np.ndarray:
+    """The recursion of :mod:`models.expectations.trajectory`, noise probability ``mu P(tau < k)``.
+
+    """
+    A, Q = ss.plant.A, ss.plant.Q
+    Pi, Ps, on = stream.state_cov, stream.sensor_cov, stream.alarmed_before
+    out = np.empty((mus.size, stream.steps))
+    Y = np.broadcast_to(Pi[0], (mus.size,) + A.shape)
+    for k in range(stream.steps):
+        pred = Y if k == 0 else A @ Y @ A.T + Q  # no usable packet (Pi_0 at k = 0)
+        noise = (mus * on[k])[:, None, None]  # P(noise sent at k)
+        if not eaves:  # user: E of eq:estlegitimate
+            p_est = stream.received[k] * (1.0 - noise)
+            Y = p_est * Ps[k] + (1.0 - p_est) * pred
+        elif k < stream.attack_time:
+            Y = pred  # no eavesdropper channel before Lambda
+        else:  # E of eq:esteavesdropper, a noise packet gives Pi_k + Sigma_n
+            recv = (1.0 - noise) * Ps[k] + noise * (Pi[k] + ss.Sigma_noise)
+            Y = (1.0 - gamma_e) * recv + gamma_e * pred
+        out[:, k] = np.trace(Y, axis1=1, axis2=2)
+    return out
+
+
+def eaves_traces(stream: AlarmStream, ss: SteadyState, mu: float | np.ndarray, *,
+                 gamma_e: float) -> np.ndarray:
+    """Exact ``E tr P^e_k`` for each ``mu``: the finite-horizon recursion mixed over ``tau``.
+
+    Parameters
+    ----------
+    stream : AlarmStream
+    ss : SteadyState
+    mu : float or (M,) array_like
+    gamma_e : float
+        Eavesdropper's dropout probability from ``attack_time`` (eq:eavesdropperchannel).
+
+    Returns
+    -------
+    (M, steps) ndarray
+        Affine in ``mu`` at every step (the law of ``tau`` does not depend on ``mu``).
+    """
+    ge = as_probability(gamma_e, "gamma_e", low_open=False, high_open=False)
+    return _shortcut_recursion(stream, ss, _as_mus(mu), eaves=True, gamma_e=ge)
+
+
+def independent_legit_traces(stream: AlarmStream, ss: SteadyState,
+                             mu: float | np.ndarray) -> np.ndarray:
+    """The user's ``E tr P_k`` if ``P_k`` and ``tau`` were independent (biased; comparison only).
+
+    Returns
+    -------
+    (M, steps) ndarray
+    """
+    return _shortcut_recursion(stream, ss, _as_mus(mu), eaves=False)

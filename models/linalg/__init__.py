@@ -1,0 +1,1 @@
+"""Linear algebra: Lyapunov solutions and fast traces, Chebyshev interpolation."""

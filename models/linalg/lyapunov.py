@@ -1,0 +1,347 @@
+"""The discrete Lyapunov solution ``L(T, U)`` of eq:lyap, and fast traces.
+
+``L(T, U)`` is the unique solution ``V`` of ``V = T V T' + U`` (eq:lyap),
+equal to the series ``sum_j T^j U T'^j`` (eq:lyapsum) when ``rho(T) < 1``.
+Every expectation of the paper is such a solution with ``T = sqrt(a) A``, so
+:class:`ScaledLyapunovTraces` evaluates ``trace L(sqrt(a) A, U)`` for many
+values of ``a`` at once from one decomposition of ``A``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import scipy.linalg
+
+from eavesguard.models.base.errors import InaccurateSolutionWarning, SolverFailure, SpecError
+from eavesguard.models.base.tolerances import (
+    EIGVEC_COND_MAX,
+    LYAPUNOV_WARN_RTOL,
+    RESIDUAL_RTOL,
+    STABILITY_MARGIN,
+    TINY,
+)
+from eavesguard.models.base.validation import spectral_radius
+from eavesguard.models.linalg.chebyshev import chebyshev_interpolate
+
+__all__ = ["lyapunov_solution", "lyapunov_residual", "ScaledLyapunovTraces"]
+
+#: Up to this many eigen terms ``n^2`` the closed form is evaluated at every value of
+#: ``a``; above it, at Chebyshev points only, and a checked interpolant gives the rest
+#: (``O(N)`` per value instead of ``O(n^2)``).
+_EIGEN_DIRECT_MAX_TERMS = 9
+
+
+def lyapunov_residual(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> float:
+    """Relative residual ``|V - T V T' - U|_F / |V|_F`` of eq:lyap, in extended precision.
+
+    The products are formed in ``numpy.longdouble`` (64-bit mantissa on x86-64
+    Linux; plain double where the platform has no wider type), so the residual
+    of an accurate solution is not swamped by the rounding of ``T V T'``.
+    """
+    Tl, Vl = T.astype(np.longdouble), V.astype(np.longdouble)
+    R = Vl - Tl @ Vl @ Tl.T - U.astype(np.longdouble)
+    return float(np.linalg.norm(R.astype(float)) / max(np.linalg.norm(V), TINY))
+
+
+def _stein_schur(T: np.ndarray, U: np.ndarray, schur: tuple | None = None) -> np.ndarray:
+    """``V = T V T' + U`` through the complex Schur form ``T = Z S Z^H`` (backward stable).
+
+    The triangular Stein equation is solved column by column
+    (:func:`_solve_triangular_stein`); unlike the Kronecker solve of
+    ``(I - T (x) T) vec V = vec U`` it does not form the (possibly nearly
+    singular, badly scaled) ``n^2 x n^2`` matrix.  ``schur`` reuses ``(S, Z)``.
+    """
+    S, Z = schur if schur is not None else _schur(T)
+    Ut = Z.conj().T @ U @ Z
+    X = _solve_triangular_stein(S, np.ones(1), Ut[None])[0]
+    V = np.real(Z @ X @ Z.conj().T)
+    return 0.5 * (V + V.T)
+
+
+def _schur(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return scipy.linalg.schur(np.asarray(T, dtype=float).astype(complex), output="complex")
+
+
+#: Steps of iterative refinement after the Schur solve (each kept only if it helps).
+_REFINE_STEPS = 3
+
+
+def _backward_error(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> tuple[float, np.ndarray]:
+    """``|R| / (|T|^2 |V| + |U|)`` with ``R = U + T V T' - V`` in extended precision, and ``R``."""
+    Tl, Vl = T.astype(np.longdouble), V.astype(np.longdouble)
+    R = (U.astype(np.longdouble) + Tl @ Vl @ Tl.T - Vl).astype(float)
+    scale = np.linalg.norm(T) ** 2 * np.linalg.norm(V) + np.linalg.norm(U)
+    return float(np.linalg.norm(R) / max(scale, TINY)), 0.5 * (R + R.T)
+
+
+def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Schur solve, then refinement ``V += L(T, R)`` with ``R`` in extended precision.
+
+    Returns the solution, its backward error (:func:`_backward_error`) and an
+    estimate of its relative error, ``|L(T, R)| / |V|`` (the correction a
+    further step would make, the usual estimate of iterative refinement).  A
+    refinement step is kept
+    only when it halves the backward error, so it never makes a solution
+    worse, and refinement stops at the extended-precision floor.
+    """
+    schur = _schur(T)
+    V = _stein_schur(T, U, schur)
+    err, R = _backward_error(T, U, V)
+    for _ in range(_REFINE_STEPS):
+        if err <= 1e-18:
+            break
+        nxt = (V.astype(np.longdouble) + _stein_schur(T, R, schur)).astype(float)
+        nerr, nR = _backward_error(T, U, nxt)
+        if not nerr < 0.5 * err:
+            break
+        V, err, R = 0.5 * (nxt + nxt.T), nerr, nR
+    nxt = _stein_schur(T, R, schur)  # the next correction estimates the remaining error
+    return V, err, float(np.linalg.norm(nxt) / max(np.linalg.norm(V), TINY))
+
+
+def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.ndarray:
+    """Solve ``V = T V T' + U`` (eq:lyap), the paper's ``L(T, U)`` (eq:lyapsol).
+
+    The existence condition ``rho(T) < 1`` is checked before the solve and the
+    relative residual after it (python-control's ``dlyap`` does neither).  The
+    solve is a complex Schur (Bartels-Stewart/Kitagawa) solve followed by
+    iterative refinement with the residual in extended precision, which keeps
+    its accuracy for ill-conditioned eigenvectors where the Kronecker solve
+    loses many digits (docs/numerics.md).
+
+    Parameters
+    ----------
+    T : (n, n) ndarray
+        Schur-stable matrix.
+    U : (n, n) ndarray
+        Symmetric right-hand side.
+    name : str, optional
+        What ``T`` is, for the error message.
+
+    Returns
+    -------
+    V : (n, n) ndarray
+        The symmetric solution.
+
+    Raises
+    ------
+    SpecError
+        If ``rho(T) >= 1`` (no stabilising solution: the series diverges).
+    SolverFailure
+        If the residual exceeds ``RESIDUAL_RTOL``.
+
+    Warns
+    -----
+    InaccurateSolutionWarning
+        If the error estimate ``|L(T, R)| / |V|`` of the refined solution stays
+        above ``LYAPUNOV_WARN_RTOL`` (the achieved relative residual and the
+        estimate are in the message).
+    """
+    rho = spectral_radius(T)
+    if not rho < 1.0 - STABILITY_MARGIN:
+        raise SpecError(f"L({name}, U) needs rho({name}) < 1 (eq:lyapsum converges only then); "
+                        f"got rho = {rho:.6g}")
+    T = np.asarray(T, dtype=float)
+    U = np.asarray(U, dtype=float)
+    V, err, estimate = _refined(T, U)
+    res = lyapunov_residual(T, U, V)
+    if not res <= RESIDUAL_RTOL:
+        raise SolverFailure(f"Lyapunov solve for L({name}, U) has relative residual {res:.3g} "
+                            f"> {RESIDUAL_RTOL:g}; {name} is too close to instability")
+    if estimate > LYAPUNOV_WARN_RTOL:
+        warnings.warn(f"Lyapunov solve for L({name}, U): relative residual {res:.3g} after "
+                      f"iterative refinement, but {name} is so ill-conditioned that the relative "
+                      f"error is about {estimate:.3g} (above {LYAPUNOV_WARN_RTOL:g})",
+                      InaccurateSolutionWarning, stacklevel=2)
+    return V
+
+
+def _solve_triangular_stein(T: np.ndarray, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
+    """Solve ``X = a T X T^H + Ut`` for upper-triangular ``T``, a batch of ``a``, ``(N, n, n)``."""
+    n = T.shape[0]
+    N = a.size
+    X = np.zeros((N, n, n), dtype=complex)
+    eye = np.eye(n)
+    for j in range(n - 1, -1, -1):
+        # column j: (I - a conj(T_jj) T) x_j = U~_j + a sum_{l>j} conj(T_jl) T x_l
+        rhs = np.array(Ut[:, :, j], dtype=complex)
+        if j < n - 1:
+            tail = X[:, :, j + 1:] @ T[j, j + 1:].conj()  # sum_l conj(T_jl) x_l
+            rhs += a[:, None] * (tail @ T.T)
+        lhs = eye[None] - (a * np.conj(T[j, j]))[:, None, None] * T[None]
+        X[:, :, j] = np.linalg.solve(lhs, rhs[..., None])[..., 0]
+    return X
+
+
+class ScaledLyapunovTraces:
+    """Evaluate ``trace L(sqrt(a) A, U)`` for many scalars ``a`` at once.
+
+    With ``A = V diag(d) V^-1`` and ``U~ = V^-1 U V^-H``,
+    ``L(sqrt(a) A, U) = V [U~_ik / (1 - a d_i conj(d_k))] V^H``, so its trace is
+    ``sum_ik G_ik / (1 - a d_i conj(d_k))`` with ``G = U~ * (V^H V)^T``: one
+    ``O(n^3)`` decomposition, then ``O(n^2)`` per value of ``a`` (for ``n > 3``,
+    evaluated at Chebyshev points of the range of ``a`` only and interpolated,
+    with the accuracy checked, :mod:`models.linalg.chebyshev`).
+
+    For a defective or nearly defective ``A`` (eigenvector condition number
+    above ``EIGVEC_COND_MAX``, e.g. a Jordan block) the eigen-based formula
+    loses about ``cond(V)^2`` times the machine precision, so a complex Schur
+    form ``A = Z T Z^H`` is used instead: the triangular Stein equation is
+    solved column by column, batched over ``a``, at Chebyshev points of the
+    requested range of ``a``, and an adaptive Chebyshev interpolant (checked
+    against exact solves between the nodes, :mod:`models.linalg.chebyshev`) gives the
+    other values in ``O(N)`` each.
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+        Schur-stable plant matrix.
+
+    Attributes
+    ----------
+    method : {"eigen", "schur"}
+        Which evaluation is in use.
+    a_max : float
+        ``1 / rho(A)^2``; values ``a >= a_max`` have no solution.
+    """
+
+    def __init__(self, A: np.ndarray):
+        self.A = np.asarray(A, dtype=float)
+        self.n = self.A.shape[0]
+        d, V = np.linalg.eig(self.A)
+        rho = float(np.max(np.abs(d)))
+        self.a_max = np.inf if rho * rho == 0 else 1.0 / (rho * rho)  # rho^2 may underflow
+        cond = np.linalg.cond(V)
+        if np.isfinite(cond) and cond <= EIGVEC_COND_MAX:
+            self.method = "eigen"
+            self._d, self._V = d, V
+            self._Vinv = np.linalg.inv(V)
+            self._gram_T = (V.conj().T @ V).T  # (V^H V)^T, the trace weights
+            self._denominator = np.outer(d, d.conj()).ravel()  # d_i conj(d_k)
+        else:
+            self.method = "schur"
+            T, Z = scipy.linalg.schur(self.A.astype(complex), output="complex")
+            self._T, self._Z = T, Z
+
+    def _check_a(self, a: np.ndarray) -> None:
+        if np.any(~np.isfinite(a)) or np.any(a < 0) or np.any(a >= self.a_max):
+            raise SpecError(f"trace L(sqrt(a) A, U) needs 0 <= a < 1/rho(A)^2 = {self.a_max:.6g}; "
+                            f"got a in [{np.min(a):.6g}, {np.max(a):.6g}]")
+
+    def traces(self, a: np.ndarray | float, U: np.ndarray, *, chunk: int = 65536) -> np.ndarray:
+        """Return ``trace L(sqrt(a) A, U)`` for every entry of ``a``.
+
+        Parameters
+        ----------
+        a : float or (N,) array_like
+            Scalars in ``[0, 1/rho(A)^2)``.
+        U : (n, n) ndarray
+            Symmetric right-hand side.
+        chunk : int, optional
+            Values of ``a`` processed at once (bounds memory at ``chunk * n^2``).
+
+        Returns
+        -------
+        t : ndarray
+            Same shape as ``a``.
+        """
+        a_arr = np.asarray(a, dtype=float)
+        flat = a_arr.ravel()
+        self._check_a(flat)
+        if self.method == "schur":  # one interpolant for the whole range (chunked inside)
+            return self._traces_schur(flat, U).reshape(a_arr.shape)
+
+        def exact(t: np.ndarray) -> np.ndarray:
+            out = np.empty(t.shape)
+            for start in range(0, t.size, chunk):
+                out[start:start + chunk] = self._traces_eigen(t[start:start + chunk], U)
+            return out[None, :]
+
+        if self.n * self.n > _EIGEN_DIRECT_MAX_TERMS:  # O(N) per value beats O(n^2)
+            return chebyshev_interpolate(exact, flat)[0].reshape(a_arr.shape)
+        return exact(flat)[0].reshape(a_arr.shape)
+
+    def _traces_eigen(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
+        Ut = self._Vinv @ U @ self._Vinv.conj().T  # U~ = V^-1 U V^-H
+        G = (Ut * self._gram_T).ravel()  # trace weights G_ik
+        denom = 1.0 - a[:, None] * self._denominator[None, :]  # 1 - a d_i conj(d_k)
+        return np.real((G[None, :] / denom).sum(axis=1))
+
+    def affine_traces(self, a: np.ndarray | float, U0: np.ndarray, U1: np.ndarray, *,
+                      chunk: int = 32768) -> tuple[np.ndarray, np.ndarray]:
+        """Trace of ``X(a) = L(sqrt(a) A, (1 - a) U0 + a U1)`` and its derivative in ``a``.
+
+        Differentiating ``X = a A X A' + (1 - a) U0 + a U1`` gives
+        ``X' = a A X' A' + (A X A' + U1 - U0)``, a second Lyapunov equation
+        with the same operator.  With ``U0 = P_bar`` and ``U1 = Q`` this is
+        ``J`` of Lemma 2 as a function of ``a`` and ``dJ/da`` (docs/theory.md §2,
+        fact 2: ``J`` is convex and increasing in ``a``).
+
+        Parameters
+        ----------
+        a : float or (N,) array_like
+            Scalars in ``[0, 1/rho(A)^2)``.
+        U0, U1 : (n, n) ndarray
+            Right-hand sides at ``a = 0`` and ``a = 1``.
+
+        Returns
+        -------
+        trace, derivative : ndarray
+            Shaped like ``a``.
+        """
+        a_arr = np.asarray(a, dtype=float)
+        flat = a_arr.ravel()
+        self._check_a(flat)
+        if self.method == "schur":  # one interpolant for the whole range
+            tr, dtr = self._affine_schur(flat, U0, U1)
+            return tr.reshape(a_arr.shape), dtr.reshape(a_arr.shape)
+
+        def exact(t: np.ndarray) -> np.ndarray:
+            out = np.empty((2, t.size))
+            for start in range(0, t.size, chunk):
+                out[:, start:start + chunk] = self._affine_eigen(t[start:start + chunk], U0, U1)
+            return out
+
+        both = (chebyshev_interpolate(exact, flat) if self.n * self.n > _EIGEN_DIRECT_MAX_TERMS
+                else exact(flat))
+        return both[0].reshape(a_arr.shape), both[1].reshape(a_arr.shape)
+
+    def _affine_eigen(self, a: np.ndarray, U0: np.ndarray, U1: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        Vi, Vih = self._Vinv, self._Vinv.conj().T
+        t0, t1 = (Vi @ U0 @ Vih).ravel(), (Vi @ U1 @ Vih).ravel()  # eigen coordinates
+        w = self._gram_T.ravel()
+        den = 1.0 - a[:, None] * self._denominator[None, :]  # 1 - a d_i conj(d_k)
+        Xt = ((1.0 - a[:, None]) * t0 + a[:, None] * t1) / den  # X~ of the fixed point
+        Xpt = (self._denominator * Xt + (t1 - t0)) / den  # X'~ = (A X A' + U1 - U0)~ / den
+        return np.real(Xt @ w), np.real(Xpt @ w)
+
+    def _affine_schur(self, a: np.ndarray, U0: np.ndarray, U1: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        T, Z = self._T, self._Z
+        U0t, U1t = Z.conj().T @ U0 @ Z, Z.conj().T @ U1 @ Z  # Schur coordinates
+
+        def exact(t: np.ndarray) -> np.ndarray:
+            rhs = (1.0 - t)[:, None, None] * U0t + t[:, None, None] * U1t
+            X = self._solve_schur(t, rhs)
+            Xp = self._solve_schur(t, T @ X @ T.conj().T + (U1t - U0t))  # A X A' + U1 - U0
+            return np.real(np.stack([np.trace(X, axis1=1, axis2=2),
+                                     np.trace(Xp, axis1=1, axis2=2)]))
+
+        both = chebyshev_interpolate(exact, a)
+        return both[0], both[1]
+
+    def _traces_schur(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
+        Ut = self._Z.conj().T @ U @ self._Z  # X~ = a T X~ T^H + U~ in Schur coordinates
+
+        def exact(t: np.ndarray) -> np.ndarray:
+            X = self._solve_schur(t, np.broadcast_to(Ut, (t.size,) + Ut.shape))
+            return np.real(np.trace(X, axis1=1, axis2=2))[None, :]
+
+        return chebyshev_interpolate(exact, a)[0]
+
+    def _solve_schur(self, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
+        """Solve ``X = a T X T^H + Ut`` for a batch of ``a`` and right-hand sides ``(N, n, n)``."""
+        return _solve_triangular_stein(self._T, a, Ut)

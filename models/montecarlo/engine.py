@@ -1,0 +1,518 @@
+"""Monte Carlo of the whole loop: plant, sensor filter, channels, alarm, encoding, estimators.
+
+Simulates many independent paths of the system of the paper on the time line
+of :mod:`models.expectations.trajectory` and averages the squared errors
+``|x_k - x_hat_k|^2`` of the legitimate user (eq:estlegitimate) and of the
+naive eavesdropper (eq:eveasdropperestimation) along the simulated
+estimators, not the covariance recursions.  The **direct** form samples
+``|x - x_hat|^2`` itself; the **innovation** form (the default where it
+applies) samples ``|x_s - x_hat|^2`` and adds ``tr P_bar``, since
+``E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2`` (docs/theory.md §2, fact 6):
+exact in expectation, with a smaller variance, but not the squared error of
+one realised ``x``.  Their steady-state averages estimate ``J`` and ``J_e``
+(eq:tracelegitimate, eq:treavesdropper); per-step means estimate the traces
+of :func:`models.expectations.trajectory.expected_covariance_trajectory`.
+
+* The alarm ``nu_k`` is either known (encoding from ``attack_time``) or
+  raised by the Shiryaev detector of docs/theory.md §3 on the user's packet
+  arrivals ``lambda_k``, ``k >= 1``; with an alarm at ``tau`` the encoding is
+  active from ``tau + 1``.
+* The indicator ``u_k`` of eq:scheme comes from the keyed PRF of
+  :mod:`models.system.indicator`, never from the simulation generators.
+* Paths run in chunks of whole generator blocks (see
+  :mod:`models.montecarlo.loop`), so memory is bounded by the chunk and a
+  seed gives the same result for every chunk size.  Confidence intervals
+  treat paths as independent: the per-path time averages over
+  ``k >= burn_in`` are i.i.d. across paths, and the 95 % interval of their
+  mean is ``mean +- t se`` with the Student t quantile for ``paths - 1``
+  degrees of freedom (exact for normal averages; 1.96 would cover only
+  about 88 % with 5 paths).  One path has no interval (``None``, with
+  ``ci_note``).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from eavesguard.models.base.choices import DetectorKind, Form, KeySource, Sensor
+from eavesguard.models.base.errors import SpecError
+from eavesguard.models.base.executors import (
+    Mapper,
+    available_cpus,
+    process_pool_mapper,
+    thread_pool_mapper,
+)
+from eavesguard.models.base.validation import (
+    as_choice,
+    as_positive_int,
+    as_probability,
+    check_covariance,
+    require_finite,
+)
+from eavesguard.models.expectations.steady import SteadyState, steady_state
+from eavesguard.models.montecarlo.limits import check_run_size
+from eavesguard.models.montecarlo.loop import (
+    BLOCK_PATHS,
+    ChunkOutput,
+    LoopConfig,
+    MarkovLoss,
+    run_chunk,
+)
+from eavesguard.models.montecarlo.result import CONFIDENCE, METHODS, NO_CI_NOTE, SimulationResult
+from eavesguard.models.montecarlo.stats import (
+    DetectionStats,
+    SimulationSamples,
+    build_samples,
+    detection_stats,
+    mean_ci,
+    per_step,
+    t_quantile,
+)
+from eavesguard.models.system.channels import ChannelSpec
+from eavesguard.models.system.gilbert_elliott import GilbertElliott
+from eavesguard.models.system.indicator import KeyedIndicator, bernoulli_threshold, resolve_key
+
+__all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
+           "DetectionStats", "DEFAULT_CHUNK_PATHS",
+           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes"]
+
+#: Default chunk: 4 blocks of 1024 paths (working arrays stay in the L2 cache for n = 2).
+DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
+#: Runs of at least this many path-steps use every CPU when ``processes`` is not given
+#: (about 1.5 s in one process; starting the workers costs about 0.5 s).
+AUTO_PROCESSES_WORK = 2 * 10**7
+def _sqrt_psd(M: np.ndarray) -> np.ndarray:
+    """``L`` with ``L L' = M`` for a symmetric positive semidefinite ``M``."""
+    w, V = np.linalg.eigh(0.5 * (M + M.T))
+    return V * np.sqrt(np.clip(w, 0.0, None))
+
+
+def _gains(ss: SteadyState, steps: int, sensor: str, prior: np.ndarray) -> np.ndarray:
+    """Sensor gains ``K_k`` (steady, or the Riccati recursion from ``prior``)."""
+    if sensor == Sensor.STEADY:
+        return np.broadcast_to(ss.filter.K, (steps,) + ss.filter.K.shape)
+    A, C, Q, R = ss.plant.A, ss.plant.C, ss.plant.Q, ss.plant.R
+    out, M = np.empty((steps,) + ss.filter.K.shape), np.array(prior, dtype=float)
+    for k in range(steps):
+        K = np.linalg.solve(C @ M @ C.T + R, C @ M).T  # K_k = M C' (C M C' + R)^-1
+        out[k] = K
+        P = M - K @ C @ M  # measurement update
+        M = A @ (0.5 * (P + P.T)) @ A.T + Q  # time update
+    return out
+
+
+
+@dataclass(frozen=True)
+class _Run:
+    """The checked settings of one run (the first step of :func:`simulate`)."""
+
+    paths: int
+    steps: int
+    seed: int
+    attack: int
+    burn_in: int
+    gamma: float
+    gamma_bar: float
+    gamma_e: float
+    mu: float
+    detector: str
+    h: float | None
+    kappa: float | None
+    sensor: str
+    form: str
+    stationary: bool
+    keep: int
+    detector_args: dict | None
+
+
+def _check_run(*, paths, steps, seed, attack_time, burn_in, gamma, gamma_bar, gamma_e, mu,
+               detector, h, kappa, sensor, form, keep_paths, Sigma0, float32_ok) -> _Run:
+    """Validate the settings of :func:`simulate` and resolve ``form="auto"``.
+
+    ``float32_ok``: the covariances fit the float32 state of the innovation form
+    (:func:`_fits_float32`); otherwise ``"auto"`` runs the direct form in float64.
+    """
+    paths = as_positive_int(paths, "paths")
+    steps = as_positive_int(steps, "steps")
+    burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
+    if burn_in >= steps:
+        raise SpecError(f"burn_in must be shorter than the run: got burn_in = {burn_in}, "
+                        f"steps = {steps}; lower burn_in or run more steps")
+    detector = as_choice(detector, "detector", DetectorKind)
+    sensor = as_choice(sensor, "sensor", Sensor)
+    form = as_choice(form, "form", Form)
+    keep = as_positive_int(keep_paths, "keep_paths", minimum=0)
+    if keep > paths:
+        raise SpecError(f"keep_paths must be at most paths = {paths}; got {keep}")
+    g = as_probability(gamma, "gamma", low_open=False)
+    gb = as_probability(gamma_bar, "gamma_bar", low_open=False, high_open=False)
+    det_args = None
+    if detector is DetectorKind.SHIRYAEV:
+        if h is None or kappa is None:
+            raise SpecError("detector 'shiryaev' needs the threshold h and the prior rate kappa "
+                            "(set detector.h and detector.kappa in the spec)")
+        h, kappa = as_probability(h, "h"), as_probability(kappa, "kappa")
+        det_args = {"gamma": g, "gamma_bar": gb, "kappa": kappa}
+    stationary = Sigma0 is None and sensor is Sensor.STEADY
+    if form is Form.INNOVATION and not stationary:
+        raise SpecError("form 'innovation' needs the steady sensor filter and a stationary "
+                        "start (no Sigma0); use form 'direct'")
+    if form == "innovation" and not float32_ok:
+        raise SpecError(f"form 'innovation' runs in float32, whose range cannot hold this run "
+                        f"(tr P_OP, tr P_n outside [{_FLOAT32_SAFE[0]:g}, "
+                        f"{_FLOAT32_SAFE[1]:g}]); use form 'direct' (float64)")
+    stationary_f32 = stationary and float32_ok
+    return _Run(paths=paths, steps=steps, seed=as_positive_int(seed, "seed", minimum=0),
+                attack=as_positive_int(attack_time, "attack_time", minimum=0), burn_in=burn_in,
+                gamma=g, gamma_bar=gb,
+                gamma_e=as_probability(gamma_e, "gamma_e", low_open=False, high_open=False),
+                mu=as_probability(mu, "mu", low_open=False), detector=detector, h=h,
+                kappa=kappa, sensor=sensor,
+                form=(Form.INNOVATION if stationary_f32 else Form.DIRECT) if form is Form.AUTO
+                else form,
+                stationary=stationary, keep=keep, detector_args=det_args)
+
+
+#: Covariance traces the float32 state of the innovation form holds with room for the
+#: squares of 6.7-sigma draws (float32 spans about 1.2e-38 to 3.4e38).
+_FLOAT32_SAFE = (1e-15, 1e15)
+
+
+def _fits_float32(ss: SteadyState) -> bool:
+    """Whether ``tr P_OP`` and ``tr P_n`` lie in :data:`_FLOAT32_SAFE`."""
+    lo, hi = _FLOAT32_SAFE
+    return all(lo <= t <= hi for t in (ss.trace_P_open_loop, ss.trace_P_noise))
+
+
+def default_processes(paths: int, steps: int) -> int:
+    """Worker processes of a run when none are given: every CPU for a long run, else 1.
+
+    A run of at least :data:`AUTO_PROCESSES_WORK` path-steps uses
+    :func:`models.base.executors.available_cpus` processes (starting them costs about
+    half a second, benchmarks/montecarlo.md); a shorter one stays in this process.
+    """
+    return available_cpus() if paths * steps >= AUTO_PROCESSES_WORK else 1
+
+
+def _plan_chunks(run: _Run, ss: SteadyState, *, chunk_paths: int | None, concurrent: int,
+                 memory_reserve: int) -> list[range]:
+    """Split the generator blocks into chunks (enough to keep every worker busy) and
+    refuse runs beyond the size limits.  Chunking does not change the result."""
+    chunk = DEFAULT_CHUNK_PATHS if chunk_paths is None else as_positive_int(chunk_paths,
+                                                                            "chunk_paths")
+    n_blocks = -(-run.paths // BLOCK_PATHS)
+    per_chunk = max(1, min(-(-chunk // BLOCK_PATHS), -(-n_blocks // concurrent)))
+    check_run_size(paths=run.paths, steps=run.steps, n=ss.plant.A.shape[0],
+                   m=ss.plant.C.shape[0], blocks_per_chunk=per_chunk, concurrent=concurrent,
+                   keep_paths=run.keep, shiryaev=run.detector is DetectorKind.SHIRYAEV,
+                   time_varying=run.sensor is not Sensor.STEADY, extra_bytes=memory_reserve)
+    return [range(b0, min(b0 + per_chunk, n_blocks)) for b0 in range(0, n_blocks, per_chunk)]
+
+
+def _markov_loss(chains: tuple | None) -> MarkovLoss | None:
+    """64-bit thresholds of the Gilbert-Elliott chains ``(before, after, eaves)``."""
+    if chains is None:
+        return None
+
+    def thresholds(ch: GilbertElliott) -> tuple[int, int, int, int, int]:
+        if ch.is_interval:
+            raise SpecError(f"{ch.name} has interval probabilities; simulate a point chain "
+                            "(its nominal())")
+        return tuple(_lossless(float(p)) for p in (ch.stationary[1], ch.p_gb, ch.p_bg,
+                                                   ch.loss_good, ch.loss_bad))
+    return MarkovLoss(*(thresholds(ch) for ch in chains))
+
+
+def _loop_config(ss: SteadyState, run: _Run, prior: np.ndarray,
+                 indicator: KeyedIndicator, markov: tuple | None = None) -> LoopConfig:
+    """The prepared matrices, square roots, gains and thresholds of the loop."""
+    kf, st = ss.filter, run.stationary
+    return LoopConfig(
+        A=np.array(ss.plant.A), C=np.array(ss.plant.C),
+        L_Q=np.linalg.cholesky(ss.plant.Q), L_R=np.linalg.cholesky(ss.plant.R),
+        L_noise=_sqrt_psd(ss.Sigma_noise), gains=_gains(ss, run.steps, run.sensor, prior),
+        G_innov=kf.K @ np.linalg.cholesky(kf.innovation_cov),  # K eps, eps ~ N(0, C M C' + R)
+        L_est0=_sqrt_psd(ss.P_open_loop - ss.P_bar) if st else None,
+        L_err0=_sqrt_psd(ss.P_bar) if st else None,
+        L_state0=np.linalg.cholesky(prior), trace_P_bar=ss.trace_P_bar, form=run.form,
+        stationary=st, paths=run.paths, steps=run.steps, burn_in=run.burn_in,
+        attack_time=run.attack, seed=run.seed, t_gamma=bernoulli_threshold(run.gamma),
+        t_gamma_bar=_lossless(run.gamma_bar), t_gamma_e=_lossless(run.gamma_e),
+        indicator=indicator, detector=run.detector, detector_args=run.detector_args,
+        h=run.h, keep_paths=run.keep, markov=_markov_loss(markov))
+
+
+def _chunk_task(task: tuple[LoopConfig, range]) -> ChunkOutput:
+    """One mapper task: :func:`models.montecarlo.loop.run_chunk` on ``(cfg, blocks)``."""
+    cfg, blocks = task
+    return run_chunk(cfg, blocks)
+
+
+def _run_chunks(cfg: LoopConfig, chunks: list[range], *, mapper: Mapper | None,
+                processes: int, workers: int,
+                progress: Callable[[int, int], None] | None) -> list[ChunkOutput]:
+    """Run the chunks on ``mapper``, or in this process / a local pool; results in order."""
+    done, total, lock = [0], cfg.paths * cfg.steps, threading.Lock()
+
+    def tick(count: int) -> None:
+        with lock:
+            done[0] += count
+            progress(done[0], total)
+
+    def chunk_done(i: int) -> None:  # progress of a mapper: whole chunks as they finish
+        if progress is not None:
+            tick(min(cfg.paths - chunks[i].start * BLOCK_PATHS, len(chunks[i]) * BLOCK_PATHS)
+                 * cfg.steps)
+
+    tasks = [(cfg, blocks) for blocks in chunks]
+    if mapper is not None:
+        return mapper(_chunk_task, tasks, done=chunk_done)
+    if processes > 1 and len(chunks) > 1:
+        with process_pool_mapper(processes) as pool_map:
+            return pool_map(_chunk_task, tasks, done=chunk_done)
+    step_tick = tick if progress is not None else None
+    if workers == 1 or len(chunks) == 1:
+        return [run_chunk(cfg, blocks, step_tick) for blocks in chunks]
+    with thread_pool_mapper(workers) as thread_map:
+        return thread_map(lambda task: run_chunk(*task, step_tick), tasks)
+
+
+def _summarise(ss: SteadyState, run: _Run, parts: list[ChunkOutput], *,
+               indicator: KeyedIndicator, key_source: str, Sigma0: np.ndarray | None,
+               chunk_paths: int) -> SimulationResult:
+    """Per-step means, steady-state averages with intervals, detection and samples."""
+    stack = {name: np.concatenate([getattr(p, name) for p in parts])
+             for name in ("step_legit", "step_legit_sq", "step_eaves", "step_eaves_sq",
+                          "path_legit", "path_eaves")}
+    with np.errstate(over="ignore", invalid="ignore"):  # refused below, in one line
+        mse_l, mse_l_se = per_step(stack["step_legit"], stack["step_legit_sq"], run.paths)
+        mse_e, mse_e_se = per_step(stack["step_eaves"], stack["step_eaves_sq"], run.paths)
+        avg = run.steps - run.burn_in
+        J, J_se, J_ci = mean_ci(stack["path_legit"] / avg, CONFIDENCE)
+        Je, Je_se, Je_ci = mean_ci(stack["path_eaves"] / avg, CONFIDENCE)
+    require_finite([mse_l, mse_e, J, Je] + [x for x in (J_se, Je_se) if x is not None],
+                   f"the simulated squared errors (tr P_n = {ss.trace_P_noise:.3g}; their sums "
+                   "of squares give the standard errors)",
+                   "use a smaller encoding.noise; the analytic J and J_e ('eavesguard analyse') "
+                   "need no simulation")
+    tau = (np.concatenate([p.detection for p in parts]) if run.detector is DetectorKind.SHIRYAEV
+           else None)
+    samples = None
+    if run.keep:
+        samples = build_samples(ss, [p.kept for p in parts if p.kept is not None], indicator,
+                                steps=run.steps, attack_time=run.attack, Sigma0=Sigma0,
+                                sensor=run.sensor, form=run.form)
+    return SimulationResult(
+        paths=run.paths, steps=run.steps, seed=run.seed, burn_in=run.burn_in,
+        attack_time=run.attack, gamma=run.gamma, gamma_bar=run.gamma_bar,
+        gamma_e=run.gamma_e, mu=run.mu, detector=run.detector, h=run.h, kappa=run.kappa,
+        noise=ss.noise, sensor=run.sensor, form=run.form,
+        key_fingerprint=indicator.fingerprint, key_source=key_source,
+        key_hex=indicator.key.hex() if key_source == KeySource.RANDOM else None,
+        mse_legit=mse_l, mse_eaves=mse_e, mse_legit_se=mse_l_se, mse_eaves_se=mse_e_se,
+        J_mc=J, J_mc_se=J_se, J_mc_ci=J_ci, J_e_mc=Je, J_e_mc_se=Je_se, J_e_mc_ci=Je_ci,
+        detection_times=tau,
+        detection=None if tau is None else detection_stats(tau, run.attack, run.steps),
+        samples=samples, chunk_paths=chunk_paths, block_paths=BLOCK_PATHS,
+        confidence=CONFIDENCE, ci_quantile=t_quantile(run.paths, CONFIDENCE),
+        ci_note=NO_CI_NOTE if run.paths < 2 else None)
+
+
+def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float, mu: float,
+             paths: int, steps: int, seed: int, attack_time: int = 0, detector: str = "known",
+             h: float | None = None, kappa: float | None = None, burn_in: int = 0,
+             key: str | bytes | None = None, sensor: str = "steady",
+             Sigma0: np.ndarray | None = None, keep_paths: int = 0,
+             chunk_paths: int | None = None, progress: Callable[[int, int], None] | None = None,
+             form: str = "auto", workers: int | None = None,
+             processes: int | None = None, mapper: Mapper | None = None,
+             memory_reserve: int = 0, markov: tuple | None = None) -> SimulationResult:
+    """Simulate the whole loop on many paths and estimate ``J`` and ``J_e``.
+
+    The steps: check the settings, plan the chunks (and refuse runs beyond
+    the size limits), make the indicator key, prepare the loop
+    configuration, run the chunks (:func:`models.montecarlo.loop.run_chunk`)
+    on a mapper (:mod:`models.base.executors`), summarise.
+
+    Parameters
+    ----------
+    ss : SteadyState
+        Plant, sensor filter and noise covariance ``Sigma_n`` (``ss.Sigma_noise``).
+    gamma, gamma_bar : float
+        User's dropout probability before / from ``attack_time`` (eq:legitchannel).
+    gamma_e : float
+        Eavesdropper's dropout probability from ``attack_time`` (eq:eavesdropperchannel).
+    mu : float
+        ``P(u_k = 0)``, probability of sending noise once the encoding is on, in ``[0, 1)``.
+    paths, steps : int
+        Independent paths and steps ``k = 0 .. steps-1``.
+    seed : int
+        Root of the ``SeedSequence`` of the simulation noise (and of the key
+        when ``key`` is ``None``).
+    attack_time : int, optional
+        First attacked step ``Lambda``.
+    detector : {"known", "shiryaev"}
+        Alarm at ``attack_time``, or from the Shiryaev detector with threshold
+        ``h`` and prior rate ``kappa`` (encoding from ``tau + 1``).
+    burn_in : int, optional
+        Steps left out of the steady-state averages, ``< steps``.
+    key : str or bytes, optional
+        Indicator key (hex or bytes).  ``None`` (default): derived from
+        ``seed`` (:func:`models.system.indicator.key_from_seed`), so the same seed
+        gives the same numbers; ``"random"``: a fresh random key, returned in
+        ``key_hex`` so that the run can be repeated.
+    sensor : {"steady", "time-varying"}
+        Sensor filter; the time-varying one starts from ``Sigma0`` (or ``P_OP``).
+    Sigma0 : (n, n) array_like, optional
+        Initial state covariance; ``None``: stationary start.
+    keep_paths : int, optional
+        Keep the trajectories of the first ``keep_paths`` paths (``samples``).
+    chunk_paths : int, optional
+        Paths per chunk (rounded up to whole blocks of 1024); memory grows with it.
+    progress : callable, optional
+        ``progress(done, total)`` in path-steps, called during the run.
+    form : {"auto", "direct", "innovation"}
+        Plant side: simulate ``x`` directly, or in innovation form (docs/theory.md §2,
+        fact 6; steady filter and stationary start only).  ``"auto"``: the
+        innovation form where it applies and the covariance traces fit its
+        float32 state (``1e-15 <= tr P_OP, tr P_n <= 1e15``), else direct.
+    workers : int, optional
+        Threads running chunks at once (default 1).  The PRF calls and the
+        per-step Python work hold the GIL; on the 2-CPU benchmark machine two
+        threads were no faster (benchmarks/montecarlo.md).
+    processes : int, optional
+        Worker processes running chunks at once; ``None`` (default):
+        :func:`default_processes` (every CPU for runs of at least
+        :data:`AUTO_PROCESSES_WORK` path-steps, else none).  A script calling
+        this with processes must guard its entry point with
+        ``if __name__ == "__main__":``.
+    mapper : callable, optional
+        Run the chunks on this mapper (:mod:`models.base.executors`; e.g. a Dask
+        mapper from :func:`design.distributed.dask_mapper`) instead;
+        ``processes`` and ``workers`` then only size the chunks.
+    memory_reserve : int, optional
+        Bytes the caller needs besides the run (e.g. an analytic trajectory
+        over the same steps), counted against the memory limit.
+
+    Returns
+    -------
+    SimulationResult
+        The same bits for every ``chunk_paths``, ``workers``, ``processes``
+        and ``mapper``.
+
+    Raises
+    ------
+    SpecError
+        Bad input, or a run beyond the size limits of
+        :func:`models.montecarlo.limits.check_run_size` (steps above 10^8,
+        paths x steps above 10^12, or more than 4 GiB of memory).
+    """
+    run = _check_run(paths=paths, steps=steps, seed=seed, attack_time=attack_time,
+                     burn_in=burn_in, gamma=gamma, gamma_bar=gamma_bar, gamma_e=gamma_e, mu=mu,
+                     detector=detector, h=h, kappa=kappa, sensor=sensor, form=form,
+                     keep_paths=keep_paths, Sigma0=Sigma0, float32_ok=_fits_float32(ss))
+    workers = 1 if workers is None else as_positive_int(workers, "workers")
+    processes = (default_processes(run.paths, run.steps) if processes is None
+                 else as_positive_int(processes, "processes"))
+    concurrent = max(workers, processes, getattr(mapper, "workers", 1))
+    chunks = _plan_chunks(run, ss, chunk_paths=chunk_paths, concurrent=concurrent,
+                          memory_reserve=memory_reserve)
+    prior = ss.P_open_loop if Sigma0 is None else check_covariance(
+        np.asarray(Sigma0, dtype=float), "Sigma0")
+    key_bytes, key_source = resolve_key(key, run.seed)
+    indicator = KeyedIndicator(key_bytes, run.mu)
+    if markov is not None and run.detector == "shiryaev":  # the hidden-Markov alarm, §10.3
+        from eavesguard.models.detection.hidden_markov import hmm_detector_model
+        run = replace(run, detector_args={"model": hmm_detector_model(
+            markov[0], markov[1], kappa=run.kappa)})
+    cfg = _loop_config(ss, run, prior, indicator, markov)
+    parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes, workers=workers,
+                        progress=progress)
+    return _summarise(ss, run, parts, indicator=indicator, key_source=key_source,
+                      Sigma0=Sigma0, chunk_paths=len(chunks[0]) * BLOCK_PATHS)
+
+
+def _lossless(p: float) -> int:
+    """Threshold for a dropout probability in ``[0, 1]`` (1 never receives)."""
+    return (1 << 64) - 1 if p >= 1.0 else bernoulli_threshold(p)
+
+
+def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = None,
+                  steps: int | None = None, seed: int | None = None,
+                  attack_time: int | None = None, detector: str | None = None,
+                  burn_in: int | None = None, keep_paths: int = 0,
+                  progress: Callable[[int, int], None] | None = None,
+                  key: str | bytes | None = None, h: float | None = None,
+                  chunk_paths: int | None = None, form: str = "auto",
+                  processes: int | None = None, mapper: Mapper | None = None,
+                  memory_reserve: int = 0) -> SimulationResult:
+    """:func:`simulate` with the defaults of a :class:`~models.system.spec.Spec`.
+
+    ``[simulation]`` gives paths, steps, seed, burn-in, attack time, detector
+    and sensor; ``[encoding]`` mu, noise and key; ``[detector]`` kappa and h;
+    interval channels use their nominal midpoints, and the result says so in
+    ``nominal_note``.  Keyword arguments that are not ``None`` override the spec.
+
+    Parameters
+    ----------
+    spec : Spec
+        A single-plant spec.
+    mu, paths, steps, seed, attack_time, detector, burn_in : optional
+        Overrides of ``encoding.mu`` and of the ``[simulation]`` section.
+    keep_paths, progress, key, h, chunk_paths, form, processes, mapper, memory_reserve : optional
+        Passed to :func:`simulate` (``key`` and ``h`` default to the spec's; a
+        key from the spec has ``key_source = "spec"``, no key at all is
+        derived from the seed).
+
+    Returns
+    -------
+    SimulationResult
+    """
+    overrides = {k: v for k, v in (("paths", paths), ("steps", steps), ("seed", seed),
+                                   ("attack_time", attack_time), ("detector", detector),
+                                   ("burn_in", burn_in)) if v is not None}
+    sim = replace(spec.simulation, **overrides) if overrides else spec.simulation
+    mu = spec.encoding.mu if mu is None else mu
+    if mu is None:
+        raise SpecError("encoding.mu is not set in the spec; give mu (--mu) or design it first "
+                        "('eavesguard design')")
+    plant = spec.plant
+    channel = spec.channel.nominal()
+    markov = None
+    if channel.is_markov:  # docs/theory.md §10.1: the chains, reported by their mean losses
+        before, after = channel.user_chains()
+        markov = (before, after, channel.eaves_chain())
+        channel = ChannelSpec(before.mean_loss, after.mean_loss, markov[2].mean_loss)
+    note = None
+    if spec.channel.is_interval:
+        note = ("channel has intervals " + ", ".join(
+            f"{k} = {v}" for k, v in spec.channel.to_dict().items() if isinstance(v, list))
+            + "; simulated at the nominal midpoint")
+    kappa = None
+    if sim.detector == DetectorKind.SHIRYAEV:
+        if spec.detector is None:
+            raise SpecError("simulation.detector 'shiryaev' needs a [detector] section with "
+                            "kappa and h")
+        kappa = spec.detector.kappa
+        h = spec.detector.h if h is None else h
+        if h is None:
+            raise SpecError("simulation.detector 'shiryaev' needs a threshold: set detector.h, "
+                            "or design it from detector.pfa with 'eavesguard threshold'")
+    ss = steady_state(plant, spec.encoding.noise)
+    from_spec = key is None and spec.encoding.key is not None
+    result = simulate(ss, gamma=channel.gamma, gamma_bar=channel.gamma_bar,
+                    gamma_e=channel.gamma_e, mu=mu, paths=sim.paths, steps=sim.steps,
+                    seed=sim.seed, attack_time=sim.attack_time, detector=sim.detector, h=h,
+                    kappa=kappa, burn_in=sim.burn_in,
+                    key=spec.encoding.key if from_spec else key, sensor=sim.sensor,
+                    Sigma0=plant.Sigma0, keep_paths=keep_paths, chunk_paths=chunk_paths,
+                    progress=progress, form=form, processes=processes, mapper=mapper,
+                    memory_reserve=memory_reserve, markov=markov)
+    if from_spec:
+        result = replace(result, key_source=KeySource.SPEC)
+    return result if note is None else replace(result, nominal_note=note)

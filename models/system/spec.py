@@ -1,0 +1,532 @@
+"""TOML specification files: ``[plant]``/``[[plants]]``, ``[channel]``,
+``[encoding]``, ``[design]``, ``[detector]``, ``[simulation]``.
+
+A matrix is a list of rows, or a number meaning that multiple of the
+identity.  A channel probability is a number or an interval ``[lo, hi]``.
+Unknown keys and sections are errors that name the key and list the valid
+ones.  The paper's example ships inside the package
+(:func:`paper_example_path`), so the command line works after a plain
+``pip install``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import select
+import stat
+import time
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from numbers import Real
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eavesguard.models.base.choices import (
+    Against,
+    Aggregate,
+    DetectorKind,
+    Objective,
+    Sensor,
+    ThresholdMethod,
+)
+from eavesguard.models.base.errors import SpecError, SpecTypeError
+from eavesguard.models.base.validation import as_choice, as_positive_int, as_probability, shorten
+from eavesguard.models.system.channels import ChannelSpec
+from eavesguard.models.system.encoding import EncodingSpec
+from eavesguard.models.system.plant import PlantSpec
+
+__all__ = [
+    "Spec",
+    "DesignSpec",
+    "DetectorSpec",
+    "SimulationSpec",
+    "load_spec",
+    "parse_spec",
+    "paper_example_path",
+]
+
+_PLANT_KEYS = ("A", "C", "Q", "R", "Sigma0")
+_SECTIONS = ("plant", "plants", "channel", "encoding", "design", "detector", "simulation")
+
+
+def _number(value: Any, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(float(value)):
+        if isinstance(value, Real) and not isinstance(value, bool):
+            raise SpecError(f"{name} must be a finite number; got {value!r}")
+        raise SpecTypeError(f"{name} must be a finite number; got {value!r}")
+    v = float(value)
+    if positive and not v > 0:
+        raise SpecError(f"{name} must be > 0; got {value}")
+    if nonneg and not v >= 0:
+        raise SpecError(f"{name} must be >= 0; got {value}")
+    return v
+
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """Constraints and objective of the design of ``mu`` (docs/theory.md §2, fact 3).
+
+    Parameters
+    ----------
+    legit_budget : float
+        User budget: ``J(mu) <= legit_budget * tr P_OP``, in ``(0, 1]``;
+        ``1.0`` is the paper's ``J < tr P_OP`` (Lemma 4: never active).
+    eaves_margin : float
+        Confidentiality: ``J_e(mu) >= (1 + eaves_margin) tr P_OP``, ``>= 0``.
+    objective : {"difference", "relative"}
+        Maximise ``J_e - J`` or ``(J_e - J) / J`` (fig:relperformance).
+    aggregate : {"min", "sum"}
+        Over several plants: the worst plant, or the sum.
+    window : int
+        Steps from the attack over which the transient metrics are averaged
+        (docs/theory.md §9), ``>= 1``.
+    against : {"naive", "mmse", "certified"}
+        The eavesdropper designed against (docs/theory.md §5): the paper's
+        naive one; the exact MMSE one, measured by Monte Carlo; or any
+        eavesdropper, through the decoy certificate ``L_K``.
+    eaves_epsilon : float
+        With ``against = "mmse"``: target ``J_e* >= (1 - eaves_epsilon) tr P_OP``,
+        in ``[0, 1)``.
+    """
+
+    legit_budget: float = 0.9
+    eaves_margin: float = 0.0
+    objective: Objective = Objective.DIFFERENCE
+    aggregate: Aggregate = Aggregate.MIN
+    window: int = 300
+    against: Against = Against.NAIVE
+    eaves_epsilon: float = 0.05
+
+    def __post_init__(self) -> None:
+        b = _number(self.legit_budget, "design.legit_budget", positive=True)
+        if b > 1:
+            raise SpecError(f"design.legit_budget must be in (0, 1] (a fraction of tr P_OP); "
+                            f"got {self.legit_budget}")
+        object.__setattr__(self, "legit_budget", b)
+        object.__setattr__(self, "eaves_margin",
+                           _number(self.eaves_margin, "design.eaves_margin", nonneg=True))
+        object.__setattr__(self, "objective",
+                           as_choice(self.objective, "design.objective", Objective))
+        object.__setattr__(self, "aggregate",
+                           as_choice(self.aggregate, "design.aggregate", Aggregate))
+        object.__setattr__(self, "window", as_positive_int(self.window, "design.window"))
+        object.__setattr__(self, "against", as_choice(self.against, "design.against", Against))
+        eps = _number(self.eaves_epsilon, "design.eaves_epsilon", nonneg=True)
+        if eps >= 1:
+            raise SpecError(f"design.eaves_epsilon must be in [0, 1) (the target is J_e* >= "
+                            f"(1 - eaves_epsilon) tr P_OP); got {self.eaves_epsilon}")
+        object.__setattr__(self, "eaves_epsilon", eps)
+
+
+@dataclass(frozen=True)
+class DetectorSpec:
+    """The quickest-change detector of sec:Eavesdropper Detection and its design.
+
+    Parameters
+    ----------
+    kappa : float
+        Geometric prior ``P(Lambda = k) = (1 - kappa)^(k-1) kappa``, in ``(0, 1)``.
+    attack_time : int
+        Attack time ``Lambda`` used in simulations (the paper: 700).
+    horizon : int
+        Simulated horizon (the paper: 2000), ``> attack_time``.
+    pfa : float, optional
+        Target false-alarm probability before ``attack_time``, in ``(0, 1)``.
+    confidence : float
+        Confidence of the one-sided Clopper-Pearson bound, in ``(0, 1)``.
+    h : float, optional
+        A fixed threshold on the no-change posterior, in ``(0, 1)``.  Give
+        ``pfa`` or ``h``, not both.
+    window : int
+        Window of the moving-average baseline test (fig:movav; the paper: 100).
+    paths : int
+        Pre-change paths for the sampled threshold design.
+    seed : int
+        Seed of those paths.
+    method : {"sampled", "exact"}
+        Threshold design method.
+    """
+
+    kappa: float = 5e-6
+    attack_time: int = 700
+    horizon: int = 2000
+    pfa: float | None = None
+    confidence: float = 0.95
+    h: float | None = None
+    window: int = 100
+    paths: int = 20_000
+    seed: int = 0
+    method: ThresholdMethod = ThresholdMethod.SAMPLED
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kappa", as_probability(self.kappa, "detector.kappa"))
+        at = as_positive_int(self.attack_time, "detector.attack_time", minimum=1)
+        hz = as_positive_int(self.horizon, "detector.horizon", minimum=2)
+        if at >= hz:
+            raise SpecError(f"detector.attack_time must be before detector.horizon; got "
+                            f"attack_time = {at}, horizon = {hz}")
+        object.__setattr__(self, "attack_time", at)
+        object.__setattr__(self, "horizon", hz)
+        if self.pfa is not None and self.h is not None:
+            raise SpecError("detector: give pfa (a false-alarm target) or h (a fixed threshold), "
+                            "not both")
+        if self.pfa is not None:
+            object.__setattr__(self, "pfa", as_probability(self.pfa, "detector.pfa"))
+        if self.h is not None:
+            object.__setattr__(self, "h", as_probability(self.h, "detector.h"))
+        object.__setattr__(self, "confidence",
+                           as_probability(self.confidence, "detector.confidence"))
+        object.__setattr__(self, "window", as_positive_int(self.window, "detector.window"))
+        object.__setattr__(self, "paths", as_positive_int(self.paths, "detector.paths"))
+        object.__setattr__(self, "seed", as_positive_int(self.seed, "detector.seed", minimum=0))
+        object.__setattr__(self, "method",
+                           as_choice(self.method, "detector.method", ThresholdMethod))
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """Defaults of the Monte Carlo engine (overridden on the command line).
+
+    Parameters
+    ----------
+    paths, steps : int
+        Independent paths and steps per path.
+    seed : int
+        Root seed of the ``SeedSequence``.
+    burn_in : int
+        Steps discarded before steady-state averages, ``< steps``.
+    attack_time : int
+        First attacked step (default 0: attacked throughout).
+    detector : {"known", "shiryaev"}
+        Alarm known at the attack time, or raised by the Shiryaev detector.
+    sensor : {"steady", "time-varying"}
+        Sensor filter.
+    """
+
+    paths: int = 10_000
+    steps: int = 1_000
+    seed: int = 0
+    burn_in: int = 100
+    attack_time: int = 0
+    detector: DetectorKind = DetectorKind.KNOWN
+    sensor: Sensor = Sensor.STEADY
+
+    def __post_init__(self) -> None:
+        p = as_positive_int(self.paths, "simulation.paths")
+        s = as_positive_int(self.steps, "simulation.steps")
+        b = as_positive_int(self.burn_in, "simulation.burn_in", minimum=0)
+        if b >= s:
+            raise SpecError(f"simulation.burn_in must be shorter than simulation.steps; got "
+                            f"burn_in = {b}, steps = {s}")
+        at = as_positive_int(self.attack_time, "simulation.attack_time", minimum=0)
+        for key, val in (("paths", p), ("steps", s), ("burn_in", b), ("attack_time", at),
+                         ("seed", as_positive_int(self.seed, "simulation.seed", minimum=0))):
+            object.__setattr__(self, key, val)
+        object.__setattr__(self, "detector",
+                           as_choice(self.detector, "simulation.detector", DetectorKind))
+        object.__setattr__(self, "sensor", as_choice(self.sensor, "simulation.sensor", Sensor))
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A whole specification: plants, channel, encoding, design, detector, simulation.
+
+    Validated on construction with the messages of the TOML parser, so a spec
+    built in Python fails as clearly as a file: a field of the wrong type
+    raises :class:`~eavesguard.models.base.errors.SpecTypeError` (a ``TypeError``)
+    naming it, a wrong value or shape a :class:`SpecError` naming it.  Read a
+    file with :meth:`from_toml`, a parsed document with :meth:`from_dict`.
+
+    Attributes
+    ----------
+    plants : tuple of PlantSpec
+        One plant (``[plant]``) or several (``[[plants]]``) with unique names; a
+        single :class:`PlantSpec` is accepted and stored as a 1-tuple.
+    channel : ChannelSpec
+    encoding : EncodingSpec
+    design : DesignSpec
+    detector : DetectorSpec or None
+        ``None`` when the file has no ``[detector]`` section.
+    simulation : SimulationSpec
+    source : str
+        Where the spec came from.
+    raw : dict
+        The parsed TOML, for reports.
+    """
+
+    plants: tuple[PlantSpec, ...] = None  # type: ignore[assignment]  # checked below
+    channel: ChannelSpec = None  # type: ignore[assignment]
+    encoding: EncodingSpec = field(default_factory=EncodingSpec)
+    design: DesignSpec = field(default_factory=DesignSpec)
+    detector: DetectorSpec | None = None
+    simulation: SimulationSpec = field(default_factory=SimulationSpec)
+    source: str = "<python>"
+    raw: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "plants", _as_plants(self.plants))
+        if self.channel is None:
+            raise SpecError(_MISSING_CHANNEL)
+        for name, cls, optional in (("channel", ChannelSpec, False),
+                                    ("encoding", EncodingSpec, False),
+                                    ("design", DesignSpec, False),
+                                    ("detector", DetectorSpec, True),
+                                    ("simulation", SimulationSpec, False)):
+            value = getattr(self, name)
+            if not (isinstance(value, cls) or (optional and value is None)):
+                raise SpecTypeError(f"Spec.{name} must be a {cls.__name__} (the [{name}] "
+                                    f"section); got {type(value).__name__}; Spec.from_dict "
+                                    "builds one from plain tables")
+        if not isinstance(self.source, str):
+            raise SpecTypeError(f"Spec.source must be a string; got {self.source!r}")
+        noise = self.encoding.noise
+        if isinstance(noise, np.ndarray):
+            for p in self.plants:
+                if noise.shape != (p.n, p.n):
+                    raise SpecError(f"encoding.noise must be {p.n} x {p.n} like plant "
+                                    f"'{p.name}'.A; got shape {noise.shape}")
+
+    @classmethod
+    def from_toml(cls, path: str | Path | None = None) -> Spec:
+        """Read and validate a TOML spec file (:func:`load_spec`); ``None``: the paper example."""
+        return load_spec(path)
+
+    @classmethod
+    def from_dict(cls, doc: dict, *, source: str = "<dict>") -> Spec:
+        """Build from a dict shaped like the TOML file (:func:`parse_spec`)."""
+        return parse_spec(doc, source=source)
+
+    @property
+    def plant(self) -> PlantSpec:
+        """The plant of a single-plant spec."""
+        if len(self.plants) != 1:
+            raise SpecError(f"this spec has {len(self.plants)} plants ([[plants]]); this command "
+                            "needs one [plant]")
+        return self.plants[0]
+
+    @property
+    def multi_plant(self) -> bool:
+        """Whether the spec has several plants."""
+        return len(self.plants) > 1
+
+
+_MISSING_PLANT = "the spec is missing the section [plant] (or [[plants]])"
+_MISSING_CHANNEL = "the spec is missing the section [channel] (gamma, gamma_bar, gamma_e)"
+
+
+def _as_plants(plants: Any) -> tuple[PlantSpec, ...]:
+    """``Spec.plants`` as a non-empty tuple of plants with unique names."""
+    if plants is None:
+        raise SpecError(_MISSING_PLANT)
+    if isinstance(plants, PlantSpec):
+        return (plants,)
+    if not isinstance(plants, (list, tuple)):
+        raise SpecTypeError(f"Spec.plants must be a PlantSpec or a list of them; got "
+                            f"{type(plants).__name__}")
+    if not plants:
+        raise SpecError("[[plants]] must hold at least one plant (a [[plants]] table with a "
+                        "name, A, C, Q and R)")
+    for i, p in enumerate(plants):
+        if not isinstance(p, PlantSpec):
+            raise SpecTypeError(f"Spec.plants entry {i + 1} must be a PlantSpec; got "
+                                f"{type(p).__name__}")
+    names = [p.name for p in plants]
+    if len(set(names)) != len(names):
+        raise SpecError(f"[[plants]] names must be unique; got {names}")
+    return tuple(plants)
+
+
+def _check_keys(table: Any, section: str, valid: tuple[str, ...]) -> dict:
+    if not isinstance(table, dict):
+        raise SpecError(f"[{section}] must be a table; got {table!r}")
+    for key in table:
+        if key not in valid:
+            raise SpecError(f"unknown key '{key}' in [{section}]; valid keys: {', '.join(valid)}")
+    return table
+
+
+def _plant(table: Any, section: str, name: str) -> PlantSpec:
+    table = _check_keys(table, section, _PLANT_KEYS + ("name",))
+    for key in ("A", "C", "Q", "R"):
+        if key not in table:
+            raise SpecError(f"[{section}] is missing the key '{key}' (needed: A, C, Q, R)")
+    nm = table.get("name", name)
+    if not isinstance(nm, str) or not nm:
+        raise SpecError(f"[{section}].name must be a non-empty string; got {nm!r}")
+    return PlantSpec(A=table["A"], C=table["C"], Q=table["Q"], R=table["R"],
+                     Sigma0=table.get("Sigma0"), name=nm)
+
+
+def _section(doc: dict, name: str, cls: type, keys: tuple[str, ...]) -> Any:
+    table = _check_keys(doc.get(name, {}), name, keys)
+    return cls(**table)
+
+
+def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
+    """Build a :class:`Spec` from a parsed TOML document (a dict).
+
+    Parameters
+    ----------
+    doc : dict
+        The parsed TOML.
+    source : str, optional
+        Where it came from (for messages and reports).
+
+    Returns
+    -------
+    Spec
+
+    Raises
+    ------
+    SpecError
+        Unknown keys or sections, missing sections, or any invalid field.
+    """
+    _check_keys(doc, "top level", _SECTIONS)
+    if "plant" in doc and "plants" in doc:
+        raise SpecError("give either [plant] or [[plants]], not both")
+    if "plant" in doc:
+        plants: tuple[PlantSpec, ...] = (_plant(doc["plant"], "plant", "plant"),)
+    elif "plants" in doc:
+        tables = doc["plants"]
+        if not isinstance(tables, list):
+            raise SpecError("[[plants]] must be an array of tables, each with a name")
+        plist = []
+        for i, t in enumerate(tables):
+            if not isinstance(t, dict) or "name" not in t:
+                raise SpecError(f"[[plants]] entry {i + 1} needs a 'name'")
+            plist.append(_plant(t, f"plants.{t['name']}", t["name"]))
+        plants = tuple(plist)
+    else:
+        raise SpecError(_MISSING_PLANT)
+    if "channel" not in doc:
+        raise SpecError(_MISSING_CHANNEL)
+    ch = _check_keys(doc["channel"], "channel", ("gamma", "gamma_bar", "gamma_e"))
+    for key in ("gamma", "gamma_bar", "gamma_e"):
+        if key not in ch:
+            raise SpecError(f"[channel] is missing the key '{key}'")
+    channel = ChannelSpec(**ch)
+    encoding = _section(doc, "encoding", EncodingSpec, ("mu", "noise", "key", "decoys"))
+    design = _section(doc, "design", DesignSpec,
+                      ("legit_budget", "eaves_margin", "objective", "aggregate", "window",
+                       "against", "eaves_epsilon"))
+    detector = None
+    if "detector" in doc:
+        detector = _section(doc, "detector", DetectorSpec,
+                            ("kappa", "attack_time", "horizon", "pfa", "confidence", "h",
+                             "window", "paths", "seed", "method"))
+    simulation = _section(doc, "simulation", SimulationSpec,
+                          ("paths", "steps", "seed", "burn_in", "attack_time", "detector",
+                           "sensor"))
+    return Spec(plants=plants, channel=channel, encoding=encoding, design=design,
+                detector=detector, simulation=simulation, source=source, raw=doc)
+
+
+def paper_example_path(name: str = "paper.toml") -> Path:
+    """Path of a spec shipped with the package (``paper.toml``, ``paper_detection.toml``).
+
+    Parameters
+    ----------
+    name : str, optional
+        File name inside ``models/examples``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    path = Path(str(resources.files("eavesguard.models.system").joinpath("examples", name)))
+    if not path.is_file():
+        raise SpecError(f"no built-in example named '{name}'")
+    return path
+
+
+#: Seconds to wait for a whole spec when it is a named pipe (FIFO): the writer must
+#: send it and close the pipe within this time.
+FIFO_WAIT_SECONDS = 10.0
+#: Most bytes read from a named pipe.
+MAX_PIPE_BYTES = 16 * 2**20
+
+
+def _read_text(p: Path) -> str:
+    """Read a spec file as UTF-8 (a byte-order mark is dropped).
+
+    A FIFO (``<(cat spec)``) is read without blocking forever: the whole spec
+    must arrive, and the writer close the pipe, within :data:`FIFO_WAIT_SECONDS`.
+    """
+    mode = os.stat(p).st_mode
+    if stat.S_ISDIR(mode):
+        raise IsADirectoryError(str(p))
+    if not stat.S_ISFIFO(mode):
+        return p.read_text(encoding="utf-8-sig")
+    return _read_fifo(p, FIFO_WAIT_SECONDS).decode("utf-8-sig")
+
+
+def _read_fifo(p: Path, wait: float) -> bytes:
+    """The bytes of a named pipe up to its end of file, within ``wait`` seconds."""
+    deadline = time.monotonic() + wait
+    fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)  # opening a FIFO does not wait for a writer
+    chunks: list[bytes] = []
+    got = 0
+    try:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([fd], [], [], left)[0]:
+                what = ("nothing wrote to it" if not got else
+                        f"its writer sent {got} bytes but did not close it")
+                raise SpecError(f"spec file '{shorten(str(p))}' is a named pipe and {what} "
+                                f"within {wait:g} s; write the whole spec and close the pipe")
+            try:
+                chunk = os.read(fd, 65536)
+            except BlockingIOError:  # woken without data
+                continue
+            if not chunk:  # the writer closed the pipe
+                return b"".join(chunks)
+            chunks.append(chunk)
+            got += len(chunk)
+            if got > MAX_PIPE_BYTES:
+                raise SpecError(f"spec file '{shorten(str(p))}' is a named pipe that sent more "
+                                f"than {MAX_PIPE_BYTES // 2**20} MiB; a spec is a small TOML "
+                                "file")
+    finally:
+        os.close(fd)
+
+
+def load_spec(path: str | Path | None = None) -> Spec:
+    """Read and validate a TOML spec file; ``None`` loads the paper example.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A TOML file (a named pipe works too); ``None``: the built-in paper example.
+
+    Returns
+    -------
+    Spec
+
+    Raises
+    ------
+    SpecError
+        Missing or unreadable file, TOML syntax error (with its line), or any
+        invalid field.
+    """
+    p = paper_example_path() if path is None else Path(path)
+    shown = shorten(str(p))  # a path in an error line is capped at MAX_ECHO characters
+    try:
+        text = _read_text(p)
+    except FileNotFoundError:
+        raise SpecError(f"spec file '{shown}' not found") from None
+    except IsADirectoryError:
+        raise SpecError(f"spec file '{shown}' is a directory, not a TOML file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise SpecError(f"cannot read spec file '{shown}': {shorten(why)}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"spec file '{shown}' is not valid TOML: {shorten(str(exc))}") from None
+    source = "built-in paper example" if path is None else str(p)
+    return parse_spec(doc, source=source)

@@ -1,0 +1,176 @@
+"""``eavesguard.attack(spec, ...)``: the attack table of a spec (docs/theory.md §5).
+
+The Python face of ``eavesguard attack``, in the pattern of :mod:`reports.api.commands`
+(a :class:`~eavesguard.Spec` in, a result whose ``to_dict()`` is built from its
+fields and is exactly the command's ``--json``): reads the defaults from the
+spec (``[simulation]`` sizes and seed, ``[encoding]`` mu, decoys and key,
+``[channel]`` gamma_e and gamma_bar) and runs
+:func:`eavesguard.models.eavesdroppers.table.simulate_attack`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from eavesguard.models.base.records import record_dict
+from eavesguard.models.eavesdroppers.table import AttackTable
+from eavesguard.models.system.spec import Spec
+from eavesguard.reports.api.commands import _mapper, _spec
+
+__all__ = ["AttackResult", "attack", "default_noises"]
+
+#: Said with every table: which guarantee each number carries.
+GUARANTEES = (
+    "naive: the paper's eavesdropper, which trusts every packet (the J_e of the other "
+    "commands)",
+    "mmse and the other rows: eavesdroppers who know the scheme but not the key, measured "
+    "by Monte Carlo on the same paths",
+    "L_K (decoy columns): a floor for every eavesdropper without the key, proved (the tracks "
+    "are exchangeable)",
+)
+_DECOY_MMSE_NOTE = ("decoy columns: the mmse row keeps the heaviest sets of track "
+                    "assignments (hypotheses kept, above); dropping sets only raises its error, "
+                    "so it bounds the exact MMSE error from above, and the labelled 'tracks' "
+                    "row bounds it from below")
+_GATE_NOTE = ("gated, lr-gated: the threshold with the least error on the pilot (the first "
+              "block of paths, shorter), then measured on all the paths")
+
+
+@dataclass(frozen=True)
+class AttackResult:
+    """The attack table of one spec, with where its inputs came from.
+
+    Attributes
+    ----------
+    table : AttackTable
+        Cells, ``J``, oracle, certificates (:mod:`eavesguard.models.eavesdroppers.table`).
+    source : str
+        The spec's origin.
+    plant : str
+        Plant name.
+    key_source : str
+        ``"given"``, ``"spec"`` (``encoding.key``), ``"derived from seed"`` or
+        ``"random"`` (then ``key_hex`` repeats the table).
+    key_hex : str or None
+        The key of a ``"random"`` run (a study key, not a deployed one).
+    notes : tuple of str
+        The guarantees and the limits of the rows.
+    """
+
+    table: AttackTable = field(metadata={"flatten": True})
+    source: str
+    plant: str
+    key_source: str
+    key_hex: str | None
+    notes: tuple[str, ...]
+
+    def __str__(self) -> str:
+        return f"AttackResult({self.plant}: {self.table})"
+
+    def to_dict(self) -> dict[str, Any]:
+        """The table's fields (``trace_P_open_loop``, ``J``, ``cells``, ...) and the others."""
+        return record_dict(self)
+
+
+def default_noises(spec: Any) -> tuple[str, ...]:
+    """``paper``, ``matched`` and ``decoy:K`` with ``K`` the spec's decoys or ``mu / (1 - mu)``."""
+    enc = spec.encoding
+    K = enc.decoys if enc.decoys else max(1, round(enc.mu / (1.0 - enc.mu)))
+    return ("paper", "matched", f"decoy:{K}")
+
+
+def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
+           paths: int | None = None, steps: int | None = None, seed: int | None = None,
+           burn_in: int | None = None, mu: float | None = None, key: str | None = None,
+           window: int | None = None, hypotheses: int | None = None, processes: int = 1,
+           workers: int | None = None, progress: bool = False,
+           scheduler: str | None = None, timeout: float = 10.0) -> AttackResult:
+    """Every eavesdropper against every encoding, for the spec's plant (docs/theory.md §5).
+
+    Parameters
+    ----------
+    spec : Spec
+        A single-plant spec.
+    noises, eavesdroppers : sequence of str, optional
+        Columns (default :func:`default_noises`) and rows (default all).
+    paths, steps, seed, burn_in : int, optional
+        Monte Carlo size (default ``[simulation]``).
+    mu : float, optional
+        Noise share of the i.i.d. columns (default ``encoding.mu``).
+    key : str, optional
+        Indicator / track-choice key, hex, or ``"random"`` (default ``encoding.key``,
+        else derived from the seed, :func:`eavesguard.models.system.indicator.resolve_key`).
+    window : int, optional
+        The mmse window (default: chosen on a pilot; for decoys with the sets,
+        :func:`eavesguard.models.eavesdroppers.table.choose_decoy_sizes`).
+    hypotheses : int, optional
+        Sets kept by the decoy mmse filter (default: chosen on a pilot with the window).
+    progress : bool
+        A progress bar on standard error (paths done, after the pilots).
+    processes : int, optional
+        Worker processes on this machine (default 1).
+    workers, scheduler, timeout : optional
+        Run the tasks on a local Dask cluster of ``workers`` processes, or on the
+        scheduler at ``scheduler`` (waiting ``timeout`` seconds); the same table.
+
+    Returns
+    -------
+    AttackResult
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> r = eg.attack(eg.Spec.from_toml(), noises=["paper"], eavesdroppers=["naive", "oracle"],
+    ...               paths=64, steps=40, burn_in=10, key="ab" * 16)
+    >>> round(r.table.cell("paper", "naive").ratio, 1) > 0
+    True
+    """
+    from eavesguard.models.base.errors import SpecError
+    from eavesguard.models.eavesdroppers.table import simulate_attack
+    from eavesguard.models.expectations.steady import steady_state
+    from eavesguard.models.system.indicator import resolve_key
+
+    spec = _spec(spec)
+    spec.channel.require_iid("eavesguard attack")
+    sim, enc = spec.simulation, spec.encoding
+    mu = enc.mu if mu is None else mu
+    if mu is None:
+        raise SpecError("attack needs a noise share: set encoding.mu in the spec or pass mu")
+    seed = sim.seed if seed is None else seed
+    if key is None and enc.key is not None:
+        raw, key_source = resolve_key(enc.key, seed)[0], "spec"
+    else:
+        raw, key_source = resolve_key(key, seed)
+    steps = sim.steps if steps is None else steps
+    burn_in = min(sim.burn_in, steps // 2) if burn_in is None else burn_in
+    names = tuple(noises) if noises else default_noises(
+        spec if enc.mu is not None else _with_mu(spec, mu))
+    ch = spec.channel.nominal()
+    ss = steady_state(spec.plant)
+    from eavesguard.reports.progress import progress_bar
+
+    with _mapper(workers, scheduler, timeout) as mapper, \
+            progress_bar("eavesguard attack", enabled=progress) as bar:
+        table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=ch.gamma_bar, mu=mu,
+                                noises=names, eavesdroppers=eavesdroppers,
+                                paths=sim.paths if paths is None else paths, steps=steps,
+                                burn_in=burn_in, seed=seed, key=raw, window=window,
+                                hypotheses=hypotheses, mapper=mapper, processes=processes,
+                                progress=bar)
+    notes = GUARANTEES + ((_DECOY_MMSE_NOTE,) if any(
+        n.startswith("decoy") for n in table.noises)
+        and "mmse" in table.eavesdroppers else ())
+    if {"gated", "lr-gated"} & set(table.eavesdroppers):
+        notes += (_GATE_NOTE,)
+    if spec.channel.is_interval:
+        notes += ("the channel is given as intervals: the table uses their nominal values",)
+    return AttackResult(table=table, source=spec.source, plant=spec.plant.name,
+                        key_source=str(key_source),
+                        key_hex=raw.hex() if key_source == "random" else None, notes=notes)
+
+
+def _with_mu(spec, mu):
+    from dataclasses import replace
+
+    return replace(spec, encoding=replace(spec.encoding, mu=mu))

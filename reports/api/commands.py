@@ -1,0 +1,480 @@
+"""The Python API: one function per command, each taking a :class:`~eavesguard.Spec`.
+
+``import eavesguard as eg`` exports these lazily (``eg.analyse``, ``eg.design``,
+``eg.threshold``, ``eg.simulate``, ``eg.report``, ``eg.study``, ``eg.reproduce``).
+The command line calls exactly these functions and prints their result's
+``to_dict()`` with ``--json``, so a script and the CLI give the same numbers.
+Options are keyword-only; ``None`` means "the spec's value".  Heavy modules
+(cvxpy, matplotlib, dask) are imported inside the functions that need them.
+
+Examples are in ``docs/api.md`` (run as doctests).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eavesguard.models.base.choices import DetectorKind
+from eavesguard.models.base.errors import SpecError, SpecTypeError
+from eavesguard.models.base.validation import as_positive_int, as_probability
+from eavesguard.models.system.spec import DesignSpec, Spec
+from eavesguard.reports.api.results import (
+    AnalyseResult,
+    DesignResult,
+    ReproduceResult,
+    SimulateResult,
+    StudyRun,
+    ThresholdResult,
+)
+
+__all__ = ["analyse", "design", "threshold", "simulate", "report", "study", "reproduce"]
+
+
+def _spec(spec: Any) -> Spec:
+    if not isinstance(spec, Spec):
+        raise SpecTypeError(f"spec must be an eavesguard.Spec (eavesguard.Spec.from_toml(path) "
+                            f"or eavesguard.Spec(plants=..., channel=...)); got "
+                            f"{type(spec).__name__}")
+    return spec
+
+
+def _optional(value: Any, check: Callable[..., Any], name: str, **kw: Any) -> Any:
+    return None if value is None else check(value, name, **kw)
+
+
+def analyse(spec: Spec, *, mu: float | None = None) -> AnalyseResult:
+    """Steady-state ``J``, ``J_e``, ``mu_OP`` and traces of every plant (Lemmas 2-3, Theorem 1).
+
+    Parameters
+    ----------
+    spec : Spec
+        The specification.
+    mu : float, optional
+        Noise probability in ``[0, 1)`` (default: ``encoding.mu``).
+
+    Returns
+    -------
+    AnalyseResult
+    """
+    from eavesguard.models.expectations.analysis import analyse as analyse_plant
+
+    spec = _spec(spec)
+    mu = spec.encoding.mu if mu is None else as_probability(mu, "mu", low_open=False)
+    return AnalyseResult(plants=tuple(analyse_plant(p, spec.channel, mu=mu,
+                                                    noise=spec.encoding.noise)
+                                      for p in spec.plants), source=spec.source)
+
+
+def design(spec: Spec, *, objective: str | None = None, legit_budget: float | None = None,
+           eaves_margin: float | None = None, aggregate: str | None = None,
+           outer: str = "analytic", threshold: bool = True) -> DesignResult:
+    """Design ``mu`` (and ``h`` when ``[detector]`` has a target) (docs/theory.md §4).
+
+    Parameters
+    ----------
+    spec : Spec
+        The specification.
+    objective, legit_budget, eaves_margin, aggregate : optional
+        Override the ``[design]`` section.
+    outer : {"analytic", "lmi"}
+        Outer search in ``mu`` (:func:`~eavesguard.design.mu.design.design_mu`).
+    threshold : bool
+        Also design the detector threshold when the spec asks for one.
+
+    Returns
+    -------
+    DesignResult
+    """
+    from eavesguard.design.mu.design import design_mu
+
+    spec = _spec(spec)
+    overrides = {k: v for k, v in (("objective", objective), ("legit_budget", legit_budget),
+                                   ("eaves_margin", eaves_margin), ("aggregate", aggregate))
+                 if v is not None}
+    settings = DesignSpec(**{**spec.design.__dict__, **overrides})
+    d = design_mu(spec.plants, spec.channel, settings, noise=spec.encoding.noise,
+                  detector=spec.detector if threshold else None, outer=outer)
+    return DesignResult(design=d, source=spec.source)
+
+
+def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
+              confidence: float | None = None, paths: int | None = None,
+              seed: int | None = None, method: str | None = None,
+              progress: bool = False) -> ThresholdResult:
+    """Design the Shiryaev threshold ``h`` for a false-alarm target, or evaluate one (eq:stop).
+
+    Parameters
+    ----------
+    spec : Spec
+        A spec with a ``[detector]`` section.
+    pfa, h : float, optional
+        False-alarm target or fixed threshold (default: the detector's; not both).
+    confidence : float, optional
+        Confidence of the one-sided Clopper-Pearson bound (sampled method).
+    paths, seed : int, optional
+        Sampled method: pre-change paths and root seed.
+    method : {"sampled", "exact"}, optional
+        Default: ``detector.method``.
+    progress : bool
+        A progress bar on standard error while paths are sampled.
+
+    Returns
+    -------
+    ThresholdResult
+    """
+    import dataclasses
+
+    from eavesguard.design.threshold.design import threshold_design
+    from eavesguard.reports.progress import progress_bar
+
+    spec = _spec(spec)
+    if spec.detector is None:
+        raise SpecError(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
+                        "attack_time, horizon and pfa (or h)")
+    det = spec.detector
+    if confidence is not None:
+        det = dataclasses.replace(det, confidence=as_probability(confidence, "confidence"))
+    if pfa is None and h is None and det.pfa is None and det.h is None:
+        raise SpecError(f"no threshold: give pfa or h, or pfa or h in the [detector] section "
+                        f"of '{spec.source}'")
+    ch, notes = spec.channel, []
+    if ch.is_markov:  # the hidden-Markov detector, docs/theory.md §10.3
+        from eavesguard.design.threshold.hidden_markov import hmm_threshold_design
+
+        b = hmm_threshold_design(det, ch, pfa=_optional(pfa, as_probability, "pfa"),
+                                 h=_optional(h, as_probability, "h"), method=method,
+                                 paths=_optional(paths, as_positive_int, "paths"),
+                                 seed=_optional(seed, as_positive_int, "seed", minimum=0))
+        return ThresholdResult(threshold=b.design, source=spec.source, notes=b.notes,
+                               hidden_markov=b)
+    if ch.is_interval:
+        ch = ch.nominal()
+        notes.append("channel intervals replaced by their midpoints")
+    with progress_bar("eavesguard threshold", enabled=progress) as bar:
+        t = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
+                             pfa=_optional(pfa, as_probability, "pfa"),
+                             h=_optional(h, as_probability, "h"), method=method,
+                             paths=_optional(paths, as_positive_int, "paths"),
+                             seed=_optional(seed, as_positive_int, "seed", minimum=0),
+                             progress=bar)
+    return ThresholdResult(threshold=t, source=spec.source, notes=tuple(notes))
+
+
+def _designed_h(spec: Spec, detector: str) -> float | None:
+    """``h`` for the Shiryaev detector designed from ``detector.pfa`` (``None``: not needed)."""
+    det = spec.detector
+    if detector != DetectorKind.SHIRYAEV or det is None or det.h is not None or det.pfa is None:
+        return None
+    if spec.channel.is_markov:  # the hidden-Markov detector, docs/theory.md §10.3
+        from eavesguard.design.threshold.hidden_markov import hmm_threshold_design
+        return hmm_threshold_design(det, spec.channel, iid_check=False).design.h
+    from eavesguard.design.threshold.design import threshold_design
+
+    ch = spec.channel.nominal()
+    return threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar).h
+
+
+def _mapper(workers: int | None, scheduler: str | None, timeout: float) -> Any:
+    """A Dask mapper for ``workers`` / ``scheduler``, else no mapper (``None``)."""
+    if workers is None and scheduler is None:
+        return contextlib.nullcontext(None)
+    from eavesguard.design.distributed import dask_mapper
+
+    return dask_mapper(workers=workers, scheduler=scheduler, timeout=timeout)
+
+
+def _z(mc: float, se: float | None, ref: float | None) -> float | None:
+    """``(mc - ref) / se``, the deviation in standard errors (``None`` if undefined)."""
+    return None if se is None or ref is None or se == 0 else (mc - ref) / se
+
+
+def _inside(ci: tuple[float, float] | None, value: float | None) -> bool | None:
+    return None if ci is None or value is None else bool(ci[0] <= value <= ci[1])
+
+
+def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
+             steps: int | None = None, seed: int | None = None, attack_time: int | None = None,
+             detector: str | None = None, burn_in: int | None = None, key: str | None = None,
+             form: str = "auto", processes: int | None = None, workers: int | None = None,
+             scheduler: str | None = None, timeout: float = 10.0, keep_paths: int = 0,
+             progress: bool = False) -> SimulateResult:
+    """Monte Carlo of the closed loop beside the analytic ``J`` and ``J_e`` (docs/theory.md §2).
+
+    Parameters
+    ----------
+    spec : Spec
+        A single-plant spec.
+    mu, paths, steps, seed, attack_time, detector, burn_in, key : optional
+        Override ``encoding.mu``, the ``[simulation]`` section and ``encoding.key``
+        (``key="random"`` draws a fresh key and records it in the result).
+    form : {"auto", "direct", "innovation"}
+        Plant-side estimator of the user's error (docs/theory.md §2, fact 6).
+    processes : int, optional
+        Worker processes on this machine (default: every CPU for long runs); the
+        numbers do not depend on it.
+    workers, scheduler, timeout : optional
+        Run the chunks on a local Dask cluster of ``workers`` processes, or on the
+        scheduler at ``scheduler`` (waiting ``timeout`` seconds); same numbers.
+    keep_paths : int
+        Trajectories of this many paths kept in ``simulation.samples``.
+    progress : bool
+        A progress bar on standard error.
+
+    Returns
+    -------
+    SimulateResult
+    """
+    from eavesguard.models.expectations.steady import (
+        eaves_error_trace,
+        legit_error_trace,
+        steady_state,
+    )
+    from eavesguard.models.expectations.trajectory import expected_covariance_trajectory
+    from eavesguard.models.montecarlo.engine import simulate_spec
+    from eavesguard.reports.progress import progress_bar
+
+    spec = _spec(spec)
+    kind = spec.simulation.detector if detector is None else detector
+    n_steps = spec.simulation.steps if steps is None else as_positive_int(steps, "steps")
+    h = _designed_h(spec, kind)
+    n = spec.plant.n
+    reserve = 4 * 8 * n * n * n_steps if kind == DetectorKind.KNOWN else 0  # the trajectory
+    with _mapper(workers, scheduler, timeout) as mapper, \
+            progress_bar("eavesguard simulate", enabled=progress) as bar:
+        r = simulate_spec(spec, mu=mu, paths=paths, steps=steps, seed=seed,
+                          attack_time=attack_time, detector=detector, burn_in=burn_in, key=key,
+                          h=h, form=form, processes=processes, mapper=mapper,
+                          keep_paths=keep_paths, memory_reserve=reserve, progress=bar)
+    ss = steady_state(spec.plant, spec.encoding.noise)
+    if spec.channel.is_markov:  # coupled Lyapunov references, docs/theory.md §10.2
+        return _simulate_markov(spec, r, ss, h)
+    J_run = Je_run = None
+    if r.detector == DetectorKind.KNOWN:  # with the Shiryaev alarm: no closed form
+        tr = expected_covariance_trajectory(
+            ss, gamma=r.gamma, gamma_bar=r.gamma_bar, gamma_e=r.gamma_e, mu=r.mu, steps=r.steps,
+            attack_time=r.attack_time, Sigma0=spec.plant.Sigma0, sensor=r.sensor)
+        J_run = float(np.mean(tr.trace_legit[r.burn_in:]))
+        Je_run = float(np.mean(tr.trace_eaves[r.burn_in:]))
+    h_source = None if r.h is None else ("detector.h" if h is None
+                                         else "designed from detector.pfa")
+    return SimulateResult(
+        simulation=r, J=float(legit_error_trace(ss, r.gamma_bar, r.mu)),
+        J_e=float(eaves_error_trace(ss, r.gamma_e, r.mu)), J_run_expected=J_run,
+        J_e_run_expected=Je_run, J_z=_z(r.J_mc, r.J_mc_se, J_run),
+        J_e_z=_z(r.J_e_mc, r.J_e_mc_se, Je_run), J_inside_ci=_inside(r.J_mc_ci, J_run),
+        J_e_inside_ci=_inside(r.J_e_mc_ci, Je_run), trace_P_open_loop=ss.trace_P_open_loop,
+        source=spec.source, h_source=h_source)
+
+
+def _simulate_markov(spec: Spec, r: Any, ss: Any, h: float | None) -> SimulateResult:
+    """:func:`simulate`'s references for Gilbert-Elliott channels: the coupled Lyapunov
+    ``J``, ``J_e`` and the run's exact expectation
+    (:mod:`models.expectations.coupled_trajectory`)."""
+    from eavesguard.models.expectations.coupled import (
+        markov_eaves_error_trace,
+        markov_legit_error_trace,
+    )
+    from eavesguard.models.expectations.coupled_trajectory import markov_covariance_trajectory
+
+    channel = spec.channel.nominal()
+    before, after = channel.user_chains()
+    eaves = channel.eaves_chain()
+    J_run = Je_run = None
+    if r.detector == "known":  # with the Shiryaev alarm the run's expectation has no closed form
+        tr = markov_covariance_trajectory(ss, before, after, eaves, mu=r.mu, steps=r.steps,
+                                          attack_time=r.attack_time)
+        J_run, Je_run = tr.mean(r.burn_in)
+    return SimulateResult(
+        simulation=r, J=float(markov_legit_error_trace(ss, after, r.mu)),
+        J_e=float(markov_eaves_error_trace(ss, eaves, r.mu)), J_run_expected=J_run,
+        J_e_run_expected=Je_run, J_z=_z(r.J_mc, r.J_mc_se, J_run),
+        J_e_z=_z(r.J_e_mc, r.J_e_mc_se, Je_run), J_inside_ci=_inside(r.J_mc_ci, J_run),
+        J_e_inside_ci=_inside(r.J_e_mc_ci, Je_run), trace_P_open_loop=ss.trace_P_open_loop,
+        source=spec.source, h_source=None if r.h is None else (
+            "detector.h" if h is None else "designed from detector.pfa (hidden-Markov)"))
+
+
+def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: int | None = None,
+           seed: int | None = None, progress: bool = False) -> Any:
+    """Write the design report of a spec into the folder ``out`` (atomically).
+
+    Parameters
+    ----------
+    spec : Spec
+        The specification.
+    out : path
+        Report folder: ``report.html``, ``report.md``, ``data.json``, ``figures/``.
+    paths : int
+        Monte Carlo paths of the closed-loop and detection sections (at least 10).
+    threshold_paths : int, optional
+        Pre-change paths of the sampled threshold design (default: ``detector.paths``).
+    seed : int, optional
+        Root seed (default: ``simulation.seed``).
+    progress : bool
+        A progress bar on standard error, one step per section.
+
+    Returns
+    -------
+    eavesguard.reports.document.build.ReportResult
+    """
+    from eavesguard.design.threshold.design import MAX_PATHS as _MAX_PATHS
+    from eavesguard.reports.document.build import ReportOptions, build_report
+    from eavesguard.reports.progress import progress_bar
+
+    spec = _spec(spec)
+    options = ReportOptions(paths=as_positive_int(paths, "paths", minimum=10,
+                                                  maximum=_MAX_PATHS),
+                            threshold_paths=_optional(threshold_paths, as_positive_int,
+                                                      "threshold_paths", minimum=10,
+                                                      maximum=_MAX_PATHS),
+                            seed=_optional(seed, as_positive_int, "seed", minimum=0))
+    if spec.channel.is_markov:  # docs/theory.md §10
+        from eavesguard.reports.document.sections.bursty import build_bursty_report
+        with progress_bar("eavesguard report", enabled=progress) as bar:
+            return build_bursty_report(spec, out, options, api=sys.modules[__name__],
+                                       progress=bar)
+    with progress_bar("eavesguard report", enabled=progress) as bar:
+        return build_report(spec, out, options, progress=bar)
+
+
+def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | Path | None = None,
+          workers: int | None = None, scheduler: str | None = None, timeout: float = 10.0,
+          progress: bool = False) -> StudyRun:
+    """Design ``mu`` over a ``(gamma_bar, gamma_e)`` grid, in-process or on Dask.
+
+    Parameters
+    ----------
+    spec : Spec
+        A single-plant spec.
+    gamma_bar, gamma_e : array_like or str, optional
+        Grid axes (arrays, or ``"LO:HI:N"``); default: 21 points over the spec's
+        interval (required when the spec gives a single value).
+    out : path, optional
+        Also write heatmaps, ``report.md``, ``report.html`` and ``data.json`` there.
+    workers : int, optional
+        Run on a local Dask cluster of this many worker processes.
+    scheduler : str, optional
+        Run on the Dask scheduler at this address.
+    timeout : float
+        Seconds to wait for the scheduler.
+    progress : bool
+        A progress bar on standard error.
+
+    Returns
+    -------
+    StudyRun
+    """
+    from eavesguard.design.studies.channel_grid import max_workers, run_study
+    from eavesguard.reports.document.build import write_study
+    from eavesguard.reports.progress import progress_bar
+    from eavesguard.reports.render.folder import check_out
+
+    spec = _spec(spec)
+    spec.channel.require_iid("eavesguard study without --burst")
+    axes = [_axis(v, spec, name) for v, name in ((gamma_bar, "gamma_bar"), (gamma_e, "gamma_e"))]
+    if workers is not None and not 1 <= as_positive_int(workers, "workers") <= max_workers():
+        raise SpecError(f"workers must be at most {max_workers()} (4 x the CPUs, at most 64); "
+                        f"got {workers}: use fewer workers, or a scheduler for a larger cluster")
+    if not timeout > 0:
+        raise SpecError(f"timeout must be positive; got {timeout}")
+    if out is not None:
+        check_out(Path(out))  # fail before the computation, not after
+    with progress_bar("eavesguard study", enabled=progress) as bar:
+        result = run_study(spec.plant, gamma_bar=axes[0], gamma_e=axes[1],
+                           gamma=spec.channel.interval("gamma").hi, design=spec.design,
+                           noise=spec.encoding.noise, workers=workers, scheduler=scheduler,
+                           timeout=timeout, progress=bar)
+    if out is not None:
+        write_study(out, result, spec)
+    return StudyRun(study=result, source=spec.source, out=None if out is None else Path(out))
+
+
+def burst_study(spec: Spec, *, bursts: Any) -> Any:
+    """Design ``mu`` over mean burst lengths of the user's channel at a fixed average loss
+    (docs/theory.md §10.6).
+
+    Parameters
+    ----------
+    spec : Spec
+        A single-plant spec whose ``channel.gamma_bar`` is a Gilbert-Elliott chain.
+    bursts : array_like or str
+        Mean burst lengths in steps, or ``"LO:HI:N"``.
+
+    Returns
+    -------
+    design.markov_study.BurstSweep
+    """
+    from eavesguard.design.studies.burst_sweep import burst_sweep
+
+    spec = _spec(spec)
+    if isinstance(bursts, str):
+        parts = bursts.split(":")
+        try:
+            lo, hi, num = float(parts[0]), float(parts[1]), int(parts[2])
+        except (ValueError, IndexError):
+            raise SpecError(f"burst lengths must be LO:HI:N (steps, N >= 2); got {bursts!r}"
+                            ) from None
+        if len(parts) != 3 or not (1.0 <= lo < hi and num >= 2):
+            raise SpecError(f"burst lengths must be LO:HI:N with 1 <= LO < HI and N >= 2; got "
+                            f"{bursts!r}")
+        bursts = np.linspace(lo, hi, num)
+    return burst_sweep(spec.plant, spec.channel, spec.design, bursts=np.asarray(bursts, float),
+                       noise=spec.encoding.noise)
+
+
+def _axis(value: Any, spec: Spec, name: str) -> np.ndarray:
+    """A grid axis: ``"LO:HI:N"``, an array, or 21 points over the spec's interval."""
+    from eavesguard.design.studies.channel_grid import parse_grid
+    from eavesguard.models.system.channels import Interval
+
+    if isinstance(value, str):
+        return parse_grid(value, name)
+    if value is not None:
+        return np.asarray(value, dtype=float)
+    spec_value = getattr(spec.channel, name)
+    if isinstance(spec_value, Interval):
+        return spec_value.grid(21)
+    raise SpecError(f"{name} LO:HI:N is required: the spec's channel.{name} is a single value "
+                    f"({spec_value:g}), not an interval")
+
+
+def reproduce(out: str | Path, *, paths: int = 2000, seed: int = 779,
+              progress: bool = False) -> ReproduceResult:
+    """Reproduce every number the paper prints (paper vs computed) into the folder ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Output folder: ``report.html``, ``report.md``, ``data.json``, ``figures/``.
+    paths : int
+        Sampled paths of the detection rows (at least 10).
+    seed : int
+        Root seed.
+    progress : bool
+        A progress bar on standard error, one step per computation.
+
+    Returns
+    -------
+    ReproduceResult
+    """
+    from eavesguard.design.threshold.design import MAX_PATHS as _MAX_PATHS
+    from eavesguard.reports.paper.reproduce import (
+        ReproduceOptions,
+        reproduce_values,
+        write_reproduction,
+    )
+    from eavesguard.reports.progress import progress_bar
+
+    options = ReproduceOptions(paths=as_positive_int(paths, "paths", minimum=10,
+                                                     maximum=_MAX_PATHS),
+                               seed=as_positive_int(seed, "seed", minimum=0))
+    with progress_bar("eavesguard reproduce", enabled=progress) as bar:
+        rep = reproduce_values(options, progress=bar)
+        write_reproduction(out, rep)
+    return ReproduceResult(reproduction=rep, out=Path(out))

@@ -1,0 +1,233 @@
+"""Result objects of the Python API (:mod:`eavesguard.reports.api.commands`), one per command.
+
+Each wraps the layer's own result and adds what the command reports beside
+it (the spec's ``source``, notes, the analytic references of a simulation).
+``to_dict()`` is built from the fields (:func:`~eavesguard.models.base.records.record_dict`)
+and is exactly what the command prints with ``--json``; ``str()`` is a short
+summary.  Heavy modules are not imported here: the wrapped types are only
+annotations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from eavesguard.models.base.records import record_dict
+
+if TYPE_CHECKING:
+    from eavesguard.design.mu.results import MuDesign
+    from eavesguard.design.studies.channel_grid import StudyResult
+    from eavesguard.design.threshold.design import ThresholdDesign
+    from eavesguard.models.expectations.analysis import Analysis
+    from eavesguard.models.montecarlo.engine import SimulationResult
+    from eavesguard.reports.paper.reproduce import Reproduction
+
+__all__ = ["AnalyseResult", "DesignResult", "ThresholdResult", "SimulateResult",
+           "StudyRun", "ReproduceResult"]
+
+_FLAT = {"flatten": True}
+
+
+def _g(x: float | None) -> str:
+    return "-" if x is None else f"{x:.6g}"
+
+
+@dataclass(frozen=True)
+class AnalyseResult:
+    """Steady-state analysis of every plant of a spec (:func:`eavesguard.analyse`).
+
+    Attributes
+    ----------
+    plants : tuple of Analysis
+        One analysis per plant, at the same ``mu``.
+    source : str
+        Where the spec came from.
+    """
+
+    plants: tuple[Analysis, ...]
+    source: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: one plant's fields at the top level, or ``{"plants": [...]}``."""
+        d = record_dict(self)
+        if len(self.plants) == 1:
+            return {**d.pop("plants")[0], **d}
+        return d
+
+    def __str__(self) -> str:
+        return "\n".join(f"{a.plant}: J = {a.J:.6g}, J_e = {a.J_e:.6g} at mu = {a.mu:g} "
+                         f"(tr P_OP = {a.trace_P_open_loop:.6g}, mu_OP = {a.mu_open_loop:.6g})"
+                         for a in self.plants)
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """The designed ``mu`` (and ``h``) of a spec (:func:`eavesguard.design`).
+
+    Attributes
+    ----------
+    design : MuDesign
+        The design; ``design.mu``, ``design.feasible``, ``design.certificate``, ...
+    source : str
+        Where the spec came from.
+    """
+
+    design: MuDesign = field(metadata=_FLAT)
+    source: str
+
+    @property
+    def mu(self) -> float:
+        """The designed ``mu``."""
+        return self.design.mu
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: the design's fields and ``source``."""
+        return record_dict(self)
+
+    def __str__(self) -> str:
+        d = self.design
+        h = "" if d.threshold is None else f"; h = {d.threshold.h:.6g}"
+        return (f"mu = {d.mu:.6g} (feasible [{d.feasible[0]:.6g}, {d.feasible[1]:.6g}], "
+                f"binding {d.binding}); J = {d.J:.6g}, J_e = {d.J_e:.6g}{h}")
+
+
+@dataclass(frozen=True)
+class ThresholdResult:
+    """The detector threshold of a spec (:func:`eavesguard.threshold`).
+
+    Attributes
+    ----------
+    threshold : ThresholdDesign
+        ``h``, its false-alarm probability and the delay distribution.
+    source : str
+        Where the spec came from.
+    notes : tuple of str
+        Simplifications made (interval channels replaced by their midpoints).
+    hidden_markov : BurstyThresholdDesign or None
+        Gilbert-Elliott channels: the grid result and the i.i.d. detector measured
+        under the bursts (docs/theory.md §10.3).
+    """
+
+    threshold: ThresholdDesign = field(metadata=_FLAT)
+    source: str
+    notes: tuple[str, ...] = ()
+    hidden_markov: Any = None
+
+    @property
+    def h(self) -> float:
+        """The threshold on the no-change posterior."""
+        return self.threshold.h
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: the threshold design's fields, ``source`` and ``notes``."""
+        return record_dict(self)
+
+    def __str__(self) -> str:
+        t = self.threshold
+        return (f"h = {t.h:.6g} ({t.method}), false-alarm probability {t.pfa:.4g}, "
+                f"delay mean {_g(t.delay.mean)}")
+
+
+@dataclass(frozen=True)
+class SimulateResult:
+    """A Monte Carlo run beside the analytic values (:func:`eavesguard.simulate`).
+
+    Attributes
+    ----------
+    simulation : SimulationResult
+        The run (per-step series included; the JSON leaves them out).
+    J, J_e : float
+        Steady-state ``J(mu)`` and ``J_e(mu)`` under attack (Lemmas 2-3).
+    J_run_expected, J_e_run_expected : float or None
+        Expected value of this run's averages over ``k >= burn_in`` (the
+        covariance trajectory, docs/theory.md §2); ``None`` with the Shiryaev alarm.
+    J_z, J_e_z : float or None
+        ``(Monte Carlo - J_run_expected) / standard error``.
+    J_inside_ci, J_e_inside_ci : bool or None
+        Whether the 95 % interval holds the run's expectation.
+    trace_P_open_loop : float
+        ``tr P_OP``.
+    source : str
+        Where the spec came from.
+    h_source : str or None
+        Where the Shiryaev threshold came from (``detector.h`` or designed).
+    """
+
+    simulation: SimulationResult = field(metadata={**_FLAT, "to_dict": {"series": False}})
+    J: float
+    J_e: float
+    J_run_expected: float | None
+    J_e_run_expected: float | None
+    J_z: float | None
+    J_e_z: float | None
+    J_inside_ci: bool | None
+    J_e_inside_ci: bool | None
+    trace_P_open_loop: float
+    source: str
+    h_source: str | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (no per-step series)."""
+        return record_dict(self)
+
+    def __str__(self) -> str:
+        s = self.simulation
+        return (f"{s.paths} paths x {s.steps} steps at mu = {s.mu:g}: J_mc = {s.J_mc:.6g} "
+                f"(analytic {_g(self.J_run_expected)}), J_e_mc = {s.J_e_mc:.6g} "
+                f"(analytic {_g(self.J_e_run_expected)})")
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """A robustness study over a channel grid (:func:`eavesguard.study`).
+
+    Attributes
+    ----------
+    study : StudyResult
+        The grid of designs.
+    source : str
+        Where the spec came from.
+    out : Path or None
+        The folder written (``None``: none).
+    """
+
+    study: StudyResult = field(metadata=_FLAT)
+    source: str
+    out: Path | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: the study's axes and arrays, ``source`` and ``out``."""
+        return record_dict(self)
+
+    def __str__(self) -> str:
+        s = self.study
+        nb, ne = s.mu.shape
+        return (f"study of plant {s.plant}: {nb} x {ne} grid, feasible cells "
+                f"{s.feasible_fraction:.1%}, on {s.backend}")
+
+
+@dataclass(frozen=True)
+class ReproduceResult:
+    """The paper's printed numbers, paper vs computed (:func:`eavesguard.reproduce`).
+
+    Attributes
+    ----------
+    reproduction : Reproduction
+        The table (``rows``), the options and notes.
+    out : Path
+        The folder written.
+    """
+
+    reproduction: Reproduction = field(metadata=_FLAT)
+    out: Path
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: ``rows``, ``options``, ``notes`` and ``out``."""
+        return record_dict(self)
+
+    def __str__(self) -> str:
+        rows = self.reproduction.rows
+        agree = sum(r.agrees is True for r in rows)
+        return f"{agree} of {len(rows)} paper values reproduced; written to {self.out}"

@@ -1,0 +1,149 @@
+"""The Python API of the transient through the attack (docs/theory.md §9).
+
+``eg.transient(spec)`` (the command ``eavesguard transient``) and
+``eg.design_transient(spec)`` (``eavesguard design --transient``), in the pattern of
+:mod:`eavesguard.reports.api.commands`: a :class:`~eavesguard.Spec` in, a result object out whose
+``to_dict()`` is built from its fields and is exactly the command's ``--json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from eavesguard.models.base.records import record_dict
+from eavesguard.models.system.spec import DesignSpec, Spec
+from eavesguard.reports.api.commands import _spec
+
+if TYPE_CHECKING:
+    from eavesguard.design.transient.design import TransientDesign
+    from eavesguard.models.expectations.transient_window import TransientExpectation
+
+__all__ = ["transient", "design_transient", "TransientResult", "TransientDesignResult"]
+
+_HIDDEN = {"json": False}
+
+
+@dataclass(frozen=True)
+class TransientResult:
+    """Exact window metrics of a spec at ``(mu, h)`` (:func:`eavesguard.transient`).
+
+    Attributes
+    ----------
+    mu, h : float
+        Noise probability and detector threshold.
+    window : int
+        Steps from the attack.
+    user_window_mean, eaves_window_mean, leakage, exposed_steps, false_alarm_cost,
+    false_alarm_probability : float
+        The window metrics (docs/theory.md §9.5).
+    expectation : TransientExpectation
+        The per-step exact expectations, grid error estimate and alarm law (not in JSON).
+    source : str
+        Where the spec came from (not in JSON).
+    """
+
+    mu: float
+    h: float
+    window: int
+    user_window_mean: float
+    eaves_window_mean: float
+    leakage: float
+    exposed_steps: float
+    false_alarm_cost: float
+    false_alarm_probability: float
+    expectation: TransientExpectation = field(repr=False, metadata=_HIDDEN)
+    source: str = field(default="<python>", metadata=_HIDDEN)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: ``mu``, ``h``, ``window`` and the six window metrics."""
+        return record_dict(self)
+
+    def __str__(self) -> str:
+        return (f"mu = {self.mu:.6g}, h = {self.h:.4g}, window {self.window}: user "
+                f"{self.user_window_mean:.6g}, eavesdropper {self.eaves_window_mean:.6g}, "
+                f"leakage {self.leakage:.4g}, exposed {self.exposed_steps:.4g} steps, "
+                f"false-alarm cost {self.false_alarm_cost:.4g}")
+
+
+@dataclass(frozen=True)
+class TransientDesignResult:
+    """The joint ``(mu, h)`` design of a spec (:func:`eavesguard.design_transient`).
+
+    Attributes
+    ----------
+    design : TransientDesign
+        ``mu``, ``h``, ``transient`` (metrics), ``separate`` (today's design, metrics), ...
+    source : str
+        Where the spec came from.
+    """
+
+    design: TransientDesign = field(metadata={"flatten": True})
+    source: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: the design's fields and ``source``."""
+        return record_dict(self)
+
+    def __str__(self) -> str:
+        d = self.design
+        return (f"mu = {d.mu:.6g}, h = {d.h:.4g} (objective {d.transient.objective:.6g}); "
+                f"separate mu = {d.separate.mu:.6g}, h = {d.separate.h:.4g} "
+                f"({d.separate.objective:.6g}); gain {d.gain:.4g}")
+
+
+def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
+              window: int | None = None) -> TransientResult:
+    """Exact expected errors through the attack and the alarm, and the window metrics.
+
+    Parameters
+    ----------
+    spec : Spec
+        One plant and a ``[detector]`` (``kappa``, ``attack_time``, ``horizon``, ``h`` or
+        ``pfa``).
+    mu, h : float, optional
+        Default: ``encoding.mu``; ``detector.h``, else designed from ``detector.pfa``.
+    window : int, optional
+        Default: ``design.window``.
+
+    Returns
+    -------
+    TransientResult
+    """
+    from eavesguard.design.transient.metrics import transient_from_spec
+    from eavesguard.models.expectations.transient_window import METRIC_NAMES
+
+    spec = _spec(spec)
+    r = transient_from_spec(spec, mu=mu, h=h, window=window)
+    return TransientResult(mu=r.mu, h=r.h, window=r.window,
+                           **{k: getattr(r, k) for k in METRIC_NAMES}, expectation=r,
+                           source=spec.source)
+
+
+def design_transient(spec: Spec, *, legit_budget: float | None = None,
+                     eaves_margin: float | None = None,
+                     window: int | None = None) -> TransientDesignResult:
+    """Design ``(mu, h)`` jointly for the window through the attack (docs/theory.md §9.6).
+
+    Parameters
+    ----------
+    spec : Spec
+        One plant, point channels, a ``[detector]`` with the target ``pfa``.
+    legit_budget, eaves_margin, window : optional
+        Override the ``[design]`` section.
+
+    Returns
+    -------
+    TransientDesignResult
+    """
+    from eavesguard.design.transient.design import design_transient as design_joint
+
+    spec = _spec(spec)
+    overrides = {k: v for k, v in (("legit_budget", legit_budget),
+                                   ("eaves_margin", eaves_margin), ("window", window))
+                 if v is not None}
+    settings = DesignSpec(**{**dataclasses.asdict(spec.design), **overrides})
+    d = design_joint(spec.plant, spec.channel, settings, detector=spec.detector,
+                     noise=spec.encoding.noise)
+    return TransientDesignResult(design=d, source=spec.source)

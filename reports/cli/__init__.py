@@ -1,0 +1,204 @@
+"""The ``eavesguard`` command line: a thin argparse front end.
+
+Each sub-command lives in its own module ``reports/cli/commands/<name>.py`` with
+``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``;
+``run`` checks the flags, calls the command's function of the Python API
+(:mod:`eavesguard.reports.api.commands`) and prints its result.  Those modules import
+heavy libraries (cvxpy, matplotlib, dask) only inside ``run``, so parsing
+stays fast.  The CLI holds no mathematics.  Imports go one way: this module
+loads the command modules by name; they import
+:mod:`eavesguard.reports.cli.usage`, never this module (a test checks it).
+
+Any :class:`models.base.errors.EavesguardError` (and file-system errors, and
+running out of memory) become one line on standard error,
+``eavesguard: error: ...``, exit status 2.  Anything else is a bug: it
+becomes one line ``eavesguard: internal error: ...``, exit status 1
+(``EAVESGUARD_DEBUG=1`` shows the traceback instead).
+"""
+
+from __future__ import annotations
+
+import _thread
+import argparse
+import importlib
+import os
+import signal
+import sys
+import threading
+import warnings
+from collections.abc import Sequence
+
+from eavesguard._interrupt import EXIT_INTERRUPTED, INTERRUPTED, interrupted_while_starting
+from eavesguard.models.base.errors import EavesguardError
+
+__all__ = ["main", "build_parser", "COMMANDS"]
+
+#: Sub-commands, in the order ``--help`` lists them; ``reports.cli.commands.<name>``.
+COMMANDS = ("analyse", "simulate", "threshold", "design", "transient", "report", "reproduce",
+            "study", "attack")
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line, ``eavesguard: error: ...``, exit 2."""
+
+    def error(self, message: str) -> None:  # noqa: D102 - argparse API
+        sys.stderr.write(f"eavesguard: error: {_one_line(message)} (see '{self.prog} --help')\n")
+        raise SystemExit(2)
+
+
+def _command_modules() -> dict[str, object]:
+    return {name: importlib.import_module(f"eavesguard.reports.cli.commands.{name}")
+            for name in COMMANDS}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every available sub-command."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ver = version("eavesguard")
+    except PackageNotFoundError:
+        ver = "unknown"
+    parser = _Parser(prog="eavesguard", allow_abbrev=False,
+                     description="Design and check noise-injection privacy for remote state "
+                                 "estimation against active eavesdroppers.")
+    parser.add_argument("--version", action="version", version=f"eavesguard {ver}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, mod in _command_modules().items():
+        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP, allow_abbrev=False)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+#: Longest word (a name, a path) and longest message echoed in an error line.
+_MAX_WORD, _MAX_LINE = 200, 2000
+
+
+def _one_line(text: str) -> str:
+    """An error message on one line, every word capped at 200 characters (with an
+    ellipsis) and the whole at 2000, however long the names or paths it echoes."""
+    words = [w if len(w) <= _MAX_WORD else w[:_MAX_WORD - 3] + "..." for w in text.split()]
+    line = " ".join(words)
+    return line if len(line) <= _MAX_LINE else line[:_MAX_LINE - 3] + "..."
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    sys.stderr.write(f"eavesguard: warning: {_one_line(str(message))}\n")
+
+
+#: Ctrl-Cs received while the command runs (see :func:`_python_sigint`).
+_INTERRUPTS = [0]
+
+
+def _count_and_raise(signum: int, frame: object) -> None:
+    """Python's SIGINT handler (``KeyboardInterrupt``), counting the interrupts."""
+    _INTERRUPTS[0] += 1
+    raise KeyboardInterrupt
+
+
+def _redeliver(default_hook):
+    """An unraisable hook that hands a swallowed ``KeyboardInterrupt`` back to the main thread.
+
+    Python raises ``KeyboardInterrupt`` wherever the main thread is when the
+    signal is handled; inside a callback whose errors are ignored (an import
+    lock's weakref callback, a ``__del__``) it would only be printed
+    ("Exception ignored in ...") and the command would go on.  The hook asks
+    for it again from a helper thread a millisecond later
+    (``_thread.interrupt_main``), when the main thread has left the callback
+    (asked from the hook itself, it would be raised inside it again).
+    """
+    def hook(unraisable) -> None:
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            threading.Timer(0.001, _thread.interrupt_main).start()
+            return
+        default_hook(unraisable)
+
+    return hook
+
+
+def _python_sigint() -> None:
+    """From here a Ctrl-C is a ``KeyboardInterrupt`` (cleanups run; one line, exit 130).
+
+    Before, the console script's handler (:mod:`eavesguard._console`) ends the
+    process at once, so an interrupt during the imports prints no traceback.
+    An interrupt swallowed where Python ignores errors is raised again
+    (:func:`_redeliver`); one swallowed by a library is still counted, and
+    :func:`main` then ends with the same line and status.
+    """
+    if threading.current_thread() is threading.main_thread():
+        _INTERRUPTS[0] = 0
+        signal.signal(signal.SIGINT, _count_and_raise)
+        if not getattr(sys.unraisablehook, "_eavesguard", False):
+            sys.unraisablehook = _redeliver(sys.unraisablehook)
+            sys.unraisablehook._eavesguard = True
+
+
+def _interrupted() -> int:
+    sys.stderr.write(INTERRUPTED)
+    return EXIT_INTERRUPTED
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status."""
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        where = f"eavesguard {args.command}" if getattr(args, "command", None) else "eavesguard"
+        sys.stderr.write(f"eavesguard: error: unrecognized arguments: {_one_line(' '.join(extra))} "
+                         f"(see '{where} --help')\n")
+        return 2
+    if getattr(args, "_run", None) is None:
+        parser.print_help(sys.stderr)
+        return 2
+    warnings.showwarning = _one_line_warning
+    _python_sigint()
+    try:
+        status = int(args._run(args) or 0)
+        if _INTERRUPTS[0]:  # a Ctrl-C that some library swallowed
+            raise KeyboardInterrupt
+        return status
+    except BrokenPipeError:  # e.g. 'eavesguard analyse | head -1': the reader has gone
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        except OSError:
+            pass
+        return 0
+    except (EavesguardError, OSError) as exc:
+        if _INTERRUPTS[0]:  # the consequence of a Ctrl-C (e.g. an import it broke)
+            return _interrupted()
+        if os.environ.get("EAVESGUARD_DEBUG"):
+            raise
+        sys.stderr.write(f"eavesguard: error: {_one_line(str(exc))}\n")
+        return 2
+    except MemoryError:
+        if os.environ.get("EAVESGUARD_DEBUG"):
+            raise
+        sys.stderr.write("eavesguard: error: out of memory; make the problem smaller (fewer "
+                         "paths or steps, a coarser grid)\n")
+        return 2
+    except KeyboardInterrupt:
+        return _interrupted()
+    except Exception as exc:  # a bug: still one line, and the way to see more
+        if _INTERRUPTS[0]:  # ... unless a Ctrl-C caused it ("ImportError: initialization
+            return _interrupted()  # failed" when it lands in an extension's start-up)
+        if os.environ.get("EAVESGUARD_DEBUG"):
+            raise
+        text = _one_line(str(exc))
+        sys.stderr.write(f"eavesguard: internal error: {type(exc).__name__}: {text} (a bug; "
+                         "please report it; EAVESGUARD_DEBUG=1 shows the traceback)\n")
+        return 1
+
+
+def entry_point() -> None:
+    """Console-script entry point (kept for older installs; see :mod:`eavesguard._console`).
+
+    The same as :func:`eavesguard._console.entry_point`, without importing it
+    (that module imports this one).
+    """
+    signal.signal(signal.SIGINT, interrupted_while_starting)
+    raise SystemExit(main())
+
+
+if __name__ == "__main__":
+    entry_point()

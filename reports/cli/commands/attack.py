@@ -1,0 +1,125 @@
+"""``eavesguard attack``: every eavesdropper against every encoding (docs/theory.md §5)."""
+
+from __future__ import annotations
+
+import argparse
+
+from eavesguard.reports.cli.usage import add_dask_arguments
+from eavesguard.reports.progress import add_progress_argument
+
+HELP = ("Privacy against eavesdroppers who know the scheme: every eavesdropper (rows) against "
+        "every encoding (columns) on the same simulated paths")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``attack``."""
+    p.add_argument("spec", nargs="?", help="TOML spec file (default: built-in paper example)")
+    p.add_argument("--eavesdroppers", help="comma-separated rows (default: all): naive, "
+                   "open-loop, oracle, gated, lr-gated, gpb1, mmse, tracks, full")
+    p.add_argument("--noise", help="comma-separated encodings: paper, matched, decoy:K "
+                   "(default: paper,matched,decoy:K with K the spec's decoys or mu/(1-mu))")
+    p.add_argument("--paths", type=int, help="independent paths (default: simulation.paths)")
+    p.add_argument("--steps", type=int, help="steps per path (default: simulation.steps)")
+    p.add_argument("--seed", type=int, help="root seed (default: simulation.seed)")
+    p.add_argument("--burn-in", type=int, dest="burn_in",
+                   help="steps left out of the averages (default: simulation.burn_in, at most "
+                   "half the steps)")
+    p.add_argument("--mu", type=float, help="noise share of paper/matched (default: "
+                   "encoding.mu)")
+    p.add_argument("--key", help="indicator and track-choice key, hex, or 'random' (default: "
+                   "encoding.key, else derived from the seed)")
+    p.add_argument("--window", type=int,
+                   help="mmse window (default: chosen on a pilot; decoys: with the sets)")
+    p.add_argument("--hypotheses", type=int,
+                   help="sets kept by the decoy mmse filter (default: chosen on a pilot "
+                   "with the window)")
+    p.add_argument("--processes", type=int,
+                   help="worker processes on this machine (default 1); the table does not "
+                   "depend on it")
+    add_dask_arguments(p, what="tasks", same="same table")
+    add_progress_argument(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _list(text: str | None) -> list[str] | None:
+    if text is None:
+        return None
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def _check_flags(args, fail) -> None:
+    for flag, val, low in (("--paths", args.paths, 2), ("--steps", args.steps, 2),
+                           ("--seed", args.seed, 0), ("--burn-in", args.burn_in, 0),
+                           ("--processes", args.processes, 1), ("--window", args.window, 1),
+                           ("--hypotheses", args.hypotheses, 1), ("--workers", args.workers, 1)):
+        if val is not None and val < low:
+            raise fail(f"{flag} must be an integer >= {low}; got {val}")
+    if args.mu is not None and not 0.0 < args.mu < 1.0:
+        raise fail(f"--mu must be in (0, 1); got {args.mu}")
+    if (args.workers is not None or args.scheduler is not None) and args.processes is not None:
+        raise fail("--processes runs on this machine, --workers/--scheduler on Dask: give one")
+    for flag, val in (("--noise", args.noise), ("--eavesdroppers", args.eavesdroppers)):
+        if val is not None and not _list(val):
+            raise fail(f"{flag} needs at least one name; got {val!r}")
+
+
+def _cell_text(c) -> list[str]:
+    return [f"{c.mse:.5g}", f"[{c.mse_ci[0]:.5g}, {c.mse_ci[1]:.5g}]", f"{c.ratio:.3f}",
+            f"{c.gain:+.2f}"]
+
+
+def _print_table(result) -> None:
+    from eavesguard.reports.cli.output import format_table
+
+    t = result.table
+    tr = t.trace_P_open_loop
+    print(f"eavesguard attack: {result.source} (plant {result.plant})")
+    print(f"{t.paths} paths x {t.steps} steps after the switch, burn-in {t.burn_in}, seed "
+          f"{t.seed}, gamma_e = {t.gamma_e:g}, gamma_bar = {t.gamma_bar:g}, key "
+          f"{result.key_source} (fingerprint {t.key_fingerprint}); every eavesdropper on the "
+          "same paths")
+    for nz in t.noises:
+        cells = [c for c in t.cells if c.noise == nz]
+        gates = any(c.level is not None for c in cells)
+        rows = [[c.eavesdropper, *_cell_text(c)]
+                + ([f"{c.level:.3g}" if c.level is not None else "-"] if gates else [])
+                for c in cells]
+        extra = f", L_K = {t.certificate[nz]:.5g} ({t.certificate[nz] / tr:.3f})" \
+            if nz in t.certificate else ""
+        win = t.windows.get(nz)
+        wtext = f", mmse window W = {win['window']}" if win else ""
+        if win and win.get("hypotheses"):
+            wtext += f", {win['hypotheses']} hypotheses kept"
+        print(f"\n{nz} (mu = {t.mu[nz]:.4g}): user J = {t.J[nz]:.5g} ({t.J[nz] / tr:.3f}), "
+              f"oracle (analytic) = {t.oracle[nz]:.5g} ({t.oracle[nz] / tr:.3f}){extra}{wtext}")
+        print(format_table(rows, header=("eavesdropper", "error", "95% CI", "/ tr P_OP",
+                                         "gain vs user") + (("best threshold",) if gates else ())))
+    print(f"\ntr P_OP = {tr:.6g}; gain vs user = (tr P_OP - error) / (tr P_OP - J): the share "
+          "of the user's gain over open loop the eavesdropper gets too")
+    for note in result.notes:
+        print(f"note: {note}")
+    if result.key_source == "random":
+        print(f"note: the key was drawn at random; --key {result.key_hex} repeats this table")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``attack``."""
+    from eavesguard.models.system.spec import load_spec
+    from eavesguard.reports.api.attack import attack
+    from eavesguard.reports.cli.output import print_json
+    from eavesguard.reports.cli.usage import fail
+    from eavesguard.reports.progress import wants_progress
+
+    _check_flags(args, fail)
+    result = attack(load_spec(args.spec), noises=_list(args.noise),
+                    eavesdroppers=_list(args.eavesdroppers), paths=args.paths, steps=args.steps,
+                    seed=args.seed, burn_in=args.burn_in, mu=args.mu, key=args.key,
+                    window=args.window, hypotheses=args.hypotheses,
+                    processes=args.processes or 1, workers=args.workers,
+                    scheduler=args.scheduler, timeout=args.timeout,
+                    progress=wants_progress(args))
+    if args.json:
+        print_json(result.to_dict())
+        return 0
+    _print_table(result)
+    return 0

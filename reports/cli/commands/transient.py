@@ -1,0 +1,81 @@
+"""``eavesguard transient``: exact expected errors through the attack (docs/theory.md §9)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+HELP = ("exact expected errors through the attack and the alarm: window metrics at the "
+        "spec's (or the given) mu and h")
+
+#: What each metric means (the text table).
+MEANINGS = {
+    "user_window_mean": "user: window average of E tr P_k",
+    "eaves_window_mean": "naive eavesdropper: window average of E tr P^e_k",
+    "leakage": "sum over the window of max(0, tr P_OP - E tr P^e_k)",
+    "exposed_steps": "expected window steps with the encoding off (true estimates sent)",
+    "false_alarm_cost": "user's expected extra squared error before the attack, summed "
+                        "(encoding minus none)",
+    "false_alarm_probability": "P(tau < attack_time), exact (grid)",
+}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``transient``."""
+    p.add_argument("spec", nargs="?", help="TOML spec file (default: built-in paper example)")
+    p.add_argument("--mu", type=float, help="noise probability (default: encoding.mu)")
+    p.add_argument("--h", type=float,
+                   help="detector threshold (default: detector.h, else designed from "
+                        "detector.pfa)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", help="directory for the figure transient.png")
+
+
+def _text(r, source: str) -> None:
+    from eavesguard.reports.cli.output import format_table
+
+    print(f"eavesguard transient: {source}")
+    print(f"mu = {r.mu:.6g}, h = {r.h:.6g}; attack at k = {r.attack_time}, window of "
+          f"{r.window} steps, horizon {r.steps}; tr P_OP = {r.trace_P_open_loop:.6g}")
+    err = r.grid_error or {}
+    rows = [(name, getattr(r, name), err.get(name, ""), meaning)
+            for name, meaning in MEANINGS.items()]
+    print(format_table(rows, header=("metric", "value", "grid error", "meaning")))
+    for note in r.notes:
+        print(f"note: {note}")
+    print(f"exact on a {r.grid}-cell log-odds grid (grid error: largest change with "
+          f"{r.grid // 2} and {r.grid // 4} cells); time line of the Monte Carlo engine; "
+          "against the naive eavesdropper of the paper")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``transient``."""
+    from eavesguard.models.system.spec import load_spec
+    from eavesguard.reports.api.transient import transient
+    from eavesguard.reports.cli.output import print_json
+    from eavesguard.reports.cli.usage import fail
+
+    if args.mu is not None and not 0.0 <= args.mu < 1.0:
+        raise fail(f"--mu must be in [0, 1); got {args.mu}")
+    if args.h is not None and not 0.0 < args.h < 1.0:
+        raise fail(f"--h must be in (0, 1); got {args.h}")
+    spec = load_spec(args.spec)
+    result = transient(spec, mu=args.mu, h=args.h)
+    r = result.expectation
+    if args.out:
+        from eavesguard.reports.render.figures_transient import transient_figure
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        transient_figure(out / "transient.png", trace_legit=r.trace_legit,
+                         trace_eaves=r.trace_eaves, trace_open_loop=r.trace_P_open_loop,
+                         attack_time=r.attack_time, window=r.window, alarm_pmf=r.alarm_pmf,
+                         title=f"exact expected errors through the attack (mu = {r.mu:.4g}, "
+                               f"h = {r.h:.3g})")
+    if args.json:
+        print_json(result.to_dict())
+        return 0
+    _text(r, spec.source)
+    if args.out:
+        print(f"figure: {Path(args.out) / 'transient.png'}")
+    return 0

@@ -1,0 +1,1 @@
+"""Plain-text rendering of command results (no computing)."""

@@ -1,0 +1,1 @@
+"""The design report: its build, the context the sections share, the sections."""

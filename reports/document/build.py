@@ -1,0 +1,205 @@
+"""The design report of ``eavesguard report``: Markdown, HTML, figures and data.
+
+:func:`build_report` calls the model and design layers, reads their result
+objects and lays them out (it does no mathematics of its own).  The
+sections live in :mod:`reports.document.sections.steady` and
+:mod:`reports.document.sections.dynamics`; each returns
+blocks for the document and a JSON-ready dict for ``data.json``, whose
+numbers are exactly those the document shows.
+
+A report folder is written atomically (:func:`~eavesguard.reports.render.folder.write_folder`):
+everything goes to a temporary folder beside ``--out`` that is renamed into
+place only when complete, so an interrupted or failing run leaves ``--out``
+untouched.
+
+Imports go one way: this module imports the sections, which import
+:mod:`._context` (what they share) and :mod:`.folder`; none imports back.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from eavesguard.models.base.choices import Binding
+from eavesguard.models.base.records import record_dict
+from eavesguard.reports.document.context import Context, ReportOptions, optional
+from eavesguard.reports.document.sections import attack
+from eavesguard.reports.document.sections import dynamics as dyn
+from eavesguard.reports.document.sections import steady as sections
+from eavesguard.reports.document.sections.transient import section_transient
+from eavesguard.reports.render.document import Block, Heading, Paragraph
+from eavesguard.reports.render.folder import (
+    MARKER_KEY,
+    package_versions,
+    write_documents,
+    write_folder,
+)
+
+__all__ = ["ReportOptions", "ReportResult", "write_folder", "build_report", "write_study",
+           "optional", "package_versions", "MARKER_KEY"]
+
+#: The sections of the report, in order: (key in data.json, function).
+SECTIONS = (("spec", sections.section_spec),
+            ("steady_state", sections.section_steady_state),
+            ("design", sections.section_design), ("curves", sections.section_curves),
+            ("relative", sections.section_relative),
+            ("detection", dyn.section_detection),
+            ("closed_loop", dyn.section_closed_loop),
+            ("transient", section_transient),
+            ("attack", attack.section_attack),
+            ("limits", sections.section_limits),
+            ("reproducibility", sections.section_reproducibility))
+
+@dataclass(frozen=True)
+class ReportResult:
+    """What :func:`build_report` wrote.
+
+    Attributes
+    ----------
+    out : Path
+        The report folder.
+    files : tuple of str
+        Files written, relative to ``out``.
+    notes : tuple of str
+        Parts omitted or degraded, and why.
+    seconds : float
+        Wall time.
+    """
+
+    out: Path
+    files: tuple[str, ...]
+    notes: tuple[str, ...]
+    seconds: float = field(compare=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict of the fields."""
+        return record_dict(self)
+
+    def __str__(self) -> str:
+        figures = sum(f.startswith("figures/") for f in self.files)
+        return (f"wrote {self.out}/report.html, report.md, data.json and {figures} figures "
+                f"in {self.seconds:.1f} s")
+
+
+def build_report(spec: Any, out: Path | str, options: ReportOptions | None = None, *,
+                 progress: Callable[[int, int], None] | None = None) -> ReportResult:
+    """Build the design report of a spec into the folder ``out``.
+
+    Parameters
+    ----------
+    spec : models.specfile.Spec
+        The specification (``load_spec(None)`` is the paper example).
+    out : path
+        Report folder (created, or an earlier report replaced, atomically).
+    options : ReportOptions, optional
+        Monte Carlo and threshold sampling sizes and the seed.
+    progress : callable, optional
+        ``progress(done, total)`` after each section.
+
+    Returns
+    -------
+    ReportResult
+    """
+    options = options or ReportOptions()
+    start = time.perf_counter()
+    holder: dict[str, Any] = {}
+
+    def build(tmp: Path) -> list[str]:
+        (tmp / "figures").mkdir()
+        ctx = Context(spec=spec, options=options, figdir=tmp / "figures")
+        blocks: list[Block] = [Heading("eavesguard design report", 1)]
+        data: dict[str, Any] = {"generated": _dt.datetime.now(_dt.UTC).isoformat(
+            timespec="seconds"), "versions": package_versions()}
+        for i, (name, fn) in enumerate(SECTIONS):
+            b, d = fn(ctx)
+            blocks.extend(b)
+            data[name] = d
+            if progress is not None:
+                progress(i + 1, len(SECTIONS))
+        notes = ctx.notes
+        summary_blocks, data["summary"] = sections.summary(data)
+        blocks[1:1] = [Paragraph(sections.intro_text(ctx)), *summary_blocks]
+        data["notes"] = list(notes)
+        data["seed"] = ctx.seed
+        holder["notes"] = tuple(notes)
+        return write_documents(tmp, blocks, data, title="eavesguard design report",
+                               figures=[f"figures/{p}" for p in ctx.figures])
+
+    files = write_folder(out, build)
+    return ReportResult(out=Path(out), files=tuple(files), notes=holder["notes"],
+                        seconds=time.perf_counter() - start)
+
+
+def write_study(out: Path | str, result: Any, spec: Any) -> list[str]:
+    """Write the folder of a robustness study: heatmaps, ``report.md``/``.html``, ``data.json``.
+
+    Parameters
+    ----------
+    out : path
+        Folder (written atomically, as :func:`write_folder`).
+    result : design.study.StudyResult
+        The study.
+    spec : models.specfile.Spec
+        Its spec.
+    """
+    import numpy as np
+
+    from eavesguard.reports.render import figures
+    from eavesguard.reports.render.document import BulletList, Figure, Table, fmt
+
+    tr = result.trace_P_open_loop
+    nb, ne = result.mu.shape
+    counts = {b.value: int((result.binding == b).sum()) for b in Binding}
+    finite = np.isfinite(result.mu)
+    summary = {"cells": nb * ne, "feasible_fraction": result.feasible_fraction,
+               "binding_counts": counts,
+               "mu_min": float(np.min(result.mu[finite])) if finite.any() else None,
+               "mu_max": float(np.max(result.mu[finite])) if finite.any() else None,
+               "J_ratio_max": float(np.max(result.J[finite]) / tr) if finite.any() else None,
+               "J_e_ratio_min": float(np.min(result.J_e[finite]) / tr) if finite.any() else None}
+
+    def build(tmp: Path) -> list[str]:
+        (tmp / "figures").mkdir()
+        name = "study.png"
+        figures.study_heatmaps(tmp / "figures" / name, gamma_bar=result.gamma_bar,
+                               gamma_e=result.gamma_e,
+                               panels=[("mu_OP (Theorem 1)", result.mu_open_loop),
+                                       ("designed mu", result.mu),
+                                       ("J / tr P_OP at the design", result.J / tr),
+                                       ("J_e / tr P_OP at the design", result.J_e / tr)],
+                               title=f"robustness study, plant {result.plant}",
+                               binding=result.binding)
+        blocks: list[Block] = [
+            Heading("eavesguard robustness study", 1),
+            Paragraph(f"Spec {spec.source}, plant {result.plant}: the design of mu on a grid "
+                      f"of {nb} values of gamma_bar (rows, from {fmt(result.gamma_bar[0])} to "
+                      f"{fmt(result.gamma_bar[-1])}) by {ne} values of gamma_e (from "
+                      f"{fmt(result.gamma_e[0])} to {fmt(result.gamma_e[-1])}), computed "
+                      f"{result.backend} on {result.workers} worker(s) in {result.tasks} "
+                      "task(s). Every gamma_bar exceeds the spec's gamma "
+                      f"({fmt(result.gamma)}); grids that do not are rejected."),
+            Table(header=("quantity", "value"), rows=(
+                ("cells", fmt(summary["cells"])),
+                ("feasible fraction", fmt(summary["feasible_fraction"])),
+                *((f"binding: {k}", fmt(v)) for k, v in counts.items()),
+                ("smallest designed mu", fmt(summary["mu_min"])),
+                ("largest designed mu", fmt(summary["mu_max"])),
+                ("largest J / tr P_OP", fmt(summary["J_ratio_max"])),
+                ("smallest J_e / tr P_OP", fmt(summary["J_e_ratio_min"])))),
+            Figure(f"figures/{name}", "mu_OP, the designed mu, the user's and naive "
+                   "eavesdropper's traces relative to open loop, and the binding constraint "
+                   "over the grid; grey cells have no feasible mu.", "study heatmaps"),
+            BulletList(("J_e is for the naive eavesdropper of the paper; a scheme-aware "
+                        "eavesdropper never does worse than open loop.",
+                        "The full arrays are in data.json (rows follow gamma_bar)."))]
+        data = {"study": result.to_dict(), "summary": summary, "source": spec.source,
+                "versions": package_versions()}
+        return write_documents(tmp, blocks, data, title="eavesguard robustness study",
+                               figures=[f"figures/{name}"])
+
+    return write_folder(out, build)

@@ -1,0 +1,1 @@
+"""The sections of the design report, each a function (ctx) -> (blocks, data)."""

@@ -1,0 +1,1 @@
+"""Rendering: the document model (Markdown, HTML), figures, atomic report folders."""
