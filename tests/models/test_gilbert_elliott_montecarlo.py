@@ -73,14 +73,20 @@ def test_equal_losses_in_both_states_are_the_iid_channel(paper_ss):
     assert abs(r.J_e_mc - eaves_error_trace(paper_ss, 0.3, 0.7)) < 3.5 * r.J_e_mc_se
 
 
-def test_iid_path_is_bit_identical_to_before_markov_channels(paper_ss):
-    """Pinned with the code of main before the Markov branch of the loop (commit 1af50bd)."""
+def test_iid_path_is_unchanged_since_before_markov_channels(paper_ss):
+    """Pinned with the code of main before the Markov branch of the loop (commit 1af50bd).
+
+    The same draws give the same errors; the last bits of a mean over 1500 x 240 terms
+    depend on the CPU's vector width (numpy sums in SIMD blocks: the pins were made on one
+    CPU and differ by 2 ulp on another), so the comparison allows 1e-14 relative.
+    """
     pins = {"innovation": ("0x1.12bfa47af5d59p-5", "0x1.5402c7899bf73p-5"),
             "direct": ("0x1.0ffdd452ff103p-5", "0x1.514810fa99f28p-5")}
     for form, (j, je) in pins.items():
         r = simulate(paper_ss, gamma=0.2, gamma_bar=0.5, gamma_e=0.3, mu=0.8, paths=1500,
                      steps=300, seed=11, attack_time=50, burn_in=60, form=form, processes=1)
-        assert (r.J_mc.hex(), r.J_e_mc.hex()) == (j, je)
+        assert r.J_mc == pytest.approx(float.fromhex(j), rel=1e-14, abs=0.0)
+        assert r.J_e_mc == pytest.approx(float.fromhex(je), rel=1e-14, abs=0.0)
 
 
 def test_simulate_command_on_the_bursty_example(capsys):
