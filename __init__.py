@@ -38,7 +38,7 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "design_scheme": ("eavesguard.reports.api.commands", "design"),
     "threshold": ("eavesguard.reports.api.commands", "threshold"),
     "simulate": ("eavesguard.reports.api.commands", "simulate"),
-    "report": ("eavesguard.reports.api.commands", "report"),
+    "report": ("eavesguard.reports.api.report", "report"),
     "study": ("eavesguard.reports.api.commands", "study"),
     "reproduce": ("eavesguard.reports.api.commands", "reproduce"),
     "transient": ("eavesguard.reports.api.transient", "transient"),
@@ -61,4 +61,5 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+    """The public API and the three layers, nothing the module uses internally."""
+    return sorted(set(__all__) | {"models", "design", "reports"})

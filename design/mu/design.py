@@ -49,9 +49,10 @@ analytically for a whole grid of point channels at once, for robustness studies.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -78,7 +79,7 @@ from eavesguard.design.settings import (
     MULTIMODAL_POINTS,
     VERIFY_POINTS,
 )
-from eavesguard.models.base.choices import Aggregate, Binding, Objective, Outer
+from eavesguard.models.base.choices import Aggregate, Binding, ChannelModel, Objective, Outer
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError, SpecTypeError
 from eavesguard.models.base.validation import as_choice
 from eavesguard.models.expectations.analysis import admissible_interval
@@ -260,17 +261,25 @@ def _threshold(detector: DetectorSpec | None, channel: ChannelSpec) -> tuple[Any
     if detector.pfa is None and detector.h is None:
         return None, ["detector threshold not designed: [detector] gives neither pfa (a "
                       "false-alarm target) nor h (a fixed threshold)"]
-    try:
-        from eavesguard.design.threshold.design import threshold_design
-    except ModuleNotFoundError as exc:
-        if exc.name not in ("eavesguard.design.threshold.design",):
-            raise
-        return None, ["detector threshold not designed: design.threshold is not available"]
+    from eavesguard.design.threshold.design import threshold_design
 
     def mid(v: Any) -> float:
         return v.nominal if isinstance(v, Interval) else float(v)
     return threshold_design(detector, gamma=mid(channel.gamma),
                             gamma_bar=mid(channel.gamma_bar)), []
+
+
+#: Channel models with a design of their own: model -> (module, function), imported on use
+#: (docs/architecture.md). The i.i.d. design is :func:`design_mu` itself.
+OTHER_CHANNEL_MODELS: dict[ChannelModel, tuple[str, str]] = {
+    ChannelModel.GILBERT_ELLIOTT: ("eavesguard.design.mu.gilbert_elliott", "design_mu_markov"),
+}
+
+
+def _channel_designer(model: ChannelModel) -> Callable[..., Any]:
+    """The design function of a registered channel model."""
+    module, name = OTHER_CHANNEL_MODELS[model]
+    return getattr(importlib.import_module(module), name)
 
 
 def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
@@ -327,10 +336,10 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
     """
     t_start = time.perf_counter()
     plist = _as_plants(plants)
-    if isinstance(channel, ChannelSpec) and channel.is_markov:  # docs/theory.md §10.4
-        from eavesguard.design.mu.gilbert_elliott import design_mu_markov
-        return design_mu_markov(plist, channel, design, noise=noise, detector=detector,
-                                solver_options=solver_options)
+    if isinstance(channel, ChannelSpec) and channel.model in OTHER_CHANNEL_MODELS:
+        designer = _channel_designer(channel.model)  # docs/theory.md §10.4
+        return designer(plist, channel, design, noise=noise, detector=detector,
+                        solver_options=solver_options)
     _check_design_inputs(plist, channel, design, outer)
     from eavesguard.design.lmi.problems import solve_counts
 

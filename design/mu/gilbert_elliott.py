@@ -240,7 +240,7 @@ def design_mu_markov(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSp
     ----------
     plants : PlantSpec or sequence of PlantSpec
     channel : ChannelSpec
-        With at least one Gilbert-Elliott side (``channel.is_markov``).
+        With at least one Gilbert-Elliott side (``channel.model``).
     design : DesignSpec
     noise : {"paper", "matched"} or (n, n) array_like, optional
     detector : DetectorSpec, optional

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -218,8 +219,12 @@ def analyse(plant: PlantSpec, channel: ChannelSpec, *, mu: float, noise: object 
                 + "; analysed at the nominal midpoint")
         channel = channel.nominal()
     ss = ss if ss is not None else steady_state(plant, noise)
-    if channel.is_markov:
-        return _analyse_markov(plant, channel, float(mu), ss, note)
+    return ANALYSES[channel.model](plant, channel, float(mu), ss, note)
+
+
+def _analyse_iid(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: SteadyState,
+                 note: str | None) -> Analysis:
+    """:func:`analyse` for i.i.d. losses: Lemmas 2-3 and Theorem 1."""
     mu_op = mu_open_loop(ss, channel.gamma_e)
     a = float(legit_loss_probability(channel.gamma_bar, mu))
     margin = 1.0 - max(a, channel.gamma_e) * plant.spectral_radius ** 2
@@ -248,3 +253,11 @@ def _analyse_markov(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: Stead
                     J_e=eav.trace, mu_open_loop=mu_op, admissible_lo=mu_op, admissible_hi=1.0,
                     noise=ss.noise, nominal_note=note, channel_model=ChannelModel.GILBERT_ELLIOTT,
                     boundedness_margin=min(user.margin, eav.margin))
+
+
+#: The analysis of each channel model (docs/architecture.md: a new channel model registers
+#: its own here).
+ANALYSES: dict[ChannelModel, Callable[..., Analysis]] = {
+    ChannelModel.IID: _analyse_iid,
+    ChannelModel.GILBERT_ELLIOTT: _analyse_markov,
+}

@@ -73,7 +73,6 @@ from eavesguard.models.montecarlo.stats import (
     per_step,
     t_quantile,
 )
-from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.indicator import KeyedIndicator, bernoulli_threshold, resolve_key
 
@@ -482,12 +481,10 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
         raise SpecError("encoding.mu is not set in the spec; give mu (--mu) or design it first "
                         "('eavesguard design')")
     plant = spec.plant
-    channel = spec.channel.nominal()
-    markov = None
-    if channel.is_markov:  # docs/theory.md §10.1: the chains, reported by their mean losses
-        before, after = channel.user_chains()
-        markov = (before, after, channel.eaves_chain())
-        channel = ChannelSpec(before.mean_loss, after.mean_loss, markov[2].mean_loss)
+    # docs/theory.md §10.1: a Gilbert-Elliott run simulates the chains and reports the
+    # channel by its mean losses; an i.i.d. one has no chains
+    markov = spec.channel.nominal().loss_chains()
+    channel = spec.channel.nominal().mean_losses()
     note = None
     if spec.channel.is_interval:
         note = ("channel has intervals " + ", ".join(

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from eavesguard.models.base.choices import ChannelModel
 from eavesguard.models.base.errors import SpecError
 from eavesguard.models.system.gilbert_elliott import (
     GilbertElliott,
@@ -97,7 +98,7 @@ class ChannelSpec:
         object.__setattr__(self, "gamma", g)
         object.__setattr__(self, "gamma_bar", gb)
         object.__setattr__(self, "gamma_e", ge)
-        if self.is_markov and self.user_chains()[1].periodic:
+        if self.model == ChannelModel.GILBERT_ELLIOTT and self.user_chains()[1].periodic:
             after = self.user_chains()[1]
             raise SpecError(
                 f"channel.gamma_bar: the user's chain under attack is periodic (p_gb = p_bg = 1 "
@@ -106,10 +107,29 @@ class ChannelSpec:
                 "make p_gb or p_bg < 1")
 
     @property
-    def is_markov(self) -> bool:
-        """Whether any channel is a Gilbert-Elliott chain (docs/theory.md §10)."""
-        return any(isinstance(p, GilbertElliott) for p in (self.gamma, self.gamma_bar,
-                                                             self.gamma_e))
+    def model(self) -> ChannelModel:
+        """The channel model: Gilbert-Elliott if any side is a chain, else i.i.d.
+
+        Every layer looks its computations up by this name in a table of channel
+        models (docs/architecture.md), instead of branching on the model.
+        """
+        chains = any(isinstance(p, GilbertElliott) for p in (self.gamma, self.gamma_bar,
+                                                               self.gamma_e))
+        return ChannelModel.GILBERT_ELLIOTT if chains else ChannelModel.IID
+
+    def loss_chains(self) -> tuple[GilbertElliott, GilbertElliott, GilbertElliott] | None:
+        """The three loss chains (user before, user from the attack, eavesdropper) of a
+        Gilbert-Elliott channel, ``None`` for i.i.d. losses (docs/theory.md §10.1)."""
+        if self.model == ChannelModel.IID:
+            return None
+        return (*self.user_chains(), self.eaves_chain())
+
+    def mean_losses(self) -> ChannelSpec:
+        """The i.i.d. channel of the same average losses (the chains' stationary means)."""
+        chains = self.loss_chains()
+        if chains is None:
+            return self
+        return ChannelSpec(*(c.mean_loss for c in chains))
 
     def user_chains(self) -> tuple[GilbertElliott, GilbertElliott]:
         """The user's chain before and from the attack (one state, two parameter sets).

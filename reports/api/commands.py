@@ -13,7 +13,6 @@ Examples are in ``docs/api.md`` (run as doctests).
 from __future__ import annotations
 
 import contextlib
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -24,6 +23,7 @@ from eavesguard.models.base.choices import DetectorKind
 from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.validation import as_positive_int, as_probability
 from eavesguard.models.system.spec import DesignSpec, Spec
+from eavesguard.reports.api.channel_models import channel_api
 from eavesguard.reports.api.results import (
     AnalyseResult,
     DesignResult,
@@ -33,7 +33,7 @@ from eavesguard.reports.api.results import (
     ThresholdResult,
 )
 
-__all__ = ["analyse", "design", "threshold", "simulate", "report", "study", "reproduce"]
+__all__ = ["analyse", "design", "threshold", "simulate", "study", "burst_study", "reproduce"]
 
 
 def _spec(spec: Any) -> Spec:
@@ -130,9 +130,6 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
     """
     import dataclasses
 
-    from eavesguard.design.threshold.design import threshold_design
-    from eavesguard.reports.progress import progress_bar
-
     spec = _spec(spec)
     if spec.detector is None:
         raise SpecError(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
@@ -143,27 +140,10 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
     if pfa is None and h is None and det.pfa is None and det.h is None:
         raise SpecError(f"no threshold: give pfa or h, or pfa or h in the [detector] section "
                         f"of '{spec.source}'")
-    ch, notes = spec.channel, []
-    if ch.is_markov:  # the hidden-Markov detector, docs/theory.md §10.3
-        from eavesguard.design.threshold.hidden_markov import hmm_threshold_design
-
-        b = hmm_threshold_design(det, ch, pfa=_optional(pfa, as_probability, "pfa"),
-                                 h=_optional(h, as_probability, "h"), method=method,
-                                 paths=_optional(paths, as_positive_int, "paths"),
-                                 seed=_optional(seed, as_positive_int, "seed", minimum=0))
-        return ThresholdResult(threshold=b.design, source=spec.source, notes=b.notes,
-                               hidden_markov=b)
-    if ch.is_interval:
-        ch = ch.nominal()
-        notes.append("channel intervals replaced by their midpoints")
-    with progress_bar("eavesguard threshold", enabled=progress) as bar:
-        t = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
-                             pfa=_optional(pfa, as_probability, "pfa"),
-                             h=_optional(h, as_probability, "h"), method=method,
-                             paths=_optional(paths, as_positive_int, "paths"),
-                             seed=_optional(seed, as_positive_int, "seed", minimum=0),
-                             progress=bar)
-    return ThresholdResult(threshold=t, source=spec.source, notes=tuple(notes))
+    return channel_api(spec.channel).threshold(
+        spec, det, pfa=_optional(pfa, as_probability, "pfa"), h=_optional(h, as_probability, "h"),
+        method=method, paths=_optional(paths, as_positive_int, "paths"),
+        seed=_optional(seed, as_positive_int, "seed", minimum=0), progress=progress)
 
 
 def _designed_h(spec: Spec, detector: str) -> float | None:
@@ -171,13 +151,7 @@ def _designed_h(spec: Spec, detector: str) -> float | None:
     det = spec.detector
     if detector != DetectorKind.SHIRYAEV or det is None or det.h is not None or det.pfa is None:
         return None
-    if spec.channel.is_markov:  # the hidden-Markov detector, docs/theory.md §10.3
-        from eavesguard.design.threshold.hidden_markov import hmm_threshold_design
-        return hmm_threshold_design(det, spec.channel, iid_check=False).design.h
-    from eavesguard.design.threshold.design import threshold_design
-
-    ch = spec.channel.nominal()
-    return threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar).h
+    return channel_api(spec.channel).designed_h(spec, det)
 
 
 def _mapper(workers: int | None, scheduler: str | None, timeout: float) -> Any:
@@ -187,15 +161,6 @@ def _mapper(workers: int | None, scheduler: str | None, timeout: float) -> Any:
     from eavesguard.design.distributed import dask_mapper
 
     return dask_mapper(workers=workers, scheduler=scheduler, timeout=timeout)
-
-
-def _z(mc: float, se: float | None, ref: float | None) -> float | None:
-    """``(mc - ref) / se``, the deviation in standard errors (``None`` if undefined)."""
-    return None if se is None or ref is None or se == 0 else (mc - ref) / se
-
-
-def _inside(ci: tuple[float, float] | None, value: float | None) -> bool | None:
-    return None if ci is None or value is None else bool(ci[0] <= value <= ci[1])
 
 
 def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
@@ -230,12 +195,7 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
     -------
     SimulateResult
     """
-    from eavesguard.models.expectations.steady import (
-        eaves_error_trace,
-        legit_error_trace,
-        steady_state,
-    )
-    from eavesguard.models.expectations.trajectory import expected_covariance_trajectory
+    from eavesguard.models.expectations.steady import steady_state
     from eavesguard.models.montecarlo.engine import simulate_spec
     from eavesguard.reports.progress import progress_bar
 
@@ -252,95 +212,7 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
                           h=h, form=form, processes=processes, mapper=mapper,
                           keep_paths=keep_paths, memory_reserve=reserve, progress=bar)
     ss = steady_state(spec.plant, spec.encoding.noise)
-    if spec.channel.is_markov:  # coupled Lyapunov references, docs/theory.md §10.2
-        return _simulate_markov(spec, r, ss, h)
-    J_run = Je_run = None
-    if r.detector == DetectorKind.KNOWN:  # with the Shiryaev alarm: no closed form
-        tr = expected_covariance_trajectory(
-            ss, gamma=r.gamma, gamma_bar=r.gamma_bar, gamma_e=r.gamma_e, mu=r.mu, steps=r.steps,
-            attack_time=r.attack_time, Sigma0=spec.plant.Sigma0, sensor=r.sensor)
-        J_run = float(np.mean(tr.trace_legit[r.burn_in:]))
-        Je_run = float(np.mean(tr.trace_eaves[r.burn_in:]))
-    h_source = None if r.h is None else ("detector.h" if h is None
-                                         else "designed from detector.pfa")
-    return SimulateResult(
-        simulation=r, J=float(legit_error_trace(ss, r.gamma_bar, r.mu)),
-        J_e=float(eaves_error_trace(ss, r.gamma_e, r.mu)), J_run_expected=J_run,
-        J_e_run_expected=Je_run, J_z=_z(r.J_mc, r.J_mc_se, J_run),
-        J_e_z=_z(r.J_e_mc, r.J_e_mc_se, Je_run), J_inside_ci=_inside(r.J_mc_ci, J_run),
-        J_e_inside_ci=_inside(r.J_e_mc_ci, Je_run), trace_P_open_loop=ss.trace_P_open_loop,
-        source=spec.source, h_source=h_source)
-
-
-def _simulate_markov(spec: Spec, r: Any, ss: Any, h: float | None) -> SimulateResult:
-    """:func:`simulate`'s references for Gilbert-Elliott channels: the coupled Lyapunov
-    ``J``, ``J_e`` and the run's exact expectation
-    (:mod:`models.expectations.coupled_trajectory`)."""
-    from eavesguard.models.expectations.coupled import (
-        markov_eaves_error_trace,
-        markov_legit_error_trace,
-    )
-    from eavesguard.models.expectations.coupled_trajectory import markov_covariance_trajectory
-
-    channel = spec.channel.nominal()
-    before, after = channel.user_chains()
-    eaves = channel.eaves_chain()
-    J_run = Je_run = None
-    if r.detector == "known":  # with the Shiryaev alarm the run's expectation has no closed form
-        tr = markov_covariance_trajectory(ss, before, after, eaves, mu=r.mu, steps=r.steps,
-                                          attack_time=r.attack_time)
-        J_run, Je_run = tr.mean(r.burn_in)
-    return SimulateResult(
-        simulation=r, J=float(markov_legit_error_trace(ss, after, r.mu)),
-        J_e=float(markov_eaves_error_trace(ss, eaves, r.mu)), J_run_expected=J_run,
-        J_e_run_expected=Je_run, J_z=_z(r.J_mc, r.J_mc_se, J_run),
-        J_e_z=_z(r.J_e_mc, r.J_e_mc_se, Je_run), J_inside_ci=_inside(r.J_mc_ci, J_run),
-        J_e_inside_ci=_inside(r.J_e_mc_ci, Je_run), trace_P_open_loop=ss.trace_P_open_loop,
-        source=spec.source, h_source=None if r.h is None else (
-            "detector.h" if h is None else "designed from detector.pfa (hidden-Markov)"))
-
-
-def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: int | None = None,
-           seed: int | None = None, progress: bool = False) -> Any:
-    """Write the design report of a spec into the folder ``out`` (atomically).
-
-    Parameters
-    ----------
-    spec : Spec
-        The specification.
-    out : path
-        Report folder: ``report.html``, ``report.md``, ``data.json``, ``figures/``.
-    paths : int
-        Monte Carlo paths of the closed-loop and detection sections (at least 10).
-    threshold_paths : int, optional
-        Pre-change paths of the sampled threshold design (default: ``detector.paths``).
-    seed : int, optional
-        Root seed (default: ``simulation.seed``).
-    progress : bool
-        A progress bar on standard error, one step per section.
-
-    Returns
-    -------
-    eavesguard.reports.document.build.ReportResult
-    """
-    from eavesguard.design.threshold.design import MAX_PATHS as _MAX_PATHS
-    from eavesguard.reports.document.build import ReportOptions, build_report
-    from eavesguard.reports.progress import progress_bar
-
-    spec = _spec(spec)
-    options = ReportOptions(paths=as_positive_int(paths, "paths", minimum=10,
-                                                  maximum=_MAX_PATHS),
-                            threshold_paths=_optional(threshold_paths, as_positive_int,
-                                                      "threshold_paths", minimum=10,
-                                                      maximum=_MAX_PATHS),
-                            seed=_optional(seed, as_positive_int, "seed", minimum=0))
-    if spec.channel.is_markov:  # docs/theory.md §10
-        from eavesguard.reports.document.sections.bursty import build_bursty_report
-        with progress_bar("eavesguard report", enabled=progress) as bar:
-            return build_bursty_report(spec, out, options, api=sys.modules[__name__],
-                                       progress=bar)
-    with progress_bar("eavesguard report", enabled=progress) as bar:
-        return build_report(spec, out, options, progress=bar)
+    return channel_api(spec.channel).simulation_references(spec, r, ss, h)
 
 
 def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | Path | None = None,

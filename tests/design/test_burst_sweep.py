@@ -47,4 +47,4 @@ def test_study_command_sweeps_bursts(capsys):
     assert_one_line_error(code, err, "burst lengths must be LO:HI:N")
     code, _, err = run_cli(capsys, "study", "examples/bursty.toml")
     assert_one_line_error(code, err, "eavesguard study without --burst does not support")
-    assert load_spec("examples/bursty.toml").channel.is_markov
+    assert load_spec("examples/bursty.toml").channel.model == "gilbert-elliott"

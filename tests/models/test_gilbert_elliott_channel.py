@@ -28,7 +28,7 @@ def _doc(**channel):
 def test_bursty_example_parses_to_three_chains():
     spec = load_spec("examples/bursty.toml")
     ch = spec.channel
-    assert ch.is_markov and not ch.is_interval
+    assert ch.model == "gilbert-elliott" and not ch.is_interval
     before, after = ch.user_chains()
     assert isinstance(before, GilbertElliott) and isinstance(after, GilbertElliott)
     # stationary bad share p_gb / (p_gb + p_bg) = 0.2, mean losses 0.2 / 0.5 / 0.3

@@ -205,3 +205,17 @@ def test_the_cycle_finder_finds_circles():
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
     assert find_cycle({"a": {"a"}}) == ["a", "a"]
+
+
+def test_no_facade_branches_on_the_channel_model():
+    """The channel model answers (``ChannelSpec.model`` looked up in a table of models);
+    no module outside the channel models tests which model it has."""
+    allowed = {ROOT / "models" / "system" / "channels.py",
+               ROOT / "models" / "system" / "gilbert_elliott.py"}
+    for layer in ("models", "design", "reports"):
+        for path in sorted((ROOT / layer).rglob("*.py")):
+            if path in allowed:
+                continue
+            text = path.read_text()
+            for needle in ("is_markov", "is_iid", "== ChannelModel.", "is ChannelModel."):
+                assert needle not in text, f"{path.relative_to(ROOT)} branches: {needle}"

@@ -14,9 +14,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+#: Where the numbers come from, per channel model: (user, eavesdropper, the three losses).
+_WORDING = {
+    "iid": ("Lemma 2", "Lemma 3", "dropout probabilities"),
+    "gilbert-elliott": ("coupled Lyapunov equations of the bursty channel",) * 2
+    + ("stationary loss probabilities (gilbert-elliott)",),
+}
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``analyse``."""
-    from eavesguard.models.base.choices import ChannelModel
     from eavesguard.models.base.validation import as_probability
     from eavesguard.models.system.spec import load_spec
     from eavesguard.reports.api.commands import analyse
@@ -32,9 +39,7 @@ def run(args: argparse.Namespace) -> int:
     for r in result.plants:
         if r.nominal_note:
             print(f"note: {r.nominal_note}")
-        markov = r.channel_model == ChannelModel.GILBERT_ELLIOTT
-        lemma2, lemma3 = ("coupled Lyapunov equations of the bursty channel",) * 2 if markov else (
-            "Lemma 2", "Lemma 3")
+        lemma2, lemma3, losses = _WORDING[r.channel_model]
         rows = [
             ("plant", r.plant, ""),
             ("spectral radius rho(A)", r.spectral_radius, "stable if < 1"),
@@ -42,8 +47,7 @@ def run(args: argparse.Namespace) -> int:
             ("tr P_OP", r.trace_P_open_loop, "open loop (eq:openloop)"),
             ("tr P_n", r.trace_P_noise, f"eavesdropper after a noise packet ({r.noise} noise)"),
             ("gamma, gamma_bar, gamma_e", f"{r.gamma:g}, {r.gamma_bar:g}, {r.gamma_e:g}",
-             "stationary loss probabilities (gilbert-elliott)" if markov
-             else "dropout probabilities"),
+             losses),
             ("mu", r.mu, "probability of sending noise"),
             ("J(mu)", r.J, f"user: tr E[P] ({lemma2})"),
             ("J_e(mu)", r.J_e, f"naive eavesdropper: tr E[P^e] ({lemma3})"),

@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from eavesguard.models.base.choices import Against, Aggregate, Binding, Objective, Outer, values
+from eavesguard.models.base.choices import (
+    Against,
+    Aggregate,
+    Binding,
+    ChannelModel,
+    Objective,
+    Outer,
+    values,
+)
 
 HELP = "design mu (and h when [detector] has a pfa target) for a spec (default: paper example)"
 
@@ -144,10 +152,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result.to_dict())
         return 0
-    if spec.channel.is_markov:
-        _text_markov(result.design, spec.source)
-        return 0
-    _text(result.design, spec.source)
+    _TEXT[spec.channel.model](result.design, spec.source)
     return 0
 
 
@@ -170,3 +175,7 @@ def _text_markov(d, source: str) -> None:
         print(f"note: {note}")
     print("against the naive eavesdropper of the paper (one that knows the scheme never does "
           "worse than open loop)")
+
+
+#: The text rendering of a design, per channel model.
+_TEXT = {ChannelModel.IID: _text, ChannelModel.GILBERT_ELLIOTT: _text_markov}

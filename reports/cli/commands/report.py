@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     from eavesguard.design.threshold.design import MAX_PATHS
     from eavesguard.models.base.validation import as_positive_int
     from eavesguard.models.system.spec import load_spec
-    from eavesguard.reports.api.commands import report
+    from eavesguard.reports.api.report import report
     from eavesguard.reports.cli.output import print_json
     from eavesguard.reports.progress import wants_progress
 

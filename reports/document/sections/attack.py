@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from eavesguard.models.base.errors import SpecError
 from eavesguard.models.eavesdroppers.decoys import certificate_steady, oracle_error
 from eavesguard.models.eavesdroppers.table import simulate_attack
 from eavesguard.models.expectations.steady import legit_error_trace
@@ -109,8 +110,10 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
     """The attack table, error after the switch with ``L_K(s)``, error against ``mu``."""
     if ctx.spec.multi_plant:
         return _omitted(ctx, "the spec has several plants (the table is for one)")
-    if not getattr(ctx.spec.channel, "is_iid", True):
-        return _omitted(ctx, "the channel is not i.i.d. (the attack model assumes it)")
+    try:
+        ctx.spec.channel.require_iid("the attack table")
+    except SpecError as exc:
+        return _omitted(ctx, str(exc))
     mu = ctx.mu
     if mu is None or not 0.0 < mu < 1.0:
         return _omitted(ctx, "no mu in (0, 1) (no design and no encoding.mu)")

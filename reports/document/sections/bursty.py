@@ -153,7 +153,7 @@ def _bursts(spec: Any, figdir: Path, api: Any) -> tuple[list[Block], dict, list[
 
 
 def build_bursty_report(spec: Any, out: Path | str, options: ReportOptions | None = None, *,
-                        api: Any, progress: Callable[[int, int], None] | None = None) -> Any:
+                        progress: Callable[[int, int], None] | None = None) -> Any:
     """Write the report of a spec with Gilbert-Elliott channels into ``out`` (atomically).
 
     Parameters
@@ -162,9 +162,6 @@ def build_bursty_report(spec: Any, out: Path | str, options: ReportOptions | Non
         A single-plant spec with at least one Gilbert-Elliott channel.
     out : path
     options : ReportOptions, optional
-    api : module
-        :mod:`reports.api.commands`, whose functions compute every section (passed in, so
-        that this module does not import it back).
     progress : callable, optional
         ``progress(done, total)`` after each section.
 
@@ -172,6 +169,7 @@ def build_bursty_report(spec: Any, out: Path | str, options: ReportOptions | Non
     -------
     reports.report.ReportResult
     """
+    from eavesguard.reports.api import commands as api  # each section is one API command
     from eavesguard.reports.document.build import ReportResult
 
     options = options or ReportOptions()

@@ -1,0 +1,67 @@
+"""``eg.report(spec, out)``: the design report of a spec (``eavesguard report``).
+
+The report's builder depends on the channel model (:data:`REPORT_BUILDERS`): i.i.d. and
+interval channels get the full design report (:mod:`eavesguard.reports.document.build`),
+Gilbert-Elliott chains the bursty report (:mod:`eavesguard.reports.document.sections.bursty`),
+which calls the commands of :mod:`eavesguard.reports.api.commands` for its sections.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any
+
+from eavesguard.models.base.choices import ChannelModel
+from eavesguard.models.base.validation import as_positive_int
+from eavesguard.models.system.spec import Spec
+from eavesguard.reports.api.commands import _optional, _spec
+
+__all__ = ["report", "REPORT_BUILDERS"]
+
+#: Channel model -> (module, function) that builds its report, imported on use.
+REPORT_BUILDERS: dict[ChannelModel, tuple[str, str]] = {
+    ChannelModel.IID: ("eavesguard.reports.document.build", "build_report"),
+    ChannelModel.GILBERT_ELLIOTT: ("eavesguard.reports.document.sections.bursty",
+                                   "build_bursty_report"),
+}
+
+
+def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: int | None = None,
+           seed: int | None = None, progress: bool = False) -> Any:
+    """Write the design report of a spec into the folder ``out`` (atomically).
+
+    Parameters
+    ----------
+    spec : Spec
+        The specification.
+    out : path
+        Report folder: ``report.html``, ``report.md``, ``data.json``, ``figures/``.
+    paths : int
+        Monte Carlo paths of the closed-loop and detection sections (at least 10).
+    threshold_paths : int, optional
+        Pre-change paths of the sampled threshold design (default: ``detector.paths``).
+    seed : int, optional
+        Root seed (default: ``simulation.seed``).
+    progress : bool
+        A progress bar on standard error, one step per section.
+
+    Returns
+    -------
+    eavesguard.reports.document.build.ReportResult
+    """
+    from eavesguard.design.threshold.design import MAX_PATHS as _MAX_PATHS
+    from eavesguard.reports.document.build import ReportOptions
+    from eavesguard.reports.progress import progress_bar
+
+    spec = _spec(spec)
+    options = ReportOptions(paths=as_positive_int(paths, "paths", minimum=10,
+                                                  maximum=_MAX_PATHS),
+                            threshold_paths=_optional(threshold_paths, as_positive_int,
+                                                      "threshold_paths", minimum=10,
+                                                      maximum=_MAX_PATHS),
+                            seed=_optional(seed, as_positive_int, "seed", minimum=0))
+    module, name = REPORT_BUILDERS[spec.channel.model]
+    build = getattr(importlib.import_module(module), name)
+    with progress_bar("eavesguard report", enabled=progress) as bar:
+        return build(spec, out, options, progress=bar)
