@@ -27,7 +27,7 @@ from typing import Any
 
 from eavesguard.models.base.choices import Binding
 from eavesguard.models.base.records import record_dict
-from eavesguard.reports.document.context import Context, ReportOptions, optional
+from eavesguard.reports.document.context import Context, ReportOptions
 from eavesguard.reports.document.sections import attack
 from eavesguard.reports.document.sections import dynamics as dyn
 from eavesguard.reports.document.sections import steady as sections
@@ -41,7 +41,7 @@ from eavesguard.reports.render.folder import (
 )
 
 __all__ = ["ReportOptions", "ReportResult", "write_folder", "build_report", "write_study",
-           "optional", "package_versions", "MARKER_KEY"]
+           "package_versions", "MARKER_KEY"]
 
 #: The sections of the report, in order: (key in data.json, function).
 SECTIONS = (("spec", sections.section_spec),

@@ -10,7 +10,6 @@ and :mod:`.report`, and importing none of them.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -25,7 +24,7 @@ if TYPE_CHECKING:
     from eavesguard.design.mu.results import MuDesign
     from eavesguard.design.threshold.design import ThresholdDesign
 
-__all__ = ["ReportOptions", "Context", "optional", "scalars", "table"]
+__all__ = ["ReportOptions", "Context", "scalars", "table"]
 
 
 @dataclass(frozen=True)
@@ -131,23 +130,6 @@ class Context:
         """Path for a new figure ``name`` (registered for the file list)."""
         self.figures.append(name)
         return self.figdir / name
-
-
-def optional(module: str, attr: str) -> Any:
-    """``module.attr`` if that module exists and defines it, else ``None``.
-
-    Only a missing module or attribute counts as "not available"; an error
-    inside an existing module propagates.
-    """
-    try:
-        mod = importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        if exc.name is not None and module.startswith(exc.name):
-            return None
-        raise
-    return getattr(mod, attr, None)
-
-
 
 
 def scalars(obj: Any, prefix: str = "") -> dict[str, Any]:

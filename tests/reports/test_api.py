@@ -296,3 +296,19 @@ def test_the_wrapped_results_json_holds_every_field():
         left_out = [f.name for f in dataclasses.fields(r) if not f.metadata.get("json", True)]
         assert all(k not in d for k in left_out if k not in ("mse_legit", "mse_eaves",
                                                              "mse_legit_se", "mse_eaves_se"))
+
+
+@pytest.mark.parametrize("argv, heavy", [
+    (["analyse"], ("cvxpy", "matplotlib", "dask")),
+    (["threshold", "--h", "0.5", "--method", "exact"], ("cvxpy", "matplotlib", "dask")),
+])
+def test_light_commands_load_no_solver_and_no_plotting(argv, heavy):
+    """The lazy-import claims of the layers' __init__ files: analyse and the exact
+    threshold evaluation run without cvxpy, matplotlib or dask ever being imported."""
+    code = ("import sys; from eavesguard.reports.cli import main; "
+            f"rc = main({argv!r}); "
+            f"print(rc, [m for m in {heavy!r} if m in sys.modules])")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines()[-1] == "0 []"

@@ -22,7 +22,7 @@ from eavesguard.models.expectations.steady import (
     steady_state,
 )
 from eavesguard.models.system.spec import load_spec
-from eavesguard.reports.document.build import MARKER_KEY, ReportOptions, build_report, optional
+from eavesguard.reports.document.build import MARKER_KEY, ReportOptions, build_report
 from eavesguard.reports.render.document import fmt
 
 SMALL = ReportOptions(paths=300, threshold_paths=1000, transient_grid=512)
@@ -245,13 +245,13 @@ def test_values_are_the_layers_values(report, paper_plant):
     mu = np.asarray(curve["mu"])
     assert_allclose(curve["J"], legit_error_trace(ss, 0.5, mu), rtol=1e-12, atol=0)
     assert_allclose(curve["J_e"], eaves_error_trace(ss, 0.3, mu), rtol=1e-12, atol=0)
-    design_mu = optional("eavesguard.design.mu.design", "design_mu")
-    if design_mu is not None:
-        spec = load_spec(None)
-        d = design_mu(list(spec.plants), spec.channel, spec.design, noise="paper")
-        assert_allclose(data["design"]["mu"], d.mu, rtol=0, atol=1e-9)
-        assert data["design"]["binding"] == d.binding
-        assert_allclose(data["closed_loop"]["mu"], d.mu, rtol=0, atol=1e-9)
+    from eavesguard.design.mu.design import design_mu
+
+    spec = load_spec(None)
+    d = design_mu(list(spec.plants), spec.channel, spec.design, noise="paper")
+    assert_allclose(data["design"]["mu"], d.mu, rtol=0, atol=1e-9)
+    assert data["design"]["binding"] == d.binding
+    assert_allclose(data["closed_loop"]["mu"], d.mu, rtol=0, atol=1e-9)
     rel = data["relative"]["cases"][2]  # gamma_bar = 0.5, gamma_e = 0.3
     J = legit_error_trace(ss, 0.5, mu)
     assert_allclose(rel["relative"], (eaves_error_trace(ss, 0.3, mu) - J) / J, rtol=1e-12, atol=0)
@@ -363,12 +363,6 @@ def test_failed_threshold_design_degrades_and_says_so(tmp_path):
     assert "too few" in data["detection"]["threshold_error"]
     assert "path_alarm" not in data["closed_loop"]  # no single path with an alarm
     assert "Threshold design failed" in (tmp_path / "r" / "report.md").read_text()
-
-
-def test_optional_distinguishes_missing_from_broken():
-    assert optional("eavesguard.models.no_such_module_xyz", "f") is None
-    assert optional("eavesguard.models.expectations.steady", "no_such_function") is None
-    assert optional("eavesguard.models.expectations.steady", "steady_state") is steady_state
 
 
 def test_fmt_is_what_the_report_prints():

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from eavesguard.design.threshold.design import threshold_design
 from eavesguard.design.threshold.detection_stats import detection_summary, moving_average_statistics
 from eavesguard.models.base.choices import DetectorKind
 from eavesguard.models.base.errors import InfeasibleDesignError, SolverFailure
@@ -37,7 +38,7 @@ from eavesguard.models.detection.shiryaev import (
 from eavesguard.models.expectations.steady import eaves_error_trace, legit_error_trace
 from eavesguard.models.expectations.trajectory import expected_covariance_trajectory
 from eavesguard.models.montecarlo.engine import simulate
-from eavesguard.reports.document.context import Context, optional, scalars, table
+from eavesguard.reports.document.context import Context, scalars, table
 from eavesguard.reports.render import figures
 from eavesguard.reports.render.document import Block, Figure, Heading, Paragraph, Table, fmt
 
@@ -55,7 +56,6 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
         blocks.append(Paragraph("The spec has no detector section; detection is omitted."))
         return blocks, {"available": False}
     ch = ctx.channel
-    threshold_design = optional("eavesguard.design.threshold.design", "threshold_design")
     data: dict[str, Any] = {"available": True}
     h = det.h
     td = None
@@ -65,18 +65,17 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
         blocks.append(Paragraph("The detector section gives neither a false-alarm target "
                                 "(pfa) nor a threshold (h); detection is omitted."))
         return blocks, {**data, "available": False}
-    if threshold_design is not None:
-        try:
-            # detector.paths and detector.seed unless --threshold-paths: the same h as
-            # `eavesguard design` (design_mu designs it with the spec's defaults)
-            td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
-                                  paths=ctx.options.threshold_paths, seed=det.seed)
-            ctx.threshold = td
-        except (InfeasibleDesignError, SolverFailure) as exc:
-            msg = " ".join(str(exc).split())
-            ctx.notes.append(f"threshold design failed: {msg}")
-            data["threshold_error"] = msg
-            blocks.append(Paragraph(f"**Threshold design failed**: {msg}"))
+    try:
+        # detector.paths and detector.seed unless --threshold-paths: the same h as
+        # `eavesguard design` (design_mu designs it with the spec's defaults)
+        td = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar,
+                              paths=ctx.options.threshold_paths, seed=det.seed)
+        ctx.threshold = td
+    except (InfeasibleDesignError, SolverFailure) as exc:
+        msg = " ".join(str(exc).split())
+        ctx.notes.append(f"threshold design failed: {msg}")
+        data["threshold_error"] = msg
+        blocks.append(Paragraph(f"**Threshold design failed**: {msg}"))
     if td is not None:
         h = float(td.h)
         tds = {k: v for k, v in scalars(td).items()
@@ -87,15 +86,9 @@ def section_detection(ctx: Context) -> tuple[list[Block], dict]:
         blocks.append(Table(header=("threshold field", "value"),
                             rows=tuple((k, fmt(v)) for k, v in tds.items())))
     elif h is None:
-        if threshold_design is None:
-            ctx.notes.append("threshold design (design.threshold) not available and the spec "
-                             "gives no detector.h: detection figures omitted")
         blocks.append(Paragraph("No threshold: the threshold design is missing or failed "
                                 "and the spec fixes none; detection is omitted."))
         return blocks, {**data, "available": False}
-    elif threshold_design is None:
-        ctx.notes.append("threshold design (design.threshold) not available: the spec's "
-                         "detector.h is used without a false-alarm estimate")
     ctx.h = h
     ctx.detection_ran = True
     paths, T, attack = ctx.options.paths, det.horizon, det.attack_time

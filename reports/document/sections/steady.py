@@ -17,7 +17,7 @@ import numpy as np
 from eavesguard.models.base.errors import InfeasibleDesignError, SolverFailure
 from eavesguard.models.expectations.analysis import admissible_interval, analyse
 from eavesguard.models.expectations.steady import eaves_error_trace, legit_error_trace, mu_open_loop
-from eavesguard.reports.document.context import Context, optional, scalars, table
+from eavesguard.reports.document.context import Context, scalars, table
 from eavesguard.reports.paper.numbers import equal_traces, worst_case_curves
 from eavesguard.reports.render import figures
 from eavesguard.reports.render.document import (
@@ -113,23 +113,17 @@ def section_steady_state(ctx: Context) -> tuple[list[Block], dict]:
 
 def section_design(ctx: Context) -> tuple[list[Block], dict]:
     """The design of ``mu``, its certificates and the binding constraint."""
+    from eavesguard.design.mu.design import design_mu
+
     spec = ctx.spec
     blocks: list[Block] = [Heading("Design of mu")]
-    design_mu = optional("eavesguard.design.mu.design", "design_mu")
     ch = ctx.channel
     iv = admissible_interval(ctx.ss(0), ch.gamma_bar, ch.gamma_e,
                              legit_budget=spec.design.legit_budget,
                              eaves_margin=spec.design.eaves_margin)
-    data: dict[str, Any] = {"available": design_mu is not None,
+    data: dict[str, Any] = {"available": True,
                             "interval": {"lo": iv.lo, "hi": iv.hi, "empty": iv.empty}}
     ctx.interval = None if iv.empty else (iv.lo, iv.hi)
-    if design_mu is None:
-        ctx.notes.append("design of mu (design.mu_design) not available: no designed mu; the "
-                         "admissible interval is shown and the spec's encoding.mu is used")
-        blocks.append(Paragraph("The design module is not available in this installation; the "
-                                "admissible interval of mu (budget and confidentiality) is "
-                                f"{iv}, and the spec's encoding.mu is used below."))
-        return blocks, data
     try:
         d = design_mu(list(spec.plants), spec.channel, spec.design,
                       noise=spec.encoding.noise)
@@ -141,24 +135,24 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
         blocks.append(Paragraph(f"**No feasible mu**: {msg}"))
         return blocks, data
     ctx.design = d
-    if getattr(d, "feasible", None):
+    if d.feasible:
         ctx.interval = (float(d.feasible[0]), float(d.feasible[1]))
     ctx.mu = float(d.mu)
     ctx.mu_source = "designed mu"
-    per_plant = [scalars(p) for p in (getattr(d, "plants", None) or ())]
-    crit = getattr(d, "critical_plant", None)
+    per_plant = [scalars(p) for p in d.plants]
+    crit = d.critical_plant
     tr_op = next((p["trace_P_open_loop"] for p in per_plant
                   if p.get("name") == crit and p.get("trace_P_open_loop")),
                  ctx.ss(0).trace_P_open_loop)  # tr P_OP of the plant J and J_e are for
-    feas = getattr(d, "feasible", None)
-    bplant = getattr(d, "binding_plant", None)
+    feas = d.feasible
+    bplant = d.binding_plant
     rows = [("designed mu", d.mu, f"maximises the {d.objective_name} objective"),
             ("J(mu)", d.J, "user, tr E[P] (Lemma 2)"),
             ("J_e(mu)", d.J_e, "naive eavesdropper, tr E[P^e] (Lemma 3)"),
             ("J / tr P_OP", d.J / tr_op, "at most design.legit_budget"),
             ("J_e / tr P_OP", d.J_e / tr_op, "at least one plus design.eaves_margin"),
             ("mu_OP", d.mu_open_loop,
-             "Theorem 1" if getattr(d, "worst_case", None) is None else
+             "Theorem 1" if d.worst_case is None else
              "true worst-case confidentiality threshold over the channel intervals"),
             ("feasible mu from", feas[0] if feas else None, "confidentiality end"),
             ("feasible mu to", feas[1] if feas else None, "budget end"),
@@ -166,21 +160,21 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
             ("binding constraint", d.binding, "which constraint holds with equality"
              + (f", of plant {bplant}" if bplant is not None else "")),
             ("solver", d.solver, "certificate LMIs"), ("status", d.status, "solver status")]
-    wc = getattr(d, "worst_case", None)
-    if wc is not None and np.isfinite(getattr(wc, "mu_open_loop", float("nan"))):
+    wc = d.worst_case
+    if wc is not None and np.isfinite(wc.mu_open_loop):
         rows.insert(6, ("mu_OP, certified", wc.mu_open_loop_certified,
                         f"the subdivided LMI certificate proves J_e >= tr P_OP from here "
                         f"({fmt(wc.mu_open_loop_gap)} above the true threshold, Theorem 1 at "
                         f"the worst gamma_e = {fmt(wc.gamma_e_threshold)})"))
     blocks.append(table(rows))
-    cert = scalars(getattr(d, "certificate", None))
+    cert = scalars(d.certificate)
     if cert:
         blocks.append(Paragraph("Certificates (linear matrix inequalities whose solutions "
                                 "bound the expected covariances, checked with numpy): an "
                                 "upper bound on J and a lower bound on J_e at the designed mu."))
         blocks.append(Table(header=("certificate field", "value"),
                             rows=tuple((k, fmt(v)) for k, v in cert.items())))
-    worst = scalars(getattr(d, "worst_case", None))
+    worst = scalars(d.worst_case)
     if worst:
         blocks.append(Paragraph("Worst case over the channel intervals:"))
         blocks.append(Table(header=("worst-case field", "value"),
