@@ -1,4 +1,5 @@
-"""Every Python example of the README and of docs/api.md runs, as a doctest."""
+"""The docs run and hold: the README and docs/api.md examples as doctests, docs/theory.md
+as LaTeX maths whose every cited section exists."""
 
 from __future__ import annotations
 
@@ -50,3 +51,104 @@ def test_a_failing_example_is_reported(monkeypatch, tmp_path):
     runner = doctest.DocTestRunner(verbose=False)
     runner.run(test, out=lambda _: None)
     assert runner.failures == 1
+
+
+# --- docs/theory.md: LaTeX maths, and every section the code cites exists ----------------
+
+THEORY = ROOT / "docs" / "theory.md"
+#: ASCII maths the LaTeX conversion removed from code spans: a trace, the paper's matrices
+#: by their code names, sums, spectral radii, square roots, comparisons, inverses and
+#: transposes written with a prime.  Code spans keep code names (`gamma_bar`, `--burst`).
+ASCII_MATHS = re.compile(r"\btr [A-Za-z(]|P_OP|P_bar|\bsum_|\brho\(|sqrt\(|[<>]=|\^-?\(|\^-1"
+                         r"|\b[A-Z]'|\)'|\bkron\b|\bdiag\(|\bE\[|\bN\(0,")
+CODE_SPAN = re.compile(r"`([^`\n]+)`")
+#: ``docs/theory.md §N`` possibly broken over lines and comment markers, then further
+#: sections joined by commas, "and", "or" or semicolons (``§2, fact 6; §10.3``).
+CITATION = re.compile(r"theory\.md[\s#]*((?:§\d+(?:\.\d+)?(?:,\s*fact\s+\d+)?"
+                      r"(?:\s*(?:,|;|and|or)\s*)?)+)")
+SECTION = re.compile(r"§(\d+(?:\.\d+)?)(?:,\s*fact\s+(\d+))?")
+
+
+def _theory_headings(text: str) -> set[str]:
+    """``N`` for every ``## N.`` heading and ``N.M`` for every ``### N.M`` heading."""
+    found = set(re.findall(r"^## (\d+)\. ", text, re.M))
+    found |= set(re.findall(r"^### (\d+\.\d+) ", text, re.M))
+    return found
+
+
+def _math_spans(text: str) -> tuple[list[str], list[str]]:
+    """The ``$$...$$`` (display) and ``$...$`` (inline) spans of a markdown text, code spans
+    left out."""
+    display: list[str] = []
+    inline_spans: list[str] = []
+    for block in re.split(r"\n\s*\n", CODE_SPAN.sub("CODE", text)):
+        parts = block.split("$$")
+        assert len(parts) % 2 == 1, f"unbalanced $$ in: {block[:120]!r}"
+        display += parts[1::2]
+        for outside in parts[0::2]:
+            inline = outside.split("$")
+            assert len(inline) % 2 == 1, f"unbalanced $ in: {outside[:120]!r}"
+            inline_spans += inline[1::2]
+    return display, inline_spans
+
+
+def test_theory_maths_is_latex_not_ascii_in_backticks():
+    text = THEORY.read_text(encoding="utf-8")
+    leftovers = [s for s in CODE_SPAN.findall(text) if ASCII_MATHS.search(s)]
+    assert not leftovers, f"ASCII maths in code spans of docs/theory.md: {leftovers[:10]}"
+    display, inline = _math_spans(text)
+    assert len(display) >= 20 and len(inline) >= 800, (len(display), len(inline))
+    # inline maths opens and closes on a non-space, or GitHub shows the dollars
+    loose = [s for s in inline if not s or s != s.strip()]
+    assert not loose, loose[:5]
+    # no indented code block (four spaces after a blank line) holding ASCII formulas
+    lines, fenced = text.split("\n"), False
+    for i, line in enumerate(lines[1:], 1):
+        fenced ^= line.startswith("```")
+        if not fenced and not lines[i - 1].strip() and re.match(r" {4}(?![-*] |\d+\. )\S", line):
+            raise AssertionError(f"docs/theory.md:{i + 1}: indented code block: {line!r}")
+
+
+def test_ascii_maths_patterns_are_caught():
+    for ascii_formula in ("tr P_OP", "J <= legit_budget", "L(sqrt(a) A, Q)", "A X A' + Q",
+                          "(C M C' + R)^-1", "sum_j T^j", "rho(A)^2 < 1", "E[P^e]"):
+        assert ASCII_MATHS.search(ascii_formula), ascii_formula
+    for code in ("gamma_bar", "eavesguard study SPEC --burst LO:HI:N", "decoy:4",
+                 '{model = "gilbert-elliott", loss = [l_g, l_b], p_gb, p_bg}', "[lo, hi]"):
+        assert not ASCII_MATHS.search(code), code
+
+
+def test_every_cited_theory_section_exists():
+    """Each ``docs/theory.md §N(.M)`` of the repository's .py files and docs names a heading
+    ``## N.`` or ``### N.M`` of docs/theory.md, and each ``§2, fact M`` one of §2's facts.
+    In the package's own modules every ``§N`` is a section of docs/theory.md (the only
+    document they cite by section), so there the bare ones are checked too."""
+    text = THEORY.read_text(encoding="utf-8")
+    headings = _theory_headings(text)
+    assert {"2", "3", "5", "5.1", "9.4", "10", "10.3"} <= headings
+    facts_part = text.split("### Structural facts", 1)[1].split("\n#", 1)[0]
+    facts = set(re.findall(r"^(\d+)\. ", facts_part, re.M))
+    assert {"1", "2", "6"} <= facts
+    sources = [p for p in ROOT.rglob("*.py") if ".git" not in p.parts]
+    sources += [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    cited, missing = 0, []
+    for path in sources:
+        source = path.read_text(encoding="utf-8")
+        package = path.suffix == ".py" and (path.parent == ROOT or path.relative_to(ROOT).parts[0]
+                                            in ("models", "design", "reports"))
+        for run in [source] if package else CITATION.findall(source):
+            for section, fact in SECTION.findall(run):
+                cited += 1
+                if section not in headings or (fact and section == "2" and fact not in facts):
+                    missing.append(f"{path.relative_to(ROOT)}: §{section}"
+                                   + (f", fact {fact}" if fact else ""))
+    assert cited >= 100, cited  # the code cites the theory by section: the pattern sees it
+    assert not missing, missing
+
+
+def test_a_citation_of_a_missing_section_is_found():
+    headings = _theory_headings("## 2. Model\n\n### 2.1 Sub\n\n## 10. Bursty\n")
+    assert headings == {"2", "2.1", "10"}
+    runs = CITATION.findall("see docs/theory.md\n    # §2, fact 6; §10.3 and §7")
+    assert [s for r in runs for s, _ in SECTION.findall(r)] == ["2", "10.3", "7"]
+    assert "7" not in headings
