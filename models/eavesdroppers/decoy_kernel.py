@@ -32,11 +32,11 @@ import numba as nb
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from eavesguard.models.eavesdroppers.kernels import _JIT, _quad, _quad_row
+from eavesguard.models.eavesdroppers.kernels import _JIT, _JitOptions, _quad, _quad_row
 
 __all__ = ["decoy_mmse_step", "NEGLIGIBLE"]
 
-_INLINE = {**_JIT, "inline": "always"}
+_INLINE: _JitOptions = {**_JIT, "inline": "always"}
 #: Children lighter than this (relative to the heaviest child of the heaviest set) are not formed.
 NEGLIGIBLE = 1e-13
 LOG_NEGLIGIBLE = math.log(NEGLIGIBLE)

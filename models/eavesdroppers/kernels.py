@@ -17,16 +17,28 @@ determinant (with ``n log 2 pi``) of ``G_a``, the covariance of
 from __future__ import annotations
 
 import math
+from typing import Literal, TypedDict
 
 import numba as nb
 import numpy as np
 
 __all__ = ["gate_step", "gpb1_step", "mmse_step", "tracks_step", "track_mean", "record_errors"]
 
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+
+class _JitOptions(TypedDict, total=False):
+    """The keyword arguments of ``numba.njit`` the kernels use (typed for the checker)."""
+
+    cache: bool
+    nogil: bool
+    error_model: Literal["python", "numpy"]
+    inline: Literal["never", "always"]
+
+
+_JIT: _JitOptions = {"cache": True, "nogil": True, "error_model": "numpy"}
 #: Helpers are inlined into the kernels (numba IR): about 18 % faster than calls that pass
 #: every array's descriptor (measured on the attack table, development).
-_INLINE = {**_JIT, "inline": "always"}
+_INLINE: _JitOptions = {**_JIT, "inline": "always"}
 
 
 @nb.njit(**_INLINE)
