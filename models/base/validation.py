@@ -34,6 +34,7 @@ __all__ = [
     "shorten",
     "MAX_ECHO",
     "spectral_radius",
+    "present",
 ]
 
 
@@ -210,7 +211,7 @@ def as_probability(value: object, name: str, *, low_open: bool = True,
 MAX_INT = 2**63 - 1
 
 
-def _describe_int(value: int) -> str:
+def _describe_int(value: int | np.integer) -> str:
     text = str(value)
     return text if len(text) <= 30 else f"an integer of {len(text)} digits"
 
@@ -263,4 +264,24 @@ def require_finite(value: Any, what: str, fix: str) -> Any:
     parts = value if isinstance(value, (list, tuple)) else [value]
     if not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in parts):
         raise SpecError(f"overflow in {what} (beyond double precision, 1.8e308); {fix}")
+    return value
+
+
+T = TypeVar("T")
+
+
+def present(value: T | None, what: str) -> T:
+    """Return an optional field that the caller's branch guarantees is set.
+
+    For the type checker: a field that is ``None`` only in another form, channel
+    model or detector (``w`` of the innovation form, ``markov`` of i.i.d. losses)
+    is narrowed here instead of by an unchecked cast.
+
+    Raises
+    ------
+    AssertionError
+        ``value`` is ``None``: a bug of the toolkit, never of the input.
+    """
+    if value is None:
+        raise AssertionError(f"{what} is unset here (an internal invariant of eavesguard)")
     return value

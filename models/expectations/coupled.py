@@ -162,7 +162,7 @@ def solve_coupled_lyapunov(A: np.ndarray, c: np.ndarray, P: np.ndarray, R: np.nd
     X = np.linalg.solve(M, (R / scale).reshape(-1)).reshape(S, n, n)
     X = 0.5 * (X + np.swapaxes(X, 1, 2))
     res = float(np.linalg.norm(X - _operator(A, c, P, X) - R / scale)
-                / max(np.linalg.norm(X), TINY))
+                / max(float(np.linalg.norm(X)), TINY))
     X = require_finite(X * scale, what, "use a smaller encoding.noise")
     if not res <= RESIDUAL_RTOL:
         raise SolverFailure(f"coupled Lyapunov solve for {what} has relative residual {res:.3g} "

@@ -42,7 +42,7 @@ def lyapunov_residual(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> float:
     """
     Tl, Vl = T.astype(np.longdouble), V.astype(np.longdouble)
     R = Vl - Tl @ Vl @ Tl.T - U.astype(np.longdouble)
-    return float(np.linalg.norm(R.astype(float)) / max(np.linalg.norm(V), TINY))
+    return float(np.linalg.norm(R.astype(float)) / max(float(np.linalg.norm(V)), TINY))
 
 
 def _stein_schur(T: np.ndarray, U: np.ndarray, schur: tuple | None = None) -> np.ndarray:
@@ -73,7 +73,7 @@ def _backward_error(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> tuple[float,
     Tl, Vl = T.astype(np.longdouble), V.astype(np.longdouble)
     R = (U.astype(np.longdouble) + Tl @ Vl @ Tl.T - Vl).astype(float)
     scale = np.linalg.norm(T) ** 2 * np.linalg.norm(V) + np.linalg.norm(U)
-    return float(np.linalg.norm(R) / max(scale, TINY)), 0.5 * (R + R.T)
+    return float(np.linalg.norm(R) / max(float(scale), TINY)), 0.5 * (R + R.T)
 
 
 def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float, float]:
@@ -98,7 +98,7 @@ def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float, float]:
             break
         V, err, R = 0.5 * (nxt + nxt.T), nerr, nR
     nxt = _stein_schur(T, R, schur)  # the next correction estimates the remaining error
-    return V, err, float(np.linalg.norm(nxt) / max(np.linalg.norm(V), TINY))
+    return V, err, float(np.linalg.norm(nxt) / max(float(np.linalg.norm(V)), TINY))
 
 
 def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.ndarray:

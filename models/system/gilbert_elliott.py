@@ -149,7 +149,8 @@ class GilbertElliott:
         admissible transition polytope are the ends of ``p_gb`` and ``p_bg``.
         """
         ends = [_ends(getattr(self, k)) for k in ("loss_good", "loss_bad", "p_gb", "p_bg")]
-        return [GilbertElliott(*v, name=self.name) for v in itertools.product(*ends)]
+        return [GilbertElliott(lg, lb, gb, bg, name=self.name)
+                for lg, lb, gb, bg in itertools.product(*ends)]
 
     def _point(self) -> None:
         if self.is_interval:

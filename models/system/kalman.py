@@ -83,7 +83,7 @@ def _psd_sqrt(M: np.ndarray) -> np.ndarray:
 
 
 def _relative(R: np.ndarray, X: np.ndarray) -> float:
-    return float(np.linalg.norm(R) / max(np.linalg.norm(X), TINY))
+    return float(np.linalg.norm(R) / max(float(np.linalg.norm(X)), TINY))
 
 
 #: Riccati-iteration steps allowed to polish the DARE solution after the solver.
