@@ -23,8 +23,9 @@ Memory: O(paths) for the per-path averages plus O(steps) per task.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import NotRequired, TypedDict
 
 import numpy as np
 
@@ -135,6 +136,22 @@ def _generator(seed: int, *key: int) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=key)))
 
 
+class _Draws(TypedDict):
+    """One batch of a block's random numbers, ``(count, P, ...)``; ``rec`` the step's arrivals."""
+
+    eps: np.ndarray
+    received: np.ndarray
+    noise: np.ndarray
+    decoy: list[np.ndarray]
+    rec: NotRequired[np.ndarray]
+
+
+def _total(arrays: Iterable[np.ndarray]) -> np.ndarray:
+    """The sum of integer arrays (exact in any order), a new array as ``sum`` makes."""
+    first, *rest = arrays
+    return sum(rest, start=first.copy())
+
+
 class _BlockDraws:
     """The random numbers of one block, drawn in batches of ``_BATCH`` steps."""
 
@@ -148,7 +165,7 @@ class _BlockDraws:
         self.decoy = [_generator(cfg.seed, block, _ROLE_DECOY, j) for j in range(1, K + 1)]
         self.x_prev = self.plant.standard_normal((size, n)) @ cfg.L_state.T  # x_s(-1)
 
-    def batch(self, count: int) -> dict[str, object]:
+    def batch(self, count: int) -> _Draws:
         P, n, m = self.size, self.n, self.m
         return {"eps": self.plant.standard_normal((count, P, m)),
                 "received": self.channel.random((count, P)),
@@ -174,6 +191,8 @@ class _Column:
         """Noise mask (i.i.d. noise) or track index (decoys) for a batch, ``(count, P)``."""
         if self.choice is not None:
             return self.choice.tracks(self.paths, start, count).T
+        if self.indicator is None:
+            raise AssertionError("a column without decoys has a keyed indicator")
         return self.indicator.noise_mask(self.paths, start, count).T
 
 
@@ -242,8 +261,8 @@ def run_attack_task(task: AttackTask) -> AttackChunk:
         ne = len(cfg.columns[ci].eavesdroppers)
         path_mean.append([np.concatenate([blk[ci].path_sum[e] for blk in per_block]) / n_avg
                           for e in range(ne)])
-        step_sum.append([sum(blk[ci].step_sum[e] for blk in per_block) for e in range(ne)])
-        step_sq.append([sum(blk[ci].step_sq[e] for blk in per_block) for e in range(ne)])
+        step_sum.append([_total(blk[ci].step_sum[e] for blk in per_block) for e in range(ne)])
+        step_sq.append([_total(blk[ci].step_sq[e] for blk in per_block) for e in range(ne)])
     return AttackChunk(blocks=task.blocks, path_mean=path_mean, step_sum=step_sum,
                        step_sq=step_sq)
 
@@ -255,9 +274,9 @@ def combine_chunks(chunks: Sequence[AttackChunk]) -> AttackChunk:
     ncol = len(first.path_mean)
     pm = [[np.concatenate([ch.path_mean[c][e] for ch in chunks])
            for e in range(len(first.path_mean[c]))] for c in range(ncol)]
-    ss = [[sum(ch.step_sum[c][e] for ch in chunks) for e in range(len(first.step_sum[c]))]
+    ss = [[_total(ch.step_sum[c][e] for ch in chunks) for e in range(len(first.step_sum[c]))]
           for c in range(ncol)]
-    sq = [[sum(ch.step_sq[c][e] for ch in chunks) for e in range(len(first.step_sq[c]))]
+    sq = [[_total(ch.step_sq[c][e] for ch in chunks) for e in range(len(first.step_sq[c]))]
           for c in range(ncol)]
     return AttackChunk(blocks=range(first.blocks.start, chunks[-1].blocks.stop),
                        path_mean=pm, step_sum=ss, step_sq=sq)

@@ -27,12 +27,19 @@ the bin that holds it (:func:`_kth_largest`).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
-from numba.cpython.unsafe.numbers import trailing_zeros
 
 from eavesguard.models.eavesdroppers.kernels import _JIT, _JitOptions, _quad, _quad_row
+
+if TYPE_CHECKING:
+    def trailing_zeros(x: int | np.integer) -> int:
+        """The index of the lowest set bit (numba's intrinsic, as a jitted kernel calls it)."""
+        ...
+else:  # numba annotates the intrinsic as its typing hook, (context, argument) -> signature
+    from numba.cpython.unsafe.numbers import trailing_zeros
 
 __all__ = ["decoy_mmse_step", "NEGLIGIBLE"]
 

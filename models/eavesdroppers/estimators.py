@@ -231,6 +231,10 @@ class _Estimator:
         """The variants' thresholds (``None``: one variant)."""
         return None
 
+    def step(self, obs: Observation) -> np.ndarray:
+        """Take in one step's packet on every path; the estimates ``(P, variants, n)``."""
+        raise NotImplementedError
+
 
 class _Naive(_Estimator):
     """eq:esteavesdropper: every packet is the estimate; predict otherwise."""

@@ -196,7 +196,7 @@ def _column(ss: SteadyState, name: str, mu: float, gamma_e: float, eaves: tuple[
             levels: dict[str, float] | None = None) -> EncodingColumn:
     kind, K = parse_encoding_name(name)
     P_cond = ss.P_open_loop - ss.P_bar
-    if kind == "decoy":
+    if K is not None:  # "decoy:K"
         mu_c, Sig = decoy_mu(K), P_cond  # a decoy packet's marginal law
         rows = eaves
     else:
@@ -401,7 +401,7 @@ def _cells(ss, cfg, chunk, J, paths) -> list[AttackCell]:
             var = np.clip(s2 / paths - sm**2, 0.0, None) * paths / max(paths - 1, 1)
             levels = col.model.gate_levels(nm) if nm in ("gated", "lr-gated") else None
             cells.append(AttackCell(
-                noise=col.name, eavesdropper=nm, mse=m, mse_ci=tuple(ci_), ratio=m / tr_op,
+                noise=col.name, eavesdropper=nm, mse=m, mse_ci=ci_, ratio=m / tr_op,
                 gain=(tr_op - m) / (tr_op - J[col.name]),
                 level=None if levels is None else float(levels[v]), diff_mmse=diff,
                 step_mean=sm, step_se=np.sqrt(var / paths)))
