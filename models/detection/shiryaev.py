@@ -212,10 +212,10 @@ def shiryaev_log_odds(lam: object, *, gamma: float, gamma_bar: float,
             out[j] = L
         return out
     out = np.empty(arr.shape)
-    L = np.full(arr.shape[0], np.inf)
+    L_paths = np.full(arr.shape[0], np.inf)
     for j in range(arr.shape[1]):
-        L = p.prior_map(L) + np.where(arr[:, j] != 0, p.llr_received, p.llr_lost)
-        out[:, j] = L
+        L_paths = p.prior_map(L_paths) + np.where(arr[:, j] != 0, p.llr_received, p.llr_lost)
+        out[:, j] = L_paths
     return out
 
 

@@ -52,10 +52,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.special import logit
 
 from eavesguard.models.base.errors import SpecError
-from eavesguard.models.base.validation import as_positive_int, as_probability
+from eavesguard.models.base.validation import as_positive_int, as_probability, present
 from eavesguard.models.detection.log_odds_grid import LogOddsGrid
 from eavesguard.models.detection.shiryaev import DetectorParameters
 from eavesguard.models.expectations.steady import SteadyState
@@ -174,6 +175,7 @@ def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: floa
             pmf[1] += mass
             alarm_mom[1] += mom
         else:
+            weights = present(weights, "the start weights of a window")
             v += mass * weights
             X += weights[:, None, None] * mom
     surv[1], surv_mom[1] = v.sum(), X.sum(axis=0)
@@ -210,7 +212,7 @@ def _propagate(g: LogOddsGrid, v: np.ndarray, X: np.ndarray, A: np.ndarray, Q: n
             break  # nothing left to alarm: the rest stays zero
 
 
-def _as_mus(mu: float | np.ndarray) -> np.ndarray:
+def _as_mus(mu: ArrayLike) -> np.ndarray:
     mus = np.atleast_1d(np.asarray(mu, dtype=float))
     if mus.ndim != 1 or not np.all((mus >= 0.0) & (mus < 1.0)):
         bad = mus[~((mus >= 0.0) & (mus < 1.0))]
@@ -218,7 +220,7 @@ def _as_mus(mu: float | np.ndarray) -> np.ndarray:
     return mus
 
 
-def legit_traces(stream: AlarmStream, ss: SteadyState, mu: float | np.ndarray) -> np.ndarray:
+def legit_traces(stream: AlarmStream, ss: SteadyState, mu: ArrayLike) -> np.ndarray:
     """Exact ``E tr P_k`` for each ``mu`` (the post-alarm recursion of the module docstring).
 
     Parameters
@@ -278,7 +280,7 @@ def _shortcut_recursion(stream: AlarmStream, ss: SteadyState, mus: np.ndarray, *
     return out
 
 
-def eaves_traces(stream: AlarmStream, ss: SteadyState, mu: float | np.ndarray, *,
+def eaves_traces(stream: AlarmStream, ss: SteadyState, mu: ArrayLike, *,
                  gamma_e: float) -> np.ndarray:
     """Exact ``E tr P^e_k`` for each ``mu``: the finite-horizon recursion mixed over ``tau``.
 
@@ -300,7 +302,7 @@ def eaves_traces(stream: AlarmStream, ss: SteadyState, mu: float | np.ndarray, *
 
 
 def independent_legit_traces(stream: AlarmStream, ss: SteadyState,
-                             mu: float | np.ndarray) -> np.ndarray:
+                             mu: ArrayLike) -> np.ndarray:
     """The user's ``E tr P_k`` if ``P_k`` and ``tau`` were independent (biased; comparison only).
 
     Returns

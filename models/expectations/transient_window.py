@@ -246,10 +246,11 @@ def transient_expectation(ss: SteadyState, *, gamma: float, gamma_bar: float, ga
     """
     m = as_probability(mu, "mu", low_open=False)
     window = check_window(window, *check_horizon(attack_time, steps))
-    kw = {"gamma": gamma, "gamma_bar": gamma_bar, "kappa": kappa, "h": h,
-          "attack_time": attack_time, "steps": steps, "Sigma0": Sigma0, "sensor": sensor}
+    kw: dict[str, Any] = {"gamma": gamma, "gamma_bar": gamma_bar, "kappa": kappa, "h": h,
+                          "attack_time": attack_time, "steps": steps, "Sigma0": Sigma0,
+                          "sensor": sensor}
     stream = alarm_stream(ss, grid=grid, **kw)
-    values = {k: float(v[0]) for k, v in WindowMetrics(stream, ss, gamma_e=gamma_e,
+    values: dict[str, Any] = {k: float(v[0]) for k, v in WindowMetrics(stream, ss, gamma_e=gamma_e,
                                                        window=window)(m).items()}
     error = None
     if error_estimate:

@@ -52,6 +52,7 @@ from eavesguard.models.base.validation import (
     as_positive_int,
     as_probability,
     check_covariance,
+    present,
     require_finite,
 )
 from eavesguard.models.expectations.steady import SteadyState, steady_state
@@ -222,8 +223,10 @@ def _markov_loss(chains: tuple | None) -> MarkovLoss | None:
         if ch.is_interval:
             raise SpecError(f"{ch.name} has interval probabilities; simulate a point chain "
                             "(its nominal())")
-        return tuple(_lossless(float(p)) for p in (ch.stationary[1], ch.p_gb, ch.p_bg,
-                                                   ch.loss_good, ch.loss_bad))
+        t_bad_start, t_gb, t_bg, t_loss_good, t_loss_bad = (
+            _lossless(float(p))
+            for p in (ch.stationary[1], ch.p_gb, ch.p_bg, ch.loss_good, ch.loss_bad))
+        return t_bad_start, t_gb, t_bg, t_loss_good, t_loss_bad
     return MarkovLoss(*(thresholds(ch) for ch in chains))
 
 
@@ -258,10 +261,10 @@ def _run_chunks(cfg: LoopConfig, chunks: list[range], *, mapper: Mapper | None,
     """Run the chunks on ``mapper``, or in this process / a local pool; results in order."""
     done, total, lock = [0], cfg.paths * cfg.steps, threading.Lock()
 
-    def tick(count: int) -> None:
+    def tick(count: int) -> None:  # passed on only when there is a progress callback
         with lock:
             done[0] += count
-            progress(done[0], total)
+            present(progress, "progress")(done[0], total)
 
     def chunk_done(i: int) -> None:  # progress of a mapper: whole chunks as they finish
         if progress is not None:
@@ -278,7 +281,7 @@ def _run_chunks(cfg: LoopConfig, chunks: list[range], *, mapper: Mapper | None,
     if workers == 1 or len(chunks) == 1:
         return [run_chunk(cfg, blocks, step_tick) for blocks in chunks]
     with thread_pool_mapper(workers) as thread_map:
-        return thread_map(lambda task: run_chunk(*task, step_tick), tasks)
+        return thread_map(lambda task: run_chunk(task[0], task[1], step_tick), tasks)
 
 
 def _summarise(ss: SteadyState, run: _Run, parts: list[ChunkOutput], *,
@@ -428,7 +431,7 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     if markov is not None and run.detector == "shiryaev":  # the hidden-Markov alarm, §10.3
         from eavesguard.models.detection.hidden_markov import hmm_detector_model
         run = replace(run, detector_args={"model": hmm_detector_model(
-            markov[0], markov[1], kappa=run.kappa)})
+            markov[0], markov[1], kappa=present(run.kappa, "kappa of the Shiryaev alarm"))})
     cfg = _loop_config(ss, run, prior, indicator, markov)
     parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes, workers=workers,
                         progress=progress)

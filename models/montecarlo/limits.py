@@ -87,7 +87,7 @@ def check_run_size(*, paths: int, steps: int, extra_bytes: int = 0, **memory_arg
         parts["the caller's reserve"] = extra_bytes
     total = sum(parts.values())
     if total > MAX_MEMORY_BYTES:
-        big = max(parts, key=parts.get)
+        big = max(parts, key=parts.__getitem__)
         raise SpecError(f"the run needs about {total / 2**30:.3g} GiB of memory (most of it "
                         f"{big}: {parts[big] / 2**30:.3g} GiB), above the limit of "
                         f"{MAX_MEMORY_BYTES / 2**30:g} GiB; lower paths (--paths or "

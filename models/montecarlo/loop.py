@@ -25,10 +25,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from eavesguard.models.base.choices import DetectorKind, Form
+from eavesguard.models.base.validation import present
 from eavesguard.models.system.indicator import STEPS_PER_BLOCK, KeyedIndicator
 
 __all__ = ["LoopConfig", "ChunkOutput", "MarkovLoss", "run_chunk", "BLOCK_PATHS"]
@@ -37,6 +39,10 @@ __all__ = ["LoopConfig", "ChunkOutput", "MarkovLoss", "run_chunk", "BLOCK_PATHS"
 BLOCK_PATHS = 1024
 _DRAW = np.float32  # normals are drawn in float32
 _INNOVATION_DTYPE = np.float32  # state of the innovation form (see run_chunk)
+
+if TYPE_CHECKING:
+    from eavesguard.models.detection.hidden_markov import HmmShiryaevRecursion
+    from eavesguard.models.detection.shiryaev import ShiryaevRecursion
 @dataclass(frozen=True)
 class MarkovLoss:
     """64-bit thresholds of Gilbert-Elliott channels (docs/theory.md §10.1).
@@ -248,7 +254,7 @@ class _Chunk:
         self.step_sq = np.zeros((2, nb, cfg.steps))
         self.acc = np.zeros((2, nb, B))  # per-path sums over k >= burn_in
         self.keep = keep = max(0, min(cfg.keep_paths - self.first, bl.valid))
-        self.kept = None
+        self.kept: dict[str, np.ndarray] | None = None
         if keep:
             self.kept = {k: np.zeros((keep, cfg.steps), dtype=np.int8)
                          for k in ("lam", "lam_e", "nu")}
@@ -256,13 +262,15 @@ class _Chunk:
                               for k in ("sq_err_legit", "sq_err_eaves")})
         self.shiryaev = cfg.detector == DetectorKind.SHIRYAEV
         if self.shiryaev:
-            if "model" in cfg.detector_args:  # hidden-Markov alarm (docs/theory.md §10.3)
+            args = present(cfg.detector_args, "detector_args of the Shiryaev alarm")
+            Recursion: type[ShiryaevRecursion | HmmShiryaevRecursion]
+            if "model" in args:  # hidden-Markov alarm (docs/theory.md §10.3)
                 from eavesguard.models.detection.hidden_markov import (
                     HmmShiryaevRecursion as Recursion,
                 )
             else:
                 from eavesguard.models.detection.shiryaev import ShiryaevRecursion as Recursion
-            self.rec = Recursion(**cfg.detector_args, paths=nb * B)
+            self.rec = Recursion(**args, paths=nb * B)
             self.alarmed = np.zeros((nb, B), dtype=bool)
             self.tau = np.full((nb, B), -1, dtype=np.int64)
         self.dt = dt = np.float64 if direct else _INNOVATION_DTYPE
@@ -281,9 +289,11 @@ class _Chunk:
         cfg, bl, S, tn = self.cfg, self.bl, self.S, self.tn
         if cfg.stationary:
             z0 = bl.normals((2, self.n))
-            _mat(cfg.L_est0.astype(self.dt), z0[0], S[1] if self.direct else S[0], tn)
+            L_est0 = present(cfg.L_est0, "L_est0 of a stationary start")
+            _mat(L_est0.astype(self.dt), z0[0], S[1] if self.direct else S[0], tn)
             if self.direct:
-                S[0] = S[1] + _mat(cfg.L_err0, z0[1], self.tn2, tn)
+                S[0] = S[1] + _mat(present(cfg.L_err0, "L_err0 of the direct form"), z0[1],
+                                   self.tn2, tn)
         else:
             z0 = bl.normals((1, self.n))
             _mat(cfg.L_state0, z0[0], S[0], tn)
@@ -316,7 +326,7 @@ class _Chunk:
         is its stationary one) and only its arrivals from ``attack_time`` are used.
         Four words per path and step: user transition and loss, eavesdropper's.
         """
-        attack, mk = self.cfg.attack_time, self.cfg.markov
+        attack, mk = self.cfg.attack_time, present(self.cfg.markov, "markov thresholds")
         if s0 == 0:
             w0 = self.bl.words(2)
             self.bad = [w0[0] < np.uint64(mk.before[0]), w0[1] < np.uint64(mk.eaves[0])]
@@ -382,18 +392,19 @@ class _Chunk:
         """One step of the direct form: plant, sensor filter, both estimators."""
         cfg, S, Sp, T, tn, tn2, tm, tm2 = (self.cfg, self.S, self.Sp, self.T, self.tn,
                                            self.tn2, self.tm, self.tm2)
+        w, v = present(blk.w, "w of the direct form"), present(blk.v, "v of the direct form")
         if k == 0:
             if not cfg.stationary:  # x_s = K_0 y_0 with y_0 = C x_0 + v_0
                 _mat(cfg.C, S[0], tm, tm2)
-                tm += _mat(cfg.L_R, blk.v[j], tm2, np.empty_like(tm))
+                tm += _mat(cfg.L_R, v[j], tm2, np.empty_like(tm))
                 _mat(cfg.gains[0], tm, S[1], tn)
             Sp[:] = S
             Sp[2:] = 0.0  # no packet yet: prior mean 0
         else:
             _mat(self.A, S, Sp, T)  # A x, x_pred = A x_s, A x_hat (both estimators)
-            Sp[0] += _mat(cfg.L_Q, blk.w[j], tn, tn2)  # x+ = A x + w
+            Sp[0] += _mat(cfg.L_Q, w[j], tn, tn2)  # x+ = A x + w
             _mat(cfg.C, Sp[0] - Sp[1], tm, tm2)  # y - C x_pred = C (x - x_pred) + v
-            tm += _mat(cfg.L_R, blk.v[j], tm2, np.empty_like(tm))
+            tm += _mat(cfg.L_R, v[j], tm2, np.empty_like(tm))
             Sp[1] += _mat(cfg.gains[k], tm, tn, tn2)  # x_s = x_pred + K (y - C x_pred)
         Sp[2] *= blk.f_nogot[j]  # eq:estlegitimate: x_s if the estimate arrives, else A x_hat
         Sp[2] += np.multiply(Sp[1], blk.f_got[j], out=tn)
@@ -413,7 +424,8 @@ class _Chunk:
         if k == 0:
             Sp[:] = S[0]  # d = x_s - 0 before any packet
         else:
-            gz = _mat(self.G, blk.z[j], tn, tn2)  # K eps, eps ~ N(0, C M C' + R)
+            z = present(blk.z, "z of the innovation form")
+            gz = _mat(self.G, z[j], tn, tn2)  # K eps, eps ~ N(0, C M C' + R)
             _mat(self.A, S, Sp, self.T)
             Sp += gz  # x_s+ = A x_s + K eps+,  d+ = A d + K eps+ (fact 6)
         Sp[1] *= blk.f_nogot[j]  # an estimate: x_hat = x_s, d = 0

@@ -23,7 +23,7 @@ __all__ = ["SimulationResult", "CONFIDENCE", "METHODS", "NO_CI_NOTE"]
 #: Level of the confidence intervals (Student t with ``paths - 1`` degrees of freedom).
 CONFIDENCE = 0.95
 #: What each form averages (the ``method`` of :meth:`SimulationResult.to_dict`).
-METHODS = {
+METHODS: dict[str, str] = {  # keyed by Form, looked up by the result's form string
     Form.DIRECT: "Monte Carlo, direct form: mean of |x - x_hat|^2 over simulated x and estimators",
     Form.INNOVATION: "Monte Carlo, innovation form: E|x - x_hat|^2 = tr P_bar + E|x_s - x_hat|^2 "
                   "(the sensor's error is orthogonal to its estimates), the second term "
