@@ -45,6 +45,7 @@ from eavesguard.design.lmi.problems import (
 )
 from eavesguard.models.base.errors import SolverFailure
 from eavesguard.models.base.records import record_dict
+from eavesguard.models.base.validation import present
 from eavesguard.models.expectations.steady import SteadyState
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 
@@ -183,11 +184,12 @@ class _CoupledLMI:
         kind = "legit upper" if self.upper else "eaves lower"
         info = solve_problem(self.problem, what=f"coupled-Lyapunov {kind} LMI (§10.4)",
                              solver_options=solver_options)
-        Z = np.stack([z.value for z in self.Z]) * self.scale
+        Z = np.stack([present(z.value, "Z after a solve") for z in self.Z]) * self.scale
         Z = 0.5 * (Z + np.swapaxes(Z, 1, 2))
         slack, bound = check_markov_bound(Z, self.ss, self.box, float(mu), kind=kind)
         return MarkovBound(kind=kind, mu=float(mu), Z=Z, bound=bound,
-                           raw=float(self.t.value) * self.scale, min_slack=slack,
+                           raw=float(present(self.t.value, "t after a solve")) * self.scale,
+                           min_slack=slack,
                            vertices=len(self.box.vertices()), solve=info)
 
 
@@ -248,7 +250,7 @@ def markov_confidential_mu(ss: SteadyState, box: GilbertElliott, level: float, *
         if problem.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
             return float("inf")
         raise
-    return float(mu.value)
+    return float(present(mu.value, "mu after a solve"))
 
 
 def cached_markov_lmi(cls: type, ss: SteadyState, box: GilbertElliott) -> _CoupledLMI:

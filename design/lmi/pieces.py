@@ -49,6 +49,7 @@ from eavesguard.design.lmi.balance import balanced
 from eavesguard.design.lmi.problems import SolveInfo, _sym, cached_lmi, solve_problem
 from eavesguard.design.settings import EAVES_CERT_RTOL, EAVES_MAX_PIECES
 from eavesguard.models.base.errors import SolverFailure
+from eavesguard.models.base.validation import present
 from eavesguard.models.expectations.steady import SteadyState
 
 __all__ = ["AffineEavesLMI", "EavesPiece", "EavesPieces", "subdivided_eaves_bound",
@@ -183,8 +184,9 @@ class AffineEavesLMI:
         b = self.bal
         A, Qs, Ps, D = b.A, b.Q, b.P, b.D
         c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        Y0, Y1 = _sym(self.Y0.value), _sym(self.Y1.value)
-        G, Z = _sym(self.G.value), np.asarray(self.Z.value)
+        Y0 = _sym(present(self.Y0.value, "Y0 after a solve"))
+        Y1 = _sym(present(self.Y1.value, "Y1 after a solve"))
+        G, Z = _sym(present(self.G.value, "G after a solve")), np.asarray(self.Z.value)
         Pm = Ps + mu * D
         AY0, AY1 = A @ Y0 @ A.T, A @ Y1 @ A.T
         F0 = c * (AY0 + Qs) + (1.0 - c) * Pm - Y0

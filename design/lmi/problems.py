@@ -51,6 +51,7 @@ import scipy.linalg
 
 from eavesguard.design.lmi.balance import Balanced, balanced
 from eavesguard.models.base.errors import InaccurateSolutionWarning, SolverFailure
+from eavesguard.models.base.validation import present
 from eavesguard.models.expectations.steady import SteadyState
 
 __all__ = [
@@ -296,12 +297,13 @@ def check_legit(X: np.ndarray | None, ss: SteadyState, a: tuple[float, ...], sol
     P_OP) >= E[P]``, so ``J_upper = tr X + d tr L(sqrt(a_max) A, P_OP)``.
     """
     b = bal if bal is not None else balanced(ss)
-    Xb = _sym(np.asarray(Xb, dtype=float)) if Xb is not None else b.to_balanced(X)
+    Xb = (_sym(np.asarray(Xb, dtype=float)) if Xb is not None
+          else b.to_balanced(present(X, "X or Xb")))
     eigs, norms = [], []
     for av in a:
         S = _sym(Xb - av * (b.A @ Xb @ b.A.T + b.Q) - (1.0 - av) * b.P)  # slack, balanced
         eigs.append(float(np.linalg.eigvalsh(S)[0]))
-        norms.append(float(np.linalg.norm(S) / max(np.linalg.norm(Xb), 1e-300)))
+        norms.append(float(np.linalg.norm(S) / max(float(np.linalg.norm(Xb)), 1e-300)))
     deficit = max(0.0, -min(eigs))
     tr = b.trace(Xb)  # tr L(sqrt(a) A, P_OP) increases with a: the largest vertex covers all
     J_upper = tr + (deficit * b.deficit_weight(max(a)) if deficit else 0.0)
@@ -318,13 +320,14 @@ def check_eaves(Y: np.ndarray | None, ss: SteadyState, gamma_e: tuple[float, ...
     In balanced coordinates, like :func:`check_legit`.
     """
     b = bal if bal is not None else balanced(ss)
-    Yb = _sym(np.asarray(Yb, dtype=float)) if Yb is not None else b.to_balanced(Y)
+    Yb = (_sym(np.asarray(Yb, dtype=float)) if Yb is not None
+          else b.to_balanced(present(Y, "Y or Yb")))
     Pm = b.P + mu * b.D  # packet accepted: estimate or noise
     eigs, norms = [], []
     for g in gamma_e:
         S = _sym(g * (b.A @ Yb @ b.A.T + b.Q) + (1.0 - g) * Pm - Yb)  # slack, balanced
         eigs.append(float(np.linalg.eigvalsh(S)[0]))
-        norms.append(float(np.linalg.norm(S) / max(np.linalg.norm(Yb), 1e-300)))
+        norms.append(float(np.linalg.norm(S) / max(float(np.linalg.norm(Yb)), 1e-300)))
     deficit = max(0.0, -min(eigs))
     tr = b.trace(Yb)
     lower = tr - (deficit * b.deficit_weight(max(gamma_e)) if deficit else 0.0)
@@ -440,7 +443,7 @@ class RobustConfidentialityLMI:
         self.target.value = float(target / self.scale)
         info = solve_problem(self.problem, what="robust confidentiality SDP (min mu)",
                              solver_options=solver_options)
-        return float(self.mu.value), info
+        return float(present(self.mu.value, "mu after a solve")), info
 
 
 #: Problems kept per thread by :func:`cached_lmi` (least recently used dropped).

@@ -36,7 +36,7 @@ from scipy.special import logit
 from eavesguard.design.threshold.design import check_work
 from eavesguard.design.threshold.sampled import clopper_pearson_lower, clopper_pearson_upper
 from eavesguard.models.base.errors import SpecError
-from eavesguard.models.base.validation import as_positive_int, as_probability
+from eavesguard.models.base.validation import as_positive_int, as_probability, present
 from eavesguard.models.detection.shiryaev import DetectorParameters
 
 __all__ = ["BayesRiskCurve", "BayesRiskDesign", "bayes_risk_curve", "bayes_false_alarm",
@@ -218,7 +218,8 @@ def minimise_bayes_risk(cost: float, *, gamma: float, gamma_bar: float, kappa: f
     grid = np.geomspace(1e-5, 0.9, 97) if h_grid is None else np.asarray(h_grid, dtype=float)
     curve = bayes_risk_curve(grid, gamma=gamma, gamma_bar=gamma_bar, kappa=kappa, paths=paths,
                              horizon=horizon, seed=seed, cost=cost)
-    i = int(np.argmin(curve.risk))
-    return BayesRiskDesign(h=float(curve.h[i]), risk=float(curve.risk[i]),
+    risk = present(curve.risk, "the risk of a curve computed with a cost")
+    i = int(np.argmin(risk))
+    return BayesRiskDesign(h=float(curve.h[i]), risk=float(risk[i]),
                            pfa=float(curve.pfa[i]), mean_delay=float(curve.mean_delay[i]),
                            cost=cost, curve=curve)

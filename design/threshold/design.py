@@ -63,7 +63,12 @@ from eavesguard.design.threshold.sampled import (
 from eavesguard.models.base.choices import ThresholdMethod
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError, SpecTypeError
 from eavesguard.models.base.records import record_dict
-from eavesguard.models.base.validation import as_choice, as_positive_int, as_probability
+from eavesguard.models.base.validation import (
+    as_choice,
+    as_positive_int,
+    as_probability,
+    present,
+)
 from eavesguard.models.detection.shiryaev import DetectorParameters
 from eavesguard.models.system.spec import DetectorSpec
 
@@ -128,7 +133,7 @@ def check_work(*, steps: int, steps_name: str, value: int | None = None,
             raise SpecError(f"{paths_name} = {paths} is beyond the limit of {MAX_PATHS:.0e} "
                             f"sampled paths (design.threshold.MAX_PATHS, memory); use "
                             f"{paths_name} <= {MAX_PATHS}, or method = 'exact'")
-        work = paths * steps * curves
+        work: float = paths * steps * curves
         if work > MAX_WORK:
             raise SpecError(f"{paths_name} x {steps_name} = {paths} x {value} = {work:.2g} "
                             f"path-steps is beyond the limit of {MAX_WORK:.0e} "
@@ -354,6 +359,7 @@ def _sampled_design(detector: DetectorSpec, params: DetectorParameters, pfa: flo
     t1 = time.perf_counter()
     if pfa is not None:
         h = _representable(_choose_h(sample, pfa, detector.confidence), detector)
+    h = present(h, "h, given or chosen for the pfa target")
     c = float(logit(h))
     fa = sample.min_log_odds <= c
     count = int(fa.sum())
@@ -420,6 +426,7 @@ def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float
         c_hi = params.log_odds_max - 1e-9
         c = _solve_exact_threshold(params, pfa, pre, grid, c_lo, c_hi)
         h = _representable(float(expit(c)), detector)
+    h = present(h, "h, given or chosen for the pfa target")
     c = float(logit(h))
     steps = detector.horizon - 1
     t1 = time.perf_counter()
@@ -437,8 +444,9 @@ def _exact_design(detector: DetectorSpec, params: DetectorParameters, pfa: float
                     r.alarm_pmf[pre:] / cond))
     fa, stats, pmf = out[0]
     pfa_err = max(abs(fa - o[0]) for o in out[1:])
-    mean_err = (max(abs(stats.mean - o[1].mean) for o in out[1:])
-                if all(o[1].mean is not None for o in out) else None)
+    means = [o[1].mean for o in out if o[1].mean is not None]
+    mean_err = (max(abs(means[0] - m) for m in means[1:]) if len(means) == len(out)
+                else None)
     return ThresholdDesign(
         h=h, pfa=fa, pfa_upper=None, confidence=None, method=ThresholdMethod.EXACT, paths=None,
         seed=None,

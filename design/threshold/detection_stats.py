@@ -78,6 +78,7 @@ class DetectionSummary:
 
     def to_dict(self, *, with_delays: bool = False) -> dict[str, Any]:
         """JSON-ready dict (the delays themselves only with ``with_delays``)."""
+        d: dict[str, Any]
         d = {"paths": self.paths, "attack_time": self.attack_time,
              "false_alarms": self.false_alarms, "missed": self.missed,
              "detections": self.detections, "delay_mean": self.delay_mean,

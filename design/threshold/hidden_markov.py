@@ -52,6 +52,7 @@ from eavesguard.design.threshold.sampled import (
     delay_from_samples,
 )
 from eavesguard.models.base.records import record_dict
+from eavesguard.models.base.validation import present
 from eavesguard.models.detection.hidden_markov import (
     HmmDetectorModel,
     chain_step,
@@ -193,7 +194,8 @@ def _exact_threshold(model: HmmDetectorModel, pfa: float, pre: int,
                                   error_estimate=False).pfa
         return math.log(max(p, 1e-300)) - math.log(pfa)
 
-    coarse = tuple(max(5, (n + 1) // 2) for n in grid)
+    n_u, n_v, n_L = (max(5, (n + 1) // 2) for n in grid)
+    coarse = (n_u, n_v, n_L)
     # P(tau < attack_time | no change by then) <= h / (1 - kappa)^pre for any observation law
     c_lo = float(logit(pfa * math.exp(pre * model.log_keep)))
     if f(c_lo, grid) >= 0:
@@ -259,6 +261,7 @@ def hmm_threshold_design(detector: DetectorSpec, channel: ChannelSpec, *,
     target = pfa
     if method == "sampled" and pfa is not None:
         h = _representable(_choose_h(run.sample, pfa, detector.confidence), detector)
+    h = present(h, "h, given or chosen for the pfa target")
     c = float(logit(h))
     fa = run.sample.min_log_odds <= c
     count = int(fa.sum())
@@ -328,8 +331,9 @@ def iid_false_alarm_under_bursts(detector: DetectorSpec, channel: ChannelSpec, *
         np.minimum(low, L, out=low)
     count = int((low <= iid.log_odds_threshold).sum())
     conf = detector.confidence
+    designed_upper = present(iid.pfa_upper, "pfa_upper of a sampled design")
     return IidUnderBursts(h=iid.h, gamma=g0, gamma_bar=g1, designed_pfa=iid.pfa,
-                          designed_upper=float(iid.pfa_upper), measured_pfa=count / paths,
+                          designed_upper=float(designed_upper), measured_pfa=count / paths,
                           measured_lower=float(clopper_pearson_lower(count, paths, conf)),
                           measured_upper=float(clopper_pearson_upper(count, paths, conf)),
                           false_alarms=count, paths=paths, confidence=conf)
