@@ -9,7 +9,7 @@ intervals (interval channel); the worst-case thresholds beside the certified one
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,19 +17,25 @@ from eavesguard.design.lmi.pieces import subdivided_eaves_bound
 from eavesguard.design.mu.outer import objective_and_slope
 from eavesguard.design.mu.results import Certificate, PlantDesign, WorstCase
 from eavesguard.design.settings import CERT_RTOL, WORST_CASE_POINTS
+from eavesguard.models.base.validation import present
 from eavesguard.models.expectations.steady import eaves_error_trace, legit_error_trace
+
+if TYPE_CHECKING:  # the plants under design of design.mu.design, which imports this module
+    from eavesguard.design.lmi.pieces import EavesPieces
+    from eavesguard.design.mu.design import _Plant
 
 __all__ = ["plant_designs", "shared_worst_case", "certified_threshold"]
 
 
-def _certify(p: Any, mu: float, points: int) -> tuple[Certificate, WorstCase | None]:
+def _certify(p: _Plant, mu: float, points: int) -> tuple[Certificate, WorstCase | None]:
     from eavesguard.design.lmi.problems import EavesLowerLMI, LegitUpperLMI, cached_lmi
 
     lmi_x = cached_lmi(LegitUpperLMI, p.ss, vertices=len(p.gb_vertices))
     bx = lmi_x.solve(tuple(g + (1.0 - g) * mu for g in p.gb_vertices), solver_options=p.opts)
     robust = len(p.gb_vertices) == 2 or p.robust_e
     gbs = np.linspace(p.gb_vertices[0], p.gb_vertices[-1], points if len(p.gb_vertices) == 2 else 1)
-    Js = legit_error_trace(p.ss, gbs, np.full_like(gbs, mu))  # dense, analytic (Lemma 2)
+    # dense, analytic (Lemma 2)
+    Js = np.asarray(legit_error_trace(p.ss, gbs, np.full_like(gbs, mu)))
     i = int(np.argmax(Js))
     J_ref = float(Js[i])
     pieces = None
@@ -76,23 +82,23 @@ def _certify(p: Any, mu: float, points: int) -> tuple[Certificate, WorstCase | N
     return cert, worst
 
 
-def _threshold_pair(p: Any, level: float) -> tuple[float, float]:
+def _threshold_pair(p: _Plant, level: float) -> tuple[float, float]:
     """True smallest ``mu`` with ``J_e >= level`` on the whole ``gamma_e`` interval, and where."""
     if p.robust_e:
         return p.worst.threshold(level)
     return p.min_mu_for(level) if p.J_e_at_one >= level else float("nan"), p.ge_vertices[0]
 
 
-def _pieces(p: Any, mu: float) -> Any:
+def _pieces(p: _Plant, mu: float) -> EavesPieces:
     """The subdivided certificate of plant ``p`` at ``mu``, computed once per design."""
     memo = p.__dict__.setdefault("_pieces_at", {})
     if mu not in memo:
-        memo[mu] = subdivided_eaves_bound(p.ss, *p.ge_vertices, mu, p.worst,
-                                          solver_options=p.opts)
+        lo, hi = p.ge_vertices
+        memo[mu] = subdivided_eaves_bound(p.ss, lo, hi, mu, p.worst, solver_options=p.opts)
     return memo[mu]
 
 
-def certified_threshold(p: Any, level: float, mu_true: float) -> float:
+def certified_threshold(p: _Plant, level: float, mu_true: float) -> float:
     """A ``mu`` from which the subdivided LMI certificate proves ``J_e >= level``.
 
     The certificate is built at the true threshold ``mu_true`` (pieces to
@@ -118,7 +124,7 @@ def certified_threshold(p: Any, level: float, mu_true: float) -> float:
     return float(min(1.0, mu_true + t * (1.0 - mu_true)))
 
 
-def plant_designs(probs: list[Any], mu: float, name: str) -> list[PlantDesign]:
+def plant_designs(probs: list[_Plant], mu: float, name: str) -> list[PlantDesign]:
     """Certify every plant at ``mu`` and collect its :class:`PlantDesign`."""
     designs = []
     for p in probs:
@@ -143,7 +149,7 @@ def shared_worst_case(worst: WorstCase | None, designs: list[PlantDesign], lo: f
     """The critical plant's worst case with the thresholds shared over the plants."""
     if worst is None or len(designs) == 1:
         return worst
-    ws = [d.worst_case for d in designs]
+    ws = [present(d.worst_case, "the worst case of an interval channel") for d in designs]
     k = int(np.argmax([w.mu_open_loop for w in ws]))
     mu_op = max(w.mu_open_loop for w in ws)
     cert_op = max(w.mu_open_loop_certified for w in ws)
