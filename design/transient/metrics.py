@@ -28,9 +28,9 @@ def _threshold(spec: Spec, h: float | None) -> tuple[float, tuple[str, ...]]:
     det = spec.detector
     if h is not None:
         return h, ("h given",)
-    if det.h is not None:
+    if det is not None and det.h is not None:
         return det.h, ("h from detector.h",)
-    if det.pfa is None:
+    if det is None or det.pfa is None:
         raise SpecError("no threshold: give h (--h), or detector.h or a false-alarm target "
                         "detector.pfa in [detector]")
     t = threshold_design(det, gamma=spec.channel.gamma, gamma_bar=spec.channel.gamma_bar)
