@@ -4,7 +4,8 @@ The plant side runs in innovation form with the steady filter
 (docs/theory.md §2, fact 6): ``x_s+ = A x_s + K_f eps+``,
 ``eps ~ N(0, C M C' + R)``, from the stationary law ``x_s ~ N(0, P_OP - P_bar)``.
 The encoding is on from step 0 (the switch, ``tau = 0``) and the
-eavesdropper listens from step 0 with dropout probability ``gamma_e``.
+eavesdropper listens from step 0 with dropout probability ``gamma_e`` (i.i.d.), or
+over a Gilbert-Elliott chain stationary at the switch.
 Encodings: ``paper`` / ``matched`` (i.i.d. noise, keyed indicator
 :class:`models.system.indicator.KeyedIndicator`) and ``decoy:K`` (``K`` decoy tracks,
 keyed track choice :class:`models.eavesdroppers.decoys.KeyedTrackChoice`).
@@ -35,6 +36,7 @@ from eavesguard.models.eavesdroppers.estimators import (
     make_eavesdropper,
 )
 from eavesguard.models.eavesdroppers.kernels import record_errors
+from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.indicator import STEPS_PER_BLOCK, KeyedIndicator
 
 __all__ = ["BLOCK_PATHS", "EncodingColumn", "AttackConfig", "AttackTask", "AttackChunk",
@@ -90,7 +92,7 @@ class AttackConfig:
     L_state: np.ndarray
     trace_P_bar: float
     trace_P_open_loop: float
-    gamma_e: float
+    gamma_e: float | GilbertElliott
     columns: tuple[EncodingColumn, ...]
     key: bytes
     seed: int
@@ -147,13 +149,38 @@ class _BlockDraws:
         K = max((c.decoys for c in cfg.columns), default=0)
         self.decoy = [_generator(cfg.seed, block, _ROLE_DECOY, j) for j in range(1, K + 1)]
         self.x_prev = self.plant.standard_normal((size, n)) @ cfg.L_state.T  # x_s(-1)
+        self.gamma_e = cfg.gamma_e
+        self.state = None  # the eavesdropper's channel state (Gilbert-Elliott), once drawn
 
     def batch(self, count: int) -> dict[str, object]:
         P, n, m = self.size, self.n, self.m
         return {"eps": self.plant.standard_normal((count, P, m)),
-                "received": self.channel.random((count, P)),
+                "received": self._received(count),
                 "noise": self.noise.standard_normal((count, P, n)),
                 "decoy": [g.standard_normal((count, P, m)) for g in self.decoy]}
+
+    def _received(self, count: int) -> np.ndarray:
+        """The eavesdropper's receipt flags of a batch, ``(count, P)`` bool.
+
+        i.i.d.: received with probability ``1 - gamma_e``.  Gilbert-Elliott
+        (docs/theory.md §10): the chain is stationary at the switch (step 0),
+        moves by its transition matrix each step after, and a packet is lost
+        with the loss probability of the state it is sent in.
+        """
+        ch = self.gamma_e
+        if not isinstance(ch, GilbertElliott):
+            return self.channel.random((count, self.size)) >= ch
+        P = ch.transition_matrix
+        loss = ch.losses
+        u = self.channel.random((count, self.size, 2))
+        out = np.empty((count, self.size), dtype=bool)
+        for j in range(count):
+            if self.state is None:  # step 0: the stationary law
+                self.state = u[j, :, 0] < ch.stationary[1]  # True: bad
+            else:  # P(bad | good) = p_gb, P(bad | bad) = 1 - p_bg
+                self.state = u[j, :, 0] < np.where(self.state, P[1, 1], P[0, 1])
+            out[j] = u[j, :, 1] >= np.where(self.state, loss[1], loss[0])
+        return out
 
 
 class _Column:
@@ -183,14 +210,16 @@ def _packet(cfg, c: _Column, x_s, x_prev, dr, j, keyed) -> Observation:
     if col.decoys:
         K = col.decoys
         e = np.stack([dr["decoy"][i][j] for i in range(K)], axis=1) @ B.T  # K_f e_j
+        branch = None
         if c.d is None:  # branch at the switch: d_j(0) = A x_s(-1) + K_f e_j(0)
             c.d = (x_prev @ cfg.A.T)[:, None, :] + e
+            branch = x_prev  # told to the labelled eavesdropper (docs/theory.md §5.3)
         else:  # d_j+ = A d_j + K_f e_j+
             c.d = c.d @ cfg.A.T + e
         tracks = np.concatenate([x_s[:, None, :], c.d], axis=1)  # track 0 is real
         z = tracks[np.arange(x_s.shape[0]), keyed]
         return Observation(received=dr["rec"], z=z, real=keyed == 0, track=keyed,
-                           all_tracks=tracks)
+                           all_tracks=tracks, branch=branch)
     noise = dr["noise"][j] @ col.L_noise.T  # n_k ~ N(0, Sigma_n)
     z = np.where(keyed[:, None], noise, x_s)  # eq:scheme
     return Observation(received=dr["rec"], z=z, real=~keyed)
@@ -221,7 +250,7 @@ def _run_block(cfg: AttackConfig, block: int) -> list[_Column]:
         count = min(_BATCH, cfg.steps - k0)
         dr = draws.batch(count)
         keyed = [c.keyed(k0, count) for c in cols]
-        rec_all = dr["received"] >= cfg.gamma_e  # received with probability 1 - gamma_e
+        rec_all = dr["received"]
         for j in range(count):
             x_s = x_prev @ cfg.A.T + dr["eps"][j] @ cfg.B_innov.T  # x_s+ = A x_s + K_f eps+
             dr["rec"] = rec_all[j]

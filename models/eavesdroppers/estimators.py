@@ -197,6 +197,9 @@ class Observation:
         Track of the packet (decoys: 0 is real).
     all_tracks : (P, K + 1, n) ndarray or None
         Every track's value (the full-information eavesdropper).
+    branch : (P, n) ndarray or None
+        The branch point ``x_s(tau - 1)`` of the decoys, given at the switch step
+        only (the labelled ``tracks`` eavesdropper is told it, docs/theory.md §5.3).
     """
 
     received: np.ndarray
@@ -204,6 +207,7 @@ class Observation:
     real: np.ndarray
     track: np.ndarray | None = None
     all_tracks: np.ndarray | None = None
+    branch: np.ndarray | None = None
 
 
 def mixture_densities(model: EavesdropperModel) -> tuple[np.ndarray, np.ndarray]:
@@ -438,11 +442,14 @@ class _DecoyMMSE(_Ring):
 
 
 class _Tracks(_Estimator):
-    """Decoys, told each packet's track (not which is real): averages the track predictions.
+    """The labelled eavesdropper: told each packet's track (not which is real) and the
+    branch point; averages the track predictions.
 
     Given the labelled packets the ``K + 1`` tracks are exchangeable, so the
     posterior over the real one is uniform and the estimate is the mean of
-    each track's prediction ``A^a z_j`` (docs/theory.md §5).
+    each track's prediction ``A^a z_j``, ``A^s x_s(tau - 1)`` for a track not
+    received since the switch.  Its error is exactly ``L_lab(s)``
+    (docs/theory.md §5.3, :mod:`models.eavesdroppers.labelled`).
     """
 
     def __init__(self, model, paths):
@@ -453,6 +460,8 @@ class _Tracks(_Estimator):
         self.out = np.empty((paths, model.n))
 
     def step(self, obs):
+        if obs.branch is not None:  # the switch: every track starts at x_s(tau - 1)
+            self.x[:] = obs.branch[:, None, :]
         kernels.tracks_step(self.model.A, self.x, _rows(obs.z), obs.received, obs.track,
                             self.out)
         return self.out[:, None, :]

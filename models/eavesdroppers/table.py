@@ -7,7 +7,11 @@ an :class:`AttackTable`: for each encoding (column) and eavesdropper (row)
 the steady-state error with a confidence interval, its ratio to ``tr P_OP``,
 the eavesdropper's gain relative to the user's, and the error against steps
 after the switch; with the user's ``J``, the oracle's analytic value and, for
-decoys, the certificate ``L_K(s)``.
+decoys, the certificates: the labelled floor ``L_lab(s)`` (exact for the
+``tracks`` row, a floor for every eavesdropper without the key,
+docs/theory.md §5.3) averaged over the same steps as the measurements, and
+the weaker full-information floor ``L_K(s)``.  The burn-in defaults to the
+settling time of ``L_lab(s)`` (:func:`models.eavesdroppers.labelled.settling_steps`).
 """
 
 from __future__ import annotations
@@ -34,9 +38,7 @@ from eavesguard.models.eavesdroppers.attack import (
 )
 from eavesguard.models.eavesdroppers.decoys import (
     certificate_bound,
-    certificate_steady,
     decoy_mu,
-    oracle_error,
     parse_encoding_name,
 )
 from eavesguard.models.eavesdroppers.estimators import (
@@ -45,8 +47,16 @@ from eavesguard.models.eavesdroppers.estimators import (
     EavesdropperModel,
     check_eavesdroppers,
 )
+from eavesguard.models.eavesdroppers.labelled import (
+    full_information_floor,
+    labelled_floor,
+    labelled_floor_series,
+    settling_steps,
+)
+from eavesguard.models.expectations.coupled import markov_legit_error_trace
 from eavesguard.models.expectations.steady import SteadyState, legit_error_trace
 from eavesguard.models.montecarlo.stats import mean_ci
+from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.indicator import parse_key
 
 __all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "choose_hypotheses",
@@ -60,6 +70,8 @@ _WINDOW_START, _WINDOW_MAX = 8, 512
 #: this (x tr P_OP; pruning only raises the error, so the sequence falls to the exact one).
 HYPOTHESES_RTOL = 1e-4
 _HYPOTHESES_START, _HYPOTHESES_MAX = 8, 64
+#: Burn-in of a table without decoy columns (with them: the labelled floor's settling time).
+DEFAULT_BURN_IN = 100
 #: Decoy mmse: the sets kept at most when given (memory: 2,048 x M sets and weights a block).
 HYPOTHESES_LIMIT = 1024
 
@@ -129,16 +141,33 @@ class AttackTable:
     oracle : dict
         The oracle's analytic error per encoding (docs/theory.md §5).
     certificate : dict
-        ``L_K`` per decoy encoding.
+        Per decoy encoding, the steady floors ``{"labelled": L_lab, "full": L_K}``
+        (docs/theory.md §5.3, §5.2).
     certificate_steps : dict
-        ``L_K(s)``, ``s = 0 .. steps-1``, per decoy encoding.
+        ``L_K`` at each step ``k = 0 .. steps-1`` of the table (the full-information
+        floor), per decoy encoding.
+    labelled_steps : dict
+        ``L_lab(s)`` at each step ``k`` of the table, ``s = k + 1`` (the switch is
+        ``k = 0``, :func:`models.eavesdroppers.labelled.labelled_floor_series`).
+    floor_window : dict
+        ``mean L_lab(s)`` over the measured steps ``burn_in .. steps-1``: the floor the
+        averages of a decoy column are compared with.
+    bracket : dict
+        Per decoy encoding with an mmse row, ``[floor_window, mmse error]``: the exact
+        MMSE error lies between (the pruned filter's error is an upper bound on it).
+    settling : dict
+        Per decoy encoding, the first step after which ``L_lab(s)`` stays within 1 %
+        of ``L_lab`` (:func:`models.eavesdroppers.labelled.settling_steps`).
+    settling_burn_in : int or None
+        The largest of ``settling`` (the default burn-in), ``None`` without decoys.
     windows : dict
         Per encoding with an mmse row: ``window`` (``W``) and ``change`` (the last
         change of the pilot error, ``None`` when ``W`` was given); for decoys also
         ``hypotheses`` (the sets ``M`` kept) and ``hypotheses_change``, and
         ``change`` is how much doubling ``W`` would lower the pilot error
         (:func:`choose_decoy_sizes`).
-    trace_P_open_loop, trace_P_bar, gamma_e, gamma_bar : float
+    trace_P_open_loop, trace_P_bar : float
+    gamma_e, gamma_bar : float or GilbertElliott
     paths, steps, burn_in, seed : int
     key_fingerprint : str
     """
@@ -151,11 +180,16 @@ class AttackTable:
     oracle: dict
     certificate: dict
     certificate_steps: dict = field(repr=False)
+    labelled_steps: dict = field(repr=False)
+    floor_window: dict
+    bracket: dict
+    settling: dict
+    settling_burn_in: int | None
     windows: dict
     trace_P_open_loop: float
     trace_P_bar: float
-    gamma_e: float
-    gamma_bar: float
+    gamma_e: Any
+    gamma_bar: Any
     paths: int
     steps: int
     burn_in: int
@@ -183,9 +217,11 @@ class AttackTable:
             v = getattr(self, f.name)
             if f.name == "cells":
                 out["cells"] = [c.to_dict(series=series) for c in v]
-            elif f.name == "certificate_steps":
+            elif f.name in ("certificate_steps", "labelled_steps"):
                 if series:
                     out[f.name] = {k: np.asarray(s).tolist() for k, s in v.items()}
+            elif hasattr(v, "to_dict"):  # a Gilbert-Elliott channel
+                out[f.name] = v.to_dict()
             else:
                 out[f.name] = list(v) if isinstance(v, tuple) else v
         return out
@@ -408,10 +444,28 @@ def _cells(ss, cfg, chunk, J, paths) -> list[AttackCell]:
     return cells
 
 
-def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: float,
+def _channel(value: Any, name: str, **ends: bool) -> Any:
+    """A loss probability, or a point Gilbert-Elliott chain (docs/theory.md §10)."""
+    if isinstance(value, GilbertElliott):
+        if value.is_interval:
+            raise SpecError(f"{name}: the attack table needs a point chain; got {value} "
+                            "(use its nominal() or one of its vertices())")
+        return value
+    return as_probability(value, name, **ends)
+
+
+def _legit_error(ss: SteadyState, channel: Any, mu: float) -> float:
+    """Lemma 2's ``tr X`` (the user's ``J``; the oracle's error with the eavesdropper's
+    channel, docs/theory.md §5), i.i.d. or over a chain (§10.2)."""
+    if isinstance(channel, GilbertElliott):
+        return float(markov_legit_error_trace(ss, channel, mu))
+    return float(legit_error_trace(ss, channel, mu))
+
+
+def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
                     noises: Sequence[str] = ("paper", "matched", "decoy:4"),
                     eavesdroppers: Sequence[str] | None = None, paths: int = 10_000,
-                    steps: int = 1_000, burn_in: int = 100, seed: int = 0,
+                    steps: int = 1_000, burn_in: int | None = None, seed: int = 0,
                     key: bytes | str, window: int | None = None,
                     hypotheses: int | None = None, blocks_per_task: int = 4,
                     mapper: Mapper | None = None, processes: int = 1,
@@ -422,10 +476,11 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     ----------
     ss : SteadyState
         The plant's steady state (its noise choice is not used: each column has its own).
-    gamma_e : float
-        Eavesdropper's dropout probability.
-    gamma_bar : float
-        User's dropout probability under attack (for the user's ``J``).
+    gamma_e : float or GilbertElliott
+        Eavesdropper's dropout probability, or its point Gilbert-Elliott chain
+        (stationary at the switch, docs/theory.md §10).
+    gamma_bar : float or GilbertElliott
+        User's dropout probability under attack, or its chain (for the user's ``J``).
     mu : float
         Share of noise packets of the ``paper`` and ``matched`` columns (decoys:
         ``K / (K + 1)``), in ``(0, 1)``.
@@ -434,8 +489,13 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     eavesdroppers : sequence of str, optional
         Rows (default all of :data:`models.eavesdroppers.estimators.EAVESDROPPERS`);
         ``tracks`` and ``full`` run on decoy columns only.
-    paths, steps, burn_in, seed : int
-        Monte Carlo size; averages over steps ``burn_in .. steps-1``.
+    paths, steps, seed : int
+        Monte Carlo size.
+    burn_in : int, optional
+        Averages are over steps ``burn_in .. steps-1`` after the switch.  Default:
+        the settling time of the labelled floor (the largest of the decoy columns'
+        :func:`models.eavesdroppers.labelled.settling_steps`), or
+        :data:`DEFAULT_BURN_IN` without decoy columns.
     key : bytes or str
         The indicator / track-choice key (hex string or bytes).
     window : int, optional
@@ -463,22 +523,29 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     from eavesguard.models.eavesdroppers.estimators import EAVESDROPPERS
     from eavesguard.models.system.indicator import key_fingerprint
 
-    ge = as_probability(gamma_e, "gamma_e", low_open=False, high_open=True)
-    gb = as_probability(gamma_bar, "gamma_bar", low_open=False)
+    ge = _channel(gamma_e, "gamma_e", low_open=False, high_open=True)
+    gb = _channel(gamma_bar, "gamma_bar", low_open=False, high_open=True)
     mu = as_probability(mu, "mu")
     paths = as_positive_int(paths, "paths", minimum=2)
     steps = as_positive_int(steps, "steps")
-    burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
-    if burn_in >= steps:
-        raise SpecError(f"burn_in must be shorter than steps; got burn_in = {burn_in}, "
-                        f"steps = {steps}")
     eaves = check_eavesdroppers(list(eavesdroppers if eavesdroppers is not None
                                      else EAVESDROPPERS))
     names = tuple(dict.fromkeys(noises))
     if not names:
         raise SpecError("give at least one noise (paper, matched, decoy:K)")
-    for nm in names:
-        parse_encoding_name(nm)
+    decoys = {nm: parse_encoding_name(nm)[1] for nm in names}
+    settling = {nm: settling_steps(ss, K, ge) for nm, K in decoys.items() if K}
+    settled = max(settling.values()) if settling else None
+    if burn_in is None:
+        burn_in = settled if settled is not None else DEFAULT_BURN_IN
+        if burn_in >= steps:
+            raise SpecError(f"steps must exceed the burn-in, the settling time of the labelled "
+                            f"floor ({burn_in} steps after the switch); got steps = {steps}: "
+                            f"give steps > {burn_in} or a shorter burn_in")
+    burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
+    if burn_in >= steps:
+        raise SpecError(f"burn_in must be shorter than steps; got burn_in = {burn_in}, "
+                        f"steps = {steps}")
     raw_key = parse_key(key, "key")
     if window is not None:
         window = as_positive_int(window, "window")
@@ -517,15 +584,24 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
 
     with pool as run:
         chunk = combine_chunks(run(run_attack_task, tasks, done=done))
-    J = {c.name: float(legit_error_trace(ss, gb, c.mu)) for c in columns}
+    J = {c.name: _legit_error(ss, gb, c.mu) for c in columns}
     s = np.arange(steps)
+    cells = tuple(_cells(ss, cfg, chunk, J, paths))
+    dec = [c for c in columns if c.decoys]
+    lab_steps = {c.name: labelled_floor_series(ss, c.decoys, ge, steps + 1)[1:]
+                 for c in dec}  # step k of the table is s = k + 1
+    window_floor = {nm: float(np.mean(v[burn_in:])) for nm, v in lab_steps.items()}
+    bracket = {c.noise: [window_floor[c.noise], c.mse] for c in cells
+               if c.noise in window_floor and c.eavesdropper == "mmse"}
     return AttackTable(
-        cells=tuple(_cells(ss, cfg, chunk, J, paths)), noises=names, eavesdroppers=eaves,
+        cells=cells, noises=names, eavesdroppers=eaves,
         mu={c.name: c.mu for c in columns}, J=J,
-        oracle={c.name: float(oracle_error(ss, ge, c.mu)) for c in columns},
-        certificate={c.name: certificate_steady(ss, c.decoys) for c in columns if c.decoys},
-        certificate_steps={c.name: certificate_bound(ss, c.decoys, s)
-                           for c in columns if c.decoys},
+        oracle={c.name: _legit_error(ss, ge, c.mu) for c in columns},
+        certificate={c.name: {"labelled": labelled_floor(ss, c.decoys, ge),
+                              "full": full_information_floor(ss, c.decoys)} for c in dec},
+        certificate_steps={c.name: certificate_bound(ss, c.decoys, s) for c in dec},
+        labelled_steps=lab_steps, floor_window=window_floor, bracket=bracket,
+        settling=settling, settling_burn_in=settled,
         windows=windows, trace_P_open_loop=ss.trace_P_open_loop, trace_P_bar=ss.trace_P_bar,
         gamma_e=ge, gamma_bar=gb, paths=paths, steps=steps, burn_in=burn_in, seed=seed,
         key_fingerprint=key_fingerprint(raw_key))

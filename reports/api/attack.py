@@ -26,13 +26,17 @@ GUARANTEES = (
     "commands)",
     "mmse and the other rows: eavesdroppers who know the scheme but not the key, measured "
     "by Monte Carlo on the same paths",
-    "L_K (decoy columns): a floor for every eavesdropper without the key, proved (the tracks "
-    "are exchangeable)",
+    "L_lab (decoy columns): the certified floor, the exact error of the labelled "
+    "eavesdropper (the 'tracks' row: told each received packet's track and the branch point, "
+    "not which track is real), below every eavesdropper without the key (proved: the tracks "
+    "are exchangeable); the measured averages are compared with L_lab averaged over the same "
+    "steps after the switch",
+    "L_K (decoy columns): the weaker full-information floor (an eavesdropper seeing every "
+    "track at every step, labelled); also proved, much looser",
 )
 _DECOY_MMSE_NOTE = ("decoy columns: the mmse row keeps the heaviest sets of track "
                     "assignments (hypotheses kept, above); dropping sets only raises its error, "
-                    "so it bounds the exact MMSE error from above, and the labelled 'tracks' "
-                    "row bounds it from below")
+                    "so the exact MMSE error lies in the bracket [L_lab, mmse]")
 _GATE_NOTE = ("gated, lr-gated: the threshold with the least error on the pilot (the first "
               "block of paths, shorter), then measured on all the paths")
 
@@ -94,8 +98,14 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
         A single-plant spec.
     noises, eavesdroppers : sequence of str, optional
         Columns (default :func:`default_noises`) and rows (default all).
-    paths, steps, seed, burn_in : int, optional
+    paths, steps, seed : int, optional
         Monte Carlo size (default ``[simulation]``).
+    burn_in : int, optional
+        Steps after the switch left out of the averages.  Default: with decoy
+        columns the settling time of the labelled floor
+        (:func:`eavesguard.models.eavesdroppers.labelled.settling_steps`; a shorter
+        one given is said in the notes), else ``simulation.burn_in`` (at most half
+        the steps).
     mu : float, optional
         Noise share of the i.i.d. columns (default ``encoding.mu``).
     key : str, optional
@@ -132,7 +142,6 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     from eavesguard.models.system.indicator import resolve_key
 
     spec = _spec(spec)
-    spec.channel.require_iid("eavesguard attack")
     sim, enc = spec.simulation, spec.encoding
     mu = enc.mu if mu is None else mu
     if mu is None:
@@ -143,16 +152,19 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     else:
         raw, key_source = resolve_key(key, seed)
     steps = sim.steps if steps is None else steps
-    burn_in = min(sim.burn_in, steps // 2) if burn_in is None else burn_in
     names = tuple(noises) if noises else default_noises(
         spec if enc.mu is not None else _with_mu(spec, mu))
+    if burn_in is None and not any(n.startswith("decoy") for n in names):
+        burn_in = min(sim.burn_in, steps // 2)  # with decoys: the labelled floor's settling
     ch = spec.channel.nominal()
+    chains = ch.loss_chains()  # Gilbert-Elliott: (user before, user under attack, eaves)
+    gamma_bar = ch.gamma_bar if chains is None else chains[1]
     ss = steady_state(spec.plant)
     from eavesguard.reports.progress import progress_bar
 
     with _mapper(workers, scheduler, timeout) as mapper, \
             progress_bar("eavesguard attack", enabled=progress) as bar:
-        table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=ch.gamma_bar, mu=mu,
+        table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=gamma_bar, mu=mu,
                                 noises=names, eavesdroppers=eavesdroppers,
                                 paths=sim.paths if paths is None else paths, steps=steps,
                                 burn_in=burn_in, seed=seed, key=raw, window=window,
@@ -163,6 +175,11 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
         and "mmse" in table.eavesdroppers else ())
     if {"gated", "lr-gated"} & set(table.eavesdroppers):
         notes += (_GATE_NOTE,)
+    if table.settling_burn_in is not None and table.burn_in < table.settling_burn_in:
+        notes += (f"burn-in {table.burn_in} is shorter than the settling time of the labelled "
+                  f"floor ({table.settling_burn_in} steps after the switch, where L_lab(s) is "
+                  "within 1 % of its limit): the averages include the transient, and are "
+                  "compared with L_lab averaged over the same steps, not with its steady value",)
     if spec.channel.is_interval:
         notes += ("the channel is given as intervals: the table uses their nominal values",)
     return AttackResult(table=table, source=spec.source, plant=spec.plant.name,

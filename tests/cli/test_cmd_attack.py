@@ -60,6 +60,7 @@ def test_python_api():
     assert "AttackResult(paper" in str(r)
     d = r.to_dict()
     assert d["certificate"]["decoy:3"] == r.table.certificate["decoy:3"]
+    assert set(d["certificate"]["decoy:3"]) == {"labelled", "full"}
     assert d["key_source"] == "given" and d["key_hex"] is None
     derived = eg.attack(spec, noises=["paper"], eavesdroppers=["naive"], paths=64, steps=20,
                         burn_in=5)

@@ -64,9 +64,10 @@ def test_full_information_equals_certificate_steady(table, paper_ss):
     for nz, K in (("decoy:1", 1), ("decoy:3", 3)):
         c = table.cell(nz, "full")
         assert c.mse_ci[0] <= _window_mean(table, nz) <= c.mse_ci[1]
-        assert table.certificate[nz] == pytest.approx(certificate_steady(paper_ss, K))
+        assert table.certificate[nz]["full"] == pytest.approx(certificate_steady(paper_ss, K))
         # the window average of L_K(s) is L_K up to A^60 on this plant
-        assert _window_mean(table, nz) == pytest.approx(table.certificate[nz], rel=1e-9)
+        assert _window_mean(table, nz) == pytest.approx(table.certificate[nz]["full"],
+                                                        rel=1e-9)
 
 
 def test_random_plant_certificate():
@@ -85,6 +86,9 @@ def test_random_plant_certificate():
 
 
 def test_every_eavesdropper_above_the_floors(table):
+    """Above the oracle; on decoys above L_K (all but the oracle, which has the key) and
+    above the labelled floor L_lab, per step and over the window (all but the oracle and
+    the full-information row, which are told more than the labelled eavesdropper)."""
     for c in table.cells:
         assert c.mse_ci[1] >= table.oracle[c.noise], (c.noise, c.eavesdropper)
         if c.noise.startswith("decoy") and c.eavesdropper != "oracle":  # oracle: has the key
@@ -92,6 +96,11 @@ def test_every_eavesdropper_above_the_floors(table):
             assert c.mse_ci[1] >= _window_mean(table, c.noise), (c.noise, c.eavesdropper)
             for s in (0, 1, 5, 20, 200):
                 assert c.step_mean[s] + Z_STEP * c.step_se[s] >= ref[s], (c.eavesdropper, s)
+        if c.noise.startswith("decoy") and c.eavesdropper not in ("oracle", "full"):
+            lab = table.labelled_steps[c.noise]
+            assert c.mse_ci[1] >= table.floor_window[c.noise], (c.noise, c.eavesdropper)
+            for s in (0, 1, 5, 20, 200):
+                assert c.step_mean[s] + Z_STEP * c.step_se[s] >= lab[s], (c.eavesdropper, s)
 
 
 @pytest.mark.parametrize("noise", ["paper", "matched", "decoy:1", "decoy:3"])

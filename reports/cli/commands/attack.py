@@ -22,8 +22,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=int, help="steps per path (default: simulation.steps)")
     p.add_argument("--seed", type=int, help="root seed (default: simulation.seed)")
     p.add_argument("--burn-in", type=int, dest="burn_in",
-                   help="steps left out of the averages (default: simulation.burn_in, at most "
-                   "half the steps)")
+                   help="steps after the switch left out of the averages (default: with decoy "
+                   "columns the settling time of the labelled floor L_lab(s), else "
+                   "simulation.burn_in, at most half the steps)")
     p.add_argument("--mu", type=float, help="noise share of paper/matched (default: "
                    "encoding.mu)")
     p.add_argument("--key", help="indicator and track-choice key, hex, or 'random' (default: "
@@ -68,30 +69,62 @@ def _cell_text(c) -> list[str]:
             f"{c.gain:+.2f}"]
 
 
+def _channel_text(channel) -> str:
+    return f"{channel:g}" if isinstance(channel, float) else str(channel)
+
+
+def _burn_in_text(t) -> str:
+    settled = t.settling_burn_in
+    if settled is None:
+        return f"burn-in {t.burn_in}"
+    if t.burn_in >= settled:
+        return (f"burn-in {t.burn_in} (the settling time of the labelled floor: L_lab(s) "
+                f"within 1 % of its limit from s = {settled})")
+    return (f"burn-in {t.burn_in}, SHORTER than the settling time of the labelled floor "
+            f"({settled}): the averages include the transient")
+
+
+def _floor_text(t, nz) -> str:
+    """The certified floors of a decoy column and the bracket of the exact MMSE error."""
+    tr = t.trace_P_open_loop
+    cert = t.certificate[nz]
+    lines = [f"  certified floor (labelled eavesdropper, every eavesdropper without the key): "
+             f"L_lab averaged over the measured steps {t.burn_in}..{t.steps - 1} = "
+             f"{t.floor_window[nz]:.5g} ({t.floor_window[nz] / tr:.3f}); steady L_lab = "
+             f"{cert['labelled']:.5g} ({cert['labelled'] / tr:.3f}); full-information L_K = "
+             f"{cert['full']:.5g} ({cert['full'] / tr:.3f}, weaker)"]
+    if nz in t.bracket:
+        lo, hi = t.bracket[nz]
+        lines.append(f"  exact MMSE eavesdropper in [L_lab, mmse] = [{lo:.5g}, {hi:.5g}] "
+                     f"([{lo / tr:.3f}, {hi / tr:.3f}] tr P_OP)")
+    return "\n".join(lines)
+
+
 def _print_table(result) -> None:
     from eavesguard.reports.cli.output import format_table
 
     t = result.table
     tr = t.trace_P_open_loop
     print(f"eavesguard attack: {result.source} (plant {result.plant})")
-    print(f"{t.paths} paths x {t.steps} steps after the switch, burn-in {t.burn_in}, seed "
-          f"{t.seed}, gamma_e = {t.gamma_e:g}, gamma_bar = {t.gamma_bar:g}, key "
-          f"{result.key_source} (fingerprint {t.key_fingerprint}); every eavesdropper on the "
-          "same paths")
+    print(f"{t.paths} paths x {t.steps} steps after the switch, {_burn_in_text(t)}, seed "
+          f"{t.seed}, gamma_e = {_channel_text(t.gamma_e)}, gamma_bar = "
+          f"{_channel_text(t.gamma_bar)}, key {result.key_source} (fingerprint "
+          f"{t.key_fingerprint}); every eavesdropper on the same paths")
     for nz in t.noises:
         cells = [c for c in t.cells if c.noise == nz]
         gates = any(c.level is not None for c in cells)
         rows = [[c.eavesdropper, *_cell_text(c)]
                 + ([f"{c.level:.3g}" if c.level is not None else "-"] if gates else [])
                 for c in cells]
-        extra = f", L_K = {t.certificate[nz]:.5g} ({t.certificate[nz] / tr:.3f})" \
-            if nz in t.certificate else ""
+        extra = ""
         win = t.windows.get(nz)
         wtext = f", mmse window W = {win['window']}" if win else ""
         if win and win.get("hypotheses"):
             wtext += f", {win['hypotheses']} hypotheses kept"
         print(f"\n{nz} (mu = {t.mu[nz]:.4g}): user J = {t.J[nz]:.5g} ({t.J[nz] / tr:.3f}), "
               f"oracle (analytic) = {t.oracle[nz]:.5g} ({t.oracle[nz] / tr:.3f}){extra}{wtext}")
+        if nz in t.certificate:
+            print(_floor_text(t, nz))
         print(format_table(rows, header=("eavesdropper", "error", "95% CI", "/ tr P_OP",
                                          "gain vs user") + (("best threshold",) if gates else ())))
     print(f"\ntr P_OP = {tr:.6g}; gain vs user = (tr P_OP - error) / (tr P_OP - J): the share "

@@ -53,7 +53,8 @@ def _ratios(tab) -> dict[str, dict[str, float | None]]:
     """Per encoding: the user's J, the oracle and L_K as ratios to ``tr P_OP`` (shown and kept)."""
     tr = tab.trace_P_open_loop
     return {nz: {"J": tab.J[nz] / tr, "oracle": tab.oracle[nz] / tr,
-                 "certificate": tab.certificate[nz] / tr if nz in tab.certificate else None}
+                 "certificate": tab.certificate[nz]["full"] / tr if nz in tab.certificate
+                 else None}
             for nz in tab.noises}
 
 
