@@ -6,7 +6,9 @@ These are the vectorised-over-paths numpy implementations of the ``gated``,
 compiled (:mod:`eavesguard.models.eavesdroppers.kernels`).  They compute in log space
 where the kernels normalise linear weights, element-wise over arrays where the
 kernels loop, so agreement to rounding is a check of both
-(tests/models/test_eaves_kernels.py).  Not the code under test.
+(tests/models/test_eaves_kernels.py).  ``Tracks`` is the labelled eavesdropper
+(docs/theory.md §5.3) element-wise (tests/models/test_attack_labelled.py).  Not the
+code under test.
 """
 
 from __future__ import annotations
@@ -225,3 +227,24 @@ def _logsumexp(X: np.ndarray, x_inf: np.ndarray) -> np.ndarray:
     """``log(sum_a exp X[:, a] + exp x_inf)`` per row (rows hold at least one finite value)."""
     m = np.maximum(np.max(X, axis=1), x_inf)
     return m + np.log(np.sum(np.exp(X - m[:, None]), axis=1) + np.exp(x_inf - m))
+
+
+class Tracks(_Estimator):
+    """The labelled eavesdropper (docs/theory.md §5.3), element-wise over paths and tracks.
+
+    Told each received packet's track and, at the switch, the branch point:
+    every track starts there, is predicted by ``A`` each step, reset to the
+    packet when received, and the estimate is the mean over tracks.
+    """
+
+    def __init__(self, model, paths):
+        super().__init__(model, paths)
+        self.x = np.zeros((paths, model.decoys + 1, model.n))
+
+    def step(self, obs):
+        if obs.branch is not None:
+            self.x = np.repeat(obs.branch[:, None, :], self.model.decoys + 1, axis=1)
+        self.x = np.einsum("ij,ptj->pti", self.model.A, self.x)  # every track predicted
+        hit = np.nonzero(obs.received)[0]
+        self.x[hit, obs.track[hit]] = obs.z[hit]  # the received one reset
+        return self.x.mean(axis=1)[:, None, :]

@@ -136,3 +136,36 @@ def test_slow_plant_every_cell_above_its_window_floor():
     se = (c.mse_ci[1] - c.mse_ci[0]) / (2 * 1.96)  # slow plant: steps strongly correlated
     assert c.mse + Z_STEP * se < short.certificate["decoy:2"]["labelled"]  # below steady
     assert abs(c.mse - short.floor_window["decoy:2"]) <= Z_STEP * se
+
+
+def test_tracks_kernel_equals_numpy_reference(random3_ss):
+    """The compiled row against the element-wise reference, told the branch point."""
+    from eavesguard.models.eavesdroppers.estimators import (
+        EavesdropperModel,
+        Observation,
+        make_eavesdropper,
+    )
+
+    import eaves_reference as ref
+
+    ss, K, P = random3_ss, 3, 50
+    n = ss.plant.A.shape[0]
+    model = EavesdropperModel(A=ss.plant.A, U=np.eye(n), P_cond=np.eye(n),
+                              Sigma_noise=np.eye(n), mu=0.75, decoys=K)
+    fast, slow = make_eavesdropper("tracks", model, P), ref.Tracks(model, P)
+    rng = np.random.default_rng(3)
+    branch = rng.standard_normal((P, n))
+    for k in range(30):
+        track = rng.integers(0, K + 1, P)
+        obs = Observation(received=rng.random(P) >= 0.4, z=rng.standard_normal((P, n)),
+                          real=track == 0, track=track, branch=branch if k == 0 else None)
+        np.testing.assert_allclose(fast.step(obs), slow.step(obs), rtol=1e-12, atol=1e-14)
+    # the branch point matters: without it the first steps differ
+    blind = make_eavesdropper("tracks", model, P)
+    obs = Observation(received=np.zeros(P, dtype=bool), z=np.zeros((P, n)),
+                      real=np.zeros(P, dtype=bool), track=np.zeros(P, dtype=np.int64))
+    told = make_eavesdropper("tracks", model, P)
+    told_obs = Observation(**{**obs.__dict__, "branch": branch})
+    assert not np.allclose(blind.step(obs), told.step(told_obs))
+    np.testing.assert_allclose(told.step(obs)[:, 0], branch @ np.linalg.matrix_power(
+        ss.plant.A, 2).T, rtol=1e-12, atol=1e-14)  # A^s x_s(tau - 1), nothing received
