@@ -97,6 +97,12 @@ def track_receipt(gamma_e: Any, decoys: int) -> tuple[np.ndarray, np.ndarray, np
         Transition matrix ``P[r, c] = P(c_k = c | c_(k-1) = r)``.
     pi : (S,) ndarray
         Stationary distribution (the chain's law at the switch).
+
+    Examples
+    --------
+    >>> q, P, pi = track_receipt(0.3, 4)  # (1 - 0.3) / 5
+    >>> q.round(6), P, pi
+    (array([0.14]), array([[1.]]), array([1.]))
     """
     K = parse_decoys(decoys, "decoys")
     if isinstance(gamma_e, GilbertElliott):
@@ -144,9 +150,9 @@ def labelled_floor(ss: SteadyState, decoys: int, gamma_e: Any) -> float:
 
     Examples
     --------
-    >>> from eavesguard.models.system.spec import load_spec, paper_example_path
+    >>> from eavesguard.models.system.spec import load_spec
     >>> from eavesguard.models.expectations.steady import steady_state
-    >>> ss = steady_state(load_spec(paper_example_path()).plant)
+    >>> ss = steady_state(load_spec().plant)
     >>> round(labelled_floor(ss, 4, 0.3) / ss.trace_P_open_loop, 4)
     0.9621
     """
@@ -222,6 +228,14 @@ def labelled_floor_series(ss: SteadyState, decoys: int, gamma_e: Any,
     (steps,) ndarray
         Expected squared error of the labelled eavesdropper (certified floor of
         every eavesdropper without the key) at each ``s``.
+
+    Examples
+    --------
+    >>> from eavesguard.models.system.spec import load_spec
+    >>> from eavesguard.models.expectations.steady import steady_state
+    >>> ss = steady_state(load_spec().plant)
+    >>> (labelled_floor_series(ss, 4, 0.3, 4) / ss.trace_P_open_loop).round(4)
+    array([0.2825, 0.6209, 0.766 , 0.849 ])
     """
     steps = as_positive_int(steps, "steps")
     rec = _Series(ss, decoys, gamma_e)
@@ -261,6 +275,14 @@ def settling_steps(ss: SteadyState, decoys: int, gamma_e: Any, rtol: float = SET
     ------
     SpecError
         ``rtol`` outside ``(0, 1)``, or not settled within ``max_steps``.
+
+    Examples
+    --------
+    >>> from eavesguard.models.system.spec import load_spec
+    >>> from eavesguard.models.expectations.steady import steady_state
+    >>> ss = steady_state(load_spec().plant)
+    >>> settling_steps(ss, 4, 0.3)
+    8
     """
     rtol = as_probability(rtol, "rtol")
     limit = labelled_floor(ss, decoys, gamma_e)
@@ -290,6 +312,14 @@ def full_information_floor(ss: SteadyState, decoys: int) -> float:
     labelled (docs/theory.md §5): ``L_lab`` with ``p = 1``.  Every
     eavesdropper's error is above it, but far less tightly than above
     :func:`labelled_floor`.
+
+    Examples
+    --------
+    >>> from eavesguard.models.system.spec import load_spec
+    >>> from eavesguard.models.expectations.steady import steady_state
+    >>> ss = steady_state(load_spec().plant)
+    >>> round(full_information_floor(ss, 4) / ss.trace_P_open_loop, 4)
+    0.8565
     """
     return certificate_steady(ss, decoys)
 
@@ -300,6 +330,14 @@ def full_information_floor_series(ss: SteadyState, decoys: int, steps: int) -> n
     ``L_K(0) = tr P_bar`` (the branch point); ``L_K(s) = tr P_bar + K / (K + 1)
     tr Sigma_(s-1)`` after (:func:`models.eavesdroppers.decoys.certificate_bound`
     counts from the switch, ``s - 1``).
+
+    Examples
+    --------
+    >>> from eavesguard.models.system.spec import load_spec
+    >>> from eavesguard.models.expectations.steady import steady_state
+    >>> ss = steady_state(load_spec().plant)
+    >>> (full_information_floor_series(ss, 4, 3) / ss.trace_P_open_loop).round(4)
+    array([0.2825, 0.561 , 0.6835])
     """
     steps = as_positive_int(steps, "steps")
     out = np.empty(steps)
@@ -393,9 +431,9 @@ def worst_labelled_floor(ss: SteadyState, decoys: int, gamma_e_interval: Any, *,
 
     Examples
     --------
-    >>> from eavesguard.models.system.spec import load_spec, paper_example_path
+    >>> from eavesguard.models.system.spec import load_spec
     >>> from eavesguard.models.expectations.steady import steady_state
-    >>> ss = steady_state(load_spec(paper_example_path()).plant)
+    >>> ss = steady_state(load_spec().plant)
     >>> value, at = worst_labelled_floor(ss, 2, Interval(0.2, 0.4))
     >>> round(at, 6)
     0.2
