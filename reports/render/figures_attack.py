@@ -17,13 +17,24 @@ __all__ = ["error_after_switch", "error_against_mu"]
 
 
 def error_after_switch(path: Path, *, s: np.ndarray, series: Sequence[tuple[str, np.ndarray, dict]],
-                       certificate: np.ndarray, trace_open_loop: float, title: str) -> Path:
-    """Error against steps after the switch, with ``L_K(s)`` and ``tr P_OP``."""
+                       certificate: np.ndarray, trace_open_loop: float, title: str,
+                       labelled: np.ndarray | None = None) -> Path:
+    """Error against steps after the switch, with ``L_K(s)``, ``L_lab(s)`` and ``tr P_OP``.
+
+    ``certificate`` is the full-information floor ``L_K`` at each step; ``labelled``
+    (optional) the labelled floor ``L_lab`` at each step (docs/theory.md §5.3), the
+    certified floor of every eavesdropper without the key.
+    """
     fig = _new()
     ax = fig.add_subplot()
     for label, values, style in series:
         ax.plot(s, values, label=label, **{"lw": 1.2, **style})
-    ax.plot(s, certificate, color="black", lw=2, label=r"certificate $L_K(s)$ (every eavesdropper)")
+    if labelled is not None:
+        ax.plot(s, labelled, color="black", lw=2,
+                label=r"certified floor $L_{lab}(s)$ (labelled eavesdropper; every "
+                      "eavesdropper without the key)")
+    ax.plot(s, certificate, color="black", lw=1.5, ls=":" if labelled is not None else "-",
+            label=r"full-information floor $L_K(s)$ (weaker)")
     ax.axhline(trace_open_loop, color="grey", ls="--", lw=1, label=r"tr $P_{OP}$ (open loop)")
     ax.set_xlabel("steps after the switch s (samples)")
     ax.set_ylabel("mean " + _ERR)
