@@ -169,3 +169,20 @@ def test_tracks_kernel_equals_numpy_reference(random3_ss):
     assert not np.allclose(blind.step(obs), told.step(told_obs))
     np.testing.assert_allclose(told.step(obs)[:, 0], branch @ np.linalg.matrix_power(
         ss.plant.A, 2).T, rtol=1e-12, atol=1e-14)  # A^s x_s(tau - 1), nothing received
+
+
+@pytest.mark.parametrize("channel", [0.2, BURSTY], ids=["iid", "gilbert-elliott"])
+def test_every_eavesdropper_above_the_labelled_floor_random_plant(random3_ss, channel):
+    """No eavesdropper without the key goes below L_lab, per step or over the window
+    (the oracle has the key; the full-information row is told every track)."""
+    rows = ("naive", "gated", "lr-gated", "gpb1", "mmse", "tracks")
+    tab = simulate_attack(random3_ss, gamma_e=channel, gamma_bar=0.5, mu=0.5,
+                          noises=("decoy:2",), eavesdroppers=rows, paths=2048, steps=120,
+                          burn_in=40, seed=25, key=KEY, window=8, hypotheses=8)
+    lab = tab.labelled_steps["decoy:2"]
+    for c in tab.cells:
+        assert c.mse_ci[1] >= tab.floor_window["decoy:2"], c.eavesdropper
+        for k in (0, 1, 4, 15, 60, 110):
+            assert c.step_mean[k] + Z_STEP * c.step_se[k] >= lab[k], (c.eavesdropper, k)
+    lo, hi = tab.bracket["decoy:2"]  # [L_lab over the window, the pruned mmse filter]
+    assert hi == tab.cell("decoy:2", "mmse").mse and lo <= tab.cell("decoy:2", "mmse").mse_ci[1]
