@@ -16,10 +16,12 @@ __all__ = ["Objective", "Aggregate", "DetectorKind", "ThresholdMethod", "Noise",
 
 
 class Objective(StrEnum):
-    """What the design of ``mu`` maximises (docs/theory.md §4): ``J_e - J`` or ``(J_e - J) / J``."""
+    """What the design maximises (docs/theory.md §4, §5.4): ``J_e - J``, ``(J_e - J) / J``
+    (against the naive eavesdropper) or ``J_e / J`` (against ``certified`` and ``mmse``)."""
 
     DIFFERENCE = "difference"
     RELATIVE = "relative"
+    RATIO = "ratio"
 
 
 class Aggregate(StrEnum):

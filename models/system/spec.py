@@ -67,6 +67,14 @@ def _number(value: Any, name: str, *, positive: bool = False, nonneg: bool = Fal
 
 
 
+#: The objectives each eavesdropper of ``design.against`` can be designed with.
+OBJECTIVES_OF = {
+    Against.NAIVE: (Objective.DIFFERENCE, Objective.RELATIVE),
+    Against.CERTIFIED: (Objective.DIFFERENCE, Objective.RATIO),
+    Against.MMSE: (Objective.DIFFERENCE, Objective.RATIO),
+}
+
+
 @dataclass(frozen=True)
 class DesignSpec:
     """Constraints and objective of the design of ``mu`` (docs/theory.md §2, fact 3).
@@ -78,8 +86,11 @@ class DesignSpec:
         ``1.0`` is the paper's ``J < tr P_OP`` (Lemma 4: never active).
     eaves_margin : float
         Confidentiality: ``J_e(mu) >= (1 + eaves_margin) tr P_OP``, ``>= 0``.
-    objective : {"difference", "relative"}
-        Maximise ``J_e - J`` or ``(J_e - J) / J`` (fig:relperformance).
+    objective : {"difference", "relative", "ratio"}
+        Against the naive eavesdropper: maximise ``J_e - J`` or ``(J_e - J) / J``
+        (fig:relperformance).  Against ``"certified"`` or ``"mmse"``: the
+        eavesdropper's error minus ``J`` (``"difference"``) or over ``J``
+        (``"ratio"``), docs/theory.md §5.4.
     aggregate : {"min", "sum"}
         Over several plants: the worst plant, or the sum.
     window : int
@@ -88,10 +99,15 @@ class DesignSpec:
     against : {"naive", "mmse", "certified"}
         The eavesdropper designed against (docs/theory.md §5): the paper's
         naive one; the exact MMSE one, measured by Monte Carlo; or any
-        eavesdropper, through the decoy certificate ``L_K``.
+        eavesdropper without the key, through the labelled floor ``L_lab`` of
+        decoy tracks (docs/theory.md §5.3-5.4).
     eaves_epsilon : float
         With ``against = "mmse"``: target ``J_e* >= (1 - eaves_epsilon) tr P_OP``,
         in ``[0, 1)``.
+    eaves_share : float, optional
+        With ``against = "certified"``: a bound on the eavesdropper's share of
+        the user's gain over open loop, ``(tr P_OP - L_lab) / (tr P_OP - J) <=
+        eaves_share``, in ``(0, 1]`` (docs/theory.md §5.4).
     """
 
     legit_budget: float = 0.9
@@ -101,6 +117,7 @@ class DesignSpec:
     window: int = 300
     against: Against = Against.NAIVE
     eaves_epsilon: float = 0.05
+    eaves_share: float | None = None
 
     def __post_init__(self) -> None:
         b = _number(self.legit_budget, "design.legit_budget", positive=True)
@@ -121,6 +138,22 @@ class DesignSpec:
             raise SpecError(f"design.eaves_epsilon must be in [0, 1) (the target is J_e* >= "
                             f"(1 - eaves_epsilon) tr P_OP); got {self.eaves_epsilon}")
         object.__setattr__(self, "eaves_epsilon", eps)
+        self._check_objective()
+        if self.eaves_share is not None:
+            share = _number(self.eaves_share, "design.eaves_share")
+            if not 0.0 < share <= 1.0:
+                raise SpecError(f"design.eaves_share must be in (0, 1] (a bound on the "
+                                f"eavesdropper's share of the user's gain over open loop, "
+                                f"docs/theory.md §5.4); got {self.eaves_share}")
+            object.__setattr__(self, "eaves_share", share)
+
+    def _check_objective(self) -> None:
+        """Each eavesdropper has its objectives (docs/theory.md §4, §5.4)."""
+        valid = OBJECTIVES_OF[self.against]
+        if self.objective not in valid:
+            names = " or ".join(repr(o.value) for o in valid)
+            raise SpecError(f"design.objective {self.objective.value!r} is not an objective of "
+                            f"against = {self.against.value!r}: expected {names}")
 
 
 @dataclass(frozen=True)
@@ -413,7 +446,7 @@ def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
     encoding = _section(doc, "encoding", EncodingSpec, ("mu", "noise", "key", "decoys"))
     design = _section(doc, "design", DesignSpec,
                       ("legit_budget", "eaves_margin", "objective", "aggregate", "window",
-                       "against", "eaves_epsilon"))
+                       "against", "eaves_epsilon", "eaves_share"))
     detector = None
     if "detector" in doc:
         detector = _section(doc, "detector", DetectorSpec,

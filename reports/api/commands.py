@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.base.choices import DetectorKind
+from eavesguard.models.base.choices import Against, DetectorKind
 from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.validation import as_positive_int, as_probability
 from eavesguard.models.system.spec import DesignSpec, Spec
@@ -73,31 +73,56 @@ def analyse(spec: Spec, *, mu: float | None = None) -> AnalyseResult:
 
 def design(spec: Spec, *, objective: str | None = None, legit_budget: float | None = None,
            eaves_margin: float | None = None, aggregate: str | None = None,
-           outer: str = "analytic", threshold: bool = True) -> DesignResult:
-    """Design ``mu`` (and ``h`` when ``[detector]`` has a target) (docs/theory.md §4).
+           outer: str = "analytic", threshold: bool = True, against: str | None = None,
+           eaves_share: float | None = None, paths: int | None = None,
+           steps: int | None = None, progress: bool = False) -> DesignResult:
+    """Design ``mu`` (and ``h`` when ``[detector]`` has a target) (docs/theory.md §4, §5.4).
 
     Parameters
     ----------
     spec : Spec
         The specification.
-    objective, legit_budget, eaves_margin, aggregate : optional
-        Override the ``[design]`` section.
+    objective, legit_budget, eaves_margin, aggregate, against, eaves_share : optional
+        Override the ``[design]`` section.  ``against = "certified"`` designs
+        the decoy count ``K`` on the labelled floor (every eavesdropper without
+        the key), ``"mmse"`` measures the MMSE eavesdropper
+        (:func:`eavesguard.reports.api.against.design_against`).
     outer : {"analytic", "lmi"}
         Outer search in ``mu`` (:func:`~eavesguard.design.mu.design.design_mu`).
     threshold : bool
         Also design the detector threshold when the spec asks for one.
+    paths, steps : int, optional
+        ``against = "mmse"``: Monte Carlo size.
+    progress : bool
+        ``against = "mmse"``: a progress bar on standard error.
 
     Returns
     -------
     DesignResult
+        ``design`` is a ``MuDesign`` (naive; a ``noise = "decoy"`` spec gets a
+        whole decoy count, ``mu = K / (K + 1)``), a ``MarkovMuDesign``
+        (Gilbert-Elliott channels) or an ``AgainstDesign``.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> d = eg.design(eg.Spec.from_toml(None), against="certified").design
+    >>> d.decoys, d.certificate, round(d.J / d.trace_P_open_loop, 3)
+    (2, 'labelled', 0.781)
     """
     from eavesguard.design.mu.design import design_mu
 
+    from .against import design_against
+
     spec = _spec(spec)
     overrides = {k: v for k, v in (("objective", objective), ("legit_budget", legit_budget),
-                                   ("eaves_margin", eaves_margin), ("aggregate", aggregate))
+                                   ("eaves_margin", eaves_margin), ("aggregate", aggregate),
+                                   ("against", against), ("eaves_share", eaves_share))
                  if v is not None}
     settings = DesignSpec(**{**spec.design.__dict__, **overrides})
+    if settings.against != Against.NAIVE:  # a scheme-aware eavesdropper, docs/theory.md §5.4
+        return DesignResult(design=design_against(spec, settings, paths=paths, steps=steps,
+                                                  progress=progress), source=spec.source)
     d = design_mu(spec.plants, spec.channel, settings, noise=spec.encoding.noise,
                   detector=spec.detector if threshold else None, outer=outer)
     return DesignResult(design=d, source=spec.source)

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from eavesguard.models.base.records import record_dict
 
 if TYPE_CHECKING:
+    from eavesguard.design.against.results import AgainstDesign
     from eavesguard.design.mu.results import MuDesign
     from eavesguard.design.studies.channel_grid import StudyResult
     from eavesguard.design.threshold.design import ThresholdDesign
@@ -68,13 +69,15 @@ class DesignResult:
 
     Attributes
     ----------
-    design : MuDesign
-        The design; ``design.mu``, ``design.feasible``, ``design.certificate``, ...
+    design : MuDesign, MarkovMuDesign or AgainstDesign
+        The design; ``design.mu`` always; ``design.feasible``,
+        ``design.certificate``, ... of the naive design, ``design.decoys``,
+        ``design.certified_eaves_error``, ... against a scheme-aware eavesdropper.
     source : str
         Where the spec came from.
     """
 
-    design: MuDesign = field(metadata=_FLAT)
+    design: MuDesign | AgainstDesign = field(metadata=_FLAT)
     source: str
 
     @property
@@ -88,6 +91,8 @@ class DesignResult:
 
     def __str__(self) -> str:
         d = self.design
+        if not hasattr(d, "feasible"):  # a design against a scheme-aware eavesdropper
+            return str(d)
         h = "" if d.threshold is None else f"; h = {d.threshold.h:.6g}"
         return (f"mu = {d.mu:.6g} (feasible [{d.feasible[0]:.6g}, {d.feasible[1]:.6g}], "
                 f"binding {d.binding}); J = {d.J:.6g}, J_e = {d.J_e:.6g}{h}")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 from eavesguard.models.base.choices import (
     Against,
@@ -14,6 +13,7 @@ from eavesguard.models.base.choices import (
     Outer,
     values,
 )
+from eavesguard.reports.progress import add_progress_argument
 
 HELP = "design mu (and h when [detector] has a pfa target) for a spec (default: paper example)"
 
@@ -37,10 +37,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--against", choices=values(Against),
                    help="override design.against: the eavesdropper designed against (naive: "
                    "the paper's; mmse: measured; certified: decoys, any eavesdropper)")
+    p.add_argument("--eaves-share", type=float,
+                   help="override design.eaves_share: against certified, bound on the "
+                   "eavesdropper's share of the user's gain, in (0, 1]")
     p.add_argument("--paths", type=int, help="against mmse: Monte Carlo paths "
-                   "(default: simulation.paths)")
-    p.add_argument("--steps", type=int, help="against mmse: steps (default: simulation.steps)")
+                   "(default: 2000, about a minute on the paper example)")
+    p.add_argument("--steps", type=int, help="against mmse: steps (default: 200)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_progress_argument(p)
 
 
 def _threshold_meaning(d) -> str:
@@ -132,23 +136,31 @@ def run(args: argparse.Namespace) -> int:
     from eavesguard.models.system.spec import load_spec
     from eavesguard.reports.api.commands import design
     from eavesguard.reports.cli.output import print_json
+    from eavesguard.reports.cli.usage import fail
+    from eavesguard.reports.progress import wants_progress
 
     spec = load_spec(args.spec)
+    against = args.against or spec.design.against
     if args.transient:
+        if against != "naive":
+            raise fail(f"--transient designs (mu, h) against the naive eavesdropper of the "
+                       f"paper (the window metrics of docs/theory.md §9); against = "
+                       f"'{against}' does not apply: drop --against, or set design.against = "
+                       "'naive'")
         spec.channel.require_iid("eavesguard design --transient")
         from eavesguard.reports.cli.text.design_transient import run_transient
 
         return run_transient(spec, args)
-    against = args.against or spec.design.against
-    if against != "naive":  # a scheme-aware eavesdropper (docs/theory.md §5)
-        from eavesguard.reports.cli.text.design_against import run_against
-
-        budget = spec.design.legit_budget if args.legit_budget is None else args.legit_budget
-        return run_against(spec, dataclasses.replace(spec.design, against=against,
-                                                     legit_budget=budget), args)
     result = design(spec, objective=args.objective, legit_budget=args.legit_budget,
                     eaves_margin=args.eaves_margin, aggregate=args.aggregate, outer=args.outer,
-                    threshold=not args.no_threshold)
+                    threshold=not args.no_threshold, against=args.against,
+                    eaves_share=args.eaves_share, paths=args.paths, steps=args.steps,
+                    progress=wants_progress(args))
+    if against != "naive":  # a scheme-aware eavesdropper (docs/theory.md §5.4)
+        from eavesguard.reports.cli.text.design_against import render_against
+
+        render_against(result, json=args.json)
+        return 0
     if args.json:
         print_json(result.to_dict())
         return 0

@@ -1,59 +1,69 @@
-"""``eavesguard design`` with ``[design] against = "certified" | "mmse"`` (docs/theory.md §5)."""
+"""Text of ``eavesguard design`` against a scheme-aware eavesdropper (docs/theory.md §5.4).
+
+Renders an :class:`~eavesguard.design.against.results.AgainstDesign` computed by
+:func:`eavesguard.reports.api.against.design_against` (through ``eg.design``); it
+computes nothing.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["run_against"]
+__all__ = ["render_against"]
 
 
-def _design(spec, design, args):
-    from eavesguard.design.against.design import design_certified, design_mmse
-    from eavesguard.models.expectations.steady import steady_state
-    from eavesguard.models.system.indicator import resolve_key
-
-    ch = spec.channel.nominal()
-    ss = steady_state(spec.plant)
-    if design.against == "certified":
-        return design_certified(ss, gamma_bar=ch.gamma_bar, legit_budget=design.legit_budget)
-    sim = spec.simulation
-    steps = sim.steps if args.steps is None else args.steps
-    key, _ = resolve_key(spec.encoding.key, sim.seed)
-    return design_mmse(ss, gamma_e=ch.gamma_e, gamma_bar=ch.gamma_bar,
-                       legit_budget=design.legit_budget, eaves_epsilon=design.eaves_epsilon,
-                       paths=sim.paths if args.paths is None else args.paths, steps=steps,
-                       burn_in=min(sim.burn_in, steps // 2), seed=sim.seed, key=key)
-
-
-def run_against(spec: Any, design: Any, args: Any) -> int:
-    """Design against a scheme-aware eavesdropper and print it (text or ``--json``)."""
-    from eavesguard.reports.cli.output import format_table, print_json
-
-    d = _design(spec, design, args)
-    if args.json:
-        out = d.to_dict()
-        out["source"] = spec.source
-        print_json(out)
-        return 0
+def _rows(d: Any) -> list[tuple]:
     tr = d.trace_P_open_loop
-    print(f"eavesguard design: {spec.source}")
-    print(f"design against: {d.against} eavesdropper; guarantee: {d.guarantee}")
     rows = [("encoding", d.encoding, "decoy:K = K decoy tracks, one of K+1 sent per step"
              if d.decoys else "i.i.d. noise of the estimate's law"),
-            ("mu", d.mu, "share of non-real packets"),
-            ("J", d.J, f"user, {d.J / tr:.4f} tr P_OP (budget {d.legit_budget:g})")]
+            ("mu", d.mu, "share of non-real packets" + (" = K/(K+1)" if d.decoys else "")),
+            ("J", d.J, f"user, {d.J / tr:.4f} tr P_OP (budget {d.legit_budget:g}"
+             + (f", at the worst gamma_bar = {d.gamma_bar_at:g})" if d.gamma_bar_at is not None
+                else ")"))]
     if d.certified_eaves_error is not None:
+        at = f" at the worst gamma_e = {d.gamma_e_at:.4g}" if d.gamma_e_at is not None else ""
         rows.append(("certified_eaves_error", d.certified_eaves_error,
-                     f"L_K = {d.certified_eaves_error / tr:.4f} tr P_OP: floor for every "
-                     "eavesdropper without the key"))
+                     f"labelled floor L_lab = {d.certified_eaves_error / tr:.4f} tr P_OP{at}: "
+                     "every eavesdropper without the key stays above it"))
+        rows.append(("full_information_floor", d.full_information_floor,
+                     f"L_K = {d.full_information_floor / tr:.4f} tr P_OP (weaker floor: an "
+                     "eavesdropper that sees every track)"))
+        rows.append(("eaves_share_bound", d.eaves_share_bound,
+                     "certified: (tr P_OP - L_lab)/(tr P_OP - J), the largest share of the "
+                     "user's gain any eavesdropper without the key gets"
+                     + (f" (bound {d.eaves_share:g})" if d.eaves_share is not None else "")))
     if d.eaves_error is not None:
         lo, hi = d.eaves_error_ci
         rows.append(("eaves_error", d.eaves_error,
                      f"measured MMSE eavesdropper, {d.eaves_error / tr:.4f} tr P_OP, 95 % CI "
                      f"[{lo / tr:.4f}, {hi / tr:.4f}] (target >= {1 - d.eaves_epsilon:g}); "
                      f"{d.paths} paths x {d.steps} steps, seed {d.seed}"))
-    rows.append(("objective", d.objective, "eavesdropper error - J"))
-    print(format_table(rows, header=("quantity", "value", "meaning")))
+    what = "L_lab" if d.against == "certified" else "measured MMSE error"
+    rows.append(("objective", d.objective, f"{d.objective_name}: {what} "
+                 + ("- J" if d.objective_name == "difference" else "/ J")
+                 + (f", {d.aggregate} over plants" if len(d.plants) > 1 else "")))
+    return rows
+
+
+def render_against(result: Any, *, json: bool) -> None:
+    """Print a design against a scheme-aware eavesdropper (text, or one JSON object)."""
+    from eavesguard.reports.cli.output import format_table, print_json
+
+    if json:
+        print_json(result.to_dict())
+        return
+    d = result.design
+    print(f"eavesguard design: {result.source}")
+    print(f"design against: {d.against} eavesdropper; guarantee: {d.guarantee}")
+    print(format_table(_rows(d), header=("quantity", "value", "meaning")))
+    if len(d.plants) > 1:
+        print("\nplants (one shared K, each its own Kalman filter; critical plant first):")
+        print(format_table([(p["name"], p["J"] / p["trace_P_open_loop"],
+                             p["floor"] / p["trace_P_open_loop"], p["eaves_share"],
+                             p["objective"]) for p in d.plants],
+                           header=("plant", "J/trP_OP", "L_lab/trP_OP", "eaves share",
+                                   "objective")))
+    for note in d.notes:
+        print(f"note: {note}")
     print(f"{len(d.candidates)} candidates evaluated; the naive eavesdropper's numbers are those "
           "of 'against = \"naive\"'")
-    return 0
