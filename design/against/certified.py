@@ -42,7 +42,7 @@ import numpy as np
 from eavesguard.models.base.choices import ChannelModel
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
 from eavesguard.models.eavesdroppers.decoys import certificate_steady
-from eavesguard.models.eavesdroppers.labelled import labelled_floor, worst_labelled_floor
+from eavesguard.models.eavesdroppers.labelled import worst_labelled_floor
 from eavesguard.models.expectations.coupled import markov_legit_error_trace
 from eavesguard.models.expectations.steady import SteadyState, legit_error_trace
 from eavesguard.models.system.channels import ChannelSpec
@@ -189,8 +189,9 @@ def floor_worst(ss: SteadyState, decoys: int, gamma_e: Any) -> tuple[float, floa
     decoys : int
         ``K >= 1``.
     gamma_e : float, Interval or GilbertElliott
-        The eavesdropper's loss probability, its interval (the minimum over it
-        is computed), or a point chain.
+        The eavesdropper's loss probability, its interval, or a chain (point
+        or interval probabilities): the minimum over an interval or a box is
+        computed by :func:`~eavesguard.models.eavesdroppers.labelled.worst_labelled_floor`.
 
     Returns
     -------
@@ -198,13 +199,8 @@ def floor_worst(ss: SteadyState, decoys: int, gamma_e: Any) -> tuple[float, floa
     gamma_e_at : float or None
         Where the floor is lowest (``None`` for a chain).
     """
-    if isinstance(gamma_e, Interval):
-        value, at = worst_labelled_floor(ss, decoys, gamma_e)
-        return float(value), float(at)
-    if isinstance(gamma_e, GilbertElliott):
-        _require_point_chain(gamma_e, "gamma_e")
-        return float(labelled_floor(ss, decoys, gamma_e)), None
-    return float(labelled_floor(ss, decoys, float(gamma_e))), float(gamma_e)
+    value, at = worst_labelled_floor(ss, decoys, gamma_e)
+    return float(value), None if isinstance(at, GilbertElliott) else float(at)
 
 
 def _bound(objective: str, trs: np.ndarray, J: np.ndarray, how: str) -> float:

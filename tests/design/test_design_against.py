@@ -137,7 +137,7 @@ def test_certified_gilbert_elliott_is_the_brute_force():
     assert d.gamma_bar_at is None and d.gamma_e_at is None
 
 
-def test_certified_gilbert_elliott_interval_chain_is_refused():
+def test_certified_gilbert_elliott_interval_user_chain_is_refused():
     ch = ChannelSpec(0.2, GilbertElliott(Interval(0.3, 0.4), 1.0, 0.05, 0.2), 0.3)
     with pytest.raises(SpecError, match="interval probabilities inside a gilbert-elliott"):
         design_certified(steady_state(load_spec(None).plant), ch, legit_budget=0.9)
