@@ -51,3 +51,10 @@ TINY = 1e-300
 #: scale-free, but squares of entries beyond it overflow or underflow.
 COVARIANCE_SCALE_MIN = 1e-100
 COVARIANCE_SCALE_MAX = 1e100
+
+#: Popov-Belevitch-Hautus rank test: ``[lambda I - A, B]`` (``B`` scaled to the norm
+#: of ``A``) is rank deficient when its ``n``-th singular value is at most
+#: ``PBH_RTOL * max(|A|_2, 1)``.  Looser than ``RANK_RTOL`` because a computed
+#: eigenvalue of a Jordan block of size ``k`` is off by about ``eps^(1/k)``
+#: (1.5e-8 for ``k = 2``), which the test must not take for controllability.
+PBH_RTOL = 1e-7

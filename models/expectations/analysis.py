@@ -19,6 +19,8 @@ from eavesguard.models.expectations.coupled import (
 from eavesguard.models.expectations.steady import (
     SteadyState,
     eaves_error_trace,
+    expected_eaves_covariance,
+    expected_legit_covariance,
     legit_error_trace,
     legit_loss_probability,
     mu_open_loop,
@@ -27,7 +29,8 @@ from eavesguard.models.expectations.steady import (
 from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.plant import PlantSpec
 
-__all__ = ["MuInterval", "Analysis", "admissible_interval", "budget_mu", "analyse"]
+__all__ = ["MuInterval", "Analysis", "StateVariances", "admissible_interval", "budget_mu",
+           "analyse"]
 
 
 @dataclass(frozen=True)
@@ -127,6 +130,36 @@ def admissible_interval(ss: SteadyState, gamma_bar: Any, gamma_e: Any, *,
 
 
 @dataclass(frozen=True)
+class StateVariances:
+    """Steady-state error variances of one state: the diagonal entries behind the traces.
+
+    Attributes
+    ----------
+    state : str
+        The state's name (``[plant] states``, else ``x1 .. xn``).
+    P_bar, P_open_loop : float
+        Its variance in the sensor's ``P_bar`` and in ``P_OP``.
+    user, naive_eavesdropper : float
+        Its variance in ``lim E[P]`` (Lemma 2) and ``lim E[P^e]`` (Lemma 3) at ``mu``:
+        ``J`` and ``J_e`` are the sums of these over the states.
+    """
+
+    state: str
+    P_bar: float
+    P_open_loop: float
+    user: float
+    naive_eavesdropper: float
+
+
+def _state_variances(plant: PlantSpec, ss: SteadyState, X: np.ndarray,
+                     Y: np.ndarray) -> tuple[StateVariances, ...]:
+    return tuple(StateVariances(state=name, P_bar=float(ss.P_bar[i, i]),
+                                P_open_loop=float(ss.P_open_loop[i, i]), user=float(X[i, i]),
+                                naive_eavesdropper=float(Y[i, i]))
+                 for i, name in enumerate(plant.state_names))
+
+
+@dataclass(frozen=True)
 class Analysis:
     """Steady-state quantities of one plant, channel and ``mu``.
 
@@ -159,6 +192,10 @@ class Analysis:
         ``1 - rho`` of the (coupled) Lyapunov operators, the smaller of the
         user's and the eavesdropper's: the expectations are finite iff it is
         positive (``rho = a rho(A)^2`` and ``gamma_e rho(A)^2`` for i.i.d.).
+    dt : float or None
+        The plant's sampling period in seconds (``None``: not given).
+    states : tuple of StateVariances
+        Per-state error variances (the diagonals whose sums are the traces above).
     """
 
     plant: str
@@ -179,6 +216,8 @@ class Analysis:
     nominal_note: str | None = None
     channel_model: str = ChannelModel.IID
     boundedness_margin: float = float("nan")
+    dt: float | None = None
+    states: tuple[StateVariances, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -235,7 +274,10 @@ def _analyse_iid(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: SteadySt
                     J=float(legit_error_trace(ss, channel.gamma_bar, mu)),
                     J_e=float(eaves_error_trace(ss, channel.gamma_e, mu)),
                     mu_open_loop=float(mu_op), admissible_lo=float(mu_op), admissible_hi=1.0,
-                    noise=ss.noise, nominal_note=note, boundedness_margin=margin)
+                    noise=ss.noise, nominal_note=note, boundedness_margin=margin,
+                    dt=plant.dt, states=_state_variances(
+                        plant, ss, expected_legit_covariance(ss, channel.gamma_bar, mu),
+                        expected_eaves_covariance(ss, channel.gamma_e, mu)))
 
 
 def _analyse_markov(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: SteadyState,
@@ -252,7 +294,8 @@ def _analyse_markov(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: Stead
                     gamma_bar=after.mean_loss, gamma_e=eaves.mean_loss, mu=mu, J=user.trace,
                     J_e=eav.trace, mu_open_loop=mu_op, admissible_lo=mu_op, admissible_hi=1.0,
                     noise=ss.noise, nominal_note=note, channel_model=ChannelModel.GILBERT_ELLIOTT,
-                    boundedness_margin=min(user.margin, eav.margin))
+                    boundedness_margin=min(user.margin, eav.margin), dt=plant.dt,
+                    states=_state_variances(plant, ss, user.total, eav.total))
 
 
 #: The analysis of each channel model (docs/architecture.md: a new channel model registers

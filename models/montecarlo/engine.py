@@ -55,6 +55,7 @@ from eavesguard.models.base.validation import (
     require_finite,
 )
 from eavesguard.models.expectations.steady import SteadyState, steady_state
+from eavesguard.models.linalg.factor import psd_factor
 from eavesguard.models.montecarlo.limits import check_run_size
 from eavesguard.models.montecarlo.loop import (
     BLOCK_PATHS,
@@ -233,7 +234,7 @@ def _loop_config(ss: SteadyState, run: _Run, prior: np.ndarray,
     kf, st = ss.filter, run.stationary
     return LoopConfig(
         A=np.array(ss.plant.A), C=np.array(ss.plant.C),
-        L_Q=np.linalg.cholesky(ss.plant.Q), L_R=np.linalg.cholesky(ss.plant.R),
+        L_Q=psd_factor(ss.plant.Q), L_R=np.linalg.cholesky(ss.plant.R),  # Q may be singular
         L_noise=_sqrt_psd(ss.Sigma_noise), gains=_gains(ss, run.steps, run.sensor, prior),
         G_innov=kf.K @ np.linalg.cholesky(kf.innovation_cov),  # K eps, eps ~ N(0, C M C' + R)
         L_est0=_sqrt_psd(ss.P_open_loop - ss.P_bar) if st else None,

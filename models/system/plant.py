@@ -1,28 +1,62 @@
-"""The plant of eq:lti: ``x+ = A x + w``, ``y = C x + v``.
+"""The plant of eq:lti: ``x+ = A x + w``, ``y = C x + v``, as an engineer writes it.
 
-A :class:`PlantSpec` is validated once when built: ``rho(A) < 1``, ``Q``,
-``R`` (and ``Sigma0`` if given) symmetric positive definite, dimensions
-consistent, entries finite.  ``(A, C)`` unobservable gives an
-:class:`~models.base.errors.AssumptionWarning` (the paper assumes observability).
+A :class:`PlantSpec` holds the discrete model the paper analyses and is
+validated once when built: dimensions consistent, entries finite, ``R``
+positive definite, ``Q`` positive semidefinite (noise through a few inputs,
+``Q = G Qw G'``, is the normal case).  The sensor's Kalman filter must exist:
+``(A, C)`` detectable and ``(A, Q^(1/2))`` stabilisable (PBH tests,
+docs/theory.md §11); a refusal says which test fails and at which mode.  The
+paper's analysis needs more, and the refusals say so: ``rho(A) < 1``, a
+sensor that measures something (``C != 0``) and process noise that reaches
+every mode (``P_OP = L(A, Q)`` positive definite).  A partly unobservable
+``(A, C)`` gives an :class:`~eavesguard.models.base.errors.AssumptionWarning`
+(the paper assumes observability).
+
+Besides the discrete form, :meth:`PlantSpec.from_continuous` samples a
+continuous-time model exactly (Van Loan's method, as MATLAB's ``kalmd``),
+:meth:`PlantSpec.from_noise_input` takes ``G`` and ``Qw``, and
+:meth:`PlantSpec.from_statespace` a python-control ``StateSpace``.
 """
 
 from __future__ import annotations
 
+import math
 import re
 import warnings
 from dataclasses import dataclass, field
+from numbers import Real
 from typing import Any
 
 import numpy as np
 
 from eavesguard.models.base.errors import AssumptionWarning, SpecError, SpecTypeError
-from eavesguard.models.base.tolerances import COVARIANCE_SCALE_MAX, COVARIANCE_SCALE_MIN, RANK_RTOL
-from eavesguard.models.base.validation import as_matrix, check_covariance, check_stable, shorten
+from eavesguard.models.base.tolerances import (
+    COVARIANCE_SCALE_MAX,
+    COVARIANCE_SCALE_MIN,
+    PBH_RTOL,
+    RANK_RTOL,
+    STABILITY_MARGIN,
+)
+from eavesguard.models.base.validation import (
+    as_matrix,
+    check_covariance,
+    check_stable,
+    readonly,
+    shorten,
+)
+from eavesguard.models.linalg.factor import psd_factor
+from eavesguard.models.system.discretise import (
+    noise_input_covariance,
+    pbh_defects,
+    sample_continuous,
+)
 
 __all__ = ["PlantSpec", "is_observable"]
 
 #: Plant names: printable, safe in text tables, Markdown and HTML.
 _NAME = re.compile(r"[\w .+\-()/,:]{1,64}")
+#: State names: short labels for tables (``x1``, ``v_2``, ``angle (rad)``).
+_STATE = re.compile(r"[\w .+\-()/,:]{1,32}")
 
 
 def is_observable(A: np.ndarray, C: np.ndarray) -> bool:
@@ -36,6 +70,47 @@ def is_observable(A: np.ndarray, C: np.ndarray) -> bool:
     return bool(s.size >= n and s[n - 1] > RANK_RTOL * max(s[0], 1.0))
 
 
+def _modes(eigs: list[complex]) -> str:
+    """Eigenvalues as ``0.5`` or ``0.9+0.1j``, ``, ``-separated."""
+    def one(z: complex) -> str:
+        return f"{z.real:.6g}" if abs(z.imag) <= 1e-12 * max(abs(z), 1.0) else f"{z:.6g}"
+    return ", ".join(one(z) for z in eigs)
+
+
+def _as_period(value: Any, where: str) -> float | None:
+    """``dt`` in seconds: ``None`` (not given) or a finite number ``> 0``."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise SpecTypeError(f"{where}.dt must be a number of seconds > 0; got "
+                            f"{shorten(repr(value), 60)}")
+    dt = float(value)
+    if not (math.isfinite(dt) and dt > 0):
+        raise SpecError(f"{where}.dt (the sampling period) must be a finite number of seconds "
+                        f"> 0; got {value}")
+    return dt
+
+
+def _as_states(value: Any, n: int, where: str) -> tuple[str, ...] | None:
+    """State names: ``None`` or ``n`` distinct short labels."""
+    if value is None:
+        return None
+    if isinstance(value, str) or not isinstance(value, (list, tuple)):
+        raise SpecTypeError(f"{where}.states must be a list of {n} state names; got "
+                            f"{shorten(repr(value), 60)}")
+    names = tuple(value)
+    if len(names) != n:
+        raise SpecError(f"{where}.states must name the {n} states of A; got {len(names)} "
+                        f"name(s)")
+    for s in names:
+        if not isinstance(s, str) or not _STATE.fullmatch(s):
+            raise SpecError(f"{where}.states entries must be 1-32 letters, digits, spaces or "
+                            f". _ + - ( ) / , : ; got {shorten(repr(s), 60)}")
+    if len(set(names)) != n:
+        raise SpecError(f"{where}.states must be distinct; got {list(names)}")
+    return names
+
+
 @dataclass(frozen=True)
 class PlantSpec:
     """A stable linear plant with Gaussian noise (eq:lti).
@@ -45,10 +120,11 @@ class PlantSpec:
     A : (n, n) array_like or float
         State matrix, Schur stable (``rho(A) < 1``); a number is a scalar plant.
     C : (m, n) array_like
-        Output matrix.
+        Output matrix, not zero.
     Q : (n, n) array_like or float
         Process noise covariance ``E[w w']``; a number means that multiple of
-        ``I_n``.  Positive definite.
+        ``I_n``.  Positive semidefinite, reaching every mode of ``A``
+        (``(A, Q^(1/2))`` controllable, so ``P_OP`` is positive definite).
     R : (m, m) array_like or float
         Measurement noise covariance ``E[v v']``.  Positive definite.
     Sigma0 : (n, n) array_like or float, optional
@@ -57,6 +133,17 @@ class PlantSpec:
         what the paper's steady-state analysis assumes.
     name : str, optional
         Label used in reports and multi-plant designs.
+    dt : float, optional
+        Sampling period in seconds (one step of eq:lti); when given, times are
+        reported in seconds beside steps.
+    states : sequence of str, optional
+        Names of the ``n`` states, used in tables.
+    form : str, optional
+        How the plant was written (``"discrete"``, ``"discrete, noise input"``,
+        ``"continuous"``); set by the constructors below.
+    given : dict, optional
+        The matrices as written when they are not ``A`` and ``Q`` (``Ac``,
+        ``G``, ``Qc`` or ``G``, ``Qw``); set by the constructors below.
 
     Attributes
     ----------
@@ -66,6 +153,13 @@ class PlantSpec:
         ``rho(A)``.
     observable : bool
         Whether ``(A, C)`` is observable.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> p = eg.Plant(A=[[0.5, 0.1], [0.4, 0.6]], C=1.0, Q=0.01, R=0.01, dt=0.1)
+    >>> p.n, p.m, p.dt
+    (2, 2, 0.1)
     """
 
     A: Any
@@ -74,6 +168,10 @@ class PlantSpec:
     R: Any
     Sigma0: Any = None
     name: str = "plant"
+    dt: Any = None
+    states: Any = None
+    form: str = "discrete"
+    given: Any = field(default=None, repr=False, compare=False)
     n: int = field(init=False)
     m: int = field(init=False)
     spectral_radius: float = field(init=False)
@@ -91,41 +189,210 @@ class PlantSpec:
         n = A.shape[0]
         C = as_matrix(self.C, f"{p}.C", n=n if np.ndim(self.C) == 0 else None, shape=(None, n))
         m = C.shape[0]
-        Q = check_covariance(as_matrix(self.Q, f"{p}.Q", n=n, shape=(n, n)), f"{p}.Q")
+        Q = check_covariance(as_matrix(self.Q, f"{p}.Q", n=n, shape=(n, n)), f"{p}.Q",
+                             definite=False)
         R = check_covariance(as_matrix(self.R, f"{p}.R", n=m, shape=(m, m)), f"{p}.R")
         Sigma0 = None
         if self.Sigma0 is not None:
             Sigma0 = check_covariance(as_matrix(self.Sigma0, f"{p}.Sigma0", n=n, shape=(n, n)),
                                       f"{p}.Sigma0")
-        for key, M in (("Q", Q), ("R", R)):
-            size = float(np.max(np.abs(M)))
-            if not COVARIANCE_SCALE_MIN <= size <= COVARIANCE_SCALE_MAX:
-                raise SpecError(f"{p}.{key} has entries of size {size:.3g}, outside "
-                                f"[{COVARIANCE_SCALE_MIN:g}, {COVARIANCE_SCALE_MAX:g}]; rescale "
-                                "the state and output units")
+        dt = _as_period(self.dt, p)
+        states = _as_states(self.states, n, p)
+        _check_scales(Q, R, C, p)
+        _check_filter_exists(A, C, Q, p)
         rho = check_stable(A, f"{p}.A")
+        _check_noise_reaches_every_mode(A, Q, p)
         observable = is_observable(A, C)
         if not observable:
             warnings.warn(f"{p}: (A, C) is not observable; the paper assumes an observable pair "
                           "(sec. 2), so P_bar may not be informative in every direction",
                           AssumptionWarning, stacklevel=3)
+        given = None if self.given is None else {k: readonly(v) for k, v in self.given.items()}
         for key, val in (("A", A), ("C", C), ("Q", Q), ("R", R), ("Sigma0", Sigma0),
+                         ("dt", dt), ("states", states), ("given", given),
                          ("n", n), ("m", m), ("spectral_radius", rho), ("observable", observable)):
             object.__setattr__(self, key, val)
 
-    @classmethod
-    def from_statespace(cls, sys: Any, Q: Any, R: Any, *, Sigma0: Any = None,
-                        name: str = "plant") -> PlantSpec:
-        """Build from a python-control discrete-time ``StateSpace`` and noise covariances.
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """The state names, ``x1 .. xn`` when none were given."""
+        return self.states if self.states is not None else tuple(f"x{i + 1}"
+                                                                 for i in range(self.n))
 
-        Only ``sys.A`` and ``sys.C`` are used (the plant of eq:lti has no
-        input); ``sys`` must be discrete time (``sys.dt`` not 0 or None).
+    @classmethod
+    def from_continuous(cls, Ac: Any, C: Any, Qc: Any, R: Any, dt: Any, *, G: Any = None,
+                        Sigma0: Any = None, name: str = "plant",
+                        states: Any = None) -> PlantSpec:
+        """Sample ``dx = Ac x dt + G dbeta``, ``y_k = C x(k dt) + v_k`` exactly every ``dt`` s.
+
+        ``A = e^(Ac dt)`` and ``Q = int_0^dt e^(Ac s) G Qc G' e^(Ac' s) ds``
+        (Van Loan's method, as MATLAB's ``kalmd``; docs/theory.md §11).
+
+        Parameters
+        ----------
+        Ac : (n, n) array_like or float
+            Continuous-time dynamics (Hurwitz for the sampled plant to be stable).
+        C : (m, n) array_like
+            Output matrix.
+        Qc : (p, p) array_like or float
+            Intensity (power spectral density) of the white process noise,
+            positive semidefinite.
+        R : (m, m) array_like or float
+            Covariance of the sampled measurement noise ``v_k``, as for a
+            discrete plant.
+        dt : float
+            Sampling period, seconds, ``> 0``.
+        G : (n, p) array_like, optional
+            Noise input (default: the identity, ``p = n``).
+        Sigma0, name, states : optional
+            As for :class:`PlantSpec`.
+
+        Examples
+        --------
+        >>> import eavesguard as eg
+        >>> p = eg.Plant.from_continuous(Ac=-1.0, C=1.0, Qc=1.0, R=0.1, dt=0.5)
+        >>> round(float(p.A[0, 0]), 6), round(float(p.Q[0, 0]), 6)
+        (0.606531, 0.31606)
         """
-        dt = getattr(sys, "dt", None)
-        if dt is None or dt == 0 or dt is False:
-            raise SpecError(f"plant '{name}' must be a discrete-time StateSpace (dt > 0 or True); "
-                            f"got dt = {dt!r}; discretise it first, e.g. with control.c2d")
-        return cls(A=np.asarray(sys.A), C=np.asarray(sys.C), Q=Q, R=R, Sigma0=Sigma0, name=name)
+        pre = f"plant '{name}'" if name != "plant" else "plant"
+        period = _as_period(dt, pre)
+        if period is None:
+            raise SpecError(f"{pre}.dt (the sampling period, seconds) is needed to sample the "
+                            "continuous-time model Ac")
+        Acm = as_matrix(Ac, f"{pre}.Ac", n=1, square=True)
+        n = Acm.shape[0]
+        Gm, Qcm = _noise_input(G, Qc, n, pre, "Qc")
+        if float(np.max(np.abs(Acm))) * period > 700:
+            raise SpecError(f"{pre}: |Ac| dt = {float(np.max(np.abs(Acm))) * period:.3g} is too "
+                            "large to sample (e^(Ac dt) overflows); use a shorter dt or rescale "
+                            "time")
+        A, Q = sample_continuous(Acm, Gm, Qcm, period)
+        return cls(A=A, C=C, Q=Q, R=R, Sigma0=Sigma0, name=name, dt=period, states=states,
+                   form="continuous", given={"Ac": Acm, "G": Gm, "Qc": Qcm})
+
+    @classmethod
+    def from_noise_input(cls, A: Any, C: Any, G: Any, Qw: Any, R: Any, *, Sigma0: Any = None,
+                         name: str = "plant", dt: Any = None, states: Any = None) -> PlantSpec:
+        """A discrete plant whose noise enters through ``G``: ``x+ = A x + G w``, ``Q = G Qw G'``.
+
+        Parameters
+        ----------
+        A, C, R : array_like
+            As for :class:`PlantSpec`.
+        G : (n, p) array_like or None
+            Noise input (``None``: the identity).
+        Qw : (p, p) array_like or float
+            Covariance of ``w``, positive semidefinite.
+        Sigma0, name, dt, states : optional
+            As for :class:`PlantSpec`.
+
+        Examples
+        --------
+        >>> import eavesguard as eg
+        >>> p = eg.Plant.from_noise_input(A=[[0.5, 0.1], [0.0, 0.6]], C=[[1.0, 0.0]],
+        ...                               G=[[0.0], [1.0]], Qw=0.01, R=0.01)
+        >>> p.Q.tolist()
+        [[0.0, 0.0], [0.0, 0.01]]
+        """
+        pre = f"plant '{name}'" if name != "plant" else "plant"
+        Am = as_matrix(A, f"{pre}.A", n=1, square=True)
+        Gm, Qwm = _noise_input(G, Qw, Am.shape[0], pre, "Qw")
+        return cls(A=Am, C=C, Q=noise_input_covariance(Gm, Qwm), R=R, Sigma0=Sigma0,
+                   name=name, dt=dt, states=states, form="discrete, noise input",
+                   given={"G": Gm, "Qw": Qwm})
+
+    @classmethod
+    def from_statespace(cls, sys: Any, Q: Any = None, R: Any = None, *, Qc: Any = None,
+                        Qw: Any = None, G: Any = None, noise_input: str | None = None,
+                        dt: Any = None, Sigma0: Any = None, name: str = "plant",
+                        states: Any = None) -> PlantSpec:
+        """Build from a python-control ``StateSpace``, continuous or discrete time.
+
+        The plant of eq:lti has no control input: ``sys.A`` and ``sys.C`` are
+        the dynamics and the output, and ``sys.B`` is used only as the noise
+        input when ``noise_input="B"``.
+
+        Parameters
+        ----------
+        sys : control.StateSpace
+            Continuous time (``sys.dt == 0``): sampled exactly every ``dt``
+            seconds (:meth:`from_continuous`), with the noise intensity ``Qc``.
+            Discrete time: ``sys.dt`` (a number) is the sampling period; give
+            ``Q``, or ``Qw`` with the noise input.
+        Q : (n, n) array_like, optional
+            Discrete process noise covariance (discrete ``sys``, no noise input).
+        R : (m, m) array_like
+            Covariance of the sampled measurement noise.
+        Qc, Qw : array_like, optional
+            Noise intensity (continuous ``sys``) or covariance of the noise
+            input (discrete ``sys``).
+        G : (n, p) array_like, optional
+            Noise input; default the identity.
+        noise_input : {"B"}, optional
+            Use ``sys.B`` as ``G``.
+        dt : float, optional
+            Sampling period in seconds: required for a continuous ``sys``; for a
+            discrete one it overrides ``sys.dt`` (needed when ``sys.dt`` is
+            ``True``, "unspecified", and seconds are wanted).
+        Sigma0, name, states : optional
+            As for :class:`PlantSpec`; ``states`` defaults to ``sys``'s state
+            labels when they were named.
+
+        Examples
+        --------
+        >>> import control
+        >>> import eavesguard as eg
+        >>> sys = control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+        >>> p = eg.Plant.from_statespace(sys, Qc=1.0, R=0.1, dt=0.5, noise_input="B")
+        >>> p.form, p.dt
+        ('continuous', 0.5)
+        """
+        pre = f"plant '{name}'" if name != "plant" else "plant"
+        for attr in ("A", "B", "C"):
+            if not hasattr(sys, attr):
+                raise SpecTypeError(f"{pre}: from_statespace needs a control.StateSpace "
+                                    f"(with A, B, C); got {type(sys).__name__}")
+        if R is None:
+            raise SpecError(f"{pre}.R (the measurement noise covariance) is needed")
+        if noise_input is not None:
+            if noise_input != "B":
+                raise SpecError(f"{pre}: noise_input must be 'B' (use sys.B as the noise "
+                                f"input) or None; got {noise_input!r}")
+            if G is not None:
+                raise SpecError(f"{pre}: give G or noise_input='B', not both")
+            G = np.asarray(sys.B, dtype=float)
+        if states is None:
+            labels = tuple(getattr(sys, "state_labels", ()) or ())
+            if labels and all(isinstance(s, str) and _STATE.fullmatch(s) for s in labels):
+                states = labels  # named by the user (python-control's default x[i] is not)
+        sys_dt = getattr(sys, "dt", None)
+        A, C = np.asarray(sys.A, dtype=float), np.asarray(sys.C, dtype=float)
+        if sys_dt is not None and sys_dt is not True and sys_dt == 0:
+            if Q is not None or Qw is not None:
+                raise SpecError(f"{pre}: a continuous-time StateSpace takes the noise intensity "
+                                "Qc, not a discrete covariance Q or Qw")
+            if Qc is None:
+                raise SpecError(f"{pre}.Qc (the continuous-time noise intensity) is needed for "
+                                "a continuous-time StateSpace")
+            return cls.from_continuous(A, C, Qc, R, dt, G=G, Sigma0=Sigma0, name=name,
+                                       states=states)
+        if Qc is not None:
+            raise SpecError(f"{pre}: Qc is the intensity of a continuous-time model; this "
+                            "StateSpace is discrete: give Q, or Qw with the noise input")
+        if dt is None and sys_dt is not None and sys_dt is not True:
+            dt = sys_dt
+        if Qw is not None:
+            if Q is not None:
+                raise SpecError(f"{pre}: give Q, or Qw with the noise input G, not both")
+            return cls.from_noise_input(A, C, G, Qw, R, Sigma0=Sigma0, name=name, dt=dt,
+                                        states=states)
+        if G is not None:
+            raise SpecError(f"{pre}: the noise input G goes with its covariance Qw "
+                            "(Q = G Qw G'); got G with Q")
+        if Q is None:
+            raise SpecError(f"{pre}.Q (the process noise covariance) is needed, or Qw with "
+                            "the noise input")
+        return cls(A=A, C=C, Q=Q, R=R, Sigma0=Sigma0, name=name, dt=dt, states=states)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python form (lists), for JSON reports."""
@@ -133,4 +400,72 @@ class PlantSpec:
         for key in ("A", "C", "Q", "R", "Sigma0"):
             val = getattr(self, key)
             out[key] = None if val is None else np.asarray(val).tolist()
+        out["dt"] = self.dt
+        out["states"] = list(self.state_names)
+        out["form"] = self.form
+        if self.given:
+            out["given"] = {k: np.asarray(v).tolist() for k, v in self.given.items()}
         return out
+
+
+def _noise_input(G: Any, cov: Any, n: int, pre: str, key: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(G, cov)`` checked: ``G`` is ``(n, p)`` (default ``I_n``), ``cov`` ``(p, p)`` PSD."""
+    Gm = readonly(np.eye(n)) if G is None else as_matrix(G, f"{pre}.G", n=n, shape=(n, None))
+    p = Gm.shape[1]
+    covm = check_covariance(as_matrix(cov, f"{pre}.{key}", n=p, shape=(p, p)), f"{pre}.{key}",
+                            definite=False)
+    return Gm, covm
+
+
+def _check_scales(Q: np.ndarray, R: np.ndarray, C: np.ndarray, p: str) -> None:
+    """Refuse a noiseless plant, a blind sensor, and covariances of unusable size."""
+    if not np.any(Q):
+        raise SpecError(f"{p}.Q is zero: the plant has no process noise, so its state is "
+                        "known exactly in steady state (P_OP = 0) and there is nothing to keep "
+                        "confidential; give the process noise covariance")
+    if not np.any(C):
+        raise SpecError(f"{p}.C is zero: the sensor measures nothing, so (A, C) is unobservable "
+                        "in every mode and the filter is open loop (P_bar = P_OP); give the "
+                        "output matrix")
+    for key, M in (("Q", Q), ("R", R)):
+        size = float(np.max(np.abs(M)))
+        if not COVARIANCE_SCALE_MIN <= size <= COVARIANCE_SCALE_MAX:
+            raise SpecError(f"{p}.{key} has entries of size {size:.3g}, outside "
+                            f"[{COVARIANCE_SCALE_MIN:g}, {COVARIANCE_SCALE_MAX:g}]; rescale "
+                            "the state and output units")
+
+
+def _check_filter_exists(A: np.ndarray, C: np.ndarray, Q: np.ndarray, p: str) -> None:
+    """The steady-state Kalman filter exists: ``(A, C)`` detectable, ``(A, Q^(1/2))`` stabilisable.
+
+    PBH tests on the modes with ``|lambda| >= 1 - STABILITY_MARGIN``
+    (docs/theory.md §11); run before the stability check so that the refusal
+    names the more basic cause.
+    """
+    radius = 1.0 - STABILITY_MARGIN
+    bad = pbh_defects(A.T, C.T, rtol=PBH_RTOL, radius=radius)
+    if bad:
+        raise SpecError(f"{p}: (A, C) is not detectable: the mode(s) at eigenvalue "
+                        f"{_modes(bad)} of A (|lambda| >= 1) are not seen by C, so no Kalman "
+                        "filter exists; measure those states")
+    bad = pbh_defects(A, psd_factor(Q), rtol=PBH_RTOL, radius=radius)
+    if bad:
+        raise SpecError(f"{p}: (A, Q^(1/2)) is not stabilisable: the mode(s) at eigenvalue "
+                        f"{_modes(bad)} of A (|lambda| >= 1) get no process noise, so the "
+                        "filter's Riccati equation has no stabilising solution; give those "
+                        "states process noise")
+
+
+def _check_noise_reaches_every_mode(A: np.ndarray, Q: np.ndarray, p: str) -> None:
+    """``P_OP = L(A, Q)`` is positive definite: ``(A, Q^(1/2))`` controllable (PBH, all modes).
+
+    A stable mode with no process noise has zero steady-state variance; the
+    paper's ratios ``J / tr P_OP`` and the balanced LMIs (docs/theory.md §4)
+    divide by ``P_OP`` in every direction.
+    """
+    bad = pbh_defects(A, psd_factor(Q), rtol=PBH_RTOL)
+    if bad:
+        raise SpecError(f"{p}: the process noise Q reaches no part of the mode(s) at eigenvalue "
+                        f"{_modes(bad)} of A ((A, Q^(1/2)) is not controllable), so that part of "
+                        "the state decays to exactly zero and P_OP = L(A, Q) is singular; give it "
+                        "process noise or remove those states")

@@ -49,7 +49,7 @@ __all__ = [
     "paper_example_path",
 ]
 
-_PLANT_KEYS = ("A", "C", "Q", "R", "Sigma0")
+_PLANT_KEYS = ("A", "Ac", "C", "Q", "Qc", "Qw", "G", "R", "dt", "states", "Sigma0")
 _SECTIONS = ("plant", "plants", "channel", "encoding", "design", "detector", "simulation")
 
 
@@ -351,15 +351,54 @@ def _check_keys(table: Any, section: str, valid: tuple[str, ...]) -> dict:
 
 
 def _plant(table: Any, section: str, name: str) -> PlantSpec:
+    """One ``[plant]`` table: discrete (``A, Q`` or ``A, G, Qw``) or continuous (``Ac, G, Qc, dt``).
+
+    docs/theory.md §11 gives the sampling; a key that belongs to the other form
+    is refused with the form it belongs to.
+    """
     table = _check_keys(table, section, _PLANT_KEYS + ("name",))
-    for key in ("A", "C", "Q", "R"):
-        if key not in table:
-            raise SpecError(f"[{section}] is missing the key '{key}' (needed: A, C, Q, R)")
     nm = table.get("name", name)
     if not isinstance(nm, str) or not nm:
         raise SpecError(f"[{section}].name must be a non-empty string; got {nm!r}")
+    for key in ("C", "R"):
+        if key not in table:
+            raise SpecError(f"[{section}] is missing the key '{key}' (needed: A, C, Q, R; or "
+                            "Ac, C, Qc, R, dt for a continuous-time plant)")
+    common = {"Sigma0": table.get("Sigma0"), "name": nm, "states": table.get("states")}
+    if "Ac" in table:
+        if "A" in table:
+            raise SpecError(f"[{section}] gives both A (discrete time) and Ac (continuous "
+                            "time); give one")
+        for key, why in (("Q", "a discrete covariance"), ("Qw", "a discrete covariance")):
+            if key in table:
+                raise SpecError(f"[{section}].{key} is {why}; a continuous-time plant (Ac) "
+                                "takes the noise intensity Qc")
+        for key in ("Qc", "dt"):
+            if key not in table:
+                raise SpecError(f"[{section}] is missing the key '{key}' (a continuous-time "
+                                "plant needs Ac, C, Qc, R and dt; G defaults to the identity)")
+        return PlantSpec.from_continuous(table["Ac"], table["C"], table["Qc"], table["R"],
+                                         table["dt"], G=table.get("G"), **common)
+    if "A" not in table:
+        raise SpecError(f"[{section}] is missing the key 'A' (needed: A, C, Q, R; or Ac, C, Qc, "
+                        "R, dt for a continuous-time plant)")
+    if "Qc" in table:
+        raise SpecError(f"[{section}].Qc is a continuous-time noise intensity; with a discrete "
+                        "A give Q (or G and Qw), or write the plant as Ac with dt")
+    if "Qw" in table:
+        if "Q" in table:
+            raise SpecError(f"[{section}] gives both Q and Qw; give Q, or Qw with its noise "
+                            "input G (Q = G Qw G')")
+        return PlantSpec.from_noise_input(table["A"], table["C"], table.get("G"), table["Qw"],
+                                          table["R"], dt=table.get("dt"), **common)
+    if "G" in table:
+        raise SpecError(f"[{section}].G is the noise input of Qw (Q = G Qw G'); with Q give no "
+                        "G, or replace Q by Qw")
+    if "Q" not in table:
+        raise SpecError(f"[{section}] is missing the key 'Q' (the process noise covariance; or "
+                        "G and Qw)")
     return PlantSpec(A=table["A"], C=table["C"], Q=table["Q"], R=table["R"],
-                     Sigma0=table.get("Sigma0"), name=nm)
+                     dt=table.get("dt"), **common)
 
 
 def _section(doc: dict, name: str, cls: type, keys: tuple[str, ...]) -> Any:

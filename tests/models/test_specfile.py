@@ -104,7 +104,8 @@ def test_from_statespace():
     sys = control.ss([[0.5, 0.1], [0.4, 0.6]], [[0], [0]], np.eye(2), 0, dt=1)
     p = PlantSpec.from_statespace(sys, Q=0.01, R=0.01)
     assert_allclose(p.A, [[0.5, 0.1], [0.4, 0.6]])
-    with pytest.raises(SpecError, match="must be a discrete-time StateSpace"):
+    # a continuous-time system is sampled from its noise intensity Qc (docs/theory.md §11)
+    with pytest.raises(SpecError, match="continuous-time StateSpace takes the noise intensity Qc"):
         PlantSpec.from_statespace(control.ss([[-1.0]], [[1.0]], [[1.0]], 0), Q=1.0, R=1.0)
 
 

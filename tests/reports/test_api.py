@@ -246,7 +246,7 @@ def test_plant_from_statespace():
     sys_d = control.ss(PAPER_A, np.zeros((2, 1)), np.eye(2), np.zeros((2, 1)), dt=1)
     p = eg.Plant.from_statespace(sys_d, Q=0.01, R=0.01, name="ss")
     assert np.array_equal(p.A, PAPER_A) and p.name == "ss"
-    with pytest.raises(eg.SpecError, match="must be a discrete-time StateSpace"):
+    with pytest.raises(eg.SpecError, match="continuous-time StateSpace takes the noise intensity"):
         eg.Plant.from_statespace(control.ss(PAPER_A, np.zeros((2, 1)), np.eye(2),
                                             np.zeros((2, 1))), Q=0.01, R=0.01)
 

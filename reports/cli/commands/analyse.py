@@ -14,19 +14,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-#: Where the numbers come from, per channel model: (user, eavesdropper, the three losses).
-_WORDING = {
-    "iid": ("Lemma 2", "Lemma 3", "dropout probabilities"),
-    "gilbert-elliott": ("coupled Lyapunov equations of the bursty channel",) * 2
-    + ("stationary loss probabilities (gilbert-elliott)",),
-}
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``analyse``."""
     from eavesguard.models.base.validation import as_probability
     from eavesguard.models.system.spec import load_spec
     from eavesguard.reports.api.commands import analyse
+    from eavesguard.reports.api.tables import analysis_tables
     from eavesguard.reports.cli.output import format_table, print_json
 
     spec = load_spec(args.spec)
@@ -39,26 +32,12 @@ def run(args: argparse.Namespace) -> int:
     for r in result.plants:
         if r.nominal_note:
             print(f"note: {r.nominal_note}")
-        lemma2, lemma3, losses = _WORDING[r.channel_model]
-        rows = [
-            ("plant", r.plant, ""),
-            ("spectral radius rho(A)", r.spectral_radius, "stable if < 1"),
-            ("tr P_bar", r.trace_P_bar, "sensor, a-posteriori (eq:pbar)"),
-            ("tr P_OP", r.trace_P_open_loop, "open loop (eq:openloop)"),
-            ("tr P_n", r.trace_P_noise, f"eavesdropper after a noise packet ({r.noise} noise)"),
-            ("gamma, gamma_bar, gamma_e", f"{r.gamma:g}, {r.gamma_bar:g}, {r.gamma_e:g}",
-             losses),
-            ("mu", r.mu, "probability of sending noise"),
-            ("J(mu)", r.J, f"user: tr E[P] ({lemma2})"),
-            ("J_e(mu)", r.J_e, f"naive eavesdropper: tr E[P^e] ({lemma3})"),
-            ("J / tr P_OP", r.J / r.trace_P_open_loop, "below 1: the user beats open loop"),
-            ("J_e / tr P_OP", r.J_e / r.trace_P_open_loop,
-             "above 1: the eavesdropper does worse than open loop"),
-            ("mu_open_loop", r.mu_open_loop, "Theorem 1: confidential for mu_OP < mu < 1"),
-            ("boundedness margin", r.boundedness_margin,
-             "1 - rho(Lyapunov operators); finite iff > 0"),
-        ]
-        print(format_table(rows, header=("quantity", "value", "meaning")))
+        main, *more = analysis_tables(r)
+        print(format_table(main[2], header=main[1]))
+        for _, header, rows in more:
+            print("\nerror variance per state (the traces above are their sums):")
+            print(format_table(rows, header=header))
+        print()
         verdict = ("confidential" if r.J_e > r.trace_P_open_loop else "NOT confidential")
         print(f"verdict at mu = {r.mu:g}: {verdict} against the naive eavesdropper of the paper "
               "(one that knows the scheme can ignore the packets, so it never does worse than "

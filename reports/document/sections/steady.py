@@ -46,6 +46,12 @@ RELPERFORMANCE_CASES = (
 
 # -- sections ---------------------------------------------------------------------------------
 
+def _shared_period(spec: Any) -> float | None:
+    """The sampling period of every plant when they share one (else ``None``)."""
+    periods = {p.dt for p in spec.plants}
+    return periods.pop() if len(periods) == 1 else None
+
+
 def section_spec(ctx: Context) -> tuple[list[Block], dict]:
     """The specification the report is for."""
     spec = ctx.spec
@@ -53,10 +59,20 @@ def section_spec(ctx: Context) -> tuple[list[Block], dict]:
     plants = []
     for p in spec.plants:
         mats = {k: np.asarray(getattr(p, k)).tolist() for k in ("A", "C", "Q", "R")}
-        plants.append({"name": p.name, **mats})
+        plants.append({"name": p.name, **mats, "dt": p.dt, "states": list(p.state_names),
+                       "form": p.form})
         for k, v in mats.items():
             rows.append((f"{p.name}.{k}", "[" + ", ".join(
                 "[" + ", ".join(fmt(x) for x in r) + "]" for r in v) + "]", "plant (eq:lti)"))
+        if p.form != "discrete":  # how the engineer wrote it (docs/theory.md §11)
+            rows.append((f"{p.name} written as", p.form,
+                         "sampled exactly (Van Loan) from Ac, G, Qc" if p.form == "continuous"
+                         else "Q = G Qw G'"))
+        if p.dt is not None:
+            rows.append((f"{p.name}.dt", f"{p.dt:g} s", "sampling period: one step"))
+        if p.states is not None:
+            rows.append((f"{p.name}.states", ", ".join(p.states), "state names"))
+    dt = _shared_period(spec)
     ch = spec.channel.to_dict()
     for k, meaning in (("gamma", "user dropout before the attack"),
                        ("gamma_bar", "user dropout under attack"),
@@ -76,11 +92,14 @@ def section_spec(ctx: Context) -> tuple[list[Block], dict]:
     if spec.detector is not None:
         det = dataclasses.asdict(spec.detector)
         for k in ("kappa", "attack_time", "horizon", "pfa", "h", "confidence", "window"):
-            rows.append((f"detector.{k}", det[k], "detector (sec:Eavesdropper Detection)"))
+            value = det[k]
+            if dt is not None and k in ("attack_time", "horizon", "window"):
+                value = f"{value} steps ({value * dt:.6g} s)"  # seconds beside steps
+            rows.append((f"detector.{k}", value, "detector (sec:Eavesdropper Detection)"))
     data = {"source": spec.source, "plants": plants, "channel": ch,
             "encoding": {"mu": enc.mu, "noise": enc.noise if isinstance(enc.noise, str)
                          else np.asarray(enc.noise).tolist()},
-            "design": dataclasses.asdict(d), "detector": det,
+            "design": dataclasses.asdict(d), "detector": det, "dt": dt,
             "simulation": dataclasses.asdict(spec.simulation)}
     return [Heading("Specification"), table(rows, ("field", "value", "meaning"))], data
 
