@@ -15,6 +15,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from eavesguard.models.base.choices import ChannelModel, DetectorKind
+from eavesguard.models.base.errors import SpecError
 from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.spec import DetectorSpec, Spec
 from eavesguard.reports.api.results import SimulateResult, ThresholdResult
@@ -32,6 +33,13 @@ class ChannelApi(Protocol):
 
     def designed_h(self, spec: Spec, det: DetectorSpec) -> float:
         """The threshold designed from ``det.pfa`` with the detector's defaults."""
+
+    def check_attack_loss(self, spec: Spec) -> None:
+        """Refuse ``attack_loss`` where the model has no sweep over the true loss rate."""
+
+    def attack_loss_sweep(self, spec: Spec, det: DetectorSpec, h: float,
+                          attack_loss: Any) -> Any:
+        """Exact delays of the detector at threshold ``h`` against the true loss rates."""
 
     def simulation_references(self, spec: Spec, r: Any, ss: Any,
                               h: float | None) -> SimulateResult:
@@ -71,6 +79,25 @@ class IidApi:
         ch = spec.channel.nominal()
         return threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar).h
 
+    def check_attack_loss(self, spec: Spec) -> None:
+        return None
+
+    def attack_loss_sweep(self, spec: Spec, det: DetectorSpec, h: float,
+                          attack_loss: Any) -> Any:
+        """The Shiryaev detector's exact delays at each true loss rate (docs/theory.md §12.1)."""
+        from eavesguard.design.threshold.attack_loss import (
+            check_attack_losses,
+            parse_attack_loss,
+            shiryaev_loss_sweep,
+        )
+        from eavesguard.models.detection.shiryaev import DetectorParameters
+
+        ch = spec.channel.nominal()
+        losses = check_attack_losses(parse_attack_loss(attack_loss, "attack_loss"), ch.gamma,
+                                     "attack_loss")
+        return shiryaev_loss_sweep(DetectorParameters(ch.gamma, ch.gamma_bar, det.kappa), h,
+                                   losses, attack_time=det.attack_time, horizon=det.horizon)
+
     def simulation_references(self, spec: Spec, r: Any, ss: Any,
                               h: float | None) -> SimulateResult:
         from eavesguard.models.expectations.steady import eaves_error_trace, legit_error_trace
@@ -107,6 +134,15 @@ class GilbertElliottApi:
         from eavesguard.design.threshold.hidden_markov import hmm_threshold_design
 
         return hmm_threshold_design(det, spec.channel, iid_check=False).design.h
+
+    def check_attack_loss(self, spec: Spec) -> None:
+        raise SpecError("the delay against the attack's true loss rate (attack_loss, "
+                        "--attack-loss) is not yet supported for bursty (gilbert-elliott) "
+                        "channels; give i.i.d. channels")
+
+    def attack_loss_sweep(self, spec: Spec, det: DetectorSpec, h: float,
+                          attack_loss: Any) -> Any:
+        self.check_attack_loss(spec)
 
     def simulation_references(self, spec: Spec, r: Any, ss: Any,
                               h: float | None) -> SimulateResult:

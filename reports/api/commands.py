@@ -106,7 +106,7 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
 def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
               confidence: float | None = None, paths: int | None = None,
               seed: int | None = None, method: str | None = None,
-              progress: bool = False) -> ThresholdResult:
+              progress: bool = False, attack_loss: Any = None) -> ThresholdResult:
     """Design the Shiryaev threshold ``h`` for a false-alarm target, or evaluate one (eq:stop).
 
     Parameters
@@ -123,6 +123,10 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
         Default: ``detector.method``.
     progress : bool
         A progress bar on standard error while paths are sampled.
+    attack_loss : str or float or sequence, optional
+        The attack's true loss rates ``g`` (``"LO:HI:N"``, one rate, or rates, each in
+        ``(gamma, 1)``): adds the exact delays of the designed detector at each ``g``
+        and its critical rate (``attack_loss`` of the result; docs/theory.md §12.1).
 
     Returns
     -------
@@ -140,10 +144,17 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
     if pfa is None and h is None and det.pfa is None and det.h is None:
         raise SpecError(f"no threshold: give pfa or h, or pfa or h in the [detector] section "
                         f"of '{spec.source}'")
-    return channel_api(spec.channel).threshold(
+    api = channel_api(spec.channel)
+    if attack_loss is not None:  # refused before any work where the model has no sweep
+        api.check_attack_loss(spec)
+    result = api.threshold(
         spec, det, pfa=_optional(pfa, as_probability, "pfa"), h=_optional(h, as_probability, "h"),
         method=method, paths=_optional(paths, as_positive_int, "paths"),
         seed=_optional(seed, as_positive_int, "seed", minimum=0), progress=progress)
+    if attack_loss is None:
+        return result
+    return dataclasses.replace(result, attack_loss=api.attack_loss_sweep(
+        spec, det, result.threshold.h, attack_loss))
 
 
 def _designed_h(spec: Spec, detector: str) -> float | None:

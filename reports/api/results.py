@@ -108,12 +108,16 @@ class ThresholdResult:
     hidden_markov : BurstyThresholdDesign or None
         Gilbert-Elliott channels: the grid result and the i.i.d. detector measured
         under the bursts (docs/theory.md §10.3).
+    attack_loss : LossSweep or None
+        With ``attack_loss``: the exact false alarms and delays of the detector at the
+        attack's true loss rates and its critical rate (docs/theory.md §12.1).
     """
 
     threshold: ThresholdDesign = field(metadata=_FLAT)
     source: str
     notes: tuple[str, ...] = ()
     hidden_markov: Any = None
+    attack_loss: Any = None
 
     @property
     def h(self) -> float:

@@ -27,6 +27,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", choices=values(ThresholdMethod),
                    help="sampled paths or exact grid propagation (default: detector.method)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--attack-loss", metavar="LO:HI:N",
+                   help="also the exact delay when the attack's true loss rate is g != "
+                        "gamma_bar: N rates from LO to HI, or one rate, each in (gamma, 1); "
+                        "with the critical rate below which the drift points away from an "
+                        "alarm")
     add_progress_argument(p)
 
 
@@ -97,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
         raise fail(f"no threshold: give --pfa or --h, or pfa or h in the [detector] section of "
                    f"'{spec.source}'")
     result = threshold(spec, pfa=pfa, h=h, confidence=confidence, paths=paths, seed=seed,
-                       method=method, progress=wants_progress(args) and sampled)
+                       method=method, progress=wants_progress(args) and sampled,
+                       attack_loss=args.attack_loss)
     if args.json:
         print_json(result.to_dict())
         return 0
@@ -154,4 +160,25 @@ def run(args: argparse.Namespace) -> int:
     if d.never is None:
         print("note: the delay statistics are conditional on no false alarm and undefined "
               f"here ({what}); lower h to get detections")
+    if result.attack_loss is not None:
+        _attack_loss_table(result.attack_loss)
     return 0
+
+
+def _attack_loss_table(sweep) -> None:
+    """Delay against the attack's true loss rate (docs/theory.md §12.1)."""
+    from eavesguard.reports.cli.output import format_table
+
+    def num(x, fmt=".4g"):
+        return "-" if x is None else format(x, fmt)
+
+    print(f"delay against the attack's true loss rate g (detector designed for gamma_bar; "
+          f"exact grid of {sweep.grid} cells, given no false alarm, by k = {sweep.horizon - 1})")
+    rows = [(f"{g:.4g}", "toward" if g > sweep.critical_loss else "away", num(d.mean),
+             num(d.median), num(d.p90), num(d.never, ".3g"))
+            for g, d in zip(sweep.losses, sweep.delay, strict=True)]
+    print(format_table(rows, header=("g", "drift", "delay mean", "median", "p90",
+                                     "never detected")))
+    print(f"critical rate g* = {sweep.critical_loss:.4g}: below it the log-odds drifts away "
+          "from an alarm, which then comes only from excursions (delays explode); false "
+          f"alarms {sweep.false_alarm_probability:.4g} (exact, the same for every g)")
