@@ -10,7 +10,8 @@ The mathematics is in ``docs/theory.md``; the Python API in ``docs/api.md``.
 ``eg.Spec.from_toml(path)``); ``eg.analyse``, ``eg.design_scheme``, ``eg.threshold``,
 ``eg.simulate``, ``eg.report``, ``eg.study`` and ``eg.reproduce`` are the commands
 (``eavesguard analyse``, ``eavesguard design``, ...); ``eg.transient`` and
-``eg.design_transient`` are ``transient`` and ``design --transient``.
+``eg.design_transient`` are ``transient`` and ``design --transient``; ``eg.jam`` is
+``jam`` (the jammer's choice of loss rate, docs/theory.md §12).
 
 The command ``eavesguard design`` is the function ``eg.design_scheme``, so that
 ``eavesguard.design`` stays the design layer (``from eavesguard.design import design_mu``,
@@ -42,6 +43,8 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "study": ("eavesguard.reports.api.commands", "study"),
     "reproduce": ("eavesguard.reports.api.commands", "reproduce"),
     "transient": ("eavesguard.reports.api.transient", "transient"),
+    "jam": ("eavesguard.reports.api.jam", "jam"),
+    "JamResult": ("eavesguard.reports.api.jam", "JamResult"),
     "design_transient": ("eavesguard.reports.api.transient", "design_transient"),
     "attack": ("eavesguard.reports.api.attack", "attack"),
     "AttackResult": ("eavesguard.reports.api.attack", "AttackResult"),

@@ -129,7 +129,8 @@ def check_horizon(attack_time: int, steps: int) -> tuple[int, int]:
 
 def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: float, h: float,
                  attack_time: int, steps: int, grid: int = TRANSIENT_GRID,
-                 Sigma0: np.ndarray | None = None, sensor: str = "steady") -> AlarmStream:
+                 Sigma0: np.ndarray | None = None, sensor: str = "steady",
+                 attack_loss: float | None = None, detector_grid: object = None) -> AlarmStream:
     """Propagate the user's covariance jointly with the detector's grid state.
 
     Parameters
@@ -149,6 +150,16 @@ def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: floa
     Sigma0, sensor : optional
         Initial state covariance and sensor filter, as in
         :func:`models.expectations.trajectory.expected_covariance_trajectory`.
+    attack_loss : float, optional
+        The attack's true dropout probability ``g`` from ``attack_time`` on, when the
+        jammer does not jam at the ``gamma_bar`` the detector assumes (default
+        ``gamma_bar``; docs/theory.md §12.2).
+    detector_grid : optional
+        A prebuilt detector grid with the interface of
+        :class:`~eavesguard.models.detection.log_odds_grid.LogOddsGrid` (``N``, ``dx``,
+        ``start``, ``move``), e.g. the product grid of a robust detector
+        (:class:`~eavesguard.models.detection.pair_grid.PairGrid`); then ``kappa``,
+        ``h`` and ``gamma_bar`` only label the result.
 
     Returns
     -------
@@ -157,11 +168,14 @@ def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: floa
     attack, steps = check_horizon(attack_time, steps)
     params = DetectorParameters(gamma, gamma_bar, kappa)
     c = float(logit(as_probability(h, "h")))
-    g = LogOddsGrid(params, c, as_positive_int(grid, "grid", minimum=4))
+    g = (LogOddsGrid(params, c, as_positive_int(grid, "grid", minimum=4))
+         if detector_grid is None else detector_grid)
     A, Q = ss.plant.A, ss.plant.Q
     n = A.shape[0]
     Pi, Ps = sensor_covariances(ss, steps, Sigma0=Sigma0, sensor=sensor)
-    q = np.where(np.arange(steps) < attack, 1.0 - params.gamma, 1.0 - params.gamma_bar)
+    after = params.gamma_bar if attack_loss is None else as_probability(attack_loss,
+                                                                         "attack_loss")
+    q = np.where(np.arange(steps) < attack, 1.0 - params.gamma, 1.0 - after)
     pmf, surv = np.zeros(steps), np.zeros(steps)
     alarm_mom, surv_mom = np.zeros((steps, n, n)), np.zeros((steps, n, n))
     P0 = q[0] * Ps[0] + (1.0 - q[0]) * Pi[0]  # k = 0: no detector step, no encoding
@@ -169,7 +183,7 @@ def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: floa
     v, X = np.zeros(g.N), np.zeros((g.N, n, n))
     for lam, mass, mom in ((True, q[1], q[1] * Ps[1]),
                            (False, 1.0 - q[1], (1.0 - q[1]) * (A @ P0 @ A.T + Q))):
-        absorbed, weights = g.start(lam) if g.dx > 0 else (True, None)
+        absorbed, weights = g.start(lam) if np.all(g.dx > 0) else (True, None)
         if absorbed:  # alarm at k = 1
             pmf[1] += mass
             alarm_mom[1] += mom
@@ -177,7 +191,7 @@ def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: floa
             v += mass * weights
             X += weights[:, None, None] * mom
     surv[1], surv_mom[1] = v.sum(), X.sum(axis=0)
-    if g.dx > 0:
+    if np.all(g.dx > 0):
         _propagate(g, v, X, A, Q, Ps, q, pmf, surv, alarm_mom, surv_mom)
     return AlarmStream(alarm_pmf=pmf, survival=surv, alarm_moment=alarm_mom,
                        surviving_moment=surv_mom, received=q, state_cov=Pi, sensor_cov=Ps,

@@ -23,6 +23,11 @@ from eavesguard.models.system.gilbert_elliott import (
     probability_or_interval,
 )
 from eavesguard.models.system.interval import Interval
+from eavesguard.models.system.jamming import (
+    EavesLossCurve,
+    check_gamma_e_passive,
+    check_gamma_e_table,
+)
 
 __all__ = ["Interval", "ChannelSpec", "Probability"]
 
@@ -81,13 +86,25 @@ class ChannelSpec:
     a Markov side is the chain with equal losses in both states and the
     other side's transitions.  The user's chain under attack must be
     aperiodic: its steady state is reached from the pre-attack distribution.
+
+    gamma_e_passive : float, optional
+        The eavesdropper's dropout probability when it listens without jamming (the
+        user's loss rate is then ``gamma``); default ``gamma_e``.
+    gamma_e_table : list of [g, gamma_e], optional
+        The eavesdropper's dropout probability against the user's loss rate ``g``
+        under attack, linear between the rows (a function of ``g``: each ``g`` once).
+        Both define :meth:`eaves_loss_curve` (docs/theory.md §12.2).
     """
 
     gamma: Any
     gamma_bar: Any
     gamma_e: Any
+    gamma_e_passive: float | None = None
+    gamma_e_table: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "gamma_e_passive", check_gamma_e_passive(self.gamma_e_passive))
+        object.__setattr__(self, "gamma_e_table", check_gamma_e_table(self.gamma_e_table))
         g = _as_channel_value(self.gamma, "channel.gamma")
         gb = _as_channel_value(self.gamma_bar, "channel.gamma_bar")
         ge = _as_channel_value(self.gamma_e, "channel.gamma_e")
@@ -174,7 +191,19 @@ class ChannelSpec:
 
     def nominal(self) -> ChannelSpec:
         """The channel with every interval replaced by its midpoint."""
-        return ChannelSpec(_mid(self.gamma), _mid(self.gamma_bar), _mid(self.gamma_e))
+        return ChannelSpec(_mid(self.gamma), _mid(self.gamma_bar), _mid(self.gamma_e),
+                           self.gamma_e_passive, self.gamma_e_table)
+
+    def eaves_loss_curve(self) -> EavesLossCurve:
+        """``gamma_e(g)``: the eavesdropper's loss against the user's loss rate under attack.
+
+        Linear through ``(gamma, gamma_e_passive)`` and ``(gamma_bar, gamma_e)``
+        (the upper end of an interval ``gamma_bar``; midpoints of the others) unless
+        ``gamma_e_table`` is given (docs/theory.md §12.2).
+        """
+        self.require_iid("the eavesdropper's loss against the jamming rate")
+        return EavesLossCurve(_mid(self.gamma), _hi(self.gamma_bar), _mid(self.gamma_e),
+                              self.gamma_e_passive, self.gamma_e_table)
 
     def interval(self, name: str) -> Interval:
         """The field ``name`` as an interval (a point ``p`` gives ``[p, p]``)."""
@@ -189,5 +218,10 @@ class ChannelSpec:
             if isinstance(p, GilbertElliott):
                 return p.to_dict()
             return [p.lo, p.hi] if isinstance(p, Interval) else p
-        return {"gamma": conv(self.gamma), "gamma_bar": conv(self.gamma_bar),
-                "gamma_e": conv(self.gamma_e)}
+        out = {"gamma": conv(self.gamma), "gamma_bar": conv(self.gamma_bar),
+               "gamma_e": conv(self.gamma_e)}
+        if self.gamma_e_passive is not None:
+            out["gamma_e_passive"] = self.gamma_e_passive
+        if self.gamma_e_table is not None:
+            out["gamma_e_table"] = [list(r) for r in self.gamma_e_table]
+        return out

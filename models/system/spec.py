@@ -405,7 +405,8 @@ def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
         raise SpecError(_MISSING_PLANT)
     if "channel" not in doc:
         raise SpecError(_MISSING_CHANNEL)
-    ch = _check_keys(doc["channel"], "channel", ("gamma", "gamma_bar", "gamma_e"))
+    ch = _check_keys(doc["channel"], "channel", ("gamma", "gamma_bar", "gamma_e",
+                                                 "gamma_e_passive", "gamma_e_table"))
     for key in ("gamma", "gamma_bar", "gamma_e"):
         if key not in ch:
             raise SpecError(f"[channel] is missing the key '{key}'")

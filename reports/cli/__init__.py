@@ -34,8 +34,8 @@ from eavesguard.models.base.errors import EavesguardError
 __all__ = ["main", "build_parser", "COMMANDS"]
 
 #: Sub-commands, in the order ``--help`` lists them; ``reports.cli.commands.<name>``.
-COMMANDS = ("analyse", "simulate", "threshold", "design", "transient", "report", "reproduce",
-            "study", "attack")
+COMMANDS = ("analyse", "simulate", "threshold", "design", "transient", "jam", "report",
+            "reproduce", "study", "attack")
 
 
 class _Parser(argparse.ArgumentParser):
