@@ -23,6 +23,7 @@ E = TypeVar("E", bound=StrEnum)
 
 __all__ = [
     "as_matrix",
+    "as_real",
     "require_finite",
     "as_probability",
     "as_positive_int",
@@ -55,6 +56,57 @@ def shorten(text: str, limit: int = MAX_ECHO) -> str:
 
 def _describe(value: object) -> str:
     return shorten(repr(value), 60)
+
+
+#: Largest magnitude a float field holds (double precision).
+FLOAT_MAX = 1.7976931348623157e308
+
+
+def as_real(value: object, name: str, *, expected: str = "a number") -> float:
+    """A real number (a Python or numpy scalar, or a 0-d array) as a float.
+
+    Refuses what ``float`` would take silently or fail on with a built-in
+    error: ``True``/``False``, strings and bytes (``float(b'0.5')`` is 0.5),
+    complex numbers, and integers beyond double precision (``OverflowError``).
+    Does not check finiteness (callers do, with their own message).
+
+    Raises
+    ------
+    SpecTypeError
+        Not a real number.
+    SpecError
+        An integer too large for a double (above about 1.8e308).
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, Real):
+        raise SpecTypeError(f"{name} must be {expected}; got {_describe(value)}")
+    try:
+        return float(value)
+    except OverflowError:
+        raise SpecError(f"{name} must be {expected}; got {_describe_int(int(value))}, beyond "
+                        f"double precision (at most {FLOAT_MAX:.2g})") from None
+
+
+def _as_float_array(value: object, name: str) -> np.ndarray:
+    """A nested list or array of real numbers as a float array (no strings, bytes, complex)."""
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raw = None
+    if raw is None or raw.dtype.kind in "SUVc" or (raw.dtype.kind == "O" and not all(
+            isinstance(v, Real) and not isinstance(v, (bool, np.bool_)) for v in raw.flat)):
+        kind = "complex numbers are not accepted; " if raw is not None and \
+            raw.dtype.kind == "c" else ""
+        raise SpecTypeError(f"{name} must be a matrix of numbers (a list of rows of reals); "
+                            f"{kind}got {_describe(value)}")
+    if raw.dtype.kind == "O":  # Python integers beyond int64
+        try:
+            return np.array([float(v) for v in raw.flat], dtype=float).reshape(raw.shape)
+        except OverflowError:
+            raise SpecError(f"{name} must have entries within double precision (at most "
+                            f"{FLOAT_MAX:.2g} in size); got an integer beyond it") from None
+    return np.array(raw, dtype=float)
 
 
 def _holds_bool(value: object) -> bool:
@@ -90,23 +142,19 @@ def as_matrix(value: object, name: str, *, n: int | None = None, square: bool = 
     M : (p, q) ndarray
         A read-only float64 copy.
     """
-    if isinstance(value, bool) or isinstance(value, str):
+    if isinstance(value, bool) or isinstance(value, (str, bytes)):
         raise SpecTypeError(f"{name} must be a matrix or a number; got {_describe(value)}")
     if isinstance(value, Real) and not isinstance(value, np.ndarray):
         if n is None:
             raise SpecError(f"{name} is a number, which needs a known dimension; give a matrix")
-        if not math.isfinite(float(value)):
+        s = as_real(value, name, expected="a matrix or a number")
+        if not math.isfinite(s):
             raise SpecError(f"{name} must be finite; got {value}")
-        return readonly(float(value) * np.eye(n))
+        return readonly(s * np.eye(n))
     if _holds_bool(value):
         raise SpecError(f"{name} must be a matrix of numbers; true/false are not numbers; got "
                         f"{_describe(value)}")
-    try:
-        M = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise SpecTypeError(
-            f"{name} must be a matrix of numbers (a list of rows); got {_describe(value)}"
-        ) from None
+    M = _as_float_array(value, name)
     if M.ndim == 0:
         return as_matrix(float(M), name, n=n, square=square, shape=shape)
     if M.ndim == 1 and n is not None and M.size == n * n:
@@ -196,10 +244,7 @@ def as_probability(value: object, name: str, *, low_open: bool = True,
         Whether 0 and 1 are excluded (default: both excluded).
     """
     lo_b, hi_b = ("(" if low_open else "["), (")" if high_open else "]")
-    if isinstance(value, bool) or not isinstance(value, Real):
-        raise SpecTypeError(f"{name} must be a number in {lo_b}0, 1{hi_b}; got "
-                            f"{_describe(value)}")
-    p = float(value)
+    p = as_real(value, name, expected=f"a number in {lo_b}0, 1{hi_b}")
     ok = math.isfinite(p) and (p > 0 if low_open else p >= 0) and (p < 1 if high_open else p <= 1)
     if not ok:
         raise SpecError(f"{name} must be in {lo_b}0, 1{hi_b}; got {value}")
@@ -227,7 +272,7 @@ def as_positive_int(value: object, name: str, *, minimum: int = 1,
     if int(value) < minimum:
         raise SpecError(f"{name} must be an integer >= {minimum}; got {_describe_int(value)}")
     if int(value) > maximum:
-        raise SpecError(f"{name} must be an integer from {minimum} to {maximum:,}; got "
+        raise SpecError(f"{name} must be an integer from {minimum:,} to {maximum:,}; got "
                         f"{_describe_int(value)}")
     return int(value)
 

@@ -20,10 +20,13 @@ import numpy as np
 
 from eavesguard.models.base.choices import Noise
 from eavesguard.models.base.errors import SpecError, SpecTypeError
-from eavesguard.models.base.validation import as_matrix, as_probability, check_covariance
+from eavesguard.models.base.validation import as_matrix, as_probability, as_real, check_covariance
 
-__all__ = ["EncodingSpec", "noise_covariance", "decoy_mu", "parse_decoys"]
+__all__ = ["EncodingSpec", "noise_covariance", "decoy_mu", "parse_decoys", "MAX_DECOYS"]
 
+#: Most decoy tracks: ``K / (K + 1)`` stays below 1 in double precision with room to spare
+#: (``1 - mu`` about 1e-15; at ``K = 2^53`` the share rounds to exactly 1).
+MAX_DECOYS = 10**15
 #: Largest |mu - K / (K + 1)| accepted with decoys (a spec may write the rounded share).
 DECOY_MU_ATOL = 1e-9
 
@@ -49,6 +52,12 @@ def parse_decoys(value: Any, name: str = "encoding.decoys") -> int:
                             f"got {value!r}")
     if int(value) < 1:
         raise SpecError(f"{name} must be an integer number of decoy tracks >= 1; got {value}")
+    if int(value) > MAX_DECOYS:
+        digits = len(str(int(value)))
+        got = str(int(value)) if digits <= 30 else f"an integer of {digits} digits"
+        raise SpecError(f"{name} must be at most {MAX_DECOYS:,} decoy tracks (beyond it the "
+                        f"share mu = K/(K+1) rounds to 1 in double precision, and the "
+                        f"encoding would send no real packet); got {got}")
     return int(value)
 
 
@@ -123,7 +132,7 @@ class EncodingSpec:
         if isinstance(self.noise, str):
             object.__setattr__(self, "noise", _noise_choice(self.noise))
         elif isinstance(self.noise, Real) and not isinstance(self.noise, bool):
-            s = float(self.noise)  # a multiple of the identity, expanded per plant
+            s = as_real(self.noise, "encoding.noise")  # a multiple of I, expanded per plant
             if not (math.isfinite(s) and s >= 0):
                 raise SpecError(f"encoding.noise as a number (a multiple of I) must be finite "
                                 f"and >= 0; got {self.noise}")

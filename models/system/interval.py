@@ -6,6 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eavesguard.models.base.errors import SpecError
+from eavesguard.models.base.validation import as_probability
+
 __all__ = ["Interval"]
 
 
@@ -16,6 +19,15 @@ class Interval:
 
     lo: float
     hi: float
+
+    def __post_init__(self) -> None:
+        lo = as_probability(self.lo, "Interval.lo", low_open=False, high_open=False)
+        hi = as_probability(self.hi, "Interval.hi", low_open=False, high_open=False)
+        if lo > hi:
+            raise SpecError(f"an Interval must have lo <= hi; got Interval({lo:g}, {hi:g}) "
+                            f"(write Interval({hi:g}, {lo:g}))")
+        object.__setattr__(self, "lo", lo)
+        object.__setattr__(self, "hi", hi)
 
     @property
     def nominal(self) -> float:

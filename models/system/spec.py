@@ -19,7 +19,6 @@ import time
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
-from numbers import Real
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +33,13 @@ from eavesguard.models.base.choices import (
     ThresholdMethod,
 )
 from eavesguard.models.base.errors import SpecError, SpecTypeError
-from eavesguard.models.base.validation import as_choice, as_positive_int, as_probability, shorten
+from eavesguard.models.base.validation import (
+    as_choice,
+    as_positive_int,
+    as_probability,
+    as_real,
+    shorten,
+)
 from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.encoding import EncodingSpec
 from eavesguard.models.system.plant import PlantSpec
@@ -54,11 +59,9 @@ _SECTIONS = ("plant", "plants", "channel", "encoding", "design", "detector", "si
 
 
 def _number(value: Any, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(float(value)):
-        if isinstance(value, Real) and not isinstance(value, bool):
-            raise SpecError(f"{name} must be a finite number; got {value!r}")
-        raise SpecTypeError(f"{name} must be a finite number; got {value!r}")
-    v = float(value)
+    v = as_real(value, name, expected="a finite number")
+    if not math.isfinite(v):
+        raise SpecError(f"{name} must be a finite number; got {value!r}")
     if positive and not v > 0:
         raise SpecError(f"{name} must be > 0; got {value}")
     if nonneg and not v >= 0:
