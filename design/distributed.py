@@ -30,10 +30,13 @@ from typing import Any
 from eavesguard.models.base.errors import EavesguardError, SpecError
 
 __all__ = ["ClusterError", "DaskMapper", "dask_mapper", "max_workers", "check_cluster_args",
-           "DEFAULT_TIMEOUT"]
+           "DEFAULT_TIMEOUT", "MAX_TIMEOUT"]
 
 #: Seconds to wait for a scheduler (or for a local cluster to start).
 DEFAULT_TIMEOUT = 10.0
+#: Longest wait accepted: a day.  (Python's clocks overflow near 9.2e9 s; 1e300 s was an
+#: ``OverflowError`` after the cluster had started.)
+MAX_TIMEOUT = 86_400.0
 
 
 class ClusterError(EavesguardError, ConnectionError):
@@ -74,6 +77,10 @@ def check_cluster_args(*, workers: int | None = None, scheduler: str | None = No
             or not math.isfinite(timeout) or timeout <= 0:
         raise SpecError(f"the Dask timeout must be a finite number of seconds above 0; got "
                         f"{timeout!r} (e.g. --timeout 30)")
+    if timeout > MAX_TIMEOUT:
+        raise SpecError(f"the Dask timeout must be at most {MAX_TIMEOUT:,.0f} s (a day; the "
+                        f"clocks of asyncio and the sockets overflow far beyond it); got "
+                        f"{timeout:.4g} s (e.g. --timeout 30)")
     return float(timeout)
 
 

@@ -44,10 +44,17 @@ from eavesguard.models.system.plant import PlantSpec
 from eavesguard.models.system.spec import DesignSpec
 
 __all__ = ["parse_grid", "StudyResult", "StudyClusterError", "run_study", "MAX_GRID_POINTS",
+           "MAX_STUDY_POINTS",
            "DEFAULT_TASKS", "max_workers"]
 
 #: Largest number of points on one grid axis.
 MAX_GRID_POINTS = 2000
+#: Most points of a whole grid (1000 x 1000), measured on the paper plant: each point keeps
+#: about a kilobyte of results and work arrays and takes about 40 us (600 x 600: 14 s over
+#: the start-up, 320 MB over the baseline).
+MAX_STUDY_POINTS = 10**6
+STUDY_BYTES_PER_POINT = 1024
+STUDY_SECONDS_PER_POINT = 4e-5
 #: Row batches of a study on up to four workers (the same split in every backend, so that
 #: in-process and Dask give bit-identical numbers; more workers get three batches each).
 DEFAULT_TASKS = 12
@@ -247,6 +254,16 @@ def run_study(plant: PlantSpec, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
     check_cluster_args(workers=workers, scheduler=scheduler, client=client, timeout=timeout)
     if gb.size < 1 or ge.size < 1:
         raise SpecError("the study grid is empty: give at least one gamma_bar and one gamma_e")
+    if gb.size * ge.size > MAX_STUDY_POINTS:
+        side = math.isqrt(MAX_STUDY_POINTS)
+        raise SpecError(
+            f"the study grid has {gb.size:,} x {ge.size:,} = {gb.size * ge.size:,} points, above "
+            f"the limit of {MAX_STUDY_POINTS:,} (about {STUDY_BYTES_PER_POINT:,} bytes and "
+            f"{STUDY_SECONDS_PER_POINT * 1e6:.0f} us each: about "
+            f"{MAX_STUDY_POINTS * STUDY_BYTES_PER_POINT / 2**30:.1f} GiB and "
+            f"{MAX_STUDY_POINTS * STUDY_SECONDS_PER_POINT / 60:.0f} minutes at the limit); the "
+            f"largest square grid is {side:,} x {side:,}, or {MAX_STUDY_POINTS // ge.size:,} "
+            f"gamma_bar points with these {ge.size:,} gamma_e points")
     if float(gb.min()) <= gamma:
         raise SpecError(f"every gamma_bar of the study must exceed the spec's channel.gamma = "
                         f"{gamma:g} (the attack degrades the user's channel, eq:legitchannel); "

@@ -45,7 +45,11 @@ from eavesguard.design.threshold.design import false_alarm_curve, threshold_desi
 from eavesguard.models.base.choices import ThresholdMethod
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
 from eavesguard.models.expectations.steady import SteadyState, steady_state
-from eavesguard.models.expectations.transient import TRANSIENT_GRID, alarm_stream
+from eavesguard.models.expectations.transient import (
+    TRANSIENT_GRID,
+    alarm_stream,
+    check_transient_size,
+)
 from eavesguard.models.expectations.transient_window import (
     TransientExpectation,
     WindowMetrics,
@@ -326,6 +330,7 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
     """
     detector = _check_inputs(plant, channel, detector)
     window = check_window(design.window, detector.attack_time, detector.horizon)
+    check_transient_size(detector.horizon, plant.A.shape[0], grid)  # before the threshold
     t0 = time.perf_counter()
     steady = design_mu(plant, channel, design, noise=noise)
     lo, hi = steady.feasible[0], min(steady.feasible[1], 1.0 - MU_UPPER_MARGIN)

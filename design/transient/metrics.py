@@ -14,7 +14,7 @@ from dataclasses import replace
 from eavesguard.design.threshold.design import threshold_design
 from eavesguard.models.base.errors import SpecError
 from eavesguard.models.expectations.steady import steady_state
-from eavesguard.models.expectations.transient import TRANSIENT_GRID
+from eavesguard.models.expectations.transient import TRANSIENT_GRID, check_transient_size
 from eavesguard.models.expectations.transient_window import (
     TransientExpectation,
     transient_expectation,
@@ -75,6 +75,7 @@ def transient_from_spec(spec: Spec, *, mu: float | None = None, h: float | None 
     if mu is None:
         raise SpecError("encoding.mu is not set in the spec; give mu (--mu) or design it first "
                         "('eavesguard design')")
+    check_transient_size(spec.detector.horizon, spec.plant.A.shape[0], grid)  # before h
     notes: tuple[str, ...] = ()
     channel = spec.channel
     if channel.is_interval:

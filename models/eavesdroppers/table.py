@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.base.errors import SpecError
+from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.executors import Mapper, process_pool_mapper, serial_map
 from eavesguard.models.base.validation import as_positive_int, as_probability
 from eavesguard.models.eavesdroppers.attack import (
@@ -45,12 +45,13 @@ from eavesguard.models.eavesdroppers.estimators import (
     EavesdropperModel,
     check_eavesdroppers,
 )
+from eavesguard.models.eavesdroppers.sizes import check_attack_size
 from eavesguard.models.expectations.steady import SteadyState, legit_error_trace
 from eavesguard.models.montecarlo.stats import mean_ci
 from eavesguard.models.system.indicator import parse_key
 
 __all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "choose_hypotheses",
-           "choose_decoy_sizes", "choose_gate_levels"]
+           "choose_decoy_sizes", "choose_gate_levels", "check_attack_request", "as_names"]
 
 CONFIDENCE = 0.95
 #: The mmse window is doubled until the pilot error moves by less than this (x tr P_OP).
@@ -408,6 +409,96 @@ def _cells(ss, cfg, chunk, J, paths) -> list[AttackCell]:
     return cells
 
 
+#: Rows that follow the decoy tracks (no meaning on an i.i.d. column).
+_DECOY_ONLY = ("tracks", "full")
+
+
+def as_names(value: Any, what: str) -> list[str]:
+    """A list of names from a sequence of strings or one comma-separated string."""
+    if isinstance(value, str):
+        return [v.strip() for v in value.split(",") if v.strip()]
+    try:
+        items = list(value)
+    except TypeError:
+        raise SpecTypeError(f"{what} must be a list of names (or one comma-separated string); "
+                            f"got {type(value).__name__}") from None
+    bad = [v for v in items if not isinstance(v, str)]
+    if bad:
+        raise SpecTypeError(f"{what} must be names (strings); got {bad[0]!r}")
+    return items
+
+
+def check_attack_request(ss: SteadyState, *, gamma_e: float, gamma_bar: float,
+                         mu: float | None, noises: Any, eavesdroppers: Any, paths: int,
+                         steps: int, burn_in: int, seed: int, key: bytes | str,
+                         window: int | None = None, hypotheses: int | None = None,
+                         blocks_per_task: int = 4, processes: int = 1,
+                         concurrent: int = 1) -> dict[str, Any]:
+    """Every argument of :func:`simulate_attack` checked, and the size refused if too large.
+
+    Called by :func:`simulate_attack` and, before a cluster is started, by the
+    API (:func:`eavesguard.reports.api.attack.attack`): a bad or too large
+    request is refused in one line before any pilot, allocation or worker.
+    ``mu`` may be ``None`` when every noise is ``decoy:K`` (their share is
+    ``K / (K + 1)``).  ``concurrent``: tasks that run at once on a cluster.
+
+    Returns
+    -------
+    dict
+        The validated values (``noises`` and ``eavesdroppers`` as tuples,
+        ``key`` as bytes), keyed by argument name.
+
+    Raises
+    ------
+    SpecError, SpecTypeError
+        Naming the argument; sizes: :func:`models.eavesdroppers.sizes.check_attack_size`.
+    """
+    from eavesguard.models.eavesdroppers.estimators import EAVESDROPPERS
+
+    ge = as_probability(gamma_e, "gamma_e", low_open=False, high_open=True)
+    gb = as_probability(gamma_bar, "gamma_bar", low_open=False)
+    paths = as_positive_int(paths, "paths", minimum=2)
+    steps = as_positive_int(steps, "steps")
+    burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
+    seed = as_positive_int(seed, "seed", minimum=0)
+    if burn_in >= steps:
+        raise SpecError(f"burn_in must be shorter than steps; got burn_in = {burn_in}, "
+                        f"steps = {steps}")
+    eaves = check_eavesdroppers(as_names(eavesdroppers if eavesdroppers is not None
+                                       else EAVESDROPPERS, "eavesdroppers"))
+    names = tuple(dict.fromkeys(as_names(noises, "noises")))
+    if not names:
+        raise SpecError("give at least one noise (paper, matched, decoy:K)")
+    decoys = [parse_encoding_name(nm)[1] or 0 for nm in names]
+    if all(decoys):  # decoy columns only: their share is K/(K+1), mu is not used
+        mu = as_probability(mu, "mu", low_open=False) if mu is not None else 0.0
+    else:
+        mu = as_probability(mu, "mu")
+    labelled = [e for e in eaves if e in _DECOY_ONLY]
+    if labelled and not any(decoys):
+        raise SpecError(f"the eavesdropper(s) {', '.join(labelled)} run on decoy columns only "
+                        f"(they follow the decoy tracks); the noises {', '.join(names)} have "
+                        "none: add a decoy:K noise or choose other eavesdroppers")
+    raw_key = parse_key(key, "key")
+    if window is not None:
+        window = as_positive_int(window, "window")
+    if hypotheses is not None:
+        hypotheses = as_positive_int(hypotheses, "hypotheses")
+        if hypotheses > HYPOTHESES_LIMIT:
+            raise SpecError(f"hypotheses must be at most {HYPOTHESES_LIMIT} (the sets of a "
+                            f"block of paths are held in memory); got {hypotheses}")
+    blocks_per_task = as_positive_int(blocks_per_task, "blocks_per_task")
+    processes = as_positive_int(processes, "processes")
+    check_attack_size(paths=paths, steps=steps, n=ss.plant.A.shape[0], m=ss.plant.C.shape[0],
+                      decoys=decoys, rows=len(eaves), blocks_per_task=blocks_per_task,
+                      concurrent=max(processes, concurrent),
+                      window=window, hypotheses=hypotheses)
+    return {"gamma_e": ge, "gamma_bar": gb, "mu": mu, "noises": names,
+            "eavesdroppers": eaves, "paths": paths, "steps": steps, "burn_in": burn_in,
+            "seed": seed, "key": raw_key, "window": window, "hypotheses": hypotheses,
+            "blocks_per_task": blocks_per_task, "processes": processes}
+
+
 def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: float,
                     noises: Sequence[str] = ("paper", "matched", "decoy:4"),
                     eavesdroppers: Sequence[str] | None = None, paths: int = 10_000,
@@ -460,33 +551,19 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
     -------
     AttackTable
     """
-    from eavesguard.models.eavesdroppers.estimators import EAVESDROPPERS
     from eavesguard.models.system.indicator import key_fingerprint
 
-    ge = as_probability(gamma_e, "gamma_e", low_open=False, high_open=True)
-    gb = as_probability(gamma_bar, "gamma_bar", low_open=False)
-    mu = as_probability(mu, "mu")
-    paths = as_positive_int(paths, "paths", minimum=2)
-    steps = as_positive_int(steps, "steps")
-    burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
-    if burn_in >= steps:
-        raise SpecError(f"burn_in must be shorter than steps; got burn_in = {burn_in}, "
-                        f"steps = {steps}")
-    eaves = check_eavesdroppers(list(eavesdroppers if eavesdroppers is not None
-                                     else EAVESDROPPERS))
-    names = tuple(dict.fromkeys(noises))
-    if not names:
-        raise SpecError("give at least one noise (paper, matched, decoy:K)")
-    for nm in names:
-        parse_encoding_name(nm)
-    raw_key = parse_key(key, "key")
-    if window is not None:
-        window = as_positive_int(window, "window")
-    if hypotheses is not None:
-        hypotheses = as_positive_int(hypotheses, "hypotheses")
-        if hypotheses > HYPOTHESES_LIMIT:
-            raise SpecError(f"hypotheses must be at most {HYPOTHESES_LIMIT} (the sets of a "
-                            f"block of paths are held in memory); got {hypotheses}")
+    r = check_attack_request(ss, gamma_e=gamma_e, gamma_bar=gamma_bar, mu=mu, noises=noises,
+                             eavesdroppers=eavesdroppers, paths=paths, steps=steps,
+                             burn_in=burn_in, seed=seed, key=key, window=window,
+                             hypotheses=hypotheses, blocks_per_task=blocks_per_task,
+                             processes=processes, concurrent=getattr(mapper, "workers", 1))
+    ge, gb, mu, eaves, names = r["gamma_e"], r["gamma_bar"], r["mu"], r["eavesdroppers"], \
+        r["noises"]
+    paths, steps, burn_in, seed, raw_key = r["paths"], r["steps"], r["burn_in"], r["seed"], \
+        r["key"]
+    window, hypotheses, blocks_per_task, processes = r["window"], r["hypotheses"], \
+        r["blocks_per_task"], r["processes"]
     windows, columns = {}, []
     for nm in names:
         info = _mixture_sizes(ss, nm, eaves, mu=mu, gamma_e=ge, key=raw_key, seed=seed,
@@ -500,9 +577,7 @@ def simulate_attack(ss: SteadyState, *, gamma_e: float, gamma_bar: float, mu: fl
                                info.get("hypotheses") or _HYPOTHESES_START, levels))
     cfg = _config(ss, columns, gamma_e=ge, key=raw_key, seed=seed, paths=paths, steps=steps,
                   burn_in=burn_in)
-    tasks = attack_tasks(cfg, blocks_per_task=as_positive_int(blocks_per_task,
-                                                              "blocks_per_task"))
-    processes = as_positive_int(processes, "processes")
+    tasks = attack_tasks(cfg, blocks_per_task=blocks_per_task)
     pool = nullcontext(mapper) if mapper is not None else (
         process_pool_mapper(processes) if processes > 1 and len(tasks) > 1
         else nullcontext(serial_map))

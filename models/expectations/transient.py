@@ -61,7 +61,8 @@ from eavesguard.models.detection.shiryaev import DetectorParameters
 from eavesguard.models.expectations.steady import SteadyState
 from eavesguard.models.expectations.trajectory import sensor_covariances
 
-__all__ = ["AlarmStream", "alarm_stream", "check_horizon", "legit_traces", "eaves_traces",
+__all__ = ["AlarmStream", "alarm_stream", "check_horizon", "check_transient_size",
+           "MAX_TRANSIENT_WORK", "legit_traces", "eaves_traces",
            "independent_legit_traces", "TRANSIENT_GRID", "SURVIVAL_FLOOR"]
 
 #: Default log-odds grid cells of the transient; coarser than the threshold design's 8192:
@@ -69,6 +70,11 @@ __all__ = ["AlarmStream", "alarm_stream", "check_horizon", "legit_traces", "eave
 #: at 2048 cells differ from those at 8192 by about 3e-6 (2e-4 relative), far below the
 #: standard error of a 10^5-path Monte Carlo (benchmarks/transient.md).
 TRANSIENT_GRID = 2048
+#: Most work of one grid pass, ``steps x grid cells x n^2``: 200,000 steps of a two-state
+#: plant on the default grid.  Measured: 40,000 steps of the paper's plant take 10 s over
+#: the start-up with the error estimate (2048 + 1024 + 512 cells), 5.7e7 cell-moments/s.
+MAX_TRANSIENT_WORK = 200_000 * TRANSIENT_GRID * 4
+TRANSIENT_CELL_RATE = 5.7e7
 #: Surviving (not yet alarmed) mass below which the grid pass stops: the remaining
 #: contributions are below the rounding of the totals (which are of order one).
 SURVIVAL_FLOOR = 1e-18
@@ -117,6 +123,33 @@ class AlarmStream:
         return out
 
 
+def check_transient_size(steps: int, n: int, grid: int = TRANSIENT_GRID) -> None:
+    """Refuse a transient whose grid pass would not finish in reasonable time, before it starts.
+
+    Every step moves an ``n x n`` moment through each of the ``grid`` cells,
+    so the work is ``steps * grid * n^2``; :data:`MAX_TRANSIENT_WORK` is
+    200,000 steps of a two-state plant on the default grid (about 30 s, and
+    as much again for the grid error estimate).  Memory is small
+    (``O(steps n^2)``): time is the limit.
+
+    Raises
+    ------
+    SpecError
+        Naming the horizon, the limit and the longest horizon at this ``n`` and grid.
+    """
+    work = steps * grid * n * n
+    if work > MAX_TRANSIENT_WORK:
+        longest = MAX_TRANSIENT_WORK // (grid * n * n)
+        raise SpecError(
+            f"detector.horizon = {steps:,} steps is too long for the exact transient: "
+            f"{steps:,} steps x {grid:,} grid cells x n^2 = {n * n} is {work:.3g}, above the "
+            f"limit of {MAX_TRANSIENT_WORK:.3g} (about "
+            f"{MAX_TRANSIENT_WORK / TRANSIENT_CELL_RATE:.0f} s at {TRANSIENT_CELL_RATE:.2g} "
+            "cell-moments/s); the longest horizon at this plant "
+            f"size is {longest:,} steps: lower detector.horizon (the window metrics need only "
+            "attack_time + design.window steps)")
+
+
 def check_horizon(attack_time: int, steps: int) -> tuple[int, int]:
     """Validated ``(attack_time, steps)``: the attack must fall inside the horizon."""
     steps = as_positive_int(steps, "steps", minimum=2)
@@ -155,6 +188,7 @@ def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: floa
     AlarmStream
     """
     attack, steps = check_horizon(attack_time, steps)
+    check_transient_size(steps, ss.plant.A.shape[0], as_positive_int(grid, "grid", minimum=4))
     params = DetectorParameters(gamma, gamma_bar, kappa)
     c = float(logit(as_probability(h, "h")))
     g = LogOddsGrid(params, c, as_positive_int(grid, "grid", minimum=4))

@@ -91,7 +91,9 @@ def parse_key(key: str | bytes, name: str = "key") -> bytes:
         try:
             raw = bytes.fromhex(key)
         except ValueError:
-            raise SpecError(f"{name} must be a hex string (0-9, a-f); got a string of "
+            hint = " (the keyword for a fresh key is 'random', lower case)" \
+                if key.strip().lower() == "random" else ""
+            raise SpecError(f"{name} must be a hex string (0-9, a-f){hint}; got a string of "
                             f"{len(key)} characters that is not hex") from None
     else:
         raise SpecTypeError(f"{name} must be a hex string or bytes; got {type(key).__name__}")
@@ -140,7 +142,7 @@ def resolve_key(key: str | bytes | None, seed: int) -> tuple[bytes, str]:
     """
     if key is None:
         return key_from_seed(seed), KeySource.DERIVED
-    if isinstance(key, str) and key.strip().lower() == KeySource.RANDOM:
+    if isinstance(key, str) and key == KeySource.RANDOM:  # the keyword exactly, as documented
         return random_key(), KeySource.RANDOM
     return parse_key(key, "key"), KeySource.GIVEN
 

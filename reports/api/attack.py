@@ -127,34 +127,52 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     True
     """
     from eavesguard.models.base.errors import SpecError
-    from eavesguard.models.eavesdroppers.table import simulate_attack
+    from eavesguard.models.base.validation import as_positive_int
+    from eavesguard.models.eavesdroppers.table import (
+        as_names,
+        check_attack_request,
+        simulate_attack,
+    )
     from eavesguard.models.expectations.steady import steady_state
     from eavesguard.models.system.indicator import resolve_key
 
     spec = _spec(spec)
+    if spec.multi_plant:
+        raise SpecError(f"attack simulates one plant; this spec has {len(spec.plants)} plants "
+                        "([[plants]]): write a spec with the one [plant] to attack")
     spec.channel.require_iid("eavesguard attack")
     sim, enc = spec.simulation, spec.encoding
     mu = enc.mu if mu is None else mu
-    if mu is None:
-        raise SpecError("attack needs a noise share: set encoding.mu in the spec or pass mu")
-    seed = sim.seed if seed is None else seed
+    names = as_names(noises, "noises") if noises is not None else None
+    if mu is None and not (names and all(n.startswith("decoy:") for n in names)):
+        what = ("the channel is given as intervals, so mu is designed ('eavesguard design' "
+                "prints it)" if spec.channel.is_interval else "the spec gives no encoding.mu")
+        raise SpecError("attack needs the noise share mu of the paper and matched columns, and "
+                        f"{what}: set encoding.mu in the spec, pass mu (--mu), or ask only for "
+                        "decoy:K columns (--noise decoy:K)")
+    seed = sim.seed if seed is None else as_positive_int(seed, "seed", minimum=0)
     if key is None and enc.key is not None:
         raw, key_source = resolve_key(enc.key, seed)[0], "spec"
     else:
         raw, key_source = resolve_key(key, seed)
-    steps = sim.steps if steps is None else steps
+    steps = sim.steps if steps is None else as_positive_int(steps, "steps")
     burn_in = min(sim.burn_in, steps // 2) if burn_in is None else burn_in
-    names = tuple(noises) if noises else default_noises(
-        spec if enc.mu is not None else _with_mu(spec, mu))
+    names = names or default_noises(spec if enc.mu is not None else _with_mu(spec, mu))
     ch = spec.channel.nominal()
     ss = steady_state(spec.plant)
+    paths = sim.paths if paths is None else paths
+    check_attack_request(ss, gamma_e=ch.gamma_e, gamma_bar=ch.gamma_bar, mu=mu, noises=names,
+                         eavesdroppers=eavesdroppers, paths=paths, steps=steps, burn_in=burn_in,
+                         seed=seed, key=raw, window=window, hypotheses=hypotheses,
+                         processes=processes, concurrent=workers if isinstance(workers, int)
+                         else 1)  # refused before a cluster starts
     from eavesguard.reports.progress import progress_bar
 
     with _mapper(workers, scheduler, timeout) as mapper, \
             progress_bar("eavesguard attack", enabled=progress) as bar:
         table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=ch.gamma_bar, mu=mu,
                                 noises=names, eavesdroppers=eavesdroppers,
-                                paths=sim.paths if paths is None else paths, steps=steps,
+                                paths=paths, steps=steps,
                                 burn_in=burn_in, seed=seed, key=raw, window=window,
                                 hypotheses=hypotheses, mapper=mapper, processes=processes,
                                 progress=bar)
