@@ -74,6 +74,19 @@ def test_tracks_is_the_labelled_floor_paper_plant(paper_ss, channel):
         settling_steps(paper_ss, K, channel) for K in (1, 3))
 
 
+@pytest.mark.parametrize("channel", [0.3, BURSTY], ids=["iid", "gilbert-elliott"])
+def test_tracks_steady_state_is_the_steady_labelled_floor(paper_ss, channel):
+    """Past 60 steps L_lab(s) is its limit to 1e-9 on this plant: the steady L_lab itself
+    lies in the table's interval."""
+    tab = simulate_attack(paper_ss, gamma_e=channel, gamma_bar=0.5, mu=0.8,
+                          noises=("decoy:2", "decoy:5"), eavesdroppers=("tracks",),
+                          paths=4096, steps=260, burn_in=60, seed=26, key=KEY)
+    for nz in tab.noises:
+        c, steady = tab.cell(nz, "tracks"), tab.certificate[nz]["labelled"]
+        assert tab.floor_window[nz] == pytest.approx(steady, rel=1e-9)
+        assert c.mse_ci[0] <= steady <= c.mse_ci[1], (nz, c.mse_ci, steady)
+
+
 @pytest.mark.parametrize("channel", [0.2, BURSTY], ids=["iid", "gilbert-elliott"])
 def test_tracks_is_the_labelled_floor_random_3_state_plant(random3_ss, channel):
     tab = simulate_attack(random3_ss, gamma_e=channel, gamma_bar=0.5, mu=0.5,
