@@ -13,10 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.design.lmi.pieces import subdivided_eaves_bound
+from eavesguard.design.lmi.pieces import EavesPieces, subdivided_eaves_bound
 from eavesguard.design.mu.outer import objective_and_slope
 from eavesguard.design.mu.results import Certificate, PlantDesign, WorstCase
 from eavesguard.design.settings import CERT_RTOL, WORST_CASE_POINTS
+from eavesguard.models.base.validation import present
 from eavesguard.models.expectations.steady import eaves_error_trace, legit_error_trace
 
 __all__ = ["plant_designs", "shared_worst_case", "certified_threshold"]
@@ -29,7 +30,8 @@ def _certify(p: Any, mu: float, points: int) -> tuple[Certificate, WorstCase | N
     bx = lmi_x.solve(tuple(g + (1.0 - g) * mu for g in p.gb_vertices), solver_options=p.opts)
     robust = len(p.gb_vertices) == 2 or p.robust_e
     gbs = np.linspace(p.gb_vertices[0], p.gb_vertices[-1], points if len(p.gb_vertices) == 2 else 1)
-    Js = legit_error_trace(p.ss, gbs, np.full_like(gbs, mu))  # dense, analytic (Lemma 2)
+    # dense, analytic (Lemma 2)
+    Js = np.asarray(legit_error_trace(p.ss, gbs, np.full_like(gbs, mu)))
     i = int(np.argmax(Js))
     J_ref = float(Js[i])
     pieces = None
@@ -83,12 +85,12 @@ def _threshold_pair(p: Any, level: float) -> tuple[float, float]:
     return p.min_mu_for(level) if p.J_e_at_one >= level else float("nan"), p.ge_vertices[0]
 
 
-def _pieces(p: Any, mu: float) -> Any:
+def _pieces(p: Any, mu: float) -> EavesPieces:
     """The subdivided certificate of plant ``p`` at ``mu``, computed once per design."""
     memo = p.__dict__.setdefault("_pieces_at", {})
     if mu not in memo:
-        memo[mu] = subdivided_eaves_bound(p.ss, *p.ge_vertices, mu, p.worst,
-                                          solver_options=p.opts)
+        lo, hi = p.ge_vertices
+        memo[mu] = subdivided_eaves_bound(p.ss, lo, hi, mu, p.worst, solver_options=p.opts)
     return memo[mu]
 
 
@@ -143,7 +145,7 @@ def shared_worst_case(worst: WorstCase | None, designs: list[PlantDesign], lo: f
     """The critical plant's worst case with the thresholds shared over the plants."""
     if worst is None or len(designs) == 1:
         return worst
-    ws = [d.worst_case for d in designs]
+    ws = [present(d.worst_case, "the worst case of an interval channel") for d in designs]
     k = int(np.argmax([w.mu_open_loop for w in ws]))
     mu_op = max(w.mu_open_loop for w in ws)
     cert_op = max(w.mu_open_loop_certified for w in ws)

@@ -81,7 +81,7 @@ from eavesguard.design.settings import (
 )
 from eavesguard.models.base.choices import Aggregate, Binding, ChannelModel, Objective, Outer
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError, SpecTypeError
-from eavesguard.models.base.validation import as_choice
+from eavesguard.models.base.validation import as_choice, present
 from eavesguard.models.expectations.analysis import admissible_interval
 from eavesguard.models.expectations.steady import (
     SteadyState,
@@ -108,8 +108,8 @@ class _Plant:
         self.tr = ss.trace_P_open_loop
         self.curves = PlantCurves(ss)
         gb, ge = channel.interval("gamma_bar"), channel.interval("gamma_e")
-        self.gb_vertices = (gb.lo, gb.hi) if gb.lo < gb.hi else (gb.lo,)
-        self.ge_vertices = (ge.lo, ge.hi) if ge.lo < ge.hi else (ge.lo,)
+        self.gb_vertices: tuple[float, ...] = (gb.lo, gb.hi) if gb.lo < gb.hi else (gb.lo,)
+        self.ge_vertices: tuple[float, ...] = (ge.lo, ge.hi) if ge.lo < ge.hi else (ge.lo,)
         self.gb_worst = gb.hi  # J increases with gamma_bar (design.lmi docstring)
         self.robust_e = len(self.ge_vertices) == 2
         self.opts = solver_options
@@ -134,7 +134,7 @@ class _Plant:
     def min_mu_for(self, level: float) -> float:
         """Smallest ``mu`` with ``J_e >= level`` (at the worst ``gamma_e`` of an interval)."""
         if not self.robust_e:
-            return float(max(self.line.mu_at(level), 0.0))
+            return max(float(self.line.mu_at(level)), 0.0)
         return self.worst.threshold(level)[0]
 
     def check(self) -> None:
@@ -432,7 +432,8 @@ def _outer_search(probs: list[_Plant], lmis: list[LmiPlant] | None, design: Desi
         return aggregate(*per_plant(np.atleast_1d(mu)), how)[1]
 
     def lmi_slope(mu: float) -> float:
-        vs, ss_ = zip(*(lp.objective(name, mu) for lp in lmis), strict=True)
+        plants = present(lmis, "the LMI plants of the LMI outer search")
+        vs, ss_ = zip(*(lp.objective(name, mu) for lp in plants), strict=True)
         return float(aggregate(np.array(vs)[:, None], np.array(ss_)[:, None], how)[1][0])
 
     evals = 0

@@ -176,7 +176,7 @@ class _MarkovPlant:
         """Exact ``J_e`` (point chain: affine in ``mu``) or the certified ``min J_e`` (box)."""
         if self._line is None:
             return _each(lambda m: self.eaves_lmi.solve(m, solver_options=self.opts).bound, mu)
-        j0, j1 = self._line
+        j0, j1 = np.asarray(self._line)
         return j0 + np.asarray(mu, dtype=float) * (j1 - j0) if np.ndim(mu) else \
             float(j0 + mu * (j1 - j0))
 
@@ -215,8 +215,8 @@ def _objective(name: str, J: Any, J_e: Any) -> Any:
     return J_e - J if name == "difference" else (J_e - J) / J
 
 
-def _search(f: Callable[[float], float], lo: float, hi: float, points: int,
-            xatol: float) -> tuple[float, int]:
+def _search(f: Callable[[float | np.ndarray], float | np.ndarray], lo: float, hi: float,
+            points: int, xatol: float) -> tuple[float, int]:
     """Grid over ``[lo, hi]``, then bounded Brent in the best bracket; returns the argmax."""
     if hi - lo <= xatol:
         return lo, 1

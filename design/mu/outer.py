@@ -53,7 +53,7 @@ the left, both rigorous for a convex increasing ``J``).
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
@@ -78,15 +78,21 @@ ScalarFn = Callable[[float], float]
 SlopeFn = Callable[[np.ndarray], np.ndarray]
 
 
+@overload
 def objective_and_slope(name: str, J: np.ndarray, dJ: np.ndarray, J_e: np.ndarray,
-                        dJ_e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                        dJ_e: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+@overload
+def objective_and_slope(name: str, J: np.ndarray, dJ: float, J_e: np.ndarray,
+                        dJ_e: float) -> tuple[np.ndarray, np.ndarray | float]: ...
+def objective_and_slope(name: str, J: np.ndarray, dJ: np.ndarray | float, J_e: np.ndarray,
+                        dJ_e: np.ndarray | float) -> tuple[np.ndarray, np.ndarray | float]:
     """Objective value and derivative (or supergradient) in ``mu``.
 
     Parameters
     ----------
     name : {"difference", "relative"}
         ``J_e - J`` or ``(J_e - J) / J`` (fig:relperformance).
-    J, dJ : ndarray
+    J, dJ : ndarray (dJ: or 0.0 for the value alone)
         User's ``tr E[P]`` and its derivative in ``mu``.
     J_e, dJ_e : ndarray
         Eavesdropper's ``tr E[P^e]`` (or certified lower bound) and its slope.
