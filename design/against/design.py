@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
+from eavesguard.models.base.validation import present
 from eavesguard.models.eavesdroppers.decoys import certificate_steady
 from eavesguard.models.eavesdroppers.table import choose_decoy_sizes, choose_window, simulate_attack
 from eavesguard.models.expectations.steady import SteadyState, legit_error_trace
@@ -88,7 +89,8 @@ class AgainstDesign:
 
     def __str__(self) -> str:
         tr = self.trace_P_open_loop
-        eve = self.certified_eaves_error if self.against == "certified" else self.eaves_error
+        eve = present(self.certified_eaves_error if self.against == "certified"
+                      else self.eaves_error, f"the eavesdropper's error against {self.against}")
         return (f"AgainstDesign({self.against}: {self.encoding}, mu = {self.mu:.4g}, "
                 f"J = {self.J / tr:.3f} tr P_OP, eavesdropper {eve / tr:.3f} tr P_OP)")
 
@@ -182,7 +184,8 @@ def design_mmse(ss: SteadyState, *, gamma_e: float, gamma_bar: float, legit_budg
     run = dict(paths=paths, steps=steps, burn_in=burn_in, seed=seed, key=key, mapper=mapper)
     k_max = int(np.floor(mu_max / (1.0 - mu_max) + 1e-9))
     # one mmse window per encoding, grown at the largest share (the longest memory)
-    pilot = dict(gamma_e=gamma_e, key=key, seed=seed, steps=steps, burn_in=burn_in, paths=paths)
+    pilot: dict[str, Any] = dict(gamma_e=gamma_e, key=key, seed=seed, steps=steps,
+                                 burn_in=burn_in, paths=paths)
     W = choose_window(ss, "matched", mu=mu_max, **pilot)[0]
     meas = dict(gamma_e=gamma_e, gamma_bar=gamma_bar, run=run, window=W)
     mus = list(np.linspace(mu_max / grid, mu_max, grid))

@@ -44,6 +44,7 @@ from eavesguard.design.settings import MU_UPPER_MARGIN
 from eavesguard.design.threshold.design import false_alarm_curve, threshold_design
 from eavesguard.models.base.choices import ThresholdMethod
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
+from eavesguard.models.base.validation import present
 from eavesguard.models.expectations.steady import SteadyState, steady_state
 from eavesguard.models.expectations.transient import TRANSIENT_GRID, alarm_stream
 from eavesguard.models.expectations.transient_window import (
@@ -275,7 +276,7 @@ def _scan(problem: _Problem, lo: float, hi: float, budget: float, h_max: float
     log_h, refined = _golden(value, a, b)
     if values[i] >= refined:  # keep the scanned point unless refinement improved it
         log_h = float(grid[i])
-    mu, _, binding = results[log_h]
+    mu, _, binding = present(results[log_h], "the inner result of a feasible threshold")
     return mu, math.exp(log_h), binding, cheapest[0]
 
 
@@ -354,9 +355,11 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
     t3 = time.perf_counter()
     return TransientDesign(
         mu=mu, h=h, transient=joint, separate=separate, binding=binding, h_binding=h_binding,
-        feasible_mu=(lo, hi), h_max=threshold.h, pfa_target=detector.pfa,
+        feasible_mu=(lo, hi), h_max=threshold.h,
+        pfa_target=present(detector.pfa, "detector.pfa (checked by _check_inputs)"),
         confidence=detector.confidence, pfa_sampled=float(curve.pfa[0]),
-        pfa_upper=float(curve.pfa_upper[0]), paths=detector.paths, seed=detector.seed,
+        pfa_upper=float(present(curve.pfa_upper, "pfa_upper of a sampled curve")[0]),
+        paths=detector.paths, seed=detector.seed,
         budget=budget, evaluations=problem.evaluations, grid=grid,
         timings={"steady_and_threshold_s": t1 - t0, "search_s": t2 - t1, "final_s": t3 - t2},
         notes=notes)

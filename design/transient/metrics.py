@@ -13,6 +13,7 @@ from dataclasses import replace
 
 from eavesguard.design.threshold.design import threshold_design
 from eavesguard.models.base.errors import SpecError
+from eavesguard.models.base.validation import present
 from eavesguard.models.expectations.steady import steady_state
 from eavesguard.models.expectations.transient import TRANSIENT_GRID
 from eavesguard.models.expectations.transient_window import (
@@ -25,9 +26,9 @@ __all__ = ["transient_from_spec"]
 
 
 def _threshold(spec: Spec, h: float | None) -> tuple[float, tuple[str, ...]]:
-    det = spec.detector
     if h is not None:
         return h, ("h given",)
+    det = present(spec.detector, "the [detector] section (checked by transient_from_spec)")
     if det.h is not None:
         return det.h, ("h from detector.h",)
     if det.pfa is None:
