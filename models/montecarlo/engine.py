@@ -35,7 +35,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -76,6 +76,9 @@ from eavesguard.models.montecarlo.stats import (
 )
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.indicator import KeyedIndicator, bernoulli_threshold, resolve_key
+
+if TYPE_CHECKING:  # the spec module loads tomllib (about 0.1 s): not for the workers
+    from eavesguard.models.system.spec import Spec
 
 __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DEFAULT_CHUNK_PATHS",
@@ -444,7 +447,7 @@ def _lossless(p: float) -> int:
     return (1 << 64) - 1 if p >= 1.0 else bernoulli_threshold(p)
 
 
-def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = None,
+def simulate_spec(spec: Spec, *, mu: float | None = None, paths: int | None = None,
                   steps: int | None = None, seed: int | None = None,
                   attack_time: int | None = None, detector: str | None = None,
                   burn_in: int | None = None, keep_paths: int = 0,
@@ -475,6 +478,7 @@ def simulate_spec(spec: Any, *, mu: float | None = None, paths: int | None = Non
     -------
     SimulationResult
     """
+    overrides: dict[str, Any]
     overrides = {k: v for k, v in (("paths", paths), ("steps", steps), ("seed", seed),
                                    ("attack_time", attack_time), ("detector", detector),
                                    ("burn_in", burn_in)) if v is not None}

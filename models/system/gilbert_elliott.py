@@ -33,7 +33,7 @@ __all__ = ["GilbertElliott", "gilbert_elliott_from_table",
 _KEYS = ("model", "loss", "p_gb", "p_bg")
 
 
-def probability_or_interval(value: Any, name: str, *, closed: bool = True) -> Any:
+def probability_or_interval(value: Any, name: str, *, closed: bool = True) -> float | Interval:
     """A probability, or an interval ``[lo, hi]`` of them.
 
     Parameters
@@ -65,15 +65,15 @@ def probability_or_interval(value: Any, name: str, *, closed: bool = True) -> An
     return as_probability(value, name, low_open=not closed, high_open=not closed)
 
 
-def _ends(p: Any) -> tuple[float, ...]:
+def _ends(p: float | Interval) -> tuple[float, ...]:
     return (p.lo, p.hi) if isinstance(p, Interval) else (p,)
 
 
-def _mid(p: Any) -> float:
+def _mid(p: float | Interval) -> float:
     return p.nominal if isinstance(p, Interval) else p
 
 
-def _plain(p: Any) -> Any:
+def _plain(p: float | Interval) -> float | list[float]:
     return [p.lo, p.hi] if isinstance(p, Interval) else p
 
 

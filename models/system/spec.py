@@ -17,11 +17,12 @@ import select
 import stat
 import time
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from numbers import Real
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -362,7 +363,10 @@ def _plant(table: Any, section: str, name: str) -> PlantSpec:
                      Sigma0=table.get("Sigma0"), name=nm)
 
 
-def _section(doc: dict, name: str, cls: type, keys: tuple[str, ...]) -> Any:
+T = TypeVar("T")
+
+
+def _section(doc: dict, name: str, cls: Callable[..., T], keys: tuple[str, ...]) -> T:
     table = _check_keys(doc.get(name, {}), name, keys)
     return cls(**table)
 
