@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
+from eavesguard.models.base.executors import Mapper
 from eavesguard.models.base.validation import present
 from eavesguard.models.eavesdroppers.decoys import certificate_steady
 from eavesguard.models.eavesdroppers.table import choose_decoy_sizes, choose_window, simulate_attack
@@ -161,7 +162,7 @@ def _measure(ss, noise, mu, *, gamma_e, gamma_bar, run, window, hypotheses=None)
 
 def design_mmse(ss: SteadyState, *, gamma_e: float, gamma_bar: float, legit_budget: float,
                 eaves_epsilon: float, paths: int, steps: int, burn_in: int, seed: int,
-                key: bytes | str, grid: int = 5, mapper: Any = None) -> AgainstDesign:
+                key: bytes | str, grid: int = 5, mapper: Mapper | None = None) -> AgainstDesign:
     """The encoding and ``mu`` maximising the measured ``J_e* - J`` (docs/theory.md §5).
 
     Candidates: ``matched`` at ``grid`` values of ``mu`` up to the budget's

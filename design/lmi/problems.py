@@ -42,8 +42,9 @@ import threading
 import time
 import warnings
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import cvxpy as cp
 import numpy as np
@@ -450,7 +451,10 @@ class RobustConfidentialityLMI:
 CACHE_SIZE = 64
 
 
-def cached_lmi(cls: type, ss: SteadyState, *, vertices: int) -> Any:
+L = TypeVar("L")
+
+
+def cached_lmi(cls: Callable[..., L], ss: SteadyState, *, vertices: int) -> L:
     """A built LMI problem of class ``cls`` for this plant, reused across designs.
 
     Problems are keyed by the matrices they hold as constants (``A``, ``Q``,
@@ -463,7 +467,7 @@ def cached_lmi(cls: type, ss: SteadyState, *, vertices: int) -> Any:
     return cached_problem(key, ss, lambda: cls(ss, vertices=vertices))
 
 
-def cached_problem(key: tuple, ss: SteadyState, build: Any) -> Any:
+def cached_problem(key: tuple, ss: SteadyState, build: Callable[[], L]) -> L:
     """The problem cached under ``key`` in this thread, built by ``build()`` if absent.
 
     The cache keeps the :data:`CACHE_SIZE` most recently used problems; a reused

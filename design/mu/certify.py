@@ -35,6 +35,7 @@ def _certify(p: Any, mu: float, points: int) -> tuple[Certificate, WorstCase | N
     i = int(np.argmax(Js))
     J_ref = float(Js[i])
     pieces = None
+    slack_Y: tuple[float, ...]
     if p.robust_e:  # subdivided certificate, tight to EAVES_CERT_RTOL (design.eaves_pieces)
         pieces = _pieces(p, mu)
         crit = pieces.critical

@@ -53,7 +53,7 @@ import importlib
 import math
 import time
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -90,6 +90,9 @@ from eavesguard.models.expectations.steady import (
 from eavesguard.models.system.channels import ChannelSpec, Interval
 from eavesguard.models.system.plant import PlantSpec
 from eavesguard.models.system.spec import DesignSpec, DetectorSpec
+
+if TYPE_CHECKING:  # imported on use (a detector is optional)
+    from eavesguard.design.threshold.design import ThresholdDesign
 
 __all__ = ["design_mu", "design_mu_grid", "certify_mu"]
 
@@ -255,7 +258,8 @@ def certify_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec, mu
     return tuple(plant_designs(probs, m, design.objective))
 
 
-def _threshold(detector: DetectorSpec | None, channel: ChannelSpec) -> tuple[Any, list[str]]:
+def _threshold(detector: DetectorSpec | None, channel: ChannelSpec
+               ) -> tuple[ThresholdDesign | None, list[str]]:
     if detector is None:
         return None, []
     if detector.pfa is None and detector.h is None:

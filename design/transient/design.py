@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -216,7 +217,7 @@ def _inner(metrics: WindowMetrics, lo: float, hi: float, budget: float
     return mu, float(value[i]), binding
 
 
-def _golden(value: Any, a: float, b: float) -> tuple[float, float]:
+def _golden(value: Callable[[float], float], a: float, b: float) -> tuple[float, float]:
     """Golden-section maximum of ``value`` on ``[a, b]`` (log ``h``), with the best point seen."""
     r = (math.sqrt(5.0) - 1.0) / 2.0
     c, d = b - r * (b - a), a + r * (b - a)
