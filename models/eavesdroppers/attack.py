@@ -196,7 +196,8 @@ class _Column:
         return self.indicator.noise_mask(self.paths, start, count).T
 
 
-def _packet(cfg, c: _Column, x_s, x_prev, dr, j, keyed) -> Observation:
+def _packet(cfg: AttackConfig, c: _Column, x_s: np.ndarray, x_prev: np.ndarray, dr: _Draws,
+            j: int, keyed: np.ndarray) -> Observation:
     """The packet sent at this step and what the eavesdroppers learn about it."""
     col, B = c.col, cfg.B_innov
     if col.decoys:

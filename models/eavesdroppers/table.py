@@ -26,6 +26,7 @@ from eavesguard.models.eavesdroppers.attack import (
     BLOCK_PATHS,
     STEP_SCALE,
     STEP_SQ_SCALE,
+    AttackChunk,
     AttackConfig,
     EncodingColumn,
     attack_tasks,
@@ -214,7 +215,8 @@ def _column(ss: SteadyState, name: str, mu: float, gamma_e: float, eaves: tuple[
                           model=model, eavesdroppers=rows)
 
 
-def _config(ss, columns, *, gamma_e, key, seed, paths, steps, burn_in) -> AttackConfig:
+def _config(ss: SteadyState, columns: Sequence[EncodingColumn], *, gamma_e: float, key: bytes,
+            seed: int, paths: int, steps: int, burn_in: int) -> AttackConfig:
     kf = ss.filter
     P_cond = ss.P_open_loop - ss.P_bar
     return AttackConfig(A=ss.plant.A, B_innov=kf.K @ np.linalg.cholesky(kf.innovation_cov),
@@ -224,7 +226,8 @@ def _config(ss, columns, *, gamma_e, key, seed, paths, steps, burn_in) -> Attack
                         paths=paths, steps=steps, burn_in=burn_in)
 
 
-def _pilot_chunk(ss, col, *, gamma_e, key, seed, steps, burn_in, paths):
+def _pilot_chunk(ss: SteadyState, col: EncodingColumn, *, gamma_e: float, key: bytes, seed: int,
+                 steps: int, burn_in: int, paths: int) -> AttackChunk:
     """One column on the pilot: ``min(paths, BLOCK_PATHS)`` x ``min(steps, burn_in + 400)``."""
     cfg = _config(ss, [col], gamma_e=gamma_e, key=key, seed=seed,
                   paths=max(2, min(paths, BLOCK_PATHS)), steps=min(steps, burn_in + 400),
@@ -232,8 +235,9 @@ def _pilot_chunk(ss, col, *, gamma_e, key, seed, steps, burn_in, paths):
     return run_attack_task(attack_tasks(cfg, blocks_per_task=1)[0])
 
 
-def _pilot(ss, name, *, mu, gamma_e, key, seed, steps, burn_in, paths, window,
-           hypotheses, memo=None) -> float:
+def _pilot(ss: SteadyState, name: str, *, mu: float, gamma_e: float, key: bytes, seed: int,
+           steps: int, burn_in: int, paths: int, window: int, hypotheses: int,
+           memo: dict[tuple[int, int], float] | None = None) -> float:
     """The mmse error (x tr P_OP) of one column on the pilot paths.
 
     ``memo``: a dict of the sizes already run, ``(window, hypotheses) -> error``
@@ -367,7 +371,8 @@ def choose_decoy_sizes(ss: SteadyState, name: str, *, mu: float, gamma_e: float,
     return {"window": W, "change": change, "hypotheses": M, "hypotheses_change": mchange}
 
 
-def _mixture_sizes(ss, name, eaves, *, window, hypotheses, **pilot) -> dict:
+def _mixture_sizes(ss: SteadyState, name: str, eaves: tuple[str, ...], *, window: int | None,
+                   hypotheses: int | None, **pilot: Any) -> dict:
     """The mmse window (and for decoys the hypotheses), given or grown; {} without mmse."""
     if "mmse" not in eaves:
         return {}
@@ -380,7 +385,8 @@ def _mixture_sizes(ss, name, eaves, *, window, hypotheses, **pilot) -> dict:
     return {"window": W, "change": change}
 
 
-def _cells(ss, cfg, chunk, J, paths) -> list[AttackCell]:
+def _cells(ss: SteadyState, cfg: AttackConfig, chunk: AttackChunk, J: dict[str, float],
+           paths: int) -> list[AttackCell]:
     tr_op = ss.trace_P_open_loop
     cells = []
     for ci, col in enumerate(cfg.columns):

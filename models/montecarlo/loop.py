@@ -196,7 +196,8 @@ class _Blocks:
         return v.sum(axis=-1)
 
 
-def _alarm(cfg, rec, alarmed, tau, lam, ks):
+def _alarm(cfg: LoopConfig, rec: ShiryaevRecursion | HmmShiryaevRecursion,
+           alarmed: np.ndarray, tau: np.ndarray, lam: np.ndarray, ks: range) -> np.ndarray:
     """Shiryaev alarm over one step block; ``active[j]``: encoding on at step ``ks[j]``."""
     active = np.empty(lam.shape, dtype=bool)
     for j, k in enumerate(ks):
