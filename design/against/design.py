@@ -152,7 +152,8 @@ def _budget_mu(ss: SteadyState, gamma_bar: float, budget: float) -> float:
     return lo
 
 
-def _measure(ss, noise, mu, *, gamma_e, gamma_bar, run, window, hypotheses=None) -> dict:
+def _measure(ss: SteadyState, noise: str, mu: float, *, gamma_e: float, gamma_bar: float,
+             run: dict[str, Any], window: int, hypotheses: int | None = None) -> dict:
     tab = simulate_attack(ss, gamma_e=gamma_e, gamma_bar=gamma_bar, mu=mu, noises=(noise,),
                           eavesdroppers=("mmse",), window=window, hypotheses=hypotheses, **run)
     c = tab.cell(noise, "mmse")
@@ -188,7 +189,7 @@ def design_mmse(ss: SteadyState, *, gamma_e: float, gamma_bar: float, legit_budg
     pilot: dict[str, Any] = dict(gamma_e=gamma_e, key=key, seed=seed, steps=steps,
                                  burn_in=burn_in, paths=paths)
     W = choose_window(ss, "matched", mu=mu_max, **pilot)[0]
-    meas = dict(gamma_e=gamma_e, gamma_bar=gamma_bar, run=run, window=W)
+    meas: dict[str, Any] = dict(gamma_e=gamma_e, gamma_bar=gamma_bar, run=run, window=W)
     mus = list(np.linspace(mu_max / grid, mu_max, grid))
     cands = [_measure(ss, "matched", m, **meas) for m in mus]
     best = int(np.argmax([c["eaves_error"] - c["J"] for c in cands]))
