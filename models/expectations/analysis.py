@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from eavesguard.models.base.choices import ChannelModel
 from eavesguard.models.base.errors import SpecError
@@ -56,7 +57,7 @@ class MuInterval:
         return "empty" if self.empty else f"[{self.lo:.6g}, {self.hi:.6g}]"
 
 
-def budget_mu(ss: SteadyState, gamma_bar: Any, target: Any) -> np.ndarray:
+def budget_mu(ss: SteadyState, gamma_bar: ArrayLike, target: ArrayLike) -> np.ndarray:
     """Largest ``mu`` in ``[0, MU_MAX]`` with ``J(mu) <= target``, batched over channels.
 
     ``J`` increases with ``mu`` (docs/theory.md §2, fact 2), so bisection, to
@@ -80,7 +81,7 @@ def budget_mu(ss: SteadyState, gamma_bar: Any, target: Any) -> np.ndarray:
     return np.where(J0 > target, -np.inf, out)
 
 
-def admissible_interval(ss: SteadyState, gamma_bar: Any, gamma_e: Any, *,
+def admissible_interval(ss: SteadyState, gamma_bar: ArrayLike, gamma_e: ArrayLike, *,
                         legit_budget: float = 1.0, eaves_margin: float = 0.0) -> MuInterval:
     """The ``mu`` with ``J(mu) <= legit_budget tr P_OP`` and ``J_e(mu) >= (1 + margin) tr P_OP``.
 
