@@ -27,7 +27,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
@@ -50,6 +50,9 @@ from eavesguard.models.expectations.steady import SteadyState, steady_state
 from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.plant import PlantSpec
 from eavesguard.models.system.spec import DesignSpec, DetectorSpec
+
+if TYPE_CHECKING:  # imported on use (a detector is optional)
+    from eavesguard.design.threshold.design import ThresholdDesign
 
 __all__ = ["MarkovPlantDesign", "MarkovMuDesign", "design_mu_markov", "OUTER_POINTS"]
 
@@ -126,7 +129,7 @@ class MarkovMuDesign:
     robust: bool
     evaluations: int
     channel: dict
-    threshold: Any = None
+    threshold: ThresholdDesign | None = None
     notes: tuple[str, ...] = ()
     timings: dict = field(default_factory=dict)
     method: str = "coupled-lyapunov"
@@ -211,7 +214,7 @@ def _each(f: Callable[[float], float], mu: float | np.ndarray) -> float | np.nda
     return np.array([f(float(m)) for m in np.ravel(mu)]).reshape(np.shape(mu))
 
 
-def _objective(name: str, J: Any, J_e: Any) -> Any:
+def _objective(name: str, J: float | np.ndarray, J_e: float | np.ndarray) -> float | np.ndarray:
     return J_e - J if name == "difference" else (J_e - J) / J
 
 
@@ -270,7 +273,7 @@ def design_mu_markov(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSp
             f"{hi:.6g}; lower eaves_margin or raise the budget")
     robust = channel.is_interval
 
-    def value(mu: Any) -> Any:
+    def value(mu: float | np.ndarray) -> float | np.ndarray:
         vals = np.array([_objective(design.objective, p.J(mu), p.J_e(mu)) for p in probs])
         out = vals.min(axis=0) if design.aggregate == "min" else vals.sum(axis=0)
         return float(out) if np.ndim(out) == 0 else out
@@ -290,7 +293,7 @@ def design_mu_markov(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSp
 
         threshold = hmm_threshold_design(detector, channel, iid_check=False).design
     return MarkovMuDesign(
-        mu=mu, value=value(mu), objective=design.objective, aggregate=design.aggregate,
+        mu=mu, value=float(value(mu)), objective=design.objective, aggregate=design.aggregate,
         feasible=(lo, hi), binding=binding, plants=results, robust=robust,
         evaluations=evaluations, channel=channel.to_dict(), threshold=threshold,
         notes=tuple(notes),

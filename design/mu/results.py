@@ -3,17 +3,21 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from eavesguard.models.base.choices import Outer
+
+if TYPE_CHECKING:  # the certificates' and thresholds' modules load cvxpy or are loaded on use
+    from eavesguard.design.lmi.pieces import EavesPieces
+    from eavesguard.design.threshold.design import ThresholdDesign
 from eavesguard.models.base.records import record_dict
 
 __all__ = ["Certificate", "WorstCase", "PlantDesign", "MuDesign", "GridDesign"]
 
 
-def _arr(M: np.ndarray | None) -> Any:
+def _arr(M: np.ndarray | None) -> list | None:
     return None if M is None else np.asarray(M).tolist()
 
 
@@ -73,7 +77,7 @@ class Certificate:
     solver: str
     status: str
     inaccurate: bool
-    pieces: Any = None
+    pieces: EavesPieces | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (matrices as nested lists)."""
@@ -286,7 +290,7 @@ class MuDesign:
     timings: dict
     worst_case: WorstCase | None
     plants: tuple[PlantDesign, ...]
-    threshold: Any
+    threshold: ThresholdDesign | None
     notes: tuple[str, ...]
     robust: bool
     channel: dict
