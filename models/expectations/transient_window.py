@@ -250,7 +250,8 @@ def transient_expectation(ss: SteadyState, *, gamma: float, gamma_bar: float, ga
                           "attack_time": attack_time, "steps": steps, "Sigma0": Sigma0,
                           "sensor": sensor}
     stream = alarm_stream(ss, grid=grid, **kw)
-    values: dict[str, Any] = {k: float(v[0]) for k, v in WindowMetrics(stream, ss, gamma_e=gamma_e,
+    values: dict[str, Any]  # floats, passed on as keywords of mixed types
+    values = {k: float(v[0]) for k, v in WindowMetrics(stream, ss, gamma_e=gamma_e,
                                                        window=window)(m).items()}
     error = None
     if error_estimate:
