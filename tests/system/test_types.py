@@ -45,7 +45,7 @@ def test_models_and_design_type_check_clean(request, tmp_path):
             "--cache-dir", str(folder / "cache"), "--no-error-summary"]
     for package in PACKAGES:
         args += ["-p", package]
-    env = {k: v for k, v in os.environ.items() if k != "MYPYPATH"}
+    env = {**os.environ, "MYPYPATH": str(folder)}  # the link before any installed copy
     proc = subprocess.run(args, cwd=folder, env=env, capture_output=True, text=True,
                           timeout=600)
     assert "Can't find package" not in proc.stderr + proc.stdout, proc.stderr
