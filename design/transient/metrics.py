@@ -25,9 +25,9 @@ __all__ = ["transient_from_spec"]
 
 
 def _threshold(spec: Spec, h: float | None) -> tuple[float, tuple[str, ...]]:
-    det = spec.detector
     if h is not None:
         return h, ("h given",)
+    det = spec.detector
     if det is not None and det.h is not None:
         return det.h, ("h from detector.h",)
     if det is None or det.pfa is None:
