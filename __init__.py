@@ -45,6 +45,7 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "transient": ("eavesguard.reports.api.transient", "transient"),
     "jam": ("eavesguard.reports.api.jam", "jam"),
     "JamResult": ("eavesguard.reports.api.jam", "JamResult"),
+    "design_against_jammer": ("eavesguard.reports.api.jam", "design_against_jammer"),
     "design_transient": ("eavesguard.reports.api.transient", "design_transient"),
     "attack": ("eavesguard.reports.api.attack", "attack"),
     "AttackResult": ("eavesguard.reports.api.attack", "AttackResult"),

@@ -23,7 +23,7 @@ from eavesguard.models.system.channels import Interval
 from eavesguard.models.system.spec import Spec
 from eavesguard.reports.api.commands import _spec
 
-__all__ = ["jam", "JamResult"]
+__all__ = ["jam", "JamResult", "design_against_jammer", "AgainstJammerResult"]
 
 _HIDDEN = {"json": False}
 
@@ -177,3 +177,77 @@ def jam(spec: Spec, *, attack_loss: Any, detector: str | list | tuple = "shiryae
                      detectors=detectors, mu=mu, window=window,
                      eavesdropper=first.eavesdropper, gamma_e_curve=curve.to_dict(),
                      source=spec.source, notes=tuple(notes), responses=tuple(responses))
+
+
+@dataclass(frozen=True)
+class AgainstJammerResult:
+    """The design against the worst jammer (:func:`design_against_jammer`).
+
+    Attributes
+    ----------
+    design : AgainstJammerDesign
+        ``best`` (detector, threshold, ``mu``, worst objective and its ``g``), the best
+        of each detector kind, the always-on encoding, the scanned thresholds.
+    source : str
+    """
+
+    design: Any = field(metadata={"flatten": True})
+    source: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: the design's fields and ``source``."""
+        return record_dict(self)
+
+    def __str__(self) -> str:
+        b, a = self.design.best, self.design.always_on
+        return (f"{b.label}, {b.threshold_name} = {b.threshold:.4g}, mu = {b.mu:.6g}: worst "
+                f"objective {b.worst_objective:.6g} at g = {b.worst_loss:.4g}; always-on "
+                f"{a.worst_objective:.6g}")
+
+
+def _default_losses(spec: Spec) -> np.ndarray:
+    gb = spec.channel.gamma_bar
+    if isinstance(gb, Interval):
+        return np.array([gb.lo, gb.nominal, gb.hi])
+    raise SpecError("the design against the worst jammer needs the jammer's loss rates: give "
+                    "attack_loss (--attack-loss LO:HI:N) or channel.gamma_bar = [lo, hi]")
+
+
+def design_against_jammer(spec: Spec, *, attack_loss: Any = None,
+                          detector: str | list | tuple = "all",
+                          legit_budget: float | None = None,
+                          window: int | None = None) -> AgainstJammerResult:
+    """``(mu, h, detector)`` maximising the worst window objective over the jammer's ``g``.
+
+    ``eavesguard design --against-jammer`` (docs/theory.md §12.5).
+
+    Parameters
+    ----------
+    spec : Spec
+        One plant, i.i.d. channels, a ``[detector]`` with the target ``pfa``.
+    attack_loss : str or float or sequence, optional
+        The jammer's rates (``"LO:HI:N"``); default the ends and midpoint of
+        ``channel.gamma_bar = [lo, hi]``.
+    detector : {"shiryaev", "mixture", "glr", "all"} or list of them
+    legit_budget, window : optional
+        Override the ``[design]`` section.
+
+    Returns
+    -------
+    AgainstJammerResult
+    """
+    import dataclasses
+
+    from eavesguard.design.threshold.attack_loss import parse_attack_loss
+    from eavesguard.design.transient.against_jammer import design_against_jammer as design
+
+    spec = _spec(spec)
+    spec.channel.require_iid("the design against the worst jammer")
+    losses = (_default_losses(spec) if attack_loss is None
+              else parse_attack_loss(attack_loss, "attack_loss"))
+    overrides = {k: v for k, v in (("legit_budget", legit_budget), ("window", window))
+                 if v is not None}
+    settings = dataclasses.replace(spec.design, **overrides)
+    d = design(spec.plant, spec.channel, settings, detector=spec.detector, losses=losses,
+               detectors=_kinds(detector), noise=spec.encoding.noise)
+    return AgainstJammerResult(design=d, source=spec.source)

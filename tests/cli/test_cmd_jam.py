@@ -98,3 +98,22 @@ def test_jam_needs_a_range_for_the_robust_detectors(capsys, tmp_path):
     code, out, err = run_cli(capsys, "jam", _write(tmp_path), "--attack-loss", "0.4",
                              "--detector", "glr")
     assert_one_line_error(code, err, "need a range of attack loss rates")
+
+
+@pytest.mark.slow
+def test_design_against_jammer_json(capsys, tmp_path):
+    code, out, err = run_cli(capsys, "design", _write(tmp_path, gamma_bar="[0.3, 0.5]"),
+                             "--against-jammer", "--jam-detector", "shiryaev", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["best"]["kind"] == "shiryaev"
+    assert doc["losses"] == pytest.approx([0.3, 0.4, 0.5])
+    assert doc["best"]["worst_objective"] == pytest.approx(min(doc["best"]["objective"]))
+    assert doc["always_on"]["kind"] == "always-on"
+    assert doc["gain_over_always_on"] == pytest.approx(
+        doc["best"]["worst_objective"] - doc["always_on"]["worst_objective"])
+
+
+def test_design_against_jammer_needs_the_rates(capsys, tmp_path):
+    code, out, err = run_cli(capsys, "design", _write(tmp_path), "--against-jammer")
+    assert_one_line_error(code, err, "needs the jammer's loss rates")

@@ -34,6 +34,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--transient", action="store_true",
                    help="design (mu, h) jointly for the window through the attack "
                         "(needs detector.pfa)")
+    p.add_argument("--against-jammer", action="store_true",
+                   help="(mu, h, detector) against the worst jammer: the worst window "
+                        "objective over the jammer's loss rates (docs/theory.md §12.5)")
+    p.add_argument("--attack-loss", metavar="LO:HI:N",
+                   help="with --against-jammer: the jammer's loss rates (default: the ends "
+                        "and midpoint of channel.gamma_bar = [lo, hi])")
+    p.add_argument("--jam-detector", metavar="LIST",
+                   help="with --against-jammer: shiryaev, mixture, glr, a comma list or all "
+                        "(default: all)")
     p.add_argument("--against", choices=values(Against),
                    help="override design.against: the eavesdropper designed against (naive: "
                    "the paper's; mmse: measured; certified: decoys, any eavesdropper)")
@@ -134,6 +143,10 @@ def run(args: argparse.Namespace) -> int:
     from eavesguard.reports.cli.output import print_json
 
     spec = load_spec(args.spec)
+    if args.against_jammer:
+        from eavesguard.reports.cli.text.design_jammer import run_against_jammer
+
+        return run_against_jammer(spec, args)
     if args.transient:
         spec.channel.require_iid("eavesguard design --transient")
         from eavesguard.reports.cli.text.design_transient import run_transient
