@@ -46,8 +46,8 @@ class JamResult:
         ``never_detected``, ``false_alarm_probability``, ``leakage``, ``exposed_steps``,
         ``user_window_mean``, ``eaves_window_mean``, ``false_alarm_cost``, ``objective``.
     detectors : list of dict
-        Each detector's kind, threshold, design range, false alarms, critical rate,
-        best loss rate and worst mean delay over ``g``.
+        Each detector's kind, threshold, design range, false alarms (exact, on the grid
+        of the delays), critical rate, best loss rate and worst mean delay over ``g``.
     mu, window : float, int
     eavesdropper : str
         Which eavesdropper the leakage and the errors are for.
@@ -171,6 +171,7 @@ def jam(spec: Spec, *, attack_loss: Any, detector: str | list | tuple = "shiryae
     rows = [row for r in responses for row in r.rows()]
     first = responses[0]
     detectors = [{**r.detector.to_dict(), "label": r.detector.label(),
+                  "false_alarm_probability": r.sweep.false_alarm_probability,
                   "best_loss": r.best_loss, "worst_mean_delay": _worst_delay(r),
                   "largest_leakage": float(np.max(r.metrics["leakage"]))} for r in responses]
     return JamResult(critical_loss=first.critical_loss, best_loss=first.best_loss, rows=rows,
