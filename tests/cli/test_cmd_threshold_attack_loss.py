@@ -3,9 +3,10 @@
 import json
 
 import pytest
-from conftest import assert_one_line_error, run_cli
 
 from eavesguard.models.detection.drift import critical_loss
+
+from conftest import assert_one_line_error, run_cli
 
 
 def test_threshold_prints_delay_against_the_loss_rate_and_the_critical_rate(capsys):
