@@ -38,6 +38,8 @@ def test_sampled_threshold_meets_the_target_exactly(kind):
     # the exact false alarms of the sampled threshold: below the target (95 % design)
     assert r.pfa <= pfa + r.pfa_error
     assert r.pfa > 0.25 * pfa                        # and not absurdly conservative
+    # the sampled fraction at the threshold against its exact value (same threshold)
+    assert abs(r.pfa_sampled - r.pfa) < 4 * math.sqrt(r.pfa * (1 - r.pfa) / 5000) + 2 / 5000
 
 
 def test_threshold_is_monotone_in_the_false_alarms():
