@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.base.choices import ChannelModel
+from eavesguard.models.base.choices import Against, ChannelModel
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
 from eavesguard.models.eavesdroppers.decoys import certificate_steady
 from eavesguard.models.eavesdroppers.labelled import worst_labelled_floor
@@ -49,6 +49,7 @@ from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.encoding import decoy_mu
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.interval import Interval
+from eavesguard.models.system.spec import OBJECTIVES_OF
 
 from .results import CERTIFICATE, GUARANTEE, AgainstDesign
 
@@ -59,7 +60,7 @@ __all__ = ["CERTIFIED_OBJECTIVES", "MAX_DECOYS", "CertifiedPlant", "CertifiedSea
 #: Largest number of decoy tracks tried (the budget and the bound stop the scan long before).
 MAX_DECOYS = 10_000
 #: The objectives of ``against = "certified"`` (and ``"mmse"``).
-CERTIFIED_OBJECTIVES = ("difference", "ratio")
+CERTIFIED_OBJECTIVES = OBJECTIVES_OF[Against.CERTIFIED]
 
 
 @dataclass(frozen=True)
@@ -244,7 +245,7 @@ def certified_search(states: Sequence[SteadyState], *, gamma_bar: Any, gamma_e: 
         One decoy already exceeds a budget, or no ``K`` meets the share bound.
     """
     if objective not in CERTIFIED_OBJECTIVES:
-        valid = ", ".join(map(repr, CERTIFIED_OBJECTIVES))
+        valid = ", ".join(repr(o.value) for o in CERTIFIED_OBJECTIVES)
         raise SpecError(f"design.objective must be one of {valid} with against = 'certified' "
                         f"or 'mmse' ('relative' is for against = 'naive'); got {objective!r}")
     if eaves_share is not None and not 0.0 < eaves_share <= 1.0:

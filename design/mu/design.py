@@ -71,6 +71,7 @@ from eavesguard.design.mu.outer import (
     verification_grid,
 )
 from eavesguard.design.mu.results import MuDesign, PlantDesign
+from eavesguard.design.mu.whole_decoys import best_decoy_count
 from eavesguard.design.mu.worst_case import EavesWorstCase
 from eavesguard.design.settings import (
     LMI_MU_TOL,
@@ -79,7 +80,14 @@ from eavesguard.design.settings import (
     MULTIMODAL_POINTS,
     VERIFY_POINTS,
 )
-from eavesguard.models.base.choices import Aggregate, Binding, ChannelModel, Objective, Outer
+from eavesguard.models.base.choices import (
+    Aggregate,
+    Binding,
+    ChannelModel,
+    Noise,
+    Objective,
+    Outer,
+)
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError, SpecTypeError
 from eavesguard.models.base.validation import as_choice
 from eavesguard.models.expectations.analysis import admissible_interval
@@ -88,6 +96,7 @@ from eavesguard.models.expectations.steady import (
     steady_state,
 )
 from eavesguard.models.system.channels import ChannelSpec, Interval
+from eavesguard.models.system.encoding import decoy_mu
 from eavesguard.models.system.plant import PlantSpec
 from eavesguard.models.system.spec import DesignSpec, DetectorSpec
 
@@ -356,6 +365,9 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
     t = time.perf_counter()
     counts.append(dict(solve_counts()))
     search = _outer_search(probs, lmis, design, lo, hi)
+    decoys = None
+    if states[0].noise == Noise.DECOY:  # whole decoy counts only (docs/theory.md §5.4)
+        search, decoys = _decoy_search(probs, design, search, lo, hi)
     counts.append(dict(solve_counts()))
     timings["outer"] = time.perf_counter() - t
     t = time.perf_counter()
@@ -368,9 +380,29 @@ def design_mu(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSpec,
     lmi_counts = _lmi_counts(counts, search.evaluations)
     notes += _design_notes(design, search, designs, lmi_counts, outer)
     timings["total"] = time.perf_counter() - t_start
-    return _assemble(probs, designs, search, design, channel, states[0].noise, outer,
-                     threshold=threshold, notes=notes, timings=timings, lmi_counts=lmi_counts,
-                     feasible=(lo, hi))
+    result = _assemble(probs, designs, search, design, channel, states[0].noise, outer,
+                       threshold=threshold, notes=notes, timings=timings,
+                       lmi_counts=lmi_counts, feasible=(lo, hi))
+    return result if decoys is None else dataclasses.replace(result, decoys=decoys)
+
+
+def _decoy_search(probs: list[_Plant], design: DesignSpec, search: _Search, lo: float,
+                  hi: float) -> tuple[_Search, int]:
+    """The whole decoy count nearest the continuous optimum that is best (docs/theory.md §5.4)."""
+    name, how = design.objective, design.aggregate
+
+    def value(mu: np.ndarray) -> np.ndarray:
+        vs = np.vstack([p.objective(name, np.atleast_1d(mu))[0] for p in probs])
+        return vs.sum(axis=0) if how == Aggregate.SUM else vs.min(axis=0)
+
+    K = best_decoy_count(value, search.mu, lo, hi,
+                         unimodal=is_unimodal(name, how, len(probs)))
+    mu = decoy_mu(K)
+    binding = search.binding if mu in (lo, hi) else Binding.NONE
+    return dataclasses.replace(
+        search, mu=mu, binding=binding,
+        method=search.method + f"; then the best whole decoy count K = {K} (mu = K/(K+1)) "
+        f"beside the continuous optimum {search.mu:.6g}"), K
 
 
 def _check_design_inputs(plist: tuple[PlantSpec, ...], channel: ChannelSpec,

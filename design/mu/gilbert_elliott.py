@@ -39,7 +39,9 @@ from eavesguard.design.lmi.coupled import (
     cached_markov_lmi,
     markov_confidential_mu,
 )
+from eavesguard.design.mu.whole_decoys import best_decoy_count
 from eavesguard.design.settings import CERT_RTOL, MU_UPPER_MARGIN
+from eavesguard.models.base.choices import Noise
 from eavesguard.models.base.errors import InfeasibleDesignError
 from eavesguard.models.base.records import record_dict
 from eavesguard.models.expectations.coupled import (
@@ -48,6 +50,7 @@ from eavesguard.models.expectations.coupled import (
 )
 from eavesguard.models.expectations.steady import SteadyState, steady_state
 from eavesguard.models.system.channels import ChannelSpec
+from eavesguard.models.system.encoding import decoy_mu
 from eavesguard.models.system.plant import PlantSpec
 from eavesguard.models.system.spec import DesignSpec, DetectorSpec
 
@@ -114,6 +117,8 @@ class MarkovMuDesign:
         The hidden-Markov threshold design (:mod:`design.threshold.hidden_markov`).
     notes : tuple of str
     timings : dict
+    decoys : int or None
+        With ``noise = "decoy"``: the designed ``K``, ``mu = K / (K + 1)``.
     """
 
     mu: float
@@ -130,6 +135,7 @@ class MarkovMuDesign:
     notes: tuple[str, ...] = ()
     timings: dict = field(default_factory=dict)
     method: str = "coupled-lyapunov"
+    decoys: int | None = None
 
     @property
     def J(self) -> float:
@@ -278,6 +284,10 @@ def design_mu_markov(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSp
     t1 = time.perf_counter()
     mu, evaluations = _search(value, lo, hi, OUTER_POINTS[1 if robust else 0],
                               1e-7 if robust else 1e-10)
+    decoys = None
+    if probs[0].ss.noise == Noise.DECOY:  # whole decoy counts only (docs/theory.md §5.4)
+        decoys = best_decoy_count(value, mu, lo, hi)
+        mu = decoy_mu(decoys)
     t2 = time.perf_counter()
     results = tuple(_certify(p, mu) for p in probs)
     tol = 1e-6 * max(hi - lo, 1e-12)
@@ -293,7 +303,7 @@ def design_mu_markov(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSp
         mu=mu, value=value(mu), objective=design.objective, aggregate=design.aggregate,
         feasible=(lo, hi), binding=binding, plants=results, robust=robust,
         evaluations=evaluations, channel=channel.to_dict(), threshold=threshold,
-        notes=tuple(notes),
+        notes=tuple(notes), decoys=decoys,
         timings={"interval_s": t1 - t0, "outer_s": t2 - t1,
                  "total_s": time.perf_counter() - t0})
 

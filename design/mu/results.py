@@ -257,6 +257,9 @@ class MuDesign:
     noise : str
     outer : {"analytic", "lmi"}
         Which outer search ran (``design_mu(outer=...)``).
+    decoys : int or None
+        With ``noise = "decoy"``: the designed number of decoy tracks ``K``,
+        ``mu = K / (K + 1)`` (docs/theory.md §5.4).
     lmi_counts : dict
         LMI solves in this design (from :func:`design.lmi.problems.solve_counts`):
         ``solves`` and ``compilations`` (a compilation is a solve for which
@@ -294,6 +297,7 @@ class MuDesign:
     noise: str
     outer: str = Outer.ANALYTIC
     lmi_counts: dict = field(default_factory=dict)
+    decoys: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict of the fields (a field added later is in it too)."""

@@ -40,9 +40,10 @@ from typing import Any
 import numpy as np
 
 from eavesguard.design.mu.design import design_mu
+from eavesguard.design.mu.whole_decoys import decoy_range
 from eavesguard.design.settings import MU_UPPER_MARGIN
 from eavesguard.design.threshold.design import false_alarm_curve, threshold_design
-from eavesguard.models.base.choices import ThresholdMethod
+from eavesguard.models.base.choices import Noise, ThresholdMethod
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
 from eavesguard.models.expectations.steady import SteadyState, steady_state
 from eavesguard.models.expectations.transient import TRANSIENT_GRID, alarm_stream
@@ -68,6 +69,8 @@ H_POINTS_PER_DECADE = 4
 H_REFINE_STEPS = 8
 #: Points of each bracket of the inner search in ``mu``.
 MU_POINTS = 129
+#: Most whole decoy counts evaluated per threshold by a decoy design.
+MAX_TRANSIENT_DECOYS = 4096
 #: Width at which the inner brackets in ``mu`` stop.
 MU_BRACKET_TOL = 1e-7
 
@@ -108,6 +111,10 @@ class TransientDesign:
         Log-odds grid cells.
     timings : dict
         Seconds per step.
+    notes : tuple of str
+    decoys : int or None
+        With ``noise = "decoy"``: the designed ``K``; ``mu = K / (K + 1)``, the
+        search runs over whole decoy counts only (docs/theory.md §5.4).
     """
 
     mu: float
@@ -129,6 +136,7 @@ class TransientDesign:
     grid: int
     timings: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    decoys: int | None = None
 
     @property
     def gain(self) -> float:
@@ -250,15 +258,30 @@ def _check_inputs(plant: PlantSpec, channel: ChannelSpec, detector: DetectorSpec
     return detector
 
 
-def _scan(problem: _Problem, lo: float, hi: float, budget: float, h_max: float
-          ) -> tuple[float, float, str, float]:
+def _inner_shares(metrics: WindowMetrics, shares: np.ndarray, budget: float
+                  ) -> tuple[float, float, str] | None:
+    """Best of the given shares ``mu`` at one ``h`` (whole decoy counts, docs/theory.md §5.4)."""
+    m = metrics(shares)
+    ok = m["user_window_mean"] <= budget
+    if not ok.any():
+        return None
+    value = np.where(ok, m["objective"], -np.inf)
+    i = int(np.argmax(value))
+    binding = "window budget" if i + 1 < shares.size and not ok[i + 1] else (
+        "steady interval" if i in (0, shares.size - 1) else "none")
+    return float(shares[i]), float(value[i]), binding
+
+
+def _scan(problem: _Problem, lo: float, hi: float, budget: float, h_max: float,
+          shares: np.ndarray | None = None) -> tuple[float, float, str, float]:
     """Steps 1-2 of the module docstring: ``(mu, h, binding, best window user mean at lo)``."""
     results: dict[float, tuple[float, float, str] | None] = {}
     cheapest = [math.inf]  # smallest window user mean at mu_lo over the thresholds seen
 
     def value(log_h: float) -> float:
         metrics = problem.metrics(math.exp(log_h))
-        results[log_h] = best = _inner(metrics, lo, hi, budget)
+        results[log_h] = best = (_inner(metrics, lo, hi, budget) if shares is None
+                                 else _inner_shares(metrics, shares, budget))
         if best is None:  # for the message: how far the budget is from feasible
             cheapest[0] = min(cheapest[0], float(metrics(np.array([lo]))["user_window_mean"][0]))
             return -math.inf
@@ -335,7 +358,12 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
     ss = steady_state(plant, noise)
     problem = _Problem(ss, channel, detector, window, grid)
     budget = design.legit_budget * ss.trace_P_open_loop
-    mu, h, binding, cheapest = _scan(problem, lo, hi, budget, threshold.h)
+    shares = None
+    if ss.noise == Noise.DECOY:  # whole decoy counts only: mu = K / (K + 1)
+        k_lo, k_hi = decoy_range(lo, hi)
+        ks = np.arange(k_lo, min(k_hi, k_lo + MAX_TRANSIENT_DECOYS) + 1)
+        shares = ks / (ks + 1.0)
+    mu, h, binding, cheapest = _scan(problem, lo, hi, budget, threshold.h, shares)
     if binding == "infeasible":
         need = cheapest / ss.trace_P_open_loop
         raise InfeasibleDesignError(
@@ -345,6 +373,7 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
             f"best threshold; raise design.legit_budget to at least {math.ceil(need * 1e6) / 1e6:g}"
             " or shorten design.window")
     h_binding, notes = _h_binding(h, threshold.h)
+    decoys = None if shares is None else int(round(mu / (1.0 - mu)))
     t2 = time.perf_counter()
     joint, separate = problem.expectation(mu, h), problem.expectation(steady.mu, threshold.h)
     curve = false_alarm_curve(np.array([h]), gamma=channel.gamma, gamma_bar=channel.gamma_bar,
@@ -359,4 +388,4 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
         pfa_upper=float(curve.pfa_upper[0]), paths=detector.paths, seed=detector.seed,
         budget=budget, evaluations=problem.evaluations, grid=grid,
         timings={"steady_and_threshold_s": t1 - t0, "search_s": t2 - t1, "final_s": t3 - t2},
-        notes=notes)
+        notes=notes, decoys=decoys)

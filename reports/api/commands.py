@@ -106,7 +106,7 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
     Examples
     --------
     >>> import eavesguard as eg
-    >>> d = eg.design(eg.Spec.from_toml(None), against="certified").design
+    >>> d = eg.design_scheme(eg.Spec.from_toml(None), against="certified").design
     >>> d.decoys, d.certificate, round(d.J / d.trace_P_open_loop, 3)
     (2, 'labelled', 0.781)
     """

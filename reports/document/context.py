@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from eavesguard.models.base.choices import Noise
 from eavesguard.models.expectations.steady import SteadyState, steady_state
 from eavesguard.models.system.spec import Spec
 from eavesguard.reports.render.document import Table, fmt
@@ -89,6 +90,9 @@ class Context:
         Whether the detection section sampled paths.
     simulation_seeds : dict of str to int
         Seeds of the closed-loop simulations that ran, by use.
+    encoding : str or None
+        The encoding of ``mu`` as the attack table names it (``"paper"``,
+        ``"matched"``, ``"decoy:K"``; ``None``: a noise matrix, not in the table).
     """
 
     spec: Spec
@@ -105,11 +109,20 @@ class Context:
     h: float | None = None
     detection_ran: bool = False
     simulation_seeds: dict[str, int] = field(default_factory=dict)
+    encoding: str | None = None
 
     def __post_init__(self) -> None:
         self.steady_states = tuple(steady_state(p, self.spec.encoding.noise)
                                    for p in self.spec.plants)
         self.mu = self.spec.encoding.mu
+        self.encoding = self.encoding_at(self.mu)
+
+    def encoding_at(self, mu: float | None) -> str | None:
+        """The spec's encoding at the share ``mu``, named as in the attack table."""
+        label = self.spec.encoding.noise_label
+        if label == Noise.DECOY:  # mu = K / (K + 1), docs/theory.md §5
+            return None if mu is None or mu >= 1.0 else f"decoy:{max(1, round(mu / (1 - mu)))}"
+        return label if label in (Noise.PAPER, Noise.MATCHED) else None
 
     @property
     def seed(self) -> int:

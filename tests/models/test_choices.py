@@ -21,11 +21,11 @@ def test_as_choice_gives_the_member_and_names_the_field():
     assert as_choice("relative", "design.objective", choices.Objective) is \
         choices.Objective.RELATIVE
     with pytest.raises(SpecError, match=r"design.objective must be one of 'difference', "
-                                         r"'relative'; got 'best'") as info:
+                                         r"'relative', 'ratio'; got 'best'") as info:
         as_choice("best", "design.objective", choices.Objective)
     assert not isinstance(info.value, TypeError)
     with pytest.raises(TypeError, match=r"design.objective must be a string, one of "
-                                        r"'difference', 'relative'; got 3"):
+                                        r"'difference', 'relative', 'ratio'; got 3"):
         as_choice(3, "design.objective", choices.Objective)
 
 

@@ -146,7 +146,10 @@ BAD = [
     ("mu = 0.8", "mu = 0.8\n[design]\nlegit_budget = 1.5", SpecError,
      r"design\.legit_budget must be in \(0, 1\]"),
     ("mu = 0.8", "mu = 0.8\n[design]\nobjective = \"ratio\"", SpecError,
-     r"design\.objective must be one of 'difference', 'relative'; got 'ratio'"),
+     r"design\.objective 'ratio' is not an objective of against = 'naive': expected "
+     r"'difference' or 'relative'"),
+    ("mu = 0.8", "mu = 0.8\n[design]\nobjective = \"share\"", SpecError,
+     r"design\.objective must be one of 'difference', 'relative', 'ratio'; got 'share'"),
     ("mu = 0.8", "mu = 0.8\n[detector]\nkappa = 2.0", SpecError,
      r"detector\.kappa must be in \(0, 1\); got 2\.0"),
     ("mu = 0.8", "mu = 0.8\n[detector]\nattack_time = 3000\nhorizon = 2000", SpecError,

@@ -53,8 +53,9 @@ def run(args: argparse.Namespace) -> int:
             ("J_e(mu)", r.J_e, f"naive eavesdropper: tr E[P^e] ({lemma3})"),
             ("J / tr P_OP", r.J / r.trace_P_open_loop, "below 1: the user beats open loop"),
             ("J_e / tr P_OP", r.J_e / r.trace_P_open_loop,
-             "above 1: the eavesdropper does worse than open loop"),
-            ("mu_open_loop", r.mu_open_loop, "Theorem 1: confidential for mu_OP < mu < 1"),
+             "above 1: the naive eavesdropper does worse than open loop"),
+            ("mu_open_loop", r.mu_open_loop,
+             "Theorem 1: confidential against the naive eavesdropper for mu_OP < mu < 1"),
             ("boundedness margin", r.boundedness_margin,
              "1 - rho(Lyapunov operators); finite iff > 0"),
         ]

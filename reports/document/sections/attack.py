@@ -15,6 +15,7 @@ import numpy as np
 
 from eavesguard.models.base.errors import SpecError
 from eavesguard.models.eavesdroppers.decoys import certificate_steady, oracle_error
+from eavesguard.models.eavesdroppers.labelled import labelled_floor
 from eavesguard.models.eavesdroppers.table import simulate_attack
 from eavesguard.models.expectations.steady import legit_error_trace
 from eavesguard.models.system.indicator import resolve_key
@@ -88,10 +89,13 @@ def _mu_curves(ctx: Context, W: dict) -> tuple[list, dict]:
                  window=W.get("decoy"), hypotheses=W.get("hypotheses"))
             .cell(f"decoy:{k}", "mmse").mse for k in DECOY_GRID]
     cert = [certificate_steady(ss, k) for k in DECOY_GRID]
+    lab = [labelled_floor(ss, k, ch.gamma_e) for k in DECOY_GRID]  # docs/theory.md §5.3
     curves += [("mmse eavesdropper, decoys (exact filter; measured)", dmu, np.array(vals),
                 {"color": "tab:green"}),
-               ("decoys: certificate L_K (every eavesdropper)", dmu, np.array(cert),
-                {"color": "black", "lw": 2}),
+               ("decoys: labelled floor L_lab at mu = K/(K+1) (every eavesdropper without "
+                "the key)", dmu, np.array(lab), {"color": "black", "lw": 2, "marker": "o"}),
+               ("decoys: full-information floor L_K (weaker)", dmu, np.array(cert),
+                {"color": "black", "lw": 1, "ls": "--"}),
                ("oracle (told u_k; analytic)", np.array(MU_GRID),
                 np.asarray(oracle_error(ss, ch.gamma_e, np.array(MU_GRID))),
                 {"color": "tab:grey", "ls": ":"}),
@@ -99,11 +103,22 @@ def _mu_curves(ctx: Context, W: dict) -> tuple[list, dict]:
                 np.asarray(legit_error_trace(ss, ch.gamma_bar, np.array(MU_GRID))),
                 {"color": "tab:blue", "lw": 2})]
     data["decoy"] = {"decoys": list(DECOY_GRID), "mu": dmu.tolist(), "mmse": vals,
-                     "certificate": cert, "window": W.get("decoy"),
+                     "certificate": cert, "labelled_floor": lab, "window": W.get("decoy"),
                      "hypotheses": W.get("hypotheses")}
     data["size"] = {"paths": min(max(ctx.options.paths, 2), SWEEP_PATHS), "steps": SWEEP_STEPS,
                     "burn_in": SWEEP_BURN_IN}
     return curves, data
+
+
+def _at_designed_mu(tab, encoding: str | None, mu: float) -> dict | None:
+    """The measured MMSE eavesdropper of the designed encoding at the designed ``mu``."""
+    if encoding is None or encoding not in tab.noises:
+        return None
+    c = tab.cell(encoding, "mmse")
+    tr = tab.trace_P_open_loop
+    return {"encoding": encoding, "mu": tab.mu[encoding], "mmse": c.mse,
+            "ci": list(c.mse_ci), "ratio": c.ratio, "ci_ratio": [v / tr for v in c.mse_ci],
+            "gain": c.gain, "paths": tab.paths, "steps": tab.steps}
 
 
 def section_attack(ctx: Context) -> tuple[list[Block], dict]:
@@ -117,10 +132,13 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
     mu = ctx.mu
     if mu is None or not 0.0 < mu < 1.0:
         return _omitted(ctx, "no mu in (0, 1) (no design and no encoding.mu)")
-    K = ctx.spec.encoding.decoys or max(1, round(mu / (1.0 - mu)))
+    enc = ctx.encoding
+    K = int(enc.split(":")[1]) if enc and enc.startswith("decoy:") else max(
+        1, round(mu / (1.0 - mu)))  # the designed decoy count, else the nearest to mu
     dec = f"decoy:{K}"
     tab = _run(ctx, mu=mu, noises=("paper", "matched", dec))
     tr = tab.trace_P_open_loop
+    at_mu = _at_designed_mu(tab, enc, mu)
     s = np.arange(tab.steps)
     series = [(f"{e} ({dec})", tab.cell(dec, e).step_mean,
                {"color": c, **({"ls": "-."} if e == "naive" else {})})
@@ -160,7 +178,10 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
         Figure(f"figures/{name_mu}", "Steady error against mu: the mmse eavesdropper for "
                "paper and matched noise and for decoys (measured on "
                f"{mu_data['size']['paths']} paths x {SWEEP_STEPS} steps each), the "
-               "certificate L_K, the oracle and the user's J (analytic).", "error against mu")]
-    data = {"available": True, "table": tab.to_dict(series=True), "ratios": ratios,
+               "labelled floor L_lab at mu = K/(K+1) (every eavesdropper without the key), "
+               "the weaker full-information floor L_K, the oracle and the user's J "
+               "(analytic).", "error against mu")]
+    data = {"available": True, "at_designed_mu": at_mu, "table": tab.to_dict(series=True),
+            "ratios": ratios,
             "against_mu": mu_data}
     return blocks, data

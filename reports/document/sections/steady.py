@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.base.errors import InfeasibleDesignError, SolverFailure
+from eavesguard.models.base.choices import Against
+from eavesguard.models.base.errors import InfeasibleDesignError, SolverFailure, SpecError
 from eavesguard.models.expectations.analysis import admissible_interval, analyse
 from eavesguard.models.expectations.steady import eaves_error_trace, legit_error_trace, mu_open_loop
 from eavesguard.reports.document.context import Context, optional, scalars, table
@@ -123,6 +124,9 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
     data: dict[str, Any] = {"available": design_mu is not None,
                             "interval": {"lo": iv.lo, "hi": iv.hi, "empty": iv.empty}}
     ctx.interval = None if iv.empty else (iv.lo, iv.hi)
+    data["certified"] = _certified_design(ctx)
+    if spec.design.against != Against.NAIVE:  # docs/theory.md §5.4, §5.5
+        return _against_design(ctx, blocks, data)
     if design_mu is None:
         ctx.notes.append("design of mu (design.mu_design) not available: no designed mu; the "
                          "admissible interval is shown and the spec's encoding.mu is used")
@@ -145,6 +149,7 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
         ctx.interval = (float(d.feasible[0]), float(d.feasible[1]))
     ctx.mu = float(d.mu)
     ctx.mu_source = "designed mu"
+    ctx.encoding = ctx.encoding_at(ctx.mu)
     per_plant = [scalars(p) for p in (getattr(d, "plants", None) or ())]
     crit = getattr(d, "critical_plant", None)
     tr_op = next((p["trace_P_open_loop"] for p in per_plant
@@ -201,13 +206,99 @@ def section_design(ctx: Context) -> tuple[list[Block], dict]:
         ctx.notes.append("channel intervals: the design is robust over them; the J and J_e "
                          "curves show the worst case (midpoints dotted), the relative "
                          "performance and the time-domain sections use the nominal midpoints")
-    data.update({"critical_plant": crit, "mu": d.mu, "J": d.J, "J_e": d.J_e, "J_ratio": d.J / tr_op,
+    blocks += _certified_blocks(data["certified"])
+    data.update({"against": "naive", "critical_plant": crit, "mu": d.mu, "J": d.J,
+                 "J_e": d.J_e, "J_ratio": d.J / tr_op,
                  "J_e_ratio": d.J_e / tr_op, "mu_open_loop": d.mu_open_loop,
                  "feasible": list(feas) if feas else None, "objective": d.objective,
                  "objective_name": d.objective_name, "binding": d.binding, "binding_plant": bplant,
                  "solver": d.solver,
                  "status": d.status, "certificate": cert, "worst_case": worst,
                  "plants": per_plant, "result": d.to_dict()})
+    return blocks, data
+
+
+def _certified_design(ctx: Context) -> dict[str, Any]:
+    """The certified decoy design of the spec's plants (docs/theory.md §5.4), as data."""
+    from eavesguard.design.against.certified import CERTIFIED_OBJECTIVES, design_certified
+
+    des = ctx.spec.design
+    objective = des.objective if des.objective in CERTIFIED_OBJECTIVES else "difference"
+    try:
+        d = design_certified(list(ctx.steady_states), ctx.spec.channel,
+                             legit_budget=des.legit_budget, objective=objective,
+                             aggregate=des.aggregate, eaves_share=des.eaves_share)
+    except (InfeasibleDesignError, SpecError) as exc:
+        return {"infeasible": " ".join(str(exc).split())}
+    tr = d.trace_P_open_loop
+    return {"decoys": d.decoys, "mu": d.mu, "J": d.J, "J_ratio": d.J / tr,
+            "floor": d.certified_eaves_error, "floor_ratio": d.certified_eaves_error / tr,
+            "full_information_floor_ratio": d.full_information_floor / tr,
+            "eaves_share_bound": d.eaves_share_bound, "objective": objective,
+            "critical_plant": d.plants[0]["name"], "result": d.to_dict()}
+
+
+def _certified_blocks(cert: dict[str, Any]) -> list[Block]:
+    """The certified decoy design beside the naive one: the guarantee that holds."""
+    if "decoys" not in cert:
+        return [Paragraph("Certified decoy design (every eavesdropper without the key): "
+                          f"not available: {cert['infeasible']}")]
+    return [Paragraph("The guarantee that holds against **every eavesdropper without the "
+                      "key** (docs/theory.md §5.3-5.4): decoy tracks, one of K+1 sent per "
+                      "step, the integer K on the labelled floor L_lab under the same budget."),
+            table([("certified decoys K", cert["decoys"], f"mu = K/(K+1) = {fmt(cert['mu'])}"),
+                   ("certified J / tr P_OP", cert["J_ratio"], "user, at the worst gamma_bar"),
+                   ("certified floor L_lab / tr P_OP", cert["floor_ratio"],
+                    "every eavesdropper without the key stays above it (labelled floor)"),
+                   ("certified eavesdropper share bound", cert["eaves_share_bound"],
+                    "(tr P_OP - L_lab) / (tr P_OP - J): at most this share of the user's gain"),
+                   ("full-information floor L_K / tr P_OP",
+                    cert["full_information_floor_ratio"], "the weaker floor, for comparison")])]
+
+
+def _against_design(ctx: Context, blocks: list[Block], data: dict) -> tuple[list[Block], dict]:
+    """``design.against = "certified" | "mmse"``: the report designs that ``mu``."""
+    from eavesguard.reports.api.against import design_against
+
+    spec = ctx.spec
+    try:
+        d = design_against(spec, spec.design, paths=min(ctx.options.paths, 2000))
+    except InfeasibleDesignError as exc:
+        msg = " ".join(str(exc).split())
+        ctx.notes.append(f"design against the {spec.design.against} eavesdropper infeasible: "
+                         f"{msg}; the spec's encoding.mu is used")
+        data["infeasible"] = msg
+        blocks.append(Paragraph(f"**No feasible design**: {msg}"))
+        return blocks, data
+    ctx.mu, ctx.encoding = float(d.mu), d.encoding
+    ctx.mu_source = f"designed against the {d.against} eavesdropper ({d.encoding})"
+    tr = d.trace_P_open_loop
+    ch = ctx.channel
+    J_e = float(eaves_error_trace(ctx.ss(0), ch.mean_losses().gamma_e, d.mu))
+    rows = [("design against", d.against, d.guarantee),
+            ("encoding", d.encoding, "decoy:K = K decoy tracks; matched = i.i.d. noise"),
+            ("designed mu", d.mu, "share of non-real packets"),
+            ("J / tr P_OP", d.J / tr, "user, at the worst gamma_bar, at most the budget"),
+            ("naive eavesdropper J_e / tr P_OP", J_e / tr,
+             f"the paper's eavesdropper (trusts every packet, {spec.encoding.noise_label} "
+             "noise law), for comparison")]
+    if d.certified_eaves_error is not None:
+        rows.append(("certified floor L_lab / tr P_OP", d.certified_eaves_error / tr,
+                     "every eavesdropper without the key stays above it"))
+        rows.append(("certified eavesdropper share bound", d.eaves_share_bound,
+                     "(tr P_OP - L_lab) / (tr P_OP - J)"))
+    if d.eaves_error is not None:
+        lo, hi = d.eaves_error_ci
+        rows.append(("measured MMSE eavesdropper / tr P_OP", d.eaves_error / tr,
+                     f"95 % CI [{fmt(lo / tr)}, {fmt(hi / tr)}], {d.paths} paths x {d.steps} "
+                     "steps"))
+    blocks.append(table(rows))
+    blocks.extend(Paragraph(f"Note: {n}") for n in d.notes)
+    data.update({"against": d.against, "encoding": d.encoding, "mu": d.mu, "J": d.J,
+                 "J_ratio": d.J / tr, "J_e": J_e, "J_e_ratio": J_e / tr,
+                 "binding": f"designed against the {d.against} eavesdropper",
+                 "critical_plant": d.plants[0]["name"] if d.plants else None,
+                 "result": d.to_dict()})
     return blocks, data
 
 
@@ -324,14 +415,17 @@ def summary(data: dict[str, Any]) -> tuple[list[Block], dict]:
     rows: list[tuple[str, Any, str]] = []
     if "mu" in des:
         bp = des.get("binding_plant")
-        rows += [("designed mu", des["mu"], f"{des['binding']} constraint binds"
-                  + (f" (plant {bp})" if bp is not None and len(des.get("plants") or ()) > 1
-                     else "")),
+        why = (f"{des['binding']} constraint binds" + (
+            f" (plant {bp})" if bp is not None and len(des.get("plants") or ()) > 1 else "")
+            if des.get("against", "naive") == "naive" else des["binding"])
+        rows += [("designed mu", des["mu"], why),
                  ("J / tr P_OP", des["J_ratio"], "user, at most the budget"),
-                 ("J_e / tr P_OP", des["J_e_ratio"], "naive eavesdropper, above one is "
-                                                      "confidential")]
+                 ("naive eavesdropper J_e / tr P_OP", des["J_e_ratio"],
+                  "the paper's eavesdropper (trusts every packet) at the designed mu; above "
+                  "one: confidential against the naive eavesdropper only")]
     else:
         rows.append(("designed mu", None, des.get("infeasible", "design not available")))
+    rows += _guarantee_rows(des, data.get("attack", {}))
     stats = det.get("statistics")
     if stats:
         thr = det.get("threshold", {})
@@ -341,9 +435,34 @@ def summary(data: dict[str, Any]) -> tuple[list[Block], dict]:
     steady = cl.get("steady")
     if steady:
         rows += [("J, Monte Carlo", steady["J_mc"], "closed loop, against Lemma 2"),
-                 ("J_e, Monte Carlo", steady["J_e_mc"], "closed loop, against Lemma 3")]
+                 ("naive eavesdropper J_e, Monte Carlo", steady["J_e_mc"],
+                  "closed loop, against Lemma 3")]
     out = {k: v for k, v, _ in rows}
     return [Heading("Summary"), table(rows)], out
+
+
+def _guarantee_rows(des: dict[str, Any], att: dict[str, Any]) -> list[tuple[str, Any, str]]:
+    """The measured MMSE eavesdropper at the designed mu and the certified decoy design."""
+    rows: list[tuple[str, Any, str]] = []
+    at = att.get("at_designed_mu")
+    if at:
+        rows.append(("MMSE eavesdropper / tr P_OP, measured", at["ratio"],
+                     f"knows the scheme, {at['encoding']} at mu = {fmt(at['mu'])}; 95 % CI "
+                     f"[{fmt(at['ci_ratio'][0])}, {fmt(at['ci_ratio'][1])}]; gets "
+                     f"{fmt(at['gain'])} of the user's gain over open loop"))
+    cert = des.get("certified") or {}
+    if "decoys" in cert:
+        rows += [("certified decoys K", cert["decoys"],
+                  f"every eavesdropper without the key (labelled floor); mu = K/(K+1) = "
+                  f"{fmt(cert['mu'])}"),
+                 ("certified J / tr P_OP", cert["J_ratio"], "user with K decoys"),
+                 ("certified floor L_lab / tr P_OP", cert["floor_ratio"],
+                  "no eavesdropper without the key does better"),
+                 ("certified eavesdropper share bound", cert["eaves_share_bound"],
+                  "at most this share of the user's gain, for any eavesdropper without the key")]
+    elif cert:
+        rows.append(("certified decoys K", None, cert.get("infeasible", "not available")))
+    return rows
 
 
 def intro_text(ctx: Context) -> str:
