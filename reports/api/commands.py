@@ -13,6 +13,7 @@ Examples are in ``docs/api.md`` (run as doctests).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -75,7 +76,8 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
            eaves_margin: float | None = None, aggregate: str | None = None,
            outer: str = "analytic", threshold: bool = True, against: str | None = None,
            eaves_share: float | None = None, paths: int | None = None,
-           steps: int | None = None, progress: bool = False) -> DesignResult:
+           steps: int | None = None, progress: bool = False,
+           compare: bool = True) -> DesignResult:
     """Design ``mu`` (and ``h`` when ``[detector]`` has a target) (docs/theory.md §4, §5.4).
 
     Parameters
@@ -95,6 +97,10 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
         ``against = "mmse"``: Monte Carlo size.
     progress : bool
         ``against = "mmse"``: a progress bar on standard error.
+    compare : bool
+        Also put the naive, the measured MMSE and the certified eavesdropper
+        side by side at the designed ``mu`` (``guarantees``; a short Monte
+        Carlo, :func:`eavesguard.reports.api.guarantees.compare_guarantees`).
 
     Returns
     -------
@@ -113,6 +119,7 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
     from eavesguard.design.mu.design import design_mu
 
     from .against import design_against
+    from .guarantees import compare_guarantees
 
     spec = _spec(spec)
     overrides = {k: v for k, v in (("objective", objective), ("legit_budget", legit_budget),
@@ -121,11 +128,13 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
                  if v is not None}
     settings = DesignSpec(**{**spec.design.__dict__, **overrides})
     if settings.against != Against.NAIVE:  # a scheme-aware eavesdropper, docs/theory.md §5.4
-        return DesignResult(design=design_against(spec, settings, paths=paths, steps=steps,
-                                                  progress=progress), source=spec.source)
-    d = design_mu(spec.plants, spec.channel, settings, noise=spec.encoding.noise,
-                  detector=spec.detector if threshold else None, outer=outer)
-    return DesignResult(design=d, source=spec.source)
+        d = design_against(spec, settings, paths=paths, steps=steps, progress=progress)
+    else:
+        d = design_mu(spec.plants, spec.channel, settings, noise=spec.encoding.noise,
+                      detector=spec.detector if threshold else None, outer=outer)
+    spec_used = dataclasses.replace(spec, design=settings)
+    return DesignResult(design=d, source=spec.source,
+                        guarantees=compare_guarantees(spec_used, d) if compare else None)
 
 
 def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
@@ -153,7 +162,6 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
     -------
     ThresholdResult
     """
-    import dataclasses
 
     spec = _spec(spec)
     if spec.detector is None:

@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     from eavesguard.design.threshold.design import ThresholdDesign
     from eavesguard.models.expectations.analysis import Analysis
     from eavesguard.models.montecarlo.engine import SimulationResult
+    from eavesguard.reports.api.guarantees import Guarantees
     from eavesguard.reports.paper.reproduce import Reproduction
 
 __all__ = ["AnalyseResult", "DesignResult", "ThresholdResult", "SimulateResult",
@@ -75,10 +76,14 @@ class DesignResult:
         ``design.certified_eaves_error``, ... against a scheme-aware eavesdropper.
     source : str
         Where the spec came from.
+    guarantees : Guarantees or None
+        The naive, measured MMSE and certified eavesdroppers at the designed ``mu``
+        side by side (:mod:`eavesguard.reports.api.guarantees`; ``None``: not asked).
     """
 
     design: MuDesign | AgainstDesign = field(metadata=_FLAT)
     source: str
+    guarantees: Guarantees | None = None
 
     @property
     def mu(self) -> float:

@@ -146,3 +146,21 @@ def test_a_decoy_spec_design_transient_gives_a_whole_K(tmp_path, capsys):
     d = json.loads(out)
     K = d["decoys"]
     assert d["mu"] == pytest.approx(K / (K + 1), abs=1e-15)
+
+
+@pytest.mark.slow
+def test_the_report_designs_a_decoy_spec_over_whole_K_and_honours_against(tmp_path, capsys):
+    """eg.report: a decoy spec's mu is K/(K+1); with against = certified it is the CLI's K."""
+    out = tmp_path / "decoy"
+    eg.report(eg.Spec.from_toml(_write(tmp_path)), out, paths=40)
+    des = json.loads((out / "data.json").read_text())["design"]
+    K = des["result"]["decoys"]
+    assert des["mu"] == pytest.approx(K / (K + 1), abs=1e-15)
+    path = _write(tmp_path, "c.toml", design='against = "certified"')
+    eg.report(eg.Spec.from_toml(path), tmp_path / "cert", paths=40)
+    des = json.loads((tmp_path / "cert" / "data.json").read_text())["design"]
+    code, cli, err = run_cli(capsys, "design", str(path), "--json", "--no-compare")
+    assert code == 0, err
+    cli = json.loads(cli)
+    assert des["against"] == "certified" and des["result"]["decoys"] == cli["decoys"]
+    assert des["mu"] == cli["mu"] and des["J"] == cli["J"]

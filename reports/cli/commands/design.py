@@ -43,6 +43,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paths", type=int, help="against mmse: Monte Carlo paths "
                    "(default: 2000, about a minute on the paper example)")
     p.add_argument("--steps", type=int, help="against mmse: steps (default: 200)")
+    p.add_argument("--no-compare", action="store_true",
+                   help="skip the naive / measured MMSE / certified eavesdroppers beside the "
+                   "design (saves its short Monte Carlo)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_progress_argument(p)
 
@@ -127,8 +130,8 @@ def _text(d, source: str) -> None:
                  "); detection delay undefined (no path detected without a false alarm)"))
     for note in d.notes:
         print(f"note: {note}")
-    print("against the naive eavesdropper of the paper (one that knows the scheme can ignore "
-          "the packets, so it never does worse than open loop)")
+    print("J_e above: the naive eavesdropper of the paper (one that knows the scheme can "
+          "ignore the packets, so it never does worse than open loop)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -136,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
     from eavesguard.models.system.spec import load_spec
     from eavesguard.reports.api.commands import design
     from eavesguard.reports.cli.output import print_json
+    from eavesguard.reports.cli.text.guarantees import print_guarantees
     from eavesguard.reports.cli.usage import fail
     from eavesguard.reports.progress import wants_progress
 
@@ -155,7 +159,7 @@ def run(args: argparse.Namespace) -> int:
                     eaves_margin=args.eaves_margin, aggregate=args.aggregate, outer=args.outer,
                     threshold=not args.no_threshold, against=args.against,
                     eaves_share=args.eaves_share, paths=args.paths, steps=args.steps,
-                    progress=wants_progress(args))
+                    progress=wants_progress(args), compare=not args.no_compare)
     if against != "naive":  # a scheme-aware eavesdropper (docs/theory.md §5.4)
         from eavesguard.reports.cli.text.design_against import render_against
 
@@ -165,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(result.to_dict())
         return 0
     _TEXT[spec.channel.model](result.design, spec.source)
+    print_guarantees(result.guarantees)
     return 0
 
 
@@ -185,8 +190,8 @@ def _text_markov(d, source: str) -> None:
               f"upper bound {t.pfa_upper:.4g} at confidence {t.confidence:g})")
     for note in d.notes:
         print(f"note: {note}")
-    print("against the naive eavesdropper of the paper (one that knows the scheme never does "
-          "worse than open loop)")
+    print("J_e above: the naive eavesdropper of the paper (one that knows the scheme never "
+          "does worse than open loop)")
 
 
 #: The text rendering of a design, per channel model.

@@ -48,6 +48,7 @@ def _rows(d: Any) -> list[tuple]:
 def render_against(result: Any, *, json: bool) -> None:
     """Print a design against a scheme-aware eavesdropper (text, or one JSON object)."""
     from eavesguard.reports.cli.output import format_table, print_json
+    from eavesguard.reports.cli.text.guarantees import print_guarantees
 
     if json:
         print_json(result.to_dict())
@@ -65,5 +66,5 @@ def render_against(result: Any, *, json: bool) -> None:
                                    "objective")))
     for note in d.notes:
         print(f"note: {note}")
-    print(f"{len(d.candidates)} candidates evaluated; the naive eavesdropper's numbers are those "
-          "of 'against = \"naive\"'")
+    print(f"{len(d.candidates)} candidates evaluated")
+    print_guarantees(result.guarantees)
