@@ -270,3 +270,23 @@ def test_cli_design_certified_text(capsys):
     assert code == 0, err
     assert "design against: certified" in out and "labelled floor L_lab = 0.9043" in out
     assert "every eavesdropper without the key" in out
+
+
+def test_a_measured_error_above_open_loop_is_sampling_noise_not_a_gain():
+    from eavesguard.design.against.mmse import _counted
+
+    tr = 1.0
+    c = _counted({"eaves_error": 1.004, "eaves_error_ci": [0.998, 1.010], "J": 0.8}, tr,
+                 "difference")
+    assert c["objective"] == pytest.approx(0.2, abs=1e-15) and c["above_open_loop"]
+    assert "sampling noise" in c["note"] and "[0.9980, 1.0100]" in c["note"]
+    c = _counted({"eaves_error": 0.95, "eaves_error_ci": [0.94, 0.96], "J": 0.8}, tr, "ratio")
+    assert c["objective"] == pytest.approx(0.95 / 0.8) and "note" not in c
+
+
+def test_mmse_decoys_run_from_the_certified_optimum_outward():
+    from eavesguard.design.against.mmse import MMSE_MAX_DECOYS_UP, _decoy_order
+
+    assert _decoy_order(2, 6) == [2, 1, 3, 4, 5, 6]
+    assert _decoy_order(8, 500)[:5] == [8, 7, 9, 6, 10]
+    assert max(_decoy_order(8, 500)) == 8 + MMSE_MAX_DECOYS_UP

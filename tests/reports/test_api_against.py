@@ -77,10 +77,10 @@ def test_eg_design_honours_design_against_in_the_spec(tmp_path):
 @pytest.mark.slow
 def test_eg_design_against_mmse_equals_the_cli_json(capsys):
     spec = load_spec(None)
-    result = eg.design_scheme(spec, against="mmse", paths=300, steps=60)
+    result = eg.design_scheme(spec, against="mmse", paths=400, steps=150)
     api = json.loads(json.dumps(result.to_dict()))
-    code, out, err = run_cli(capsys, "design", "--against", "mmse", "--paths", "300",
-                             "--steps", "60", "--json")
+    code, out, err = run_cli(capsys, "design", "--against", "mmse", "--paths", "400",
+                             "--steps", "150", "--json")
     assert code == 0, err
     _same(api, json.loads(out))
     assert api["against"] == "mmse" and api["eaves_error_ci"][0] <= api["eaves_error"]
