@@ -148,7 +148,8 @@ def design_mmse_search(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_b
     Returns
     -------
     dict
-        ``pick``, ``candidates``, ``notes``, ``seconds``, ``decoys_star``.
+        ``candidates``, ``notes``, ``seconds``, ``decoys_star``, ``measured_at`` and
+        ``larger_run_seconds`` (the estimate for ``larger``).
     """
     if not 0.0 <= eaves_epsilon < 1.0:
         raise SpecError(f"design.eaves_epsilon must be in [0, 1); got {eaves_epsilon}")
@@ -215,13 +216,11 @@ def design_mmse_search(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_b
         progress(runner.done, runner.done)
     seconds = time.perf_counter() - t0
     notes += [c["note"] for c in cands if "note" in c]
-    if larger is not None and runner.done:
-        scale = larger[0] * larger[1] / (paths * steps)
-        notes.append(f"{runner.done} candidates measured in {seconds:.0f} s at {paths} paths x "
-                     f"{steps} steps; the time grows with paths x steps: {larger[0]} x "
-                     f"{larger[1]} would take about {seconds * scale / 60:.0f} min")
+    larger_s = None
+    if larger is not None and runner.done:  # the time grows with paths x steps
+        larger_s = seconds * larger[0] * larger[1] / (paths * steps)
     return {"candidates": cands, "notes": notes, "seconds": seconds, "decoys_star": k_star,
-            "measured_at": ge}
+            "measured_at": ge, "larger_run_seconds": larger_s}
 
 
 def design_mmse(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_budget: float,
@@ -291,4 +290,6 @@ def design_mmse(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_budget: 
         candidates=tuple(sorted(cands, key=lambda c: (c["encoding"].split(":")[0],
                                                       int(c["encoding"].split(":")[1])
                                                       if ":" in c["encoding"] else 0, c["mu"]))),
-        paths=paths, steps=steps, seed=seed, seconds=found["seconds"])
+        paths=paths, steps=steps, seed=seed, seconds=found["seconds"],
+        larger_run=None if larger is None else tuple(larger),
+        larger_run_seconds=found["larger_run_seconds"])

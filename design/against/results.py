@@ -73,6 +73,9 @@ class AgainstDesign:
         Monte Carlo size (``"mmse"``).
     seconds : float or None
         Wall time of the Monte Carlo search (``"mmse"``).
+    larger_run, larger_run_seconds : (int, int), float or None
+        Paths and steps of a larger run (the spec's ``[simulation]`` size) and the
+        estimated seconds it would take (the time grows with paths x steps).
     """
 
     against: str
@@ -103,6 +106,8 @@ class AgainstDesign:
     steps: int | None = None
     seed: int | None = None
     seconds: float | None = None
+    larger_run: tuple[int, int] | None = None
+    larger_run_seconds: float | None = None
 
     def __str__(self) -> str:
         tr = self.trace_P_open_loop

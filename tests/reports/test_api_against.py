@@ -49,7 +49,7 @@ def _write(tmp_path, name="s.toml", gamma_bar="0.5", design=""):
 def _same(api: dict, cli: dict) -> None:
     """The JSON of the API result and of the command agree (timings aside)."""
     for key in set(api) | set(cli):
-        if key in ("timings", "seconds"):
+        if key in ("timings", "seconds", "larger_run_seconds"):
             continue
         assert api[key] == cli[key], key
 

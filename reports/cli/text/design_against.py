@@ -67,4 +67,10 @@ def render_against(result: Any, *, json: bool) -> None:
     for note in d.notes:
         print(f"note: {note}")
     print(f"{len(d.candidates)} candidates evaluated")
+    if d.seconds is not None:
+        more = ("" if d.larger_run_seconds is None else
+                f"; {d.larger_run[0]} paths x {d.larger_run[1]} steps (the spec's "
+                f"[simulation] size) would take about {d.larger_run_seconds / 60:.0f} min")
+        print(f"Monte Carlo: {d.seconds:.0f} s at {d.paths} paths x {d.steps} steps{more} "
+              "(--paths, --steps)")
     print_guarantees(result.guarantees)
