@@ -143,8 +143,8 @@ class DesignSpec:
             share = _number(self.eaves_share, "design.eaves_share")
             if not 0.0 < share <= 1.0:
                 raise SpecError(f"design.eaves_share must be in (0, 1] (a bound on the "
-                                f"eavesdropper's share of the user's gain over open loop, "
-                                f"docs/theory.md §5.4); got {self.eaves_share}")
+                                f"eavesdropper's share of the user's gain over open loop); got "
+                                f"{self.eaves_share}")
             object.__setattr__(self, "eaves_share", share)
 
     def _check_objective(self) -> None:

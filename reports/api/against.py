@@ -28,7 +28,7 @@ def _gilbert_elliott_eaves(channel: ChannelSpec) -> tuple[float | None, tuple[st
     mean = channel.eaves_chain().mean_loss
     return mean, (f"gilbert-elliott eavesdropper channel: the MMSE filter and its Monte Carlo "
                   f"are i.i.d., at the chain's mean loss {mean:.4g}; the labelled floor and "
-                  "the user's J use the chains (docs/theory.md §5.3, §10.2)",)
+                  "the user's J use the chains",)
 
 
 #: Per channel model: the i.i.d. loss the measured MMSE eavesdropper runs at (``None``: the

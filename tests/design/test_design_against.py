@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pytest
 
-from eavesguard.design.against.certified import MAX_DECOYS, certified_search
+from eavesguard.design.against.certified import MAX_DECOYS, certified_search, floor_worst
 from eavesguard.design.against.design import design_certified, design_mmse
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
 from eavesguard.models.eavesdroppers.labelled import labelled_floor
@@ -290,3 +290,18 @@ def test_mmse_decoys_run_from_the_certified_optimum_outward():
     assert _decoy_order(2, 6) == [2, 1, 3, 4, 5, 6]
     assert _decoy_order(8, 500)[:5] == [8, 7, 9, 6, 10]
     assert max(_decoy_order(8, 500)) == 8 + MMSE_MAX_DECOYS_UP
+
+
+def test_certified_gilbert_elliott_eavesdropper_box_takes_its_worst_point():
+    """An eavesdropper chain with interval probabilities: the floor is at most every vertex's."""
+    box = GilbertElliott(Interval(0.05, 0.2), 0.9, Interval(0.05, 0.2), 0.3)
+    ch = ChannelSpec(0.2, 0.5, box)
+    ss = steady_state(load_spec(None).plant)
+    d = design_certified(ss, ch, legit_budget=0.9)
+    vertices = [labelled_floor(ss, d.decoys, v) for v in box.vertices()]
+    assert d.certified_eaves_error <= min(vertices) + 1e-12
+    K, _ = brute_force([ss], lambda i, K: ref_J(ss.plant.A, ss.plant.Q, ss.P_bar, 0.5,
+                                                K / (K + 1)),
+                       lambda i, K: floor_worst(ss, K, box)[0],
+                       0.9, k_top=20)
+    assert d.decoys == K

@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     if args.transient:
         if against != "naive":
             raise fail(f"--transient designs (mu, h) against the naive eavesdropper of the "
-                       f"paper (the window metrics of docs/theory.md §9); against = "
+                       f"paper (its window metrics); against = "
                        f"'{against}' does not apply: drop --against, or set design.against = "
                        "'naive'")
         spec.channel.require_iid("eavesguard design --transient")

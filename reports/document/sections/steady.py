@@ -244,7 +244,7 @@ def _certified_blocks(cert: dict[str, Any]) -> list[Block]:
         return [Paragraph("Certified decoy design (every eavesdropper without the key): "
                           f"not available: {cert['infeasible']}")]
     return [Paragraph("The guarantee that holds against **every eavesdropper without the "
-                      "key** (docs/theory.md §5.3-5.4): decoy tracks, one of K+1 sent per "
+                      "key**: decoy tracks, one of K+1 sent per "
                       "step, the integer K on the labelled floor L_lab under the same budget."),
             table([("certified decoys K", cert["decoys"], f"mu = K/(K+1) = {fmt(cert['mu'])}"),
                    ("certified J / tr P_OP", cert["J_ratio"], "user, at the worst gamma_bar"),
