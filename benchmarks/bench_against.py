@@ -100,20 +100,20 @@ def certified_rows(quick: bool) -> tuple[list[str], bool]:
         t_b = time.perf_counter() - t
         ok &= K == d.decoys
         rows.append(f"| {name} | {d.decoys} | {K} | {t_d * 1e3:.1f} ms | {t_b * 1e3:.0f} ms | "
-                    f"{t_b / t_d:.0f}x |")
+                    f"{t_b / t_d:.2g}x |")
     return rows, ok
 
 
 def mmse_row() -> tuple[list[str], float]:
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     t = time.perf_counter()
-    out = subprocess.run([sys.executable, "-m", "eavesguard.reports.cli", "design", "--against",
-                          "mmse", "--json", "--no-compare"], capture_output=True, text=True,
-                         env=env, check=True)
+    cmd = [sys.executable, "-c", "from eavesguard._console import entry_point; "
+           "raise SystemExit(entry_point())", "design", "--against", "mmse", "--json",
+           "--no-compare"]
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
     wall = time.perf_counter() - t
     d = json.loads(out.stdout)
     tr = d["trace_P_open_loop"]
-    est = [n for n in d["notes"] if "would take" in n]
     rows = ["| quantity | value |", "|---|---|",
             f"| wall time (fresh process) | {wall:.1f} s |",
             f"| Monte Carlo search | {d['seconds']:.1f} s |",
@@ -121,7 +121,8 @@ def mmse_row() -> tuple[list[str], float]:
             f"| size | {d['paths']} paths x {d['steps']} steps |",
             f"| chosen | {d['encoding']}, mu = {d['mu']:.4g}, J = {d['J'] / tr:.4f} tr P_OP, "
             f"MMSE {d['eaves_error'] / tr:.4f} tr P_OP |",
-            f"| estimate printed | {est[0] if est else '-'} |"]
+            f"| estimate printed for {d['larger_run'][0]} x {d['larger_run'][1]} (the spec's "
+            f"size) | {d['larger_run_seconds'] / 60:.0f} min |"]
     return rows, wall
 
 

@@ -251,12 +251,17 @@ def certified_search(states: Sequence[SteadyState], *, gamma_bar: Any, gamma_e: 
     if eaves_share is not None and not 0.0 < eaves_share <= 1.0:
         raise SpecError(f"design.eaves_share must be in (0, 1]; got {eaves_share}")
     names = tuple(names) if names is not None else tuple(f"plant{i}" for i in range(len(states)))
-    K = np.arange(1, MAX_DECOYS + 1)
-    mu = K / (K + 1.0)  # mu = K / (K + 1), docs/theory.md §5
     trs = np.array([ss.trace_P_open_loop for ss in states])
-    worst = [user_error_worst(ss, gamma_bar, mu) for ss in states]
-    J = np.array([w[0] for w in worst])  # (plants, K)
-    within = np.all(J <= legit_budget * trs[:, None], axis=0)
+    size = min(64, MAX_DECOYS)
+    while True:  # J at K = 1 .. size, the block grown until the budget stops it
+        K = np.arange(1, size + 1)
+        mu = K / (K + 1.0)  # mu = K / (K + 1), docs/theory.md §5
+        worst = [user_error_worst(ss, gamma_bar, mu) for ss in states]
+        J = np.array([w[0] for w in worst])  # (plants, K)
+        within = np.all(J <= legit_budget * trs[:, None], axis=0)
+        if not within.all() or size == MAX_DECOYS:
+            break
+        size = min(8 * size, MAX_DECOYS)
     k_max = int(K.size if within.all() else np.argmin(within))  # J increases with K
     if k_max == 0:
         i = int(np.argmax(J[:, 0] / trs))
