@@ -305,3 +305,18 @@ def test_certified_gilbert_elliott_eavesdropper_box_takes_its_worst_point():
                        lambda i, K: floor_worst(ss, K, box)[0],
                        0.9, k_top=20)
     assert d.decoys == K
+
+
+@pytest.mark.slow
+def test_an_mmse_interval_design_meets_its_budget_on_the_whole_box():
+    """against = mmse on the robust example: J <= budget on a dense gamma_bar grid."""
+    spec = load_spec("examples/robust.toml")
+    ss = steady_state(spec.plant)
+    d = design_mmse(ss, gamma_e=spec.channel.gamma_e, gamma_bar=spec.channel.gamma_bar,
+                    legit_budget=0.9, eaves_epsilon=0.1, seed=3, key=bytes(16), paths=400,
+                    steps=120, burn_in=40, grid=3)
+    worst = max(ref_J(ss.plant.A, ss.plant.Q, ss.P_bar, g, d.mu)
+                for g in np.linspace(0.4, 0.6, 2001))
+    assert worst <= 0.9 * ss.trace_P_open_loop and worst == pytest.approx(d.J, rel=1e-10)
+    assert d.gamma_bar_at == 0.6
+    assert any("gamma_e interval" in n for n in d.notes)  # says what the measurement covers

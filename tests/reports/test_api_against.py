@@ -164,3 +164,16 @@ def test_the_report_designs_a_decoy_spec_over_whole_K_and_honours_against(tmp_pa
     cli = json.loads(cli)
     assert des["against"] == "certified" and des["result"]["decoys"] == cli["decoys"]
     assert des["mu"] == cli["mu"] and des["J"] == cli["J"]
+
+
+@pytest.mark.slow
+def test_the_bursty_report_honours_against_certified(tmp_path):
+    text = open("examples/bursty.toml").read().replace(
+        'objective = "difference"', 'objective = "difference"\nagainst = "certified"')
+    path = tmp_path / "b.toml"
+    path.write_text(text)
+    eg.report(eg.Spec.from_toml(path), tmp_path / "rep", paths=40)
+    des = json.loads((tmp_path / "rep" / "data.json").read_text())["design"]
+    assert des["against"] == "certified" and des["certificate"] == "labelled"
+    assert des["mu"] == des["decoys"] / (des["decoys"] + 1)
+    assert des["guarantees"]["certified"]["decoys"] == des["decoys"]

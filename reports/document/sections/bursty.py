@@ -70,8 +70,39 @@ def _steady(spec: Any, api: Any) -> tuple[list[Block], dict]:
              Table(("quantity", "value", "/ tr P_OP"), rows)], a.to_dict())
 
 
+def _guarantee_blocks(g: Any) -> list[Block]:
+    """The naive, measured MMSE and certified eavesdroppers at the designed mu."""
+    tr = g.trace_P_open_loop
+    rows = [("naive (trusts every packet)", fmt(g.naive_eaves_error / tr),
+             "analytic; above one: confidential against the naive eavesdropper only")]
+    if g.mmse_eaves_error is not None:
+        lo, hi = g.mmse_eaves_error_ci
+        rows.append(("MMSE (knows the scheme)", fmt(g.mmse_eaves_error / tr),
+                     f"measured, 95 % CI [{fmt(lo / tr)}, {fmt(hi / tr)}]"))
+    c = g.certified
+    rows.append(("certified decoys (every eavesdropper without the key)",
+                 fmt(c["floor_ratio"]) if "decoys" in c else "-",
+                 f"K = {c['decoys']}, J = {fmt(c['J_ratio'])} tr P_OP, share of the user's gain "
+                 f"at most {fmt(c['eaves_share_bound'])}" if "decoys" in c
+                 else c.get("infeasible", "")))
+    return [Paragraph(f"The eavesdroppers at the designed mu = {fmt(g.mu)} (error / tr P_OP; "
+                      f"user {fmt(g.J / tr)}):" + "".join(f" {n}." for n in g.notes)),
+            Table(("eavesdropper", "error / tr P_OP", "what it means"), tuple(rows))]
+
+
 def _design(spec: Any, api: Any) -> tuple[list[Block], dict]:
-    d = api.design(spec, threshold=False).design
+    result = api.design(spec, threshold=False)
+    d, g = result.design, result.guarantees
+    if not hasattr(d, "feasible"):  # design.against = "certified" | "mmse"
+        tr = d.trace_P_open_loop
+        floor = ("" if d.certified_eaves_error is None else
+                 f", every eavesdropper without the key above "
+                 f"{fmt(d.certified_eaves_error / tr)} tr P_OP")
+        blocks = [Heading("Design"),
+                  Paragraph(f"Designed against the {d.against} eavesdropper: {d.encoding}, "
+                            f"`mu = {fmt(d.mu)}`, `J = {fmt(d.J / tr)} tr P_OP`{floor}."),
+                  *_guarantee_blocks(g)]
+        return blocks, {**d.to_dict(), "guarantees": g.to_dict()}
     rows = tuple((p.name, fmt(p.J), fmt(p.J_upper), fmt(p.J_e), fmt(p.J_e_lower),
                   fmt(p.legit.min_slack), fmt(p.eaves.min_slack)) for p in d.plants)
     blocks = [Heading("Design"),
@@ -80,8 +111,8 @@ def _design(spec: Any, api: Any) -> tuple[list[Block], dict]:
                         "Certificates `Z_s >= E[P | s]` and `Y_s <= E[P^e | s]` hold at every "
                         "vertex of the channel boxes."),
               Table(("plant", "J", "J certified <=", "J_e", "J_e certified >=",
-                     "min slack (user)", "min slack (eaves)"), rows)]
-    return blocks, d.to_dict()
+                     "min slack (user)", "min slack (eaves)"), rows), *_guarantee_blocks(g)]
+    return blocks, {**d.to_dict(), "guarantees": g.to_dict()}
 
 
 def _detection(spec: Any, options: ReportOptions, api: Any) -> tuple[list[Block], dict]:
