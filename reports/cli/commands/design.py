@@ -13,6 +13,7 @@ from eavesguard.models.base.choices import (
     Outer,
     values,
 )
+from eavesguard.reports.cli.text.guarantees import print_guarantees
 from eavesguard.reports.progress import add_progress_argument
 
 HELP = "design mu (and h when [detector] has a pfa target) for a spec (default: paper example)"
@@ -63,7 +64,7 @@ def _threshold_meaning(d) -> str:
             f"certificate proves it from mu = {w.mu_open_loop_certified:.6g})")
 
 
-def _text(d, source: str) -> None:
+def _text(d, source: str, guarantees=None) -> None:
     from eavesguard.reports.cli.output import format_table
 
     print(f"eavesguard design: {source}")
@@ -71,6 +72,8 @@ def _text(d, source: str) -> None:
     if len(d.plants) > 1:
         kind += f", {len(d.plants)} plants, aggregate '{d.aggregate}'"
     print(f"design: {kind}; objective '{d.objective_name}'; noise '{d.noise}'")
+    print_guarantees(guarantees)  # the guarantee that holds first (docs/theory.md §5.4)
+    print()
     c = d.certificate
     bind = {Binding.BUDGET: "the user budget J <= legit_budget tr P_OP",
             Binding.CONFIDENTIALITY: "confidentiality J_e >= (1 + eaves_margin) tr P_OP",
@@ -139,7 +142,6 @@ def run(args: argparse.Namespace) -> int:
     from eavesguard.models.system.spec import load_spec
     from eavesguard.reports.api.commands import design
     from eavesguard.reports.cli.output import print_json
-    from eavesguard.reports.cli.text.guarantees import print_guarantees
     from eavesguard.reports.cli.usage import fail
     from eavesguard.reports.progress import wants_progress
 
@@ -168,18 +170,19 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result.to_dict())
         return 0
-    _TEXT[spec.channel.model](result.design, spec.source)
-    print_guarantees(result.guarantees)
+    _TEXT[spec.channel.model](result.design, spec.source, result.guarantees)
     return 0
 
 
-def _text_markov(d, source: str) -> None:
+def _text_markov(d, source: str, guarantees=None) -> None:
     """Text output of a Gilbert-Elliott design (docs/theory.md §10.4)."""
     from eavesguard.reports.cli.output import format_table
 
     print(f"eavesguard design: {source} (gilbert-elliott channels, coupled-Lyapunov LMIs)")
     print(f"mu = {d.mu:.6g}  ({d.objective} = {d.value:.6g}; binding: {d.binding}; feasible "
           f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]; {d.evaluations} evaluations)")
+    print_guarantees(guarantees)  # the guarantee that holds first (docs/theory.md §5.4)
+    print()
     print(format_table([(p.name, p.J, p.J_upper, p.J_e, p.J_e_lower, p.J / p.trace_P_open_loop,
                          p.J_e / p.trace_P_open_loop, p.mu_open_loop) for p in d.plants],
                        header=("plant", "J", "J certified <=", "J_e", "J_e certified >=",

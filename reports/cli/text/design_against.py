@@ -56,6 +56,8 @@ def render_against(result: Any, *, json: bool) -> None:
     d = result.design
     print(f"eavesguard design: {result.source}")
     print(f"design against: {d.against} eavesdropper; guarantee: {d.guarantee}")
+    print_guarantees(result.guarantees)  # the three eavesdroppers first
+    print()
     print(format_table(_rows(d), header=("quantity", "value", "meaning")))
     if len(d.plants) > 1:
         print("\nplants (one shared K, each its own Kalman filter; critical plant first):")
@@ -73,4 +75,3 @@ def render_against(result: Any, *, json: bool) -> None:
                 f"[simulation] size) would take about {d.larger_run_seconds / 60:.0f} min")
         print(f"Monte Carlo: {d.seconds:.0f} s at {d.paths} paths x {d.steps} steps{more} "
               "(--paths, --steps)")
-    print_guarantees(result.guarantees)
