@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.base.choices import ChannelModel
+from eavesguard.models.base.choices import Against, ChannelModel
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
 from eavesguard.models.eavesdroppers.decoys import certificate_steady
 from eavesguard.models.eavesdroppers.labelled import worst_labelled_floor
@@ -49,6 +49,7 @@ from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.encoding import decoy_mu
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.interval import Interval
+from eavesguard.models.system.spec import OBJECTIVES_OF
 
 from .results import CERTIFICATE, GUARANTEE, AgainstDesign
 
@@ -59,7 +60,7 @@ __all__ = ["CERTIFIED_OBJECTIVES", "MAX_DECOYS", "CertifiedPlant", "CertifiedSea
 #: Largest number of decoy tracks tried (the budget and the bound stop the scan long before).
 MAX_DECOYS = 10_000
 #: The objectives of ``against = "certified"`` (and ``"mmse"``).
-CERTIFIED_OBJECTIVES = ("difference", "ratio")
+CERTIFIED_OBJECTIVES = OBJECTIVES_OF[Against.CERTIFIED]
 
 
 @dataclass(frozen=True)
@@ -244,18 +245,23 @@ def certified_search(states: Sequence[SteadyState], *, gamma_bar: Any, gamma_e: 
         One decoy already exceeds a budget, or no ``K`` meets the share bound.
     """
     if objective not in CERTIFIED_OBJECTIVES:
-        valid = ", ".join(map(repr, CERTIFIED_OBJECTIVES))
+        valid = ", ".join(repr(o.value) for o in CERTIFIED_OBJECTIVES)
         raise SpecError(f"design.objective must be one of {valid} with against = 'certified' "
                         f"or 'mmse' ('relative' is for against = 'naive'); got {objective!r}")
     if eaves_share is not None and not 0.0 < eaves_share <= 1.0:
         raise SpecError(f"design.eaves_share must be in (0, 1]; got {eaves_share}")
     names = tuple(names) if names is not None else tuple(f"plant{i}" for i in range(len(states)))
-    K = np.arange(1, MAX_DECOYS + 1)
-    mu = K / (K + 1.0)  # mu = K / (K + 1), docs/theory.md §5
     trs = np.array([ss.trace_P_open_loop for ss in states])
-    worst = [user_error_worst(ss, gamma_bar, mu) for ss in states]
-    J = np.array([w[0] for w in worst])  # (plants, K)
-    within = np.all(J <= legit_budget * trs[:, None], axis=0)
+    size = min(64, MAX_DECOYS)
+    while True:  # J at K = 1 .. size, the block grown until the budget stops it
+        K = np.arange(1, size + 1)
+        mu = K / (K + 1.0)  # mu = K / (K + 1), docs/theory.md §5
+        worst = [user_error_worst(ss, gamma_bar, mu) for ss in states]
+        J = np.array([w[0] for w in worst])  # (plants, K)
+        within = np.all(J <= legit_budget * trs[:, None], axis=0)
+        if not within.all() or size == MAX_DECOYS:
+            break
+        size = min(8 * size, MAX_DECOYS)
     k_max = int(K.size if within.all() else np.argmin(within))  # J increases with K
     if k_max == 0:
         i = int(np.argmax(J[:, 0] / trs))

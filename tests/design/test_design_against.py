@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pytest
 
-from eavesguard.design.against.certified import MAX_DECOYS, certified_search
+from eavesguard.design.against.certified import MAX_DECOYS, certified_search, floor_worst
 from eavesguard.design.against.design import design_certified, design_mmse
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
 from eavesguard.models.eavesdroppers.labelled import labelled_floor
@@ -270,3 +270,53 @@ def test_cli_design_certified_text(capsys):
     assert code == 0, err
     assert "design against: certified" in out and "labelled floor L_lab = 0.9043" in out
     assert "every eavesdropper without the key" in out
+
+
+def test_a_measured_error_above_open_loop_is_sampling_noise_not_a_gain():
+    from eavesguard.design.against.mmse import _counted
+
+    tr = 1.0
+    c = _counted({"eaves_error": 1.004, "eaves_error_ci": [0.998, 1.010], "J": 0.8}, tr,
+                 "difference")
+    assert c["objective"] == pytest.approx(0.2, abs=1e-15) and c["above_open_loop"]
+    assert "sampling noise" in c["note"] and "[0.9980, 1.0100]" in c["note"]
+    c = _counted({"eaves_error": 0.95, "eaves_error_ci": [0.94, 0.96], "J": 0.8}, tr, "ratio")
+    assert c["objective"] == pytest.approx(0.95 / 0.8) and "note" not in c
+
+
+def test_mmse_decoys_run_from_the_certified_optimum_outward():
+    from eavesguard.design.against.mmse import MMSE_MAX_DECOYS_UP, _decoy_order
+
+    assert _decoy_order(2, 6) == [2, 1, 3, 4, 5, 6]
+    assert _decoy_order(8, 500)[:5] == [8, 7, 9, 6, 10]
+    assert max(_decoy_order(8, 500)) == 8 + MMSE_MAX_DECOYS_UP
+
+
+def test_certified_gilbert_elliott_eavesdropper_box_takes_its_worst_point():
+    """An eavesdropper chain with interval probabilities: the floor is at most every vertex's."""
+    box = GilbertElliott(Interval(0.05, 0.2), 0.9, Interval(0.05, 0.2), 0.3)
+    ch = ChannelSpec(0.2, 0.5, box)
+    ss = steady_state(load_spec(None).plant)
+    d = design_certified(ss, ch, legit_budget=0.9)
+    vertices = [labelled_floor(ss, d.decoys, v) for v in box.vertices()]
+    assert d.certified_eaves_error <= min(vertices) + 1e-12
+    K, _ = brute_force([ss], lambda i, K: ref_J(ss.plant.A, ss.plant.Q, ss.P_bar, 0.5,
+                                                K / (K + 1)),
+                       lambda i, K: floor_worst(ss, K, box)[0],
+                       0.9, k_top=20)
+    assert d.decoys == K
+
+
+@pytest.mark.slow
+def test_an_mmse_interval_design_meets_its_budget_on_the_whole_box():
+    """against = mmse on the robust example: J <= budget on a dense gamma_bar grid."""
+    spec = load_spec("examples/robust.toml")
+    ss = steady_state(spec.plant)
+    d = design_mmse(ss, gamma_e=spec.channel.gamma_e, gamma_bar=spec.channel.gamma_bar,
+                    legit_budget=0.9, eaves_epsilon=0.1, seed=3, key=bytes(16), paths=400,
+                    steps=120, burn_in=40, grid=3)
+    worst = max(ref_J(ss.plant.A, ss.plant.Q, ss.P_bar, g, d.mu)
+                for g in np.linspace(0.4, 0.6, 2001))
+    assert worst <= 0.9 * ss.trace_P_open_loop and worst == pytest.approx(d.J, rel=1e-10)
+    assert d.gamma_bar_at == 0.6
+    assert any("gamma_e interval" in n for n in d.notes)  # says what the measurement covers

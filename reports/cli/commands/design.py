@@ -13,6 +13,7 @@ from eavesguard.models.base.choices import (
     Outer,
     values,
 )
+from eavesguard.reports.cli.text.guarantees import print_guarantees
 from eavesguard.reports.progress import add_progress_argument
 
 HELP = "design mu (and h when [detector] has a pfa target) for a spec (default: paper example)"
@@ -52,6 +53,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paths", type=int, help="against mmse: Monte Carlo paths "
                    "(default: 2000, about a minute on the paper example)")
     p.add_argument("--steps", type=int, help="against mmse: steps (default: 200)")
+    p.add_argument("--no-compare", action="store_true",
+                   help="skip the naive / measured MMSE / certified eavesdroppers beside the "
+                   "design (saves its short Monte Carlo)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_progress_argument(p)
 
@@ -69,7 +73,7 @@ def _threshold_meaning(d) -> str:
             f"certificate proves it from mu = {w.mu_open_loop_certified:.6g})")
 
 
-def _text(d, source: str) -> None:
+def _text(d, source: str, guarantees=None) -> None:
     from eavesguard.reports.cli.output import format_table
 
     print(f"eavesguard design: {source}")
@@ -77,6 +81,8 @@ def _text(d, source: str) -> None:
     if len(d.plants) > 1:
         kind += f", {len(d.plants)} plants, aggregate '{d.aggregate}'"
     print(f"design: {kind}; objective '{d.objective_name}'; noise '{d.noise}'")
+    print_guarantees(guarantees)  # the guarantee that holds first (docs/theory.md §5.4)
+    print()
     c = d.certificate
     bind = {Binding.BUDGET: "the user budget J <= legit_budget tr P_OP",
             Binding.CONFIDENTIALITY: "confidentiality J_e >= (1 + eaves_margin) tr P_OP",
@@ -136,8 +142,8 @@ def _text(d, source: str) -> None:
                  "); detection delay undefined (no path detected without a false alarm)"))
     for note in d.notes:
         print(f"note: {note}")
-    print("against the naive eavesdropper of the paper (one that knows the scheme can ignore "
-          "the packets, so it never does worse than open loop)")
+    print("J_e above: the naive eavesdropper of the paper (one that knows the scheme can "
+          "ignore the packets, so it never does worse than open loop)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -157,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
     if args.transient:
         if against != "naive":
             raise fail(f"--transient designs (mu, h) against the naive eavesdropper of the "
-                       f"paper (the window metrics of docs/theory.md §9); against = "
+                       f"paper (its window metrics); against = "
                        f"'{against}' does not apply: drop --against, or set design.against = "
                        "'naive'")
         spec.channel.require_iid("eavesguard design --transient")
@@ -168,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
                     eaves_margin=args.eaves_margin, aggregate=args.aggregate, outer=args.outer,
                     threshold=not args.no_threshold, against=args.against,
                     eaves_share=args.eaves_share, paths=args.paths, steps=args.steps,
-                    progress=wants_progress(args))
+                    progress=wants_progress(args), compare=not args.no_compare)
     if against != "naive":  # a scheme-aware eavesdropper (docs/theory.md §5.4)
         from eavesguard.reports.cli.text.design_against import render_against
 
@@ -177,17 +183,19 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result.to_dict())
         return 0
-    _TEXT[spec.channel.model](result.design, spec.source)
+    _TEXT[spec.channel.model](result.design, spec.source, result.guarantees)
     return 0
 
 
-def _text_markov(d, source: str) -> None:
+def _text_markov(d, source: str, guarantees=None) -> None:
     """Text output of a Gilbert-Elliott design (docs/theory.md §10.4)."""
     from eavesguard.reports.cli.output import format_table
 
     print(f"eavesguard design: {source} (gilbert-elliott channels, coupled-Lyapunov LMIs)")
     print(f"mu = {d.mu:.6g}  ({d.objective} = {d.value:.6g}; binding: {d.binding}; feasible "
           f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]; {d.evaluations} evaluations)")
+    print_guarantees(guarantees)  # the guarantee that holds first (docs/theory.md §5.4)
+    print()
     print(format_table([(p.name, p.J, p.J_upper, p.J_e, p.J_e_lower, p.J / p.trace_P_open_loop,
                          p.J_e / p.trace_P_open_loop, p.mu_open_loop) for p in d.plants],
                        header=("plant", "J", "J certified <=", "J_e", "J_e certified >=",
@@ -198,8 +206,8 @@ def _text_markov(d, source: str) -> None:
               f"upper bound {t.pfa_upper:.4g} at confidence {t.confidence:g})")
     for note in d.notes:
         print(f"note: {note}")
-    print("against the naive eavesdropper of the paper (one that knows the scheme never does "
-          "worse than open loop)")
+    print("J_e above: the naive eavesdropper of the paper (one that knows the scheme never "
+          "does worse than open loop)")
 
 
 #: The text rendering of a design, per channel model.

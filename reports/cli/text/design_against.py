@@ -48,6 +48,7 @@ def _rows(d: Any) -> list[tuple]:
 def render_against(result: Any, *, json: bool) -> None:
     """Print a design against a scheme-aware eavesdropper (text, or one JSON object)."""
     from eavesguard.reports.cli.output import format_table, print_json
+    from eavesguard.reports.cli.text.guarantees import print_guarantees
 
     if json:
         print_json(result.to_dict())
@@ -55,6 +56,8 @@ def render_against(result: Any, *, json: bool) -> None:
     d = result.design
     print(f"eavesguard design: {result.source}")
     print(f"design against: {d.against} eavesdropper; guarantee: {d.guarantee}")
+    print_guarantees(result.guarantees)  # the three eavesdroppers first
+    print()
     print(format_table(_rows(d), header=("quantity", "value", "meaning")))
     if len(d.plants) > 1:
         print("\nplants (one shared K, each its own Kalman filter; critical plant first):")
@@ -65,5 +68,10 @@ def render_against(result: Any, *, json: bool) -> None:
                                    "objective")))
     for note in d.notes:
         print(f"note: {note}")
-    print(f"{len(d.candidates)} candidates evaluated; the naive eavesdropper's numbers are those "
-          "of 'against = \"naive\"'")
+    print(f"{len(d.candidates)} candidates evaluated")
+    if d.seconds is not None:
+        more = ("" if d.larger_run_seconds is None else
+                f"; {d.larger_run[0]} paths x {d.larger_run[1]} steps (the spec's "
+                f"[simulation] size) would take about {d.larger_run_seconds / 60:.0f} min")
+        print(f"Monte Carlo: {d.seconds:.0f} s at {d.paths} paths x {d.steps} steps{more} "
+              "(--paths, --steps)")
