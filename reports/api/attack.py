@@ -16,7 +16,10 @@ from typing import Any
 from eavesguard.models.base.records import record_dict
 from eavesguard.models.eavesdroppers.table import AttackTable
 from eavesguard.models.system.spec import Spec
+from eavesguard.reports.api import tables as _tables
 from eavesguard.reports.api.commands import _mapper, _spec
+from eavesguard.reports.api.display import Display
+from eavesguard.reports.api.tables import Table
 
 __all__ = ["AttackResult", "attack", "default_noises"]
 
@@ -37,8 +40,8 @@ _GATE_NOTE = ("gated, lr-gated: the threshold with the least error on the pilot 
               "block of paths, shorter), then measured on all the paths")
 
 
-@dataclass(frozen=True)
-class AttackResult:
+@dataclass(frozen=True, repr=False)
+class AttackResult(Display):
     """The attack table of one spec, with where its inputs came from.
 
     Attributes
@@ -64,6 +67,10 @@ class AttackResult:
     key_source: str
     key_hex: str | None
     notes: tuple[str, ...]
+
+    def tables(self) -> list[Table]:
+        """``eavesguard attack``'s tables, one per noise."""
+        return _tables.attack_tables(self)
 
     def __str__(self) -> str:
         return f"AttackResult({self.plant}: {self.table})"

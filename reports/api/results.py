@@ -15,6 +15,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from eavesguard.models.base.records import record_dict
+from eavesguard.reports.api import tables as _tables
+from eavesguard.reports.api.display import Display
+from eavesguard.reports.api.tables import Table
 
 if TYPE_CHECKING:
     from eavesguard.design.mu.results import MuDesign
@@ -34,8 +37,8 @@ def _g(x: float | None) -> str:
     return "-" if x is None else f"{x:.6g}"
 
 
-@dataclass(frozen=True)
-class AnalyseResult:
+@dataclass(frozen=True, repr=False)
+class AnalyseResult(Display):
     """Steady-state analysis of every plant of a spec (:func:`eavesguard.analyse`).
 
     Attributes
@@ -56,14 +59,18 @@ class AnalyseResult:
             return {**d.pop("plants")[0], **d}
         return d
 
+    def tables(self) -> list[Table]:
+        """``eavesguard analyse``'s tables: per plant, the quantities and per-state variances."""
+        return [t for a in self.plants for t in _tables.analysis_tables(a)]
+
     def __str__(self) -> str:
         return "\n".join(f"{a.plant}: J = {a.J:.6g}, J_e = {a.J_e:.6g} at mu = {a.mu:g} "
                          f"(tr P_OP = {a.trace_P_open_loop:.6g}, mu_OP = {a.mu_open_loop:.6g})"
                          for a in self.plants)
 
 
-@dataclass(frozen=True)
-class DesignResult:
+@dataclass(frozen=True, repr=False)
+class DesignResult(Display):
     """The designed ``mu`` (and ``h``) of a spec (:func:`eavesguard.design`).
 
     Attributes
@@ -86,6 +93,13 @@ class DesignResult:
         """JSON-ready dict: the design's fields and ``source``."""
         return record_dict(self)
 
+    def tables(self) -> list[Table]:
+        """``eavesguard design``'s tables."""
+        d = self.design
+        if hasattr(d, "certificate"):
+            return _tables.design_tables(d)
+        return _tables.markov_design_tables(d)  # Gilbert-Elliott channels
+
     def __str__(self) -> str:
         d = self.design
         h = "" if d.threshold is None else f"; h = {d.threshold.h:.6g}"
@@ -93,8 +107,8 @@ class DesignResult:
                 f"binding {d.binding}); J = {d.J:.6g}, J_e = {d.J_e:.6g}{h}")
 
 
-@dataclass(frozen=True)
-class ThresholdResult:
+@dataclass(frozen=True, repr=False)
+class ThresholdResult(Display):
     """The detector threshold of a spec (:func:`eavesguard.threshold`).
 
     Attributes
@@ -124,14 +138,18 @@ class ThresholdResult:
         """JSON-ready dict: the threshold design's fields, ``source`` and ``notes``."""
         return record_dict(self)
 
+    def tables(self) -> list[Table]:
+        """``eavesguard threshold``'s table."""
+        return _tables.threshold_tables(self)
+
     def __str__(self) -> str:
         t = self.threshold
         return (f"h = {t.h:.6g} ({t.method}), false-alarm probability {t.pfa:.4g}, "
                 f"delay mean {_g(t.delay.mean)}")
 
 
-@dataclass(frozen=True)
-class SimulateResult:
+@dataclass(frozen=True, repr=False)
+class SimulateResult(Display):
     """A Monte Carlo run beside the analytic values (:func:`eavesguard.simulate`).
 
     Attributes
@@ -172,6 +190,10 @@ class SimulateResult:
         """JSON-ready dict (no per-step series)."""
         return record_dict(self)
 
+    def tables(self) -> list[Table]:
+        """``eavesguard simulate``'s table."""
+        return _tables.simulate_tables(self)
+
     def __str__(self) -> str:
         s = self.simulation
         return (f"{s.paths} paths x {s.steps} steps at mu = {s.mu:g}: J_mc = {s.J_mc:.6g} "
@@ -179,8 +201,8 @@ class SimulateResult:
                 f"(analytic {_g(self.J_e_run_expected)})")
 
 
-@dataclass(frozen=True)
-class StudyRun:
+@dataclass(frozen=True, repr=False)
+class StudyRun(Display):
     """A robustness study over a channel grid (:func:`eavesguard.study`).
 
     Attributes
@@ -201,6 +223,16 @@ class StudyRun:
         """JSON-ready dict: the study's axes and arrays, ``source`` and ``out``."""
         return record_dict(self)
 
+    def tables(self) -> list[Table]:
+        """A summary of the study (the command writes the grid to a folder)."""
+        s = self.study
+        nb, ne = s.mu.shape
+        return [("study", _tables.QUANTITY_HEADER, [
+            ("plant", s.plant, ""), ("grid", f"{nb} x {ne}", "gamma_bar x gamma_e"),
+            ("feasible cells", f"{s.feasible_fraction:.1%}", "a mu meets both constraints"),
+            ("backend", s.backend, "where the cells were designed"),
+            ("out", "-" if self.out is None else str(self.out), "folder written")])]
+
     def __str__(self) -> str:
         s = self.study
         nb, ne = s.mu.shape
@@ -208,8 +240,8 @@ class StudyRun:
                 f"{s.feasible_fraction:.1%}, on {s.backend}")
 
 
-@dataclass(frozen=True)
-class ReproduceResult:
+@dataclass(frozen=True, repr=False)
+class ReproduceResult(Display):
     """The paper's printed numbers, paper vs computed (:func:`eavesguard.reproduce`).
 
     Attributes
@@ -226,6 +258,10 @@ class ReproduceResult:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: ``rows``, ``options``, ``notes`` and ``out``."""
         return record_dict(self)
+
+    def tables(self) -> list[Table]:
+        """``eavesguard reproduce``'s table."""
+        return _tables.reproduce_tables(self.reproduction)
 
     def __str__(self) -> str:
         rows = self.reproduction.rows

@@ -13,7 +13,10 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from eavesguard.models.expectations.analysis import Analysis
 
-__all__ = ["Table", "QUANTITY_HEADER", "analysis_tables"]
+__all__ = ["Table", "QUANTITY_HEADER", "seconds", "analysis_tables", "design_tables",
+           "markov_design_tables", "threshold_tables",
+           "simulate_tables", "MEANINGS", "transient_tables", "transient_rows",
+           "transient_design_tables", "reproduce_tables", "attack_tables"]
 
 #: A titled table: ``(title, header, rows)``.
 Table = tuple[str, tuple[str, ...], list[tuple[Any, ...]]]
@@ -63,4 +66,237 @@ def analysis_tables(r: Analysis) -> list[Table]:
                        ("state", "P_bar", "P_OP", "user E[P]", "naive eavesdropper E[P^e]"),
                        [(s.state, s.P_bar, s.P_open_loop, s.user, s.naive_eavesdropper)
                         for s in r.states]))
+    return tables
+
+
+def _threshold_meaning(d: Any) -> str:
+    """Meaning of the mu_open_loop row: Theorem 1, or the true robust threshold."""
+    many = " (largest over plants)" if len(d.plants) > 1 else ""
+    w = d.worst_case
+    if w is None:
+        return "Theorem 1 threshold" + many
+    if len(d.certificate.gamma_e_vertices) < 2:  # gamma_bar interval only: no gap
+        return "Theorem 1 threshold (gamma_e is a point)" + many
+    return ("true worst-case confidentiality threshold over the gamma_e interval" + many
+            + f" (Theorem 1 at the worst gamma_e = {w.gamma_e_threshold:.6g}; the LMI "
+            f"certificate proves it from mu = {w.mu_open_loop_certified:.6g})")
+
+
+def design_tables(d: Any) -> list[Table]:
+    """``eavesguard design``'s tables (i.i.d. channels): the design, the true worst case of a
+    robust design, the plants of a multi-plant one."""
+    from eavesguard.models.base.choices import Binding
+
+    c = d.certificate
+    bind = {Binding.BUDGET: "the user budget J <= legit_budget tr P_OP",
+            Binding.CONFIDENTIALITY: "confidentiality J_e >= (1 + eaves_margin) tr P_OP",
+            Binding.NONE: "none (interior optimum)"}[d.binding]
+    if d.binding_plant and len(d.plants) > 1:
+        bind += f" of plant '{d.binding_plant}'"
+    rows = [
+        ("mu", d.mu, "designed probability of sending noise"),
+        ("feasible mu", f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]", "meets both constraints"
+         + (" at the true worst case over the channel intervals" if d.robust else "")),
+        ("binding constraint", d.binding, bind),
+        ("mu_open_loop", d.mu_open_loop, _threshold_meaning(d)),
+        ("J", d.J, "user: " + ("true worst case" if d.robust else "tr E[P] (Lemma 2)")),
+        ("J_e", d.J_e, "eavesdropper: " + ("true worst case" if d.robust
+                                            else "tr E[P^e] (Lemma 3)")),
+        ("objective", d.objective, d.objective_name),
+        ("certificate J_upper", c.J_upper, f"LMI X >= E[P], min eig {min(c.min_eig_X):.2g}"),
+        ("certificate J_e_lower", c.J_e_lower, f"LMI Y <= E[P^e], min eig {min(c.min_eig_Y):.2g}"),
+        ("certificate valid", c.valid,
+         "checked against " + ("the true worst case" if d.robust else "analytic values")
+         + (f"; {c.pieces}" if c.pieces is not None else "")),
+        ("solver / status", f"{d.solver} / {d.status}", d.method),
+    ]
+    tables: list[Table] = [("design", QUANTITY_HEADER, rows)]
+    if d.worst_case is not None:
+        w = d.worst_case
+        tables.append((
+            "true worst case (J at the top of the gamma_bar interval, checked at "
+            f"{w.points} points; J_e minimised over gamma_e by a dense grid and Newton)",
+            QUANTITY_HEADER, [
+                ("J", w.J, f"at gamma_bar = {w.gamma_bar:g}; certified bound - truth = "
+                           f"{w.J_gap:.3g}"),
+                ("J_e", w.J_e, f"at gamma_e = {w.gamma_e:g}; truth - certified bound = "
+                               f"{w.J_e_gap:.3g}"),
+                ("mu_open_loop", w.mu_open_loop,
+                 f"true worst-case threshold (Theorem 1 at gamma_e = "
+                 f"{w.gamma_e_threshold:.6g}); certified from {w.mu_open_loop_certified:.6g}, "
+                 f"certified - truth = {w.mu_open_loop_gap:.3g}"),
+                ("feasible mu lower end", w.feasible_lo,
+                 f"true worst case; certified {w.feasible_lo_certified:.6g}, "
+                 f"certified - truth = {w.feasible_lo_gap:.3g}"),
+                ("constraints met", w.budget_met and w.confidentiality_met,
+                 "budget and confidentiality at the true worst case"),
+            ]))
+    if len(d.plants) > 1:
+        tables.append(("plants (one shared mu, each its own Kalman filter)",
+                       ("plant", "J", "J_e", "J/trP_OP", "J_e/trP_OP", "mu_open_loop",
+                        "objective"),
+                       [(p.name, p.J, p.J_e, p.J / p.trace_P_open_loop,
+                         p.J_e / p.trace_P_open_loop, p.mu_open_loop, p.objective)
+                        for p in d.plants]))
+    return tables
+
+
+def markov_design_tables(d: Any) -> list[Table]:
+    """``eavesguard design``'s table for Gilbert-Elliott channels (docs/theory.md §10.4)."""
+    return [("plants (coupled-Lyapunov LMIs)",
+             ("plant", "J", "J certified <=", "J_e", "J_e certified >=", "J/trP_OP",
+              "J_e/trP_OP", "mu_open_loop"),
+             [(p.name, p.J, p.J_upper, p.J_e, p.J_e_lower, p.J / p.trace_P_open_loop,
+               p.J_e / p.trace_P_open_loop, p.mu_open_loop) for p in d.plants])]
+
+
+def _iid_rows(iid) -> list[tuple]:
+    """Rows for the i.i.d. detector measured under bursty losses."""
+    return [
+        ("i.i.d. detector h", iid.h, f"designed as if losses were i.i.d. ({iid.gamma:g}, "
+         f"{iid.gamma_bar:g})"),
+        ("i.i.d. pfa, designed", iid.designed_pfa, "its estimate on i.i.d. paths"),
+        ("i.i.d. pfa, under bursts", iid.measured_pfa,
+         f"measured on {iid.paths} bursty paths; {iid.confidence:g} Clopper-Pearson "
+         f"[{iid.measured_lower:.3g}, {iid.measured_upper:.3g}]"),
+    ]
+
+
+def threshold_tables(result: Any) -> list[Table]:
+    """``eavesguard threshold``'s table: ``h``, its false-alarm probability and the delays."""
+    from eavesguard.models.base.choices import ThresholdMethod
+
+    design = result.threshold
+    d = design.delay
+    sampled = design.method == ThresholdMethod.SAMPLED
+    how = (f"{design.paths} pre-change paths, seed {design.seed}" if sampled
+           else f"grid of {design.grid} cells on the log-odds axis")
+    bursty = result.hidden_markov
+    if bursty is not None and bursty.exact is not None:
+        how = "grid {} x {} x {} of (u, v, L)".format(*bursty.exact.grid)
+    rows = [
+        ("method", design.method, how),
+        ("gamma, gamma_bar, kappa", f"{design.gamma:g}, {design.gamma_bar:g}, {design.kappa:g}",
+         "dropout before/after the attack, prior rate" if bursty is None
+         else "stationary loss before/after (gilbert-elliott), prior rate"),
+        ("attack_time, horizon", f"{design.attack_time}, {design.horizon}",
+         "false alarm: tau < attack_time"),
+        ("target pfa", "-" if design.target_pfa is None else design.target_pfa,
+         "h given" if design.target_pfa is None else "designed: largest h meeting it"),
+        ("h", design.h, "alarm when M_k <= h (eq:stop)"),
+        ("pfa", design.pfa, "estimate" if sampled
+         else f"grid error ~ {design.pfa_error:.2g}"),
+    ]
+    if design.pfa_upper is not None:
+        rows.append(("pfa upper bound", design.pfa_upper,
+                     f"one-sided Clopper-Pearson, {design.confidence:g} confidence "
+                     f"({design.false_alarms} false alarms)"))
+
+    def num(x):
+        return "-" if x is None else f"{x:g}"
+
+    if d.never is None:
+        rows.append(("delay statistics", "undefined", "conditional on no false alarm: see note"))
+    else:
+        rows += [
+            ("delay mean", num(d.mean), "tau - attack_time, given no false alarm"
+             + (f" (+/- {d.mean_stderr:.2g} s.e.)" if d.mean_stderr else "")),
+            ("delay median", num(d.median), ""),
+            ("delay p10, p90", f"{num(d.p10)}, {num(d.p90)}", "10% and 90% quantiles"),
+            ("never detected", d.never, f"fraction not detected by k = {design.horizon - 1}"),
+        ]
+    if bursty is not None:
+        rows.insert(0, ("detector", "hidden-markov", "Shiryaev filter over (change, channel "
+                        "state)"))
+        if bursty.iid is not None:
+            rows += _iid_rows(bursty.iid)
+    return [("detector threshold", QUANTITY_HEADER, rows)]
+
+
+def simulate_tables(out: Any) -> list[Table]:
+    """``eavesguard simulate``'s table: Monte Carlo beside the analytic values."""
+    result = out.simulation
+    J, Je, J_run, Je_run = out.J, out.J_e, out.J_run_expected, out.J_e_run_expected
+
+    def ci_text(ci):
+        return "-" if ci is None else f"[{ci[0]:.6g}, {ci[1]:.6g}]"
+
+    def yes_no(flag):
+        return "-" if flag is None else ("yes" if flag else "NO")
+
+    def z_text(z):
+        return "-" if z is None else f"{z:+.2f}"
+
+    rows = [("J (user)", result.J_mc, ci_text(result.J_mc_ci), J, "-" if J_run is None else J_run,
+             yes_no(out.J_inside_ci), z_text(out.J_z)),
+            ("J_e (naive eavesdropper)", result.J_e_mc, ci_text(result.J_e_mc_ci), Je,
+             "-" if Je_run is None else Je_run, yes_no(out.J_e_inside_ci), z_text(out.J_e_z))]
+    return [("Monte Carlo against the analytic values",
+             ("quantity", "Monte Carlo", "95% CI", "analytic (steady)", "analytic (this run)",
+              "inside CI (this run's expectation)", "(MC - analytic) / se"), rows)]
+
+
+#: What each transient metric means (docs/theory.md §9.5).
+MEANINGS = {
+    "user_window_mean": "user: window average of E tr P_k",
+    "eaves_window_mean": "naive eavesdropper: window average of E tr P^e_k",
+    "leakage": "sum over the window of max(0, tr P_OP - E tr P^e_k)",
+    "exposed_steps": "expected window steps with the encoding off (true estimates sent)",
+    "false_alarm_cost": "user's expected extra squared error before the attack, summed "
+                        "(encoding minus none)",
+    "false_alarm_probability": "P(tau < attack_time), exact (grid)",
+}
+
+
+def transient_tables(r: Any) -> list[Table]:
+    """``eavesguard transient``'s table: the window metrics (docs/theory.md §9.5)."""
+    err = r.grid_error or {}
+    rows = [(name, getattr(r, name), err.get(name, ""), meaning)
+            for name, meaning in MEANINGS.items()]
+    return [("window metrics", ("metric", "value", "grid error", "meaning"), rows)]
+
+
+def transient_rows(joint: Any, separate: Any) -> list[tuple]:
+    """Rows ``(metric, joint, separate, meaning)`` of the window metrics of two designs."""
+    rows = [("mu", joint.mu, separate.mu, "probability of sending noise"),
+            ("h", joint.h, separate.h, "detector threshold")]
+    rows += [(name, getattr(joint, name), getattr(separate, name), meaning)
+             for name, meaning in MEANINGS.items()]
+    rows.append(("objective", joint.objective, separate.objective,
+                 "window average of E tr P^e - E tr P (maximised)"))
+    return rows
+
+
+def transient_design_tables(d: Any) -> list[Table]:
+    """``eavesguard design --transient``'s table: the joint design beside the separate one."""
+    return [("joint and separate designs", ("quantity", "joint", "separate", "meaning"),
+             transient_rows(d.transient, d.separate))]
+
+
+def reproduce_tables(rep: Any) -> list[Table]:
+    """``eavesguard reproduce``'s table: the paper's printed numbers against computed ones."""
+    return [("the paper's numbers", ("quantity", "paper", "computed", "rel. diff.", "agrees"),
+             [(r.quantity, r.paper, r.computed, r.relative_difference, r.agrees)
+              for r in rep.rows])]
+
+
+def attack_cell_text(c: Any) -> list[str]:
+    """An attack table's cells: error, its 95 % interval, ratio to tr P_OP, gain vs user."""
+    return [f"{c.mse:.5g}", f"[{c.mse_ci[0]:.5g}, {c.mse_ci[1]:.5g}]", f"{c.ratio:.3f}",
+            f"{c.gain:+.2f}"]
+
+
+def attack_tables(result: Any) -> list[Table]:
+    """``eavesguard attack``'s tables, one per noise: every eavesdropper on the same paths."""
+    t = result.table
+    tables: list[Table] = []
+    for nz in t.noises:
+        cells = [c for c in t.cells if c.noise == nz]
+        gates = any(c.level is not None for c in cells)
+        rows = [tuple([c.eavesdropper, *attack_cell_text(c)]
+                      + ([f"{c.level:.3g}" if c.level is not None else "-"] if gates else []))
+                for c in cells]
+        tables.append((f"{nz} (mu = {t.mu[nz]:.4g})",
+                       ("eavesdropper", "error", "95% CI", "/ tr P_OP", "gain vs user")
+                       + (("best threshold",) if gates else ()), rows))
     return tables

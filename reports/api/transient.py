@@ -14,7 +14,10 @@ from typing import TYPE_CHECKING, Any
 
 from eavesguard.models.base.records import record_dict
 from eavesguard.models.system.spec import DesignSpec, Spec
+from eavesguard.reports.api import tables as _tables
 from eavesguard.reports.api.commands import _spec
+from eavesguard.reports.api.display import Display
+from eavesguard.reports.api.tables import Table
 
 if TYPE_CHECKING:
     from eavesguard.design.transient.design import TransientDesign
@@ -25,8 +28,8 @@ __all__ = ["transient", "design_transient", "TransientResult", "TransientDesignR
 _HIDDEN = {"json": False}
 
 
-@dataclass(frozen=True)
-class TransientResult:
+@dataclass(frozen=True, repr=False)
+class TransientResult(Display):
     """Exact window metrics of a spec at ``(mu, h)`` (:func:`eavesguard.transient`).
 
     Attributes
@@ -60,6 +63,10 @@ class TransientResult:
         """JSON-ready dict: ``mu``, ``h``, ``window`` and the six window metrics."""
         return record_dict(self)
 
+    def tables(self) -> list[Table]:
+        """``eavesguard transient``'s table."""
+        return _tables.transient_tables(self.expectation)
+
     def __str__(self) -> str:
         return (f"mu = {self.mu:.6g}, h = {self.h:.4g}, window {self.window}: user "
                 f"{self.user_window_mean:.6g}, eavesdropper {self.eaves_window_mean:.6g}, "
@@ -67,8 +74,8 @@ class TransientResult:
                 f"false-alarm cost {self.false_alarm_cost:.4g}")
 
 
-@dataclass(frozen=True)
-class TransientDesignResult:
+@dataclass(frozen=True, repr=False)
+class TransientDesignResult(Display):
     """The joint ``(mu, h)`` design of a spec (:func:`eavesguard.design_transient`).
 
     Attributes
@@ -85,6 +92,10 @@ class TransientDesignResult:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: the design's fields and ``source``."""
         return record_dict(self)
+
+    def tables(self) -> list[Table]:
+        """``eavesguard design --transient``'s table."""
+        return _tables.transient_design_tables(self.design)
 
     def __str__(self) -> str:
         d = self.design

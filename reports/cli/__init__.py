@@ -67,6 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
     for name, mod in _command_modules().items():
         p = sub.add_parser(name, help=mod.HELP, description=mod.HELP, allow_abbrev=False)
         mod.add_arguments(p)
+        p.add_argument("--wide", action="store_true",
+                       help="tables as wide as their cells (default: fit 100 columns)")
         p.set_defaults(_run=mod.run)
     return parser
 
@@ -139,6 +141,27 @@ def _interrupted() -> int:
     return EXIT_INTERRUPTED
 
 
+def _run_fitted(args: argparse.Namespace) -> int:
+    """Run the command with its tables fitting 100 columns (unless ``--wide``), and its
+    notes wrapped too on a terminal (or when ``COLUMNS`` is set); never the JSON."""
+    from eavesguard.reports.cli.output import FittedStream, set_wide
+
+    wide = bool(getattr(args, "wide", False))
+    fit = not (wide or getattr(args, "json", False)) and (
+        "COLUMNS" in os.environ or sys.stdout.isatty())
+    stream = sys.stdout
+    set_wide(wide)
+    if fit:
+        sys.stdout = FittedStream(stream)
+    try:
+        return int(args._run(args) or 0)
+    finally:
+        set_wide(False)  # the next command (in this process) starts from the default
+        if fit:
+            sys.stdout.flush()
+            sys.stdout = stream
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status."""
     parser = build_parser()
@@ -154,7 +177,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.showwarning = _one_line_warning
     _python_sigint()
     try:
-        status = int(args._run(args) or 0)
+        status = _run_fitted(args)
         if _INTERRUPTS[0]:  # a Ctrl-C that some library swallowed
             raise KeyboardInterrupt
         return status

@@ -82,7 +82,7 @@ def test_robust_spec_reports_worst_case(capsys):
     pieces = data["certificate"]["pieces"]
     assert pieces["gap"] <= pieces["rtol"] == 1e-6 and len(pieces["pieces"]) >= 1
     assert w["feasible_lo"] == pytest.approx(w["mu_open_loop"], rel=1e-12)
-    code, out, _ = run_cli(capsys, "design", str(DATA / "robust.toml"))
+    code, out, _ = run_cli(capsys, "design", "--wide", str(DATA / "robust.toml"))  # unwrapped
     assert "true worst case (J at the top of the gamma_bar interval" in out
     assert "Theorem 1 threshold" not in out
     assert (f"true worst-case confidentiality threshold over the gamma_e interval (Theorem 1 at "

@@ -63,12 +63,8 @@ def _check_flags(args, fail) -> None:
             raise fail(f"{flag} needs at least one name; got {val!r}")
 
 
-def _cell_text(c) -> list[str]:
-    return [f"{c.mse:.5g}", f"[{c.mse_ci[0]:.5g}, {c.mse_ci[1]:.5g}]", f"{c.ratio:.3f}",
-            f"{c.gain:+.2f}"]
-
-
 def _print_table(result) -> None:
+    from eavesguard.reports.api.tables import attack_tables
     from eavesguard.reports.cli.output import format_table
 
     t = result.table
@@ -78,12 +74,7 @@ def _print_table(result) -> None:
           f"{t.seed}, gamma_e = {t.gamma_e:g}, gamma_bar = {t.gamma_bar:g}, key "
           f"{result.key_source} (fingerprint {t.key_fingerprint}); every eavesdropper on the "
           "same paths")
-    for nz in t.noises:
-        cells = [c for c in t.cells if c.noise == nz]
-        gates = any(c.level is not None for c in cells)
-        rows = [[c.eavesdropper, *_cell_text(c)]
-                + ([f"{c.level:.3g}" if c.level is not None else "-"] if gates else [])
-                for c in cells]
+    for nz, (_, header, rows) in zip(t.noises, attack_tables(result), strict=True):
         extra = f", L_K = {t.certificate[nz]:.5g} ({t.certificate[nz] / tr:.3f})" \
             if nz in t.certificate else ""
         win = t.windows.get(nz)
@@ -92,8 +83,7 @@ def _print_table(result) -> None:
             wtext += f", {win['hypotheses']} hypotheses kept"
         print(f"\n{nz} (mu = {t.mu[nz]:.4g}): user J = {t.J[nz]:.5g} ({t.J[nz] / tr:.3f}), "
               f"oracle (analytic) = {t.oracle[nz]:.5g} ({t.oracle[nz] / tr:.3f}){extra}{wtext}")
-        print(format_table(rows, header=("eavesdropper", "error", "95% CI", "/ tr P_OP",
-                                         "gain vs user") + (("best threshold",) if gates else ())))
+        print(format_table(rows, header=header))
     print(f"\ntr P_OP = {tr:.6g}; gain vs user = (tr P_OP - error) / (tr P_OP - J): the share "
           "of the user's gain over open loop the eavesdropper gets too")
     for note in result.notes:

@@ -8,7 +8,6 @@ import dataclasses
 from eavesguard.models.base.choices import (
     Against,
     Aggregate,
-    Binding,
     ChannelModel,
     Objective,
     Outer,
@@ -43,20 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _threshold_meaning(d) -> str:
-    """Meaning of the mu_open_loop row: Theorem 1, or the true robust threshold."""
-    many = " (largest over plants)" if len(d.plants) > 1 else ""
-    w = d.worst_case
-    if w is None:
-        return "Theorem 1 threshold" + many
-    if len(d.certificate.gamma_e_vertices) < 2:  # gamma_bar interval only: no gap
-        return "Theorem 1 threshold (gamma_e is a point)" + many
-    return ("true worst-case confidentiality threshold over the gamma_e interval" + many
-            + f" (Theorem 1 at the worst gamma_e = {w.gamma_e_threshold:.6g}; the LMI "
-            f"certificate proves it from mu = {w.mu_open_loop_certified:.6g})")
-
-
 def _text(d, source: str) -> None:
+    from eavesguard.reports.api.tables import design_tables
     from eavesguard.reports.cli.output import format_table
 
     print(f"eavesguard design: {source}")
@@ -64,55 +51,10 @@ def _text(d, source: str) -> None:
     if len(d.plants) > 1:
         kind += f", {len(d.plants)} plants, aggregate '{d.aggregate}'"
     print(f"design: {kind}; objective '{d.objective_name}'; noise '{d.noise}'")
-    c = d.certificate
-    bind = {Binding.BUDGET: "the user budget J <= legit_budget tr P_OP",
-            Binding.CONFIDENTIALITY: "confidentiality J_e >= (1 + eaves_margin) tr P_OP",
-            Binding.NONE: "none (interior optimum)"}[d.binding]
-    if d.binding_plant and len(d.plants) > 1:
-        bind += f" of plant '{d.binding_plant}'"
-    rows = [
-        ("mu", d.mu, "designed probability of sending noise"),
-        ("feasible mu", f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]", "meets both constraints"
-         + (" at the true worst case over the channel intervals" if d.robust else "")),
-        ("binding constraint", d.binding, bind),
-        ("mu_open_loop", d.mu_open_loop, _threshold_meaning(d)),
-        ("J", d.J, "user: " + ("true worst case" if d.robust else "tr E[P] (Lemma 2)")),
-        ("J_e", d.J_e, "eavesdropper: " + ("true worst case" if d.robust
-                                            else "tr E[P^e] (Lemma 3)")),
-        ("objective", d.objective, d.objective_name),
-        ("certificate J_upper", c.J_upper, f"LMI X >= E[P], min eig {min(c.min_eig_X):.2g}"),
-        ("certificate J_e_lower", c.J_e_lower, f"LMI Y <= E[P^e], min eig {min(c.min_eig_Y):.2g}"),
-        ("certificate valid", c.valid,
-         "checked against " + ("the true worst case" if d.robust else "analytic values")
-         + (f"; {c.pieces}" if c.pieces is not None else "")),
-        ("solver / status", f"{d.solver} / {d.status}", d.method),
-    ]
-    print(format_table(rows, header=("quantity", "value", "meaning")))
-    if d.worst_case is not None:
-        w = d.worst_case
-        print("\ntrue worst case (J at the top of the gamma_bar interval, checked at "
-              f"{w.points} points; J_e minimised over gamma_e by a dense grid and Newton):")
-        print(format_table([
-            ("J", w.J, f"at gamma_bar = {w.gamma_bar:g}; certified bound - truth = {w.J_gap:.3g}"),
-            ("J_e", w.J_e, f"at gamma_e = {w.gamma_e:g}; truth - certified bound = "
-                           f"{w.J_e_gap:.3g}"),
-            ("mu_open_loop", w.mu_open_loop,
-             f"true worst-case threshold (Theorem 1 at gamma_e = {w.gamma_e_threshold:.6g}); "
-             f"certified from {w.mu_open_loop_certified:.6g}, certified - truth = "
-             f"{w.mu_open_loop_gap:.3g}"),
-            ("feasible mu lower end", w.feasible_lo,
-             f"true worst case; certified {w.feasible_lo_certified:.6g}, "
-             f"certified - truth = {w.feasible_lo_gap:.3g}"),
-            ("constraints met", w.budget_met and w.confidentiality_met,
-             "budget and confidentiality at the true worst case"),
-        ], header=("quantity", "value", "meaning")))
-    if len(d.plants) > 1:
-        print("\nplants (one shared mu, each its own Kalman filter):")
-        print(format_table([(p.name, p.J, p.J_e, p.J / p.trace_P_open_loop,
-                             p.J_e / p.trace_P_open_loop, p.mu_open_loop, p.objective)
-                            for p in d.plants],
-                           header=("plant", "J", "J_e", "J/trP_OP", "J_e/trP_OP",
-                                   "mu_open_loop", "objective")))
+    for i, (title, header, rows) in enumerate(design_tables(d)):
+        if i:
+            print(f"\n{title}:")
+        print(format_table(rows, header=header))
     if d.threshold is not None:
         t = d.threshold
         print(f"\ndetector threshold h = {t.h:.6g} ({t.method}; false alarms before the attack: "
@@ -158,15 +100,14 @@ def run(args: argparse.Namespace) -> int:
 
 def _text_markov(d, source: str) -> None:
     """Text output of a Gilbert-Elliott design (docs/theory.md §10.4)."""
+    from eavesguard.reports.api.tables import markov_design_tables
     from eavesguard.reports.cli.output import format_table
 
     print(f"eavesguard design: {source} (gilbert-elliott channels, coupled-Lyapunov LMIs)")
     print(f"mu = {d.mu:.6g}  ({d.objective} = {d.value:.6g}; binding: {d.binding}; feasible "
           f"[{d.feasible[0]:.6g}, {d.feasible[1]:.6g}]; {d.evaluations} evaluations)")
-    print(format_table([(p.name, p.J, p.J_upper, p.J_e, p.J_e_lower, p.J / p.trace_P_open_loop,
-                         p.J_e / p.trace_P_open_loop, p.mu_open_loop) for p in d.plants],
-                       header=("plant", "J", "J certified <=", "J_e", "J_e certified >=",
-                               "J/trP_OP", "J_e/trP_OP", "mu_open_loop")))
+    (_, header, rows), = markov_design_tables(d)
+    print(format_table(rows, header=header))
     if d.threshold is not None:
         t = d.threshold
         print(f"\nhidden-Markov detector threshold h = {t.h:.6g} (false alarms {t.pfa:.4g}, "

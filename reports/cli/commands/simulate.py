@@ -69,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``simulate``."""
     from eavesguard.models.system.spec import load_spec
     from eavesguard.reports.api.commands import simulate
+    from eavesguard.reports.api.tables import simulate_tables
     from eavesguard.reports.cli.output import format_table, print_json
     from eavesguard.reports.cli.usage import fail
     from eavesguard.reports.progress import wants_progress
@@ -93,32 +94,14 @@ def run(args: argparse.Namespace) -> int:
         print_json(out.to_dict())
         return 0
     result = out.simulation
-    J, Je, J_run, Je_run = out.J, out.J_e, out.J_run_expected, out.J_e_run_expected
-
-    def ci_text(ci):
-        return "-" if ci is None else f"[{ci[0]:.6g}, {ci[1]:.6g}]"
-
-    def yes_no(flag):
-        return "-" if flag is None else ("yes" if flag else "NO")
-
     print(f"eavesguard simulate: {spec.source}")
     print(f"{result.paths} paths x {result.steps} steps, seed {result.seed}, burn-in "
           f"{result.burn_in}, attack at k = {result.attack_time}, detector {result.detector}, "
           f"mu = {result.mu:g}, {result.noise} noise, {result.form} form, indicator key "
           f"{_KEY_TEXT[result.key_source]} (fingerprint {result.key_fingerprint})")
     print(f"method: {result.to_dict(series=False)['method']}")
-    ref_name = "this run's expectation"
-
-    def z_text(z):
-        return "-" if z is None else f"{z:+.2f}"
-
-    rows = [("J (user)", result.J_mc, ci_text(result.J_mc_ci), J, "-" if J_run is None else J_run,
-             yes_no(out.J_inside_ci), z_text(out.J_z)),
-            ("J_e (naive eavesdropper)", result.J_e_mc, ci_text(result.J_e_mc_ci), Je,
-             "-" if Je_run is None else Je_run, yes_no(out.J_e_inside_ci), z_text(out.J_e_z))]
-    print(format_table(rows, header=("quantity", "Monte Carlo", "95% CI", "analytic (steady)",
-                                     "analytic (this run)", f"inside CI ({ref_name})",
-                                     "(MC - analytic) / se")))
+    (_, header, rows), = simulate_tables(out)
+    print(format_table(rows, header=header))
     print("a 95 % interval misses the true value in 1 run out of 20; |z| > 4 would point to a "
           "real disagreement")
     if result.ci_note:

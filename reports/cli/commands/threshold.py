@@ -52,24 +52,13 @@ def _ignored_flags(args: argparse.Namespace, method: str) -> None:
                   f"{why}); drop {flag} or use --method sampled")
 
 
-def _iid_rows(iid) -> list[tuple]:
-    """Rows for the i.i.d. detector measured under bursty losses."""
-    return [
-        ("i.i.d. detector h", iid.h, f"designed as if losses were i.i.d. ({iid.gamma:g}, "
-         f"{iid.gamma_bar:g})"),
-        ("i.i.d. pfa, designed", iid.designed_pfa, "its estimate on i.i.d. paths"),
-        ("i.i.d. pfa, under bursts", iid.measured_pfa,
-         f"measured on {iid.paths} bursty paths; {iid.confidence:g} Clopper-Pearson "
-         f"[{iid.measured_lower:.3g}, {iid.measured_upper:.3g}]"),
-    ]
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``threshold``."""
     from eavesguard.design.threshold.design import check_work
     from eavesguard.models.base.validation import as_positive_int, as_probability
     from eavesguard.models.system.spec import load_spec
     from eavesguard.reports.api.commands import threshold
+    from eavesguard.reports.api.tables import threshold_tables
     from eavesguard.reports.cli.output import format_table, print_json
     from eavesguard.reports.cli.usage import fail
     from eavesguard.reports.progress import wants_progress
@@ -106,52 +95,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"eavesguard threshold: {spec.source}")
     for n in notes:
         print(f"note: {n}")
-    sampled = design.method == ThresholdMethod.SAMPLED
-    how = (f"{design.paths} pre-change paths, seed {design.seed}" if sampled
-           else f"grid of {design.grid} cells on the log-odds axis")
-    bursty = result.hidden_markov
-    if bursty is not None and bursty.exact is not None:
-        how = "grid {} x {} x {} of (u, v, L)".format(*bursty.exact.grid)
-    rows = [
-        ("method", design.method, how),
-        ("gamma, gamma_bar, kappa", f"{design.gamma:g}, {design.gamma_bar:g}, {design.kappa:g}",
-         "dropout before/after the attack, prior rate" if bursty is None
-         else "stationary loss before/after (gilbert-elliott), prior rate"),
-        ("attack_time, horizon", f"{design.attack_time}, {design.horizon}",
-         "false alarm: tau < attack_time"),
-        ("target pfa", "-" if design.target_pfa is None else design.target_pfa,
-         "h given" if design.target_pfa is None else "designed: largest h meeting it"),
-        ("h", design.h, "alarm when M_k <= h (eq:stop)"),
-        ("pfa", design.pfa, "estimate" if sampled
-         else f"grid error ~ {design.pfa_error:.2g}"),
-    ]
-    if design.pfa_upper is not None:
-        rows.append(("pfa upper bound", design.pfa_upper,
-                     f"one-sided Clopper-Pearson, {design.confidence:g} confidence "
-                     f"({design.false_alarms} false alarms)"))
-
-    def num(x):
-        return "-" if x is None else f"{x:g}"
-
+    (_, header, rows), = threshold_tables(result)
+    print(format_table(rows, header=header))
     if d.never is None:
-        what = ("every path false-alarms" if sampled
+        what = ("every path false-alarms" if design.method == ThresholdMethod.SAMPLED
                 else "the false-alarm probability is 1 (to 1e-12)")
-        rows.append(("delay statistics", "undefined", "conditional on no false alarm: see note"))
-    else:
-        rows += [
-            ("delay mean", num(d.mean), "tau - attack_time, given no false alarm"
-             + (f" (+/- {d.mean_stderr:.2g} s.e.)" if d.mean_stderr else "")),
-            ("delay median", num(d.median), ""),
-            ("delay p10, p90", f"{num(d.p10)}, {num(d.p90)}", "10% and 90% quantiles"),
-            ("never detected", d.never, f"fraction not detected by k = {design.horizon - 1}"),
-        ]
-    if bursty is not None:
-        rows.insert(0, ("detector", "hidden-markov", "Shiryaev filter over (change, channel "
-                        "state)"))
-        if bursty.iid is not None:
-            rows += _iid_rows(bursty.iid)
-    print(format_table(rows, header=("quantity", "value", "meaning")))
-    if d.never is None:
         print("note: the delay statistics are conditional on no false alarm and undefined "
               f"here ({what}); lower h to get detections")
     return 0

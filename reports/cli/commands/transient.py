@@ -8,16 +8,7 @@ from pathlib import Path
 HELP = ("exact expected errors through the attack and the alarm: window metrics at the "
         "spec's (or the given) mu and h")
 
-#: What each metric means (the text table).
-MEANINGS = {
-    "user_window_mean": "user: window average of E tr P_k",
-    "eaves_window_mean": "naive eavesdropper: window average of E tr P^e_k",
-    "leakage": "sum over the window of max(0, tr P_OP - E tr P^e_k)",
-    "exposed_steps": "expected window steps with the encoding off (true estimates sent)",
-    "false_alarm_cost": "user's expected extra squared error before the attack, summed "
-                        "(encoding minus none)",
-    "false_alarm_probability": "P(tau < attack_time), exact (grid)",
-}
+from eavesguard.reports.api.tables import MEANINGS  # noqa: E402,F401 - used by the text
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -37,10 +28,10 @@ def _text(r, source: str) -> None:
     print(f"eavesguard transient: {source}")
     print(f"mu = {r.mu:.6g}, h = {r.h:.6g}; attack at k = {r.attack_time}, window of "
           f"{r.window} steps, horizon {r.steps}; tr P_OP = {r.trace_P_open_loop:.6g}")
-    err = r.grid_error or {}
-    rows = [(name, getattr(r, name), err.get(name, ""), meaning)
-            for name, meaning in MEANINGS.items()]
-    print(format_table(rows, header=("metric", "value", "grid error", "meaning")))
+    from eavesguard.reports.api.tables import transient_tables
+
+    (_, header, rows), = transient_tables(r)
+    print(format_table(rows, header=header))
     for note in r.notes:
         print(f"note: {note}")
     print(f"exact on a {r.grid}-cell log-odds grid (grid error: largest change with "

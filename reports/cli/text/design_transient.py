@@ -4,20 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from eavesguard.reports.cli.commands.transient import MEANINGS
+from eavesguard.reports.api.tables import transient_rows
 
 __all__ = ["run_transient", "transient_rows"]
-
-
-def transient_rows(joint, separate) -> list[tuple]:
-    """Rows ``(metric, joint, separate, meaning)`` of the window metrics of two designs."""
-    rows = [("mu", joint.mu, separate.mu, "probability of sending noise"),
-            ("h", joint.h, separate.h, "detector threshold")]
-    rows += [(name, getattr(joint, name), getattr(separate, name), meaning)
-             for name, meaning in MEANINGS.items()]
-    rows.append(("objective", joint.objective, separate.objective,
-                 "window average of E tr P^e - E tr P (maximised)"))
-    return rows
 
 
 def _text(d, source: str) -> None:
