@@ -233,6 +233,21 @@ class StudyRun(Display):
             ("backend", s.backend, "where the cells were designed"),
             ("out", "-" if self.out is None else str(self.out), "folder written")])]
 
+    def plot(self) -> Any:
+        """The report's study heatmaps (mu_OP, designed mu, J and J_e over the grid), as a
+        matplotlib ``Figure``."""
+        from eavesguard.reports.render import figures
+
+        s = self.study
+        tr = s.trace_P_open_loop
+        return figures.study_heatmaps(None, gamma_bar=s.gamma_bar, gamma_e=s.gamma_e,
+                                      panels=[("mu_OP (Theorem 1)", s.mu_open_loop),
+                                              ("designed mu", s.mu),
+                                              ("J / tr P_OP at the design", s.J / tr),
+                                              ("J_e / tr P_OP at the design", s.J_e / tr)],
+                                      title=f"robustness study, plant {s.plant}",
+                                      binding=s.binding)
+
     def __str__(self) -> str:
         s = self.study
         nb, ne = s.mu.shape

@@ -67,6 +67,18 @@ class TransientResult(Display):
         """``eavesguard transient``'s table."""
         return _tables.transient_tables(self.expectation)
 
+    def plot(self) -> Any:
+        """The report's transient figure (exact expected errors through the attack), as a
+        matplotlib ``Figure``."""
+        from eavesguard.reports.render.figures_transient import transient_figure
+
+        r = self.expectation
+        return transient_figure(None, trace_legit=r.trace_legit, trace_eaves=r.trace_eaves,
+                                trace_open_loop=r.trace_P_open_loop, attack_time=r.attack_time,
+                                window=r.window, alarm_pmf=r.alarm_pmf,
+                                title=f"exact expected errors through the attack (mu = "
+                                      f"{r.mu:.4g}, h = {r.h:.3g})")
+
     def __str__(self) -> str:
         return (f"mu = {self.mu:.6g}, h = {self.h:.4g}, window {self.window}: user "
                 f"{self.user_window_mean:.6g}, eavesdropper {self.eaves_window_mean:.6g}, "

@@ -43,7 +43,10 @@ def _legend(fig: Figure, ax) -> None:
                frameon=False)
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def _save(fig: Figure, path: Path | None) -> Path:
+    """Write ``fig`` as a PNG to ``path``; ``None``: return the figure (``.plot()`` of a result)."""
+    if path is None:
+        return fig  # type: ignore[return-value]  # drawn for a notebook, not written
     path = Path(path)
     fig.savefig(path, dpi=DPI, format="png")
     return path

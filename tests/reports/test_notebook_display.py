@@ -131,3 +131,27 @@ def test_dir_shows_only_the_public_api():
     assert set(dir(eg)) == set(eg.__all__) | {"models", "design", "reports"}  # and the layers
     for private in ("Any", "annotations", "importlib", "sys", "types"):
         assert private not in dir(eg)
+
+
+def test_study_plot_is_the_reports_heatmap_figure():
+    from matplotlib.figure import Figure
+
+    spec = eg.Spec.from_toml(eg.example_path("paper.toml"))
+    r = eg.study(spec, gamma_bar=[0.4, 0.5, 0.6], gamma_e=[0.2, 0.3])
+    fig = r.plot()
+    assert isinstance(fig, Figure)
+    titles = {ax.get_title() for ax in fig.axes}
+    assert {"designed mu", "mu_OP (Theorem 1)"} <= titles
+
+
+@pytest.mark.slow
+def test_transient_plot_is_the_reports_transient_figure():
+    from matplotlib.figure import Figure
+
+    r = eg.transient(eg.Spec.from_toml(eg.example_path("paper_detection.toml")))
+    fig = r.plot()
+    assert isinstance(fig, Figure)
+    ax = fig.axes[0]
+    ys = [line.get_ydata() for line in ax.lines]
+    assert any(len(y) and abs(float(y[-1]) - r.expectation.trace_legit[-1]) < 1e-12
+               for y in ys if len(y) > 1)
