@@ -310,6 +310,13 @@ class Spec:
         return self.plants[0]
 
     @property
+    def dt(self) -> float | None:
+        """The sampling period in seconds shared by every plant (``None``: not given, or the
+        plants differ), for times reported in seconds beside steps (docs/theory.md §11)."""
+        periods = {p.dt for p in self.plants}
+        return periods.pop() if len(periods) == 1 else None
+
+    @property
     def multi_plant(self) -> bool:
         """Whether the spec has several plants."""
         return len(self.plants) > 1

@@ -63,7 +63,8 @@ class IidApi:
         with progress_bar("eavesguard threshold", enabled=progress) as bar:
             t = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar, pfa=pfa, h=h,
                                  method=method, paths=paths, seed=seed, progress=bar)
-        return ThresholdResult(threshold=t, source=spec.source, notes=tuple(notes))
+        return ThresholdResult(threshold=t, source=spec.source, notes=tuple(notes),
+                               dt=spec.dt)
 
     def designed_h(self, spec: Spec, det: DetectorSpec) -> float:
         from eavesguard.design.threshold.design import threshold_design
@@ -101,7 +102,7 @@ class GilbertElliottApi:
         b = hmm_threshold_design(det, spec.channel, pfa=pfa, h=h, method=method, paths=paths,
                                  seed=seed)
         return ThresholdResult(threshold=b.design, source=spec.source, notes=b.notes,
-                               hidden_markov=b)
+                               hidden_markov=b, dt=spec.dt)
 
     def designed_h(self, spec: Spec, det: DetectorSpec) -> float:
         from eavesguard.design.threshold.hidden_markov import hmm_threshold_design

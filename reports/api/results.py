@@ -122,12 +122,15 @@ class ThresholdResult(Display):
     hidden_markov : BurstyThresholdDesign or None
         Gilbert-Elliott channels: the grid result and the i.i.d. detector measured
         under the bursts (docs/theory.md §10.3).
+    dt : float or None
+        The plants' sampling period in seconds (times are also given in seconds).
     """
 
     threshold: ThresholdDesign = field(metadata=_FLAT)
     source: str
     notes: tuple[str, ...] = ()
     hidden_markov: Any = None
+    dt: float | None = None
 
     @property
     def h(self) -> float:

@@ -180,7 +180,10 @@ def threshold_tables(result: Any) -> list[Table]:
          "dropout before/after the attack, prior rate" if bursty is None
          else "stationary loss before/after (gilbert-elliott), prior rate"),
         ("attack_time, horizon", f"{design.attack_time}, {design.horizon}",
-         "false alarm: tau < attack_time"),
+         "false alarm: tau < attack_time" + ("" if result.dt is None else
+                                             f"; steps of {result.dt:g} s: "
+                                             f"{design.attack_time * result.dt:g} s, "
+                                             f"{design.horizon * result.dt:g} s")),
         ("target pfa", "-" if design.target_pfa is None else design.target_pfa,
          "h given" if design.target_pfa is None else "designed: largest h meeting it"),
         ("h", design.h, "alarm when M_k <= h (eq:stop)"),
@@ -200,7 +203,9 @@ def threshold_tables(result: Any) -> list[Table]:
     else:
         rows += [
             ("delay mean", num(d.mean), "tau - attack_time, given no false alarm"
-             + (f" (+/- {d.mean_stderr:.2g} s.e.)" if d.mean_stderr else "")),
+             + (f" (+/- {d.mean_stderr:.2g} s.e.)" if d.mean_stderr else "")
+             + ("" if result.dt is None or d.mean is None else
+                f"; {d.mean * result.dt:.4g} s")),
             ("delay median", num(d.median), ""),
             ("delay p10, p90", f"{num(d.p10)}, {num(d.p90)}", "10% and 90% quantiles"),
             ("never detected", d.never, f"fraction not detected by k = {design.horizon - 1}"),

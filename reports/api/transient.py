@@ -45,6 +45,8 @@ class TransientResult(Display):
         The per-step exact expectations, grid error estimate and alarm law (not in JSON).
     source : str
         Where the spec came from (not in JSON).
+    dt : float or None
+        The plants' sampling period in seconds (``None``: not given).
     """
 
     mu: float
@@ -58,6 +60,7 @@ class TransientResult(Display):
     false_alarm_probability: float
     expectation: TransientExpectation = field(repr=False, metadata=_HIDDEN)
     source: str = field(default="<python>", metadata=_HIDDEN)
+    dt: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: ``mu``, ``h``, ``window`` and the six window metrics."""
@@ -141,7 +144,7 @@ def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
     r = transient_from_spec(spec, mu=mu, h=h, window=window)
     return TransientResult(mu=r.mu, h=r.h, window=r.window,
                            **{k: getattr(r, k) for k in METRIC_NAMES}, expectation=r,
-                           source=spec.source)
+                           source=spec.source, dt=spec.dt)
 
 
 def design_transient(spec: Spec, *, legit_budget: float | None = None,

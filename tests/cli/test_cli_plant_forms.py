@@ -109,3 +109,39 @@ def test_bad_discrete_plant_is_one_line(tmp_path, capsys, old, new, match):
     code, _, err = run_cli(capsys, "analyse",
                            _write(tmp_path, DISCRETE_NOISE_INPUT.replace(old, new)))
     assert_one_line_error(code, err, match)
+
+
+DETECTOR = """
+[detector]
+kappa = 5e-6
+attack_time = 700
+horizon = 2000
+h = 3e-3
+method = "exact"
+"""
+
+
+def test_threshold_gives_the_times_in_seconds_beside_steps(tmp_path, capsys):
+    code, out, err = run_cli(capsys, "threshold", "--wide", _write(tmp_path, CONTINUOUS + DETECTOR))
+    assert code == 0, err
+    assert "steps of 0.1 s: 70 s, 200 s" in out  # attack_time 700 and horizon 2000 steps
+    mean = float(next(line for line in out.splitlines() if line.startswith("delay mean"))
+                 .split()[2])
+    assert f"; {mean * 0.1:.4g} s" in out
+
+
+def test_report_spec_section_has_dt_and_the_form(tmp_path):
+    import eavesguard as eg
+    from eavesguard.reports.document.context import Context  # noqa: F401 - the section's input
+    from eavesguard.reports.document.sections.steady import section_spec
+
+    spec = eg.Spec.from_toml(_write(tmp_path, CONTINUOUS + DETECTOR))
+
+    class _Ctx:  # the section reads only the spec
+        pass
+
+    ctx = _Ctx()
+    ctx.spec = spec
+    _, data = section_spec(ctx)
+    assert data["dt"] == 0.1 and data["plants"][0]["form"] == "continuous"
+    assert data["plants"][0]["states"] == ["position", "velocity"]

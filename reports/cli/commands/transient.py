@@ -22,12 +22,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", help="directory for the figure transient.png")
 
 
-def _text(r, source: str) -> None:
+def _text(r, source: str, dt: float | None = None) -> None:
     from eavesguard.reports.cli.output import format_table
 
     print(f"eavesguard transient: {source}")
+    secs = "" if dt is None else f" ({r.window * dt:.6g} s at dt = {dt:g} s)"
     print(f"mu = {r.mu:.6g}, h = {r.h:.6g}; attack at k = {r.attack_time}, window of "
-          f"{r.window} steps, horizon {r.steps}; tr P_OP = {r.trace_P_open_loop:.6g}")
+          f"{r.window} steps{secs}, horizon {r.steps}; tr P_OP = {r.trace_P_open_loop:.6g}")
     from eavesguard.reports.api.tables import transient_tables
 
     (_, header, rows), = transient_tables(r)
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result.to_dict())
         return 0
-    _text(r, spec.source)
+    _text(r, spec.source, spec.dt)
     if args.out:
         print(f"figure: {Path(args.out) / 'transient.png'}")
     return 0

@@ -46,12 +46,6 @@ RELPERFORMANCE_CASES = (
 
 # -- sections ---------------------------------------------------------------------------------
 
-def _shared_period(spec: Any) -> float | None:
-    """The sampling period of every plant when they share one (else ``None``)."""
-    periods = {p.dt for p in spec.plants}
-    return periods.pop() if len(periods) == 1 else None
-
-
 def section_spec(ctx: Context) -> tuple[list[Block], dict]:
     """The specification the report is for."""
     spec = ctx.spec
@@ -72,7 +66,7 @@ def section_spec(ctx: Context) -> tuple[list[Block], dict]:
             rows.append((f"{p.name}.dt", f"{p.dt:g} s", "sampling period: one step"))
         if p.states is not None:
             rows.append((f"{p.name}.states", ", ".join(p.states), "state names"))
-    dt = _shared_period(spec)
+    dt = spec.dt
     ch = spec.channel.to_dict()
     for k, meaning in (("gamma", "user dropout before the attack"),
                        ("gamma_bar", "user dropout under attack"),
