@@ -34,6 +34,7 @@ from eavesguard.models.base.tolerances import (
     COVARIANCE_SCALE_MAX,
     COVARIANCE_SCALE_MIN,
     PBH_RTOL,
+    POSDEF_RTOL,
     RANK_RTOL,
     STABILITY_MARGIN,
 )
@@ -199,9 +200,11 @@ class PlantSpec:
         dt = _as_period(self.dt, p)
         states = _as_states(self.states, n, p)
         _check_scales(Q, R, C, p)
-        _check_filter_exists(A, C, Q, p)
+        definite = _is_definite(Q)  # then (A, Q^(1/2)) is controllable: no PBH test needed
+        _check_filter_exists(A, C, None if definite else Q, p)
         rho = check_stable(A, f"{p}.A")
-        _check_noise_reaches_every_mode(A, Q, p)
+        if not definite:
+            _check_noise_reaches_every_mode(A, Q, p)
         observable = is_observable(A, C)
         if not observable:
             warnings.warn(f"{p}: (A, C) is not observable; the paper assumes an observable pair "
@@ -435,12 +438,18 @@ def _check_scales(Q: np.ndarray, R: np.ndarray, C: np.ndarray, p: str) -> None:
                             "the state and output units")
 
 
-def _check_filter_exists(A: np.ndarray, C: np.ndarray, Q: np.ndarray, p: str) -> None:
+def _is_definite(Q: np.ndarray) -> bool:
+    """``Q`` positive definite by the test every covariance passes (``POSDEF_RTOL``)."""
+    eig = np.linalg.eigvalsh(Q)
+    return bool(eig[-1] > 0 and eig[0] > POSDEF_RTOL * eig[-1])
+
+
+def _check_filter_exists(A: np.ndarray, C: np.ndarray, Q: np.ndarray | None, p: str) -> None:
     """The steady-state Kalman filter exists: ``(A, C)`` detectable, ``(A, Q^(1/2))`` stabilisable.
 
     PBH tests on the modes with ``|lambda| >= 1 - STABILITY_MARGIN``
     (docs/theory.md §11); run before the stability check so that the refusal
-    names the more basic cause.
+    names the more basic cause.  ``Q = None``: positive definite, stabilisable.
     """
     radius = 1.0 - STABILITY_MARGIN
     bad = pbh_defects(A.T, C.T, rtol=PBH_RTOL, radius=radius)
@@ -448,7 +457,7 @@ def _check_filter_exists(A: np.ndarray, C: np.ndarray, Q: np.ndarray, p: str) ->
         raise SpecError(f"{p}: (A, C) is not detectable: the mode(s) at eigenvalue "
                         f"{_modes(bad)} of A (|lambda| >= 1) are not seen by C, so no Kalman "
                         "filter exists; measure those states")
-    bad = pbh_defects(A, psd_factor(Q), rtol=PBH_RTOL, radius=radius)
+    bad = [] if Q is None else pbh_defects(A, psd_factor(Q), rtol=PBH_RTOL, radius=radius)
     if bad:
         raise SpecError(f"{p}: (A, Q^(1/2)) is not stabilisable: the mode(s) at eigenvalue "
                         f"{_modes(bad)} of A (|lambda| >= 1) get no process noise, so the "

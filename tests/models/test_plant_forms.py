@@ -122,3 +122,9 @@ def test_C_zero_on_the_command_line_is_one_line_naming_unobservability(tmp_path,
     f.write_text(BASE.replace("C = [[1.0, 0.0], [0.0, 1.0]]", "C = [[0.0, 0.0]]"))
     code, _, err = run_cli(capsys, "analyse", str(f))
     assert_one_line_error(code, err, "the sensor measures nothing, so (A, C) is unobservable")
+
+
+def test_an_ill_conditioned_definite_Q_is_accepted_as_before():
+    """A definite Q needs no PBH test: Q = diag(1, 1e-11) reaches every mode."""
+    p = PlantSpec(A=[[0.5, 0.0], [0.0, 0.6]], C=np.eye(2), Q=np.diag([1.0, 1e-11]), R=1.0)
+    assert p.Q[1, 1] == 1e-11
