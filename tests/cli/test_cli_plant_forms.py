@@ -145,3 +145,10 @@ def test_report_spec_section_has_dt_and_the_form(tmp_path):
     _, data = section_spec(ctx)
     assert data["dt"] == 0.1 and data["plants"][0]["form"] == "continuous"
     assert data["plants"][0]["states"] == ["position", "velocity"]
+
+
+def test_simulate_gives_the_run_length_in_seconds(tmp_path, capsys):
+    code, out, err = run_cli(capsys, "simulate", "--paths", "200", "--steps", "300",
+                             _write(tmp_path, CONTINUOUS))
+    assert code == 0, err
+    assert "one step is dt = 0.1 s; 300 steps are 30 s" in out

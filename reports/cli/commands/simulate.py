@@ -118,9 +118,14 @@ def run(args: argparse.Namespace) -> int:
               f"{d.detected} detected, {d.false_alarms} false alarms "
               f"({100 * d.false_alarm_rate:.2f} %), {d.never} never")
         if d.delay_mean is not None:
+            secs = "" if spec.dt is None else f" (mean {d.delay_mean * spec.dt:.4g} s)"
             print(f"delay after the attack: mean {d.delay_mean:.1f}, median "
-                  f"{d.delay_median:.0f}, 10-90 % [{d.delay_p10:.0f}, {d.delay_p90:.0f}] steps")
+                  f"{d.delay_median:.0f}, 10-90 % [{d.delay_p10:.0f}, {d.delay_p90:.0f}] "
+                  f"steps{secs}")
     print(f"tr P_OP = {out.trace_P_open_loop:.6g} (open loop)")
+    if spec.dt is not None:
+        print(f"time: one step is dt = {spec.dt:g} s; {result.steps} steps are "
+              f"{result.steps * spec.dt:.6g} s")
     if result.key_source == KeySource.RANDOM:
         print(f"note: the indicator key was drawn at random: {result.key_hex}; repeat this run "
               f"with --seed {result.seed} --key {result.key_hex}")
