@@ -19,13 +19,12 @@ from eavesguard.models.expectations.coupled import (
 from eavesguard.models.expectations.steady import (
     SteadyState,
     eaves_error_trace,
-    expected_eaves_covariance,
-    expected_legit_covariance,
     legit_error_trace,
     legit_loss_probability,
     mu_open_loop,
     steady_state,
 )
+from eavesguard.models.linalg.lyapunov import lyapunov_solution
 from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.plant import PlantSpec
 
@@ -149,6 +148,33 @@ class StateVariances:
     P_open_loop: float
     user: float
     naive_eavesdropper: float
+
+
+def _scaled_solution(T: np.ndarray, U: np.ndarray, name: str) -> np.ndarray:
+    """``L(T, U)`` solved for ``U`` of unit size and scaled back (linear in ``U``), so a huge
+    but finite noise (``encoding.noise = 1e300``) gives finite variances, as it gives a
+    finite ``J_e``; an overflow of the result itself becomes ``inf`` (``null`` in JSON)."""
+    s = float(np.max(np.abs(U)))
+    if s == 0 or not np.isfinite(s):
+        return np.full(U.shape, np.inf if not np.isfinite(s) else 0.0)
+    with np.errstate(over="ignore"):
+        return s * lyapunov_solution(T, U / s, name=name)
+
+
+def _iid_covariances(ss: SteadyState, channel: ChannelSpec,
+                     mu: float) -> tuple[np.ndarray, np.ndarray]:
+    """``lim E[P]`` (Lemma 2) and ``lim E[P^e]`` (Lemma 3) as matrices, for the per-state
+    variances: the fixed points of ``expected_legit_covariance`` and
+    ``expected_eaves_covariance``, solved at unit scale."""
+    A, Q = ss.plant.A, ss.plant.Q
+    a = float(legit_loss_probability(channel.gamma_bar, mu))
+    ge = float(channel.gamma_e)
+    X = _scaled_solution(np.sqrt(a) * A, a * Q + (1.0 - a) * ss.P_bar, "sqrt(a) A")
+    with np.errstate(over="ignore"):
+        received = (1.0 - mu) * ss.P_bar + mu * ss.P_noise  # estimate or noise accepted
+        U = ge * Q + (1.0 - ge) * received
+    Y = _scaled_solution(np.sqrt(ge) * A, U, "sqrt(gamma_e) A")
+    return X, Y
 
 
 def _state_variances(plant: PlantSpec, ss: SteadyState, X: np.ndarray,
@@ -275,9 +301,8 @@ def _analyse_iid(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: SteadySt
                     J_e=float(eaves_error_trace(ss, channel.gamma_e, mu)),
                     mu_open_loop=float(mu_op), admissible_lo=float(mu_op), admissible_hi=1.0,
                     noise=ss.noise, nominal_note=note, boundedness_margin=margin,
-                    dt=plant.dt, states=_state_variances(
-                        plant, ss, expected_legit_covariance(ss, channel.gamma_bar, mu),
-                        expected_eaves_covariance(ss, channel.gamma_e, mu)))
+                    dt=plant.dt,
+                    states=_state_variances(plant, ss, *_iid_covariances(ss, channel, float(mu))))
 
 
 def _analyse_markov(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: SteadyState,

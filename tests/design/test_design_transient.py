@@ -158,7 +158,8 @@ def test_transient_command_json_keys_and_figure(tmp_path, capsys):
     assert code == 0
     data = json.loads(out)
     assert set(data) == {"user_window_mean", "eaves_window_mean", "leakage", "exposed_steps",
-                         "false_alarm_cost", "false_alarm_probability", "mu", "h", "window"}
+                         "false_alarm_cost", "false_alarm_probability", "mu", "h", "window",
+                         "dt"}  # the sampling period (None: not given), docs/theory.md §11
     assert (data["mu"], data["h"], data["window"]) == (0.7, 0.02, 100)
     code, out, _ = run_cli(capsys, "transient", _spec(tmp_path), "--out", str(tmp_path / "f"))
     assert code == 0 and "h designed from detector.pfa = 0.05" in out

@@ -108,3 +108,16 @@ def test_a_robust_design_over_a_channel_interval_checks_at_every_corner():
             tr_op, J, J_e = _reference_at(d.mu, gb, ge)
             assert J <= BUDGET * tr_op * (1 + 1e-7)
             assert J_e >= tr_op * (1 - 1e-7)
+
+
+def test_per_state_variances_are_the_diagonals_of_the_reference_covariances(spec):
+    r = eg.analyse(spec).plants[0]
+    Q, P_bar, P_op = _filter_and_open_loop()
+    a = GAMMA_BAR + (1 - GAMMA_BAR) * MU
+    X = _lyap(a, a * Q + (1 - a) * P_bar)
+    Y = _lyap(GAMMA_E, GAMMA_E * Q + (1 - GAMMA_E) * ((1 - MU) * P_bar + MU * (P_op + P_bar)))
+    assert [s.state for s in r.states] == ["x1", "x2", "x3"]
+    assert_allclose([s.user for s in r.states], np.diag(X), rtol=1e-10, atol=0)
+    assert_allclose([s.naive_eavesdropper for s in r.states], np.diag(Y), rtol=1e-10, atol=0)
+    assert_allclose([s.P_open_loop for s in r.states], np.diag(P_op), rtol=1e-10, atol=0)
+    assert_allclose(sum(s.user for s in r.states), r.J, rtol=1e-12, atol=0)
