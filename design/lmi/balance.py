@@ -88,5 +88,7 @@ def balanced(ss: SteadyState) -> Balanced:
 
     A = scipy.linalg.solve_triangular(L, ss.plant.A @ L, lower=True)
     scale = ss.trace_P_open_loop
+    W = ss.plant.W  # tr(W X) = tr(L' W L X~): the trace weight in balanced coordinates (§11.3)
+    weight = (L.T @ L) / scale if W is None else (L.T @ W @ L) / scale
     return Balanced(scale=scale, n=ss.plant.n, L=L, A=A, Q=cong(ss.plant.Q), P=cong(ss.P_bar),
-                    D=cong(ss.P_noise - ss.P_bar), W=(L.T @ L) / scale)
+                    D=cong(ss.P_noise - ss.P_bar), W=weight)

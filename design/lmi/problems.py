@@ -456,7 +456,8 @@ def cached_lmi(cls: type, ss: SteadyState, *, vertices: int) -> Any:
     thread (a cvxpy problem holds its parameter values and solution).
     """
     key = (cls.__name__, int(vertices), ss.plant.A.tobytes(), ss.plant.Q.tobytes(),
-           ss.P_bar.tobytes(), ss.P_noise.tobytes())
+           ss.P_bar.tobytes(), ss.P_noise.tobytes(),
+           None if ss.plant.W is None else ss.plant.W.tobytes())  # the objective's weight
     return cached_problem(key, ss, lambda: cls(ss, vertices=vertices))
 
 

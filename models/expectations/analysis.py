@@ -177,6 +177,17 @@ def _iid_covariances(ss: SteadyState, channel: ChannelSpec,
     return X, Y
 
 
+def _weight_text(plant: PlantSpec) -> str | None:
+    """``W`` in words: ``None``, the states a 0/1 diagonal keeps, or ``"matrix"``."""
+    W = plant.W
+    if W is None:
+        return None
+    d = np.diag(W)
+    if np.array_equal(W, np.diag(d)) and set(d.tolist()) <= {0.0, 1.0}:
+        return ", ".join(n for n, w in zip(plant.state_names, d, strict=True) if w == 1.0)
+    return "matrix"
+
+
 def _state_variances(plant: PlantSpec, ss: SteadyState, X: np.ndarray,
                      Y: np.ndarray) -> tuple[StateVariances, ...]:
     return tuple(StateVariances(state=name, P_bar=float(ss.P_bar[i, i]),
@@ -222,6 +233,9 @@ class Analysis:
         The plant's sampling period in seconds (``None``: not given).
     states : tuple of StateVariances
         Per-state error variances (the diagonals whose sums are the traces above).
+    weight : str or None
+        The plant's weight ``W`` when it has one (the states kept, or ``"matrix"``):
+        then every trace above is ``tr(W P)`` (docs/theory.md §11.3).
     """
 
     plant: str
@@ -244,6 +258,7 @@ class Analysis:
     boundedness_margin: float = float("nan")
     dt: float | None = None
     states: tuple[StateVariances, ...] = ()
+    weight: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -302,7 +317,8 @@ def _analyse_iid(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: SteadySt
                     mu_open_loop=float(mu_op), admissible_lo=float(mu_op), admissible_hi=1.0,
                     noise=ss.noise, nominal_note=note, boundedness_margin=margin,
                     dt=plant.dt,
-                    states=_state_variances(plant, ss, *_iid_covariances(ss, channel, float(mu))))
+                    states=_state_variances(plant, ss, *_iid_covariances(ss, channel, float(mu))),
+                    weight=_weight_text(plant))
 
 
 def _analyse_markov(plant: PlantSpec, channel: ChannelSpec, mu: float, ss: SteadyState,

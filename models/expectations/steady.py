@@ -34,6 +34,7 @@ __all__ = [
     "SeriesResult",
     "steady_state",
     "legit_loss_probability",
+    "weighted_trace",
     "expected_legit_covariance",
     "expected_eaves_covariance",
     "paper_legit_covariance",
@@ -79,20 +80,24 @@ class SteadyState:
     noise: str
     traces: ScaledLyapunovTraces = field(repr=False, compare=False)
 
+    def trace(self, M: np.ndarray) -> float:
+        """``tr(W M)``, the plant's weighted trace (``tr M`` when unweighted, §11.3)."""
+        return weighted_trace(self.plant.W, M)
+
     @property
     def trace_P_bar(self) -> float:
-        """``tr P_bar``."""
-        return float(np.trace(self.P_bar))
+        """``tr P_bar`` (``tr(W P_bar)`` with a weight)."""
+        return self.trace(self.P_bar)
 
     @property
     def trace_P_open_loop(self) -> float:
-        """``tr P_OP``."""
-        return float(np.trace(self.P_open_loop))
+        """``tr P_OP`` (``tr(W P_OP)`` with a weight)."""
+        return self.trace(self.P_open_loop)
 
     @property
     def trace_P_noise(self) -> float:
-        """``tr P_n``."""
-        return float(np.trace(self.P_noise))
+        """``tr P_n`` (``tr(W P_n)`` with a weight)."""
+        return self.trace(self.P_noise)
 
 
 _LOWER_NOISE = "use a smaller encoding.noise (J_e grows linearly with it)"
@@ -126,7 +131,12 @@ def steady_state(plant: PlantSpec, noise: object = "paper") -> SteadyState:
     label = Noise(noise) if isinstance(noise, str) else "matrix"  # checked above
     return SteadyState(plant=plant, filter=kf, P_bar=kf.P_bar, P_open_loop=readonly(P_op),
                        Sigma_noise=readonly(Sigma_n), P_noise=readonly(P_n), noise=label,
-                       traces=ScaledLyapunovTraces(plant.A))
+                       traces=ScaledLyapunovTraces(plant.A, plant.W))
+
+
+def weighted_trace(W: np.ndarray | None, M: np.ndarray) -> float:
+    """``tr(W M)`` (docs/theory.md §11.3); ``tr M`` when ``W`` is ``None``."""
+    return float(np.trace(M)) if W is None else float(np.sum(W * M.T))
 
 
 def _closed_probability(x: object, name: str) -> np.ndarray:
@@ -482,8 +492,8 @@ def paper_mu_open_loop(ss: SteadyState, gamma_e: float) -> float:
     float
     """
     T = np.sqrt(gamma_e) * ss.plant.A
-    tW = np.trace(lyapunov_solution(T, ss.P_bar, name="sqrt(gamma_e) A"))
-    tS = np.trace(lyapunov_solution(T, ss.plant.Q, name="sqrt(gamma_e) A"))
-    tH = np.trace(lyapunov_solution(T, ss.P_noise, name="sqrt(gamma_e) A"))
+    tW = ss.trace(lyapunov_solution(T, ss.P_bar, name="sqrt(gamma_e) A"))
+    tS = ss.trace(lyapunov_solution(T, ss.plant.Q, name="sqrt(gamma_e) A"))
+    tH = ss.trace(lyapunov_solution(T, ss.P_noise, name="sqrt(gamma_e) A"))
     num = gamma_e * (tS - tW) + tW - ss.trace_P_open_loop
     return float(num / ((gamma_e - 1.0) * (tH - tW)))

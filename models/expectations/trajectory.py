@@ -168,6 +168,11 @@ def expected_covariance_trajectory(ss: SteadyState, *, gamma: float, gamma_bar: 
                 and _settled(eaves, k)):
             break  # every input is constant from here on: the rest repeats exactly
     return CovarianceTrajectory(legit=legit, eaves=eaves,
-                                trace_legit=np.trace(legit, axis1=1, axis2=2),
-                                trace_eaves=np.trace(eaves, axis1=1, axis2=2),
+                                trace_legit=_traces(ss.plant.W, legit),
+                                trace_eaves=_traces(ss.plant.W, eaves),
                                 attack_time=attack, detection_time=detect)
+
+
+def _traces(W: np.ndarray | None, X: np.ndarray) -> np.ndarray:
+    """``tr(W X_k)`` for every step (``tr X_k`` when unweighted, docs/theory.md §11.3)."""
+    return np.trace(X, axis1=1, axis2=2) if W is None else np.einsum("ij,kji->k", W, X)

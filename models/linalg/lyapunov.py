@@ -198,6 +198,9 @@ class ScaledLyapunovTraces:
     ----------
     A : (n, n) ndarray
         Schur-stable plant matrix.
+    W : (n, n) ndarray, optional
+        Weight: the traces are ``tr(W L(sqrt(a) A, U))`` (docs/theory.md §11.3); with
+        ``V^H W V`` in place of ``V^H V`` (eigen) or ``Z^H W Z`` (Schur).  ``None``: ``I``.
 
     Attributes
     ----------
@@ -207,9 +210,10 @@ class ScaledLyapunovTraces:
         ``1 / rho(A)^2``; values ``a >= a_max`` have no solution.
     """
 
-    def __init__(self, A: np.ndarray):
+    def __init__(self, A: np.ndarray, W: np.ndarray | None = None):
         self.A = np.asarray(A, dtype=float)
         self.n = self.A.shape[0]
+        self.W = None if W is None else np.asarray(W, dtype=float)  # trace tr(W X)
         d, V = np.linalg.eig(self.A)
         rho = float(np.max(np.abs(d)))
         self.a_max = np.inf if rho * rho == 0 else 1.0 / (rho * rho)  # rho^2 may underflow
@@ -218,12 +222,14 @@ class ScaledLyapunovTraces:
             self.method = "eigen"
             self._d, self._V = d, V
             self._Vinv = np.linalg.inv(V)
-            self._gram_T = (V.conj().T @ V).T  # (V^H V)^T, the trace weights
+            gram = V.conj().T @ (V if self.W is None else self.W @ V)  # V^H W V
+            self._gram_T = gram.T  # the trace weights: tr(W X) = sum G_ik / (1 - a l_ik)
             self._denominator = np.outer(d, d.conj()).ravel()  # d_i conj(d_k)
         else:
             self.method = "schur"
             T, Z = scipy.linalg.schur(self.A.astype(complex), output="complex")
             self._T, self._Z = T, Z
+            self._Wt = None if self.W is None else Z.conj().T @ self.W @ Z  # W, Schur coords
 
     def _check_a(self, a: np.ndarray) -> None:
         if np.any(~np.isfinite(a)) or np.any(a < 0) or np.any(a >= self.a_max):
@@ -327,8 +333,7 @@ class ScaledLyapunovTraces:
             rhs = (1.0 - t)[:, None, None] * U0t + t[:, None, None] * U1t
             X = self._solve_schur(t, rhs)
             Xp = self._solve_schur(t, T @ X @ T.conj().T + (U1t - U0t))  # A X A' + U1 - U0
-            return np.real(np.stack([np.trace(X, axis1=1, axis2=2),
-                                     np.trace(Xp, axis1=1, axis2=2)]))
+            return np.real(np.stack([self._trace(X), self._trace(Xp)]))
 
         both = chebyshev_interpolate(exact, a)
         return both[0], both[1]
@@ -338,9 +343,15 @@ class ScaledLyapunovTraces:
 
         def exact(t: np.ndarray) -> np.ndarray:
             X = self._solve_schur(t, np.broadcast_to(Ut, (t.size,) + Ut.shape))
-            return np.real(np.trace(X, axis1=1, axis2=2))[None, :]
+            return np.real(self._trace(X))[None, :]
 
         return chebyshev_interpolate(exact, a)[0]
+
+    def _trace(self, X: np.ndarray) -> np.ndarray:
+        """``tr(W X)`` of a stack ``X`` in Schur coordinates (``tr X`` when unweighted)."""
+        if self._Wt is None:
+            return np.trace(X, axis1=1, axis2=2)
+        return np.einsum("ij,kji->k", self._Wt, X)  # tr(W~ X~) = tr(W X)
 
     def _solve_schur(self, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
         """Solve ``X = a T X T^H + Ut`` for a batch of ``a`` and right-hand sides ``(N, n, n)``."""

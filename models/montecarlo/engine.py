@@ -244,7 +244,8 @@ def _loop_config(ss: SteadyState, run: _Run, prior: np.ndarray,
         attack_time=run.attack, seed=run.seed, t_gamma=bernoulli_threshold(run.gamma),
         t_gamma_bar=_lossless(run.gamma_bar), t_gamma_e=_lossless(run.gamma_e),
         indicator=indicator, detector=run.detector, detector_args=run.detector_args,
-        h=run.h, keep_paths=run.keep, markov=_markov_loss(markov))
+        h=run.h, keep_paths=run.keep, markov=_markov_loss(markov),
+        W_factor=None if ss.plant.W is None else psd_factor(ss.plant.W).T)  # F' F = W
 
 
 def _chunk_task(task: tuple[LoopConfig, range]) -> ChunkOutput:

@@ -88,6 +88,7 @@ class LoopConfig:
     h: float | None
     keep_paths: int
     markov: MarkovLoss | None = None  # Gilbert-Elliott channels; None: i.i.d. (bit-identical)
+    W_factor: np.ndarray | None = None  # F with F' F = W: errors weighted |F e|^2 (§11.3)
 
 
 @dataclass
@@ -266,6 +267,7 @@ class _Chunk:
             self.alarmed = np.zeros((nb, B), dtype=bool)
             self.tau = np.full((nb, B), -1, dtype=np.int64)
         self.dt = dt = np.float64 if direct else _INNOVATION_DTYPE
+        self.Fw = None if cfg.W_factor is None else np.asarray(cfg.W_factor, dtype=dt)
         self.A, self.G, self.L_noise = (np.asarray(M, dtype=dt)
                                         for M in (cfg.A, cfg.G_innov, cfg.L_noise))
         self.S = np.zeros((4 if direct else 3, n, nb, B), dtype=dt)
@@ -405,6 +407,8 @@ class _Chunk:
             Sp[3] += np.multiply(packet, blk.f_nz[i], out=tn2)
         self.S, self.Sp = Sp, S
         np.subtract(self.S[0], self.S[2:4], out=self.sq)  # x - x_hat
+        if self.Fw is not None:  # |F (x - x_hat)|^2 = (x - x_hat)' W (x - x_hat)
+            self.sq[:] = np.einsum("ij,sjbk->sibk", self.Fw, self.sq)
         np.square(self.sq, out=self.sq)
 
     def step_innovation(self, blk: _StepBlock, j: int, k: int) -> None:
@@ -424,7 +428,11 @@ class _Chunk:
             packet = np.subtract(Sp[0], _mat(self.L_noise, blk.packets[i], tn, tn2), out=tn2)
             Sp[2] += np.multiply(packet, blk.f_nz[i], out=tn2)
         self.S, self.Sp = Sp, S
-        np.square(self.S[1:3], out=self.sq)
+        if self.Fw is not None:  # |F d|^2 = d' W d
+            self.sq[:] = np.einsum("ij,sjbk->sibk", self.Fw, self.S[1:3])
+            np.square(self.sq, out=self.sq)
+        else:
+            np.square(self.S[1:3], out=self.sq)
 
     def record(self, blk: _StepBlock, j: int, k: int) -> None:
         """Squared errors of step ``k`` into the per-step and per-path sums (and kept paths)."""

@@ -139,6 +139,12 @@ class PlantSpec:
         reported in seconds beside steps.
     states : sequence of str, optional
         Names of the ``n`` states, used in tables.
+    W : (n, n) array_like, float or sequence of str, optional
+        Weight of the errors: every ``J``, ``J_e``, ``tr P_OP``, certificate and
+        design is ``tr(W P)`` (docs/theory.md §11.3).  A positive semidefinite
+        matrix, a number (that multiple of ``I_n``) or the names of the states
+        to keep (``W`` is then 1 on their diagonal, 0 elsewhere).  ``None``
+        (default): ``W = I``, the paper's ``tr P``.
     form : str, optional
         How the plant was written (``"discrete"``, ``"discrete, noise input"``,
         ``"continuous"``); set by the constructors below.
@@ -171,6 +177,7 @@ class PlantSpec:
     name: str = "plant"
     dt: Any = None
     states: Any = None
+    W: Any = None
     form: str = "discrete"
     given: Any = field(default=None, repr=False, compare=False)
     n: int = field(init=False)
@@ -199,6 +206,7 @@ class PlantSpec:
                                       f"{p}.Sigma0")
         dt = _as_period(self.dt, p)
         states = _as_states(self.states, n, p)
+        W = _as_weight(self.W, n, states, p)
         _check_scales(Q, R, C, p)
         definite = _is_definite(Q)  # then (A, Q^(1/2)) is controllable: no PBH test needed
         _check_filter_exists(A, C, None if definite else Q, p)
@@ -212,9 +220,14 @@ class PlantSpec:
                           AssumptionWarning, stacklevel=3)
         given = None if self.given is None else {k: readonly(v) for k, v in self.given.items()}
         for key, val in (("A", A), ("C", C), ("Q", Q), ("R", R), ("Sigma0", Sigma0),
-                         ("dt", dt), ("states", states), ("given", given),
+                         ("dt", dt), ("states", states), ("W", W), ("given", given),
                          ("n", n), ("m", m), ("spectral_radius", rho), ("observable", observable)):
             object.__setattr__(self, key, val)
+
+    @property
+    def weighted(self) -> bool:
+        """Whether the errors are weighted (``W`` given and not the identity)."""
+        return self.W is not None
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -224,8 +237,8 @@ class PlantSpec:
 
     @classmethod
     def from_continuous(cls, Ac: Any, C: Any, Qc: Any, R: Any, dt: Any, *, G: Any = None,
-                        Sigma0: Any = None, name: str = "plant",
-                        states: Any = None) -> PlantSpec:
+                        Sigma0: Any = None, name: str = "plant", states: Any = None,
+                        W: Any = None) -> PlantSpec:
         """Sample ``dx = Ac x dt + G dbeta``, ``y_k = C x(k dt) + v_k`` exactly every ``dt`` s.
 
         ``A = e^(Ac dt)`` and ``Q = int_0^dt e^(Ac s) G Qc G' e^(Ac' s) ds``
@@ -247,7 +260,7 @@ class PlantSpec:
             Sampling period, seconds, ``> 0``.
         G : (n, p) array_like, optional
             Noise input (default: the identity, ``p = n``).
-        Sigma0, name, states : optional
+        Sigma0, name, states, W : optional
             As for :class:`PlantSpec`.
 
         Examples
@@ -270,12 +283,13 @@ class PlantSpec:
                             "large to sample (e^(Ac dt) overflows); use a shorter dt or rescale "
                             "time")
         A, Q = sample_continuous(Acm, Gm, Qcm, period)
-        return cls(A=A, C=C, Q=Q, R=R, Sigma0=Sigma0, name=name, dt=period, states=states,
+        return cls(A=A, C=C, Q=Q, R=R, Sigma0=Sigma0, name=name, dt=period, states=states, W=W,
                    form="continuous", given={"Ac": Acm, "G": Gm, "Qc": Qcm})
 
     @classmethod
     def from_noise_input(cls, A: Any, C: Any, G: Any, Qw: Any, R: Any, *, Sigma0: Any = None,
-                         name: str = "plant", dt: Any = None, states: Any = None) -> PlantSpec:
+                         name: str = "plant", dt: Any = None, states: Any = None,
+                         W: Any = None) -> PlantSpec:
         """A discrete plant whose noise enters through ``G``: ``x+ = A x + G w``, ``Q = G Qw G'``.
 
         Parameters
@@ -286,7 +300,7 @@ class PlantSpec:
             Noise input (``None``: the identity).
         Qw : (p, p) array_like or float
             Covariance of ``w``, positive semidefinite.
-        Sigma0, name, dt, states : optional
+        Sigma0, name, dt, states, W : optional
             As for :class:`PlantSpec`.
 
         Examples
@@ -301,14 +315,14 @@ class PlantSpec:
         Am = as_matrix(A, f"{pre}.A", n=1, square=True)
         Gm, Qwm = _noise_input(G, Qw, Am.shape[0], pre, "Qw")
         return cls(A=Am, C=C, Q=noise_input_covariance(Gm, Qwm), R=R, Sigma0=Sigma0,
-                   name=name, dt=dt, states=states, form="discrete, noise input",
+                   name=name, dt=dt, states=states, W=W, form="discrete, noise input",
                    given={"G": Gm, "Qw": Qwm})
 
     @classmethod
     def from_statespace(cls, sys: Any, Q: Any = None, R: Any = None, *, Qc: Any = None,
                         Qw: Any = None, G: Any = None, noise_input: str | None = None,
                         dt: Any = None, Sigma0: Any = None, name: str = "plant",
-                        states: Any = None) -> PlantSpec:
+                        states: Any = None, W: Any = None) -> PlantSpec:
         """Build from a python-control ``StateSpace``, continuous or discrete time.
 
         The plant of eq:lti has no control input: ``sys.A`` and ``sys.C`` are
@@ -337,7 +351,7 @@ class PlantSpec:
             Sampling period in seconds: required for a continuous ``sys``; for a
             discrete one it overrides ``sys.dt`` (needed when ``sys.dt`` is
             ``True``, "unspecified", and seconds are wanted).
-        Sigma0, name, states : optional
+        Sigma0, name, states, W : optional
             As for :class:`PlantSpec`; ``states`` defaults to ``sys``'s state
             labels when they were named.
 
@@ -378,7 +392,7 @@ class PlantSpec:
                 raise SpecError(f"{pre}.Qc (the continuous-time noise intensity) is needed for "
                                 "a continuous-time StateSpace")
             return cls.from_continuous(A, C, Qc, R, dt, G=G, Sigma0=Sigma0, name=name,
-                                       states=states)
+                                       states=states, W=W)
         if Qc is not None:
             raise SpecError(f"{pre}: Qc is the intensity of a continuous-time model; this "
                             "StateSpace is discrete: give Q, or Qw with the noise input")
@@ -388,14 +402,14 @@ class PlantSpec:
             if Q is not None:
                 raise SpecError(f"{pre}: give Q, or Qw with the noise input G, not both")
             return cls.from_noise_input(A, C, G, Qw, R, Sigma0=Sigma0, name=name, dt=dt,
-                                        states=states)
+                                        states=states, W=W)
         if G is not None:
             raise SpecError(f"{pre}: the noise input G goes with its covariance Qw "
                             "(Q = G Qw G'); got G with Q")
         if Q is None:
             raise SpecError(f"{pre}.Q (the process noise covariance) is needed, or Qw with "
                             "the noise input")
-        return cls(A=A, C=C, Q=Q, R=R, Sigma0=Sigma0, name=name, dt=dt, states=states)
+        return cls(A=A, C=C, Q=Q, R=R, Sigma0=Sigma0, name=name, dt=dt, states=states, W=W)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python form (lists), for JSON reports."""
@@ -405,10 +419,34 @@ class PlantSpec:
             out[key] = None if val is None else np.asarray(val).tolist()
         out["dt"] = self.dt
         out["states"] = list(self.state_names)
+        out["W"] = None if self.W is None else np.asarray(self.W).tolist()
         out["form"] = self.form
         if self.given:
             out["given"] = {k: np.asarray(v).tolist() for k, v in self.given.items()}
         return out
+
+
+def _as_weight(value: Any, n: int, states: tuple[str, ...] | None,
+               p: str) -> np.ndarray | None:
+    """``W``: ``None`` (the identity), a PSD ``n x n`` matrix, or the names of states to keep."""
+    if value is None:
+        return None
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
+        names = states if states is not None else tuple(f"x{i + 1}" for i in range(n))
+        unknown = [v for v in value if v not in names]
+        if unknown:
+            raise SpecError(f"{p}.W names unknown state(s) {', '.join(map(repr, unknown))}; "
+                            f"the states are {', '.join(names)} (set them with states = [...])")
+        W = np.diag([1.0 if name in value else 0.0 for name in names])
+    else:
+        W = check_covariance(as_matrix(value, f"{p}.W", n=n, shape=(n, n)), f"{p}.W",
+                             definite=False)
+        if not np.any(W):
+            raise SpecError(f"{p}.W is zero: it weights no error; give a positive "
+                            "semidefinite matrix or the states to keep")
+    if np.array_equal(W, np.eye(n)):
+        return None  # the identity: the paper's tr P, computed as before
+    return readonly(W)
 
 
 def _noise_input(G: Any, cov: Any, n: int, pre: str, key: str) -> tuple[np.ndarray, np.ndarray]:

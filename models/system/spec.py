@@ -49,7 +49,7 @@ __all__ = [
     "paper_example_path",
 ]
 
-_PLANT_KEYS = ("A", "Ac", "C", "Q", "Qc", "Qw", "G", "R", "dt", "states", "Sigma0")
+_PLANT_KEYS = ("A", "Ac", "C", "Q", "Qc", "Qw", "G", "R", "dt", "states", "W", "Sigma0")
 _SECTIONS = ("plant", "plants", "channel", "encoding", "design", "detector", "simulation")
 
 
@@ -371,7 +371,8 @@ def _plant(table: Any, section: str, name: str) -> PlantSpec:
         if key not in table:
             raise SpecError(f"[{section}] is missing the key '{key}' (needed: A, C, Q, R; or "
                             "Ac, C, Qc, R, dt for a continuous-time plant)")
-    common = {"Sigma0": table.get("Sigma0"), "name": nm, "states": table.get("states")}
+    common = {"Sigma0": table.get("Sigma0"), "name": nm, "states": table.get("states"),
+              "W": table.get("W")}
     if "Ac" in table:
         if "A" in table:
             raise SpecError(f"[{section}] gives both A (discrete time) and Ac (continuous "

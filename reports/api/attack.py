@@ -20,6 +20,7 @@ from eavesguard.reports.api import tables as _tables
 from eavesguard.reports.api.commands import _mapper, _spec
 from eavesguard.reports.api.display import Display
 from eavesguard.reports.api.tables import Table
+from eavesguard.reports.api.weights import require_unweighted
 
 __all__ = ["AttackResult", "attack", "default_noises"]
 
@@ -139,6 +140,7 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     from eavesguard.models.system.indicator import resolve_key
 
     spec = _spec(spec)
+    require_unweighted(spec, "attack")
     spec.channel.require_iid("eavesguard attack")
     sim, enc = spec.simulation, spec.encoding
     mu = enc.mu if mu is None else mu

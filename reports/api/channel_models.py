@@ -18,6 +18,7 @@ from eavesguard.models.base.choices import ChannelModel, DetectorKind
 from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.spec import DetectorSpec, Spec
 from eavesguard.reports.api.results import SimulateResult, ThresholdResult
+from eavesguard.reports.api.weights import require_unweighted
 
 __all__ = ["ChannelApi", "IidApi", "GilbertElliottApi", "CHANNEL_APIS", "channel_api"]
 
@@ -32,6 +33,9 @@ class ChannelApi(Protocol):
 
     def designed_h(self, spec: Spec, det: DetectorSpec) -> float:
         """The threshold designed from ``det.pfa`` with the detector's defaults."""
+
+    def check_weight(self, spec: Spec) -> None:
+        """Refuse a plant weight ``W`` if this model's expectations do not weight yet."""
 
     def simulation_references(self, spec: Spec, r: Any, ss: Any,
                               h: float | None) -> SimulateResult:
@@ -65,6 +69,9 @@ class IidApi:
                                  method=method, paths=paths, seed=seed, progress=bar)
         return ThresholdResult(threshold=t, source=spec.source, notes=tuple(notes),
                                dt=spec.dt)
+
+    def check_weight(self, spec: Spec) -> None:
+        """Every i.i.d. expectation weights the errors by ``W`` (docs/theory.md §11.3)."""
 
     def designed_h(self, spec: Spec, det: DetectorSpec) -> float:
         from eavesguard.design.threshold.design import threshold_design
@@ -103,6 +110,10 @@ class GilbertElliottApi:
                                  seed=seed)
         return ThresholdResult(threshold=b.design, source=spec.source, notes=b.notes,
                                hidden_markov=b, dt=spec.dt)
+
+    def check_weight(self, spec: Spec) -> None:
+        """The coupled Lyapunov equations (§10) still use ``tr P``: a weight is refused."""
+        require_unweighted(spec, "a Gilbert-Elliott (bursty) channel")
 
     def designed_h(self, spec: Spec, det: DetectorSpec) -> float:
         from eavesguard.design.threshold.hidden_markov import hmm_threshold_design

@@ -32,8 +32,10 @@ from eavesguard.reports.api.results import (
     StudyRun,
     ThresholdResult,
 )
+from eavesguard.reports.api.weights import require_unweighted
 
-__all__ = ["analyse", "design", "threshold", "simulate", "study", "burst_study", "reproduce"]
+__all__ = ["analyse", "design", "threshold", "simulate", "study", "burst_study", "reproduce",
+           "require_unweighted"]
 
 
 def _spec(spec: Any) -> Spec:
@@ -65,6 +67,7 @@ def analyse(spec: Spec, *, mu: float | None = None) -> AnalyseResult:
     from eavesguard.models.expectations.analysis import analyse as analyse_plant
 
     spec = _spec(spec)
+    channel_api(spec.channel).check_weight(spec)
     mu = spec.encoding.mu if mu is None else as_probability(mu, "mu", low_open=False)
     return AnalyseResult(plants=tuple(analyse_plant(p, spec.channel, mu=mu,
                                                     noise=spec.encoding.noise)
@@ -94,6 +97,7 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
     from eavesguard.design.mu.design import design_mu
 
     spec = _spec(spec)
+    channel_api(spec.channel).check_weight(spec)
     overrides = {k: v for k, v in (("objective", objective), ("legit_budget", legit_budget),
                                    ("eaves_margin", eaves_margin), ("aggregate", aggregate))
                  if v is not None}
@@ -200,6 +204,7 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
     from eavesguard.reports.progress import progress_bar
 
     spec = _spec(spec)
+    channel_api(spec.channel).check_weight(spec)
     kind = spec.simulation.detector if detector is None else detector
     n_steps = spec.simulation.steps if steps is None else as_positive_int(steps, "steps")
     h = _designed_h(spec, kind)
@@ -248,6 +253,7 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
     from eavesguard.reports.render.folder import check_out
 
     spec = _spec(spec)
+    channel_api(spec.channel).check_weight(spec)
     spec.channel.require_iid("eavesguard study without --burst")
     axes = [_axis(v, spec, name) for v, name in ((gamma_bar, "gamma_bar"), (gamma_e, "gamma_e"))]
     if workers is not None and not 1 <= as_positive_int(workers, "workers") <= max_workers():
@@ -285,6 +291,7 @@ def burst_study(spec: Spec, *, bursts: Any) -> Any:
     from eavesguard.design.studies.burst_sweep import burst_sweep
 
     spec = _spec(spec)
+    channel_api(spec.channel).check_weight(spec)
     if isinstance(bursts, str):
         parts = bursts.split(":")
         try:

@@ -44,6 +44,8 @@ def analysis_tables(r: Analysis) -> list[Table]:
     rows: list[tuple[Any, ...]] = [("plant", r.plant, "")]
     if r.dt is not None:
         rows.append(("sampling period dt", f"{r.dt:g} s", "one step of the discrete plant"))
+    if r.weight is not None:
+        rows.append(("error weight W", r.weight, "every tr below, J and J_e are tr(W P)"))
     rows += [
         ("spectral radius rho(A)", r.spectral_radius, "stable if < 1"),
         ("tr P_bar", r.trace_P_bar, "sensor, a-posteriori (eq:pbar)"),

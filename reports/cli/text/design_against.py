@@ -9,6 +9,9 @@ __all__ = ["run_against"]
 
 def _design(spec, design, args):
     from eavesguard.design.against.design import design_certified, design_mmse
+    from eavesguard.reports.api.weights import require_unweighted
+
+    require_unweighted(spec, f"design --against {design.against}")
     from eavesguard.models.expectations.steady import steady_state
     from eavesguard.models.system.indicator import resolve_key
 

@@ -1,0 +1,177 @@
+"""The error weight ``W`` of ``[plant]`` (docs/theory.md §11.3): every ``J``, ``J_e``,
+``tr P_OP``, certificate and design is ``tr(W P)``, against numpy and the Monte Carlo."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+import scipy.linalg
+from numpy.testing import assert_allclose
+
+import eavesguard as eg
+from eavesguard.models.base.errors import SpecError
+
+from conftest import assert_one_line_error, run_cli
+
+A2 = np.array([[0.5, 0.1], [0.4, 0.6]])  # the paper's plant
+JORDAN = np.array([[0.6, 1.0], [0.0, 0.6]])  # defective: the Schur path of the traces
+C2, Q2, R2 = np.eye(2), 0.01 * np.eye(2), 0.01 * np.eye(2)
+GAMMA_BAR, GAMMA_E, MU = 0.5, 0.3, 0.8
+W_PSD = np.outer([1.0, 2.0], [1.0, 2.0])  # rank one: the error of x1 + 2 x2
+W_PD = np.array([[2.0, 0.3], [0.3, 0.5]])
+
+
+def _doc(A, W, **plant):
+    return {"plant": {"A": A.tolist(), "C": C2.tolist(), "Q": 0.01, "R": 0.01,
+                      "states": ["pos", "vel"], "W": W, **plant},
+            "channel": {"gamma": 0.2, "gamma_bar": GAMMA_BAR, "gamma_e": GAMMA_E},
+            "encoding": {"mu": MU}, "design": {"legit_budget": 0.95},
+            "simulation": {"paths": 4000, "steps": 300, "burn_in": 100, "seed": 7}}
+
+
+@functools.cache
+def _pieces(A_bytes):
+    """``(P_bar, P_OP)`` by scipy's DARE and a Kronecker solve."""
+    A = np.frombuffer(A_bytes).reshape(2, 2)
+    M = scipy.linalg.solve_discrete_are(A.T, C2.T, Q2, R2)
+    P_bar = M - M @ C2.T @ np.linalg.solve(C2 @ M @ C2.T + R2, C2 @ M)
+    return P_bar, _lyap(A, 1.0, Q2)
+
+
+def _lyap(A, a, U):
+    return np.linalg.solve(np.eye(4) - a * np.kron(A, A), U.reshape(-1)).reshape(2, 2)
+
+
+def _reference(A, W, mu, gamma_bar=GAMMA_BAR, gamma_e=GAMMA_E):
+    """``tr(W M)`` of ``P_bar``, ``P_OP``, ``E[P]`` (Lemma 2) and ``E[P^e]`` (Lemma 3)."""
+    P_bar, P_op = _pieces(A.tobytes())
+    a = gamma_bar + (1 - gamma_bar) * mu
+    X = _lyap(A, a, a * Q2 + (1 - a) * P_bar)
+    Y = _lyap(A, gamma_e, gamma_e * Q2 + (1 - gamma_e) * ((1 - mu) * P_bar
+                                                           + mu * (P_op + P_bar)))
+    return tuple(float(np.trace(W @ M)) for M in (P_bar, P_op, X, Y))
+
+
+CASES = [
+    pytest.param(A2, ["pos"], np.diag([1.0, 0.0]), id="keep-pos"),
+    pytest.param(A2, W_PSD.tolist(), W_PSD, id="psd-rank-one"),
+    pytest.param(A2, W_PD.tolist(), W_PD, id="definite"),
+    pytest.param(JORDAN, ["vel"], np.diag([0.0, 1.0]), id="jordan-schur-path"),
+    pytest.param(JORDAN, W_PSD.tolist(), W_PSD, id="jordan-psd"),
+]
+
+
+@pytest.mark.parametrize("A, W, Wm", CASES)
+def test_analytic_traces_are_tr_W_P(A, W, Wm):
+    spec = eg.Spec.from_dict(_doc(A, W))
+    r = eg.analyse(spec).plants[0]
+    tb, top, J, Je = _reference(A, Wm, MU)
+    assert_allclose([r.trace_P_bar, r.trace_P_open_loop, r.J, r.J_e], [tb, top, J, Je],
+                    rtol=1e-9, atol=0)
+    assert_allclose(r.mu_open_loop, _mu_op_reference(A, Wm), rtol=1e-9, atol=0)
+
+
+def _mu_op_reference(A, W):
+    """``mu`` with ``tr(W E[P^e]) = tr(W P_OP)``: ``J_e`` is affine in ``mu``."""
+    _, top, _, je0 = _reference(A, W, 0.0)
+    je1 = _reference(A, W, 1.0)[3]
+    return (top - je0) / (je1 - je0)
+
+
+def test_the_schur_path_is_the_one_tested():
+    from eavesguard.models.expectations.steady import steady_state
+
+    ss = steady_state(eg.Spec.from_dict(_doc(JORDAN, ["vel"])).plant)
+    assert ss.traces.method == "schur"
+
+
+def test_the_identity_weight_is_the_unweighted_analysis_bit_for_bit():
+    plain = eg.analyse(eg.Spec.from_dict(_doc(A2, None))).plants[0]
+    eye = eg.analyse(eg.Spec.from_dict(_doc(A2, 1.0))).plants[0]
+    assert (plain.J, plain.J_e, plain.mu_open_loop) == (eye.J, eye.J_e, eye.mu_open_loop)
+    assert eye.weight is None
+
+
+@pytest.mark.parametrize("outer", ["analytic", "lmi"])
+@pytest.mark.parametrize("A, W, Wm", CASES[:3])
+def test_design_meets_the_weighted_budgets_and_is_optimal(A, W, Wm, outer):
+    d = eg.design_scheme(eg.Spec.from_dict(_doc(A, W)), threshold=False, outer=outer).design
+    _, top, J, Je = _reference(A, Wm, d.mu)
+    assert J <= 0.95 * top * (1 + 1e-9) and Je >= top * (1 - 1e-9)
+    assert_allclose([d.J, d.J_e], [J, Je], rtol=1e-8, atol=0)
+    c = d.certificate
+    assert c.valid and c.J_upper >= J * (1 - 1e-9) and c.J_e_lower <= Je * (1 + 1e-9)
+    best = max((je - j) for j, je, t in ((r[2], r[3], r[1]) for r in
+               (_reference(A, Wm, m) for m in np.linspace(0, 1 - 1e-9, 801)))
+               if j <= 0.95 * t and je >= t)
+    assert Je - J >= best - 1e-9 * top
+
+
+def test_robust_design_certificate_bounds_the_weighted_truth_at_the_corners():
+    doc = _doc(A2, ["pos"])
+    doc["channel"] = {"gamma": 0.2, "gamma_bar": [0.45, 0.55], "gamma_e": [0.25, 0.35]}
+    d = eg.design_scheme(eg.Spec.from_dict(doc), threshold=False).design
+    for gb in (0.45, 0.55):
+        for ge in (0.25, 0.35):
+            _, top, J, Je = _reference(A2, np.diag([1.0, 0.0]), d.mu, gb, ge)
+            assert J <= 0.95 * top * (1 + 1e-7) and Je >= top * (1 - 1e-7)
+
+
+@pytest.mark.parametrize("form", ["direct", "innovation"])
+@pytest.mark.parametrize("A, W, Wm", CASES[:3])
+def test_monte_carlo_weights_the_squared_errors(A, W, Wm, form):
+    """4,000 paths x 300 steps (seed 7): the weighted errors within 4.5 standard errors of
+    the weighted analytic values of this run."""
+    r = eg.simulate(eg.Spec.from_dict(_doc(A, W)), form=form)
+    _, _, J, Je = _reference(A, Wm, MU)
+    assert_allclose([r.J, r.J_e], [J, Je], rtol=1e-9, atol=0)
+    assert abs(r.J_z) < 4.5 and abs(r.J_e_z) < 4.5
+    assert_allclose(r.J_run_expected, J, rtol=2e-2, atol=0)  # the run starts stationary
+
+
+@pytest.mark.parametrize("W, match", [
+    ([[1.0, 0.0], [0.0, -1.0]], "plant.W must be positive semidefinite"),
+    ([[1.0, 0.0, 0.0]], r"plant.W must have shape \(2, 2\)"),
+    (["pos", "speed"], "plant.W names unknown state.s. 'speed'; the states are pos, vel"),
+    ([[0.0, 0.0], [0.0, 0.0]], "plant.W is zero"),
+    ([[1.0, 0.5], [0.0, 1.0]], "plant.W must be symmetric"),
+])
+def test_bad_weights_are_refused_by_name(W, match):
+    with pytest.raises(SpecError, match=match):
+        eg.Spec.from_dict(_doc(A2, W))
+
+
+@pytest.mark.parametrize("W, match", [
+    ("[[1.0, 0.0], [0.0, -1.0]]", "plant.W must be positive semidefinite"),
+    ("[[1.0]]", "plant.W must have shape (2, 2)"),
+    ('["speed"]', "plant.W names unknown state(s) 'speed'"),
+])
+def test_bad_weights_on_the_command_line_are_one_line(tmp_path, capsys, W, match):
+    f = tmp_path / "w.toml"
+    f.write_text('[plant]\nA = [[0.5, 0.1], [0.4, 0.6]]\nC = 1.0\nQ = 0.01\nR = 0.01\n'
+                 f'states = ["pos", "vel"]\nW = {W}\n[channel]\ngamma = 0.2\ngamma_bar = 0.5\n'
+                 'gamma_e = 0.3\n[encoding]\nmu = 0.8\n')
+    code, _, err = run_cli(capsys, "analyse", str(f))
+    assert_one_line_error(code, err, match)
+
+
+@pytest.mark.parametrize("call, what", [
+    (lambda s: eg.transient(s), "transient does not weight the errors yet"),
+    (lambda s: eg.attack(s, paths=10, steps=10), "attack does not weight the errors yet"),
+])
+def test_commands_that_do_not_weight_refuse_a_weight(call, what):
+    doc = _doc(A2, ["pos"])
+    doc["detector"] = {"kappa": 5e-6, "attack_time": 70, "horizon": 200, "h": 3e-3,
+                       "method": "exact"}
+    with pytest.raises(SpecError, match=what):
+        call(eg.Spec.from_dict(doc))
+
+
+def test_a_bursty_channel_refuses_a_weight():
+    doc = _doc(A2, ["pos"])
+    doc["channel"] = {"gamma": 0.2, "gamma_bar": {"model": "gilbert-elliott", "loss": [0.1, 0.9],
+                                                  "p_gb": 0.1, "p_bg": 0.3}, "gamma_e": 0.3}
+    with pytest.raises(SpecError, match="Gilbert-Elliott .bursty. channel does not weight"):
+        eg.analyse(eg.Spec.from_dict(doc))
