@@ -55,7 +55,7 @@ __all__ = [
     "paper_example_path",
 ]
 
-_PLANT_KEYS = ("A", "Ac", "C", "Q", "Qc", "Qw", "G", "R", "dt", "states", "Sigma0")
+_PLANT_KEYS = ("A", "Ac", "C", "Q", "Qc", "Qw", "G", "R", "dt", "states", "W", "Sigma0")
 _SECTIONS = ("plant", "plants", "channel", "encoding", "design", "detector", "simulation")
 
 
@@ -347,6 +347,13 @@ class Spec:
         return self.plants[0]
 
     @property
+    def dt(self) -> float | None:
+        """The sampling period in seconds shared by every plant (``None``: not given, or the
+        plants differ), for times reported in seconds beside steps (docs/theory.md §11)."""
+        periods = {p.dt for p in self.plants}
+        return periods.pop() if len(periods) == 1 else None
+
+    @property
     def multi_plant(self) -> bool:
         """Whether the spec has several plants."""
         return len(self.plants) > 1
@@ -401,7 +408,8 @@ def _plant(table: Any, section: str, name: str) -> PlantSpec:
         if key not in table:
             raise SpecError(f"[{section}] is missing the key '{key}' (needed: A, C, Q, R; or "
                             "Ac, C, Qc, R, dt for a continuous-time plant)")
-    common = {"Sigma0": table.get("Sigma0"), "name": nm, "states": table.get("states")}
+    common = {"Sigma0": table.get("Sigma0"), "name": nm, "states": table.get("states"),
+              "W": table.get("W")}
     if "Ac" in table:
         if "A" in table:
             raise SpecError(f"[{section}] gives both A (discrete time) and Ac (continuous "

@@ -67,6 +67,9 @@ def design_against(spec: Spec, settings: DesignSpec, *, paths: int | None = None
     from eavesguard.models.system.indicator import resolve_key
     from eavesguard.reports.progress import progress_bar
 
+    from eavesguard.reports.api.weights import require_unweighted
+
+    require_unweighted(spec, f"design --against {settings.against}")
     states = [steady_state(p) for p in spec.plants]  # L_lab and J do not use the noise
     if settings.against == Against.CERTIFIED:
         return design_certified(states, spec.channel, legit_budget=settings.legit_budget,

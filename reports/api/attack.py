@@ -16,7 +16,11 @@ from typing import Any
 from eavesguard.models.base.records import record_dict
 from eavesguard.models.eavesdroppers.table import AttackTable
 from eavesguard.models.system.spec import Spec
+from eavesguard.reports.api import tables as _tables
 from eavesguard.reports.api.commands import _mapper, _spec
+from eavesguard.reports.api.display import Display
+from eavesguard.reports.api.tables import Table
+from eavesguard.reports.api.weights import require_unweighted
 
 __all__ = ["AttackResult", "attack", "default_noises"]
 
@@ -41,8 +45,8 @@ _GATE_NOTE = ("gated, lr-gated: the threshold with the least error on the pilot 
               "block of paths, shorter), then measured on all the paths")
 
 
-@dataclass(frozen=True)
-class AttackResult:
+@dataclass(frozen=True, repr=False)
+class AttackResult(Display):
     """The attack table of one spec, with where its inputs came from.
 
     Attributes
@@ -68,6 +72,10 @@ class AttackResult:
     key_source: str
     key_hex: str | None
     notes: tuple[str, ...]
+
+    def tables(self) -> list[Table]:
+        """``eavesguard attack``'s tables, one per noise."""
+        return _tables.attack_tables(self)
 
     def __str__(self) -> str:
         return f"AttackResult({self.plant}: {self.table})"
@@ -150,6 +158,7 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     if spec.multi_plant:
         raise SpecError(f"attack simulates one plant; this spec has {len(spec.plants)} plants "
                         "([[plants]]): write a spec with the one [plant] to attack")
+    require_unweighted(spec, "attack")
     sim, enc = spec.simulation, spec.encoding
     mu = enc.mu if mu is None else mu
     names = as_names(noises, "noises") if noises is not None else None

@@ -19,6 +19,7 @@ from eavesguard.models.base.errors import SpecError
 from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.spec import DetectorSpec, Spec
 from eavesguard.reports.api.results import SimulateResult, ThresholdResult
+from eavesguard.reports.api.weights import require_unweighted
 
 __all__ = ["ChannelApi", "IidApi", "GilbertElliottApi", "CHANNEL_APIS", "channel_api"]
 
@@ -40,6 +41,8 @@ class ChannelApi(Protocol):
     def attack_loss_sweep(self, spec: Spec, det: DetectorSpec, h: float,
                           attack_loss: Any) -> Any:
         """Exact delays of the detector at threshold ``h`` against the true loss rates."""
+    def check_weight(self, spec: Spec) -> None:
+        """Refuse a plant weight ``W`` if this model's expectations do not weight yet."""
 
     def simulation_references(self, spec: Spec, r: Any, ss: Any,
                               h: float | None) -> SimulateResult:
@@ -71,7 +74,11 @@ class IidApi:
         with progress_bar("eavesguard threshold", enabled=progress) as bar:
             t = threshold_design(det, gamma=ch.gamma, gamma_bar=ch.gamma_bar, pfa=pfa, h=h,
                                  method=method, paths=paths, seed=seed, progress=bar)
-        return ThresholdResult(threshold=t, source=spec.source, notes=tuple(notes))
+        return ThresholdResult(threshold=t, source=spec.source, notes=tuple(notes),
+                               dt=spec.dt)
+
+    def check_weight(self, spec: Spec) -> None:
+        """Every i.i.d. expectation weights the errors by ``W`` (docs/theory.md §11.3)."""
 
     def designed_h(self, spec: Spec, det: DetectorSpec) -> float:
         from eavesguard.design.threshold.design import threshold_design
@@ -128,7 +135,11 @@ class GilbertElliottApi:
         b = hmm_threshold_design(det, spec.channel, pfa=pfa, h=h, method=method, paths=paths,
                                  seed=seed)
         return ThresholdResult(threshold=b.design, source=spec.source, notes=b.notes,
-                               hidden_markov=b)
+                               hidden_markov=b, dt=spec.dt)
+
+    def check_weight(self, spec: Spec) -> None:
+        """The coupled Lyapunov equations (§10) still use ``tr P``: a weight is refused."""
+        require_unweighted(spec, "a Gilbert-Elliott (bursty) channel")
 
     def designed_h(self, spec: Spec, det: DetectorSpec) -> float:
         from eavesguard.design.threshold.hidden_markov import hmm_threshold_design

@@ -15,6 +15,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from eavesguard.models.base.records import record_dict
+from eavesguard.reports.api import tables as _tables
+from eavesguard.reports.api.display import Display
+from eavesguard.reports.api.tables import Table
 
 if TYPE_CHECKING:
     from eavesguard.design.against.results import AgainstDesign
@@ -36,8 +39,8 @@ def _g(x: float | None) -> str:
     return "-" if x is None else f"{x:.6g}"
 
 
-@dataclass(frozen=True)
-class AnalyseResult:
+@dataclass(frozen=True, repr=False)
+class AnalyseResult(Display):
     """Steady-state analysis of every plant of a spec (:func:`eavesguard.analyse`).
 
     Attributes
@@ -58,14 +61,18 @@ class AnalyseResult:
             return {**d.pop("plants")[0], **d}
         return d
 
+    def tables(self) -> list[Table]:
+        """``eavesguard analyse``'s tables: per plant, the quantities and per-state variances."""
+        return [t for a in self.plants for t in _tables.analysis_tables(a)]
+
     def __str__(self) -> str:
         return "\n".join(f"{a.plant}: J = {a.J:.6g}, J_e = {a.J_e:.6g} at mu = {a.mu:g} "
                          f"(tr P_OP = {a.trace_P_open_loop:.6g}, mu_OP = {a.mu_open_loop:.6g})"
                          for a in self.plants)
 
 
-@dataclass(frozen=True)
-class DesignResult:
+@dataclass(frozen=True, repr=False)
+class DesignResult(Display):
     """The designed ``mu`` (and ``h``) of a spec (:func:`eavesguard.design`).
 
     Attributes
@@ -94,6 +101,13 @@ class DesignResult:
         """JSON-ready dict: the design's fields and ``source``."""
         return record_dict(self)
 
+    def tables(self) -> list[Table]:
+        """``eavesguard design``'s tables."""
+        d = self.design
+        if hasattr(d, "certificate"):
+            return _tables.design_tables(d)
+        return _tables.markov_design_tables(d)  # Gilbert-Elliott channels
+
     def __str__(self) -> str:
         d = self.design
         if not hasattr(d, "feasible"):  # a design against a scheme-aware eavesdropper
@@ -103,8 +117,8 @@ class DesignResult:
                 f"binding {d.binding}); J = {d.J:.6g}, J_e = {d.J_e:.6g}{h}")
 
 
-@dataclass(frozen=True)
-class ThresholdResult:
+@dataclass(frozen=True, repr=False)
+class ThresholdResult(Display):
     """The detector threshold of a spec (:func:`eavesguard.threshold`).
 
     Attributes
@@ -121,6 +135,8 @@ class ThresholdResult:
     attack_loss : LossSweep or None
         With ``attack_loss``: the exact false alarms and delays of the detector at the
         attack's true loss rates and its critical rate (docs/theory.md §12.1).
+    dt : float or None
+        The plants' sampling period in seconds (times are also given in seconds).
     """
 
     threshold: ThresholdDesign = field(metadata=_FLAT)
@@ -128,6 +144,7 @@ class ThresholdResult:
     notes: tuple[str, ...] = ()
     hidden_markov: Any = None
     attack_loss: Any = None
+    dt: float | None = None
 
     @property
     def h(self) -> float:
@@ -138,14 +155,18 @@ class ThresholdResult:
         """JSON-ready dict: the threshold design's fields, ``source`` and ``notes``."""
         return record_dict(self)
 
+    def tables(self) -> list[Table]:
+        """``eavesguard threshold``'s table."""
+        return _tables.threshold_tables(self)
+
     def __str__(self) -> str:
         t = self.threshold
         return (f"h = {t.h:.6g} ({t.method}), false-alarm probability {t.pfa:.4g}, "
                 f"delay mean {_g(t.delay.mean)}")
 
 
-@dataclass(frozen=True)
-class SimulateResult:
+@dataclass(frozen=True, repr=False)
+class SimulateResult(Display):
     """A Monte Carlo run beside the analytic values (:func:`eavesguard.simulate`).
 
     Attributes
@@ -186,6 +207,10 @@ class SimulateResult:
         """JSON-ready dict (no per-step series)."""
         return record_dict(self)
 
+    def tables(self) -> list[Table]:
+        """``eavesguard simulate``'s table."""
+        return _tables.simulate_tables(self)
+
     def __str__(self) -> str:
         s = self.simulation
         return (f"{s.paths} paths x {s.steps} steps at mu = {s.mu:g}: J_mc = {s.J_mc:.6g} "
@@ -193,8 +218,8 @@ class SimulateResult:
                 f"(analytic {_g(self.J_e_run_expected)})")
 
 
-@dataclass(frozen=True)
-class StudyRun:
+@dataclass(frozen=True, repr=False)
+class StudyRun(Display):
     """A robustness study over a channel grid (:func:`eavesguard.study`).
 
     Attributes
@@ -215,6 +240,31 @@ class StudyRun:
         """JSON-ready dict: the study's axes and arrays, ``source`` and ``out``."""
         return record_dict(self)
 
+    def tables(self) -> list[Table]:
+        """A summary of the study (the command writes the grid to a folder)."""
+        s = self.study
+        nb, ne = s.mu.shape
+        return [("study", _tables.QUANTITY_HEADER, [
+            ("plant", s.plant, ""), ("grid", f"{nb} x {ne}", "gamma_bar x gamma_e"),
+            ("feasible cells", f"{s.feasible_fraction:.1%}", "a mu meets both constraints"),
+            ("backend", s.backend, "where the cells were designed"),
+            ("out", "-" if self.out is None else str(self.out), "folder written")])]
+
+    def plot(self) -> Any:
+        """The report's study heatmaps (mu_OP, designed mu, J and J_e over the grid), as a
+        matplotlib ``Figure``."""
+        from eavesguard.reports.render import figures
+
+        s = self.study
+        tr = s.trace_P_open_loop
+        return figures.study_heatmaps(None, gamma_bar=s.gamma_bar, gamma_e=s.gamma_e,
+                                      panels=[("mu_OP (Theorem 1)", s.mu_open_loop),
+                                              ("designed mu", s.mu),
+                                              ("J / tr P_OP at the design", s.J / tr),
+                                              ("J_e / tr P_OP at the design", s.J_e / tr)],
+                                      title=f"robustness study, plant {s.plant}",
+                                      binding=s.binding)
+
     def __str__(self) -> str:
         s = self.study
         nb, ne = s.mu.shape
@@ -222,8 +272,8 @@ class StudyRun:
                 f"{s.feasible_fraction:.1%}, on {s.backend}")
 
 
-@dataclass(frozen=True)
-class ReproduceResult:
+@dataclass(frozen=True, repr=False)
+class ReproduceResult(Display):
     """The paper's printed numbers, paper vs computed (:func:`eavesguard.reproduce`).
 
     Attributes
@@ -240,6 +290,10 @@ class ReproduceResult:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: ``rows``, ``options``, ``notes`` and ``out``."""
         return record_dict(self)
+
+    def tables(self) -> list[Table]:
+        """``eavesguard reproduce``'s table."""
+        return _tables.reproduce_tables(self.reproduction)
 
     def __str__(self) -> str:
         rows = self.reproduction.rows

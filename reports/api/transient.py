@@ -14,7 +14,11 @@ from typing import TYPE_CHECKING, Any
 
 from eavesguard.models.base.records import record_dict
 from eavesguard.models.system.spec import DesignSpec, Spec
+from eavesguard.reports.api import tables as _tables
 from eavesguard.reports.api.commands import _spec
+from eavesguard.reports.api.display import Display
+from eavesguard.reports.api.tables import Table
+from eavesguard.reports.api.weights import require_unweighted
 
 if TYPE_CHECKING:
     from eavesguard.design.transient.design import TransientDesign
@@ -25,8 +29,8 @@ __all__ = ["transient", "design_transient", "TransientResult", "TransientDesignR
 _HIDDEN = {"json": False}
 
 
-@dataclass(frozen=True)
-class TransientResult:
+@dataclass(frozen=True, repr=False)
+class TransientResult(Display):
     """Exact window metrics of a spec at ``(mu, h)`` (:func:`eavesguard.transient`).
 
     Attributes
@@ -42,6 +46,8 @@ class TransientResult:
         The per-step exact expectations, grid error estimate and alarm law (not in JSON).
     source : str
         Where the spec came from (not in JSON).
+    dt : float or None
+        The plants' sampling period in seconds (``None``: not given).
     """
 
     mu: float
@@ -55,10 +61,27 @@ class TransientResult:
     false_alarm_probability: float
     expectation: TransientExpectation = field(repr=False, metadata=_HIDDEN)
     source: str = field(default="<python>", metadata=_HIDDEN)
+    dt: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: ``mu``, ``h``, ``window`` and the six window metrics."""
         return record_dict(self)
+
+    def tables(self) -> list[Table]:
+        """``eavesguard transient``'s table."""
+        return _tables.transient_tables(self.expectation)
+
+    def plot(self) -> Any:
+        """The report's transient figure (exact expected errors through the attack), as a
+        matplotlib ``Figure``."""
+        from eavesguard.reports.render.figures_transient import transient_figure
+
+        r = self.expectation
+        return transient_figure(None, trace_legit=r.trace_legit, trace_eaves=r.trace_eaves,
+                                trace_open_loop=r.trace_P_open_loop, attack_time=r.attack_time,
+                                window=r.window, alarm_pmf=r.alarm_pmf,
+                                title=f"exact expected errors through the attack (mu = "
+                                      f"{r.mu:.4g}, h = {r.h:.3g})")
 
     def __str__(self) -> str:
         return (f"mu = {self.mu:.6g}, h = {self.h:.4g}, window {self.window}: user "
@@ -67,8 +90,8 @@ class TransientResult:
                 f"false-alarm cost {self.false_alarm_cost:.4g}")
 
 
-@dataclass(frozen=True)
-class TransientDesignResult:
+@dataclass(frozen=True, repr=False)
+class TransientDesignResult(Display):
     """The joint ``(mu, h)`` design of a spec (:func:`eavesguard.design_transient`).
 
     Attributes
@@ -85,6 +108,10 @@ class TransientDesignResult:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: the design's fields and ``source``."""
         return record_dict(self)
+
+    def tables(self) -> list[Table]:
+        """``eavesguard design --transient``'s table."""
+        return _tables.transient_design_tables(self.design)
 
     def __str__(self) -> str:
         d = self.design
@@ -115,10 +142,11 @@ def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
     from eavesguard.models.expectations.transient_window import METRIC_NAMES
 
     spec = _spec(spec)
+    require_unweighted(spec, "transient")
     r = transient_from_spec(spec, mu=mu, h=h, window=window)
     return TransientResult(mu=r.mu, h=r.h, window=r.window,
                            **{k: getattr(r, k) for k in METRIC_NAMES}, expectation=r,
-                           source=spec.source)
+                           source=spec.source, dt=spec.dt)
 
 
 def design_transient(spec: Spec, *, legit_budget: float | None = None,
@@ -140,6 +168,7 @@ def design_transient(spec: Spec, *, legit_budget: float | None = None,
     from eavesguard.design.transient.design import design_transient as design_joint
 
     spec = _spec(spec)
+    require_unweighted(spec, "design --transient")
     overrides = {k: v for k, v in (("legit_budget", legit_budget),
                                    ("eaves_margin", eaves_margin), ("window", window))
                  if v is not None}

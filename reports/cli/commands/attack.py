@@ -64,11 +64,6 @@ def _check_flags(args, fail) -> None:
             raise fail(f"{flag} needs at least one name; got {val!r}")
 
 
-def _cell_text(c) -> list[str]:
-    return [f"{c.mse:.5g}", f"[{c.mse_ci[0]:.5g}, {c.mse_ci[1]:.5g}]", f"{c.ratio:.3f}",
-            f"{c.gain:+.2f}"]
-
-
 def _channel_text(channel) -> str:
     return f"{channel:g}" if isinstance(channel, float) else str(channel)
 
@@ -101,6 +96,7 @@ def _floor_text(t, nz) -> str:
 
 
 def _print_table(result) -> None:
+    from eavesguard.reports.api.tables import attack_tables
     from eavesguard.reports.cli.output import format_table
 
     t = result.table
@@ -110,12 +106,7 @@ def _print_table(result) -> None:
           f"{t.seed}, gamma_e = {_channel_text(t.gamma_e)}, gamma_bar = "
           f"{_channel_text(t.gamma_bar)}, key {result.key_source} (fingerprint "
           f"{t.key_fingerprint}); every eavesdropper on the same paths")
-    for nz in t.noises:
-        cells = [c for c in t.cells if c.noise == nz]
-        gates = any(c.level is not None for c in cells)
-        rows = [[c.eavesdropper, *_cell_text(c)]
-                + ([f"{c.level:.3g}" if c.level is not None else "-"] if gates else [])
-                for c in cells]
+    for nz, (_, header, rows) in zip(t.noises, attack_tables(result), strict=True):
         extra = ""
         win = t.windows.get(nz)
         wtext = f", mmse window W = {win['window']}" if win else ""
@@ -125,8 +116,7 @@ def _print_table(result) -> None:
               f"oracle (analytic) = {t.oracle[nz]:.5g} ({t.oracle[nz] / tr:.3f}){extra}{wtext}")
         if nz in t.certificate:
             print(_floor_text(t, nz))
-        print(format_table(rows, header=("eavesdropper", "error", "95% CI", "/ tr P_OP",
-                                         "gain vs user") + (("best threshold",) if gates else ())))
+        print(format_table(rows, header=header))
     print(f"\ntr P_OP = {tr:.6g}; gain vs user = (tr P_OP - error) / (tr P_OP - J): the share "
           "of the user's gain over open loop the eavesdropper gets too")
     for note in result.notes:
