@@ -184,7 +184,11 @@ class _MarkovPlant:
         if self.eav.is_interval:
             return markov_confidential_mu(self.ss, self.eav, level, solver_options=self.opts)
         j0, j1 = self.J_e(0.0), self.J_e(1.0)
-        return float("inf") if j1 < level else float(max(0.0, (level - j0) / (j1 - j0)))
+        if j1 < level:
+            return float("inf")
+        if not j1 > j0:  # J_e does not grow with mu (a chain that never receives): any mu
+            return 0.0
+        return float(max(0.0, (level - j0) / (j1 - j0)))
 
     def interval(self, design: DesignSpec) -> tuple[float, float]:
         lo = self.min_mu_for(self.target_e)

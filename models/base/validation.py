@@ -33,6 +33,7 @@ __all__ = [
     "check_stable",
     "readonly",
     "shorten",
+    "printable",
     "MAX_ECHO",
     "spectral_radius",
 ]
@@ -52,6 +53,27 @@ MAX_ECHO = 200
 def shorten(text: str, limit: int = MAX_ECHO) -> str:
     """``text`` cut to ``limit`` characters with an ellipsis (for echoing user input)."""
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def printable(text: str) -> str:
+    """``text`` with the undecodable bytes of a file name shown as ``\\xff`` escapes.
+
+    A path that is not valid UTF-8 reaches Python with lone surrogates
+    (``os.fsdecode``'s ``surrogateescape``), which no UTF-8 file, JSON or
+    terminal can hold (``UnicodeEncodeError: surrogates not allowed``).  The
+    original bytes are recovered and every byte that is not UTF-8 is shown
+    as an escape, so the text can be written anywhere and still names the file.
+    """
+    try:
+        text.encode("utf-8")
+        return text
+    except UnicodeEncodeError:
+        pass
+    try:
+        raw = text.encode("utf-8", "surrogateescape")
+    except UnicodeEncodeError:  # surrogates that are no escaped bytes
+        return text.encode("utf-8", "backslashreplace").decode("utf-8")
+    return raw.decode("utf-8", "backslashreplace")
 
 
 def _describe(value: object) -> str:

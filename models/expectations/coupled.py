@@ -375,6 +375,14 @@ def markov_eaves_error_trace(ss: SteadyState, chain: GilbertElliott,
     return float(out) if np.ndim(out) == 0 else out
 
 
+def never_receives(chain: GilbertElliott) -> str:
+    """The message for an eavesdropper chain that loses every packet (stationary loss 1)."""
+    return (f"{chain.name} loses every packet (stationary loss 1, loss = "
+            f"[{chain.loss_good:g}, {chain.loss_bad:g}]): that eavesdropper never receives one, "
+            "so J_e = tr P_OP for every mu and no mu_OP exists (it is already at open loop "
+            "without noise); give the eavesdropper a channel that receives something")
+
+
 def markov_mu_open_loop(ss: SteadyState, chain: GilbertElliott) -> float:
     """``mu_OP`` (Theorem 1) under a Markov eavesdropper channel: ``J_e(mu_OP) = tr P_OP``.
 
@@ -394,6 +402,8 @@ def markov_mu_open_loop(ss: SteadyState, chain: GilbertElliott) -> float:
     SpecError
         If even ``mu = 1`` leaves the eavesdropper below ``tr P_OP``.
     """
+    if not chain.is_interval and bool(np.all(chain.losses == 1.0)):
+        raise SpecError(never_receives(chain))
     j0 = markov_eaves_covariances(ss, chain, 0.0).trace
     j1 = markov_eaves_covariances(ss, chain, 1.0).trace
     if not j1 > ss.trace_P_open_loop or not j1 > j0:

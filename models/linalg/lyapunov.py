@@ -101,6 +101,23 @@ def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float, float]:
     return V, err, float(np.linalg.norm(nxt) / max(np.linalg.norm(V), TINY))
 
 
+def _cause(T: np.ndarray, U: np.ndarray, V: np.ndarray, rho: float, name: str) -> str:
+    """Why a Lyapunov solve failed its residual check, in words (for the error message).
+
+    Near instability the sum eq:lyapsum converges slowly; far from it the
+    failure comes from the size of the entries (the solution overflows) or
+    from eigenvectors far from orthogonal (non-normal ``T``).
+    """
+    size = float(np.max(np.abs(T)))
+    if not np.all(np.isfinite(V)):
+        return (f"the solution overflowed double precision (entries of {name} up to "
+                f"{size:.3g}, rho({name}) = {rho:.6g}): rescale the state")
+    if rho > 0.99:
+        return f"{name} is too close to instability (rho = {rho:.6g})"
+    return (f"{name} is far from normal (rho = {rho:.6g}, entries up to {size:.3g}): its "
+            "eigenvectors are nearly parallel; rescale or balance the state")
+
+
 def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.ndarray:
     """Solve ``V = T V T' + U`` (eq:lyap), the paper's ``L(T, U)`` (eq:lyapsol).
 
@@ -149,7 +166,7 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
     res = lyapunov_residual(T, U, V)
     if not res <= RESIDUAL_RTOL:
         raise SolverFailure(f"Lyapunov solve for L({name}, U) has relative residual {res:.3g} "
-                            f"> {RESIDUAL_RTOL:g}; {name} is too close to instability")
+                            f"> {RESIDUAL_RTOL:g}; {_cause(T, U, V, rho, name)}")
     if estimate > LYAPUNOV_WARN_RTOL:
         warnings.warn(f"Lyapunov solve for L({name}, U): relative residual {res:.3g} after "
                       f"iterative refinement, but {name} is so ill-conditioned that the relative "

@@ -36,6 +36,30 @@ def is_observable(A: np.ndarray, C: np.ndarray) -> bool:
     return bool(s.size >= n and s[n - 1] > RANK_RTOL * max(s[0], 1.0))
 
 
+def _check_transient_scale(A: np.ndarray, Q: np.ndarray, p: str) -> None:
+    """Refuse an ``A`` whose entries make the covariances overflow, whatever ``rho(A)``.
+
+    ``P_OP = Q + A P_OP A' >= Q + A Q A'`` (eq:openloop), so the ``i``-th
+    diagonal entry of ``P_OP`` is at least ``lambda_min(Q) |a_i|^2`` with
+    ``a_i`` the ``i``-th row of ``A``: a lower bound on the covariances'
+    size computed from the data alone.  Beyond :data:`COVARIANCE_SCALE_MAX`
+    their squares overflow double precision (``A = [[0.5, 1e150], [0, 0.5]]``
+    is stable, ``rho = 0.5``, but ``P_OP`` is about 1e298).
+    """
+    lam = float(np.linalg.eigvalsh(Q)[0])
+    row = float(np.max(np.sum((A / max(float(np.max(np.abs(A))), 1e-300)) ** 2, axis=1)))
+    big = float(np.max(np.abs(A)))
+    bound = lam * row * big * big if big < 1e154 else np.inf  # lambda_min(Q) max_i |a_i|^2
+    if bound > COVARIANCE_SCALE_MAX:
+        least = f"at least {bound:.3g}" if np.isfinite(bound) else "beyond 1.8e308"
+        raise SpecError(
+            f"{p}.A has entries up to {big:.3g}: the open-loop covariance P_OP >= Q + A Q A' "
+            f"then has a diagonal entry of {least} (lambda_min(Q) x the largest squared row "
+            f"of A), beyond the accepted scale {COVARIANCE_SCALE_MAX:g} (its "
+            "squares overflow double precision) whatever the spectral radius; rescale the "
+            "state so that A's entries are moderate")
+
+
 @dataclass(frozen=True)
 class PlantSpec:
     """A stable linear plant with Gaussian noise (eq:lti).
@@ -103,6 +127,7 @@ class PlantSpec:
                 raise SpecError(f"{p}.{key} has entries of size {size:.3g}, outside "
                                 f"[{COVARIANCE_SCALE_MIN:g}, {COVARIANCE_SCALE_MAX:g}]; rescale "
                                 "the state and output units")
+        _check_transient_scale(A, Q, p)
         rho = check_stable(A, f"{p}.A")
         observable = is_observable(A, C)
         if not observable:

@@ -38,6 +38,7 @@ from eavesguard.models.base.validation import (
     as_positive_int,
     as_probability,
     as_real,
+    printable,
     shorten,
 )
 from eavesguard.models.system.channels import ChannelSpec
@@ -287,6 +288,7 @@ class Spec:
                                     "builds one from plain tables")
         if not isinstance(self.source, str):
             raise SpecTypeError(f"Spec.source must be a string; got {self.source!r}")
+        object.__setattr__(self, "source", printable(self.source))  # a non-UTF-8 file name
         noise = self.encoding.noise
         if isinstance(noise, np.ndarray):
             for p in self.plants:

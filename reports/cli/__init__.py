@@ -134,6 +134,22 @@ def _python_sigint() -> None:
             sys.unraisablehook._eavesguard = True
 
 
+def _tolerant_streams() -> None:
+    """Standard output and error write what their encoding cannot hold as escapes.
+
+    A plant named ``"Plänt"`` printed to an ASCII terminal (or with
+    ``PYTHONIOENCODING=ascii``) was an ``UnicodeEncodeError``; it now prints
+    as ``Pl\\xe4nt``.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None and getattr(stream, "errors", None) == "strict":
+            try:
+                reconfigure(errors="backslashreplace")
+            except (ValueError, OSError):  # a closed or detached stream: leave it
+                pass
+
+
 def _interrupted() -> int:
     sys.stderr.write(INTERRUPTED)
     return EXIT_INTERRUPTED
@@ -148,9 +164,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"eavesguard: error: unrecognized arguments: {_one_line(' '.join(extra))} "
                          f"(see '{where} --help')\n")
         return 2
-    if getattr(args, "_run", None) is None:
-        parser.print_help(sys.stderr)
+    if getattr(args, "_run", None) is None:  # a bare 'eavesguard': a short usage, not the help
+        sys.stderr.write(f"usage: eavesguard [-h] [--version] COMMAND ...\n"
+                         f"eavesguard: error: give a command, one of {', '.join(COMMANDS)} "
+                         "(see 'eavesguard --help')\n")
         return 2
+    _tolerant_streams()
     warnings.showwarning = _one_line_warning
     _python_sigint()
     try:

@@ -147,3 +147,91 @@ def test_an_interval_in_order_still_builds():
     iv = eg.Interval(0.25, 0.35)
     assert (iv.lo, iv.hi) == (0.25, 0.35)
     assert eg.Interval(0.3, 0.3).nominal == 0.3
+
+
+# --- A with huge entries: refused by a bound computed from the data, whatever rho(A) -------
+
+@pytest.mark.parametrize("entry, least", [("1e200", "beyond 1.8e308"), ("1e150", "1e+298")])
+def test_a_with_huge_entries_names_the_covariance_scale_not_instability(tmp_path, capsys,
+                                                                         entry, least):
+    """rho(A) = 0.5: the cause is P_OP >= Q + A Q A' (about 1e-2 x entry^2), not stability."""
+    text = _sub(PAPER, r"^A = .*$", f"A = [[0.5, {entry}], [0.0, 0.5]]")
+    code, out, err = run_cli(capsys, "analyse", _spec(tmp_path, text))
+    assert_one_line_error(code, err, f"plant 'paper'.A has entries up to {float(entry):.3g}")
+    assert least in err and "whatever the spectral radius" in err
+    assert "instability" not in err and "SVD" not in err
+
+
+def test_a_just_inside_the_scale_is_analysed(capsys):
+    """lambda_min(Q) |a_1|^2 = 1e-2 x 1e100 = 1e98 <= 1e100: accepted, and the bound is honest
+    (P_OP's first diagonal entry, from the closed form of the 2 x 2 Lyapunov sum, is above it)."""
+    A = np.array([[0.5, 1e50], [0.0, 0.5]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the rank test of observability at this scale
+        plant = eg.Plant(A=A, C=EYE, Q=0.01, R=0.01)
+    # P_OP = sum_k A^k Q A'^k; A^k = [[0.5^k, k 0.5^(k-1) 1e50], [0, 0.5^k]]
+    p11 = sum(0.01 * (0.25**k + (k * 0.5 ** (k - 1) * 1e50) ** 2) for k in range(400))
+    assert p11 >= 0.01 * 1e100
+    assert plant.spectral_radius == pytest.approx(0.5)
+
+
+# --- a Gilbert-Elliott eavesdropper that loses every packet ---------------------------------
+
+def test_an_eavesdropper_that_never_receives_is_named_as_the_cause(tmp_path, capsys):
+    text = _sub(BURSTY, r"^gamma_e = \{ model = \"gilbert-elliott\", loss = \[0\.1, 0\.9\]",
+                'gamma_e = { model = "gilbert-elliott", loss = [1, 1]')
+    path = _spec(tmp_path, text)
+    code, out, err = run_cli(capsys, "analyse", path)
+    assert_one_line_error(code, err, "channel.gamma_e loses every packet")
+    assert "noise covariance" not in err  # the old message blamed the noise
+    code, out, err = run_cli(capsys, "design", path, "--json")  # was a ZeroDivisionError
+    assert code == 0, err
+    import json
+
+    d = json.loads(out)
+    assert d["mu"] == 0.0  # J_e = tr P_OP for every mu: the confidentiality bound costs nothing
+    row = d["plants"][0]
+    assert row["J_e"] == pytest.approx(row["trace_P_open_loop"], rel=1e-12)
+
+
+# --- text the terminal or the file system cannot hold -------------------------------------
+
+def test_a_non_ascii_plant_name_prints_on_an_ascii_stdout(tmp_path):
+    """PYTHONIOENCODING=ascii: the name prints with escapes instead of UnicodeEncodeError."""
+    import os
+    import subprocess
+    import sys
+
+    text = _sub(PAPER, r'^name = "paper"', 'name = "Pl\u00e4nt \u00e9lan"')
+    exe = Path(sys.executable).with_name("eavesguard")
+    r = subprocess.run([str(exe), "analyse", _spec(tmp_path, text)], capture_output=True,
+                       env={**os.environ, "PYTHONIOENCODING": "ascii"}, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert b"Pl\\xe4nt \\xe9lan" in r.stdout
+    assert b"internal error" not in r.stderr and b"Traceback" not in r.stderr
+
+
+def test_a_file_name_that_is_not_utf8_is_shown_with_escapes(tmp_path):
+    """The spec's source keeps the bytes it can and escapes the rest (report wrote it as UTF-8)."""
+    import os
+
+    from eavesguard.models.base.validation import printable
+    from eavesguard.models.system.spec import load_spec
+
+    raw = os.fsencode(str(tmp_path)) + b"/bad\xff.toml"
+    with open(raw, "wb") as f:
+        f.write(PAPER.encode())
+    spec = load_spec(os.fsdecode(raw))
+    assert spec.source.endswith("/bad\\xff.toml")
+    spec.source.encode("utf-8")  # writable anywhere
+    assert printable("caf\u00e9") == "caf\u00e9"  # valid text untouched
+    assert printable("\ud800x") == "\\ud800x"  # a surrogate that is no escaped byte
+
+
+def test_a_bare_command_line_prints_a_short_usage(capsys):
+    code, out, err = run_cli(capsys)
+    assert code == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 2, err
+    assert lines[0].startswith("usage: eavesguard")
+    assert lines[1].startswith("eavesguard: error: give a command, one of analyse, simulate")
