@@ -34,6 +34,7 @@ __all__ = [
     "readonly",
     "shorten",
     "printable",
+    "as_path",
     "MAX_ECHO",
     "spectral_radius",
 ]
@@ -53,6 +54,30 @@ MAX_ECHO = 200
 def shorten(text: str, limit: int = MAX_ECHO) -> str:
     """``text`` cut to ``limit`` characters with an ellipsis (for echoing user input)."""
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def as_path(value: object, name: str) -> str:
+    """A file-system path as text: a ``str``, ``bytes`` or :class:`os.PathLike` (``Path``).
+
+    Raises
+    ------
+    SpecTypeError
+        Anything else (``open(3)`` would open file descriptor 3; ``Path(3)`` is a
+        plain ``TypeError`` naming no argument).
+    """
+    import os
+
+    if isinstance(value, (str, bytes, os.PathLike)) and not isinstance(value, bool):
+        try:
+            text = os.fsdecode(value)
+        except TypeError:  # a PathLike whose __fspath__ returns neither str nor bytes
+            text = None
+        if text:
+            return text
+        if text == "":
+            raise SpecError(f"{name} must be a path; got an empty string")
+    raise SpecTypeError(f"{name} must be a path (a str or pathlib.Path); got "
+                        f"{type(value).__name__} {_describe(value)}")
 
 
 def printable(text: str) -> str:

@@ -35,6 +35,7 @@ from eavesguard.models.base.choices import (
 from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.validation import (
     as_choice,
+    as_path,
     as_positive_int,
     as_probability,
     as_real,
@@ -443,6 +444,9 @@ def paper_example_path(name: str = "paper.toml") -> Path:
     -------
     pathlib.Path
     """
+    if not isinstance(name, str):
+        raise SpecTypeError(f"the example name must be a string (e.g. 'paper.toml'); got "
+                            f"{type(name).__name__}")
     path = Path(str(resources.files("eavesguard.models.system").joinpath("examples", name)))
     if not path.is_file():
         raise SpecError(f"no built-in example named '{name}'")
@@ -518,7 +522,7 @@ def load_spec(path: str | Path | None = None) -> Spec:
         Missing or unreadable file, TOML syntax error (with its line), or any
         invalid field.
     """
-    p = paper_example_path() if path is None else Path(path)
+    p = paper_example_path() if path is None else Path(as_path(path, "spec path"))
     shown = shorten(str(p))  # a path in an error line is capped at MAX_ECHO characters
     try:
         text = _read_text(p)

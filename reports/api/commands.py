@@ -256,7 +256,7 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
     if not timeout > 0:
         raise SpecError(f"timeout must be positive; got {timeout}")
     if out is not None:
-        check_out(Path(out))  # fail before the computation, not after
+        check_out(out)  # fail before the computation, not after (a path, a free folder)
     with progress_bar("eavesguard study", enabled=progress) as bar:
         result = run_study(spec.plant, gamma_bar=axes[0], gamma_e=axes[1],
                            gamma=spec.channel.interval("gamma").hi, design=spec.design,
@@ -342,7 +342,9 @@ def reproduce(out: str | Path, *, paths: int = 2000, seed: int = 779,
         write_reproduction,
     )
     from eavesguard.reports.progress import progress_bar
+    from eavesguard.reports.render.folder import check_out
 
+    check_out(out)  # before the computation: a path, and a folder it may write
     options = ReproduceOptions(paths=as_positive_int(paths, "paths", minimum=10,
                                                      maximum=_MAX_PATHS),
                                seed=as_positive_int(seed, "seed", minimum=0))

@@ -53,8 +53,10 @@ def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: i
     from eavesguard.design.threshold.design import MAX_PATHS as _MAX_PATHS
     from eavesguard.reports.document.build import ReportOptions
     from eavesguard.reports.progress import progress_bar
+    from eavesguard.reports.render.folder import check_out
 
     spec = _spec(spec)
+    check_out(out)  # before the computation: a path, and a folder it may write
     options = ReportOptions(paths=as_positive_int(paths, "paths", minimum=10,
                                                   maximum=_MAX_PATHS),
                             threshold_paths=_optional(threshold_paths, as_positive_int,

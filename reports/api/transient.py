@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from eavesguard.models.base.records import record_dict
@@ -20,7 +21,8 @@ if TYPE_CHECKING:
     from eavesguard.design.transient.design import TransientDesign
     from eavesguard.models.expectations.transient_window import TransientExpectation
 
-__all__ = ["transient", "design_transient", "TransientResult", "TransientDesignResult"]
+__all__ = ["transient", "design_transient", "TransientResult", "TransientDesignResult",
+           "write_transient_folder"]
 
 _HIDDEN = {"json": False}
 
@@ -94,7 +96,7 @@ class TransientDesignResult:
 
 
 def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
-              window: int | None = None) -> TransientResult:
+              window: int | None = None, out: str | Path | None = None) -> TransientResult:
     """Exact expected errors through the attack and the alarm, and the window metrics.
 
     Parameters
@@ -106,6 +108,11 @@ def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
         Default: ``encoding.mu``; ``detector.h``, else designed from ``detector.pfa``.
     window : int, optional
         Default: ``design.window``.
+    out : path, optional
+        Folder for the figure ``transient.png`` (and ``data.json``, the metrics),
+        written atomically (:func:`eavesguard.reports.render.folder.write_folder`):
+        complete or absent after an error or an interrupt, refused before the
+        computation when it is a file or holds files eavesguard did not write.
 
     Returns
     -------
@@ -113,12 +120,49 @@ def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
     """
     from eavesguard.design.transient.metrics import transient_from_spec
     from eavesguard.models.expectations.transient_window import METRIC_NAMES
+    from eavesguard.reports.render.folder import check_out
 
     spec = _spec(spec)
+    if out is not None:
+        check_out(out)  # before the computation, not after it
     r = transient_from_spec(spec, mu=mu, h=h, window=window)
-    return TransientResult(mu=r.mu, h=r.h, window=r.window,
-                           **{k: getattr(r, k) for k in METRIC_NAMES}, expectation=r,
-                           source=spec.source)
+    result = TransientResult(mu=r.mu, h=r.h, window=r.window,
+                             **{k: getattr(r, k) for k in METRIC_NAMES}, expectation=r,
+                             source=spec.source)
+    if out is not None:
+        write_transient_folder(out, result)
+    return result
+
+
+def write_transient_folder(out: str | Path, result: TransientResult) -> list[str]:
+    """Write ``transient.png`` and ``data.json`` into ``out``, atomically.
+
+    ``data.json`` holds the metrics and the marks of an eavesguard folder
+    (:data:`~eavesguard.reports.render.folder.MARKER_KEY`, the files written),
+    so a later run may replace the folder but never a file the user put there.
+    """
+    import json
+
+    from eavesguard.reports.cli.output import to_jsonable
+    from eavesguard.reports.render.figures_transient import transient_figure
+    from eavesguard.reports.render.folder import FILES_KEY, MARKER_KEY, write_folder
+
+    r = result.expectation
+
+    def build(tmp: Path) -> list[str]:
+        transient_figure(tmp / "transient.png", trace_legit=r.trace_legit,
+                         trace_eaves=r.trace_eaves, trace_open_loop=r.trace_P_open_loop,
+                         attack_time=r.attack_time, window=r.window, alarm_pmf=r.alarm_pmf,
+                         title=f"exact expected errors through the attack (mu = {r.mu:.4g}, "
+                               f"h = {r.h:.3g})")
+        files = ["transient.png", "data.json"]
+        data = {**result.to_dict(), "source": result.source, MARKER_KEY: True,
+                FILES_KEY: files}
+        text = json.dumps(to_jsonable(data), indent=1, allow_nan=False)
+        (tmp / "data.json").write_text(text + "\n", encoding="utf-8")
+        return files
+
+    return write_folder(out, build)
 
 
 def design_transient(spec: Spec, *, legit_budget: float | None = None,

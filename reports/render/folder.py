@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from eavesguard.models.base.errors import SpecError
-from eavesguard.models.base.validation import shorten
+from eavesguard.models.base.validation import as_path, printable, shorten
 from eavesguard.reports.cli.output import to_jsonable
 from eavesguard.reports.render.document import Block, render_html, render_markdown
 
@@ -94,8 +94,8 @@ def check_out(out: Path | str) -> Path:
         of its parents, a folder with other contents, or an earlier report
         holding files eavesguard did not write.
     """
-    given = shorten(str(out))
-    out = Path(out)
+    out = Path(as_path(out, "out (the output folder)"))
+    given = shorten(printable(str(out)))
     if out.is_symlink():
         out = out.resolve()  # replace the folder the link points to, keep the link
     out = Path(os.path.abspath(out))

@@ -235,3 +235,28 @@ def test_a_bare_command_line_prints_a_short_usage(capsys):
     assert len(lines) == 2, err
     assert lines[0].startswith("usage: eavesguard")
     assert lines[1].startswith("eavesguard: error: give a command, one of analyse, simulate")
+
+
+@pytest.mark.parametrize("label, call", [
+    ("Spec.from_toml(3)", lambda: eg.Spec.from_toml(3)),
+    ("Spec.from_toml([...])", lambda: eg.Spec.from_toml(["paper.toml"])),
+    ("example_path(3)", lambda: eg.example_path(3)),
+    ("report(out=3)", lambda: eg.report(eg.Spec.from_toml(), out=3)),
+    ("report(out=None)", lambda: eg.report(eg.Spec.from_toml(), out=None)),
+    ("reproduce(out=3)", lambda: eg.reproduce(out=3)),
+    ("study(out=3)", lambda: eg.study(eg.Spec.from_toml(), gamma_bar=[0.3, 0.6],
+                                      gamma_e=[0.2, 0.4], out=3)),
+], ids=lambda v: v if isinstance(v, str) else "")
+def test_path_arguments_of_the_wrong_type_are_spec_type_errors(label, call):
+    """A plain TypeError ('expected str, bytes or os.PathLike') named no argument."""
+    with pytest.raises(SpecTypeError, match=r"must be a (path|string)"):
+        call()
+
+
+def test_path_arguments_take_bytes_and_path_objects(tmp_path):
+    from eavesguard.models.base.validation import as_path
+
+    assert as_path(tmp_path, "out") == str(tmp_path)
+    assert as_path(b"/tmp/x", "out") == "/tmp/x"
+    with pytest.raises(SpecError, match="out must be a path; got an empty string"):
+        as_path("", "out")

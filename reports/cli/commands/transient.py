@@ -28,7 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="detector threshold (default: detector.h, else designed from "
                         "detector.pfa)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--out", help="directory for the figure transient.png")
+    p.add_argument("--out", help="folder for the figure transient.png and data.json (written "
+                   "atomically; an earlier transient folder there is replaced)")
 
 
 def _text(r, source: str) -> None:
@@ -60,18 +61,8 @@ def run(args: argparse.Namespace) -> int:
     if args.h is not None and not 0.0 < args.h < 1.0:
         raise fail(f"--h must be in (0, 1); got {args.h}")
     spec = load_spec(args.spec)
-    result = transient(spec, mu=args.mu, h=args.h)
+    result = transient(spec, mu=args.mu, h=args.h, out=args.out)  # out: checked first
     r = result.expectation
-    if args.out:
-        from eavesguard.reports.render.figures_transient import transient_figure
-
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        transient_figure(out / "transient.png", trace_legit=r.trace_legit,
-                         trace_eaves=r.trace_eaves, trace_open_loop=r.trace_P_open_loop,
-                         attack_time=r.attack_time, window=r.window, alarm_pmf=r.alarm_pmf,
-                         title=f"exact expected errors through the attack (mu = {r.mu:.4g}, "
-                               f"h = {r.h:.3g})")
     if args.json:
         print_json(result.to_dict())
         return 0
