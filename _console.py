@@ -13,16 +13,17 @@ so that cleanups (temporary report folders, Dask clusters) still run.
 
 from __future__ import annotations
 
-import signal
-
-from ._interrupt import EXIT_INTERRUPTED, INTERRUPTED, interrupted_while_starting
+from ._interrupt import EXIT_INTERRUPTED, INTERRUPTED, run_console
 
 __all__ = ["entry_point", "INTERRUPTED", "EXIT_INTERRUPTED"]
 
 
-def entry_point() -> None:
-    """Console-script entry point (``[project.scripts]``)."""
-    signal.signal(signal.SIGINT, interrupted_while_starting)
+def _load_main():
     from eavesguard.reports.cli import main
 
-    raise SystemExit(main())
+    return main
+
+
+def entry_point() -> None:
+    """Console-script entry point (``[project.scripts]``): :func:`run_console`."""
+    run_console(_load_main)

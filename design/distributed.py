@@ -84,6 +84,33 @@ def check_cluster_args(*, workers: int | None = None, scheduler: str | None = No
     return float(timeout)
 
 
+@contextmanager
+def _sigint_blocked() -> Iterator[None]:
+    """Block SIGINT in the calling (main) thread while a local cluster starts.
+
+    A Ctrl-C at a terminal goes to the whole process group: Dask's worker
+    processes and nannies printed tracebacks (``Process Dask Worker process
+    (from Nanny)``, ``AssertionError: Status.init``) after the command's own
+    line.  The signal mask is inherited by the threads started meanwhile (the
+    cluster's event loop) and by the processes they spawn (fork and exec keep
+    it), so the workers never receive SIGINT; the command closes them.  A
+    Ctrl-C during the start is held and delivered when the mask is restored,
+    so it still interrupts the command.
+    """
+    import signal
+    import threading
+
+    block = getattr(signal, "pthread_sigmask", None)
+    if block is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = block(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        block(signal.SIG_SETMASK, old)
+
+
 def _client(workers: int | None, scheduler: str | None, timeout: float):
     """A Dask client and the cluster it owns (or None), with clear errors."""
     try:
@@ -100,9 +127,10 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
                 f"cannot reach the Dask scheduler at {scheduler[:200]!r} within {timeout:g} s "
                 f"({text[:300]}); start one with 'dask scheduler' or use --workers N") from None
     try:
-        cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
-                               host="127.0.0.1", dashboard_address=":0",  # any free port
-                               silence_logs=logging.ERROR)
+        with _sigint_blocked():  # the workers never see a terminal's Ctrl-C
+            cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
+                                   host="127.0.0.1", dashboard_address=":0",  # any free port
+                                   silence_logs=logging.ERROR)
         return Client(cluster, timeout=timeout), cluster
     except (OSError, TimeoutError, RuntimeError) as exc:
         raise ClusterError(f"cannot start a Dask LocalCluster of {workers} workers: "

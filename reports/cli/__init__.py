@@ -28,7 +28,13 @@ import threading
 import warnings
 from collections.abc import Sequence
 
-from eavesguard._interrupt import EXIT_INTERRUPTED, INTERRUPTED, interrupted_while_starting
+from eavesguard._interrupt import (
+    EXIT_INTERRUPTED,
+    INTERRUPTED,
+    REPORTED,
+    SIGINT_IGNORED,
+    run_console,
+)
 from eavesguard.models.base.errors import EavesguardError
 
 __all__ = ["main", "build_parser", "COMMANDS"]
@@ -91,10 +97,31 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 _INTERRUPTS = [0]
 
 
+#: Set by :func:`_redeliver`: the next SIGINT handler call raises again (not a new Ctrl-C).
+_REDELIVER = [False]
+
+
 def _count_and_raise(signum: int, frame: object) -> None:
-    """Python's SIGINT handler (``KeyboardInterrupt``), counting the interrupts."""
+    """Python's SIGINT handler, counting the interrupts.
+
+    The first Ctrl-C raises ``KeyboardInterrupt``: the command's clean-ups run
+    (a temporary report folder removed, a Dask cluster closed) and it ends with
+    one line and status 130.  A second Ctrl-C while they run is absorbed, so
+    they finish (before, it broke out of them and Python ended with status -2
+    and no line); a third ends the process at once, with the same line and
+    status, for a clean-up that hangs.
+    """
+    if _REDELIVER[0]:  # a swallowed interrupt handed back (:func:`_redeliver`)
+        _REDELIVER[0] = False
+        raise KeyboardInterrupt
     _INTERRUPTS[0] += 1
-    raise KeyboardInterrupt
+    if _INTERRUPTS[0] == 1:
+        raise KeyboardInterrupt
+    if _INTERRUPTS[0] >= 3:
+        try:
+            os.write(2, INTERRUPTED.encode())
+        finally:
+            os._exit(EXIT_INTERRUPTED)
 
 
 def _redeliver(default_hook):
@@ -110,6 +137,7 @@ def _redeliver(default_hook):
     """
     def hook(unraisable) -> None:
         if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            _REDELIVER[0] = True
             threading.Timer(0.001, _thread.interrupt_main).start()
             return
         default_hook(unraisable)
@@ -128,6 +156,9 @@ def _python_sigint() -> None:
     """
     if threading.current_thread() is threading.main_thread():
         _INTERRUPTS[0] = 0
+        REPORTED[0] = False
+        if SIGINT_IGNORED[0]:  # started with SIGINT ignored: the caller's choice stands
+            return
         signal.signal(signal.SIGINT, _count_and_raise)
         if not getattr(sys.unraisablehook, "_eavesguard", False):
             sys.unraisablehook = _redeliver(sys.unraisablehook)
@@ -151,7 +182,9 @@ def _tolerant_streams() -> None:
 
 
 def _interrupted() -> int:
-    sys.stderr.write(INTERRUPTED)
+    if not REPORTED[0]:
+        sys.stderr.write(INTERRUPTED)
+        REPORTED[0] = True
     return EXIT_INTERRUPTED
 
 
@@ -215,8 +248,7 @@ def entry_point() -> None:
     The same as :func:`eavesguard._console.entry_point`, without importing it
     (that module imports this one).
     """
-    signal.signal(signal.SIGINT, interrupted_while_starting)
-    raise SystemExit(main())
+    run_console(lambda: main)
 
 
 if __name__ == "__main__":

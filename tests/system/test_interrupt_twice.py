@@ -1,0 +1,117 @@
+"""Real signals to real processes: every interrupt ends the same way (issue 24).
+
+* a second Ctrl-C while the first one's clean-up runs (``report``, ``transient
+  --out``, ``design --transient``, ``attack --workers 2``) ended with status -2
+  and no line: now 130 and ``eavesguard: interrupted``, and no folder is left;
+* a Ctrl-C to the whole process group (a terminal's) during ``attack`` or
+  ``study --workers 2`` printed Dask worker tracebacks after the line: now
+  the one line only (the workers start with SIGINT blocked);
+* a process started with SIGINT ignored had that choice overridden: now the
+  command runs to its end.
+
+Each process runs in its own session, so the signals reach only it (and, for
+the group, its workers).  The signals are sent once the command has shown
+its progress bar (the work has started), or after a pause for commands
+without one; an early signal ends the same way (130 and the line).
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.slow
+
+EXE = Path(sys.executable).with_name("eavesguard")
+LINE = "eavesguard: interrupted"
+
+
+def _run(argv, *, signals, group=False, wait_for_stderr=False, pause=6.0, ignore=False,
+         cwd=None, timeout=240):
+    """Start ``eavesguard argv``, send ``signals`` SIGINTs 50 ms apart; (status, stderr)."""
+    def preexec():
+        if ignore:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    proc = subprocess.Popen([str(EXE), *argv], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=preexec, cwd=cwd)
+    chunks, first = [], threading.Event()
+
+    def read():
+        for chunk in iter(lambda: proc.stderr.read1(4096), b""):
+            chunks.append(chunk)
+            first.set()
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    try:
+        if wait_for_stderr:
+            first.wait(timeout)
+        else:
+            time.sleep(pause)
+        for _ in range(signals):
+            if proc.poll() is not None:
+                break
+            if group:
+                os.killpg(proc.pid, signal.SIGINT)
+            else:
+                proc.send_signal(signal.SIGINT)
+            time.sleep(0.05)
+        proc.wait(timeout)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    reader.join(5)
+    text = b"".join(chunks).decode(errors="replace")
+    # the command's own lines (the progress bar redraws with carriage returns)
+    lines = [ln for ln in text.replace("\r", "\n").splitlines() if ln.startswith("eavesguard:")]
+    return proc.returncode, text, lines
+
+
+def _ends_interrupted(code, text, lines):
+    assert code == 130, text
+    assert LINE in text, text
+    assert "Traceback" not in text and "Error" not in text, text
+    assert lines == [LINE], text
+
+
+@pytest.mark.parametrize("label, argv, wait", [
+    ("report", ("report", "--out", "{tmp}/r", "--progress"), True),
+    ("transient --out", ("transient", "--h", "0.5", "--out", "{tmp}/t"), False),
+    ("design --transient", ("design", "--transient"), False),
+    ("attack --workers 2", ("attack", "--workers", "2", "--paths", "400000", "--steps", "1000",
+                            "--burn-in", "10", "--noise", "paper", "--eavesdroppers", "naive",
+                            "--progress"), True),
+])
+def test_a_second_ctrl_c_still_ends_with_the_line_and_130(tmp_path, label, argv, wait):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    code, text, lines = _run(argv, signals=2, wait_for_stderr=wait, cwd=tmp_path)
+    _ends_interrupted(code, text, lines)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no folder, no temporary one
+
+
+@pytest.mark.parametrize("argv", [
+    ("attack", "--workers", "2", "--paths", "400000", "--steps", "1000", "--burn-in", "10",
+     "--noise", "paper", "--eavesdroppers", "naive,oracle", "--progress"),
+    ("study", "--workers", "2", "--gamma-bar", "0.3:0.9:600", "--gamma-e", "0.1:0.9:600",
+     "--progress"),
+], ids=["attack", "study"])
+def test_ctrl_c_to_the_process_group_prints_no_dask_worker_tracebacks(tmp_path, argv):
+    code, text, lines = _run(argv, signals=1, group=True, wait_for_stderr=True, cwd=tmp_path)
+    _ends_interrupted(code, text, lines)
+    assert "Dask Worker" not in text and "Status.init" not in text and "nanny" not in text
+
+
+def test_sigint_ignored_at_the_start_stays_ignored(tmp_path):
+    """nohup-style: the caller ignored SIGINT, so the command runs to its normal end."""
+    code, text, lines = _run(("transient", "--h", "0.5", "--json"), signals=2, pause=3.0,
+                             ignore=True, cwd=tmp_path)
+    assert code == 0, text
+    assert LINE not in text
