@@ -24,7 +24,8 @@ from eavesguard.models.expectations.steady import SteadyState, eaves_error_trace
 from eavesguard.models.system.channels import Interval
 
 __all__ = ["Crossing", "crossing_mu", "EqualTraces", "equal_traces", "ZeroAlarmEdge",
-           "zero_alarm_edge", "WorstCaseCurves", "worst_case_curves"]
+           "zero_alarm_edge", "WorstCaseCurves", "worst_case_curves", "PbarScaleFit",
+           "fit_pbar_scale"]
 
 
 @dataclass(frozen=True)
@@ -311,3 +312,88 @@ def worst_case_curves(ss: SteadyState, gamma_bar: Any, gamma_e: Any, mu: Any, *,
     return WorstCaseCurves(mu=mu, J=Js[i, cols], gamma_bar=gbs[i], J_e=Jes[k, cols],
                            gamma_e=ges[k], mu_open_loop=mop if mop < 1.0 else float("nan"),
                            gamma_bar_interval=gbi, gamma_e_interval=gei, points=int(points))
+
+
+@dataclass(frozen=True)
+class PbarScaleFit:
+    """The one scale of ``P_bar`` that reproduces the paper's printed ``mu_OP``.
+
+    The printed ``mu_OP`` of sec:relative (0.7178, 0.7125, 0.7074 for
+    ``gamma_e = 0.7, 0.5, 0.3``) differ from what the stated plant gives
+    (0.7342, 0.7292, 0.7244).  With the paper's noise ``Sigma_n = P_bar``,
+    ``J_e`` of Lemma 3 is ``tr L(sqrt(gamma_e) A, gamma_e Q + (1 - gamma_e)
+    ((1 - mu) P_bar + mu (P_OP + Sigma_n)))``; replacing ``P_bar`` by
+    ``s P_bar`` (in both places) makes ``mu_OP`` affine in ``s``, and the
+    least-squares ``s`` over the three printed values is
+    ``sum b (a - p) / sum b^2`` (docs/theory.md §4.1).
+
+    Attributes
+    ----------
+    scale : float
+        The fitted ``s``.
+    trace_P_bar : float
+        ``s tr P_bar``: the sensor covariance this suggests the paper used.
+    trace_P_bar_computed : float
+        ``tr P_bar`` of the stated plant (eq:pbar).
+    gamma_e : tuple of float
+        The eavesdropper's dropout probabilities of the printed values.
+    printed, fitted, computed : tuple of float
+        The paper's ``mu_OP``, those at the fitted scale, those at ``s = 1``.
+    """
+
+    scale: float
+    trace_P_bar: float
+    trace_P_bar_computed: float
+    gamma_e: tuple[float, ...]
+    printed: tuple[float, ...]
+    fitted: tuple[float, ...]
+    computed: tuple[float, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict of the fields."""
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+    def __str__(self) -> str:
+        pairs = ", ".join(f"{f:.4f} (printed {p:.4f})" for f, p in zip(self.fitted, self.printed,
+                                                                       strict=True))
+        return (f"one scale of P_bar, s = {self.scale:.4f} (tr P_bar = {self.trace_P_bar:.5f} "
+                f"instead of {self.trace_P_bar_computed:.5f}), gives mu_OP = {pairs}")
+
+
+def fit_pbar_scale(ss: SteadyState, gamma_e: tuple[float, ...],
+                   printed: tuple[float, ...]) -> PbarScaleFit:
+    """Least-squares scale ``s`` of ``P_bar`` (and ``Sigma_n = P_bar``) for printed ``mu_OP``.
+
+    ``mu_OP(s) = a - s b`` for each ``gamma_e``, with ``T = sqrt(gamma_e) A``,
+    ``c = (1 - gamma_e) tr L(T, P_OP)``, ``a = (tr P_OP - tr L(T, gamma_e Q)) / c``
+    and ``b = (1 - gamma_e) tr L(T, P_bar) / c`` (Theorem 1 with Lemma 3: ``J_e``
+    affine in ``mu`` and in ``s``).
+
+    Parameters
+    ----------
+    ss : SteadyState
+        The paper's plant with ``noise = "paper"``.
+    gamma_e, printed : tuple of float
+        The channels and the printed ``mu_OP``.
+
+    Returns
+    -------
+    PbarScaleFit
+    """
+    from eavesguard.models.linalg.lyapunov import lyapunov_solution
+
+    A, Q = ss.plant.A, ss.plant.Q
+    tr_op = ss.trace_P_open_loop
+    a, b = [], []
+    for ge in gamma_e:
+        T = np.sqrt(ge) * A
+        c = (1.0 - ge) * np.trace(lyapunov_solution(T, ss.P_open_loop))  # d J_e / d mu
+        a.append((tr_op - np.trace(lyapunov_solution(T, ge * Q))) / c)
+        b.append((1.0 - ge) * np.trace(lyapunov_solution(T, ss.P_bar)) / c)  # d mu_OP / d s
+    a, b, p = np.array(a), np.array(b), np.array(printed, dtype=float)
+    s = float(np.sum(b * (a - p)) / np.sum(b * b))  # least squares of a - s b = p
+    return PbarScaleFit(scale=s, trace_P_bar=s * ss.trace_P_bar,
+                        trace_P_bar_computed=ss.trace_P_bar, gamma_e=tuple(gamma_e),
+                        printed=tuple(float(x) for x in p),
+                        fitted=tuple(float(x) for x in a - s * b),
+                        computed=tuple(float(x) for x in a - b))

@@ -40,7 +40,12 @@ from eavesguard.models.expectations.steady import (
 )
 from eavesguard.models.montecarlo.engine import simulate
 from eavesguard.models.system.spec import Spec, load_spec, paper_example_path
-from eavesguard.reports.paper.numbers import crossing_mu, zero_alarm_edge
+from eavesguard.reports.paper.numbers import (
+    PbarScaleFit,
+    crossing_mu,
+    fit_pbar_scale,
+    zero_alarm_edge,
+)
 from eavesguard.reports.paper.reproduce_transient import (
     transient_blocks,
     transient_data,
@@ -171,12 +176,16 @@ class Reproduction:
     options : ReproduceOptions
     notes : tuple of str
         Parts omitted because a component is missing.
+    pbar_scale : PbarScaleFit or None
+        The one scale of ``P_bar`` that reproduces the printed ``mu_OP``
+        (docs/theory.md §4.1).
     """
 
     rows: tuple[ReproductionRow, ...]
     series: dict[str, Any] = field(repr=False)
     options: ReproduceOptions
     notes: tuple[str, ...]
+    pbar_scale: PbarScaleFit | None = None
 
     def row(self, key: str) -> ReproductionRow:
         """The row ``key``."""
@@ -188,7 +197,8 @@ class Reproduction:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (rows only; figures' arrays are separate)."""
         return {"rows": [r.to_dict() for r in self.rows], "options": self.options.__dict__,
-                "notes": list(self.notes)}
+                "notes": list(self.notes),
+                "pbar_scale": None if self.pbar_scale is None else self.pbar_scale.to_dict()}
 
 
 def _agree(pv: PaperValue, value: float | None) -> bool | None:
@@ -252,7 +262,15 @@ def reproduce_values(options: ReproduceOptions | None = None, *,
         step()
         if progress is not None:
             progress(i + 1, len(steps))
-    return Reproduction(rows=_rows(out), series=out.series, options=opt, notes=())
+    keys = ("mu_op_0.7", "mu_op_0.5", "mu_op_0.3")
+    printed = {pv.key: pv.paper for pv in PAPER_VALUES}
+    fit = fit_pbar_scale(ss, (0.7, 0.5, 0.3), tuple(printed[k] for k in keys))
+    for k, f in zip(keys, fit.fitted, strict=True):
+        out.notes[k] = (f"reproduced as {f:.4f} with P_bar scaled by {fit.scale:.4f} "
+                        f"(tr P_bar = {fit.trace_P_bar:.5f}), the one scale fitted to the three "
+                        "printed mu_OP")
+    return Reproduction(rows=_rows(out), series=out.series, options=opt, notes=(),
+                        pbar_scale=fit)
 
 
 def _steady_values(out: _Values, spectral_radius: float, ss: SteadyState) -> None:
@@ -457,6 +475,12 @@ def write_reproduction(out: Path | str, rep: Reproduction) -> list[str]:
             more, tblocks = transient_blocks(fig, s["transient"])
             names += more
             blocks += tblocks
+        if rep.pbar_scale is not None:  # why the printed mu_OP differ (docs/theory.md §4.1)
+            blocks.append(Paragraph(
+                f"The printed mu_OP: {rep.pbar_scale}. The filter covariance is the only input "
+                "of Theorem 1's threshold that differs; this suggests the paper computed mu_OP "
+                "with a different (larger) sensor covariance than the a-posteriori solution of "
+                "the filtering DARE, while tr P_OP (which does not involve the filter) agrees."))
         for n in rep.notes:
             blocks.append(Paragraph(f"Note: {n}."))
         data = {"reproduction": rep.to_dict(), "versions": package_versions(),

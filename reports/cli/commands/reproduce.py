@@ -40,5 +40,9 @@ def run(args: argparse.Namespace) -> int:
                          fmt(r.relative_difference, 3), fmt(r.agrees))
                         for r in result.reproduction.rows],
                        header=("quantity", "paper", "computed", "rel. diff.", "agrees")))
+    fit = result.reproduction.pbar_scale
+    if fit is not None:
+        print(f"note: the printed mu_OP: {fit} (a different filter covariance in the paper's "
+              "computation; tr P_OP agrees)")
     print(f"wrote {args.out}/report.html (open it in a browser), report.md, data.json, figures/")
     return 0
