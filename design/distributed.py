@@ -95,7 +95,10 @@ def _sigint_blocked() -> Iterator[None]:
     cluster's event loop) and by the processes they spawn (fork and exec keep
     it), so the workers never receive SIGINT; the command closes them.  A
     Ctrl-C during the start is held and delivered when the mask is restored,
-    so it still interrupts the command.
+    so it still interrupts the command.  Their logs are silenced below
+    CRITICAL: workers closed under a running heartbeat log ``Failed to
+    communicate with scheduler`` errors (a task's own error still reaches the
+    command as the task's exception).
     """
     import signal
     import threading
@@ -130,7 +133,8 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
         with _sigint_blocked():  # the workers never see a terminal's Ctrl-C
             cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
                                    host="127.0.0.1", dashboard_address=":0",  # any free port
-                                   silence_logs=logging.ERROR)
+                                   silence_logs=logging.CRITICAL,  # see _sigint_blocked
+                                   preload=["eavesguard.design.worker_signals"])
         return Client(cluster, timeout=timeout), cluster
     except (OSError, TimeoutError, RuntimeError) as exc:
         raise ClusterError(f"cannot start a Dask LocalCluster of {workers} workers: "

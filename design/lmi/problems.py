@@ -286,6 +286,25 @@ class EavesBound:
     solve: SolveInfo
 
 
+def _slack_rounding(Z: np.ndarray, mapped: np.ndarray, constant: np.ndarray, A: np.ndarray,
+                    a: float) -> float:
+    """An upper estimate of the rounding in a computed slack eigenvalue (balanced units).
+
+    The slack ``S = Z - a (A Z A' + Q) - c`` is formed in floating point and
+    its smallest eigenvalue computed by a backward-stable solver: the computed
+    eigenvalue is within ``(4 n + 8) eps (|Z| + a |A|^2 |Z| + |mapped| +
+    |constant|)`` (2-norms) of the exact slack's (the matrix products' error
+    bound ``n eps |A|^2 |Z|``, the sums', and ``eigvalsh``'s ``n eps |S|``).
+    Adding it to the deficit makes the certificate a bound also in floating
+    point: a computed eigenvalue a few ulps above zero proves nothing.
+    """
+    n = Z.shape[0]
+    norm_a = float(np.linalg.norm(A, 2))
+    size = (float(np.linalg.norm(Z, 2)) * (1.0 + a * norm_a * norm_a)
+            + float(np.linalg.norm(mapped, 2)) + float(np.linalg.norm(constant, 2)))
+    return (4 * n + 8) * np.finfo(float).eps * size
+
+
 def check_legit(X: np.ndarray | None, ss: SteadyState, a: tuple[float, ...], solve: SolveInfo,
                 slope: tuple[float, ...] = (), *, Xb: np.ndarray | None = None,
                 bal: Balanced | None = None) -> LegitBound:
@@ -298,11 +317,14 @@ def check_legit(X: np.ndarray | None, ss: SteadyState, a: tuple[float, ...], sol
     b = bal if bal is not None else balanced(ss)
     Xb = _sym(np.asarray(Xb, dtype=float)) if Xb is not None else b.to_balanced(X)
     eigs, norms = [], []
+    rounding = 0.0
     for av in a:
         S = _sym(Xb - av * (b.A @ Xb @ b.A.T + b.Q) - (1.0 - av) * b.P)  # slack, balanced
         eigs.append(float(np.linalg.eigvalsh(S)[0]))
         norms.append(float(np.linalg.norm(S) / max(np.linalg.norm(Xb), 1e-300)))
-    deficit = max(0.0, -min(eigs))
+        rounding = max(rounding, _slack_rounding(Xb, av * (b.A @ Xb @ b.A.T + b.Q),
+                                                 (1.0 - av) * b.P, b.A, av))
+    deficit = max(0.0, rounding - min(eigs))  # eigenvalue and its rounding: a true bound
     tr = b.trace(Xb)  # tr L(sqrt(a) A, P_OP) increases with a: the largest vertex covers all
     J_upper = tr + (deficit * b.deficit_weight(max(a)) if deficit else 0.0)
     return LegitBound(X=b.to_original(Xb), trace_X=tr, J_upper=J_upper, a=tuple(a),
@@ -321,11 +343,14 @@ def check_eaves(Y: np.ndarray | None, ss: SteadyState, gamma_e: tuple[float, ...
     Yb = _sym(np.asarray(Yb, dtype=float)) if Yb is not None else b.to_balanced(Y)
     Pm = b.P + mu * b.D  # packet accepted: estimate or noise
     eigs, norms = [], []
+    rounding = 0.0
     for g in gamma_e:
         S = _sym(g * (b.A @ Yb @ b.A.T + b.Q) + (1.0 - g) * Pm - Yb)  # slack, balanced
         eigs.append(float(np.linalg.eigvalsh(S)[0]))
         norms.append(float(np.linalg.norm(S) / max(np.linalg.norm(Yb), 1e-300)))
-    deficit = max(0.0, -min(eigs))
+        rounding = max(rounding, _slack_rounding(Yb, g * (b.A @ Yb @ b.A.T + b.Q),
+                                                 (1.0 - g) * Pm, b.A, g))
+    deficit = max(0.0, rounding - min(eigs))  # eigenvalue and its rounding: a true bound
     tr = b.trace(Yb)
     lower = tr - (deficit * b.deficit_weight(max(gamma_e)) if deficit else 0.0)
     return EavesBound(Y=b.to_original(Yb), trace_Y=tr, J_e_lower=lower, gamma_e=tuple(gamma_e),

@@ -47,7 +47,9 @@ def _certify(p: Any, mu: float, points: int) -> tuple[Certificate, WorstCase | N
             by.slack_norm
         Je_ref = float(eaves_error_trace(p.ss, p.ge_vertices[0], mu))  # analytic (Lemma 3)
         g_ref = p.ge_vertices[0]
-    valid = bool(bx.J_upper >= J_ref * (1 - CERT_RTOL) and lower <= Je_ref * (1 + CERT_RTOL))
+    # a certificate is a bound or it is not valid: no deficit against the reference is
+    # tolerated (the numpy checks add the rounding of the slack eigenvalues to the bounds)
+    valid = bool(bx.J_upper >= J_ref and lower <= Je_ref)
     inacc = bx.solve.inaccurate or y_solve.inaccurate
     status = ("optimal_inaccurate" if "optimal_inaccurate" in (bx.solve.status, y_solve.status)
               else "optimal")

@@ -70,8 +70,9 @@ def _run(argv, *, signals, group=False, wait_for_stderr=False, pause=6.0, ignore
             proc.wait()
     reader.join(5)
     text = b"".join(chunks).decode(errors="replace")
-    # the command's own lines (the progress bar redraws with carriage returns)
-    lines = [ln for ln in text.replace("\r", "\n").splitlines() if ln.startswith("eavesguard:")]
+    # the command's own lines: "eavesguard: ..." (a progress bar may still stand before one)
+    lines = [ln[ln.index("eavesguard:"):] for ln in text.replace("\r", "\n").splitlines()
+             if "eavesguard:" in ln]
     return proc.returncode, text, lines
 
 
