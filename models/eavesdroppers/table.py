@@ -51,7 +51,8 @@ from eavesguard.models.montecarlo.stats import mean_ci
 from eavesguard.models.system.indicator import parse_key
 
 __all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "choose_hypotheses",
-           "choose_decoy_sizes", "choose_gate_levels", "check_attack_request", "as_names"]
+           "choose_decoy_sizes", "choose_gate_levels", "check_attack_request", "as_names",
+           "gate_meaning"]
 
 CONFIDENCE = 0.95
 #: The mmse window is doubled until the pilot error moves by less than this (x tr P_OP).
@@ -89,6 +90,9 @@ class AttackCell:
         ``mse - mse(mmse)`` on the same paths with its interval (paired).
     step_mean, step_se : (steps,) ndarray
         Error at each step after the switch and its standard error.
+    gate : str or None
+        For a gate: ``"threshold"``, ``"accepts every packet"`` or ``"rejects every
+        packet"`` (:func:`gate_meaning`; the last two for an infinite level).
     """
 
     noise: str
@@ -101,12 +105,16 @@ class AttackCell:
     diff_mmse: tuple[float, float, float] | None
     step_mean: np.ndarray = field(repr=False)
     step_se: np.ndarray = field(repr=False)
+    gate: str | None = None
 
     def to_dict(self, *, series: bool = False) -> dict[str, Any]:
-        """JSON-ready fields (per-step series only with ``series=True``)."""
+        """JSON-ready fields (per-step series only with ``series=True``; an infinite gate
+        level is ``null`` with ``gate`` saying what it does)."""
         out = {}
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name == "level" and v is not None and not np.isfinite(v):
+                v = None
             if isinstance(v, np.ndarray):
                 if series:
                     out[f.name] = v.tolist()
@@ -405,8 +413,24 @@ def _cells(ss, cfg, chunk, J, paths) -> list[AttackCell]:
                 noise=col.name, eavesdropper=nm, mse=m, mse_ci=tuple(ci_), ratio=m / tr_op,
                 gain=(tr_op - m) / (tr_op - J[col.name]),
                 level=None if levels is None else float(levels[v]), diff_mmse=diff,
-                step_mean=sm, step_se=np.sqrt(var / paths)))
+                step_mean=sm, step_se=np.sqrt(var / paths),
+                gate=None if levels is None else gate_meaning(nm, float(levels[v]))))
     return cells
+
+
+def gate_meaning(kind: str, level: float) -> str:
+    """What a gate's threshold does: ``"threshold"``, or the packets an infinite one passes.
+
+    ``gated`` accepts a packet when its distance ``d' G^-1 d`` is at most the
+    level (``-inf``: none, ``inf``: all, the naive eavesdropper); ``lr-gated``
+    when its log likelihood ratio is at least the level (``inf``: none,
+    ``-inf``: all).  The text table and JSON say this in words: ``inf`` is no
+    JSON number (it became ``null``).
+    """
+    if np.isfinite(level):
+        return "threshold"
+    accepts_all = (level > 0) == (kind == "gated")
+    return "accepts every packet" if accepts_all else "rejects every packet"
 
 
 #: Rows that follow the decoy tracks (no meaning on an i.i.d. column).
@@ -473,7 +497,7 @@ def check_attack_request(ss: SteadyState, *, gamma_e: float, gamma_bar: float,
     if all(decoys):  # decoy columns only: their share is K/(K+1), mu is not used
         mu = as_probability(mu, "mu", low_open=False) if mu is not None else 0.0
     else:
-        mu = as_probability(mu, "mu")
+        mu = as_probability(mu, "mu (the noise share of the paper and matched columns)")
     labelled = [e for e in eaves if e in _DECOY_ONLY]
     if labelled and not any(decoys):
         raise SpecError(f"the eavesdropper(s) {', '.join(labelled)} run on decoy columns only "

@@ -162,3 +162,33 @@ def test_eg_attack_takes_one_noise_as_a_string(paper_spec):
     r = eg.attack(paper_spec, noises="paper", eavesdroppers=["naive"], paths=10, steps=50,
                   burn_in=5)
     assert r.table.noises == ("paper",)
+
+
+# --- gate thresholds: words, not -inf/inf (and not null without a word in JSON) -------------
+
+@pytest.mark.parametrize("kind, level, meaning", [
+    ("gated", float("-inf"), "rejects every packet"), ("gated", float("inf"),
+                                                         "accepts every packet"),
+    ("lr-gated", float("inf"), "rejects every packet"),
+    ("lr-gated", float("-inf"), "accepts every packet"), ("gated", 2.5, "threshold"),
+])
+def test_gate_levels_are_said_in_words(kind, level, meaning):
+    from eavesguard.models.eavesdroppers.table import gate_meaning
+
+    assert gate_meaning(kind, level) == meaning
+
+
+@pytest.mark.timeout(300)
+def test_an_infinite_gate_level_prints_and_serialises_as_words(capsys):
+    import json
+
+    argv = ("attack", "--eavesdroppers", "gated,lr-gated", "--noise", "paper", *SMALL)
+    code, out, err = run_cli(capsys, *argv)
+    assert code == 0, err
+    assert "inf" not in out.replace("info", "")  # the table says what the gate does
+    code, out, err = run_cli(capsys, *argv, "--json")
+    cells = json.loads(out)["cells"]
+    assert {c["gate"] for c in cells} <= {"threshold", "accepts every packet",
+                                         "rejects every packet"}
+    for c in cells:
+        assert (c["level"] is None) == (c["gate"] != "threshold")

@@ -63,6 +63,13 @@ def _check_flags(args, fail) -> None:
             raise fail(f"{flag} needs at least one name; got {val!r}")
 
 
+def _level_text(c) -> str:
+    """A gate's threshold, or what an infinite one does (never ``inf``/``-inf``)."""
+    if c.level is None:
+        return "-"
+    return f"{c.level:.3g}" if c.gate == "threshold" else c.gate
+
+
 def _cell_text(c) -> list[str]:
     return [f"{c.mse:.5g}", f"[{c.mse_ci[0]:.5g}, {c.mse_ci[1]:.5g}]", f"{c.ratio:.3f}",
             f"{c.gain:+.2f}"]
@@ -82,7 +89,7 @@ def _print_table(result) -> None:
         cells = [c for c in t.cells if c.noise == nz]
         gates = any(c.level is not None for c in cells)
         rows = [[c.eavesdropper, *_cell_text(c)]
-                + ([f"{c.level:.3g}" if c.level is not None else "-"] if gates else [])
+                + ([_level_text(c)] if gates else [])
                 for c in cells]
         extra = f", L_K = {t.certificate[nz]:.5g} ({t.certificate[nz] / tr:.3f})" \
             if nz in t.certificate else ""
