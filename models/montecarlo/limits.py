@@ -80,7 +80,9 @@ def check_run_size(*, paths: int, steps: int, extra_bytes: int = 0, **memory_arg
             f"whole blocks of {BLOCK_PATHS})"
         raise SpecError(f"paths x steps = {simulated:,} x {steps:,} = {work:.3g} path-steps"
                         f"{blocks} is above the limit of {MAX_PATH_STEPS:.0e} per run (about 20 "
-                        "hours at 1.4e7 path-steps/s); lower paths or steps (--paths, --steps or "
+                        f"hours at 1.4e7 path-steps/s); at most "
+                        f"{MAX_PATH_STEPS // steps // BLOCK_PATHS * BLOCK_PATHS:,} paths fit at "
+                        f"{steps:,} steps: lower paths or steps (--paths, --steps or "
                         "simulation.paths, simulation.steps)")
     parts = run_memory_bytes(paths=paths, steps=steps, **memory_args)
     if extra_bytes:
@@ -92,5 +94,19 @@ def check_run_size(*, paths: int, steps: int, extra_bytes: int = 0, **memory_arg
                         f"{big}: {parts[big] / 2**30:.3g} GiB), above the limit of "
                         f"{MAX_MEMORY_BYTES / 2**30:g} GiB; lower paths (--paths or "
                         "simulation.paths) or steps (--steps or simulation.steps), or split the "
-                        "run into several seeds")
+                        "run into several seeds"
+                        f"{_largest_paths(paths, steps, extra_bytes, memory_args)}")
     return total
+
+
+def _largest_paths(paths: int, steps: int, extra_bytes: int, memory_args: dict) -> str:
+    """``"; at most N paths fit at S steps"`` by bisection on the memory estimate, or ``""``."""
+    def fits(p: int) -> bool:
+        return sum(run_memory_bytes(paths=p, steps=steps, **memory_args).values()) \
+            + extra_bytes <= MAX_MEMORY_BYTES
+
+    lo, hi = 0, paths
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid - 1)
+    return f"; at most {lo:,} paths fit at {steps:,} steps" if lo >= 1 else ""
