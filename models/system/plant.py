@@ -112,6 +112,30 @@ def _as_states(value: Any, n: int, where: str) -> tuple[str, ...] | None:
     return names
 
 
+def _check_transient_scale(A: np.ndarray, Q: np.ndarray, p: str) -> None:
+    """Refuse an ``A`` whose entries make the covariances overflow, whatever ``rho(A)``.
+
+    ``P_OP = Q + A P_OP A' >= Q + A Q A'`` (eq:openloop), so the ``i``-th
+    diagonal entry of ``P_OP`` is at least ``lambda_min(Q) |a_i|^2`` with
+    ``a_i`` the ``i``-th row of ``A``: a lower bound on the covariances'
+    size computed from the data alone.  Beyond :data:`COVARIANCE_SCALE_MAX`
+    their squares overflow double precision (``A = [[0.5, 1e150], [0, 0.5]]``
+    is stable, ``rho = 0.5``, but ``P_OP`` is about 1e298).
+    """
+    lam = float(np.linalg.eigvalsh(Q)[0])
+    row = float(np.max(np.sum((A / max(float(np.max(np.abs(A))), 1e-300)) ** 2, axis=1)))
+    big = float(np.max(np.abs(A)))
+    bound = lam * row * big * big if big < 1e154 else np.inf  # lambda_min(Q) max_i |a_i|^2
+    if bound > COVARIANCE_SCALE_MAX:
+        least = f"at least {bound:.3g}" if np.isfinite(bound) else "beyond 1.8e308"
+        raise SpecError(
+            f"{p}.A has entries up to {big:.3g}: the open-loop covariance P_OP >= Q + A Q A' "
+            f"then has a diagonal entry of {least} (lambda_min(Q) x the largest squared row "
+            f"of A), beyond the accepted scale {COVARIANCE_SCALE_MAX:g} (its "
+            "squares overflow double precision) whatever the spectral radius; rescale the "
+            "state so that A's entries are moderate")
+
+
 @dataclass(frozen=True)
 class PlantSpec:
     """A stable linear plant with Gaussian noise (eq:lti).
@@ -208,6 +232,7 @@ class PlantSpec:
         states = _as_states(self.states, n, p)
         W = _as_weight(self.W, n, states, p)
         _check_scales(Q, R, C, p)
+        _check_transient_scale(A, Q, p)
         definite = _is_definite(Q)  # then (A, Q^(1/2)) is controllable: no PBH test needed
         _check_filter_exists(A, C, None if definite else Q, p)
         rho = check_stable(A, f"{p}.A")

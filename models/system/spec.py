@@ -36,9 +36,11 @@ from eavesguard.models.base.choices import (
 from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.validation import (
     as_choice,
+    as_path,
     as_positive_int,
     as_probability,
     as_real,
+    printable,
     shorten,
 )
 from eavesguard.models.system.channels import ChannelSpec
@@ -321,6 +323,7 @@ class Spec:
                                     "builds one from plain tables")
         if not isinstance(self.source, str):
             raise SpecTypeError(f"Spec.source must be a string; got {self.source!r}")
+        object.__setattr__(self, "source", printable(self.source))  # a non-UTF-8 file name
         noise = self.encoding.noise
         if isinstance(noise, np.ndarray):
             for p in self.plants:
@@ -526,6 +529,9 @@ def paper_example_path(name: str = "paper.toml") -> Path:
     -------
     pathlib.Path
     """
+    if not isinstance(name, str):
+        raise SpecTypeError(f"the example name must be a string (e.g. 'paper.toml'); got "
+                            f"{type(name).__name__}")
     path = Path(str(resources.files("eavesguard.models.system").joinpath("examples", name)))
     if not path.is_file():
         raise SpecError(f"no built-in example named '{name}'")
@@ -601,7 +607,7 @@ def load_spec(path: str | Path | None = None) -> Spec:
         Missing or unreadable file, TOML syntax error (with its line), or any
         invalid field.
     """
-    p = paper_example_path() if path is None else Path(path)
+    p = paper_example_path() if path is None else Path(as_path(path, "spec path"))
     shown = shorten(str(p))  # a path in an error line is capped at MAX_ECHO characters
     try:
         text = _read_text(p)

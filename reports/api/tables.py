@@ -294,6 +294,13 @@ def attack_cell_text(c: Any) -> list[str]:
             f"{c.gain:+.2f}"]
 
 
+def attack_level_text(c: Any) -> str:
+    """A gate's threshold, or what an infinite one does (never ``inf``/``-inf``)."""
+    if c.level is None:
+        return "-"
+    return f"{c.level:.3g}" if c.gate == "threshold" else c.gate
+
+
 def attack_tables(result: Any) -> list[Table]:
     """``eavesguard attack``'s tables, one per noise: every eavesdropper on the same paths."""
     t = result.table
@@ -302,7 +309,7 @@ def attack_tables(result: Any) -> list[Table]:
         cells = [c for c in t.cells if c.noise == nz]
         gates = any(c.level is not None for c in cells)
         rows = [tuple([c.eavesdropper, *attack_cell_text(c)]
-                      + ([f"{c.level:.3g}" if c.level is not None else "-"] if gates else []))
+                      + ([attack_level_text(c)] if gates else []))
                 for c in cells]
         tables.append((f"{nz} (mu = {t.mu[nz]:.4g})",
                        ("eavesdropper", "error", "95% CI", "/ tr P_OP", "gain vs user")
