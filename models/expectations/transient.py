@@ -240,9 +240,10 @@ def legit_traces(stream: AlarmStream, ss: SteadyState, mu: float | np.ndarray) -
     AA = np.kron(A, A).T  # vec(A Z A') = (A kron A) vec(Z), on rows
     on = stream.alarmed_before
     Ps = stream.sensor_cov.reshape(-1, n2)
-    fixed = np.trace(stream.alarm_moment + stream.surviving_moment, axis1=1, axis2=2)
+    fixed = _stack_traces(ss, stream.alarm_moment + stream.surviving_moment)
     alarm = stream.alarm_moment.reshape(-1, n2)
-    diag = np.eye(A.shape[0]).reshape(n2)  # tr Z = vec(Z) . vec(I)
+    W = ss.plant.W  # tr(W Z) = vec(Z) . vec(W'): the weight of docs/theory.md §11.3
+    diag = np.eye(A.shape[0]).reshape(n2) if W is None else np.ascontiguousarray(W.T).reshape(n2)
     out = np.empty((mus.size, stream.steps))
     Z = np.zeros((mus.size, n2))  # vec E[P_{k-1} 1{tau <= k-1}], one row per mu
     for k in range(stream.steps):
@@ -274,8 +275,14 @@ def _shortcut_recursion(stream: AlarmStream, ss: SteadyState, mus: np.ndarray, *
         else:  # E of eq:esteavesdropper, a noise packet gives Pi_k + Sigma_n
             recv = (1.0 - noise) * Ps[k] + noise * (Pi[k] + ss.Sigma_noise)
             Y = (1.0 - gamma_e) * recv + gamma_e * pred
-        out[:, k] = np.trace(Y, axis1=1, axis2=2)
+        out[:, k] = _stack_traces(ss, Y)
     return out
+
+
+def _stack_traces(ss: SteadyState, X: np.ndarray) -> np.ndarray:
+    """``tr(W X_i)`` for a stack of matrices (``tr X_i`` when the plant is unweighted)."""
+    W = ss.plant.W
+    return np.trace(X, axis1=1, axis2=2) if W is None else np.einsum("ij,kji->k", W, X)
 
 
 def eaves_traces(stream: AlarmStream, ss: SteadyState, mu: float | np.ndarray, *,

@@ -90,7 +90,7 @@ class WindowMetrics:
         e0, e_half = eaves_traces(stream, ss, [0.0, 0.5], gamma_e=gamma_e)
         self.eaves0, self.eaves_slope = e0, 2.0 * (e_half - e0)  # E tr P^e_k affine in mu
         self.unencoded = legit_traces(stream, ss, 0.0)[0, :Lam]
-        self.trace_open = float(np.trace(ss.P_open_loop))
+        self.trace_open = ss.trace_P_open_loop  # tr(W P_OP) with a weight (§11.3)
         self.exposed = float((1.0 - stream.alarmed_before[self.sl]).sum())  # P(tau >= k)
         self.false_alarm = float(stream.alarm_pmf[:Lam].sum())
 
@@ -261,7 +261,7 @@ def transient_expectation(ss: SteadyState, *, gamma: float, gamma_bar: float, ga
         mu=m, h=stream.h, window=window, attack_time=stream.attack_time, steps=stream.steps,
         grid=stream.grid, gamma=stream.gamma, gamma_bar=stream.gamma_bar,
         gamma_e=float(gamma_e), kappa=stream.kappa,
-        trace_P_open_loop=float(np.trace(ss.P_open_loop)),
+        trace_P_open_loop=ss.trace_P_open_loop,
         **{k: values[k] for k in METRIC_NAMES}, grid_error=error, trace_legit=legit,
         trace_eaves=eaves_traces(stream, ss, m, gamma_e=gamma_e)[0],
         trace_legit_independent=independent_legit_traces(stream, ss, m)[0],

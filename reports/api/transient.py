@@ -18,7 +18,6 @@ from eavesguard.reports.api import tables as _tables
 from eavesguard.reports.api.commands import _spec
 from eavesguard.reports.api.display import Display
 from eavesguard.reports.api.tables import Table
-from eavesguard.reports.api.weights import require_unweighted
 
 if TYPE_CHECKING:
     from eavesguard.design.transient.design import TransientDesign
@@ -142,7 +141,6 @@ def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
     from eavesguard.models.expectations.transient_window import METRIC_NAMES
 
     spec = _spec(spec)
-    require_unweighted(spec, "transient")
     r = transient_from_spec(spec, mu=mu, h=h, window=window)
     return TransientResult(mu=r.mu, h=r.h, window=r.window,
                            **{k: getattr(r, k) for k in METRIC_NAMES}, expectation=r,
@@ -168,7 +166,6 @@ def design_transient(spec: Spec, *, legit_budget: float | None = None,
     from eavesguard.design.transient.design import design_transient as design_joint
 
     spec = _spec(spec)
-    require_unweighted(spec, "design --transient")
     overrides = {k: v for k, v in (("legit_budget", legit_budget),
                                    ("eaves_margin", eaves_margin), ("window", window))
                  if v is not None}

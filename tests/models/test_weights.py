@@ -157,8 +157,27 @@ def test_bad_weights_on_the_command_line_are_one_line(tmp_path, capsys, W, match
     assert_one_line_error(code, err, match)
 
 
+@pytest.mark.slow
+def test_the_transient_is_weighted_linearly_and_tends_to_the_weighted_steady_state():
+    """The exact transient (docs/theory.md §9) with W = e1 e1' and W = e2 e2': the two add up
+    to the unweighted traces at every step, and each ends at its weighted steady J, J_e."""
+    import dataclasses
+
+    base = eg.Spec.from_toml(eg.example_path("paper_detection.toml"))
+    runs = {}
+    for key, W in (("I", None), ("x1", np.diag([1.0, 0.0])), ("x2", np.diag([0.0, 1.0]))):
+        spec = dataclasses.replace(base, plants=(dataclasses.replace(base.plant, W=W),))
+        t = eg.transient(spec)
+        a = eg.analyse(spec, mu=t.mu).plants[0]
+        e = t.expectation
+        assert_allclose([e.trace_legit[-1], e.trace_eaves[-1]], [a.J, a.J_e], rtol=2e-3, atol=0)
+        assert e.trace_P_open_loop == a.trace_P_open_loop
+        runs[key] = (e.trace_legit, e.trace_eaves)
+    for i in (0, 1):
+        assert_allclose(runs["x1"][i] + runs["x2"][i], runs["I"][i], rtol=1e-12, atol=0)
+
+
 @pytest.mark.parametrize("call, what", [
-    (lambda s: eg.transient(s), "transient does not weight the errors yet"),
     (lambda s: eg.attack(s, paths=10, steps=10), "attack does not weight the errors yet"),
 ])
 def test_commands_that_do_not_weight_refuse_a_weight(call, what):
