@@ -15,8 +15,8 @@ from typing import Any
 from eavesguard.models.base.choices import ChannelModel
 from eavesguard.models.base.validation import as_positive_int
 from eavesguard.models.system.spec import Spec
+from eavesguard.reports.api.channel_models import channel_api
 from eavesguard.reports.api.commands import _optional, _spec
-from eavesguard.reports.api.weights import require_unweighted
 
 __all__ = ["report", "REPORT_BUILDERS"]
 
@@ -56,7 +56,7 @@ def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: i
     from eavesguard.reports.progress import progress_bar
 
     spec = _spec(spec)
-    require_unweighted(spec, "report")
+    channel_api(spec.channel).check_weight(spec)  # bursty reports do not weight yet
     options = ReportOptions(paths=as_positive_int(paths, "paths", minimum=10,
                                                   maximum=_MAX_PATHS),
                             threshold_paths=_optional(threshold_paths, as_positive_int,

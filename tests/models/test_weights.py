@@ -194,3 +194,19 @@ def test_a_bursty_channel_refuses_a_weight():
                                                   "p_gb": 0.1, "p_bg": 0.3}, "gamma_e": 0.3}
     with pytest.raises(SpecError, match="Gilbert-Elliott .bursty. channel does not weight"):
         eg.analyse(eg.Spec.from_dict(doc))
+
+
+@pytest.mark.slow
+def test_the_report_is_weighted_and_omits_the_attack_table(tmp_path):
+    import json
+
+    spec = eg.Spec.from_dict(_doc(A2, ["pos"]))
+    eg.report(spec, tmp_path / "r", paths=200, threshold_paths=500)
+    data = json.loads((tmp_path / "r" / "data.json").read_text())
+    steady = data["steady_state"]["plants"][0]
+    _, top, J, Je = _reference(A2, np.diag([1.0, 0.0]), MU)
+    assert_allclose([steady["trace_P_open_loop"], steady["J"], steady["J_e"]], [top, J, Je],
+                    rtol=1e-9, atol=0)
+    assert data["spec"]["plants"][0]["W"] == [[1.0, 0.0], [0.0, 0.0]]
+    assert data["attack"] == {"available": False}
+    assert "does not weight the errors yet" in (tmp_path / "r" / "report.md").read_text()

@@ -54,7 +54,7 @@ def section_spec(ctx: Context) -> tuple[list[Block], dict]:
     for p in spec.plants:
         mats = {k: np.asarray(getattr(p, k)).tolist() for k in ("A", "C", "Q", "R")}
         plants.append({"name": p.name, **mats, "dt": p.dt, "states": list(p.state_names),
-                       "form": p.form})
+                       "form": p.form, "W": None if p.W is None else p.W.tolist()})
         for k, v in mats.items():
             rows.append((f"{p.name}.{k}", "[" + ", ".join(
                 "[" + ", ".join(fmt(x) for x in r) + "]" for r in v) + "]", "plant (eq:lti)"))
@@ -66,6 +66,10 @@ def section_spec(ctx: Context) -> tuple[list[Block], dict]:
             rows.append((f"{p.name}.dt", f"{p.dt:g} s", "sampling period: one step"))
         if p.states is not None:
             rows.append((f"{p.name}.states", ", ".join(p.states), "state names"))
+        if p.W is not None:
+            rows.append((f"{p.name}.W", "[" + ", ".join("[" + ", ".join(fmt(x) for x in r) + "]"
+                                                       for r in p.W.tolist()) + "]",
+                         "error weight: every trace of this report is tr(W P)"))
     dt = spec.dt
     ch = spec.channel.to_dict()
     for k, meaning in (("gamma", "user dropout before the attack"),
