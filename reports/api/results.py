@@ -145,6 +145,31 @@ class ThresholdResult(Display):
         """``eavesguard threshold``'s table."""
         return _tables.threshold_tables(self)
 
+    def plot(self) -> Any:
+        """The report's detection-delay histogram (sampled method), as a matplotlib ``Figure``.
+
+        Raises
+        ------
+        SpecError
+            For the exact method, which keeps the delay law but no sampled delays.
+        """
+        import numpy as np
+
+        from eavesguard.models.base.errors import SpecError
+        from eavesguard.reports.render import figures
+
+        t = self.threshold
+        if t.delay_samples is None:
+            raise SpecError("plot() draws the sampled delays; this threshold was designed with "
+                            "the exact method: use method='sampled'")
+        kept = t.paths - (t.false_alarms or 0)
+        missed = 0 if t.delay.never is None else round(t.delay.never * kept)
+        return figures.delay_histogram(None, delays=np.asarray(t.delay_samples), h=t.h,
+                                       paths=t.paths, missed=missed,
+                                       false_alarms=t.false_alarms or 0,
+                                       title=f"detection delay at h = {t.h:.3g}, attack at k = "
+                                             f"{t.attack_time}")
+
     def __str__(self) -> str:
         t = self.threshold
         return (f"h = {t.h:.6g} ({t.method}), false-alarm probability {t.pfa:.4g}, "

@@ -155,3 +155,17 @@ def test_transient_plot_is_the_reports_transient_figure():
     ys = [line.get_ydata() for line in ax.lines]
     assert any(len(y) and abs(float(y[-1]) - r.expectation.trace_legit[-1]) < 1e-12
                for y in ys if len(y) > 1)
+
+
+def test_threshold_plot_is_the_reports_delay_histogram():
+    from matplotlib.figure import Figure
+
+    spec = eg.Spec.from_toml(eg.example_path("paper_detection.toml"))
+    t = eg.threshold(spec, paths=2000)
+    fig = t.plot()
+    assert isinstance(fig, Figure)
+    assert fig.axes[0].get_title() == "detection delay at h = 0.003, attack at k = 700"
+    heights = sum(p.get_height() for p in fig.axes[0].patches)
+    assert heights > 0
+    with pytest.raises(eg.SpecError, match="exact method: use method='sampled'"):
+        eg.threshold(spec, method="exact").plot()
