@@ -45,7 +45,7 @@ from eavesguard.design.lmi.problems import (
 )
 from eavesguard.models.base.errors import SolverFailure
 from eavesguard.models.base.records import record_dict
-from eavesguard.models.expectations.steady import SteadyState
+from eavesguard.models.expectations.steady import SteadyState, weighted_trace
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 
 __all__ = ["MarkovBound", "MarkovLegitUpperLMI", "MarkovEavesLowerLMI",
@@ -130,11 +130,19 @@ def check_markov_bound(Z: np.ndarray, ss: SteadyState, box: GilbertElliott, mu: 
         worst = min(worst, min(float(np.linalg.eigvalsh(0.5 * (S + S.T))[0]) for S in slack))
         c_max = max(c_max, float(c.max()))
     lo, hi = _pi_ends(box)
-    traces = np.array([np.trace(Z[0]), np.trace(Z[1])])
+    W = ss.plant.W  # tr(W Z_s) with the plant's weight (docs/theory.md §11.3)
+    traces = np.array([weighted_trace(W, Z[0]), weighted_trace(W, Z[1])])
     ends = [(1 - p) * traces[0] + p * traces[1] for p in (lo, hi)]
-    deficit = max(0.0, -worst) * _lyap_identity_trace(A, c_max)  # rho(sqrt(c_max) A) < 1
+    deficit = max(0.0, -worst) * _lyap_identity_trace(A, c_max, W)  # rho(sqrt(c_max) A) < 1
     bound = max(ends) + deficit if upper else min(ends) - deficit
     return worst / scale, float(bound)
+
+
+def _cp_trace(W: np.ndarray | None):
+    """``tr Z`` or ``tr(W Z)`` of a cvxpy matrix (the plant's weight, docs/theory.md §11.3)."""
+    if W is None:
+        return cp.trace
+    return lambda Z: cp.sum(cp.multiply(W, Z))  # W symmetric: sum W_ij Z_ij = tr(W Z)
 
 
 def _data(ss: SteadyState, chain: GilbertElliott, mu: float, upper: bool):
@@ -171,7 +179,8 @@ class _CoupledLMI:
                 self.cons.append(0.5 * (S + S.T) >> 0)
         lo, hi = _pi_ends(box)
         self.t = cp.Variable(name="t")
-        ends = [(1 - p) * cp.trace(self.Z[0]) + p * cp.trace(self.Z[1]) for p in (lo, hi)]
+        tr = _cp_trace(ss.plant.W)
+        ends = [(1 - p) * tr(self.Z[0]) + p * tr(self.Z[1]) for p in (lo, hi)]
         if upper:
             self.problem = cp.Problem(cp.Minimize(self.t), self.cons + [self.t >= e for e in ends])
         else:
@@ -239,7 +248,8 @@ def markov_confidential_mu(ss: SteadyState, box: GilbertElliott, level: float, *
             S = R - Y[s]
             cons.append(0.5 * (S + S.T) >> 0)
     for p in _pi_ends(box):
-        cons.append((1 - p) * cp.trace(Y[0]) + p * cp.trace(Y[1]) >= level / scale)
+        tr = _cp_trace(ss.plant.W)
+        cons.append((1 - p) * tr(Y[0]) + p * tr(Y[1]) >= level / scale)
     problem = cp.Problem(cp.Minimize(mu), cons)
     try:
         solve_problem(problem, what="coupled-Lyapunov confidentiality SDP (§10.4)",
@@ -259,5 +269,6 @@ def cached_markov_lmi(cls: type, ss: SteadyState, box: GilbertElliott) -> _Coupl
     re-solve, not a recompilation (:func:`design.lmi.problems.cached_problem`).
     """
     key = (cls.__name__, ss.plant.A.tobytes(), ss.plant.Q.tobytes(), ss.P_bar.tobytes(),
-           ss.P_noise.tobytes(), repr(box.to_dict()))
+           ss.P_noise.tobytes(), repr(box.to_dict()),
+           None if ss.plant.W is None else ss.plant.W.tobytes())  # the objective's weight
     return cached_problem(key, ss, lambda: cls(ss, box))

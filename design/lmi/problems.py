@@ -211,10 +211,11 @@ def _sym(M: np.ndarray) -> np.ndarray:
     return 0.5 * (M + M.T)
 
 
-def _lyap_identity_trace(A: np.ndarray, scale: float) -> float:
-    """``tr L(sqrt(scale) A, I)``: turns an eigenvalue deficit into a trace correction."""
-    return float(np.trace(scipy.linalg.solve_discrete_lyapunov(np.sqrt(scale) * A,
-                                                               np.eye(A.shape[0]))))
+def _lyap_identity_trace(A: np.ndarray, scale: float, W: np.ndarray | None = None) -> float:
+    """``tr L(sqrt(scale) A, I)`` (``tr(W L(.))`` with a weight): turns an eigenvalue deficit
+    into a trace correction."""
+    L = scipy.linalg.solve_discrete_lyapunov(np.sqrt(scale) * A, np.eye(A.shape[0]))
+    return float(np.trace(L)) if W is None else float(np.sum(W * L.T))
 
 
 def _scaled(ss: SteadyState) -> tuple[float, int, np.ndarray, np.ndarray, np.ndarray,

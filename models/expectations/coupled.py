@@ -18,7 +18,7 @@ coupled operator ``X -> (c_s A (sum_r p_rs X_r) A')_s`` has spectral radius
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -26,7 +26,7 @@ from eavesguard.models.base.errors import SolverFailure, SpecError
 from eavesguard.models.base.records import record_dict
 from eavesguard.models.base.tolerances import RESIDUAL_RTOL, STABILITY_MARGIN, TINY
 from eavesguard.models.base.validation import require_finite, spectral_radius
-from eavesguard.models.expectations.steady import SeriesResult, SteadyState
+from eavesguard.models.expectations.steady import SeriesResult, SteadyState, weighted_trace
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 
 __all__ = [
@@ -69,6 +69,7 @@ class CoupledLyapunov:
     stationary: np.ndarray
     spectral_radius: float
     residual: float
+    weight: np.ndarray | None = field(default=None, repr=False, metadata={"json": False})
 
     @property
     def margin(self) -> float:
@@ -82,8 +83,8 @@ class CoupledLyapunov:
 
     @property
     def trace(self) -> float:
-        """``J = tr sum_s X_s``."""
-        return float(np.trace(self.total))
+        """``J = tr sum_s X_s`` (``tr(W sum_s X_s)`` with the plant's weight, §11.3)."""
+        return weighted_trace(self.weight, self.total)
 
     def conditional(self) -> np.ndarray:
         """``E[P | s] = X_s / pi_s`` (``nan`` for a state of probability 0)."""
@@ -244,7 +245,8 @@ def _eaves_data(ss: SteadyState, chain: GilbertElliott, mu: float):
 def _solved(ss: SteadyState, data: tuple, what: str) -> CoupledLyapunov:
     c, P, R, _, pi = data
     X, rho, res = solve_coupled_lyapunov(ss.plant.A, c, P, R, what=what)
-    return CoupledLyapunov(X=X, stationary=pi, spectral_radius=rho, residual=res)
+    return CoupledLyapunov(X=X, stationary=pi, spectral_radius=rho, residual=res,
+                           weight=ss.plant.W)
 
 
 def markov_legit_covariances(ss: SteadyState, chain: GilbertElliott,
@@ -345,7 +347,10 @@ def markov_legit_error_trace(ss: SteadyState, chain: GilbertElliott,
         rhs = pi[None, :, None, None] * (cs[:, :, None, None] * ss.plant.Q
                                          + (1.0 - cs)[:, :, None, None] * ss.P_bar)
         X = np.linalg.solve(np.eye(size) - T, rhs.reshape(m.size, size, 1))[..., 0]
-        out[i:i + step] = np.einsum("ksii->k", X.reshape(m.size, 2, n, n))  # tr(X_g + X_b)
+        Xs = X.reshape(m.size, 2, n, n)
+        W = ss.plant.W  # tr(W (X_g + X_b)), docs/theory.md §11.3
+        out[i:i + step] = (np.einsum("ksii->k", Xs) if W is None
+                           else np.einsum("ij,ksji->k", W, Xs))
     return out.reshape(mus.shape)
 
 

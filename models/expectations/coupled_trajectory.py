@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from eavesguard.models.expectations.steady import SteadyState
+from eavesguard.models.expectations.steady import SteadyState, weighted_trace
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 
 __all__ = ["MarkovTrajectory", "markov_covariance_trajectory"]
@@ -72,6 +72,7 @@ def markov_covariance_trajectory(ss: SteadyState, before: GilbertElliott,
     MarkovTrajectory
     """
     A, Q, P_bar, P_op = ss.plant.A, ss.plant.Q, ss.P_bar, ss.P_open_loop
+    W = ss.plant.W
     q = before.stationary.copy()
     X = q[:, None, None] * P_op  # P_(-1) = P_OP: nothing received before k = 0
     Y, qe = None, eaves.stationary
@@ -83,12 +84,12 @@ def markov_covariance_trajectory(ss: SteadyState, before: GilbertElliott,
         c = ch.losses + (1.0 - ch.losses) * m
         P = ch.transition_matrix if k > 0 else np.eye(2)  # s_0 is the stationary start
         X, q = _step(A, Q, X, q, P, c, P_bar)
-        out_l[k] = np.trace(X.sum(axis=0))
+        out_l[k] = weighted_trace(W, X.sum(axis=0))  # tr(W .), docs/theory.md §11.3
         if k < attack_time:
-            out_e[k] = np.trace(P_op)
+            out_e[k] = weighted_trace(W, P_op)
             continue
         if Y is None:
             Y = qe[:, None, None] * P_op  # before listening: open loop
         Y, _ = _step(A, Q, Y, qe, eaves.transition_matrix, eaves.losses, V_e)
-        out_e[k] = np.trace(Y.sum(axis=0))
+        out_e[k] = weighted_trace(W, Y.sum(axis=0))
     return MarkovTrajectory(trace_legit=out_l, trace_eaves=out_e)

@@ -184,8 +184,9 @@ def build_samples(ss: SteadyState, kept: list[dict], indicator: KeyedIndicator, 
             P_e = np.where(recv[:, None, None], got_e, pred_e)  # eq:esteavesdropper
         else:
             P_e = np.array(pred_e)
-        tl[:, k] = np.trace(P_l, axis1=1, axis2=2)
-        te[:, k] = np.trace(P_e, axis1=1, axis2=2)
+        W = ss.plant.W  # tr(W P) with the plant's weight, docs/theory.md §11.3
+        tl[:, k] = np.trace(P_l, axis1=1, axis2=2) if W is None else np.einsum("ij,kji->k", W, P_l)
+        te[:, k] = np.trace(P_e, axis1=1, axis2=2) if W is None else np.einsum("ij,kji->k", W, P_e)
     return SimulationSamples(lam=arr["lam"], lam_e=arr["lam_e"], u=u, nu=arr["nu"],
                              sq_err_legit=arr["sq_err_legit"], sq_err_eaves=arr["sq_err_eaves"],
                              trace_P_legit=tl, trace_P_eaves=te, form=form)

@@ -18,7 +18,6 @@ from eavesguard.models.base.choices import ChannelModel, DetectorKind
 from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.spec import DetectorSpec, Spec
 from eavesguard.reports.api.results import SimulateResult, ThresholdResult
-from eavesguard.reports.api.weights import require_unweighted
 
 __all__ = ["ChannelApi", "IidApi", "GilbertElliottApi", "CHANNEL_APIS", "channel_api"]
 
@@ -112,8 +111,7 @@ class GilbertElliottApi:
                                hidden_markov=b, dt=spec.dt)
 
     def check_weight(self, spec: Spec) -> None:
-        """The coupled Lyapunov equations (§10) still use ``tr P``: a weight is refused."""
-        require_unweighted(spec, "a Gilbert-Elliott (bursty) channel")
+        """The coupled Lyapunov equations and LMIs (§10) weight the errors too."""
 
     def designed_h(self, spec: Spec, det: DetectorSpec) -> float:
         from eavesguard.design.threshold.hidden_markov import hmm_threshold_design

@@ -13,8 +13,8 @@ def require_unweighted(spec: Spec, what: str) -> None:
 
     ``W`` (docs/theory.md §11.3) weights ``analyse``, ``design`` (analytic and LMI,
     robust, several plants, ``--transient``), ``simulate``, ``transient``, ``study``
-    and ``report`` (without its attack table) on i.i.d. channels; the attack tables,
-    the scheme-aware designs and bursty channels still use ``tr P``, so they refuse
+    and ``report`` (without its attack table), on i.i.d. and bursty channels; the
+    attack tables and the scheme-aware designs still use ``tr P``, so they refuse
     rather than mix the two.
     """
     weighted = [p.name for p in spec.plants if p.W is not None]

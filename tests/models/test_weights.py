@@ -188,12 +188,34 @@ def test_commands_that_do_not_weight_refuse_a_weight(call, what):
         call(eg.Spec.from_dict(doc))
 
 
-def test_a_bursty_channel_refuses_a_weight():
-    doc = _doc(A2, ["pos"])
-    doc["channel"] = {"gamma": 0.2, "gamma_bar": {"model": "gilbert-elliott", "loss": [0.1, 0.9],
-                                                  "p_gb": 0.1, "p_bg": 0.3}, "gamma_e": 0.3}
-    with pytest.raises(SpecError, match="Gilbert-Elliott .bursty. channel does not weight"):
-        eg.analyse(eg.Spec.from_dict(doc))
+def _bursty(W):
+    import dataclasses
+    from pathlib import Path
+
+    spec = eg.Spec.from_toml(Path(__file__).resolve().parents[2] / "examples" / "bursty.toml")
+    return dataclasses.replace(spec, plants=(dataclasses.replace(spec.plants[0], W=W),))
+
+
+def test_bursty_channels_weight_linearly_and_their_certificates_bound_the_weighted_truth():
+    """Gilbert-Elliott channels (coupled Lyapunov equations and LMIs, §10): the weights
+    e1 e1' and e2 e2' add up to the unweighted J, J_e and tr P_OP; each weighted design's
+    certificate bounds its weighted J and J_e, recomputed by analyse at the designed mu."""
+    runs = {}
+    for key, W in (("I", None), ("x1", np.diag([1.0, 0.0])), ("x2", np.diag([0.0, 1.0]))):
+        spec = _bursty(W)
+        a = eg.analyse(spec).plants[0]
+        runs[key] = np.array([a.J, a.J_e, a.trace_P_open_loop])
+        d = eg.design_scheme(spec, threshold=False).design
+        at = eg.analyse(spec, mu=d.mu).plants[0]
+        p = d.plants[0]
+        assert p.J_upper >= at.J * (1 - 1e-9) and p.J_e_lower <= at.J_e * (1 + 1e-9)
+    assert_allclose(runs["x1"] + runs["x2"], runs["I"], rtol=1e-12, atol=0)
+
+
+def test_bursty_monte_carlo_weights_the_squared_errors():
+    r = eg.simulate(_bursty(np.diag([1.0, 0.0])), paths=3000, steps=300, seed=5)
+    assert abs(r.J_z) < 4.5 and abs(r.J_e_z) < 4.5
+    assert r.J_inside_ci is not None
 
 
 @pytest.mark.slow
