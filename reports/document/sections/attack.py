@@ -112,7 +112,7 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
         return _omitted(ctx, "the spec has several plants (the table is for one)")
     if ctx.spec.plant.W is not None:
         return _omitted(ctx, "the plant has an error weight W, and the attack table does not "
-                             "weight the errors yet (docs/theory.md §11.3)")
+                             "weight the errors yet")
     try:
         ctx.spec.channel.require_iid("the attack table")
     except SpecError as exc:
