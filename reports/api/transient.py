@@ -19,7 +19,6 @@ from eavesguard.reports.api import tables as _tables
 from eavesguard.reports.api.commands import _spec
 from eavesguard.reports.api.display import Display
 from eavesguard.reports.api.tables import Table
-from eavesguard.reports.api.weights import require_unweighted
 
 if TYPE_CHECKING:
     from eavesguard.design.transient.design import TransientDesign
@@ -150,7 +149,6 @@ def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
     from eavesguard.reports.render.folder import check_out
 
     spec = _spec(spec)
-    require_unweighted(spec, "transient")
     if out is not None:
         check_out(out)  # before the computation, not after it
     r = transient_from_spec(spec, mu=mu, h=h, window=window)
@@ -212,7 +210,6 @@ def design_transient(spec: Spec, *, legit_budget: float | None = None,
     from eavesguard.design.transient.design import design_transient as design_joint
 
     spec = _spec(spec)
-    require_unweighted(spec, "design --transient")
     overrides = {k: v for k, v in (("legit_budget", legit_budget),
                                    ("eaves_margin", eaves_margin), ("window", window))
                  if v is not None}

@@ -157,8 +157,27 @@ def test_bad_weights_on_the_command_line_are_one_line(tmp_path, capsys, W, match
     assert_one_line_error(code, err, match)
 
 
+@pytest.mark.slow
+def test_the_transient_is_weighted_linearly_and_tends_to_the_weighted_steady_state():
+    """The exact transient (docs/theory.md §9) with W = e1 e1' and W = e2 e2': the two add up
+    to the unweighted traces at every step, and each ends at its weighted steady J, J_e."""
+    import dataclasses
+
+    base = eg.Spec.from_toml(eg.example_path("paper_detection.toml"))
+    runs = {}
+    for key, W in (("I", None), ("x1", np.diag([1.0, 0.0])), ("x2", np.diag([0.0, 1.0]))):
+        spec = dataclasses.replace(base, plants=(dataclasses.replace(base.plant, W=W),))
+        t = eg.transient(spec)
+        a = eg.analyse(spec, mu=t.mu).plants[0]
+        e = t.expectation
+        assert_allclose([e.trace_legit[-1], e.trace_eaves[-1]], [a.J, a.J_e], rtol=2e-3, atol=0)
+        assert e.trace_P_open_loop == a.trace_P_open_loop
+        runs[key] = (e.trace_legit, e.trace_eaves)
+    for i in (0, 1):
+        assert_allclose(runs["x1"][i] + runs["x2"][i], runs["I"][i], rtol=1e-12, atol=0)
+
+
 @pytest.mark.parametrize("call, what", [
-    (lambda s: eg.transient(s), "transient does not weight the errors yet"),
     (lambda s: eg.attack(s, paths=10, steps=10), "attack does not weight the errors yet"),
 ])
 def test_commands_that_do_not_weight_refuse_a_weight(call, what):
@@ -169,9 +188,47 @@ def test_commands_that_do_not_weight_refuse_a_weight(call, what):
         call(eg.Spec.from_dict(doc))
 
 
-def test_a_bursty_channel_refuses_a_weight():
-    doc = _doc(A2, ["pos"])
-    doc["channel"] = {"gamma": 0.2, "gamma_bar": {"model": "gilbert-elliott", "loss": [0.1, 0.9],
-                                                  "p_gb": 0.1, "p_bg": 0.3}, "gamma_e": 0.3}
-    with pytest.raises(SpecError, match="Gilbert-Elliott .bursty. channel does not weight"):
-        eg.analyse(eg.Spec.from_dict(doc))
+def _bursty(W):
+    import dataclasses
+    from pathlib import Path
+
+    spec = eg.Spec.from_toml(Path(__file__).resolve().parents[2] / "examples" / "bursty.toml")
+    return dataclasses.replace(spec, plants=(dataclasses.replace(spec.plants[0], W=W),))
+
+
+def test_bursty_channels_weight_linearly_and_their_certificates_bound_the_weighted_truth():
+    """Gilbert-Elliott channels (coupled Lyapunov equations and LMIs, §10): the weights
+    e1 e1' and e2 e2' add up to the unweighted J, J_e and tr P_OP; each weighted design's
+    certificate bounds its weighted J and J_e, recomputed by analyse at the designed mu."""
+    runs = {}
+    for key, W in (("I", None), ("x1", np.diag([1.0, 0.0])), ("x2", np.diag([0.0, 1.0]))):
+        spec = _bursty(W)
+        a = eg.analyse(spec).plants[0]
+        runs[key] = np.array([a.J, a.J_e, a.trace_P_open_loop])
+        d = eg.design_scheme(spec, threshold=False).design
+        at = eg.analyse(spec, mu=d.mu).plants[0]
+        p = d.plants[0]
+        assert p.J_upper >= at.J * (1 - 1e-9) and p.J_e_lower <= at.J_e * (1 + 1e-9)
+    assert_allclose(runs["x1"] + runs["x2"], runs["I"], rtol=1e-12, atol=0)
+
+
+def test_bursty_monte_carlo_weights_the_squared_errors():
+    r = eg.simulate(_bursty(np.diag([1.0, 0.0])), paths=3000, steps=300, seed=5)
+    assert abs(r.J_z) < 4.5 and abs(r.J_e_z) < 4.5
+    assert r.J_inside_ci is not None
+
+
+@pytest.mark.slow
+def test_the_report_is_weighted_and_omits_the_attack_table(tmp_path):
+    import json
+
+    spec = eg.Spec.from_dict(_doc(A2, ["pos"]))
+    eg.report(spec, tmp_path / "r", paths=200, threshold_paths=500)
+    data = json.loads((tmp_path / "r" / "data.json").read_text())
+    steady = data["steady_state"]["plants"][0]
+    _, top, J, Je = _reference(A2, np.diag([1.0, 0.0]), MU)
+    assert_allclose([steady["trace_P_open_loop"], steady["J"], steady["J_e"]], [top, J, Je],
+                    rtol=1e-9, atol=0)
+    assert data["spec"]["plants"][0]["W"] == [[1.0, 0.0], [0.0, 0.0]]
+    assert data["attack"] == {"available": False}
+    assert "does not weight the errors yet" in (tmp_path / "r" / "report.md").read_text()
