@@ -302,7 +302,7 @@ def _slack_rounding(Z: np.ndarray, mapped: np.ndarray, constant: np.ndarray, A: 
     norm_a = float(np.linalg.norm(A, 2))
     size = (float(np.linalg.norm(Z, 2)) * (1.0 + a * norm_a * norm_a)
             + float(np.linalg.norm(mapped, 2)) + float(np.linalg.norm(constant, 2)))
-    return (4 * n + 8) * np.finfo(float).eps * size
+    return float((4 * n + 8) * np.finfo(float).eps * size)
 
 
 def check_legit(X: np.ndarray | None, ss: SteadyState, a: tuple[float, ...], solve: SolveInfo,
