@@ -11,6 +11,7 @@ a hang; no wall time is asserted.
 """
 
 import re
+from pathlib import Path
 
 import pytest
 
@@ -195,3 +196,36 @@ def test_an_infinite_gate_level_prints_and_serialises_as_words(capsys):
                                          "rejects every packet"}
     for c in cells:
         assert (c["level"] is None) == (c["gate"] != "threshold")
+
+
+# --- attack on specs without one plant or without mu ---------------------------------------
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+@pytest.mark.parametrize("name, match", [
+    ("robust.toml", "the channel is given as intervals, so mu is designed"),
+    ("multiplant.toml", "attack simulates one plant; this spec has 3 plants"),
+])
+def test_attack_names_why_a_spec_cannot_be_attacked(capsys, name, match):
+    code, out, err = run_cli(capsys, "attack", str(EXAMPLES / name), *SMALL)
+    assert_one_line_error(code, err, match)
+    assert "attack needs a noise share:" not in err  # the old, causeless message
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_attack_with_decoy_columns_only_runs_on_a_spec_with_mu_zero(tmp_path, capsys):
+    """mu = 0 sends no i.i.d. noise; decoy columns have their own share K/(K+1)."""
+    import json
+
+    path = tmp_path / "mu0.toml"
+    path.write_text(re.sub(r"(?m)^mu = 0\.8", "mu = 0.0", PAPER), encoding="utf-8")
+    code, out, err = run_cli(capsys, "attack", str(path), "--noise", "decoy:1",
+                             "--eavesdroppers", "naive", *SMALL, "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["noises"] == ["decoy:1"] and d["mu"] == {"decoy:1": 0.5}
+    code, out, err = run_cli(capsys, "attack", str(path), "--noise", "paper", *SMALL)
+    assert_one_line_error(code, err, "mu (the noise share of the paper and matched columns) "
+                                     "must be in (0, 1); got 0.0")
