@@ -476,8 +476,13 @@ def write_reproduction(out: Path | str, rep: Reproduction) -> list[str]:
             names += more
             blocks += tblocks
         if rep.pbar_scale is not None:  # why the printed mu_OP differ (docs/theory.md §4.1)
+            fit = rep.pbar_scale
+            pairs = ", ".join(f"{fmt(f)} (printed {fmt(p)})"
+                              for f, p in zip(fit.fitted, fit.printed, strict=True))
             blocks.append(Paragraph(
-                f"The printed mu_OP: {rep.pbar_scale}. The filter covariance is the only input "
+                f"The printed mu_OP: one scale of P_bar, s = {fmt(fit.scale)} (tr P_bar = "
+                f"{fmt(fit.trace_P_bar)} instead of {fmt(fit.trace_P_bar_computed)}), gives "
+                f"mu_OP = {pairs}. The filter covariance is the only input "
                 "of Theorem 1's threshold that differs; this suggests the paper computed mu_OP "
                 "with a different (larger) sensor covariance than the a-posteriori solution of "
                 "the filtering DARE, while tr P_OP (which does not involve the filter) agrees."))
