@@ -17,7 +17,11 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["ProgressBar", "progress_bar", "add_progress_argument", "wants_progress"]
+__all__ = ["ProgressBar", "progress_bar", "add_progress_argument", "wants_progress",
+           "close_open_bars"]
+
+#: Bars drawn and not yet closed (closed by :func:`close_open_bars` before an interrupt's line).
+_OPEN: list[ProgressBar] = []
 
 
 class ProgressBar:
@@ -41,15 +45,34 @@ class ProgressBar:
         if self._bar is None:
             from tqdm import tqdm
 
+            _OPEN.append(self)  # before: an interrupt can land inside tqdm's first draw
             self._bar = tqdm(total=total, desc=self.desc, file=sys.stderr, leave=True,
                              dynamic_ncols=True, mininterval=0.2)
         self._bar.update(done - self._bar.n)
 
     def close(self) -> None:
-        """Finish the bar (its last state stays on screen)."""
-        if self._bar is not None:
-            self._bar.close()
-            self._bar = None
+        """Finish the bar (its last state stays on screen, and the line ends)."""
+        bar, self._bar = self._bar, None
+        drawn = self in _OPEN
+        if drawn:
+            _OPEN.remove(self)
+        if bar is not None:
+            bar.close()
+        elif drawn:  # interrupted inside tqdm's first draw: end the line it drew
+            sys.stderr.write("\n")
+
+
+def close_open_bars() -> None:
+    """Close every bar still drawn, so that a following line starts on a line of its own.
+
+    The command line calls it before ``eavesguard: interrupted``: an interrupt
+    can reach the line before a bar's own clean-up has ended its line.
+    """
+    for bar in list(_OPEN):
+        try:
+            bar.close()
+        except Exception:  # noqa: BLE001 - a broken bar must not hide the interrupt's line
+            pass
 
 
 @contextmanager

@@ -183,6 +183,9 @@ def _tolerant_streams() -> None:
 
 def _interrupted() -> int:
     if not REPORTED[0]:
+        from eavesguard.reports.progress import close_open_bars
+
+        close_open_bars()  # the line starts on its own line, not after a bar
         sys.stderr.write(INTERRUPTED)
         REPORTED[0] = True
     return EXIT_INTERRUPTED

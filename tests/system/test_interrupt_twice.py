@@ -70,9 +70,9 @@ def _run(argv, *, signals, group=False, wait_for_stderr=False, pause=6.0, ignore
             proc.wait()
     reader.join(5)
     text = b"".join(chunks).decode(errors="replace")
-    # the command's own lines: "eavesguard: ..." (a progress bar may still stand before one)
-    lines = [ln[ln.index("eavesguard:"):] for ln in text.replace("\r", "\n").splitlines()
-             if "eavesguard:" in ln]
+    # every line holding "eavesguard:" (a progress bar redraws with carriage returns; the
+    # interrupt's line must start a line of its own, not follow a bar)
+    lines = [ln for ln in text.replace("\r", "\n").splitlines() if "eavesguard:" in ln]
     return proc.returncode, text, lines
 
 
@@ -85,14 +85,22 @@ def _ends_interrupted(code, text, lines):
 
 @pytest.mark.parametrize("label, argv, wait", [
     ("report", ("report", "--out", "{tmp}/r", "--progress"), True),
-    ("transient --out", ("transient", "--h", "0.5", "--out", "{tmp}/t"), False),
-    ("design --transient", ("design", "--transient"), False),
+    ("transient --out", ("transient", "{long}", "--h", "0.5", "--out", "{tmp}/t"), False),
+    ("design --transient", ("design", "--transient", "{long}"), False),
     ("attack --workers 2", ("attack", "--workers", "2", "--paths", "400000", "--steps", "1000",
                             "--burn-in", "10", "--noise", "paper", "--eavesdroppers", "naive",
                             "--progress"), True),
 ])
-def test_a_second_ctrl_c_still_ends_with_the_line_and_130(tmp_path, label, argv, wait):
-    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+def test_a_second_ctrl_c_still_ends_with_the_line_and_130(tmp_path, tmp_path_factory, label,
+                                                          argv, wait):
+    import re
+
+    from eavesguard.models.system.spec import paper_example_path
+
+    long = tmp_path_factory.mktemp("spec") / "long.toml"  # 40,000 steps: still running at 6 s
+    long.write_text(re.sub(r"(?m)^horizon = .*$", "horizon = 40000",
+                           paper_example_path().read_text()), encoding="utf-8")
+    argv = [a.replace("{tmp}", str(tmp_path)).replace("{long}", str(long)) for a in argv]
     code, text, lines = _run(argv, signals=2, wait_for_stderr=wait, cwd=tmp_path)
     _ends_interrupted(code, text, lines)
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # no folder, no temporary one
