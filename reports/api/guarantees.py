@@ -163,7 +163,9 @@ def compare_guarantees(spec: Spec, design: Any, *, paths: int = COMPARE_PATHS,
                           design.paths, design.steps, design.seed, certified, notes)
     why = ("several plants: the MMSE eavesdropper is measured for one plant" if spec.multi_plant
            else "a noise matrix: the attack table has no MMSE filter for it"
-           if encoding is None else None)
+           if encoding is None else
+           f"mu = {mu:g}: no noise is sent, so there is no encoding to attack"
+           if not 0.0 < mu < 1.0 else None)
     if why is not None:
         return Guarantees(mu, encoding, tr, J, naive, None, None, None, None, None, None,
                           certified, notes + (why,))

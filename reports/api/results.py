@@ -104,9 +104,10 @@ class DesignResult(Display):
     def tables(self) -> list[Table]:
         """``eavesguard design``'s tables."""
         d = self.design
+        lead = [] if self.guarantees is None else [_tables.guarantee_table(self.guarantees)]
         if hasattr(d, "certificate"):
-            return _tables.design_tables(d)
-        return _tables.markov_design_tables(d)  # Gilbert-Elliott channels
+            return lead + _tables.design_tables(d)
+        return lead + _tables.markov_design_tables(d)  # Gilbert-Elliott channels
 
     def __str__(self) -> str:
         d = self.design

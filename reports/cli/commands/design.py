@@ -36,7 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(needs detector.pfa)")
     p.add_argument("--against-jammer", action="store_true",
                    help="(mu, h, detector) against the worst jammer: the worst window "
-                        "objective over the jammer's loss rates (docs/theory.md §12.5)")
+                        "objective over the jammer's loss rates")
     p.add_argument("--attack-loss", metavar="LO:HI:N",
                    help="with --against-jammer: the jammer's loss rates (default: the ends "
                         "and midpoint of channel.gamma_bar = [lo, hi])")

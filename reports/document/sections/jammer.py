@@ -92,7 +92,7 @@ def section_jammer(ctx: Context) -> tuple[list[Block], dict]:
     blocks: list[Block] = [
         Heading("The jammer chooses how hard to jam"), intro,
         Figure("figures/jammer_delay.png", "Exact mean detection delay against the attack's "
-               "loss rate g, per detector (docs/theory.md §12).", "delay against g"),
+               "loss rate g, per detector.", "delay against g"),
         Figure("figures/jammer_leakage.png", "Leakage over the window against g; the star "
                "is the jammer's best rate.", "leakage against g"),
         best,
