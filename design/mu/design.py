@@ -115,7 +115,11 @@ class _Plant:
         self.opts = solver_options
         self.design = design
         self.target_e = (1.0 + design.eaves_margin) * self.tr
-        self.target_j = design.legit_budget * self.tr
+        # [design] legit_max, when given, is the budget (tr E[P] <= legit_max, §13), as a
+        # fraction of tr P_OP at most 1 (Lemma 4: J < tr P_OP for every mu < 1)
+        self.budget = (design.legit_budget if design.legit_max is None
+                       else min(design.legit_max / self.tr, 1.0))
+        self.target_j = self.budget * self.tr
         if self.robust_e:  # the true worst case over the interval (design.worst_case)
             self.worst = EavesWorstCase(ss, ge.lo, ge.hi)
             self.J_e_at_one = float(self.worst.minimum(1.0)[0])
@@ -165,7 +169,7 @@ class _Plant:
         """
         self.check()
         iv = admissible_interval(self.ss, self.gb_worst, self.ge_vertices[0],
-                                 legit_budget=self.design.legit_budget,
+                                 legit_budget=self.budget,
                                  eaves_margin=self.design.eaves_margin)
         self.lo = self.min_mu_for(self.target_e) if self.robust_e else iv.lo
         self.mu_open_loop = (self.lo if self.target_e == self.tr else self.min_mu_for(self.tr))

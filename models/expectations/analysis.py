@@ -24,6 +24,7 @@ from eavesguard.models.expectations.steady import (
     mu_open_loop,
     steady_state,
 )
+from eavesguard.models.expectations.unstable import UnstableAnalysis, analyse_unstable
 from eavesguard.models.system.channels import ChannelSpec
 from eavesguard.models.system.plant import PlantSpec
 
@@ -186,11 +187,15 @@ class Analysis:
 
 
 def analyse(plant: PlantSpec, channel: ChannelSpec, *, mu: float, noise: object = "paper",
-            ss: SteadyState | None = None) -> Analysis:
+            ss: SteadyState | None = None, horizon: int | None = None,
+            decoys: int | None = None,
+            legit_max: float | None = None) -> Analysis | UnstableAnalysis:
     """Steady-state analysis at ``mu`` (Lemmas 2-3, Theorem 1).
 
     Interval channels are analysed at their midpoints and the result says so
-    in ``nominal_note``.
+    in ``nominal_note``.  An unstable plant (``rho(A) >= 1``) has no
+    ``P_OP``: its analysis is :func:`~eavesguard.models.expectations.unstable.analyse_unstable`
+    (errors up to the ``horizon``, docs/theory.md §13).
 
     Parameters
     ----------
@@ -204,10 +209,14 @@ def analyse(plant: PlantSpec, channel: ChannelSpec, *, mu: float, noise: object 
         Noise choice.
     ss : SteadyState, optional
         Precomputed steady state of ``plant`` with ``noise``.
+    horizon, decoys, legit_max : optional
+        ``[design] horizon``, ``[encoding] decoys``, ``[design] legit_max``; the
+        horizon is needed (and used) for an unstable plant only.
 
     Returns
     -------
-    Analysis
+    Analysis or UnstableAnalysis
+        The latter for an unstable plant.
     """
     if mu is None:
         raise SpecError("no mu to analyse: set encoding.mu in the spec or pass --mu")
@@ -219,6 +228,9 @@ def analyse(plant: PlantSpec, channel: ChannelSpec, *, mu: float, noise: object 
                 + "; analysed at the nominal midpoint")
         channel = channel.nominal()
     ss = ss if ss is not None else steady_state(plant, noise)
+    if not plant.stable:  # docs/theory.md §13: no P_OP; errors judged at the horizon
+        return analyse_unstable(plant, channel, mu=mu, horizon=horizon, noise=noise,
+                                decoys=decoys, legit_max=legit_max, ss=ss, note=note)
     return ANALYSES[channel.model](plant, channel, float(mu), ss, note)
 
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from eavesguard.models.base.choices import Noise
-from eavesguard.models.base.errors import SpecError
+from eavesguard.models.base.errors import SpecError, UnstableSystemError
 from eavesguard.models.base.validation import readonly, require_finite
 from eavesguard.models.linalg.lyapunov import ScaledLyapunovTraces, lyapunov_solution
 from eavesguard.models.system.encoding import noise_covariance
@@ -60,7 +60,10 @@ class SteadyState:
     P_bar : (n, n) ndarray
         Sensor's a-posteriori steady-state covariance (eq:pbar).
     P_open_loop : (n, n) ndarray
-        Open-loop covariance ``P_OP = L(A, Q)`` (eq:openloop).
+        Open-loop covariance ``P_OP = L(A, Q)`` (eq:openloop).  Undefined for
+        an unstable plant (``rho(A) >= 1``, docs/theory.md §13): reading it
+        raises :class:`~eavesguard.models.base.errors.UnstableSystemError`
+        (one line at the command line), as do ``P_noise`` and the traces.
     Sigma_noise : (n, n) ndarray
         Covariance of the noise packets ``n_k``.
     P_noise : (n, n) ndarray
@@ -68,16 +71,51 @@ class SteadyState:
         after it accepts a noise packet (eq:covuppereavesdropper).
     noise : str
         ``"paper"``, ``"matched"`` or ``"matrix"``.
+    stable : bool
+        Whether ``rho(A) < 1``: ``P_OP`` exists.
     """
 
     plant: PlantSpec
     filter: SteadyStateFilter
     P_bar: np.ndarray
-    P_open_loop: np.ndarray
-    Sigma_noise: np.ndarray
-    P_noise: np.ndarray
+    _P_open_loop: np.ndarray | None
+    _Sigma_noise: np.ndarray | None
+    _P_noise: np.ndarray | None
     noise: str
     traces: ScaledLyapunovTraces = field(repr=False, compare=False)
+
+    @property
+    def stable(self) -> bool:
+        """Whether ``P_OP`` exists (``rho(A) < 1``)."""
+        return self._P_open_loop is not None
+
+    def _undefined(self, what: str) -> UnstableSystemError:
+        return UnstableSystemError(
+            f"{what} is undefined (unstable plant '{self.plant.name}', rho(A) = "
+            f"{self.plant.spectral_radius:.6g} >= 1: the state grows without bound); this "
+            "computation needs a stable plant: for an unstable one use analyse, or give "
+            "[design] legit_max and horizon (docs/theory.md §13)")
+
+    @property
+    def P_open_loop(self) -> np.ndarray:
+        """``P_OP = L(A, Q)`` (eq:openloop); raises for an unstable plant."""
+        if self._P_open_loop is None:
+            raise self._undefined("P_OP")
+        return self._P_open_loop
+
+    @property
+    def Sigma_noise(self) -> np.ndarray:
+        """``Sigma_n``; raises for decoys on an unstable plant (their law grows, §13)."""
+        if self._Sigma_noise is None:
+            raise self._undefined("the decoy tracks' covariance Sigma_n")
+        return self._Sigma_noise
+
+    @property
+    def P_noise(self) -> np.ndarray:
+        """``P_n = P_OP + Sigma_n`` (eq:covuppereavesdropper); raises for an unstable plant."""
+        if self._P_noise is None:
+            raise self._undefined("P_n = P_OP + Sigma_n")
+        return self._P_noise
 
     @property
     def trace_P_bar(self) -> float:
@@ -114,6 +152,19 @@ def steady_state(plant: PlantSpec, noise: object = "paper") -> SteadyState:
     SteadyState
     """
     kf = steady_state_filter(plant)
+    if not plant.stable:  # docs/theory.md §13: no P_OP, no P_n; the filter exists
+        require_finite([kf.P_bar], "the sensor's P_bar", _RESCALE_PLANT)
+        if isinstance(noise, str) and Noise(noise) == Noise.MATCHED:
+            raise UnstableSystemError(
+                f"encoding.noise = 'matched' (P_OP - P_bar) is undefined for the unstable "
+                f"plant '{plant.name}' (rho(A) = {plant.spectral_radius:.6g}); use 'paper' "
+                "(P_bar) or a matrix, or decoys")
+        label = Noise(noise) if isinstance(noise, str) else "matrix"
+        Sigma_n = (None if label == Noise.DECOY  # a decoy's law grows like the state's
+                   else readonly(noise_covariance(noise, kf.P_bar, kf.P_bar)))
+        return SteadyState(plant=plant, filter=kf, P_bar=kf.P_bar, _P_open_loop=None,
+                           _Sigma_noise=Sigma_n, _P_noise=None, noise=label,
+                           traces=ScaledLyapunovTraces(plant.A))
     P_op = lyapunov_solution(plant.A, plant.Q, name="A")  # P_OP = L(A, Q), eq:openloop
     require_finite([kf.P_bar, P_op, np.trace(P_op)], "the plant's steady-state covariances "
                    "(P_bar, P_OP = L(A, Q))", _RESCALE_PLANT)
@@ -124,8 +175,8 @@ def steady_state(plant: PlantSpec, noise: object = "paper") -> SteadyState:
     require_finite([P_n, tr_n], "tr P_n = tr(P_OP + Sigma_n), the eavesdropper's "
                    "covariance after a noise packet", _LOWER_NOISE)
     label = Noise(noise) if isinstance(noise, str) else "matrix"  # checked above
-    return SteadyState(plant=plant, filter=kf, P_bar=kf.P_bar, P_open_loop=readonly(P_op),
-                       Sigma_noise=readonly(Sigma_n), P_noise=readonly(P_n), noise=label,
+    return SteadyState(plant=plant, filter=kf, P_bar=kf.P_bar, _P_open_loop=readonly(P_op),
+                       _Sigma_noise=readonly(Sigma_n), _P_noise=readonly(P_n), noise=label,
                        traces=ScaledLyapunovTraces(plant.A))
 
 

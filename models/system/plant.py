@@ -1,9 +1,12 @@
 """The plant of eq:lti: ``x+ = A x + w``, ``y = C x + v``.
 
-A :class:`PlantSpec` is validated once when built: ``rho(A) < 1``, ``Q``,
-``R`` (and ``Sigma0`` if given) symmetric positive definite, dimensions
-consistent, entries finite.  ``(A, C)`` unobservable gives an
+A :class:`PlantSpec` is validated once when built: ``Q``, ``R`` (and
+``Sigma0`` if given) symmetric positive definite, dimensions consistent,
+entries finite.  ``(A, C)`` unobservable gives an
 :class:`~models.base.errors.AssumptionWarning` (the paper assumes observability).
+An unstable ``A`` (``rho(A) >= 1``) is accepted when the sensor's Kalman
+filter exists (``(A, C)`` detectable; ``Q`` positive definite makes
+``(A, Q^(1/2))`` stabilisable): docs/theory.md §13.
 """
 
 from __future__ import annotations
@@ -15,9 +18,24 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.base.errors import AssumptionWarning, SpecError, SpecTypeError
-from eavesguard.models.base.tolerances import COVARIANCE_SCALE_MAX, COVARIANCE_SCALE_MIN, RANK_RTOL
-from eavesguard.models.base.validation import as_matrix, check_covariance, check_stable, shorten
+from eavesguard.models.base.errors import (
+    AssumptionWarning,
+    SpecError,
+    SpecTypeError,
+    UnstableSystemError,
+)
+from eavesguard.models.base.tolerances import (
+    COVARIANCE_SCALE_MAX,
+    COVARIANCE_SCALE_MIN,
+    RANK_RTOL,
+    STABILITY_MARGIN,
+)
+from eavesguard.models.base.validation import (
+    as_matrix,
+    check_covariance,
+    shorten,
+    spectral_radius,
+)
 
 __all__ = ["PlantSpec", "is_observable"]
 
@@ -36,14 +54,35 @@ def is_observable(A: np.ndarray, C: np.ndarray) -> bool:
     return bool(s.size >= n and s[n - 1] > RANK_RTOL * max(s[0], 1.0))
 
 
+def _check_detectable(A: np.ndarray, C: np.ndarray, where: str) -> None:
+    """Refuse an unstable plant whose Kalman filter does not exist (PBH test, §13).
+
+    ``(A, C)`` is detectable iff ``[lambda I - A; C]`` has full column rank for
+    every eigenvalue ``|lambda| >= 1``; ``Q`` positive definite already makes
+    ``(A, Q^(1/2))`` stabilisable.
+    """
+    n = A.shape[0]
+    scale = max(float(np.linalg.norm(A, 2)), float(np.linalg.norm(C, 2)), 1.0)
+    for lam in np.linalg.eigvals(A):
+        if abs(lam) < 1.0 - STABILITY_MARGIN:
+            continue
+        s = np.linalg.svd(np.vstack([lam * np.eye(n) - A, C]), compute_uv=False)
+        if s[n - 1] <= 1e-7 * scale:
+            raise UnstableSystemError(
+                f"{where}: (A, C) is not detectable: the unstable mode lambda = {lam:.6g} of A "
+                "is not seen by C, so the sensor's Kalman filter does not exist (its error "
+                "grows without bound); measure that mode")
+
+
 @dataclass(frozen=True)
 class PlantSpec:
-    """A stable linear plant with Gaussian noise (eq:lti).
+    """A linear plant with Gaussian noise (eq:lti).
 
     Parameters
     ----------
     A : (n, n) array_like or float
-        State matrix, Schur stable (``rho(A) < 1``); a number is a scalar plant.
+        State matrix; a number is a scalar plant.  The paper needs ``rho(A) <
+        1``; an unstable ``A`` needs ``(A, C)`` detectable (docs/theory.md §13).
     C : (m, n) array_like
         Output matrix.
     Q : (n, n) array_like or float
@@ -103,7 +142,9 @@ class PlantSpec:
                 raise SpecError(f"{p}.{key} has entries of size {size:.3g}, outside "
                                 f"[{COVARIANCE_SCALE_MIN:g}, {COVARIANCE_SCALE_MAX:g}]; rescale "
                                 "the state and output units")
-        rho = check_stable(A, f"{p}.A")
+        rho = spectral_radius(A)
+        if not rho < 1.0 - STABILITY_MARGIN:  # unstable: the filter must still exist (§13)
+            _check_detectable(A, C, p)
         observable = is_observable(A, C)
         if not observable:
             warnings.warn(f"{p}: (A, C) is not observable; the paper assumes an observable pair "
@@ -112,6 +153,11 @@ class PlantSpec:
         for key, val in (("A", A), ("C", C), ("Q", Q), ("R", R), ("Sigma0", Sigma0),
                          ("n", n), ("m", m), ("spectral_radius", rho), ("observable", observable)):
             object.__setattr__(self, key, val)
+
+    @property
+    def stable(self) -> bool:
+        """Whether ``rho(A) < 1`` (the paper's plants); else docs/theory.md §13 applies."""
+        return bool(self.spectral_radius < 1.0 - STABILITY_MARGIN)
 
     @classmethod
     def from_statespace(cls, sys: Any, Q: Any, R: Any, *, Sigma0: Any = None,

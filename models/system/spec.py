@@ -92,6 +92,13 @@ class DesignSpec:
     eaves_epsilon : float
         With ``against = "mmse"``: target ``J_e* >= (1 - eaves_epsilon) tr P_OP``,
         in ``[0, 1)``.
+    legit_max : float, optional
+        Absolute user budget ``tr E[P] <= legit_max`` (``> 0``; it must exceed
+        ``tr P_bar``, checked against each plant).  Allowed for stable plants;
+        an unstable plant's budget must be given this way (docs/theory.md §13).
+    horizon : int, optional
+        ``T >= 1``: the step after the switch at which an eavesdropper's error
+        is judged when it grows without bound (unstable plants, §13).
     """
 
     legit_budget: float = 0.9
@@ -101,8 +108,15 @@ class DesignSpec:
     window: int = 300
     against: Against = Against.NAIVE
     eaves_epsilon: float = 0.05
+    legit_max: float | None = None
+    horizon: int | None = None
 
     def __post_init__(self) -> None:
+        if self.legit_max is not None:
+            object.__setattr__(self, "legit_max",
+                               _number(self.legit_max, "design.legit_max", positive=True))
+        if self.horizon is not None:
+            object.__setattr__(self, "horizon", as_positive_int(self.horizon, "design.horizon"))
         b = _number(self.legit_budget, "design.legit_budget", positive=True)
         if b > 1:
             raise SpecError(f"design.legit_budget must be in (0, 1] (a fraction of tr P_OP); "
@@ -284,12 +298,28 @@ class Spec:
                                     "builds one from plain tables")
         if not isinstance(self.source, str):
             raise SpecTypeError(f"Spec.source must be a string; got {self.source!r}")
+        self._check_unstable()
         noise = self.encoding.noise
         if isinstance(noise, np.ndarray):
             for p in self.plants:
                 if noise.shape != (p.n, p.n):
                     raise SpecError(f"encoding.noise must be {p.n} x {p.n} like plant "
                                     f"'{p.name}'.A; got shape {noise.shape}")
+
+    def _check_unstable(self) -> None:
+        """An unstable plant has no ``tr P_OP``: no budget relative to it (docs/theory.md §13)."""
+        unstable = [p for p in self.plants if not p.stable]
+        if not unstable:
+            return
+        given = self.raw.get("design", {}) if isinstance(self.raw, dict) else {}
+        relative = [k for k in ("legit_budget", "eaves_margin") if k in given]
+        if relative:
+            p = unstable[0]
+            raise SpecError(f"design.{relative[0]} is relative to tr P_OP, which is undefined "
+                            f"for the unstable plant '{p.name}' (rho(A) = "
+                            f"{p.spectral_radius:.6g}); give design.legit_max (tr E[P] <= "
+                            "legit_max) and design.horizon (the step at which an eavesdropper "
+                            "is judged) instead")
 
     @classmethod
     def from_toml(cls, path: str | Path | None = None) -> Spec:
@@ -413,7 +443,7 @@ def parse_spec(doc: dict, *, source: str = "<dict>") -> Spec:
     encoding = _section(doc, "encoding", EncodingSpec, ("mu", "noise", "key", "decoys"))
     design = _section(doc, "design", DesignSpec,
                       ("legit_budget", "eaves_margin", "objective", "aggregate", "window",
-                       "against", "eaves_epsilon"))
+                       "against", "eaves_epsilon", "legit_max", "horizon"))
     detector = None
     if "detector" in doc:
         detector = _section(doc, "detector", DetectorSpec,

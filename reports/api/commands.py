@@ -67,7 +67,10 @@ def analyse(spec: Spec, *, mu: float | None = None) -> AnalyseResult:
     spec = _spec(spec)
     mu = spec.encoding.mu if mu is None else as_probability(mu, "mu", low_open=False)
     return AnalyseResult(plants=tuple(analyse_plant(p, spec.channel, mu=mu,
-                                                    noise=spec.encoding.noise)
+                                                    noise=spec.encoding.noise,
+                                                    horizon=spec.design.horizon,
+                                                    decoys=spec.encoding.decoys,
+                                                    legit_max=spec.design.legit_max)
                                       for p in spec.plants), source=spec.source)
 
 

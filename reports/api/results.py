@@ -34,6 +34,17 @@ def _g(x: float | None) -> str:
     return "-" if x is None else f"{x:.6g}"
 
 
+def _analysis_line(a: Any) -> str:
+    """One plant's analysis in a line (an unstable plant's has no ``P_OP``, §13)."""
+    if not getattr(a, "stable", True):
+        J = "undefined (diverges)" if a.J is None else f"{a.J:.6g}"
+        return (f"{a.plant}: unstable (rho(A) = {a.spectral_radius:.6g}), J = {J} at mu = "
+                f"{a.mu:g} (mu_max = {a.mu_max:.6g}), oracle error at T = {a.horizon}: "
+                f"{a.oracle_error:.6g}; tr P_OP undefined (unstable plant)")
+    return (f"{a.plant}: J = {a.J:.6g}, J_e = {a.J_e:.6g} at mu = {a.mu:g} "
+            f"(tr P_OP = {a.trace_P_open_loop:.6g}, mu_OP = {a.mu_open_loop:.6g})")
+
+
 @dataclass(frozen=True)
 class AnalyseResult:
     """Steady-state analysis of every plant of a spec (:func:`eavesguard.analyse`).
@@ -57,9 +68,7 @@ class AnalyseResult:
         return d
 
     def __str__(self) -> str:
-        return "\n".join(f"{a.plant}: J = {a.J:.6g}, J_e = {a.J_e:.6g} at mu = {a.mu:g} "
-                         f"(tr P_OP = {a.trace_P_open_loop:.6g}, mu_OP = {a.mu_open_loop:.6g})"
-                         for a in self.plants)
+        return "\n".join(_analysis_line(a) for a in self.plants)
 
 
 @dataclass(frozen=True)

@@ -109,10 +109,13 @@ def test_from_statespace():
 
 
 BAD = [
-    ("A = [[0.5, 0.1], [0.4, 0.6]]", "A = [[1.2, 0.0], [0.0, 0.5]]",
-     UnstableSystemError, r"plant\.A must be Schur stable .*spectral radius 1\.2"),
-    ("A = [[0.5, 0.1], [0.4, 0.6]]", "A = [[0.999999999, 0.0], [0.0, 0.5]]",
-     UnstableSystemError, r"below 1 by at least 1e-09.*got spectral radius 0\.999999999"),
+    ("A = [[0.5, 0.1], [0.4, 0.6]]\nC = [[1.0, 0.0], [0.0, 1.0]]",
+     "A = [[1.2, 0.0], [0.0, 0.5]]\nC = [[0.0, 1.0]]",
+     UnstableSystemError, r"\(A, C\) is not detectable: the unstable mode lambda = 1\.2"),
+    ("mu = 0.8", "mu = 0.8\n[design]\nhorizon = 0", SpecError,
+     r"design\.horizon must be an integer >= 1; got 0"),
+    ("mu = 0.8", "mu = 0.8\n[design]\nlegit_max = -1.0", SpecError,
+     r"design\.legit_max must be > 0"),
     ("mu = 0.8", "mu = 0.8\nnoise = -1.0", SpecError,
      r"encoding\.noise as a number \(a multiple of I\) must be finite and >= 0"),
     ("gamma_e = 0.3", "gamma_e = 1.3", SpecError,

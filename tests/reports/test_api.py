@@ -216,7 +216,7 @@ def test_wrong_types_raise_type_error_naming_the_field(build, field):
 @pytest.mark.parametrize("build, field", [
     (lambda: _plant(A=np.eye(3) * 0.5), "plant.C must have shape (*, 3)"),
     (lambda: _plant(Q=np.eye(3)), "plant.Q must have shape (2, 2)"),
-    (lambda: _plant(A=[[1.2, 0], [0, 0.5]]), "plant.A must be Schur stable"),
+    (lambda: _plant(A=[[1.2, 0], [0, 0.5]], C=[[0.0, 1.0]]), "(A, C) is not detectable"),
     (lambda: eg.Spec(plants=[_plant(name="a"), _plant(name="a")],
                      channel=eg.Channel(**CHANNEL)), "names must be unique"),
     (lambda: eg.Spec(plants=_plant(), channel=eg.Channel(**CHANNEL),

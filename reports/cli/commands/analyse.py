@@ -39,6 +39,9 @@ def run(args: argparse.Namespace) -> int:
     for r in result.plants:
         if r.nominal_note:
             print(f"note: {r.nominal_note}")
+        if not getattr(r, "stable", True):  # an UnstableAnalysis (docs/theory.md §13)
+            _print_unstable(r, format_table)
+            continue
         lemma2, lemma3, losses = _WORDING[r.channel_model]
         rows = [
             ("plant", r.plant, ""),
@@ -64,3 +67,43 @@ def run(args: argparse.Namespace) -> int:
               "(one that knows the scheme can ignore the packets, so it never does worse than "
               "open loop)\n")
     return 0
+
+
+#: What ``analyse`` prints for a value that does not exist for an unstable plant.
+UNDEFINED = "undefined (unstable plant)"
+
+
+def _print_unstable(r, format_table) -> None:
+    """The analysis of an unstable plant (docs/theory.md §13): no ``P_OP``, errors at ``T``."""
+    diverges = "undefined (diverges: a rho(A)^2 >= 1)"
+    T = r.horizon
+    rows = [
+        ("plant", r.plant, ""),
+        ("spectral radius rho(A)", r.spectral_radius, "unstable (>= 1)"),
+        ("growth rate rho(A)^2", r.growth_rate, "per step, of every unbounded error"),
+        ("tr P_bar", r.trace_P_bar, "sensor, a-posteriori (eq:pbar)"),
+        ("tr P_OP", UNDEFINED, "the state has no stationary law"),
+        ("gamma, gamma_bar, gamma_e", f"{r.gamma:g}, {r.gamma_bar:g}, {r.gamma_e:g}",
+         "dropout probabilities"),
+        ("mu", r.mu, "probability of sending noise" if r.decoys is None
+         else f"K/(K+1), K = {r.decoys} decoy tracks"),
+        ("J(mu)", diverges if r.J is None else r.J, "user: steady tr E[P] (Lemma 2)"),
+        ("mu_max", r.mu_max if r.mu_max >= 0 else "none (gamma_bar >= rho(A)^-2)",
+         "user bounded iff mu < mu_max"),
+    ]
+    if r.legit_max is not None:
+        rows.append(("legit_max", r.legit_max, "met" if r.within_budget else "NOT met"))
+    rows += [
+        ("horizon T", T, f"steps after the switch (at most {r.horizon_max} in float64)"),
+        ("tr Pi_T", r.trace_Pi[-1], "eavesdropper that received nothing"),
+        ("oracle error at T", r.oracle_error,
+         "told u_k: floor against i.i.d. noise; " + ("bounded" if r.oracle_bounded
+                                                     else "diverges")),
+    ]
+    if r.naive_error is not None:
+        rows.append(("naive error at T", r.naive_error, "trusts every packet: diverges"))
+    if r.decoy_floor is not None:
+        rows.append(("decoy floor L_lab(T)", r.decoy_floor,
+                     "certified: every eavesdropper without the key is above it"))
+    print(format_table(rows, header=("quantity", "value", "meaning")))
+    print(f"verdict at mu = {r.mu:g}: {r.verdict}\n")
