@@ -18,7 +18,8 @@ from eavesguard.models.eavesdroppers.table import AttackTable
 from eavesguard.models.system.spec import Spec
 from eavesguard.reports.api.commands import _mapper, _spec
 
-__all__ = ["AttackResult", "attack", "default_noises"]
+__all__ = ["AttackResult", "UnstableAttackResult", "attack", "default_noises",
+           "unstable_attack"]
 
 #: Said with every table: which guarantee each number carries.
 GUARANTEES = (
@@ -133,6 +134,8 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
 
     spec = _spec(spec)
     spec.channel.require_iid("eavesguard attack")
+    if not spec.plant.stable:  # no P_OP: errors against s up to the horizon (§13)
+        return unstable_attack(spec, paths=paths, seed=seed, mu=mu, key=key)
     sim, enc = spec.simulation, spec.encoding
     mu = enc.mu if mu is None else mu
     if mu is None:
@@ -174,3 +177,95 @@ def _with_mu(spec, mu):
     from dataclasses import replace
 
     return replace(spec, encoding=replace(spec.encoding, mu=mu))
+
+
+#: Said with every table of an unstable plant (docs/theory.md §13).
+UNSTABLE_GUARANTEES = (
+    "naive: trusts every packet; its error grows like the state whatever the packets, so its "
+    "'confidentiality' is meaningless",
+    "mmse (i.i.d. noise): knows the scheme, not the key; measured, and it approaches the "
+    "oracle (told u_k) as the state grows: i.i.d. noise gives no lasting privacy when the "
+    "oracle stays bounded",
+    "L_lab(s) (decoy column): a floor for every eavesdropper without the key, proved; it grows "
+    "like rho(A)^(2s)",
+)
+
+
+@dataclass(frozen=True)
+class UnstableAttackResult:
+    """The attack table of a spec with an unstable plant (docs/theory.md §13).
+
+    Attributes
+    ----------
+    table : UnstableAttackTable
+        Rows against ``s = 1 .. T`` (:mod:`eavesguard.models.eavesdroppers.unstable_table`).
+    source, plant, key_source : str
+        As for :class:`AttackResult`.
+    J : float or None
+        The user's steady error at the i.i.d. column's ``mu`` (``None``: it diverges).
+    notes : tuple of str
+    """
+
+    table: Any
+    source: str
+    plant: str
+    key_source: str
+    J: float | None
+    notes: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (the table's fields at the top level)."""
+        return {**self.table.to_dict(), "source": self.source, "key_source": self.key_source,
+                "J": self.J, "notes": list(self.notes)}
+
+
+def unstable_attack(spec: Spec, *, paths: int | None = None, seed: int | None = None,
+                    mu: float | None = None, key: str | None = None) -> UnstableAttackResult:
+    """The attack table of an unstable plant up to ``[design] horizon`` (docs/theory.md §13).
+
+    Columns: i.i.d. noise (the spec's noise, ``"paper"`` for a decoy spec) at
+    ``mu`` (default ``encoding.mu``), and ``decoy:K`` when the spec has decoys;
+    rows naive, mmse, oracle, prior / naive, labelled, prior, on the same paths.
+    """
+    from eavesguard.models.base.errors import SpecError
+    from eavesguard.models.eavesdroppers.unstable_table import (
+        mmse_has_density,
+        simulate_unstable_attack,
+    )
+    from eavesguard.models.expectations.steady import legit_error_trace, steady_state
+    from eavesguard.models.expectations.unstable import check_horizon
+    from eavesguard.models.system.indicator import resolve_key
+
+    spec = _spec(spec)
+    sim, enc = spec.simulation, spec.encoding
+    mu = enc.mu if mu is None else mu
+    if mu is None:
+        raise SpecError("attack needs a noise share: set encoding.mu in the spec or pass mu")
+    seed = sim.seed if seed is None else seed
+    if key is None and enc.key is not None:
+        raw, key_source = resolve_key(enc.key, seed)[0], "spec"
+    else:
+        raw, key_source = resolve_key(key, seed)
+    ch = spec.channel.nominal()
+    noise = "paper" if enc.decoys else enc.noise
+    ss = steady_state(spec.plant, noise)
+    T = check_horizon(ss, spec.design.horizon)
+    notes = UNSTABLE_GUARANTEES
+    mmse = mmse_has_density(ss)
+    if not mmse:
+        notes += ("no mmse row: K_f S K_f' is singular (fewer outputs than states), so a real "
+                  "packet has no density given the last one; the oracle row is its floor",)
+    table = simulate_unstable_attack(ss, gamma_e=ch.gamma_e, mu=mu, horizon=T,
+                                     paths=sim.paths if paths is None else paths, seed=seed,
+                                     key=raw, decoys=enc.decoys, mmse=mmse)
+    rho = spec.plant.spectral_radius
+    q = 1 - (1 - mu) * (1 - ch.gamma_e)
+    if q * rho ** 4 >= 1:
+        notes += (f"heavy tails: q rho(A)^4 = {q * rho ** 4:.3g} >= 1, so the oracle's and the "
+                  "mmse eavesdropper's squared errors have no finite variance in steady state: "
+                  "their sample means fall below the closed form on most runs and their "
+                  "intervals understate (compare rows on the same paths instead)",)
+    a = ch.gamma_bar + (1 - ch.gamma_bar) * mu
+    J = float(legit_error_trace(ss, ch.gamma_bar, mu)) if a * rho * rho < 1 else None
+    return UnstableAttackResult(table=table, source=spec.source, plant=spec.plant.name,
+                                key_source=str(key_source), J=J, notes=notes)

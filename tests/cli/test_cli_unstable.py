@@ -124,3 +124,20 @@ def test_horizon_just_inside_the_float_range_is_analysed(capsys, tmp_path):
                              _write(tmp_path, IID.replace("horizon = 20",
                                                           f"horizon = {top + 1}")))
     assert_one_line_error(code, err, f"the largest horizon that works is {top}")
+
+
+def test_attack_of_the_example(capsys):
+    code, out, err = run_cli(capsys, "attack", str(EXAMPLE), "--paths", "300", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["stable"] is False and d["horizon"] == 30 and d["decoys"] == 1
+    rows = {(r["column"], r["eavesdropper"]): r for r in d["rows"]}
+    assert set(rows) >= {("iid", "naive"), ("iid", "mmse"), ("iid", "oracle"),
+                         ("decoy:1", "labelled"), ("decoy:1", "naive")}
+    floor = d["decoy_floor"][-1]
+    for (col, _), r in rows.items():
+        if col == "decoy:1":  # every eavesdropper without the key above the floor
+            assert r["at_horizon"] + 2 * r["half_width"][-1] >= floor
+    assert any("heavy tails" in n for n in d["notes"])
+    code, out, err = run_cli(capsys, "attack", str(EXAMPLE), "--paths", "100")
+    assert code == 0 and "certified floor L_lab(30)" in out and "undefined (unstable" in out

@@ -121,5 +121,32 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result.to_dict())
         return 0
+    if hasattr(result.table, "horizon"):  # an unstable plant (docs/theory.md §13)
+        _print_unstable(result)
+        return 0
     _print_table(result)
     return 0
+
+
+def _print_unstable(result) -> None:
+    from eavesguard.reports.cli.output import format_table
+
+    t = result.table
+    T = t.horizon
+    print(f"eavesguard attack: {result.source} (plant {result.plant}, unstable: rho(A)^2 = "
+          f"{t.growth_rate:.6g} per step)")
+    print(f"{t.paths} paths x {T} steps after the switch (horizon T), seed {t.seed}, gamma_e = "
+          f"{t.gamma_e:g}, key {result.key_source} (fingerprint {t.key_fingerprint}); every "
+          "eavesdropper on the same paths; tr P_OP undefined (unstable plant)")
+    J = "diverges" if result.J is None else f"{result.J:.6g}"
+    print(f"user J at mu = {t.mu:g}: {J}")
+    rows = [[r.column, r.eavesdropper, f"{r.at_horizon:.6g}",
+             f"+- {r.half_width[-1]:.3g}",
+             "-" if r.analytic is None else f"{r.analytic[-1]:.6g}",
+             f"{r.growth_rate:.4g}"] for r in t.rows]
+    print(format_table(rows, header=("encoding", "eavesdropper", f"error at s = {T}", "95% CI",
+                                     "closed form", "growth / step")))
+    if t.decoy_floor is not None:
+        print(f"decoy:{t.decoys}: certified floor L_lab({T}) = {t.decoy_floor[-1]:.6g}")
+    for note in result.notes:
+        print(f"note: {note}")
