@@ -43,6 +43,7 @@ from eavesguard.models.expectations.unstable import (
     oracle_error_series,
     prediction_traces,
 )
+from eavesguard.models.linalg.factor import psd_factor
 from eavesguard.models.montecarlo.stats import t_quantile
 from eavesguard.models.system.encoding import parse_decoys
 from eavesguard.models.system.indicator import KeyedIndicator, parse_key
@@ -230,8 +231,8 @@ class _Mmse:
 
 def _draws(ss: SteadyState) -> tuple[np.ndarray, ...]:
     A, C = ss.plant.A, ss.plant.C
-    return (A, C, np.linalg.cholesky(ss.plant.Q), np.linalg.cholesky(ss.plant.R),
-            ss.filter.K, np.linalg.cholesky(ss.P_bar))
+    return (A, C, psd_factor(ss.plant.Q), np.linalg.cholesky(ss.plant.R),
+            ss.filter.K, psd_factor(ss.P_bar))
 
 
 def _stats(sq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -28,6 +28,7 @@ import numpy as np
 from eavesguard.models.base.errors import SpecError
 from eavesguard.models.base.validation import as_positive_int, as_probability
 from eavesguard.models.expectations.steady import SteadyState, legit_error_trace
+from eavesguard.models.linalg.factor import psd_factor
 from eavesguard.models.montecarlo.stats import mean_ci
 from eavesguard.models.system.indicator import KeyedIndicator, parse_key
 
@@ -111,8 +112,8 @@ def simulate_user_error(ss: SteadyState, *, gamma_bar: float, mu: float, paths: 
     A, C = ss.plant.A, ss.plant.C
     K = ss.filter.K
     n = A.shape[0]
-    LQ, LR = np.linalg.cholesky(ss.plant.Q), np.linalg.cholesky(ss.plant.R)
-    LP = np.linalg.cholesky(ss.P_bar)
+    LQ, LR = psd_factor(ss.plant.Q), np.linalg.cholesky(ss.plant.R)
+    LP = psd_factor(ss.P_bar)
     IKC = np.eye(n) - K @ C
     e_s = rng.standard_normal((paths, n)) @ LP.T  # the sensor's error, steady: N(0, P_bar)
     e = e_s.copy()  # the user starts with the estimate

@@ -59,7 +59,7 @@ def test_interval_channel_is_analysed_at_the_midpoint(tmp_path, capsys):
     (["analyse", "--mu", "abc"], None, "argument --mu: invalid float value: 'abc'"),
     (["analyse", "MISSING"], None, "not found"),
     (["analyse", "SPEC"], BASE.replace("A = [[0.5, 0.1], [0.4, 0.6]]", "A = [[1.5, 0], [0, 0.2]]"),
-     "spectral radius 1.5"),
+     "design.horizon is needed for the unstable plant 'plant' (rho(A) = 1.5)"),
     (["analyse", "SPEC"], BASE.replace("gamma_bar = 0.5", "gamma_bar = 0.1"),
      "gamma_bar must be greater than channel.gamma"),
     (["analyse", "SPEC"], BASE.replace("[channel]", "[channel"), "is not valid TOML"),

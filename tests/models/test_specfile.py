@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from eavesguard.models.base.errors import AssumptionWarning, SpecError, UnstableSystemError
+from eavesguard.models.base.errors import AssumptionWarning, SpecError
 from eavesguard.models.system.channels import Interval
 from eavesguard.models.system.plant import PlantSpec
 from eavesguard.models.system.spec import load_spec, paper_example_path
@@ -104,14 +104,15 @@ def test_from_statespace():
     sys = control.ss([[0.5, 0.1], [0.4, 0.6]], [[0], [0]], np.eye(2), 0, dt=1)
     p = PlantSpec.from_statespace(sys, Q=0.01, R=0.01)
     assert_allclose(p.A, [[0.5, 0.1], [0.4, 0.6]])
-    with pytest.raises(SpecError, match="must be a discrete-time StateSpace"):
+    # a continuous-time system is sampled from its noise intensity Qc (docs/theory.md §11)
+    with pytest.raises(SpecError, match="continuous-time StateSpace takes the noise intensity Qc"):
         PlantSpec.from_statespace(control.ss([[-1.0]], [[1.0]], [[1.0]], 0), Q=1.0, R=1.0)
 
 
 BAD = [
     ("A = [[0.5, 0.1], [0.4, 0.6]]\nC = [[1.0, 0.0], [0.0, 1.0]]",
      "A = [[1.2, 0.0], [0.0, 0.5]]\nC = [[0.0, 1.0]]",
-     UnstableSystemError, r"\(A, C\) is not detectable: the unstable mode lambda = 1\.2"),
+     SpecError, r"\(A, C\) is not detectable: the mode\(s\) at eigenvalue 1\.2"),
     ("mu = 0.8", "mu = 0.8\n[design]\nhorizon = 0", SpecError,
      r"design\.horizon must be an integer >= 1; got 0"),
     ("mu = 0.8", "mu = 0.8\n[design]\nlegit_max = -1.0", SpecError,

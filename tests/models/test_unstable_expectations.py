@@ -156,7 +156,7 @@ def test_legit_max_must_exceed_trace_P_bar(plant, ss):
 
 
 def test_undetectable_unstable_plant_refused():
-    with pytest.raises(UnstableSystemError, match="not detectable.*lambda = 1.2"):
+    with pytest.raises(SpecError, match=r"not detectable: the mode\(s\) at eigenvalue 1.2"):
         PlantSpec(A=[[1.2, 0.0], [0.0, 0.5]], C=[[0.0, 1.0]], Q=Q, R=R)
 
 
