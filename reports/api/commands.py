@@ -31,6 +31,7 @@ from eavesguard.reports.api.results import (
     SimulateResult,
     StudyRun,
     ThresholdResult,
+    UnstableDesignResult,
 )
 
 __all__ = ["analyse", "design", "threshold", "simulate", "study", "burst_study", "reproduce"]
@@ -97,6 +98,9 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
     from eavesguard.design.mu.design import design_mu
 
     spec = _spec(spec)
+    if any(not p.stable for p in spec.plants):  # no P_OP: docs/theory.md §13
+        return design_unstable_spec(spec, legit_budget=legit_budget, eaves_margin=eaves_margin,
+                                    objective=objective)
     overrides = {k: v for k, v in (("objective", objective), ("legit_budget", legit_budget),
                                    ("eaves_margin", eaves_margin), ("aggregate", aggregate))
                  if v is not None}
@@ -104,6 +108,36 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
     d = design_mu(spec.plants, spec.channel, settings, noise=spec.encoding.noise,
                   detector=spec.detector if threshold else None, outer=outer)
     return DesignResult(design=d, source=spec.source)
+
+
+def design_unstable_spec(spec: Spec, *, against: str | None = None,
+                         objective: str | None = None, legit_budget: float | None = None,
+                         eaves_margin: float | None = None) -> UnstableDesignResult:
+    """Design ``mu`` or ``K`` for a spec with an unstable plant (docs/theory.md §13).
+
+    ``legit_budget`` and ``eaves_margin`` are relative to ``tr P_OP``, undefined
+    here: giving either is refused in one line.
+    """
+    from dataclasses import replace
+
+    from eavesguard.design.mu.unstable import design_unstable
+
+    spec = _spec(spec)
+    relative = [k for k, v in (("legit_budget", legit_budget), ("eaves_margin", eaves_margin))
+                if v is not None]
+    p = next(p for p in spec.plants if not p.stable)
+    if relative:
+        raise SpecError(f"{relative[0]} is relative to tr P_OP, which is undefined for the "
+                        f"unstable plant '{p.name}' (rho(A) = {p.spectral_radius:.6g}); give "
+                        "design.legit_max and design.horizon instead")
+    if spec.multi_plant:
+        raise SpecError(f"plant '{p.name}' is unstable: the design of an unstable plant takes "
+                        "one [plant], not [[plants]]")
+    settings = replace(spec.design, **{k: v for k, v in (("against", against),
+                                                         ("objective", objective))
+                                       if v is not None})
+    d = design_unstable(spec.plant, spec.channel, settings, noise=spec.encoding.noise)
+    return UnstableDesignResult(design=d, source=spec.source)
 
 
 def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,

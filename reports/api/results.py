@@ -276,3 +276,38 @@ class ReproduceResult(Display):
         rows = self.reproduction.rows
         agree = sum(r.agrees is True for r in rows)
         return f"{agree} of {len(rows)} paper values reproduced; written to {self.out}"
+
+
+@dataclass(frozen=True, repr=False)
+class UnstableDesignResult(Display):
+    """The design of a spec with an unstable plant (docs/theory.md §13).
+
+    Attributes
+    ----------
+    design : UnstableDesign
+        :mod:`eavesguard.design.mu.unstable`.
+    source : str
+        Where the spec came from.
+    """
+
+    design: Any
+    source: str
+
+    @property
+    def mu(self) -> float:
+        """The designed ``mu``."""
+        return self.design.mu
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: the design's fields and ``source``."""
+        return {**self.design.to_dict(), "source": self.source}
+
+    def tables(self) -> list[Table]:
+        """The quantities of the design, each naming the eavesdropper it holds against."""
+        return _tables.unstable_design_tables(self.design)
+
+    def __str__(self) -> str:
+        d = self.design
+        k = "" if d.decoys is None else f", K = {d.decoys}"
+        return (f"{d.plant}: unstable, mu = {d.mu:.6g}{k} against the {d.against} eavesdropper "
+                f"at T = {d.horizon} (J = {d.J:.6g} <= legit_max = {d.legit_max:g})")

@@ -14,7 +14,7 @@ if TYPE_CHECKING:
     from eavesguard.models.expectations.analysis import Analysis
 
 __all__ = ["Table", "QUANTITY_HEADER", "UNDEFINED", "seconds", "analysis_tables",
-           "unstable_analysis_tables", "design_tables",
+           "unstable_analysis_tables", "unstable_design_tables", "design_tables",
            "markov_design_tables", "threshold_tables",
            "simulate_tables", "MEANINGS", "transient_tables", "transient_rows",
            "transient_design_tables", "reproduce_tables", "attack_tables"]
@@ -76,6 +76,30 @@ def unstable_analysis_tables(r: Any) -> list[Table]:
         rows.append(("decoy floor L_lab(T)", r.decoy_floor,
                      "certified: every eavesdropper without the key is above it"))
     return [(f"plant {r.plant} (unstable)", QUANTITY_HEADER, rows)]
+
+
+def unstable_design_tables(d: Any) -> list[Table]:
+    """``eavesguard design``'s table for an unstable plant (docs/theory.md §13)."""
+    who = ("naive eavesdropper (trusts every packet)" if d.against == "naive" else
+           "certified floor L_lab(T): every eavesdropper without the key")
+    rows: list[tuple[Any, ...]] = [
+        ("plant", d.plant, f"unstable; tr P_OP {UNDEFINED}"),
+        ("against", d.against, who),
+        ("mu", d.mu, "designed" + ("" if d.decoys is None else f": K/(K+1), K = {d.decoys}")),
+        ("J(mu)", d.J, "user: steady tr E[P] (Lemma 2)"),
+        ("legit_max", d.legit_max, "the user's absolute budget"),
+        ("mu_max", d.mu_max, "user bounded iff mu < mu_max"),
+        ("horizon T", d.horizon, "steps after the switch at which the eavesdropper is judged"),
+        ("eavesdropper error at T", d.eaves_error, who),
+        ("oracle error at T", d.oracle_error, "told u_k: what a scheme-aware eavesdropper "
+         "approaches against i.i.d. noise; " + ("bounded" if d.oracle_bounded else "diverges")),
+        (d.objective, d.value, "objective at mu"),
+    ]
+    if d.certificate is not None:
+        c = d.certificate
+        rows.append(("user LMI tr X", c.trace_X, f"{c.solver} {c.status}; slack min eig "
+                     f"{c.min_eig:.2g} (relative); analytic J {c.J:.6g}"))
+    return [(f"plant {d.plant} (unstable): design", QUANTITY_HEADER, rows)]
 
 
 def analysis_tables(r: Analysis) -> list[Table]:

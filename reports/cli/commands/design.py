@@ -76,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
     from eavesguard.reports.cli.output import print_json
 
     spec = load_spec(args.spec)
+    if any(not p.stable for p in spec.plants):  # no P_OP: docs/theory.md §13
+        return _run_unstable(spec, args, print_json)
     if args.transient:
         spec.channel.require_iid("eavesguard design --transient")
         from eavesguard.reports.cli.text.design_transient import run_transient
@@ -95,6 +97,30 @@ def run(args: argparse.Namespace) -> int:
         print_json(result.to_dict())
         return 0
     _TEXT[spec.channel.model](result.design, spec.source)
+    return 0
+
+
+def _run_unstable(spec, args, print_json) -> int:
+    """``design`` of an unstable plant: ``mu`` or ``K`` under legit_max, judged at the horizon."""
+    from eavesguard.reports.api.commands import design_unstable_spec
+    from eavesguard.reports.cli.output import format_table
+
+    if args.transient:
+        from eavesguard.models.base.errors import SpecError
+        raise SpecError("design --transient needs a stable plant (its window metrics are "
+                        "ratios to tr P_OP, undefined for an unstable plant)")
+    result = design_unstable_spec(spec, against=args.against, objective=args.objective,
+                                  legit_budget=args.legit_budget,
+                                  eaves_margin=args.eaves_margin)
+    if args.json:
+        print_json(result.to_dict())
+        return 0
+    d = result.design
+    print(f"eavesguard design: {spec.source} (unstable plant, judged at T = {d.horizon})")
+    (_, header, rows), = result.tables()
+    print(format_table(rows, header=header))
+    for note in d.notes:
+        print(f"note: {note}")
     return 0
 
 
