@@ -3,6 +3,7 @@
 The report's builder depends on the channel model (:data:`REPORT_BUILDERS`): i.i.d. and
 interval channels get the full design report (:mod:`eavesguard.reports.document.build`),
 Gilbert-Elliott chains the bursty report (:mod:`eavesguard.reports.document.sections.bursty`),
+an unstable plant its own report (:mod:`eavesguard.reports.document.sections.unstable`),
 which calls the commands of :mod:`eavesguard.reports.api.commands` for its sections.
 """
 
@@ -25,6 +26,10 @@ REPORT_BUILDERS: dict[ChannelModel, tuple[str, str]] = {
     ChannelModel.GILBERT_ELLIOTT: ("eavesguard.reports.document.sections.bursty",
                                    "build_bursty_report"),
 }
+
+#: The builder of the report of an unstable plant (docs/theory.md §13): no P_OP, so none of
+#: the sections above apply.
+UNSTABLE_BUILDER = ("eavesguard.reports.document.sections.unstable", "build_unstable_report")
 
 
 def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: int | None = None,
@@ -61,7 +66,8 @@ def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: i
                                                       "threshold_paths", minimum=10,
                                                       maximum=_MAX_PATHS),
                             seed=_optional(seed, as_positive_int, "seed", minimum=0))
-    module, name = REPORT_BUILDERS[spec.channel.model]
+    module, name = (UNSTABLE_BUILDER if any(not p.stable for p in spec.plants)
+                    else REPORT_BUILDERS[spec.channel.model])
     build = getattr(importlib.import_module(module), name)
     with progress_bar("eavesguard report", enabled=progress) as bar:
         return build(spec, out, options, progress=bar)

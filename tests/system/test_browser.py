@@ -78,6 +78,23 @@ def test_report_html_in_chromium(driver, report_dir):
     assert driver.title == "eavesguard design report"
 
 
+@pytest.fixture(scope="module")
+def unstable_report_dir(tmp_path_factory):
+    import eavesguard as eg
+
+    example = Path(__file__).resolve().parents[2] / "examples" / "unstable.toml"
+    out = tmp_path_factory.mktemp("browser-unstable") / "report"
+    eg.report(eg.Spec.from_toml(example), out, paths=200)
+    return out
+
+
+def test_unstable_report_html_in_chromium(driver, unstable_report_dir):
+    # examples/unstable.toml: the report of an unstable plant (docs/theory.md §13)
+    n = _check_page(driver, unstable_report_dir / "report.html")
+    assert n == len(list((unstable_report_dir / "figures").glob("*.png"))) == 1
+    assert driver.title == "eavesguard design report"
+
+
 def test_broken_image_is_detected(driver, tmp_path):
     # the check itself must be able to fail: a missing figure is reported
     page = tmp_path / "broken.html"
