@@ -45,6 +45,8 @@ class TransientResult(Display):
         The per-step exact expectations, grid error estimate and alarm law (not in JSON).
     source : str
         Where the spec came from (not in JSON).
+    dt : float or None
+        The plants' sampling period in seconds (``None``: not given).
     """
 
     mu: float
@@ -58,6 +60,7 @@ class TransientResult(Display):
     false_alarm_probability: float
     expectation: TransientExpectation = field(repr=False, metadata=_HIDDEN)
     source: str = field(default="<python>", metadata=_HIDDEN)
+    dt: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: ``mu``, ``h``, ``window`` and the six window metrics."""
@@ -66,6 +69,18 @@ class TransientResult(Display):
     def tables(self) -> list[Table]:
         """``eavesguard transient``'s table."""
         return _tables.transient_tables(self.expectation)
+
+    def plot(self) -> Any:
+        """The report's transient figure (exact expected errors through the attack), as a
+        matplotlib ``Figure``."""
+        from eavesguard.reports.render.figures_transient import transient_figure
+
+        r = self.expectation
+        return transient_figure(None, trace_legit=r.trace_legit, trace_eaves=r.trace_eaves,
+                                trace_open_loop=r.trace_P_open_loop, attack_time=r.attack_time,
+                                window=r.window, alarm_pmf=r.alarm_pmf,
+                                title=f"exact expected errors through the attack (mu = "
+                                      f"{r.mu:.4g}, h = {r.h:.3g})")
 
     def __str__(self) -> str:
         return (f"mu = {self.mu:.6g}, h = {self.h:.4g}, window {self.window}: user "
@@ -129,7 +144,7 @@ def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
     r = transient_from_spec(spec, mu=mu, h=h, window=window)
     return TransientResult(mu=r.mu, h=r.h, window=r.window,
                            **{k: getattr(r, k) for k in METRIC_NAMES}, expectation=r,
-                           source=spec.source)
+                           source=spec.source, dt=spec.dt)
 
 
 def design_transient(spec: Spec, *, legit_budget: float | None = None,
