@@ -32,6 +32,7 @@ from eavesguard.reports.api.results import (
     StudyRun,
     ThresholdResult,
     UnstableDesignResult,
+    UnstableSimulateResult,
 )
 
 __all__ = ["analyse", "design", "threshold", "simulate", "study", "burst_study", "reproduce"]
@@ -140,6 +141,45 @@ def design_unstable_spec(spec: Spec, *, against: str | None = None,
     return UnstableDesignResult(design=d, source=spec.source)
 
 
+def simulate_unstable_spec(spec: Spec, *, mu: float | None = None, paths: int | None = None,
+                           steps: int | None = None, seed: int | None = None,
+                           burn_in: int | None = None,
+                           key: str | None = None) -> UnstableSimulateResult:
+    """Monte Carlo of an unstable plant without overflow (docs/theory.md §13).
+
+    The user's steady error by its error recursion (``steps`` per path after
+    ``burn_in``), beside Lemma 2; the naive eavesdropper, the oracle and the
+    prior from the switch to ``[design] horizon``, beside their closed forms.
+    """
+    from eavesguard.models.eavesdroppers.unstable_table import simulate_unstable_attack
+    from eavesguard.models.expectations.steady import steady_state
+    from eavesguard.models.expectations.unstable import check_horizon
+    from eavesguard.models.montecarlo.unstable import simulate_user_error
+    from eavesguard.models.system.indicator import resolve_key
+
+    spec = _spec(spec)
+    spec.channel.require_iid("eavesguard simulate of an unstable plant")
+    sim, enc = spec.simulation, spec.encoding
+    mu = enc.mu if mu is None else as_probability(mu, "mu", low_open=False)
+    if mu is None:
+        raise SpecError("simulate needs a noise share: set encoding.mu or pass --mu")
+    seed = sim.seed if seed is None else seed
+    raw, key_source = (resolve_key(enc.key, seed)[0], "spec") if key is None and \
+        enc.key is not None else resolve_key(key, seed)
+    ch = spec.channel.nominal()
+    ss = steady_state(spec.plant, "paper" if enc.decoys else enc.noise)
+    T = check_horizon(ss, spec.design.horizon)
+    n = sim.paths if paths is None else paths
+    user = simulate_user_error(ss, gamma_bar=ch.gamma_bar, mu=mu, paths=n,
+                               steps=sim.steps if steps is None else steps,
+                               burn_in=sim.burn_in if burn_in is None else burn_in, seed=seed,
+                               key=raw)
+    eaves = simulate_unstable_attack(ss, gamma_e=ch.gamma_e, mu=mu, horizon=T, paths=n,
+                                     seed=seed, key=raw, mmse=False)
+    return UnstableSimulateResult(user=user, eaves=eaves, source=spec.source,
+                                  key_source=str(key_source))
+
+
 def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
               confidence: float | None = None, paths: int | None = None,
               seed: int | None = None, method: str | None = None,
@@ -237,6 +277,9 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
     from eavesguard.reports.progress import progress_bar
 
     spec = _spec(spec)
+    if not spec.plant.stable:  # errors by their recursions, from the switch (§13)
+        return simulate_unstable_spec(spec, mu=mu, paths=paths, steps=steps, seed=seed,
+                                      burn_in=burn_in, key=key)
     kind = spec.simulation.detector if detector is None else detector
     n_steps = spec.simulation.steps if steps is None else as_positive_int(steps, "steps")
     h = _designed_h(spec, kind)

@@ -329,3 +329,46 @@ class UnstableDesignResult(Display):
         k = "" if d.decoys is None else f", K = {d.decoys}"
         return (f"{d.plant}: unstable, mu = {d.mu:.6g}{k} against the {d.against} eavesdropper "
                 f"at T = {d.horizon} (J = {d.J:.6g} <= legit_max = {d.legit_max:g})")
+
+
+@dataclass(frozen=True, repr=False)
+class UnstableSimulateResult(Display):
+    """Monte Carlo of a spec with an unstable plant (docs/theory.md §13).
+
+    Attributes
+    ----------
+    user : UserErrorResult
+        The user's steady error by its error recursion, beside Lemma 2.
+    eaves : UnstableAttackTable
+        Naive, oracle and prior from the switch to the horizon, beside their closed forms.
+    source, key_source : str
+    """
+
+    user: Any
+    eaves: Any
+    source: str
+    key_source: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return {"stable": False, "user": dict(self.user.__dict__), "eaves": self.eaves.to_dict(),
+                "source": self.source, "key_source": self.key_source}
+
+    def tables(self) -> list[Table]:
+        """Monte Carlo beside the closed forms."""
+        u, t = self.user, self.eaves
+        rows: list[tuple[Any, ...]] = [
+            ("user J (error recursion)", u.mean, f"[{u.ci[0]:.6g}, {u.ci[1]:.6g}]",
+             "-" if u.analytic is None else u.analytic,
+             "heavy tail: interval unreliable" if u.heavy_tail else "Lemma 2")]
+        for r in t.rows:
+            rows.append((f"{r.eavesdropper} at s = {t.horizon}", r.at_horizon,
+                         f"+- {r.half_width[-1]:.3g}",
+                         "-" if r.analytic is None else float(r.analytic[-1]),
+                         f"growth {r.growth_rate:.4g} / step"))
+        return [("unstable plant: Monte Carlo", ("quantity", "Monte Carlo", "95% CI",
+                                                "closed form", "note"), rows)]
+
+    def __str__(self) -> str:
+        return (f"unstable plant: user J = {self.user.mean:.6g} (Monte Carlo) vs "
+                f"{self.user.analytic:.6g} (Lemma 2)")

@@ -141,3 +141,21 @@ def test_attack_of_the_example(capsys):
     assert any("heavy tails" in n for n in d["notes"])
     code, out, err = run_cli(capsys, "attack", str(EXAMPLE), "--paths", "100")
     assert code == 0 and "certified floor L_lab(30)" in out and "undefined (unstable" in out
+
+
+def test_simulate_of_an_unstable_plant_runs_on_error_recursions(capsys, tmp_path):
+    # 5000 steps per path: the state would overflow near k ~ 700 / ln 1.2 ~ 3900 steps;
+    # the error recursion does not
+    code, out, err = run_cli(capsys, "simulate", _write(tmp_path, IID), "--paths", "100",
+                             "--steps", "5000", "--burn-in", "100", "--mu", "0.1", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    u = d["user"]
+    assert d["stable"] is False and np.isfinite(u["mean"]) and not u["heavy_tail"]
+    width = u["ci"][1] - u["ci"][0]
+    assert u["ci"][0] - width <= u["analytic"] <= u["ci"][1] + width
+    rows = {r["eavesdropper"]: r for r in d["eaves"]["rows"]}
+    assert set(rows) == {"naive", "oracle", "prior"}  # no mmse: one output, K_f S K_f' singular
+    code, out, err = run_cli(capsys, "simulate", _write(tmp_path, IID), "--paths", "50",
+                             "--steps", "300", "--burn-in", "10")
+    assert code == 0 and "user J" in out and "heavy tail" in out  # a rho^4 = 1.06 at mu = 0.3

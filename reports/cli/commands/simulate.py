@@ -93,6 +93,14 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(out.to_dict())
         return 0
+    if hasattr(out, "eaves"):  # an unstable plant (docs/theory.md §13)
+        print(f"eavesguard simulate: {spec.source} (unstable plant: the user's error by its "
+              f"recursion, {out.user.paths} paths x {out.user.steps} steps, burn-in "
+              f"{out.user.burn_in}; the eavesdroppers from the switch to T = "
+              f"{out.eaves.horizon}; seed {out.user.seed})")
+        (_, header, rows), = out.tables()
+        print(format_table(rows, header=header))
+        return 0
     result = out.simulation
     print(f"eavesguard simulate: {spec.source}")
     print(f"{result.paths} paths x {result.steps} steps, seed {result.seed}, burn-in "
