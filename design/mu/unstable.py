@@ -53,6 +53,8 @@ __all__ = ["UnstableDesign", "UserLyapunovCertificate", "design_unstable", "user
 
 #: Largest number of decoy tracks tried by the certified design.
 K_SEARCH_MAX = 1000
+#: Points of a ``gamma_e`` interval at which the eavesdropper's errors are evaluated.
+GAMMA_E_GRID = 33
 #: ``mu`` stays this far below ``mu_max`` (the user's error is infinite at ``mu_max``).
 MU_MAX_MARGIN = 1e-6
 
@@ -197,7 +199,8 @@ def design_unstable(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec, 
     plant : PlantSpec
         ``rho(A) >= 1``.
     channel : ChannelSpec
-        i.i.d. channel (intervals: the worst ``gamma_bar``, the nominal ``gamma_e``).
+        i.i.d. channel (intervals: the worst ``gamma_bar``; over a ``gamma_e``
+        interval the eavesdropper's least error on a grid of ``GAMMA_E_GRID`` points).
     design : DesignSpec
         ``legit_max`` and ``horizon`` (needed), ``against``, ``objective``.
     noise : optional
@@ -221,7 +224,11 @@ def design_unstable(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec, 
                         "(the user's budget tr E[P] <= legit_max; tr P_OP is undefined) and "
                         "design.horizon")
     gb = channel.interval("gamma_bar").hi  # J increases with gamma_bar
-    ge = float(channel.nominal().gamma_e)
+    ge_iv = channel.interval("gamma_e")
+    # a gamma_e interval: the eavesdropper's best point of a grid, since its errors need not
+    # be monotone in gamma_e (docs/theory.md §5.3)
+    ge_grid = (np.linspace(ge_iv.lo, ge_iv.hi, GAMMA_E_GRID) if ge_iv.lo < ge_iv.hi
+               else np.array([ge_iv.lo]))
     iid_noise = "paper" if isinstance(noise, str) and noise == "decoy" else noise
     ss = steady_state(plant, "decoy" if against == Against.CERTIFIED else iid_noise)
     T = check_horizon(ss, design.horizon)
@@ -240,12 +247,14 @@ def design_unstable(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec, 
             f"error under attack with no noise, gamma_bar = {gb:g}); raise it")
     notes: list[str] = []
     if against == Against.NAIVE:
-        n0 = naive_error_series(ss, ge, 0.0, T + 1)[T]
-        n1 = naive_error_series(ss, ge, 1.0, T + 1)[T]  # affine in mu
+        n0 = np.array([naive_error_series(ss, g, 0.0, T + 1)[T] for g in ge_grid])
+        n1 = np.array([naive_error_series(ss, g, 1.0, T + 1)[T] for g in ge_grid])
+
+        def naive_at(m: float) -> float:  # affine in mu per gamma_e; their minimum is concave
+            return float(np.min(n0 + m * (n1 - n0)))
 
         def score(m: float) -> float:
-            return _objective(design.objective, n0 + m * (n1 - n0),
-                              float(legit_error_trace(ss, gb, m)))
+            return _objective(design.objective, naive_at(m), float(legit_error_trace(ss, gb, m)))
 
         from scipy.optimize import minimize_scalar
         grid = np.linspace(0.0, mu_b, 33)
@@ -256,7 +265,7 @@ def design_unstable(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec, 
                                   options={"xatol": 1e-10})
             best = float(res.x) if -res.fun >= score(best) else best
         mu, K = best, None
-        eaves = n0 + mu * (n1 - n0)
+        eaves = naive_at(mu)
         notes.append("against the naive eavesdropper only: its error grows like the state "
                      "whatever the packets; one that knows the scheme approaches the oracle "
                      "(oracle_error)")
@@ -270,17 +279,17 @@ def design_unstable(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec, 
                 f"{top:.6g}); raise legit_max or improve the user's channel")
         best_val, K = -math.inf, cands[0]
         for k in cands:
-            floor = labelled_floor_series(ss, k, ge, T + 1)[T]
+            floor = min(labelled_floor_series(ss, k, g, T + 1)[T] for g in ge_grid)
             v = _objective(design.objective, floor, float(legit_error_trace(ss, gb, k / (k + 1))))
             if v > best_val:
                 best_val, K = v, k
         mu = K / (K + 1)
-        eaves = float(labelled_floor_series(ss, K, ge, T + 1)[T])
+        eaves = float(min(labelled_floor_series(ss, K, g, T + 1)[T] for g in ge_grid))
         notes.append(f"certified: L_lab({T}) is a floor for every eavesdropper without the key; "
                      f"it grows like rho(A)^(2s) = {rho * rho:.6g}^s")
     J = float(legit_error_trace(ss, gb, mu))
-    q = 1 - (1 - mu) * (1 - ge)
-    oracle = float(oracle_error_series(ss, ge, mu, T + 1)[T])
+    oracle = float(min(oracle_error_series(ss, g, mu, T + 1)[T] for g in ge_grid))
+    q = 1 - (1 - mu) * (1 - float(ge_grid[0]))  # the least lossy eavesdropper channel
     cert = user_certificate(ss, float(legit_loss_probability(gb, mu))) if certify else None
     if K is not None and (K + 1) / (K + 2) > mu_b:
         notes.append(f"binding: K + 1 = {K + 1} decoys would break the user's budget or "

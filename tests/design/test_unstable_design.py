@@ -127,3 +127,13 @@ def test_legit_max_on_a_stable_plant_is_the_same_budget_as_legit_budget():
     assert by_max.mu == pytest.approx(by_fraction.mu, rel=1e-12)
     assert by_max.mu != pytest.approx(
         design_mu(spec.plants, spec.channel, DesignSpec(legit_budget=0.9)).mu, rel=1e-6)
+
+
+def test_gamma_e_interval_takes_the_eavesdroppers_best_point():
+    p = _plant(1.05)
+    ss = steady_state(p, "decoy")
+    box = ChannelSpec(gamma=0.1, gamma_bar=0.3, gamma_e=[0.1, 0.5])
+    d = design_unstable(p, box, DesignSpec(legit_max=20.0, horizon=25, against="certified"))
+    floors = [labelled_floor_series(ss, d.decoys, g, 26)[25] for g in np.linspace(0.1, 0.5, 33)]
+    assert d.eaves_error == pytest.approx(min(floors))
+    assert d.eaves_error < labelled_floor_series(ss, d.decoys, 0.3, 26)[25]  # below the midpoint
