@@ -159,3 +159,14 @@ def test_simulate_of_an_unstable_plant_runs_on_error_recursions(capsys, tmp_path
     code, out, err = run_cli(capsys, "simulate", _write(tmp_path, IID), "--paths", "50",
                              "--steps", "300", "--burn-in", "10")
     assert code == 0 and "user J" in out and "heavy tail" in out  # a rho^4 = 1.06 at mu = 0.3
+
+
+def test_python_results_of_an_unstable_plant_display():
+    import eavesguard as eg
+    spec = eg.Spec.from_toml(EXAMPLE)
+    r = eg.analyse(spec)
+    assert "unstable" in str(r) and "tr P_OP undefined (unstable plant)" in str(r)
+    html = r._repr_html_()
+    assert "undefined (unstable plant)" in html and "nan" not in html.lower()
+    d = eg.design_scheme(spec)
+    assert "unstable" in repr(d) and "certified" not in repr(d)
