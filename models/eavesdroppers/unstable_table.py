@@ -213,12 +213,13 @@ class _Mmse:
                 ll[:, t] = (-0.5 * np.einsum("pi,ij,pj->p", d[:, t], Gi, d[:, t])
                             - self.half_logdet[ages[t]])
             lw = self.lw[idx, :H]
-            real = np.logaddexp.reduce(lw + ll, axis=1) + math.log1p(-self.mu) \
-                if self.mu < 1 else np.full(idx.size, -np.inf)
+            log_real = math.log1p(-self.mu) if self.mu < 1 else -math.inf  # P(u_k = 1)
+            log_noise = math.log(self.mu) if self.mu > 0 else -math.inf  # P(u_k = 0)
+            # "z is real": a new hypothesis t = s, weighted by the evidence of every old one
+            real = np.logaddexp.reduce(lw + ll, axis=1) + log_real
             noise = (-0.5 * np.einsum("pi,ij,pj->p", zz, self.Ninv, zz)
-                     - self.noise_half_logdet)
-            with np.errstate(divide="ignore"):
-                keep = lw + (math.log(self.mu) if self.mu > 0 else -np.inf) + noise[:, None]
+                     - self.noise_half_logdet)  # log N(z; 0, Sigma_n), whatever t
+            keep = lw + log_noise + noise[:, None]  # "z is noise": every t stays
             new = np.concatenate([keep, real[:, None]], axis=1)
             new -= np.max(new, axis=1, keepdims=True)  # normalised: the best is 0
             self.lw[idx, :H + 1] = new
