@@ -94,7 +94,7 @@ class SteadyState:
             f"{what} is undefined (unstable plant '{self.plant.name}', rho(A) = "
             f"{self.plant.spectral_radius:.6g} >= 1: the state grows without bound); this "
             "computation needs a stable plant; an unstable one is handled by analyse, design, "
-            "attack and report, judged at [design] horizon (docs/theory.md §13)")
+            "attack and report, judged at [design] horizon")
 
     @property
     def P_open_loop(self) -> np.ndarray:

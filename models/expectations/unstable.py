@@ -362,7 +362,7 @@ def analyse_unstable(plant: PlantSpec, channel: ChannelSpec, *, mu: float, horiz
         raise UnstableSystemError(
             f"plant '{plant.name}'.Sigma0 is not used for an unstable plant: the analysis "
             "starts at the switch with the public branch point (state covariance P_bar one "
-            "step before, docs/theory.md §13); drop Sigma0")
+            "step before); drop Sigma0")
     channel.require_iid("the analysis of an unstable plant")
     if mu is None:
         raise SpecError("no mu to analyse: set encoding.mu in the spec or pass --mu")

@@ -195,8 +195,9 @@ def build_unstable_report(spec: Any, out: Path | str, options: ReportOptions | N
         (tmp / "figures").mkdir()
         blocks: list[Block] = [Heading("eavesguard design report (unstable plant)", 1),
                                Paragraph(f"Design report for the spec {spec.source}: an "
-                                         "unstable plant (docs/theory.md §13). Every number "
-                                         "names the eavesdropper it holds against.")]
+                                         "unstable plant (the state grows without bound). "
+                                         "Every number names the eavesdropper it holds "
+                                         "against.")]
         data: dict[str, Any] = {"generated": _dt.datetime.now(_dt.UTC).isoformat(
             timespec="seconds"), "versions": package_versions(), "source": spec.source}
         b, data["spec"] = _spec(spec)
