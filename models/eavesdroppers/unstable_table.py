@@ -183,12 +183,17 @@ class _Mmse:
         kf = ss.filter
         U = kf.K @ kf.innovation_cov @ kf.K.T
         U = 0.5 * (U + U.T)
+        _gauss_terms(U, "K_f S K_f' (the real estimate's step)")  # refuses a singular one
+        floor = float(np.linalg.eigvalsh(U)[0])  # G_j >= U: every eigenvalue at least this
         G, self.Ginv, self.half_logdet = np.zeros((n, n)), [None], [0.0]
         for _ in range(steps):
             G = A @ G @ A.T + U  # G_j = A G_(j-1) A' + K_f S K_f'
-            inv, hl = _gauss_terms(G, "K_f S K_f' (the real estimate's step)")
-            self.Ginv.append(inv)
-            self.half_logdet.append(hl)
+            # G_j's spread grows like rho(A)^(2j): its small eigenvalues are clamped at the
+            # proved floor (only old hypotheses, of weight ~ q^j, are affected)
+            w, V = np.linalg.eigh(0.5 * (G + G.T))
+            w = np.maximum(w, floor)
+            self.Ginv.append((V / w) @ V.T)
+            self.half_logdet.append(0.5 * float(np.sum(np.log(w))))
         self.Ninv, self.noise_half_logdet = _gauss_terms(np.array(ss.Sigma_noise),
                                                          "the noise covariance Sigma_n")
         self.A, self.mu = A, mu

@@ -107,3 +107,14 @@ def test_user_error_recursion_against_lemma_2(ss_iid):
     with pytest.raises(SpecError, match="diverges at mu = 0.7"):
         simulate_user_error(ss_iid, gamma_bar=0.3, mu=0.7, paths=4, steps=10, burn_in=1,
                             seed=3, key=KEY)
+
+
+def test_mmse_at_a_long_horizon_is_finite_and_meets_the_oracle(ss_iid):
+    # s up to 400: G_j's spread is ~ 1.44^400 = 1e63, beyond a relative definiteness test;
+    # the filter still runs, and late on it tells every noise packet apart (the oracle)
+    t = simulate_unstable_attack(ss_iid, gamma_e=0.2, mu=0.3, horizon=400, paths=60, seed=5,
+                                 key=KEY)
+    mmse, oracle = t.row("iid", "mmse"), t.row("iid", "oracle")
+    assert np.all(np.isfinite(mmse.mean))
+    late = slice(300, 400)
+    assert np.sum(mmse.mean[late]) == pytest.approx(np.sum(oracle.mean[late]), rel=1e-6)
