@@ -122,6 +122,9 @@ def horizon_limit(ss: SteadyState) -> int:
 
 def check_horizon(ss: SteadyState, horizon: Any, name: str = "design.horizon") -> int:
     """``horizon`` as an integer ``1 <= T <= horizon_limit(ss)``; one-line refusal otherwise."""
+    if getattr(ss.plant, "weighted", False):
+        raise SpecError(f"plant '{ss.plant.name}'.W (an error weight) is not supported for an "
+                        "unstable plant yet: its errors are judged by tr P; drop W")
     if horizon is None:
         raise SpecError(f"{name} is needed for the unstable plant '{ss.plant.name}' (rho(A) = "
                         f"{ss.plant.spectral_radius:.6g}): an eavesdropper's error grows with the "
