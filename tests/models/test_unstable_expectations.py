@@ -166,3 +166,10 @@ def test_undefined_open_loop_quantities_refuse_in_words(plant, ss):
         _ = ss.trace_P_open_loop
     with pytest.raises(UnstableSystemError, match="matched"):
         steady_state(plant, "matched")
+
+
+def test_an_error_weight_on_an_unstable_plant_is_refused():
+    p = PlantSpec(A=A, C=C, Q=Q, R=R, W=[[2.0, 0.0], [0.0, 1.0]], name="weighted")
+    with pytest.raises(SpecError, match="W \\(an error weight\\) is not supported"):
+        analyse_unstable(p, ChannelSpec(gamma=0.1, gamma_bar=0.3, gamma_e=0.2), mu=0.3,
+                         horizon=5)
