@@ -6,9 +6,11 @@ positive definite, ``Q`` positive semidefinite (noise through a few inputs,
 ``Q = G Qw G'``, is the normal case).  The sensor's Kalman filter must exist:
 ``(A, C)`` detectable and ``(A, Q^(1/2))`` stabilisable (PBH tests,
 docs/theory.md §11); a refusal says which test fails and at which mode.  The
-paper's analysis needs more, and the refusals say so: ``rho(A) < 1``, a
+paper's analysis needs more, and the refusals say so: a
 sensor that measures something (``C != 0``) and process noise that reaches
-every mode (``P_OP = L(A, Q)`` positive definite).  A partly unobservable
+every mode (``P_OP = L(A, Q)`` positive definite).  An unstable ``A``
+(``rho(A) >= 1``) is accepted: then ``P_OP`` does not exist and the
+analysis is that of docs/theory.md §13.  A partly unobservable
 ``(A, C)`` gives an :class:`~eavesguard.models.base.errors.AssumptionWarning`
 (the paper assumes observability).
 
@@ -41,9 +43,9 @@ from eavesguard.models.base.tolerances import (
 from eavesguard.models.base.validation import (
     as_matrix,
     check_covariance,
-    check_stable,
     readonly,
     shorten,
+    spectral_radius,
 )
 from eavesguard.models.linalg.factor import psd_factor
 from eavesguard.models.system.discretise import (
@@ -138,12 +140,13 @@ def _check_transient_scale(A: np.ndarray, Q: np.ndarray, p: str) -> None:
 
 @dataclass(frozen=True)
 class PlantSpec:
-    """A stable linear plant with Gaussian noise (eq:lti).
+    """A linear plant with Gaussian noise (eq:lti), stable or not.
 
     Parameters
     ----------
     A : (n, n) array_like or float
-        State matrix, Schur stable (``rho(A) < 1``); a number is a scalar plant.
+        State matrix; a number is a scalar plant.  The paper needs ``rho(A) <
+        1``; an unstable ``A`` only needs the filter to exist (docs/theory.md §13).
     C : (m, n) array_like
         Output matrix, not zero.
     Q : (n, n) array_like or float
@@ -235,8 +238,8 @@ class PlantSpec:
         _check_transient_scale(A, Q, p)
         definite = _is_definite(Q)  # then (A, Q^(1/2)) is controllable: no PBH test needed
         _check_filter_exists(A, C, None if definite else Q, p)
-        rho = check_stable(A, f"{p}.A")
-        if not definite:
+        rho = spectral_radius(A)
+        if not definite and rho < 1.0 - STABILITY_MARGIN:  # unstable: no P_OP to keep definite
             _check_noise_reaches_every_mode(A, Q, p)
         observable = is_observable(A, C)
         if not observable:
@@ -248,6 +251,11 @@ class PlantSpec:
                          ("dt", dt), ("states", states), ("W", W), ("given", given),
                          ("n", n), ("m", m), ("spectral_radius", rho), ("observable", observable)):
             object.__setattr__(self, key, val)
+
+    @property
+    def stable(self) -> bool:
+        """Whether ``rho(A) < 1`` (the paper's plants); else docs/theory.md §13 applies."""
+        return bool(self.spectral_radius < 1.0 - STABILITY_MARGIN)
 
     @property
     def weighted(self) -> bool:

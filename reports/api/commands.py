@@ -32,6 +32,8 @@ from eavesguard.reports.api.results import (
     SimulateResult,
     StudyRun,
     ThresholdResult,
+    UnstableDesignResult,
+    UnstableSimulateResult,
 )
 from eavesguard.reports.api.weights import require_unweighted
 
@@ -71,7 +73,10 @@ def analyse(spec: Spec, *, mu: float | None = None) -> AnalyseResult:
     channel_api(spec.channel).check_weight(spec)
     mu = spec.encoding.mu if mu is None else as_probability(mu, "mu", low_open=False)
     return AnalyseResult(plants=tuple(analyse_plant(p, spec.channel, mu=mu,
-                                                    noise=spec.encoding.noise)
+                                                    noise=spec.encoding.noise,
+                                                    horizon=spec.design.horizon,
+                                                    decoys=spec.encoding.decoys,
+                                                    legit_max=spec.design.legit_max)
                                       for p in spec.plants), source=spec.source)
 
 
@@ -126,6 +131,9 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
 
     spec = _spec(spec)
     channel_api(spec.channel).check_weight(spec)
+    if any(not p.stable for p in spec.plants):  # no P_OP: docs/theory.md §13
+        return design_unstable_spec(spec, legit_budget=legit_budget, eaves_margin=eaves_margin,
+                                    objective=objective)
     overrides = {k: v for k, v in (("objective", objective), ("legit_budget", legit_budget),
                                    ("eaves_margin", eaves_margin), ("aggregate", aggregate),
                                    ("against", against), ("eaves_share", eaves_share))
@@ -139,6 +147,75 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
     spec_used = dataclasses.replace(spec, design=settings)
     return DesignResult(design=d, source=spec.source,
                         guarantees=compare_guarantees(spec_used, d) if compare else None)
+
+
+def design_unstable_spec(spec: Spec, *, against: str | None = None,
+                         objective: str | None = None, legit_budget: float | None = None,
+                         eaves_margin: float | None = None) -> UnstableDesignResult:
+    """Design ``mu`` or ``K`` for a spec with an unstable plant (docs/theory.md §13).
+
+    ``legit_budget`` and ``eaves_margin`` are relative to ``tr P_OP``, undefined
+    here: giving either is refused in one line.
+    """
+    from dataclasses import replace
+
+    from eavesguard.design.mu.unstable import design_unstable
+
+    spec = _spec(spec)
+    relative = [k for k, v in (("legit_budget", legit_budget), ("eaves_margin", eaves_margin))
+                if v is not None]
+    p = next(p for p in spec.plants if not p.stable)
+    if relative:
+        raise SpecError(f"{relative[0]} is relative to tr P_OP, which is undefined for the "
+                        f"unstable plant '{p.name}' (rho(A) = {p.spectral_radius:.6g}); give "
+                        "design.legit_max and design.horizon instead")
+    if spec.multi_plant:
+        raise SpecError(f"plant '{p.name}' is unstable: the design of an unstable plant takes "
+                        "one [plant], not [[plants]]")
+    settings = replace(spec.design, **{k: v for k, v in (("against", against),
+                                                         ("objective", objective))
+                                       if v is not None})
+    d = design_unstable(spec.plant, spec.channel, settings, noise=spec.encoding.noise)
+    return UnstableDesignResult(design=d, source=spec.source)
+
+
+def simulate_unstable_spec(spec: Spec, *, mu: float | None = None, paths: int | None = None,
+                           steps: int | None = None, seed: int | None = None,
+                           burn_in: int | None = None,
+                           key: str | None = None) -> UnstableSimulateResult:
+    """Monte Carlo of an unstable plant without overflow (docs/theory.md §13).
+
+    The user's steady error by its error recursion (``steps`` per path after
+    ``burn_in``), beside Lemma 2; the naive eavesdropper, the oracle and the
+    prior from the switch to ``[design] horizon``, beside their closed forms.
+    """
+    from eavesguard.models.eavesdroppers.unstable_table import simulate_unstable_attack
+    from eavesguard.models.expectations.steady import steady_state
+    from eavesguard.models.expectations.unstable import check_horizon
+    from eavesguard.models.montecarlo.unstable import simulate_user_error
+    from eavesguard.models.system.indicator import resolve_key
+
+    spec = _spec(spec)
+    spec.channel.require_iid("eavesguard simulate of an unstable plant")
+    sim, enc = spec.simulation, spec.encoding
+    mu = enc.mu if mu is None else as_probability(mu, "mu", low_open=False)
+    if mu is None:
+        raise SpecError("simulate needs a noise share: set encoding.mu or pass --mu")
+    seed = sim.seed if seed is None else seed
+    raw, key_source = (resolve_key(enc.key, seed)[0], "spec") if key is None and \
+        enc.key is not None else resolve_key(key, seed)
+    ch = spec.channel.nominal()
+    ss = steady_state(spec.plant, "paper" if enc.decoys else enc.noise)
+    T = check_horizon(ss, spec.design.horizon)
+    n = sim.paths if paths is None else paths
+    user = simulate_user_error(ss, gamma_bar=ch.gamma_bar, mu=mu, paths=n,
+                               steps=sim.steps if steps is None else steps,
+                               burn_in=sim.burn_in if burn_in is None else burn_in, seed=seed,
+                               key=raw)
+    eaves = simulate_unstable_attack(ss, gamma_e=ch.gamma_e, mu=mu, horizon=T, paths=n,
+                                     seed=seed, key=raw, mmse=False)
+    return UnstableSimulateResult(user=user, eaves=eaves, source=spec.source,
+                                  key_source=str(key_source))
 
 
 def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
@@ -249,6 +326,9 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
 
     spec = _spec(spec)
     channel_api(spec.channel).check_weight(spec)
+    if not spec.plant.stable:  # errors by their recursions, from the switch (§13)
+        return simulate_unstable_spec(spec, mu=mu, paths=paths, steps=steps, seed=seed,
+                                      burn_in=burn_in, key=key)
     kind = spec.simulation.detector if detector is None else detector
     n_steps = spec.simulation.steps if steps is None else as_positive_int(steps, "steps")
     h = _designed_h(spec, kind)

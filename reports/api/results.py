@@ -39,6 +39,17 @@ def _g(x: float | None) -> str:
     return "-" if x is None else f"{x:.6g}"
 
 
+def _analysis_line(a: Any) -> str:
+    """One plant's analysis in a line (an unstable plant's has no ``P_OP``, §13)."""
+    if not getattr(a, "stable", True):
+        J = "undefined (diverges)" if a.J is None else f"{a.J:.6g}"
+        return (f"{a.plant}: unstable (rho(A) = {a.spectral_radius:.6g}), J = {J} at mu = "
+                f"{a.mu:g} (mu_max = {a.mu_max:.6g}), oracle error at T = {a.horizon}: "
+                f"{a.oracle_error:.6g}; tr P_OP undefined (unstable plant)")
+    return (f"{a.plant}: J = {a.J:.6g}, J_e = {a.J_e:.6g} at mu = {a.mu:g} "
+            f"(tr P_OP = {a.trace_P_open_loop:.6g}, mu_OP = {a.mu_open_loop:.6g})")
+
+
 @dataclass(frozen=True, repr=False)
 class AnalyseResult(Display):
     """Steady-state analysis of every plant of a spec (:func:`eavesguard.analyse`).
@@ -66,9 +77,7 @@ class AnalyseResult(Display):
         return [t for a in self.plants for t in _tables.analysis_tables(a)]
 
     def __str__(self) -> str:
-        return "\n".join(f"{a.plant}: J = {a.J:.6g}, J_e = {a.J_e:.6g} at mu = {a.mu:g} "
-                         f"(tr P_OP = {a.trace_P_open_loop:.6g}, mu_OP = {a.mu_open_loop:.6g})"
-                         for a in self.plants)
+        return "\n".join(_analysis_line(a) for a in self.plants)
 
 
 @dataclass(frozen=True, repr=False)
@@ -325,3 +334,81 @@ class ReproduceResult(Display):
         rows = self.reproduction.rows
         agree = sum(r.agrees is True for r in rows)
         return f"{agree} of {len(rows)} paper values reproduced; written to {self.out}"
+
+
+@dataclass(frozen=True, repr=False)
+class UnstableDesignResult(Display):
+    """The design of a spec with an unstable plant (docs/theory.md §13).
+
+    Attributes
+    ----------
+    design : UnstableDesign
+        :mod:`eavesguard.design.mu.unstable`.
+    source : str
+        Where the spec came from.
+    """
+
+    design: Any
+    source: str
+
+    @property
+    def mu(self) -> float:
+        """The designed ``mu``."""
+        return self.design.mu
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: the design's fields and ``source``."""
+        return {**self.design.to_dict(), "source": self.source}
+
+    def tables(self) -> list[Table]:
+        """The quantities of the design, each naming the eavesdropper it holds against."""
+        return _tables.unstable_design_tables(self.design)
+
+    def __str__(self) -> str:
+        d = self.design
+        k = "" if d.decoys is None else f", K = {d.decoys}"
+        return (f"{d.plant}: unstable, mu = {d.mu:.6g}{k} against the {d.against} eavesdropper "
+                f"at T = {d.horizon} (J = {d.J:.6g} <= legit_max = {d.legit_max:g})")
+
+
+@dataclass(frozen=True, repr=False)
+class UnstableSimulateResult(Display):
+    """Monte Carlo of a spec with an unstable plant (docs/theory.md §13).
+
+    Attributes
+    ----------
+    user : UserErrorResult
+        The user's steady error by its error recursion, beside Lemma 2.
+    eaves : UnstableAttackTable
+        Naive, oracle and prior from the switch to the horizon, beside their closed forms.
+    source, key_source : str
+    """
+
+    user: Any
+    eaves: Any
+    source: str
+    key_source: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return {"stable": False, "user": dict(self.user.__dict__), "eaves": self.eaves.to_dict(),
+                "source": self.source, "key_source": self.key_source}
+
+    def tables(self) -> list[Table]:
+        """Monte Carlo beside the closed forms."""
+        u, t = self.user, self.eaves
+        rows: list[tuple[Any, ...]] = [
+            ("user J (error recursion)", u.mean, f"[{u.ci[0]:.6g}, {u.ci[1]:.6g}]",
+             "-" if u.analytic is None else u.analytic,
+             "heavy tail: interval unreliable" if u.heavy_tail else "Lemma 2")]
+        for r in t.rows:
+            rows.append((f"{r.eavesdropper} at s = {t.horizon}", r.at_horizon,
+                         f"+- {r.half_width[-1]:.3g}",
+                         "-" if r.analytic is None else float(r.analytic[-1]),
+                         f"growth {r.growth_rate:.4g} / step"))
+        return [("unstable plant: Monte Carlo", ("quantity", "Monte Carlo", "95% CI",
+                                                "closed form", "note"), rows)]
+
+    def __str__(self) -> str:
+        return (f"unstable plant: user J = {self.user.mean:.6g} (Monte Carlo) vs "
+                f"{self.user.analytic:.6g} (Lemma 2)")

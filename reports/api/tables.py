@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from eavesguard.models.expectations.analysis import Analysis
 
-__all__ = ["Table", "QUANTITY_HEADER", "seconds", "analysis_tables", "design_tables",
+__all__ = ["Table", "QUANTITY_HEADER", "UNDEFINED", "seconds", "analysis_tables",
+           "unstable_analysis_tables", "unstable_design_tables", "design_tables",
            "markov_design_tables", "threshold_tables",
            "simulate_tables", "MEANINGS", "transient_tables", "transient_rows",
            "transient_design_tables", "reproduce_tables", "attack_tables"]
@@ -38,8 +39,73 @@ def seconds(steps: float, dt: float | None) -> str:
     return text if dt is None else f"{text} ({steps * dt:.6g} s)"
 
 
+#: What ``analyse`` shows for a value that does not exist for an unstable plant.
+UNDEFINED = "undefined (unstable plant)"
+
+
+def unstable_analysis_tables(r: Any) -> list[Table]:
+    """``eavesguard analyse``'s table for an unstable plant (docs/theory.md §13)."""
+    T = r.horizon
+    rows: list[tuple[Any, ...]] = [
+        ("plant", r.plant, ""),
+        ("spectral radius rho(A)", r.spectral_radius, "unstable (>= 1)"),
+        ("growth rate rho(A)^2", r.growth_rate, "per step, of every unbounded error"),
+        ("tr P_bar", r.trace_P_bar, "sensor, a-posteriori (eq:pbar)"),
+        ("tr P_OP", UNDEFINED, "the state has no stationary law"),
+        ("gamma, gamma_bar, gamma_e", f"{r.gamma:g}, {r.gamma_bar:g}, {r.gamma_e:g}",
+         "dropout probabilities"),
+        ("mu", r.mu, "probability of sending noise" if r.decoys is None
+         else f"K/(K+1), K = {r.decoys} decoy tracks"),
+        ("J(mu)", "undefined (diverges: a rho(A)^2 >= 1)" if r.J is None else r.J,
+         "user: steady tr E[P] (Lemma 2)"),
+        ("mu_max", r.mu_max if r.mu_max >= 0 else "none (gamma_bar >= rho(A)^-2)",
+         "user bounded iff mu < mu_max"),
+    ]
+    if r.legit_max is not None:
+        rows.append(("legit_max", r.legit_max, "met" if r.within_budget else "NOT met"))
+    rows += [
+        ("horizon T", T, f"steps after the switch (at most {r.horizon_max} in float64)"),
+        ("tr Pi_T", r.trace_Pi[-1], "eavesdropper that received nothing"),
+        ("oracle error at T", r.oracle_error,
+         "told u_k: floor against i.i.d. noise; " + ("bounded" if r.oracle_bounded
+                                                     else "diverges")),
+    ]
+    if r.naive_error is not None:
+        rows.append(("naive error at T", r.naive_error, "trusts every packet: diverges"))
+    if r.decoy_floor is not None:
+        rows.append(("decoy floor L_lab(T)", r.decoy_floor,
+                     "certified: every eavesdropper without the key is above it"))
+    return [(f"plant {r.plant} (unstable)", QUANTITY_HEADER, rows)]
+
+
+def unstable_design_tables(d: Any) -> list[Table]:
+    """``eavesguard design``'s table for an unstable plant (docs/theory.md §13)."""
+    who = ("naive eavesdropper (trusts every packet)" if d.against == "naive" else
+           "certified floor L_lab(T): every eavesdropper without the key")
+    rows: list[tuple[Any, ...]] = [
+        ("plant", d.plant, f"unstable; tr P_OP {UNDEFINED}"),
+        ("against", d.against, who),
+        ("mu", d.mu, "designed" + ("" if d.decoys is None else f": K/(K+1), K = {d.decoys}")),
+        ("J(mu)", d.J, "user: steady tr E[P] (Lemma 2)"),
+        ("legit_max", d.legit_max, "the user's absolute budget"),
+        ("mu_max", d.mu_max, "user bounded iff mu < mu_max"),
+        ("horizon T", d.horizon, "steps after the switch at which the eavesdropper is judged"),
+        ("eavesdropper error at T", d.eaves_error, who),
+        ("oracle error at T", d.oracle_error, "told u_k: what a scheme-aware eavesdropper "
+         "approaches against i.i.d. noise; " + ("bounded" if d.oracle_bounded else "diverges")),
+        (d.objective, d.value, "objective at mu"),
+    ]
+    if d.certificate is not None:
+        c = d.certificate
+        rows.append(("user LMI tr X", c.trace_X, f"{c.solver} {c.status}; slack min eig "
+                     f"{c.min_eig:.2g} (relative); analytic J {c.J:.6g}"))
+    return [(f"plant {d.plant} (unstable): design", QUANTITY_HEADER, rows)]
+
+
 def analysis_tables(r: Analysis) -> list[Table]:
     """``eavesguard analyse``'s tables for one plant: the quantities, then per-state variances."""
+    if not getattr(r, "stable", True):  # an UnstableAnalysis (docs/theory.md §13)
+        return unstable_analysis_tables(r)
     lemma2, lemma3, losses = _WORDING[r.channel_model]
     rows: list[tuple[Any, ...]] = [("plant", r.plant, "")]
     if r.dt is not None:

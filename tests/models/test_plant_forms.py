@@ -82,6 +82,12 @@ def test_eg_plant_is_the_same_class_with_numpy_input():
     assert_allclose(p.Q[0, 0], -np.expm1(-1.0) / 2, rtol=1e-13, atol=0)
 
 
+def test_detectable_stabilisable_unstable_plant_is_accepted():
+    # docs/theory.md §13: the filter exists, P_OP does not
+    p = PlantSpec(A=[[1.2, 0.0], [0.0, 0.5]], C=[[1.0, 1.0]], Q=1.0, R=1.0)
+    assert not p.stable and p.spectral_radius == pytest.approx(1.2)
+
+
 # --- refusals that name the cause -------------------------------------------------------
 
 @pytest.mark.parametrize("A, C, Q, match", [
@@ -91,8 +97,6 @@ def test_eg_plant_is_the_same_class_with_numpy_input():
     # an unstable mode no noise reaches: the Riccati equation has no stabilising solution
     ([[1.2, 0.0], [0.0, 0.5]], [[1.0, 1.0]], [[0.0, 0.0], [0.0, 1.0]],
      r"\(A, Q\^\(1/2\)\) is not stabilisable: the mode\(s\) at eigenvalue 1.2 "),
-    # a detectable, stabilisable but unstable plant: the paper needs rho(A) < 1
-    ([[1.2, 0.0], [0.0, 0.5]], [[1.0, 1.0]], 1.0, "must be Schur stable"),
     # a stable mode with no noise: P_OP singular
     ([[0.5, 0.0], [0.0, 0.6]], [[1.0, 0.0]], [[1.0, 0.0], [0.0, 0.0]],
      r"reaches no part of the mode\(s\) at eigenvalue 0.6 "),

@@ -32,6 +32,11 @@ def run(args: argparse.Namespace) -> int:
     for r in result.plants:
         if r.nominal_note:
             print(f"note: {r.nominal_note}")
+        if not getattr(r, "stable", True):  # an UnstableAnalysis (docs/theory.md §13)
+            (_, header, rows), = analysis_tables(r)
+            print(format_table(rows, header=header))
+            print(f"verdict at mu = {r.mu:g}: {r.verdict}\n")
+            continue
         main, *more = analysis_tables(r)
         print(format_table(main[2], header=main[1]))
         for _, header, rows in more:
@@ -43,3 +48,4 @@ def run(args: argparse.Namespace) -> int:
               "(one that knows the scheme can ignore the packets, so it never does worse than "
               "open loop)\n")
     return 0
+
