@@ -31,6 +31,7 @@ from eavesguard.reports.document.context import Context, ReportOptions
 from eavesguard.reports.document.sections import attack
 from eavesguard.reports.document.sections import dynamics as dyn
 from eavesguard.reports.document.sections import steady as sections
+from eavesguard.reports.document.sections.jammer import section_jammer
 from eavesguard.reports.document.sections.transient import section_transient
 from eavesguard.reports.render.document import Block, Heading, Paragraph
 from eavesguard.reports.render.folder import (
@@ -51,6 +52,7 @@ SECTIONS = (("spec", sections.section_spec),
             ("detection", dyn.section_detection),
             ("closed_loop", dyn.section_closed_loop),
             ("transient", section_transient),
+            ("jammer", section_jammer),
             ("attack", attack.section_attack),
             ("limits", sections.section_limits),
             ("reproducibility", sections.section_reproducibility))

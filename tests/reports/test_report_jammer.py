@@ -40,3 +40,13 @@ def test_section_rates_and_omission(tmp_path: Path):
     ctx = Context(spec=spec, options=ReportOptions(paths=20), figdir=tmp_path)
     blocks, data = section_jammer(ctx)
     assert data == {"available": False} and "Omitted" in blocks[1].text
+
+
+def test_a_spec_with_one_attack_loss_rate_points_to_the_jam_command(tmp_path: Path):
+    """The sweep costs about a minute: the built-in example (one fixed gamma_bar) omits it
+    from the report and says how to get it."""
+    ctx = Context(spec=load_spec(None), options=ReportOptions(paths=20), figdir=tmp_path)
+    blocks, data = section_jammer(ctx)
+    assert data == {"available": False}
+    assert "eavesguard jam --attack-loss" in blocks[1].text
+    assert any("jammer" in n for n in ctx.notes)

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from eavesguard.models.system.interval import Interval
 from eavesguard.reports.document.context import Context
 from eavesguard.reports.render.document import Block, Figure, Heading, Paragraph, Table, fmt
 
@@ -44,6 +45,15 @@ def report_losses(spec: Any) -> np.ndarray:
     return np.linspace(g + 0.25 * (gb - g), gb, POINTS)
 
 
+def _asks_for_it(spec: Any) -> bool:
+    """Whether the spec models the jammer's choice of loss rate: an interval of attack loss
+    rates, or the eavesdropper's loss as a function of it (the sweep costs about a minute, so
+    a spec with one fixed rate does not pay for it)."""
+    ch = spec.channel
+    return (isinstance(ch.gamma_bar, Interval) or ch.gamma_e_passive is not None
+            or ch.gamma_e_table is not None)
+
+
 def section_jammer(ctx: Context) -> tuple[list[Block], dict]:
     """Delay and leakage against the jammer's loss rate for three detectors (module docstring)."""
     from eavesguard.models.base.errors import EavesguardError
@@ -54,6 +64,11 @@ def section_jammer(ctx: Context) -> tuple[list[Block], dict]:
     )
 
     spec, det = ctx.spec, ctx.spec.detector
+    if not _asks_for_it(spec):
+        return _skip(ctx, "the spec fixes the attack's loss rate (give channel.gamma_bar as an "
+                     "interval [lo, hi], or channel.gamma_e_passive / gamma_e_table, to report "
+                     "the jammer's choice; 'eavesguard jam --attack-loss LO:HI:N' computes it "
+                     "for any spec, about a minute on two cores)")
     if spec.multi_plant:
         return _skip(ctx, "it is for one plant")
     if det is None or det.pfa is None:
