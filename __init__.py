@@ -41,6 +41,7 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "simulate": ("eavesguard.reports.api.commands", "simulate"),
     "report": ("eavesguard.reports.api.report", "report"),
     "study": ("eavesguard.reports.api.commands", "study"),
+    "burst_study": ("eavesguard.reports.api.commands", "burst_study"),
     "reproduce": ("eavesguard.reports.api.commands", "reproduce"),
     "transient": ("eavesguard.reports.api.transient", "transient"),
     "jam": ("eavesguard.reports.api.jam", "jam"),

@@ -397,9 +397,9 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
     return StudyRun(study=result, source=spec.source, out=None if out is None else Path(out))
 
 
-def burst_study(spec: Spec, *, bursts: Any) -> Any:
+def burst_study(spec: Spec, *, bursts: Any, out: str | Path | None = None) -> Any:
     """Design ``mu`` over mean burst lengths of the user's channel at a fixed average loss
-    (docs/theory.md §10.6).
+    (docs/theory.md §10.6); ``eavesguard study SPEC --burst LO:HI:N [--out DIR]``.
 
     Parameters
     ----------
@@ -407,14 +407,27 @@ def burst_study(spec: Spec, *, bursts: Any) -> Any:
         A single-plant spec whose ``channel.gamma_bar`` is a Gilbert-Elliott chain.
     bursts : array_like or str
         Mean burst lengths in steps, or ``"LO:HI:N"``.
+    out : path, optional
+        Also write the folder of the sweep (``report.html``, ``report.md``, ``data.json``,
+        ``figures/bursts.png``), atomically, as :func:`study` does.
 
     Returns
     -------
-    design.markov_study.BurstSweep
+    eavesguard.design.studies.burst_sweep.BurstSweep
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> sweep = eg.burst_study(eg.Spec.from_toml("examples/bursty.toml"), bursts="1:6:3")
+    >>> [round(p.burst, 1) for p in sweep.points]
+    [1.0, 3.5, 6.0]
     """
     from eavesguard.design.studies.burst_sweep import burst_sweep
+    from eavesguard.reports.render.folder import check_out
 
     spec = _spec(spec)
+    if out is not None:
+        check_out(out)  # before the computation
     channel_api(spec.channel).check_weight(spec)
     if isinstance(bursts, str):
         parts = bursts.split(":")
@@ -427,8 +440,13 @@ def burst_study(spec: Spec, *, bursts: Any) -> Any:
             raise SpecError(f"burst lengths must be LO:HI:N with 1 <= LO < HI and N >= 2; got "
                             f"{bursts!r}")
         bursts = np.linspace(lo, hi, num)
-    return burst_sweep(spec.plant, spec.channel, spec.design, bursts=np.asarray(bursts, float),
-                       noise=spec.encoding.noise)
+    sweep = burst_sweep(spec.plant, spec.channel, spec.design, bursts=np.asarray(bursts, float),
+                        noise=spec.encoding.noise)
+    if out is not None:
+        from eavesguard.reports.document.build import write_burst_study
+
+        write_burst_study(out, sweep, spec)
+    return sweep
 
 
 def _axis(value: Any, spec: Spec, name: str) -> np.ndarray:

@@ -205,3 +205,54 @@ def write_study(out: Path | str, result: Any, spec: Any) -> list[str]:
                                figures=[f"figures/{name}"])
 
     return write_folder(out, build)
+
+
+def write_burst_study(out: Path | str, sweep: Any, spec: Any) -> list[str]:
+    """Write the folder of a burst-length sweep: its figure, ``report.md``/``.html``, ``data.json``.
+
+    Parameters
+    ----------
+    out : path
+        Folder (written atomically, as :func:`write_folder`).
+    sweep : design.studies.burst_sweep.BurstSweep
+        The sweep (docs/theory.md §10.6).
+    spec : Spec
+        Its spec.
+    """
+    import numpy as np
+
+    from eavesguard.reports.render.document import Figure, Table, fmt
+    from eavesguard.reports.render.figures import burst_sweep_figure
+
+    tr = sweep.trace_P_open_loop
+    ok = [p for p in sweep.points if p.mu is not None]
+
+    def build(tmp: Path) -> list[str]:
+        (tmp / "figures").mkdir()
+        name = "bursts.png"
+        figures = []
+        if ok:
+            burst_sweep_figure(tmp / "figures" / name, burst=np.array([p.burst for p in ok]),
+                               J_ratio=np.array([p.J / tr for p in ok]),
+                               J_e_ratio=np.array([p.J_e / tr for p in ok]),
+                               mu=np.array([p.mu for p in ok]), iid_burst=sweep.iid_burst)
+            figures = [f"figures/{name}"]
+        rows = tuple((fmt(p.burst), fmt(p.p_gb), fmt(p.p_bg), fmt(p.mu), fmt(p.J), fmt(p.J_e),
+                      p.binding or "infeasible") for p in sweep.points)
+        blocks: list[Block] = [
+            Heading("eavesguard burst-length study", 1),
+            Paragraph(f"Spec {spec.source}, plant {sweep.plant}: the design of mu against the "
+                      f"mean burst length of the user's channel at the same average loss "
+                      f"{fmt(sweep.mean_loss)} (bad share {fmt(sweep.bad_share)}; burst "
+                      f"{fmt(sweep.iid_burst)} is the i.i.d. channel). J_e is the naive "
+                      "eavesdropper's."),
+            Table(("mean burst", "p_gb", "p_bg", "mu", "J", "J_e", "binding"), rows)]
+        if figures:
+            blocks.append(Figure(figures[0], "J, J_e and mu against the mean burst length",
+                                 "burst sweep"))
+        data = {"burst_study": sweep.to_dict(), "source": spec.source,
+                "versions": package_versions()}
+        return write_documents(tmp, blocks, data, title="eavesguard burst-length study",
+                               figures=figures)
+
+    return write_folder(out, build)

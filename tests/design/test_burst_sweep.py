@@ -48,3 +48,26 @@ def test_study_command_sweeps_bursts(capsys):
     code, _, err = run_cli(capsys, "study", "examples/bursty.toml")
     assert_one_line_error(code, err, "eavesguard study without --burst does not support")
     assert load_spec("examples/bursty.toml").channel.model == "gilbert-elliott"
+
+
+def test_the_burst_study_is_public_and_writes_its_out_folder(tmp_path, capsys):
+    """eg.burst_study is the function behind `study --burst`; both write the same folder."""
+    import json
+
+    import eavesguard as eg
+
+    spec = eg.Spec.from_toml("examples/bursty.toml")
+    sweep = eg.burst_study(spec, bursts="1:6:3", out=tmp_path / "api")
+    data = json.loads((tmp_path / "api" / "data.json").read_text())
+    assert [p["burst"] for p in data["burst_study"]["points"]] == \
+        [p.burst for p in sweep.points]
+    assert (tmp_path / "api" / "figures" / "bursts.png").stat().st_size > 0
+    code, out, err = run_cli(capsys, "study", "examples/bursty.toml", "--burst", "1:6:3",
+                             "--out", str(tmp_path / "cli"))
+    assert code == 0, err
+    cli = json.loads((tmp_path / "cli" / "data.json").read_text())
+    for a, b in zip(cli["burst_study"]["points"], data["burst_study"]["points"], strict=True):
+        assert a["burst"] == b["burst"] and a["binding"] == b["binding"]
+        assert a["mu"] == pytest.approx(b["mu"], rel=1e-12, abs=0)
+        assert a["J"] == pytest.approx(b["J"], rel=1e-12, abs=0)
+    assert "burst" in (tmp_path / "cli" / "report.md").read_text()

@@ -42,7 +42,7 @@ def _burst(spec, args: argparse.Namespace) -> int:
     from eavesguard.reports.api.commands import burst_study
     from eavesguard.reports.cli.output import format_table, print_json
 
-    sweep = burst_study(spec, bursts=args.burst)
+    sweep = burst_study(spec, bursts=args.burst, out=args.out)
     if args.json:
         print_json({**sweep.to_dict(), "source": spec.source})
         return 0

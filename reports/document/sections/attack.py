@@ -151,7 +151,8 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
     name = "attack_after_switch.png"
     figures_attack.error_after_switch(
         ctx.figure(name), s=s, series=series, certificate=tab.certificate_steps[dec],
-        trace_open_loop=tr, title=f"plant {ctx.spec.plant.name}: {dec}, after the switch")
+        labelled=tab.labelled_steps[dec], trace_open_loop=tr,
+        title=f"plant {ctx.spec.plant.name}: {dec}, after the switch")
     ratios = _ratios(tab)
     W = {nz: v["window"] for nz, v in tab.windows.items()}
     W["decoy"] = W.get(dec)
