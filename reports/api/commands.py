@@ -372,7 +372,7 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
     StudyRun
     """
     from eavesguard.design.studies.channel_grid import max_workers, run_study
-    from eavesguard.reports.document.build import write_study
+    from eavesguard.reports.document.studies import write_study
     from eavesguard.reports.progress import progress_bar
     from eavesguard.reports.render.folder import check_out
 
@@ -443,7 +443,7 @@ def burst_study(spec: Spec, *, bursts: Any, out: str | Path | None = None) -> An
     sweep = burst_sweep(spec.plant, spec.channel, spec.design, bursts=np.asarray(bursts, float),
                         noise=spec.encoding.noise)
     if out is not None:
-        from eavesguard.reports.document.build import write_burst_study
+        from eavesguard.reports.document.studies import write_burst_study
 
         write_burst_study(out, sweep, spec)
     return sweep

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from eavesguard.models.base.choices import Against
 from eavesguard.models.base.errors import InfeasibleDesignError
 from eavesguard.reports.document.context import ReportOptions
 from eavesguard.reports.render.document import (
@@ -104,7 +105,7 @@ def _designs(spec: Any, api: Any) -> tuple[list[Block], dict]:
         blocks.append(Paragraph("No design: the spec gives no design.legit_max (the user's "
                                 "absolute budget)."))
         return blocks, {"skipped": "no design.legit_max"}
-    for against in ("naive", "certified"):
+    for against in (Against.NAIVE, Against.CERTIFIED):
         try:
             res = api.design_unstable_spec(spec, against=against)
         except InfeasibleDesignError as exc:
