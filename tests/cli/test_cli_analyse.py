@@ -165,6 +165,7 @@ def test_options_are_not_abbreviated_and_extras_name_the_command(capsys):
     assert_one_line_error(code, err, "unrecognized arguments: --js (see 'eavesguard analyse")
 
 
+@pytest.mark.slow
 def test_a_closed_pipe_is_not_an_error():
     """'eavesguard study ... --json | head -1' (megabytes of output) ends quietly, status 0."""
     exe = Path(sys.executable).with_name("eavesguard")

@@ -36,6 +36,7 @@ def test_every_line_fits_100_columns(capsys, monkeypatch, example, command):
     assert len(widest) <= 100, widest
 
 
+@pytest.mark.slow
 def test_robust_design_table_is_wide_with_wide(capsys):
     """Today's layout stays available: ``--wide`` prints the meaning on one line."""
     example = next(p for p in EXAMPLES if p.name == "robust.toml")

@@ -36,6 +36,7 @@ def test_same_key_same_table(capsys):
     assert outs[0] == outs[1]
 
 
+@pytest.mark.slow
 def test_cli_workers_equal_in_process(capsys):
     argv = ("attack", *SMALL, "--noise", "paper", "--eavesdroppers", "naive,mmse", "--json")
     local = run_cli(capsys, *argv)[1]

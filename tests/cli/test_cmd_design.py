@@ -67,6 +67,7 @@ def test_text_output_names_the_binding_constraint(capsys):
     assert "certificate J_upper" in out and "detector threshold" not in out
 
 
+@pytest.mark.slow
 def test_robust_spec_reports_worst_case(capsys):
     code, out, _ = run_cli(capsys, "design", str(DATA / "robust.toml"), "--json")
     data = json.loads(out)

@@ -14,6 +14,7 @@ from conftest import one_error_line
 FAST = ["--paths", "200", "--threshold-paths", "500"]
 
 
+@pytest.mark.slow
 def test_report_default_spec(tmp_path, capsys):
     out = tmp_path / "r"
     assert main(["report", "--out", str(out), *FAST]) == 0
@@ -22,6 +23,7 @@ def test_report_default_spec(tmp_path, capsys):
     assert (out / "figures" / "j_vs_mu.png").is_file()
 
 
+@pytest.mark.slow
 def test_report_json_and_replacing_an_earlier_report(tmp_path, capsys):
     out = tmp_path / "r"
     assert main(["report", "--out", str(out), *FAST, "--seed", "5", "--json"]) == 0
@@ -34,6 +36,7 @@ def test_report_json_and_replacing_an_earlier_report(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]  # no temporary left over
 
 
+@pytest.mark.slow
 def test_same_seed_gives_the_same_report(tmp_path, capsys):
     """Every number of the report, Monte Carlo included, is reproduced by its seed: the
     indicator key of the report's simulations is derived from the seed when the spec has none."""
@@ -49,6 +52,7 @@ def test_same_seed_gives_the_same_report(tmp_path, capsys):
     assert "derived from the root seed" in sampled("a")[0]["indicator_key"]
 
 
+@pytest.mark.slow
 def test_report_spec_file(tmp_path, capsys):
     from eavesguard.models.system.spec import paper_example_path
 
@@ -60,6 +64,7 @@ def test_report_spec_file(tmp_path, capsys):
     assert data["spec"]["source"] == spec
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cmd", ["report", "reproduce"])
 def test_unwritable_out(tmp_path, capsys, cmd):
     f = tmp_path / "file"
@@ -98,6 +103,7 @@ def test_report_requires_out(capsys):
     assert "--out" in one_error_line(capsys)
 
 
+@pytest.mark.slow
 def test_reproduce(tmp_path, capsys):
     out = tmp_path / "p"
     assert main(["reproduce", "--out", str(out), "--paths", "200"]) == 0
@@ -109,6 +115,7 @@ def test_reproduce(tmp_path, capsys):
     assert {r["key"] for r in rows} >= {"trace_P_bar", "mu_op_0.3", "detection_delay"}
 
 
+@pytest.mark.slow
 def test_sigterm_during_the_write_leaves_no_temporary_folder(tmp_path):
     """A real SIGTERM to a real `eavesguard report` process while it writes."""
     import signal
@@ -164,6 +171,7 @@ def test_report_folder_modes_follow_the_umask(tmp_path):
                     "r/report.md": 0o640}
 
 
+@pytest.mark.slow
 def test_detector_without_pfa_or_h_is_a_note_not_an_abort(tmp_path, capsys):
     from eavesguard.models.system.spec import paper_example_path
     text = paper_example_path().read_text().replace("pfa = 0.01", "")

@@ -9,6 +9,7 @@ from eavesguard.models.detection.drift import critical_loss
 from conftest import assert_one_line_error, run_cli
 
 
+@pytest.mark.slow
 def test_threshold_prints_delay_against_the_loss_rate_and_the_critical_rate(capsys):
     code, out, err = run_cli(capsys, "threshold", "--method", "exact", "--attack-loss",
                              "0.3:0.5:3")

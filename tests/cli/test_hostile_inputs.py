@@ -228,6 +228,7 @@ def test_booleans_are_not_numbers(paper_spec, section, key):
 _UNSHIPPED = re.compile(r"SPEC section|SPEC §|\.\./shared|docs/theory\.md")
 
 
+@pytest.mark.slow
 def test_no_user_facing_string_cites_the_spec_or_unshipped_docs():
     """String literals that are not docstrings (messages, help, report text) in the package."""
     found = []

@@ -158,6 +158,7 @@ def test_certified_multiplant_is_the_brute_force(objective, how):
                                                                   for p in d.plants)
 
 
+@pytest.mark.slow
 def test_a_slow_plant_scans_far_and_stops_at_the_bound():
     """rho(A) = 0.995: many K within the budget; the bound stops the scan, same K as all."""
     A = np.array([[0.995, 0.05], [0.0, 0.9]])
@@ -211,6 +212,7 @@ def test_cli_bad_against_input_is_one_line_exit_2(capsys, argv, match):
     assert re.search(match, err), err
 
 
+@pytest.mark.slow
 def test_eaves_share_in_a_spec_file(tmp_path, capsys):
     text = open("examples/paper.toml").read().replace(
         'objective = "difference"', 'objective = "difference"\nagainst = "certified"\n'

@@ -47,6 +47,7 @@ def spec():
     return load_spec(DATA / "multiplant.toml")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("objective, aggregate, budget", [
     # budget binds; interior optimum of the worst plant; budget 1 binds at mu = 1 - 1e-9;
     # interior (pseudo-concave min); interior of the possibly multimodal relative sum

@@ -65,6 +65,7 @@ def test_paper_plant_optimum_equals_brute_force(paper_plant, paper_ss, gamma_e, 
     assert d.verification["passed"]
 
 
+@pytest.mark.slow
 def test_random_plants_optimum_equals_brute_force():
     rng = np.random.default_rng(2024)
     done = 0
@@ -257,6 +258,7 @@ def test_lmi_outer_search_agrees_with_analytic_and_brute_force(paper_plant, pape
     assert any("LMI outer search" in n for n in d.notes)
 
 
+@pytest.mark.slow
 def test_lmi_outer_search_random_plant_and_counts_one_compilation_per_problem():
     from eavesguard.design.lmi import problems as lmi_mod
 

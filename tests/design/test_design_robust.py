@@ -144,6 +144,7 @@ def test_robust_infeasible_margin_names_the_interval(paper_plant):
         design_mu(paper_plant, ChannelSpec(0.2, 0.5, [0.2, 0.9]), DesignSpec(eaves_margin=0.2))
 
 
+@pytest.mark.slow
 @settings(max_examples=12, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 3),

@@ -61,6 +61,7 @@ def _brute_force(d, channel, design):
     return best
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES)
 def test_joint_optimum_beats_a_brute_force_grid_and_is_feasible(designs, case):
     d, channel, design = designs[case]
@@ -174,6 +175,7 @@ def test_design_transient_text(capsys, designs):
     assert "gain of the joint design" in out and "note: h sits at the bottom" in out
 
 
+@pytest.mark.slow
 def test_python_api_equals_the_commands_json(tmp_path, capsys):
     import eavesguard as eg
 

@@ -86,6 +86,7 @@ def _grid_chains(box, points):
     return [GilbertElliott(*v) for v in itertools.product(*axes)]
 
 
+@pytest.mark.slow
 def test_vertex_certificates_hold_on_a_dense_grid_of_the_intervals(paper_ss):
     user = GilbertElliott([0.3, 0.45], 1.0, [0.02, 0.1], [0.1, 0.4])
     eav = GilbertElliott(0.1, [0.7, 0.95], [0.05, 0.2], [0.2, 0.5])

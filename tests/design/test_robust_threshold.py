@@ -14,6 +14,7 @@ from eavesguard.models.detection.shiryaev import DetectorParameters
 from eavesguard.models.system.spec import load_spec
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["mixture", "glr"])
 def test_exact_false_alarms_meet_the_target_and_agree_with_simulation(kind):
     attack, pfa, paths = 300, 0.02, 20_000

@@ -145,6 +145,7 @@ def issue_like_plant():
     return random_stable_plant(rng, 4)
 
 
+@pytest.mark.slow
 def test_issue_example_is_designed_not_refused():
     # the issue's phenomenon on a plant of our own: gamma_bar in [0.4062, 0.5844],
     # gamma_e in [0.3681, 0.8556], budget 0.9

@@ -131,6 +131,7 @@ def test_gamma_bar_not_above_gamma_is_rejected(paper_plant):
         run_study(paper_plant, gamma_bar=[0.2, 0.5], gamma_e=GE, gamma=0.2)
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_raises(paper_plant):
     addr = f"tcp://127.0.0.1:{_free_port()}"
     with pytest.raises(StudyClusterError, match="cannot reach the Dask scheduler"):
@@ -153,6 +154,7 @@ def test_cli_json_inprocess_and_scheduler_agree(cluster, capsys, inprocess):
     assert local["mu"][-1] == [None] * len(GE)  # infeasible cells are null
 
 
+@pytest.mark.slow
 def test_cli_workers_equals_inprocess(capsys):
     assert main(["study", *GRID, "--json"]) == 0
     local = json.loads(capsys.readouterr().out)
@@ -163,6 +165,7 @@ def test_cli_workers_equals_inprocess(capsys):
         assert dask[key] == local[key]
 
 
+@pytest.mark.slow
 def test_cli_out_writes_heatmaps_and_report(tmp_path, capsys):
     from test_report import _flatten, check_html, numbers_shown, strict_json
 
@@ -253,6 +256,7 @@ gamma_e = 0.3
     assert "this spec has 2 plants" in one_error_line(capsys)
 
 
+@pytest.mark.slow
 def test_cli_unreachable_scheduler(capsys):
     addr = f"tcp://127.0.0.1:{_free_port()}"
     assert main(["study", *GRID, "--scheduler", addr, "--timeout", "1"]) == 2

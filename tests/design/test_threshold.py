@@ -100,6 +100,7 @@ def test_stated_grid_errors_are_honest_against_enumeration():
     assert worst_pfa > 1e-5 and worst_mean > 5e-4       # the check is not vacuous
 
 
+@pytest.mark.slow
 def test_sampled_and_exact_false_alarm_curves_agree(paper_detector):
     h = np.array([0.3, 0.6, 0.9, 0.99])
     sampled = false_alarm_curve(h, **PAPER, kappa=5e-6, attack_time=700, paths=20_000, seed=3,
@@ -318,6 +319,7 @@ def _sci(x: float, digits: int) -> str:
     return f"{mant}e{int(exp)}"
 
 
+@pytest.mark.slow
 def test_readme_numbers_are_current(paper_detector):
     q = _quoted()
     text = _prose()

@@ -40,6 +40,7 @@ def table(paper_ss):
                            steps=260, burn_in=60, seed=11, key=KEY, window=16, hypotheses=16)
 
 
+@pytest.mark.slow
 def test_oracle_matches_analytic(table, paper_ss):
     for nz in table.noises:
         c = table.cell(nz, "oracle")
@@ -179,6 +180,7 @@ def test_a_row_does_not_depend_on_the_other_rows(paper_ss):
         assert len(vals) == 1, (nm, vals)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("noise", ["paper", "decoy:2"])
 def test_gate_level_is_the_best_on_the_pilot(paper_ss, noise):
     """The threshold the table runs is the argmin of the pilot errors, each level computed

@@ -74,6 +74,7 @@ def test_tracks_is_the_labelled_floor_paper_plant(paper_ss, channel):
         settling_steps(paper_ss, K, channel) for K in (1, 3))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("channel", [0.3, BURSTY], ids=["iid", "gilbert-elliott"])
 def test_tracks_steady_state_is_the_steady_labelled_floor(paper_ss, channel):
     """Past 60 steps L_lab(s) is its limit to 1e-9 on this plant: the steady L_lab itself

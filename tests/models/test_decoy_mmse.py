@@ -79,6 +79,7 @@ def _run_filter(model, times, packets, steps):
     return out[0, 0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant, K, seed", [("paper", 2, 0), ("paper", 1, 1), ("paper", 3, 2),
                                             ("random", 2, 3)])
 def test_filter_equals_brute_force_bayes(paper_ss, plant, K, seed):
@@ -135,6 +136,7 @@ def test_decoy_window_limit(paper_ss):
                         window=63)
 
 
+@pytest.mark.slow
 def test_decoy_sizes_are_the_lowest_pilot_error_found(paper_ss):
     """The joint choice against pilot errors computed here, one size at a time.
 

@@ -82,6 +82,7 @@ def test_log_space_filter_equals_the_explicit_forward_algorithm():
     assert np.all(np.isfinite(L_tiny)) and L_tiny.max() > 600
 
 
+@pytest.mark.slow
 def test_sampled_exact_and_independent_false_alarms_agree():
     model = hmm_detector_model(BEFORE, AFTER, kappa=KAPPA)
     run = simulate_hmm_pre_change(model, paths=40_000, steps=STEPS,

@@ -177,6 +177,7 @@ def test_a_just_inside_the_scale_is_analysed(capsys):
 
 # --- a Gilbert-Elliott eavesdropper that loses every packet ---------------------------------
 
+@pytest.mark.slow
 def test_an_eavesdropper_that_never_receives_is_named_as_the_cause(tmp_path, capsys):
     text = _sub(BURSTY, r"^gamma_e = \{ model = \"gilbert-elliott\", loss = \[0\.1, 0\.9\]",
                 'gamma_e = { model = "gilbert-elliott", loss = [1, 1]')

@@ -156,6 +156,7 @@ def _best_agreement(predictions, bits):
     return int(np.maximum(agree, count - agree).max())
 
 
+@pytest.mark.slow
 def test_not_reproducible_from_numpy_seeded_with_small_integers():
     mu, paths, count, seeds = 0.5, 8, 64, 1 << 16
     bits = KeyedIndicator(KEY_A, mu).noise_mask(range(paths), 0, count)

@@ -182,6 +182,7 @@ def test_settling_steps_paper_plant_and_rtol(paper_ss):
 
 # -- the worst case over a channel interval -------------------------------------------------------
 
+@pytest.mark.slow
 def test_worst_over_interval_equals_a_dense_grid(random3_ss):
     box = Interval(0.05, 0.6)
     value, at = worst_labelled_floor(random3_ss, 2, box)

@@ -53,6 +53,7 @@ def test_ill_conditioned_plant_has_accurate_trace_P_OP():
     assert float(ss.traces.traces(np.array([1.0]), np.eye(5))[0]) == pytest.approx(ref, rel=1e-8)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("channel", [ChannelSpec(0.1, 0.5, 0.4),
                                      ChannelSpec(0.1, [0.45, 0.5], [0.3, 0.6])])
 def test_ill_conditioned_plant_designs_where_brute_force_is_feasible(channel):

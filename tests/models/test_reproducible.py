@@ -121,6 +121,7 @@ def test_cli_text_prints_the_random_key_and_how_to_repeat(capsys):
     assert f"--seed 5 --key {hexkey}" in out and len(bytes.fromhex(hexkey)) == KEY_BYTES
 
 
+@pytest.mark.slow
 def test_cli_workers_runs_on_dask_with_the_same_numbers(capsys):
     pytest.importorskip("distributed")
     base = json.loads(run_cli(capsys, "simulate", *SMALL)[1])

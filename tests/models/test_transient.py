@@ -63,6 +63,7 @@ def runs():
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES)
 def test_per_step_means_match_monte_carlo(runs, case):
     exact, mc = runs[case]
@@ -98,6 +99,7 @@ def test_exposed_steps_and_false_alarms_match_the_simulated_alarms(runs, case):
     assert abs(false.mean() - p) <= Z * np.sqrt(max(p, 1.0 / tau.size) / tau.size)
 
 
+@pytest.mark.slow
 def test_false_alarm_cost_matches_monte_carlo_with_and_without_encoding():
     """Many false alarms (large h): the user's extra pre-attack error, paired paths."""
     kw = {**PAPER_DETECTION, "kappa": 1e-2, "h": 0.2, "attack_time": 150}
@@ -166,6 +168,7 @@ def test_without_noise_the_user_does_not_depend_on_the_alarm():
     np.testing.assert_allclose(legit_traces(stream, ss, 0.0)[0], traj.trace_legit, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_grid_error_estimate_covers_a_finer_grid():
     plant, kw, steps = _kw("paper-200")
     ss = steady_state(plant, "paper")

@@ -109,6 +109,7 @@ def test_user_error_recursion_against_lemma_2(ss_iid):
                             seed=3, key=KEY)
 
 
+@pytest.mark.slow
 def test_mmse_at_a_long_horizon_is_finite_and_meets_the_oracle(ss_iid):
     # s up to 400: G_j's spread is ~ 1.44^400 = 1e63, beyond a relative definiteness test;
     # the filter still runs, and late on it tells every noise packet apart (the oracle)

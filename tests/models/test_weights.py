@@ -109,6 +109,7 @@ def test_design_meets_the_weighted_budgets_and_is_optimal(A, W, Wm, outer):
     assert Je - J >= best - 1e-9 * top
 
 
+@pytest.mark.slow
 def test_robust_design_certificate_bounds_the_weighted_truth_at_the_corners():
     doc = _doc(A2, ["pos"])
     doc["channel"] = {"gamma": 0.2, "gamma_bar": [0.45, 0.55], "gamma_e": [0.25, 0.35]}
@@ -196,6 +197,7 @@ def _bursty(W):
     return dataclasses.replace(spec, plants=(dataclasses.replace(spec.plants[0], W=W),))
 
 
+@pytest.mark.slow
 def test_bursty_channels_weight_linearly_and_their_certificates_bound_the_weighted_truth():
     """Gilbert-Elliott channels (coupled Lyapunov equations and LMIs, §10): the weights
     e1 e1' and e2 e2' add up to the unweighted J, J_e and tr P_OP; each weighted design's

@@ -61,6 +61,7 @@ def _cli_json(capsys, *argv) -> dict:
     return json.loads(out)
 
 
+@pytest.mark.slow
 def test_design_from_toml_equals_design_json(capsys):
     path = EXAMPLES / "paper_detection.toml"
     result = eg.design_scheme(eg.Spec.from_toml(path))
@@ -72,6 +73,7 @@ def test_design_from_toml_equals_design_json(capsys):
     assert result.mu == cli["mu"] and "mu = " in str(result)
 
 
+@pytest.mark.slow
 def test_design_overrides_are_the_flags(capsys):
     spec = eg.Spec.from_toml(EXAMPLES / "paper.toml")
     result = eg.design_scheme(spec, legit_budget=0.95, objective="relative")
@@ -282,6 +284,7 @@ def test_import_eavesguard_and_analyse_stay_light():
     assert res.stdout.split() == [repr(eg.analyse(eg.Spec.from_toml()).plants[0].J), "[]"]
 
 
+@pytest.mark.slow
 def test_the_wrapped_results_json_holds_every_field():
     """MuDesign, ThresholdDesign, SimulationResult, StudyResult: to_dict from the fields."""
     spec = eg.Spec.from_toml(EXAMPLES / "paper_detection.toml")
@@ -298,6 +301,7 @@ def test_the_wrapped_results_json_holds_every_field():
                                                              "mse_legit_se", "mse_eaves_se"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv, heavy", [
     (["analyse"], ("cvxpy", "matplotlib", "dask")),
     (["threshold", "--h", "0.5", "--method", "exact"], ("cvxpy", "matplotlib", "dask")),

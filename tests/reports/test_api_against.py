@@ -54,6 +54,7 @@ def _same(api: dict, cli: dict) -> None:
         assert api[key] == cli[key], key
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", [None, "examples/robust.toml", "examples/bursty.toml",
                                   "examples/multiplant.toml"])
 def test_eg_design_against_certified_equals_the_cli_json(capsys, path):
@@ -104,6 +105,7 @@ def test_a_gilbert_elliott_spec_with_every_against(capsys, against):
         assert d["certificate"] == "labelled"
 
 
+@pytest.mark.slow
 def test_a_decoy_spec_is_designed_over_whole_K(tmp_path, capsys):
     path = _write(tmp_path)
     code, out, err = run_cli(capsys, "design", str(path), "--no-threshold", "--json")
@@ -115,12 +117,14 @@ def test_a_decoy_spec_is_designed_over_whole_K(tmp_path, capsys):
     assert api.decoys == K and api.mu == d["mu"]
 
 
+@pytest.mark.slow
 def test_a_decoy_spec_with_gilbert_elliott_channels_is_designed_over_whole_K(tmp_path):
     spec = eg.Spec.from_toml(_write(tmp_path, gamma_bar=GE_USER))
     d = eg.design_scheme(spec, threshold=False).design
     assert d.decoys is not None and d.mu == pytest.approx(d.decoys / (d.decoys + 1), abs=1e-15)
 
 
+@pytest.mark.slow
 def test_the_whole_K_is_the_best_admissible_decoy_count(tmp_path):
     """Against every K whose share lies in the feasible interval, by the naive objective."""
     from eavesguard.models.expectations.steady import (

@@ -107,6 +107,7 @@ def report(tmp_path_factory):
     return out, result
 
 
+@pytest.mark.slow
 def test_files_exist_and_are_listed(report):
     out, result = report
     for name in ("report.md", "report.html", "data.json"):
@@ -168,6 +169,7 @@ def test_data_json_has_spec_seeds_and_versions(report):
     assert "| simulation seed, closed loop path | 2026 |" in md
 
 
+@pytest.mark.slow
 def test_report_threshold_is_the_design_threshold_by_default(tmp_path):
     """With no --threshold-paths the report designs h as `eavesguard design` does."""
     from eavesguard.design.mu.design import design_mu
@@ -184,6 +186,7 @@ def test_report_threshold_is_the_design_threshold_by_default(tmp_path):
     assert data["threshold"]["seed"] == spec.detector.seed == d.threshold.seed
 
 
+@pytest.mark.slow
 def test_multi_plant_report_names_the_binding_plant(tmp_path):
     from eavesguard.design.mu.design import design_mu
 
@@ -200,6 +203,7 @@ def test_multi_plant_report_names_the_binding_plant(tmp_path):
     assert f"{d.binding} constraint binds (plant {d.binding_plant})" in md
 
 
+@pytest.mark.slow
 def test_robust_report_plots_the_worst_case_curves(tmp_path, paper_plant):
     """Interval channels: j_vs_mu shows J at the worst gamma_bar and the dense worst J_e."""
     from eavesguard.design.mu.design import design_mu
@@ -308,6 +312,7 @@ def test_failure_midway_leaves_out_untouched(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_failure_keeps_the_previous_report(tmp_path, monkeypatch, report):
     import shutil
 
@@ -342,6 +347,7 @@ def test_unwritable_parent_is_a_spec_error(tmp_path):
         build_report(load_spec(None), f, SMALL)
 
 
+@pytest.mark.slow
 def test_spec_without_detector_degrades_and_says_so(tmp_path):
     spec = dataclasses.replace(load_spec(None), detector=None)
     result = build_report(spec, tmp_path / "r", SMALL)
@@ -352,6 +358,7 @@ def test_spec_without_detector_degrades_and_says_so(tmp_path):
     check_html(tmp_path / "r" / "report.html")
 
 
+@pytest.mark.slow
 def test_failed_threshold_design_degrades_and_says_so(tmp_path):
     spec = load_spec(None)
     spec = dataclasses.replace(spec, detector=dataclasses.replace(spec.detector, pfa=1e-7))

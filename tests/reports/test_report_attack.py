@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from eavesguard.models.eavesdroppers.decoys import certificate_steady
 from eavesguard.models.system.spec import load_spec
@@ -13,6 +14,7 @@ from eavesguard.reports.document.sections.attack import DECOY_GRID, section_atta
 from eavesguard.reports.render.document import Figure, Heading, Table
 
 
+@pytest.mark.slow
 def test_section_table_figures_and_data(tmp_path: Path, paper_ss):
     ctx = Context(spec=load_spec(None), options=ReportOptions(paths=40), figdir=tmp_path)
     blocks, data = section_attack(ctx)

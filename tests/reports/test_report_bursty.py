@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from conftest import run_cli
 
 
+@pytest.mark.slow
 def test_bursty_report_shows_the_measured_iid_false_alarms(tmp_path, capsys):
     out = tmp_path / "rep"
     code, _, err = run_cli(capsys, "report", "examples/bursty.toml", "--out", str(out),

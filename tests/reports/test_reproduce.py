@@ -52,6 +52,7 @@ def rep():
 
 
 # Printed values of the paper (sec:relative, sec:examples), re-typed here from the LaTeX source.
+@pytest.mark.slow
 @pytest.mark.parametrize("key, printed", [
     ("spectral_radius", 0.7562), ("trace_P_bar", 0.0114), ("trace_P_noise", 0.0502),
     ("trace_P_open_loop", 0.0388), ("mu_op_0.7", 0.7178), ("mu_op_0.5", 0.7125),
@@ -210,6 +211,7 @@ def test_monte_carlo_rows(rep):
     assert_allclose(rep.row("eaves_after_noise").computed, np.trace(P_n), rtol=1e-9, atol=0)
 
 
+@pytest.mark.slow
 def test_write_reproduction(tmp_path, rep):
     from test_report import _flatten, check_html, numbers_shown, strict_json
 

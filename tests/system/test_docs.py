@@ -18,6 +18,7 @@ def python_blocks(path: Path) -> list[str]:
     return FENCE.findall(path.read_text(encoding="utf-8"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["README.md", "docs/api.md"])
 def test_python_examples_run(name, monkeypatch):
     monkeypatch.chdir(ROOT)  # the examples name files as seen from the repository root

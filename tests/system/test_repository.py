@@ -189,6 +189,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
     return None
 
 
+@pytest.mark.slow
 def test_no_module_imports_another_in_a_circle():
     graph = import_graph()
     dynamics = graph["eavesguard.reports.document.sections.dynamics"]
