@@ -407,5 +407,7 @@ def guarantee_table(g: Any) -> Table:
     else:
         rows.append(("certified decoys (every eavesdropper without the key)", "-",
                      c.get("infeasible", "not available")))
+    # the guarantee that holds leads: certified, then measured, then naive
+    rows = [rows[-1], *rows[1:-1], rows[0]]
     return (f"eavesdroppers at the design (error / tr P_OP; user J = {g.J / tr:.4f} tr P_OP)",
             ("eavesdropper", "error/trP_OP", "what it means"), rows)

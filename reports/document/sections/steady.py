@@ -423,20 +423,23 @@ def section_limits(ctx: Context) -> tuple[list[Block], dict]:
 def summary(data: dict[str, Any]) -> tuple[list[Block], dict]:
     """The headline numbers, read from the sections' data."""
     des, det, cl = data.get("design", {}), data.get("detection", {}), data.get("closed_loop", {})
-    rows: list[tuple[str, Any, str]] = []
+    # the guarantee that holds leads: the certified decoy design, then the designed mu with
+    # the measured scheme-aware eavesdropper, and the paper's naive eavesdropper last
+    rows: list[tuple[str, Any, str]] = _certified_rows(des)
     if "mu" in des:
         bp = des.get("binding_plant")
         why = (f"{des['binding']} constraint binds" + (
             f" (plant {bp})" if bp is not None and len(des.get("plants") or ()) > 1 else "")
             if des.get("against", "naive") == "naive" else des["binding"])
         rows += [("designed mu", des["mu"], why),
-                 ("J / tr P_OP", des["J_ratio"], "user, at most the budget"),
-                 ("naive eavesdropper J_e / tr P_OP", des["J_e_ratio"],
+                 ("J / tr P_OP", des["J_ratio"], "user, at most the budget")]
+        rows += _measured_rows(data.get("attack", {}))
+        rows += [("naive eavesdropper J_e / tr P_OP", des["J_e_ratio"],
                   "the paper's eavesdropper (trusts every packet) at the designed mu; above "
                   "one: confidential against the naive eavesdropper only")]
     else:
         rows.append(("designed mu", None, des.get("infeasible", "design not available")))
-    rows += _guarantee_rows(des, data.get("attack", {}))
+        rows += _measured_rows(data.get("attack", {}))
     stats = det.get("statistics")
     if stats:
         thr = det.get("threshold", {})
@@ -452,28 +455,32 @@ def summary(data: dict[str, Any]) -> tuple[list[Block], dict]:
     return [Heading("Summary"), table(rows)], out
 
 
-def _guarantee_rows(des: dict[str, Any], att: dict[str, Any]) -> list[tuple[str, Any, str]]:
-    """The measured MMSE eavesdropper at the designed mu and the certified decoy design."""
-    rows: list[tuple[str, Any, str]] = []
+def _measured_rows(att: dict[str, Any]) -> list[tuple[str, Any, str]]:
+    """The measured MMSE eavesdropper at the designed mu (the attack section's cell)."""
     at = att.get("at_designed_mu")
-    if at:
-        rows.append(("MMSE eavesdropper / tr P_OP, measured", at["ratio"],
-                     f"knows the scheme, {at['encoding']} at mu = {fmt(at['mu'])}; 95 % CI "
-                     f"[{fmt(at['ci_ratio'][0])}, {fmt(at['ci_ratio'][1])}]; gets "
-                     f"{fmt(at['gain'])} of the user's gain over open loop"))
+    if not at:
+        return []
+    return [("MMSE eavesdropper / tr P_OP, measured", at["ratio"],
+             f"knows the scheme, {at['encoding']} at mu = {fmt(at['mu'])}; 95 % CI "
+             f"[{fmt(at['ci_ratio'][0])}, {fmt(at['ci_ratio'][1])}]; gets "
+             f"{fmt(at['gain'])} of the user's gain over open loop")]
+
+
+def _certified_rows(des: dict[str, Any]) -> list[tuple[str, Any, str]]:
+    """The certified decoy design: its K, the user's J and the labelled floor."""
     cert = des.get("certified") or {}
     if "decoys" in cert:
-        rows += [("certified decoys K", cert["decoys"],
-                  f"every eavesdropper without the key (labelled floor); mu = K/(K+1) = "
-                  f"{fmt(cert['mu'])}"),
-                 ("certified J / tr P_OP", cert["J_ratio"], "user with K decoys"),
-                 ("certified floor L_lab / tr P_OP", cert["floor_ratio"],
-                  "no eavesdropper without the key does better"),
-                 ("certified eavesdropper share bound", cert["eaves_share_bound"],
-                  "at most this share of the user's gain, for any eavesdropper without the key")]
-    elif cert:
-        rows.append(("certified decoys K", None, cert.get("infeasible", "not available")))
-    return rows
+        return [("certified decoys K", cert["decoys"],
+                 f"every eavesdropper without the key (labelled floor); mu = K/(K+1) = "
+                 f"{fmt(cert['mu'])}"),
+                ("certified J / tr P_OP", cert["J_ratio"], "user with K decoys"),
+                ("certified floor L_lab / tr P_OP", cert["floor_ratio"],
+                 "no eavesdropper without the key does better"),
+                ("certified eavesdropper share bound", cert["eaves_share_bound"],
+                 "at most this share of the user's gain, for any eavesdropper without the key")]
+    if cert:
+        return [("certified decoys K", None, cert.get("infeasible", "not available"))]
+    return []
 
 
 def intro_text(ctx: Context) -> str:
