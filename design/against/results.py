@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any
 
+from eavesguard.models.base.validation import present
+
 __all__ = ["AgainstDesign", "GUARANTEE", "CERTIFICATE"]
 
 GUARANTEE = {
@@ -112,9 +114,11 @@ class AgainstDesign:
     def __str__(self) -> str:
         tr = self.trace_P_open_loop
         if self.against == "certified":
-            eve = f"labelled floor {self.certified_eaves_error / tr:.3f} tr P_OP"
+            floor = present(self.certified_eaves_error, "certified_eaves_error")
+            eve = f"labelled floor {floor / tr:.3f} tr P_OP"
         else:
-            eve = f"measured MMSE eavesdropper {self.eaves_error / tr:.3f} tr P_OP"
+            error = present(self.eaves_error, "eaves_error")
+            eve = f"measured MMSE eavesdropper {error / tr:.3f} tr P_OP"
         return (f"AgainstDesign({self.against}: {self.encoding}, mu = {self.mu:.4g}, "
                 f"J = {self.J / tr:.3f} tr P_OP, {eve})")
 
