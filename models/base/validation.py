@@ -132,7 +132,8 @@ def as_real(value: object, name: str, *, expected: str = "a number") -> float:
     try:
         return float(value)
     except OverflowError:
-        raise SpecError(f"{name} must be {expected}; got {_describe_int(int(value))}, beyond "
+        whole = int(math.trunc(value))
+        raise SpecError(f"{name} must be {expected}; got {_describe_int(whole)}, beyond "
                         f"double precision (at most {FLOAT_MAX:.2g})") from None
 
 
