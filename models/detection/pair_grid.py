@@ -46,7 +46,9 @@ PAIR_GRID = 256
 class PairRecursion(Protocol):
     """What :class:`PairGrid` needs from a detector with two recursions."""
 
-    start: tuple[float, float]
+    @property
+    def start(self) -> tuple[float, float]:
+        """The pair of statistics before the first observation."""
 
     def step(self, x1: np.ndarray, x2: np.ndarray, lam: bool) -> tuple[np.ndarray, np.ndarray]:
         """Both recursions after one observation ``lam`` (1: packet received)."""

@@ -51,10 +51,10 @@ def _llrs(gamma: float, losses: tuple[float, float]) -> tuple[tuple[float, float
                  for g in losses)
 
 
-def _grid(gamma: float, losses: object) -> tuple[float, tuple[float, float]]:
+def _grid(gamma: float, losses: tuple[float, float]) -> tuple[float, tuple[float, float]]:
     gamma = as_probability(gamma, "channel.gamma")
     try:
-        lo, hi = (float(v) for v in losses)  # type: ignore[union-attr]
+        lo, hi = (float(v) for v in losses)
     except (TypeError, ValueError):
         raise SpecError(f"the robust detectors need two loss rates [lo, hi]; got {losses!r}") \
             from None
@@ -216,6 +216,7 @@ class GridGLR:
 def robust_detector(kind: str, *, gamma: float, losses: tuple[float, float], kappa: float,
                     threshold: float | None = None) -> MixtureShiryaev | GridGLR:
     """A robust detector by name: ``"mixture"`` or ``"glr"``."""
+    d: MixtureShiryaev | GridGLR
     if kind == "mixture":
         d = MixtureShiryaev(gamma, losses, kappa)
     elif kind == "glr":
