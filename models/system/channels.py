@@ -146,7 +146,8 @@ class ChannelSpec:
         chains = self.loss_chains()
         if chains is None:
             return self
-        return ChannelSpec(*(c.mean_loss for c in chains))
+        before, after, eaves = chains
+        return ChannelSpec(before.mean_loss, after.mean_loss, eaves.mean_loss)
 
     def user_chains(self) -> tuple[GilbertElliott, GilbertElliott]:
         """The user's chain before and from the attack (one state, two parameter sets).
