@@ -276,7 +276,8 @@ class _Chunk:
             self.alarmed = np.zeros((nb, B), dtype=bool)
             self.tau = np.full((nb, B), -1, dtype=np.int64)
         self.dt = dt = np.float64 if direct else _INNOVATION_DTYPE
-        self.Fw = None if cfg.W_factor is None else np.asarray(cfg.W_factor, dtype=dt)
+        self.Fw: np.ndarray | None = (None if cfg.W_factor is None
+                                      else np.asarray(cfg.W_factor, dtype=dt))
         self.A, self.G, self.L_noise = (np.asarray(M, dtype=dt)
                                         for M in (cfg.A, cfg.G_innov, cfg.L_noise))
         self.S = np.zeros((4 if direct else 3, n, nb, B), dtype=dt)
