@@ -58,6 +58,7 @@ from scipy.special import logit
 from eavesguard.models.base.errors import SpecError
 from eavesguard.models.base.validation import as_positive_int, as_probability, present
 from eavesguard.models.detection.log_odds_grid import LogOddsGrid
+from eavesguard.models.detection.pair_grid import PairGrid
 from eavesguard.models.detection.shiryaev import DetectorParameters
 from eavesguard.models.expectations.steady import SteadyState
 from eavesguard.models.expectations.trajectory import sensor_covariances
@@ -164,7 +165,8 @@ def check_horizon(attack_time: int, steps: int) -> tuple[int, int]:
 def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: float, h: float,
                  attack_time: int, steps: int, grid: int = TRANSIENT_GRID,
                  Sigma0: np.ndarray | None = None, sensor: str = "steady",
-                 attack_loss: float | None = None, detector_grid: object = None) -> AlarmStream:
+                 attack_loss: float | None = None,
+                 detector_grid: LogOddsGrid | PairGrid | None = None) -> AlarmStream:
     """Propagate the user's covariance jointly with the detector's grid state.
 
     Parameters
@@ -235,8 +237,8 @@ def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: floa
                        kappa=params.kappa, gamma=params.gamma, gamma_bar=params.gamma_bar)
 
 
-def _propagate(g: LogOddsGrid, v: np.ndarray, X: np.ndarray, A: np.ndarray, Q: np.ndarray,
-               Ps: np.ndarray, q: np.ndarray, pmf: np.ndarray, surv: np.ndarray,
+def _propagate(g: LogOddsGrid | PairGrid, v: np.ndarray, X: np.ndarray, A: np.ndarray,
+               Q: np.ndarray, Ps: np.ndarray, q: np.ndarray, pmf: np.ndarray, surv: np.ndarray,
                alarm_mom: np.ndarray, surv_mom: np.ndarray) -> None:
     """Steps ``k = 2 ..`` of the joint recursion of the module docstring (in place)."""
     N, n = X.shape[0], A.shape[0]
