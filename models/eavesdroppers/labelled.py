@@ -369,7 +369,7 @@ def _worst_interval(ss, K, box: Interval, grid: int) -> WorstLabelledFloor:
 
 
 def _worst_box(ss, K, chain: GilbertElliott, grid: int) -> WorstLabelledFloor:
-    ranges = []
+    ranges: list[tuple[float, float]] = []
     for f in _GE_FIELDS:
         v = getattr(chain, f)
         ranges.append((v.lo, v.hi) if isinstance(v, Interval) else (v, v))
@@ -379,7 +379,8 @@ def _worst_box(ss, K, chain: GilbertElliott, grid: int) -> WorstLabelledFloor:
         vals = [r[0] for r in ranges]
         for i, xi in zip(free, x, strict=True):
             vals[i] = float(np.clip(xi, *ranges[i]))
-        return GilbertElliott(*vals, name=chain.name)
+        loss_good, loss_bad, p_gb, p_bg = vals
+        return GilbertElliott(loss_good, loss_bad, p_gb, p_bg, name=chain.name)
 
     def value(x: np.ndarray) -> float:
         try:
