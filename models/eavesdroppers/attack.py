@@ -167,7 +167,8 @@ class _BlockDraws:
         self.decoy = [_generator(cfg.seed, block, _ROLE_DECOY, j) for j in range(1, K + 1)]
         self.x_prev = self.plant.standard_normal((size, n)) @ cfg.L_state.T  # x_s(-1)
         self.gamma_e = cfg.gamma_e
-        self.state = None  # the eavesdropper's channel state (Gilbert-Elliott), once drawn
+        # the eavesdropper's channel state (Gilbert-Elliott), once drawn
+        self.state: np.ndarray | None = None
 
     def batch(self, count: int) -> _Draws:
         P, n, m = self.size, self.n, self.m
