@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from eavesguard.models.base.errors import SpecError
-from eavesguard.models.base.validation import as_positive_int, as_probability
+from eavesguard.models.base.validation import as_positive_int, as_probability, present
 from eavesguard.models.expectations.steady import SteadyState, legit_error_trace
 from eavesguard.models.linalg.factor import psd_factor
 from eavesguard.models.montecarlo.stats import mean_ci
@@ -129,7 +129,8 @@ def simulate_user_error(ss: SteadyState, *, gamma_bar: float, mu: float, paths: 
             total += np.einsum("pi,pi->p", e, e)
     per_path = total / (steps - burn_in)
     mean, se, ci = mean_ci(per_path)
-    return UserErrorResult(mean=mean, se=float(se), ci=ci,
+    # paths >= 2: the standard error and the interval exist
+    return UserErrorResult(mean=mean, se=present(se, "se"), ci=present(ci, "ci"),
                            analytic=float(legit_error_trace(ss, gb, m)),
                            heavy_tail=bool(a * rho ** 4 >= 1.0), paths=paths, steps=steps,
                            burn_in=burn_in, seed=int(seed), key_fingerprint=keyed.fingerprint)
