@@ -196,10 +196,10 @@ def naive_error_series(ss: SteadyState, gamma_e: float, mu: float, steps: int) -
         N = A @ N @ A.T
     out = np.empty(steps)
     for s in range(steps):
-        j = np.arange(s)
-        w = (1.0 - gamma_e) * gamma_e ** j  # last packet j steps before (losses since)
+        ago = np.arange(s)
+        w = (1.0 - gamma_e) * gamma_e ** ago  # last packet ago steps before (losses since)
         out[s] = (gamma_e ** s * pi[s]
-                  + np.sum(w * ((1.0 - mu) * pi[j] + mu * (pi[s] + noise[j]))))
+                  + np.sum(w * ((1.0 - mu) * pi[ago] + mu * (pi[s] + noise[ago]))))
     return out
 
 
