@@ -149,7 +149,7 @@ def check_attack_size(*, paths: int, steps: int, n: int, m: int, decoys: Sequenc
                                 **memory_args)
     total = sum(parts.values())
     if total > MAX_MEMORY_BYTES:
-        big = max(parts, key=parts.get)
+        big = max(parts, key=parts.__getitem__)
         head = (f"the attack table needs about {total / 2**30:.3g} GiB of memory (most of it "
                 f"{big}: {parts[big] / 2**30:.3g} GiB), above the limit of "
                 f"{MAX_MEMORY_BYTES / 2**30:g} GiB; ")
