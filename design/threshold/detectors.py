@@ -190,13 +190,13 @@ def design_detector(kind: str, detector: DetectorSpec, channel: ChannelSpec,
     gamma = channel.gamma.nominal if isinstance(channel.gamma, Interval) else channel.gamma
     if kind == "shiryaev":
         gb = channel.gamma_bar
-        note = ()
+        note: tuple[str, ...] = ()
         if isinstance(gb, Interval):
             gb = gb.nominal
             note = (f"shiryaev detector designed for the midpoint gamma_bar = {gb:g} of "
                     "channel.gamma_bar",)
-        kw = {} if grid is None else {"grid": grid}
-        t = threshold_design(detector, gamma=gamma, gamma_bar=gb, **kw)
+        t = threshold_design(detector, gamma=gamma, gamma_bar=gb,
+                             grid=DEFAULT_GRID if grid is None else grid)
         how = ("h given" if t.target_pfa is None else
                f"h designed for pfa = {t.target_pfa:g} ({t.method}: false alarms {t.pfa:.4g})")
         return shiryaev_detector(gamma=gamma, gamma_bar=gb, kappa=detector.kappa, h=t.h,
