@@ -30,6 +30,7 @@ import numpy as np
 
 from eavesguard.models.base.choices import Against, Objective
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
+from eavesguard.models.base.validation import present
 from eavesguard.models.eavesdroppers.labelled import labelled_floor_series
 from eavesguard.models.expectations.steady import (
     SteadyState,
@@ -102,7 +103,8 @@ def user_certificate(ss: SteadyState, a: float) -> UserLyapunovCertificate:
     S = X - a * (A @ X @ A.T + Q) - (1 - a) * P
     prob = cp.Problem(cp.Minimize(cp.trace(X)), [0.5 * (S + S.T) >> 0])
     info = solve_problem(prob, what="the user's Lyapunov LMI (unstable plant)")
-    Xv = 0.5 * (X.value + X.value.T)
+    Xs = present(X.value, "the solution of the solved LMI")
+    Xv = 0.5 * (Xs + Xs.T)
     slack = Xv - a * (A @ Xv @ A.T + Q) - (1 - a) * P
     eig = float(np.linalg.eigvalsh(0.5 * (slack + slack.T))[0] / max(np.linalg.norm(Xv), 1e-300))
     J = float(legit_error_trace(ss, a, 0.0))  # gamma_bar = a, mu = 0 gives the same a
