@@ -350,7 +350,9 @@ def simulate_unstable_attack(ss: SteadyState, *, gamma_e: float, mu: float, hori
             sq[(dname, "naive")][k] = np.sum((x - naive_d) ** 2, axis=1)
             sq[(dname, "labelled")][k] = np.sum((x - last.mean(axis=1)) ** 2, axis=1)
             sq[(dname, "prior")][k] = np.sum(x ** 2, axis=1)
-    analytic = {"prior": prediction_traces(ss, T + 1)[1:]}
+    # "prior" for every column; the other analytic series per (column, eavesdropper)
+    analytic: dict[str | tuple[str, str], np.ndarray] = {
+        "prior": prediction_traces(ss, T + 1)[1:]}
     if iid:
         analytic[("iid", "naive")] = naive_error_series(ss, ge, m, T + 1)[1:]
         analytic[("iid", "oracle")] = oracle_error_series(ss, ge, m, T + 1)[1:]
