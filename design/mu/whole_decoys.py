@@ -61,14 +61,14 @@ def decoy_range(lo: float, hi: float) -> tuple[int, int]:
     return k_lo, k_hi
 
 
-def best_decoy_count(value: Callable[[np.ndarray], np.ndarray], mu_star: float, lo: float,
-                     hi: float, *, unimodal: bool = True) -> int:
+def best_decoy_count(value: Callable[[np.ndarray], np.ndarray | float], mu_star: float,
+                     lo: float, hi: float, *, unimodal: bool = True) -> int:
     """The decoy count ``K`` whose share ``K / (K + 1)`` maximises ``value`` on ``[lo, hi]``.
 
     Parameters
     ----------
     value : callable
-        The (aggregated) objective at an array of shares ``mu``.
+        The (aggregated) objective at an array of shares ``mu`` (a float for one share).
     mu_star : float
         The continuous optimum in ``[lo, hi]``.
     lo, hi : float
