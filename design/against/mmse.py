@@ -31,6 +31,7 @@ from eavesguard.models.eavesdroppers.table import (
     simulate_attack,
 )
 from eavesguard.models.expectations.steady import SteadyState
+from eavesguard.models.system.indicator import parse_key
 from eavesguard.models.system.interval import Interval
 
 from .certified import certified_objective, certified_search, floor_worst, user_error_worst
@@ -185,7 +186,7 @@ def design_mmse_search(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_b
     order = _decoy_order(k_star, k_max) if k_star else []
     runner = _Runner(ss, gamma_e=ge, gamma_bar_at=0.5 if gb_at is None else gb_at, run=run,
                      progress=progress, total=len(order) + 2 * grid - 1)
-    pilot = dict(gamma_e=ge, key=key, seed=seed, steps=steps, burn_in=burn_in, paths=paths)
+    pilot_key = parse_key(key)  # the bytes the measured runs parse the key into
     target = (1.0 - eaves_epsilon) * tr
 
     def measured(noise: str, mu: float) -> dict:
@@ -197,7 +198,8 @@ def design_mmse_search(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_b
 
     cands: list[dict] = []
     if order:  # decoys from the certified optimum outward (docs/theory.md §5.5)
-        sizes = choose_decoy_sizes(ss, f"decoy:{k_star}", mu=0.5, **pilot)
+        sizes = choose_decoy_sizes(ss, f"decoy:{k_star}", mu=0.5, gamma_e=ge, key=pilot_key,
+                                   seed=seed, steps=steps, burn_in=burn_in, paths=paths)
         runner.sizes["decoy"] = {"window": sizes["window"], "hypotheses": sizes["hypotheses"]}
         J_of = user_error_worst(ss, gamma_bar, np.array([k / (k + 1.0) for k in order]))[0]
         for k, J in zip(order, J_of, strict=True):
@@ -205,7 +207,9 @@ def design_mmse_search(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_b
             if k > k_star and certified_objective(objective, tr, J) < best:
                 continue  # no eavesdropper does worse than open loop: K cannot win
             cands.append(measured(f"decoy:{k}", 0.5))
-    runner.sizes["matched"] = {"window": choose_window(ss, "matched", mu=mu_max, **pilot)[0]}
+    window, _ = choose_window(ss, "matched", mu=mu_max, gamma_e=ge, key=pilot_key, seed=seed,
+                              steps=steps, burn_in=burn_in, paths=paths)
+    runner.sizes["matched"] = {"window": window}
     mus = list(np.linspace(mu_max / grid, mu_max, grid))
     first = [measured("matched", m) for m in mus]
     i = int(np.argmax([c["objective"] for c in first]))
@@ -291,5 +295,5 @@ def design_mmse(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_budget: 
                                                       int(c["encoding"].split(":")[1])
                                                       if ":" in c["encoding"] else 0, c["mu"]))),
         paths=paths, steps=steps, seed=seed, seconds=found["seconds"],
-        larger_run=None if larger is None else tuple(larger),
+        larger_run=None if larger is None else (larger[0], larger[1]),
         larger_run_seconds=found["larger_run_seconds"])
