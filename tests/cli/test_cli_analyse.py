@@ -94,6 +94,7 @@ def test_warning_is_one_line_and_run_continues(tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_console_script_runs_without_cvxpy_or_matplotlib():
     """analyse must start fast: it imports neither cvxpy nor matplotlib."""
     code = ("import sys; from eavesguard.reports.cli import main; "
@@ -107,6 +108,7 @@ def test_console_script_runs_without_cvxpy_or_matplotlib():
     assert json.loads(res.stdout)["mu"] == 0.8
 
 
+@pytest.mark.slow
 def test_installed_entry_point():
     exe = Path(sys.executable).with_name("eavesguard")
     if not exe.exists():

@@ -42,6 +42,7 @@ def default_json():
     return code, json.loads(buf.getvalue())
 
 
+@pytest.mark.slow
 def test_default_json_designs_mu_and_h(default_json, paper_spec):
     code, data = default_json
     assert code == 0

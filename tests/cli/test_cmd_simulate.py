@@ -76,6 +76,7 @@ def test_shiryaev_detection_statistics(capsys):
     assert d["J_inside_ci"] is None  # no closed form for a random alarm time
 
 
+@pytest.mark.slow
 def test_text_table_and_progress_bar(capsys):
     code, out, err = run_cli(capsys, "simulate", "--paths", "4096", "--steps", "500",
                              "--key", KEY, "--progress")

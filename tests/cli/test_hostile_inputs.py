@@ -110,6 +110,7 @@ def test_symmetry_check_of_a_huge_covariance_does_not_overflow(tmp_path):
 
 # --- tiny plants, 400-digit integers, --timeout inf, report --paths 1e30 ----------
 
+@pytest.mark.slow
 def test_tiny_plant_is_analysed_correctly(tmp_path, capsys):
     """A = 1e-300 I: the plant forgets at once, P_OP = Q, P_bar = (Q^-1 + R^-1)^-1 (closed form)."""
     tiny = PAPER.replace("A = [[0.5, 0.1], [0.4, 0.6]]", "A = [[1e-300, 0.0], [0.0, 1e-300]]")
@@ -245,6 +246,7 @@ def test_no_user_facing_string_cites_the_spec_or_unshipped_docs():
     assert not found
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv", [("analyse",), ("analyse", "--json"), ("design",),
                                   ("simulate", "--help"), ("simulate", "--paths", "1024",
                                                             "--steps", "120", "--json")])

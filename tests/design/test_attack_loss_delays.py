@@ -41,6 +41,7 @@ def _simulated_delays(g, *, attack_time, steps, paths, seed):
     return tau
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("g", [0.4, 0.3])
 def test_exact_delay_at_another_loss_rate_agrees_with_simulation(g):
     attack, horizon, paths = 200, 3400, 3000

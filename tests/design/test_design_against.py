@@ -91,6 +91,7 @@ def test_the_paper_example_numbers(paper_ss):
         (tr - d.certified_eaves_error) / (tr - d.J), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_certified_interval_is_the_brute_force_over_a_dense_box():
     """Robust: K from the brute force over K x a dense grid of (gamma_bar, gamma_e)."""
     spec = load_spec("examples/robust.toml")
@@ -107,6 +108,7 @@ def test_certified_interval_is_the_brute_force_over_a_dense_box():
     assert d.certified_eaves_error <= floor_of(0, K) + 1e-12  # the computed worst is lower
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path, budget", [("examples/robust.toml", 0.9),
                                           ("examples/robust.toml", 0.85)])
 def test_every_interval_design_meets_its_budget_on_the_whole_box(path, budget):
@@ -256,6 +258,7 @@ def test_mmse_design_budget_below_J0_says_so(paper_ss):
         design_mmse(paper_ss, eaves_epsilon=0.1, **{**RUN, "legit_budget": 0.5})
 
 
+@pytest.mark.slow
 def test_cli_design_certified_json(capsys):
     code, out, err = run_cli(capsys, "design", "--against", "certified", "--json")
     assert code == 0, err
@@ -267,6 +270,7 @@ def test_cli_design_certified_json(capsys):
     assert d["mu"] == pytest.approx(d["decoys"] / (d["decoys"] + 1))
 
 
+@pytest.mark.slow
 def test_cli_design_certified_text(capsys):
     code, out, err = run_cli(capsys, "design", "--against", "certified")
     assert code == 0, err

@@ -52,6 +52,7 @@ PAPER_CASES = [  # (gamma_e, objective, budget): the paper plant, gamma_bar = 0.
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gamma_e, objective, budget", PAPER_CASES)
 def test_paper_plant_optimum_equals_brute_force(paper_plant, paper_ss, gamma_e, objective,
                                                 budget):
@@ -165,6 +166,7 @@ def test_infeasible_messages(paper_plant, paper_ss):
         design_mu(paper_plant, ch, DesignSpec(eaves_margin=0.5))
 
 
+@pytest.mark.slow
 def test_relative_objective_is_pseudo_concave_on_random_plants():
     # design/mu/outer.py: sign of d/dmu (J_e / J) changes at most once (from + to -)
     rng = np.random.default_rng(3)
@@ -180,6 +182,7 @@ def test_relative_objective_is_pseudo_concave_on_random_plants():
             assert s[0] > 0
 
 
+@pytest.mark.slow
 def test_jordan_block_plant_uses_the_fallback_and_matches_brute_force():
     plant = PlantSpec(A=[[0.7, 1.0], [0.0, 0.7]], C=np.eye(2), Q=0.01, R=0.01, name="jordan")
     ss = steady_state(plant)
@@ -189,6 +192,7 @@ def test_jordan_block_plant_uses_the_fallback_and_matches_brute_force():
     assert abs(d.mu - mu_ref) < 1e-4 and d.certificate.valid
 
 
+@pytest.mark.slow
 def test_matched_noise_design(paper_plant):
     ss = steady_state(paper_plant, "matched")
     design = DesignSpec(legit_budget=0.95)
@@ -235,6 +239,7 @@ def test_detector_without_target_designs_no_threshold(paper_plant):
 
 # ---- the LMI-driven outer search (design_mu(..., outer="lmi")) ----------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gamma_e, objective", [(0.7, "difference"), (0.5, "difference"),
                                                 (0.3, "difference"), (0.3, "relative")])
 def test_lmi_outer_search_agrees_with_analytic_and_brute_force(paper_plant, paper_ss, gamma_e,

@@ -87,6 +87,7 @@ def independent_eaves_bound(ss, ge, mu):
     return float(np.trace(Y.value)) * s
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("objective", ["difference", "relative"])
 def test_robust_mu_maximises_the_certified_worst_case(objective):
     spec = load_spec(DATA / "robust.toml")

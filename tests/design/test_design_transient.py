@@ -153,6 +153,7 @@ def _spec(tmp_path, budget=0.9, window=100, pfa=0.05):
     return str(path)
 
 
+@pytest.mark.slow
 def test_transient_command_json_keys_and_figure(tmp_path, capsys):
     code, out, _ = run_cli(capsys, "transient", _spec(tmp_path), "--json", "--mu", "0.7",
                            "--h", "0.02")

@@ -109,6 +109,7 @@ def test_vertex_certificates_hold_on_a_dense_grid_of_the_intervals(paper_ss):
     assert worst < -1e-4
 
 
+@pytest.mark.slow
 def test_robust_design_meets_the_constraints_over_the_box(paper_plant, paper_ss):
     user = {**USER, "loss": [[0.3, 0.45], 1.0], "p_bg": [0.15, 0.25]}
     eav = {**EAVES, "loss": [0.1, [0.85, 0.95]]}
@@ -129,6 +130,7 @@ def test_infeasible_budget_says_which_constraint(paper_plant):
         design_mu(paper_plant, ChannelSpec(PRE, USER, EAVES), DesignSpec(legit_budget=0.5))
 
 
+@pytest.mark.slow
 def test_design_command_on_the_bursty_example(capsys):
     import json
     code, out, _ = run_cli(capsys, "design", "examples/bursty.toml", "--json", "--no-threshold")

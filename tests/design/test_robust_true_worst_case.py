@@ -104,6 +104,7 @@ def check_against_brute_force(plant, gb, ge, design, noise="paper"):
     return d
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("objective, budget", [("difference", 0.9), ("relative", 0.95)])
 def test_interior_minimum_of_J_e_designed_to_the_brute_force_optimum(objective, budget):
     plant = issue_like_plant()

@@ -75,6 +75,7 @@ def test_exact_grid_matches_enumeration_of_all_sequences(gamma, gamma_bar, kappa
     assert ref.sum() > 0.05          # the case exercises alarms
 
 
+@pytest.mark.slow
 def test_stated_grid_errors_are_honest_against_enumeration():
     """pfa_error and delay_mean_error are estimates (N vs N/2, N/4 cells), not bounds; the
     true error against all 2^13 sequences must stay within 10x of them (seen: within 1.4x)."""
@@ -125,6 +126,7 @@ def test_other_channel_sampled_vs_exact():
     assert exact.pfa[0] > 0.005
 
 
+@pytest.mark.slow
 def test_designed_h_meets_target_in_independent_resimulation(paper_detector):
     target = 0.05
     d = threshold_design(paper_detector, **PAPER, pfa=target, paths=4000, seed=1)
@@ -205,6 +207,7 @@ def test_bayes_bound_holds_under_the_prior():
     assert short.unknown[0] > 0.4 and short.pfa_upper[0] > short.pfa[0] + 0.3
 
 
+@pytest.mark.slow
 def test_bayes_simulation_matches_exact_prior_propagation():
     h = np.array([0.02, 0.1, 0.4])
     sim = bayes_risk_curve(h, **PAPER, kappa=0.01, paths=3000, horizon=2500, seed=12)

@@ -147,6 +147,7 @@ def _small(ss, **kw):
     return simulate_attack(ss, **args)
 
 
+@pytest.mark.slow
 def test_same_seed_same_table_any_chunking(paper_ss):
     a = _small(paper_ss, blocks_per_task=1)
     b = _small(paper_ss, blocks_per_task=3, processes=2)
@@ -169,6 +170,7 @@ def test_in_process_and_a_dask_local_cluster_give_the_same_table(paper_ss, clust
     assert all(a[0] < b[0] for a, b in zip(calls, calls[1:], strict=False))
 
 
+@pytest.mark.slow
 def test_a_row_does_not_depend_on_the_other_rows(paper_ss):
     """The gates' table is their own (not the mmse window): asking for mmse or not, and
     for another window, leaves the gated rows as they were."""

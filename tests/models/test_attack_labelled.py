@@ -63,6 +63,7 @@ def _check_tracks(tab, ss, channel, steps_at):
         assert tab.certificate[nz]["labelled"] == labelled_floor(ss, K, channel)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("channel", [0.3, BURSTY], ids=["iid", "gilbert-elliott"])
 def test_tracks_is_the_labelled_floor_paper_plant(paper_ss, channel):
     tab = simulate_attack(paper_ss, gamma_e=channel, gamma_bar=0.5, mu=0.8,
@@ -185,6 +186,7 @@ def test_tracks_kernel_equals_numpy_reference(random3_ss):
         ss.plant.A, 2).T, rtol=1e-12, atol=1e-14)  # A^s x_s(tau - 1), nothing received
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("channel", [0.2, BURSTY], ids=["iid", "gilbert-elliott"])
 def test_every_eavesdropper_above_the_labelled_floor_random_plant(random3_ss, channel):
     """No eavesdropper without the key goes below L_lab, per step or over the window

@@ -58,6 +58,7 @@ def _string_tuples(path: Path):
             yield node.lineno, {e.value for e in node.elts}
 
 
+@pytest.mark.slow
 def test_each_choice_is_spelt_out_only_in_models_choices():
     """No module lists the values of a choice again (a second definition)."""
     sets = {enum.__name__: set(choices.values(enum)) for enum in ENUMS}

@@ -117,6 +117,7 @@ def test_hypotheses_grow_until_stable(paper_ss):
     assert change <= 1e-4 or M == 64
 
 
+@pytest.mark.slow
 def test_decoy_mmse_beats_gpb1_and_stays_above_tracks(paper_ss):
     """Paired on the same paths: the exact filter beats the marginal-law GPB1 on decoy:4,
     and stays above the labelled 'tracks' eavesdropper (which is told more)."""

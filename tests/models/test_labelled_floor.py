@@ -145,6 +145,7 @@ def _check_mc(ss, K, channel, *, steps, paths, seed, at, window):
     assert abs(floor - steady) < 0.1 * se_w
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("K", "channel", "seed"),
                          [(1, 0.3, 1), (3, 0.3, 2), (2, BURSTY, 3)])
 def test_monte_carlo_paper_plant(paper_ss, K, channel, seed):
@@ -152,6 +153,7 @@ def test_monte_carlo_paper_plant(paper_ss, K, channel, seed):
               window=40)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("K", "channel", "seed"), [(2, 0.2, 4), (2, BURSTY, 5)])
 def test_monte_carlo_random_3_state_plant(random3_ss, K, channel, seed):
     _check_mc(random3_ss, K, channel, steps=90, paths=6000, seed=seed,
@@ -195,6 +197,7 @@ def test_worst_over_interval_equals_a_dense_grid(random3_ss):
     assert np.all(np.diff(brute) >= -1e-15 * brute[0]) and at == pytest.approx(box.lo)
 
 
+@pytest.mark.slow
 def test_worst_over_a_gilbert_elliott_box_equals_a_dense_grid(paper_ss):
     box = GilbertElliott([0.05, 0.3], 0.8, [0.05, 0.3], 0.25)
     value, at = worst_labelled_floor(paper_ss, 3, box)

@@ -168,6 +168,7 @@ def test_same_seed_same_result_for_any_chunk_size(paper_ss, form, detector):
     assert c.J_mc != a.J_mc  # and the seed matters
 
 
+@pytest.mark.slow
 def test_worker_processes_give_the_same_numbers(paper_ss):
     kw = dict(**CH, mu=0.8, paths=2100, steps=100, seed=12, burn_in=10, key=KEY,
               chunk_paths=1024)

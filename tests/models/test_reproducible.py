@@ -97,6 +97,7 @@ def test_default_processes_use_every_cpu_for_long_runs_only():
 SMALL = ("--paths", "1100", "--steps", "80", "--burn-in", "10", "--seed", "5", "--json")
 
 
+@pytest.mark.slow
 def test_cli_json_says_how_the_key_was_made_and_repeats(capsys):
     runs = [json.loads(run_cli(capsys, "simulate", *SMALL)[1]) for _ in range(2)]
     assert runs[0]["key_source"] == "derived from seed" and runs[0]["key_hex"] is None
@@ -141,6 +142,7 @@ def test_cli_scheduler_runs_on_a_running_cluster_with_the_same_numbers(capsys, c
     assert (remote["J_mc"], remote["J_e_mc_ci"]) == (base["J_mc"], base["J_e_mc_ci"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv, match", [
     (("--workers", "2", "--processes", "2"), "--processes runs on this machine"),
     (("--workers", "0"), "--workers must be an integer >= 1; got 0"),

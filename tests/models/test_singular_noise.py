@@ -77,6 +77,7 @@ def test_J_and_J_e_match_an_independent_computation(spec):
     assert_allclose(r.J_e, J_e, rtol=1e-10, atol=0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("outer", ["analytic", "lmi"])
 def test_the_design_meets_its_budgets_and_is_optimal_on_a_fine_grid(spec, outer):
     d = eg.design_scheme(spec, threshold=False, outer=outer).design
@@ -99,6 +100,7 @@ def test_monte_carlo_agrees_with_the_analytic_values(spec):
     assert_allclose(r.J_e, J_e, rtol=1e-10, atol=0)
 
 
+@pytest.mark.slow
 def test_a_robust_design_over_a_channel_interval_checks_at_every_corner():
     """Interval channels go through the balanced LMIs (P_OP^(-1/2) coordinates, §4)."""
     doc = {**DOC, "channel": {"gamma": GAMMA, "gamma_bar": [0.45, 0.55], "gamma_e": [0.25, 0.35]}}

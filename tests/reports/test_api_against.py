@@ -67,6 +67,7 @@ def test_eg_design_against_certified_equals_the_cli_json(capsys, path):
     assert api["certificate"] == "labelled" and api["mu"] == api["decoys"] / (api["decoys"] + 1)
 
 
+@pytest.mark.slow
 def test_eg_design_honours_design_against_in_the_spec(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text(open("examples/paper.toml").read().replace(
@@ -87,6 +88,7 @@ def test_eg_design_against_mmse_equals_the_cli_json(capsys):
     assert api["against"] == "mmse" and api["eaves_error_ci"][0] <= api["eaves_error"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("against", ["naive", "certified", "mmse"])
 def test_a_gilbert_elliott_spec_with_every_against(capsys, against):
     """No TypeError: each against designs on the bursty example (mmse: a small run)."""

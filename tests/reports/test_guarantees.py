@@ -32,6 +32,7 @@ def test_design_text_shows_the_three_eavesdroppers(capsys):
     assert "K = 2" in block and "J = 0.7805 tr P_OP" in block
 
 
+@pytest.mark.slow
 def test_design_json_equals_the_api_guarantees(capsys):
     code, out, err = run_cli(capsys, "design", "--no-threshold", "--json")
     assert code == 0, err
@@ -46,6 +47,7 @@ def test_design_json_equals_the_api_guarantees(capsys):
     assert api["naive_eaves_error"] > tr > api["mmse_eaves_error"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv", [("analyse",), ("design", "--no-threshold"),
                                   ("design", "--against", "certified"),
                                   ("design", "examples/bursty.toml", "--no-threshold"),

@@ -67,6 +67,7 @@ def _cli_rows(out: str) -> list[list[str]]:
     return rows
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command, call", [
     (["analyse"], lambda s: eg.analyse(s)),
     (["design", "--no-threshold"], lambda s: eg.design_scheme(s, threshold=False)),

@@ -298,6 +298,7 @@ def test_markdown_says_which_eavesdropper(report):
     assert "## Limits of the guarantee" in md
 
 
+@pytest.mark.slow
 def test_failure_midway_leaves_out_untouched(tmp_path, monkeypatch):
     from eavesguard.reports.render import figures
 

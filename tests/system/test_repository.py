@@ -77,6 +77,7 @@ def test_the_layering_check_sees_string_imports(tmp_path):
     assert {"reports", "design"} <= imports_of(probe)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("package, forbidden", [
     ("models", {"design", "reports", "matplotlib", "cvxpy", "dask", "distributed"}),
     ("design", {"reports", "matplotlib"}),
