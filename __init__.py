@@ -20,8 +20,7 @@ The command ``eavesguard design`` is the function ``eg.design_scheme``, so that
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from eavesguard._lazy import lazy_exports
 
 #: Public name -> (module, attribute), imported on first access.
 _EXPORTS: dict[str, tuple[str, str]] = {
@@ -55,16 +54,4 @@ _EXPORTS: dict[str, tuple[str, str]] = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    try:
-        module, attr = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module 'eavesguard' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), attr)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    """The public API and the three layers, nothing the module uses internally."""
-    return sorted(set(__all__) | {"models", "design", "reports"})
+__getattr__, __dir__ = lazy_exports(globals(), _EXPORTS, extra=("models", "design", "reports"))

@@ -6,8 +6,7 @@ Imports ``models``; never ``reports`` (docs/architecture.md).  The LMI layer
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from eavesguard._lazy import lazy_exports
 
 #: Exported name -> the module that defines it, imported on first access.
 _EXPORTS: dict[str, str] = {
@@ -24,17 +23,4 @@ _EXPORTS: dict[str, str] = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    """Import an exported name on first use (PEP 562), so the layer loads light."""
-    try:
-        module = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    """The exported names, nothing the module uses internally."""
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(globals(), _EXPORTS)
