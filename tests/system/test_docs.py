@@ -130,7 +130,9 @@ def test_every_cited_theory_section_exists():
     facts_part = text.split("### Structural facts", 1)[1].split("\n#", 1)[0]
     facts = set(re.findall(r"^(\d+)\. ", facts_part, re.M))
     assert {"1", "2", "6"} <= facts
-    sources = [p for p in ROOT.rglob("*.py") if ".git" not in p.parts]
+    skip = {".git", ".venv", "build", "dist", "__pycache__"}  # CI's venv lives in the checkout
+    sources = [p for p in ROOT.rglob("*.py")
+               if not skip & set(p.relative_to(ROOT).parts) and ".egg-info" not in str(p)]
     sources += [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
     cited, missing = 0, []
     for path in sources:
