@@ -1,6 +1,6 @@
 """The designs against an eavesdropper who knows the scheme, as the API computes them.
 
-:func:`design_against` is what ``eg.design(spec, against="certified" | "mmse")``,
+:func:`design_against` is what ``eg.design_scheme(spec, against="certified" | "mmse")``,
 ``eg.report`` and ``eavesguard design --against`` all call (docs/theory.md §5.4,
 §5.5), so the script, the report and the command line give the same numbers;
 the command line's text module only renders the result.  The channel model
