@@ -46,7 +46,7 @@ def _analysis_line(a: Any) -> str:
         return (f"{a.plant}: unstable (rho(A) = {a.spectral_radius:.6g}), J = {J} at mu = "
                 f"{a.mu:g} (mu_max = {a.mu_max:.6g}), oracle error at T = {a.horizon}: "
                 f"{a.oracle_error:.6g}; tr P_OP undefined (unstable plant)")
-    return (f"{a.plant}: J = {a.J:.6g}, J_e = {a.J_e:.6g} at mu = {a.mu:g} "
+    return (f"{a.plant}: J = {a.J:.6g}, naive J_e = {a.J_e:.6g} at mu = {a.mu:g} "
             f"(tr P_OP = {a.trace_P_open_loop:.6g}, mu_OP = {a.mu_open_loop:.6g})")
 
 
@@ -124,7 +124,7 @@ class DesignResult(Display):
             return str(d)
         h = "" if d.threshold is None else f"; h = {d.threshold.h:.6g}"
         return (f"mu = {d.mu:.6g} (feasible [{d.feasible[0]:.6g}, {d.feasible[1]:.6g}], "
-                f"binding {d.binding}); J = {d.J:.6g}, J_e = {d.J_e:.6g}{h}")
+                f"binding {d.binding}); J = {d.J:.6g}, naive J_e = {d.J_e:.6g}{h}")
 
 
 @dataclass(frozen=True, repr=False)

@@ -169,7 +169,7 @@ def design_tables(d: Any) -> list[Table]:
         ("binding constraint", d.binding, bind),
         ("mu_open_loop", d.mu_open_loop, _threshold_meaning(d)),
         ("J", d.J, "user: " + ("true worst case" if d.robust else "tr E[P] (Lemma 2)")),
-        ("J_e", d.J_e, "eavesdropper: " + ("true worst case" if d.robust
+        ("J_e", d.J_e, "naive eavesdropper: " + ("true worst case" if d.robust
                                             else "tr E[P^e] (Lemma 3)")),
         ("objective", d.objective, d.objective_name),
         ("certificate J_upper", c.J_upper, f"LMI X >= E[P], min eig {min(c.min_eig_X):.2g}"),
