@@ -26,16 +26,20 @@ def lazy_exports(namespace: dict[str, Any], exports: Mapping[str, str | tuple[st
         Public name -> defining module (the attribute has the same name), or
         ``(module, attribute)``.
     extra : iterable of str
-        Further names ``dir()`` shows (the root's three layers).
+        Sub-packages ``dir()`` also shows (the root's three layers); ``getattr`` imports
+        them, so every name ``dir()`` lists can be read.
 
     Returns
     -------
     (__getattr__, __dir__)
     """
     package = namespace["__name__"]
-    shown = sorted(set(exports) | set(extra))
+    subpackages = frozenset(extra)
+    shown = sorted(set(exports) | subpackages)
 
     def __getattr__(name: str) -> Any:
+        if name in subpackages:
+            return importlib.import_module(f"{package}.{name}")
         try:
             target = exports[name]
         except KeyError:

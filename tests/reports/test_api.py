@@ -274,6 +274,20 @@ def test_dir_of_the_package_lists_only_the_public_api():
     assert set(public) <= set(eg.__all__) | {"models", "design", "reports"}, public
 
 
+def test_every_name_dir_lists_can_be_read_in_a_fresh_process():
+    """``getattr(eg, name)`` for each name of ``dir(eg)``, the layers included, before any of
+    them was imported (here the test session has imported them all already)."""
+    code = ("import eavesguard as eg, inspect; bad = []\n"
+            "for n in dir(eg):\n"
+            "    try: getattr(eg, n)\n"
+            "    except AttributeError: bad.append(n)\n"
+            "print(bad, inspect.ismodule(eg.design), eg.design.__name__)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["[]", "True", "eavesguard.design"]
+
+
 def test_import_eavesguard_and_analyse_stay_light():
     code = ("import sys, eavesguard as eg; r = eg.analyse(eg.Spec.from_toml()); "
             "bad = [m for m in ('cvxpy', 'matplotlib', 'dask', 'tqdm') if m in sys.modules]; "
