@@ -94,6 +94,22 @@ class ChannelSpec:
         The eavesdropper's dropout probability against the user's loss rate ``g``
         under attack, linear between the rows (a function of ``g``: each ``g`` once).
         Both define :meth:`eaves_loss_curve` (docs/theory.md §12.2).
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §2: the model.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> ch = eg.Channel(gamma=0.2, gamma_bar=0.5, gamma_e=0.3)
+    >>> ch.gamma, ch.gamma_bar, ch.gamma_e
+    (0.2, 0.5, 0.3)
+    >>> eg.Channel(gamma=0.2, gamma_bar=eg.Interval(0.4, 0.6), gamma_e=0.3).gamma_bar
+    Interval(lo=0.4, hi=0.6)
     """
 
     gamma: Any

@@ -98,6 +98,22 @@ class GilbertElliott:
         A probability outside ``[0, 1]``, or a reducible chain
         (``p_gb = p_bg = 0`` somewhere in the box: two absorbing states, so
         no unique stationary start).
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §10: bursty channels.
+    .. [3] E. N. Gilbert, "Capacity of a burst-noise channel", Bell System Technical
+       Journal 39(5), 1960.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> ge = eg.GilbertElliott(loss_good=0.05, loss_bad=0.9, p_gb=0.1, p_bg=0.3)
+    >>> round(ge.mean_loss, 4), round(ge.mean_burst, 4)
+    (0.2625, 3.3333)
     """
 
     loss_good: Any

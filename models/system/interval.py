@@ -15,7 +15,27 @@ __all__ = ["Interval"]
 @dataclass(frozen=True)
 class Interval:
     """A closed interval ``[lo, hi]`` of probabilities (in ``(0, 1)`` for an i.i.d. channel,
-    in ``[0, 1]`` inside a Gilbert-Elliott channel, docs/theory.md §10)."""
+    in ``[0, 1]`` inside a Gilbert-Elliott channel, docs/theory.md §10).
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §2: the model, its design problem and channel intervals.
+    .. [3] docs/theory.md §10: bursty channels.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> i = eg.Interval(0.4, 0.6)
+    >>> i.lo, i.hi
+    (0.4, 0.6)
+    >>> eg.Interval(0.6, 0.4)
+    Traceback (most recent call last):
+    ...
+    eavesguard.models.base.errors.SpecError: an Interval must have lo <= hi; ...
+    """
 
     lo: float
     hi: float

@@ -188,6 +188,14 @@ class PlantSpec:
     observable : bool
         Whether ``(A, C)`` is observable.
 
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §2: the model.
+    .. [3] docs/theory.md §11: plants as engineers write them.
+
     Examples
     --------
     >>> import eavesguard as eg

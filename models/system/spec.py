@@ -310,6 +310,22 @@ class Spec:
         Where the spec came from.
     raw : dict
         The parsed TOML, for reports.
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/spec.md: the TOML format.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> spec = eg.Spec.from_toml(None)   # the built-in example, the paper's
+    >>> spec.plants[0].name, spec.channel.gamma_bar, spec.encoding.mu, spec.source
+    ('paper', 0.5, 0.8, 'built-in paper example')
+    >>> eg.Spec.from_dict({**spec.raw, "encoding": {"mu": 0.9}}).encoding.mu
+    0.9
     """
 
     plants: tuple[PlantSpec, ...] = None  # type: ignore[assignment]  # checked below
@@ -558,6 +574,19 @@ def paper_example_path(name: str = "paper.toml") -> Path:
     Returns
     -------
     pathlib.Path
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/spec.md: the TOML format.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> eg.example_path().name, eg.example_path("paper_detection.toml").exists()
+    ('paper.toml', True)
     """
     if not isinstance(name, str):
         raise SpecTypeError(f"the example name must be a string (e.g. 'paper.toml'); got "

@@ -65,6 +65,21 @@ class AttackResult(Display):
         The key of a ``"random"`` run (a study key, not a deployed one).
     notes : tuple of str
         The guarantees and the limits of the rows.
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §5: eavesdroppers who know the scheme.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> r = eg.attack(eg.Spec.from_toml(None), noises=["paper"], eavesdroppers=["naive"],
+    ...               paths=64, steps=40, burn_in=10, seed=1)
+    >>> isinstance(r, eg.AttackResult), r.plant, r.key_source
+    (True, 'paper', 'derived from seed')
     """
 
     table: AttackTable = field(metadata={"flatten": True})
@@ -136,6 +151,14 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     Returns
     -------
     AttackResult
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §5: eavesdroppers who know the scheme.
+    .. [3] docs/theory.md §5.3: the labelled floor.
 
     Examples
     --------

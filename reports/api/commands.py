@@ -66,6 +66,19 @@ def analyse(spec: Spec, *, mu: float | None = None) -> AnalyseResult:
     Returns
     -------
     AnalyseResult
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §2: the steady-state expectations, Lemmas 2 and 3.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> print(eg.analyse(eg.Spec.from_toml(None), mu=0.75))
+    paper: J = 0.0320768, naive J_e = 0.0395676 at mu = 0.75 (tr P_OP = 0.0387511, mu_OP = 0.724408)
     """
     from eavesguard.models.expectations.analysis import analyse as analyse_plant
 
@@ -116,6 +129,14 @@ def design(spec: Spec, *, objective: str | None = None, legit_budget: float | No
         ``design`` is a ``MuDesign`` (naive; a ``noise = "decoy"`` spec gets a
         whole decoy count, ``mu = K / (K + 1)``), a ``MarkovMuDesign``
         (Gilbert-Elliott channels) or an ``AgainstDesign``.
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §2: the structural facts the design of mu uses.
+    .. [3] docs/theory.md §5.4: designs against a scheme-aware eavesdropper.
 
     Examples
     --------
@@ -246,6 +267,23 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
     Returns
     -------
     ThresholdResult
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §3: detection.
+    .. [3] A. N. Shiryaev, "On optimum methods in quickest detection problems", Theory of
+       Probability and its Applications 8(1), 1963.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> detection = eg.Spec.from_toml("examples/paper_detection.toml")
+    >>> t = eg.threshold(detection, h=0.003, method="exact")
+    >>> print(t)
+    h = 0.003 (exact), false-alarm probability 3.231e-06, delay mean 458.829
     """
 
     spec = _spec(spec)
@@ -319,6 +357,20 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
     Returns
     -------
     SimulateResult
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §6: randomness, streams and seeds of the Monte Carlo.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> s = eg.simulate(eg.Spec.from_toml(None), paths=1000, steps=300, burn_in=100, seed=1)
+    >>> s.J_inside_ci, s.J_e_inside_ci
+    (True, True)
     """
     from eavesguard.models.expectations.steady import steady_state
     from eavesguard.models.montecarlo.engine import simulate_spec
@@ -370,6 +422,22 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
     Returns
     -------
     StudyRun
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §2: the model, its design problem and channel intervals.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> st = eg.study(eg.Spec.from_toml(None), gamma_bar="0.3:0.9:3", gamma_e="0.1:0.9:3")
+    >>> print(st)
+    study of plant paper: 3 x 3 grid, feasible cells 66.7%, on in-process
+    >>> st.study.mu.shape
+    (3, 3)
     """
     from eavesguard.design.studies.channel_grid import max_workers, run_study
     from eavesguard.reports.document.studies import write_study
@@ -414,6 +482,13 @@ def burst_study(spec: Spec, *, bursts: Any, out: str | Path | None = None) -> An
     Returns
     -------
     eavesguard.design.studies.burst_sweep.BurstSweep
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §10.6: the burst sweep.
 
     Examples
     --------
@@ -483,6 +558,22 @@ def reproduce(out: str | Path, *, paths: int = 2000, seed: int = 779,
     Returns
     -------
     ReproduceResult
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §4: the numbers printed in the paper, and where they differ.
+
+    Examples
+    --------
+    >>> import eavesguard as eg, tempfile  # doctest: +SKIP
+    >>> rep = eg.reproduce(tempfile.mkdtemp() + "/paper", paths=100)  # doctest: +SKIP
+    >>> rep.reproduction.row("trace_P_open_loop").agrees  # doctest: +SKIP
+    True
+
+    (Skipped here: it takes half a minute; the same example runs in docs/api.md's doctests.)
     """
     from eavesguard.design.threshold.design import MAX_PATHS as _MAX_PATHS
     from eavesguard.reports.paper.reproduce import (

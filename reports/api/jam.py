@@ -57,6 +57,24 @@ class JamResult:
     notes : tuple of str
     responses : tuple of JammerResponse
         The full results (not in JSON).
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §12: the jammer.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> doc = eg.Spec.from_toml(None).raw
+    >>> quick = eg.Spec.from_dict({**doc, "detector": {"kappa": 0.01, "attack_time": 60,
+    ...                                                "horizon": 160, "pfa": 0.1,
+    ...                                                "paths": 2000}})
+    >>> r = eg.jam(quick, attack_loss="0.3:0.5:3", window=40)
+    >>> isinstance(r, eg.JamResult), round(r.critical_loss, 3), r.best_loss
+    (True, 0.339, 0.3)
     """
 
     critical_loss: float
@@ -131,6 +149,23 @@ def jam(spec: Spec, *, attack_loss: Any, detector: str | list | tuple = "shiryae
     SpecError
         Bad rates (``LO >= HI``, outside ``(gamma, 1)``), bursty channels, no
         ``[detector]``, no ``mu``, a window beyond the horizon.
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §12: the jammer.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> doc = eg.Spec.from_toml(None).raw
+    >>> quick = eg.Spec.from_dict({**doc, "detector": {"kappa": 0.01, "attack_time": 60,
+    ...                                                "horizon": 160, "pfa": 0.1,
+    ...                                                "paths": 2000}})
+    >>> print(eg.jam(quick, attack_loss="0.3:0.5:3", window=40))
+    jam: critical loss 0.339, jammer's best loss 0.3 (3 rows)
     """
     from eavesguard.design.threshold.attack_loss import check_attack_losses, parse_attack_loss
     from eavesguard.design.threshold.detectors import design_detector
@@ -236,6 +271,25 @@ def design_against_jammer(spec: Spec, *, attack_loss: Any = None,
     Returns
     -------
     AgainstJammerResult
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §12.5: the design against the worst jammer.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> doc = eg.Spec.from_toml(None).raw
+    >>> quick = eg.Spec.from_dict({**doc, "detector": {"kappa": 0.01, "attack_time": 60,
+    ...                                                "horizon": 160, "pfa": 0.1,
+    ...                                                "paths": 2000}})
+    >>> print(eg.design_against_jammer(quick, attack_loss="0.3:0.5:2", detector="shiryaev",
+    ...                                window=40))
+    shiryaev (gamma_bar = 0.5), h = 0.2007, mu = 0.835659: worst objective 0.00270147
+    at g = 0.3; always-on 0.00837353
     """
     import dataclasses
 

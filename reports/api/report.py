@@ -55,6 +55,23 @@ def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: i
     Returns
     -------
     eavesguard.reports.document.build.ReportResult
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/cli.md: the report's sections.
+
+    Examples
+    --------
+    >>> import eavesguard as eg, tempfile  # doctest: +SKIP
+    >>> r = eg.report(eg.Spec.from_toml(None), tempfile.mkdtemp() + "/report", paths=100,
+    ...               threshold_paths=500)  # doctest: +SKIP
+    >>> sorted(f for f in r.files if not f.startswith("figures/"))  # doctest: +SKIP
+    ['data.json', 'report.html', 'report.md']
+
+    (Skipped here: it takes half a minute; the same example runs in docs/api.md's doctests.)
     """
     from eavesguard.design.threshold.design import MAX_PATHS as _MAX_PATHS
     from eavesguard.reports.document.build import ReportOptions

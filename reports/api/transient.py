@@ -143,6 +143,24 @@ def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
     Returns
     -------
     TransientResult
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §9: the transient through the attack.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> doc = eg.Spec.from_toml(None).raw
+    >>> quick = eg.Spec.from_dict({**doc, "detector": {"kappa": 0.01, "attack_time": 60,
+    ...                                                "horizon": 160, "pfa": 0.1,
+    ...                                                "paths": 2000}})
+    >>> print(eg.transient(quick, window=40))
+    mu = 0.8, h = 0.2007, window 40: user 0.0286169, eavesdropper 0.0327415,
+    leakage 0.2575, exposed 13.19 steps, false-alarm cost 0.03289
     """
     from eavesguard.design.transient.metrics import transient_from_spec
     from eavesguard.models.expectations.transient_window import METRIC_NAMES
@@ -206,6 +224,24 @@ def design_transient(spec: Spec, *, legit_budget: float | None = None,
     Returns
     -------
     TransientDesignResult
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §9.6: the joint design of mu and h.
+
+    Examples
+    --------
+    >>> import eavesguard as eg
+    >>> doc = eg.Spec.from_toml(None).raw
+    >>> quick = eg.Spec.from_dict({**doc, "detector": {"kappa": 0.01, "attack_time": 60,
+    ...                                                "horizon": 160, "pfa": 0.1,
+    ...                                                "paths": 2000}})
+    >>> print(eg.design_transient(quick, window=40))
+    mu = 0.864106, h = 0.2007 (objective 0.00444524);
+    separate mu = 0.864106, h = 0.2007 (0.00444524); gain 0
     """
     from eavesguard.design.transient.design import design_transient as design_joint
 

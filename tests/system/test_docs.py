@@ -27,7 +27,7 @@ def test_python_examples_run(name, monkeypatch):
     # one document: later blocks use the names earlier ones define
     test = doctest.DocTestParser().get_doctest("\n".join(blocks), {}, name, name, 0)
     assert len(test.examples) >= len(blocks)
-    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     runner.run(test)
     assert runner.failures == 0, f"{runner.failures} of {runner.tries} examples in {name} fail"
 
@@ -155,3 +155,40 @@ def test_a_citation_of_a_missing_section_is_found():
     runs = CITATION.findall("see docs/theory.md\n    # §2, fact 6; §10.3 and §7")
     assert [s for r in runs for s, _ in SECTION.findall(r)] == ["2", "10.3", "7"]
     assert "7" not in headings
+
+
+def _public_names():
+    import eavesguard as eg
+    return [n for n in dir(eg) if n not in ("models", "design", "reports")]
+
+
+#: Public names whose docstring examples take more than about a second (a design, a
+#: transient or an attack on real paths): part of the full run, not of the developer loop.
+_SLOW_DOCSTRINGS = {"design_scheme", "design_transient", "design_against_jammer", "attack",
+                    "AttackResult", "transient", "jam", "JamResult", "threshold",
+                    "InfeasibleDesignError", "simulate", "burst_study"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow)
+                                  if n in _SLOW_DOCSTRINGS else n for n in _public_names()])
+def test_every_public_docstring_has_references_and_examples_that_run(name, monkeypatch):
+    """numpydoc ``References`` (the paper) and ``Examples`` in each public name's docstring,
+    and the examples pass as doctests (run from the repository root: they read
+    ``examples/``)."""
+    import inspect
+
+    import eavesguard as eg
+    obj = getattr(eg, name)
+    doc = inspect.getdoc(obj) or ""
+    assert "References\n----------\n.. [1] M. J. Crimson" in doc, name
+    assert "Examples\n--------\n>>> " in doc, name
+    assert doc.index("References\n---") < doc.index("Examples\n---"), name  # numpydoc order
+    monkeypatch.chdir(ROOT)
+    finder = doctest.DocTestFinder(recurse=False)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    tests = finder.find(obj, name, globs={})
+    assert tests and tests[0].examples, name
+    for t in tests:
+        runner.run(t)
+    result = runner.summarize(verbose=False)
+    assert result.failed == 0, f"{name}: {result.failed} of {result.attempted} examples failed"
