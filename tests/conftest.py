@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -11,6 +12,11 @@ import pytest
 # Test modules live in sub-folders mirroring the package (models/, design/, reports/, cli/,
 # system/); the shared helpers (this file, reference.py, ...) and the test modules other
 # tests import from are found from any of them.
+# pytest-xdist's workers inherit COLUMNS=80 from execnet; the command line wraps its notes
+# when COLUMNS is set (as on a terminal), so a worker would see other text than a plain run.
+if "PYTEST_XDIST_WORKER" in os.environ:
+    os.environ.pop("COLUMNS", None)
+
 _HERE = Path(__file__).resolve().parent
 for _folder in [_HERE] + sorted(p for p in _HERE.iterdir() if p.is_dir() and p.name[0] != "_"):
     if str(_folder) not in sys.path:
