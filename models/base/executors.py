@@ -21,6 +21,7 @@ Dask).
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import signal
@@ -29,8 +30,17 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from contextlib import contextmanager
 from typing import Any
 
+from eavesguard.models.base.errors import SpecError
+
 __all__ = ["Mapper", "serial_map", "process_pool_mapper", "thread_pool_mapper",
-           "available_cpus"]
+           "available_cpus", "max_workers", "check_cluster_args", "DEFAULT_TIMEOUT",
+           "MAX_TIMEOUT"]
+
+#: Seconds to wait for a scheduler (or for a local cluster to start).
+DEFAULT_TIMEOUT = 10.0
+#: Longest wait accepted: a day.  (Python's clocks overflow near 9.2e9 s; 1e300 s was an
+#: ``OverflowError`` after the cluster had started.)
+MAX_TIMEOUT = 86_400.0
 
 #: ``mapper(fn, tasks, *, done=None) -> list`` (results in task order).
 Mapper = Callable[..., list]
@@ -103,3 +113,44 @@ def thread_pool_mapper(threads: int) -> Iterator[Mapper]:
     """A mapper on ``threads`` threads of this process (numpy releases the GIL in parts)."""
     with ThreadPoolExecutor(max_workers=threads) as pool:
         yield _pool_mapper(pool)
+
+
+def max_workers() -> int:
+    """Largest ``workers`` of a local cluster: ``4 * os.cpu_count()``, at most 64.
+
+    More worker processes than this only add start-up time and memory (each is a
+    Python process); a request above it is refused rather than left to hang.
+    """
+    return min(64, 4 * (os.cpu_count() or 1))
+
+
+def check_cluster_args(*, workers: int | None = None, scheduler: str | None = None,
+                       client: Any = None, timeout: float = DEFAULT_TIMEOUT) -> float:
+    """Refuse a bad choice of cluster before any work; return ``timeout`` as a float.
+
+    Raises
+    ------
+    SpecError
+        More than one of ``workers``, ``scheduler``, ``client``; ``workers``
+        not an integer in ``[1, max_workers()]``; ``timeout`` not a finite
+        positive number of seconds.
+    """
+    if sum(x is not None for x in (workers, scheduler, client)) > 1:
+        raise SpecError("give at most one of workers (a local cluster), scheduler (an address) "
+                        "or client")
+    if workers is not None and not (isinstance(workers, int) and not isinstance(workers, bool)
+                                    and workers >= 1):
+        raise SpecError(f"workers must be a positive integer; got {workers!r}")
+    if workers is not None and workers > max_workers():
+        raise SpecError(f"workers must be at most {max_workers()} (4 x the {os.cpu_count()} "
+                        f"CPUs, at most 64); got {workers}: use fewer workers, or --scheduler "
+                        "for a larger cluster")
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) \
+            or not math.isfinite(timeout) or timeout <= 0:
+        raise SpecError(f"the Dask timeout must be a finite number of seconds above 0; got "
+                        f"{timeout!r} (e.g. --timeout 30)")
+    if timeout > MAX_TIMEOUT:
+        raise SpecError(f"the Dask timeout must be at most {MAX_TIMEOUT:,.0f} s (a day; the "
+                        f"clocks of asyncio and the sockets overflow far beyond it); got "
+                        f"{timeout:.4g} s (e.g. --timeout 30)")
+    return float(timeout)

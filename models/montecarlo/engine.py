@@ -40,16 +40,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from eavesguard.models.base.choices import DetectorKind, Form, KeySource, Sensor
-from eavesguard.models.base.errors import SpecError
-from eavesguard.models.base.executors import (
-    Mapper,
-    available_cpus,
-    process_pool_mapper,
-    thread_pool_mapper,
+from eavesguard.models.base.errors import SpecError, SpecTypeError
+from eavesguard.models.base.executors import Mapper, process_pool_mapper, thread_pool_mapper
+from eavesguard.models.base.run import (  # default_processes: re-exported, the one rule
+    AUTO_PROCESSES_WORK,
+    Execution,
+    Run,
+    default_processes,
+    settings,
 )
 from eavesguard.models.base.validation import (
-    as_choice,
-    as_positive_int,
     as_probability,
     check_covariance,
     present,
@@ -87,9 +87,6 @@ __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
 
 #: Default chunk: 4 blocks of 1024 paths (working arrays stay in the L2 cache for n = 2).
 DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
-#: Runs of at least this many path-steps use every CPU when ``processes`` is not given
-#: (about 1.5 s in one process; starting the workers costs about 0.5 s).
-AUTO_PROCESSES_WORK = 2 * 10**7
 def _sqrt_psd(M: np.ndarray) -> np.ndarray:
     """``L`` with ``L L' = M`` for a symmetric positive semidefinite ``M``."""
     w, V = np.linalg.eigh(0.5 * (M + M.T))
@@ -112,74 +109,53 @@ def _gains(ss: SteadyState, steps: int, sensor: str, prior: np.ndarray) -> np.nd
 
 
 @dataclass(frozen=True)
-class _Run:
-    """The checked settings of one run (the first step of :func:`simulate`)."""
+class _Checked:
+    """A run checked against its system: the resolved :class:`Run` (``form`` as it
+    runs, ``burn_in`` set), the channel and encoding, and the detector's arguments."""
 
-    paths: int
-    steps: int
-    seed: int
-    attack: int
-    burn_in: int
+    run: Run
     gamma: float
     gamma_bar: float
     gamma_e: float
     mu: float
-    detector: str
-    h: float | None
-    kappa: float | None
-    sensor: str
-    form: str
     stationary: bool
-    keep: int
     detector_args: dict | None
 
 
-def _check_run(*, paths, steps, seed, attack_time, burn_in, gamma, gamma_bar, gamma_e, mu,
-               detector, h, kappa, sensor, form, keep_paths, Sigma0, float32_ok) -> _Run:
-    """Validate the settings of :func:`simulate` and resolve ``form="auto"``.
+def _check_run(run: Run, *, gamma, gamma_bar, gamma_e, mu, Sigma0,
+               float32_ok) -> _Checked:
+    """Check ``run`` against the system of :func:`simulate` and resolve ``form="auto"``.
 
-    ``float32_ok``: the covariances fit the float32 state of the innovation form
-    (:func:`_fits_float32`); otherwise ``"auto"`` runs the direct form in float64.
+    The fields of ``run`` are valid already (:class:`models.base.run.Run`); here: the
+    channel and ``mu``, the detector's ``h`` and ``kappa``, the form against the
+    start and the float32 range.  ``float32_ok``: the covariances fit the float32
+    state of the innovation form (:func:`_fits_float32`); otherwise ``"auto"`` runs
+    the direct form in float64.
     """
-    paths = as_positive_int(paths, "paths")
-    steps = as_positive_int(steps, "steps")
-    burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
-    if burn_in >= steps:
-        raise SpecError(f"burn_in must be shorter than the run: got burn_in = {burn_in}, "
-                        f"steps = {steps}; lower burn_in or run more steps")
-    detector = as_choice(detector, "detector", DetectorKind)
-    sensor = as_choice(sensor, "sensor", Sensor)
-    form = as_choice(form, "form", Form)
-    keep = as_positive_int(keep_paths, "keep_paths", minimum=0)
-    if keep > paths:
-        raise SpecError(f"keep_paths must be at most paths = {paths}; got {keep}")
     g = as_probability(gamma, "gamma", low_open=False)
     gb = as_probability(gamma_bar, "gamma_bar", low_open=False, high_open=False)
     det_args = None
-    if detector is DetectorKind.SHIRYAEV:
-        if h is None or kappa is None:
+    if run.detector is DetectorKind.SHIRYAEV:
+        if run.h is None or run.kappa is None:
             raise SpecError("detector 'shiryaev' needs the threshold h and the prior rate kappa "
                             "(set detector.h and detector.kappa in the spec)")
-        h, kappa = as_probability(h, "h"), as_probability(kappa, "kappa")
-        det_args = {"gamma": g, "gamma_bar": gb, "kappa": kappa}
-    stationary = Sigma0 is None and sensor is Sensor.STEADY
-    if form is Form.INNOVATION and not stationary:
+        det_args = {"gamma": g, "gamma_bar": gb, "kappa": run.kappa}
+    stationary = Sigma0 is None and run.sensor is Sensor.STEADY
+    if run.form is Form.INNOVATION and not stationary:
         raise SpecError("form 'innovation' needs the steady sensor filter and a stationary "
                         "start (no Sigma0); use form 'direct'")
-    if form == "innovation" and not float32_ok:
+    if run.form is Form.INNOVATION and not float32_ok:
         raise SpecError(f"form 'innovation' runs in float32, whose range cannot hold this run "
                         f"(tr P_OP, tr P_n outside [{_FLOAT32_SAFE[0]:g}, "
                         f"{_FLOAT32_SAFE[1]:g}]); use form 'direct' (float64)")
-    stationary_f32 = stationary and float32_ok
-    return _Run(paths=paths, steps=steps, seed=as_positive_int(seed, "seed", minimum=0),
-                attack=as_positive_int(attack_time, "attack_time", minimum=0), burn_in=burn_in,
-                gamma=g, gamma_bar=gb,
-                gamma_e=as_probability(gamma_e, "gamma_e", low_open=False, high_open=False),
-                mu=as_probability(mu, "mu", low_open=False), detector=detector, h=h,
-                kappa=kappa, sensor=sensor,
-                form=(Form.INNOVATION if stationary_f32 else Form.DIRECT) if form is Form.AUTO
-                else form,
-                stationary=stationary, keep=keep, detector_args=det_args)
+    form = run.form
+    if form is Form.AUTO:
+        form = Form.INNOVATION if stationary and float32_ok else Form.DIRECT
+    return _Checked(run=replace(run, form=form, burn_in=run.burn_in or 0), gamma=g,
+                    gamma_bar=gb,
+                    gamma_e=as_probability(gamma_e, "gamma_e", low_open=False, high_open=False),
+                    mu=as_probability(mu, "mu", low_open=False), stationary=stationary,
+                    detector_args=det_args)
 
 
 #: Covariance traces the float32 state of the innovation form holds with room for the
@@ -193,27 +169,16 @@ def _fits_float32(ss: SteadyState) -> bool:
     return all(lo <= t <= hi for t in (ss.trace_P_open_loop, ss.trace_P_noise))
 
 
-def default_processes(paths: int, steps: int) -> int:
-    """Worker processes of a run when none are given: every CPU for a long run, else 1.
-
-    A run of at least :data:`AUTO_PROCESSES_WORK` path-steps uses
-    :func:`models.base.executors.available_cpus` processes (starting them costs about
-    half a second, benchmarks/montecarlo.md); a shorter one stays in this process.
-    """
-    return available_cpus() if paths * steps >= AUTO_PROCESSES_WORK else 1
-
-
-def _plan_chunks(run: _Run, ss: SteadyState, *, chunk_paths: int | None, concurrent: int,
+def _plan_chunks(run: Run, ss: SteadyState, *, chunk_paths: int | None, concurrent: int,
                  memory_reserve: int) -> list[range]:
     """Split the generator blocks into chunks (enough to keep every worker busy) and
     refuse runs beyond the size limits.  Chunking does not change the result."""
-    chunk = DEFAULT_CHUNK_PATHS if chunk_paths is None else as_positive_int(chunk_paths,
-                                                                            "chunk_paths")
+    chunk = DEFAULT_CHUNK_PATHS if chunk_paths is None else chunk_paths
     n_blocks = -(-run.paths // BLOCK_PATHS)
     per_chunk = max(1, min(-(-chunk // BLOCK_PATHS), -(-n_blocks // concurrent)))
     check_run_size(paths=run.paths, steps=run.steps, n=ss.plant.A.shape[0],
                    m=ss.plant.C.shape[0], blocks_per_chunk=per_chunk, concurrent=concurrent,
-                   keep_paths=run.keep, shiryaev=run.detector is DetectorKind.SHIRYAEV,
+                   keep_paths=run.keep_paths, shiryaev=run.detector is DetectorKind.SHIRYAEV,
                    time_varying=run.sensor is not Sensor.STEADY, extra_bytes=memory_reserve)
     return [range(b0, min(b0 + per_chunk, n_blocks)) for b0 in range(0, n_blocks, per_chunk)]
 
@@ -234,10 +199,10 @@ def _markov_loss(chains: tuple | None) -> MarkovLoss | None:
     return MarkovLoss(*(thresholds(ch) for ch in chains))
 
 
-def _loop_config(ss: SteadyState, run: _Run, prior: np.ndarray,
+def _loop_config(ss: SteadyState, checked: _Checked, prior: np.ndarray,
                  indicator: KeyedIndicator, markov: tuple | None = None) -> LoopConfig:
     """The prepared matrices, square roots, gains and thresholds of the loop."""
-    kf, st = ss.filter, run.stationary
+    kf, st, run = ss.filter, checked.stationary, checked.run
     return LoopConfig(
         A=np.array(ss.plant.A), C=np.array(ss.plant.C),
         L_Q=psd_factor(ss.plant.Q), L_R=np.linalg.cholesky(ss.plant.R),  # Q may be singular
@@ -245,12 +210,10 @@ def _loop_config(ss: SteadyState, run: _Run, prior: np.ndarray,
         G_innov=kf.K @ np.linalg.cholesky(kf.innovation_cov),  # K eps, eps ~ N(0, C M C' + R)
         L_est0=_sqrt_psd(ss.P_open_loop - ss.P_bar) if st else None,
         L_err0=_sqrt_psd(ss.P_bar) if st else None,
-        L_state0=np.linalg.cholesky(prior), trace_P_bar=ss.trace_P_bar, form=run.form,
-        stationary=st, paths=run.paths, steps=run.steps, burn_in=run.burn_in,
-        attack_time=run.attack, seed=run.seed, t_gamma=bernoulli_threshold(run.gamma),
-        t_gamma_bar=_lossless(run.gamma_bar), t_gamma_e=_lossless(run.gamma_e),
-        indicator=indicator, detector=run.detector, detector_args=run.detector_args,
-        h=run.h, keep_paths=run.keep, markov=_markov_loss(markov),
+        L_state0=np.linalg.cholesky(prior), trace_P_bar=ss.trace_P_bar, run=run,
+        stationary=st, t_gamma=bernoulli_threshold(checked.gamma),
+        t_gamma_bar=_lossless(checked.gamma_bar), t_gamma_e=_lossless(checked.gamma_e),
+        indicator=indicator, detector_args=checked.detector_args, markov=_markov_loss(markov),
         W_factor=None if ss.plant.W is None else psd_factor(ss.plant.W).T)  # F' F = W
 
 
@@ -289,10 +252,11 @@ def _run_chunks(cfg: LoopConfig, chunks: list[range], *, mapper: Mapper | None,
         return thread_map(lambda task: run_chunk(task[0], task[1], step_tick), tasks)
 
 
-def _summarise(ss: SteadyState, run: _Run, parts: list[ChunkOutput], *,
+def _summarise(ss: SteadyState, checked: _Checked, parts: list[ChunkOutput], *,
                indicator: KeyedIndicator, key_source: str, Sigma0: np.ndarray | None,
-               chunk_paths: int) -> SimulationResult:
+               chunk_paths: int, execution: Execution) -> SimulationResult:
     """Per-step means, steady-state averages with intervals, detection and samples."""
+    run = checked.run
     stack = {name: np.concatenate([getattr(p, name) for p in parts])
              for name in ("step_legit", "step_legit_sq", "step_eaves", "step_eaves_sq",
                           "path_legit", "path_eaves")}
@@ -310,35 +274,35 @@ def _summarise(ss: SteadyState, run: _Run, parts: list[ChunkOutput], *,
     tau = (np.concatenate([p.detection for p in parts]) if run.detector is DetectorKind.SHIRYAEV
            else None)
     samples = None
-    if run.keep:
+    if run.keep_paths:
         samples = build_samples(ss, [p.kept for p in parts if p.kept is not None], indicator,
-                                steps=run.steps, attack_time=run.attack, Sigma0=Sigma0,
+                                steps=run.steps, attack_time=run.attack_time, Sigma0=Sigma0,
                                 sensor=run.sensor, form=run.form)
     return SimulationResult(
-        paths=run.paths, steps=run.steps, seed=run.seed, burn_in=run.burn_in,
-        attack_time=run.attack, gamma=run.gamma, gamma_bar=run.gamma_bar,
-        gamma_e=run.gamma_e, mu=run.mu, detector=run.detector, h=run.h, kappa=run.kappa,
-        noise=ss.noise, sensor=run.sensor, form=run.form,
+        run=replace(run, key=None), execution=execution, gamma=checked.gamma,
+        gamma_bar=checked.gamma_bar, gamma_e=checked.gamma_e, mu=checked.mu, noise=ss.noise,
         key_fingerprint=indicator.fingerprint, key_source=key_source,
         key_hex=indicator.key.hex() if key_source == KeySource.RANDOM else None,
         mse_legit=mse_l, mse_eaves=mse_e, mse_legit_se=mse_l_se, mse_eaves_se=mse_e_se,
         J_mc=J, J_mc_se=J_se, J_mc_ci=J_ci, J_e_mc=Je, J_e_mc_se=Je_se, J_e_mc_ci=Je_ci,
         detection_times=tau,
-        detection=None if tau is None else detection_stats(tau, run.attack, run.steps),
+        detection=None if tau is None else detection_stats(tau, run.attack_time, run.steps),
         samples=samples, chunk_paths=chunk_paths, block_paths=BLOCK_PATHS,
         confidence=CONFIDENCE, ci_quantile=t_quantile(run.paths, CONFIDENCE),
         ci_note=NO_CI_NOTE if run.paths < 2 else None)
 
 
 def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float, mu: float,
-             paths: int, steps: int, seed: int, attack_time: int = 0, detector: str = "known",
-             h: float | None = None, kappa: float | None = None, burn_in: int = 0,
-             key: str | bytes | None = None, sensor: str = "steady",
-             Sigma0: np.ndarray | None = None, keep_paths: int = 0,
+             paths: int | None = None, steps: int | None = None, seed: int | None = None,
+             attack_time: int | None = None, detector: str | None = None,
+             h: float | None = None, kappa: float | None = None, burn_in: int | None = None,
+             key: str | bytes | None = None, sensor: str | None = None,
+             Sigma0: np.ndarray | None = None, keep_paths: int | None = None,
              chunk_paths: int | None = None, progress: Callable[[int, int], None] | None = None,
-             form: str = "auto", workers: int | None = None,
+             form: str | None = None, workers: int | None = None,
              processes: int | None = None, mapper: Mapper | None = None,
-             memory_reserve: int = 0, markov: tuple | None = None) -> SimulationResult:
+             memory_reserve: int | None = None, markov: tuple | None = None,
+             run: Run | None = None, execution: Execution | None = None) -> SimulationResult:
     """Simulate the whole loop on many paths and estimate ``J`` and ``J_e``.
 
     The steps: check the settings, plan the chunks (and refuse runs beyond
@@ -405,12 +369,23 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     memory_reserve : int, optional
         Bytes the caller needs besides the run (e.g. an analytic trajectory
         over the same steps), counted against the memory limit.
+    markov : tuple of GilbertElliott, optional
+        The point Gilbert-Elliott chains ``(before, after, eaves)`` of the losses
+        (docs/theory.md §10.1); ``None``: i.i.d. losses.
+    run : Run, optional
+        The settings ``paths`` .. ``key`` above as one :class:`models.base.run.Run`
+        (then none of them as keywords); ``paths``, ``steps`` and ``seed`` are
+        needed one way or the other.
+    execution : Execution, optional
+        ``chunk_paths``, ``progress``, ``workers`` (its ``threads``), ``processes``
+        and ``memory_reserve`` as one :class:`models.base.run.Execution`.
 
     Returns
     -------
     SimulationResult
         The same bits for every ``chunk_paths``, ``workers``, ``processes``
-        and ``mapper``.
+        and ``mapper``; it holds the run as it ran (``result.run``: ``form``
+        resolved, ``burn_in`` set, the key left out) and the execution.
 
     Raises
     ------
@@ -419,29 +394,44 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         :func:`models.montecarlo.limits.check_run_size` (steps above 10^8,
         paths x steps above 10^12, or more than 4 GiB of memory).
     """
-    run = _check_run(paths=paths, steps=steps, seed=seed, attack_time=attack_time,
-                     burn_in=burn_in, gamma=gamma, gamma_bar=gamma_bar, gamma_e=gamma_e, mu=mu,
-                     detector=detector, h=h, kappa=kappa, sensor=sensor, form=form,
-                     keep_paths=keep_paths, Sigma0=Sigma0, float32_ok=_fits_float32(ss))
-    workers = 1 if workers is None else as_positive_int(workers, "workers")
-    processes = (default_processes(run.paths, run.steps) if processes is None
-                 else as_positive_int(processes, "processes"))
-    concurrent = max(workers, processes, getattr(mapper, "workers", 1))
-    chunks = _plan_chunks(run, ss, chunk_paths=chunk_paths, concurrent=concurrent,
-                          memory_reserve=memory_reserve)
+    if run is None and None in (paths, steps, seed):
+        raise SpecTypeError("simulate needs paths, steps and seed (or run=Run(...))")
+    run = settings(Run, run, "run", paths=paths, steps=steps, seed=seed,
+                   attack_time=attack_time, detector=detector, h=h, kappa=kappa,
+                   burn_in=burn_in, key=key, sensor=sensor, form=form, keep_paths=keep_paths)
+    execution = settings(Execution, execution, "execution", chunk_paths=chunk_paths,
+                         progress=progress, threads=workers, processes=processes,
+                         memory_reserve=memory_reserve)
+    checked = _check_run(run, gamma=gamma, gamma_bar=gamma_bar, gamma_e=gamma_e, mu=mu,
+                         Sigma0=Sigma0, float32_ok=_fits_float32(ss))
+    return _simulate(ss, checked, execution, Sigma0=Sigma0, mapper=mapper, markov=markov)
+
+
+def _simulate(ss: SteadyState, checked: _Checked, execution: Execution, *,
+              Sigma0: np.ndarray | None, mapper: Mapper | None,
+              markov: tuple | None) -> SimulationResult:
+    """The steps of :func:`simulate` after the checks: chunks, key, loop, summary."""
+    run = checked.run
+    processes = execution.processes_for(run.paths, run.steps)
+    concurrent = max(execution.threads, processes, getattr(mapper, "workers", 1))
+    chunks = _plan_chunks(run, ss, chunk_paths=execution.chunk_paths, concurrent=concurrent,
+                          memory_reserve=execution.memory_reserve)
     prior = ss.P_open_loop if Sigma0 is None else check_covariance(
         np.asarray(Sigma0, dtype=float), "Sigma0")
-    key_bytes, key_source = resolve_key(key, run.seed)
-    indicator = KeyedIndicator(key_bytes, run.mu)
+    key_bytes, key_source = resolve_key(run.key, run.seed)
+    indicator = KeyedIndicator(key_bytes, checked.mu)
     if markov is not None and run.detector == "shiryaev":  # the hidden-Markov alarm, §10.3
         from eavesguard.models.detection.hidden_markov import hmm_detector_model
-        run = replace(run, detector_args={"model": hmm_detector_model(
+        checked = replace(checked, detector_args={"model": hmm_detector_model(
             markov[0], markov[1], kappa=present(run.kappa, "kappa of the Shiryaev alarm"))})
-    cfg = _loop_config(ss, run, prior, indicator, markov)
-    parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes, workers=workers,
-                        progress=progress)
-    return _summarise(ss, run, parts, indicator=indicator, key_source=key_source,
-                      Sigma0=Sigma0, chunk_paths=len(chunks[0]) * BLOCK_PATHS)
+    cfg = _loop_config(ss, replace(checked, run=replace(run, key=None)), prior, indicator,
+                       markov)
+    progress = execution.progress if callable(execution.progress) else None
+    parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes,
+                        workers=execution.threads, progress=progress)
+    return _summarise(ss, checked, parts, indicator=indicator, key_source=key_source,
+                      Sigma0=Sigma0, chunk_paths=len(chunks[0]) * BLOCK_PATHS,
+                      execution=execution)
 
 
 def _lossless(p: float) -> int:
@@ -452,12 +442,13 @@ def _lossless(p: float) -> int:
 def simulate_spec(spec: Spec, *, mu: float | None = None, paths: int | None = None,
                   steps: int | None = None, seed: int | None = None,
                   attack_time: int | None = None, detector: str | None = None,
-                  burn_in: int | None = None, keep_paths: int = 0,
+                  burn_in: int | None = None, keep_paths: int | None = None,
                   progress: Callable[[int, int], None] | None = None,
                   key: str | bytes | None = None, h: float | None = None,
-                  chunk_paths: int | None = None, form: str = "auto",
+                  chunk_paths: int | None = None, form: str | None = None,
                   processes: int | None = None, mapper: Mapper | None = None,
-                  memory_reserve: int = 0) -> SimulationResult:
+                  memory_reserve: int | None = None, run: Run | None = None,
+                  execution: Execution | None = None) -> SimulationResult:
     """:func:`simulate` with the defaults of a :class:`~models.system.spec.Spec`.
 
     ``[simulation]`` gives paths, steps, seed, burn-in, attack time, detector
@@ -475,20 +466,32 @@ def simulate_spec(spec: Spec, *, mu: float | None = None, paths: int | None = No
         Passed to :func:`simulate` (``key`` and ``h`` default to the spec's; a
         key from the spec has ``key_source = "spec"``, no key at all is
         derived from the seed).
+    run : Run, optional
+        Instead of the run keywords: the whole run, in place of ``[simulation]``;
+        its ``key``, ``h`` and ``kappa`` left ``None`` take the spec's, its
+        ``burn_in`` left ``None`` is 0.
+    execution : Execution, optional
+        Instead of ``chunk_paths``, ``progress``, ``processes`` and ``memory_reserve``.
 
     Returns
     -------
     SimulationResult
     """
-    overrides: dict[str, Any]
-    overrides = {k: v for k, v in (("paths", paths), ("steps", steps), ("seed", seed),
-                                   ("attack_time", attack_time), ("detector", detector),
-                                   ("burn_in", burn_in)) if v is not None}
-    sim = replace(spec.simulation, **overrides) if overrides else spec.simulation
+    if run is None:
+        run = _spec_run(spec, paths=paths, steps=steps, seed=seed, attack_time=attack_time,
+                        detector=detector, burn_in=burn_in, keep_paths=keep_paths, key=key,
+                        h=h, form=form)
+    else:
+        run = settings(Run, run, "run", paths=paths, steps=steps, seed=seed,
+                       attack_time=attack_time, detector=detector, burn_in=burn_in,
+                       keep_paths=keep_paths, key=key, h=h, form=form)
+    execution = settings(Execution, execution, "execution", chunk_paths=chunk_paths,
+                         progress=progress, processes=processes, memory_reserve=memory_reserve)
     mu = spec.encoding.mu if mu is None else mu
     if mu is None:
         raise SpecError("encoding.mu is not set in the spec; give mu (--mu) or design it first "
                         "('eavesguard design')")
+    run, from_spec = _with_spec_detector_and_key(spec, run)
     plant = spec.plant
     # docs/theory.md §10.1: a Gilbert-Elliott run simulates the chains and reports the
     # channel by its mean losses; an i.i.d. one has no chains
@@ -499,26 +502,38 @@ def simulate_spec(spec: Spec, *, mu: float | None = None, paths: int | None = No
         note = ("channel has intervals " + ", ".join(
             f"{k} = {v}" for k, v in spec.channel.to_dict().items() if isinstance(v, list))
             + "; simulated at the nominal midpoint")
-    kappa = None
-    if sim.detector == DetectorKind.SHIRYAEV:
-        if spec.detector is None:
-            raise SpecError("simulation.detector 'shiryaev' needs a [detector] section with "
-                            "kappa and h")
-        kappa = spec.detector.kappa
-        h = spec.detector.h if h is None else h
-        if h is None:
-            raise SpecError("simulation.detector 'shiryaev' needs a threshold: set detector.h, "
-                            "or design it from detector.pfa with 'eavesguard threshold'")
     ss = steady_state(plant, spec.encoding.noise)
-    from_spec = key is None and spec.encoding.key is not None
     result = simulate(ss, gamma=channel.gamma, gamma_bar=channel.gamma_bar,
-                    gamma_e=channel.gamma_e, mu=mu, paths=sim.paths, steps=sim.steps,
-                    seed=sim.seed, attack_time=sim.attack_time, detector=sim.detector, h=h,
-                    kappa=kappa, burn_in=sim.burn_in,
-                    key=spec.encoding.key if from_spec else key, sensor=sim.sensor,
-                    Sigma0=plant.Sigma0, keep_paths=keep_paths, chunk_paths=chunk_paths,
-                    progress=progress, form=form, processes=processes, mapper=mapper,
-                    memory_reserve=memory_reserve, markov=markov)
+                      gamma_e=channel.gamma_e, mu=mu, Sigma0=plant.Sigma0, mapper=mapper,
+                      markov=markov, run=run, execution=execution)
     if from_spec:
         result = replace(result, key_source=KeySource.SPEC)
     return result if note is None else replace(result, nominal_note=note)
+
+
+def _spec_run(spec: Spec, **overrides: Any) -> Run:
+    """The :class:`Run` of a spec's ``[simulation]`` with the keywords not ``None``
+    (the section's own fields checked by the section, with its names)."""
+    own = ("paths", "steps", "seed", "attack_time", "detector", "burn_in")
+    sim_over = {k: overrides.pop(k) for k in own if overrides.get(k) is not None}
+    sim = replace(spec.simulation, **sim_over) if sim_over else spec.simulation
+    return Run.from_simulation(sim, **{k: v for k, v in overrides.items() if v is not None})
+
+
+def _with_spec_detector_and_key(spec: Spec, run: Run) -> tuple[Run, bool]:
+    """``run`` with the spec's ``kappa``, ``h`` and ``key`` where it has none, and whether
+    the key came from the spec."""
+    fill: dict[str, Any] = {}
+    if run.detector == DetectorKind.SHIRYAEV:
+        if spec.detector is None:
+            raise SpecError("simulation.detector 'shiryaev' needs a [detector] section with "
+                            "kappa and h")
+        fill["kappa"] = spec.detector.kappa if run.kappa is None else run.kappa
+        fill["h"] = spec.detector.h if run.h is None else run.h
+        if fill["h"] is None:
+            raise SpecError("simulation.detector 'shiryaev' needs a threshold: set detector.h, "
+                            "or design it from detector.pfa with 'eavesguard threshold'")
+    from_spec = run.key is None and spec.encoding.key is not None
+    if from_spec:
+        fill["key"] = spec.encoding.key
+    return (replace(run, **fill) if fill else run), from_spec

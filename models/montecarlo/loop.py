@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from eavesguard.models.base.choices import DetectorKind, Form
+from eavesguard.models.base.run import Run
 from eavesguard.models.base.validation import present
 from eavesguard.models.system.indicator import STEPS_PER_BLOCK, KeyedIndicator
 
@@ -64,7 +65,9 @@ class LoopConfig:
     Matrices are float64; ``gains`` is ``(steps, n, m)`` (time-varying or
     repeated steady gain); square roots ``L_*`` satisfy ``L L' = cov``.
     Thresholds are 64-bit integers: a packet is lost iff the channel word is
-    below the threshold (exact Bernoulli draws).
+    below the threshold (exact Bernoulli draws).  ``run`` is the run as it runs
+    (:class:`models.base.run.Run`: ``form`` resolved, ``burn_in`` set, no key: the
+    indicator holds it); its fields read as attributes (``cfg.paths``, ``cfg.steps``).
     """
 
     A: np.ndarray
@@ -78,23 +81,60 @@ class LoopConfig:
     L_err0: np.ndarray | None
     L_state0: np.ndarray
     trace_P_bar: float
-    form: str
+    run: Run
     stationary: bool
-    paths: int
-    steps: int
-    burn_in: int
-    attack_time: int
-    seed: int
     t_gamma: int
     t_gamma_bar: int
     t_gamma_e: int
     indicator: KeyedIndicator
-    detector: str
     detector_args: dict | None
-    h: float | None
-    keep_paths: int
     markov: MarkovLoss | None = None  # Gilbert-Elliott channels; None: i.i.d. (bit-identical)
     W_factor: np.ndarray | None = None  # F with F' F = W: errors weighted |F e|^2 (§11.3)
+
+    @property
+    def form(self) -> str:
+        """``run.form``."""
+        return self.run.form
+
+    @property
+    def paths(self) -> int:
+        """``run.paths``."""
+        return self.run.paths
+
+    @property
+    def steps(self) -> int:
+        """``run.steps``."""
+        return self.run.steps
+
+    @property
+    def burn_in(self) -> int:
+        """``run.burn_in``."""
+        return present(self.run.burn_in, "burn_in of a prepared run")
+
+    @property
+    def attack_time(self) -> int:
+        """``run.attack_time``."""
+        return self.run.attack_time
+
+    @property
+    def seed(self) -> int:
+        """``run.seed``."""
+        return self.run.seed
+
+    @property
+    def detector(self) -> str:
+        """``run.detector``."""
+        return self.run.detector
+
+    @property
+    def h(self) -> float | None:
+        """``run.h``."""
+        return self.run.h
+
+    @property
+    def keep_paths(self) -> int:
+        """``run.keep_paths``."""
+        return self.run.keep_paths
 
 
 @dataclass

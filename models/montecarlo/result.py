@@ -16,6 +16,8 @@ import numpy as np
 
 from eavesguard.models.base.choices import Form
 from eavesguard.models.base.records import record_dict
+from eavesguard.models.base.run import Execution, Run
+from eavesguard.models.base.validation import present
 from eavesguard.models.montecarlo.stats import DetectionStats, SimulationSamples
 
 __all__ = ["SimulationResult", "CONFIDENCE", "METHODS", "NO_CI_NOTE"]
@@ -33,6 +35,9 @@ NO_CI_NOTE = ("one path: no standard error or confidence interval exists (they n
                ">= 2); run more paths")
 
 
+#: The fields of the run in the JSON of a result (``keep_paths`` and the key stay out).
+_RUN_JSON = ("paths", "steps", "seed", "burn_in", "attack_time", "detector", "h", "kappa",
+             "sensor", "form")
 #: Field metadata: large per-step or per-path arrays that ``to_dict`` leaves out
 #: (the series are added with ``series=True``).
 _SERIES = _NO_JSON = {"json": False}
@@ -44,15 +49,19 @@ class SimulationResult:
 
     Attributes
     ----------
-    paths, steps, seed, burn_in, attack_time : int
-        Run size, root seed of the ``SeedSequence``, steps left out of the
-        steady-state averages, first attacked step.
+    run : Run
+        The run as it ran (:class:`models.base.run.Run`: ``form`` resolved to
+        ``"direct"`` or ``"innovation"``, ``burn_in`` set, the key left out); its
+        fields ``paths``, ``steps``, ``seed``, ``burn_in``, ``attack_time``,
+        ``detector``, ``h``, ``kappa``, ``sensor``, ``form`` also read as attributes
+        of the result, and appear at the top level of :meth:`to_dict`.
+    execution : Execution or None
+        Where it ran (:class:`models.base.run.Execution`); not in :meth:`to_dict`
+        (the numbers do not depend on it).
     gamma, gamma_bar, gamma_e, mu : float
         Channel dropout probabilities and the noise probability.
-    detector : str
-        ``"known"`` or ``"shiryaev"``; ``h``, ``kappa`` the detector's threshold and prior.
-    noise, sensor, form : str
-        Noise choice, sensor filter, ``"direct"`` or ``"innovation"`` simulation.
+    noise : str
+        Noise choice.
     key_fingerprint, key_source : str
         Fingerprint of the indicator key, and how the key was made
         (:class:`models.base.choices.KeySource`: ``"derived from seed"`` by
@@ -92,21 +101,13 @@ class SimulationResult:
         the simulation ran at their nominal midpoints.
     """
 
-    paths: int
-    steps: int
-    seed: int
-    burn_in: int
-    attack_time: int
+    run: Run = field(metadata=_NO_JSON)
+    execution: Execution | None = field(repr=False, metadata=_NO_JSON)
     gamma: float
     gamma_bar: float
     gamma_e: float
     mu: float
-    detector: str
-    h: float | None
-    kappa: float | None
     noise: str
-    sensor: str
-    form: str
     key_fingerprint: str
     key_source: str
     key_hex: str | None
@@ -130,10 +131,62 @@ class SimulationResult:
     ci_note: str | None = None
     nominal_note: str | None = None
 
+    @property
+    def paths(self) -> int:
+        """``run.paths``."""
+        return self.run.paths
+
+    @property
+    def steps(self) -> int:
+        """``run.steps``."""
+        return self.run.steps
+
+    @property
+    def seed(self) -> int:
+        """``run.seed``."""
+        return self.run.seed
+
+    @property
+    def burn_in(self) -> int:
+        """``run.burn_in``."""
+        return present(self.run.burn_in, "burn_in of a run that ran")
+
+    @property
+    def attack_time(self) -> int:
+        """``run.attack_time``."""
+        return self.run.attack_time
+
+    @property
+    def detector(self) -> str:
+        """``run.detector``."""
+        return self.run.detector
+
+    @property
+    def h(self) -> float | None:
+        """``run.h``."""
+        return self.run.h
+
+    @property
+    def kappa(self) -> float | None:
+        """``run.kappa``."""
+        return self.run.kappa
+
+    @property
+    def sensor(self) -> str:
+        """``run.sensor``."""
+        return self.run.sensor
+
+    @property
+    def form(self) -> str:
+        """``run.form``, as it ran (``"direct"`` or ``"innovation"``)."""
+        return self.run.form
+
     def to_dict(self, *, series: bool = True) -> dict[str, Any]:
         """JSON-ready summary from the fields; ``series`` adds the per-step means and
         standard errors (the per-path alarm times and kept trajectories stay out)."""
-        out: dict[str, Any] = {"method": METHODS[self.form], **record_dict(self)}
+        out: dict[str, Any] = {"method": METHODS[self.form],
+                               **{k: getattr(self.run, k) for k in _RUN_JSON},
+                               **record_dict(self)}
         out["ci_method"] = (None if self.ci_quantile is None else
                             f"Student t, {self.paths - 1} degrees of freedom")
         if series:  # standard errors are undefined (None) for a single path
