@@ -7,7 +7,9 @@ eg`` is light: the names below are imported on first use, so the command line st
 The mathematics is in ``docs/theory.md``; the Python API in ``docs/api.md``.
 
 ``eg.Plant``, ``eg.Channel``, ``eg.Spec`` build a specification (or
-``eg.Spec.from_toml(path)``); ``eg.analyse``, ``eg.design_scheme``, ``eg.threshold``,
+``eg.Spec.from_toml(path)``); ``eg.Run`` and ``eg.Execution`` hold the settings of a
+run (what is computed, and where), accepted by ``eg.simulate`` and ``eg.attack``;
+``eg.analyse``, ``eg.design_scheme``, ``eg.threshold``,
 ``eg.simulate``, ``eg.report``, ``eg.study`` and ``eg.reproduce`` are the commands
 (``eavesguard analyse``, ``eavesguard design``, ...); ``eg.transient`` and
 ``eg.design_transient`` are ``transient`` and ``design --transient``; ``eg.jam`` is
@@ -34,6 +36,8 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "SpecError": ("eavesguard.models.base.errors", "SpecError"),
     "SpecTypeError": ("eavesguard.models.base.errors", "SpecTypeError"),
     "InfeasibleDesignError": ("eavesguard.models.base.errors", "InfeasibleDesignError"),
+    "Run": ("eavesguard.models.base.run", "Run"),
+    "Execution": ("eavesguard.models.base.run", "Execution"),
     "analyse": ("eavesguard.reports.api.commands", "analyse"),
     "design_scheme": ("eavesguard.reports.api.commands", "design"),
     "threshold": ("eavesguard.reports.api.commands", "threshold"),

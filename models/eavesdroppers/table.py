@@ -18,13 +18,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from contextlib import nullcontext
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 
 from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.executors import Mapper, process_pool_mapper, serial_map
+from eavesguard.models.base.run import Execution, Run, settings
 from eavesguard.models.base.validation import as_positive_int, as_probability
 from eavesguard.models.eavesdroppers.attack import (
     BLOCK_PATHS,
@@ -59,7 +60,7 @@ from eavesguard.models.expectations.coupled import markov_legit_error_trace
 from eavesguard.models.expectations.steady import SteadyState, legit_error_trace
 from eavesguard.models.montecarlo.stats import mean_ci
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
-from eavesguard.models.system.indicator import parse_key
+from eavesguard.models.system.indicator import key_from_seed, parse_key
 
 __all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "choose_hypotheses",
            "choose_decoy_sizes", "choose_gate_levels", "check_attack_request", "as_names",
@@ -178,7 +179,12 @@ class AttackTable:
         (:func:`choose_decoy_sizes`).
     trace_P_open_loop, trace_P_bar : float
     gamma_e, gamma_bar : float or GilbertElliott
-    paths, steps, burn_in, seed : int
+    run : Run
+        The run as it ran (:class:`models.base.run.Run`, ``burn_in`` set, the key left
+        out); ``paths``, ``steps``, ``burn_in``, ``seed`` read as attributes and are
+        the run's keys of :meth:`to_dict`.
+    execution : Execution or None
+        Where it ran (not in :meth:`to_dict`: the table does not depend on it).
     key_fingerprint : str
     """
 
@@ -200,11 +206,29 @@ class AttackTable:
     trace_P_bar: float
     gamma_e: Any
     gamma_bar: Any
-    paths: int
-    steps: int
-    burn_in: int
-    seed: int
+    run: Run
     key_fingerprint: str
+    execution: Execution | None = field(default=None, repr=False)
+
+    @property
+    def paths(self) -> int:
+        """``run.paths``."""
+        return self.run.paths
+
+    @property
+    def steps(self) -> int:
+        """``run.steps``."""
+        return self.run.steps
+
+    @property
+    def burn_in(self) -> int:
+        """``run.burn_in`` (set)."""
+        return self.run.burn_in or 0
+
+    @property
+    def seed(self) -> int:
+        """``run.seed``."""
+        return self.run.seed
 
     def cell(self, noise: str, eavesdropper: str) -> AttackCell:
         """The cell of one encoding and eavesdropper."""
@@ -230,6 +254,10 @@ class AttackTable:
             elif f.name in ("certificate_steps", "labelled_steps"):
                 if series:
                     out[f.name] = {k: np.asarray(s).tolist() for k, s in v.items()}
+            elif f.name == "run":
+                out.update({k: getattr(self, k) for k in ("paths", "steps", "burn_in", "seed")})
+            elif f.name == "execution":
+                continue
             elif hasattr(v, "to_dict"):  # a Gilbert-Elliott channel
                 out[f.name] = v.to_dict()
             else:
@@ -511,11 +539,14 @@ def as_names(value: Any, what: str) -> list[str]:
 
 
 def check_attack_request(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any,
-                         mu: float | None, noises: Any, eavesdroppers: Any, paths: int,
-                         steps: int, burn_in: int | None, seed: int, key: bytes | str,
-                         window: int | None = None, hypotheses: int | None = None,
-                         blocks_per_task: int = 4, processes: int = 1,
-                         concurrent: int = 1) -> dict[str, Any]:
+                         mu: float | None, noises: Any, eavesdroppers: Any,
+                         paths: int | None = None, steps: int | None = None,
+                         burn_in: int | None = None, seed: int | None = None,
+                         key: bytes | str | None = None, window: int | None = None,
+                         hypotheses: int | None = None, blocks_per_task: int = 4,
+                         processes: int | None = None, concurrent: int = 1,
+                         run: Run | None = None,
+                         execution: Execution | None = None) -> dict[str, Any]:
     """Every argument of :func:`simulate_attack` checked, and the size refused if too large.
 
     Called by :func:`simulate_attack` and, before a cluster is started, by the
@@ -523,12 +554,17 @@ def check_attack_request(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any,
     request is refused in one line before any pilot, allocation or worker.
     ``mu`` may be ``None`` when every noise is ``decoy:K`` (their share is
     ``K / (K + 1)``).  ``concurrent``: tasks that run at once on a cluster.
+    ``run`` / ``execution``: the run keywords (``paths``, ``steps``, ``burn_in``,
+    ``seed``, ``key``) and ``processes`` as :class:`models.base.run.Run` /
+    :class:`models.base.run.Execution` (no key: derived from the seed).
 
     Returns
     -------
     dict
         The validated values (``noises`` and ``eavesdroppers`` as tuples,
-        ``key`` as bytes), keyed by argument name.
+        ``key`` as bytes, ``processes`` resolved by
+        :meth:`models.base.run.Execution.processes_for`), keyed by argument name,
+        and ``run`` (without the key), ``execution``.
 
     Raises
     ------
@@ -537,16 +573,13 @@ def check_attack_request(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any,
     """
     from eavesguard.models.eavesdroppers.estimators import EAVESDROPPERS
 
+    run = settings(Run, run, "run", paths=paths, steps=steps, burn_in=burn_in, seed=seed,
+                   key=key)  # burn_in None: the settling time, chosen by simulate_attack
+    execution = settings(Execution, execution, "execution", processes=processes)
     ge = _channel(gamma_e, "gamma_e", low_open=False, high_open=True)
     gb = _channel(gamma_bar, "gamma_bar", low_open=False, high_open=True)
-    paths = as_positive_int(paths, "paths", minimum=2)
-    steps = as_positive_int(steps, "steps")
-    seed = as_positive_int(seed, "seed", minimum=0)
-    if burn_in is not None:  # None: the settling time, chosen by simulate_attack
-        burn_in = as_positive_int(burn_in, "burn_in", minimum=0)
-        if burn_in >= steps:
-            raise SpecError(f"burn_in must be shorter than steps; got burn_in = {burn_in}, "
-                            f"steps = {steps}")
+    paths = as_positive_int(run.paths, "paths", minimum=2)  # the attack's own: intervals
+    steps, seed, burn_in = run.steps, run.seed, run.burn_in
     eaves = check_eavesdroppers(as_names(eavesdroppers if eavesdroppers is not None
                                        else EAVESDROPPERS, "eavesdroppers"))
     names = tuple(dict.fromkeys(as_names(noises, "noises")))
@@ -562,7 +595,7 @@ def check_attack_request(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any,
         raise SpecError(f"the eavesdropper(s) {', '.join(labelled)} run on decoy columns only "
                         f"(they follow the decoy tracks); the noises {', '.join(names)} have "
                         "none: add a decoy:K noise or choose other eavesdroppers")
-    raw_key = parse_key(key, "key")
+    raw_key = key_from_seed(seed) if run.key is None else parse_key(run.key, "key")
     if window is not None:
         window = as_positive_int(window, "window")
     if hypotheses is not None:
@@ -571,7 +604,7 @@ def check_attack_request(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any,
             raise SpecError(f"hypotheses must be at most {HYPOTHESES_LIMIT} (the sets of a "
                             f"block of paths are held in memory); got {hypotheses}")
     blocks_per_task = as_positive_int(blocks_per_task, "blocks_per_task")
-    processes = as_positive_int(processes, "processes")
+    processes = execution.processes_for(paths, steps)
     check_attack_size(paths=paths, steps=steps, n=ss.plant.A.shape[0], m=ss.plant.C.shape[0],
                       decoys=decoys, rows=len(eaves), blocks_per_task=blocks_per_task,
                       concurrent=max(processes, concurrent),
@@ -579,17 +612,22 @@ def check_attack_request(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any,
     return {"gamma_e": ge, "gamma_bar": gb, "mu": mu, "noises": names,
             "eavesdroppers": eaves, "paths": paths, "steps": steps, "burn_in": burn_in,
             "seed": seed, "key": raw_key, "window": window, "hypotheses": hypotheses,
-            "blocks_per_task": blocks_per_task, "processes": processes}
+            "blocks_per_task": blocks_per_task, "processes": processes,
+            "run": replace(run, key=None),
+            "execution": replace(execution, processes=processes)}
 
 
 def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
                     noises: Sequence[str] = ("paper", "matched", "decoy:4"),
-                    eavesdroppers: Sequence[str] | None = None, paths: int = 10_000,
-                    steps: int = 1_000, burn_in: int | None = None, seed: int = 0,
-                    key: bytes | str, window: int | None = None,
-                    hypotheses: int | None = None, blocks_per_task: int = 4,
-                    mapper: Mapper | None = None, processes: int = 1,
-                    progress: Callable[[int, int], None] | None = None) -> AttackTable:
+                    eavesdroppers: Sequence[str] | None = None, paths: int | None = None,
+                    steps: int | None = None, burn_in: int | None = None,
+                    seed: int | None = None, key: bytes | str | None = None,
+                    window: int | None = None, hypotheses: int | None = None,
+                    blocks_per_task: int = 4, mapper: Mapper | None = None,
+                    processes: int | None = None,
+                    progress: Callable[[int, int], None] | None = None,
+                    run: Run | None = None,
+                    execution: Execution | None = None) -> AttackTable:
     """Every eavesdropper against every encoding on the same paths (docs/theory.md §5).
 
     Parameters
@@ -610,14 +648,15 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
         Rows (default all of :data:`models.eavesdroppers.estimators.EAVESDROPPERS`);
         ``tracks`` and ``full`` run on decoy columns only.
     paths, steps, seed : int
-        Monte Carlo size.
+        Monte Carlo size (default 10,000 paths, 1,000 steps, seed 0).
     burn_in : int, optional
         Averages are over steps ``burn_in .. steps-1`` after the switch.  Default:
         the settling time of the labelled floor (the largest of the decoy columns'
         :func:`models.eavesdroppers.labelled.settling_steps`), or
         :data:`DEFAULT_BURN_IN` without decoy columns.
     key : bytes or str
-        The indicator / track-choice key (hex string or bytes).
+        The indicator / track-choice key (hex string or bytes); ``None``: derived
+        from the seed (:func:`models.system.indicator.key_from_seed`).
     window : int, optional
         The mmse window; ``None``: grown per encoding by :func:`choose_window`
         (decoy encodings: chosen with the sets by :func:`choose_decoy_sizes`).
@@ -630,11 +669,19 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
     mapper : callable, optional
         ``mapper(fn, tasks) -> results in task order`` (:mod:`models.base.executors`,
         or a Dask mapper of :mod:`design.distributed`); default in-process.
-    processes : int
-        Without a mapper: worker processes on this machine (1: in-process).
-        The table does not depend on ``mapper``, ``processes`` or ``blocks_per_task``.
+    processes : int, optional
+        Without a mapper: worker processes on this machine; ``None``:
+        :func:`models.base.run.default_processes` (every CPU for long runs, the rule
+        of the Monte Carlo engine).  The table does not depend on ``mapper``,
+        ``processes`` or ``blocks_per_task``.
     progress : callable, optional
         ``progress(done, total)`` in paths, called as each task ends (after the pilots).
+    run : Run, optional
+        ``paths``, ``steps``, ``burn_in``, ``seed`` and ``key`` as one
+        :class:`models.base.run.Run` (its other fields are not used here).
+    execution : Execution, optional
+        ``processes`` and ``progress`` (a callable) as one
+        :class:`models.base.run.Execution`.
 
     Returns
     -------
@@ -642,11 +689,16 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
     """
     from eavesguard.models.system.indicator import key_fingerprint
 
+    execution = settings(Execution, execution, "execution", processes=processes,
+                         progress=progress)
+    if callable(execution.progress):
+        progress = execution.progress
     r = check_attack_request(ss, gamma_e=gamma_e, gamma_bar=gamma_bar, mu=mu, noises=noises,
                              eavesdroppers=eavesdroppers, paths=paths, steps=steps,
                              burn_in=burn_in, seed=seed, key=key, window=window,
                              hypotheses=hypotheses, blocks_per_task=blocks_per_task,
-                             processes=processes, concurrent=getattr(mapper, "workers", 1))
+                             concurrent=getattr(mapper, "workers", 1), run=run,
+                             execution=execution)
     ge, gb, mu, eaves, names = r["gamma_e"], r["gamma_bar"], r["mu"], r["eavesdroppers"], \
         r["noises"]
     paths, steps, burn_in, seed, raw_key = r["paths"], r["steps"], r["burn_in"], r["seed"], \
@@ -709,6 +761,6 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
         labelled_steps=lab_steps, floor_window=window_floor, bracket=bracket,
         settling=settling, settling_burn_in=settled,
         windows=windows, trace_P_open_loop=ss.trace_P_open_loop, trace_P_bar=ss.trace_P_bar,
-        gamma_e=ge, gamma_bar=gb, paths=paths, steps=steps, burn_in=burn_in, seed=seed,
-        key_fingerprint=key_fingerprint(raw_key))
+        gamma_e=ge, gamma_bar=gb, run=replace(r["run"], burn_in=burn_in),
+        key_fingerprint=key_fingerprint(raw_key), execution=r["execution"])
 

@@ -81,7 +81,7 @@ from eavesguard.models.system.indicator import KeyedIndicator, bernoulli_thresho
 if TYPE_CHECKING:  # the spec module loads tomllib (about 0.1 s): not for the workers
     from eavesguard.models.system.spec import Spec
 
-__all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
+__all__ = ["simulate", "simulate_spec", "run_of_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DEFAULT_CHUNK_PATHS",
            "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes"]
 
@@ -385,7 +385,8 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     SimulationResult
         The same bits for every ``chunk_paths``, ``workers``, ``processes``
         and ``mapper``; it holds the run as it ran (``result.run``: ``form``
-        resolved, ``burn_in`` set, the key left out) and the execution.
+        resolved, ``burn_in`` set, the key left out) and the execution
+        (``processes`` resolved).
 
     Raises
     ------
@@ -431,7 +432,7 @@ def _simulate(ss: SteadyState, checked: _Checked, execution: Execution, *,
                         workers=execution.threads, progress=progress)
     return _summarise(ss, checked, parts, indicator=indicator, key_source=key_source,
                       Sigma0=Sigma0, chunk_paths=len(chunks[0]) * BLOCK_PATHS,
-                      execution=execution)
+                      execution=replace(execution, processes=processes))
 
 
 def _lossless(p: float) -> int:
@@ -477,14 +478,9 @@ def simulate_spec(spec: Spec, *, mu: float | None = None, paths: int | None = No
     -------
     SimulationResult
     """
-    if run is None:
-        run = _spec_run(spec, paths=paths, steps=steps, seed=seed, attack_time=attack_time,
-                        detector=detector, burn_in=burn_in, keep_paths=keep_paths, key=key,
-                        h=h, form=form)
-    else:
-        run = settings(Run, run, "run", paths=paths, steps=steps, seed=seed,
-                       attack_time=attack_time, detector=detector, burn_in=burn_in,
-                       keep_paths=keep_paths, key=key, h=h, form=form)
+    run = run_of_spec(spec, run, paths=paths, steps=steps, seed=seed, attack_time=attack_time,
+                      detector=detector, burn_in=burn_in, keep_paths=keep_paths, key=key, h=h,
+                      form=form)
     execution = settings(Execution, execution, "execution", chunk_paths=chunk_paths,
                          progress=progress, processes=processes, memory_reserve=memory_reserve)
     mu = spec.encoding.mu if mu is None else mu
@@ -511,9 +507,18 @@ def simulate_spec(spec: Spec, *, mu: float | None = None, paths: int | None = No
     return result if note is None else replace(result, nominal_note=note)
 
 
-def _spec_run(spec: Spec, **overrides: Any) -> Run:
-    """The :class:`Run` of a spec's ``[simulation]`` with the keywords not ``None``
-    (the section's own fields checked by the section, with its names)."""
+def run_of_spec(spec: Spec, run: Run | None, **overrides: Any) -> Run:
+    """``run``, or the :class:`Run` of a spec's ``[simulation]`` with the keyword
+    ``overrides`` that are not ``None`` (the section's own fields checked by the
+    section, with its names: ``simulation.steps``).
+
+    Raises
+    ------
+    SpecError
+        ``run`` and some overrides both given, or a bad override.
+    """
+    if run is not None:
+        return settings(Run, run, "run", **overrides)
     own = ("paths", "steps", "seed", "attack_time", "detector", "burn_in")
     sim_over = {k: overrides.pop(k) for k in own if overrides.get(k) is not None}
     sim = replace(spec.simulation, **sim_over) if sim_over else spec.simulation

@@ -56,8 +56,8 @@ class SimulationResult:
         ``detector``, ``h``, ``kappa``, ``sensor``, ``form`` also read as attributes
         of the result, and appear at the top level of :meth:`to_dict`.
     execution : Execution or None
-        Where it ran (:class:`models.base.run.Execution`); not in :meth:`to_dict`
-        (the numbers do not depend on it).
+        Where it ran (:class:`models.base.run.Execution`, ``processes`` resolved); not
+        in :meth:`to_dict` (the numbers do not depend on it).
     gamma, gamma_bar, gamma_e, mu : float
         Channel dropout probabilities and the noise probability.
     noise : str

@@ -10,10 +10,11 @@ spec (``[simulation]`` sizes and seed, ``[encoding]`` mu, decoys and key,
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from eavesguard.models.base.records import record_dict
+from eavesguard.models.base.run import Execution, Run, settings
 from eavesguard.models.eavesdroppers.table import AttackTable
 from eavesguard.models.system.spec import Spec
 from eavesguard.reports.api import tables as _tables
@@ -96,9 +97,11 @@ def default_noises(spec: Any) -> tuple[str, ...]:
 def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
            paths: int | None = None, steps: int | None = None, seed: int | None = None,
            burn_in: int | None = None, mu: float | None = None, key: str | None = None,
-           window: int | None = None, hypotheses: int | None = None, processes: int = 1,
-           workers: int | None = None, progress: bool = False,
-           scheduler: str | None = None, timeout: float = 10.0) -> AttackResult:
+           window: int | None = None, hypotheses: int | None = None,
+           processes: int | None = None, workers: int | None = None,
+           progress: bool | None = None, scheduler: str | None = None,
+           timeout: float | None = None, run: Run | None = None,
+           execution: Execution | None = None) -> AttackResult:
     """Every eavesdropper against every encoding, for the spec's plant (docs/theory.md §5).
 
     Parameters
@@ -128,10 +131,20 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     progress : bool
         A progress bar on standard error (paths done, after the pilots).
     processes : int, optional
-        Worker processes on this machine (default 1).
+        Worker processes on this machine (default: every CPU for long runs, the rule of
+        ``simulate``, :func:`eavesguard.models.base.run.default_processes`); the same
+        table.
     workers, scheduler, timeout : optional
         Run the tasks on a local Dask cluster of ``workers`` processes, or on the
-        scheduler at ``scheduler`` (waiting ``timeout`` seconds); the same table.
+        scheduler at ``scheduler`` (waiting ``timeout`` seconds, default 10); the same
+        table.
+    run : Run, optional
+        Instead of ``paths``, ``steps``, ``seed``, ``burn_in`` and ``key``: an
+        :class:`eavesguard.Run` (its fields other than these are not used); ``None``
+        fields (``key``, ``burn_in``) take the spec's key and the default burn-in.
+    execution : Execution, optional
+        Instead of ``processes``, ``workers``, ``scheduler``, ``timeout`` and
+        ``progress``: an :class:`eavesguard.Execution`.
 
     Returns
     -------
@@ -146,7 +159,6 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     True
     """
     from eavesguard.models.base.errors import SpecError
-    from eavesguard.models.base.validation import as_positive_int
     from eavesguard.models.eavesdroppers.table import (
         as_names,
         check_attack_request,
@@ -160,9 +172,14 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
         raise SpecError(f"attack simulates one plant; this spec has {len(spec.plants)} plants "
                         "([[plants]]): write a spec with the one [plant] to attack")
     require_unweighted(spec, "attack")
+    execution = settings(Execution, execution, "execution", processes=processes,
+                         workers=workers, scheduler=scheduler, timeout=timeout,
+                         progress=progress)
+    run = _attack_run(spec, run, paths=paths, steps=steps, seed=seed, burn_in=burn_in,
+                      key=key)
     if not spec.plant.stable:  # no P_OP: errors against s up to the horizon (§13)
         spec.channel.require_iid("eavesguard attack on an unstable plant")
-        return unstable_attack(spec, paths=paths, seed=seed, mu=mu, key=key)
+        return unstable_attack(spec, paths=run.paths, seed=run.seed, mu=mu, key=run.key)
     sim, enc = spec.simulation, spec.encoding
     mu = enc.mu if mu is None else mu
     names = as_names(noises, "noises") if noises is not None else None
@@ -172,35 +189,30 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
         raise SpecError("attack needs the noise share mu of the paper and matched columns, and "
                         f"{what}: set encoding.mu in the spec, pass mu (--mu), or ask only for "
                         "decoy:K columns (--noise decoy:K)")
-    seed = sim.seed if seed is None else as_positive_int(seed, "seed", minimum=0)
-    if key is None and enc.key is not None:
-        raw, key_source = resolve_key(enc.key, seed)[0], "spec"
+    if run.key is None and enc.key is not None:
+        raw, key_source = resolve_key(enc.key, run.seed)[0], "spec"
     else:
-        raw, key_source = resolve_key(key, seed)
-    steps = sim.steps if steps is None else as_positive_int(steps, "steps")
+        raw, key_source = resolve_key(run.key, run.seed)
     names = names or default_noises(spec if enc.mu is not None else _with_mu(spec, mu))
-    if burn_in is None and not any(n.startswith("decoy") for n in names):
-        burn_in = min(sim.burn_in, steps // 2)  # with decoys: the labelled floor's settling
+    if run.burn_in is None and not any(n.startswith("decoy") for n in names):
+        run = replace(run, burn_in=min(sim.burn_in, run.steps // 2))  # decoys: the settling
+    run = replace(run, key=raw)
     ch = spec.channel.nominal()
     chains = ch.loss_chains()  # Gilbert-Elliott: (user before, user under attack, eaves)
     gamma_bar = ch.gamma_bar if chains is None else chains[1]
     ss = steady_state(spec.plant)
-    paths = sim.paths if paths is None else paths
     check_attack_request(ss, gamma_e=ch.gamma_e, gamma_bar=gamma_bar, mu=mu, noises=names,
-                         eavesdroppers=eavesdroppers, paths=paths, steps=steps, burn_in=burn_in,
-                         seed=seed, key=raw, window=window, hypotheses=hypotheses,
-                         processes=processes, concurrent=workers if isinstance(workers, int)
-                         else 1)  # refused before a cluster starts
+                         eavesdroppers=eavesdroppers, window=window, hypotheses=hypotheses,
+                         concurrent=execution.workers or 1, run=run,
+                         execution=execution)  # refused before a cluster starts
     from eavesguard.reports.progress import progress_bar
 
-    with _mapper(workers, scheduler, timeout) as mapper, \
-            progress_bar("eavesguard attack", enabled=progress) as bar:
+    with _mapper(execution.workers, execution.scheduler, execution.timeout) as mapper, \
+            progress_bar("eavesguard attack", enabled=bool(execution.progress)) as bar:
         table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=gamma_bar, mu=mu,
-                                noises=names, eavesdroppers=eavesdroppers,
-                                paths=paths, steps=steps,
-                                burn_in=burn_in, seed=seed, key=raw, window=window,
-                                hypotheses=hypotheses, mapper=mapper, processes=processes,
-                                progress=bar)
+                                noises=names, eavesdroppers=eavesdroppers, window=window,
+                                hypotheses=hypotheses, mapper=mapper, run=run,
+                                execution=replace(execution, progress=bar))
     notes = GUARANTEES + ((_DECOY_MMSE_NOTE,) if any(
         n.startswith("decoy") for n in table.noises)
         and "mmse" in table.eavesdroppers else ())
@@ -219,9 +231,18 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
 
 
 def _with_mu(spec, mu):
-    from dataclasses import replace
-
     return replace(spec, encoding=replace(spec.encoding, mu=mu))
+
+
+def _attack_run(spec: Spec, run: Run | None, **keywords: Any) -> Run:
+    """The :class:`Run` of an attack: ``run``, or the keywords over ``[simulation]``
+    (``burn_in`` and ``key`` stay ``None`` unless given: chosen later)."""
+    if run is not None:
+        return settings(Run, run, "run", **keywords)
+    sim = spec.simulation
+    own = {k: getattr(sim, k) if keywords[k] is None else keywords[k]
+           for k in ("paths", "steps", "seed")}
+    return Run(**own, burn_in=keywords["burn_in"], key=keywords["key"])
 
 
 #: Said with every table of an unstable plant (docs/theory.md §13).

@@ -22,6 +22,7 @@ import numpy as np
 
 from eavesguard.models.base.choices import Against, DetectorKind
 from eavesguard.models.base.errors import SpecError, SpecTypeError
+from eavesguard.models.base.run import Execution, Run, settings
 from eavesguard.models.base.validation import as_positive_int, as_probability
 from eavesguard.models.system.spec import DesignSpec, Spec
 from eavesguard.reports.api.channel_models import channel_api
@@ -291,9 +292,11 @@ def _mapper(workers: int | None, scheduler: str | None, timeout: float) -> Any:
 def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
              steps: int | None = None, seed: int | None = None, attack_time: int | None = None,
              detector: str | None = None, burn_in: int | None = None, key: str | None = None,
-             form: str = "auto", processes: int | None = None, workers: int | None = None,
-             scheduler: str | None = None, timeout: float = 10.0, keep_paths: int = 0,
-             progress: bool = False) -> SimulateResult:
+             form: str | None = None, processes: int | None = None,
+             workers: int | None = None, scheduler: str | None = None,
+             timeout: float | None = None, keep_paths: int | None = None,
+             progress: bool | None = None, run: Run | None = None,
+             execution: Execution | None = None) -> SimulateResult:
     """Monte Carlo of the closed loop beside the analytic ``J`` and ``J_e`` (docs/theory.md §2).
 
     Parameters
@@ -315,31 +318,43 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
         Trajectories of this many paths kept in ``simulation.samples``.
     progress : bool
         A progress bar on standard error.
+    run : Run, optional
+        Instead of ``paths`` .. ``key``, ``form`` and ``keep_paths``: an
+        :class:`eavesguard.Run`, in place of the spec's ``[simulation]`` (its ``key``,
+        ``h`` and ``kappa`` left ``None`` take the spec's; ``burn_in`` left ``None``
+        is 0).  ``simulation.run`` of the result is the run as it ran.
+    execution : Execution, optional
+        Instead of ``processes``, ``workers``, ``scheduler``, ``timeout`` and
+        ``progress``: an :class:`eavesguard.Execution`.
 
     Returns
     -------
     SimulateResult
     """
     from eavesguard.models.expectations.steady import steady_state
-    from eavesguard.models.montecarlo.engine import simulate_spec
+    from eavesguard.models.montecarlo.engine import run_of_spec, simulate_spec
     from eavesguard.reports.progress import progress_bar
 
     spec = _spec(spec)
     channel_api(spec.channel).check_weight(spec)
+    execution = settings(Execution, execution, "execution", processes=processes,
+                         workers=workers, scheduler=scheduler, timeout=timeout,
+                         progress=progress)
+    run = run_of_spec(spec, run, paths=paths, steps=steps, seed=seed,
+                      attack_time=attack_time, detector=detector, burn_in=burn_in, key=key,
+                      form=form, keep_paths=keep_paths)
     if not spec.plant.stable:  # errors by their recursions, from the switch (§13)
-        return simulate_unstable_spec(spec, mu=mu, paths=paths, steps=steps, seed=seed,
-                                      burn_in=burn_in, key=key)
-    kind = spec.simulation.detector if detector is None else detector
-    n_steps = spec.simulation.steps if steps is None else as_positive_int(steps, "steps")
-    h = _designed_h(spec, kind)
+        return simulate_unstable_spec(spec, mu=mu, paths=run.paths, steps=run.steps,
+                                      seed=run.seed, burn_in=run.burn_in, key=run.key)
+    h = run.h if run.h is not None else _designed_h(spec, run.detector)
     n = spec.plant.n
-    reserve = 4 * 8 * n * n * n_steps if kind == DetectorKind.KNOWN else 0  # the trajectory
-    with _mapper(workers, scheduler, timeout) as mapper, \
-            progress_bar("eavesguard simulate", enabled=progress) as bar:
-        r = simulate_spec(spec, mu=mu, paths=paths, steps=steps, seed=seed,
-                          attack_time=attack_time, detector=detector, burn_in=burn_in, key=key,
-                          h=h, form=form, processes=processes, mapper=mapper,
-                          keep_paths=keep_paths, memory_reserve=reserve, progress=bar)
+    reserve = 4 * 8 * n * n * run.steps if run.detector == DetectorKind.KNOWN else 0  # trajectory
+    with _mapper(execution.workers, execution.scheduler, execution.timeout) as mapper, \
+            progress_bar("eavesguard simulate", enabled=bool(execution.progress)) as bar:
+        r = simulate_spec(spec, mu=mu, run=dataclasses.replace(run, h=h), mapper=mapper,
+                          execution=dataclasses.replace(
+                              execution, progress=bar,
+                              memory_reserve=execution.memory_reserve + reserve))
     ss = steady_state(spec.plant, spec.encoding.noise)
     return channel_api(spec.channel).simulation_references(spec, r, ss, h)
 

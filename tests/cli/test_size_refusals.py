@@ -142,7 +142,7 @@ API_ROWS = [
     ({"seed": "1"}, SpecTypeError, "seed must be an integer >= 0; got '1'"),
     ({"seed": 2**63}, SpecError, "seed must be an integer from 0 to 9,223,372,036,854,775,807"),
     ({"paths": 10**12}, SpecError, "track-path-steps, above the limit"),
-    ({"paths": 10**30}, SpecError, "paths must be an integer from 2 to"),
+    ({"paths": 10**30}, SpecError, "paths must be an integer from 1 to"),  # eg.Run's check
     ({"noises": 3}, SpecTypeError, "noises must be a list of names"),
     ({"noises": ["paper", 4]}, SpecTypeError, "noises must be names (strings); got 4"),
     ({"eavesdroppers": ["tracks"], "noises": ["paper"]}, SpecError,
