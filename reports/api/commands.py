@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.base.choices import Against, DetectorKind
+from eavesguard.models.base.choices import Against, DetectorKind, ThresholdMethod
 from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.run import Execution, Run, settings
 from eavesguard.models.base.validation import as_positive_int, as_probability
@@ -219,6 +219,11 @@ def simulate_unstable_spec(spec: Spec, *, mu: float | None = None, paths: int | 
                                   key_source=str(key_source))
 
 
+#: How the messages of :func:`threshold` name its arguments: by their own names here;
+#: ``eavesguard threshold`` passes its flags (``--pfa``) to :func:`threshold_named`.
+THRESHOLD_ARGUMENTS = {name: name for name in ("pfa", "h", "confidence", "paths", "seed")}
+
+
 def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
               confidence: float | None = None, paths: int | None = None,
               seed: int | None = None, method: str | None = None,
@@ -248,24 +253,46 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
     -------
     ThresholdResult
     """
+    return threshold_named(spec, THRESHOLD_ARGUMENTS, pfa=pfa, h=h, confidence=confidence,
+                           paths=paths, seed=seed, method=method, progress=progress,
+                           attack_loss=attack_loss)
 
+
+def threshold_named(spec: Spec, names: dict[str, str], *, pfa: float | None = None,
+                    h: float | None = None, confidence: float | None = None,
+                    paths: int | None = None, seed: int | None = None,
+                    method: str | None = None, progress: bool = False,
+                    attack_loss: Any = None) -> ThresholdResult:
+    """:func:`threshold`, the one validator of its arguments, with its messages naming
+    them by ``names`` (:data:`THRESHOLD_ARGUMENTS`, or the command line's flags)."""
+    if pfa is not None and h is not None:
+        raise SpecError(f"give {names['pfa']} (a false-alarm target) or {names['h']} (a fixed "
+                        "threshold), not both")
+    pfa, h = _optional(pfa, as_probability, names["pfa"]), _optional(h, as_probability,
+                                                                      names["h"])
+    paths = _optional(paths, as_positive_int, names["paths"])
+    seed = _optional(seed, as_positive_int, names["seed"], minimum=0)
+    confidence = _optional(confidence, as_probability, names["confidence"])
     spec = _spec(spec)
     if spec.detector is None:
         raise SpecError(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
                         "attack_time, horizon and pfa (or h)")
     det = spec.detector
     if confidence is not None:
-        det = dataclasses.replace(det, confidence=as_probability(confidence, "confidence"))
+        det = dataclasses.replace(det, confidence=confidence)
+    if paths is not None and (method or det.method) == ThresholdMethod.SAMPLED:
+        from eavesguard.design.threshold.design import check_work  # the limit, naming paths
+
+        check_work(steps=det.horizon - 1, steps_name="detector.horizon", value=det.horizon,
+                   paths=paths, paths_name=names["paths"])
     if pfa is None and h is None and det.pfa is None and det.h is None:
-        raise SpecError(f"no threshold: give pfa or h, or pfa or h in the [detector] section "
-                        f"of '{spec.source}'")
+        raise SpecError(f"no threshold: give {names['pfa']} or {names['h']}, or pfa or h in "
+                        f"the [detector] section of '{spec.source}'")
     api = channel_api(spec.channel)
     if attack_loss is not None:  # refused before any work where the model has no sweep
         api.check_attack_loss(spec)
-    result = api.threshold(
-        spec, det, pfa=_optional(pfa, as_probability, "pfa"), h=_optional(h, as_probability, "h"),
-        method=method, paths=_optional(paths, as_positive_int, "paths"),
-        seed=_optional(seed, as_positive_int, "seed", minimum=0), progress=progress)
+    result = api.threshold(spec, det, pfa=pfa, h=h, method=method, paths=paths, seed=seed,
+                           progress=progress)
     if attack_loss is None:
         return result
     return dataclasses.replace(result, attack_loss=api.attack_loss_sweep(

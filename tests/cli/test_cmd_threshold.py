@@ -181,3 +181,27 @@ def test_tiny_kappa_is_refused_rather_than_rounding_h_to_one(tmp_path, capsys, m
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert "detector.kappa = 1e-20 is so small that the designed threshold h is within" in err
+
+
+# --- one validator: the API checks, the command line names its flags -----------------------
+
+@pytest.mark.parametrize("kwargs", [
+    {"pfa": 1.5}, {"h": 0.0}, {"confidence": 2.0}, {"paths": 0}, {"seed": -1},
+    {"paths": 20_000_000}, {"pfa": 0.01, "h": 0.1},
+], ids=str)
+def test_a_bad_value_gives_the_apis_one_line_with_the_flags(capsys, kwargs):
+    import eavesguard as eg
+    from eavesguard.models.base.errors import SpecError
+
+    from conftest import run_cli
+
+    with pytest.raises(SpecError) as info:
+        eg.threshold(eg.Spec.from_toml(None), **kwargs)
+    api = str(info.value)
+    argv = [a for k, v in kwargs.items() for a in (f"--{k}", str(v))]
+    code, _, err = run_cli(capsys, "threshold", *argv)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("eavesguard: error: ")
+    cli = lines[0].removeprefix("eavesguard: error: ")
+    assert all(f"--{k}" in cli for k in kwargs)  # the flags named, ...
+    assert cli.replace("--", "") == api and "\n" not in api  # ... in the API's message

@@ -57,42 +57,27 @@ def _ignored_flags(args: argparse.Namespace, method: str) -> None:
                   f"{why}); drop {flag} or use --method sampled")
 
 
+#: The flags of the arguments, for the messages of the API (the one validator).
+FLAGS = {"pfa": "--pfa", "h": "--h", "confidence": "--confidence", "paths": "--paths",
+         "seed": "--seed"}
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run ``threshold``."""
-    from eavesguard.design.threshold.design import check_work
-    from eavesguard.models.base.validation import as_positive_int, as_probability
+    """Run ``threshold``: the API checks every value, naming the flags (:data:`FLAGS`)."""
     from eavesguard.models.system.spec import load_spec
-    from eavesguard.reports.api.commands import threshold
+    from eavesguard.reports.api.commands import threshold_named
     from eavesguard.reports.api.tables import threshold_tables
     from eavesguard.reports.cli.output import format_table, print_json
-    from eavesguard.reports.cli.usage import fail
     from eavesguard.reports.progress import wants_progress
 
-    if args.pfa is not None and args.h is not None:
-        raise fail("give --pfa (a false-alarm target) or --h (a fixed threshold), not both")
-    pfa = None if args.pfa is None else as_probability(args.pfa, "--pfa")
-    h = None if args.h is None else as_probability(args.h, "--h")
-    paths = None if args.paths is None else as_positive_int(args.paths, "--paths")
-    seed = None if args.seed is None else as_positive_int(args.seed, "--seed", minimum=0)
-    confidence = (None if args.confidence is None
-                  else as_probability(args.confidence, "--confidence"))
     spec = load_spec(args.spec)
     det = spec.detector
-    if det is None:
-        raise fail(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
-                   "attack_time, horizon and pfa (or h)")
-    method = ThresholdMethod(args.method or det.method)
-    sampled = method == ThresholdMethod.SAMPLED
-    _ignored_flags(args, method)
-    if sampled and paths is not None:                        # the size limit, naming --paths
-        check_work(steps=det.horizon - 1, steps_name="detector.horizon", value=det.horizon,
-                   paths=paths, paths_name="--paths")
-    if pfa is None and h is None and det.pfa is None and det.h is None:
-        raise fail(f"no threshold: give --pfa or --h, or pfa or h in the [detector] section of "
-                   f"'{spec.source}'")
-    result = threshold(spec, pfa=pfa, h=h, confidence=confidence, paths=paths, seed=seed,
-                       method=method, progress=wants_progress(args) and sampled,
-                       attack_loss=args.attack_loss)
+    method = args.method or (det.method if det is not None else None)
+    result = threshold_named(spec, FLAGS, pfa=args.pfa, h=args.h, confidence=args.confidence,
+                             paths=args.paths, seed=args.seed, method=args.method,
+                             progress=wants_progress(args) and method == ThresholdMethod.SAMPLED,
+                             attack_loss=args.attack_loss)
+    _ignored_flags(args, result.threshold.method)
     if args.json:
         print_json(result.to_dict())
         return 0
