@@ -9,12 +9,13 @@ intervals (interval channel); the worst-case thresholds beside the certified one
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
 from eavesguard.design.lmi.pieces import EavesPieces, subdivided_eaves_bound
 from eavesguard.design.mu.outer import objective_and_slope
+from eavesguard.design.mu.plants import AnalyticPlant
 from eavesguard.design.mu.results import Certificate, PlantDesign, WorstCase
 from eavesguard.design.settings import CERT_RTOL, WORST_CASE_POINTS
 from eavesguard.models.base.validation import present
@@ -23,7 +24,7 @@ from eavesguard.models.expectations.steady import eaves_error_trace, legit_error
 __all__ = ["plant_designs", "shared_worst_case", "certified_threshold"]
 
 
-def _certify(p: Any, mu: float, points: int) -> tuple[Certificate, WorstCase | None]:
+def _certify(p: AnalyticPlant, mu: float, points: int) -> tuple[Certificate, WorstCase | None]:
     from eavesguard.design.lmi.problems import EavesLowerLMI, LegitUpperLMI, cached_lmi
 
     lmi_x = cached_lmi(LegitUpperLMI, p.ss, vertices=len(p.gb_vertices))
@@ -81,14 +82,14 @@ def _certify(p: Any, mu: float, points: int) -> tuple[Certificate, WorstCase | N
     return cert, worst
 
 
-def _threshold_pair(p: Any, level: float) -> tuple[float, float]:
+def _threshold_pair(p: AnalyticPlant, level: float) -> tuple[float, float]:
     """True smallest ``mu`` with ``J_e >= level`` on the whole ``gamma_e`` interval, and where."""
     if p.robust_e:
         return p.worst.threshold(level)
     return p.min_mu_for(level) if p.J_e_at_one >= level else float("nan"), p.ge_vertices[0]
 
 
-def _pieces(p: Any, mu: float) -> EavesPieces:
+def _pieces(p: AnalyticPlant, mu: float) -> EavesPieces:
     """The subdivided certificate of plant ``p`` at ``mu``, computed once per design."""
     memo = p.__dict__.setdefault("_pieces_at", {})
     if mu not in memo:
@@ -97,7 +98,7 @@ def _pieces(p: Any, mu: float) -> EavesPieces:
     return memo[mu]
 
 
-def certified_threshold(p: Any, level: float, mu_true: float) -> float:
+def certified_threshold(p: AnalyticPlant, level: float, mu_true: float) -> float:
     """A ``mu`` from which the subdivided LMI certificate proves ``J_e >= level``.
 
     The certificate is built at the true threshold ``mu_true`` (pieces to
@@ -123,7 +124,7 @@ def certified_threshold(p: Any, level: float, mu_true: float) -> float:
     return float(min(1.0, mu_true + t * (1.0 - mu_true)))
 
 
-def plant_designs(probs: list[Any], mu: float, name: str) -> list[PlantDesign]:
+def plant_designs(probs: Sequence[AnalyticPlant], mu: float, name: str) -> list[PlantDesign]:
     """Certify every plant at ``mu`` and collect its :class:`PlantDesign`."""
     designs = []
     for p in probs:

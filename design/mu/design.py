@@ -70,6 +70,7 @@ from eavesguard.design.mu.outer import (
     secant_bracket,
     verification_grid,
 )
+from eavesguard.design.mu.plants import DesignPlant
 from eavesguard.design.mu.results import MuDesign, PlantDesign
 from eavesguard.design.mu.whole_decoys import best_decoy_count
 from eavesguard.design.mu.worst_case import EavesWorstCase
@@ -111,7 +112,10 @@ DEFAULT_DESIGN = DesignSpec()
 
 
 class _Plant:
-    """Per-plant state of one design: analytic curves, true worst case, feasible interval."""
+    """Per-plant state of one design: analytic curves, true worst case, feasible interval.
+
+    A :class:`design.mu.plants.AnalyticPlant` (so a :class:`~design.mu.plants.DesignPlant`).
+    """
 
     def __init__(self, ss: SteadyState, channel: ChannelSpec, design: DesignSpec,
                  solver_options: dict | None):
@@ -436,7 +440,8 @@ def _feasible_interval(probs: list[_Plant], lmis: list[LmiPlant] | None,
                        design: DesignSpec) -> tuple[float, float]:
     """Step 1: the shared feasible interval of ``mu`` (raises when it is empty)."""
     for k, p in enumerate(probs):
-        (lmis[k] if lmis else p).interval()
+        plant: DesignPlant = lmis[k] if lmis else p  # LMI values, or the analytic ones
+        plant.interval()
     lo, hi = max(p.lo for p in probs), min(p.hi for p in probs)
     if lo > hi:
         raise InfeasibleDesignError(_infeasible_gap(probs, design, lo, hi))

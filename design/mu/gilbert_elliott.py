@@ -39,6 +39,7 @@ from eavesguard.design.lmi.coupled import (
     cached_markov_lmi,
     markov_confidential_mu,
 )
+from eavesguard.design.mu.plants import DesignPlant
 from eavesguard.design.mu.whole_decoys import best_decoy_count
 from eavesguard.design.settings import CERT_RTOL, MU_UPPER_MARGIN
 from eavesguard.models.base.choices import Noise
@@ -160,7 +161,10 @@ class MarkovMuDesign:
 
 
 class _MarkovPlant:
-    """Per-plant evaluations: exact for point chains, certified LMI bounds for boxes."""
+    """Per-plant evaluations: exact for point chains, certified LMI bounds for boxes.
+
+    A :class:`design.mu.plants.DesignPlant`.
+    """
 
     def __init__(self, ss: SteadyState, channel: ChannelSpec, design: DesignSpec,
                  solver_options: dict | None):
@@ -169,6 +173,7 @@ class _MarkovPlant:
         self.user, self.eav = channel.user_chains()[1], channel.eaves_chain()
         self.user_lmi = cached_markov_lmi(MarkovLegitUpperLMI, ss, self.user)
         self.eaves_lmi = cached_markov_lmi(MarkovEavesLowerLMI, ss, self.eav)
+        self.design = design
         self.target_e = (1.0 + design.eaves_margin) * self.tr
         self.target_j = design.legit_budget * self.tr
 
@@ -190,6 +195,7 @@ class _MarkovPlant:
             float(j0 + mu * (j1 - j0))
 
     def min_mu_for(self, level: float) -> float:
+        """Smallest ``mu`` with ``J_e >= level`` (``inf`` when even ``mu = 1`` falls short)."""
         if self.eav.is_interval:
             return markov_confidential_mu(self.ss, self.eav, level, solver_options=self.opts)
         j0, j1 = self.J_e(0.0), self.J_e(1.0)
@@ -199,7 +205,9 @@ class _MarkovPlant:
             return 0.0
         return float(max(0.0, (level - j0) / (j1 - j0)))
 
-    def interval(self, design: DesignSpec) -> tuple[float, float]:
+    def interval(self) -> tuple[float, float]:
+        """The feasible ``[lo, hi]`` of ``mu`` on the chains (raises naming the constraint)."""
+        design = self.design
         lo = self.min_mu_for(self.target_e)
         if not lo <= 1.0:
             raise InfeasibleDesignError(
@@ -274,7 +282,8 @@ def design_mu_markov(plants: PlantSpec | Sequence[PlantSpec], channel: ChannelSp
     plist = (plants,) if isinstance(plants, PlantSpec) else tuple(plants)
     probs = [_MarkovPlant(steady_state(p, noise), channel, design, solver_options)
              for p in plist]
-    ends = [p.interval(design) for p in probs]
+    designing: list[DesignPlant] = list(probs)
+    ends = [p.interval() for p in designing]
     lo, hi = max(e[0] for e in ends), min(e[1] for e in ends)
     if lo > hi:
         raise InfeasibleDesignError(

@@ -53,13 +53,17 @@ the left, both rigorous for a convex increasing ``J``).
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, overload
+from typing import TYPE_CHECKING, overload
 
 import numpy as np
 
 from eavesguard.design.mu.curves import MU_MAX
 from eavesguard.design.settings import LMI_MU_TOL
 from eavesguard.models.base.choices import Aggregate, Binding, Objective
+
+if TYPE_CHECKING:
+    from eavesguard.design.mu.plants import AnalyticPlant
+    from eavesguard.models.expectations.steady import SteadyState
 
 __all__ = [
     "objective_and_slope",
@@ -358,15 +362,18 @@ class LmiPlant:
     ``mu`` meeting a level of ``J_e`` is the joint ``(Y, mu)`` SDP
     :class:`design.lmi.problems.RobustConfidentialityLMI`.  Values are memoised per ``mu``.
 
+    A :class:`design.mu.plants.DesignPlant` itself (``name``, ``ss``, ``tr``, the
+    targets and ``opts`` are those of ``p``).
+
     Parameters
     ----------
-    p : design.mu_design._Plant
-        The plant's design state (``ss``, ``gb_worst``, ``ge_vertices``,
-        targets, ``check()``); ``interval`` sets its ``lo``, ``hi`` and
-        ``mu_open_loop``.
+    p : AnalyticPlant
+        The plant's design state (:class:`design.mu.plants.AnalyticPlant`: ``ss``,
+        ``gb_worst``, ``ge_vertices``, targets, ``check()``); ``interval`` sets its
+        ``lo``, ``hi`` and ``mu_open_loop``.
     """
 
-    def __init__(self, p: Any):
+    def __init__(self, p: AnalyticPlant):
         from eavesguard.design.lmi.problems import (
             EavesLowerLMI,
             LegitUpperLMI,
@@ -380,6 +387,36 @@ class LmiPlant:
         self.conf = cached_lmi(RobustConfidentialityLMI, p.ss, vertices=1)
         self._J: dict[float, tuple[float, float]] = {}
         self._Je: dict[float, tuple[float, float]] = {}
+
+    @property
+    def name(self) -> str:
+        """The plant's name."""
+        return self.p.name
+
+    @property
+    def ss(self) -> SteadyState:
+        """The plant's steady state."""
+        return self.p.ss
+
+    @property
+    def tr(self) -> float:
+        """``tr P_OP``."""
+        return self.p.tr
+
+    @property
+    def target_e(self) -> float:
+        """``(1 + eaves_margin) tr P_OP``."""
+        return self.p.target_e
+
+    @property
+    def target_j(self) -> float:
+        """The user's budget ``legit_budget tr P_OP``."""
+        return self.p.target_j
+
+    @property
+    def opts(self) -> dict | None:
+        """Extra solver options."""
+        return self.p.opts
 
     def J(self, mu: float) -> tuple[float, float]:
         """``(J(mu), dJ/dmu)`` from the X LMI and its dual (Lemma 2)."""

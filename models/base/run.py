@@ -6,7 +6,7 @@ and an attack table (:func:`eavesguard.attack`,
 a :class:`Run` (paths, steps, seed, burn-in, attack time, detector, key, ...), and by *where
 and how* it is computed, an :class:`Execution` (processes, threads, a Dask cluster, chunk
 size, memory reserve, progress).  The numbers depend on the :class:`Run` only: the same
-run gives the same bits on every :class:`Execution` (docs/theory.md §2).
+run gives the same bits on every :class:`Execution` (docs/theory.md §6).
 
 Both are frozen dataclasses validated once, when they are built, with the one-line
 messages of :mod:`models.base.validation`; the layers below take them as they are.  The

@@ -201,7 +201,7 @@ def shiryaev_log_odds(lam: object, *, gamma: float, gamma_bar: float,
     p = DetectorParameters(gamma, gamma_bar, kappa)
     if arr.ndim == 1:
         # One path: a scalar loop with math functions is faster than numpy here.
-        out = np.empty(arr.shape[0])
+        out: np.ndarray = np.empty(arr.shape[0])
         L, lk, lkp = math.inf, p.log_keep, p.log_kappa
         for j, obs in enumerate(arr.tolist()):
             e = -L

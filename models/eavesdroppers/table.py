@@ -740,8 +740,8 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
             finished[0] += sizes[i]
             progress(finished[0], paths)
 
-    with pool as run:
-        chunk = combine_chunks(run(run_attack_task, tasks, done=done))
+    with pool as mapped:
+        chunk = combine_chunks(mapped(run_attack_task, tasks, done=done))
     J = {c.name: _legit_error(ss, gb, c.mu) for c in columns}
     s = np.arange(steps)
     cells = tuple(_cells(ss, cfg, chunk, J, paths))

@@ -263,7 +263,7 @@ def _summarise(ss: SteadyState, checked: _Checked, parts: list[ChunkOutput], *,
     with np.errstate(over="ignore", invalid="ignore"):  # refused below, in one line
         mse_l, mse_l_se = per_step(stack["step_legit"], stack["step_legit_sq"], run.paths)
         mse_e, mse_e_se = per_step(stack["step_eaves"], stack["step_eaves_sq"], run.paths)
-        avg = run.steps - run.burn_in
+        avg = run.steps - present(run.burn_in, "burn_in of a run that ran")
         J, J_se, J_ci = mean_ci(stack["path_legit"] / avg, CONFIDENCE)
         Je, Je_se, Je_ci = mean_ci(stack["path_eaves"] / avg, CONFIDENCE)
     require_finite([mse_l, mse_e, J, Je] + [x for x in (J_se, Je_se) if x is not None],
