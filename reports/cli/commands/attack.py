@@ -35,7 +35,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="sets kept by the decoy mmse filter (default: chosen on a pilot "
                    "with the window)")
     p.add_argument("--processes", type=int,
-                   help="worker processes on this machine (default 1); the table does not "
+                   help="worker processes on this machine (default, as simulate: every CPU "
+                   "for runs of at least 2e7 path-steps, else 1); the table does not "
                    "depend on it")
     add_dask_arguments(p, what="tasks", same="same table")
     add_progress_argument(p)
@@ -138,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
                     eavesdroppers=_list(args.eavesdroppers), paths=args.paths, steps=args.steps,
                     seed=args.seed, burn_in=args.burn_in, mu=args.mu, key=args.key,
                     window=args.window, hypotheses=args.hypotheses,
-                    processes=args.processes or 1, workers=args.workers,
+                    processes=args.processes, workers=args.workers,
                     scheduler=args.scheduler, timeout=args.timeout,
                     progress=wants_progress(args))
     if args.json:
