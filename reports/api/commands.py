@@ -364,13 +364,14 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
 
     spec = _spec(spec)
     channel_api(spec.channel).check_weight(spec)
+    stable = spec.plant.stable  # a multi-plant spec is refused here, before its run
     execution = settings(Execution, execution, "execution", processes=processes,
                          workers=workers, scheduler=scheduler, timeout=timeout,
                          progress=progress)
     run = run_of_spec(spec, run, paths=paths, steps=steps, seed=seed,
                       attack_time=attack_time, detector=detector, burn_in=burn_in, key=key,
                       form=form, keep_paths=keep_paths)
-    if not spec.plant.stable:  # errors by their recursions, from the switch (§13)
+    if not stable:  # errors by their recursions, from the switch (§13)
         return simulate_unstable_spec(spec, mu=mu, paths=run.paths, steps=run.steps,
                                       seed=run.seed, burn_in=run.burn_in, key=run.key)
     h = run.h if run.h is not None else _designed_h(spec, run.detector)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ from eavesguard.models.eavesdroppers.table import check_attack_request, simulate
 from eavesguard.models.montecarlo.engine import simulate, simulate_spec
 
 KEY = "0f" * 16
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 CH = dict(gamma=0.1, gamma_bar=0.5, gamma_e=0.3)
 
 RUN_ROWS = [
@@ -163,3 +165,53 @@ def test_the_processes_default_is_one_rule_for_simulate_and_attack(paper_spec, p
     assert r["processes"] == r["execution"].processes == default_processes(paths, steps) \
         == Execution().processes_for(paths, steps) == available_cpus()
     assert Execution(processes=1).processes_for(paths, steps) == 1
+
+
+def _example(name: str, **encoding):
+    spec = eg.Spec.from_toml(EXAMPLES / f"{name}.toml")
+    if encoding:
+        doc = dict(spec.raw)
+        doc["encoding"] = {**doc.get("encoding", {}), **encoding}
+        spec = eg.Spec.from_dict(doc)
+    return spec
+
+
+SIM_CASES = {  # spec, mu, the run's own keywords
+    "iid": ("paper", {}, {}),
+    "gilbert-elliott": ("bursty", {}, {}),
+    "intervals": ("robust", {"mu": 0.6}, {}),
+    "decoys": ("paper", {"noise": "decoy", "decoys": 3, "mu": 0.75}, {}),
+    "shiryaev": ("paper_detection", {}, {"detector": "shiryaev", "attack_time": 20}),
+    "unstable": ("unstable", {}, {}),
+}
+
+
+@pytest.mark.parametrize("case", SIM_CASES)
+def test_eg_simulate_takes_a_run_on_every_channel_model_and_encoding(case):
+    name, encoding, own = SIM_CASES[case]
+    spec = _example(name, **encoding)
+    kw = dict(paths=128, steps=60, seed=1, burn_in=10, **own)
+    a = eg.simulate(spec, **kw)
+    b = eg.simulate(spec, run=Run(**kw))
+    assert a.to_dict() == b.to_dict()
+
+
+def test_a_multi_plant_spec_is_refused_alike_by_keywords_and_by_a_run():
+    spec = _example("multiplant")
+    errors = []
+    for call in (lambda: eg.simulate(spec, mu=0.5, paths=64, steps=30),
+                 lambda: eg.simulate(spec, mu=0.5, run=Run(paths=64, steps=30))):
+        with pytest.raises(SpecError) as info:
+            call()
+        errors.append(str(info.value))
+    assert errors[0] == errors[1] and "\n" not in errors[0]
+
+
+@pytest.mark.parametrize("name, noises", [("bursty", ["paper"]), ("paper", ["decoy:2"]),
+                                          ("robust", ["paper"])])
+def test_eg_attack_takes_a_run_on_chains_decoys_and_intervals(name, noises):
+    spec = _example(name, **({"mu": 0.6} if name == "robust" else {}))
+    kw = dict(paths=64, steps=40, burn_in=10, seed=2)
+    args = dict(noises=noises, eavesdroppers=["naive"])
+    assert eg.attack(spec, **args, **kw).to_dict() == \
+        eg.attack(spec, **args, run=Run(**kw)).to_dict()
