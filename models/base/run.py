@@ -227,20 +227,10 @@ seconds above 0; got 0 (e.g. --timeout 30)
         for name, value in checked.items():
             object.__setattr__(self, name, value)
 
-    @property
-    def on_dask(self) -> bool:
-        """Whether the run goes to a Dask cluster (``workers`` or ``scheduler``)."""
-        return self.workers is not None or self.scheduler is not None
-
     def processes_for(self, paths: int, steps: int) -> int:
         """The worker processes of a run of ``paths x steps``: the given ``processes``,
         else :func:`default_processes`."""
         return default_processes(paths, steps) if self.processes is None else self.processes
-
-    def concurrent(self, mapper: Any = None, *, paths: int, steps: int) -> int:
-        """Tasks that run at once: the threads, the processes, or the mapper's workers."""
-        return max(self.threads, self.processes_for(paths, steps),
-                   getattr(mapper, "workers", None) or self.workers or 1)
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as plain values (a progress callback as ``True``)."""

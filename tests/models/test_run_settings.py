@@ -215,3 +215,12 @@ def test_eg_attack_takes_a_run_on_chains_decoys_and_intervals(name, noises):
     args = dict(noises=noises, eavesdroppers=["naive"])
     assert eg.attack(spec, **args, **kw).to_dict() == \
         eg.attack(spec, **args, run=Run(**kw)).to_dict()
+
+
+def test_the_examples_of_the_run_module_hold():
+    import doctest
+
+    import eavesguard.models.base.run as module
+
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    assert result.attempted >= 5 and result.failed == 0
