@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from eavesguard.models.base.choices import Against, DetectorKind
+from eavesguard.models.base.choices import Against, DetectorKind, ThresholdMethod
 from eavesguard.models.base.errors import SpecError, SpecTypeError
+from eavesguard.models.base.run import Execution, Run, settings
 from eavesguard.models.base.validation import as_positive_int, as_probability
 from eavesguard.models.system.spec import DesignSpec, Spec
 from eavesguard.reports.api.channel_models import channel_api
@@ -239,6 +240,11 @@ def simulate_unstable_spec(spec: Spec, *, mu: float | None = None, paths: int | 
                                   key_source=str(key_source))
 
 
+#: How the messages of :func:`threshold` name its arguments: by their own names here;
+#: ``eavesguard threshold`` passes its flags (``--pfa``) to :func:`threshold_named`.
+THRESHOLD_ARGUMENTS = {name: name for name in ("pfa", "h", "confidence", "paths", "seed")}
+
+
 def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
               confidence: float | None = None, paths: int | None = None,
               seed: int | None = None, method: str | None = None,
@@ -285,24 +291,46 @@ def threshold(spec: Spec, *, pfa: float | None = None, h: float | None = None,
     >>> print(t)
     h = 0.003 (exact), false-alarm probability 3.231e-06, delay mean 458.829
     """
+    return threshold_named(spec, THRESHOLD_ARGUMENTS, pfa=pfa, h=h, confidence=confidence,
+                           paths=paths, seed=seed, method=method, progress=progress,
+                           attack_loss=attack_loss)
 
+
+def threshold_named(spec: Spec, names: dict[str, str], *, pfa: float | None = None,
+                    h: float | None = None, confidence: float | None = None,
+                    paths: int | None = None, seed: int | None = None,
+                    method: str | None = None, progress: bool = False,
+                    attack_loss: Any = None) -> ThresholdResult:
+    """:func:`threshold`, the one validator of its arguments, with its messages naming
+    them by ``names`` (:data:`THRESHOLD_ARGUMENTS`, or the command line's flags)."""
+    if pfa is not None and h is not None:
+        raise SpecError(f"give {names['pfa']} (a false-alarm target) or {names['h']} (a fixed "
+                        "threshold), not both")
+    pfa, h = _optional(pfa, as_probability, names["pfa"]), _optional(h, as_probability,
+                                                                      names["h"])
+    paths = _optional(paths, as_positive_int, names["paths"])
+    seed = _optional(seed, as_positive_int, names["seed"], minimum=0)
+    confidence = _optional(confidence, as_probability, names["confidence"])
     spec = _spec(spec)
     if spec.detector is None:
         raise SpecError(f"spec '{spec.source}' has no [detector] section; add one with kappa, "
                         "attack_time, horizon and pfa (or h)")
     det = spec.detector
     if confidence is not None:
-        det = dataclasses.replace(det, confidence=as_probability(confidence, "confidence"))
+        det = dataclasses.replace(det, confidence=confidence)
+    if paths is not None and (method or det.method) == ThresholdMethod.SAMPLED:
+        from eavesguard.design.threshold.design import check_work  # the limit, naming paths
+
+        check_work(steps=det.horizon - 1, steps_name="detector.horizon", value=det.horizon,
+                   paths=paths, paths_name=names["paths"])
     if pfa is None and h is None and det.pfa is None and det.h is None:
-        raise SpecError(f"no threshold: give pfa or h, or pfa or h in the [detector] section "
-                        f"of '{spec.source}'")
+        raise SpecError(f"no threshold: give {names['pfa']} or {names['h']}, or pfa or h in "
+                        f"the [detector] section of '{spec.source}'")
     api = channel_api(spec.channel)
     if attack_loss is not None:  # refused before any work where the model has no sweep
         api.check_attack_loss(spec)
-    result = api.threshold(
-        spec, det, pfa=_optional(pfa, as_probability, "pfa"), h=_optional(h, as_probability, "h"),
-        method=method, paths=_optional(paths, as_positive_int, "paths"),
-        seed=_optional(seed, as_positive_int, "seed", minimum=0), progress=progress)
+    result = api.threshold(spec, det, pfa=pfa, h=h, method=method, paths=paths, seed=seed,
+                           progress=progress)
     if attack_loss is None:
         return result
     return dataclasses.replace(result, attack_loss=api.attack_loss_sweep(
@@ -329,9 +357,11 @@ def _mapper(workers: int | None, scheduler: str | None, timeout: float) -> Any:
 def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
              steps: int | None = None, seed: int | None = None, attack_time: int | None = None,
              detector: str | None = None, burn_in: int | None = None, key: str | None = None,
-             form: str = "auto", processes: int | None = None, workers: int | None = None,
-             scheduler: str | None = None, timeout: float = 10.0, keep_paths: int = 0,
-             progress: bool = False) -> SimulateResult:
+             form: str | None = None, processes: int | None = None,
+             workers: int | None = None, scheduler: str | None = None,
+             timeout: float | None = None, keep_paths: int | None = None,
+             progress: bool | None = None, run: Run | None = None,
+             execution: Execution | None = None) -> SimulateResult:
     """Monte Carlo of the closed loop beside the analytic ``J`` and ``J_e`` (docs/theory.md §2).
 
     Parameters
@@ -353,6 +383,14 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
         Trajectories of this many paths kept in ``simulation.samples``.
     progress : bool
         A progress bar on standard error.
+    run : Run, optional
+        Instead of ``paths`` .. ``key``, ``form`` and ``keep_paths``: an
+        :class:`eavesguard.Run`, in place of the spec's ``[simulation]`` (its ``key``,
+        ``h`` and ``kappa`` left ``None`` take the spec's; ``burn_in`` left ``None``
+        is 0).  ``simulation.run`` of the result is the run as it ran.
+    execution : Execution, optional
+        Instead of ``processes``, ``workers``, ``scheduler``, ``timeout`` and
+        ``progress``: an :class:`eavesguard.Execution`.
 
     Returns
     -------
@@ -373,25 +411,30 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
     (True, True)
     """
     from eavesguard.models.expectations.steady import steady_state
-    from eavesguard.models.montecarlo.engine import simulate_spec
+    from eavesguard.models.montecarlo.engine import run_of_spec, simulate_spec
     from eavesguard.reports.progress import progress_bar
 
     spec = _spec(spec)
     channel_api(spec.channel).check_weight(spec)
-    if not spec.plant.stable:  # errors by their recursions, from the switch (§13)
-        return simulate_unstable_spec(spec, mu=mu, paths=paths, steps=steps, seed=seed,
-                                      burn_in=burn_in, key=key)
-    kind = spec.simulation.detector if detector is None else detector
-    n_steps = spec.simulation.steps if steps is None else as_positive_int(steps, "steps")
-    h = _designed_h(spec, kind)
+    stable = spec.plant.stable  # a multi-plant spec is refused here, before its run
+    execution = settings(Execution, execution, "execution", processes=processes,
+                         workers=workers, scheduler=scheduler, timeout=timeout,
+                         progress=progress)
+    run = run_of_spec(spec, run, paths=paths, steps=steps, seed=seed,
+                      attack_time=attack_time, detector=detector, burn_in=burn_in, key=key,
+                      form=form, keep_paths=keep_paths)
+    if not stable:  # errors by their recursions, from the switch (§13)
+        return simulate_unstable_spec(spec, mu=mu, paths=run.paths, steps=run.steps,
+                                      seed=run.seed, burn_in=run.burn_in, key=run.key)
+    h = run.h if run.h is not None else _designed_h(spec, run.detector)
     n = spec.plant.n
-    reserve = 4 * 8 * n * n * n_steps if kind == DetectorKind.KNOWN else 0  # the trajectory
-    with _mapper(workers, scheduler, timeout) as mapper, \
-            progress_bar("eavesguard simulate", enabled=progress) as bar:
-        r = simulate_spec(spec, mu=mu, paths=paths, steps=steps, seed=seed,
-                          attack_time=attack_time, detector=detector, burn_in=burn_in, key=key,
-                          h=h, form=form, processes=processes, mapper=mapper,
-                          keep_paths=keep_paths, memory_reserve=reserve, progress=bar)
+    reserve = 4 * 8 * n * n * run.steps if run.detector == DetectorKind.KNOWN else 0  # trajectory
+    with _mapper(execution.workers, execution.scheduler, execution.timeout) as mapper, \
+            progress_bar("eavesguard simulate", enabled=bool(execution.progress)) as bar:
+        r = simulate_spec(spec, mu=mu, run=dataclasses.replace(run, h=h), mapper=mapper,
+                          execution=dataclasses.replace(
+                              execution, progress=bar,
+                              memory_reserve=execution.memory_reserve + reserve))
     ss = steady_state(spec.plant, spec.encoding.noise)
     return channel_api(spec.channel).simulation_references(spec, r, ss, h)
 
