@@ -85,7 +85,10 @@ class AttackConfig:
     """Everything a task needs (picklable: the key travels as bytes).
 
     ``B_innov = K_f L_S`` with ``L_S L_S' = C M C' + R``; ``L_state`` with
-    ``L L' = P_OP - P_bar``.
+    ``L L' = P_OP - P_bar``.  ``W_factor``: ``F`` with ``F' F = W``, the plant's
+    error weight (``None``: ``W = I``); the errors are then
+    ``tr(W P_bar) + |F (x_s - x_hat)|^2`` (docs/theory.md §11.3), and
+    ``trace_P_bar``, ``trace_P_open_loop`` are ``tr(W P_bar)``, ``tr(W P_OP)``.
     """
 
     A: np.ndarray
@@ -100,6 +103,7 @@ class AttackConfig:
     paths: int
     steps: int
     burn_in: int
+    W_factor: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -250,12 +254,19 @@ def _record(cfg: AttackConfig, c: _Column, k: int, x_s: np.ndarray, obs: Observa
     """Run every eavesdropper of the column one step and add its squared error.
 
     Innovation form: the error is ``tr P_bar + |x_s - x_hat|^2``
-    (:func:`models.eavesdroppers.kernels.record_errors`); the per-step sums are fixed
-    point in units of ``tr P_OP``: exact sums, any grouping of blocks.
+    (:func:`models.eavesdroppers.kernels.record_errors`), with a weight
+    ``tr(W P_bar) + |F (x_s - x_hat)|^2 = tr(W E[e e'])`` per path (docs/theory.md
+    §11.3); the per-step sums are fixed point in units of ``tr P_OP``: exact sums,
+    any grouping of blocks.
     """
     scale = 1.0 / cfg.trace_P_open_loop
+    F = cfg.W_factor
+    x_w = x_s if F is None else x_s @ F.T
     for i, est in enumerate(c.est):
-        record_errors(x_s, est.step(obs), cfg.trace_P_bar, scale, k >= cfg.burn_in,
+        x_hat = est.step(obs)
+        if F is not None:  # the estimators run unweighted: the MMSE estimate is the same
+            x_hat = np.ascontiguousarray(x_hat @ F.T)
+        record_errors(x_w, x_hat, cfg.trace_P_bar, scale, k >= cfg.burn_in,
                       c.path_sum[i], c.step_sum[i][k], c.step_sq[i][k], STEP_SCALE,
                       STEP_SQ_SCALE)
 

@@ -90,7 +90,9 @@ def certificate_bound(ss: SteadyState, decoys: int, s: int | np.ndarray) -> np.n
     """
     K = parse_decoys(decoys, "decoys")
     Sig = innovation_sum_covariance(ss, s)
-    tr = np.trace(Sig, axis1=-2, axis2=-1)
+    W = ss.plant.W  # tr(W Sigma_s) with the plant's weight (docs/theory.md §11.3)
+    tr = (np.trace(Sig, axis1=-2, axis2=-1) if W is None
+          else np.einsum("ij,...ji->...", W, Sig))
     val = ss.trace_P_bar + decoy_mu(K) * tr
     return float(val) if np.ndim(val) == 0 else val
 

@@ -171,7 +171,7 @@ def labelled_floor(ss: SteadyState, decoys: int, gamma_e: Any) -> float:
         V, _, _ = solve_coupled_lyapunov(A, 1.0 - q, P, R,
                                          what="the labelled eavesdropper's track covariance")
         V = V.sum(axis=0)
-    return ss.trace_P_open_loop - float(np.trace(V)) / (K + 1)  # L_lab = tr P_OP - tr V/(K+1)
+    return ss.trace_P_open_loop - ss.trace(V) / (K + 1)  # L_lab = tr P_OP - tr V/(K+1)
 
 
 class _Series:
@@ -181,6 +181,7 @@ class _Series:
         self.K = parse_decoys(decoys, "decoys")
         self.q, self.P, self.pi = track_receipt(gamma_e, self.K)
         self.A, self.Q, self.U = ss.plant.A, ss.plant.Q, _innovation_step(ss)
+        self.trace = ss.trace  # tr(W .) with the plant's weight (docs/theory.md §11.3)
         n = self.A.shape[0]
         self.Pi = np.array(ss.P_bar, dtype=float)  # Pi_0 = P_bar
         self.Sig = np.zeros((n, n))  # Sigma_(s-1), Sigma_(-1) = 0
@@ -189,7 +190,7 @@ class _Series:
 
     def value(self) -> float:
         """``L_lab(s) = tr Pi_s - tr Vbar_s / (K + 1)`` at the current ``s``."""
-        return float(np.trace(self.Pi) - np.trace(self.V.sum(axis=0)) / (self.K + 1))
+        return float(self.trace(self.Pi) - self.trace(self.V.sum(axis=0)) / (self.K + 1))
 
     def advance(self) -> None:
         """``s -> s + 1``."""
@@ -296,8 +297,8 @@ def settling_steps(ss: SteadyState, decoys: int, gamma_e: Any, rtol: float = SET
         val = rec.value()
         if abs(val - limit) > band:
             last_out = rec.s
-        gap_pi = tr_op - float(np.trace(rec.Pi))  # tr(P_OP - Pi_s) >= 0, falling
-        gap_v = (tr_V - float(np.trace(rec.V.sum(axis=0)))) / (K + 1)  # falling
+        gap_pi = tr_op - ss.trace(rec.Pi)  # tr(P_OP - Pi_s) >= 0, falling
+        gap_v = (tr_V - ss.trace(rec.V.sum(axis=0))) / (K + 1)  # falling
         if max(gap_pi, gap_v) <= band:
             return last_out + 1
         rec.advance()

@@ -268,7 +268,16 @@ def _config(ss: SteadyState, columns: Sequence[EncodingColumn], *, gamma_e: floa
                         L_state=np.linalg.cholesky(0.5 * (P_cond + P_cond.T)),
                         trace_P_bar=ss.trace_P_bar, trace_P_open_loop=ss.trace_P_open_loop,
                         gamma_e=gamma_e, columns=tuple(columns), key=key, seed=seed,
-                        paths=paths, steps=steps, burn_in=burn_in)
+                        paths=paths, steps=steps, burn_in=burn_in,
+                        W_factor=_weight_factor(ss))
+
+
+def _weight_factor(ss: SteadyState) -> np.ndarray | None:
+    """``F`` with ``F' F = W`` (the plant's error weight, docs/theory.md §11.3), or ``None``."""
+    from eavesguard.models.linalg.factor import psd_factor
+
+    W = ss.plant.W
+    return None if W is None else np.ascontiguousarray(psd_factor(np.asarray(W, float)).T)
 
 
 def _pilot_chunk(ss: SteadyState, col: EncodingColumn, *, gamma_e: float, key: bytes, seed: int,

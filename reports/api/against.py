@@ -65,11 +65,10 @@ def design_against(spec: Spec, settings: DesignSpec, *, paths: int | None = None
     from eavesguard.models.base.validation import as_positive_int
     from eavesguard.models.expectations.steady import steady_state
     from eavesguard.models.system.indicator import resolve_key
-    from eavesguard.reports.api.weights import require_unweighted
     from eavesguard.reports.progress import progress_bar
 
-    require_unweighted(spec, f"design --against {settings.against}")
-    states = [steady_state(p) for p in spec.plants]  # L_lab and J do not use the noise
+    # L_lab and J do not use the noise; a weight W makes them tr(W .) (docs/theory.md §11.3)
+    states = [steady_state(p) for p in spec.plants]
     if settings.against == Against.CERTIFIED:
         return design_certified(states, spec.channel, legit_budget=settings.legit_budget,
                                 objective=settings.objective, aggregate=settings.aggregate,

@@ -20,7 +20,6 @@ from eavesguard.reports.api import tables as _tables
 from eavesguard.reports.api.commands import _mapper, _spec
 from eavesguard.reports.api.display import Display
 from eavesguard.reports.api.tables import Table
-from eavesguard.reports.api.weights import require_unweighted
 
 __all__ = ["AttackResult", "UnstableAttackResult", "attack", "default_noises",
            "unstable_attack"]
@@ -42,6 +41,10 @@ GUARANTEES = (
 _DECOY_MMSE_NOTE = ("decoy columns: the mmse row keeps the heaviest sets of track "
                     "assignments (hypotheses kept, above); dropping sets only raises its error, "
                     "so the exact MMSE error lies in the bracket [L_lab, mmse]")
+#: Said when the plant has an error weight (docs/theory.md §11.3, §5.3).
+WEIGHT_NOTE = ("error weight W: every error, J, oracle, tr P_OP and floor of the table is "
+               "tr(W E[e e']) (each path's |F e|^2 with F'F = W); the eavesdroppers' estimates "
+               "do not depend on W, and L_lab stays their floor")
 _GATE_NOTE = ("gated, lr-gated: the threshold with the least error on the pilot (the first "
               "block of paths, shorter), then measured on all the paths")
 
@@ -159,7 +162,6 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     if spec.multi_plant:
         raise SpecError(f"attack simulates one plant; this spec has {len(spec.plants)} plants "
                         "([[plants]]): write a spec with the one [plant] to attack")
-    require_unweighted(spec, "attack")
     if not spec.plant.stable:  # no P_OP: errors against s up to the horizon (§13)
         spec.channel.require_iid("eavesguard attack on an unstable plant")
         return unstable_attack(spec, paths=paths, seed=seed, mu=mu, key=key)
@@ -213,6 +215,8 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
                   "compared with L_lab averaged over the same steps, not with its steady value",)
     if spec.channel.is_interval:
         notes += ("the channel is given as intervals: the table uses their nominal values",)
+    if spec.plant.W is not None:
+        notes += (WEIGHT_NOTE,)
     return AttackResult(table=table, source=spec.source, plant=spec.plant.name,
                         key_source=str(key_source),
                         key_hex=raw.hex() if key_source == "random" else None, notes=notes)

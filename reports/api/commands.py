@@ -35,10 +35,8 @@ from eavesguard.reports.api.results import (
     UnstableDesignResult,
     UnstableSimulateResult,
 )
-from eavesguard.reports.api.weights import require_unweighted
 
-__all__ = ["analyse", "design", "threshold", "simulate", "study", "burst_study", "reproduce",
-           "require_unweighted"]
+__all__ = ["analyse", "design", "threshold", "simulate", "study", "burst_study", "reproduce"]
 
 
 def _spec(spec: Any) -> Spec:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -178,20 +179,19 @@ def test_the_transient_is_weighted_linearly_and_tends_to_the_weighted_steady_sta
         assert_allclose(runs["x1"][i] + runs["x2"][i], runs["I"][i], rtol=1e-12, atol=0)
 
 
-@pytest.mark.parametrize("call, what", [
-    (lambda s: eg.attack(s, paths=10, steps=10), "attack does not weight the errors yet"),
-])
-def test_commands_that_do_not_weight_refuse_a_weight(call, what):
-    doc = _doc(A2, ["pos"])
-    doc["detector"] = {"kappa": 5e-6, "attack_time": 70, "horizon": 200, "h": 3e-3,
-                       "method": "exact"}
-    with pytest.raises(SpecError, match=what):
-        call(eg.Spec.from_dict(doc))
+def test_an_unstable_plant_with_a_weight_is_refused_by_attack_in_one_line(capsys, tmp_path):
+    """Weights reach the attack table of stable plants (tests/models/test_weighted_attack.py);
+    an unstable plant's errors are still tr P (docs/theory.md §11.3, §13)."""
+    text = (Path(__file__).resolve().parents[2] / "examples" / "unstable.toml").read_text()
+    f = tmp_path / "u.toml"
+    f.write_text(text.replace("R = [[0.2, 0.0], [0.0, 0.2]]",
+                              "R = [[0.2, 0.0], [0.0, 0.2]]\nW = [[1.0, 0.0], [0.0, 0.0]]"))
+    code, _, err = run_cli(capsys, "attack", str(f), "--paths", "10")
+    assert_one_line_error(code, err, "(an error weight) is not supported for an unstable plant")
 
 
 def _bursty(W):
     import dataclasses
-    from pathlib import Path
 
     spec = eg.Spec.from_toml(Path(__file__).resolve().parents[2] / "examples" / "bursty.toml")
     return dataclasses.replace(spec, plants=(dataclasses.replace(spec.plants[0], W=W),))
@@ -221,7 +221,7 @@ def test_bursty_monte_carlo_weights_the_squared_errors():
 
 
 @pytest.mark.slow
-def test_the_report_is_weighted_and_omits_the_attack_table(tmp_path):
+def test_the_report_is_weighted_and_its_attack_table_too(tmp_path):
     import json
 
     spec = eg.Spec.from_dict(_doc(A2, ["pos"]))
@@ -232,5 +232,7 @@ def test_the_report_is_weighted_and_omits_the_attack_table(tmp_path):
     assert_allclose([steady["trace_P_open_loop"], steady["J"], steady["J_e"]], [top, J, Je],
                     rtol=1e-9, atol=0)
     assert data["spec"]["plants"][0]["W"] == [[1.0, 0.0], [0.0, 0.0]]
-    assert data["attack"] == {"available": False}
-    assert "does not weight the errors yet" in (tmp_path / "r" / "report.md").read_text()
+    table = data["attack"]["table"]
+    assert data["attack"]["available"]
+    assert_allclose(table["trace_P_open_loop"], top, rtol=1e-9, atol=0)
+    assert "does not weight the errors yet" not in (tmp_path / "r" / "report.md").read_text()

@@ -126,9 +126,6 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
     """The attack table, error after the switch with ``L_K(s)``, error against ``mu``."""
     if ctx.spec.multi_plant:
         return _omitted(ctx, "the spec has several plants (the table is for one)")
-    if ctx.spec.plant.W is not None:
-        return _omitted(ctx, "the plant has an error weight W, and the attack table does not "
-                             "weight the errors yet")
     try:
         ctx.spec.channel.require_iid("the attack table")
     except SpecError as exc:
