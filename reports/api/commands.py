@@ -370,7 +370,7 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
     StudyRun
     """
     from eavesguard.design.studies.channel_grid import max_workers, run_study
-    from eavesguard.reports.document.studies import write_study
+    from eavesguard.reports.document.studies import channel_box, write_study
     from eavesguard.reports.progress import progress_bar
     from eavesguard.reports.render.folder import check_out
 
@@ -392,7 +392,8 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
                            timeout=timeout, progress=bar)
     if out is not None:
         write_study(out, result, spec)
-    return StudyRun(study=result, source=spec.source, out=None if out is None else Path(out))
+    return StudyRun(study=result, source=spec.source, out=None if out is None else Path(out),
+                    box=channel_box(spec.channel))
 
 
 def burst_study(spec: Spec, *, bursts: Any, out: str | Path | None = None) -> Any:

@@ -13,7 +13,13 @@ from eavesguard.models.base.choices import Binding
 from eavesguard.reports.render.document import Block, Heading, Paragraph
 from eavesguard.reports.render.folder import package_versions, write_documents, write_folder
 
-__all__ = ["write_study", "write_burst_study"]
+__all__ = ["write_study", "write_burst_study", "channel_box"]
+
+
+def channel_box(channel: Any) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The spec's ``((gamma_e lo, hi), (gamma_bar lo, hi))``, a point as a zero-size box."""
+    ge, gb = channel.interval("gamma_e"), channel.interval("gamma_bar")
+    return (ge.lo, ge.hi), (gb.lo, gb.hi)
 
 
 def write_study(out: Path | str, result: Any, spec: Any) -> list[str]:
@@ -54,7 +60,7 @@ def write_study(out: Path | str, result: Any, spec: Any) -> list[str]:
                                        ("J / tr P_OP at the design", result.J / tr),
                                        ("J_e / tr P_OP at the design", result.J_e / tr)],
                                title=f"robustness study, plant {result.plant}",
-                               binding=result.binding)
+                               binding=result.binding, box=channel_box(spec.channel))
         blocks: list[Block] = [
             Heading("eavesguard robustness study", 1),
             Paragraph(f"Spec {spec.source}, plant {result.plant}: the design of mu on a grid "
@@ -74,7 +80,9 @@ def write_study(out: Path | str, result: Any, spec: Any) -> list[str]:
                 ("smallest J_e / tr P_OP", fmt(summary["J_e_ratio_min"])))),
             Figure(f"figures/{name}", "mu_OP, the designed mu, the user's and naive "
                    "eavesdropper's traces relative to open loop, and the binding constraint "
-                   "over the grid; grey cells have no feasible mu.", "study heatmaps"),
+                   "over the grid; grey cells have no feasible mu; the red box (a cross for a "
+                   "point) is the spec's channel; a panel constant up to rounding is one "
+                   "colour with its value written on it.", "study heatmaps"),
             BulletList(("J_e is for the naive eavesdropper of the paper; a scheme-aware "
                         "eavesdropper never does worse than open loop.",
                         "The full arrays are in data.json (rows follow gamma_bar)."))]

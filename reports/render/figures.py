@@ -23,7 +23,8 @@ from matplotlib.figure import Figure  # noqa: E402
 from eavesguard.models.base.choices import Binding  # noqa: E402
 
 __all__ = ["j_vs_mu", "relative_performance", "moving_average_figure", "posterior_figure",
-           "delay_histogram", "closed_loop_traces", "study_heatmaps", "DPI"]
+           "delay_histogram", "closed_loop_traces", "study_heatmaps", "DPI", "integer_bins",
+           "constant_value", "CONSTANT_RTOL", "MAX_BINS"]
 
 #: Resolution of the saved PNGs.
 DPI = 110
@@ -164,6 +165,22 @@ def posterior_figure(path: Path, *, k: np.ndarray, posterior: np.ndarray, attack
     return _save(fig, path)
 
 
+#: At most this many bars in a histogram of integers (wider bars cover several integers).
+MAX_BINS = 60
+
+
+def integer_bins(values: np.ndarray, max_bins: int = MAX_BINS) -> np.ndarray:
+    """Bin edges for integer samples: at integers + 0.5, each bar covering whole integers.
+
+    One integer a bar when the range allows, else ``ceil(range / max_bins)`` integers a
+    bar, so no bar straddles an integer and no two integers share a bar unevenly.
+    """
+    v = np.asarray(values)
+    lo, hi = int(np.floor(v.min())), int(np.ceil(v.max()))
+    width = max(1, -(-(hi - lo + 1) // max_bins))
+    return np.arange(lo - 0.5, hi + width, width, dtype=float)
+
+
 def delay_histogram(path: Path, *, delays: np.ndarray, h: float, paths: int, missed: int,
                     false_alarms: int, title: str, marker: tuple[float, str] | None = None
                     ) -> Path:
@@ -174,8 +191,7 @@ def delay_histogram(path: Path, *, delays: np.ndarray, h: float, paths: int, mis
     fig = _new()
     ax = fig.add_subplot()
     if delays.size:
-        bins = min(60, max(10, int(np.sqrt(delays.size))))
-        ax.hist(delays, bins=bins, color="tab:blue", alpha=0.8,
+        ax.hist(delays, bins=integer_bins(delays), color="tab:blue", alpha=0.8,
                 label=f"{delays.size} detections (h = {h:.3g})")
         ax.axvline(float(np.median(delays)), color="black", ls="--", lw=1,
                    label=f"median {np.median(delays):g}")
@@ -238,13 +254,47 @@ def _edges(x: np.ndarray) -> tuple[float, float]:
     return float(x[0]) - step / 2, float(x[-1]) + step / 2
 
 
+#: A panel whose finite values spread by at most this (relative to their size) is constant:
+#: its differences are rounding, and it is drawn in one colour with its value in text.
+CONSTANT_RTOL = 1e-9
+
+
+def constant_value(values: np.ndarray, rtol: float = CONSTANT_RTOL) -> float | None:
+    """The value of a panel that is constant up to rounding, else ``None`` (also all-NaN)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return None
+    spread, size = float(v.max() - v.min()), float(np.max(np.abs(v)))
+    return float(np.median(v)) if spread <= rtol * max(size, np.finfo(float).tiny) else None
+
+
+def _box(ax, box: tuple[tuple[float, float], tuple[float, float]] | None) -> None:
+    """The spec's channel: a rectangle over its intervals (a cross for a point)."""
+    if box is None:
+        return
+    from matplotlib.patches import Rectangle
+
+    (e_lo, e_hi), (b_lo, b_hi) = box
+    if e_lo == e_hi and b_lo == b_hi:
+        ax.plot([e_lo], [b_lo], marker="x", color="red", ms=8, mew=2, ls="none",
+                label="the spec's channel")
+        return
+    ax.add_patch(Rectangle((e_lo, b_lo), e_hi - e_lo, b_hi - b_lo, fill=False,
+                           edgecolor="red", lw=1.8, label="the spec's channel intervals"))
+
+
 def study_heatmaps(path: Path, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
                    panels: Sequence[tuple[str, np.ndarray]], title: str,
-                   binding: np.ndarray | None = None) -> Path:
+                   binding: np.ndarray | None = None,
+                   box: tuple[tuple[float, float], tuple[float, float]] | None = None) -> Path:
     """Heatmaps over the channel grid; rows follow ``gamma_bar``, NaN cells grey.
 
     ``binding`` (str array: 'budget', 'confidentiality', 'none', 'infeasible')
-    adds a categorical panel of the binding constraint.
+    adds a categorical panel of the binding constraint.  A panel constant up to
+    rounding (:func:`constant_value`) is one colour, with its value written on it,
+    rather than rounding noise stretched over the colour map.  ``box``:
+    ``((gamma_e lo, hi), (gamma_bar lo, hi))``, the spec's channel, drawn on every panel.
     """
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
@@ -266,6 +316,11 @@ def study_heatmaps(path: Path, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
         items.append(("binding constraint", codes, True))
     for ax, (label, values, categorical) in zip(axes, items, strict=False):
         data = np.ma.masked_invalid(np.asarray(values, dtype=float))
+        const = None if categorical else constant_value(values)
+        _box(ax, box)
+        if const is not None:
+            _constant_panel(fig, ax, data, const, label, extent)
+            continue
         if categorical:
             cmap = ListedColormap(["tab:orange", "tab:blue", "tab:green"])
             norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5], cmap.N)
@@ -282,7 +337,27 @@ def study_heatmaps(path: Path, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
         ax.set_xlabel(r"eavesdropper dropout $\gamma_e$ (probability)")
         ax.set_ylabel(r"user dropout $\bar\gamma$ (probability)")
         ax.set_title(label, fontsize=9)
-    fig.legend([Patch(color="lightgrey")], ["no feasible mu (cell left grey)"],
-               loc="outside lower center", fontsize=8, frameon=False)
+    handles, labels = [Patch(color="lightgrey")], ["no feasible mu (cell left grey)"]
+    for h, lab in zip(*axes[0].get_legend_handles_labels(), strict=True):
+        handles.append(h)
+        labels.append(lab)
+    fig.legend(handles, labels, loc="outside lower center", fontsize=8, frameon=False,
+               ncols=len(handles))
     fig.suptitle(title)
     return _save(fig, path)
+
+
+def _constant_panel(fig: Figure, ax, data, value: float, label: str, extent) -> None:
+    """One colour for a panel constant up to rounding, and its value in text."""
+    from matplotlib.colors import ListedColormap
+
+    cmap = ListedColormap(["#cfe3d4"]).with_extremes(bad="lightgrey")
+    ax.imshow(np.ma.masked_where(np.ma.getmaskarray(data), np.zeros(data.shape)),
+              origin="lower", aspect="auto", extent=extent, cmap=cmap, vmin=-1, vmax=1,
+              interpolation="nearest")
+    ax.text(0.5, 0.5, f"constant: {value:.6g}\n(differences are rounding,\nbelow "
+            f"{CONSTANT_RTOL:g} relative)", transform=ax.transAxes, ha="center", va="center",
+            fontsize=9)
+    ax.set_xlabel(r"eavesdropper dropout $\gamma_e$ (probability)")
+    ax.set_ylabel(r"user dropout $\bar\gamma$ (probability)")
+    ax.set_title(label, fontsize=9)

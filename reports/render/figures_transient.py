@@ -15,7 +15,29 @@ import numpy as np
 
 from eavesguard.reports.render.figures import _ERR, _legend, _new, _save
 
-__all__ = ["transient_figure"]
+__all__ = ["transient_figure", "attack_view"]
+
+
+def attack_view(k: np.ndarray, attack_time: int, window: int) -> tuple[float, float]:
+    """The x range of the transient figure: the attack window with a margin on each side.
+
+    ``max(2, window // 5)`` steps before the attack and after the window's last step
+    ``attack_time + window - 1``, within the steps drawn.
+    """
+    pad = max(2, window // 5)
+    lo = max(float(k[0]), attack_time - pad)
+    hi = min(float(k[-1]), attack_time + window - 1 + pad)
+    return (lo, hi) if hi > lo else (float(k[0]), float(k[-1]))
+
+
+def _fit_y(ax, k: np.ndarray, curves, level: float) -> None:
+    """y limits from the curves' values inside the x range (and the open-loop level)."""
+    lo, hi = ax.get_xlim()
+    inside = (k >= lo) & (k <= hi)
+    vals = [np.asarray(c)[inside] for c in curves]
+    vals = np.concatenate([v[np.isfinite(v)] for v in vals] + [np.array([level])])
+    top, bottom = float(vals.max()), min(0.0, float(vals.min()))
+    ax.set_ylim(bottom, top + 0.05 * (top - bottom))
 
 
 def transient_figure(path: Path, *, trace_legit: np.ndarray, trace_eaves: np.ndarray,
@@ -43,7 +65,8 @@ def transient_figure(path: Path, *, trace_legit: np.ndarray, trace_eaves: np.nda
     band_paths : int, optional
         Number of simulated paths behind the bands (legend).
     start : int, optional
-        First step shown (the paper's figure starts 50 steps before the attack).
+        First step computed (the paper's figure starts 50 steps before the attack).
+        The axes zoom on the attack window (:func:`attack_view`), y fitted to it.
     """
     k = np.arange(trace_legit.size)
     sl = slice(start, None)
@@ -69,7 +92,9 @@ def transient_figure(path: Path, *, trace_legit: np.ndarray, trace_eaves: np.nda
     ax.set_ylabel(_ERR)
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.set_xlim(k[0], k[-1])
+    ax.set_xlim(*attack_view(k, attack_time, window))
+    bands = [b for pair in (band_legit, band_eaves) if pair is not None for b in pair]
+    _fit_y(ax, k, (trace_legit, trace_eaves, *bands), trace_open_loop)
     top = ax.twinx()
     top.plot(k, cdf, color="tab:green", lw=1.2, ls=":",
              label=r"$P(\tau \leq k)$, alarm by step k (right axis)")

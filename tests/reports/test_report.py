@@ -256,7 +256,7 @@ def test_values_are_the_layers_values(report, paper_plant):
     assert_allclose(data["design"]["mu"], d.mu, rtol=0, atol=1e-9)
     assert data["design"]["binding"] == d.binding
     assert_allclose(data["closed_loop"]["mu"], d.mu, rtol=0, atol=1e-9)
-    rel = data["relative"]["cases"][2]  # gamma_bar = 0.5, gamma_e = 0.3
+    rel = data["relative"]["cases"][0]  # the spec: gamma_bar = 0.5, gamma_e = 0.3
     J = legit_error_trace(ss, 0.5, mu)
     assert_allclose(rel["relative"], (eaves_error_trace(ss, 0.3, mu) - J) / J, rtol=1e-12, atol=0)
     assert len(rel["crossings"]) == 1

@@ -32,7 +32,7 @@ from eavesguard.reports.render.document import (
 )
 from eavesguard.reports.render.folder import package_versions
 
-__all__ = ["intro_text", "summary", "RELPERFORMANCE_CASES", "section_spec",
+__all__ = ["intro_text", "summary", "RELPERFORMANCE_CASES", "relative_cases", "section_spec",
            "section_steady_state", "section_design", "section_curves", "section_relative",
            "section_limits", "section_reproducibility"]
 
@@ -372,12 +372,30 @@ def section_curves(ctx: Context) -> tuple[list[Block], dict]:
     return blocks, {"plants": out}
 
 
+def relative_cases(channel: Any, nominal: Any) -> tuple[tuple[str, float, float], ...]:
+    """The spec's channels for fig:relperformance: ``(label, gamma_bar, gamma_e)``.
+
+    The spec's (nominal) channel; for intervals also the corner worst for privacy
+    (``gamma_bar`` high, ``gamma_e`` low) and the best one; and, as a reference, equal
+    channels (``gamma_e = gamma_bar``, where ``J_e = J`` at ``mu = 0``).  The paper's
+    own cases (:data:`RELPERFORMANCE_CASES`) are drawn by ``eavesguard reproduce``.
+    """
+    gb, ge = float(nominal.gamma_bar), float(nominal.gamma_e)
+    cases = [("spec", gb, ge)]
+    gbi, gei = channel.interval("gamma_bar"), channel.interval("gamma_e")
+    if (gbi.lo, gei.lo) != (gbi.hi, gei.hi):
+        cases += [("spec, worst corner", gbi.hi, gei.lo), ("spec, best corner", gbi.lo, gei.hi)]
+    if ge != gb:
+        cases.append(("equal channels", gb, gb))
+    return tuple(cases)
+
+
 def section_relative(ctx: Context) -> tuple[list[Block], dict]:
-    """``(J_e - J) / J`` for the channel cases of fig:relperformance."""
+    """``(J_e - J) / J`` for the spec's channels (fig:relperformance, :func:`relative_cases`)."""
     ss = ctx.ss(0)
     mu = np.linspace(0.0, 1.0, ctx.options.mu_points)
     cases, rows, curves = [], [], []
-    for label, gb, ge in RELPERFORMANCE_CASES:
+    for label, gb, ge in relative_cases(ctx.spec.channel, ctx.channel):
         J = np.asarray(legit_error_trace(ss, gb, mu))
         Je = np.asarray(eaves_error_trace(ss, ge, mu))
         rel = (Je - J) / J
@@ -393,8 +411,10 @@ def section_relative(ctx: Context) -> tuple[list[Block], dict]:
                                  title=f"plant {ctx.spec.plants[0].name}: (J_e - J)/J")
     blocks: list[Block] = [
         Heading("Relative performance (fig:relperformance)"),
-        Figure(f"figures/{name}", "Relative difference (J_e - J)/J against mu for the channel "
-               "cases of the paper's fig:relperformance, naive eavesdropper.",
+        Figure(f"figures/{name}", "Relative difference (J_e - J)/J against mu for the spec's "
+               "channels (with intervals, their corners worst and best for privacy) and equal "
+               "channels for reference, naive eavesdropper (the paper's fig:relperformance "
+               "drawn for this spec).",
                "relative performance"),
         Table(header=("case", "gamma_bar", "gamma_e", "mu_OP", "J_e = J at mu (in [0, 1])"),
               rows=tuple(rows))]
