@@ -68,6 +68,7 @@ def transient_from_spec(spec: Spec, *, mu: float | None = None, h: float | None 
         after the attack, or any invalid value.
     """
     spec.channel.require_iid("the transient through the attack")
+    _check_unstable(spec)
     if spec.detector is None:
         raise SpecError("the transient needs a [detector] section (kappa, attack_time, horizon "
                         "and h or pfa)")
@@ -89,4 +90,43 @@ def transient_from_spec(spec: Spec, *, mu: float | None = None, h: float | None 
         attack_time=det.attack_time, steps=det.horizon,
         window=spec.design.window if window is None else window, grid=grid,
         error_estimate=error_estimate, Sigma0=spec.plant.Sigma0)
-    return replace(result, notes=notes + how)
+    result = replace(result, notes=notes + how)
+    if not spec.plant.stable:
+        result = replace(result, absolute=absolute_window(result, spec))
+    return result
+
+
+def _check_unstable(spec: Spec) -> None:
+    """What the transient of an unstable plant needs (docs/theory.md §13, "Transient")."""
+    p = spec.plant
+    if p.stable:
+        return
+    if spec.encoding.decoys or str(spec.encoding.noise) == "matched":
+        raise SpecError(f"the transient of the unstable plant '{p.name}' needs i.i.d. noise of "
+                        "a finite covariance (encoding.noise = 'paper' or a matrix): decoys and "
+                        "matched noise have the covariance P_OP - P_bar, which does not exist")
+    T = spec.design.horizon
+    det = spec.detector
+    if T is not None and det is not None and det.attack_time + T > det.horizon:
+        raise SpecError(f"design.horizon = {T} steps after the attack go past detector.horizon "
+                        f"= {det.horizon} (attack at {det.attack_time}): use design.horizon <= "
+                        f"{det.horizon - det.attack_time}")
+
+
+def absolute_window(r: TransientExpectation, spec: Spec) -> dict:
+    """The window of an unstable plant in absolute terms (docs/theory.md §13, "Transient").
+
+    ``user_peak``: the largest ``E tr P_k`` of the window, against ``[design] legit_max``;
+    ``eaves_at_horizon``: ``E tr P^e_k`` at ``k = attack_time + T - 1`` (``T`` the
+    ``[design] horizon``, ``s = T`` steps of listening), or ``None`` without a horizon.
+    """
+    sl = slice(r.attack_time, r.attack_time + r.window)
+    peak = float(r.trace_legit[sl].max())
+    lm, T = spec.design.legit_max, spec.design.horizon
+    rho = spec.plant.spectral_radius
+    return {"user_peak": peak, "legit_max": lm,
+            "user_within_budget": None if lm is None else bool(peak <= lm),
+            "horizon": T,
+            "eaves_at_horizon": None if T is None else float(
+                r.trace_eaves[r.attack_time + T - 1]),
+            "growth_rate": rho * rho}

@@ -100,6 +100,14 @@ class AlarmStream:
         ``Pi_k`` and ``P^s_k`` (:func:`models.expectations.trajectory.sensor_covariances`).
     attack_time, steps, grid : int
     h, kappa, gamma, gamma_bar : float
+    user_prior : (n, n) ndarray or None
+        The user's error covariance at ``k = 0`` without a packet (``None``: ``Pi_0``).
+        An unstable plant (docs/theory.md §13, "Transient"): ``A X A' + Q`` with ``X``
+        the user's steady covariance before the attack, so ``E[P_0] = X``.
+    public_branch : bool
+        An unstable plant: ``Pi_k`` is the state's covariance given the public branch
+        point ``x_s(attack_time - 1)``, and the eavesdropper's error before the attack
+        is ``tr Pi_k = tr P_bar`` (it starts from the branch point).
     """
 
     alarm_pmf: np.ndarray = field(repr=False)
@@ -116,6 +124,8 @@ class AlarmStream:
     kappa: float
     gamma: float
     gamma_bar: float
+    user_prior: np.ndarray | None = field(default=None, repr=False)
+    public_branch: bool = False
 
     @property
     def alarmed_before(self) -> np.ndarray:
@@ -209,13 +219,18 @@ def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: floa
          if detector_grid is None else detector_grid)
     A, Q = ss.plant.A, ss.plant.Q
     n = A.shape[0]
-    Pi, Ps = sensor_covariances(ss, steps, Sigma0=Sigma0, sensor=sensor)
+    if ss.stable:
+        Pi, Ps = sensor_covariances(ss, steps, Sigma0=Sigma0, sensor=sensor)
+        prior = Pi[0]
+    else:  # docs/theory.md §13, "Transient"
+        Pi, Ps, prior = unstable_covariances(ss, steps, attack, params.gamma, Sigma0=Sigma0,
+                                             sensor=sensor)
     after = params.gamma_bar if attack_loss is None else as_probability(attack_loss,
                                                                          "attack_loss")
     q = np.where(np.arange(steps) < attack, 1.0 - params.gamma, 1.0 - after)
     pmf, surv = np.zeros(steps), np.zeros(steps)
     alarm_mom, surv_mom = np.zeros((steps, n, n)), np.zeros((steps, n, n))
-    P0 = q[0] * Ps[0] + (1.0 - q[0]) * Pi[0]  # k = 0: no detector step, no encoding
+    P0 = q[0] * Ps[0] + (1.0 - q[0]) * prior  # k = 0: no detector step, no encoding
     surv[0], surv_mom[0] = 1.0, P0
     v, X = np.zeros(g.N), np.zeros((g.N, n, n))
     for lam, mass, mom in ((True, q[1], q[1] * Ps[1]),
@@ -234,7 +249,52 @@ def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: floa
     return AlarmStream(alarm_pmf=pmf, survival=surv, alarm_moment=alarm_mom,
                        surviving_moment=surv_mom, received=q, state_cov=Pi, sensor_cov=Ps,
                        attack_time=attack, steps=steps, grid=g.N, h=float(h),
-                       kappa=params.kappa, gamma=params.gamma, gamma_bar=params.gamma_bar)
+                       kappa=params.kappa, gamma=params.gamma, gamma_bar=params.gamma_bar,
+                       user_prior=None if ss.stable else prior, public_branch=not ss.stable)
+
+
+def unstable_covariances(ss: SteadyState, steps: int, attack: int, gamma: float, *,
+                         Sigma0: np.ndarray | None = None, sensor: str = "steady"
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``Pi_k``, ``P^s_k`` and the user's prior at ``k = 0`` for an unstable plant.
+
+    docs/theory.md §13, "Transient": the user runs in its steady regime before the attack
+    (``gamma rho(A)^2 < 1``, Lemma 2's ``X`` at ``gamma``, ``mu = 0``), so its prior
+    at ``k = 0`` is ``A X A' + Q``; the sensor's filter is steady (``P^s_k = P_bar``);
+    ``Pi_k = P_bar`` up to ``attack - 1`` (the public branch point) and
+    ``Pi_k = A Pi_(k-1) A' + Q`` after it.
+
+    Raises
+    ------
+    SpecError
+        ``Sigma0`` or a time-varying sensor given, the user unbounded before the attack,
+        or a horizon whose ``tr Pi_k`` would leave the float64 range.
+    """
+    from eavesguard.models.expectations.steady import expected_legit_covariance
+    from eavesguard.models.expectations.unstable import horizon_limit
+
+    name, rho = ss.plant.name, ss.plant.spectral_radius
+    if Sigma0 is not None or sensor != "steady":
+        raise SpecError(f"the transient of the unstable plant '{name}' starts from the user's "
+                        "steady regime: drop plant.Sigma0 and the time-varying sensor")
+    if gamma * rho * rho >= 1.0:
+        raise SpecError(f"the user of the unstable plant '{name}' diverges before the attack "
+                        f"(gamma rho(A)^2 = {gamma * rho * rho:.4g} >= 1): no transient "
+                        "through the attack; a better channel (smaller gamma) is needed")
+    top = horizon_limit(ss)
+    if steps - attack > top:
+        raise SpecError(f"detector.horizon - detector.attack_time = {steps - attack} steps "
+                        f"after the attack leave the float64 range for the unstable plant "
+                        f"'{name}' (the state's covariance grows like rho(A)^(2k)); at most "
+                        f"{top}")
+    A, Q = ss.plant.A, ss.plant.Q
+    X = expected_legit_covariance(ss, gamma, 0.0)  # Lemma 2 before the attack
+    Pi = np.empty((steps,) + A.shape)
+    Pi[:max(attack, 1)] = ss.P_bar
+    for k in range(max(attack, 1), steps):
+        Pi[k] = A @ Pi[k - 1] @ A.T + Q
+    Ps = np.broadcast_to(ss.P_bar, Pi.shape).copy()
+    return Pi, Ps, A @ X @ A.T + Q
 
 
 def _propagate(g: LogOddsGrid | PairGrid, v: np.ndarray, X: np.ndarray, A: np.ndarray,
@@ -315,15 +375,16 @@ def _shortcut_recursion(stream: AlarmStream, ss: SteadyState, mus: np.ndarray, *
     A, Q = ss.plant.A, ss.plant.Q
     Pi, Ps, on = stream.state_cov, stream.sensor_cov, stream.alarmed_before
     out = np.empty((mus.size, stream.steps))
-    Y = np.broadcast_to(Pi[0], (mus.size,) + A.shape)
+    start = Pi[0] if stream.user_prior is None or eaves else stream.user_prior
+    Y = np.broadcast_to(start, (mus.size,) + A.shape)
     for k in range(stream.steps):
         pred = Y if k == 0 else A @ Y @ A.T + Q  # no usable packet (Pi_0 at k = 0)
         noise = (mus * on[k])[:, None, None]  # P(noise sent at k)
         if not eaves:  # user: E of eq:estlegitimate
             p_est = stream.received[k] * (1.0 - noise)
             Y = p_est * Ps[k] + (1.0 - p_est) * pred
-        elif k < stream.attack_time:
-            Y = pred  # no eavesdropper channel before Lambda
+        elif k < stream.attack_time:  # no eavesdropper channel before Lambda
+            Y = np.broadcast_to(Pi[k], Y.shape) if stream.public_branch else pred
         else:  # E of eq:esteavesdropper, a noise packet gives Pi_k + Sigma_n
             recv = (1.0 - noise) * Ps[k] + noise * (Pi[k] + ss.Sigma_noise)
             Y = (1.0 - gamma_e) * recv + gamma_e * pred

@@ -90,7 +90,8 @@ class WindowMetrics:
         e0, e_half = eaves_traces(stream, ss, [0.0, 0.5], gamma_e=gamma_e)
         self.eaves0, self.eaves_slope = e0, 2.0 * (e_half - e0)  # E tr P^e_k affine in mu
         self.unencoded = legit_traces(stream, ss, 0.0)[0, :Lam]
-        self.trace_open = ss.trace_P_open_loop  # tr(W P_OP) with a weight (§11.3)
+        # tr(W P_OP) with a weight (§11.3); NaN for an unstable plant (no leakage, §13)
+        self.trace_open = ss.trace_P_open_loop if ss.stable else float("nan")
         self.exposed = float((1.0 - stream.alarmed_before[self.sl]).sum())  # P(tau >= k)
         self.false_alarm = float(stream.alarm_pmf[:Lam].sum())
 
@@ -129,8 +130,8 @@ class TransientExpectation:
         Window length, ``Lambda``, horizon, grid cells.
     gamma, gamma_bar, gamma_e, kappa : float
         Channels and the detector's prior rate.
-    trace_P_open_loop : float
-        ``tr P_OP``.
+    trace_P_open_loop : float or None
+        ``tr P_OP`` (``None``: an unstable plant, docs/theory.md §13).
     user_window_mean, eaves_window_mean, leakage, exposed_steps, false_alarm_cost,
     false_alarm_probability : float
         The window metrics (:mod:`models.expectations.transient_window`).
@@ -144,6 +145,12 @@ class TransientExpectation:
         ``P(tau = k)``.
     notes : tuple of str
         Where the inputs came from (e.g. a threshold designed from a target).
+    absolute : dict or None
+        An unstable plant (docs/theory.md §13, "Transient"): the window in absolute
+        terms (``leakage`` is then ``None``, there is no ``tr P_OP``): ``user_peak``
+        (largest ``E tr P_k`` of the window), ``legit_max`` and ``user_within_budget``,
+        ``horizon`` ``T`` and ``eaves_at_horizon`` (``E tr P^e`` at
+        ``k = attack_time + T - 1``), ``growth_rate`` ``rho(A)^2``.
     """
 
     mu: float
@@ -156,10 +163,10 @@ class TransientExpectation:
     gamma_bar: float
     gamma_e: float
     kappa: float
-    trace_P_open_loop: float
+    trace_P_open_loop: float | None
     user_window_mean: float
     eaves_window_mean: float
-    leakage: float
+    leakage: float | None
     exposed_steps: float
     false_alarm_cost: float
     false_alarm_probability: float
@@ -170,6 +177,7 @@ class TransientExpectation:
                                                 repr=False)
     alarm_pmf: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     notes: tuple[str, ...] = ()
+    absolute: dict | None = None
 
     @property
     def objective(self) -> float:
@@ -189,15 +197,18 @@ class TransientExpectation:
             if isinstance(value, np.ndarray):
                 if series:
                     out[f.name] = value.tolist()
+            elif f.name == "absolute" and value is None:
+                continue  # a stable plant: its JSON as before
             else:
                 out[f.name] = list(value) if isinstance(value, tuple) else value
         out["objective"] = self.objective
         return out
 
     def __str__(self) -> str:
+        leak = "undefined" if self.leakage is None else f"{self.leakage:.4g}"
         return (f"TransientExpectation(mu={self.mu:.4g}, h={self.h:.4g}, window={self.window}: "
                 f"user {self.user_window_mean:.5g}, eaves {self.eaves_window_mean:.5g}, "
-                f"leakage {self.leakage:.4g}, exposed {self.exposed_steps:.4g} steps, "
+                f"leakage {leak}, exposed {self.exposed_steps:.4g} steps, "
                 f"false-alarm cost {self.false_alarm_cost:.4g}, "
                 f"P(false alarm) {self.false_alarm_probability:.3g})")
 
@@ -258,12 +269,16 @@ def transient_expectation(ss: SteadyState, *, gamma: float, gamma_bar: float, ga
         coarse = [WindowMetrics(alarm_stream(ss, grid=max(grid // d, 4), **kw), ss,
                                 gamma_e=gamma_e, window=window)(m) for d in (2, 4)]
         error = {k: max(abs(float(c[k][0]) - values[k]) for c in coarse) for k in METRIC_NAMES}
+    if not ss.stable:  # no tr P_OP, no leakage (docs/theory.md §13)
+        values["leakage"] = None
+        if error is not None:
+            error["leakage"] = None
     legit = legit_traces(stream, ss, m)[0]
     return TransientExpectation(
         mu=m, h=stream.h, window=window, attack_time=stream.attack_time, steps=stream.steps,
         grid=stream.grid, gamma=stream.gamma, gamma_bar=stream.gamma_bar,
         gamma_e=float(gamma_e), kappa=stream.kappa,
-        trace_P_open_loop=ss.trace_P_open_loop,
+        trace_P_open_loop=ss.trace_P_open_loop if ss.stable else None,
         **{k: values[k] for k in METRIC_NAMES}, grid_error=error, trace_legit=legit,
         trace_eaves=eaves_traces(stream, ss, m, gamma_e=gamma_e)[0],
         trace_legit_independent=independent_legit_traces(stream, ss, m)[0],

@@ -327,7 +327,23 @@ def transient_tables(r: Any) -> list[Table]:
     err = r.grid_error or {}
     rows = [(name, getattr(r, name), err.get(name, ""), meaning)
             for name, meaning in MEANINGS.items()]
+    if r.absolute is not None:  # an unstable plant (docs/theory.md §13, "Transient")
+        rows = [row if row[0] != "leakage" else
+                ("leakage", "undefined", "", "no tr P_OP: the plant is unstable") for row in rows]
+        rows += [(name, r.absolute[name], "", meaning) for name, meaning in ABSOLUTE.items()
+                 if r.absolute.get(name) is not None]
     return [("window metrics", ("metric", "value", "grid error", "meaning"), rows)]
+
+
+#: The absolute window rows of an unstable plant (docs/theory.md §13, "Transient").
+ABSOLUTE = {
+    "user_peak": "user: largest E tr P_k of the window",
+    "legit_max": "the user's absolute budget ([design] legit_max)",
+    "user_within_budget": "user_peak <= legit_max",
+    "horizon": "T: steps of listening at which the eavesdropper is judged",
+    "eaves_at_horizon": "naive eavesdropper: E tr P^e at k = attack_time + T - 1",
+    "growth_rate": "rho(A)^2: growth of the state's covariance per step",
+}
 
 
 def transient_rows(joint: Any, separate: Any) -> list[tuple]:

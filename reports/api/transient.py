@@ -49,6 +49,10 @@ class TransientResult(Display):
         Where the spec came from (not in JSON).
     dt : float or None
         The plants' sampling period in seconds (``None``: not given).
+    absolute : dict or None
+        An unstable plant: the window in absolute terms (``user_peak`` against
+        ``legit_max``, ``eaves_at_horizon``, ...; docs/theory.md §13, "Transient");
+        ``leakage`` is then ``None``.  Not in the JSON of a stable plant.
     """
 
     mu: float
@@ -63,10 +67,15 @@ class TransientResult(Display):
     expectation: TransientExpectation = field(repr=False, metadata=_HIDDEN)
     source: str = field(default="<python>", metadata=_HIDDEN)
     dt: float | None = None
+    absolute: dict | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict: ``mu``, ``h``, ``window`` and the six window metrics."""
-        return record_dict(self)
+        """JSON-ready dict: ``mu``, ``h``, ``window`` and the six window metrics (and
+        ``absolute`` for an unstable plant)."""
+        out = record_dict(self)
+        if out.get("absolute") is None:
+            out.pop("absolute", None)
+        return out
 
     def tables(self) -> list[Table]:
         """``eavesguard transient``'s table."""
@@ -85,9 +94,10 @@ class TransientResult(Display):
                                       f"{r.mu:.4g}, h = {r.h:.3g})")
 
     def __str__(self) -> str:
+        leak = "undefined (unstable plant)" if self.leakage is None else f"{self.leakage:.4g}"
         return (f"mu = {self.mu:.6g}, h = {self.h:.4g}, window {self.window}: user "
                 f"{self.user_window_mean:.6g}, eavesdropper {self.eaves_window_mean:.6g}, "
-                f"leakage {self.leakage:.4g}, exposed {self.exposed_steps:.4g} steps, "
+                f"leakage {leak}, exposed {self.exposed_steps:.4g} steps, "
                 f"false-alarm cost {self.false_alarm_cost:.4g}")
 
 
@@ -154,7 +164,7 @@ def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
     r = transient_from_spec(spec, mu=mu, h=h, window=window)
     result = TransientResult(mu=r.mu, h=r.h, window=r.window,
                              **{k: getattr(r, k) for k in METRIC_NAMES}, expectation=r,
-                             source=spec.source, dt=spec.dt)
+                             source=spec.source, dt=spec.dt, absolute=r.absolute)
     if out is not None:
         write_transient_folder(out, result)
     return result

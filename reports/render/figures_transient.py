@@ -30,18 +30,24 @@ def attack_view(k: np.ndarray, attack_time: int, window: int) -> tuple[float, fl
     return (lo, hi) if hi > lo else (float(k[0]), float(k[-1]))
 
 
-def _fit_y(ax, k: np.ndarray, curves, level: float) -> None:
-    """y limits from the curves' values inside the x range (and the open-loop level)."""
+def _fit_y(ax, k: np.ndarray, curves, level: float | None) -> None:
+    """y limits from the curves' values inside the x range (and the open-loop level);
+    ``level`` ``None`` (an unstable plant, a log axis): from the smallest to the largest."""
     lo, hi = ax.get_xlim()
     inside = (k >= lo) & (k <= hi)
     vals = [np.asarray(c)[inside] for c in curves]
-    vals = np.concatenate([v[np.isfinite(v)] for v in vals] + [np.array([level])])
+    extra = [] if level is None else [np.array([level])]
+    vals = np.concatenate([v[np.isfinite(v)] for v in vals] + extra)
+    if level is None:
+        pos = vals[vals > 0]
+        ax.set_ylim(float(pos.min()) / 1.5, float(pos.max()) * 1.5)
+        return
     top, bottom = float(vals.max()), min(0.0, float(vals.min()))
     ax.set_ylim(bottom, top + 0.05 * (top - bottom))
 
 
 def transient_figure(path: Path, *, trace_legit: np.ndarray, trace_eaves: np.ndarray,
-                     trace_open_loop: float, attack_time: int, window: int,
+                     trace_open_loop: float | None, attack_time: int, window: int,
                      alarm_pmf: np.ndarray, title: str,
                      band_legit: tuple[np.ndarray, np.ndarray] | None = None,
                      band_eaves: tuple[np.ndarray, np.ndarray] | None = None,
@@ -54,8 +60,8 @@ def transient_figure(path: Path, *, trace_legit: np.ndarray, trace_eaves: np.nda
         PNG to write.
     trace_legit, trace_eaves : (steps,) ndarray
         Exact expectations (user, naive eavesdropper).
-    trace_open_loop : float
-        ``tr P_OP``.
+    trace_open_loop : float or None
+        ``tr P_OP``; ``None`` for an unstable plant (no line, a log axis, §13).
     attack_time, window : int
         The attack and the window of the metrics (shaded).
     alarm_pmf : (steps,) ndarray
@@ -86,7 +92,11 @@ def transient_figure(path: Path, *, trace_legit: np.ndarray, trace_eaves: np.nda
     ax.plot(k, trace_legit, color="tab:blue", lw=1.8, label=r"user $E\,$tr$P_k$ (exact)")
     ax.plot(k, trace_eaves, color="tab:orange", lw=1.8, ls="-.",
             label=r"naive eavesdropper $E\,$tr$P^e_k$ (exact)")
-    ax.axhline(trace_open_loop, color="black", ls="--", lw=1, label=r"tr $P_{OP}$ (open loop)")
+    if trace_open_loop is not None:
+        ax.axhline(trace_open_loop, color="black", ls="--", lw=1,
+                   label=r"tr $P_{OP}$ (open loop)")
+    else:  # an unstable plant: the eavesdropper's error grows like rho(A)^(2k) (§13)
+        ax.set_yscale("log")
     ax.axvline(attack_time, color="tab:red", lw=1.2, label=f"attack time {attack_time}")
     ax.set_xlabel("time step k (samples)")
     ax.set_ylabel(_ERR)

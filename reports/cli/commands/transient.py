@@ -29,7 +29,9 @@ def _text(r, source: str, dt: float | None = None) -> None:
     print(f"eavesguard transient: {source}")
     secs = "" if dt is None else f" ({r.window * dt:.6g} s at dt = {dt:g} s)"
     print(f"mu = {r.mu:.6g}, h = {r.h:.6g}; attack at k = {r.attack_time}, window of "
-          f"{r.window} steps{secs}, horizon {r.steps}; tr P_OP = {r.trace_P_open_loop:.6g}")
+          f"{r.window} steps{secs}, horizon {r.steps}; tr P_OP = "
+          + ("undefined (unstable plant)" if r.trace_P_open_loop is None
+             else f"{r.trace_P_open_loop:.6g}"))
     from eavesguard.reports.api.tables import transient_tables
 
     (_, header, rows), = transient_tables(r)
