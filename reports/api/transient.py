@@ -28,6 +28,11 @@ __all__ = ["transient", "design_transient", "TransientResult", "TransientDesignR
            "write_transient_folder"]
 
 _HIDDEN = {"json": False}
+#: Why ``design --transient`` refuses an unstable plant (docs/theory.md §13, "Transient").
+UNSTABLE_JOINT = ("design --transient needs a stable plant: its joint design of (mu, h) "
+                  "budgets and scores the window relative to tr P_OP, undefined for an "
+                  "unstable plant; use 'eavesguard design' (legit_max, horizon) for mu "
+                  "and 'eavesguard transient' for the window at that mu")
 
 
 @dataclass(frozen=True, repr=False)
@@ -218,8 +223,11 @@ def design_transient(spec: Spec, *, legit_budget: float | None = None,
     TransientDesignResult
     """
     from eavesguard.design.transient.design import design_transient as design_joint
+    from eavesguard.models.base.errors import SpecError
 
     spec = _spec(spec)
+    if any(not p.stable for p in spec.plants):
+        raise SpecError(UNSTABLE_JOINT)
     overrides = {k: v for k, v in (("legit_budget", legit_budget),
                                    ("eaves_margin", eaves_margin), ("window", window))
                  if v is not None}

@@ -170,3 +170,5 @@ def test_a_horizon_past_the_detector_horizon_is_refused(tmp_path):
 def test_design_transient_of_an_unstable_plant_is_refused_saying_why(tmp_path, capsys):
     code, _, err = run_cli(capsys, "design", "--transient", str(_toml(tmp_path)))
     assert_one_line_error(code, err, "relative to tr P_OP, undefined for an unstable plant")
+    with pytest.raises(SpecError, match="use 'eavesguard design' .legit_max, horizon. for mu"):
+        eg.design_transient(eg.Spec.from_toml(_toml(tmp_path)))

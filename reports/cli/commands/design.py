@@ -138,10 +138,8 @@ def _run_unstable(spec, args, print_json) -> int:
 
     if args.transient:
         from eavesguard.models.base.errors import SpecError
-        raise SpecError("design --transient needs a stable plant: its joint design of (mu, h) "
-                        "budgets and scores the window relative to tr P_OP, undefined for an "
-                        "unstable plant; use 'eavesguard design' (legit_max, horizon) for mu "
-                        "and 'eavesguard transient' for the window at that mu")
+        from eavesguard.reports.api.transient import UNSTABLE_JOINT
+        raise SpecError(UNSTABLE_JOINT)
     result = design_unstable_spec(spec, against=args.against, objective=args.objective,
                                   legit_budget=args.legit_budget,
                                   eaves_margin=args.eaves_margin)
