@@ -393,7 +393,7 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
     if out is not None:
         write_study(out, result, spec)
     return StudyRun(study=result, source=spec.source, out=None if out is None else Path(out),
-                    box=channel_box(spec.channel))
+                    channel_box=channel_box(spec.channel))
 
 
 def burst_study(spec: Spec, *, bursts: Any, out: str | Path | None = None) -> Any:

@@ -265,7 +265,7 @@ class StudyRun(Display):
         Where the spec came from.
     out : Path or None
         The folder written (``None``: none).
-    box : ((float, float), (float, float)) or None
+    channel_box : ((float, float), (float, float)) or None
         The spec's ``(gamma_e, gamma_bar)`` intervals, drawn on the heatmaps
         (:func:`eavesguard.reports.document.studies.channel_box`).
     """
@@ -273,7 +273,7 @@ class StudyRun(Display):
     study: StudyResult = field(metadata=_FLAT)
     source: str
     out: Path | None = None
-    box: Any = field(default=None, metadata={"json": False})  # the spec's channel, drawn
+    channel_box: Any = None  # the spec's channel, drawn on the heatmaps
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: the study's axes and arrays, ``source`` and ``out``."""
@@ -302,7 +302,7 @@ class StudyRun(Display):
                                               ("J / tr P_OP at the design", s.J / tr),
                                               ("J_e / tr P_OP at the design", s.J_e / tr)],
                                       title=f"robustness study, plant {s.plant}",
-                                      binding=s.binding, box=self.box)
+                                      binding=s.binding, box=self.channel_box)
 
     def __str__(self) -> str:
         s = self.study

@@ -235,4 +235,5 @@ def test_the_report_is_weighted_and_its_attack_table_too(tmp_path):
     table = data["attack"]["table"]
     assert data["attack"]["available"]
     assert_allclose(table["trace_P_open_loop"], top, rtol=1e-9, atol=0)
-    assert "does not weight the errors yet" not in (tmp_path / "r" / "report.md").read_text()
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert "does not weight the errors yet" not in md and "every error, J, oracle" in md
