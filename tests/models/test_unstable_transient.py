@@ -82,15 +82,16 @@ def unstable_run(tmp_path_factory):
 
 
 def test_the_exact_transient_is_the_monte_carlo_of_the_whole_loop(unstable_run):
-    """Every step of E tr P_k and E tr P^e_k within 4.5 standard errors (+ the grid error)
-    of 20,000 independent numpy paths (seed 3)."""
+    """Every step of E tr P_k and E tr P^e_k within 4.5 standard errors of 20,000
+    independent numpy paths (seed 3; the grid error is far smaller).  Steps where every
+    path has the same value (the eavesdropper's tr P_bar before the attack) agree to
+    rounding."""
     spec, r, (user, eaves) = unstable_run
     e = r.expectation
     for exact, mc in ((e.trace_legit, user), (e.trace_eaves, eaves)):
         se = mc.std(axis=0, ddof=1) / np.sqrt(mc.shape[0])
         z = (mc.mean(axis=0) - exact) / np.maximum(se, 1e-12 * np.abs(exact))
-        slack = 4.5 + 1e-3 * np.abs(exact) / np.maximum(se, 1e-300)  # grid error, small
-        assert np.all(np.abs(z) <= slack), np.max(np.abs(z))
+        assert np.all(np.abs(z) <= 4.5), np.max(np.abs(z))
     assert np.max(e.trace_eaves) / e.trace_eaves[e.attack_time] > 100  # it diverges
 
 
