@@ -36,7 +36,7 @@ from eavesguard.models.eavesdroppers.estimators import (
     Observation,
     make_eavesdropper,
 )
-from eavesguard.models.eavesdroppers.kernels import record_errors
+from eavesguard.models.eavesdroppers.kernels import record_errors, record_weighted_errors
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.indicator import STEPS_PER_BLOCK, KeyedIndicator
 
@@ -261,14 +261,16 @@ def _record(cfg: AttackConfig, c: _Column, k: int, x_s: np.ndarray, obs: Observa
     """
     scale = 1.0 / cfg.trace_P_open_loop
     F = cfg.W_factor
-    x_w = x_s if F is None else x_s @ F.T
     for i, est in enumerate(c.est):
-        x_hat = est.step(obs)
-        if F is not None:  # the estimators run unweighted: the MMSE estimate is the same
-            x_hat = np.ascontiguousarray(x_hat @ F.T)
-        record_errors(x_w, x_hat, cfg.trace_P_bar, scale, k >= cfg.burn_in,
-                      c.path_sum[i], c.step_sum[i][k], c.step_sq[i][k], STEP_SCALE,
-                      STEP_SQ_SCALE)
+        x_hat = est.step(obs)  # the estimators run unweighted: the MMSE estimate is the same
+        if F is None:
+            record_errors(x_s, x_hat, cfg.trace_P_bar, scale, k >= cfg.burn_in,
+                          c.path_sum[i], c.step_sum[i][k], c.step_sq[i][k], STEP_SCALE,
+                          STEP_SQ_SCALE)
+        else:
+            record_weighted_errors(x_s, x_hat, F, cfg.trace_P_bar, scale, k >= cfg.burn_in,
+                                   c.path_sum[i], c.step_sum[i][k], c.step_sq[i][k],
+                                   STEP_SCALE, STEP_SQ_SCALE)
 
 
 def _run_block(cfg: AttackConfig, block: int) -> list[_Column]:

@@ -22,7 +22,8 @@ from typing import Literal, TypedDict
 import numba as nb
 import numpy as np
 
-__all__ = ["gate_step", "gpb1_step", "mmse_step", "tracks_step", "track_mean", "record_errors"]
+__all__ = ["gate_step", "gpb1_step", "mmse_step", "tracks_step", "track_mean", "record_errors",
+           "record_weighted_errors"]
 
 
 
@@ -340,6 +341,38 @@ def record_errors(x_s, x_hat, trace_P_bar, scale, add_path, path_sum, step_sum, 
             for i in range(n):
                 d = x_s[p, i] - x_hat[p, v, i]
                 e += d * d
+            if add_path:
+                path_sum[p, v] += e
+            u = e * scale
+            s1 += u
+            s2 += u * u
+        step_sum[v] = np.int64(np.rint(s1 * sum_scale))
+        step_sq[v] = np.int64(np.rint(s2 * sq_scale))
+
+
+@nb.njit(**_JIT)
+def record_weighted_errors(x_s, x_hat, F, trace_P_bar, scale, add_path, path_sum, step_sum,
+                           step_sq, sum_scale, sq_scale) -> None:
+    """:func:`record_errors` with an error weight: ``tr(W P_bar) + |F (x_s - x_hat)|^2``.
+
+    ``F`` is ``(r, n)`` with ``F' F = W`` (docs/theory.md §11.3); ``trace_P_bar`` is then
+    ``tr(W P_bar)`` and ``scale`` ``1 / tr(W P_OP)``.
+    """
+    P, V, n = x_hat.shape
+    r = F.shape[0]
+    d = np.empty(n)
+    for v in range(V):
+        s1 = 0.0
+        s2 = 0.0
+        for p in range(P):
+            for i in range(n):
+                d[i] = x_s[p, i] - x_hat[p, v, i]
+            e = trace_P_bar
+            for j in range(r):
+                f = 0.0
+                for i in range(n):
+                    f += F[j, i] * d[i]
+                e += f * f
             if add_path:
                 path_sum[p, v] += e
             u = e * scale

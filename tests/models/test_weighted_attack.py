@@ -286,3 +286,23 @@ def test_bursty_certified_design_with_a_weight_uses_the_weighted_floor():
     other = steady_state(_bursty(np.diag([0.0, 1.0])).plant)
     assert labelled_floor(ss, d.decoys, ge) + labelled_floor(other, d.decoys, ge) == \
         pytest.approx(labelled_floor(plain, d.decoys, ge), rel=1e-12)
+
+
+def test_the_weighted_error_kernel_is_numpy_e_W_e():
+    """``record_weighted_errors`` against ``tr(W P_bar) + (x - x_hat)' W (x - x_hat)``."""
+    from eavesguard.models.eavesdroppers.kernels import record_weighted_errors
+    from eavesguard.models.linalg.factor import psd_factor
+
+    rng = np.random.default_rng(5)
+    x, x_hat = rng.standard_normal((7, 3)), rng.standard_normal((7, 2, 3))
+    W = np.outer([1.0, -2.0, 0.5], [1.0, -2.0, 0.5]) + np.diag([0.0, 0.3, 0.0])
+    F = np.ascontiguousarray(psd_factor(W).T)
+    path_sum = np.zeros((7, 2))
+    step_sum, step_sq = np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64)
+    record_weighted_errors(x, x_hat, F, 0.25, 0.5, True, path_sum, step_sum, step_sq,
+                           2.0**32, 2.0**20)
+    d = x[:, None, :] - x_hat
+    want = 0.25 + np.einsum("pvi,ij,pvj->pv", d, W, d)
+    assert_allclose(path_sum, want, rtol=1e-12, atol=0)
+    assert_allclose(step_sum / 2.0**32, (0.5 * want).sum(axis=0), rtol=1e-9, atol=0)
+    assert_allclose(step_sq / 2.0**20, ((0.5 * want) ** 2).sum(axis=0), rtol=1e-5, atol=0)
