@@ -101,6 +101,9 @@ def _check_unstable(spec: Spec) -> None:
     p = spec.plant
     if p.stable:
         return
+    if p.W is not None:  # as every computation of an unstable plant (docs/theory.md §13)
+        raise SpecError(f"plant '{p.name}'.W (an error weight) is not supported for an "
+                        "unstable plant yet: its errors are judged by tr P; drop W")
     if spec.encoding.decoys or str(spec.encoding.noise) == "matched":
         raise SpecError(f"the transient of the unstable plant '{p.name}' needs i.i.d. noise of "
                         "a finite covariance (encoding.noise = 'paper' or a matrix): decoys and "

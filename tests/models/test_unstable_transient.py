@@ -160,6 +160,17 @@ def test_unstable_transient_refusals_are_one_line(tmp_path, capsys, encoding, ex
         assert_one_line_error(code, err, match)
 
 
+def test_an_unstable_transient_with_a_weight_is_refused(tmp_path, capsys):
+    text = _toml(tmp_path).read_text().replace("R = [[0.2, 0.0], [0.0, 0.2]]",
+                                               "R = [[0.2, 0.0], [0.0, 0.2]]\nW = [\"x\"]")
+    text = text.replace('name = "Lucke-Lu-Quevedo"',
+                        'name = "Lucke-Lu-Quevedo"\nstates = ["x", "v"]')
+    f = tmp_path / "w.toml"
+    f.write_text(text)
+    code, _, err = run_cli(capsys, "transient", str(f))
+    assert_one_line_error(code, err, "(an error weight) is not supported for an unstable plant")
+
+
 def test_a_horizon_past_the_detector_horizon_is_refused(tmp_path):
     text = _toml(tmp_path).read_text().replace("horizon = 30\n", "horizon = 45\n", 1)
     f = tmp_path / "v.toml"
