@@ -36,7 +36,7 @@ from eavesguard.models.eavesdroppers.estimators import (
     Observation,
     make_eavesdropper,
 )
-from eavesguard.models.eavesdroppers.kernels import record_errors
+from eavesguard.models.eavesdroppers.kernels import record_errors, record_weighted_errors
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.indicator import STEPS_PER_BLOCK, KeyedIndicator
 
@@ -85,7 +85,10 @@ class AttackConfig:
     """Everything a task needs (picklable: the key travels as bytes).
 
     ``B_innov = K_f L_S`` with ``L_S L_S' = C M C' + R``; ``L_state`` with
-    ``L L' = P_OP - P_bar``.
+    ``L L' = P_OP - P_bar``.  ``W_factor``: ``F`` with ``F' F = W``, the plant's
+    error weight (``None``: ``W = I``); the errors are then
+    ``tr(W P_bar) + |F (x_s - x_hat)|^2`` (docs/theory.md §11.3), and
+    ``trace_P_bar``, ``trace_P_open_loop`` are ``tr(W P_bar)``, ``tr(W P_OP)``.
     """
 
     A: np.ndarray
@@ -100,6 +103,7 @@ class AttackConfig:
     paths: int
     steps: int
     burn_in: int
+    W_factor: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -250,14 +254,23 @@ def _record(cfg: AttackConfig, c: _Column, k: int, x_s: np.ndarray, obs: Observa
     """Run every eavesdropper of the column one step and add its squared error.
 
     Innovation form: the error is ``tr P_bar + |x_s - x_hat|^2``
-    (:func:`models.eavesdroppers.kernels.record_errors`); the per-step sums are fixed
-    point in units of ``tr P_OP``: exact sums, any grouping of blocks.
+    (:func:`models.eavesdroppers.kernels.record_errors`), with a weight
+    ``tr(W P_bar) + |F (x_s - x_hat)|^2 = tr(W E[e e'])`` per path (docs/theory.md
+    §11.3); the per-step sums are fixed point in units of ``tr P_OP``: exact sums,
+    any grouping of blocks.
     """
     scale = 1.0 / cfg.trace_P_open_loop
+    F = cfg.W_factor
     for i, est in enumerate(c.est):
-        record_errors(x_s, est.step(obs), cfg.trace_P_bar, scale, k >= cfg.burn_in,
-                      c.path_sum[i], c.step_sum[i][k], c.step_sq[i][k], STEP_SCALE,
-                      STEP_SQ_SCALE)
+        x_hat = est.step(obs)  # the estimators run unweighted: the MMSE estimate is the same
+        if F is None:
+            record_errors(x_s, x_hat, cfg.trace_P_bar, scale, k >= cfg.burn_in,
+                          c.path_sum[i], c.step_sum[i][k], c.step_sq[i][k], STEP_SCALE,
+                          STEP_SQ_SCALE)
+        else:
+            record_weighted_errors(x_s, x_hat, F, cfg.trace_P_bar, scale, k >= cfg.burn_in,
+                                   c.path_sum[i], c.step_sum[i][k], c.step_sq[i][k],
+                                   STEP_SCALE, STEP_SQ_SCALE)
 
 
 def _run_block(cfg: AttackConfig, block: int) -> list[_Column]:

@@ -36,10 +36,8 @@ from eavesguard.reports.api.results import (
     UnstableDesignResult,
     UnstableSimulateResult,
 )
-from eavesguard.reports.api.weights import require_unweighted
 
-__all__ = ["analyse", "design", "threshold", "simulate", "study", "burst_study", "reproduce",
-           "require_unweighted"]
+__all__ = ["analyse", "design", "threshold", "simulate", "study", "burst_study", "reproduce"]
 
 
 def _spec(spec: Any) -> Spec:
@@ -483,7 +481,7 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
     (3, 3)
     """
     from eavesguard.design.studies.channel_grid import max_workers, run_study
-    from eavesguard.reports.document.studies import write_study
+    from eavesguard.reports.document.studies import channel_box, write_study
     from eavesguard.reports.progress import progress_bar
     from eavesguard.reports.render.folder import check_out
 
@@ -505,7 +503,8 @@ def study(spec: Spec, *, gamma_bar: Any = None, gamma_e: Any = None, out: str | 
                            timeout=timeout, progress=bar)
     if out is not None:
         write_study(out, result, spec)
-    return StudyRun(study=result, source=spec.source, out=None if out is None else Path(out))
+    return StudyRun(study=result, source=spec.source, out=None if out is None else Path(out),
+                    channel_box=channel_box(spec.channel))
 
 
 def burst_study(spec: Spec, *, bursts: Any, out: str | Path | None = None) -> Any:

@@ -126,9 +126,6 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
     """The attack table, error after the switch with ``L_K(s)``, error against ``mu``."""
     if ctx.spec.multi_plant:
         return _omitted(ctx, "the spec has several plants (the table is for one)")
-    if ctx.spec.plant.W is not None:
-        return _omitted(ctx, "the plant has an error weight W, and the attack table does not "
-                             "weight the errors yet")
     try:
         ctx.spec.channel.require_iid("the attack table")
     except SpecError as exc:
@@ -176,6 +173,10 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
                   f"{tab.burn_in}, seed {tab.seed}); gain vs user = (tr P_OP - error) / "
                   "(tr P_OP - J). The certificate L_K is proved for every eavesdropper "
                   "without the key (the tracks are exchangeable); the other rows are measured."),
+        *((Paragraph("Error weight W (docs/theory.md §11.3, §5.3): every error, J, oracle, "
+                     "tr P_OP and floor of this section is tr(W E[e e']); the eavesdroppers' "
+                     "estimates do not depend on W, and L_lab stays their floor."),)
+          if ctx.spec.plant.W is not None else ()),
         *_table_blocks(tab, ratios),
         Figure(f"figures/{name}", f"Mean error against steps after the switch, {dec}: the "
                "naive, mmse, tracks and full-information eavesdroppers (measured) above the "
