@@ -95,6 +95,7 @@ class LoopConfig:
     keep_paths: int
     markov: MarkovLoss | None = None  # Gilbert-Elliott channels; None: i.i.d. (bit-identical)
     W_factor: np.ndarray | None = None  # F with F' F = W: errors weighted |F e|^2 (§11.3)
+    compiled: bool = False  # steps by models.montecarlo.compiled (the same bits)
 
 
 @dataclass
@@ -485,9 +486,14 @@ def run_chunk(cfg: LoopConfig, blocks: range,
     The steps: the initial state; then per block of ``STEPS_PER_BLOCK`` steps
     the draws (:meth:`_Chunk.draw_channels`, the plant noises, the noise
     packets) and the encoding masks, then for each step the recursion of the
-    form and the recording of the squared errors.
+    form and the recording of the squared errors, in numpy or, with
+    ``cfg.compiled``, by the kernels of :mod:`models.montecarlo.compiled`
+    (the same draws and the same bits).
     """
     chunk = _Chunk(cfg, blocks)
+    run_steps = None
+    if cfg.compiled:  # numba loads only when asked for
+        from eavesguard.models.montecarlo.compiled import run_steps
     # an overflow (a huge noise covariance) is refused after the run, in one line
     with np.errstate(over="ignore", invalid="ignore"):
         chunk.draw_initial_state()
@@ -495,9 +501,12 @@ def run_chunk(cfg: LoopConfig, blocks: range,
         for s0 in range(0, cfg.steps, STEPS_PER_BLOCK):
             cnt = min(STEPS_PER_BLOCK, cfg.steps - s0)
             blk = chunk.draw_block(s0, cnt)
-            for j, k in enumerate(blk.ks):
-                step(blk, j, k)
-                chunk.record(blk, j, k)
+            if run_steps is not None:
+                run_steps(chunk, blk)
+            else:
+                for j, k in enumerate(blk.ks):
+                    step(blk, j, k)
+                    chunk.record(blk, j, k)
             if progress is not None:
                 progress(chunk.bl.valid * cnt)
     return chunk.output()
