@@ -37,42 +37,93 @@ import numpy as np
 if TYPE_CHECKING:
     from eavesguard.models.montecarlo.loop import _Chunk, _StepBlock
 
-__all__ = ["run_steps", "supports"]
+__all__ = ["run_steps"]
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+_INLINE = {**_JIT, "inline": "always"}
 _PW_BLOCK = 128  # numpy's PW_BLOCKSIZE
 
 
 @nb.njit(**_JIT)
-def _pairwise(a: np.ndarray, lo: int, n: int) -> float:
-    """``a[lo:lo + n].sum()`` in numpy's pairwise order (8 accumulators below 128)."""
+def _block_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """``a[lo:lo + n].sum()`` for ``n <= 128`` in numpy's order (8 accumulators)."""
     if n < 8:
         res = 0.0
         for i in range(lo, lo + n):
             res += a[i]
         return res
-    if n <= _PW_BLOCK:
-        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-        i = 8
-        while i < n - (n % 8):
-            r0 += a[lo + i]
-            r1 += a[lo + i + 1]
-            r2 += a[lo + i + 2]
-            r3 += a[lo + i + 3]
-            r4 += a[lo + i + 4]
-            r5 += a[lo + i + 5]
-            r6 += a[lo + i + 6]
-            r7 += a[lo + i + 7]
-            i += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            res += a[lo + i]
-            i += 1
-        return res
-    n2 = n // 2
-    n2 -= n2 % 8
-    return _pairwise(a, lo, n2) + _pairwise(a, lo + n2, n - n2)
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@nb.njit(**_JIT)
+def _pairwise(a: np.ndarray, lo: int, n: int) -> float:
+    """``a[lo:lo + n].sum()`` in numpy's pairwise order: halves (multiples of 8) down
+    to blocks of at most 128, added back up as ``left + right``.
+
+    Written with an explicit stack (numba's cache does not hold recursive functions).
+    """
+    seg_lo = np.empty(64, dtype=np.int64)
+    seg_n = np.empty(64, dtype=np.int64)
+    left = np.empty(64)  # the left half's sum, once known
+    right_next = np.zeros(64, dtype=np.bool_)
+    top = 0
+    seg_lo[0], seg_n[0] = lo, n
+    while True:
+        c = seg_n[top]
+        if c > _PW_BLOCK:  # descend into the left half
+            n2 = c // 2
+            n2 -= n2 % 8
+            right_next[top] = False
+            seg_lo[top + 1], seg_n[top + 1] = seg_lo[top], n2
+            top += 1
+            continue
+        r = _block_sum(a, seg_lo[top], c)
+        while True:  # climb: finish parents whose right half this was
+            if top == 0:
+                return r
+            top -= 1
+            if not right_next[top]:  # the left half is done: run the right one
+                left[top] = r
+                right_next[top] = True
+                c = seg_n[top]
+                n2 = c // 2
+                n2 -= n2 % 8
+                seg_lo[top + 1], seg_n[top + 1] = seg_lo[top] + n2, c - n2
+                top += 1
+                break
+            r = left[top] + r
+
+
+@nb.njit(**_INLINE)
+def _mat(M: np.ndarray, X: np.ndarray, out: np.ndarray) -> None:
+    """``out[i] = M[i, 0] X[0] + M[i, 1] X[1] + ...``, rows of paths, in that order."""
+    r, c = M.shape
+    B = X.shape[1]
+    for i in range(r):
+        m0 = M[i, 0]
+        for p in range(B):
+            out[i, p] = m0 * X[0, p]
+        for j in range(1, c):
+            mj = M[i, j]
+            for p in range(B):
+                out[i, p] += mj * X[j, p]
 
 
 @nb.njit(**_JIT)
@@ -97,145 +148,139 @@ def _record(k, j, b, burn_in, partial, mask, ebuf, tmp, step_sum, step_sq, acc, 
 
 @nb.njit(**_JIT)
 def _innovation_block(k0, cnt, attack, e0, burn_in, trace_P_bar, A, G, Ln, S, z, packets,
-                      f_nogot, f_nore, f_nz, partial, mask, step_sum, step_sq, acc, kept_e):
-    """Steps ``k0 .. k0 + cnt - 1`` of the innovation form (float32 state ``S``, in place)."""
-    _, n, nb_, B = S.shape
-    m = z.shape[1]
-    new = np.empty((3, n), dtype=np.float32)
-    gz = np.empty(n, dtype=np.float32)
+                      lam, lam_e, noise, partial, mask, step_sum, step_sq, acc, kept_e):
+    """Steps ``k0 .. k0 + cnt - 1`` of the innovation form, in place.
+
+    ``S`` is ``(nb, 3, n, B)`` float32 (``x_s``, ``d_user``, ``d_eaves``); the draws
+    ``(nb, steps, rows, B)``; the arrivals ``lam``, ``lam_e`` ``(nb, steps, B)`` and
+    the noise mask ``(steps, nb, B)`` booleans, made 0/1 numbers as in numpy.
+    """
+    nb_, _, n, B = S.shape
+    one = np.float32(1.0)
+    f1 = np.empty(B, dtype=np.float32)
+    f2 = np.empty(B, dtype=np.float32)
+    new = np.empty((3, n, B), dtype=np.float32)
+    gz = np.empty((n, B), dtype=np.float32)
+    tn = np.empty((n, B), dtype=np.float32)
+    ev = np.empty(B, dtype=np.float32)
     ebuf = np.empty((2, B))
     tmp = np.empty(B)
     for j in range(cnt):
         k = k0 + j
         q = k - e0
         for b in range(nb_):
-            for p in range(B):
-                if k == 0:
-                    for s in range(3):
-                        for i in range(n):
-                            new[s, i] = S[0, i, b, p]
-                else:
-                    for i in range(n):
-                        t = G[i, 0] * z[j, 0, b, p]
-                        for c in range(1, m):
-                            t += G[i, c] * z[j, c, b, p]
-                        gz[i] = t
-                    for s in range(3):
-                        for i in range(n):
-                            t = A[i, 0] * S[s, 0, b, p]
-                            for c in range(1, n):
-                                t += A[i, c] * S[s, c, b, p]
-                            new[s, i] = t + gz[i]
-                f = f_nogot[j, b, p]
-                for i in range(n):
-                    new[1, i] = new[1, i] * f
-                if k >= attack:
-                    fr, fz = f_nore[q, b, p], f_nz[q, b, p]
-                    for i in range(n):
-                        t = Ln[i, 0] * packets[q, 0, b, p]
-                        for c in range(1, n):
-                            t += Ln[i, c] * packets[q, c, b, p]
-                        new[2, i] = new[2, i] * fr + (new[0, i] - t) * fz
+            if k == 0:  # d = x_s - 0 before any packet
                 for s in range(3):
+                    new[s] = S[b, 0]
+            else:  # x_s+ = A x_s + K eps+, d+ = A d + K eps+
+                _mat(G, z[b, j], gz)
+                for s in range(3):
+                    _mat(A, S[b, s], new[s])
                     for i in range(n):
-                        S[s, i, b, p] = new[s, i]
-                for s in range(2):
-                    v = new[s + 1, 0] * new[s + 1, 0]
-                    for i in range(1, n):
-                        v += new[s + 1, i] * new[s + 1, i]
-                    ebuf[s, p] = np.float64(v) + trace_P_bar
+                        for p in range(B):
+                            new[s, i, p] += gz[i, p]
+            for p in range(B):  # an estimate arrives: x_hat = x_s, d = 0
+                f1[p] = one - np.float32(lam[b, j, p] and not noise[j, b, p])
+            for i in range(n):
+                for p in range(B):
+                    new[1, i, p] *= f1[p]
+            if k >= attack:  # the eavesdropper copies what arrives; a noise packet: x_s - n
+                _mat(Ln, packets[b, q], tn)
+                for p in range(B):
+                    f1[p] = one - np.float32(lam_e[b, q, p])
+                    f2[p] = np.float32(lam_e[b, q, p] and noise[j, b, p])
+                for i in range(n):
+                    for p in range(B):
+                        new[2, i, p] = new[2, i, p] * f1[p] + (new[0, i, p] - tn[i, p]) * f2[p]
+            S[b] = new
+            for s in range(2):
+                for p in range(B):
+                    ev[p] = new[s + 1, 0, p] * new[s + 1, 0, p]
+                for i in range(1, n):
+                    for p in range(B):
+                        ev[p] += new[s + 1, i, p] * new[s + 1, i, p]
+                for p in range(B):
+                    ebuf[s, p] = np.float64(ev[p]) + trace_P_bar
             _record(k, j, b, burn_in, partial, mask, ebuf, tmp, step_sum, step_sq, acc, kept_e)
 
 
 @nb.njit(**_JIT)
 def _direct_block(k0, cnt, attack, e0, burn_in, stationary, A, C, L_Q, L_R, Ln, gains, S, w,
-                  v, packets, f_got, f_nogot, f_nore, f_nz, f_est, partial, mask, step_sum,
-                  step_sq, acc, kept_e):
-    """Steps ``k0 .. k0 + cnt - 1`` of the direct form (float64 state ``S``, in place)."""
-    _, n, nb_, B = S.shape
+                  v, packets, lam, lam_e, noise, partial, mask, step_sum, step_sq, acc, kept_e):
+    """Steps ``k0 .. k0 + cnt - 1`` of the direct form, in place.
+
+    ``S`` is ``(nb, 4, n, B)`` float64 (``x``, ``x_s``, both ``x_hat``); the draws
+    ``(nb, steps, rows, B)`` float32; the booleans as in :func:`_innovation_block`.
+    """
+    nb_, _, n, B = S.shape
     m = C.shape[0]
-    new = np.empty((4, n))
-    tn = np.empty(n)
-    tm = np.empty(m)
+    new = np.empty((4, n, B))
+    tn = np.empty((n, B))
+    tn2 = np.empty((n, B))
+    tm = np.empty((m, B))
+    tm2 = np.empty((m, B))
     ebuf = np.empty((2, B))
     tmp = np.empty(B)
+    f1, f2, f3 = np.empty(B), np.empty(B), np.empty(B)
     for j in range(cnt):
         k = k0 + j
         q = k - e0
         for b in range(nb_):
-            for p in range(B):
-                if k == 0:
-                    if not stationary:  # x_s = K_0 (C x_0 + v_0)
-                        for i in range(m):
-                            t = C[i, 0] * S[0, 0, b, p]
-                            for c in range(1, n):
-                                t += C[i, c] * S[0, c, b, p]
-                            u = L_R[i, 0] * v[j, 0, b, p]
-                            for c in range(1, m):
-                                u += L_R[i, c] * v[j, c, b, p]
-                            tm[i] = t + u
-                        for i in range(n):
-                            t = gains[j, i, 0] * tm[0]
-                            for c in range(1, m):
-                                t += gains[j, i, c] * tm[c]
-                            S[1, i, b, p] = t
-                    for i in range(n):
-                        new[0, i], new[1, i] = S[0, i, b, p], S[1, i, b, p]
-                        new[2, i] = 0.0
-                        new[3, i] = 0.0
-                else:
-                    for s in range(4):
-                        for i in range(n):
-                            t = A[i, 0] * S[s, 0, b, p]
-                            for c in range(1, n):
-                                t += A[i, c] * S[s, c, b, p]
-                            new[s, i] = t
-                    for i in range(n):
-                        t = L_Q[i, 0] * w[j, 0, b, p]
-                        for c in range(1, n):
-                            t += L_Q[i, c] * w[j, c, b, p]
-                        new[0, i] = new[0, i] + t
-                    for i in range(n):
-                        tn[i] = new[0, i] - new[1, i]
-                    for i in range(m):
-                        t = C[i, 0] * tn[0]
-                        for c in range(1, n):
-                            t += C[i, c] * tn[c]
-                        u = L_R[i, 0] * v[j, 0, b, p]
-                        for c in range(1, m):
-                            u += L_R[i, c] * v[j, c, b, p]
-                        tm[i] = t + u
-                    for i in range(n):
-                        t = gains[j, i, 0] * tm[0]
-                        for c in range(1, m):
-                            t += gains[j, i, c] * tm[c]
-                        new[1, i] = new[1, i] + t
-                fg, fn = f_got[j, b, p], f_nogot[j, b, p]
+            if k == 0:
+                if not stationary:  # x_s = K_0 y_0, y_0 = C x_0 + v_0
+                    _mat(C, S[b, 0], tm)
+                    _mat(L_R, v[b, j], tm2)
+                    tm += tm2
+                    _mat(gains[j], tm, S[b, 1])
+                new[0] = S[b, 0]
+                new[1] = S[b, 1]
+                new[2] = 0.0  # no packet yet: prior mean 0
+                new[3] = 0.0
+            else:
+                for s in range(4):  # A x, x_pred = A x_s, A x_hat
+                    _mat(A, S[b, s], new[s])
+                _mat(L_Q, w[b, j], tn)  # x+ = A x + w
+                new[0] += tn
                 for i in range(n):
-                    new[2, i] = new[2, i] * fn + new[1, i] * fg
-                if k >= attack:
-                    fr, fz, fe = f_nore[q, b, p], f_nz[q, b, p], f_est[q, b, p]
-                    for i in range(n):
-                        t = Ln[i, 0] * packets[q, 0, b, p]
-                        for c in range(1, n):
-                            t += Ln[i, c] * packets[q, c, b, p]
-                        new[3, i] = (new[3, i] * fr + new[1, i] * fe) + t * fz
-                for s in range(4):
-                    for i in range(n):
-                        S[s, i, b, p] = new[s, i]
-                for s in range(2):
-                    d = new[0, 0] - new[s + 2, 0]
-                    x = d * d
-                    for i in range(1, n):
-                        d = new[0, i] - new[s + 2, i]
-                        x += d * d
-                    ebuf[s, p] = x + 0.0
+                    for p in range(B):
+                        tn2[i, p] = new[0, i, p] - new[1, i, p]
+                _mat(C, tn2, tm)  # y - C x_pred = C (x - x_pred) + v
+                _mat(L_R, v[b, j], tm2)
+                tm += tm2
+                _mat(gains[j], tm, tn)  # x_s = x_pred + K (y - C x_pred)
+                new[1] += tn
+            for p in range(B):  # eq:estlegitimate
+                f1[p] = np.float64(lam[b, j, p] and not noise[j, b, p])
+                f2[p] = 1.0 - f1[p]
+            for i in range(n):
+                for p in range(B):
+                    new[2, i, p] = new[2, i, p] * f2[p] + new[1, i, p] * f1[p]
+            if k >= attack:  # eq:eveasdropperestimation
+                _mat(Ln, packets[b, q], tn)
+                for p in range(B):
+                    f1[p] = np.float64(lam_e[b, q, p])  # f_re
+                    f3[p] = np.float64(lam_e[b, q, p] and noise[j, b, p])  # f_nz
+                    f2[p] = f1[p] - f3[p]  # f_est
+                    f1[p] = 1.0 - f1[p]  # f_nore
+                for i in range(n):
+                    for p in range(B):
+                        new[3, i, p] = ((new[3, i, p] * f1[p] + new[1, i, p] * f2[p])
+                                        + tn[i, p] * f3[p])
+            S[b] = new
+            for s in range(2):
+                for p in range(B):
+                    d = new[0, 0, p] - new[s + 2, 0, p]
+                    ebuf[s, p] = d * d
+                for i in range(1, n):
+                    for p in range(B):
+                        d = new[0, i, p] - new[s + 2, i, p]
+                        ebuf[s, p] += d * d
             _record(k, j, b, burn_in, partial, mask, ebuf, tmp, step_sum, step_sq, acc, kept_e)
 
 
-def supports(cfg) -> bool:
-    """Whether the kernels cover this loop configuration (weighted errors do not)."""
-    return cfg.W_factor is None
+def _blocks_first(a: np.ndarray) -> np.ndarray:
+    """``(steps, [rows,] nb, B)`` as a C-contiguous ``(nb, steps, [rows,] B)`` array."""
+    return np.ascontiguousarray(np.moveaxis(a, -2, 0))
 
 
 def run_steps(chunk: _Chunk, blk: _StepBlock) -> None:
@@ -245,16 +290,19 @@ def run_steps(chunk: _Chunk, blk: _StepBlock) -> None:
     cnt = len(ks)
     mask = bl.mask if bl.partial else np.ones((1, 1), dtype=bool)
     kept_e = np.zeros((2, cnt, chunk.keep))
+    S = np.ascontiguousarray(np.moveaxis(chunk.S, 2, 0))  # (nb, states, n, B)
     common = (ks.start, cnt, cfg.attack_time, blk.e0, cfg.burn_in)
     sums = (bl.partial, mask, chunk.step_sum, chunk.step_sq, chunk.acc, kept_e)
+    bools = (_blocks_first(blk.lam), _blocks_first(blk.lam_e), blk.noise)
     if chunk.direct:
         gains = np.ascontiguousarray(cfg.gains[ks.start:ks.stop])
         _direct_block(*common, cfg.stationary, chunk.A, cfg.C, cfg.L_Q, cfg.L_R, chunk.L_noise,
-                      gains, chunk.S, blk.w, blk.v, blk.packets, blk.f_got, blk.f_nogot,
-                      blk.f_nore, blk.f_nz, blk.f_est, *sums)
+                      gains, S, _blocks_first(blk.w), _blocks_first(blk.v),
+                      _blocks_first(blk.packets), *bools, *sums)
     else:
-        _innovation_block(*common, cfg.trace_P_bar, chunk.A, chunk.G, chunk.L_noise, chunk.S,
-                          blk.z, blk.packets, blk.f_nogot, blk.f_nore, blk.f_nz, *sums)
+        _innovation_block(*common, cfg.trace_P_bar, chunk.A, chunk.G, chunk.L_noise, S,
+                          _blocks_first(blk.z), _blocks_first(blk.packets), *bools, *sums)
+    chunk.S[...] = np.moveaxis(S, 0, 2)
     if chunk.kept is not None:
         _record_kept(chunk, blk, kept_e)
 

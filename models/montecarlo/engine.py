@@ -32,6 +32,7 @@ of :func:`models.expectations.trajectory.expected_covariance_trajectory`.
 
 from __future__ import annotations
 
+import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -83,13 +84,20 @@ if TYPE_CHECKING:  # the spec module loads tomllib (about 0.1 s): not for the wo
 
 __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DEFAULT_CHUNK_PATHS",
-           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes"]
+           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes",
+           "AUTO_COMPILED_WORK", "LOOPS"]
 
 #: Default chunk: 4 blocks of 1024 paths (working arrays stay in the L2 cache for n = 2).
 DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
 #: Runs of at least this many path-steps use every CPU when ``processes`` is not given
 #: (about 1.5 s in one process; starting the workers costs about 0.5 s).
 AUTO_PROCESSES_WORK = 2 * 10**7
+#: ``loop="auto"`` runs the compiled kernels for runs of at least this many path-steps
+#: (loading them from numba's cache costs about 0.3 s in a fresh process), or of at
+#: least :data:`AUTO_COMPILED_WARM_WORK` once they are loaded in this process.
+AUTO_COMPILED_WORK = 5 * 10**6
+AUTO_COMPILED_WARM_WORK = 10**5
+LOOPS = ("auto", "compiled", "numpy")
 def _sqrt_psd(M: np.ndarray) -> np.ndarray:
     """``L`` with ``L L' = M`` for a symmetric positive semidefinite ``M``."""
     w, V = np.linalg.eigh(0.5 * (M + M.T))
@@ -201,6 +209,29 @@ def default_processes(paths: int, steps: int) -> int:
     half a second, benchmarks/montecarlo.md); a shorter one stays in this process.
     """
     return available_cpus() if paths * steps >= AUTO_PROCESSES_WORK else 1
+
+
+def _use_compiled(loop: str, cfg: LoopConfig) -> bool:
+    """Whether the run takes the compiled kernels (:mod:`models.montecarlo.compiled`).
+
+    ``"numpy"``: never; ``"compiled"``: always (refused where the kernels do not
+    reach: weighted errors); ``"auto"``: where they reach and the run has at least
+    :data:`AUTO_COMPILED_WORK` path-steps (:data:`AUTO_COMPILED_WARM_WORK` once
+    loaded), so that small runs do not wait for numba.
+    """
+    if loop not in LOOPS:
+        raise SpecError(f"loop must be one of {', '.join(LOOPS)}; got {loop!r}")
+    if loop == "numpy":
+        return False
+    from eavesguard.models.montecarlo.compiled_support import supports
+    if loop == "compiled":
+        if not supports(cfg):
+            raise SpecError("loop 'compiled' does not cover weighted errors (plant.W); "
+                            "use loop 'numpy' or 'auto'")
+        return True
+    warm = "eavesguard.models.montecarlo.compiled" in sys.modules
+    work = cfg.paths * cfg.steps
+    return supports(cfg) and work >= (AUTO_COMPILED_WARM_WORK if warm else AUTO_COMPILED_WORK)
 
 
 def _plan_chunks(run: _Run, ss: SteadyState, *, chunk_paths: int | None, concurrent: int,
@@ -338,7 +369,8 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
              chunk_paths: int | None = None, progress: Callable[[int, int], None] | None = None,
              form: str = "auto", workers: int | None = None,
              processes: int | None = None, mapper: Mapper | None = None,
-             memory_reserve: int = 0, markov: tuple | None = None) -> SimulationResult:
+             memory_reserve: int = 0, markov: tuple | None = None,
+             loop: str = "auto") -> SimulationResult:
     """Simulate the whole loop on many paths and estimate ``J`` and ``J_e``.
 
     The steps: check the settings, plan the chunks (and refuse runs beyond
@@ -405,12 +437,20 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     memory_reserve : int, optional
         Bytes the caller needs besides the run (e.g. an analytic trajectory
         over the same steps), counted against the memory limit.
+    loop : {"auto", "compiled", "numpy"}
+        The step loop: the numpy reference (:mod:`models.montecarlo.loop`) or the
+        compiled kernels of :mod:`models.montecarlo.compiled` (numba, the same
+        draws and the same bits).  ``"auto"`` (default): compiled for runs of at
+        least :data:`AUTO_COMPILED_WORK` path-steps (10^5 once the kernels are
+        loaded in this process), numpy below, where loading numba would cost
+        more than it saves, and for weighted errors (``plant.W``), which only
+        the numpy loop covers.
 
     Returns
     -------
     SimulationResult
-        The same bits for every ``chunk_paths``, ``workers``, ``processes``
-        and ``mapper``.
+        The same bits for every ``chunk_paths``, ``workers``, ``processes``,
+        ``mapper`` and ``loop``.
 
     Raises
     ------
@@ -438,6 +478,7 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         run = replace(run, detector_args={"model": hmm_detector_model(
             markov[0], markov[1], kappa=present(run.kappa, "kappa of the Shiryaev alarm"))})
     cfg = _loop_config(ss, run, prior, indicator, markov)
+    cfg = replace(cfg, compiled=_use_compiled(loop, cfg))
     parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes, workers=workers,
                         progress=progress)
     return _summarise(ss, run, parts, indicator=indicator, key_source=key_source,

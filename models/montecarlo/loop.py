@@ -229,11 +229,12 @@ class _StepBlock:
     z: np.ndarray | None
     packets: np.ndarray
     active: np.ndarray
-    f_got: np.ndarray
-    f_nogot: np.ndarray
-    f_nore: np.ndarray
-    f_nz: np.ndarray
-    f_est: np.ndarray
+    noise: np.ndarray
+    f_got: np.ndarray | None = None  # the masks of the numpy steps (None: compiled)
+    f_nogot: np.ndarray | None = None
+    f_nore: np.ndarray | None = None
+    f_nz: np.ndarray | None = None
+    f_est: np.ndarray | None = None
 
 
 class _Chunk:
@@ -362,7 +363,8 @@ class _Chunk:
             rows = np.flatnonzero(active.any(axis=0))
             if rows.size:
                 flat = noise.reshape(cnt, -1)
-                flat[:, rows] = cfg.indicator.noise_mask(self.gpaths[rows], s0, cnt).T
+                flat[:, rows] = cfg.indicator.noise_mask(self.gpaths[rows], s0, cnt,
+                                                           compiled=cfg.compiled).T
             noise &= active
         else:
             ka = np.arange(s0, s0 + cnt)
@@ -370,7 +372,8 @@ class _Chunk:
             a0 = min(max(attack, s0), s0 + cnt)
             if a0 < s0 + cnt:
                 noise[a0 - s0:] = cfg.indicator.noise_mask(
-                    self.gpaths, a0, s0 + cnt - a0).T.reshape(s0 + cnt - a0, nb, B)
+                    self.gpaths, a0, s0 + cnt - a0, compiled=cfg.compiled).T.reshape(
+                    s0 + cnt - a0, nb, B)
         return active, noise
 
     def draw_block(self, s0: int, cnt: int) -> _StepBlock:
@@ -385,13 +388,16 @@ class _Chunk:
             z = bl.normals((cnt, self.m))
         packets = bl.normals((s0 + cnt - e0, self.n))
         active, noise = self.encoding(lam, s0, cnt)
+        if self.cfg.compiled:  # the kernels make the masks from the booleans
+            return _StepBlock(ks=range(s0, s0 + cnt), e0=e0, lam=lam, lam_e=lam_e, w=w, v=v,
+                              z=z, packets=packets, active=active, noise=noise)
         got = lam & ~noise  # the user gets the estimate, eq:estlegitimate
         f_got = got.astype(dt)
         f_re = lam_e.astype(dt)
         f_nz = (lam_e & noise[e0 - s0:]).astype(dt)
         return _StepBlock(ks=range(s0, s0 + cnt), e0=e0, lam=lam, lam_e=lam_e, w=w, v=v, z=z,
-                          packets=packets, active=active, f_got=f_got, f_nogot=1 - f_got,
-                          f_nore=1 - f_re, f_nz=f_nz, f_est=f_re - f_nz)
+                          packets=packets, active=active, noise=noise, f_got=f_got,
+                          f_nogot=1 - f_got, f_nore=1 - f_re, f_nz=f_nz, f_est=f_re - f_nz)
 
     def step_direct(self, blk: _StepBlock, j: int, k: int) -> None:
         """One step of the direct form: plant, sensor filter, both estimators."""

@@ -210,29 +210,46 @@ class KeyedIndicator:
         """Pickle as ``(key, mu)`` (hash states do not pickle; worker processes rebuild them)."""
         return (type(self), (self.key, self.mu))
 
-    def _high_bytes(self, paths: np.ndarray, start: int, count: int) -> np.ndarray:
+    def _high_bytes(self, paths: np.ndarray, start: int, count: int,
+                    compiled: bool = False) -> np.ndarray:
         """High bytes ``W(p, k) >> 56`` for ``paths`` x ``start .. start+count-1``."""
         b0, b1 = start // STEPS_PER_BLOCK, (start + count - 1) // STEPS_PER_BLOCK + 1
         ctr = np.empty((len(paths), b1 - b0, 2), dtype="<u8")  # counters p || block
         ctr[:, :, 0] = np.asarray(paths)[:, None]
         ctr[:, :, 1] = np.arange(b0, b1)[None, :]
-        data = _prf_many(self._base_hi, ctr)
-        arr = np.frombuffer(data, dtype=np.uint8).reshape(len(paths), -1)
+        if compiled:
+            arr = self._compiled_digests(ctr, 64).reshape(len(paths), -1)
+        else:
+            arr = np.frombuffer(_prf_many(self._base_hi, ctr), dtype=np.uint8).reshape(
+                len(paths), -1)
         off = start - b0 * STEPS_PER_BLOCK
         return arr[:, off:off + count]
+
+    def _compiled_digests(self, ctr: np.ndarray, digest_size: int) -> np.ndarray:
+        """:func:`_prf_many` by :mod:`models.system.blake2b` (the same bytes, compiled)."""
+        from eavesguard.models.system.blake2b import counter_digests, keyed_state
+        states = self.__dict__.setdefault("_compiled_states", {})
+        if digest_size not in states:
+            states[digest_size] = keyed_state(self.key, digest_size,
+                                              _PERSON_HI if digest_size == 64 else _PERSON_LO)
+        return counter_digests(states[digest_size], ctr[..., 0], ctr[..., 1], digest_size)
 
     def _low_bits(self, path: int, step: int) -> int:
         d = hashlib.blake2b(struct.pack("<QQ", path, step), key=self.key, digest_size=8,
                             person=_PERSON_LO).digest()
         return int.from_bytes(d[:7], "big")
 
-    def _low_bits_many(self, paths: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    def _low_bits_many(self, paths: np.ndarray, steps: np.ndarray,
+                       compiled: bool = False) -> np.ndarray:
         ctr = np.empty((paths.size, 2), dtype="<u8")  # counters p || k
         ctr[:, 0], ctr[:, 1] = paths, steps
-        d = np.frombuffer(_prf_many(self._base_lo, ctr), dtype=">u8")
+        raw = (self._compiled_digests(ctr, 8) if compiled
+               else np.frombuffer(_prf_many(self._base_lo, ctr), dtype=np.uint8))
+        d = raw.reshape(-1).view(">u8")
         return d >> np.uint64(8)  # first 7 bytes, big endian
 
-    def noise_mask(self, paths: np.ndarray | range, start: int, count: int) -> np.ndarray:
+    def noise_mask(self, paths: np.ndarray | range, start: int, count: int, *,
+                   compiled: bool = False) -> np.ndarray:
         """Where ``u_k = 0`` (noise is sent), for global path indices and a step range.
 
         Parameters
@@ -241,6 +258,9 @@ class KeyedIndicator:
             Global path indices ``p`` (each path has its own sequence).
         start, count : int
             Steps ``k = start .. start + count - 1``.
+        compiled : bool, optional
+            Hash with the compiled BLAKE2b of :mod:`models.system.blake2b`
+            (the same bytes as ``hashlib``, several times faster on many paths).
 
         Returns
         -------
@@ -250,12 +270,12 @@ class KeyedIndicator:
         paths = np.asarray(paths, dtype=np.int64).reshape(-1)
         if count <= 0 or paths.size == 0 or self.threshold == 0:
             return np.zeros((paths.size, max(count, 0)), dtype=bool)
-        hi = self._high_bytes(paths, start, count)
+        hi = self._high_bytes(paths, start, count, compiled)
         t_hi, t_lo = self.threshold >> _LOW_BITS, self.threshold & _LOW_MASK
         out = hi < t_hi  # decided by the high byte
         ti, tj = np.nonzero(hi == t_hi)  # ties (probability 1/256): compare the low 56 bits
         if ti.size:
-            out[ti, tj] = self._low_bits_many(paths[ti], start + tj) < t_lo
+            out[ti, tj] = self._low_bits_many(paths[ti], start + tj, compiled) < t_lo
         return out
 
     def u(self, paths: np.ndarray | range, start: int, count: int) -> np.ndarray:

@@ -1,0 +1,213 @@
+"""Keyed BLAKE2b of 16-byte counters, compiled: the bytes of ``hashlib.blake2b``, faster.
+
+The indicator of :mod:`models.system.indicator` (docs/theory.md §6) hashes one
+16-byte counter ``p || c`` (two little-endian 64-bit words) per path and block
+of steps under a key and a personalisation.  ``hashlib`` costs about a
+microsecond per call in Python; here the BLAKE2b compression (RFC 7693) runs
+in a numba loop over the counters.  The chaining value after the key block is
+computed once per key (:func:`keyed_state`); each counter then takes one
+compression of the final block (byte count ``128 + 16``).  The digests are
+the same bytes as ``hashlib`` (tests/models/test_blake2b.py checks them).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+__all__ = ["keyed_state", "counter_digests"]
+
+_IV = np.array([0x6A09E667F3BCC908, 0xBB67AE8584CAA73B, 0x3C6EF372FE94F82B,
+                0xA54FF53A5F1D36F1, 0x510E527FADE682D1, 0x9B05688C2B3E6C1F,
+                0x1F83D9ABFB41BD6B, 0x5BE0CD19137E2179], dtype=np.uint64)
+_MASK = (1 << 64) - 1
+_JIT = {"cache": True, "nogil": True}
+
+
+@nb.njit(inline="always", cache=True)
+def _rotr(x: np.uint64, r: int) -> np.uint64:
+    return (x >> np.uint64(r)) | (x << np.uint64(64 - r))
+
+
+@nb.njit(inline="always", cache=True)
+def _g(a, b, c, d, x, y):
+    """The mixing function G of RFC 7693 §3.1 (rotations 32, 24, 16, 63)."""
+    a = a + b + x
+    d = _rotr(d ^ a, 32)
+    c = c + d
+    b = _rotr(b ^ c, 24)
+    a = a + b + y
+    d = _rotr(d ^ a, 16)
+    c = c + d
+    b = _rotr(b ^ c, 63)
+    return a, b, c, d
+
+
+@nb.njit(**_JIT)
+def _compress(h, m, t, final, iv):
+    """One BLAKE2b compression (RFC 7693 §3.2) of the 16-word block ``m`` into ``h``.
+
+    The twelve rounds are written out (the message schedule ``sigma`` of RFC 7693 §2.7), so the
+    working vector lives in registers.
+    """
+    v0, v1, v2, v3, v4, v5, v6, v7 = h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7]
+    v8, v9, v10, v11 = iv[0], iv[1], iv[2], iv[3]
+    v12, v13, v14, v15 = iv[4] ^ np.uint64(t), iv[5], iv[6], iv[7]
+    if final:
+        v14 = ~v14
+    # round 0
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[0], m[1])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[2], m[3])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[4], m[5])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[6], m[7])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[8], m[9])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[10], m[11])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[12], m[13])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[14], m[15])
+    # round 1
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[14], m[10])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[4], m[8])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[9], m[15])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[13], m[6])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[1], m[12])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[0], m[2])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[11], m[7])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[5], m[3])
+    # round 2
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[11], m[8])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[12], m[0])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[5], m[2])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[15], m[13])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[10], m[14])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[3], m[6])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[7], m[1])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[9], m[4])
+    # round 3
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[7], m[9])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[3], m[1])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[13], m[12])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[11], m[14])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[2], m[6])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[5], m[10])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[4], m[0])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[15], m[8])
+    # round 4
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[9], m[0])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[5], m[7])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[2], m[4])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[10], m[15])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[14], m[1])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[11], m[12])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[6], m[8])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[3], m[13])
+    # round 5
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[2], m[12])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[6], m[10])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[0], m[11])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[8], m[3])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[4], m[13])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[7], m[5])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[15], m[14])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[1], m[9])
+    # round 6
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[12], m[5])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[1], m[15])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[14], m[13])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[4], m[10])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[0], m[7])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[6], m[3])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[9], m[2])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[8], m[11])
+    # round 7
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[13], m[11])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[7], m[14])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[12], m[1])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[3], m[9])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[5], m[0])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[15], m[4])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[8], m[6])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[2], m[10])
+    # round 8
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[6], m[15])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[14], m[9])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[11], m[3])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[0], m[8])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[12], m[2])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[13], m[7])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[1], m[4])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[10], m[5])
+    # round 9
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[10], m[2])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[8], m[4])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[7], m[6])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[1], m[5])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[15], m[11])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[9], m[14])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[3], m[12])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[13], m[0])
+    # round 10
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[0], m[1])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[2], m[3])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[4], m[5])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[6], m[7])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[8], m[9])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[10], m[11])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[12], m[13])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[14], m[15])
+    # round 11
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[14], m[10])
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[4], m[8])
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[9], m[15])
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[13], m[6])
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[1], m[12])
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[0], m[2])
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[11], m[7])
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[5], m[3])
+    h[0] ^= v0 ^ v8
+    h[1] ^= v1 ^ v9
+    h[2] ^= v2 ^ v10
+    h[3] ^= v3 ^ v11
+    h[4] ^= v4 ^ v12
+    h[5] ^= v5 ^ v13
+    h[6] ^= v6 ^ v14
+    h[7] ^= v7 ^ v15
+
+
+@nb.njit(**_JIT)
+def _digests(h0, first, second, words, out, iv):
+    """``out[i, :words]``: the first digest words of the counters ``(first[i], second[i])``."""
+    h = np.empty(8, dtype=np.uint64)
+    m = np.zeros(16, dtype=np.uint64)
+    for i in range(first.shape[0]):
+        for j in range(8):
+            h[j] = h0[j]
+        m[0], m[1] = first[i], second[i]
+        _compress(h, m, 144, True, iv)  # bytes so far: key block + counter
+        for j in range(words):
+            out[i, j] = h[j]
+
+
+def keyed_state(key: bytes, digest_size: int, person: bytes) -> np.ndarray:
+    """The chaining value of keyed, personalised BLAKE2b after its key block (8 words)."""
+    h = _IV.copy()
+    p = person.ljust(16, b"\0")
+    h[0] ^= np.uint64(0x01010000 ^ (len(key) << 8) ^ digest_size)
+    h[6] ^= np.uint64(int.from_bytes(p[:8], "little"))
+    h[7] ^= np.uint64(int.from_bytes(p[8:], "little"))
+    block = np.frombuffer(key.ljust(128, b"\0"), dtype="<u8").astype(np.uint64)
+    _compress(h, block, 128, False, _IV)
+    return h
+
+
+def counter_digests(h0: np.ndarray, first: np.ndarray, second: np.ndarray,
+                    digest_size: int) -> np.ndarray:
+    """Digests of the 16-byte counters ``first[i] || second[i]`` as ``(N, digest_size)`` bytes.
+
+    ``h0`` from :func:`keyed_state` with the same ``digest_size`` (a multiple of 8).
+    """
+    words = digest_size // 8
+    first = np.ascontiguousarray(first, dtype=np.uint64).reshape(-1)
+    second = np.ascontiguousarray(second, dtype=np.uint64).reshape(-1)
+    out = np.empty((first.size, words), dtype="<u8")
+    _digests(h0, first, second, words, out, _IV)
+    return out.view(np.uint8)
