@@ -24,13 +24,15 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import time
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from contextlib import contextmanager
 from typing import Any
 
 __all__ = ["Mapper", "serial_map", "process_pool_mapper", "thread_pool_mapper",
-           "available_cpus"]
+           "available_cpus", "idle_cpus", "shared_map"]
 
 #: ``mapper(fn, tasks, *, done=None) -> list`` (results in task order).
 Mapper = Callable[..., list]
@@ -42,6 +44,46 @@ def available_cpus() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):  # pragma: no cover - no affinity on this system
         return max(1, os.cpu_count() or 1)
+
+
+def _cpu_times(cpus: set[int]) -> tuple[float, float] | None:
+    """``(idle, total)`` jiffies of ``cpus`` from ``/proc/stat`` (None where it is missing)."""
+    try:
+        with open("/proc/stat") as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return None
+    idle = total = 0.0
+    for line in lines:
+        name, _, rest = line.partition(" ")
+        if name.startswith("cpu") and name[3:].isdigit() and int(name[3:]) in cpus:
+            t = [float(x) for x in rest.split()[:8]]
+            idle += t[3] + t[4]  # idle, iowait
+            total += sum(t)
+    return (idle, total) if total > 0 else None
+
+
+def idle_cpus(interval: float = 0.05) -> float:
+    """How many of this process's CPUs were idle over the next ``interval`` seconds.
+
+    Sampled from ``/proc/stat`` on the CPUs of the affinity mask (0.0 to
+    :func:`available_cpus`); where there is no ``/proc/stat``, the CPUs less
+    the 1-minute load average.
+    """
+    try:
+        cpus = set(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - no affinity on this system
+        cpus = set(range(os.cpu_count() or 1))
+    first = _cpu_times(cpus)
+    if first is not None:
+        time.sleep(interval)
+        second = _cpu_times(cpus)
+        if second is not None and second[1] > first[1]:
+            return len(cpus) * (second[0] - first[0]) / (second[1] - first[1])
+    try:
+        return max(0.0, available_cpus() - os.getloadavg()[0])
+    except (AttributeError, OSError):  # pragma: no cover
+        return float(available_cpus())
 
 
 def serial_map(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
@@ -78,12 +120,19 @@ def process_pool_mapper(processes: int) -> Iterator[Mapper]:
     machine.  As with any ``multiprocessing`` code, a script using this must
     guard its entry point with ``if __name__ == "__main__":``.
     """
+    with _process_pool(processes) as pool:
+        yield _pool_mapper(pool)
+
+
+@contextmanager
+def _process_pool(processes: int) -> Iterator[ProcessPoolExecutor]:
+    """A pool of worker processes, stopped at once on an exception (e.g. Ctrl-C)."""
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
     pool = ProcessPoolExecutor(max_workers=processes, mp_context=ctx,
                                initializer=_ignore_sigint)
     try:
-        yield _pool_mapper(pool)
+        yield pool
     except BaseException:  # e.g. Ctrl-C: stop the workers now rather than finish their chunks
         workers = getattr(pool, "_processes", None) or {}  # pid -> process (CPython)
         for proc in list(workers.values()):
@@ -91,6 +140,60 @@ def process_pool_mapper(processes: int) -> Iterator[Mapper]:
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
+
+
+#: Tasks queued per worker process of :func:`shared_map` (one running, one waiting).
+_IN_FLIGHT = 2
+
+
+def _ready(prepare: Callable[[], Any] | None) -> None:
+    """A worker's first task: import and load what the real tasks need."""
+    if prepare is not None:
+        prepare()
+
+
+def shared_map(fn: Callable[[Any], Any], tasks: Sequence[Any], processes: int, *,
+               done: Callable[[int], None] | None = None,
+               prepare: Callable[[], Any] | None = None) -> list:
+    """Run the tasks in this process and on ``processes - 1`` worker processes, results in order.
+
+    This process starts on the first tasks at once; each worker first runs
+    ``prepare()`` (imports, compiled code: with its interpreter about half a
+    second or more), and only then gets tasks, at most two at a time, taken
+    from the end of the list, while this process takes the rest from the
+    front.  So a worker that starts late or runs on a busy CPU takes fewer
+    tasks, and the whole is never slower than this process alone by more
+    than the two tasks a worker holds.  ``fn`` and ``prepare`` must be picklable.
+    """
+    out: list[Any] = [None] * len(tasks)
+    pending = deque(range(len(tasks)))
+    with _process_pool(processes - 1) as pool:
+        pings = {pool.submit(_ready, prepare) for _ in range(processes - 1)}
+        running: dict[Any, int] = {}
+
+        def collect(futures) -> None:
+            for fut in futures:
+                i = running.pop(fut)
+                out[i] = fut.result()
+                if done is not None:
+                    done(i)
+
+        while pending or running:
+            ready = sum(1 for ping in pings if ping.done() and ping.result() is None)
+            while pending and len(running) < _IN_FLIGHT * ready:
+                i = pending.pop()
+                running[pool.submit(fn, tasks[i])] = i
+            collect([fut for fut in running if fut.done()])
+            if pending:
+                i = pending.popleft()
+                out[i] = fn(tasks[i])
+                if done is not None:
+                    done(i)
+            elif running:
+                collect(wait(list(running), return_when=FIRST_COMPLETED).done)
+        for ping in pings:
+            ping.cancel()
+    return out
 
 
 def _ignore_sigint() -> None:

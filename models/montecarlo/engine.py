@@ -36,6 +36,7 @@ import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -45,7 +46,8 @@ from eavesguard.models.base.errors import SpecError
 from eavesguard.models.base.executors import (
     Mapper,
     available_cpus,
-    process_pool_mapper,
+    idle_cpus,
+    shared_map,
     thread_pool_mapper,
 )
 from eavesguard.models.base.validation import (
@@ -84,7 +86,7 @@ if TYPE_CHECKING:  # the spec module loads tomllib (about 0.1 s): not for the wo
 
 __all__ = ["simulate", "simulate_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DEFAULT_CHUNK_PATHS",
-           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes",
+           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes", "auto_processes",
            "AUTO_COMPILED_WORK", "LOOPS"]
 
 #: Default chunk: 4 blocks of 1024 paths (working arrays stay in the L2 cache for n = 2).
@@ -202,13 +204,28 @@ def _fits_float32(ss: SteadyState) -> bool:
 
 
 def default_processes(paths: int, steps: int) -> int:
-    """Worker processes of a run when none are given: every CPU for a long run, else 1.
+    """Worker processes of a run when none are given, on a free machine: every CPU for a
+    long run, else 1 (:func:`auto_processes` lowers it to the idle CPUs).
 
     A run of at least :data:`AUTO_PROCESSES_WORK` path-steps uses
     :func:`models.base.executors.available_cpus` processes (starting them costs about
     half a second, benchmarks/montecarlo.md); a shorter one stays in this process.
     """
     return available_cpus() if paths * steps >= AUTO_PROCESSES_WORK else 1
+
+
+def auto_processes(paths: int, steps: int) -> int:
+    """The processes of :func:`simulate` when ``processes`` is not given.
+
+    :func:`default_processes`, but at most the CPUs found idle over 50 ms
+    (:func:`models.base.executors.idle_cpus`, rounded; at least 1): with
+    another job on one of two cores the run stays in this process, which is
+    then faster than two (benchmarks/montecarlo.md).  The processes share the
+    chunks as they go (:func:`models.base.executors.shared_map`), so a worker
+    that starts late takes fewer of them.
+    """
+    most = default_processes(paths, steps)
+    return most if most == 1 else max(1, min(most, int(idle_cpus() + 0.5)))
 
 
 def _use_compiled(loop: str, cfg: LoopConfig) -> bool:
@@ -285,6 +302,13 @@ def _loop_config(ss: SteadyState, run: _Run, prior: np.ndarray,
         W_factor=None if ss.plant.W is None else psd_factor(ss.plant.W).T)  # F' F = W
 
 
+def _prepare_worker(compiled: bool) -> None:
+    """A worker process's first task: load the loop (and the compiled kernels)."""
+    if compiled:
+        from eavesguard.models.montecarlo import compiled as _  # noqa: F401
+        from eavesguard.models.system import blake2b as _b  # noqa: F401
+
+
 def _chunk_task(task: tuple[LoopConfig, range]) -> ChunkOutput:
     """One mapper task: :func:`models.montecarlo.loop.run_chunk` on ``(cfg, blocks)``."""
     cfg, blocks = task
@@ -310,9 +334,9 @@ def _run_chunks(cfg: LoopConfig, chunks: list[range], *, mapper: Mapper | None,
     tasks = [(cfg, blocks) for blocks in chunks]
     if mapper is not None:
         return mapper(_chunk_task, tasks, done=chunk_done)
-    if processes > 1 and len(chunks) > 1:
-        with process_pool_mapper(processes) as pool_map:
-            return pool_map(_chunk_task, tasks, done=chunk_done)
+    if processes > 1 and len(chunks) > 1:  # this process and processes - 1 workers
+        return shared_map(_chunk_task, tasks, processes, done=chunk_done,
+                          prepare=partial(_prepare_worker, cfg.compiled))
     step_tick = tick if progress is not None else None
     if workers == 1 or len(chunks) == 1:
         return [run_chunk(cfg, blocks, step_tick) for blocks in chunks]
@@ -425,9 +449,10 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         per-step Python work hold the GIL; on the 2-CPU benchmark machine two
         threads were no faster (benchmarks/montecarlo.md).
     processes : int, optional
-        Worker processes running chunks at once; ``None`` (default):
-        :func:`default_processes` (every CPU for runs of at least
-        :data:`AUTO_PROCESSES_WORK` path-steps, else none).  A script calling
+        Processes running chunks at once (this one and ``processes - 1``
+        workers sharing the chunks as they go); ``None`` (default):
+        :func:`auto_processes` (every idle CPU for runs of at least
+        :data:`AUTO_PROCESSES_WORK` path-steps, else this process).  A script calling
         this with processes must guard its entry point with
         ``if __name__ == "__main__":``.
     mapper : callable, optional
@@ -464,7 +489,7 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
                      detector=detector, h=h, kappa=kappa, sensor=sensor, form=form,
                      keep_paths=keep_paths, Sigma0=Sigma0, float32_ok=_fits_float32(ss))
     workers = 1 if workers is None else as_positive_int(workers, "workers")
-    processes = (default_processes(run.paths, run.steps) if processes is None
+    processes = (auto_processes(run.paths, run.steps) if processes is None
                  else as_positive_int(processes, "processes"))
     concurrent = max(workers, processes, getattr(mapper, "workers", 1))
     chunks = _plan_chunks(run, ss, chunk_paths=chunk_paths, concurrent=concurrent,
