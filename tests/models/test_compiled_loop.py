@@ -1,0 +1,149 @@
+"""The compiled step loop (models.montecarlo.compiled) gives the bits of the numpy loop.
+
+Both loops consume the same draws, so every statistic of a run must be equal to
+the bit (not merely close): i.i.d. and Gilbert-Elliott channels, both forms of
+the plant side, the known alarm and the Shiryaev detector, the keyed indicator
+(derived and given keys), kept paths and a padded last block.  Also: the
+compiled BLAKE2b is hashlib's, and the choice of loop and of processes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import struct
+
+import numpy as np
+import pytest
+
+from eavesguard.models.base.errors import SpecError
+from eavesguard.models.base.executors import available_cpus, idle_cpus
+from eavesguard.models.expectations.steady import steady_state
+from eavesguard.models.montecarlo import engine
+from eavesguard.models.montecarlo.engine import auto_processes, default_processes, simulate
+from eavesguard.models.system.blake2b import counter_digests, keyed_state
+from eavesguard.models.system.gilbert_elliott import GilbertElliott
+from eavesguard.models.system.indicator import KeyedIndicator
+from eavesguard.models.system.plant import PlantSpec
+
+CH = {"gamma": 0.2, "gamma_bar": 0.5, "gamma_e": 0.3}
+#: (user before, user under attack, eavesdropper) Gilbert-Elliott chains
+CHAINS = (GilbertElliott(0.1, 0.6, 0.2, 0.5), GilbertElliott(0.4, 0.9, 0.2, 0.5),
+          GilbertElliott(0.15, 0.8, 0.1, 0.4))
+SHIRYAEV = {"detector": "shiryaev", "h": 0.05, "kappa": 0.02}
+
+
+def _both(ss, **kw):
+    return (simulate(ss, processes=1, loop="numpy", **kw),
+            simulate(ss, processes=1, loop="compiled", **kw))
+
+
+def _assert_same_bits(a, b):
+    for name in ("mse_legit", "mse_eaves", "mse_legit_se", "mse_eaves_se"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert (a.J_mc, a.J_mc_se, a.J_mc_ci) == (b.J_mc, b.J_mc_se, b.J_mc_ci)
+    assert (a.J_e_mc, a.J_e_mc_se, a.J_e_mc_ci) == (b.J_e_mc, b.J_e_mc_se, b.J_e_mc_ci)
+    if a.detection_times is not None:
+        np.testing.assert_array_equal(a.detection_times, b.detection_times)
+    if a.samples is not None:
+        for name in ("lam", "lam_e", "nu", "sq_err_legit", "sq_err_eaves"):
+            np.testing.assert_array_equal(getattr(a.samples, name), getattr(b.samples, name),
+                                          err_msg=name)
+
+
+@pytest.mark.parametrize("channel", ["iid", "gilbert-elliott"])
+@pytest.mark.parametrize("form", ["innovation", "direct"])
+@pytest.mark.parametrize("detector", ["known", "shiryaev"])
+def test_compiled_and_numpy_loops_give_the_same_bits(paper_ss, channel, form, detector):
+    kw = dict(mu=0.8, paths=1100, steps=150, seed=7, attack_time=70, burn_in=20,
+              form=form, keep_paths=1030)  # a padded block; kept paths over two blocks
+    if channel == "gilbert-elliott":
+        kw.update(gamma=0.3, gamma_bar=0.6, gamma_e=0.3, markov=CHAINS)
+    else:
+        kw.update(CH)
+    if detector == "shiryaev":
+        kw.update(SHIRYAEV)
+    a, b = _both(paper_ss, **kw)
+    _assert_same_bits(a, b)
+    assert a.J_e_mc > a.J_mc  # the run did something: the encoding hurts the eavesdropper
+    if detector == "shiryaev":
+        assert (a.detection_times >= 0).any()
+
+
+def test_same_bits_with_a_given_key_a_time_varying_filter_and_a_larger_plant():
+    plant = PlantSpec(A=[[0.7, 0.3, 0.0], [-0.3, 0.7, 0.1], [0.0, 0.0, 0.9]],
+                      C=[[1.0, 0.0, 1.0]], Q=np.diag([0.02, 0.01, 0.005]), R=0.05, name="3")
+    ss = steady_state(plant, "paper")
+    a, b = _both(ss, **CH, mu=0.6, paths=2100, steps=130, seed=3, key="ab" * 16,
+                 sensor="time-varying", Sigma0=np.eye(3), form="direct", attack_time=0)
+    _assert_same_bits(a, b)
+    a, b = _both(ss, **CH, mu=0.6, paths=2100, steps=130, seed=3, key="ab" * 16)
+    _assert_same_bits(a, b)
+
+
+def test_compiled_runs_repeat_for_every_chunking(paper_ss):
+    kw = dict(**CH, mu=0.8, paths=3000, steps=70, seed=11, loop="compiled", processes=1)
+    one = simulate(paper_ss, chunk_paths=1024, **kw)
+    many = simulate(paper_ss, chunk_paths=4096, workers=2, **kw)
+    _assert_same_bits(one, many)
+
+
+def test_loop_choice_and_its_refusals(paper_ss):
+    plant = PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=0.01, R=0.01,
+                      W=np.diag([2.0, 1.0]), name="weighted")
+    weighted = steady_state(plant, "paper")
+    with pytest.raises(SpecError, match="loop 'compiled' does not cover weighted errors"):
+        simulate(weighted, **CH, mu=0.8, paths=10, steps=10, seed=1, loop="compiled")
+    with pytest.raises(SpecError, match="loop must be one of auto, compiled, numpy"):
+        simulate(paper_ss, **CH, mu=0.8, paths=10, steps=10, seed=1, loop="fast")
+    # auto: weighted errors stay on numpy at any size; small runs too
+    auto = simulate(weighted, **CH, mu=0.8, paths=10, steps=10, seed=1)
+    ref = simulate(weighted, **CH, mu=0.8, paths=10, steps=10, seed=1, loop="numpy")
+    _assert_same_bits(auto, ref)
+
+
+def test_auto_loop_rule(paper_ss, monkeypatch):
+    seen = []
+    real = engine._use_compiled
+
+    def spy(loop, cfg):
+        seen.append(real(loop, cfg))
+        return seen[-1]
+
+    monkeypatch.setattr(engine, "_use_compiled", spy)
+    monkeypatch.setattr(engine, "AUTO_COMPILED_WORK", 5000)
+    monkeypatch.setattr(engine, "AUTO_COMPILED_WARM_WORK", 5000)
+    simulate(paper_ss, **CH, mu=0.8, paths=40, steps=100, seed=1, processes=1)  # 4,000
+    simulate(paper_ss, **CH, mu=0.8, paths=50, steps=100, seed=1, processes=1)  # 5,000
+    simulate(paper_ss, **CH, mu=0.8, paths=50, steps=100, seed=1, processes=1, loop="numpy")
+    assert seen == [False, True, False]
+
+
+@pytest.mark.parametrize("key", [bytes(range(16)), b"\x5e\xed" * 16, b"\xff" * 64])
+@pytest.mark.parametrize("size, person", [(64, b"eavesguard:u:hi"), (8, b"eavesguard:u:lo")])
+def test_compiled_blake2b_is_hashlib(key, size, person):
+    rng = np.random.default_rng(len(key) + size)
+    first = np.array([0, 2**64 - 1, *rng.integers(0, 2**63, 30)], dtype=np.uint64)
+    second = np.array([0, 2**64 - 1, *rng.integers(0, 2**63, 30)], dtype=np.uint64)
+    got = counter_digests(keyed_state(key, size, person), first, second, size)
+    for i, (p, c) in enumerate(zip(first, second, strict=True)):
+        ref = hashlib.blake2b(struct.pack("<QQ", int(p), int(c)), key=key, digest_size=size,
+                              person=person).digest()
+        assert bytes(got[i]) == ref
+
+
+def test_compiled_indicator_is_the_hashlib_indicator_including_ties():
+    ind = KeyedIndicator(b"k" * 32, 0.37)
+    paths = np.arange(5000, 7000)
+    ref = ind.noise_mask(paths, 61, 70)  # blocks 0 .. 2, and ~550 high-byte ties
+    hi = ind._high_bytes(paths, 61, 70)
+    assert (hi == ind.threshold >> 56).sum() > 300
+    np.testing.assert_array_equal(ind.noise_mask(paths, 61, 70, compiled=True), ref)
+    assert abs(ref.mean() - 0.37) < 0.005  # 140,000 Bernoulli(0.37): sd 0.0013
+
+
+def test_processes_never_exceed_the_idle_cpus():
+    idle = idle_cpus(0.02)
+    assert 0.0 <= idle <= available_cpus() + 1e-9
+    assert auto_processes(10_000, 1_000) == 1  # a short run stays here
+    n = auto_processes(engine.AUTO_PROCESSES_WORK, 1)
+    assert 1 <= n <= default_processes(engine.AUTO_PROCESSES_WORK, 1) == available_cpus()
