@@ -95,9 +95,10 @@ DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
 #: (about 1.5 s in one process; starting the workers costs about 0.5 s).
 AUTO_PROCESSES_WORK = 2 * 10**7
 #: ``loop="auto"`` runs the compiled kernels for runs of at least this many path-steps
-#: (loading them from numba's cache costs about 0.3 s in a fresh process), or of at
-#: least :data:`AUTO_COMPILED_WARM_WORK` once they are loaded in this process.
-AUTO_COMPILED_WORK = 5 * 10**6
+#: (importing numba and loading the kernels from its cache costs about 0.7 CPU-s in a
+#: fresh process, what the kernels save on about 2e7 path-steps), or of at least
+#: :data:`AUTO_COMPILED_WARM_WORK` once they are loaded in this process.
+AUTO_COMPILED_WORK = 2 * 10**7
 AUTO_COMPILED_WARM_WORK = 10**5
 LOOPS = ("auto", "compiled", "numpy")
 def _sqrt_psd(M: np.ndarray) -> np.ndarray:
@@ -467,9 +468,10 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         compiled kernels of :mod:`models.montecarlo.compiled` (numba, the same
         draws and the same bits).  ``"auto"`` (default): compiled for runs of at
         least :data:`AUTO_COMPILED_WORK` path-steps (10^5 once the kernels are
-        loaded in this process), numpy below, where loading numba would cost
-        more than it saves, and for weighted errors (``plant.W``), which only
-        the numpy loop covers.
+        loaded in this process), numpy below, where loading numba (about 0.7
+        CPU-s) would cost more than it saves, and for weighted errors
+        (``plant.W``), which only the numpy loop covers.  The first compiled run
+        on a machine compiles the kernels (10-30 s) into numba's cache.
 
     Returns
     -------

@@ -187,16 +187,56 @@ def _digests(h0, first, second, words, out, iv):
             out[i, j] = h[j]
 
 
+_SIGMA = ((0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
+          (14, 10, 4, 8, 9, 15, 13, 6, 1, 12, 0, 2, 11, 7, 5, 3),
+          (11, 8, 12, 0, 5, 2, 15, 13, 10, 14, 3, 6, 7, 1, 9, 4),
+          (7, 9, 3, 1, 13, 12, 11, 14, 2, 6, 5, 10, 4, 0, 15, 8),
+          (9, 0, 5, 7, 2, 4, 10, 15, 14, 1, 11, 12, 6, 8, 3, 13),
+          (2, 12, 6, 10, 0, 11, 8, 3, 4, 13, 7, 5, 15, 14, 1, 9),
+          (12, 5, 1, 15, 14, 13, 4, 10, 0, 7, 6, 3, 9, 2, 8, 11),
+          (13, 11, 7, 14, 12, 1, 3, 9, 5, 0, 15, 4, 8, 6, 2, 10),
+          (6, 15, 14, 9, 11, 3, 0, 8, 12, 2, 13, 7, 1, 4, 10, 5),
+          (10, 2, 8, 4, 7, 6, 1, 5, 15, 11, 9, 14, 3, 12, 13, 0))
+_LANES = ((0, 4, 8, 12), (1, 5, 9, 13), (2, 6, 10, 14), (3, 7, 11, 15),
+          (0, 5, 10, 15), (1, 6, 11, 12), (2, 7, 8, 13), (3, 4, 9, 14))
+
+
+def _compress_py(h: list[int], m: list[int], t: int, final: bool) -> None:
+    """:func:`_compress` in Python integers (once per key: no compiled code to load)."""
+    iv = [int(x) for x in _IV]
+    v = h[:] + iv
+    v[12] ^= t
+    if final:
+        v[14] ^= _MASK
+
+    def rotr(x: int, r: int) -> int:
+        return ((x >> r) | (x << (64 - r))) & _MASK
+
+    for r in range(12):
+        s = _SIGMA[r % 10]
+        for g, (a, b, c, d) in enumerate(_LANES):
+            v[a] = (v[a] + v[b] + m[s[2 * g]]) & _MASK
+            v[d] = rotr(v[d] ^ v[a], 32)
+            v[c] = (v[c] + v[d]) & _MASK
+            v[b] = rotr(v[b] ^ v[c], 24)
+            v[a] = (v[a] + v[b] + m[s[2 * g + 1]]) & _MASK
+            v[d] = rotr(v[d] ^ v[a], 16)
+            v[c] = (v[c] + v[d]) & _MASK
+            v[b] = rotr(v[b] ^ v[c], 63)
+    for i in range(8):
+        h[i] ^= v[i] ^ v[i + 8]
+
+
 def keyed_state(key: bytes, digest_size: int, person: bytes) -> np.ndarray:
     """The chaining value of keyed, personalised BLAKE2b after its key block (8 words)."""
-    h = _IV.copy()
+    h = [int(x) for x in _IV]
     p = person.ljust(16, b"\0")
-    h[0] ^= np.uint64(0x01010000 ^ (len(key) << 8) ^ digest_size)
-    h[6] ^= np.uint64(int.from_bytes(p[:8], "little"))
-    h[7] ^= np.uint64(int.from_bytes(p[8:], "little"))
-    block = np.frombuffer(key.ljust(128, b"\0"), dtype="<u8").astype(np.uint64)
-    _compress(h, block, 128, False, _IV)
-    return h
+    h[0] ^= 0x01010000 ^ (len(key) << 8) ^ digest_size
+    h[6] ^= int.from_bytes(p[:8], "little")
+    h[7] ^= int.from_bytes(p[8:], "little")
+    block = [int.from_bytes(key.ljust(128, b"\0")[8 * i:8 * i + 8], "little") for i in range(16)]
+    _compress_py(h, block, 128, False)
+    return np.array(h, dtype=np.uint64)
 
 
 def counter_digests(h0: np.ndarray, first: np.ndarray, second: np.ndarray,
