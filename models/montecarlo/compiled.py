@@ -29,18 +29,24 @@ against the numpy loop.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any, Literal, TypedDict
 
 import numba as nb
 import numpy as np
 
-if TYPE_CHECKING:
-    from eavesguard.models.montecarlo.loop import _Chunk, _StepBlock
-
 __all__ = ["run_steps"]
 
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
-_INLINE = {**_JIT, "inline": "always"}
+class _JitOptions(TypedDict, total=False):
+    """The keyword arguments of ``numba.njit`` used here (typed for the checker)."""
+
+    cache: bool
+    nogil: bool
+    error_model: Literal["python", "numpy"]
+    inline: Literal["never", "always"]
+
+
+_JIT: _JitOptions = {"cache": True, "nogil": True, "error_model": "numpy"}
+_INLINE: _JitOptions = {**_JIT, "inline": "always"}
 _PW_BLOCK = 128  # numpy's PW_BLOCKSIZE
 
 
@@ -283,8 +289,12 @@ def _blocks_first(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.moveaxis(a, -2, 0))
 
 
-def run_steps(chunk: _Chunk, blk: _StepBlock) -> None:
-    """Run the steps of ``blk`` on ``chunk`` (its state, sums and kept paths), in place."""
+def run_steps(chunk: Any, blk: Any) -> None:
+    """Run the steps of ``blk`` on ``chunk`` (its state, sums and kept paths), in place.
+
+    ``chunk`` is a :class:`models.montecarlo.loop._Chunk` and ``blk`` a
+    :class:`models.montecarlo.loop._StepBlock` (not imported: the loop imports this).
+    """
     cfg, bl = chunk.cfg, chunk.bl
     ks = blk.ks
     cnt = len(ks)
@@ -307,7 +317,7 @@ def run_steps(chunk: _Chunk, blk: _StepBlock) -> None:
         _record_kept(chunk, blk, kept_e)
 
 
-def _record_kept(chunk: _Chunk, blk: _StepBlock, kept_e: np.ndarray) -> None:
+def _record_kept(chunk: Any, blk: Any, kept_e: np.ndarray) -> None:
     """The kept paths' channel, alarm and squared errors of the step block."""
     kept, keep, attack = chunk.kept, chunk.keep, chunk.cfg.attack_time
     for j, k in enumerate(blk.ks):

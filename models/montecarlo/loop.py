@@ -39,6 +39,7 @@ __all__ = ["LoopConfig", "ChunkOutput", "MarkovLoss", "run_chunk", "BLOCK_PATHS"
 BLOCK_PATHS = 1024
 _DRAW = np.float32  # normals are drawn in float32
 _INNOVATION_DTYPE = np.float32  # state of the innovation form (see run_chunk)
+_NO_MASK = np.empty(0)  # a step block's masks when the compiled kernels run it
 
 if TYPE_CHECKING:
     from eavesguard.models.detection.hidden_markov import HmmShiryaevRecursion
@@ -230,11 +231,11 @@ class _StepBlock:
     packets: np.ndarray
     active: np.ndarray
     noise: np.ndarray
-    f_got: np.ndarray | None = None  # the masks of the numpy steps (None: compiled)
-    f_nogot: np.ndarray | None = None
-    f_nore: np.ndarray | None = None
-    f_nz: np.ndarray | None = None
-    f_est: np.ndarray | None = None
+    f_got: np.ndarray = _NO_MASK  # the masks of the numpy steps (the kernels make their own)
+    f_nogot: np.ndarray = _NO_MASK
+    f_nore: np.ndarray = _NO_MASK
+    f_nz: np.ndarray = _NO_MASK
+    f_est: np.ndarray = _NO_MASK
 
 
 class _Chunk:
@@ -497,7 +498,7 @@ def run_chunk(cfg: LoopConfig, blocks: range,
     (the same draws and the same bits).
     """
     chunk = _Chunk(cfg, blocks)
-    run_steps = None
+    run_steps: Callable[[_Chunk, _StepBlock], None] | None = None
     if cfg.compiled:  # numba loads only when asked for
         from eavesguard.models.montecarlo.compiled import run_steps
     # an overflow (a huge noise covariance) is refused after the run, in one line

@@ -21,7 +21,6 @@ _IV = np.array([0x6A09E667F3BCC908, 0xBB67AE8584CAA73B, 0x3C6EF372FE94F82B,
                 0xA54FF53A5F1D36F1, 0x510E527FADE682D1, 0x9B05688C2B3E6C1F,
                 0x1F83D9ABFB41BD6B, 0x5BE0CD19137E2179], dtype=np.uint64)
 _MASK = (1 << 64) - 1
-_JIT = {"cache": True, "nogil": True}
 
 
 @nb.njit(inline="always", cache=True)
@@ -31,7 +30,7 @@ def _rotr(x: np.uint64, r: int) -> np.uint64:
 
 @nb.njit(inline="always", cache=True)
 def _g(a, b, c, d, x, y):
-    """The mixing function G of RFC 7693 §3.1 (rotations 32, 24, 16, 63)."""
+    """The mixing function G of RFC 7693, section 3.1 (rotations 32, 24, 16, 63)."""
     a = a + b + x
     d = _rotr(d ^ a, 32)
     c = c + d
@@ -43,12 +42,12 @@ def _g(a, b, c, d, x, y):
     return a, b, c, d
 
 
-@nb.njit(**_JIT)
+@nb.njit(cache=True, nogil=True)
 def _compress(h, m, t, final, iv):
-    """One BLAKE2b compression (RFC 7693 §3.2) of the 16-word block ``m`` into ``h``.
+    """One BLAKE2b compression (RFC 7693, section 3.2) of the 16-word block ``m`` into ``h``.
 
-    The twelve rounds are written out (the message schedule ``sigma`` of RFC 7693 §2.7), so the
-    working vector lives in registers.
+    The twelve rounds are written out (the message schedule ``sigma`` of RFC 7693,
+    section 2.7), so the working vector lives in registers.
     """
     v0, v1, v2, v3, v4, v5, v6, v7 = h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7]
     v8, v9, v10, v11 = iv[0], iv[1], iv[2], iv[3]
@@ -173,7 +172,7 @@ def _compress(h, m, t, final, iv):
     h[7] ^= v7 ^ v15
 
 
-@nb.njit(**_JIT)
+@nb.njit(cache=True, nogil=True)
 def _digests(h0, first, second, words, out, iv):
     """``out[i, :words]``: the first digest words of the counters ``(first[i], second[i])``."""
     h = np.empty(8, dtype=np.uint64)
