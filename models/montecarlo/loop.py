@@ -24,7 +24,7 @@ Two forms of the plant side (docs/theory.md §2, fact 6):
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -39,7 +39,12 @@ __all__ = ["LoopConfig", "ChunkOutput", "MarkovLoss", "run_chunk", "BLOCK_PATHS"
 BLOCK_PATHS = 1024
 _DRAW = np.float32  # normals are drawn in float32
 _INNOVATION_DTYPE = np.float32  # state of the innovation form (see run_chunk)
-_NO_MASK = np.empty(0)  # a step block's masks when the compiled kernels run it
+
+
+def _no_mask() -> np.ndarray:
+    """A step block's numpy masks when the compiled kernels run it: none."""
+    return np.empty(0)
+
 
 if TYPE_CHECKING:
     from eavesguard.models.detection.hidden_markov import HmmShiryaevRecursion
@@ -231,11 +236,12 @@ class _StepBlock:
     packets: np.ndarray
     active: np.ndarray
     noise: np.ndarray
-    f_got: np.ndarray = _NO_MASK  # the masks of the numpy steps (the kernels make their own)
-    f_nogot: np.ndarray = _NO_MASK
-    f_nore: np.ndarray = _NO_MASK
-    f_nz: np.ndarray = _NO_MASK
-    f_est: np.ndarray = _NO_MASK
+    # the masks of the numpy steps (the compiled kernels make their own from the booleans)
+    f_got: np.ndarray = field(default_factory=_no_mask)
+    f_nogot: np.ndarray = field(default_factory=_no_mask)
+    f_nore: np.ndarray = field(default_factory=_no_mask)
+    f_nz: np.ndarray = field(default_factory=_no_mask)
+    f_est: np.ndarray = field(default_factory=_no_mask)
 
 
 class _Chunk:
