@@ -20,7 +20,8 @@ afterwards).  Each variant runs in its own interpreter and reports its wall time
 path-steps per second and its peak memory (the largest summed RSS of it and its
 worker processes, sampled every 50 ms).  The 1-minute load average and the CPUs
 found idle are printed with each measurement: other jobs on a shared machine
-move them.
+move them (and wall times with them; the CPU seconds, of the variant and its
+workers, move less).
 
 Goals (exit status 1 when missed): quiet, ``default`` at least 5x ``numpy``;
 busy, ``default`` no slower than ``one`` (within 5 % for timing noise).
@@ -36,6 +37,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -117,6 +119,7 @@ def _variant(name: str, paths: int, steps: int) -> dict:
     ch = spec.channel.nominal().mean_losses()
     monitor = _TreeMonitor()
     monitor.start()
+    cpu0 = _cpu_seconds()
     t0 = time.perf_counter()
     if name == "numpy":
         ss = steady_state(spec.plant, spec.encoding.noise)
@@ -129,10 +132,18 @@ def _variant(name: str, paths: int, steps: int) -> dict:
         res = eg.simulate(spec, paths=paths, steps=steps, attack_time=0, detector="known", **kw)
         J, Je = res.simulation.J_mc, res.simulation.J_e_mc
     wall = time.perf_counter() - t0
+    cpu = _cpu_seconds() - cpu0
     monitor.stop.set()
     monitor.join()
-    return {"variant": name, "seconds": wall, "rate": paths * steps / wall, "J": J, "J_e": Je,
-            "peak_mb": monitor.peak}
+    return {"variant": name, "seconds": wall, "rate": paths * steps / wall, "cpu_s": cpu,
+            "J": J, "J_e": Je, "peak_mb": monitor.peak}
+
+
+def _cpu_seconds() -> float:
+    """CPU time of this process and its finished children (worker processes), seconds."""
+    me, kids = (resource.getrusage(who) for who in (resource.RUSAGE_SELF,
+                                                    resource.RUSAGE_CHILDREN))
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def _measure(name: str, paths: int, steps: int) -> dict:
@@ -145,7 +156,8 @@ def _measure(name: str, paths: int, steps: int) -> dict:
     row = json.loads(proc.stdout.strip().splitlines()[-1])
     row.update(load=load, idle_cpus=idle)
     print(f"  {name:8s} {row['seconds']:7.2f} s  {row['rate']:.3g} path-steps/s  "
-          f"peak {row['peak_mb']:6.0f} MB  J {row['J']:.5f}  J_e {row['J_e']:.5f}  "
+          f"CPU {row['cpu_s']:6.2f} s  peak {row['peak_mb']:6.0f} MB  "
+          f"J {row['J']:.5f}  J_e {row['J_e']:.5f}  "
           f"(load {load:.2f}, idle CPUs {idle:.2f})", flush=True)
     return row
 
@@ -157,7 +169,9 @@ def _condition(label: str, paths: int, steps: int) -> dict:
         rows[name]["x_numpy"] = rows["numpy"]["seconds"] / rows[name]["seconds"]
     print(f"  default {rows['default']['x_numpy']:.2f}x numpy, one process "
           f"{rows['one']['x_numpy']:.2f}x; default / one process time "
-          f"{rows['default']['seconds'] / rows['one']['seconds']:.3f}", flush=True)
+          f"{rows['default']['seconds'] / rows['one']['seconds']:.3f}; CPU-time ratio "
+          f"numpy / one process {rows['numpy']['cpu_s'] / rows['one']['cpu_s']:.2f}x",
+          flush=True)
     return rows
 
 
