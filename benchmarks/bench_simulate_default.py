@@ -14,6 +14,9 @@ step 0, known alarm, in one run:
   analytic references the command adds;
 * ``one``: the same with ``processes=1``.
 
+In each condition ``numpy`` runs once, then ``one``, ``default``, ``default``, ``one``
+(so that a load drifting over the run favours neither), and each pair is averaged.
+
 Both conditions in one run: *quiet* (nothing started by the script), then *busy*
 (the script starts one process spinning on a core and stops it by its id
 afterwards).  Each variant runs in its own interpreter and reports its wall time,
@@ -163,12 +166,20 @@ def _measure(name: str, paths: int, steps: int) -> dict:
 
 
 def _condition(label: str, paths: int, steps: int) -> dict:
+    """``numpy`` once, then ``one``, ``default``, ``default``, ``one`` (ABBA: a drifting load
+    biases neither); the two runs of each are averaged."""
     print(f"{label}:", flush=True)
-    rows = {name: _measure(name, paths, steps) for name in ("numpy", "default", "one")}
-    for name in ("default", "one"):
+    rows = {"numpy": _measure("numpy", paths, steps)}
+    runs: dict[str, list[dict]] = {"one": [], "default": []}
+    for name in ("one", "default", "default", "one"):
+        runs[name].append(_measure(name, paths, steps))
+    for name, pair in runs.items():
+        rows[name] = {key: float(np.mean([r[key] for r in pair])) for key in pair[0]
+                      if key != "variant"}
+        rows[name]["runs_seconds"] = [r["seconds"] for r in pair]
         rows[name]["x_numpy"] = rows["numpy"]["seconds"] / rows[name]["seconds"]
     print(f"  default {rows['default']['x_numpy']:.2f}x numpy, one process "
-          f"{rows['one']['x_numpy']:.2f}x; default / one process time "
+          f"{rows['one']['x_numpy']:.2f}x (means of two runs); default / one process time "
           f"{rows['default']['seconds'] / rows['one']['seconds']:.3f}; CPU-time ratio "
           f"numpy / one process {rows['numpy']['cpu_s'] / rows['one']['cpu_s']:.2f}x",
           flush=True)
