@@ -147,3 +147,16 @@ def test_processes_never_exceed_the_idle_cpus():
     assert auto_processes(10_000, 1_000) == 1  # a short run stays here
     n = auto_processes(engine.AUTO_PROCESSES_WORK, 1)
     assert 1 <= n <= default_processes(engine.AUTO_PROCESSES_WORK, 1) == available_cpus()
+
+
+@pytest.mark.slow
+def test_shared_map_returns_every_result_in_task_order():
+    import math
+
+    from eavesguard.models.base.executors import shared_map
+
+    tasks = [float(i) for i in range(40)]
+    seen = []
+    out = shared_map(math.sqrt, tasks, 2, done=seen.append)
+    assert out == [math.sqrt(t) for t in tasks]
+    assert sorted(seen) == list(range(40))  # each task reported once, wherever it ran
