@@ -41,6 +41,7 @@ import argparse
 import json
 import os
 import resource
+import signal
 import subprocess
 import sys
 import time
@@ -52,6 +53,8 @@ HERE = Path(__file__).resolve().parent
 GOAL_QUIET = 5.0
 BUSY_TOLERANCE = 1.05
 SEED = 2024
+#: The busy process: spins until stopped, or until its parent (this script) is gone.
+_SPIN = "import os\nparent = os.getppid()\nwhile os.getppid() == parent:\n    pass\n"
 
 
 def paper_spec():
@@ -200,8 +203,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"default eg.simulate vs a plain numpy loop: paper plant, {paths:,} paths x "
           f"{steps:,} steps, attack at 0, known alarm ({os.cpu_count()} CPUs)")
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # stop the spinner on SIGTERM too
     quiet = _condition("quiet (nothing started by this script)", paths, steps)
-    busy_proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    busy_proc = subprocess.Popen([sys.executable, "-c", _SPIN])
     try:
         time.sleep(1.0)
         busy = _condition(f"one core busy (process {busy_proc.pid} spinning)", paths, steps)
