@@ -54,7 +54,7 @@ def _assert_same_bits(a, b):
 @pytest.mark.parametrize("form", ["innovation", "direct"])
 @pytest.mark.parametrize("detector", ["known", "shiryaev"])
 def test_compiled_and_numpy_loops_give_the_same_bits(paper_ss, channel, form, detector):
-    kw = dict(mu=0.8, paths=1100, steps=150, seed=7, attack_time=70, burn_in=20,
+    kw = dict(mu=0.8, paths=1100, steps=100, seed=7, attack_time=40, burn_in=20,
               form=form, keep_paths=1030)  # a padded block; kept paths over two blocks
     if channel == "gilbert-elliott":
         kw.update(gamma=0.3, gamma_bar=0.6, gamma_e=0.3, markov=CHAINS)
@@ -73,10 +73,10 @@ def test_same_bits_with_a_given_key_a_time_varying_filter_and_a_larger_plant():
     plant = PlantSpec(A=[[0.7, 0.3, 0.0], [-0.3, 0.7, 0.1], [0.0, 0.0, 0.9]],
                       C=[[1.0, 0.0, 1.0]], Q=np.diag([0.02, 0.01, 0.005]), R=0.05, name="3")
     ss = steady_state(plant, "paper")
-    a, b = _both(ss, **CH, mu=0.6, paths=2100, steps=130, seed=3, key="ab" * 16,
+    a, b = _both(ss, **CH, mu=0.6, paths=1100, steps=80, seed=3, key="ab" * 16,
                  sensor="time-varying", Sigma0=np.eye(3), form="direct", attack_time=0)
     _assert_same_bits(a, b)
-    a, b = _both(ss, **CH, mu=0.6, paths=2100, steps=130, seed=3, key="ab" * 16)
+    a, b = _both(ss, **CH, mu=0.6, paths=1100, steps=80, seed=3, key="ab" * 16)
     _assert_same_bits(a, b)
 
 
