@@ -306,7 +306,7 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
     form : {"auto", "direct", "innovation"}
         Plant-side estimator of the user's error (docs/theory.md §2, fact 6).
     processes : int, optional
-        Worker processes on this machine (default: every CPU for long runs); the
+        Processes on this machine (default: the CPUs found idle, for long runs); the
         numbers do not depend on it.
     workers, scheduler, timeout : optional
         Run the chunks on a local Dask cluster of ``workers`` processes, or on the

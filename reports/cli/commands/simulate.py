@@ -43,7 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "innovation where it applies (steady filter, stationary start, tr P_OP and "
                    "tr P_n within 1e-15..1e15 for its float32 state), else direct")
     p.add_argument("--processes", type=int,
-                   help="worker processes on this machine (default: every CPU for runs of "
+                   help="processes on this machine (default: the idle CPUs for runs of "
                    "at least 2e7 path-steps, else 1); the numbers do not depend on it")
     add_dask_arguments(p)
     add_progress_argument(p)
