@@ -25,10 +25,11 @@ from typing import Any
 
 from eavesguard.models.base.choices import DetectorKind, Form, Sensor
 from eavesguard.models.base.errors import SpecError, SpecTypeError
-from eavesguard.models.base.executors import available_cpus, check_cluster_args
+from eavesguard.models.base.executors import available_cpus, check_cluster_args, idle_cpus
 from eavesguard.models.base.validation import as_choice, as_positive_int, as_probability
 
-__all__ = ["Run", "Execution", "default_processes", "AUTO_PROCESSES_WORK", "settings"]
+__all__ = ["Run", "Execution", "default_processes", "auto_processes", "AUTO_PROCESSES_WORK",
+           "settings"]
 
 #: Runs of at least this many path-steps use every CPU when ``processes`` is not given
 #: (about 1.5 s in one process; starting the workers costs about 0.5 s).
@@ -49,6 +50,26 @@ def default_processes(paths: int, steps: int) -> int:
     1
     """
     return available_cpus() if paths * steps >= AUTO_PROCESSES_WORK else 1
+
+
+def auto_processes(paths: int, steps: int) -> int:
+    """The processes of a run when ``processes`` is not given: the one rule of every
+    command (``simulate`` and ``attack``, :meth:`Execution.processes_for`).
+
+    :func:`default_processes`, but at most the CPUs found idle over 50 ms
+    (:func:`models.base.executors.idle_cpus`, rounded; at least 1): with another job
+    on one of two cores the run stays in this process, which is then faster than two
+    (benchmarks/montecarlo.md).  The processes share the chunks as they go
+    (:func:`models.base.executors.shared_map`), so a worker that starts late takes
+    fewer of them.
+
+    Examples
+    --------
+    >>> auto_processes(10_000, 1_000)
+    1
+    """
+    most = default_processes(paths, steps)
+    return most if most == 1 else max(1, min(most, int(idle_cpus() + 0.5)))
 
 
 def _optional(value: Any, check: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
@@ -229,8 +250,8 @@ seconds above 0; got 0 (e.g. --timeout 30)
 
     def processes_for(self, paths: int, steps: int) -> int:
         """The worker processes of a run of ``paths x steps``: the given ``processes``,
-        else :func:`default_processes`."""
-        return default_processes(paths, steps) if self.processes is None else self.processes
+        else :func:`auto_processes`."""
+        return auto_processes(paths, steps) if self.processes is None else self.processes
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as plain values (a progress callback as ``True``)."""

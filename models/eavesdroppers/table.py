@@ -680,7 +680,7 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
         or a Dask mapper of :mod:`design.distributed`); default in-process.
     processes : int, optional
         Without a mapper: worker processes on this machine; ``None``:
-        :func:`models.base.run.default_processes` (every CPU for long runs, the rule
+        :func:`models.base.run.auto_processes` (the idle CPUs for long runs, the rule
         of the Monte Carlo engine).  The table does not depend on ``mapper``,
         ``processes`` or ``blocks_per_task``.
     progress : callable, optional

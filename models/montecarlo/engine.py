@@ -32,20 +32,23 @@ of :func:`models.expectations.trajectory.expected_covariance_trajectory`.
 
 from __future__ import annotations
 
+import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from eavesguard.models.base.choices import DetectorKind, Form, KeySource, Sensor
 from eavesguard.models.base.errors import SpecError, SpecTypeError
-from eavesguard.models.base.executors import Mapper, process_pool_mapper, thread_pool_mapper
-from eavesguard.models.base.run import (  # default_processes: re-exported, the one rule
+from eavesguard.models.base.executors import Mapper, shared_map, thread_pool_mapper
+from eavesguard.models.base.run import (  # the processes rule: re-exported, the one rule
     AUTO_PROCESSES_WORK,
     Execution,
     Run,
+    auto_processes,
     default_processes,
     settings,
 )
@@ -83,10 +86,18 @@ if TYPE_CHECKING:  # the spec module loads tomllib (about 0.1 s): not for the wo
 
 __all__ = ["simulate", "simulate_spec", "run_of_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DEFAULT_CHUNK_PATHS",
-           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes"]
+           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes", "auto_processes",
+           "AUTO_COMPILED_WORK", "LOOPS"]
 
 #: Default chunk: 4 blocks of 1024 paths (working arrays stay in the L2 cache for n = 2).
 DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
+#: ``loop="auto"`` runs the compiled kernels for runs of at least this many path-steps
+#: (importing numba and loading the kernels from its cache costs about 0.7 CPU-s in a
+#: fresh process, what the kernels save on about 2e7 path-steps), or of at least
+#: :data:`AUTO_COMPILED_WARM_WORK` once they are loaded in this process.
+AUTO_COMPILED_WORK = 2 * 10**7
+AUTO_COMPILED_WARM_WORK = 10**5
+LOOPS = ("auto", "compiled", "numpy")
 def _sqrt_psd(M: np.ndarray) -> np.ndarray:
     """``L`` with ``L L' = M`` for a symmetric positive semidefinite ``M``."""
     w, V = np.linalg.eigh(0.5 * (M + M.T))
@@ -169,6 +180,29 @@ def _fits_float32(ss: SteadyState) -> bool:
     return all(lo <= t <= hi for t in (ss.trace_P_open_loop, ss.trace_P_noise))
 
 
+def _use_compiled(loop: str, cfg: LoopConfig) -> bool:
+    """Whether the run takes the compiled kernels (:mod:`models.montecarlo.compiled`).
+
+    ``"numpy"``: never; ``"compiled"``: always (refused where the kernels do not
+    reach: weighted errors); ``"auto"``: where they reach and the run has at least
+    :data:`AUTO_COMPILED_WORK` path-steps (:data:`AUTO_COMPILED_WARM_WORK` once
+    loaded), so that small runs do not wait for numba.
+    """
+    if loop not in LOOPS:
+        raise SpecError(f"loop must be one of {', '.join(LOOPS)}; got {loop!r}")
+    if loop == "numpy":
+        return False
+    from eavesguard.models.montecarlo.compiled_support import supports
+    if loop == "compiled":
+        if not supports(cfg):
+            raise SpecError("loop 'compiled' does not cover weighted errors (plant.W); "
+                            "use loop 'numpy' or 'auto'")
+        return True
+    warm = "eavesguard.models.montecarlo.compiled" in sys.modules
+    work = cfg.paths * cfg.steps
+    return supports(cfg) and work >= (AUTO_COMPILED_WARM_WORK if warm else AUTO_COMPILED_WORK)
+
+
 def _plan_chunks(run: Run, ss: SteadyState, *, chunk_paths: int | None, concurrent: int,
                  memory_reserve: int) -> list[range]:
     """Split the generator blocks into chunks (enough to keep every worker busy) and
@@ -217,6 +251,13 @@ def _loop_config(ss: SteadyState, checked: _Checked, prior: np.ndarray,
         W_factor=None if ss.plant.W is None else psd_factor(ss.plant.W).T)  # F' F = W
 
 
+def _prepare_worker(compiled: bool) -> None:
+    """A worker process's first task: load the loop (and the compiled kernels)."""
+    if compiled:
+        from eavesguard.models.montecarlo import compiled as _  # noqa: F401
+        from eavesguard.models.system import blake2b as _b  # noqa: F401
+
+
 def _chunk_task(task: tuple[LoopConfig, range]) -> ChunkOutput:
     """One mapper task: :func:`models.montecarlo.loop.run_chunk` on ``(cfg, blocks)``."""
     cfg, blocks = task
@@ -242,9 +283,9 @@ def _run_chunks(cfg: LoopConfig, chunks: list[range], *, mapper: Mapper | None,
     tasks = [(cfg, blocks) for blocks in chunks]
     if mapper is not None:
         return mapper(_chunk_task, tasks, done=chunk_done)
-    if processes > 1 and len(chunks) > 1:
-        with process_pool_mapper(processes) as pool_map:
-            return pool_map(_chunk_task, tasks, done=chunk_done)
+    if processes > 1 and len(chunks) > 1:  # this process and processes - 1 workers
+        return shared_map(_chunk_task, tasks, processes, done=chunk_done,
+                          prepare=partial(_prepare_worker, cfg.compiled))
     step_tick = tick if progress is not None else None
     if workers == 1 or len(chunks) == 1:
         return [run_chunk(cfg, blocks, step_tick) for blocks in chunks]
@@ -302,7 +343,8 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
              form: str | None = None, workers: int | None = None,
              processes: int | None = None, mapper: Mapper | None = None,
              memory_reserve: int | None = None, markov: tuple | None = None,
-             run: Run | None = None, execution: Execution | None = None) -> SimulationResult:
+             run: Run | None = None, execution: Execution | None = None,
+             loop: str = "auto") -> SimulationResult:
     """Simulate the whole loop on many paths and estimate ``J`` and ``J_e``.
 
     The steps: check the settings, plan the chunks (and refuse runs beyond
@@ -357,9 +399,10 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         per-step Python work hold the GIL; on the 2-CPU benchmark machine two
         threads were no faster (benchmarks/montecarlo.md).
     processes : int, optional
-        Worker processes running chunks at once; ``None`` (default):
-        :func:`default_processes` (every CPU for runs of at least
-        :data:`AUTO_PROCESSES_WORK` path-steps, else none).  A script calling
+        Processes running chunks at once (this one and ``processes - 1``
+        workers sharing the chunks as they go); ``None`` (default):
+        :func:`auto_processes` (every idle CPU for runs of at least
+        :data:`AUTO_PROCESSES_WORK` path-steps, else this process).  A script calling
         this with processes must guard its entry point with
         ``if __name__ == "__main__":``.
     mapper : callable, optional
@@ -379,12 +422,21 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     execution : Execution, optional
         ``chunk_paths``, ``progress``, ``workers`` (its ``threads``), ``processes``
         and ``memory_reserve`` as one :class:`models.base.run.Execution`.
+    loop : {"auto", "compiled", "numpy"}
+        The step loop: the numpy reference (:mod:`models.montecarlo.loop`) or the
+        compiled kernels of :mod:`models.montecarlo.compiled` (numba, the same
+        draws and the same bits).  ``"auto"`` (default): compiled for runs of at
+        least :data:`AUTO_COMPILED_WORK` path-steps (10^5 once the kernels are
+        loaded in this process), numpy below, where loading numba (about 0.7
+        CPU-s) would cost more than it saves, and for weighted errors
+        (``plant.W``), which only the numpy loop covers.  The first compiled run
+        on a machine compiles the kernels (10-30 s) into numba's cache.
 
     Returns
     -------
     SimulationResult
-        The same bits for every ``chunk_paths``, ``workers``, ``processes``
-        and ``mapper``; it holds the run as it ran (``result.run``: ``form``
+        The same bits for every ``chunk_paths``, ``workers``, ``processes``,
+        ``mapper`` and ``loop``; it holds the run as it ran (``result.run``: ``form``
         resolved, ``burn_in`` set, the key left out) and the execution
         (``processes`` resolved).
 
@@ -405,12 +457,13 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
                          memory_reserve=memory_reserve)
     checked = _check_run(run, gamma=gamma, gamma_bar=gamma_bar, gamma_e=gamma_e, mu=mu,
                          Sigma0=Sigma0, float32_ok=_fits_float32(ss))
-    return _simulate(ss, checked, execution, Sigma0=Sigma0, mapper=mapper, markov=markov)
+    return _simulate(ss, checked, execution, Sigma0=Sigma0, mapper=mapper, markov=markov,
+                     loop=loop)
 
 
 def _simulate(ss: SteadyState, checked: _Checked, execution: Execution, *,
               Sigma0: np.ndarray | None, mapper: Mapper | None,
-              markov: tuple | None) -> SimulationResult:
+              markov: tuple | None, loop: str) -> SimulationResult:
     """The steps of :func:`simulate` after the checks: chunks, key, loop, summary."""
     run = checked.run
     processes = execution.processes_for(run.paths, run.steps)
@@ -427,6 +480,7 @@ def _simulate(ss: SteadyState, checked: _Checked, execution: Execution, *,
             markov[0], markov[1], kappa=present(run.kappa, "kappa of the Shiryaev alarm"))})
     cfg = _loop_config(ss, replace(checked, run=replace(run, key=None)), prior, indicator,
                        markov)
+    cfg = replace(cfg, compiled=_use_compiled(loop, cfg))
     progress = execution.progress if callable(execution.progress) else None
     parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes,
                         workers=execution.threads, progress=progress)

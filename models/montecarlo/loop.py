@@ -24,7 +24,7 @@ Two forms of the plant side (docs/theory.md §2, fact 6):
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -40,6 +40,12 @@ __all__ = ["LoopConfig", "ChunkOutput", "MarkovLoss", "run_chunk", "BLOCK_PATHS"
 BLOCK_PATHS = 1024
 _DRAW = np.float32  # normals are drawn in float32
 _INNOVATION_DTYPE = np.float32  # state of the innovation form (see run_chunk)
+
+
+def _no_mask() -> np.ndarray:
+    """A step block's numpy masks when the compiled kernels run it: none."""
+    return np.empty(0)
+
 
 if TYPE_CHECKING:
     from eavesguard.models.detection.hidden_markov import HmmShiryaevRecursion
@@ -90,6 +96,7 @@ class LoopConfig:
     detector_args: dict | None
     markov: MarkovLoss | None = None  # Gilbert-Elliott channels; None: i.i.d. (bit-identical)
     W_factor: np.ndarray | None = None  # F with F' F = W: errors weighted |F e|^2 (§11.3)
+    compiled: bool = False  # steps by models.montecarlo.compiled (the same bits)
 
     @property
     def form(self) -> str:
@@ -268,11 +275,13 @@ class _StepBlock:
     z: np.ndarray | None
     packets: np.ndarray
     active: np.ndarray
-    f_got: np.ndarray
-    f_nogot: np.ndarray
-    f_nore: np.ndarray
-    f_nz: np.ndarray
-    f_est: np.ndarray
+    noise: np.ndarray
+    # the masks of the numpy steps (the compiled kernels make their own from the booleans)
+    f_got: np.ndarray = field(default_factory=_no_mask)
+    f_nogot: np.ndarray = field(default_factory=_no_mask)
+    f_nore: np.ndarray = field(default_factory=_no_mask)
+    f_nz: np.ndarray = field(default_factory=_no_mask)
+    f_est: np.ndarray = field(default_factory=_no_mask)
 
 
 class _Chunk:
@@ -401,7 +410,8 @@ class _Chunk:
             rows = np.flatnonzero(active.any(axis=0))
             if rows.size:
                 flat = noise.reshape(cnt, -1)
-                flat[:, rows] = cfg.indicator.noise_mask(self.gpaths[rows], s0, cnt).T
+                flat[:, rows] = cfg.indicator.noise_mask(self.gpaths[rows], s0, cnt,
+                                                           compiled=cfg.compiled).T
             noise &= active
         else:
             ka = np.arange(s0, s0 + cnt)
@@ -409,7 +419,8 @@ class _Chunk:
             a0 = min(max(attack, s0), s0 + cnt)
             if a0 < s0 + cnt:
                 noise[a0 - s0:] = cfg.indicator.noise_mask(
-                    self.gpaths, a0, s0 + cnt - a0).T.reshape(s0 + cnt - a0, nb, B)
+                    self.gpaths, a0, s0 + cnt - a0, compiled=cfg.compiled).T.reshape(
+                    s0 + cnt - a0, nb, B)
         return active, noise
 
     def draw_block(self, s0: int, cnt: int) -> _StepBlock:
@@ -424,13 +435,16 @@ class _Chunk:
             z = bl.normals((cnt, self.m))
         packets = bl.normals((s0 + cnt - e0, self.n))
         active, noise = self.encoding(lam, s0, cnt)
+        if self.cfg.compiled:  # the kernels make the masks from the booleans
+            return _StepBlock(ks=range(s0, s0 + cnt), e0=e0, lam=lam, lam_e=lam_e, w=w, v=v,
+                              z=z, packets=packets, active=active, noise=noise)
         got = lam & ~noise  # the user gets the estimate, eq:estlegitimate
         f_got = got.astype(dt)
         f_re = lam_e.astype(dt)
         f_nz = (lam_e & noise[e0 - s0:]).astype(dt)
         return _StepBlock(ks=range(s0, s0 + cnt), e0=e0, lam=lam, lam_e=lam_e, w=w, v=v, z=z,
-                          packets=packets, active=active, f_got=f_got, f_nogot=1 - f_got,
-                          f_nore=1 - f_re, f_nz=f_nz, f_est=f_re - f_nz)
+                          packets=packets, active=active, noise=noise, f_got=f_got,
+                          f_nogot=1 - f_got, f_nore=1 - f_re, f_nz=f_nz, f_est=f_re - f_nz)
 
     def step_direct(self, blk: _StepBlock, j: int, k: int) -> None:
         """One step of the direct form: plant, sensor filter, both estimators."""
@@ -525,9 +539,14 @@ def run_chunk(cfg: LoopConfig, blocks: range,
     The steps: the initial state; then per block of ``STEPS_PER_BLOCK`` steps
     the draws (:meth:`_Chunk.draw_channels`, the plant noises, the noise
     packets) and the encoding masks, then for each step the recursion of the
-    form and the recording of the squared errors.
+    form and the recording of the squared errors, in numpy or, with
+    ``cfg.compiled``, by the kernels of :mod:`models.montecarlo.compiled`
+    (the same draws and the same bits).
     """
     chunk = _Chunk(cfg, blocks)
+    run_steps: Callable[[_Chunk, _StepBlock], None] | None = None
+    if cfg.compiled:  # numba loads only when asked for
+        from eavesguard.models.montecarlo.compiled import run_steps
     # an overflow (a huge noise covariance) is refused after the run, in one line
     with np.errstate(over="ignore", invalid="ignore"):
         chunk.draw_initial_state()
@@ -535,9 +554,12 @@ def run_chunk(cfg: LoopConfig, blocks: range,
         for s0 in range(0, cfg.steps, STEPS_PER_BLOCK):
             cnt = min(STEPS_PER_BLOCK, cfg.steps - s0)
             blk = chunk.draw_block(s0, cnt)
-            for j, k in enumerate(blk.ks):
-                step(blk, j, k)
-                chunk.record(blk, j, k)
+            if run_steps is not None:
+                run_steps(chunk, blk)
+            else:
+                for j, k in enumerate(blk.ks):
+                    step(blk, j, k)
+                    chunk.record(blk, j, k)
             if progress is not None:
                 progress(chunk.bl.valid * cnt)
     return chunk.output()

@@ -162,8 +162,11 @@ def test_the_processes_default_is_one_rule_for_simulate_and_attack(paper_spec, p
     paths, steps = 10_000, AUTO_PROCESSES_WORK // 10_000
     r = check_attack_request(paper_ss, **_attack_args(), paths=paths, steps=steps, burn_in=10,
                              seed=0, key=KEY)
-    assert r["processes"] == r["execution"].processes == default_processes(paths, steps) \
-        == Execution().processes_for(paths, steps) == available_cpus()
+    # every CPU on a free machine, fewer when some are busy (auto_processes reads the idle
+    # CPUs, so two calls may differ under a changing load: one call is compared with itself)
+    assert r["processes"] == r["execution"].processes
+    assert 1 <= r["processes"] <= default_processes(paths, steps) == available_cpus()
+    assert 1 <= Execution().processes_for(paths, steps) <= available_cpus()
     assert Execution(processes=1).processes_for(paths, steps) == 1
 
 
