@@ -325,8 +325,8 @@ def study_heatmaps(path: Path, *, gamma_bar: np.ndarray, gamma_e: np.ndarray,
             cmap = ListedColormap(["tab:orange", "tab:blue", "tab:green"])
             norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5], cmap.N)
         else:
-            cmap, norm = matplotlib.colormaps["viridis"].copy(), None
-        cmap.set_bad("lightgrey")
+            cmap, norm = matplotlib.colormaps["viridis"], None
+        cmap = cmap.with_extremes(bad="lightgrey")  # a copy (set_bad is deprecated)
         im = ax.imshow(data, origin="lower", aspect="auto", extent=extent, cmap=cmap,
                        norm=norm, interpolation="nearest")
         if categorical:
