@@ -1,7 +1,9 @@
 """The one progress bar of the long commands (report, reproduce, study, threshold, simulate,
 attack).
 
-The layers report progress through a plain callback ``progress(done, total)``;
+The layers report progress through a plain callback ``progress(done, total)``
+(``progress(done, total, label)`` where the work has named parts, such as the
+report's sections: the bar then shows the part at work);
 :func:`progress_bar` turns it into a `tqdm <https://tqdm.github.io>`_ bar on
 standard error.  The command line shows it only when standard error is a
 terminal, never with ``--json`` or ``--no-progress``, and always with
@@ -20,6 +22,8 @@ from typing import Any
 __all__ = ["ProgressBar", "progress_bar", "add_progress_argument", "wants_progress",
            "close_open_bars"]
 
+#: tqdm's layout without ``n/total`` and rate (weighted bars: the units are no count).
+WEIGHTED_FORMAT = "{desc}: {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}]"
 #: Bars drawn and not yet closed (closed by :func:`close_open_bars` before an interrupt's line).
 _OPEN: list[ProgressBar] = []
 
@@ -33,22 +37,34 @@ class ProgressBar:
         Label in front of the bar.
     enabled : bool
         ``False``: every call does nothing.
+    counts : bool
+        Show ``done/total`` (items such as paths); ``False`` for weights that only
+        make the percentage and the estimate honest (the report's sections).
     """
 
-    def __init__(self, desc: str, *, enabled: bool) -> None:
-        self.desc, self.enabled = desc, enabled
+    def __init__(self, desc: str, *, enabled: bool, counts: bool = True) -> None:
+        self.desc, self.enabled, self.counts = desc, enabled, counts
         self._bar: Any = None
+        self._label: str | None = None
 
-    def __call__(self, done: int, total: int) -> None:
+    def __call__(self, done: int, total: int, label: str | None = None) -> None:
+        """Move the bar to ``done`` of ``total``; ``label`` names the part now at work."""
         if not self.enabled:
             return
         if self._bar is None:
             from tqdm import tqdm
 
             _OPEN.append(self)  # before: an interrupt can land inside tqdm's first draw
-            self._bar = tqdm(total=total, desc=self.desc, file=sys.stderr, leave=True,
-                             dynamic_ncols=True, mininterval=0.2)
+            fmt = None if self.counts else WEIGHTED_FORMAT
+            self._bar = tqdm(total=total, desc=self._desc(label), file=sys.stderr,
+                             leave=True, dynamic_ncols=True, mininterval=0.2, bar_format=fmt)
+        elif label != self._label:
+            self._bar.set_description_str(self._desc(label), refresh=False)
+        self._label = label
         self._bar.update(done - self._bar.n)
+
+    def _desc(self, label: str | None) -> str:
+        return self.desc if label is None else f"{self.desc}: {label}"
 
     def close(self) -> None:
         """Finish the bar (its last state stays on screen, and the line ends)."""
@@ -76,9 +92,9 @@ def close_open_bars() -> None:
 
 
 @contextmanager
-def progress_bar(desc: str, *, enabled: bool) -> Iterator[ProgressBar]:
+def progress_bar(desc: str, *, enabled: bool, counts: bool = True) -> Iterator[ProgressBar]:
     """A :class:`ProgressBar` that is closed on leaving the block, also on errors."""
-    bar = ProgressBar(desc, enabled=enabled)
+    bar = ProgressBar(desc, enabled=enabled, counts=counts)
     try:
         yield bar
     finally:

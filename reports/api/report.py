@@ -50,7 +50,8 @@ def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: i
     seed : int, optional
         Root seed (default: ``simulation.seed``).
     progress : bool
-        A progress bar on standard error, one step per section.
+        A progress bar on standard error naming the section at work, each section
+        weighted by its expected cost (so the estimate is honest).
 
     Returns
     -------
@@ -73,5 +74,5 @@ def report(spec: Spec, out: str | Path, *, paths: int = 2000, threshold_paths: i
     module, name = (UNSTABLE_BUILDER if any(not p.stable for p in spec.plants)
                     else REPORT_BUILDERS[spec.channel.model])
     build = getattr(importlib.import_module(module), name)
-    with progress_bar("eavesguard report", enabled=progress) as bar:
+    with progress_bar("eavesguard report", enabled=progress, counts=False) as bar:
         return build(spec, out, options, progress=bar)

@@ -22,6 +22,7 @@ import datetime as _dt
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,7 @@ from eavesguard.reports.document.sections import dynamics as dyn
 from eavesguard.reports.document.sections import steady as sections
 from eavesguard.reports.document.sections.jammer import section_jammer
 from eavesguard.reports.document.sections.transient import section_transient
+from eavesguard.reports.document.timed import run_sections, section_weight
 from eavesguard.reports.render.document import Block, Heading, Paragraph
 from eavesguard.reports.render.folder import (
     MARKER_KEY,
@@ -70,12 +72,15 @@ class ReportResult:
         Parts omitted or degraded, and why.
     seconds : float
         Wall time.
+    timings : dict of str to float
+        Wall seconds of each section, in order (``benchmarks/report.md``).
     """
 
     out: Path
     files: tuple[str, ...]
     notes: tuple[str, ...]
     seconds: float = field(compare=False)
+    timings: dict[str, float] = field(default_factory=dict, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict of the fields."""
@@ -88,7 +93,7 @@ class ReportResult:
 
 
 def build_report(spec: Any, out: Path | str, options: ReportOptions | None = None, *,
-                 progress: Callable[[int, int], None] | None = None) -> ReportResult:
+                 progress: Callable[..., None] | None = None) -> ReportResult:
     """Build the design report of a spec into the folder ``out``.
 
     Parameters
@@ -100,7 +105,8 @@ def build_report(spec: Any, out: Path | str, options: ReportOptions | None = Non
     options : ReportOptions, optional
         Monte Carlo and threshold sampling sizes and the seed.
     progress : callable, optional
-        ``progress(done, total)`` after each section.
+        ``progress(done, total, name)`` as each section starts and at the end, in weights
+        of expected cost (:func:`~eavesguard.reports.document.timed.run_sections`).
 
     Returns
     -------
@@ -116,12 +122,14 @@ def build_report(spec: Any, out: Path | str, options: ReportOptions | None = Non
         blocks: list[Block] = [Heading("eavesguard design report", 1)]
         data: dict[str, Any] = {"generated": _dt.datetime.now(_dt.UTC).isoformat(
             timespec="seconds"), "versions": package_versions()}
-        for i, (name, fn) in enumerate(SECTIONS):
-            b, d = fn(ctx)
+
+        def step(name: str, fn: Callable[[Context], tuple[list[Block], dict]]) -> None:
+            b, data[name] = fn(ctx)
             blocks.extend(b)
-            data[name] = d
-            if progress is not None:
-                progress(i + 1, len(SECTIONS))
+
+        holder["timings"] = run_sections(
+            [(name, section_weight(name, spec, options), partial(step, name, fn))
+             for name, fn in SECTIONS], progress)
         notes = ctx.notes
         summary_blocks, data["summary"] = sections.summary(data)
         blocks[1:1] = [Paragraph(sections.intro_text(ctx)), *summary_blocks]
@@ -133,4 +141,4 @@ def build_report(spec: Any, out: Path | str, options: ReportOptions | None = Non
 
     files = write_folder(out, build)
     return ReportResult(out=Path(out), files=tuple(files), notes=holder["notes"],
-                        seconds=time.perf_counter() - start)
+                        seconds=time.perf_counter() - start, timings=holder["timings"])

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from eavesguard.reports.document.context import ReportOptions
+from eavesguard.reports.document.timed import bursty_weight, run_sections
 from eavesguard.reports.render.document import (
     Block,
     BulletList,
@@ -184,7 +185,7 @@ def _bursts(spec: Any, figdir: Path, api: Any) -> tuple[list[Block], dict, list[
 
 
 def build_bursty_report(spec: Any, out: Path | str, options: ReportOptions | None = None, *,
-                        progress: Callable[[int, int], None] | None = None) -> Any:
+                        progress: Callable[..., None] | None = None) -> Any:
     """Write the report of a spec with Gilbert-Elliott channels into ``out`` (atomically).
 
     Parameters
@@ -194,7 +195,8 @@ def build_bursty_report(spec: Any, out: Path | str, options: ReportOptions | Non
     out : path
     options : ReportOptions, optional
     progress : callable, optional
-        ``progress(done, total)`` after each section.
+        ``progress(done, total, name)`` as each section starts and at the end
+        (:func:`~eavesguard.reports.document.timed.run_sections`).
 
     Returns
     -------
@@ -205,25 +207,34 @@ def build_bursty_report(spec: Any, out: Path | str, options: ReportOptions | Non
 
     options = options or ReportOptions()
     start = time.perf_counter()
+    holder: dict[str, Any] = {}
 
     def build(tmp: Path) -> list[str]:
         (tmp / "figures").mkdir()
         blocks: list[Block] = [Heading("eavesguard design report (bursty channels)", 1)]
         data: dict[str, Any] = {"generated": _dt.datetime.now(_dt.UTC).isoformat(
             timespec="seconds"), "versions": package_versions(), "source": spec.source}
-        for name, fn in (("channels", _chains), ("steady_state", _steady), ("design", _design)):
-            b, data[name] = fn(spec, api)
-            blocks += b
-        for name, fn in (("detection", _detection), ("closed_loop", _closed_loop)):
-            b, data[name] = fn(spec, options, api)
-            blocks += b
-        b, data["bursts"], figs = _bursts(spec, tmp / "figures", api)
-        blocks += b
-        if progress is not None:
-            progress(1, 1)
+        figs: list[str] = []
+
+        def part(name: str, fn: Callable[..., tuple], *args: Any) -> Callable[[], None]:
+            def run() -> None:
+                b, data[name], *more = fn(spec, *args)
+                blocks.extend(b)
+                for names in more:  # the sections that draw return their figures
+                    figs.extend(names)
+            return run
+
+        holder["timings"] = run_sections(
+            [(name, bursty_weight(name, spec, options), part(name, fn, *args))
+             for name, fn, args in (("channels", _chains, (api,)),
+                                    ("steady_state", _steady, (api,)),
+                                    ("design", _design, (api,)),
+                                    ("detection", _detection, (options, api)),
+                                    ("closed_loop", _closed_loop, (options, api)),
+                                    ("bursts", _bursts, (tmp / "figures", api)))], progress)
         return write_documents(tmp, blocks, data, title="eavesguard design report",
                                figures=[f"figures/{f}" for f in figs])
 
     files = write_folder(out, build)
     return ReportResult(out=Path(out), files=tuple(files), notes=(),
-                        seconds=time.perf_counter() - start)
+                        seconds=time.perf_counter() - start, timings=holder["timings"])

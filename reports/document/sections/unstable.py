@@ -25,6 +25,7 @@ import numpy as np
 from eavesguard.models.base.choices import Against
 from eavesguard.models.base.errors import InfeasibleDesignError
 from eavesguard.reports.document.context import ReportOptions
+from eavesguard.reports.document.timed import run_sections, unstable_weight
 from eavesguard.reports.render.document import (
     Block,
     BulletList,
@@ -167,7 +168,7 @@ def _attack(spec: Any, options: ReportOptions, figdir: Path, analysis: Any
 
 
 def build_unstable_report(spec: Any, out: Path | str, options: ReportOptions | None = None,
-                          *, progress: Callable[[int, int], None] | None = None) -> Any:
+                          *, progress: Callable[..., None] | None = None) -> Any:
     """Write the report of a spec with an unstable plant into ``out`` (atomically).
 
     Parameters
@@ -178,7 +179,8 @@ def build_unstable_report(spec: Any, out: Path | str, options: ReportOptions | N
     options : ReportOptions, optional
         ``paths`` (Monte Carlo paths of the attack) and ``seed``.
     progress : callable, optional
-        ``progress(done, total)`` after each section.
+        ``progress(done, total, name)`` as each section starts and at the end
+        (:func:`~eavesguard.reports.document.timed.run_sections`).
 
     Returns
     -------
@@ -191,6 +193,7 @@ def build_unstable_report(spec: Any, out: Path | str, options: ReportOptions | N
     start = time.perf_counter()
     spec.channel.require_iid("the report of an unstable plant")
     _ = spec.plant  # one plant
+    holder: dict[str, Any] = {}
 
     def build(tmp: Path) -> list[str]:
         (tmp / "figures").mkdir()
@@ -201,14 +204,26 @@ def build_unstable_report(spec: Any, out: Path | str, options: ReportOptions | N
                                          "against.")]
         data: dict[str, Any] = {"generated": _dt.datetime.now(_dt.UTC).isoformat(
             timespec="seconds"), "versions": package_versions(), "source": spec.source}
-        b, data["spec"] = _spec(spec)
-        blocks += b
-        b, data["analysis"], analysis = _analysis(spec, api)
-        blocks += b
-        b, data["design"] = _designs(spec, api)
-        blocks += b
-        b, data["attack"] = _attack(spec, options, tmp / "figures", analysis)
-        blocks += b
+        found: dict[str, Any] = {}
+
+        def analysis() -> None:
+            b, data["analysis"], found["analysis"] = _analysis(spec, api)
+            blocks.extend(b)
+
+        def part(name: str, fn: Callable[[], tuple[list[Block], dict]]) -> Callable[[], None]:
+            def run() -> None:
+                b, data[name] = fn()
+                blocks.extend(b)
+            return run
+
+        holder["timings"] = run_sections([
+            ("spec", 1, part("spec", lambda: _spec(spec))),
+            ("analysis", unstable_weight("analysis", spec, options), analysis),
+            ("design", unstable_weight("design", spec, options),
+             part("design", lambda: _designs(spec, api))),
+            ("attack", unstable_weight("attack", spec, options),
+             part("attack", lambda: _attack(spec, options, tmp / "figures",
+                                            found["analysis"])))], progress)
         blocks += [Heading("Limits"), BulletList((
             "The analysis starts at the switch with a public branch point (the state one step "
             "before has covariance P_bar); the detector and the transient through the attack "
@@ -217,11 +232,9 @@ def build_unstable_report(spec: Any, out: Path | str, options: ReportOptions | N
             "which is bounded when q rho(A)^2 < 1: the naive eavesdropper's divergence is no "
             "privacy.",
             "With decoys the floor L_lab(s) is proved, for every eavesdropper without the key."))]
-        if progress is not None:
-            progress(1, 1)
         return write_documents(tmp, blocks, data, title="eavesguard design report",
                                figures=[f"figures/{FIGURE}"])
 
     files = write_folder(out, build)
     return ReportResult(out=Path(out), files=tuple(files), notes=(),
-                        seconds=time.perf_counter() - start)
+                        seconds=time.perf_counter() - start, timings=holder["timings"])
