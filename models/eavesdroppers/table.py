@@ -63,7 +63,7 @@ from eavesguard.models.system.indicator import parse_key
 
 __all__ = ["AttackCell", "AttackTable", "simulate_attack", "choose_window", "choose_hypotheses",
            "choose_decoy_sizes", "choose_gate_levels", "check_attack_request", "as_names",
-           "gate_meaning"]
+           "gate_meaning", "pilot_weight"]
 
 CONFIDENCE = 0.95
 #: The mmse window is doubled until the pilot error moves by less than this (x tr P_OP).
@@ -416,6 +416,34 @@ def choose_decoy_sizes(ss: SteadyState, name: str, *, mu: float, gamma_e: float,
     return {"window": W, "change": change, "hypotheses": M, "hypotheses_change": mchange}
 
 
+#: Cost of one column's pilots (the window, the decoy sets and the gates chosen on them)
+#: in table path-steps per pilot path-step: i.i.d. and decoy columns, measured on the
+#: paper example's default table (``benchmarks/report.md``, "attack progress").
+PILOT_COST = {"iid": 0.5, "decoy": 2.2}
+
+
+def pilot_weight(name: str, eaves: Sequence[str], *, paths: int, steps: int,
+                 burn_in: int, window: int | None = None, hypotheses: int | None = None) -> int:
+    """Expected cost of one column's pilots in table paths (0 when nothing is chosen on them).
+
+    A pilot runs ``min(paths, BLOCK_PATHS)`` paths of ``min(steps, burn_in + 400)``
+    steps (:func:`_pilot_chunk`) a few times (decoy columns more: their sets are grown
+    too); :data:`PILOT_COST` is that work in table path-steps per pilot path-step.
+    A ``window`` (and for decoys ``hypotheses``) given leaves only the gates' pilot.
+    """
+    decoy = parse_encoding_name(name)[0] == "decoy"
+    sized = window is not None and (hypotheses is not None or not decoy)
+    gates = bool({"gated", "lr-gated"} & set(eaves))
+    if "mmse" in eaves and not sized:
+        cost = PILOT_COST["decoy" if decoy else "iid"]
+    elif gates:
+        cost = 0.1  # the gates' pilot only: one run of two estimators
+    else:
+        return 0
+    pilot_paths, pilot_steps = max(2, min(paths, BLOCK_PATHS)), min(steps, burn_in + 400)
+    return max(1, round(cost * pilot_paths * pilot_steps / steps))
+
+
 def _mixture_sizes(ss: SteadyState, name: str, eaves: tuple[str, ...], *, window: int | None,
                    hypotheses: int | None, **pilot: Any) -> dict:
     """The mmse window (and for decoys the hypotheses), given or grown; {} without mmse."""
@@ -587,9 +615,9 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
                     eavesdroppers: Sequence[str] | None = None, paths: int = 10_000,
                     steps: int = 1_000, burn_in: int | None = None, seed: int = 0,
                     key: bytes | str, window: int | None = None,
-                    hypotheses: int | None = None, blocks_per_task: int = 4,
+                    hypotheses: int | None = None, blocks_per_task: int | None = None,
                     mapper: Mapper | None = None, processes: int = 1,
-                    progress: Callable[[int, int], None] | None = None) -> AttackTable:
+                    progress: Callable[[int, int, str], None] | None = None) -> AttackTable:
     """Every eavesdropper against every encoding on the same paths (docs/theory.md §5).
 
     Parameters
@@ -625,8 +653,9 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
         Sets kept by the decoy mmse filter; ``None``: chosen per decoy encoding by
         :func:`choose_decoy_sizes`.  The gates' thresholds are chosen on the same
         pilot (:func:`choose_gate_levels`).
-    blocks_per_task : int
-        Blocks of :data:`models.eavesdroppers.attack.BLOCK_PATHS` paths per task.
+    blocks_per_task : int, optional
+        Blocks of :data:`models.eavesdroppers.attack.BLOCK_PATHS` paths per task
+        (default 4; 1 with ``progress``, so that the bar moves every block).
     mapper : callable, optional
         ``mapper(fn, tasks) -> results in task order`` (:mod:`models.base.executors`,
         or a Dask mapper of :mod:`design.distributed`); default in-process.
@@ -634,7 +663,11 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
         Without a mapper: worker processes on this machine (1: in-process).
         The table does not depend on ``mapper``, ``processes`` or ``blocks_per_task``.
     progress : callable, optional
-        ``progress(done, total)`` in paths, called as each task ends (after the pilots).
+        ``progress(done, total, part)``, ``total`` known from the start: the paths
+        plus :func:`pilot_weight` per column (the pilots choosing the mmse window and
+        the gates' thresholds, in the cost of a table path), called before each
+        column's pilots (``part = "pilot <column>"``), then as each task ends
+        (``part = "paths"``).
 
     Returns
     -------
@@ -642,6 +675,8 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
     """
     from eavesguard.models.system.indicator import key_fingerprint
 
+    if blocks_per_task is None:  # one block per task with a bar: it moves every block
+        blocks_per_task = 1 if progress is not None else 4
     r = check_attack_request(ss, gamma_e=gamma_e, gamma_bar=gamma_bar, mu=mu, noises=noises,
                              eavesdroppers=eavesdroppers, paths=paths, steps=steps,
                              burn_in=burn_in, seed=seed, key=key, window=window,
@@ -662,8 +697,13 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
             raise SpecError(f"steps must exceed the burn-in, the settling time of the labelled "
                             f"floor ({burn_in} steps after the switch); got steps = {steps}: "
                             f"give steps > {burn_in} or a shorter burn_in")
+    pilots = [pilot_weight(nm, eaves, paths=paths, steps=steps, burn_in=burn_in,
+                           window=window, hypotheses=hypotheses) for nm in names]
+    total = paths + sum(pilots)
     windows, columns = {}, []
-    for nm in names:
+    for i, nm in enumerate(names):
+        if progress is not None and pilots[i]:
+            progress(sum(pilots[:i]), total, f"pilot {nm}")
         info = _mixture_sizes(ss, nm, eaves, mu=mu, gamma_e=ge, key=raw_key, seed=seed,
                               steps=steps, burn_in=burn_in, paths=paths, window=window,
                               hypotheses=hypotheses)
@@ -681,12 +721,14 @@ def simulate_attack(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, mu: float,
         else nullcontext(serial_map))
     sizes = [min(paths, t.blocks.stop * BLOCK_PATHS) - t.blocks.start * BLOCK_PATHS
              for t in tasks]
-    finished = [0]
+    finished = [sum(pilots)]
+    if progress is not None:
+        progress(finished[0], total, "paths")
 
     def done(i: int) -> None:  # tasks may end in any order (a Dask cluster)
         if progress is not None:
             finished[0] += sizes[i]
-            progress(finished[0], paths)
+            progress(finished[0], total, "paths")
 
     with pool as run:
         chunk = combine_chunks(run(run_attack_task, tasks, done=done))

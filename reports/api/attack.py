@@ -126,7 +126,8 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     hypotheses : int, optional
         Sets kept by the decoy mmse filter (default: chosen on a pilot with the window).
     progress : bool
-        A progress bar on standard error (paths done, after the pilots).
+        A progress bar on standard error: the pilots, then the paths, weighted by
+        their expected cost (the total is known from the start).
     processes : int, optional
         Worker processes on this machine (default 1).
     workers, scheduler, timeout : optional
@@ -194,7 +195,7 @@ def attack(spec: Spec, *, noises: Any = None, eavesdroppers: Any = None,
     from eavesguard.reports.progress import progress_bar
 
     with _mapper(workers, scheduler, timeout) as mapper, \
-            progress_bar("eavesguard attack", enabled=progress) as bar:
+            progress_bar("eavesguard attack", enabled=progress, counts=False) as bar:
         table = simulate_attack(ss, gamma_e=ch.gamma_e, gamma_bar=gamma_bar, mu=mu,
                                 noises=names, eavesdroppers=eavesdroppers,
                                 paths=paths, steps=steps,

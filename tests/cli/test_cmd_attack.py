@@ -109,13 +109,36 @@ def test_progress_counts_paths_to_the_end(paper_ss):
     calls = []
     simulate_attack(paper_ss, gamma_e=0.3, gamma_bar=0.5, mu=0.8, noises=("paper",),
                     eavesdroppers=("naive",), paths=3 * 2048 + 5, steps=6, burn_in=2,
-                    key=KEY, blocks_per_task=1, progress=lambda d, t: calls.append((d, t)))
-    assert calls == [(2048, 6149), (4096, 6149), (6144, 6149), (6149, 6149)]
+                    key=KEY, progress=lambda *a: calls.append(a))
+    # no mmse and no gate: no pilot; one block per task by default with a bar
+    assert calls == [(0, 6149, "paths"), (2048, 6149, "paths"), (4096, 6149, "paths"),
+                     (6144, 6149, "paths"), (6149, 6149, "paths")]
+
+
+def test_progress_counts_the_pilots_in_a_total_known_at_the_start(paper_ss):
+    from eavesguard.models.eavesdroppers.table import pilot_weight, simulate_attack
+
+    calls = []
+    eaves = ("naive", "mmse", "gated")
+    noises = ("paper", "decoy:2")
+    tab = simulate_attack(paper_ss, gamma_e=0.3, gamma_bar=0.5, mu=0.8, noises=noises,
+                          eavesdroppers=eaves, paths=40, steps=30, burn_in=10, key=KEY,
+                          progress=lambda *a: calls.append(a))
+    pilots = [pilot_weight(nm, eaves, paths=40, steps=30, burn_in=tab.burn_in)
+              for nm in noises]
+    fixed = pilot_weight("decoy:2", eaves, paths=40, steps=30, burn_in=10, window=8,
+                         hypotheses=8)
+    assert 0 < fixed < pilots[1]  # sizes given: only the gates' pilot is left
+    total = 40 + sum(pilots)
+    assert pilots[1] > pilots[0] > 0  # decoy pilots grow the sets too: dearer
+    assert [c[2] for c in calls] == ["pilot paper", "pilot decoy:2", "paths", "paths"]
+    assert {c[1] for c in calls} == {total}  # the same total from the first call
+    assert [c[0] for c in calls] == [0, pilots[0], sum(pilots), total]
 
 
 def test_cli_progress_bar_on_request_only(capsys):
     argv = ("attack", *SMALL, "--noise", "paper", "--eavesdroppers", "naive")
     code, out, err = run_cli(capsys, *argv, "--progress")
-    assert code == 0 and "eavesguard attack" in err and "64/64" in err
+    assert code == 0 and "eavesguard attack: paths: 100%" in err
     code, out, err = run_cli(capsys, *argv)  # stderr is not a terminal here: no bar
     assert code == 0 and err == ""
