@@ -59,7 +59,7 @@ class ProgressBar:
             self._bar = tqdm(total=total, desc=self._desc(label), file=sys.stderr,
                              leave=True, dynamic_ncols=True, mininterval=0.2, bar_format=fmt)
         elif label != self._label:
-            self._bar.set_description_str(self._desc(label), refresh=False)
+            self._bar.set_description_str(self._desc(label))  # drawn: the part is named
         self._label = label
         self._bar.update(done - self._bar.n)
 

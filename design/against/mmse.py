@@ -69,16 +69,20 @@ class _Runner:
         self.progress, self.total, self.done = progress, total, 0
         self.sizes: dict[str, Any] = {}
 
+    def advance(self, units: int) -> None:
+        """Count ``units`` of work done (a candidate measured or skipped, a pilot run)."""
+        self.done += units
+        if self.progress is not None:
+            self.total = max(self.total, self.done)  # never past the end
+            self.progress(self.done, self.total)
+
     def measure(self, noise: str, mu: float) -> dict:
         sizes = self.sizes.get("decoy" if noise.startswith("decoy") else "matched", {})
         tab = simulate_attack(self.ss, gamma_e=self.gamma_e, gamma_bar=self.gamma_bar_at,
                               mu=mu, noises=(noise,), eavesdroppers=("mmse",), **sizes,
                               **self.run)
         c = tab.cell(noise, "mmse")
-        self.done += 1
-        if self.progress is not None:
-            self.total = max(self.total, self.done)
-            self.progress(self.done, self.total)
+        self.advance(1)
         return {"encoding": noise, "mu": tab.mu[noise], "J": tab.J[noise],
                 "eaves_error": c.mse, "eaves_error_ci": list(c.mse_ci)}
 
@@ -95,6 +99,9 @@ def _counted(c: dict, tr: float, objective: str) -> dict:
     c["objective"] = float(certified_objective(objective, min(e, tr), c["J"]))
     return c
 
+#: Cost of the pilots that choose the mmse filter's sizes, in candidate measurements
+#: (the decoy sets and window, the matched window: a few short runs on one block each).
+PILOT_CANDIDATES = {"decoy": 3, "matched": 1}
 #: Most decoy counts measured above the certified optimum (the bound usually stops sooner).
 MMSE_MAX_DECOYS_UP = 24
 
@@ -139,7 +146,9 @@ def design_mmse_search(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_b
         Shares of matched noise on the first pass.
     objective : {"difference", "ratio"}
     mapper, progress : optional
-        Where the paths run; ``progress(done, total)`` after each candidate.
+        Where the paths run; ``progress(done, total)`` after each candidate measured or
+        skipped and each pilot, ``total`` the same from the first call (the first is
+        ``progress(0, total)``, the last ``progress(total, total)``).
     larger : (int, int), optional
         Paths and steps of a larger run whose duration the notes estimate.
     measured_gamma_e : float, optional
@@ -184,8 +193,12 @@ def design_mmse_search(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_b
     gb_at = user_error_worst(ss, gamma_bar, np.array([0.5]))[1]
     run = dict(paths=paths, steps=steps, burn_in=burn_in, seed=seed, key=key, mapper=mapper)
     order = _decoy_order(k_star, k_max) if k_star else []
+    pilots = {"decoy": PILOT_CANDIDATES["decoy"] if order else 0,
+              "matched": PILOT_CANDIDATES["matched"]}  # the sizes chosen on pilots
     runner = _Runner(ss, gamma_e=ge, gamma_bar_at=0.5 if gb_at is None else gb_at, run=run,
-                     progress=progress, total=len(order) + 2 * grid - 1)
+                     progress=progress, total=len(order) + 2 * grid - 1 + sum(pilots.values()))
+    if progress is not None:
+        progress(0, runner.total)  # the total is known before the first run
     pilot_key = parse_key(key)  # the bytes the measured runs parse the key into
     target = (1.0 - eaves_epsilon) * tr
 
@@ -201,23 +214,28 @@ def design_mmse_search(ss: SteadyState, *, gamma_e: Any, gamma_bar: Any, legit_b
         sizes = choose_decoy_sizes(ss, f"decoy:{k_star}", mu=0.5, gamma_e=ge, key=pilot_key,
                                    seed=seed, steps=steps, burn_in=burn_in, paths=paths)
         runner.sizes["decoy"] = {"window": sizes["window"], "hypotheses": sizes["hypotheses"]}
+        runner.advance(pilots["decoy"])
         J_of = user_error_worst(ss, gamma_bar, np.array([k / (k + 1.0) for k in order]))[0]
         for k, J in zip(order, J_of, strict=True):
             best = max((c["objective"] for c in cands if c["feasible"]), default=-math.inf)
             if k > k_star and certified_objective(objective, tr, J) < best:
+                runner.advance(1)  # counted in the total: the bar does not stall
                 continue  # no eavesdropper does worse than open loop: K cannot win
             cands.append(measured(f"decoy:{k}", 0.5))
     window, _ = choose_window(ss, "matched", mu=mu_max, gamma_e=ge, key=pilot_key, seed=seed,
                               steps=steps, burn_in=burn_in, paths=paths)
     runner.sizes["matched"] = {"window": window}
+    runner.advance(pilots["matched"])
     mus = list(np.linspace(mu_max / grid, mu_max, grid))
     first = [measured("matched", m) for m in mus]
     i = int(np.argmax([c["objective"] for c in first]))
     lo, hi = mus[max(i - 1, 0)], mus[min(i + 1, len(mus) - 1)]
-    cands += first + [measured("matched", m) for m in np.linspace(lo, hi, grid + 1)[1:-1]
-                      if all(abs(m - x) > 1e-12 for x in mus)]
-    if progress is not None:
-        progress(runner.done, runner.done)
+    refined = np.linspace(lo, hi, grid + 1)[1:-1]
+    new = [m for m in refined if all(abs(m - x) > 1e-12 for x in mus)]
+    runner.advance(len(refined) - len(new))  # points measured already: counted, not run
+    cands += first + [measured("matched", m) for m in new]
+    if progress is not None and runner.done < runner.total:
+        progress(runner.total, runner.total)
     seconds = time.perf_counter() - t0
     notes += [c["note"] for c in cands if "note" in c]
     larger_s = None

@@ -44,6 +44,7 @@ from eavesguard.design.mu.design import design_mu
 from eavesguard.design.mu.whole_decoys import decoy_range
 from eavesguard.design.settings import MU_UPPER_MARGIN
 from eavesguard.design.threshold.design import false_alarm_curve, threshold_design
+from eavesguard.design.transient.cost import TransientProgress
 from eavesguard.models.base.choices import Noise, ThresholdMethod
 from eavesguard.models.base.errors import InfeasibleDesignError, SpecError
 from eavesguard.models.base.validation import present
@@ -75,6 +76,9 @@ H_POINTS_PER_DECADE = 4
 H_REFINE_STEPS = 8
 #: Points of each bracket of the inner search in ``mu``.
 MU_POINTS = 129
+#: Thresholds of the scan, then of the golden-section refinement (one grid pass each).
+SCANNED = H_DECADES * H_POINTS_PER_DECADE + 1
+SEARCHED = SCANNED + 2 + H_REFINE_STEPS
 #: Most whole decoy counts evaluated per threshold by a decoy design.
 MAX_TRANSIENT_DECOYS = 4096
 #: Width at which the inner brackets in ``mu`` stop.
@@ -174,8 +178,9 @@ class _Problem:
     """Exact window metrics of one spec as functions of ``(mu, h)``."""
 
     def __init__(self, ss: SteadyState, channel: ChannelSpec, detector: DetectorSpec,
-                 window: int, grid: int):
+                 window: int, grid: int, bar: TransientProgress | None = None):
         self.ss, self.detector, self.window, self.grid = ss, detector, window, grid
+        self.bar = bar
         self.gamma, self.gamma_bar = channel.gamma, channel.gamma_bar
         self.gamma_e = channel.gamma_e
         self.steps = detector.attack_time + window
@@ -184,6 +189,9 @@ class _Problem:
     def metrics(self, h: float) -> WindowMetrics:
         """``mu -> window metrics`` at threshold ``h`` (one grid pass)."""
         self.evaluations += 1
+        if self.bar is not None:  # the pass before this one is done
+            self.bar.advance(10 if self.evaluations > 1 else 0, "scan of h" if
+                             self.evaluations <= SCANNED else "refining h")
         stream = alarm_stream(self.ss, gamma=self.gamma, gamma_bar=self.gamma_bar,
                               kappa=self.detector.kappa, h=h,
                               attack_time=self.detector.attack_time, steps=self.steps,
@@ -323,7 +331,9 @@ def _h_binding(h: float, h_max: float) -> tuple[str, tuple[str, ...]]:
 
 def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec, *,
                      detector: DetectorSpec | None, noise: object = "paper",
-                     grid: int = TRANSIENT_GRID) -> TransientDesign:
+                     grid: int = TRANSIENT_GRID,
+                     progress: Callable[[int, int, str], None] | None = None
+                     ) -> TransientDesign:
     """Design ``(mu, h)`` jointly for the window through the attack (module docstring).
 
     Parameters
@@ -340,6 +350,10 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
         Noise covariance choice.
     grid : int, optional
         Log-odds grid cells of the exact metrics.
+    progress : callable, optional
+        ``progress(done, total, part)``, ``total`` known from the first call: the
+        threshold, each grid pass of the search and the final expectations weighted
+        by their cost (:class:`~eavesguard.design.transient.cost.TransientProgress`).
 
     Returns
     -------
@@ -357,13 +371,18 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
     window = check_window(design.window, detector.attack_time, detector.horizon)
     check_transient_size(detector.horizon, plant.A.shape[0], grid)  # before the threshold
     t0 = time.perf_counter()
+    bar = TransientProgress(progress, evaluations=SEARCHED, n=plant.A.shape[0],
+                            steps=detector.attack_time + window, grid=grid,
+                            paths=detector.paths, attack_time=detector.attack_time)
+    bar.start()
     steady = design_mu(plant, channel, design, noise=noise)
     lo, hi = steady.feasible[0], min(steady.feasible[1], 1.0 - MU_UPPER_MARGIN)
     threshold = threshold_design(detector, gamma=channel.gamma, gamma_bar=channel.gamma_bar,
                                  pfa=detector.pfa, method=ThresholdMethod.SAMPLED)
     t1 = time.perf_counter()
     ss = steady_state(plant, noise)
-    problem = _Problem(ss, channel, detector, window, grid)
+    bar.advance(bar.threshold, "scan of h")
+    problem = _Problem(ss, channel, detector, window, grid, bar)
     budget = design.legit_budget * ss.trace_P_open_loop
     shares = None
     if ss.noise == Noise.DECOY:  # whole decoy counts only: mu = K / (K + 1)
@@ -382,12 +401,14 @@ def design_transient(plant: PlantSpec, channel: ChannelSpec, design: DesignSpec,
     h_binding, notes = _h_binding(h, threshold.h)
     decoys = None if shares is None else int(round(mu / (1.0 - mu)))
     t2 = time.perf_counter()
+    bar.advance(bar.total - bar.expectations - bar.done, "final expectations")
     joint, separate = problem.expectation(mu, h), problem.expectation(steady.mu, threshold.h)
     curve = false_alarm_curve(np.array([h]), gamma=channel.gamma, gamma_bar=channel.gamma_bar,
                               kappa=detector.kappa, attack_time=detector.attack_time,
                               paths=detector.paths, seed=detector.seed,
                               confidence=detector.confidence)
     t3 = time.perf_counter()
+    bar.finish()
     return TransientDesign(
         mu=mu, h=h, transient=joint, separate=separate, binding=binding, h_binding=h_binding,
         feasible_mu=(lo, hi), h_max=threshold.h,

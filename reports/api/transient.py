@@ -193,7 +193,8 @@ def write_transient_folder(out: str | Path, result: TransientResult) -> list[str
 
 def design_transient(spec: Spec, *, legit_budget: float | None = None,
                      eaves_margin: float | None = None,
-                     window: int | None = None) -> TransientDesignResult:
+                     window: int | None = None,
+                     progress: bool = False) -> TransientDesignResult:
     """Design ``(mu, h)`` jointly for the window through the attack (docs/theory.md §9.6).
 
     Parameters
@@ -202,6 +203,9 @@ def design_transient(spec: Spec, *, legit_budget: float | None = None,
         One plant, point channels, a ``[detector]`` with the target ``pfa``.
     legit_budget, eaves_margin, window : optional
         Override the ``[design]`` section.
+    progress : bool
+        A progress bar on standard error naming the part at work (threshold, scan and
+        refinement of ``h``, final expectations), weighted by their expected cost.
 
     Returns
     -------
@@ -214,6 +218,9 @@ def design_transient(spec: Spec, *, legit_budget: float | None = None,
                                    ("eaves_margin", eaves_margin), ("window", window))
                  if v is not None}
     settings = DesignSpec(**{**dataclasses.asdict(spec.design), **overrides})
-    d = design_joint(spec.plant, spec.channel, settings, detector=spec.detector,
-                     noise=spec.encoding.noise)
+    from eavesguard.reports.progress import progress_bar
+
+    with progress_bar("eavesguard design --transient", enabled=progress, counts=False) as bar:
+        d = design_joint(spec.plant, spec.channel, settings, detector=spec.detector,
+                         noise=spec.encoding.noise, progress=bar)
     return TransientDesignResult(design=d, source=spec.source)

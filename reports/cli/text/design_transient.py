@@ -46,8 +46,10 @@ def run_transient(spec, args: argparse.Namespace) -> int:
         if getattr(args, flag) is not None:
             raise fail(f"--transient maximises the window average of E tr P^e - E tr P; "
                        f"--{flag} does not apply")
+    from eavesguard.reports.progress import wants_progress
+
     result = design_transient(spec, legit_budget=args.legit_budget,
-                              eaves_margin=args.eaves_margin)
+                              eaves_margin=args.eaves_margin, progress=wants_progress(args))
     if args.json:
         print_json(result.to_dict())
         return 0
