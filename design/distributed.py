@@ -86,19 +86,23 @@ def check_cluster_args(*, workers: int | None = None, scheduler: str | None = No
 
 @contextmanager
 def _sigint_blocked() -> Iterator[None]:
-    """Block SIGINT in the calling (main) thread while a local cluster starts.
+    """Start a local cluster's processes with SIGINT blocked, so they never see a Ctrl-C.
 
     A Ctrl-C at a terminal goes to the whole process group: Dask's worker
-    processes and nannies printed tracebacks (``Process Dask Worker process
-    (from Nanny)``, ``AssertionError: Status.init``) after the command's own
-    line.  The signal mask is inherited by the threads started meanwhile (the
-    cluster's event loop) and by the processes they spawn (fork and exec keep
-    it), so the workers never receive SIGINT; the command closes them.  A
-    Ctrl-C during the start is held and delivered when the mask is restored,
-    so it still interrupts the command.  Their logs are silenced below
-    CRITICAL: workers closed under a running heartbeat log ``Failed to
-    communicate with scheduler`` errors (a task's own error still reaches the
-    command as the task's exception).
+    processes printed tracebacks (``Process Dask Worker process (from Nanny)``,
+    ``AssertionError: Status.init``, or a ``KeyboardInterrupt`` inside their
+    imports) after the command's own line.  Blocking SIGINT in the calling
+    thread is not enough: the processes are spawned from the cluster's event-loop
+    threads, whose signal mask is their own (measured: SIGINT unblocked there), so
+    each spawn (:class:`multiprocessing.popen_spawn_posix.Popen`) blocks it in the
+    thread that forks, for the fork only.  The child keeps the mask through
+    ``exec``; a Ctrl-C stays pending in it until the preload
+    :mod:`eavesguard.design.worker_signals` ignores SIGINT, which discards it.  In
+    the main thread a Ctrl-C during the start is held and delivered when the mask
+    is restored, so it still interrupts the command (which closes the cluster).
+    The cluster's logs are silenced below CRITICAL: workers closed under a running
+    heartbeat log ``Failed to communicate with scheduler`` errors (a task's own
+    error still reaches the command as the task's exception).
     """
     import signal
     import threading
@@ -107,10 +111,23 @@ def _sigint_blocked() -> Iterator[None]:
     if block is None or threading.current_thread() is not threading.main_thread():
         yield
         return
+    from multiprocessing import popen_spawn_posix
+
+    launch = popen_spawn_posix.Popen._launch
+
+    def blocked_launch(self: Any, process_obj: Any) -> Any:
+        old = block(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            return launch(self, process_obj)
+        finally:
+            block(signal.SIG_SETMASK, old)
+
     old = block(signal.SIG_BLOCK, {signal.SIGINT})
+    popen_spawn_posix.Popen._launch = blocked_launch  # type: ignore[method-assign]
     try:
         yield
     finally:
+        popen_spawn_posix.Popen._launch = launch  # type: ignore[method-assign]
         block(signal.SIG_SETMASK, old)
 
 

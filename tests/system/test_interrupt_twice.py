@@ -124,3 +124,53 @@ def test_sigint_ignored_at_the_start_stays_ignored(tmp_path):
                              ignore=True, cwd=tmp_path)
     assert code == 0, text
     assert LINE not in text
+
+
+def _spawned_workers(pid: int) -> int:
+    """How many of ``pid``'s descendants are multiprocessing spawns (Dask's nannies' workers)."""
+    count, todo = 0, [pid]
+    while todo:
+        parent = todo.pop()
+        for d in Path("/proc").iterdir():
+            if not d.name.isdigit():
+                continue
+            try:
+                ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+                cmd = (d / "cmdline").read_bytes()
+            except (OSError, ValueError, IndexError):
+                continue
+            if ppid == parent:
+                todo.append(int(d.name))
+                count += b"spawn_main" in cmd
+    return count
+
+
+@pytest.mark.parametrize("after_spawn", [None, 0.0, 0.2, 0.5, 1.0, 2.0])
+@pytest.mark.parametrize("argv", [
+    ("attack", "--workers", "2", "--paths", "400000", "--steps", "1000", "--burn-in", "10",
+     "--noise", "paper", "--eavesdroppers", "naive"),
+    ("study", "--workers", "2", "--gamma-bar", "0.3:0.9:600", "--gamma-e", "0.1:0.9:600"),
+], ids=["attack", "study"])
+def test_ctrl_c_to_the_group_during_worker_start_up_is_one_line(argv, after_spawn):
+    """A terminal's Ctrl-C while Dask's worker processes start (issue 24): at 1 s (the
+    imports, before any worker), or ``after_spawn`` s after the first worker process
+    appears (Python's start-up and imports in the workers, before their preload ignores
+    SIGINT; about 2 s there under load).  Only the command's line, and status 130."""
+    proc = subprocess.Popen([str(EXE), *argv], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        start = time.monotonic()
+        if after_spawn is None:
+            time.sleep(1.0)
+        else:
+            while _spawned_workers(proc.pid) == 0 and time.monotonic() - start < 60:
+                time.sleep(0.005)
+            time.sleep(after_spawn)
+        assert proc.poll() is None, "the command ended before the signal"
+        os.killpg(proc.pid, signal.SIGINT)
+        err = proc.communicate(timeout=120)[1].decode(errors="replace")
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert (proc.returncode, err) == (130, LINE + "\n")
