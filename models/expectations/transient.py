@@ -237,6 +237,24 @@ def alarm_stream(ss: SteadyState, *, gamma: float, gamma_bar: float, kappa: floa
                        kappa=params.kappa, gamma=params.gamma, gamma_bar=params.gamma_bar)
 
 
+#: Rows per product in :func:`_rows_matmul`: below the size at which OpenBLAS splits a
+#: product over threads (``m n k`` of 2^18 for ``n^2 = 16``).
+BLAS_ROWS = 512
+
+
+def _rows_matmul(X: np.ndarray, M: np.ndarray, out: np.ndarray) -> None:
+    """``out = X @ M`` in blocks of :data:`BLAS_ROWS` rows, each on one BLAS thread.
+
+    The grid pass multiplies a tall ``(N, n^2)`` array by a small ``(n^2, n^2)`` one at
+    every step.  At ``N = 2048`` and ``n = 4`` OpenBLAS runs each product on every core,
+    and on a loaded 2-core machine its threads wait for each other: a pass took 9.7 s,
+    against 0.26 s on one thread (``benchmarks/report.md``).  Blocks of rows stay under
+    its threading threshold and give the same numbers (each row's product is the same).
+    """
+    for lo in range(0, X.shape[0], BLAS_ROWS):
+        np.matmul(X[lo:lo + BLAS_ROWS], M, out=out[lo:lo + BLAS_ROWS])
+
+
 def _propagate(g: LogOddsGrid | PairGrid, v: np.ndarray, X: np.ndarray, A: np.ndarray,
                Q: np.ndarray, Ps: np.ndarray, q: np.ndarray, pmf: np.ndarray, surv: np.ndarray,
                alarm_mom: np.ndarray, surv_mom: np.ndarray) -> None:
@@ -249,7 +267,7 @@ def _propagate(g: LogOddsGrid | PairGrid, v: np.ndarray, X: np.ndarray, A: np.nd
     for k in range(2, q.size):
         m1 = S1 @ v  # mass after an arrival (row 0: absorbed)
         block[:, 0] = v
-        np.matmul(X, AA, out=block[:, 1:])
+        _rows_matmul(X, AA, block[:, 1:])
         block[:, 1:] += v[:, None] * Qv  # no estimate: A P A' + Q, per cell
         lost = S0 @ block  # after a loss: mass and moments
         # an arrival before the alarm is an estimate: P_k = P^s_k (eq:estlegitimate)
