@@ -22,7 +22,7 @@ __all__ = ["TransientProgress", "THRESHOLD_PASSES", "EXPECTATION_PASSES"]
 THRESHOLD_PASSES = 1.6
 #: One final expectation with its grid error estimate, in grid passes.
 EXPECTATION_PASSES = 4.5
-_PAPER_SAMPLED, _PAPER_PASS = 20_000 * 700, 1_000 * 2_048 * 20
+_PAPER_SAMPLED, _PAPER_PASS = 20_000 * 700, 1_000 * 2_048 * 8
 
 
 class TransientProgress:
@@ -36,14 +36,16 @@ class TransientProgress:
         Grid passes of the search (scan and refinement).
     n, steps, grid : int
         Plant size, steps of a pass and grid cells: the cost of a pass is
-        ``steps x grid x n^2 (n^2 + 1)`` (the moments moved through the grid).
+        ``steps x grid x (n^2 + 4)`` (the moments moved through the grid and the
+        overhead of a step, fitted on the 2- and 4-state plants of
+        ``benchmarks/report.md``).
     paths, attack_time : int
         The sampled threshold design's size (its cost: ``paths x attack_time``).
     """
 
     def __init__(self, progress: Callable[[int, int, str], None] | None, *, evaluations: int,
                  n: int, steps: int, grid: int, paths: int, attack_time: int) -> None:
-        pass_cost = steps * grid * n * n * (n * n + 1) / _PAPER_PASS
+        pass_cost = steps * grid * (n * n + 4) / _PAPER_PASS
         sampled = THRESHOLD_PASSES * paths * attack_time / _PAPER_SAMPLED / pass_cost
         self.threshold = max(1, round(10 * sampled))
         self.expectations = max(1, round(10 * 2 * EXPECTATION_PASSES)) + self.threshold

@@ -20,10 +20,11 @@ SECTION_SECONDS = {"spec": 0.01, "steady_state": 0.01, "design": 0.6, "curves": 
                    "relative": 0.15, "jammer": 0.05, "limits": 0.01, "reproducibility": 0.01}
 #: Seconds per unit of work of the sections that scale (fitted on the two plants of
 #: ``benchmarks/report.md``): sampled path-steps of the detector, closed-loop path-steps of a
-#: 2-state plant, transient cell-moment products (steps x grid x n^2 (n^2 + 1)), attack
-#: path-steps of a 2-state plant, and the fixed part of the transient (its figures).
+#: 2-state plant, transient cell-steps (steps x grid x (n^2 + 4): the moments moved per cell,
+#: the mass and a step's overhead), attack path-steps of a 2-state plant, and the fixed part
+#: of the transient (its figures).
 DETECTION_RATE, CLOSED_LOOP_RATE = 8.6e-8, 1.6e-7
-TRANSIENT_RATE, TRANSIENT_FIXED, ATTACK_RATE = 2.0e-7, 3.0, 5.9e-6
+TRANSIENT_RATE, TRANSIENT_FIXED, ATTACK_RATE = 5.1e-7, 3.0, 5.9e-6
 
 __all__ = ["run_sections", "section_weight", "bursty_weight", "unstable_weight",
            "SECTION_SECONDS"]
@@ -100,7 +101,7 @@ def _transient(spec: Any, options: Any) -> float:
         return 0.0
     n2 = _plant_size(spec) ** 2
     steps = det.attack_time + spec.design.window
-    return TRANSIENT_FIXED + TRANSIENT_RATE * steps * options.transient_grid * n2 * (n2 + 1)
+    return TRANSIENT_FIXED + TRANSIENT_RATE * steps * options.transient_grid * (n2 + 4)
 
 
 def _attack(spec: Any, options: Any) -> float:

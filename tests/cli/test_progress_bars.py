@@ -60,10 +60,10 @@ def test_section_weights_follow_the_work():
     large = ReportOptions(paths=20_000, threshold_paths=20_000)
     for name in ("closed_loop", "attack", "detection"):  # Monte Carlo: grows with the paths
         assert section_weight(name, paper, large) > 5 * section_weight(name, paper, small)
-    # the transient's grid passes move n^2 (n^2 + 1) moments: 272 / 20 from n = 2 to 4
+    # the transient's grid passes cost steps x grid x (n^2 + 4): 20 / 8 from n = 2 to 4
     ratio = section_weight("transient", two_mass, small) / section_weight("transient", paper,
                                                                           small)
-    assert 8.0 < ratio < 14.0
+    assert 1.8 < ratio < 2.6  # (3 s of figures + the passes) / (3 s + the passes)
     multi = eg.Spec.from_toml("examples/multiplant.toml")  # sections omitted: weight 1
     assert section_weight("attack", multi, small) == section_weight("transient", multi,
                                                                     small) == 1
