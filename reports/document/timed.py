@@ -23,8 +23,8 @@ SECTION_SECONDS = {"spec": 0.01, "steady_state": 0.01, "design": 0.6, "curves": 
 #: 2-state plant, transient cell-steps (steps x grid x (n^2 + 4): the moments moved per cell,
 #: the mass and a step's overhead), attack path-steps of a 2-state plant, and the fixed part
 #: of the transient (its figures).
-DETECTION_RATE, CLOSED_LOOP_RATE = 8.6e-8, 1.6e-7
-TRANSIENT_RATE, TRANSIENT_FIXED, ATTACK_RATE = 5.1e-7, 3.0, 5.9e-6
+DETECTION_RATE, CLOSED_LOOP_RATE, CLOSED_LOOP_FIXED = 8.6e-8, 1.6e-7, 1.0
+TRANSIENT_RATE, TRANSIENT_FIXED, ATTACK_RATE = 5.1e-7, 3.0, 7.9e-6
 
 __all__ = ["run_sections", "section_weight", "bursty_weight", "unstable_weight",
            "SECTION_SECONDS"]
@@ -92,7 +92,7 @@ def _closed_loop(spec: Any, options: Any) -> float:
     attack = spec.detector.attack_time if spec.detector is not None else 0
     n = _plant_size(spec)
     steps = options.paths * (attack + options.after_attack + 600) + 200 * (attack + 300)
-    return CLOSED_LOOP_RATE * steps * (n * n + 4) / 8.0
+    return CLOSED_LOOP_FIXED + CLOSED_LOOP_RATE * steps * (n * n + 4) / 8.0
 
 
 def _transient(spec: Any, options: Any) -> float:
@@ -110,7 +110,7 @@ def _attack(spec: Any, options: Any) -> float:
     n = _plant_size(spec)
     # the table (3 encodings x 160 steps) and the 12 runs against mu (100 steps, <= 1000 paths)
     work = options.paths * 160 * 3 + min(options.paths, 1000) * 100 * 12
-    return ATTACK_RATE * work * (n * n + 8) / 12.0
+    return ATTACK_RATE * work * (n * n + 2) / 6.0  # the decoy filter grows faster than n^2
 
 
 _SCALING = {"detection": _detection, "closed_loop": _closed_loop, "transient": _transient,
