@@ -66,6 +66,8 @@ def main() -> None:
     """Run the benchmark and print Markdown tables."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="200 paths instead of 2,000")
+    ap.add_argument("--plant", choices=("both", "paper", "two_mass"), default="both",
+                    help="one plant only (each run stays within a few minutes under load)")
     args = ap.parse_args()
     import eavesguard as eg
 
@@ -73,13 +75,16 @@ def main() -> None:
     specs = {"built-in example": eg.Spec.from_toml(),
              "two_mass.toml": eg.Spec.from_toml("examples/two_mass.toml")}
     _report(specs["built-in example"], 10)  # compile and cache the kernels first
+    if args.plant != "both":
+        keep = "built-in example" if args.plant == "paper" else "two_mass.toml"
+        specs = {keep: specs[keep]}
     load0 = os.getloadavg()[0]
     runs = {}
     for label, spec in specs.items():
         r = _report(spec, paths)
         runs[label] = (r, _weights(spec, paths))
-    slow = _pass_times(specs["two_mass.toml"], 10**9)
-    fast = _pass_times(specs["two_mass.toml"], 512)
+    two_mass = eg.Spec.from_toml("examples/two_mass.toml")
+    slow, fast = _pass_times(two_mass, 10**9), _pass_times(two_mass, 512)
     load1 = os.getloadavg()[0]
     print(f"    machine: {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}; load average {load0:.1f} -> {load1:.1f}; "

@@ -24,7 +24,7 @@ SECTION_SECONDS = {"spec": 0.01, "steady_state": 0.01, "design": 0.6, "curves": 
 #: the mass and a step's overhead), attack path-steps of a 2-state plant, and the fixed part
 #: of the transient (its figures).
 DETECTION_RATE, CLOSED_LOOP_RATE, CLOSED_LOOP_FIXED = 8.6e-8, 1.6e-7, 1.0
-TRANSIENT_RATE, TRANSIENT_FIXED, ATTACK_RATE = 5.1e-7, 3.0, 7.9e-6
+TRANSIENT_RATE, TRANSIENT_FIXED, ATTACK_RATE = 5.1e-7, 3.0, 5.9e-6
 
 __all__ = ["run_sections", "section_weight", "bursty_weight", "unstable_weight",
            "SECTION_SECONDS"]
