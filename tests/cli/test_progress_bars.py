@@ -135,3 +135,24 @@ def test_mmse_design_progress_counts_skipped_candidates_and_pilots(paper_ss):
     total, calls = rec.check()
     # every candidate of the two grids in mu, and the pilots, counted from the first call
     assert total >= 2 * 3 - 1 + PILOT_CANDIDATES["matched"] and len(calls) >= 2 * 3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("example, builder, names", [
+    ("examples/unstable.toml", "eavesguard.reports.document.sections.unstable:"
+     "build_unstable_report", ["spec", "analysis", "design", "attack"]),
+    ("examples/bursty.toml", "eavesguard.reports.document.sections.bursty:build_bursty_report",
+     ["channels", "steady_state", "design", "detection", "closed_loop", "bursts"]),
+])
+def test_the_unstable_and_bursty_reports_name_their_sections(tmp_path, example, builder,
+                                                             names):
+    import importlib
+
+    module, name = builder.split(":")
+    build = getattr(importlib.import_module(module), name)
+    rec = Recorder()
+    r = build(eg.Spec.from_toml(example), tmp_path / "r",
+              ReportOptions(paths=20, threshold_paths=400), progress=rec)
+    total, calls = rec.check()  # before: one progress(1, 1) at the very end
+    assert [c[2] for c in calls] == [*names, None]
+    assert list(r.timings) == names
