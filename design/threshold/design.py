@@ -366,6 +366,8 @@ def _sampled_design(detector: DetectorSpec, params: DetectorParameters, pfa: flo
     post_steps = detector.horizon - detector.attack_time       # k = attack_time .. horizon-1
     tau = continue_after_change(params, sample.final_log_odds[~fa], c, steps=post_steps,
                                  rng=np.random.default_rng(post_seed), tick=tick)
+    if progress is not None:  # the recursion stops once every path has alarmed: the bar ends
+        progress(detector.horizon - 1, detector.horizon - 1)
     delays = tau[tau >= 0]
     t2 = time.perf_counter()
     stats = delay_from_samples(delays, int((tau < 0).sum()), count, paths)

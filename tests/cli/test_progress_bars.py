@@ -156,3 +156,28 @@ def test_the_unstable_and_bursty_reports_name_their_sections(tmp_path, example, 
     total, calls = rec.check()  # before: one progress(1, 1) at the very end
     assert [c[2] for c in calls] == [*names, None]
     assert list(r.timings) == names
+
+
+def test_threshold_and_study_already_count_equal_units_to_a_known_total(paper_plant):
+    """The two commands that nearly did it before: steps of the sampled recursion, row
+    batches of equal size (each the same cost), the total the same from the first call.
+    The threshold's bar stopped at 816 of 1,999 (41 %) when every path had alarmed before
+    the horizon; it now ends at 100 %."""
+    import numpy as np
+
+    from eavesguard.design.studies.channel_grid import run_study
+    from eavesguard.design.threshold.design import threshold_design
+
+    det = eg.Spec.from_toml().detector
+    rec = Recorder()
+    threshold_design(det, gamma=0.2, gamma_bar=0.5, h=3e-3, method="sampled", paths=50,
+                     seed=1, progress=rec)
+    rec.calls.insert(0, (0, rec.calls[0][1], None))  # its bar opens at the first step
+    total, calls = rec.check()
+    assert total == det.horizon - 1 and calls[-1][0] == total
+    rec = Recorder()
+    run_study(paper_plant, gamma_bar=np.linspace(0.3, 0.9, 9), gamma_e=np.linspace(0.1, 0.5, 3),
+              gamma=0.2, progress=rec)
+    rec.calls.insert(0, (0, rec.calls[0][1], None))
+    total, calls = rec.check()
+    assert [c[0] for c in calls] == list(range(total + 1))
