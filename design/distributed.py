@@ -113,7 +113,8 @@ def _sigint_blocked() -> Iterator[None]:
         return
     from multiprocessing import popen_spawn_posix
 
-    launch = popen_spawn_posix.Popen._launch
+    spawner = popen_spawn_posix.Popen
+    launch = getattr(spawner, "_launch")  # noqa: B009 - a private method, typed as such
 
     def blocked_launch(self: Any, process_obj: Any) -> Any:
         old = block(signal.SIG_BLOCK, {signal.SIGINT})
@@ -123,11 +124,11 @@ def _sigint_blocked() -> Iterator[None]:
             block(signal.SIG_SETMASK, old)
 
     old = block(signal.SIG_BLOCK, {signal.SIGINT})
-    popen_spawn_posix.Popen._launch = blocked_launch  # type: ignore[method-assign]
+    setattr(spawner, "_launch", blocked_launch)  # noqa: B010
     try:
         yield
     finally:
-        popen_spawn_posix.Popen._launch = launch  # type: ignore[method-assign]
+        setattr(spawner, "_launch", launch)  # noqa: B010
         block(signal.SIG_SETMASK, old)
 
 
