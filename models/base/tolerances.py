@@ -20,10 +20,9 @@ STABILITY_MARGIN = 1e-9
 #: Lyapunov or Riccati solve.
 RESIDUAL_RTOL = 1e-9
 
-#: Estimated relative error ``|L(T, R)| / |V|`` of a refined Lyapunov solution
-#: (``R`` its residual in extended precision: the correction one more step of
-#: refinement would make) above which it is returned with an
-#: ``InaccurateSolutionWarning``.
+#: Proven bound on the relative error of ``tr V`` of a refined Lyapunov solution
+#: (models.linalg.lyapunov: residual in double-double, positivity of the Stein
+#: operator) above which it is returned with an ``InaccurateSolutionWarning``.
 LYAPUNOV_WARN_RTOL = 1e-8
 
 #: Condition number of the eigenvector matrix above which the eigen-based

@@ -24,6 +24,7 @@ from eavesguard.models.base.tolerances import (
 )
 from eavesguard.models.base.validation import spectral_radius
 from eavesguard.models.linalg.chebyshev import chebyshev_interpolate
+from eavesguard.models.linalg.doubled import EPS, dd_add, stein_residual
 
 __all__ = ["lyapunov_solution", "lyapunov_residual", "ScaledLyapunovTraces"]
 
@@ -65,7 +66,7 @@ def _schur(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 #: Steps of iterative refinement after the Schur solve (each kept only if it helps).
-_REFINE_STEPS = 3
+_REFINE_STEPS = 6
 
 
 def _backward_error(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> tuple[float, np.ndarray]:
@@ -76,29 +77,90 @@ def _backward_error(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> tuple[float,
     return float(np.linalg.norm(R) / max(float(scale), TINY)), 0.5 * (R + R.T)
 
 
-def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Schur solve, then refinement ``V += L(T, R)`` with ``R`` in extended precision.
+def _loewner_factor(U: np.ndarray, R: np.ndarray, rho: float) -> float:
+    """``r`` with ``-r U <= R_exact <= r U`` (``|R_exact - R|_2 <= rho``); inf: U singular.
 
-    Returns the solution, its backward error (:func:`_backward_error`) and an
-    estimate of its relative error, ``|L(T, R)| / |V|`` (the correction a
-    further step would make, the usual estimate of iterative refinement).  A
-    refinement step is kept
-    only when it halves the backward error, so it never makes a solution
-    worse, and refinement stops at the extended-precision floor.
+    ``R <= |R|_2 I <= (|R|_2 / lambda_min(U)) U``; ``lambda_min(U)`` is lowered by
+    ``eigvalsh``'s backward error ``n eps |U|_2`` first.
+    """
+    w = np.linalg.eigvalsh(0.5 * (U + U.T))
+    low = float(w[0]) - U.shape[0] * 2 * EPS * float(np.max(np.abs(w)))
+    if not low > 0 or not np.all(np.isfinite(R)):
+        return np.inf
+    return (float(np.linalg.norm(R, 2)) + rho) / low
+
+
+def _solve_dd(T: np.ndarray, U: np.ndarray, schur: tuple
+              ) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray, float]:
+    """Schur solve refined in double-double: ``(V, R, rho)``, ``|R_exact - R|_2 <= rho``.
+
+    The solution is kept as a double-double ``V`` (:mod:`models.linalg.doubled`),
+    its residual ``R = U + T V T' - V`` formed to about ``eps^2`` and the
+    correction ``L(T, R)`` solved in double, kept while the residual shrinks.
+    """
+    hi = _stein_schur(T, U, schur)
+    V = (hi, np.zeros_like(hi))
+    R, rho = stein_residual(T, U, V)
+    for _ in range(_REFINE_STEPS):
+        if not np.all(np.isfinite(R)) or float(np.linalg.norm(R)) <= rho:
+            break
+        nxt = dd_add(V, (_stein_schur(T, R, schur), np.zeros_like(hi)))
+        nR, nrho = stein_residual(T, U, nxt)
+        if not float(np.linalg.norm(nR)) < float(np.linalg.norm(R)):
+            break
+        V, R, rho = nxt, nR, nrho
+    return V, R, rho
+
+
+def _loewner_bound(U: np.ndarray, R: np.ndarray, rho: float) -> float:
+    """Relative bound ``r / (1 - r)`` from ``-r U <= R_exact <= r U`` (``inf`` if none).
+
+    ``E = V_true - V = L(T, R_exact)`` and ``L(T, .)`` is a positive map, so
+    ``-r V_true <= E <= r V_true``: every ``tr(W V)`` (``W >= 0``) and the 2-norm
+    are off by at most ``r / (1 - r)`` relative.
+    """
+    r = _loewner_factor(U, R, rho)
+    return r / (1.0 - r) if r < 1.0 else np.inf
+
+
+def _adjoint_bound(T: np.ndarray, R: np.ndarray, rho: float, tr: float, schur_t: tuple) -> float:
+    """Relative bound on ``tr V`` from ``tr E = <L(T', I), R_exact>`` (exact identity).
+
+    With ``G = L(T', I)`` computed and bounded by :func:`_loewner_bound`
+    (``|G_true - G| <= b G_true``): ``|tr E| <= |<G, R>| + (b |R|_2 + rho) tr G_true``
+    and ``tr G_true <= tr G / (1 - b)``; tight where ``R`` is small and of either sign.
+    """
+    n = T.shape[0]
+    eye = np.eye(n)
+    Gv, GR, grho = _solve_dd(T.T, eye, schur_t)
+    b = _loewner_bound(eye, GR, grho) + 2 * n * EPS
+    if not b < 1.0:
+        return np.inf
+    tg = float(np.trace(Gv[0])) / (1.0 - b)
+    e = abs(float(np.sum(Gv[0] * R))) + (b * float(np.linalg.norm(R, 2)) + rho) * tg
+    return e / (tr - e) if tr > e else np.inf
+
+
+def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float]:
+    """Schur solve, refinement in double-double, and a bound on the relative error of ``tr V``.
+
+    The bound is rigorous up to the rounding of a few norms and eigenvalues: the
+    smaller of :func:`_loewner_bound` (through ``U``, or through ``I`` and
+    ``tr L(T, I)`` when ``U`` is singular) and :func:`_adjoint_bound`, plus
+    ``2 n eps`` for rounding ``V`` to double.  ``inf`` when neither bounds.
     """
     schur = _schur(T)
-    V = _stein_schur(T, U, schur)
-    err, R = _backward_error(T, U, V)
-    for _ in range(_REFINE_STEPS):
-        if err <= 1e-18:
-            break
-        nxt = (V.astype(np.longdouble) + _stein_schur(T, R, schur)).astype(float)
-        nerr, nR = _backward_error(T, U, nxt)
-        if not nerr < 0.5 * err:
-            break
-        V, err, R = 0.5 * (nxt + nxt.T), nerr, nR
-    nxt = _stein_schur(T, R, schur)  # the next correction estimates the remaining error
-    return V, err, float(np.linalg.norm(nxt) / max(float(np.linalg.norm(V)), TINY))
+    V, R, rho = _solve_dd(T, U, schur)
+    n, tr = T.shape[0], float(np.trace(V[0]))
+    bound = _loewner_bound(U, R, rho)
+    if not np.isfinite(bound):  # singular U: R_exact <= (|R|_2 + rho) I
+        Gv, GR, grho = _solve_dd(T, np.eye(n), schur)
+        b = _loewner_bound(np.eye(n), GR, grho)
+        s = (float(np.linalg.norm(R, 2)) + rho) * float(np.trace(Gv[0])) * (1.0 + b)
+        bound = s / (tr - s) if tr > s and b < 1.0 else np.inf
+    if not bound <= LYAPUNOV_WARN_RTOL and np.all(np.isfinite(R)):
+        bound = min(bound, _adjoint_bound(T, R, rho, tr, _schur(T.T)))
+    return V[0], float(bound + 2 * n * EPS) if np.isfinite(bound) else np.inf
 
 
 def _cause(T: np.ndarray, U: np.ndarray, V: np.ndarray, rho: float, name: str) -> str:
@@ -124,7 +186,7 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
     The existence condition ``rho(T) < 1`` is checked before the solve and the
     relative residual after it (python-control's ``dlyap`` does neither).  The
     solve is a complex Schur (Bartels-Stewart/Kitagawa) solve followed by
-    iterative refinement with the residual in extended precision, which keeps
+    iterative refinement with the residual in double-double, which keeps
     its accuracy for ill-conditioned eigenvectors where the Kronecker solve
     loses many digits (docs/numerics.md).
 
@@ -152,9 +214,10 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
     Warns
     -----
     InaccurateSolutionWarning
-        If the error estimate ``|L(T, R)| / |V|`` of the refined solution stays
-        above ``LYAPUNOV_WARN_RTOL`` (the achieved relative residual and the
-        estimate are in the message).
+        If the proven bound on the relative error of ``tr V`` (:func:`_refined`:
+        from the residual in double-double, the positivity of ``L(T, .)`` and the
+        adjoint identity ``tr L(T, R) = <L(T', I), R>``) is above
+        ``LYAPUNOV_WARN_RTOL``; the bound is in the message (a bound, not a guess).
     """
     rho = spectral_radius(T)
     if not rho < 1.0 - STABILITY_MARGIN:
@@ -162,15 +225,17 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
                         f"got rho = {rho:.6g}")
     T = np.asarray(T, dtype=float)
     U = np.asarray(U, dtype=float)
-    V, err, estimate = _refined(T, U)
+    V, bound = _refined(T, U)
     res = lyapunov_residual(T, U, V)
     if not res <= RESIDUAL_RTOL:
         raise SolverFailure(f"Lyapunov solve for L({name}, U) has relative residual {res:.3g} "
                             f"> {RESIDUAL_RTOL:g}; {_cause(T, U, V, rho, name)}")
-    if estimate > LYAPUNOV_WARN_RTOL:
-        warnings.warn(f"Lyapunov solve for L({name}, U): relative residual {res:.3g} after "
-                      f"iterative refinement, but {name} is so ill-conditioned that the relative "
-                      f"error is about {estimate:.3g} (above {LYAPUNOV_WARN_RTOL:g})",
+    if not bound <= LYAPUNOV_WARN_RTOL:
+        txt = f"{bound:.3g}" if np.isfinite(bound) else "inf (no digit is proven)"
+        warnings.warn(f"Lyapunov solve for L({name}, U): relative error at most {txt} "
+                      f"(a bound from the residual in double-double; above "
+                      f"{LYAPUNOV_WARN_RTOL:g}): {name} is so ill-conditioned (eigenvectors "
+                      "nearly parallel) that double precision cannot do better",
                       InaccurateSolutionWarning, stacklevel=2)
     return V
 

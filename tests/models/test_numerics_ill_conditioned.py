@@ -8,6 +8,7 @@ shown to miss on the same plant, so the tests could fail.
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -36,6 +37,24 @@ def ill_conditioned_A(seed: int = 1) -> np.ndarray:
     T = np.diag(lam - sep * np.arange(n)) + np.triu(c * rng.standard_normal((n, n)), 1)
     Z, _ = np.linalg.qr(rng.standard_normal((n, n)))
     return Z @ T @ Z.T
+
+
+def spread_ill_conditioned_A(seed: int, n: int = 6, cond: float = 1e13) -> np.ndarray:
+    """``n`` states, eigenvalues spread in ``0.3 <= |l| <= 0.85``, eigenvector condition ``cond``.
+
+    ``Z (diag(l) + c N) Z'`` (``N`` strictly upper triangular, ``Z`` orthogonal) with the
+    smallest coupling ``c`` on a log grid that reaches ``cond``: the eigenvectors are nearly
+    parallel and the eigenvalues well conditioned as values inside the unit disc.
+    """
+    rng = np.random.default_rng(seed)
+    lam = rng.uniform(0.3, 0.85, n) * rng.choice([-1, 1], n)
+    Z, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    N = np.triu(rng.standard_normal((n, n)), 1)
+    for c in np.logspace(-1, 4, 500):
+        A = Z @ (np.diag(lam) + c * N) @ Z.T
+        if np.linalg.cond(np.linalg.eig(A)[1]) > cond:
+            return A
+    raise AssertionError("no coupling reaches the condition")
 
 
 def test_ill_conditioned_plant_has_accurate_trace_P_OP():
@@ -139,17 +158,17 @@ def test_hostile_scales_design_where_brute_force_is_feasible(name, feasible):
     assert d is None or d.certificate.valid
 
 
-def test_lyapunov_warns_with_the_achieved_residual_when_accuracy_is_out_of_reach():
-    # eigenvalues 0.999 nearly equal with coupling 20: the answer moves by more than itself
-    # under a rounding of A; refinement reaches the residual floor, the next correction
-    # (the error estimate) says the answer is not accurate
-    rng = np.random.default_rng(0)
-    T = np.diag(0.99 - 1e-5 * np.arange(4)) + np.triu(20 * rng.standard_normal((4, 4)), 1)
-    Z, _ = np.linalg.qr(rng.standard_normal((4, 4)))
-    with pytest.warns(InaccurateSolutionWarning, match=r"relative residual \S+ after iterative "
-                      r"refinement, but A is so ill-conditioned that the relative error is "
-                      r"about \S+ \(above 1e-08\)"):
-        lyapunov_solution(Z @ T @ Z.T, np.eye(4), name="A")
+def test_lyapunov_warning_bounds_the_error_it_reports():
+    # well-separated eigenvalues, eigenvectors nearly parallel (tr P_OP ~ 1e20): the
+    # double-double refinement is accurate (~1e-11), but the bound it can prove is not below
+    # 1e-8, so it warns with that bound, and the bound is above the 60-digit error
+    A = spread_ill_conditioned_A(0)
+    ref = lyapunov_trace(A, np.eye(6))
+    with pytest.warns(InaccurateSolutionWarning, match=r"relative error at most (\S+) \(a bound"
+                      ) as rec:
+        V = lyapunov_solution(A, np.eye(6), name="A")
+    bound = float(re.search(r"at most (\S+) ", str(rec[0].message)).group(1))
+    assert abs(np.trace(V) - ref) / ref <= bound
 
 
 def test_tiny_A_is_solved_and_traced():
@@ -159,3 +178,28 @@ def test_tiny_A_is_solved_and_traced():
     tr = ScaledLyapunovTraces(A)
     assert tr.a_max == np.inf
     assert float(tr.traces(np.array([0.5]), np.eye(2))[0]) == pytest.approx(2.0, rel=1e-15)
+
+
+def _warned_bound(A: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float]:
+    """``L(A, U)`` and the bound its warning states (0 when it does not warn: below 1e-8)."""
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always", InaccurateSolutionWarning)
+        V = lyapunov_solution(A, U, name="A")
+    msgs = [str(w.message) for w in rec if issubclass(w.category, InaccurateSolutionWarning)]
+    if not msgs:
+        return V, 1e-8
+    return V, float(re.search(r"at most (\S+) ", msgs[0]).group(1))
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("U", ["I", "singular"])
+def test_every_lyapunov_accuracy_bound_holds_on_ill_conditioned_plants(seed, U):
+    # issue 24: tr P_OP off by 3.3e-6 while the warning estimated 7.2e-7; now the solution is
+    # refined in double-double and the warning (or its absence: error <= 1e-8) is a bound
+    A = spread_ill_conditioned_A(seed)
+    assert np.linalg.cond(np.linalg.eig(A)[1]) > 1e13
+    Um = np.eye(6) if U == "I" else np.diag([1.0, 1, 1, 1, 1, 0])  # singular: the I route
+    ref = lyapunov_trace(A, Um)
+    V, bound = _warned_bound(A, Um)
+    assert abs(np.trace(V) - ref) / ref <= bound
+    assert abs(np.trace(V) - ref) / ref <= 1e-8  # and the refined solution is accurate
