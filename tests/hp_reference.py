@@ -25,10 +25,14 @@ def _trace(M: mp.matrix) -> mp.mpf:
     return mp.fsum(M[i, i] for i in range(M.rows))
 
 
-def lyapunov_trace(A, Q) -> float:
-    """``tr P`` with ``P = A P A' + Q``, to 60 digits, as a float."""
+def lyapunov_trace(A, Q, a: float = 1.0, W=None) -> float:
+    """``tr(W P)`` with ``P = a A P A' + Q``, to 60 digits, as a float.
+
+    ``a`` is applied exactly (``L(sqrt(a) A, Q)`` without rounding ``sqrt(a) A``);
+    ``W = None``: the plain trace.
+    """
     with mp.workdps(DPS):
-        A, Q = _mat(A), _mat(Q)
+        A, Q = mp.sqrt(mp.mpf(float(a))) * _mat(A), _mat(Q)
         n = A.rows
         K = mp.matrix(n * n, n * n)
         for i in range(n):
@@ -39,7 +43,10 @@ def lyapunov_trace(A, Q) -> float:
                             - A[i, k] * A[j, m]
         q = mp.matrix([Q[i, j] for i in range(n) for j in range(n)])
         p = mp.lu_solve(K, q)
-        return float(mp.fsum(p[i * n + i] for i in range(n)))
+        if W is None:
+            return float(mp.fsum(p[i * n + i] for i in range(n)))
+        Wm = _mat(W)
+        return float(mp.fsum(Wm[i, j] * p[j * n + i] for i in range(n) for j in range(n)))
 
 
 def posterior_trace(A, C, Q, R, *, steps: int = 80) -> float:

@@ -24,7 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from eavesguard.design.lmi.rigorous import ExactBalanced, exact_balanced
+from eavesguard.models.base.errors import SolverFailure
 from eavesguard.models.expectations.steady import SteadyState
+from eavesguard.models.linalg.doubled import dd_add
 
 __all__ = ["Balanced", "balanced"]
 
@@ -44,6 +47,10 @@ class Balanced:
         ``A~``, ``Q~``, ``P_bar~`` and ``(P_n - P_bar)~``.
     W : (n, n) ndarray
         Trace weights ``L' L / tr P_OP``.
+    exact : ExactBalanced
+        The same data in double-double with error bounds, for the checks
+        (:mod:`design.lmi.rigorous`); ``A``, ``Q``, ``P``, ``D`` above are its
+        rounding (accurate to ``eps``, not ``kappa(L) eps``).
     """
 
     scale: float
@@ -54,6 +61,7 @@ class Balanced:
     P: np.ndarray = field(repr=False)
     D: np.ndarray = field(repr=False)
     W: np.ndarray = field(repr=False)
+    exact: ExactBalanced = field(repr=False)
 
     def to_balanced(self, X: np.ndarray) -> np.ndarray:
         """``L^-1 X L^-T``."""
@@ -77,18 +85,20 @@ class Balanced:
 
 
 def balanced(ss: SteadyState) -> Balanced:
-    """Balanced LMI data of a plant (module docstring)."""
+    """Balanced LMI data of a plant (module docstring), from :func:`exact_balanced`."""
     P_op = 0.5 * (ss.P_open_loop + ss.P_open_loop.T)
-    L = np.linalg.cholesky(P_op)
-
-    def cong(M: np.ndarray) -> np.ndarray:
-        Y = scipy.linalg.solve_triangular(L, M, lower=True)
-        Z = scipy.linalg.solve_triangular(L, Y.T, lower=True)
-        return 0.5 * (Z + Z.T)
-
-    A = scipy.linalg.solve_triangular(L, ss.plant.A @ L, lower=True)
+    try:
+        L = np.linalg.cholesky(P_op)
+    except np.linalg.LinAlgError:
+        raise SolverFailure(
+            f"P_OP = L(A, Q) of plant '{ss.plant.name}' is not positive definite in double "
+            f"precision (tr P_OP = {ss.trace_P_open_loop:.3g}, condition above 1/eps): A's "
+            "eigenvectors are so nearly parallel that the LMIs cannot be posed; rescale or "
+            "balance the state") from None
+    ex = exact_balanced(ss, L)
     scale = ss.trace_P_open_loop
     W = ss.plant.W  # tr(W X) = tr(L' W L X~): the trace weight in balanced coordinates (§11.3)
     weight = (L.T @ L) / scale if W is None else (L.T @ W @ L) / scale
-    return Balanced(scale=scale, n=ss.plant.n, L=L, A=A, Q=cong(ss.plant.Q), P=cong(ss.P_bar),
-                    D=cong(ss.P_noise - ss.P_bar), W=weight)
+    D = dd_add(ex.Pn, (-ex.P[0], -ex.P[1]))
+    return Balanced(scale=scale, n=ss.plant.n, L=L, A=ex.A[0] + ex.A[1], Q=ex.Q[0] + ex.Q[1],
+                    P=ex.P[0] + ex.P[1], D=D[0] + D[1], W=weight, exact=ex)

@@ -45,12 +45,31 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 
-from eavesguard.design.lmi.balance import balanced
-from eavesguard.design.lmi.problems import SolveInfo, _sym, cached_lmi, solve_problem
+from eavesguard.design.lmi.balance import Balanced, balanced
+from eavesguard.design.lmi.problems import (
+    SolveInfo,
+    _accepted,
+    _map_err,
+    _sym,
+    _trace_with_err,
+    cached_lmi,
+    solve_problem,
+)
+from eavesguard.design.lmi.rigorous import (
+    congruence,
+    dd_const,
+    dd_scalar,
+    dd_sub_scalar,
+    dd_times,
+    deficit_cost,
+    proven_min_eig,
+    rounded,
+)
 from eavesguard.design.settings import EAVES_CERT_RTOL, EAVES_MAX_PIECES
 from eavesguard.models.base.errors import SolverFailure
 from eavesguard.models.base.validation import present
 from eavesguard.models.expectations.steady import SteadyState
+from eavesguard.models.linalg.doubled import EPS, dd_add
 
 __all__ = ["AffineEavesLMI", "EavesPiece", "EavesPieces", "subdivided_eaves_bound",
            "check_positive"]
@@ -180,27 +199,47 @@ class AffineEavesLMI:
         return self._check(lo, hi, mu), info
 
     def _check(self, lo: float, hi: float, mu: float) -> EavesPiece:
-        """Rebuild ``M`` and ``G`` with numpy and correct the bound for negative eigenvalues."""
-        b = self.bal
-        A, Qs, Ps, D = b.A, b.Q, b.P, b.D
+        """Rebuild ``M`` and ``G`` with the exact balanced data and prove ``F(t) >= -d I``.
+
+        ``F0``, ``F1``, ``F2`` are formed in double-double from the exact congruences
+        of the plant's matrices (:mod:`design.lmi.rigorous`), with error bounds;
+        ``M >= -dM I`` and ``G >= -dG I`` give ``F~(t) >= -(dM (1 + h^2) + dG h^2) I``
+        on the piece, and the bound is lowered by its cost.
+        """
+        b, ss = self.bal, self.ss
         c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
         Y0 = _sym(present(self.Y0.value, "Y0 after a solve"))
         Y1 = _sym(present(self.Y1.value, "Y1 after a solve"))
         G, Z = _sym(present(self.G.value, "G after a solve")), np.asarray(self.Z.value)
-        Pm = Ps + mu * D
-        AY0, AY1 = A @ Y0 @ A.T, A @ Y1 @ A.T
-        F0 = c * (AY0 + Qs) + (1.0 - c) * Pm - Y0
-        F1 = AY0 + Qs + c * AY1 - Pm - Y1
+        (F0, e0), (F1, e1), (F2, e2) = _slack_terms(b, Y0, Y1, c, mu)
         N = 0.5 * F1 + (Z - Z.T)
-        M = _sym(np.block([[F0 - h * h * G, N], [N.T, AY1 + G]]))
-        eM, eG = float(np.linalg.eigvalsh(M)[0]), float(np.linalg.eigvalsh(G)[0])
-        deficit = max(0.0, -eM) * (1.0 + h * h) + max(0.0, -eG) * h * h
-        t0, t1 = b.trace(Y0), b.trace(Y1)  # traces in the original coordinates
-        lower = min(t0 - h * t1, t0 + h * t1)
-        if deficit:  # F(t) >= -deficit I (balanced): Y(g) <= E + deficit L(sqrt(g) A, P_OP)
-            lower -= deficit * b.deficit_weight(hi)
+        M = _sym(np.block([[F0 - h * h * G, N], [N.T, F2 + G]]))
+        eM, dM = proven_min_eig(M, e0 + e1 + e2)
+        eG, dG = proven_min_eig(G, 0.0)
+        deficit = dM * (1.0 + h * h) + dG * h * h
+        (t0, r0), (t1, r1) = _trace_with_err(b, Y0), _trace_with_err(b, Y1)
+        ends = min(t0 - h * t1, t0 + h * t1)  # tr Y(g) is affine: its smaller end
+        err = r0 + h * r1 + 4 * EPS * (abs(t0) + h * abs(t1))
+        lower = ends - err - deficit_cost(ss, hi, deficit)
         return EavesPiece(lo=float(lo), hi=float(hi), bound=float(lower), min_eig=min(eM, eG),
                           Y_lo=b.to_original(Y0 - h * Y1), Y_hi=b.to_original(Y0 + h * Y1))
+
+
+def _slack_terms(b: Balanced, Y0: np.ndarray, Y1: np.ndarray, c: float, mu: float
+                 ) -> list[tuple[np.ndarray, float]]:
+    """``F0, F1, F2`` (module docstring), balanced, each with its error bound."""
+    ex = b.exact
+    cv = dd_scalar(c)
+    AY0, AY1 = congruence(ex.A, dd_const(Y0)), congruence(ex.A, dd_const(Y1))
+    e0, e1 = _map_err(ex, Y0), _map_err(ex, Y1)
+    acc, acc_err = _accepted(b, dd_sub_scalar(dd_scalar(1.0), cv), mu)  # (1 - c) P_m
+    pm, pm_err = _accepted(b, dd_scalar(1.0), mu)  # P_m = (1 - mu) P_bar + mu P_n
+    F0, r0 = rounded([(1, dd_times(cv, dd_add(AY0, ex.Q))), *acc, (-1, dd_const(Y0))])
+    F1, r1 = rounded([(1, AY0), (1, ex.Q), (1, dd_times(cv, AY1)), *[(-s, T) for s, T in pm],
+                      (-1, dd_const(Y1))])
+    F2, r2 = rounded([(1, AY1)])
+    return [(F0, r0 + c * (e0 + ex.err["Q"]) + acc_err),
+            (F1, r1 + e0 + ex.err["Q"] + c * e1 + pm_err), (F2, r2 + e1)]
 
 
 def subdivided_eaves_bound(ss: SteadyState, lo: float, hi: float, mu: float, worst: Any, *,

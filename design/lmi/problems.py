@@ -51,9 +51,24 @@ import numpy as np
 import scipy.linalg
 
 from eavesguard.design.lmi.balance import Balanced, balanced
+from eavesguard.design.lmi.rigorous import (
+    DD,
+    ExactBalanced,
+    congruence,
+    dd_const,
+    dd_scalar,
+    dd_scalar_mul,
+    dd_sub_scalar,
+    dd_times,
+    deficit_cost,
+    inner,
+    proven_min_eig,
+    rounded,
+)
 from eavesguard.models.base.errors import InaccurateSolutionWarning, SolverFailure
 from eavesguard.models.base.validation import present
 from eavesguard.models.expectations.steady import SteadyState
+from eavesguard.models.linalg.doubled import EPS, dd_add
 
 __all__ = [
     "SolveInfo",
@@ -289,23 +304,54 @@ class EavesBound:
     solve: SolveInfo
 
 
-def _slack_rounding(Z: np.ndarray, mapped: np.ndarray, constant: np.ndarray, A: np.ndarray,
-                    a: float) -> float:
-    """An upper estimate of the rounding in a computed slack eigenvalue (balanced units).
+def _trace_with_err(b: Balanced, Xb: np.ndarray) -> tuple[float, float]:
+    """``tr(W L X~ L') = <L' W L, X~>`` and a bound on its error (rounding and data)."""
+    ex = b.exact
+    val, err = inner(ex.W, Xb)
+    return val, err + ex.err["W"] * b.n * float(np.linalg.norm(Xb, 2))
 
-    The slack ``S = Z - a (A Z A' + Q) - c`` is formed in floating point and
-    its smallest eigenvalue computed by a backward-stable solver: the computed
-    eigenvalue is within ``(4 n + 8) eps (|Z| + a |A|^2 |Z| + |mapped| +
-    |constant|)`` (2-norms) of the exact slack's (the matrix products' error
-    bound ``n eps |A|^2 |Z|``, the sums', and ``eigvalsh``'s ``n eps |S|``).
-    Adding it to the deficit makes the certificate a bound also in floating
-    point: a computed eigenvalue a few ulps above zero proves nothing.
-    """
-    n = Z.shape[0]
-    norm_a = float(np.linalg.norm(A, 2))
-    size = (float(np.linalg.norm(Z, 2)) * (1.0 + a * norm_a * norm_a)
-            + float(np.linalg.norm(mapped, 2)) + float(np.linalg.norm(constant, 2)))
-    return float((4 * n + 8) * np.finfo(float).eps * size)
+
+def _trace_bound(b: Balanced, Xb: np.ndarray, lower: bool) -> float:
+    """:func:`_trace_with_err` rounded down (``lower``) or up past its error."""
+    val, err = _trace_with_err(b, Xb)
+    return val - err if lower else val + err
+
+
+def _map_err(ex: ExactBalanced, Xb: np.ndarray) -> float:
+    """Bound on the error of ``A~ X~ A~'`` from the data error of ``A~``."""
+    eA, nA = ex.err["A"], float(np.linalg.norm(ex.A[0], 2))
+    return (2 * eA * nA + eA * eA) * float(np.linalg.norm(Xb, 2))
+
+
+def _legit_slack(b: Balanced, Xb: np.ndarray, a: float) -> tuple[np.ndarray, float]:
+    """``X~ - a (A~ X~ A~' + Q~) - (1 - a) P~`` in double-double (design.lmi.rigorous)."""
+    ex = b.exact
+    av = dd_scalar(a)
+    mapped = dd_add(congruence(ex.A, dd_const(Xb)), ex.Q)
+    S, err = rounded([(1, dd_const(Xb)), (-1, dd_times(av, mapped)),
+                      (-1, dd_times(dd_sub_scalar(dd_scalar(1.0), av), ex.P))])
+    return S, err + a * (_map_err(ex, Xb) + ex.err["Q"]) + (1.0 - a) * ex.err["P"]
+
+
+def _accepted(b: Balanced, w: tuple[float, float], mu: float) -> tuple[list[tuple[float, DD]],
+                                                                        float]:
+    """``w ((1 - mu) P~ + mu P_n~)`` as double-double terms (``w`` a double-double scalar),
+    and the data error bound of the sum."""
+    ex = b.exact
+    m = dd_scalar(mu)
+    terms = [(1, dd_times(dd_scalar_mul(w, dd_sub_scalar(dd_scalar(1.0), m)), ex.P)),
+             (1, dd_times(dd_scalar_mul(w, m), ex.Pn))]
+    return terms, abs(w[0]) * ((1.0 - mu) * ex.err["P"] + mu * ex.err["Pn"]) * (1 + 4 * EPS)
+
+
+def _eaves_slack(b: Balanced, Yb: np.ndarray, g: float, mu: float) -> tuple[np.ndarray, float]:
+    """``g (A~ Y~ A~' + Q~) + (1 - g)((1 - mu) P~ + mu P_n~) - Y~`` in double-double."""
+    ex = b.exact
+    gv = dd_scalar(g)
+    mapped = dd_add(congruence(ex.A, dd_const(Yb)), ex.Q)
+    acc, acc_err = _accepted(b, dd_sub_scalar(dd_scalar(1.0), gv), mu)
+    S, err = rounded([(1, dd_times(gv, mapped)), *acc, (-1, dd_const(Yb))])
+    return S, err + g * (_map_err(ex, Yb) + ex.err["Q"]) + acc_err
 
 
 def check_legit(X: np.ndarray | None, ss: SteadyState, a: tuple[float, ...], solve: SolveInfo,
@@ -313,24 +359,23 @@ def check_legit(X: np.ndarray | None, ss: SteadyState, a: tuple[float, ...], sol
                 bal: Balanced | None = None) -> LegitBound:
     """Check ``X >= a (A X A' + Q) + (1 - a) P_bar`` with numpy at each vertex ``a``.
 
-    In balanced coordinates (:mod:`design.lmi.balance`; pass ``Xb`` to skip the
-    transformation of ``X``): ``lambda_min(S~) >= -d`` gives ``X + d L(sqrt(a) A,
-    P_OP) >= E[P]``, so ``J_upper = tr X + d tr L(sqrt(a_max) A, P_OP)``.
+    On the certificate ``X = L X~ L'`` with the exact balanced data in double-double
+    (:mod:`design.lmi.rigorous`): ``S~ >= -d I`` proven at every vertex gives
+    ``J_upper = tr X + cost(d)``, a bound on the exact ``J`` of the plant's own
+    double matrices whatever the rounding (pass ``Xb`` for a balanced ``X~``).
     """
     b = bal if bal is not None else balanced(ss)
     Xb = (_sym(np.asarray(Xb, dtype=float)) if Xb is not None
           else b.to_balanced(present(X, "X or Xb")))
-    eigs, norms = [], []
-    rounding = 0.0
+    eigs, norms, deficit = [], [], 0.0
     for av in a:
-        S = _sym(Xb - av * (b.A @ Xb @ b.A.T + b.Q) - (1.0 - av) * b.P)  # slack, balanced
-        eigs.append(float(np.linalg.eigvalsh(S)[0]))
+        S, err = _legit_slack(b, Xb, av)
+        e, d = proven_min_eig(S, err)
+        eigs.append(e)
         norms.append(float(np.linalg.norm(S) / max(float(np.linalg.norm(Xb)), 1e-300)))
-        rounding = max(rounding, _slack_rounding(Xb, av * (b.A @ Xb @ b.A.T + b.Q),
-                                                 (1.0 - av) * b.P, b.A, av))
-    deficit = max(0.0, rounding - min(eigs))  # eigenvalue and its rounding: a true bound
-    tr = b.trace(Xb)  # tr L(sqrt(a) A, P_OP) increases with a: the largest vertex covers all
-    J_upper = tr + (deficit * b.deficit_weight(max(a)) if deficit else 0.0)
+        deficit = max(deficit, d)
+    tr = b.trace(Xb)
+    J_upper = _trace_bound(b, Xb, lower=False) + deficit_cost(ss, max(a), deficit)
     return LegitBound(X=b.to_original(Xb), trace_X=tr, J_upper=J_upper, a=tuple(a),
                       min_eig=tuple(eigs), slack_norm=tuple(norms), solve=solve,
                       slope=tuple(slope))
@@ -341,23 +386,20 @@ def check_eaves(Y: np.ndarray | None, ss: SteadyState, gamma_e: tuple[float, ...
                 bal: Balanced | None = None) -> EavesBound:
     """Check ``Y <= gamma_e (A Y A' + Q) + (1 - gamma_e)((1 - mu) P_bar + mu P_n)`` with numpy.
 
-    In balanced coordinates, like :func:`check_legit`.
+    On ``Y = L Y~ L'`` with the exact balanced data, like :func:`check_legit`.
     """
     b = bal if bal is not None else balanced(ss)
     Yb = (_sym(np.asarray(Yb, dtype=float)) if Yb is not None
           else b.to_balanced(present(Y, "Y or Yb")))
-    Pm = b.P + mu * b.D  # packet accepted: estimate or noise
-    eigs, norms = [], []
-    rounding = 0.0
+    eigs, norms, deficit = [], [], 0.0
     for g in gamma_e:
-        S = _sym(g * (b.A @ Yb @ b.A.T + b.Q) + (1.0 - g) * Pm - Yb)  # slack, balanced
-        eigs.append(float(np.linalg.eigvalsh(S)[0]))
+        S, err = _eaves_slack(b, Yb, g, mu)
+        e, d = proven_min_eig(S, err)
+        eigs.append(e)
         norms.append(float(np.linalg.norm(S) / max(float(np.linalg.norm(Yb)), 1e-300)))
-        rounding = max(rounding, _slack_rounding(Yb, g * (b.A @ Yb @ b.A.T + b.Q),
-                                                 (1.0 - g) * Pm, b.A, g))
-    deficit = max(0.0, rounding - min(eigs))  # eigenvalue and its rounding: a true bound
+        deficit = max(deficit, d)
     tr = b.trace(Yb)
-    lower = tr - (deficit * b.deficit_weight(max(gamma_e)) if deficit else 0.0)
+    lower = _trace_bound(b, Yb, lower=True) - deficit_cost(ss, max(gamma_e), deficit)
     return EavesBound(Y=b.to_original(Yb), trace_Y=tr, J_e_lower=lower, gamma_e=tuple(gamma_e),
                       mu=float(mu), min_eig=tuple(eigs), slack_norm=tuple(norms),
                       slope=float(slope), solve=solve)

@@ -23,8 +23,9 @@ the root, and they increase to it).
 The derivatives come from the eigen form ``t_U(g) = sum_ik G_ik / (1 - g
 l_ik)`` (``l_ik = d_i conj(d_k)``, :class:`models.linalg.lyapunov.ScaledLyapunovTraces`)
 when ``A`` has well-conditioned eigenvectors, else from a Chebyshev
-interpolant of the exact (Schur-based) traces on ``[lo, hi]`` checked to
-``1e-10`` between its nodes (docs/numerics.md).
+interpolant of the exact (Schur-based, refined in double-double) traces on
+``[lo, hi]`` checked to ``1e-10`` between its nodes (docs/numerics.md); when that
+fails the message names the cause (a pole near the interval, or digits lost).
 """
 
 from __future__ import annotations
@@ -44,12 +45,24 @@ _NEWTON_STEPS = 12
 _CHEB_DEGREES = (16, 32, 64, 128, 256)
 
 
+def _cause(a_max: float, hi: float) -> str:
+    """Why the traces are not smooth to 1e-10: a pole near ``hi``, or digits lost in the solves."""
+    if hi >= 0.9 * a_max:  # the nearest pole 1 / rho^2 within 10 % of the interval's end
+        return f"the interval reaches too close to 1/rho(A)^2 = {a_max:.6g}"
+    return (f"1/rho(A)^2 = {a_max:.6g} is far, so the cause is the accuracy of the Lyapunov "
+            "solves: A's eigenvectors are so nearly parallel that its traces lose digits in "
+            "double precision; rescale or balance the state")
+
+
 class _TraceDerivatives:
-    """``t_U^(k)(g)`` for ``U in (Q, P_bar, P_n - P_bar)`` and ``k = 0, 1, 2``."""
+    """``t_U^(k)(g)`` for ``U in (Q, P_bar, P_n - P_bar)`` and ``k = 0, 1, 2`` (``t_D`` as
+    ``t_Pn - t_Pbar``)."""
 
     def __init__(self, ss: SteadyState, lo: float, hi: float):
         tr = ss.traces
-        Us = (ss.plant.Q, ss.P_bar, ss.P_noise - ss.P_bar)
+        # t_D = t_Pn - t_Pbar, not the trace of the rounded D = P_n - P_bar: for nearly
+        # parallel eigenvectors that rounding (eps |P_n|) is amplified to 1e-5 of J_e
+        Us = (ss.plant.Q, ss.P_bar, ss.P_noise)
         if tr.method == "eigen":
             Vi = tr._Vinv
             self._G = np.array([((Vi @ U @ Vi.conj().T) * tr._gram_T).ravel() for U in Us])
@@ -61,7 +74,7 @@ class _TraceDerivatives:
         for N in _CHEB_DEGREES:
             nodes = self._mid + self._half * np.cos(np.pi * np.arange(N + 1) / N)
             check = self._mid + self._half * np.cos(np.pi * (np.arange(N) + 0.5) / N)
-            vals = np.array([tr.traces(np.concatenate([nodes, check]), U) for U in Us])
+            vals = np.array([tr.exact_traces(np.concatenate([nodes, check]), U) for U in Us])
             coef = npcheb.chebfit(np.cos(np.pi * np.arange(N + 1) / N), vals[:, :N + 1].T, N)
             approx = npcheb.chebval((check - self._mid) / self._half, coef)
             err = np.max(np.abs(approx - vals[:, N + 1:]) / np.abs(vals[:, N + 1:]))
@@ -71,18 +84,21 @@ class _TraceDerivatives:
                 return
         raise SolverFailure(f"the eavesdropper's traces over gamma_e in [{lo:g}, {hi:g}] could "
                             f"not be interpolated to 1e-10 (relative error {err:.2g} at degree "
-                            f"{N}); the interval reaches too close to 1/rho(A)^2")
+                            f"{N}); {_cause(tr.a_max, hi)}")
 
     def at(self, g: np.ndarray) -> np.ndarray:
-        """Array ``(3 orders, 3 right-hand sides, g.size)``."""
+        """Array ``(3 orders, 3 right-hand sides Q, P_bar, D = P_n - P_bar, g.size)``."""
         g = np.asarray(g, dtype=float).ravel()
         if self.method == "eigen":
             inv = 1.0 / (1.0 - g[:, None] * self._l[None, :])  # 1 / (1 - g l_ik)
             lin = self._l[None, :] * inv
             terms = (inv, lin * inv, 2.0 * lin * lin * inv)  # d^k/dg^k of 1 / (1 - g l)
-            return np.real(np.stack([t @ self._G.T for t in terms])).transpose(0, 2, 1)
-        x = (g - self._mid) / self._half
-        return np.stack([npcheb.chebval(x, c) for c in self._coef])
+            out = np.real(np.stack([t @ self._G.T for t in terms])).transpose(0, 2, 1)
+        else:
+            x = (g - self._mid) / self._half
+            out = np.stack([npcheb.chebval(x, c) for c in self._coef])
+        out[:, 2] -= out[:, 1]  # t_D = t_Pn - t_Pbar
+        return out
 
 
 class EavesWorstCase:

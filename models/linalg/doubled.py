@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["EPS", "two_sum", "two_prod", "dd_matmul", "dd_add", "stein_residual"]
+__all__ = ["EPS", "two_sum", "two_prod", "dd_matmul", "dd_add", "dd_scale", "stein_residual"]
 
 #: Unit roundoff of IEEE double (``2^-53``).
 EPS = float(np.finfo(float).eps) / 2
@@ -43,15 +43,27 @@ def two_prod(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def dd_matmul(A: tuple[np.ndarray, np.ndarray], B: tuple[np.ndarray, np.ndarray]
               ) -> tuple[np.ndarray, np.ndarray]:
-    """``A B`` of two double-double matrices, as double-double (``lo * lo`` dropped)."""
+    """``A B`` of two double-double matrices (or stacks), as double-double (``lo lo`` dropped).
+
+    The exact products ``a_ik b_kj`` (Dekker, both factors split once) are summed over
+    ``k`` by a cascade of ``two_sum``; the low parts and the cross terms in plain double.
+    """
     Ah, Al = A
     Bh, Bl = B
-    s = np.zeros((Ah.shape[0], Bh.shape[1]))
+    ah, al = _split(Ah)
+    bh, bl = _split(Bh)
+    def outer(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return u[..., :, :, None] * v[..., None, :, :]  # (..., n, k, m)
+
+    P = outer(Ah, Bh)
+    E = ((outer(ah, bh) - P) + outer(ah, bl) + outer(al, bh)) + outer(al, bl)
+    low = E.sum(axis=-2) + Ah @ Bl + Al @ Bh
+    s = P[..., 0, :]
     c = np.zeros_like(s)
-    for k in range(Ah.shape[1]):
-        p, e = two_prod(Ah[:, k, None], Bh[None, k, :])
-        s, t = two_sum(s, p)
-        c += t + e + Ah[:, k, None] * Bl[None, k, :] + Al[:, k, None] * Bh[None, k, :]
+    for k in range(1, P.shape[-2]):
+        s, t = two_sum(s, P[..., k, :])
+        c += t
+    c += low
     hi = s + c
     return hi, c - (hi - s)
 
@@ -63,6 +75,14 @@ def dd_add(A: tuple[np.ndarray, np.ndarray], B: tuple[np.ndarray, np.ndarray]
     low = t + A[1] + B[1]
     hi = s + low
     return hi, low - (hi - s)
+
+
+def dd_scale(a: np.ndarray, M: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """``a M`` for doubles ``a`` (broadcast against ``M``) and a double-double ``M``."""
+    p, e = two_prod(a, M[0])
+    low = e + a * M[1]
+    hi = p + low
+    return hi, low - (hi - p)
 
 
 def stein_residual(T: np.ndarray, U: np.ndarray, V: tuple[np.ndarray, np.ndarray]

@@ -25,6 +25,7 @@ from eavesguard.models.base.tolerances import (
 from eavesguard.models.base.validation import spectral_radius
 from eavesguard.models.linalg.chebyshev import chebyshev_interpolate
 from eavesguard.models.linalg.doubled import EPS, dd_add, stein_residual
+from eavesguard.models.linalg.stein import congruence_plus, refined_stein, solve_triangular_stein
 
 __all__ = ["lyapunov_solution", "lyapunov_residual", "ScaledLyapunovTraces"]
 
@@ -56,7 +57,7 @@ def _stein_schur(T: np.ndarray, U: np.ndarray, schur: tuple | None = None) -> np
     """
     S, Z = schur if schur is not None else _schur(T)
     Ut = Z.conj().T @ U @ Z
-    X = _solve_triangular_stein(S, np.ones(1), Ut[None])[0]
+    X = solve_triangular_stein(S, np.ones(1), Ut[None])[0]
     V = np.real(Z @ X @ Z.conj().T)
     return 0.5 * (V + V.T)
 
@@ -240,23 +241,6 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
     return V
 
 
-def _solve_triangular_stein(T: np.ndarray, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
-    """Solve ``X = a T X T^H + Ut`` for upper-triangular ``T``, a batch of ``a``, ``(N, n, n)``."""
-    n = T.shape[0]
-    N = a.size
-    X = np.zeros((N, n, n), dtype=complex)
-    eye = np.eye(n)
-    for j in range(n - 1, -1, -1):
-        # column j: (I - a conj(T_jj) T) x_j = U~_j + a sum_{l>j} conj(T_jl) T x_l
-        rhs = np.array(Ut[:, :, j], dtype=complex)
-        if j < n - 1:
-            tail = X[:, :, j + 1:] @ T[j, j + 1:].conj()  # sum_l conj(T_jl) x_l
-            rhs += a[:, None] * (tail @ T.T)
-        lhs = eye[None] - (a * np.conj(T[j, j]))[:, None, None] * T[None]
-        X[:, :, j] = np.linalg.solve(lhs, rhs[..., None])[..., 0]
-    return X
-
-
 class ScaledLyapunovTraces:
     """Evaluate ``trace L(sqrt(a) A, U)`` for many scalars ``a`` at once.
 
@@ -311,7 +295,6 @@ class ScaledLyapunovTraces:
             self.method = "schur"
             T, Z = scipy.linalg.schur(self.A.astype(complex), output="complex")
             self._T, self._Z = T, Z
-            self._Wt = None if self.W is None else Z.conj().T @ self.W @ Z  # W, Schur coords
 
     def _check_a(self, a: np.ndarray) -> None:
         if np.any(~np.isfinite(a)) or np.any(a < 0) or np.any(a >= self.a_max):
@@ -408,33 +391,40 @@ class ScaledLyapunovTraces:
 
     def _affine_schur(self, a: np.ndarray, U0: np.ndarray, U1: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
-        T, Z = self._T, self._Z
-        U0t, U1t = Z.conj().T @ U0 @ Z, Z.conj().T @ U1 @ Z  # Schur coordinates
+        A = self.A
 
         def exact(t: np.ndarray) -> np.ndarray:
-            rhs = (1.0 - t)[:, None, None] * U0t + t[:, None, None] * U1t
-            X = self._solve_schur(t, rhs)
-            Xp = self._solve_schur(t, T @ X @ T.conj().T + (U1t - U0t))  # A X A' + U1 - U0
-            return np.real(np.stack([self._trace(X), self._trace(Xp)]))
+            X = self._solve_refined(t, (1.0 - t)[:, None, None] * U0 + t[:, None, None] * U1)
+            Xp = self._solve_refined(t, congruence_plus(A, X, U1, U0))  # A X A' + U1 - U0
+            return np.stack([self._trace(X), self._trace(Xp)])
 
-        both = chebyshev_interpolate(exact, a)
+        both = chebyshev_interpolate(exact, a, rtol=1e-10)
         return both[0], both[1]
 
     def _traces_schur(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
-        Ut = self._Z.conj().T @ U @ self._Z  # X~ = a T X~ T^H + U~ in Schur coordinates
-
         def exact(t: np.ndarray) -> np.ndarray:
-            X = self._solve_schur(t, np.broadcast_to(Ut, (t.size,) + Ut.shape))
-            return np.real(self._trace(X))[None, :]
+            return self._trace(self._solve_refined(t, U))[None, :]
 
-        return chebyshev_interpolate(exact, a)[0]
+        return chebyshev_interpolate(exact, a, rtol=1e-10)[0]
+
+    def exact_traces(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """``tr(W L(sqrt(a) A, U))`` at every ``a`` without interpolation (for an own interpolant).
+
+        Schur path: the refined solve at each value (:mod:`models.linalg.stein`); eigen
+        path: the closed form.
+        """
+        a = np.asarray(a, dtype=float).ravel()
+        self._check_a(a)
+        if self.method == "schur":
+            return self._trace(self._solve_refined(a, U))
+        return self._traces_eigen(a, U)
 
     def _trace(self, X: np.ndarray) -> np.ndarray:
-        """``tr(W X)`` of a stack ``X`` in Schur coordinates (``tr X`` when unweighted)."""
-        if self._Wt is None:
+        """``tr(W X)`` of a stack of real ``X`` (``tr X`` when unweighted)."""
+        if self.W is None:
             return np.trace(X, axis1=1, axis2=2)
-        return np.einsum("ij,kji->k", self._Wt, X)  # tr(W~ X~) = tr(W X)
+        return np.einsum("ij,kji->k", self.W, X)
 
-    def _solve_schur(self, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
-        """Solve ``X = a T X T^H + Ut`` for a batch of ``a`` and right-hand sides ``(N, n, n)``."""
-        return _solve_triangular_stein(self._T, a, Ut)
+    def _solve_refined(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """``L(sqrt(a) A, U)`` per value of ``a``, refined in double-double (stein module)."""
+        return refined_stein(self.A, self._T, self._Z, a, U)
