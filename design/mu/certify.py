@@ -98,29 +98,42 @@ def _pieces(p: Any, mu: float) -> EavesPieces:
 
 
 def certified_threshold(p: Any, level: float, mu_true: float) -> float:
-    """A ``mu`` from which the subdivided LMI certificate proves ``J_e >= level``.
+    """A ``mu`` from which the LMI certificate proves ``J_e >= level`` on the ``gamma_e`` set.
 
-    The certificate is built at the true threshold ``mu_true`` (pieces to
-    ``EAVES_CERT_RTOL``) and re-solved on the same pieces at ``mu = 1``.  The
-    certified bound is concave in ``mu`` (each piece's LMI is jointly linear in
-    its matrices and ``mu``, so a convex combination of the two certificates
+    The certificate is built at the true threshold ``mu_true`` (the subdivided
+    one to ``EAVES_CERT_RTOL`` for an interval, the one-vertex LMI for a point)
+    and re-solved on the same pieces at ``mu = 1``.  The certified bound is
+    concave in ``mu`` (each LMI, with its proven deficit, is jointly linear in its
+    matrices and ``mu``, so a convex combination of the two certificates
     certifies the combined ``mu``), hence it lies above the chord, and the chord
     reaches ``level`` at the returned ``mu`` (``mu_true`` itself when the
-    certificate already does).  NaN when ``mu_true`` is NaN or the chord stays
-    below ``level``; the true threshold when the interval is a point (exact).
+    certificate already does), rounded up by a few ulps.  NaN when ``mu_true`` is
+    NaN or the chord stays below ``level``.
     """
-    if not p.robust_e or not np.isfinite(mu_true):
+    if not np.isfinite(mu_true):
         return mu_true
-    lo, hi = p.ge_vertices
-    at = _pieces(p, mu_true)
-    if at.bound >= level:
-        return float(mu_true)
-    keys = tuple((pc.lo, pc.hi) for pc in at.pieces)
-    one = subdivided_eaves_bound(p.ss, lo, hi, 1.0, p.worst, solver_options=p.opts, pieces=keys)
-    if one.bound < level:
+    if p.robust_e:
+        lo, hi = p.ge_vertices
+        at = _pieces(p, mu_true)
+        b0 = at.bound
+        if b0 >= level:
+            return float(mu_true)
+        keys = tuple((pc.lo, pc.hi) for pc in at.pieces)
+        b1 = subdivided_eaves_bound(p.ss, lo, hi, 1.0, p.worst, solver_options=p.opts,
+                                    pieces=keys).bound
+    else:
+        from eavesguard.design.lmi.problems import EavesLowerLMI, cached_lmi
+
+        lmi = cached_lmi(EavesLowerLMI, p.ss, vertices=1)
+        b0 = lmi.solve(p.ge_vertices, mu_true, solver_options=p.opts).J_e_lower
+        if b0 >= level:
+            return float(mu_true)
+        b1 = lmi.solve(p.ge_vertices, 1.0, solver_options=p.opts).J_e_lower
+    if b1 < level:
         return float("nan")
-    t = (level - at.bound) / (one.bound - at.bound)
-    return float(min(1.0, mu_true + t * (1.0 - mu_true)))
+    t = (level - b0) / (b1 - b0) * (1.0 + 8 * np.finfo(float).eps)
+    mu = mu_true + t * (1.0 - mu_true)
+    return float(min(1.0, np.nextafter(np.nextafter(mu, 2.0), 2.0)))
 
 
 def plant_designs(probs: list[Any], mu: float, name: str) -> list[PlantDesign]:

@@ -25,6 +25,14 @@ RESIDUAL_RTOL = 1e-9
 #: operator) above which it is returned with an ``InaccurateSolutionWarning``.
 LYAPUNOV_WARN_RTOL = 1e-8
 
+#: Relative amount by which the Lyapunov traces of a plant move under the rounding
+#: of ``P_OP`` to double (models.expectations.steady: the fixed-point identity
+#: ``tr L(sqrt(g) A, g Q + (1 - g) P_OP) = tr P_OP`` evaluated on the double
+#: ``P_OP``): above the first an ``InaccurateSolutionWarning``, above the second
+#: the plant is refused (not two digits of ``J_e`` survive).
+TRACE_SENSITIVITY_WARN = 1e-8
+TRACE_SENSITIVITY_MAX = 1e-2
+
 #: Condition number of the eigenvector matrix above which the eigen-based
 #: fast Lyapunov trace evaluation is not trusted (defective or nearly
 #: defective ``A``) and a batched Schur solve is used instead.  The eigen

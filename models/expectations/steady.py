@@ -17,12 +17,19 @@ against each other.  ``J(mu) = tr X`` (eq:tracelegitimate) and
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from eavesguard.models.base.choices import Noise
-from eavesguard.models.base.errors import SpecError, UnstableSystemError
+from eavesguard.models.base.errors import (
+    InaccurateSolutionWarning,
+    SolverFailure,
+    SpecError,
+    UnstableSystemError,
+)
+from eavesguard.models.base.tolerances import TRACE_SENSITIVITY_MAX, TRACE_SENSITIVITY_WARN
 from eavesguard.models.base.validation import readonly, require_finite
 from eavesguard.models.linalg.lyapunov import ScaledLyapunovTraces, lyapunov_solution
 from eavesguard.models.system.encoding import noise_covariance
@@ -180,9 +187,38 @@ def steady_state(plant: PlantSpec, noise: object = "paper") -> SteadyState:
     require_finite([P_n, tr_n], "tr P_n = tr(P_OP + Sigma_n), the eavesdropper's "
                    "covariance after a noise packet", _LOWER_NOISE)
     label = Noise(noise) if isinstance(noise, str) else "matrix"  # checked above
+    traces = ScaledLyapunovTraces(plant.A, plant.W)
+    _check_sensitivity(plant, traces, P_op)
     return SteadyState(plant=plant, filter=kf, P_bar=kf.P_bar, _P_open_loop=readonly(P_op),
                        _Sigma_noise=readonly(Sigma_n), _P_noise=readonly(P_n), noise=label,
-                       traces=ScaledLyapunovTraces(plant.A, plant.W))
+                       traces=traces)
+
+
+def _check_sensitivity(plant: PlantSpec, traces: ScaledLyapunovTraces, P_op: np.ndarray) -> None:
+    """Warn or refuse when the traces move with the rounding of ``P_OP`` (docs/numerics.md).
+
+    ``tr L(sqrt(g) A, g Q + (1 - g) P_OP) = tr P_OP`` for every ``g`` (``P_OP`` is the
+    fixed point); on the double ``P_OP`` the two sides differ by what the trace
+    functional makes of its rounding, for nearly parallel eigenvectors of ``A``
+    far more than ``eps``: every ``J_e`` (``P_n = P_OP + Sigma_n``) moves as much.
+    Only the Schur path is checked (the eigen path has eigenvector condition <= 100).
+    """
+    if traces.method != "schur":
+        return
+    g = np.array([0.3, 0.6, 0.9])
+    lhs = g * traces.exact_traces(g, plant.Q) + (1.0 - g) * traces.exact_traces(g, P_op)
+    tr = weighted_trace(plant.W, P_op)
+    dev = float(np.max(np.abs(lhs - tr))) / tr
+    cond = float(np.linalg.cond(np.linalg.eig(plant.A)[1]))
+    what = (f"the Lyapunov traces of plant '{plant.name}' move by {dev:.2g} relative under "
+            f"the rounding of P_OP to double (tr P_OP = {tr:.3g}; A's eigenvectors are nearly "
+            f"parallel, condition {cond:.2g})")
+    if not dev <= TRACE_SENSITIVITY_MAX:
+        raise SolverFailure(f"{what}: J and J_e cannot be computed in double precision; "
+                            "rescale or balance the state, or reduce the coupling in A")
+    if dev > TRACE_SENSITIVITY_WARN:
+        warnings.warn(f"{what}: J_e is accurate only to about that", InaccurateSolutionWarning,
+                      stacklevel=3)
 
 
 def weighted_trace(W: np.ndarray | None, M: np.ndarray) -> float:
