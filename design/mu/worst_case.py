@@ -133,14 +133,34 @@ class EavesWorstCase:
     def minimum(self, mu: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``W(mu)``, the supergradient ``s(g*)`` and the minimiser ``g*``, shaped like ``mu``.
 
-        Grid argmin, then safeguarded Newton on ``dJ_e/dg = c0' + mu s' = 0``
-        inside the bracket of the grid neighbours (bisection on the sign of
-        the derivative where Newton would leave it); the best of the refined
-        point, the grid point and the two ends is returned.
+        Grid argmin and the best interior local minimum of the grid, each refined
+        by safeguarded Newton on ``dJ_e/dg = c0' + mu s' = 0`` inside the bracket of
+        its grid neighbours (bisection on the sign of the derivative where Newton
+        would leave it); the best of the refined points, the grid point and the two
+        ends is returned (a near-tie between an end and an interior minimum is not
+        decided on the grid).
         """
         m = np.atleast_1d(np.asarray(mu, dtype=float)).ravel()
         vals = self._c0[None, :] + m[:, None] * self._s[None, :]
         k = np.argmin(vals, axis=1)
+        # the best interior local minimum of the grid too: near a tie with an end, the end
+        # can win on the grid while the true interior minimum lies lower (issue 24)
+        inner = np.full(vals.shape, np.inf)
+        local = (vals[:, 1:-1] <= vals[:, :-2]) & (vals[:, 1:-1] <= vals[:, 2:])
+        inner[:, 1:-1] = np.where(local, vals[:, 1:-1], np.inf)
+        k_in = np.where(np.isfinite(inner.min(axis=1)), np.argmin(inner, axis=1), k)
+        cands = np.stack([self._newton(m, k), self._newton(m, k_in), self.grid[k],
+                          np.full(m.shape, self.lo), np.full(m.shape, self.hi)])
+        (c0, s), _, _ = self.lines(cands.ravel())
+        v = (c0 + np.tile(m, len(cands)) * s).reshape(len(cands), -1)
+        j = np.argmin(v, axis=0)
+        cols = np.arange(m.size)
+        shape = np.shape(mu)
+        return (v[j, cols].reshape(shape), s.reshape(len(cands), -1)[j, cols].reshape(shape),
+                cands[j, cols].reshape(shape))
+
+    def _newton(self, m: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """Safeguarded Newton on ``dJ_e/dg = 0`` in the bracket of grid point ``k``."""
         a = self.grid[np.maximum(k - 1, 0)]
         b = self.grid[np.minimum(k + 1, self.grid.size - 1)]
         g = self.grid[k].copy()
@@ -156,14 +176,7 @@ class EavesWorstCase:
             g = nxt
             if done:
                 break
-        cands = np.stack([g, self.grid[k], np.full_like(g, self.lo), np.full_like(g, self.hi)])
-        (c0, s), _, _ = self.lines(cands.ravel())
-        v = (c0 + np.tile(m, 4) * s).reshape(4, -1)
-        j = np.argmin(v, axis=0)
-        cols = np.arange(m.size)
-        shape = np.shape(mu)
-        return (v[j, cols].reshape(shape), s.reshape(4, -1)[j, cols].reshape(shape),
-                cands[j, cols].reshape(shape))
+        return g
 
     def threshold(self, level: float) -> tuple[float, float]:
         """Smallest ``mu`` in ``[0, 1]`` with ``W(mu) >= level`` and the ``g`` that decides it.

@@ -215,3 +215,36 @@ def test_certificate_errors_are_errors_not_results():
     with pytest.raises(SolverFailure, match=r"came out -2739 \(not positive; true worst case 1\)"):
         check_positive(-2739.0, 1.0, *ge, 1.0)  # the issue's negative bound (times tr P_OP)
     check_positive(1e-300, 1.0, *ge, 1.0)  # positive passes
+
+
+def test_an_interior_minimum_in_a_near_tie_with_an_end_is_not_missed():
+    # issue 24: the grid's argmin was an end, the refinement stayed there, and the true
+    # interior minimum lay lower (objective overstated by 3.2e-7 relative).  At the mu of
+    # a tie between the interior minimum and the upper end, on a coarse grid, the end wins
+    # the grid; the worst case must still be the interior minimum (dense brute force)
+    from eavesguard.design.mu.worst_case import EavesWorstCase
+
+    ss = steady_state(issue_like_plant())
+    ge = (0.3681, 0.8556)
+    G = np.linspace(*ge, 200001)
+    c0 = eaves_error_trace(ss, G, np.zeros_like(G))
+    s = eaves_error_trace(ss, G, np.ones_like(G)) - c0
+    lo, hi = 0.0, 1.0  # bisection on mu for the tie: interior minimum = J_e(hi end)
+    for _ in range(60):
+        mu = 0.5 * (lo + hi)
+        Je = c0 + mu * s
+        interior = np.min(Je[1:-1])
+        lo, hi = (mu, hi) if interior < Je[-1] else (lo, mu)
+    k = int(np.argmin(c0 + lo * s))
+    mu = lo - 1e-10 * (c0[k] + lo * s[k]) / abs(s[-1] - s[k])  # interior below by ~1e-10
+    Je = c0 + mu * s
+    k = int(np.argmin(Je))
+    gap = (Je[-1] - Je[k]) / Je[k]
+    assert 0 < k < G.size - 1 and 2e-11 < gap < 1e-9  # a near-tie, the interior wins
+    wc = EavesWorstCase(ss, *ge, points=9)  # coarse: the end wins the grid
+    grid = wc.grid
+    on_grid = np.asarray(eaves_error_trace(ss, grid, np.full_like(grid, mu)))
+    assert int(np.argmin(on_grid)) == grid.size - 1
+    w, _, g = wc.minimum(mu)
+    assert float(w) <= Je[k] * (1 + 1e-13)
+    assert abs(float(g) - G[k]) < 1e-3
