@@ -339,9 +339,11 @@ def _accepted(b: Balanced, w: tuple[float, float], mu: float) -> tuple[list[tupl
     and the data error bound of the sum."""
     ex = b.exact
     m = dd_scalar(mu)
-    terms = [(1, dd_times(dd_scalar_mul(w, dd_sub_scalar(dd_scalar(1.0), m)), ex.P)),
-             (1, dd_times(dd_scalar_mul(w, m), ex.Pn))]
-    return terms, abs(w[0]) * ((1.0 - mu) * ex.err["P"] + mu * ex.err["Pn"]) * (1 + 4 * EPS)
+    terms: list[tuple[float, DD]] = [
+        (1.0, dd_times(dd_scalar_mul(w, dd_sub_scalar(dd_scalar(1.0), m)), ex.P)),
+        (1.0, dd_times(dd_scalar_mul(w, m), ex.Pn))]
+    err = abs(w[0]) * ((1.0 - mu) * float(ex.err["P"]) + mu * float(ex.err["Pn"]))
+    return terms, float(err * (1 + 4 * EPS))
 
 
 def _eaves_slack(b: Balanced, Yb: np.ndarray, g: float, mu: float) -> tuple[np.ndarray, float]:

@@ -28,6 +28,7 @@ check in the original coordinates proves anything for such plants.  Here:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -93,12 +94,14 @@ def rounded(terms: list[tuple[float, DD]]) -> tuple[np.ndarray, float]:
     The bound is ``8 (n + 2) eps^2 sum_i |T_i|_F`` (the double-double products and
     sums that built the terms, :func:`congruence` included) plus ``eps |S|_F``.
     """
-    acc = None
+    acc: DD | None = None
     size = 0.0
     for sign, T in terms:
         T = T if sign > 0 else (-T[0], -T[1])
         acc = T if acc is None else dd_add(acc, T)
         size += float(np.linalg.norm(T[0]))
+    if acc is None:
+        raise ValueError("rounded() needs at least one term")
     S = acc[0] + acc[1]
     n = S.shape[0]
     S = 0.5 * (S + S.T)
@@ -109,7 +112,7 @@ def inner(W: DD, X: np.ndarray) -> tuple[float, float]:
     """``<W, X>`` in double-double, rounded, and its rounding bound."""
     P, E = two_prod(W[0], X)
     E = E + W[1] * X
-    s = 0.0
+    s: Any = 0.0
     c = 0.0
     for p in P.ravel():
         s, t = two_sum(np.float64(s), np.float64(p))

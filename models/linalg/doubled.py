@@ -11,6 +11,8 @@ solution itself (:mod:`models.linalg.lyapunov`).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 __all__ = ["EPS", "two_sum", "two_prod", "dd_matmul", "dd_add", "dd_scale", "stein_residual"]
@@ -20,20 +22,20 @@ EPS = float(np.finfo(float).eps) / 2
 _SPLIT = 134217729.0  # 2^27 + 1 (Veltkamp)
 
 
-def two_sum(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def two_sum(a: Any, b: Any) -> tuple[Any, Any]:
     """``s + e = a + b`` exactly, ``s = fl(a + b)`` (Knuth)."""
     s = a + b
     bb = s - a
     return s, (a - (s - bb)) + (b - bb)
 
 
-def _split(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _split(a: Any) -> tuple[Any, Any]:
     c = _SPLIT * a
     hi = c - (c - a)
     return hi, a - hi
 
 
-def two_prod(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def two_prod(a: Any, b: Any) -> tuple[Any, Any]:
     """``p + e = a b`` exactly (barring underflow), ``p = fl(a b)`` (Dekker)."""
     p = a * b
     ah, al = _split(a)
