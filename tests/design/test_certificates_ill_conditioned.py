@@ -164,3 +164,24 @@ def test_plants_whose_traces_drown_in_rounding_are_refused_with_the_cause(seed):
     with pytest.raises(SolverFailure, match=r"move by \S+ relative under the rounding of P_OP "
                        r".*eigenvectors are nearly parallel"):
         steady_state(PlantSpec(A=A, C=np.eye(N), Q=np.eye(N), R=np.eye(N)), "matched")
+
+
+@pytest.mark.slow
+def test_an_ill_conditioned_interval_design_matches_the_brute_force():
+    # issue 24: such a problem was refused as "the interval reaches too close to
+    # 1/rho(A)^2" (1/rho^2 = 1.54, brute-force optimum mu = 0.8035): the Schur traces were
+    # too noisy to interpolate; refined, they interpolate and the design is the optimum
+    from test_robust_true_worst_case import check_against_brute_force
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InaccurateSolutionWarning)
+        d = check_against_brute_force(plant(2), (0.45, 0.5), (0.3, 0.6), DESIGN, noise="matched")
+    assert d is not None and d.certificate.valid
+
+
+def test_an_interpolation_failure_names_its_cause():
+    from eavesguard.design.mu.worst_case import _cause
+
+    assert "too close to 1/rho(A)^2 = 1.1" in _cause(1.1, 1.0)
+    far = _cause(1.54, 0.6)  # the issue's case: the pole is far, the solves lose digits
+    assert "1/rho(A)^2 = 1.54 is far" in far and "eigenvectors" in far
