@@ -207,16 +207,23 @@ class AffineEavesLMI:
         on the piece, and the bound is lowered by its cost.
         """
         b, ss = self.bal, self.ss
-        c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        c = 0.5 * (lo + hi)
+        # the checked half-width covers [lo, hi] exactly: c -+ h in real arithmetic
+        h = float(np.nextafter(max(hi - c, c - lo), np.inf))
         Y0 = _sym(present(self.Y0.value, "Y0 after a solve"))
         Y1 = _sym(present(self.Y1.value, "Y1 after a solve"))
         G, Z = _sym(present(self.G.value, "G after a solve")), np.asarray(self.Z.value)
         (F0, e0), (F1, e1), (F2, e2) = _slack_terms(b, Y0, Y1, c, mu)
         N = 0.5 * F1 + (Z - Z.T)
         M = _sym(np.block([[F0 - h * h * G, N], [N.T, F2 + G]]))
-        eM, dM = proven_min_eig(M, e0 + e1 + e2)
+        # forming M in double: the blocks' rounding, and N + N' = F1 only to 2 eps |N|
+        # (F(t) then carries t (N + N' - F1), at most h times that)
+        build = 2 * EPS * (float(np.linalg.norm(F0)) + (1 + h * h) * float(np.linalg.norm(G))
+                           + float(np.linalg.norm(F2)))
+        eM, dM = proven_min_eig(M, e0 + e1 + e2 + build)
         eG, dG = proven_min_eig(G, 0.0)
-        deficit = dM * (1.0 + h * h) + dG * h * h
+        deficit = (dM * (1.0 + h * h) + dG * h * h
+                   + h * 2 * EPS * float(np.linalg.norm(N)) * (1 + 4 * EPS))
         (t0, r0), (t1, r1) = _trace_with_err(b, Y0), _trace_with_err(b, Y1)
         ends = min(t0 - h * t1, t0 + h * t1)  # tr Y(g) is affine: its smaller end
         err = r0 + h * r1 + 4 * EPS * (abs(t0) + h * abs(t1))
