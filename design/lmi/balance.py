@@ -12,9 +12,10 @@ so ``A~`` is a contraction and every matrix the solver sees (``X~ <= I``,
 original ones (``S~ = L^-1 S L^-T``: the same sign), so certificates are
 unchanged; traces are taken in the ORIGINAL coordinates, ``tr X = <L' L, X~>``,
 written ``tr P_OP <W, X~>`` with ``W = L' L / tr P_OP`` (``tr W = 1``).  The
-numpy check of a certificate is done in these coordinates too: a slack with
-``lambda_min(S~) >= -d`` gives ``S >= -d P_OP`` and moves the bound by
-``d tr L(sqrt(a) A, P_OP) = d tr P_OP <W, L(sqrt(a) A~, I)>``.
+numpy check of a certificate is done in these coordinates too, on the exact
+congruences in double-double (:mod:`design.lmi.rigorous`): a slack with
+``lambda_min(S~) >= -d`` gives ``S >= -d L L'`` and moves the bound by about
+``d tr L(sqrt(a) A, P_OP)``.
 """
 
 from __future__ import annotations
@@ -77,11 +78,6 @@ class Balanced:
     def trace(self, Xb: np.ndarray) -> float:
         """``tr (L X~ L')`` in the original units."""
         return float(np.sum(self.W * Xb)) * self.scale
-
-    def deficit_weight(self, a: float) -> float:
-        """``tr L(sqrt(a) A, P_OP)``: what a slack eigenvalue ``-1`` costs the bound."""
-        V = scipy.linalg.solve_discrete_lyapunov(np.sqrt(a) * self.A, np.eye(self.n))
-        return self.trace(V)
 
 
 def balanced(ss: SteadyState) -> Balanced:

@@ -31,9 +31,11 @@ every matrix of order one, traces in the original coordinates), so that
 Clarabel's tolerances are relative and ill-conditioned plants stay well
 posed.  :func:`solve_problem` maps the solver status explicitly, and every
 returned matrix is checked with numpy (:func:`check_legit`,
-:func:`check_eaves`): the certified bound is
-``tr X + max(0, -lambda_min(slack~)) tr L(sqrt(a_max) A, P_OP)`` (resp. minus
-for ``Y``), rigorous whatever the solver's accuracy.
+:func:`check_eaves`) on the exact balanced data in double-double
+(:mod:`design.lmi.rigorous`): the certified bound is ``tr X`` plus the cost of
+the proven slack deficit, ``d (tr L(sqrt(a_max) A, P_OP) + ...)`` (resp. minus for
+``Y``), a bound on the truth of the plant's own matrices whatever the solver's
+accuracy and the rounding.
 """
 
 from __future__ import annotations

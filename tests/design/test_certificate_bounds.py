@@ -1,9 +1,10 @@
 """A certificate is a bound or it is not valid (issue 24; design/mu/certify.py, design/lmi).
 
 The LMI upper bound on ``J`` (Lemma 2) and lower bound on ``J_e`` (Lemma 3)
-are checked with numpy; the check now adds the rounding of the computed
-slack eigenvalue to the deficit, and ``valid`` tolerates no deficit against
-the reference (it allowed ``CERT_RTOL = 1e-7`` short of it).  Reference: the
+are checked with numpy on the exact balanced data in double-double
+(design/lmi/rigorous.py: data errors, rounding and eigvalsh's backward error
+added to the deficit), and ``valid`` tolerates no deficit against the
+reference (it allowed ``CERT_RTOL = 1e-7`` short of it).  Reference: the
 LMIs' own data (the double matrices) solved to 60 digits (tests/hp_reference.py).
 """
 
