@@ -12,9 +12,10 @@ so ``A~`` is a contraction and every matrix the solver sees (``X~ <= I``,
 original ones (``S~ = L^-1 S L^-T``: the same sign), so certificates are
 unchanged; traces are taken in the ORIGINAL coordinates, ``tr X = <L' L, X~>``,
 written ``tr P_OP <W, X~>`` with ``W = L' L / tr P_OP`` (``tr W = 1``).  The
-numpy check of a certificate is done in these coordinates too: a slack with
-``lambda_min(S~) >= -d`` gives ``S >= -d P_OP`` and moves the bound by
-``d tr L(sqrt(a) A, P_OP) = d tr P_OP <W, L(sqrt(a) A~, I)>``.
+numpy check of a certificate is done in these coordinates too, on the exact
+congruences in double-double (:mod:`design.lmi.rigorous`): a slack with
+``lambda_min(S~) >= -d`` gives ``S >= -d L L'`` and moves the bound by about
+``d tr L(sqrt(a) A, P_OP)``.
 """
 
 from __future__ import annotations
@@ -24,7 +25,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from eavesguard.design.lmi.rigorous import ExactBalanced, exact_balanced
+from eavesguard.models.base.errors import SolverFailure
 from eavesguard.models.expectations.steady import SteadyState
+from eavesguard.models.linalg.doubled import dd_add
 
 __all__ = ["Balanced", "balanced"]
 
@@ -44,6 +48,10 @@ class Balanced:
         ``A~``, ``Q~``, ``P_bar~`` and ``(P_n - P_bar)~``.
     W : (n, n) ndarray
         Trace weights ``L' L / tr P_OP``.
+    exact : ExactBalanced
+        The same data in double-double with error bounds, for the checks
+        (:mod:`design.lmi.rigorous`); ``A``, ``Q``, ``P``, ``D`` above are its
+        rounding (accurate to ``eps``, not ``kappa(L) eps``).
     """
 
     scale: float
@@ -54,6 +62,7 @@ class Balanced:
     P: np.ndarray = field(repr=False)
     D: np.ndarray = field(repr=False)
     W: np.ndarray = field(repr=False)
+    exact: ExactBalanced = field(repr=False)
 
     def to_balanced(self, X: np.ndarray) -> np.ndarray:
         """``L^-1 X L^-T``."""
@@ -70,25 +79,22 @@ class Balanced:
         """``tr (L X~ L')`` in the original units."""
         return float(np.sum(self.W * Xb)) * self.scale
 
-    def deficit_weight(self, a: float) -> float:
-        """``tr L(sqrt(a) A, P_OP)``: what a slack eigenvalue ``-1`` costs the bound."""
-        V = scipy.linalg.solve_discrete_lyapunov(np.sqrt(a) * self.A, np.eye(self.n))
-        return self.trace(V)
-
 
 def balanced(ss: SteadyState) -> Balanced:
-    """Balanced LMI data of a plant (module docstring)."""
+    """Balanced LMI data of a plant (module docstring), from :func:`exact_balanced`."""
     P_op = 0.5 * (ss.P_open_loop + ss.P_open_loop.T)
-    L = np.linalg.cholesky(P_op)
-
-    def cong(M: np.ndarray) -> np.ndarray:
-        Y = scipy.linalg.solve_triangular(L, M, lower=True)
-        Z = scipy.linalg.solve_triangular(L, Y.T, lower=True)
-        return 0.5 * (Z + Z.T)
-
-    A = scipy.linalg.solve_triangular(L, ss.plant.A @ L, lower=True)
+    try:
+        L = np.linalg.cholesky(P_op)
+    except np.linalg.LinAlgError:
+        raise SolverFailure(
+            f"P_OP = L(A, Q) of plant '{ss.plant.name}' is not positive definite in double "
+            f"precision (tr P_OP = {ss.trace_P_open_loop:.3g}, condition above 1/eps): A's "
+            "eigenvectors are so nearly parallel that the LMIs cannot be posed; rescale or "
+            "balance the state") from None
+    ex = exact_balanced(ss, L)
     scale = ss.trace_P_open_loop
     W = ss.plant.W  # tr(W X) = tr(L' W L X~): the trace weight in balanced coordinates (§11.3)
     weight = (L.T @ L) / scale if W is None else (L.T @ W @ L) / scale
-    return Balanced(scale=scale, n=ss.plant.n, L=L, A=A, Q=cong(ss.plant.Q), P=cong(ss.P_bar),
-                    D=cong(ss.P_noise - ss.P_bar), W=weight)
+    D = dd_add(ex.Pn, (-ex.P[0], -ex.P[1]))
+    return Balanced(scale=scale, n=ss.plant.n, L=L, A=ex.A[0] + ex.A[1], Q=ex.Q[0] + ex.Q[1],
+                    P=ex.P[0] + ex.P[1], D=D[0] + D[1], W=weight, exact=ex)

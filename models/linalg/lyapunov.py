@@ -24,6 +24,8 @@ from eavesguard.models.base.tolerances import (
 )
 from eavesguard.models.base.validation import spectral_radius
 from eavesguard.models.linalg.chebyshev import chebyshev_interpolate
+from eavesguard.models.linalg.doubled import EPS, dd_add, stein_residual
+from eavesguard.models.linalg.stein import congruence_plus, refined_stein, solve_triangular_stein
 
 __all__ = ["lyapunov_solution", "lyapunov_residual", "ScaledLyapunovTraces"]
 
@@ -55,7 +57,7 @@ def _stein_schur(T: np.ndarray, U: np.ndarray, schur: tuple | None = None) -> np
     """
     S, Z = schur if schur is not None else _schur(T)
     Ut = Z.conj().T @ U @ Z
-    X = _solve_triangular_stein(S, np.ones(1), Ut[None])[0]
+    X = solve_triangular_stein(S, np.ones(1), Ut[None])[0]
     V = np.real(Z @ X @ Z.conj().T)
     return 0.5 * (V + V.T)
 
@@ -65,7 +67,7 @@ def _schur(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 #: Steps of iterative refinement after the Schur solve (each kept only if it helps).
-_REFINE_STEPS = 3
+_REFINE_STEPS = 6
 
 
 def _backward_error(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> tuple[float, np.ndarray]:
@@ -76,29 +78,90 @@ def _backward_error(T: np.ndarray, U: np.ndarray, V: np.ndarray) -> tuple[float,
     return float(np.linalg.norm(R) / max(float(scale), TINY)), 0.5 * (R + R.T)
 
 
-def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Schur solve, then refinement ``V += L(T, R)`` with ``R`` in extended precision.
+def _loewner_factor(U: np.ndarray, R: np.ndarray, rho: float) -> float:
+    """``r`` with ``-r U <= R_exact <= r U`` (``|R_exact - R|_2 <= rho``); inf: U singular.
 
-    Returns the solution, its backward error (:func:`_backward_error`) and an
-    estimate of its relative error, ``|L(T, R)| / |V|`` (the correction a
-    further step would make, the usual estimate of iterative refinement).  A
-    refinement step is kept
-    only when it halves the backward error, so it never makes a solution
-    worse, and refinement stops at the extended-precision floor.
+    ``R <= |R|_2 I <= (|R|_2 / lambda_min(U)) U``; ``lambda_min(U)`` is lowered by
+    ``eigvalsh``'s backward error ``n eps |U|_2`` first.
+    """
+    w = np.linalg.eigvalsh(0.5 * (U + U.T))
+    low = float(w[0]) - U.shape[0] * 2 * EPS * float(np.max(np.abs(w)))
+    if not low > 0 or not np.all(np.isfinite(R)):
+        return np.inf
+    return (float(np.linalg.norm(R, 2)) + rho) / low
+
+
+def _solve_dd(T: np.ndarray, U: np.ndarray, schur: tuple
+              ) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray, float]:
+    """Schur solve refined in double-double: ``(V, R, rho)``, ``|R_exact - R|_2 <= rho``.
+
+    The solution is kept as a double-double ``V`` (:mod:`models.linalg.doubled`),
+    its residual ``R = U + T V T' - V`` formed to about ``eps^2`` and the
+    correction ``L(T, R)`` solved in double, kept while the residual shrinks.
+    """
+    hi = _stein_schur(T, U, schur)
+    V = (hi, np.zeros_like(hi))
+    R, rho = stein_residual(T, U, V)
+    for _ in range(_REFINE_STEPS):
+        if not np.all(np.isfinite(R)) or float(np.linalg.norm(R)) <= rho:
+            break
+        nxt = dd_add(V, (_stein_schur(T, R, schur), np.zeros_like(hi)))
+        nR, nrho = stein_residual(T, U, nxt)
+        if not float(np.linalg.norm(nR)) < float(np.linalg.norm(R)):
+            break
+        V, R, rho = nxt, nR, nrho
+    return V, R, rho
+
+
+def _loewner_bound(U: np.ndarray, R: np.ndarray, rho: float) -> float:
+    """Relative bound ``r / (1 - r)`` from ``-r U <= R_exact <= r U`` (``inf`` if none).
+
+    ``E = V_true - V = L(T, R_exact)`` and ``L(T, .)`` is a positive map, so
+    ``-r V_true <= E <= r V_true``: every ``tr(W V)`` (``W >= 0``) and the 2-norm
+    are off by at most ``r / (1 - r)`` relative.
+    """
+    r = _loewner_factor(U, R, rho)
+    return r / (1.0 - r) if r < 1.0 else np.inf
+
+
+def _adjoint_bound(T: np.ndarray, R: np.ndarray, rho: float, tr: float, schur_t: tuple) -> float:
+    """Relative bound on ``tr V`` from ``tr E = <L(T', I), R_exact>`` (exact identity).
+
+    With ``G = L(T', I)`` computed and bounded by :func:`_loewner_bound`
+    (``|G_true - G| <= b G_true``): ``|tr E| <= |<G, R>| + (b |R|_2 + rho) tr G_true``
+    and ``tr G_true <= tr G / (1 - b)``; tight where ``R`` is small and of either sign.
+    """
+    n = T.shape[0]
+    eye = np.eye(n)
+    Gv, GR, grho = _solve_dd(T.T, eye, schur_t)
+    b = _loewner_bound(eye, GR, grho) + 2 * n * EPS
+    if not b < 1.0:
+        return np.inf
+    tg = float(np.trace(Gv[0])) / (1.0 - b)
+    e = abs(float(np.sum(Gv[0] * R))) + (b * float(np.linalg.norm(R, 2)) + rho) * tg
+    return e / (tr - e) if tr > e else np.inf
+
+
+def _refined(T: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float]:
+    """Schur solve, refinement in double-double, and a bound on the relative error of ``tr V``.
+
+    The bound is rigorous up to the rounding of a few norms and eigenvalues: the
+    smaller of :func:`_loewner_bound` (through ``U``, or through ``I`` and
+    ``tr L(T, I)`` when ``U`` is singular) and :func:`_adjoint_bound`, plus
+    ``2 n eps`` for rounding ``V`` to double.  ``inf`` when neither bounds.
     """
     schur = _schur(T)
-    V = _stein_schur(T, U, schur)
-    err, R = _backward_error(T, U, V)
-    for _ in range(_REFINE_STEPS):
-        if err <= 1e-18:
-            break
-        nxt = (V.astype(np.longdouble) + _stein_schur(T, R, schur)).astype(float)
-        nerr, nR = _backward_error(T, U, nxt)
-        if not nerr < 0.5 * err:
-            break
-        V, err, R = 0.5 * (nxt + nxt.T), nerr, nR
-    nxt = _stein_schur(T, R, schur)  # the next correction estimates the remaining error
-    return V, err, float(np.linalg.norm(nxt) / max(float(np.linalg.norm(V)), TINY))
+    V, R, rho = _solve_dd(T, U, schur)
+    n, tr = T.shape[0], float(np.trace(V[0]))
+    bound = _loewner_bound(U, R, rho)
+    if not np.isfinite(bound):  # singular U: R_exact <= (|R|_2 + rho) I
+        Gv, GR, grho = _solve_dd(T, np.eye(n), schur)
+        b = _loewner_bound(np.eye(n), GR, grho)
+        s = (float(np.linalg.norm(R, 2)) + rho) * float(np.trace(Gv[0])) * (1.0 + b)
+        bound = s / (tr - s) if tr > s and b < 1.0 else np.inf
+    if not bound <= LYAPUNOV_WARN_RTOL and np.all(np.isfinite(R)):
+        bound = min(bound, _adjoint_bound(T, R, rho, tr, _schur(T.T)))
+    return V[0], float(bound + 2 * n * EPS) if np.isfinite(bound) else np.inf
 
 
 def _cause(T: np.ndarray, U: np.ndarray, V: np.ndarray, rho: float, name: str) -> str:
@@ -124,7 +187,7 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
     The existence condition ``rho(T) < 1`` is checked before the solve and the
     relative residual after it (python-control's ``dlyap`` does neither).  The
     solve is a complex Schur (Bartels-Stewart/Kitagawa) solve followed by
-    iterative refinement with the residual in extended precision, which keeps
+    iterative refinement with the residual in double-double, which keeps
     its accuracy for ill-conditioned eigenvectors where the Kronecker solve
     loses many digits (docs/numerics.md).
 
@@ -152,9 +215,10 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
     Warns
     -----
     InaccurateSolutionWarning
-        If the error estimate ``|L(T, R)| / |V|`` of the refined solution stays
-        above ``LYAPUNOV_WARN_RTOL`` (the achieved relative residual and the
-        estimate are in the message).
+        If the proven bound on the relative error of ``tr V`` (:func:`_refined`:
+        from the residual in double-double, the positivity of ``L(T, .)`` and the
+        adjoint identity ``tr L(T, R) = <L(T', I), R>``) is above
+        ``LYAPUNOV_WARN_RTOL``; the bound is in the message (a bound, not a guess).
     """
     rho = spectral_radius(T)
     if not rho < 1.0 - STABILITY_MARGIN:
@@ -162,34 +226,19 @@ def lyapunov_solution(T: np.ndarray, U: np.ndarray, *, name: str = "T") -> np.nd
                         f"got rho = {rho:.6g}")
     T = np.asarray(T, dtype=float)
     U = np.asarray(U, dtype=float)
-    V, err, estimate = _refined(T, U)
+    V, bound = _refined(T, U)
     res = lyapunov_residual(T, U, V)
     if not res <= RESIDUAL_RTOL:
         raise SolverFailure(f"Lyapunov solve for L({name}, U) has relative residual {res:.3g} "
                             f"> {RESIDUAL_RTOL:g}; {_cause(T, U, V, rho, name)}")
-    if estimate > LYAPUNOV_WARN_RTOL:
-        warnings.warn(f"Lyapunov solve for L({name}, U): relative residual {res:.3g} after "
-                      f"iterative refinement, but {name} is so ill-conditioned that the relative "
-                      f"error is about {estimate:.3g} (above {LYAPUNOV_WARN_RTOL:g})",
+    if not bound <= LYAPUNOV_WARN_RTOL:
+        txt = f"{bound:.3g}" if np.isfinite(bound) else "inf (no digit is proven)"
+        warnings.warn(f"Lyapunov solve for L({name}, U): relative error at most {txt} "
+                      f"(a bound from the residual in double-double; above "
+                      f"{LYAPUNOV_WARN_RTOL:g}): {name} is so ill-conditioned (eigenvectors "
+                      "nearly parallel) that double precision cannot do better",
                       InaccurateSolutionWarning, stacklevel=2)
     return V
-
-
-def _solve_triangular_stein(T: np.ndarray, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
-    """Solve ``X = a T X T^H + Ut`` for upper-triangular ``T``, a batch of ``a``, ``(N, n, n)``."""
-    n = T.shape[0]
-    N = a.size
-    X = np.zeros((N, n, n), dtype=complex)
-    eye = np.eye(n)
-    for j in range(n - 1, -1, -1):
-        # column j: (I - a conj(T_jj) T) x_j = U~_j + a sum_{l>j} conj(T_jl) T x_l
-        rhs = np.array(Ut[:, :, j], dtype=complex)
-        if j < n - 1:
-            tail = X[:, :, j + 1:] @ T[j, j + 1:].conj()  # sum_l conj(T_jl) x_l
-            rhs += a[:, None] * (tail @ T.T)
-        lhs = eye[None] - (a * np.conj(T[j, j]))[:, None, None] * T[None]
-        X[:, :, j] = np.linalg.solve(lhs, rhs[..., None])[..., 0]
-    return X
 
 
 class ScaledLyapunovTraces:
@@ -246,7 +295,6 @@ class ScaledLyapunovTraces:
             self.method = "schur"
             T, Z = scipy.linalg.schur(self.A.astype(complex), output="complex")
             self._T, self._Z = T, Z
-            self._Wt = None if self.W is None else Z.conj().T @ self.W @ Z  # W, Schur coords
 
     def _check_a(self, a: np.ndarray) -> None:
         if np.any(~np.isfinite(a)) or np.any(a < 0) or np.any(a >= self.a_max):
@@ -343,33 +391,40 @@ class ScaledLyapunovTraces:
 
     def _affine_schur(self, a: np.ndarray, U0: np.ndarray, U1: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
-        T, Z = self._T, self._Z
-        U0t, U1t = Z.conj().T @ U0 @ Z, Z.conj().T @ U1 @ Z  # Schur coordinates
+        A = self.A
 
         def exact(t: np.ndarray) -> np.ndarray:
-            rhs = (1.0 - t)[:, None, None] * U0t + t[:, None, None] * U1t
-            X = self._solve_schur(t, rhs)
-            Xp = self._solve_schur(t, T @ X @ T.conj().T + (U1t - U0t))  # A X A' + U1 - U0
-            return np.real(np.stack([self._trace(X), self._trace(Xp)]))
+            X = self._solve_refined(t, (1.0 - t)[:, None, None] * U0 + t[:, None, None] * U1)
+            Xp = self._solve_refined(t, congruence_plus(A, X, U1, U0))  # A X A' + U1 - U0
+            return np.stack([self._trace(X), self._trace(Xp)])
 
-        both = chebyshev_interpolate(exact, a)
+        both = chebyshev_interpolate(exact, a, rtol=1e-10)
         return both[0], both[1]
 
     def _traces_schur(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
-        Ut = self._Z.conj().T @ U @ self._Z  # X~ = a T X~ T^H + U~ in Schur coordinates
-
         def exact(t: np.ndarray) -> np.ndarray:
-            X = self._solve_schur(t, np.broadcast_to(Ut, (t.size,) + Ut.shape))
-            return np.real(self._trace(X))[None, :]
+            return self._trace(self._solve_refined(t, U))[None, :]
 
-        return chebyshev_interpolate(exact, a)[0]
+        return chebyshev_interpolate(exact, a, rtol=1e-10)[0]
+
+    def exact_traces(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """``tr(W L(sqrt(a) A, U))`` at every ``a`` without interpolation (for an own interpolant).
+
+        Schur path: the refined solve at each value (:mod:`models.linalg.stein`); eigen
+        path: the closed form.
+        """
+        a = np.asarray(a, dtype=float).ravel()
+        self._check_a(a)
+        if self.method == "schur":
+            return self._trace(self._solve_refined(a, U))
+        return self._traces_eigen(a, U)
 
     def _trace(self, X: np.ndarray) -> np.ndarray:
-        """``tr(W X)`` of a stack ``X`` in Schur coordinates (``tr X`` when unweighted)."""
-        if self._Wt is None:
+        """``tr(W X)`` of a stack of real ``X`` (``tr X`` when unweighted)."""
+        if self.W is None:
             return np.trace(X, axis1=1, axis2=2)
-        return np.einsum("ij,kji->k", self._Wt, X)  # tr(W~ X~) = tr(W X)
+        return np.einsum("ij,kji->k", self.W, X)
 
-    def _solve_schur(self, a: np.ndarray, Ut: np.ndarray) -> np.ndarray:
-        """Solve ``X = a T X T^H + Ut`` for a batch of ``a`` and right-hand sides ``(N, n, n)``."""
-        return _solve_triangular_stein(self._T, a, Ut)
+    def _solve_refined(self, a: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """``L(sqrt(a) A, U)`` per value of ``a``, refined in double-double (stein module)."""
+        return refined_stein(self.A, self._T, self._Z, a, U)
