@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -106,6 +107,66 @@ def cluster():
     yield cl, client
     client.close()
     cl.close()
+
+
+#: The sizes of the shared paper report (tests/reports/test_report.py and
+#: tests/system/test_browser.py): enough paths for finite intervals and a threshold design.
+REPORT_SMALL = {"paths": 300, "threshold_paths": 1000, "transient_grid": 512}
+#: The sizes of the shared ``eavesguard report`` run (tests/cli/test_cmd_report.py).
+REPORT_FAST_ARGV = ["--paths", "200", "--threshold-paths", "500"]
+
+
+@dataclass(frozen=True)
+class BuiltReport:
+    """A report folder built once per session: read it, never write into it (copy it first)."""
+
+    out: Path
+    result: object = None
+    stdout: str = ""
+    stderr: str = ""
+
+
+@pytest.fixture(scope="session")
+def paper_report(tmp_path_factory) -> BuiltReport:
+    """The paper example's report by ``build_report`` with :data:`REPORT_SMALL`, built once.
+
+    Whole reports cost seconds of CPU each (threshold design, Monte Carlo, figures); the
+    tests that only read one share this build instead of each building their own.
+    """
+    from eavesguard.reports.document.build import ReportOptions, build_report
+
+    out = tmp_path_factory.mktemp("paper-report") / "report"
+    result = build_report(load_spec(None), out, ReportOptions(**REPORT_SMALL))
+    return BuiltReport(out=out, result=result)
+
+
+@pytest.fixture(scope="session")
+def paper_report_cli(tmp_path_factory) -> BuiltReport:
+    """``eavesguard report --out DIR --paths 200 --threshold-paths 500`` (the paper example,
+    its default seed), run once in-process; its stdout and stderr are kept."""
+    import contextlib
+    import io
+
+    from eavesguard.reports.cli import main
+
+    out = tmp_path_factory.mktemp("paper-report-cli") / "r"
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(["report", "--out", str(out), *REPORT_FAST_ARGV])
+    assert code == 0, stderr.getvalue()
+    return BuiltReport(out=out, stdout=stdout.getvalue(), stderr=stderr.getvalue())
+
+
+@pytest.fixture(scope="session")
+def unstable_report(tmp_path_factory) -> BuiltReport:
+    """The report of examples/unstable.toml (200 paths, seed 4), built once per session
+    (tests/reports/test_unstable_report.py, tests/system/test_browser.py)."""
+    import eavesguard as eg
+
+    example = _HERE.parent / "examples" / "unstable.toml"
+    out = tmp_path_factory.mktemp("unstable-report") / "report"
+    result = eg.report(eg.Spec.from_toml(example), out, paths=200, seed=4)
+    return BuiltReport(out=out, result=result)
 
 
 def count_calls(monkeypatch, module, name: str) -> list[int]:

@@ -9,47 +9,52 @@ import pytest
 
 from eavesguard.reports.cli import main
 
-from conftest import one_error_line
+from conftest import REPORT_FAST_ARGV, one_error_line
 
-FAST = ["--paths", "200", "--threshold-paths", "500"]
+FAST = REPORT_FAST_ARGV  # the sizes of the shared paper_report_cli (tests/conftest.py)
 
 
 @pytest.mark.slow
-def test_report_default_spec(tmp_path, capsys):
-    out = tmp_path / "r"
-    assert main(["report", "--out", str(out), *FAST]) == 0
-    text = capsys.readouterr().out
+def test_report_default_spec(paper_report_cli):
+    # `eavesguard report --out DIR --paths 200 --threshold-paths 500`, run once per session
+    out = paper_report_cli.out
+    text = paper_report_cli.stdout
     assert f"wrote {out}/report.html (open it in a browser)" in text
     assert (out / "figures" / "j_vs_mu.png").is_file()
 
 
 @pytest.mark.slow
-def test_report_json_and_replacing_an_earlier_report(tmp_path, capsys):
+def test_report_json_and_replacing_an_earlier_report(tmp_path, capsys, paper_report_cli):
+    import shutil
+
     out = tmp_path / "r"
+    shutil.copytree(paper_report_cli.out, out)  # an earlier report of the command (seed 2024)
+    assert json.loads((out / "data.json").read_text())["seed"] == 2024
     assert main(["report", "--out", str(out), *FAST, "--seed", "5", "--json"]) == 0
     first = json.loads(capsys.readouterr().out)
     assert "report.html" in first["files"] and first["out"] == str(out)
-    assert json.loads((out / "data.json").read_text())["seed"] == 5
-    assert main(["report", "--out", str(out), *FAST, "--seed", "6", "--json"]) == 0
-    capsys.readouterr()
-    assert json.loads((out / "data.json").read_text())["seed"] == 6
+    assert json.loads((out / "data.json").read_text())["seed"] == 5  # the earlier one replaced
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]  # no temporary left over
 
 
 @pytest.mark.slow
-def test_same_seed_gives_the_same_report(tmp_path, capsys):
+def test_same_seed_gives_the_same_report(tmp_path, capsys, paper_report_cli):
     """Every number of the report, Monte Carlo included, is reproduced by its seed: the
-    indicator key of the report's simulations is derived from the seed when the spec has none."""
-    def sampled(name):  # the sampled sections (solver round-off elsewhere may differ at 1e-14)
-        data = json.loads((tmp_path / name / "data.json").read_text())
+    indicator key of the report's simulations is derived from the seed when the spec has none.
+
+    "a" is the session's run with the default seed, the spec's simulation.seed = 2024, built
+    earlier in another state of the process; "b" asks for 2024 explicitly, "c" for 12."""
+    def sampled(folder):  # the sampled sections (solver round-off elsewhere may differ at 1e-14)
+        data = json.loads((folder / "data.json").read_text())
         return data["closed_loop"], data["detection"], data["summary"]
 
-    for name, seed in (("a", "11"), ("b", "11"), ("c", "12")):
+    for name, seed in (("b", "2024"), ("c", "12")):
         assert main(["report", "--out", str(tmp_path / name), *FAST, "--seed", seed]) == 0
     capsys.readouterr()
-    assert sampled("a") == sampled("b")
-    assert sampled("a") != sampled("c")
-    assert "derived from the root seed" in sampled("a")[0]["indicator_key"]
+    a = sampled(paper_report_cli.out)
+    assert a == sampled(tmp_path / "b")
+    assert a != sampled(tmp_path / "c")
+    assert "derived from the root seed" in a[0]["indicator_key"]
 
 
 @pytest.mark.slow

@@ -25,7 +25,9 @@ from eavesguard.models.system.spec import load_spec
 from eavesguard.reports.document.build import MARKER_KEY, ReportOptions, build_report
 from eavesguard.reports.render.document import fmt
 
-SMALL = ReportOptions(paths=300, threshold_paths=1000, transient_grid=512)
+from conftest import REPORT_SMALL
+
+SMALL = ReportOptions(**REPORT_SMALL)  # the sizes of the shared paper_report (tests/conftest.py)
 _VOID = {"meta", "link", "img", "br", "hr", "input"}
 _NUMBER = re.compile(r"(?<![\w.^$])[-+]?(?:\d+\.\d+|\.\d+|\d+)(?:e[-+]?\d+)?(?![\w])")
 _REFERENCE = re.compile(r"(Lemmas?|Theorem|section|fact|figure|Figure)\s+\d+(-\d+)?")
@@ -101,10 +103,9 @@ def strict_json(path: Path) -> dict:
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    out = tmp_path_factory.mktemp("rep") / "report"
-    result = build_report(load_spec(None), out, SMALL)
-    return out, result
+def report(paper_report):
+    """The session's paper report (built once with SMALL, shared with test_browser.py)."""
+    return paper_report.out, paper_report.result
 
 
 @pytest.mark.slow

@@ -20,10 +20,10 @@ EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "unstable.toml"
 
 
 @pytest.fixture(scope="module")
-def report_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("unstable") / "report"
-    eg.report(eg.Spec.from_toml(EXAMPLE), out, paths=200, seed=4)
-    return out
+def report_dir(unstable_report):
+    """The report of EXAMPLE (200 paths, seed 4), built once per session (tests/conftest.py)
+    and shared with tests/system/test_browser.py."""
+    return unstable_report.out
 
 
 def test_unstable_report_says_what_is_bounded_and_what_diverges(report_dir):

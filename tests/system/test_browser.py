@@ -47,13 +47,9 @@ def driver(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def report_dir(tmp_path_factory):
-    from eavesguard.models.system.spec import load_spec
-    from eavesguard.reports.document.build import ReportOptions, build_report
-
-    out = tmp_path_factory.mktemp("browser") / "report"
-    build_report(load_spec(None), out, ReportOptions(paths=200, threshold_paths=500))
-    return out
+def report_dir(paper_report):
+    """The paper example's report, built once per session (tests/conftest.py)."""
+    return paper_report.out
 
 
 def _check_page(driver, page: Path) -> int:
@@ -79,13 +75,9 @@ def test_report_html_in_chromium(driver, report_dir):
 
 
 @pytest.fixture(scope="module")
-def unstable_report_dir(tmp_path_factory):
-    import eavesguard as eg
-
-    example = Path(__file__).resolve().parents[2] / "examples" / "unstable.toml"
-    out = tmp_path_factory.mktemp("browser-unstable") / "report"
-    eg.report(eg.Spec.from_toml(example), out, paths=200)
-    return out
+def unstable_report_dir(unstable_report):
+    """examples/unstable.toml's report, built once per session (tests/conftest.py)."""
+    return unstable_report.out
 
 
 def test_unstable_report_html_in_chromium(driver, unstable_report_dir):
