@@ -115,6 +115,13 @@ class Run:
         spec's, else derived from ``seed``.  Never printed (``repr``) nor written to
         JSON.
 
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §6: randomness, streams and seeds of the Monte Carlo.
+
     Examples
     --------
     >>> Run(paths=100, steps=50, burn_in=10).steps
@@ -208,6 +215,13 @@ class Execution:
     progress : bool or callable
         A progress bar on standard error (``True``, the API), or a callback
         ``progress(done, total)`` (the models layer).
+
+    References
+    ----------
+    .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
+       Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
+       doi:10.48550/arXiv.2211.13411.
+    .. [2] docs/theory.md §6: randomness, streams and seeds: where the chunks run does not change a result.
 
     Examples
     --------

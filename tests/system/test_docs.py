@@ -186,7 +186,7 @@ def test_every_public_docstring_has_references_and_examples_that_run(name, monke
     monkeypatch.chdir(ROOT)
     finder = doctest.DocTestFinder(recurse=False)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    tests = finder.find(obj, name, globs={})
+    tests = finder.find(obj, name, module=inspect.getmodule(obj))  # its module's globals
     assert tests and tests[0].examples, name
     for t in tests:
         runner.run(t)
