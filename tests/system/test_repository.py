@@ -196,7 +196,7 @@ def test_no_module_imports_another_in_a_circle():
     dynamics = graph["eavesguard.reports.document.sections.dynamics"]
     assert "eavesguard.reports.document.context" in dynamics
     threshold_cmd = graph["eavesguard.reports.cli.commands.threshold"]
-    assert "eavesguard.reports.cli.usage" in threshold_cmd  # imported in run()
+    assert "eavesguard.reports.api.commands" in threshold_cmd  # imported in run()
     # string imports are edges: the CLI loads its commands by name
     assert "eavesguard.reports.cli.commands.attack" in graph["eavesguard.reports.cli"]
     cycle = find_cycle(graph)
