@@ -84,13 +84,23 @@ def package_versions() -> dict[str, str]:
     return out
 
 
+def _probe_writable(parent: Path, given: str) -> None:
+    """Refuse before any computation when no folder can be made in ``parent`` (a read-only
+    or pseudo file system such as /proc): the report is written there at the end."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".eavesguard-probe-", dir=parent))
+    except OSError as exc:
+        raise SpecError(f"--out {given}: cannot write in {shorten(str(parent))} "
+                        f"({exc.strerror or exc}); choose a writable folder") from None
+
+
 def check_out(out: Path | str) -> Path:
     """The folder a report may be written to (a symbolic link followed), or a one-line refusal.
 
     Raises
     ------
     SpecError
-        The parent is missing, ``out`` is a file, the current folder or one
+        The parent is missing or not writable, ``out`` is a file, the current folder or one
         of its parents, a folder with other contents, or an earlier report
         holding files eavesguard did not write.
     """
@@ -110,6 +120,7 @@ def check_out(out: Path | str) -> Path:
                         "exist or is not a folder; create it or choose another --out")
     if out.exists() and not out.is_dir():
         raise SpecError(f"--out {given} exists and is not a folder; choose a folder name")
+    _probe_writable(parent, given)
     if out.is_dir() and any(out.iterdir()):
         try:
             data = json.loads((out / "data.json").read_text(encoding="utf-8"))

@@ -187,3 +187,20 @@ def test_detector_without_pfa_or_h_is_a_note_not_an_abort(tmp_path, capsys):
     assert "neither pfa" in err
     data = json.loads((tmp_path / "r" / "data.json").read_text())
     assert data["detection"]["available"] is False
+
+
+@pytest.mark.parametrize("cmd", ["report", "reproduce", "study"])
+def test_an_unwritable_out_is_refused_before_the_computation(cmd, capsys, monkeypatch):
+    """/proc accepts no folder: the refusal comes from the check of --out, before any
+    section or number is computed (reproduce ran for minutes, then refused)."""
+    import eavesguard.reports.document.build as build
+    import eavesguard.reports.paper.reproduce as reproduce
+
+    def computed(*args, **kwargs):
+        raise AssertionError("the computation started before --out was checked")
+
+    monkeypatch.setattr(reproduce, "reproduce_values", computed)
+    monkeypatch.setattr(build, "build_report", computed)
+    extra = ["--gamma-bar", "0.3:0.9:3", "--gamma-e", "0.1:0.9:3"] if cmd == "study" else []
+    assert main([cmd, "--out", "/proc/eavesguard-probe", *extra]) == 2
+    assert "cannot write in /proc" in one_error_line(capsys)
