@@ -29,18 +29,23 @@ from eavesguard.models.base.executors import available_cpus, check_cluster_args,
 from eavesguard.models.base.validation import as_choice, as_positive_int, as_probability
 
 __all__ = ["Run", "Execution", "default_processes", "auto_processes", "AUTO_PROCESSES_WORK",
-           "settings"]
+           "AUTO_PROCESSES_COMPILED_WORK", "settings"]
 
 #: Runs of at least this many path-steps use every CPU when ``processes`` is not given
-#: (about 1.5 s in one process; starting the workers costs about 0.5 s).
+#: (about 1.5 s in one process of the numpy loops; starting the workers costs about 0.5 s).
 AUTO_PROCESSES_WORK = 2 * 10**7
+#: The same for the compiled step loop of ``simulate``, about 3x faster per path-step, whose
+#: workers also load numba and its kernels: two processes beat one in fresh interpreters
+#: from about 8e7 path-steps on the 2-core benchmark machine (benchmarks/montecarlo.md).
+AUTO_PROCESSES_COMPILED_WORK = 10**8
 
 
-def default_processes(paths: int, steps: int) -> int:
+def default_processes(paths: int, steps: int, work: int = AUTO_PROCESSES_WORK) -> int:
     """Worker processes of a run when none are given: every CPU for a long run, else 1.
 
     The one rule of every command (``simulate`` and ``attack``): a run of at least
-    :data:`AUTO_PROCESSES_WORK` path-steps uses
+    ``work`` path-steps (:data:`AUTO_PROCESSES_WORK`; the compiled loop of ``simulate``
+    passes :data:`AUTO_PROCESSES_COMPILED_WORK`) uses
     :func:`models.base.executors.available_cpus` processes (starting them costs about
     half a second, benchmarks/montecarlo.md); a shorter one stays in this process.
 
@@ -49,10 +54,10 @@ def default_processes(paths: int, steps: int) -> int:
     >>> default_processes(10_000, 1_000)
     1
     """
-    return available_cpus() if paths * steps >= AUTO_PROCESSES_WORK else 1
+    return available_cpus() if paths * steps >= work else 1
 
 
-def auto_processes(paths: int, steps: int) -> int:
+def auto_processes(paths: int, steps: int, work: int = AUTO_PROCESSES_WORK) -> int:
     """The processes of a run when ``processes`` is not given: the one rule of every
     command (``simulate`` and ``attack``, :meth:`Execution.processes_for`).
 
@@ -68,7 +73,7 @@ def auto_processes(paths: int, steps: int) -> int:
     >>> auto_processes(10_000, 1_000)
     1
     """
-    most = default_processes(paths, steps)
+    most = default_processes(paths, steps, work)
     return most if most == 1 else max(1, min(most, int(idle_cpus() + 0.5)))
 
 
@@ -221,7 +226,8 @@ class Execution:
     .. [1] M. J. Crimson, J. M. Kennedy and D. E. Quevedo, "Remote State Estimation with
        Privacy Against Active Eavesdroppers", arXiv:2211.13411, 2022,
        doi:10.48550/arXiv.2211.13411.
-    .. [2] docs/theory.md §6: randomness, streams and seeds: where the chunks run does not change a result.
+    .. [2] docs/theory.md §6: randomness, streams and seeds (where the chunks run does
+       not change a result).
 
     Examples
     --------
@@ -262,10 +268,12 @@ seconds above 0; got 0 (e.g. --timeout 30)
         for name, value in checked.items():
             object.__setattr__(self, name, value)
 
-    def processes_for(self, paths: int, steps: int) -> int:
+    def processes_for(self, paths: int, steps: int, work: int = AUTO_PROCESSES_WORK) -> int:
         """The worker processes of a run of ``paths x steps``: the given ``processes``,
-        else :func:`auto_processes`."""
-        return auto_processes(paths, steps) if self.processes is None else self.processes
+        else :func:`auto_processes` (every idle CPU from ``work`` path-steps)."""
+        if self.processes is not None:
+            return self.processes
+        return auto_processes(paths, steps, work)
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as plain values (a progress callback as ``True``)."""

@@ -45,6 +45,7 @@ from eavesguard.models.base.choices import DetectorKind, Form, KeySource, Sensor
 from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.executors import Mapper, shared_map, thread_pool_mapper
 from eavesguard.models.base.run import (  # the processes rule: re-exported, the one rule
+    AUTO_PROCESSES_COMPILED_WORK,
     AUTO_PROCESSES_WORK,
     Execution,
     Run,
@@ -86,7 +87,8 @@ if TYPE_CHECKING:  # the spec module loads tomllib (about 0.1 s): not for the wo
 
 __all__ = ["simulate", "simulate_spec", "run_of_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DEFAULT_CHUNK_PATHS",
-           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "default_processes", "auto_processes",
+           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "AUTO_PROCESSES_COMPILED_WORK",
+           "default_processes", "auto_processes",
            "AUTO_COMPILED_WORK", "LOOPS"]
 
 #: Default chunk: 4 blocks of 1024 paths (working arrays stay in the L2 cache for n = 2).
@@ -402,7 +404,8 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         Processes running chunks at once (this one and ``processes - 1``
         workers sharing the chunks as they go); ``None`` (default):
         :func:`auto_processes` (every idle CPU for runs of at least
-        :data:`AUTO_PROCESSES_WORK` path-steps, else this process).  A script calling
+        :data:`AUTO_PROCESSES_WORK` path-steps, :data:`AUTO_PROCESSES_COMPILED_WORK`
+        on the compiled loop, else this process).  A script calling
         this with processes must guard its entry point with
         ``if __name__ == "__main__":``.
     mapper : callable, optional
@@ -466,10 +469,6 @@ def _simulate(ss: SteadyState, checked: _Checked, execution: Execution, *,
               markov: tuple | None, loop: str) -> SimulationResult:
     """The steps of :func:`simulate` after the checks: chunks, key, loop, summary."""
     run = checked.run
-    processes = execution.processes_for(run.paths, run.steps)
-    concurrent = max(execution.threads, processes, getattr(mapper, "workers", 1))
-    chunks = _plan_chunks(run, ss, chunk_paths=execution.chunk_paths, concurrent=concurrent,
-                          memory_reserve=execution.memory_reserve)
     prior = ss.P_open_loop if Sigma0 is None else check_covariance(
         np.asarray(Sigma0, dtype=float), "Sigma0")
     key_bytes, key_source = resolve_key(run.key, run.seed)
@@ -481,6 +480,11 @@ def _simulate(ss: SteadyState, checked: _Checked, execution: Execution, *,
     cfg = _loop_config(ss, replace(checked, run=replace(run, key=None)), prior, indicator,
                        markov)
     cfg = replace(cfg, compiled=_use_compiled(loop, cfg))
+    processes = execution.processes_for(run.paths, run.steps, AUTO_PROCESSES_COMPILED_WORK
+                                        if cfg.compiled else AUTO_PROCESSES_WORK)
+    concurrent = max(execution.threads, processes, getattr(mapper, "workers", 1))
+    chunks = _plan_chunks(run, ss, chunk_paths=execution.chunk_paths, concurrent=concurrent,
+                          memory_reserve=execution.memory_reserve)
     progress = execution.progress if callable(execution.progress) else None
     parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes,
                         workers=execution.threads, progress=progress)

@@ -15,6 +15,7 @@ import struct
 import numpy as np
 import pytest
 
+import eavesguard as eg
 from eavesguard.models.base.errors import SpecError
 from eavesguard.models.base.executors import available_cpus, idle_cpus
 from eavesguard.models.expectations.steady import steady_state
@@ -147,6 +148,20 @@ def test_processes_never_exceed_the_idle_cpus():
     assert auto_processes(10_000, 1_000) == 1  # a short run stays here
     n = auto_processes(engine.AUTO_PROCESSES_WORK, 1)
     assert 1 <= n <= default_processes(engine.AUTO_PROCESSES_WORK, 1) == available_cpus()
+
+
+@pytest.mark.slow
+def test_the_compiled_loop_starts_workers_only_for_longer_runs():
+    """Workers of the compiled loop load numba too: measured on the 2-core machine, two
+    fresh processes beat one only from about 8e7 path-steps (benchmarks/montecarlo.md)."""
+    compiled = engine.AUTO_PROCESSES_COMPILED_WORK
+    assert compiled > engine.AUTO_PROCESSES_WORK
+    assert default_processes(compiled - 1, 1, compiled) == 1
+    assert default_processes(compiled, 1, compiled) == available_cpus()
+    spec = eg.Spec.from_toml(None)  # a 2.05e7 path-step run, on the compiled loop
+    r = eg.simulate(spec, paths=20_480, steps=1_001, burn_in=10, seed=1, attack_time=0,
+                    detector="known").simulation
+    assert r.execution.processes == 1  # above AUTO_PROCESSES_WORK, below the compiled rule
 
 
 @pytest.mark.slow
