@@ -163,11 +163,15 @@ def test_in_process_and_a_dask_local_cluster_give_the_same_table(paper_ss, clust
     calls = []
     with dask_mapper(client=cluster[1]) as mapper:
         b = _small(paper_ss, blocks_per_task=1, mapper=mapper,
-                   progress=lambda d, t: calls.append((d, t)))
+                   progress=lambda d, t, part: calls.append((d, t, part)))
     assert a.to_dict(series=True) == b.to_dict(series=True)
-    # tasks end in any order on a cluster; the count still climbs to every path
-    assert len(calls) == 3 and calls[-1] == (4103, 4103)
-    assert all(a[0] < b[0] for a, b in zip(calls, calls[1:], strict=False))
+    # tasks end in any order on a cluster; the count still climbs to the total known from
+    # the start (the paths and the pilots), once per task (3 tasks) after the first call
+    ends = [(d, t) for d, t, part in calls if part == "paths"]
+    total = ends[0][1]
+    assert total >= 4103 and len(ends) == 1 + 3 and ends[-1] == (total, total)
+    assert all(x[0] < y[0] for x, y in zip(ends, ends[1:], strict=False))
+    assert {t for _, t, _ in calls} == {total}
 
 
 @pytest.mark.slow

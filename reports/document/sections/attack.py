@@ -173,7 +173,7 @@ def section_attack(ctx: Context) -> tuple[list[Block], dict]:
                   f"{tab.burn_in}, seed {tab.seed}); gain vs user = (tr P_OP - error) / "
                   "(tr P_OP - J). The certificate L_K is proved for every eavesdropper "
                   "without the key (the tracks are exchangeable); the other rows are measured."),
-        *((Paragraph("Error weight W (docs/theory.md §11.3, §5.3): every error, J, oracle, "
+        *((Paragraph("Error weight W (the theory, sections 11.3 and 5.3): every error, J, oracle, "
                      "tr P_OP and floor of this section is tr(W E[e e']); the eavesdroppers' "
                      "estimates do not depend on W, and L_lab stays their floor."),)
           if ctx.spec.plant.W is not None else ()),
