@@ -117,11 +117,28 @@ def test_transient_design_progress_is_weighted_and_named():
     assert passes[1:].count(10) == SEARCHED - 1 and set(passes[1:]) <= {0, 10}
 
 
+_QUICK_DETECTOR = """
+[detector]
+kappa = 0.01
+attack_time = 60
+horizon = 160
+pfa = 0.1
+paths = 2000
+"""
+
+
 @pytest.mark.slow
-def test_cli_design_transient_draws_a_bar(capsys):
-    code, out, err = run_cli(capsys, "design", "--transient", "--progress")
-    assert code == 0 and "eavesguard design --transient: done: 100%" in err
-    code, out, err = run_cli(capsys, "design", "--transient")
+def test_cli_design_transient_draws_a_bar(capsys, tmp_path):
+    """On the paper's plant with a short time line (the docstring's ``quick`` spec): the
+    bar is the same code on every spec, and this one designs in a few seconds."""
+    text = eg.example_path().read_text(encoding="utf-8").split("[detector]")[0]  # to [design]
+    body = eg.example_path().read_text(encoding="utf-8").split("[simulation]")[1]
+    spec = tmp_path / "quick.toml"
+    spec.write_text(text + "window = 40\n" + _QUICK_DETECTOR + "\n[simulation]" + body,
+                    encoding="utf-8")
+    code, out, err = run_cli(capsys, "design", str(spec), "--transient", "--progress")
+    assert code == 0 and "eavesguard design --transient: done: 100%" in err, err
+    code, out, err = run_cli(capsys, "design", str(spec), "--transient")
     assert code == 0 and err == ""  # stderr is not a terminal here: no bar
 
 

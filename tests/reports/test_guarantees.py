@@ -60,9 +60,8 @@ def test_confidential_never_appears_without_its_eavesdropper(capsys, argv):
 
 
 @pytest.mark.slow
-def test_the_report_summary_leads_with_the_guarantee_that_holds(tmp_path):
-    out = tmp_path / "rep"
-    eg.report(load_spec(None), out, paths=100)
+def test_the_report_summary_leads_with_the_guarantee_that_holds(paper_report):
+    out = paper_report.out  # the session's paper report (read only)
     md = (out / "report.md").read_text()
     for line in _confidential_lines(md):
         assert EAVESDROPPERS.search(line), line
