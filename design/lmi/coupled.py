@@ -23,9 +23,19 @@ The stationary weights ``pi`` enter only the objective; ``pi_bad`` ranges over
 are ``max`` (user) / ``min`` (eavesdropper) of ``sum_s pi_s tr Z_s`` over
 those two ends.
 
-Every certificate is checked with numpy: the smallest eigenvalue ``-eps`` of
-every slack at every vertex turns into the rigorous correction
-``eps tr L(sqrt(c_max) A, I)`` of the bound (``T^j(I)_s <= c_max^j A^j A'^j``).
+**Rigorous check** (docs/numerics.md).  The LMIs are posed in the balanced
+coordinates of :mod:`design.lmi.balance` (``Z_s = L Z~_s L'``, ``L L' = P_OP``),
+and every certificate is checked like the i.i.d. ones (:mod:`design.lmi.rigorous`):
+the slack of every row at every vertex is formed in double-double from the exact
+balanced data, with ``c_s``, ``1 - c_s`` and the transition probabilities
+``1 - p_gb``, ``1 - p_bg`` in double-double, and its smallest eigenvalue is proven
+``>= -d`` (rounding and data errors included).  Then ``S_s >= -d L L'`` and the
+difference ``D_s = Z_s - E[P | s]`` obeys ``D >= T(D) - d P_OP'``; since
+``T^j(M)_s <= c_max^j A^j M A'^j`` for a state-independent ``M >= 0``,
+``D_s >= -d L(sqrt(c_max) A, P_OP')``, which moves the bound by at most
+:func:`design.lmi.rigorous.deficit_cost` at ``c_max``.  The traces carry their own
+error bounds and the range of ``pi_bad`` is widened by its rounding, so a bound
+marked ``valid`` is a proven bound of the plant's own double matrices.
 """
 
 from __future__ import annotations
@@ -36,17 +46,32 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 
+from eavesguard.design.lmi.balance import Balanced, balanced
 from eavesguard.design.lmi.problems import (
     SolveInfo,
-    _lyap_identity_trace,
-    _scaled,
+    _accepted,
+    _sym,
+    _trace_with_err,
     cached_problem,
     solve_problem,
+)
+from eavesguard.design.lmi.rigorous import (
+    DD,
+    congruence,
+    dd_const,
+    dd_scalar,
+    dd_scalar_mul,
+    dd_sub_scalar,
+    dd_times,
+    deficit_cost,
+    proven_min_eig,
+    rounded,
 )
 from eavesguard.models.base.errors import SolverFailure
 from eavesguard.models.base.records import record_dict
 from eavesguard.models.base.validation import present
-from eavesguard.models.expectations.steady import SteadyState, weighted_trace
+from eavesguard.models.expectations.steady import SteadyState
+from eavesguard.models.linalg.doubled import EPS, dd_add
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 
 __all__ = ["MarkovBound", "MarkovLegitUpperLMI", "MarkovEavesLowerLMI",
@@ -73,6 +98,9 @@ class MarkovBound:
         Smallest eigenvalue of every slack at every vertex (relative to ``tr P_OP``).
     vertices : int
     solve : SolveInfo
+    valid : bool
+        ``bound`` is proven (module docstring, "Rigorous check"); ``False``: ``bound``
+        is ``nan`` (a deficit where ``c_max rho(A)^2 >= 1``).
     """
 
     kind: str
@@ -83,6 +111,7 @@ class MarkovBound:
     min_slack: float
     vertices: int
     solve: SolveInfo
+    valid: bool = True
 
     def __str__(self) -> str:
         return f"MarkovBound({self.kind}, mu = {self.mu:.6g}, bound = {self.bound:.6g})"
@@ -96,73 +125,132 @@ def _pi_ends(box: GilbertElliott) -> tuple[float, float]:
     return box.bad_share_range()
 
 
-def _rhs(A: np.ndarray, c: np.ndarray, P: np.ndarray, Z: Any, U: list) -> list:
-    """``c_s A (sum_r p_sr Z_r) A' + U_s`` for both states (numpy or cvxpy ``Z``)."""
-    return [c[s] * (A @ (P[s, 0] * Z[0] + P[s, 1] * Z[1]) @ A.T) + U[s] for s in (0, 1)]
+def _pi_ends_widened(box: GilbertElliott) -> tuple[float, float]:
+    """``[pi_lo, pi_hi]`` widened past the rounding of ``p_gb / (p_gb + p_bg)``."""
+    lo, hi = _pi_ends(box)
+    return max(0.0, lo * (1 - 4 * EPS)), min(1.0, hi * (1 + 4 * EPS))
 
 
-def check_markov_bound(Z: np.ndarray, ss: SteadyState, box: GilbertElliott, mu: float, *,
-                       kind: str) -> tuple[float, float]:
-    """Smallest slack eigenvalue over the vertices and the corrected certified bound.
+def _dd_add_scalar(x: tuple[float, float], y: tuple[float, float]) -> tuple[float, float]:
+    return dd_sub_scalar(x, (-y[0], -y[1]))
+
+
+def _rows(chain: GilbertElliott) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """The transition matrix's rows in double-double (``1 - p`` exact to ``eps^2``)."""
+    one = dd_scalar(1.0)
+    gb, bg = dd_scalar(chain.p_gb), dd_scalar(chain.p_bg)
+    return [(dd_sub_scalar(one, gb), gb), (bg, dd_sub_scalar(one, bg))]
+
+
+def _c_dd(chain: GilbertElliott, mu: float, upper: bool) -> list[tuple[float, float]]:
+    """``c_s`` in double-double: ``l + (1 - l) mu`` (user) or ``l`` (eavesdropper)."""
+    out = []
+    for loss in (chain.loss_good, chain.loss_bad):
+        lv = dd_scalar(loss)
+        if upper:
+            lv = _dd_add_scalar(lv, dd_scalar_mul(dd_sub_scalar(dd_scalar(1.0), lv),
+                                                  dd_scalar(mu)))
+        out.append(lv)
+    return out
+
+
+def _row_slack(b: Balanced, Zb: np.ndarray, s: int, c: tuple[float, float],
+               row: tuple[tuple[float, float], tuple[float, float]], mu: float,
+               upper: bool) -> tuple[np.ndarray, float]:
+    """Slack of row ``s`` in double-double and its error bound (module docstring)."""
+    ex = b.exact
+    M: DD = dd_add(dd_times(row[0], dd_const(Zb[0])), dd_times(row[1], dd_const(Zb[1])))
+    m_norm = float(np.linalg.norm(Zb[0], 2) + np.linalg.norm(Zb[1], 2))
+    mapped = dd_times(c, dd_add(congruence(ex.A, M), ex.Q))
+    one_c = dd_sub_scalar(dd_scalar(1.0), c)
+    cv = abs(c[0])
+    n = b.n
+    eA, nA = ex.err["A"], float(np.linalg.norm(ex.A[0], 2))  # data error of A~ (as _map_err)
+    err = cv * ((2 * eA * nA + eA * eA) * m_norm + ex.err["Q"]) \
+        + 8 * (n + 2) * EPS * EPS * cv * float(np.linalg.norm(ex.A[0], 2)) ** 2 * m_norm
+    if upper:
+        S, e = rounded([(1, dd_const(Zb[s])), (-1, mapped), (-1, dd_times(one_c, ex.P))])
+        return S, e + err + abs(one_c[0]) * ex.err["P"]
+    acc, acc_err = _accepted(b, one_c, mu)
+    S, e = rounded([(1, mapped), *acc, (-1, dd_const(Zb[s]))])
+    return S, e + err + acc_err
+
+
+def check_markov_bound(Z: np.ndarray | None, ss: SteadyState, box: GilbertElliott, mu: float,
+                       *, kind: str, Zb: np.ndarray | None = None,
+                       bal: Balanced | None = None) -> tuple[float, float]:
+    """Smallest slack eigenvalue over the vertices and the proven certified bound.
 
     Parameters
     ----------
-    Z : (2, n, n) ndarray
-        Candidate certificate (in the plant's units).
+    Z : (2, n, n) ndarray or None
+        Candidate certificate (in the plant's units); or pass the balanced ``Zb``.
     ss : SteadyState
     box : GilbertElliott
         The chain box (user under attack, or eavesdropper).
     mu : float
     kind : {"legit upper", "eaves lower"}
+    Zb : (2, n, n) ndarray, optional
+        The certificate in balanced coordinates (``Z_s = L Zb_s L'``).
+    bal : Balanced, optional
 
     Returns
     -------
     min_slack : float
-        Relative to ``tr P_OP`` (``>= 0``: every vertex LMI holds exactly).
+        ``lambda_min`` of the balanced slacks (relative to ``P_OP``; ``>= 0``: every
+        vertex LMI holds up to rounding).
     bound : float
-        Rigorous ``max J`` / ``min J_e`` over the box implied by ``Z``.
+        Proven ``max J`` / ``min J_e`` over the box implied by the certificate
+        (module docstring; ``nan`` when nothing is proven).
     """
-    A, scale, worst, c_max = ss.plant.A, ss.trace_P_open_loop, np.inf, 0.0
+    b = bal if bal is not None else balanced(ss)
+    Zb = (np.stack([_sym(np.asarray(z, dtype=float)) for z in Zb]) if Zb is not None
+          else np.stack([b.to_balanced(z) for z in present(Z, "Z or Zb")]))
     upper = kind == "legit upper"
+    worst, deficit, c_max = np.inf, 0.0, 0.0
     for v in box.vertices():
-        c, U = _data(ss, v, mu, upper)
-        slack = [(Z[s] - R) if upper else (R - Z[s])
-                 for s, R in enumerate(_rhs(A, c, v.transition_matrix, Z, U))]
-        worst = min(worst, min(float(np.linalg.eigvalsh(0.5 * (S + S.T))[0]) for S in slack))
-        c_max = max(c_max, float(c.max()))
-    lo, hi = _pi_ends(box)
-    W = ss.plant.W  # tr(W Z_s) with the plant's weight (docs/theory.md §11.3)
-    traces = np.array([weighted_trace(W, Z[0]), weighted_trace(W, Z[1])])
-    ends = [(1 - p) * traces[0] + p * traces[1] for p in (lo, hi)]
-    deficit = max(0.0, -worst) * _lyap_identity_trace(A, c_max, W)  # rho(sqrt(c_max) A) < 1
-    bound = max(ends) + deficit if upper else min(ends) - deficit
-    return worst / scale, float(bound)
+        cs, rows = _c_dd(v, mu, upper), _rows(v)
+        for s in (0, 1):
+            e, d = proven_min_eig(*_row_slack(b, Zb, s, cs[s], rows[s], mu, upper))
+            worst, deficit = min(worst, e), max(deficit, d)
+            c_max = max(c_max, (cs[s][0] + cs[s][1]) * (1 + 2 * EPS))
+    return float(worst), _objective_bound(b, ss, Zb, box, upper, deficit, c_max)
 
 
-def _cp_trace(W: np.ndarray | None):
-    """``tr Z`` or ``tr(W Z)`` of a cvxpy matrix (the plant's weight, docs/theory.md §11.3)."""
-    if W is None:
-        return cp.trace
+def _objective_bound(b: Balanced, ss: SteadyState, Zb: np.ndarray, box: GilbertElliott,
+                     upper: bool, deficit: float, c_max: float) -> float:
+    """``max`` / ``min`` over ``pi_bad`` of ``sum_s pi_s tr(W Z_s)``, rounded outwards,
+    moved by the deficit's cost."""
+    sign = 1.0 if upper else -1.0
+    tr = []
+    for s in (0, 1):
+        val, err = _trace_with_err(b, Zb[s])
+        tr.append(val + sign * err)
+    ends = [(1 - p) * tr[0] + p * tr[1] for p in _pi_ends_widened(box)]
+    best = max(ends) if upper else min(ends)
+    best += sign * 4 * EPS * (abs(tr[0]) + abs(tr[1]))
+    if deficit > 0 and c_max * float(np.max(np.abs(np.linalg.eigvals(ss.plant.A)))) ** 2 >= 1:
+        return float("nan")  # T need not be a contraction: nothing is proven
+    cost = deficit_cost(ss, min(c_max, 1.0), deficit)
+    if not np.isfinite(cost) or cost < 0:
+        return float("nan")
+    return float(best + sign * cost)
+
+
+def _cp_trace(W: np.ndarray):
+    """``<W, Z~>`` of a cvxpy matrix (balanced trace weight, docs/theory.md §11.3)."""
     return lambda Z: cp.sum(cp.multiply(W, Z))  # W symmetric: sum W_ij Z_ij = tr(W Z)
 
 
-def _data(ss: SteadyState, chain: GilbertElliott, mu: float, upper: bool):
-    """``c`` and the constant terms ``U_s`` of one point chain (plant units)."""
-    loss = chain.losses
-    if upper:
-        c = loss + (1.0 - loss) * mu  # user: lost or noise
-        return c, [c[s] * ss.plant.Q + (1.0 - c[s]) * ss.P_bar for s in (0, 1)]
-    V = (1.0 - mu) * ss.P_bar + mu * ss.P_noise
-    return loss, [loss[s] * ss.plant.Q + (1.0 - loss[s]) * V for s in (0, 1)]
-
-
 class _CoupledLMI:
-    """Shared construction: variables ``Z_g, Z_b`` on unit-scale data, one LMI pair per
-    vertex, ``mu`` a parameter (DPP: re-solves do not recompile)."""
+    """Shared construction: variables ``Z~_g, Z~_b`` on balanced data
+    (:mod:`design.lmi.balance`), one LMI pair per vertex, ``mu`` a parameter (DPP:
+    re-solves do not recompile)."""
 
     def __init__(self, ss: SteadyState, box: GilbertElliott, *, upper: bool):
         self.ss, self.box, self.upper = ss, box, upper
-        self.scale, n, A, Qs, Ps, dPs = _scaled(ss)
+        self.bal = b = balanced(ss)
+        self.scale, n, A, Qs, Ps, dPs = b.scale, b.n, b.A, b.Q, b.P, b.D
         self.Z = [cp.Variable((n, n), symmetric=True, name=f"Z{s}") for s in (0, 1)]
         self.mu = cp.Parameter(nonneg=True, name="mu")
         self.cons = []
@@ -180,7 +268,7 @@ class _CoupledLMI:
                 self.cons.append(0.5 * (S + S.T) >> 0)
         lo, hi = _pi_ends(box)
         self.t = cp.Variable(name="t")
-        tr = _cp_trace(ss.plant.W)
+        tr = _cp_trace(b.W)
         ends = [(1 - p) * tr(self.Z[0]) + p * tr(self.Z[1]) for p in (lo, hi)]
         if upper:
             self.problem = cp.Problem(cp.Minimize(self.t), self.cons + [self.t >= e for e in ends])
@@ -188,18 +276,19 @@ class _CoupledLMI:
             self.problem = cp.Problem(cp.Maximize(self.t), self.cons + [self.t <= e for e in ends])
 
     def solve(self, mu: float, *, solver_options: dict | None = None) -> MarkovBound:
-        """Certificate at ``mu``, checked with numpy (:func:`check_markov_bound`)."""
+        """Certificate at ``mu``, checked rigorously (:func:`check_markov_bound`)."""
         self.mu.value = float(mu)
         kind = "legit upper" if self.upper else "eaves lower"
         info = solve_problem(self.problem, what=f"coupled-Lyapunov {kind} LMI (§10.4)",
                              solver_options=solver_options)
-        Z = np.stack([present(z.value, "Z after a solve") for z in self.Z]) * self.scale
-        Z = 0.5 * (Z + np.swapaxes(Z, 1, 2))
-        slack, bound = check_markov_bound(Z, self.ss, self.box, float(mu), kind=kind)
+        Zb = np.stack([_sym(present(z.value, "Z after a solve")) for z in self.Z])
+        slack, bound = check_markov_bound(None, self.ss, self.box, float(mu), kind=kind,
+                                          Zb=Zb, bal=self.bal)
+        Z = np.stack([self.bal.to_original(z) for z in Zb])
         return MarkovBound(kind=kind, mu=float(mu), Z=Z, bound=bound,
                            raw=float(present(self.t.value, "t after a solve")) * self.scale,
-                           min_slack=slack,
-                           vertices=len(self.box.vertices()), solve=info)
+                           min_slack=slack, vertices=len(self.box.vertices()), solve=info,
+                           valid=bool(np.isfinite(bound)))
 
 
 class MarkovLegitUpperLMI(_CoupledLMI):
@@ -238,7 +327,8 @@ def markov_confidential_mu(ss: SteadyState, box: GilbertElliott, level: float, *
     coupled LMIs at every vertex and ``sum_s pi_s tr Y_s >= level`` at both
     ends of ``pi_bad``.  Returns ``inf`` when even ``mu = 1`` cannot.
     """
-    scale, n, A, Qs, Ps, dPs = _scaled(ss)
+    b = balanced(ss)
+    scale, n, A, Qs, Ps, dPs = b.scale, b.n, b.A, b.Q, b.P, b.D
     Y = [cp.Variable((n, n), symmetric=True) for _ in (0, 1)]
     mu = cp.Variable()
     cons = [mu >= 0, mu <= 1]
@@ -250,7 +340,7 @@ def markov_confidential_mu(ss: SteadyState, box: GilbertElliott, level: float, *
             S = R - Y[s]
             cons.append(0.5 * (S + S.T) >> 0)
     for p in _pi_ends(box):
-        tr = _cp_trace(ss.plant.W)
+        tr = _cp_trace(b.W)
         cons.append((1 - p) * tr(Y[0]) + p * tr(Y[1]) >= level / scale)
     problem = cp.Problem(cp.Minimize(mu), cons)
     try:
