@@ -71,3 +71,43 @@ def posterior_trace(A, C, Q, R, *, steps: int = 80) -> float:
         S = C * M * C.T + R
         P = M - M * C.T * mp.inverse(S) * C * M
         return float(_trace(P))
+
+
+def coupled_lyapunov_trace(A, Q, V, c, p_gb: float, p_bg: float, W=None) -> float:
+    """``J = tr(W (X_g + X_b))`` of the Gilbert-Elliott coupled Lyapunov fixed point, to 60 digits.
+
+    The unconditional form of docs/theory.md §10.2 (forward transitions, no use of
+    reversibility): ``X_s = c_s A (sum_r p_rs X_r) A' + pi_s (c_s Q + (1 - c_s) V)``
+    with ``pi_b = p_gb / (p_gb + p_bg)``, solved as its ``2 n^2`` Kronecker system by LU.
+    ``V`` is a matrix or a list of ``(weight, matrix)`` terms (summed in 60 digits);
+    ``c`` the two ``c_s`` as given (mpmath converts each double exactly).
+    """
+    with mp.workdps(DPS):
+        A, Q = _mat(A), _mat(Q)
+        terms = V if isinstance(V, list) else [(1.0, V)]
+        Vm = sum((mp.mpf(float(w)) * _mat(M) for w, M in terms[1:]),
+                 mp.mpf(float(terms[0][0])) * _mat(terms[0][1]))
+        n = A.rows
+        gb, bg = mp.mpf(float(p_gb)), mp.mpf(float(p_bg))
+        P = [[1 - gb, gb], [bg, 1 - bg]]
+        pi = [bg / (gb + bg), gb / (gb + bg)]
+        cs = [mp.mpf(x) for x in c]
+        N2 = n * n
+        K = mp.matrix(2 * N2, 2 * N2)
+        rhs = mp.matrix(2 * N2, 1)
+        for s in range(2):
+            U = cs[s] * Q + (1 - cs[s]) * Vm
+            for i in range(n):
+                for j in range(n):
+                    row = s * N2 + i * n + j
+                    rhs[row] = pi[s] * U[i, j]
+                    K[row, row] += 1
+                    for r in range(2):
+                        w = cs[s] * P[r][s]
+                        for k in range(n):
+                            for m in range(n):
+                                K[row, r * N2 + k * n + m] -= w * A[i, k] * A[j, m]
+        x = mp.lu_solve(K, rhs)
+        Wm = mp.eye(n) if W is None else _mat(W)
+        return float(mp.fsum(Wm[i, j] * x[s * N2 + j * n + i]
+                             for s in range(2) for i in range(n) for j in range(n)))

@@ -30,22 +30,24 @@ N = 6
 DESIGN = DesignSpec(legit_budget=0.99)
 
 
-def _coupled(seed: int, lam: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """``Z (diag(lam) + c N) Z'`` with the smallest ``c`` of a log grid reaching condition 1e13."""
-    Z, _ = np.linalg.qr(rng.standard_normal((N, N)))
-    U = np.triu(rng.standard_normal((N, N)), 1)
+def _coupled(seed: int, lam: np.ndarray, rng: np.random.Generator,
+             cond: float = 1e13) -> np.ndarray:
+    """``Z (diag(lam) + c N) Z'`` with the smallest ``c`` of a log grid reaching ``cond``."""
+    n = len(lam)
+    Z, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    U = np.triu(rng.standard_normal((n, n)), 1)
     for c in np.logspace(-1, 4, 500):
         A = Z @ (np.diag(lam) + c * U) @ Z.T
-        if np.linalg.cond(np.linalg.eig(A)[1]) > 1e13:
+        if np.linalg.cond(np.linalg.eig(A)[1]) > cond:
             return A
     raise AssertionError(f"seed {seed}: no coupling reaches the condition")
 
 
-def clustered_A(seed: int) -> np.ndarray:
+def clustered_A(seed: int, n: int = N, cond: float = 1e13) -> np.ndarray:
     """Eigenvalues in a cluster ``l0 - s k`` inside the disc, eigenvectors nearly parallel."""
     rng = np.random.default_rng(seed)
-    lam = rng.uniform(0.7, 0.95) - 10 ** rng.uniform(-3, -1.5) * np.arange(N)
-    return _coupled(seed, lam, rng)
+    lam = rng.uniform(0.7, 0.95) - 10 ** rng.uniform(-3, -1.5) * np.arange(n)
+    return _coupled(seed, lam, rng, cond)
 
 
 def spread_A(seed: int) -> np.ndarray:
