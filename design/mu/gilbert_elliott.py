@@ -19,7 +19,7 @@ outer search is a grid over the feasible interval (``OUTER_POINTS``, fewer
 when every evaluation is an SDP) then a bounded Brent search in the best
 bracket (the Markov ``J`` is not known to be convex, so no bisection on a
 slope is assumed).  At the optimum every plant gets both certificates,
-checked with numpy (:func:`design.lmi.coupled.check_markov_bound`).
+checked rigorously (:func:`design.lmi.coupled.check_markov_bound`, docs/numerics.md).
 """
 
 from __future__ import annotations
@@ -344,6 +344,10 @@ def _notes(results: tuple[MarkovPlantDesign, ...], robust: bool) -> list[str]:
             notes.append(f"plant '{r.name}': certificates differ from the exact values by more "
                          f"than {10 * CERT_RTOL:g} (J {r.J_upper:.8g} vs {r.J:.8g}, J_e "
                          f"{r.J_e_lower:.8g} vs {r.J_e:.8g})")
+    for r in results:
+        if not (r.legit.valid and r.eaves.valid):
+            notes.append(f"plant '{r.name}': a coupled certificate is not proven (a slack "
+                         "deficit where c_max rho(A)^2 >= 1); its bound is nan")
     if robust:
         notes.append("interval chain probabilities: J and J_e are the certified worst cases "
                      "over the boxes (vertex certificates)")
