@@ -133,3 +133,26 @@ def test_a_perturbed_certificate_is_charged_not_accepted():
     assert slack < -1e-8
     assert bound >= truth_J(ss, USER, MU)
     assert bound > cert.bound
+
+
+@pytest.mark.slow
+def test_a_robust_design_on_an_ill_conditioned_plant_stores_proven_bounds():
+    # the Python API end to end (design_mu hands the Gilbert-Elliott boxes to the coupled
+    # LMIs): the stored J_upper / J_e_lower bound the truth over the boxes' vertices
+    from eavesguard.design.mu.design import design_mu
+    from eavesguard.models.system.channels import ChannelSpec
+    from eavesguard.models.system.spec import DesignSpec
+
+    ss = state(*PLANTS[2])
+    ge = {"model": "gilbert-elliott"}
+    channel = ChannelSpec({**ge, "loss": [0.05, 0.8], "p_gb": 0.05, "p_bg": 0.2},
+                          {**ge, "loss": [[0.25, 0.35], 1.0], "p_gb": [0.04, 0.06], "p_bg": 0.2},
+                          {**ge, "loss": [0.1, [0.85, 0.95]], "p_gb": 0.1, "p_bg": [0.25, 0.35]})
+    d = design_mu(ss.plant, channel, DesignSpec(legit_budget=0.99), noise="matched")
+    p = d.plants[0]
+    assert d.robust and p.legit.valid and p.eaves.valid
+    J = max(truth_J(ss, c, d.mu) for c in USER_BOX.vertices())
+    Je = min(truth_Je(ss, c, d.mu) for c in EAVES_BOX.vertices())
+    assert J <= p.J_upper <= J * (1 + 1e-6)
+    assert Je * (1 - 1e-6) <= p.J_e_lower <= Je
+    assert p.J_upper <= 0.99 * ss.trace_P_open_loop * (1 + 1e-7)
