@@ -121,6 +121,22 @@ class MarkovBound:
         return record_dict(self)
 
 
+_BALANCED: dict[tuple, Balanced] = {}
+
+
+def _balanced(ss: SteadyState) -> Balanced:
+    """:func:`design.lmi.balance.balanced`, kept for the last few plants (the exact
+    double-double congruences cost about 0.1 s; grids of checks reuse them)."""
+    W = ss.plant.W
+    key = (ss.plant.A.tobytes(), ss.plant.Q.tobytes(), ss.P_bar.tobytes(),
+           ss.P_noise.tobytes(), ss.P_open_loop.tobytes(), None if W is None else W.tobytes())
+    if key not in _BALANCED:
+        if len(_BALANCED) >= 8:
+            _BALANCED.pop(next(iter(_BALANCED)))
+        _BALANCED[key] = balanced(ss)
+    return _BALANCED[key]
+
+
 def _pi_ends(box: GilbertElliott) -> tuple[float, float]:
     return box.bad_share_range()
 
@@ -203,7 +219,7 @@ def check_markov_bound(Z: np.ndarray | None, ss: SteadyState, box: GilbertElliot
         Proven ``max J`` / ``min J_e`` over the box implied by the certificate
         (module docstring; ``nan`` when nothing is proven).
     """
-    b = bal if bal is not None else balanced(ss)
+    b = bal if bal is not None else _balanced(ss)
     Zb = (np.stack([_sym(np.asarray(z, dtype=float)) for z in Zb]) if Zb is not None
           else np.stack([b.to_balanced(z) for z in present(Z, "Z or Zb")]))
     upper = kind == "legit upper"
@@ -249,7 +265,7 @@ class _CoupledLMI:
 
     def __init__(self, ss: SteadyState, box: GilbertElliott, *, upper: bool):
         self.ss, self.box, self.upper = ss, box, upper
-        self.bal = b = balanced(ss)
+        self.bal = b = _balanced(ss)
         self.scale, n, A, Qs, Ps, dPs = b.scale, b.n, b.A, b.Q, b.P, b.D
         self.Z = [cp.Variable((n, n), symmetric=True, name=f"Z{s}") for s in (0, 1)]
         self.mu = cp.Parameter(nonneg=True, name="mu")
@@ -327,7 +343,7 @@ def markov_confidential_mu(ss: SteadyState, box: GilbertElliott, level: float, *
     coupled LMIs at every vertex and ``sum_s pi_s tr Y_s >= level`` at both
     ends of ``pi_bad``.  Returns ``inf`` when even ``mu = 1`` cannot.
     """
-    b = balanced(ss)
+    b = _balanced(ss)
     scale, n, A, Qs, Ps, dPs = b.scale, b.n, b.A, b.Q, b.P, b.D
     Y = [cp.Variable((n, n), symmetric=True) for _ in (0, 1)]
     mu = cp.Variable()
