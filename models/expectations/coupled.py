@@ -18,15 +18,25 @@ coupled operator ``X -> (c_s A (sum_r p_rs X_r) A')_s`` has spectral radius
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg
 
-from eavesguard.models.base.errors import SolverFailure, SpecError
+from eavesguard.models.base.errors import InaccurateSolutionWarning, SolverFailure, SpecError
 from eavesguard.models.base.records import record_dict
-from eavesguard.models.base.tolerances import RESIDUAL_RTOL, STABILITY_MARGIN, TINY
+from eavesguard.models.base.tolerances import (
+    EIGVEC_COND_MAX,
+    LYAPUNOV_WARN_RTOL,
+    RESIDUAL_RTOL,
+    STABILITY_MARGIN,
+    TINY,
+)
 from eavesguard.models.base.validation import require_finite, spectral_radius
 from eavesguard.models.expectations.steady import SeriesResult, SteadyState, weighted_trace
+from eavesguard.models.linalg.coupled import refined_coupled
+from eavesguard.models.linalg.doubled import dd_add, dd_scale
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 
 __all__ = [
@@ -134,8 +144,8 @@ def solve_coupled_lyapunov(A: np.ndarray, c: np.ndarray, P: np.ndarray, R: np.nd
         Per-state factors (no-packet probabilities).
     P : (S, S) ndarray
         Transition matrix ``P[r, s] = P(s | r)``.
-    R : (S, n, n) ndarray
-        Right-hand sides.
+    R : (S, n, n) ndarray or (hi, lo) pair of them
+        Right-hand sides (a double-double pair is refined against exactly).
     what : str, optional
         What is solved, for messages.
 
@@ -159,15 +169,25 @@ def solve_coupled_lyapunov(A: np.ndarray, c: np.ndarray, P: np.ndarray, R: np.nd
     _check_bounded(rho, what, c, P, A)
     M = np.eye(S * n * n) - np.kron(np.diag(c) @ P.T, np.kron(A, A))  # I - T, Kronecker form
     # solve for R / 2^e (exact, the same bits) so that huge covariances cannot overflow
-    scale = 2.0 ** np.floor(np.log2(max(float(np.max(np.abs(R))), TINY)))
-    X = np.linalg.solve(M, (R / scale).reshape(-1)).reshape(S, n, n)
-    X = 0.5 * (X + np.swapaxes(X, 1, 2))
-    res = float(np.linalg.norm(X - _operator(A, c, P, X) - R / scale)
-                / max(float(np.linalg.norm(X)), TINY))
+    hi, lo = R if isinstance(R, tuple) else (np.asarray(R, dtype=float), np.zeros(np.shape(R)))
+    scale = 2.0 ** np.floor(np.log2(max(float(np.max(np.abs(hi))), TINY)))
+    Rs = (hi / scale, lo / scale)
+    lu = scipy.linalg.lu_factor(M)
+    X = scipy.linalg.lu_solve(lu, Rs[0].reshape(-1)).reshape(S, n, n)
+    X, res, bound = refined_coupled(np.asarray(A, dtype=float), np.asarray(c, dtype=float),
+                                    np.asarray(P, dtype=float), Rs,
+                                    0.5 * (X + np.swapaxes(X, 1, 2)), lu)
     X = require_finite(X * scale, what, "use a smaller encoding.noise")
     if not res <= RESIDUAL_RTOL:
         raise SolverFailure(f"coupled Lyapunov solve for {what} has relative residual {res:.3g} "
                             f"> {RESIDUAL_RTOL:g}; the chain is too close to unbounded")
+    if not bound <= LYAPUNOV_WARN_RTOL:
+        txt = f"{bound:.3g}" if np.isfinite(bound) else "inf (no digit is proven)"
+        warnings.warn(f"coupled Lyapunov solve for {what}: relative error at most {txt} "
+                      f"(a bound from the residual in double-double; above "
+                      f"{LYAPUNOV_WARN_RTOL:g}): A is so ill-conditioned (eigenvectors "
+                      "nearly parallel) that double precision cannot do better",
+                      InaccurateSolutionWarning, stacklevel=2)
     return X, rho, res
 
 
@@ -220,10 +240,25 @@ def _legit_data(ss: SteadyState, chain: GilbertElliott, mu: float):
     ch = _point(chain)
     pi, loss = ch.stationary, ch.losses
     c = loss + (1.0 - loss) * mu  # no estimate: lost, or noise (eq:scheme)
-    R = pi[:, None, None] * (c[:, None, None] * ss.plant.Q
-                             + (1.0 - c)[:, None, None] * ss.P_bar)
+    R = _dd_rhs([(pi * c, ss.plant.Q), (pi * (1.0 - c), ss.P_bar)])
     bound = pi[:, None, None] * ss.P_open_loop  # P_k <= P_OP on every path
     return c, ch.transition_matrix, R, bound, pi
+
+
+def _dd_rhs(terms: list) -> tuple[np.ndarray, np.ndarray]:
+    """``R_s = sum_k a_ks M_k`` in double-double (``M_k >= 0``; issue 24).
+
+    Summed in double, ``(1 - l) P_n + l Q`` with ``cond(P_n) = 1e12`` rounds by
+    ``eps |P_n|``, which is not small against ``R`` in the Loewner order and is
+    amplified by an ill-conditioned ``A``.  The rounding of each coefficient
+    ``a_ks`` only scales a positive term (a relative error ``eps`` of the result).
+    """
+    acc = None
+    for a, M in terms:
+        term = dd_scale(np.asarray(a, dtype=float)[:, None, None],
+                        (np.asarray(M, dtype=float)[None], np.zeros((1,) + np.shape(M))))
+        acc = term if acc is None else dd_add(acc, term)
+    return acc
 
 
 def _noise_ratio(ss: SteadyState) -> float:
@@ -235,9 +270,8 @@ def _noise_ratio(ss: SteadyState) -> float:
 def _eaves_data(ss: SteadyState, chain: GilbertElliott, mu: float):
     ch = _point(chain)
     pi, loss = ch.stationary, ch.losses
-    received = (1.0 - mu) * ss.P_bar + mu * ss.P_noise  # estimate or noise accepted
-    R = pi[:, None, None] * (loss[:, None, None] * ss.plant.Q
-                             + (1.0 - loss)[:, None, None] * received)
+    w = pi * (1.0 - loss)  # estimate or noise accepted: (1 - mu) P_bar + mu P_n
+    R = _dd_rhs([(pi * loss, ss.plant.Q), (w * (1.0 - mu), ss.P_bar), (w * mu, ss.P_noise)])
     bound = pi[:, None, None] * (1.0 + mu * _noise_ratio(ss)) * ss.P_open_loop
     return loss, ch.transition_matrix, R, bound, pi
 
@@ -293,7 +327,7 @@ def markov_legit_series(ss: SteadyState, chain: GilbertElliott, mu: float,
                         **options) -> SeriesResult:
     """The user's ``X_s`` by the series (iteration) form, tail bounded by ``T^N(pi P_OP)``."""
     c, P, R, bound, _ = _legit_data(ss, chain, mu)
-    return coupled_lyapunov_series(ss.plant.A, c, P, R, bound, **options)
+    return coupled_lyapunov_series(ss.plant.A, c, P, R[0] + R[1], bound, **options)
 
 
 def markov_eaves_series(ss: SteadyState, chain: GilbertElliott, mu: float,
@@ -301,7 +335,13 @@ def markov_eaves_series(ss: SteadyState, chain: GilbertElliott, mu: float,
     """The eavesdropper's ``Y_s`` by the series form, tail bounded by
     ``T^N(pi (1 + mu c) P_OP)``, ``c = lambda_max(P_OP^-1 Sigma_n)``."""
     c, P, R, bound, _ = _eaves_data(ss, chain, mu)
-    return coupled_lyapunov_series(ss.plant.A, c, P, R, bound, **options)
+    return coupled_lyapunov_series(ss.plant.A, c, P, R[0] + R[1], bound, **options)
+
+
+def _well_conditioned(A: np.ndarray) -> bool:
+    """Eigenvectors of ``A`` within ``EIGVEC_COND_MAX``: the plain Kronecker solve is accurate."""
+    cond = np.linalg.cond(np.linalg.eig(A)[1])
+    return bool(np.isfinite(cond) and cond <= EIGVEC_COND_MAX)
 
 
 def markov_legit_error_trace(ss: SteadyState, chain: GilbertElliott,
@@ -323,8 +363,10 @@ def markov_legit_error_trace(ss: SteadyState, chain: GilbertElliott,
 
     Notes
     -----
-    Arrays are solved as batches of the ``2 n^2`` Kronecker systems (the
-    single-``mu`` path, with its residual check, is :func:`markov_legit_covariances`).
+    Arrays are solved as batches of the ``2 n^2`` Kronecker systems when ``A``
+    has well-conditioned eigenvectors; otherwise each ``mu`` goes through the
+    refined single-``mu`` path (:func:`markov_legit_covariances`, with its residual
+    check and proven bound, docs/theory.md §10.2).
     """
     mus = np.asarray(mu, dtype=float)
     if mus.ndim == 0:
@@ -332,6 +374,9 @@ def markov_legit_error_trace(ss: SteadyState, chain: GilbertElliott,
     flat = mus.ravel()
     A, n = ss.plant.A, ss.plant.n
     P = _legit_data(ss, chain, 0.0)[1]  # checks the chain is a point chain
+    if not _well_conditioned(A):  # the batched Kronecker solve would lose digits (issue 24)
+        return np.array([markov_legit_covariances(ss, chain, float(x)).trace
+                         for x in flat]).reshape(mus.shape)
     loss, pi = chain.losses, chain.stationary
     kron_aa = np.kron(A, A)
     size = 2 * n * n

@@ -29,7 +29,10 @@ from eavesguard.design.lmi.coupled import (
     check_markov_bound,
 )
 from eavesguard.models.base.errors import InaccurateSolutionWarning
-from eavesguard.models.expectations.coupled import markov_legit_error_trace
+from eavesguard.models.expectations.coupled import (
+    markov_eaves_error_trace,
+    markov_legit_error_trace,
+)
 from eavesguard.models.expectations.steady import steady_state
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.plant import PlantSpec
@@ -156,3 +159,33 @@ def test_a_robust_design_on_an_ill_conditioned_plant_stores_proven_bounds():
     assert J <= p.J_upper <= J * (1 + 1e-6)
     assert Je * (1 - 1e-6) <= p.J_e_lower <= Je
     assert p.J_upper <= 0.99 * ss.trace_P_open_loop * (1 + 1e-7)
+
+
+def _within_or_warned(got_fn, truth: float) -> None:
+    """Within 1e-8 of the 60-digit truth, or a warning whose stated bound covers the error."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", InaccurateSolutionWarning)
+        got = float(got_fn())
+    err = abs(got / truth - 1.0)
+    stated = [str(w.message).split("at most ")[1].split(" ")[0] for w in caught
+              if issubclass(w.category, InaccurateSolutionWarning) and "coupled" in str(w.message)]
+    bounds = [np.inf if s == "inf" else float(s) for s in stated]
+    assert err <= 1e-8 or any(b >= err for b in bounds), (got, truth, err, bounds)
+
+
+@pytest.mark.parametrize("plant", PLANTS, ids=[f"n{p[0]}-s{p[1]}" for p in PLANTS])
+def test_the_exact_coupled_evaluator_matches_the_60_digit_truth(plant):
+    # issue 24: the plain Kronecker solve was +50 % off on n3-s1 and -94 % on n4-s1; refined
+    # in double-double (models/linalg/coupled.py) it is within 1e-8, or says by how much not
+    ss = state(*plant)
+    _within_or_warned(lambda: markov_legit_error_trace(ss, USER, MU), truth_J(ss, USER, MU))
+    _within_or_warned(lambda: markov_eaves_error_trace(ss, EAVES, MU), truth_Je(ss, EAVES, MU))
+
+
+def test_the_batched_user_trace_is_refined_on_an_ill_conditioned_plant():
+    # an array of mu goes through the refined path too when A's eigenvectors are ill-conditioned
+    ss = state(4, 1, 1e10)
+    mus = np.array([0.2, MU])
+    got = markov_legit_error_trace(ss, USER, mus)
+    ref = np.array([truth_J(ss, USER, m) for m in mus])
+    np.testing.assert_allclose(got, ref, rtol=1e-8)
