@@ -20,13 +20,14 @@ import numpy as np
 import scipy.linalg
 
 from eavesguard.models.linalg.doubled import EPS, dd_add, dd_matmul, dd_scale, two_sum
-from eavesguard.models.linalg.lyapunov import _loewner_factor
 from eavesguard.models.linalg.stein import solve_triangular_stein
 
 __all__ = ["coupled_residual", "refined_coupled"]
 
 #: Steps of refinement (each kept only while the residual shrinks).
 REFINE_STEPS = 6
+#: A first residual proving this relative accuracy skips the refinement.
+_SKIP_RTOL = 1e-12
 #: Above this condition of the chain's eigenvectors, corrections use the Kronecker LU.
 _CHAIN_COND_MAX = 1e6
 
@@ -55,16 +56,43 @@ def coupled_residual(A: np.ndarray, c: np.ndarray, P: np.ndarray, R: tuple,
     return 0.5 * (res + np.swapaxes(res, 1, 2)), rho
 
 
+def _double_residual(A: np.ndarray, c: np.ndarray, P: np.ndarray, R: tuple, X: np.ndarray
+                     ) -> tuple[np.ndarray, float]:
+    """``R + T(X) - X`` in plain double, and ``rho`` bounding its error with ``R_lo``.
+
+    The rounding of the ``k = n + S + 4`` operations per entry is at most
+    ``2 k eps (|R|_F + S |c|_max |A|_F^2 |X|_F + |X|_F)`` in Frobenius norm (the
+    standard ``gamma_k`` bound, doubled); the dropped ``R_lo`` adds ``|R_lo|_F``.
+    Cheap: the well-conditioned case is proven from it without double-double.
+    """
+    mixed = np.einsum("rs,rij->sij", P, X)
+    res = R[0] + c[:, None, None] * (A @ mixed @ A.T) - X
+    S, n = len(c), A.shape[0]
+    na, nx = float(np.linalg.norm(A)), float(np.linalg.norm(X))
+    rho = (2 * (n + S + 4) * EPS
+           * (float(np.linalg.norm(R[0])) + S * float(np.max(np.abs(c))) * na * na * nx + nx)
+           + float(np.linalg.norm(R[1])))
+    return 0.5 * (res + np.swapaxes(res, 1, 2)), rho
+
+
 class _Corrector:
     """Solve ``X = T(X) + R`` in double: decoupled Schur solves, or the Kronecker LU."""
 
     def __init__(self, A: np.ndarray, c: np.ndarray, P: np.ndarray, lu=None):
         self.A, self.c, self.P, self._lu = A, c, P, lu
-        d, G = np.linalg.eig(np.diag(c) @ P.T)
-        self.schur = bool(np.isfinite(np.linalg.cond(G)) and np.linalg.cond(G) <= _CHAIN_COND_MAX)
-        if self.schur:
-            self.d, self.G, self.Ginv = d, G, np.linalg.inv(G)
-            self.T, self.Z = scipy.linalg.schur(A.astype(complex), output="complex")
+        self._schur = None  # decomposed on first use (the well-conditioned case never needs it)
+
+    @property
+    def schur(self) -> bool:
+        """Whether corrections use the decoupled Schur solve (chain eigenvectors well-posed)."""
+        if self._schur is None:
+            d, G = np.linalg.eig(np.diag(self.c) @ self.P.T)
+            cond = np.linalg.cond(G)
+            self._schur = bool(np.isfinite(cond) and cond <= _CHAIN_COND_MAX)
+            if self._schur:
+                self.d, self.G, self.Ginv = d, G, np.linalg.inv(G)
+                self.T, self.Z = scipy.linalg.schur(self.A.astype(complex), output="complex")
+        return self._schur
 
     def __call__(self, R: np.ndarray) -> np.ndarray:
         if not self.schur:
@@ -104,8 +132,18 @@ def _refine(A, c, P, R, X0, solve: _Corrector):
 
 
 def _bound(R: np.ndarray, res: np.ndarray, rho: float) -> float:
-    """``r / (1 - r)`` with ``-r R_s <= R_exact_s <= r R_s`` for all ``s`` (inf: none)."""
-    r = max(_loewner_factor(R[s], res[s], rho) for s in range(R.shape[0]))
+    """``r / (1 - r)`` with ``-r R_s <= R_exact_s <= r R_s`` for all ``s`` (inf: none).
+
+    ``R_exact_s <= (|res_s|_F + rho) I <= r R_s`` with ``lambda_min(R_s)`` lowered by
+    ``eigvalsh``'s backward error ``n eps |R_s|_2`` (as ``lyapunov._loewner_factor``).
+    """
+    if not np.all(np.isfinite(res)):
+        return np.inf
+    w = np.linalg.eigvalsh(0.5 * (R + np.swapaxes(R, 1, 2)))
+    low = w[:, 0] - R.shape[1] * 2 * EPS * np.max(np.abs(w), axis=1)
+    if not np.all(low > 0):
+        return np.inf
+    r = float(np.max((np.linalg.norm(res, axis=(1, 2)) + rho) / low))
     return r / (1.0 - r) if r < 1.0 else np.inf
 
 
@@ -136,14 +174,18 @@ def refined_coupled(A: np.ndarray, c: np.ndarray, P: np.ndarray, R: tuple,
     proven bound on the relative error of every ``tr(W sum_s X_s)``, ``W >= 0``
     (through ``R_s``; through ``I`` and only for ``tr sum_s X_s`` when some
     ``R_s`` is singular), plus ``2 n eps`` for rounding to double; ``inf`` when
-    nothing is proven.  When the first residual already proves the bound below
-    ``1e-12`` no refinement is done (the well-conditioned case stays as fast).
+    nothing is proven.  When the first residual (in double, then in double-double)
+    already proves ``_SKIP_RTOL`` no refinement is done (the well-conditioned case
+    stays fast).
     """
     solve = _Corrector(A, c, P, lu)
     V = (X0, np.zeros_like(X0))
-    res, rho = coupled_residual(A, c, P, R, V)
+    res, rho = _double_residual(A, c, P, R, X0)
     bound = _bound(R[0], res, rho)
-    if not bound <= 1e-12:
+    if not bound <= _SKIP_RTOL:
+        res, rho = coupled_residual(A, c, P, R, V)
+        bound = _bound(R[0], res, rho)
+    if not bound <= _SKIP_RTOL:
         V, res, rho = _refine(A, c, P, R, X0, solve)
         if solve.schur:  # the Kronecker start can be too far off for the first step to help
             alt = _refine(A, c, P, R, solve(R[0]), solve)
