@@ -85,3 +85,19 @@ def test_a_singular_right_hand_side_is_bounded_through_the_identity():
     err = abs(got / coupled_lyapunov_trace(A, np.eye(4), np.zeros((4, 4)), list(c), 0.05, 0.2)
               - 1.0)
     assert (err <= 1e-8 and not bounds) or any(b >= err for b in bounds), (err, bounds)
+
+
+def test_a_weighted_trace_of_the_refined_solve_matches_the_60_digit_truth():
+    # the Loewner bound covers tr(W sum_s X_s) for every W >= 0 (docs/theory.md §11.3)
+    A = clustered_A(1, 4, 1e10)
+    W = np.diag([1.0, 10.0, 0.1, 3.0])
+    c = np.array([0.3, 1.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", InaccurateSolutionWarning)
+        X, _, _ = solve_coupled_lyapunov(A, c, P, (PI * c)[:, None, None] * np.eye(4)[None])
+    ref = coupled_lyapunov_trace(A, np.eye(4), np.zeros((4, 4)), list(c), 0.05, 0.2, W=W)
+    assert float(np.sum(W * X.sum(axis=0))) == pytest.approx(ref, rel=1e-8)
+    # the plain Kronecker solve misses it on this plant (what issue 24 found)
+    M = np.eye(32) - np.kron(np.diag(c) @ P.T, np.kron(A, A))
+    X0 = np.linalg.solve(M, ((PI * c)[:, None, None] * np.eye(4)[None]).reshape(-1))
+    assert float(np.sum(W * X0.reshape(2, 4, 4).sum(axis=0))) != pytest.approx(ref, rel=1e-6)
