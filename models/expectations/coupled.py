@@ -253,12 +253,17 @@ def _dd_rhs(terms: list) -> tuple[np.ndarray, np.ndarray]:
     amplified by an ill-conditioned ``A``.  The rounding of each coefficient
     ``a_ks`` only scales a positive term (a relative error ``eps`` of the result).
     """
+    mats = [np.asarray(M, dtype=float) for _, M in terms]
+    # by 2^-e (exact) first: Dekker's splitting multiplies by 2^27 + 1 and would overflow
+    top = max(float(np.max(np.abs(M))) for M in mats)
+    scale = 2.0 ** np.floor(np.log2(top)) if np.isfinite(top) and top > TINY else 1.0
     acc = None
-    for a, M in terms:
+    for (a, _), M in zip(terms, mats, strict=True):
         term = dd_scale(np.asarray(a, dtype=float)[:, None, None],
-                        (np.asarray(M, dtype=float)[None], np.zeros((1,) + np.shape(M))))
+                        (M[None] / scale, np.zeros((1,) + M.shape)))
         acc = term if acc is None else dd_add(acc, term)
-    return acc
+    with np.errstate(over="ignore"):  # an overflow is refused by the solve's finiteness check
+        return acc[0] * scale, acc[1] * scale
 
 
 def _noise_ratio(ss: SteadyState) -> float:
