@@ -262,6 +262,7 @@ def _dd_rhs(terms: list) -> tuple[np.ndarray, np.ndarray]:
         term = dd_scale(np.asarray(a, dtype=float)[:, None, None],
                         (M[None] / scale, np.zeros((1,) + M.shape)))
         acc = term if acc is None else dd_add(acc, term)
+    assert acc is not None  # at least one term
     with np.errstate(over="ignore"):  # an overflow is refused by the solve's finiteness check
         return acc[0] * scale, acc[1] * scale
 

@@ -80,7 +80,9 @@ class _Corrector:
 
     def __init__(self, A: np.ndarray, c: np.ndarray, P: np.ndarray, lu=None):
         self.A, self.c, self.P, self._lu = A, c, P, lu
-        self._schur = None  # decomposed on first use (the well-conditioned case never needs it)
+        # decomposed on first use (the well-conditioned case never needs it)
+        self._schur: bool | None = None
+        self.d = self.G = self.Ginv = self.T = self.Z = np.empty(0)
 
     @property
     def schur(self) -> bool:
@@ -88,10 +90,12 @@ class _Corrector:
         if self._schur is None:
             d, G = np.linalg.eig(np.diag(self.c) @ self.P.T)
             cond = np.linalg.cond(G)
-            self._schur = bool(np.isfinite(cond) and cond <= _CHAIN_COND_MAX)
-            if self._schur:
+            schur = bool(np.isfinite(cond) and cond <= _CHAIN_COND_MAX)
+            self._schur = schur
+            if schur:
                 self.d, self.G, self.Ginv = d, G, np.linalg.inv(G)
                 self.T, self.Z = scipy.linalg.schur(self.A.astype(complex), output="complex")
+            return schur
         return self._schur
 
     def __call__(self, R: np.ndarray) -> np.ndarray:
