@@ -140,7 +140,10 @@ def _redeliver(default_hook):
     def hook(unraisable) -> None:
         if isinstance(unraisable.exc_value, KeyboardInterrupt):
             _REDELIVER[0] = True
-            threading.Timer(0.001, _thread.interrupt_main).start()
+            try:
+                threading.Timer(0.001, _thread.interrupt_main).start()
+            except KeyboardInterrupt:  # a further Ctrl-C while the helper starts: it is
+                pass  # already running (start() waits after starting it) and will redeliver
             return
         default_hook(unraisable)
 
