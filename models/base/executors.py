@@ -77,8 +77,10 @@ def idle_cpus(interval: float = 0.05) -> float:
     """How many of this process's CPUs were idle over the next ``interval`` seconds.
 
     Sampled from ``/proc/stat`` on the CPUs of the affinity mask (0.0 to
-    :func:`available_cpus`); where there is no ``/proc/stat``, the CPUs less
-    the 1-minute load average.
+    :func:`available_cpus`); the CPU time of this process over the interval counts as
+    idle (its own threads, such as BLAS threads still spinning after a product, are
+    not another job).  Where there is no ``/proc/stat``: the CPUs less the 1-minute
+    load average.
     """
     try:
         cpus = set(os.sched_getaffinity(0))
@@ -86,10 +88,13 @@ def idle_cpus(interval: float = 0.05) -> float:
         cpus = set(range(os.cpu_count() or 1))
     first = _cpu_times(cpus)
     if first is not None:
+        own0, wall0 = time.process_time(), time.perf_counter()
         time.sleep(interval)
         second = _cpu_times(cpus)
+        own = (time.process_time() - own0) / max(time.perf_counter() - wall0, 1e-9)
         if second is not None and second[1] > first[1]:
-            return len(cpus) * (second[0] - first[0]) / (second[1] - first[1])
+            idle = len(cpus) * (second[0] - first[0]) / (second[1] - first[1])
+            return min(float(len(cpus)), idle + own)
     try:
         return max(0.0, available_cpus() - os.getloadavg()[0])
     except (AttributeError, OSError):  # pragma: no cover

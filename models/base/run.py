@@ -28,24 +28,24 @@ from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.executors import available_cpus, check_cluster_args, idle_cpus
 from eavesguard.models.base.validation import as_choice, as_positive_int, as_probability
 
-__all__ = ["Run", "Execution", "default_processes", "auto_processes", "AUTO_PROCESSES_WORK",
-           "AUTO_PROCESSES_COMPILED_WORK", "settings"]
+__all__ = ["Run", "Execution", "default_processes", "auto_processes", "auto_threads",
+           "AUTO_PROCESSES_WORK", "AUTO_THREADS_WORK", "settings"]
 
 #: Runs of at least this many path-steps use every CPU when ``processes`` is not given
 #: (about 1.5 s in one process of the numpy loops; starting the workers costs about 0.5 s).
 AUTO_PROCESSES_WORK = 2 * 10**7
-#: The same for the compiled step loop of ``simulate``, about 3x faster per path-step, whose
-#: workers also load numba and its kernels: two processes beat one in fresh interpreters
-#: from about 8e7 path-steps on the 2-core benchmark machine (benchmarks/montecarlo.md).
-AUTO_PROCESSES_COMPILED_WORK = 10**8
+#: Runs of the compiled step loop of ``simulate`` of at least this many path-steps use a
+#: thread per idle CPU when neither ``processes`` nor ``threads`` is given: its kernels and
+#: numpy's generators release the GIL, threads start at once (a worker process loads numba,
+#: about 0.7 CPU-s), and measuring the idle CPUs takes 50 ms (benchmarks/montecarlo.md).
+AUTO_THREADS_WORK = 10**7
 
 
 def default_processes(paths: int, steps: int, work: int = AUTO_PROCESSES_WORK) -> int:
     """Worker processes of a run when none are given: every CPU for a long run, else 1.
 
     The one rule of every command (``simulate`` and ``attack``): a run of at least
-    ``work`` path-steps (:data:`AUTO_PROCESSES_WORK`; the compiled loop of ``simulate``
-    passes :data:`AUTO_PROCESSES_COMPILED_WORK`) uses
+    ``work`` path-steps (:data:`AUTO_PROCESSES_WORK`) uses
     :func:`models.base.executors.available_cpus` processes (starting them costs about
     half a second, benchmarks/montecarlo.md); a shorter one stays in this process.
 
@@ -75,6 +75,24 @@ def auto_processes(paths: int, steps: int, work: int = AUTO_PROCESSES_WORK) -> i
     """
     most = default_processes(paths, steps, work)
     return most if most == 1 else max(1, min(most, int(idle_cpus() + 0.5)))
+
+
+def auto_threads(paths: int, steps: int, work: int = AUTO_THREADS_WORK) -> int:
+    """The threads of a compiled-loop run when neither ``processes`` nor ``threads`` is
+    given: one per CPU found idle over 50 ms (rounded; at least 1) for a run of at least
+    ``work`` path-steps (:data:`AUTO_THREADS_WORK`), else 1.
+
+    With another job on one of two cores the run keeps one thread, which is then as
+    fast as two (benchmarks/montecarlo.md).
+
+    Examples
+    --------
+    >>> auto_threads(1_000, 1_000)
+    1
+    """
+    if paths * steps < work:
+        return 1
+    return max(1, min(available_cpus(), int(idle_cpus() + 0.5)))
 
 
 def _optional(value: Any, check: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
@@ -203,9 +221,10 @@ class Execution:
         Worker processes on this machine; ``None``: :func:`default_processes`
         (see :meth:`processes_for`).  A script using processes must guard its entry
         point with ``if __name__ == "__main__":``.
-    threads : int
+    threads : int or None
         Threads of this process running chunks at once (the Monte Carlo engine's
-        ``workers``; default 1).
+        ``workers``); ``None``: 1, except on the compiled loop of ``simulate`` with
+        ``processes`` not given, where :func:`auto_threads` (see :meth:`threads_for`).
     workers : int or None
         A local Dask cluster of this many worker processes (the API's ``workers``).
     scheduler : str or None
@@ -241,7 +260,7 @@ seconds above 0; got 0 (e.g. --timeout 30)
     """
 
     processes: int | None = None
-    threads: int = 1
+    threads: int | None = None
     workers: int | None = None
     scheduler: str | None = None
     timeout: float = 10.0
@@ -252,7 +271,7 @@ seconds above 0; got 0 (e.g. --timeout 30)
     def __post_init__(self) -> None:
         checked = {
             "processes": _optional(self.processes, as_positive_int, "processes"),
-            "threads": as_positive_int(self.threads, "threads"),
+            "threads": _optional(self.threads, as_positive_int, "threads"),
             "chunk_paths": _optional(self.chunk_paths, as_positive_int, "chunk_paths"),
             "memory_reserve": as_positive_int(self.memory_reserve, "memory_reserve",
                                               minimum=0),
@@ -274,6 +293,15 @@ seconds above 0; got 0 (e.g. --timeout 30)
         if self.processes is not None:
             return self.processes
         return auto_processes(paths, steps, work)
+
+    def threads_for(self, paths: int, steps: int, *, compiled: bool) -> int:
+        """The threads of a run of ``paths x steps``: the given ``threads``; else, on the
+        compiled loop with ``processes`` not given, :func:`auto_threads`; else 1."""
+        if self.threads is not None:
+            return self.threads
+        if compiled and self.processes is None:
+            return auto_threads(paths, steps)
+        return 1
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as plain values (a progress callback as ``True``)."""

@@ -45,8 +45,8 @@ from eavesguard.models.base.choices import DetectorKind, Form, KeySource, Sensor
 from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.executors import Mapper, shared_map, thread_pool_mapper
 from eavesguard.models.base.run import (  # the processes rule: re-exported, the one rule
-    AUTO_PROCESSES_COMPILED_WORK,
     AUTO_PROCESSES_WORK,
+    AUTO_THREADS_WORK,
     Execution,
     Run,
     auto_processes,
@@ -87,7 +87,7 @@ if TYPE_CHECKING:  # the spec module loads tomllib (about 0.1 s): not for the wo
 
 __all__ = ["simulate", "simulate_spec", "run_of_spec", "SimulationResult", "SimulationSamples",
            "DetectionStats", "DEFAULT_CHUNK_PATHS",
-           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "AUTO_PROCESSES_COMPILED_WORK",
+           "CONFIDENCE", "METHODS", "AUTO_PROCESSES_WORK", "AUTO_THREADS_WORK",
            "default_processes", "auto_processes",
            "AUTO_COMPILED_WORK", "LOOPS"]
 
@@ -397,17 +397,19 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         innovation form where it applies and the covariance traces fit its
         float32 state (``1e-15 <= tr P_OP, tr P_n <= 1e15``), else direct.
     workers : int, optional
-        Threads running chunks at once (default 1).  The PRF calls and the
-        per-step Python work hold the GIL; on the 2-CPU benchmark machine two
-        threads were no faster (benchmarks/montecarlo.md).
+        Threads running chunks at once.  ``None`` (default): on the compiled loop
+        with ``processes`` not given, one per idle CPU for runs of at least
+        :data:`AUTO_THREADS_WORK` path-steps (:func:`models.base.run.auto_threads`:
+        its kernels and numpy's generators release the GIL; 1.6x on two idle
+        cores, benchmarks/montecarlo.md), else 1 (the numpy loop holds the GIL in
+        its many small steps).
     processes : int, optional
         Processes running chunks at once (this one and ``processes - 1``
-        workers sharing the chunks as they go); ``None`` (default):
-        :func:`auto_processes` (every idle CPU for runs of at least
-        :data:`AUTO_PROCESSES_WORK` path-steps, :data:`AUTO_PROCESSES_COMPILED_WORK`
-        on the compiled loop, else this process).  A script calling
-        this with processes must guard its entry point with
-        ``if __name__ == "__main__":``.
+        workers sharing the chunks as they go); ``None`` (default): 1 on the
+        compiled loop (threads instead), else :func:`auto_processes` (every idle
+        CPU for runs of at least :data:`AUTO_PROCESSES_WORK` path-steps, else this
+        process).  A script calling this with processes must guard its entry
+        point with ``if __name__ == "__main__":``.
     mapper : callable, optional
         Run the chunks on this mapper (:mod:`models.base.executors`; e.g. a Dask
         mapper from :func:`design.distributed.dask_mapper`) instead;
@@ -441,7 +443,7 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         The same bits for every ``chunk_paths``, ``workers``, ``processes``,
         ``mapper`` and ``loop``; it holds the run as it ran (``result.run``: ``form``
         resolved, ``burn_in`` set, the key left out) and the execution
-        (``processes`` resolved).
+        (``processes`` and ``threads`` resolved).
 
     Raises
     ------
@@ -480,17 +482,35 @@ def _simulate(ss: SteadyState, checked: _Checked, execution: Execution, *,
     cfg = _loop_config(ss, replace(checked, run=replace(run, key=None)), prior, indicator,
                        markov)
     cfg = replace(cfg, compiled=_use_compiled(loop, cfg))
-    processes = execution.processes_for(run.paths, run.steps, AUTO_PROCESSES_COMPILED_WORK
-                                        if cfg.compiled else AUTO_PROCESSES_WORK)
-    concurrent = max(execution.threads, processes, getattr(mapper, "workers", 1))
+    execution = _resolved(execution, run, compiled=cfg.compiled, mapper=mapper)
+    threads, processes = present(execution.threads, "threads"), present(execution.processes,
+                                                                         "processes")
+    concurrent = max(threads, processes, getattr(mapper, "workers", 1))
     chunks = _plan_chunks(run, ss, chunk_paths=execution.chunk_paths, concurrent=concurrent,
                           memory_reserve=execution.memory_reserve)
     progress = execution.progress if callable(execution.progress) else None
-    parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes,
-                        workers=execution.threads, progress=progress)
+    parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes, workers=threads,
+                        progress=progress)
     return _summarise(ss, checked, parts, indicator=indicator, key_source=key_source,
                       Sigma0=Sigma0, chunk_paths=len(chunks[0]) * BLOCK_PATHS,
-                      execution=replace(execution, processes=processes))
+                      execution=execution)
+
+
+def _resolved(execution: Execution, run: Run, *, compiled: bool,
+              mapper: Mapper | None) -> Execution:
+    """``execution`` with its processes and threads decided: the numpy loop starts
+    processes (:func:`auto_processes`), the compiled loop threads
+    (:func:`models.base.run.auto_threads`; its kernels release the GIL, and a worker
+    process would load numba first), each only when neither is given."""
+    if mapper is not None:
+        return replace(execution, processes=execution.processes or 1,
+                       threads=execution.threads or 1)
+    if compiled:
+        processes = execution.processes or 1
+    else:
+        processes = execution.processes_for(run.paths, run.steps, AUTO_PROCESSES_WORK)
+    threads = execution.threads_for(run.paths, run.steps, compiled=compiled)
+    return replace(execution, processes=processes, threads=threads)
 
 
 def _lossless(p: float) -> int:

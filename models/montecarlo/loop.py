@@ -178,7 +178,10 @@ class _Blocks:
 
     Every block holds ``B = BLOCK_PATHS`` paths (the last block of the run is
     padded; the padding is simulated and left out of every statistic), and
-    draws its numbers from its own generator, in a fixed order.
+    draws its numbers from its own generator, in a fixed order.  With
+    ``cfg.compiled`` the words come from :mod:`models.montecarlo.pcg64` (the same
+    words as ``random_raw``) into arrays kept from one step block to the next
+    (``slot``: the caller's name for a draw that must not share its array).
     """
 
     def __init__(self, cfg: LoopConfig, blocks: range) -> None:
@@ -190,24 +193,47 @@ class _Blocks:
         self.partial = bool(valid[-1] < B)
         self.mask = (np.arange(B)[None, :] < valid[:, None]) if self.partial else None
         self.valid = int(valid.sum())
+        self.states: np.ndarray | None = None
+        if cfg.compiled:
+            from eavesguard.models.montecarlo.pcg64 import states_of
+            self.states = states_of(self.gens)
+        self._kept: dict[str, np.ndarray] = {}
 
-    def normals(self, prefix: tuple[int, ...]) -> np.ndarray:
+    def _array(self, slot: str | None, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+        """An array to draw into: the one kept under ``slot`` when its shape fits."""
+        if slot is None:
+            return np.empty(shape, dtype=dtype)
+        arr = self._kept.get(slot)
+        if arr is None or arr.shape != shape:
+            arr = self._kept[slot] = np.empty(shape, dtype=dtype)
+        return arr
+
+    def normals(self, prefix: tuple[int, ...], slot: str | None = None) -> np.ndarray:
         """Standard normals of shape ``prefix + (nb, B)`` (a view; drawn block by block).
 
         Box-Muller on 32-bit uniforms from the block's generator, in float32:
         ``r = sqrt(-2 log u1)``, ``(r cos 2 pi u2, r sin 2 pi u2)`` with
         ``u1 in (0, 1]``, so tails reach 6.7 standard deviations.  About twice
         as fast as numpy's float32 ziggurat here (benchmarks/montecarlo.md).
+        The logarithm, cosine and sine are numpy's on both loops.
         """
-        arr = np.empty((self.nb,) + prefix + (BLOCK_PATHS,), dtype=_DRAW)
+        arr = self._array(slot, (self.nb,) + prefix + (BLOCK_PATHS,), _DRAW)
         half = arr[0].size // 2
+        if self.states is not None:
+            from eavesguard.models.montecarlo.pcg64 import fill_uniforms
+            U1 = self._array("u1", (self.nb, half), _DRAW)
+            TH = self._array("theta", (self.nb, half), _DRAW)
+            fill_uniforms(self.states, U1, TH)
         for b, g in enumerate(self.gens):
-            u = g.bit_generator.random_raw(half).view(np.uint32)
-            u1 = u[0::2].astype(_DRAW)
-            u1 += _DRAW(0.5)
-            u1 *= _DRAW(2.0**-32)  # (0, 1]
-            theta = u[1::2].astype(_DRAW)
-            theta *= _DRAW(2.0 * np.pi * 2.0**-32)
+            if self.states is not None:
+                u1, theta = U1[b], TH[b]
+            else:
+                u = g.bit_generator.random_raw(half).view(np.uint32)
+                u1 = u[0::2].astype(_DRAW)
+                u1 += _DRAW(0.5)
+                u1 *= _DRAW(2.0**-32)  # (0, 1]
+                theta = u[1::2].astype(_DRAW)
+                theta *= _DRAW(2.0 * np.pi * 2.0**-32)
             np.log(u1, out=u1)
             u1 *= _DRAW(-2.0)
             np.sqrt(u1, out=u1)  # r
@@ -218,23 +244,31 @@ class _Blocks:
             np.multiply(u1, theta, out=flat[half:])
         return np.moveaxis(arr, 0, -2)
 
-    def received(self, thresholds: np.ndarray) -> np.ndarray:
+    def received(self, thresholds: np.ndarray, slot: str | None = None) -> np.ndarray:
         """Packet arrivals ``(count, nb, B)``: 64-bit word ``>=`` the step's loss threshold.
 
         ``P(word < t) = t / 2^64``: an exact Bernoulli draw of the dropout.
         """
         count = thresholds.size
-        arr = np.empty((self.nb, count, BLOCK_PATHS), dtype=bool)
-        for b, g in enumerate(self.gens):
-            np.greater_equal(g.bit_generator.random_raw((count, BLOCK_PATHS)),
-                             thresholds[:, None], out=arr[b])
+        arr = self._array(slot, (self.nb, count, BLOCK_PATHS), bool)
+        if self.states is not None:
+            from eavesguard.models.montecarlo.pcg64 import fill_received
+            fill_received(self.states, np.ascontiguousarray(thresholds, dtype=np.uint64), arr)
+        else:
+            for b, g in enumerate(self.gens):
+                np.greater_equal(g.bit_generator.random_raw((count, BLOCK_PATHS)),
+                                 thresholds[:, None], out=arr[b])
         return np.moveaxis(arr, 0, 1)
 
-    def words(self, count: int) -> np.ndarray:
+    def words(self, count: int, slot: str | None = None) -> np.ndarray:
         """Raw 64-bit words ``(count, nb, B)`` from the block generators."""
-        arr = np.empty((self.nb, count, BLOCK_PATHS), dtype=np.uint64)
-        for b, g in enumerate(self.gens):
-            arr[b] = g.bit_generator.random_raw((count, BLOCK_PATHS))
+        arr = self._array(slot, (self.nb, count, BLOCK_PATHS), np.uint64)
+        if self.states is not None:
+            from eavesguard.models.montecarlo.pcg64 import fill_words
+            fill_words(self.states, arr)
+        else:
+            for b, g in enumerate(self.gens):
+                arr[b] = g.bit_generator.random_raw((count, BLOCK_PATHS))
         return np.moveaxis(arr, 0, 1)
 
     def sums(self, v: np.ndarray) -> np.ndarray:
@@ -364,9 +398,10 @@ class _Chunk:
             return self.draw_markov_channels(s0, cnt)
         ka = np.arange(s0, s0 + cnt)
         thr = np.where(ka < attack, np.uint64(cfg.t_gamma), np.uint64(cfg.t_gamma_bar))
-        lam = self.bl.received(thr)
+        lam = self.bl.received(thr, "lam")
         e0 = min(max(attack, s0), s0 + cnt)
-        lam_e = self.bl.received(np.full(s0 + cnt - e0, cfg.t_gamma_e, dtype=np.uint64))
+        lam_e = self.bl.received(np.full(s0 + cnt - e0, cfg.t_gamma_e, dtype=np.uint64),
+                                 "lam_e")
         return lam, lam_e, e0
 
     def draw_markov_channels(self, s0: int, cnt: int) -> tuple[np.ndarray, np.ndarray, int]:
@@ -383,7 +418,7 @@ class _Chunk:
         if s0 == 0:
             w0 = self.bl.words(2)
             self.bad = [w0[0] < np.uint64(mk.before[0]), w0[1] < np.uint64(mk.eaves[0])]
-        w = self.bl.words(4 * cnt).reshape(cnt, 4, self.bl.nb, BLOCK_PATHS)
+        w = self.bl.words(4 * cnt, "words").reshape(cnt, 4, self.bl.nb, BLOCK_PATHS)
         lam = np.empty((cnt, self.bl.nb, BLOCK_PATHS), dtype=bool)
         got_e = np.empty_like(lam)
         for j, k in enumerate(range(s0, s0 + cnt)):
@@ -410,16 +445,16 @@ class _Chunk:
             rows = np.flatnonzero(active.any(axis=0))
             if rows.size:
                 flat = noise.reshape(cnt, -1)
-                flat[:, rows] = cfg.indicator.noise_mask(self.gpaths[rows], s0, cnt,
-                                                           compiled=cfg.compiled).T
+                flat[:, rows] = cfg.indicator.noise_steps(self.gpaths[rows], s0, cnt,
+                                                            compiled=cfg.compiled)
             noise &= active
         else:
             ka = np.arange(s0, s0 + cnt)
             active = np.broadcast_to((ka >= attack)[:, None, None], (cnt, nb, B))
             a0 = min(max(attack, s0), s0 + cnt)
             if a0 < s0 + cnt:
-                noise[a0 - s0:] = cfg.indicator.noise_mask(
-                    self.gpaths, a0, s0 + cnt - a0, compiled=cfg.compiled).T.reshape(
+                noise[a0 - s0:] = cfg.indicator.noise_steps(
+                    self.gpaths, a0, s0 + cnt - a0, compiled=cfg.compiled).reshape(
                     s0 + cnt - a0, nb, B)
         return active, noise
 
@@ -430,10 +465,10 @@ class _Chunk:
         lam, lam_e, e0 = self.draw_channels(s0, cnt)
         w = v = z = None
         if self.direct:
-            w, v = bl.normals((cnt, self.n)), bl.normals((cnt, self.m))
+            w, v = bl.normals((cnt, self.n), "w"), bl.normals((cnt, self.m), "v")
         else:
-            z = bl.normals((cnt, self.m))
-        packets = bl.normals((s0 + cnt - e0, self.n))
+            z = bl.normals((cnt, self.m), "z")
+        packets = bl.normals((s0 + cnt - e0, self.n), "packets")
         active, noise = self.encoding(lam, s0, cnt)
         if self.cfg.compiled:  # the kernels make the masks from the booleans
             return _StepBlock(ks=range(s0, s0 + cnt), e0=e0, lam=lam, lam_e=lam_e, w=w, v=v,

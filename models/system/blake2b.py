@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["keyed_state", "counter_digests"]
+__all__ = ["keyed_state", "counter_digests", "noise_steps"]
 
 _IV = np.array([0x6A09E667F3BCC908, 0xBB67AE8584CAA73B, 0x3C6EF372FE94F82B,
                 0xA54FF53A5F1D36F1, 0x510E527FADE682D1, 0x9B05688C2B3E6C1F,
@@ -250,3 +250,55 @@ def counter_digests(h0: np.ndarray, first: np.ndarray, second: np.ndarray,
     out = np.empty((first.size, words), dtype="<u8")
     _digests(h0, first, second, words, out, _IV)
     return out.view(np.uint8)
+
+
+@nb.njit(cache=True, nogil=True)
+def _noise_steps(h_hi, h_lo, iv, paths, start, count, t_hi, t_lo, out):
+    """``out[j, i] = W(paths[i], start + j) < t`` (see :func:`noise_steps`).
+
+    Per block of 64 steps: the digests of every path, then the comparisons step by
+    step, so that each row of ``out`` is written in order."""
+    P = paths.shape[0]
+    dig = np.empty((P, 8), dtype=np.uint64)
+    m = np.zeros(16, dtype=np.uint64)
+    for b in range(start // 64, (start + count - 1) // 64 + 1):
+        _digests(h_hi, paths.astype(np.uint64), np.full(P, np.uint64(b)), 8, dig, iv)
+        for k in range(max(start, 64 * b), min(start + count, 64 * b + 64)):
+            off = k - 64 * b
+            word, shift = off >> 3, np.uint64(8 * (off & 7))
+            row = out[k - start]
+            for i in range(P):
+                byte = (dig[i, word] >> shift) & np.uint64(0xFF)
+                row[i] = byte < t_hi
+                if byte == t_hi:  # a tie (1/256): the low 56 bits decide
+                    row[i] = _low_bits(h_lo, iv, m, np.uint64(paths[i]), np.uint64(k)) < t_lo
+
+
+@nb.njit(cache=True, nogil=True)
+def _low_bits(h_lo, iv, m, p, k):
+    """The first 7 bytes (big endian) of the 8-byte digest of ``p || k`` under ``h_lo``."""
+    g = h_lo.copy()
+    m[0], m[1] = p, k
+    _compress(g, m, 144, True, iv)
+    low = np.uint64(0)
+    for q in range(7):
+        low = (low << np.uint64(8)) | ((g[0] >> np.uint64(8 * q)) & np.uint64(0xFF))
+    return low
+
+
+def noise_steps(h_hi: np.ndarray, h_lo: np.ndarray, paths: np.ndarray, start: int,
+                count: int, threshold: int) -> np.ndarray:
+    """The indicator's noise mask ``(count, P)``, step-major, hashed and compared in one pass.
+
+    ``W(p, k) < threshold`` for the words of docs/theory.md §6: the high byte is byte
+    ``k mod 64`` of the 64-byte digest of ``p || k // 64`` under ``h_hi`` (the keyed
+    state of :func:`keyed_state`, digest size 64); on a tie with the threshold's high
+    byte, the low 56 bits are the first 7 bytes (big endian) of the 8-byte digest of
+    ``p || k`` under ``h_lo``.  The same booleans as
+    :meth:`models.system.indicator.KeyedIndicator.noise_mask` (transposed), without its
+    intermediate arrays.
+    """
+    out = np.empty((count, paths.size), dtype=np.bool_)
+    _noise_steps(h_hi, h_lo, _IV, np.ascontiguousarray(paths, dtype=np.int64), start, count,
+                 np.uint64(threshold >> 56), np.uint64(threshold & ((1 << 56) - 1)), out)
+    return out

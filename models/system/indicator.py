@@ -227,12 +227,18 @@ class KeyedIndicator:
 
     def _compiled_digests(self, ctr: np.ndarray, digest_size: int) -> np.ndarray:
         """:func:`_prf_many` by :mod:`models.system.blake2b` (the same bytes, compiled)."""
-        from eavesguard.models.system.blake2b import counter_digests, keyed_state
+        from eavesguard.models.system.blake2b import counter_digests
+        return counter_digests(self._compiled_state(digest_size), ctr[..., 0], ctr[..., 1],
+                               digest_size)
+
+    def _compiled_state(self, digest_size: int) -> np.ndarray:
+        """The keyed BLAKE2b chaining value of the high (64) or low (8) digests, cached."""
+        from eavesguard.models.system.blake2b import keyed_state
         states = self.__dict__.setdefault("_compiled_states", {})
         if digest_size not in states:
             states[digest_size] = keyed_state(self.key, digest_size,
                                               _PERSON_HI if digest_size == 64 else _PERSON_LO)
-        return counter_digests(states[digest_size], ctr[..., 0], ctr[..., 1], digest_size)
+        return states[digest_size]
 
     def _low_bits(self, path: int, step: int) -> int:
         d = hashlib.blake2b(struct.pack("<QQ", path, step), key=self.key, digest_size=8,
@@ -277,6 +283,20 @@ class KeyedIndicator:
         if ti.size:
             out[ti, tj] = self._low_bits_many(paths[ti], start + tj, compiled) < t_lo
         return out
+
+    def noise_steps(self, paths: np.ndarray | range, start: int, count: int, *,
+                    compiled: bool = False) -> np.ndarray:
+        """:meth:`noise_mask` step-major, ``(count, P)``: the layout of the Monte Carlo loop.
+
+        With ``compiled``, hashed and compared in one compiled pass
+        (:func:`models.system.blake2b.noise_steps`; the same booleans).
+        """
+        paths = np.asarray(paths, dtype=np.int64).reshape(-1)
+        if not compiled or count <= 0 or paths.size == 0 or self.threshold == 0:
+            return np.ascontiguousarray(self.noise_mask(paths, start, count).T)
+        from eavesguard.models.system.blake2b import noise_steps
+        return noise_steps(self._compiled_state(64), self._compiled_state(8), paths, start,
+                           count, self.threshold)
 
     def u(self, paths: np.ndarray | range, start: int, count: int) -> np.ndarray:
         """The indicator ``u_k`` (1: estimate, 0: noise) as a ``(P, count)`` uint8 array."""

@@ -18,6 +18,7 @@ import pytest
 import eavesguard as eg
 from eavesguard.models.base.errors import SpecError
 from eavesguard.models.base.executors import available_cpus, idle_cpus
+from eavesguard.models.base.run import AUTO_THREADS_WORK, auto_threads
 from eavesguard.models.expectations.steady import steady_state
 from eavesguard.models.montecarlo import engine
 from eavesguard.models.montecarlo.engine import auto_processes, default_processes, simulate
@@ -151,17 +152,30 @@ def test_processes_never_exceed_the_idle_cpus():
 
 
 @pytest.mark.slow
-def test_the_compiled_loop_starts_workers_only_for_longer_runs():
-    """Workers of the compiled loop load numba too: measured on the 2-core machine, two
-    fresh processes beat one only from about 8e7 path-steps (benchmarks/montecarlo.md)."""
-    compiled = engine.AUTO_PROCESSES_COMPILED_WORK
-    assert compiled > engine.AUTO_PROCESSES_WORK
-    assert default_processes(compiled - 1, 1, compiled) == 1
-    assert default_processes(compiled, 1, compiled) == available_cpus()
+def test_the_compiled_loop_runs_threads_not_processes(paper_ss):
+    """A worker process of the compiled loop would load numba first (about 0.7 CPU-s);
+    threads start at once and the kernels release the GIL (benchmarks/montecarlo.md)."""
+    assert auto_threads(AUTO_THREADS_WORK - 1, 1) == 1  # a short run keeps one thread
+    assert 1 <= auto_threads(AUTO_THREADS_WORK, 1) <= available_cpus()
     spec = eg.Spec.from_toml(None)  # a 2.05e7 path-step run, on the compiled loop
     r = eg.simulate(spec, paths=20_480, steps=1_001, burn_in=10, seed=1, attack_time=0,
                     detector="known").simulation
-    assert r.execution.processes == 1  # above AUTO_PROCESSES_WORK, below the compiled rule
+    assert r.execution.processes == 1  # above AUTO_PROCESSES_WORK: numpy would start workers
+    assert 1 <= r.execution.threads <= available_cpus()
+    one = eg.simulate(spec, paths=20_480, steps=1_001, burn_in=10, seed=1, attack_time=0,
+                      detector="known", execution=eg.Execution(threads=1)).simulation
+    assert (one.execution.processes, one.execution.threads) == (1, 1)
+    _assert_same_bits(r, one)
+    numpy = simulate(paper_ss, **CH, mu=0.8, paths=100, steps=10, seed=1, loop="numpy")
+    assert numpy.execution.threads == 1  # the numpy loop holds the GIL: no threads
+
+
+def test_given_processes_or_threads_are_kept(paper_ss):
+    kw = dict(**CH, mu=0.8, paths=2100, steps=30, seed=4, loop="compiled")
+    two = simulate(paper_ss, workers=2, **kw)
+    assert (two.execution.processes, two.execution.threads) == (1, 2)
+    assert simulate(paper_ss, processes=1, **kw).execution.threads == 1
+    _assert_same_bits(two, simulate(paper_ss, workers=1, **kw))
 
 
 @pytest.mark.slow

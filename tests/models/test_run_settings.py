@@ -104,7 +104,7 @@ def test_the_engine_gives_the_same_bits_from_the_objects_and_from_the_keywords(p
     assert by_keywords.to_dict().keys() == by_objects.to_dict().keys()
     # the result holds the run as it ran: form resolved, no key; and the execution
     assert by_objects.run == Run(**{**kw, "key": None}, form="innovation")
-    assert by_objects.execution == execution
+    assert by_objects.execution == dataclasses.replace(execution, threads=1)  # resolved
     assert (by_objects.paths, by_objects.burn_in, by_objects.form) == (300, 10, "innovation")
     assert by_objects.to_dict()["form"] == "innovation" and "keep_paths" not in \
         by_objects.to_dict() and "key" not in by_objects.to_dict()
