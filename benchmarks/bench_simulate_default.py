@@ -127,6 +127,7 @@ def _variant(name: str, paths: int, steps: int) -> dict:
     monitor.start()
     cpu0 = _cpu_seconds()
     t0 = time.perf_counter()
+    ran = (1, 1)
     if name == "numpy":
         ss = steady_state(spec.plant, spec.encoding.noise)
         r = plain_numpy_loop(ss, gamma_bar=ch.gamma_bar, gamma_e=ch.gamma_e,
@@ -137,12 +138,14 @@ def _variant(name: str, paths: int, steps: int) -> dict:
         kw = {} if name == "default" else {"processes": 1}
         res = eg.simulate(spec, paths=paths, steps=steps, attack_time=0, detector="known", **kw)
         J, Je = res.simulation.J_mc, res.simulation.J_e_mc
+        ran = (res.simulation.execution.processes, res.simulation.execution.threads)
     wall = time.perf_counter() - t0
     cpu = _cpu_seconds() - cpu0
     monitor.stop.set()
     monitor.join()
     return {"variant": name, "seconds": wall, "rate": paths * steps / wall, "cpu_s": cpu,
-            "J": J, "J_e": Je, "peak_mb": monitor.peak}
+            "J": J, "J_e": Je, "peak_mb": monitor.peak, "processes": ran[0],
+            "threads": ran[1]}
 
 
 def _cpu_seconds() -> float:
@@ -164,7 +167,8 @@ def _measure(name: str, paths: int, steps: int) -> dict:
     print(f"  {name:8s} {row['seconds']:7.2f} s  {row['rate']:.3g} path-steps/s  "
           f"CPU {row['cpu_s']:6.2f} s  peak {row['peak_mb']:6.0f} MB  "
           f"J {row['J']:.5f}  J_e {row['J_e']:.5f}  "
-          f"(load {load:.2f}, idle CPUs {idle:.2f})", flush=True)
+          f"{row['processes']}p x {row['threads']}t  (load {load:.2f}, idle CPUs {idle:.2f})",
+          flush=True)
     return row
 
 

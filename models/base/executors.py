@@ -25,6 +25,7 @@ import math
 import multiprocessing
 import os
 import signal
+import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
@@ -34,7 +35,7 @@ from typing import Any
 
 from eavesguard.models.base.errors import SpecError
 
-__all__ = ["Mapper", "serial_map", "process_pool_mapper", "thread_pool_mapper",
+__all__ = ["Mapper", "serial_map", "process_pool_mapper", "thread_pool_mapper", "elastic_map",
            "available_cpus", "idle_cpus", "shared_map", "max_workers", "check_cluster_args",
            "DEFAULT_TIMEOUT", "MAX_TIMEOUT"]
 
@@ -221,6 +222,63 @@ def thread_pool_mapper(threads: int) -> Iterator[Mapper]:
     """A mapper on ``threads`` threads of this process (numpy releases the GIL in parts)."""
     with ThreadPoolExecutor(max_workers=threads) as pool:
         yield _pool_mapper(pool)
+
+
+def elastic_map(fn: Callable[[Any], Any], tasks: Sequence[Any], helpers: Callable[[], int], *,
+                done: Callable[[int], None] | None = None) -> tuple[list, int]:
+    """Run the tasks on this thread at once and on ``helpers()`` more threads as they come.
+
+    ``helpers`` runs on its own thread while this one already works (it may measure
+    the idle CPUs, :func:`idle_cpus`, for 50 ms without delaying the start); the
+    threads it asks for share the remaining tasks, so a late one takes fewer.  An
+    error (or a ``KeyboardInterrupt``) on any thread stops the others taking tasks
+    and is raised here once they have finished the ones they hold.
+
+    Returns
+    -------
+    (results, threads) : (list, int)
+        The results in task order, and the threads that ran (this one included).
+    """
+    results: list[Any] = [None] * len(tasks)
+    pending, lock = iter(range(len(tasks))), threading.Lock()
+    errors: list[BaseException] = []
+
+    def take() -> int | None:
+        with lock:
+            return None if errors else next(pending, None)
+
+    def work() -> None:
+        try:
+            while (i := take()) is not None:
+                results[i] = fn(tasks[i])
+                if done is not None:
+                    done(i)
+        except BaseException as exc:  # noqa: BLE001 - raised again on the calling thread
+            with lock:
+                errors.append(exc)
+
+    threads: list[threading.Thread] = []
+
+    def recruit() -> None:
+        for _ in range(max(0, helpers()) if not errors else 0):
+            t = threading.Thread(target=work, daemon=True)
+            threads.append(t)
+            t.start()
+
+    recruiter = threading.Thread(target=recruit, daemon=True)
+    recruiter.start()
+    try:
+        work()
+        recruiter.join()
+        for t in threads:
+            t.join()
+    except BaseException as exc:  # e.g. Ctrl-C while waiting: the helpers stop taking tasks
+        with lock:
+            errors.append(exc)
+        raise
+    if errors:
+        raise errors[0]
+    return results, 1 + len(threads)
 
 
 def max_workers() -> int:

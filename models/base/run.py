@@ -79,11 +79,14 @@ def auto_processes(paths: int, steps: int, work: int = AUTO_PROCESSES_WORK) -> i
 
 def auto_threads(paths: int, steps: int, work: int = AUTO_THREADS_WORK) -> int:
     """The threads of a compiled-loop run when neither ``processes`` nor ``threads`` is
-    given: one per CPU found idle over 50 ms (rounded; at least 1) for a run of at least
+    given: one per CPU found idle over 50 ms (at least 1; a CPU counts from 0.7 idle, as a
+    thread sharing a busy core slows the run) for a run of at least
     ``work`` path-steps (:data:`AUTO_THREADS_WORK`), else 1.
 
-    With another job on one of two cores the run keeps one thread, which is then as
-    fast as two (benchmarks/montecarlo.md).
+    The run measures this while its first thread already works (its own CPU time counts
+    as idle, :func:`models.base.executors.idle_cpus`).  With another job on one of two
+    cores the run keeps one thread, which is then as fast as two
+    (benchmarks/montecarlo.md).
 
     Examples
     --------
@@ -92,7 +95,7 @@ def auto_threads(paths: int, steps: int, work: int = AUTO_THREADS_WORK) -> int:
     """
     if paths * steps < work:
         return 1
-    return max(1, min(available_cpus(), int(idle_cpus() + 0.5)))
+    return max(1, min(available_cpus(), int(idle_cpus() + 0.3)))
 
 
 def _optional(value: Any, check: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
@@ -294,13 +297,15 @@ seconds above 0; got 0 (e.g. --timeout 30)
             return self.processes
         return auto_processes(paths, steps, work)
 
-    def threads_for(self, paths: int, steps: int, *, compiled: bool) -> int:
+    def threads_for(self, paths: int, steps: int, *, compiled: bool) -> int | None:
         """The threads of a run of ``paths x steps``: the given ``threads``; else, on the
-        compiled loop with ``processes`` not given, :func:`auto_threads`; else 1."""
+        compiled loop with ``processes`` not given, ``None`` for a run of at least
+        :data:`AUTO_THREADS_WORK` path-steps (:func:`auto_threads` decides while the
+        run starts, :func:`models.base.executors.elastic_map`); else 1."""
         if self.threads is not None:
             return self.threads
-        if compiled and self.processes is None:
-            return auto_threads(paths, steps)
+        if compiled and self.processes is None and paths * steps >= AUTO_THREADS_WORK:
+            return None
         return 1
 
     def to_dict(self) -> dict[str, Any]:

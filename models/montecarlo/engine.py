@@ -43,13 +43,20 @@ import numpy as np
 
 from eavesguard.models.base.choices import DetectorKind, Form, KeySource, Sensor
 from eavesguard.models.base.errors import SpecError, SpecTypeError
-from eavesguard.models.base.executors import Mapper, shared_map, thread_pool_mapper
+from eavesguard.models.base.executors import (
+    Mapper,
+    available_cpus,
+    elastic_map,
+    shared_map,
+    thread_pool_mapper,
+)
 from eavesguard.models.base.run import (  # the processes rule: re-exported, the one rule
     AUTO_PROCESSES_WORK,
     AUTO_THREADS_WORK,
     Execution,
     Run,
     auto_processes,
+    auto_threads,
     default_processes,
     settings,
 )
@@ -268,8 +275,10 @@ def _chunk_task(task: tuple[LoopConfig, range]) -> ChunkOutput:
 
 def _run_chunks(cfg: LoopConfig, chunks: list[range], *, mapper: Mapper | None,
                 processes: int, workers: int,
-                progress: Callable[[int, int], None] | None) -> list[ChunkOutput]:
-    """Run the chunks on ``mapper``, or in this process / a local pool; results in order."""
+                progress: Callable[[int, int], None] | None) -> tuple[list[ChunkOutput], int]:
+    """Run the chunks on ``mapper``, or in this process / a local pool: the results in
+    order and the threads of this process that ran them (``workers=None``: as many as
+    :func:`models.base.run.auto_threads` allows, joining as the run goes)."""
     done, total, lock = [0], cfg.paths * cfg.steps, threading.Lock()
 
     def tick(count: int) -> None:  # passed on only when there is a progress callback
@@ -284,15 +293,20 @@ def _run_chunks(cfg: LoopConfig, chunks: list[range], *, mapper: Mapper | None,
 
     tasks = [(cfg, blocks) for blocks in chunks]
     if mapper is not None:
-        return mapper(_chunk_task, tasks, done=chunk_done)
+        return mapper(_chunk_task, tasks, done=chunk_done), workers or 1
     if processes > 1 and len(chunks) > 1:  # this process and processes - 1 workers
         return shared_map(_chunk_task, tasks, processes, done=chunk_done,
-                          prepare=partial(_prepare_worker, cfg.compiled))
+                          prepare=partial(_prepare_worker, cfg.compiled)), workers or 1
     step_tick = tick if progress is not None else None
-    if workers == 1 or len(chunks) == 1:
-        return [run_chunk(cfg, blocks, step_tick) for blocks in chunks]
+
+    def one(task: tuple[LoopConfig, range]) -> ChunkOutput:
+        return run_chunk(task[0], task[1], step_tick)
+    if workers is None and len(chunks) > 1:  # threads joining as the idle CPUs allow
+        return elastic_map(one, tasks, lambda: auto_threads(cfg.paths, cfg.steps) - 1)
+    if workers is None or workers == 1 or len(chunks) == 1:
+        return [one(task) for task in tasks], 1
     with thread_pool_mapper(workers) as thread_map:
-        return thread_map(lambda task: run_chunk(task[0], task[1], step_tick), tasks)
+        return thread_map(one, tasks), workers
 
 
 def _summarise(ss: SteadyState, checked: _Checked, parts: list[ChunkOutput], *,
@@ -399,10 +413,11 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
     workers : int, optional
         Threads running chunks at once.  ``None`` (default): on the compiled loop
         with ``processes`` not given, one per idle CPU for runs of at least
-        :data:`AUTO_THREADS_WORK` path-steps (:func:`models.base.run.auto_threads`:
-        its kernels and numpy's generators release the GIL; 1.6x on two idle
-        cores, benchmarks/montecarlo.md), else 1 (the numpy loop holds the GIL in
-        its many small steps).
+        :data:`AUTO_THREADS_WORK` path-steps (:func:`models.base.run.auto_threads`,
+        measured while the first thread already works; its kernels and numpy's
+        generators release the GIL: 1.5x-1.6x on two idle cores,
+        benchmarks/montecarlo.md), else 1 (the numpy loop holds the GIL in its
+        many small steps).
     processes : int, optional
         Processes running chunks at once (this one and ``processes - 1``
         workers sharing the chunks as they go); ``None`` (default): 1 on the
@@ -483,17 +498,17 @@ def _simulate(ss: SteadyState, checked: _Checked, execution: Execution, *,
                        markov)
     cfg = replace(cfg, compiled=_use_compiled(loop, cfg))
     execution = _resolved(execution, run, compiled=cfg.compiled, mapper=mapper)
-    threads, processes = present(execution.threads, "threads"), present(execution.processes,
-                                                                         "processes")
-    concurrent = max(threads, processes, getattr(mapper, "workers", 1))
+    processes = present(execution.processes, "processes")
+    threads = execution.threads  # None: decided as the run starts (elastic_map)
+    concurrent = max(threads or available_cpus(), processes, getattr(mapper, "workers", 1))
     chunks = _plan_chunks(run, ss, chunk_paths=execution.chunk_paths, concurrent=concurrent,
                           memory_reserve=execution.memory_reserve)
     progress = execution.progress if callable(execution.progress) else None
-    parts = _run_chunks(cfg, chunks, mapper=mapper, processes=processes, workers=threads,
-                        progress=progress)
+    parts, threads = _run_chunks(cfg, chunks, mapper=mapper, processes=processes,
+                                 workers=threads, progress=progress)
     return _summarise(ss, checked, parts, indicator=indicator, key_source=key_source,
                       Sigma0=Sigma0, chunk_paths=len(chunks[0]) * BLOCK_PATHS,
-                      execution=execution)
+                      execution=replace(execution, threads=threads))
 
 
 def _resolved(execution: Execution, run: Run, *, compiled: bool,
@@ -501,7 +516,8 @@ def _resolved(execution: Execution, run: Run, *, compiled: bool,
     """``execution`` with its processes and threads decided: the numpy loop starts
     processes (:func:`auto_processes`), the compiled loop threads
     (:func:`models.base.run.auto_threads`; its kernels release the GIL, and a worker
-    process would load numba first), each only when neither is given."""
+    process would load numba first), each only when neither is given; ``threads`` is
+    left ``None`` when the run decides them as it starts (:func:`_run_chunks`)."""
     if mapper is not None:
         return replace(execution, processes=execution.processes or 1,
                        threads=execution.threads or 1)
