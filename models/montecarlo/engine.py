@@ -274,7 +274,7 @@ def _chunk_task(task: tuple[LoopConfig, range]) -> ChunkOutput:
 
 
 def _run_chunks(cfg: LoopConfig, chunks: list[range], *, mapper: Mapper | None,
-                processes: int, workers: int,
+                processes: int, workers: int | None,
                 progress: Callable[[int, int], None] | None) -> tuple[list[ChunkOutput], int]:
     """Run the chunks on ``mapper``, or in this process / a local pool: the results in
     order and the threads of this process that ran them (``workers=None``: as many as
