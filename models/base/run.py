@@ -26,9 +26,9 @@ from typing import Any
 from eavesguard.models.base.choices import DetectorKind, Form, Sensor
 from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.executors import available_cpus, check_cluster_args, idle_cpus
-from eavesguard.models.base.validation import as_choice, as_positive_int, as_probability
+from eavesguard.models.base.validation import as_choice, as_positive_int, as_probability, present
 
-__all__ = ["Run", "Execution", "default_processes", "auto_processes", "auto_threads",
+__all__ = ["Run", "Execution", "RunView", "default_processes", "auto_processes", "auto_threads",
            "AUTO_PROCESSES_WORK", "AUTO_THREADS_WORK", "settings"]
 
 #: Runs of at least this many path-steps use every CPU when ``processes`` is not given
@@ -313,6 +313,74 @@ seconds above 0; got 0 (e.g. --timeout 30)
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["progress"] = bool(out["progress"])
         return out
+
+
+class RunView:
+    """The fields of a :class:`Run` held as ``run``, as read-only attributes.
+
+    A base of the objects that held these fields themselves before they held a
+    ``Run`` (:class:`models.montecarlo.loop.LoopConfig`,
+    :class:`models.montecarlo.result.SimulationResult`,
+    :class:`models.eavesdroppers.table.AttackTable`), so that ``result.paths`` still
+    reads ``result.run.paths``.
+    """
+
+    run: Run
+
+    @property
+    def paths(self) -> int:
+        """``run.paths``."""
+        return self.run.paths
+
+    @property
+    def steps(self) -> int:
+        """``run.steps``."""
+        return self.run.steps
+
+    @property
+    def seed(self) -> int:
+        """``run.seed``."""
+        return self.run.seed
+
+    @property
+    def burn_in(self) -> int:
+        """``run.burn_in``, set once the run is prepared."""
+        return present(self.run.burn_in, "burn_in of a prepared run")
+
+    @property
+    def attack_time(self) -> int:
+        """``run.attack_time``."""
+        return self.run.attack_time
+
+    @property
+    def detector(self) -> str:
+        """``run.detector``."""
+        return self.run.detector
+
+    @property
+    def h(self) -> float | None:
+        """``run.h``."""
+        return self.run.h
+
+    @property
+    def kappa(self) -> float | None:
+        """``run.kappa``."""
+        return self.run.kappa
+
+    @property
+    def sensor(self) -> str:
+        """``run.sensor``."""
+        return self.run.sensor
+
+    @property
+    def form(self) -> str:
+        """``run.form`` (``"direct"`` or ``"innovation"`` once the run is prepared)."""
+        return self.run.form
+
+    @property
+    def keep_paths(self) -> int:
+        """``run.keep_paths``."""
+        return self.run.keep_paths
 
 
 def settings(cls: type, given: Any, what: str, **keywords: Any) -> Any:

@@ -25,7 +25,7 @@ import numpy as np
 
 from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.executors import Mapper, process_pool_mapper, serial_map
-from eavesguard.models.base.run import Execution, Run, settings
+from eavesguard.models.base.run import Execution, Run, RunView, settings
 from eavesguard.models.base.validation import as_positive_int, as_probability
 from eavesguard.models.eavesdroppers.attack import (
     BLOCK_PATHS,
@@ -138,7 +138,7 @@ class AttackCell:
 
 
 @dataclass(frozen=True)
-class AttackTable:
+class AttackTable(RunView):
     """Eavesdroppers (rows) against encodings (columns); see :func:`simulate_attack`.
 
     Attributes
@@ -211,24 +211,9 @@ class AttackTable:
     execution: Execution | None = field(default=None, repr=False)
 
     @property
-    def paths(self) -> int:
-        """``run.paths``."""
-        return self.run.paths
-
-    @property
-    def steps(self) -> int:
-        """``run.steps``."""
-        return self.run.steps
-
-    @property
     def burn_in(self) -> int:
         """``run.burn_in`` (set)."""
         return self.run.burn_in or 0
-
-    @property
-    def seed(self) -> int:
-        """``run.seed``."""
-        return self.run.seed
 
     def cell(self, noise: str, eavesdropper: str) -> AttackCell:
         """The cell of one encoding and eavesdropper."""

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from eavesguard.models.base.choices import DetectorKind, Form
-from eavesguard.models.base.run import Run
+from eavesguard.models.base.run import Run, RunView
 from eavesguard.models.base.validation import present
 from eavesguard.models.system.indicator import STEPS_PER_BLOCK, KeyedIndicator
 
@@ -65,7 +65,7 @@ class MarkovLoss:
 
 
 @dataclass(frozen=True)
-class LoopConfig:
+class LoopConfig(RunView):
     """Everything the loop needs, prepared once by :func:`models.montecarlo.engine.simulate`.
 
     Matrices are float64; ``gains`` is ``(steps, n, m)`` (time-varying or
@@ -97,51 +97,6 @@ class LoopConfig:
     markov: MarkovLoss | None = None  # Gilbert-Elliott channels; None: i.i.d. (bit-identical)
     W_factor: np.ndarray | None = None  # F with F' F = W: errors weighted |F e|^2 (§11.3)
     compiled: bool = False  # steps by models.montecarlo.compiled (the same bits)
-
-    @property
-    def form(self) -> str:
-        """``run.form``."""
-        return self.run.form
-
-    @property
-    def paths(self) -> int:
-        """``run.paths``."""
-        return self.run.paths
-
-    @property
-    def steps(self) -> int:
-        """``run.steps``."""
-        return self.run.steps
-
-    @property
-    def burn_in(self) -> int:
-        """``run.burn_in``."""
-        return present(self.run.burn_in, "burn_in of a prepared run")
-
-    @property
-    def attack_time(self) -> int:
-        """``run.attack_time``."""
-        return self.run.attack_time
-
-    @property
-    def seed(self) -> int:
-        """``run.seed``."""
-        return self.run.seed
-
-    @property
-    def detector(self) -> str:
-        """``run.detector``."""
-        return self.run.detector
-
-    @property
-    def h(self) -> float | None:
-        """``run.h``."""
-        return self.run.h
-
-    @property
-    def keep_paths(self) -> int:
-        """``run.keep_paths``."""
-        return self.run.keep_paths
 
 
 @dataclass

@@ -16,8 +16,7 @@ import numpy as np
 
 from eavesguard.models.base.choices import Form
 from eavesguard.models.base.records import record_dict
-from eavesguard.models.base.run import Execution, Run
-from eavesguard.models.base.validation import present
+from eavesguard.models.base.run import Execution, Run, RunView
 from eavesguard.models.montecarlo.stats import DetectionStats, SimulationSamples
 
 __all__ = ["SimulationResult", "CONFIDENCE", "METHODS", "NO_CI_NOTE"]
@@ -44,7 +43,7 @@ _SERIES = _NO_JSON = {"json": False}
 
 
 @dataclass(frozen=True)
-class SimulationResult:
+class SimulationResult(RunView):
     """Monte Carlo estimates of the user's and the eavesdropper's squared errors.
 
     Attributes
@@ -130,56 +129,6 @@ class SimulationResult:
     ci_quantile: float | None = None
     ci_note: str | None = None
     nominal_note: str | None = None
-
-    @property
-    def paths(self) -> int:
-        """``run.paths``."""
-        return self.run.paths
-
-    @property
-    def steps(self) -> int:
-        """``run.steps``."""
-        return self.run.steps
-
-    @property
-    def seed(self) -> int:
-        """``run.seed``."""
-        return self.run.seed
-
-    @property
-    def burn_in(self) -> int:
-        """``run.burn_in``."""
-        return present(self.run.burn_in, "burn_in of a run that ran")
-
-    @property
-    def attack_time(self) -> int:
-        """``run.attack_time``."""
-        return self.run.attack_time
-
-    @property
-    def detector(self) -> str:
-        """``run.detector``."""
-        return self.run.detector
-
-    @property
-    def h(self) -> float | None:
-        """``run.h``."""
-        return self.run.h
-
-    @property
-    def kappa(self) -> float | None:
-        """``run.kappa``."""
-        return self.run.kappa
-
-    @property
-    def sensor(self) -> str:
-        """``run.sensor``."""
-        return self.run.sensor
-
-    @property
-    def form(self) -> str:
-        """``run.form``, as it ran (``"direct"`` or ``"innovation"``)."""
-        return self.run.form
 
     def to_dict(self, *, series: bool = True) -> dict[str, Any]:
         """JSON-ready summary from the fields; ``series`` adds the per-step means and

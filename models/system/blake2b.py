@@ -42,134 +42,59 @@ def _g(a, b, c, d, x, y):
     return a, b, c, d
 
 
+@nb.njit(inline="always", cache=True)
+def _round(v, x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11, x12, x13, x14, x15):
+    """One round of RFC 7693, section 3.2: the columns, then the diagonals, of the
+    16-word working vector ``v`` with the message words ``x`` in the round's order."""
+    v0, v1, v2, v3, v4, v5, v6, v7, v8, v9, v10, v11, v12, v13, v14, v15 = v
+    v0, v4, v8, v12 = _g(v0, v4, v8, v12, x0, x1)
+    v1, v5, v9, v13 = _g(v1, v5, v9, v13, x2, x3)
+    v2, v6, v10, v14 = _g(v2, v6, v10, v14, x4, x5)
+    v3, v7, v11, v15 = _g(v3, v7, v11, v15, x6, x7)
+    v0, v5, v10, v15 = _g(v0, v5, v10, v15, x8, x9)
+    v1, v6, v11, v12 = _g(v1, v6, v11, v12, x10, x11)
+    v2, v7, v8, v13 = _g(v2, v7, v8, v13, x12, x13)
+    v3, v4, v9, v14 = _g(v3, v4, v9, v14, x14, x15)
+    return v0, v1, v2, v3, v4, v5, v6, v7, v8, v9, v10, v11, v12, v13, v14, v15
+
+
 @nb.njit(cache=True, nogil=True)
 def _compress(h, m, t, final, iv):
     """One BLAKE2b compression (RFC 7693, section 3.2) of the 16-word block ``m`` into ``h``.
 
-    The twelve rounds are written out (the message schedule ``sigma`` of RFC 7693,
-    section 2.7), so the working vector lives in registers.
+    The twelve rounds are written out with the message schedule ``sigma`` of RFC 7693,
+    section 2.7 (rounds 10 and 11 repeat 0 and 1), so the working vector lives in
+    registers.
     """
-    v0, v1, v2, v3, v4, v5, v6, v7 = h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7]
-    v8, v9, v10, v11 = iv[0], iv[1], iv[2], iv[3]
-    v12, v13, v14, v15 = iv[4] ^ np.uint64(t), iv[5], iv[6], iv[7]
-    if final:
-        v14 = ~v14
-    # round 0
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[0], m[1])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[2], m[3])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[4], m[5])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[6], m[7])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[8], m[9])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[10], m[11])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[12], m[13])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[14], m[15])
-    # round 1
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[14], m[10])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[4], m[8])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[9], m[15])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[13], m[6])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[1], m[12])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[0], m[2])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[11], m[7])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[5], m[3])
-    # round 2
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[11], m[8])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[12], m[0])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[5], m[2])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[15], m[13])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[10], m[14])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[3], m[6])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[7], m[1])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[9], m[4])
-    # round 3
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[7], m[9])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[3], m[1])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[13], m[12])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[11], m[14])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[2], m[6])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[5], m[10])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[4], m[0])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[15], m[8])
-    # round 4
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[9], m[0])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[5], m[7])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[2], m[4])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[10], m[15])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[14], m[1])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[11], m[12])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[6], m[8])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[3], m[13])
-    # round 5
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[2], m[12])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[6], m[10])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[0], m[11])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[8], m[3])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[4], m[13])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[7], m[5])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[15], m[14])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[1], m[9])
-    # round 6
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[12], m[5])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[1], m[15])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[14], m[13])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[4], m[10])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[0], m[7])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[6], m[3])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[9], m[2])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[8], m[11])
-    # round 7
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[13], m[11])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[7], m[14])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[12], m[1])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[3], m[9])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[5], m[0])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[15], m[4])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[8], m[6])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[2], m[10])
-    # round 8
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[6], m[15])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[14], m[9])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[11], m[3])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[0], m[8])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[12], m[2])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[13], m[7])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[1], m[4])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[10], m[5])
-    # round 9
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[10], m[2])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[8], m[4])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[7], m[6])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[1], m[5])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[15], m[11])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[9], m[14])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[3], m[12])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[13], m[0])
-    # round 10
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[0], m[1])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[2], m[3])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[4], m[5])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[6], m[7])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[8], m[9])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[10], m[11])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[12], m[13])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[14], m[15])
-    # round 11
-    v0, v4, v8, v12 = _g(v0, v4, v8, v12, m[14], m[10])
-    v1, v5, v9, v13 = _g(v1, v5, v9, v13, m[4], m[8])
-    v2, v6, v10, v14 = _g(v2, v6, v10, v14, m[9], m[15])
-    v3, v7, v11, v15 = _g(v3, v7, v11, v15, m[13], m[6])
-    v0, v5, v10, v15 = _g(v0, v5, v10, v15, m[1], m[12])
-    v1, v6, v11, v12 = _g(v1, v6, v11, v12, m[0], m[2])
-    v2, v7, v8, v13 = _g(v2, v7, v8, v13, m[11], m[7])
-    v3, v4, v9, v14 = _g(v3, v4, v9, v14, m[5], m[3])
-    h[0] ^= v0 ^ v8
-    h[1] ^= v1 ^ v9
-    h[2] ^= v2 ^ v10
-    h[3] ^= v3 ^ v11
-    h[4] ^= v4 ^ v12
-    h[5] ^= v5 ^ v13
-    h[6] ^= v6 ^ v14
-    h[7] ^= v7 ^ v15
+    v14 = ~iv[6] if final else iv[6]
+    v = (h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], iv[0], iv[1], iv[2], iv[3],
+         iv[4] ^ np.uint64(t), iv[5], v14, iv[7])
+    v = _round(v, m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7],
+               m[8], m[9], m[10], m[11], m[12], m[13], m[14], m[15])  # round 0
+    v = _round(v, m[14], m[10], m[4], m[8], m[9], m[15], m[13], m[6],
+               m[1], m[12], m[0], m[2], m[11], m[7], m[5], m[3])  # round 1
+    v = _round(v, m[11], m[8], m[12], m[0], m[5], m[2], m[15], m[13],
+               m[10], m[14], m[3], m[6], m[7], m[1], m[9], m[4])  # round 2
+    v = _round(v, m[7], m[9], m[3], m[1], m[13], m[12], m[11], m[14],
+               m[2], m[6], m[5], m[10], m[4], m[0], m[15], m[8])  # round 3
+    v = _round(v, m[9], m[0], m[5], m[7], m[2], m[4], m[10], m[15],
+               m[14], m[1], m[11], m[12], m[6], m[8], m[3], m[13])  # round 4
+    v = _round(v, m[2], m[12], m[6], m[10], m[0], m[11], m[8], m[3],
+               m[4], m[13], m[7], m[5], m[15], m[14], m[1], m[9])  # round 5
+    v = _round(v, m[12], m[5], m[1], m[15], m[14], m[13], m[4], m[10],
+               m[0], m[7], m[6], m[3], m[9], m[2], m[8], m[11])  # round 6
+    v = _round(v, m[13], m[11], m[7], m[14], m[12], m[1], m[3], m[9],
+               m[5], m[0], m[15], m[4], m[8], m[6], m[2], m[10])  # round 7
+    v = _round(v, m[6], m[15], m[14], m[9], m[11], m[3], m[0], m[8],
+               m[12], m[2], m[13], m[7], m[1], m[4], m[10], m[5])  # round 8
+    v = _round(v, m[10], m[2], m[8], m[4], m[7], m[6], m[1], m[5],
+               m[15], m[11], m[9], m[14], m[3], m[12], m[13], m[0])  # round 9
+    v = _round(v, m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7],
+               m[8], m[9], m[10], m[11], m[12], m[13], m[14], m[15])  # round 10
+    v = _round(v, m[14], m[10], m[4], m[8], m[9], m[15], m[13], m[6],
+               m[1], m[12], m[0], m[2], m[11], m[7], m[5], m[3])  # round 11
+    for i in range(8):
+        h[i] ^= v[i] ^ v[i + 8]
 
 
 @nb.njit(cache=True, nogil=True)

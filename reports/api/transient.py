@@ -101,7 +101,7 @@ class TransientResult(Display):
     def __str__(self) -> str:
         leak = "undefined (unstable plant)" if self.leakage is None else f"{self.leakage:.4g}"
         return (f"mu = {self.mu:.6g}, h = {self.h:.4g}, window {self.window}: user "
-                f"{self.user_window_mean:.6g}, eavesdropper {self.eaves_window_mean:.6g}, "
+                f"{self.user_window_mean:.6g}, naive eavesdropper {self.eaves_window_mean:.6g}, "
                 f"leakage {leak}, exposed {self.exposed_steps:.4g} steps, "
                 f"false-alarm cost {self.false_alarm_cost:.4g}")
 
@@ -174,7 +174,7 @@ def transient(spec: Spec, *, mu: float | None = None, h: float | None = None,
     ...                                                "horizon": 160, "pfa": 0.1,
     ...                                                "paths": 2000}})
     >>> print(eg.transient(quick, window=40))
-    mu = 0.8, h = 0.2007, window 40: user 0.0286169, eavesdropper 0.0327415,
+    mu = 0.8, h = 0.2007, window 40: user 0.0286169, naive eavesdropper 0.0327415,
     leakage 0.2575, exposed 13.19 steps, false-alarm cost 0.03289
     """
     from eavesguard.design.transient.metrics import transient_from_spec
