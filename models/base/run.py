@@ -28,8 +28,8 @@ from eavesguard.models.base.errors import SpecError, SpecTypeError
 from eavesguard.models.base.executors import available_cpus, check_cluster_args, idle_cpus
 from eavesguard.models.base.validation import as_choice, as_positive_int, as_probability, present
 
-__all__ = ["Run", "Execution", "RunView", "default_processes", "auto_processes", "auto_threads",
-           "AUTO_PROCESSES_WORK", "AUTO_THREADS_WORK", "settings"]
+__all__ = ["Run", "Execution", "RunView", "LOOPS", "default_processes", "auto_processes",
+           "auto_threads", "AUTO_PROCESSES_WORK", "AUTO_THREADS_WORK", "settings"]
 
 #: Runs of at least this many path-steps use every CPU when ``processes`` is not given
 #: (about 1.5 s in one process of the numpy loops; starting the workers costs about 0.5 s).
@@ -39,6 +39,8 @@ AUTO_PROCESSES_WORK = 2 * 10**7
 #: numpy's generators release the GIL, threads start at once (a worker process loads numba,
 #: about 0.7 CPU-s), and measuring the idle CPUs takes 50 ms (benchmarks/montecarlo.md).
 AUTO_THREADS_WORK = 10**7
+#: The step loops of ``simulate`` (:attr:`Execution.loop`).
+LOOPS = ("auto", "compiled", "numpy")
 
 
 def default_processes(paths: int, steps: int, work: int = AUTO_PROCESSES_WORK) -> int:
@@ -242,6 +244,10 @@ class Execution:
     progress : bool or callable
         A progress bar on standard error (``True``, the API), or a callback
         ``progress(done, total)`` (the models layer).
+    loop : {"auto", "compiled", "numpy"}
+        The step loop of ``simulate``: the numpy reference, the compiled kernels
+        (numba; the same draws and bits), or ``"auto"`` (default): compiled where they
+        reach (no weight ``W``) for runs long enough to repay loading numba.
 
     References
     ----------
@@ -270,6 +276,7 @@ seconds above 0; got 0 (e.g. --timeout 30)
     chunk_paths: int | None = None
     memory_reserve: int = 0
     progress: bool | Callable[[int, int], None] = False
+    loop: str = "auto"
 
     def __post_init__(self) -> None:
         checked = {
@@ -284,6 +291,8 @@ seconds above 0; got 0 (e.g. --timeout 30)
                                 f"{type(self.scheduler).__name__}")
         checked["timeout"] = check_cluster_args(workers=self.workers, scheduler=self.scheduler,
                                                 timeout=self.timeout)
+        if not isinstance(self.loop, str) or self.loop not in LOOPS:
+            raise SpecError(f"loop must be one of {', '.join(LOOPS)}; got {self.loop!r}")
         if not (isinstance(self.progress, bool) or callable(self.progress)):
             raise SpecTypeError(f"progress must be True, False or a callable "
                                 f"progress(done, total); got {type(self.progress).__name__}")

@@ -53,6 +53,7 @@ from eavesguard.models.base.executors import (
 from eavesguard.models.base.run import (  # the processes rule: re-exported, the one rule
     AUTO_PROCESSES_WORK,
     AUTO_THREADS_WORK,
+    LOOPS,
     Execution,
     Run,
     auto_processes,
@@ -106,7 +107,6 @@ DEFAULT_CHUNK_PATHS = 4 * BLOCK_PATHS
 #: :data:`AUTO_COMPILED_WARM_WORK` once they are loaded in this process.
 AUTO_COMPILED_WORK = 2 * 10**7
 AUTO_COMPILED_WARM_WORK = 10**5
-LOOPS = ("auto", "compiled", "numpy")
 def _sqrt_psd(M: np.ndarray) -> np.ndarray:
     """``L`` with ``L L' = M`` for a symmetric positive semidefinite ``M``."""
     w, V = np.linalg.eigh(0.5 * (M + M.T))
@@ -360,7 +360,7 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
              processes: int | None = None, mapper: Mapper | None = None,
              memory_reserve: int | None = None, markov: tuple | None = None,
              run: Run | None = None, execution: Execution | None = None,
-             loop: str = "auto") -> SimulationResult:
+             loop: str | None = None) -> SimulationResult:
     """Simulate the whole loop on many paths and estimate ``J`` and ``J_e``.
 
     The steps: check the settings, plan the chunks (and refuse runs beyond
@@ -440,13 +440,14 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         (then none of them as keywords); ``paths``, ``steps`` and ``seed`` are
         needed one way or the other.
     execution : Execution, optional
-        ``chunk_paths``, ``progress``, ``workers`` (its ``threads``), ``processes``
-        and ``memory_reserve`` as one :class:`models.base.run.Execution`.
-    loop : {"auto", "compiled", "numpy"}
-        The step loop: the numpy reference (:mod:`models.montecarlo.loop`) or the
-        compiled kernels of :mod:`models.montecarlo.compiled` (numba, the same
-        draws and the same bits).  ``"auto"`` (default): compiled for runs of at
-        least :data:`AUTO_COMPILED_WORK` path-steps (10^5 once the kernels are
+        ``chunk_paths``, ``progress``, ``workers`` (its ``threads``), ``processes``,
+        ``memory_reserve`` and ``loop`` as one :class:`models.base.run.Execution`.
+    loop : {"auto", "compiled", "numpy"}, optional
+        The step loop (``Execution.loop``): the numpy reference
+        (:mod:`models.montecarlo.loop`) or the compiled kernels of
+        :mod:`models.montecarlo.compiled` (numba, the same draws and the same bits).
+        ``"auto"`` (default): compiled for runs of at least
+        :data:`AUTO_COMPILED_WORK` path-steps (10^5 once the kernels are
         loaded in this process), numpy below, where loading numba (about 0.7
         CPU-s) would cost more than it saves, and for weighted errors
         (``plant.W``), which only the numpy loop covers.  The first compiled run
@@ -474,16 +475,15 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
                    burn_in=burn_in, key=key, sensor=sensor, form=form, keep_paths=keep_paths)
     execution = settings(Execution, execution, "execution", chunk_paths=chunk_paths,
                          progress=progress, threads=workers, processes=processes,
-                         memory_reserve=memory_reserve)
+                         memory_reserve=memory_reserve, loop=loop)
     checked = _check_run(run, gamma=gamma, gamma_bar=gamma_bar, gamma_e=gamma_e, mu=mu,
                          Sigma0=Sigma0, float32_ok=_fits_float32(ss))
-    return _simulate(ss, checked, execution, Sigma0=Sigma0, mapper=mapper, markov=markov,
-                     loop=loop)
+    return _simulate(ss, checked, execution, Sigma0=Sigma0, mapper=mapper, markov=markov)
 
 
 def _simulate(ss: SteadyState, checked: _Checked, execution: Execution, *,
               Sigma0: np.ndarray | None, mapper: Mapper | None,
-              markov: tuple | None, loop: str) -> SimulationResult:
+              markov: tuple | None) -> SimulationResult:
     """The steps of :func:`simulate` after the checks: chunks, key, loop, summary."""
     run = checked.run
     prior = ss.P_open_loop if Sigma0 is None else check_covariance(
@@ -496,7 +496,8 @@ def _simulate(ss: SteadyState, checked: _Checked, execution: Execution, *,
             markov[0], markov[1], kappa=present(run.kappa, "kappa of the Shiryaev alarm"))})
     cfg = _loop_config(ss, replace(checked, run=replace(run, key=None)), prior, indicator,
                        markov)
-    cfg = replace(cfg, compiled=_use_compiled(loop, cfg))
+    cfg = replace(cfg, compiled=_use_compiled(execution.loop, cfg))
+    execution = replace(execution, loop="compiled" if cfg.compiled else "numpy")  # as it ran
     execution = _resolved(execution, run, compiled=cfg.compiled, mapper=mapper)
     processes = present(execution.processes, "processes")
     threads = execution.threads  # None: decided as the run starts (elastic_map)
@@ -543,7 +544,8 @@ def simulate_spec(spec: Spec, *, mu: float | None = None, paths: int | None = No
                   chunk_paths: int | None = None, form: str | None = None,
                   processes: int | None = None, mapper: Mapper | None = None,
                   memory_reserve: int | None = None, run: Run | None = None,
-                  execution: Execution | None = None) -> SimulationResult:
+                  execution: Execution | None = None,
+                  loop: str | None = None) -> SimulationResult:
     """:func:`simulate` with the defaults of a :class:`~models.system.spec.Spec`.
 
     ``[simulation]`` gives paths, steps, seed, burn-in, attack time, detector
@@ -557,16 +559,19 @@ def simulate_spec(spec: Spec, *, mu: float | None = None, paths: int | None = No
         A single-plant spec.
     mu, paths, steps, seed, attack_time, detector, burn_in : optional
         Overrides of ``encoding.mu`` and of the ``[simulation]`` section.
-    keep_paths, progress, key, h, chunk_paths, form, processes, mapper, memory_reserve : optional
+    keep_paths, progress, key, h, chunk_paths, form, processes, mapper : optional
         Passed to :func:`simulate` (``key`` and ``h`` default to the spec's; a
         key from the spec has ``key_source = "spec"``, no key at all is
         derived from the seed).
+    memory_reserve, loop : optional
+        Passed to :func:`simulate`.
     run : Run, optional
         Instead of the run keywords: the whole run, in place of ``[simulation]``;
         its ``key``, ``h`` and ``kappa`` left ``None`` take the spec's, its
         ``burn_in`` left ``None`` is 0.
     execution : Execution, optional
-        Instead of ``chunk_paths``, ``progress``, ``processes`` and ``memory_reserve``.
+        Instead of ``chunk_paths``, ``progress``, ``processes``, ``memory_reserve`` and
+        ``loop``.
 
     Returns
     -------
@@ -576,7 +581,8 @@ def simulate_spec(spec: Spec, *, mu: float | None = None, paths: int | None = No
                       detector=detector, burn_in=burn_in, keep_paths=keep_paths, key=key, h=h,
                       form=form)
     execution = settings(Execution, execution, "execution", chunk_paths=chunk_paths,
-                         progress=progress, processes=processes, memory_reserve=memory_reserve)
+                         progress=progress, processes=processes, memory_reserve=memory_reserve,
+                         loop=loop)
     mu = spec.encoding.mu if mu is None else mu
     if mu is None:
         raise SpecError("encoding.mu is not set in the spec; give mu (--mu) or design it first "

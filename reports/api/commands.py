@@ -359,7 +359,7 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
              workers: int | None = None, scheduler: str | None = None,
              timeout: float | None = None, keep_paths: int | None = None,
              progress: bool | None = None, run: Run | None = None,
-             execution: Execution | None = None) -> SimulateResult:
+             execution: Execution | None = None, loop: str | None = None) -> SimulateResult:
     """Monte Carlo of the closed loop beside the analytic ``J`` and ``J_e`` (docs/theory.md §2).
 
     Parameters
@@ -372,8 +372,9 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
     form : {"auto", "direct", "innovation"}
         Plant-side estimator of the user's error (docs/theory.md §2, fact 6).
     processes : int, optional
-        Processes on this machine (default: the CPUs found idle, for long runs); the
-        numbers do not depend on it.
+        Processes on this machine (default: one, with a thread per idle CPU on the
+        compiled loop; the numpy loop takes the idle CPUs as processes for long runs);
+        the numbers do not depend on it.
     workers, scheduler, timeout : optional
         Run the chunks on a local Dask cluster of ``workers`` processes, or on the
         scheduler at ``scheduler`` (waiting ``timeout`` seconds); same numbers.
@@ -387,8 +388,12 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
         ``h`` and ``kappa`` left ``None`` take the spec's; ``burn_in`` left ``None``
         is 0).  ``simulation.run`` of the result is the run as it ran.
     execution : Execution, optional
-        Instead of ``processes``, ``workers``, ``scheduler``, ``timeout`` and
-        ``progress``: an :class:`eavesguard.Execution`.
+        Instead of ``processes``, ``workers``, ``scheduler``, ``timeout``,
+        ``progress`` and ``loop``: an :class:`eavesguard.Execution`.
+    loop : {"auto", "compiled", "numpy"}, optional
+        The step loop (``Execution.loop``): ``"numpy"`` is the reference, ``"compiled"``
+        the numba kernels (the same bits); ``"auto"`` (default) compiled for long runs
+        without a weight ``W``.
 
     Returns
     -------
@@ -417,7 +422,7 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
     stable = spec.plant.stable  # a multi-plant spec is refused here, before its run
     execution = settings(Execution, execution, "execution", processes=processes,
                          workers=workers, scheduler=scheduler, timeout=timeout,
-                         progress=progress)
+                         progress=progress, loop=loop)
     run = run_of_spec(spec, run, paths=paths, steps=steps, seed=seed,
                       attack_time=attack_time, detector=detector, burn_in=burn_in, key=key,
                       form=form, keep_paths=keep_paths)

@@ -208,3 +208,38 @@ def test_same_seed_and_key_same_numbers_other_key_other_indicator(capsys):
     assert runs[0]["key_fingerprint"] == runs[1]["key_fingerprint"]
     assert runs[2]["key_fingerprint"] != runs[0]["key_fingerprint"]
     assert runs[2]["J_mc"] != runs[0]["J_mc"]  # the indicator changed, the noise did not
+
+
+def test_the_loop_flag_gives_the_same_numbers_and_is_recorded(capsys, tmp_path):
+    """``--loop`` (Execution.loop): the numpy reference and the compiled kernels give the
+    same bits, from the command line and from Python, and the result says which ran."""
+    import eavesguard as eg
+
+    outs = {}
+    for loop in ("numpy", "compiled"):
+        code, out, err = run_cli(capsys, "simulate", *SMALL, "--key", KEY, "--loop", loop,
+                                 "--json")
+        assert code == 0 and err == ""
+        outs[loop] = json.loads(out)
+    assert outs["numpy"] == outs["compiled"]
+    spec = eg.Spec.from_toml(None)
+    kw = dict(paths=1024, steps=300, burn_in=100, key=KEY)
+    ran = {loop: eg.simulate(spec, loop=loop, **kw).simulation for loop in ("numpy", "compiled")}
+    assert ran["numpy"].execution.loop == "numpy" and ran["compiled"].execution.loop == "compiled"
+    assert ran["numpy"].J_mc == ran["compiled"].J_mc == outs["numpy"]["J_mc"]
+    small = eg.simulate(spec, paths=100, steps=300, burn_in=100, key=KEY).simulation
+    assert small.execution.loop == "numpy"  # auto: too short to repay loading numba
+    code, _, err = run_cli(capsys, "simulate", *SMALL, "--loop", "fast")
+    assert code == 2 and "--loop: invalid choice: 'fast'" in err and "Traceback" not in err
+    with pytest.raises(eg.SpecError, match="loop must be one of auto, compiled, numpy; got 'x'"):
+        eg.simulate(spec, paths=100, steps=300, burn_in=100, loop="x")
+
+
+def test_a_weighted_plant_refuses_the_compiled_loop_in_one_line(capsys, tmp_path):
+    spec = tmp_path / "w.toml"
+    spec.write_text(paper_example_path().read_text().replace(
+        "[plant]", "[plant]\nW = [[2.0, 0.0], [0.0, 1.0]]", 1))
+    code, _, err = run_cli(capsys, "simulate", str(spec), *SMALL, "--loop", "compiled")
+    assert_one_line_error(code, err, "loop 'compiled' does not cover weighted errors")
+    code, out, err = run_cli(capsys, "simulate", str(spec), *SMALL, "--loop", "numpy", "--json")
+    assert code == 0 and json.loads(out)["J_mc"] > 0

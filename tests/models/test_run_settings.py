@@ -54,6 +54,8 @@ def test_a_bad_run_is_refused_in_one_line_naming_the_field(kwargs, kind, match):
 EXECUTION_ROWS = [
     ({"processes": 0}, SpecError, "processes must be an integer >= 1; got 0"),
     ({"threads": 0}, SpecError, "threads must be an integer >= 1; got 0"),
+    ({"loop": "fast"}, SpecError, "loop must be one of auto, compiled, numpy; got 'fast'"),
+    ({"loop": 1}, SpecError, "loop must be one of auto, compiled, numpy; got 1"),
     ({"workers": 0}, SpecError, "workers must be a positive integer; got 0"),
     ({"workers": 2, "scheduler": "tcp://h:1"}, SpecError, "give at most one of workers"),
     ({"scheduler": 7}, SpecTypeError, "scheduler must be an address (a string); got int"),
@@ -104,7 +106,7 @@ def test_the_engine_gives_the_same_bits_from_the_objects_and_from_the_keywords(p
     assert by_keywords.to_dict().keys() == by_objects.to_dict().keys()
     # the result holds the run as it ran: form resolved, no key; and the execution
     assert by_objects.run == Run(**{**kw, "key": None}, form="innovation")
-    assert by_objects.execution == dataclasses.replace(execution, threads=1)  # resolved
+    assert by_objects.execution == dataclasses.replace(execution, threads=1, loop="numpy")
     assert (by_objects.paths, by_objects.burn_in, by_objects.form) == (300, 10, "innovation")
     assert by_objects.to_dict()["form"] == "innovation" and "keep_paths" not in \
         by_objects.to_dict() and "key" not in by_objects.to_dict()

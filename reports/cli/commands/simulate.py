@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from eavesguard.models.base.choices import DetectorKind, Form, KeySource, values
+from eavesguard.models.base.run import LOOPS
 from eavesguard.reports.cli.usage import add_dask_arguments
 from eavesguard.reports.progress import add_progress_argument
 
@@ -43,8 +44,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "innovation where it applies (steady filter, stationary start, tr P_OP and "
                    "tr P_n within 1e-15..1e15 for its float32 state), else direct")
     p.add_argument("--processes", type=int,
-                   help="processes on this machine (default: the idle CPUs for runs of "
-                   "at least 2e7 path-steps, else 1); the numbers do not depend on it")
+                   help="processes on this machine (default: 1, with a thread per idle CPU "
+                   "on the compiled loop; the numpy loop takes the idle CPUs as processes "
+                   "for runs of at least 2e7 path-steps); the numbers do not depend on it")
+    p.add_argument("--loop", choices=LOOPS, default=None,
+                   help="step loop: 'numpy' (the reference), 'compiled' (numba kernels, the "
+                   "same numbers; not with a weight W) or 'auto' (default: compiled for runs "
+                   "of at least 2e7 path-steps without W)")
     add_dask_arguments(p)
     add_progress_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -89,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
                    attack_time=args.attack_time, detector=args.detector, burn_in=args.burn_in,
                    key=args.key, form=args.form, processes=args.processes,
                    workers=args.workers, scheduler=args.scheduler, timeout=args.timeout,
-                   progress=wants_progress(args))
+                   progress=wants_progress(args), loop=args.loop)
     if args.json:
         print_json(out.to_dict())
         return 0
