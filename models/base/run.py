@@ -246,8 +246,8 @@ class Execution:
         ``progress(done, total)`` (the models layer).
     loop : {"auto", "compiled", "numpy"}
         The step loop of ``simulate``: the numpy reference, the compiled kernels
-        (numba; the same draws and bits), or ``"auto"`` (default): compiled where they
-        reach (no weight ``W``) for runs long enough to repay loading numba.
+        (numba; the same draws and bits, weighted errors ``W`` included), or ``"auto"``
+        (default): compiled for runs long enough to repay loading numba.
 
     References
     ----------

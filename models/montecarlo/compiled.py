@@ -20,11 +20,13 @@ step by step, and reproduce numpy's rounding exactly:
   (:func:`_pairwise`, the order of ``np.add.reduce`` on a contiguous row);
   the per-path sums add step after step, as ``acc += e``.
 
-Weighted errors (``W``, docs/theory.md §11.3) are left to the numpy loop (its
-``einsum`` may fuse multiply-adds).  The kernels are compiled once per machine
-(``cache=True``); see :func:`models.montecarlo.engine.simulate` (``loop``) for
-when they are used.  tests/models/test_compiled_loop.py checks the bits
-against the numpy loop.
+Weighted errors (``W``, docs/theory.md §11.3) are ``|F e|^2`` with ``F' F = W``:
+``F e`` in the order of ``_mat`` and the dtype of the state, squared and added
+over the states, as in the numpy loop (:meth:`~models.montecarlo.loop._Chunk._weigh`).
+The kernels are compiled once per machine (``cache=True``); see
+:func:`models.montecarlo.engine.simulate` (``loop``) for when they are used.
+tests/models/test_compiled_loop.py and test_compiled_weighted.py check the
+bits against the numpy loop.
 """
 
 from __future__ import annotations
@@ -153,13 +155,14 @@ def _record(k, j, b, burn_in, partial, mask, ebuf, tmp, step_sum, step_sq, acc, 
 
 
 @nb.njit(**_JIT)
-def _innovation_block(k0, cnt, attack, e0, burn_in, trace_P_bar, A, G, Ln, S, z, packets,
-                      lam, lam_e, noise, partial, mask, step_sum, step_sq, acc, kept_e):
+def _innovation_block(k0, cnt, attack, e0, burn_in, trace_P_bar, A, G, Ln, weighted, F, S, z,
+                      packets, lam, lam_e, noise, partial, mask, step_sum, step_sq, acc, kept_e):
     """Steps ``k0 .. k0 + cnt - 1`` of the innovation form, in place.
 
     ``S`` is ``(nb, 3, n, B)`` float32 (``x_s``, ``d_user``, ``d_eaves``); the draws
     ``(nb, steps, rows, B)``; the arrivals ``lam``, ``lam_e`` ``(nb, steps, B)`` and
     the noise mask ``(steps, nb, B)`` booleans, made 0/1 numbers as in numpy.
+    With ``weighted`` the errors are ``|F d|^2`` (float32 ``F``, docs/theory.md §11.3).
     """
     nb_, _, n, B = S.shape
     one = np.float32(1.0)
@@ -200,23 +203,29 @@ def _innovation_block(k0, cnt, attack, e0, burn_in, trace_P_bar, A, G, Ln, S, z,
                         new[2, i, p] = new[2, i, p] * f1[p] + (new[0, i, p] - tn[i, p]) * f2[p]
             S[b] = new
             for s in range(2):
+                d = new[s + 1]
+                if weighted:  # F d, in the order of the numpy loop's _mat
+                    _mat(F, d, tn)
+                    d = tn
                 for p in range(B):
-                    ev[p] = new[s + 1, 0, p] * new[s + 1, 0, p]
+                    ev[p] = d[0, p] * d[0, p]
                 for i in range(1, n):
                     for p in range(B):
-                        ev[p] += new[s + 1, i, p] * new[s + 1, i, p]
+                        ev[p] += d[i, p] * d[i, p]
                 for p in range(B):
                     ebuf[s, p] = np.float64(ev[p]) + trace_P_bar
             _record(k, j, b, burn_in, partial, mask, ebuf, tmp, step_sum, step_sq, acc, kept_e)
 
 
 @nb.njit(**_JIT)
-def _direct_block(k0, cnt, attack, e0, burn_in, stationary, A, C, L_Q, L_R, Ln, gains, S, w,
-                  v, packets, lam, lam_e, noise, partial, mask, step_sum, step_sq, acc, kept_e):
+def _direct_block(k0, cnt, attack, e0, burn_in, stationary, A, C, L_Q, L_R, Ln, gains, weighted,
+                  F, S, w, v, packets, lam, lam_e, noise, partial, mask, step_sum, step_sq, acc,
+                  kept_e):
     """Steps ``k0 .. k0 + cnt - 1`` of the direct form, in place.
 
     ``S`` is ``(nb, 4, n, B)`` float64 (``x``, ``x_s``, both ``x_hat``); the draws
     ``(nb, steps, rows, B)`` float32; the booleans as in :func:`_innovation_block`.
+    With ``weighted`` the errors are ``|F (x - x_hat)|^2`` (docs/theory.md §11.3).
     """
     nb_, _, n, B = S.shape
     m = C.shape[0]
@@ -274,13 +283,18 @@ def _direct_block(k0, cnt, attack, e0, burn_in, stationary, A, C, L_Q, L_R, Ln, 
                                         + tn[i, p] * f3[p])
             S[b] = new
             for s in range(2):
+                for i in range(n):  # x - x_hat
+                    for p in range(B):
+                        tn2[i, p] = new[0, i, p] - new[s + 2, i, p]
+                d = tn2
+                if weighted:  # F (x - x_hat), in the order of the numpy loop's _mat
+                    _mat(F, tn2, tn)
+                    d = tn
                 for p in range(B):
-                    d = new[0, 0, p] - new[s + 2, 0, p]
-                    ebuf[s, p] = d * d
+                    ebuf[s, p] = d[0, p] * d[0, p]
                 for i in range(1, n):
                     for p in range(B):
-                        d = new[0, i, p] - new[s + 2, i, p]
-                        ebuf[s, p] += d * d
+                        ebuf[s, p] += d[i, p] * d[i, p]
             _record(k, j, b, burn_in, partial, mask, ebuf, tmp, step_sum, step_sq, acc, kept_e)
 
 
@@ -304,14 +318,16 @@ def run_steps(chunk: Any, blk: Any) -> None:
     common = (ks.start, cnt, cfg.attack_time, blk.e0, cfg.burn_in)
     sums = (bl.partial, mask, chunk.step_sum, chunk.step_sq, chunk.acc, kept_e)
     bools = (_blocks_first(blk.lam), _blocks_first(blk.lam_e), blk.noise)
+    weight = (chunk.Fw is not None,  # F in the dtype of the state (unused without a weight)
+              np.ascontiguousarray(chunk.A if chunk.Fw is None else chunk.Fw))
     if chunk.direct:
         gains = np.ascontiguousarray(cfg.gains[ks.start:ks.stop])
         _direct_block(*common, cfg.stationary, chunk.A, cfg.C, cfg.L_Q, cfg.L_R, chunk.L_noise,
-                      gains, S, _blocks_first(blk.w), _blocks_first(blk.v),
+                      gains, *weight, S, _blocks_first(blk.w), _blocks_first(blk.v),
                       _blocks_first(blk.packets), *bools, *sums)
     else:
-        _innovation_block(*common, cfg.trace_P_bar, chunk.A, chunk.G, chunk.L_noise, S,
-                          _blocks_first(blk.z), _blocks_first(blk.packets), *bools, *sums)
+        _innovation_block(*common, cfg.trace_P_bar, chunk.A, chunk.G, chunk.L_noise, *weight,
+                          S, _blocks_first(blk.z), _blocks_first(blk.packets), *bools, *sums)
     chunk.S[...] = np.moveaxis(S, 0, 2)
     if chunk.kept is not None:
         _record_kept(chunk, blk, kept_e)

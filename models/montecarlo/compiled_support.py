@@ -11,9 +11,12 @@ __all__ = ["supports"]
 
 
 def supports(cfg: LoopConfig) -> bool:
-    """Whether :mod:`models.montecarlo.compiled` covers ``cfg``: all but weighted errors.
+    """Whether :mod:`models.montecarlo.compiled` covers ``cfg``: every run.
 
-    Errors weighted by ``W`` (docs/theory.md §11.3) stay on the numpy loop, whose
-    ``einsum`` may fuse multiply-adds that the kernels would not reproduce bit for bit.
+    Both forms, both channel models, both detectors and weighted errors
+    (``W``, docs/theory.md §11.3: ``|F e|^2`` computed element-wise in the same
+    order and dtype by both loops), with the same bits as the numpy loop.
+    Kept as the one place to say otherwise if a feature reaches the numpy loop first.
     """
-    return cfg.W_factor is None
+    del cfg
+    return True

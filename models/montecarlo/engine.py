@@ -192,21 +192,19 @@ def _fits_float32(ss: SteadyState) -> bool:
 def _use_compiled(loop: str, cfg: LoopConfig) -> bool:
     """Whether the run takes the compiled kernels (:mod:`models.montecarlo.compiled`).
 
-    ``"numpy"``: never; ``"compiled"``: always (refused where the kernels do not
-    reach: weighted errors); ``"auto"``: where they reach and the run has at least
-    :data:`AUTO_COMPILED_WORK` path-steps (:data:`AUTO_COMPILED_WARM_WORK` once
-    loaded), so that small runs do not wait for numba.
+    ``"numpy"``: never; ``"compiled"``: always (the kernels cover every run,
+    weighted errors included); ``"auto"``: where they reach
+    (:func:`~models.montecarlo.compiled_support.supports`) and the run has at
+    least :data:`AUTO_COMPILED_WORK` path-steps (:data:`AUTO_COMPILED_WARM_WORK`
+    once loaded), so that small runs do not wait for numba.
     """
     if loop not in LOOPS:
         raise SpecError(f"loop must be one of {', '.join(LOOPS)}; got {loop!r}")
     if loop == "numpy":
         return False
-    from eavesguard.models.montecarlo.compiled_support import supports
     if loop == "compiled":
-        if not supports(cfg):
-            raise SpecError("loop 'compiled' does not cover weighted errors (plant.W); "
-                            "use loop 'numpy' or 'auto'")
         return True
+    from eavesguard.models.montecarlo.compiled_support import supports
     warm = "eavesguard.models.montecarlo.compiled" in sys.modules
     work = cfg.paths * cfg.steps
     return supports(cfg) and work >= (AUTO_COMPILED_WARM_WORK if warm else AUTO_COMPILED_WORK)
@@ -449,8 +447,8 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         ``"auto"`` (default): compiled for runs of at least
         :data:`AUTO_COMPILED_WORK` path-steps (10^5 once the kernels are
         loaded in this process), numpy below, where loading numba (about 0.7
-        CPU-s) would cost more than it saves, and for weighted errors
-        (``plant.W``), which only the numpy loop covers.  The first compiled run
+        CPU-s) would cost more than it saves; weighted errors (``plant.W``)
+        included.  The first compiled run
         on a machine compiles the kernels (10-30 s) into numba's cache.
 
     Returns

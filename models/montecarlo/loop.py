@@ -463,9 +463,10 @@ class _Chunk:
             packet = _mat(self.L_noise, blk.packets[i], tn, tn2)  # n_k ~ N(0, Sigma_n)
             Sp[3] += np.multiply(packet, blk.f_nz[i], out=tn2)
         self.S, self.Sp = Sp, S
-        np.subtract(self.S[0], self.S[2:4], out=self.sq)  # x - x_hat
-        if self.Fw is not None:  # |F (x - x_hat)|^2 = (x - x_hat)' W (x - x_hat)
-            self.sq[:] = np.einsum("ij,sjbk->sibk", self.Fw, self.sq)
+        if self.Fw is None:
+            np.subtract(self.S[0], self.S[2:4], out=self.sq)  # x - x_hat
+        else:  # |F (x - x_hat)|^2 = (x - x_hat)' W (x - x_hat); T is free here
+            self._weigh(np.subtract(self.S[0], self.S[2:4], out=self.T[:2]))
         np.square(self.sq, out=self.sq)
 
     def step_innovation(self, blk: _StepBlock, j: int, k: int) -> None:
@@ -487,10 +488,20 @@ class _Chunk:
             Sp[2] += np.multiply(packet, blk.f_nz[i], out=tn2)
         self.S, self.Sp = Sp, S
         if self.Fw is not None:  # |F d|^2 = d' W d
-            self.sq[:] = np.einsum("ij,sjbk->sibk", self.Fw, self.S[1:3])
-            np.square(self.sq, out=self.sq)
+            np.square(self._weigh(self.S[1:3]), out=self.sq)
         else:
             np.square(self.S[1:3], out=self.sq)
+
+    def _weigh(self, err: np.ndarray) -> np.ndarray:
+        """``F e`` of both errors ``(2, n, nb, B)`` into ``sq`` (docs/theory.md §11.3).
+
+        Element-wise, in the order of :func:`_mat` (``F[i, 0] e_0``, then
+        ``+ F[i, j] e_j``) and the dtype of the state, so that the kernels of
+        :mod:`models.montecarlo.compiled` give the same bits; ``T`` (free after
+        the step) holds the temporaries.
+        """
+        F = present(self.Fw, "the weight factor F")
+        return _mat(F, err, self.sq, self.T[2:4] if self.direct else self.T[:2])
 
     def record(self, blk: _StepBlock, j: int, k: int) -> None:
         """Squared errors of step ``k`` into the per-step and per-path sums (and kept paths)."""

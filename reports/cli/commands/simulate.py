@@ -49,8 +49,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "for runs of at least 2e7 path-steps); the numbers do not depend on it")
     p.add_argument("--loop", choices=LOOPS, default=None,
                    help="step loop: 'numpy' (the reference), 'compiled' (numba kernels, the "
-                   "same numbers; not with a weight W) or 'auto' (default: compiled for runs "
-                   "of at least 2e7 path-steps without W)")
+                   "same numbers, a weight W included) or 'auto' (default: compiled for runs "
+                   "of at least 2e7 path-steps)")
     add_dask_arguments(p)
     add_progress_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
