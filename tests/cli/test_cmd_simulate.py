@@ -235,11 +235,18 @@ def test_the_loop_flag_gives_the_same_numbers_and_is_recorded(capsys, tmp_path):
         eg.simulate(spec, paths=100, steps=300, burn_in=100, loop="x")
 
 
-def test_a_weighted_plant_refuses_the_compiled_loop_in_one_line(capsys, tmp_path):
+def test_a_weighted_plant_gives_the_same_json_on_both_loops(capsys, tmp_path):
     spec = tmp_path / "w.toml"
     spec.write_text(paper_example_path().read_text().replace(
-        "[plant]", "[plant]\nW = [[2.0, 0.0], [0.0, 1.0]]", 1))
-    code, _, err = run_cli(capsys, "simulate", str(spec), *SMALL, "--loop", "compiled")
-    assert_one_line_error(code, err, "loop 'compiled' does not cover weighted errors")
-    code, out, err = run_cli(capsys, "simulate", str(spec), *SMALL, "--loop", "numpy", "--json")
-    assert code == 0 and json.loads(out)["J_mc"] > 0
+        "[plant]", "[plant]\nW = [[2.0, 1.0], [1.0, 0.5]]", 1))  # full, rank one
+    outs = []
+    for loop in ("compiled", "numpy"):
+        code, out, err = run_cli(capsys, "simulate", str(spec), *SMALL, "--loop", loop, "--json")
+        assert code == 0 and err == ""
+        outs.append(json.loads(out))
+    assert outs[0] == outs[1]
+    d = outs[0]
+    assert d["J_mc_ci"][0] < d["J_mc"] < d["J_mc_ci"][1] and abs(d["J_z"]) < 4.5
+    # the weight is used: tr(W P) differs from the unweighted trace of the same run
+    code, out, _ = run_cli(capsys, "simulate", *SMALL, "--loop", "compiled", "--json")
+    assert code == 0 and json.loads(out)["J"] != pytest.approx(d["J"], rel=1e-3)

@@ -93,14 +93,18 @@ def test_loop_choice_and_its_refusals(paper_ss):
     plant = PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=0.01, R=0.01,
                       W=np.diag([2.0, 1.0]), name="weighted")
     weighted = steady_state(plant, "paper")
-    with pytest.raises(SpecError, match="loop 'compiled' does not cover weighted errors"):
-        simulate(weighted, **CH, mu=0.8, paths=10, steps=10, seed=1, loop="compiled")
     with pytest.raises(SpecError, match="loop must be one of auto, compiled, numpy"):
         simulate(paper_ss, **CH, mu=0.8, paths=10, steps=10, seed=1, loop="fast")
-    # auto: weighted errors stay on numpy at any size; small runs too
-    auto = simulate(weighted, **CH, mu=0.8, paths=10, steps=10, seed=1)
-    ref = simulate(weighted, **CH, mu=0.8, paths=10, steps=10, seed=1, loop="numpy")
+    # weighted errors take the compiled loop when asked (tests/models/test_compiled_weighted.py)
+    kw = dict(**CH, mu=0.8, paths=10, steps=10, seed=1)
+    compiled = simulate(weighted, **kw, loop="compiled")
+    assert compiled.execution.loop == "compiled"
+    # auto: small runs stay on numpy, weighted or not
+    auto = simulate(weighted, **kw)
+    ref = simulate(weighted, **kw, loop="numpy")
+    assert auto.execution.loop == ref.execution.loop == "numpy"
     _assert_same_bits(auto, ref)
+    _assert_same_bits(compiled, ref)
 
 
 def test_auto_loop_rule(paper_ss, monkeypatch):
