@@ -392,8 +392,8 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
         ``progress`` and ``loop``: an :class:`eavesguard.Execution`.
     loop : {"auto", "compiled", "numpy"}, optional
         The step loop (``Execution.loop``): ``"numpy"`` is the reference, ``"compiled"``
-        the numba kernels (the same bits); ``"auto"`` (default) compiled for long runs
-        without a weight ``W``.
+        the numba kernels (the same bits, a weight ``W`` included); ``"auto"`` (default)
+        compiled for long runs.
 
     Returns
     -------
