@@ -446,10 +446,10 @@ def simulate(ss: SteadyState, *, gamma: float, gamma_bar: float, gamma_e: float,
         :mod:`models.montecarlo.compiled` (numba, the same draws and the same bits).
         ``"auto"`` (default): compiled for runs of at least
         :data:`AUTO_COMPILED_WORK` path-steps (10^5 once the kernels are
-        loaded in this process), numpy below, where loading numba (about 0.7
-        CPU-s) would cost more than it saves; weighted errors (``plant.W``)
-        included.  The first compiled run
-        on a machine compiles the kernels (10-30 s) into numba's cache.
+        loaded in this process), weighted errors (``plant.W``) included, numpy
+        below, where loading numba (about 0.7 CPU-s) would cost more than it
+        saves.  The first compiled run on a machine compiles the kernels
+        (10-30 s) into numba's cache.
 
     Returns
     -------

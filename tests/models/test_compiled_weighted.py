@@ -130,13 +130,17 @@ def test_an_identity_factor_gives_the_bits_of_no_weight(paper_ss, monkeypatch, f
     _assert_same_bits(plain, factored)
 
 
-def test_eg_simulate_of_a_weighted_spec_runs_compiled_on_request():
+@pytest.mark.parametrize("encoding", [{"noise": "paper"}, {"noise": [[0.05, 0.01], [0.01, 0.02]]}])
+def test_eg_simulate_of_a_weighted_interval_spec_runs_compiled_on_request(encoding):
+    """The API on a spec with channel intervals (the simulation takes their nominal
+    channel), a weight by state name and either noise: the same bits on both loops."""
     spec = eg.Spec.from_dict({
         "plant": {"A": A2.tolist(), "C": [[1.0, 0.0], [0.0, 1.0]], "Q": 0.01, "R": 0.01,
                   "states": ["pos", "vel"], "W": ["pos"]},
-        "channel": {"gamma": 0.2, "gamma_bar": 0.5, "gamma_e": 0.3}, "encoding": {"mu": 0.8},
+        "channel": {"gamma": 0.2, "gamma_bar": [0.4, 0.6], "gamma_e": [0.2, 0.6]},
+        "encoding": {"mu": 0.8, **encoding},
         "simulation": {"paths": 1100, "steps": 100, "burn_in": 20, "seed": 9}})
     a = eg.simulate(spec, loop="numpy").simulation
     b = eg.simulate(spec, loop="compiled").simulation
-    assert b.execution.loop == "compiled"
+    assert (a.execution.loop, b.execution.loop) == ("numpy", "compiled")
     _assert_same_bits(a, b)
