@@ -81,6 +81,7 @@ def test_an_interrupt_on_the_calling_thread_is_raised_once_the_helpers_stop():
         time.sleep(0.002)
         return i
 
+    before = threading.active_count()  # other tests may leave threads of their own
     with pytest.raises(KeyboardInterrupt):
         elastic_map(fn, list(range(200)), lambda: 1)
-    assert threading.active_count() < 5
+    assert threading.active_count() <= before  # the helper finished before the raise
