@@ -89,6 +89,20 @@ def test_compiled_runs_repeat_for_every_chunking(paper_ss):
     _assert_same_bits(one, many)
 
 
+@pytest.mark.parametrize("channel", ["iid", "gilbert-elliott"])
+def test_threads_give_the_bits_of_one_thread_with_every_detector_and_channel(paper_ss, channel):
+    """Chunks on two threads (each its own generators, alarm and indicator states): the
+    same bits as one thread, for the Shiryaev alarm and kept paths too."""
+    kw = dict(mu=0.8, paths=5000, steps=90, seed=5, attack_time=30, burn_in=10,
+              keep_paths=1500, chunk_paths=1024, loop="compiled", processes=1, **SHIRYAEV)
+    kw.update(CH if channel == "iid" else
+              dict(gamma=0.3, gamma_bar=0.6, gamma_e=0.3, markov=CHAINS))
+    one, two = simulate(paper_ss, workers=1, **kw), simulate(paper_ss, workers=2, **kw)
+    assert two.execution.threads == 2
+    _assert_same_bits(one, two)
+    assert (one.detection_times >= 0).sum() > 100  # the alarm fired on many paths
+
+
 def test_loop_choice_and_its_refusals(paper_ss):
     plant = PlantSpec(A=[[0.5, 0.1], [0.4, 0.6]], C=np.eye(2), Q=0.01, R=0.01,
                       W=np.diag([2.0, 1.0]), name="weighted")
