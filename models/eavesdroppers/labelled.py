@@ -28,17 +28,20 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 from typing import Any, NamedTuple
 
 import numpy as np
+import scipy.linalg
 from scipy.optimize import minimize, minimize_scalar
 
-from eavesguard.models.base.errors import SpecError
+from eavesguard.models.base.errors import InaccurateSolutionWarning, SolverFailure, SpecError
+from eavesguard.models.base.tolerances import LYAPUNOV_WARN_RTOL
 from eavesguard.models.base.validation import as_positive_int, as_probability
 from eavesguard.models.eavesdroppers.decoys import certificate_bound, certificate_steady
-from eavesguard.models.expectations.coupled import solve_coupled_lyapunov
 from eavesguard.models.expectations.steady import SteadyState
-from eavesguard.models.linalg.lyapunov import lyapunov_solution
+from eavesguard.models.linalg.doubled import EPS, dd_add, two_sum
+from eavesguard.models.linalg.proven import DD, dd_mul, dd_pair, proven_coupled_trace
 from eavesguard.models.system.encoding import parse_decoys
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.interval import Interval
@@ -133,7 +136,11 @@ def labelled_floor(ss: SteadyState, decoys: int, gamma_e: Any) -> float:
     ``V_c = (1 - q_c) A (sum_r P[r, c] V_r) A' + q_c pi_c (P_OP - P_bar)``
     (docs/theory.md §5.3).  A floor on the steady expected squared error of
     every eavesdropper without the key (labelled eavesdropper: told each
-    received packet's track and the branch point; certified).
+    received packet's track and the branch point; certified).  The value
+    returned is proven not above the exact ``L_lab`` of the double ``A``,
+    ``Q``, ``P_bar`` (and ``W``), with ``P_OP = L(A, Q)`` exact
+    (:func:`proven_labelled_floor`); within about ``1e-15`` of it on
+    well-conditioned plants.
 
     Parameters
     ----------
@@ -157,21 +164,81 @@ def labelled_floor(ss: SteadyState, decoys: int, gamma_e: Any) -> float:
     0.9621
     """
     K = parse_decoys(decoys, "decoys")
-    q, P, pi = track_receipt(gamma_e, K)
-    A = ss.plant.A
-    W = ss.P_open_loop - ss.P_bar  # lim Sigma_s
-    W = 0.5 * (W + W.T)
-    if q.size == 1:
-        p = float(q[0])
-        if p == 0.0:  # nothing received: open loop
-            return ss.trace_P_open_loop
-        V = lyapunov_solution(math.sqrt(1.0 - p) * A, p * W, name="sqrt(1 - p) A")
-    else:
-        R = (q * pi)[:, None, None] * W[None]  # q_c pi_c (P_OP - P_bar)
-        V, _, _ = solve_coupled_lyapunov(A, 1.0 - q, P, R,
-                                         what="the labelled eavesdropper's track covariance")
-        V = V.sum(axis=0)
-    return ss.trace_P_open_loop - ss.trace(V) / (K + 1)  # L_lab = tr P_OP - tr V/(K+1)
+    track_receipt(gamma_e, K)  # validates the channel (a point value or point chain)
+    losses, P, shat, s = _exact_chain(gamma_e)
+    return proven_labelled_floor(ss, K, losses, P, shat, s)
+
+
+def _exact_chain(gamma_e: Any) -> tuple[np.ndarray, DD, DD, DD]:
+    """``(l, P, s pi, s)``: losses, transitions and ``s pi`` exactly in double-double.
+
+    i.i.d.: one state, ``s = 1``.  Gilbert-Elliott: ``P = [[1 - p_gb, p_gb], [p_bg,
+    1 - p_bg]]`` (``1 - p`` exact by ``two_sum``) and ``s pi = (p_bg, p_gb)``,
+    ``s = p_gb + p_bg``, so that the stationary law enters without a rounded division.
+    """
+    if isinstance(gamma_e, GilbertElliott):
+        gb, bg = float(gamma_e.p_gb), float(gamma_e.p_bg)
+        (a, da), (b, db) = two_sum(1.0, -gb), two_sum(1.0, -bg)
+        P = (np.array([[a, gb], [bg, b]]), np.array([[da, 0.0], [0.0, db]]))
+        return gamma_e.losses, P, dd_pair(np.array([bg, gb])), two_sum(gb, bg)
+    ge = as_probability(gamma_e, "gamma_e", low_open=False, high_open=False)
+    return np.array([ge]), dd_pair(np.ones((1, 1))), dd_pair(np.ones(1)), (1.0, 0.0)
+
+
+def _col(x: DD) -> DD:
+    return x[0][:, None, None], x[1][:, None, None]
+
+
+def _sym(M: np.ndarray) -> DD:
+    """``(M + M') / 2`` exactly, as double-double (``two_sum`` then a halving)."""
+    hi, lo = two_sum(np.asarray(M, dtype=float), np.asarray(M, dtype=float).T)
+    return 0.5 * hi, 0.5 * lo
+
+
+def proven_labelled_floor(ss: SteadyState, K: int, losses: np.ndarray, P: DD, shat: DD,
+                          s: DD) -> float:
+    """``L_lab`` rounded down from proven bounds (docs/theory.md §5.3, docs/numerics.md).
+
+    With ``P_OP = L(A, Q)`` exactly, ``V_c = pi_c P_OP - Y_c`` where ``Y`` solves the
+    user-like equations ``Y_c = (1 - q_c) A (sum_r P[r, c] Y_r) A' + pi_c ((1 - q_c) Q
+    + q_c P_bar)`` (substitute and use ``pi P = pi``), so
+
+        L_lab = K / (K + 1) tr P_OP + tr sum_c Y_c / (K + 1),
+
+    two positive terms without the cancellation of ``P_OP - P_bar``.  Multiplied by
+    ``s (K + 1)`` the coefficients are exact in double-double: ``(K + 1) Z_c = (K + l_c)
+    A (sum_r P[r, c] Z_r) A' + (s pi)_c ((K + l_c) Q + (1 - l_c) P_bar)``, ``Z = s Y``.
+    Both traces come with proven error bounds (:mod:`models.linalg.proven`, ``tr P_OP``
+    refined from the stored ``P_OP``); the floor is their lower ends, lowered by the
+    rounding of the last operations and rounded toward ``-inf``.  Proven for the double
+    ``A``, ``Q``, ``P_bar`` and ``W`` the steady state holds (``P_OP`` exact from ``A``, ``Q``).
+    """
+    A, W = ss.plant.A, ss.plant.W
+    schur = scipy.linalg.schur(np.asarray(A, dtype=float).astype(complex), output="complex")
+    Q, Pb = _sym(ss.plant.Q), _sym(ss.P_bar)
+    one = dd_pair(np.ones(1))  # tr P_OP, P_OP = L(A, Q), refined from the stored one
+    op = proven_coupled_trace(A, (1.0, 0.0), one, dd_pair(np.ones((1, 1))),
+                              (Q[0][None], Q[1][None]), W, schur=schur, X0=ss.P_open_loop)
+    e = two_sum(float(K), losses)  # K + l_c, exact
+    f = two_sum(1.0, -losses)  # 1 - l_c, exact
+    inner = dd_add(dd_mul(_col(e), (Q[0][None], Q[1][None])),
+                   dd_mul(_col(f), (Pb[0][None], Pb[1][None])))
+    F = dd_mul(_col(shat), inner)
+    F_err = 32 * EPS * EPS * float(np.max(np.abs(shat[0]) * (
+        np.abs(e[0]) * np.linalg.norm(Q[0]) + np.abs(f[0]) * np.linalg.norm(Pb[0]))))
+    y = proven_coupled_trace(A, (float(K + 1), 0.0), e, P, F, W, F_err=F_err, schur=schur)
+    if not (np.isfinite(op.err) and np.isfinite(y.err)):
+        raise SolverFailure("the labelled floor has no proven digit: the plant's Lyapunov "
+                            "solves are too ill-conditioned (eigenvectors of A nearly parallel)")
+    t_op, t_y = op.value - op.err, (y.value - y.err) / s[0]
+    value = (K * t_op + t_y) / (K + 1)  # L_lab = K/(K+1) tr P_OP + tr Y/(K+1)
+    margin = 8 * EPS * (K * abs(t_op) + abs(t_y)) / (K + 1)
+    lost = (K * op.err + y.err / s[0]) / (K + 1)
+    if lost > LYAPUNOV_WARN_RTOL * abs(value):
+        warnings.warn(f"labelled floor lowered by {lost / abs(value):.3g} relative to stay a "
+                      "proven floor (the Lyapunov solves of an ill-conditioned A prove no more)",
+                      InaccurateSolutionWarning, stacklevel=3)
+    return float(np.nextafter(value - margin, -np.inf))
 
 
 class _Series:
