@@ -111,3 +111,62 @@ def coupled_lyapunov_trace(A, Q, V, c, p_gb: float, p_bg: float, W=None) -> floa
         Wm = mp.eye(n) if W is None else _mat(W)
         return float(mp.fsum(Wm[i, j] * x[s * N2 + j * n + i]
                              for s in range(2) for i in range(n) for j in range(n)))
+
+
+def _kron_coupled(A: mp.matrix, c: list, P: list, R: list) -> list:
+    """``X_s = c_s A (sum_r P[r][s] X_r) A' + R_s`` by its Kronecker system, LU in 60 digits."""
+    n, S = A.rows, len(c)
+    N2 = n * n
+    K = mp.matrix(S * N2, S * N2)
+    rhs = mp.matrix(S * N2, 1)
+    for s in range(S):
+        for i in range(n):
+            for j in range(n):
+                row = s * N2 + i * n + j
+                rhs[row] = R[s][i, j]
+                K[row, row] += 1
+                for r in range(S):
+                    w = c[s] * P[r][s]
+                    for k in range(n):
+                        for m in range(n):
+                            K[row, r * N2 + k * n + m] -= w * A[i, k] * A[j, m]
+    x = mp.lu_solve(K, rhs)
+    return [mp.matrix([[x[s * N2 + i * n + j] for j in range(n)] for i in range(n)])
+            for s in range(S)]
+
+
+def _wtrace(W, M: mp.matrix) -> mp.mpf:
+    if W is None:
+        return _trace(M)
+    Wm = _mat(W)
+    n = M.rows
+    return mp.fsum(Wm[i, j] * M[j, i] for i in range(n) for j in range(n))
+
+
+def labelled_floor_reference(A, Q, P_bar, K: int, losses, p_gb: float | None = None,
+                             p_bg: float | None = None, W=None, P_OP=None) -> float:
+    """``L_lab = tr(W P_OP) - tr(W sum_c V_c) / (K + 1)`` from its definition, to 60 digits.
+
+    ``P_OP = L(A, Q)`` solved here (or the given matrix), ``q_c = (1 - l_c) / (K + 1)``
+    and ``V_c = (1 - q_c) A (sum_r P[r, c] V_r) A' + q_c pi_c (P_OP - P_bar)``
+    (docs/theory.md §5.3), each as its Kronecker system; one state (i.i.d., loss
+    ``losses[0]``) when ``p_gb`` is ``None``, else the chain ``P = [[1 - p_gb, p_gb],
+    [p_bg, 1 - p_bg]]``, ``pi = (p_bg, p_gb) / (p_gb + p_bg)``, all exact from the doubles.
+    """
+    with mp.workdps(DPS):
+        Am = _mat(A)
+        P_op = (_kron_coupled(Am, [mp.mpf(1)], [[mp.mpf(1)]], [_mat(Q)])[0] if P_OP is None
+                else _mat(P_OP))
+        Wd = P_op - _mat(P_bar)
+        ls = [mp.mpf(float(x)) for x in np.atleast_1d(losses)]
+        if p_gb is None:
+            P, pi = [[mp.mpf(1)]], [mp.mpf(1)]
+        else:
+            gb, bg = mp.mpf(float(p_gb)), mp.mpf(float(p_bg))
+            P, pi = [[1 - gb, gb], [bg, 1 - bg]], [bg / (gb + bg), gb / (gb + bg)]
+        q = [(1 - x) / (K + 1) for x in ls]
+        V = _kron_coupled(Am, [1 - x for x in q], P, [q[s] * pi[s] * Wd for s in range(len(q))])
+        total = V[0]
+        for X in V[1:]:
+            total = total + X
+        return float(_wtrace(W, P_op) - _wtrace(W, total) / (K + 1))
