@@ -3,7 +3,7 @@
 ``d X_s = e_s A (sum_r P[r, s] X_r) A' + F_s`` for ``s = 1 .. S`` (``S = 1``: the
 Stein equation ``X = (e / d) A X A' + F / d``), with the scalars ``d``, ``e_s``,
 ``P[r, s]`` and the matrices ``F_s`` given in double-double, so that ratios such
-as ``(K + gamma) / (K + 1)`` enter exactly (docs/numerics.md, "Proven traces").
+as ``(K + gamma) / (K + 1)`` enter exactly (docs/numerics.md, "The labelled floor, proven").
 The solution is kept in double-double, its residual ``Res = F + e A(.)A' - d X``
 formed to about ``eps^2`` (:mod:`models.linalg.doubled`) with a generous bound
 ``rho`` on that rounding, and the correction solved in double (the decoupled Schur

@@ -91,7 +91,9 @@ def test_nothing_received_is_the_prediction(paper_ss):
         ref.append(np.trace(Pi))
         Pi = A @ Pi @ A.T + Q
     assert_allclose(labelled_floor_series(paper_ss, 2, 1.0, 30), ref, rtol=1e-13, atol=0)
-    assert labelled_floor(paper_ss, 2, 1.0) == paper_ss.trace_P_open_loop
+    # a proven floor (tr L(A, Q) lowered by its proven error, issue 24), so not bit-equal
+    assert labelled_floor(paper_ss, 2, 1.0) == pytest.approx(paper_ss.trace_P_open_loop,
+                                                             rel=1e-13)
 
 
 def test_switch_step_closed_form(paper_ss):
