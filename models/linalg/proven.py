@@ -89,9 +89,13 @@ class _Problem:
     def residual(self, F: DD, X: DD) -> tuple[np.ndarray, float]:
         """``F + e A (sum_r P[r, s] X_r) A' - d X`` rounded, and ``rho`` bounding its error.
 
-        ``rho = 16 (n + S + 4)^2 eps^2 (|F| + S |e| |P| |A|^2 |X| + |d| |X|) + 2 eps |Res|``
-        (Frobenius norms): the double-double products, sums and the double
-        accumulation of their low parts, generously counted.
+        ``rho = eps^2 (c_n S |e| |P| |A|^2 |X| + 8 (S + 3) (|F| + |d| |X|)) + 2 eps |Res|``
+        (Frobenius norms, ``| |A| |X| |A'| |_F <= |A|_F^2 |X|_F``), ``c_n = 2 (n^2 + 3 n + 2)
+        + 8 (S + 3)``: a ``dd_matmul`` of inner dimension ``n`` is off by at most
+        ``(n^2 + 3 n + 2) eps^2 |A| |B|`` entrywise (Dekker's products are exact; the
+        low parts and the ``two_sum`` errors are summed in double, ``gamma_n`` of sizes
+        ``eps |A| |B|`` and ``n eps |A| |B|``), twice for ``A X A'``; each ``dd_mul`` and
+        ``dd_add`` adds a few ``eps^2`` of its operands.
         """
         P, S = self.P, self.S
         mixed = None
@@ -104,12 +108,12 @@ class _Problem:
         acc = dd_add(dd_add(F, eM), _neg(dd_mul(self.d, X)))
         res = acc[0] + acc[1]
         nx = float(np.linalg.norm(X[0]))
-        size = (float(np.linalg.norm(F[0])) + abs(self.d[0]) * nx
-                + S * float(np.max(np.abs(self.e[0]))) * float(np.max(np.abs(P[0])))
-                * self.na ** 2 * nx)
-        k = self.n + S + 4
-        rho = (16 * k * k * EPS * EPS * size + 2 * EPS * float(np.linalg.norm(res))
-               + _UNDERFLOW * k ** 3 + self.F_err)
+        n, few = self.n, 8 * (S + 3)
+        big = (S * float(np.max(np.abs(self.e[0]))) * float(np.max(np.abs(P[0])))
+               * self.na ** 2 * nx)
+        small = float(np.linalg.norm(F[0])) + abs(self.d[0]) * nx
+        rho = (EPS * EPS * ((2 * (n * n + 3 * n + 2) + few) * big + few * small)
+               + 2 * EPS * float(np.linalg.norm(res)) + _UNDERFLOW * (n + S) ** 3 + self.F_err)
         return 0.5 * (res + np.swapaxes(res, 1, 2)), rho
 
     def residual_double(self, F: DD, X: np.ndarray) -> tuple[np.ndarray, float]:

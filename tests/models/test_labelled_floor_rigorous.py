@@ -28,9 +28,9 @@ from eavesguard.models.expectations.steady import steady_state
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.plant import PlantSpec
 
-#: How far below the truth the floor may be: 1e-8 relative (the worst plant, seed 1 of the
-#: 6-state ones, tr P_OP = 3e15, is 7e-9 below; the others 5e-15 to 4e-10).
-RTOL = 1e-8
+#: How far below the truth the floor may be: 2e-9 relative (the worst plant, seed 1 of the
+#: 6-state ones, tr P_OP = 3e15, is 6e-10 below; the others 4e-15 to 3e-11).
+RTOL = 2e-9
 #: A second chain, one state losing everything (a track received only in the good state).
 BURSTY = GilbertElliott(0.0, 1.0, 0.3, 0.05)
 
@@ -45,7 +45,7 @@ def truth(ss, K: int, channel, P_OP=None) -> float:
 
 def floor(ss, K: int, channel) -> float:
     with warnings.catch_warnings():
-        warnings.simplefilter("error", InaccurateSolutionWarning)  # none within RTOL
+        warnings.simplefilter("error", InaccurateSolutionWarning)  # no loss above 1e-8
         return labelled_floor(ss, K, channel)
 
 
