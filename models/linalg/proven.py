@@ -89,13 +89,14 @@ class _Problem:
     def residual(self, F: DD, X: DD) -> tuple[np.ndarray, float]:
         """``F + e A (sum_r P[r, s] X_r) A' - d X`` rounded, and ``rho`` bounding its error.
 
-        ``rho = eps^2 (c_n S |e| |P| |A|^2 |X| + 8 (S + 3) (|F| + |d| |X|)) + 2 eps |Res|``
-        (Frobenius norms, ``| |A| |X| |A'| |_F <= |A|_F^2 |X|_F``), ``c_n = 2 (n^2 + 3 n + 2)
-        + 8 (S + 3)``: a ``dd_matmul`` of inner dimension ``n`` is off by at most
-        ``(n^2 + 3 n + 2) eps^2 |A| |B|`` entrywise (Dekker's products are exact; the
-        low parts and the ``two_sum`` errors are summed in double, ``gamma_n`` of sizes
-        ``eps |A| |B|`` and ``n eps |A| |B|``), twice for ``A X A'``; each ``dd_mul`` and
-        ``dd_add`` adds a few ``eps^2`` of its operands.
+        ``rho = 1.01 eps^2 (c_n S |e| |P| |A|^2 |X| + f_S (|F| + |d| |X|)) + 2 eps |Res|``
+        (Frobenius norms, ``| |A| |X| |A'| |_F <= |A|_F^2 |X|_F``), ``f_S = 16 (S + 2)``,
+        ``c_n = 2 (n^2 + 5 n + 10) + f_S``.  A ``dd_matmul`` of inner dimension ``n`` is
+        off by at most ``(n^2 + 5 n + 10) eps^2 |A| |B|`` entrywise: Dekker's products
+        are exact; the ``two_sum`` errors (``sum |t| <= n eps sum |p|``) are summed in
+        double (``n^2``), and so are the products' errors and the cross terms with the
+        low parts (``gamma_n`` of sizes ``eps |A| |B|``); ``A X A'`` counts it twice.  Each
+        ``dd_mul`` adds at most ``9 eps^2`` of its operands, each ``dd_add`` ``6 eps^2``.
         """
         P, S = self.P, self.S
         mixed = None
@@ -108,11 +109,11 @@ class _Problem:
         acc = dd_add(dd_add(F, eM), _neg(dd_mul(self.d, X)))
         res = acc[0] + acc[1]
         nx = float(np.linalg.norm(X[0]))
-        n, few = self.n, 8 * (S + 3)
+        n, few = self.n, 16 * (S + 2)
         big = (S * float(np.max(np.abs(self.e[0]))) * float(np.max(np.abs(P[0])))
                * self.na ** 2 * nx)
         small = float(np.linalg.norm(F[0])) + abs(self.d[0]) * nx
-        rho = (EPS * EPS * ((2 * (n * n + 3 * n + 2) + few) * big + few * small)
+        rho = (1.01 * EPS * EPS * ((2 * (n * n + 5 * n + 10) + few) * big + few * small)
                + 2 * EPS * float(np.linalg.norm(res)) + _UNDERFLOW * (n + S) ** 3 + self.F_err)
         return 0.5 * (res + np.swapaxes(res, 1, 2)), rho
 

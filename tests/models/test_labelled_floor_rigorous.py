@@ -29,7 +29,7 @@ from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.plant import PlantSpec
 
 #: How far below the truth the floor may be: 2e-9 relative (the worst plant, seed 1 of the
-#: 6-state ones, tr P_OP = 3e15, is 6e-10 below; the others 4e-15 to 3e-11).
+#: 6-state ones, tr P_OP = 3e15, is 7e-10 below; the others 4e-15 to 3e-11).
 RTOL = 2e-9
 #: A second chain, one state losing everything (a track received only in the good state).
 BURSTY = GilbertElliott(0.0, 1.0, 0.3, 0.05)
