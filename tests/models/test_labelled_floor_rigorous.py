@@ -131,3 +131,36 @@ def test_the_stored_p_op_formula_is_not_a_floor():
     s0, s1 = six_state(0), six_state(1)
     assert truth(s0, 1, 0.9, P_OP=s0.P_open_loop) > truth(s0, 1, 0.9) * (1 + 1e-10)
     assert truth(s1, 1, 0.9, P_OP=s1.P_open_loop) < truth(s1, 1, 0.9) * (1 - 1e-4)
+
+
+def test_a_singular_process_noise_takes_the_bound_through_the_identity(paper_plant):
+    # Q = diag(0.01, 0) (noise through one input, docs/theory.md §11.2): the bound on
+    # tr P_OP cannot go through Q, nor that of Y where nothing is received (gamma_e = 1,
+    # or the bad state of BURSTY, F = (K + 1) Q); it goes through I and L(I) instead
+    ss = steady_state(PlantSpec(A=paper_plant.A, C=paper_plant.C, Q=np.diag([0.01, 0.0]),
+                                R=paper_plant.R, name="singular"), "paper")
+    for channel in (0.3, 1.0, BURSTY):
+        check(ss, 4, channel, rtol=1e-12)
+
+
+def test_the_proven_trace_bounds_its_error_even_unrefined(monkeypatch):
+    # models/linalg/proven.py with no refinement and a start 1e-3 off: the stated error
+    # must still cover the distance to the 60-digit trace (a bound, not a guess), and
+    # refined from the same start it is tight
+    from hp_reference import lyapunov_trace
+
+    import eavesguard.models.linalg.proven as proven
+
+    ss = small_state(*PLANTS[3])  # n = 3, eigenvector condition 1e8
+    A, Q = ss.plant.A, ss.plant.Q
+    one = proven.dd_pair(np.ones(1))
+    # 2 X = A X A' + Q: X = L(sqrt(1/2) A, Q / 2), 2 and 1 exact
+    args = (A, (2.0, 0.0), one, proven.dd_pair(np.ones((1, 1))), proven.dd_pair(Q[None]))
+    ref = lyapunov_trace(A, Q / 2.0, a=0.5)
+    X0 = 1.001 * np.linalg.solve(np.eye(9) - 0.5 * np.kron(A, A), Q.ravel() / 2).reshape(3, 3)
+    refined = proven.proven_coupled_trace(*args, X0=X0)
+    assert abs(refined.value - ref) <= refined.err <= 1e-12 * ref
+    monkeypatch.setattr(proven, "REFINE_STEPS", 0)
+    raw = proven.proven_coupled_trace(*args, X0=X0)
+    assert abs(raw.value - ref) <= raw.err
+    assert abs(raw.value - ref) > 1e-4 * ref  # the start really was off
