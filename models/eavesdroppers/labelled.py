@@ -41,7 +41,13 @@ from eavesguard.models.base.validation import as_positive_int, as_probability
 from eavesguard.models.eavesdroppers.decoys import certificate_bound, certificate_steady
 from eavesguard.models.expectations.steady import SteadyState
 from eavesguard.models.linalg.doubled import EPS, dd_add, two_sum
-from eavesguard.models.linalg.proven import DD, dd_mul, dd_pair, proven_coupled_trace
+from eavesguard.models.linalg.proven import (
+    DD,
+    ProvenTrace,
+    dd_mul,
+    dd_pair,
+    proven_coupled_trace,
+)
 from eavesguard.models.system.encoding import parse_decoys
 from eavesguard.models.system.gilbert_elliott import GilbertElliott
 from eavesguard.models.system.interval import Interval
@@ -139,7 +145,7 @@ def labelled_floor(ss: SteadyState, decoys: int, gamma_e: Any) -> float:
     received packet's track and the branch point; certified).  The value
     returned is proven not above the exact ``L_lab`` of the double ``A``,
     ``Q``, ``P_bar`` (and ``W``), with ``P_OP = L(A, Q)`` exact
-    (:func:`proven_labelled_floor`); within about ``1e-15`` of it on
+    (``_proven_floor``, docs/numerics.md); within about ``1e-13`` of it on
     well-conditioned plants.
 
     Parameters
@@ -166,7 +172,7 @@ def labelled_floor(ss: SteadyState, decoys: int, gamma_e: Any) -> float:
     K = parse_decoys(decoys, "decoys")
     track_receipt(gamma_e, K)  # validates the channel (a point value or point chain)
     losses, P, shat, s = _exact_chain(gamma_e)
-    return proven_labelled_floor(ss, K, losses, P, shat, s)
+    return _proven_floor(ss, K, losses, P, shat, s)
 
 
 def _exact_chain(gamma_e: Any) -> tuple[np.ndarray, DD, DD, DD]:
@@ -195,8 +201,8 @@ def _sym(M: np.ndarray) -> DD:
     return 0.5 * hi, 0.5 * lo
 
 
-def proven_labelled_floor(ss: SteadyState, K: int, losses: np.ndarray, P: DD, shat: DD,
-                          s: DD) -> float:
+def _proven_floor(ss: SteadyState, K: int, losses: np.ndarray, P: DD, shat: DD,
+                  s: DD) -> float:
     """``L_lab`` rounded down from proven bounds (docs/theory.md §5.3, docs/numerics.md).
 
     With ``P_OP = L(A, Q)`` exactly, ``V_c = pi_c P_OP - Y_c`` where ``Y`` solves the
@@ -205,40 +211,57 @@ def proven_labelled_floor(ss: SteadyState, K: int, losses: np.ndarray, P: DD, sh
 
         L_lab = K / (K + 1) tr P_OP + tr sum_c Y_c / (K + 1),
 
-    two positive terms without the cancellation of ``P_OP - P_bar``.  Multiplied by
-    ``s (K + 1)`` the coefficients are exact in double-double: ``(K + 1) Z_c = (K + l_c)
-    A (sum_r P[r, c] Z_r) A' + (s pi)_c ((K + l_c) Q + (1 - l_c) P_bar)``, ``Z = s Y``.
-    Both traces come with proven error bounds (:mod:`models.linalg.proven`, ``tr P_OP``
-    refined from the stored ``P_OP``); the floor is their lower ends, lowered by the
-    rounding of the last operations and rounded toward ``-inf``.  Proven for the double
-    ``A``, ``Q``, ``P_bar`` and ``W`` the steady state holds (``P_OP`` exact from ``A``, ``Q``).
+    two positive terms without the cancellation of ``P_OP - P_bar``.  Both traces come
+    with proven error bounds (:mod:`models.linalg.proven`); the floor is their lower
+    ends, lowered by the rounding of the last operations and rounded toward ``-inf``.
+    Proven for the double ``A``, ``Q``, ``P_bar`` and ``W`` the steady state holds
+    (``P_OP`` exact from ``A`` and ``Q``, not the stored one).
     """
-    A, W = ss.plant.A, ss.plant.W
-    schur = scipy.linalg.schur(np.asarray(A, dtype=float).astype(complex), output="complex")
-    Q, Pb = _sym(ss.plant.Q), _sym(ss.P_bar)
-    one = dd_pair(np.ones(1))  # tr P_OP, P_OP = L(A, Q), refined from the stored one
-    op = proven_coupled_trace(A, (1.0, 0.0), one, dd_pair(np.ones((1, 1))),
-                              (Q[0][None], Q[1][None]), W, schur=schur, X0=ss.P_open_loop)
-    e = two_sum(float(K), losses)  # K + l_c, exact
-    f = two_sum(1.0, -losses)  # 1 - l_c, exact
-    inner = dd_add(dd_mul(_col(e), (Q[0][None], Q[1][None])),
-                   dd_mul(_col(f), (Pb[0][None], Pb[1][None])))
-    F = dd_mul(_col(shat), inner)
-    F_err = 32 * EPS * EPS * float(np.max(np.abs(shat[0]) * (
-        np.abs(e[0]) * np.linalg.norm(Q[0]) + np.abs(f[0]) * np.linalg.norm(Pb[0]))))
-    y = proven_coupled_trace(A, (float(K + 1), 0.0), e, P, F, W, F_err=F_err, schur=schur)
+    schur = scipy.linalg.schur(np.asarray(ss.plant.A, dtype=float).astype(complex),
+                               output="complex")
+    op = _trace_open_loop(ss, schur)
+    y = _trace_y(ss, K, losses, P, shat, schur)
     if not (np.isfinite(op.err) and np.isfinite(y.err)):
         raise SolverFailure("the labelled floor has no proven digit: the plant's Lyapunov "
                             "solves are too ill-conditioned (eigenvectors of A nearly parallel)")
-    t_op, t_y = op.value - op.err, (y.value - y.err) / s[0]
+    t_op, t_y = op.value - op.err, (y.value - y.err) / s[0]  # tr Y = tr Z / s
     value = (K * t_op + t_y) / (K + 1)  # L_lab = K/(K+1) tr P_OP + tr Y/(K+1)
-    margin = 8 * EPS * (K * abs(t_op) + abs(t_y)) / (K + 1)
+    margin = 8 * EPS * (K * abs(t_op) + abs(t_y)) / (K + 1)  # the last roundings, s_lo
     lost = (K * op.err + y.err / s[0]) / (K + 1)
     if lost > LYAPUNOV_WARN_RTOL * abs(value):
         warnings.warn(f"labelled floor lowered by {lost / abs(value):.3g} relative to stay a "
                       "proven floor (the Lyapunov solves of an ill-conditioned A prove no more)",
                       InaccurateSolutionWarning, stacklevel=3)
     return float(np.nextafter(value - margin, -np.inf))
+
+
+def _trace_open_loop(ss: SteadyState, schur: tuple) -> ProvenTrace:
+    """``tr(W P_OP)``, ``P_OP = L(A, Q)`` exactly, refined from the stored ``P_OP``."""
+    Q = _sym(ss.plant.Q)
+    one = dd_pair(np.ones(1))
+    return proven_coupled_trace(ss.plant.A, (1.0, 0.0), one, dd_pair(np.ones((1, 1))),
+                                (Q[0][None], Q[1][None]), ss.plant.W, schur=schur,
+                                X0=ss.P_open_loop)
+
+
+def _trace_y(ss: SteadyState, K: int, losses: np.ndarray, P: DD, shat: DD,
+             schur: tuple) -> ProvenTrace:
+    """``tr(W sum_c Z_c)``, ``Z = s Y``, from the equations times ``s (K + 1)``.
+
+    ``(K + 1) Z_c = (K + l_c) A (sum_r P[r, c] Z_r) A' + (s pi)_c ((K + l_c) Q
+    + (1 - l_c) P_bar)``: ``K + l_c`` and ``1 - l_c`` are exact by ``two_sum``; the
+    right-hand side is formed in double-double, its rounding bounded by ``F_err``.
+    """
+    Q, Pb = _sym(ss.plant.Q), _sym(ss.P_bar)
+    e = two_sum(float(K), losses)  # K + l_c
+    f = two_sum(1.0, -losses)  # 1 - l_c
+    inner = dd_add(dd_mul(_col(e), (Q[0][None], Q[1][None])),
+                   dd_mul(_col(f), (Pb[0][None], Pb[1][None])))
+    F = dd_mul(_col(shat), inner)
+    F_err = 32 * EPS * EPS * float(np.max(np.abs(shat[0]) * (
+        np.abs(e[0]) * np.linalg.norm(Q[0]) + np.abs(f[0]) * np.linalg.norm(Pb[0]))))
+    return proven_coupled_trace(ss.plant.A, (float(K + 1), 0.0), e, P, F, ss.plant.W,
+                                F_err=F_err, schur=schur)
 
 
 class _Series:
