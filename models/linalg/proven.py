@@ -260,7 +260,7 @@ def _proven(A, d, e, P, F, W, F_err, schur, X0) -> ProvenTrace:
                                                                output="complex")
     prob = _Problem(A, d, e, P, schur)
     prob.F_err = F_err
-    lam = _lowest(F)
+    lam = _lowest(F) - F_err  # of the exact F: F_err bounds |F_exact - F|_2
     X, res, rho = prob.solve(F, X0, lam)
     tw, t1, terr = _traces(W, X)
     delta = _weight_deficit(W)
