@@ -244,6 +244,15 @@ def proven_coupled_trace(A: np.ndarray, d: DD, e: DD, P: DD, F: DD, W: np.ndarra
         ``value`` and ``err`` with ``|tr(W sum_s X_true_s) - value| <= err`` (``inf``:
         nothing proven).  The bound is the smaller of the two of the module docstring,
         plus the rounding of the trace.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> one, P = dd_pair(np.ones(1)), dd_pair(np.ones((1, 1)))
+    >>> t = proven_coupled_trace(np.array([[0.5]]), (1.0, 0.0), one, P,
+    ...                          dd_pair(np.ones((1, 1, 1))))  # X = X / 4 + 1: 4 / 3
+    >>> round(t.value, 12), bool(abs(t.value - 4 / 3) <= t.err < 1e-13)
+    (1.333333333333, True)
     """
     A = np.asarray(A, dtype=float)
     # by 2^-k (exact): Dekker's splitting multiplies by 2^27 + 1 and must not overflow
@@ -252,7 +261,7 @@ def proven_coupled_trace(A: np.ndarray, d: DD, e: DD, P: DD, F: DD, W: np.ndarra
     F = (F[0] / scale, F[1] / scale)
     X0 = None if X0 is None else np.asarray(X0, dtype=float).reshape((-1,) + A.shape) / scale
     out = _proven(A, d, e, P, F, W, F_err / scale, schur, X0)
-    return ProvenTrace(out.value * scale, out.err * scale)
+    return ProvenTrace(float(out.value * scale), float(out.err * scale))
 
 
 def _proven(A, d, e, P, F, W, F_err, schur, X0) -> ProvenTrace:
