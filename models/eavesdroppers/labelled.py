@@ -43,6 +43,7 @@ from eavesguard.models.expectations.steady import SteadyState
 from eavesguard.models.linalg.doubled import EPS, dd_add, two_sum
 from eavesguard.models.linalg.proven import (
     DD,
+    DDScalar,
     ProvenTrace,
     dd_mul,
     dd_pair,
@@ -175,7 +176,7 @@ def labelled_floor(ss: SteadyState, decoys: int, gamma_e: Any) -> float:
     return _proven_floor(ss, K, losses, P, shat, s)
 
 
-def _exact_chain(gamma_e: Any) -> tuple[np.ndarray, DD, DD, DD]:
+def _exact_chain(gamma_e: Any) -> tuple[np.ndarray, DD, DD, DDScalar]:
     """``(l, P, s pi, s)``: losses, transitions and ``s pi`` exactly in double-double.
 
     i.i.d.: one state, ``s = 1``.  Gilbert-Elliott: ``P = [[1 - p_gb, p_gb], [p_bg,
@@ -186,7 +187,8 @@ def _exact_chain(gamma_e: Any) -> tuple[np.ndarray, DD, DD, DD]:
         gb, bg = float(gamma_e.p_gb), float(gamma_e.p_bg)
         (a, da), (b, db) = two_sum(1.0, -gb), two_sum(1.0, -bg)
         P = (np.array([[a, gb], [bg, b]]), np.array([[da, 0.0], [0.0, db]]))
-        return gamma_e.losses, P, dd_pair(np.array([bg, gb])), two_sum(gb, bg)
+        hi, lo = two_sum(gb, bg)
+        return gamma_e.losses, P, dd_pair(np.array([bg, gb])), (float(hi), float(lo))
     ge = as_probability(gamma_e, "gamma_e", low_open=False, high_open=False)
     return np.array([ge]), dd_pair(np.ones((1, 1))), dd_pair(np.ones(1)), (1.0, 0.0)
 
@@ -202,7 +204,7 @@ def _sym(M: np.ndarray) -> DD:
 
 
 def _proven_floor(ss: SteadyState, K: int, losses: np.ndarray, P: DD, shat: DD,
-                  s: DD) -> float:
+                  s: DDScalar) -> float:
     """``L_lab`` rounded down from proven bounds (docs/theory.md §5.3, docs/numerics.md).
 
     With ``P_OP = L(A, Q)`` exactly, ``V_c = pi_c P_OP - Y_c`` where ``Y`` solves the

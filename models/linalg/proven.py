@@ -28,9 +28,10 @@ import scipy.linalg
 from eavesguard.models.linalg.doubled import EPS, dd_add, dd_matmul, two_prod
 from eavesguard.models.linalg.stein import solve_triangular_stein
 
-__all__ = ["DD", "ProvenTrace", "dd_pair", "dd_mul", "proven_coupled_trace"]
+__all__ = ["DD", "DDScalar", "ProvenTrace", "dd_pair", "dd_mul", "proven_coupled_trace"]
 
 DD = tuple[np.ndarray, np.ndarray]
+DDScalar = tuple[float, float]
 #: Refinement steps (each kept only while the residual shrinks).
 REFINE_STEPS = 6
 #: Stop refining once the proven relative error is below this (a residual in plain double
@@ -53,7 +54,7 @@ def dd_pair(x) -> DD:
     return x, np.zeros_like(x)
 
 
-def dd_mul(a: DD, M: DD) -> DD:
+def dd_mul(a: DD | DDScalar, M: DD) -> DD:
     """``a M`` of double-double (broadcast) arrays, renormalised (``lo lo`` dropped)."""
     p, e = two_prod(a[0], M[0])
     low = e + a[0] * M[1] + a[1] * M[0]
@@ -68,7 +69,7 @@ def _neg(M: DD) -> DD:
 class _Problem:
     """The equations, their Schur data and the residual (module docstring)."""
 
-    def __init__(self, A: np.ndarray, d: DD, e: DD, P: DD, schur: tuple):
+    def __init__(self, A: np.ndarray, d: DDScalar, e: DD, P: DD, schur: tuple):
         self.A, self.d, self.e, self.P = A, d, e, P
         self.S, self.n = e[0].size, A.shape[0]
         self.T, self.Z = schur
@@ -99,11 +100,14 @@ class _Problem:
         ``dd_mul`` adds at most ``9 eps^2`` of its operands, each ``dd_add`` ``6 eps^2``.
         """
         P, S = self.P, self.S
-        mixed = None
-        for r in range(S):
-            term = dd_mul((P[0][r][:, None, None], P[1][r][:, None, None]),
+
+        def term(r: int) -> DD:
+            return dd_mul((P[0][r][:, None, None], P[1][r][:, None, None]),
                           (X[0][r][None], X[1][r][None]))
-            mixed = term if mixed is None else dd_add(mixed, term)
+
+        mixed = term(0)
+        for r in range(1, S):
+            mixed = dd_add(mixed, term(r))
         AM = dd_matmul(dd_matmul(dd_pair(self.A), mixed), dd_pair(self.A.T))
         eM = dd_mul((self.e[0][:, None, None], self.e[1][:, None, None]), AM)
         acc = dd_add(dd_add(F, eM), _neg(dd_mul(self.d, X)))
@@ -212,9 +216,10 @@ def _through_identity(prob: _Problem, W, delta: float, eta: float) -> float:
     return eta * (tw + terr + 2 * delta * (t1 + terr)) / (1.0 - rg)
 
 
-def proven_coupled_trace(A: np.ndarray, d: DD, e: DD, P: DD, F: DD, W: np.ndarray | None = None,
-                         *, F_err: float = 0.0, schur: tuple | None = None,
-                         X0: np.ndarray | None = None) -> ProvenTrace:
+def proven_coupled_trace(A: np.ndarray, d: DDScalar, e: DD, P: DD, F: DD,
+                         W: np.ndarray | None = None, *, F_err: float = 0.0,
+                         schur: tuple | None = None, X0: np.ndarray | None = None
+                         ) -> ProvenTrace:
     """``tr(W sum_s X_s)`` for ``d X_s = e_s A (sum_r P[r, s] X_r) A' + F_s``, proven.
 
     Parameters
