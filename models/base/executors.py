@@ -150,12 +150,29 @@ def _process_pool(processes: int) -> Iterator[ProcessPoolExecutor]:
     try:
         yield pool
     except BaseException:  # e.g. Ctrl-C: stop the workers now rather than finish their chunks
-        workers = getattr(pool, "_processes", None) or {}  # pid -> process (CPython)
-        for proc in list(workers.values()):
+        workers = list((getattr(pool, "_processes", None) or {}).values())  # CPython's
+        for proc in workers:
             proc.terminate()
+        _end_results(pool, workers)
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
+
+
+def _end_results(pool: ProcessPoolExecutor, workers: list) -> None:
+    """Once the stopped workers are gone, close this process's end of their result pipe.
+
+    A worker stopped while it was sending a result leaves half a message in the
+    pipe; the pool's manager thread would wait for the rest for ever, and the
+    interpreter, which joins that thread at exit, with it (the process never
+    ended after a Ctrl-C).  With every writer closed the read ends at the end of
+    the pipe, which the manager takes as a broken pool, and it stops.
+    """
+    for proc in workers:
+        proc.join(2.0)  # a terminated worker ends within milliseconds
+    writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
+    if writer is not None and not any(proc.is_alive() for proc in workers):
+        writer.close()
 
 
 #: Tasks queued per worker process of :func:`shared_map` (one running, one waiting).
