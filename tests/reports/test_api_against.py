@@ -30,19 +30,34 @@ decoys = 8
 legit_budget = 0.95
 {design}
 [detector]
-kappa = 5e-6
+{detector}
+"""
+#: The paper's detector (sec:examples): the designs of ``mu`` do not depend on it.
+PAPER_DETECTOR = """kappa = 5e-6
 attack_time = 700
 horizon = 2000
 pfa = 0.01
 confidence = 0.95
-paths = 4000
-"""
+paths = 4000"""
+#: A detector of a short horizon with a window that fits it (those of docs/api.md's
+#: ``quick`` spec): the report's threshold and transient sections and ``design --transient``
+#: cost a few seconds instead of a minute; the steady design of the decoy count ``K`` does
+#: not read the detector or the window.
+SHORT_DETECTOR = """kappa = 0.01
+attack_time = 60
+horizon = 160
+pfa = 0.1
+confidence = 0.95
+paths = 2000"""
 GE_USER = ('{ model = "gilbert-elliott", loss = [0.375, 1.0], p_gb = 0.05, p_bg = 0.2 }')
 
 
-def _write(tmp_path, name="s.toml", gamma_bar="0.5", design=""):
+def _write(tmp_path, name="s.toml", gamma_bar="0.5", design="", short=False):
+    """The decoy spec; ``short``: with :data:`SHORT_DETECTOR` and ``design.window = 40``."""
     path = tmp_path / name
-    path.write_text(DECOY_SPEC.format(gamma_bar=gamma_bar, design=design))
+    detector = SHORT_DETECTOR if short else PAPER_DETECTOR
+    design = f"{design}\nwindow = 40" if short else design
+    path.write_text(DECOY_SPEC.format(gamma_bar=gamma_bar, design=design, detector=detector))
     return path
 
 
@@ -147,7 +162,8 @@ def test_the_whole_K_is_the_best_admissible_decoy_count(tmp_path):
 
 @pytest.mark.slow
 def test_a_decoy_spec_design_transient_gives_a_whole_K(tmp_path, capsys):
-    code, out, err = run_cli(capsys, "design", "--transient", str(_write(tmp_path)), "--json")
+    path = _write(tmp_path, short=True)
+    code, out, err = run_cli(capsys, "design", "--transient", str(path), "--json")
     assert code == 0, err
     d = json.loads(out)
     K = d["decoys"]
@@ -158,11 +174,11 @@ def test_a_decoy_spec_design_transient_gives_a_whole_K(tmp_path, capsys):
 def test_the_report_designs_a_decoy_spec_over_whole_K_and_honours_against(tmp_path, capsys):
     """eg.report: a decoy spec's mu is K/(K+1); with against = certified it is the CLI's K."""
     out = tmp_path / "decoy"
-    eg.report(eg.Spec.from_toml(_write(tmp_path)), out, paths=40)
+    eg.report(eg.Spec.from_toml(_write(tmp_path, short=True)), out, paths=40)
     des = json.loads((out / "data.json").read_text())["design"]
     K = des["result"]["decoys"]
     assert des["mu"] == pytest.approx(K / (K + 1), abs=1e-15)
-    path = _write(tmp_path, "c.toml", design='against = "certified"')
+    path = _write(tmp_path, "c.toml", design='against = "certified"', short=True)
     eg.report(eg.Spec.from_toml(path), tmp_path / "cert", paths=40)
     des = json.loads((tmp_path / "cert" / "data.json").read_text())["design"]
     code, cli, err = run_cli(capsys, "design", str(path), "--json", "--no-compare")
