@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import pickle
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -167,6 +168,61 @@ def unstable_report(tmp_path_factory) -> BuiltReport:
     out = tmp_path_factory.mktemp("unstable-report") / "report"
     result = eg.report(eg.Spec.from_toml(example), out, paths=200, seed=4)
     return BuiltReport(out=out, result=result)
+
+
+@pytest.fixture(scope="session")
+def _shared_results() -> dict:
+    """The results :func:`share_calls` keeps for the session, by call."""
+    return {}
+
+
+def _pickled_call(args: tuple, kwargs: dict) -> bytes | None:
+    """The key of a call: its pickled arguments (``None``, not shared, if they do not pickle)."""
+    try:
+        return pickle.dumps((args, sorted(kwargs.items())))
+    except (pickle.PicklingError, TypeError, AttributeError):
+        return None
+
+
+@pytest.fixture
+def share_calls(monkeypatch, _shared_results):
+    """``share(module, name, key=None)``: for this test, ``module.name`` returns the result of
+    an earlier call with the same arguments in this session instead of computing it again.
+
+    For the heavy deterministic calls (fixed seeds) that several tests make alike (the design
+    of README.md and docs/api.md, the reproduction of docs/api.md and ``eavesguard
+    reproduce``): the first call runs the real function, the later ones get its (frozen)
+    result, so each test still checks it, once computed.  ``key(args, kwargs)`` names a call
+    (default: its pickled arguments); ``None`` means "do not share this one".  The calls
+    served from the session are counted in ``share.hits`` (by name)."""
+    hits: dict[str, int] = {}
+
+    def share(module, name: str, key=None) -> None:
+        inner, key = getattr(module, name), key or _pickled_call
+
+        def shared(*args, **kwargs):
+            k = key(args, kwargs)
+            if k is None:
+                return inner(*args, **kwargs)
+            k = (getattr(module, "__name__", module), name, k)
+            if k in _shared_results:
+                hits[name] = hits.get(name, 0) + 1
+            else:
+                _shared_results[k] = inner(*args, **kwargs)
+            return _shared_results[k]
+
+        monkeypatch.setattr(module, name, shared)
+
+    share.hits = hits
+    return share
+
+
+def reproduction_key(args: tuple, kwargs: dict):
+    """:func:`share_calls` key of ``reproduce_values(options, progress=bar)``: the options,
+    when no progress bar is shown (a shown bar must see the steps)."""
+    if getattr(kwargs.get("progress"), "enabled", False):
+        return None
+    return args[0] if args else kwargs.get("options")
 
 
 def count_calls(monkeypatch, module, name: str) -> list[int]:

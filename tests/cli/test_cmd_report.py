@@ -9,7 +9,7 @@ import pytest
 
 from eavesguard.reports.cli import main
 
-from conftest import REPORT_FAST_ARGV, one_error_line
+from conftest import REPORT_FAST_ARGV, one_error_line, reproduction_key
 
 FAST = REPORT_FAST_ARGV  # the sizes of the shared paper_report_cli (tests/conftest.py)
 
@@ -109,15 +109,22 @@ def test_report_requires_out(capsys):
 
 
 @pytest.mark.slow
-def test_reproduce(tmp_path, capsys):
+def test_reproduce(tmp_path, capsys, share_calls):
+    """The table, then the JSON, of one reproduction: the numbers of `--paths 100` (seed 779,
+    as docs/api.md's eg.reproduce example) are computed once per session; each command still
+    writes its folder and prints its own output."""
+    from eavesguard.reports.paper import reproduce
+
+    share_calls(reproduce, "reproduce_values", key=reproduction_key)
     out = tmp_path / "p"
-    assert main(["reproduce", "--out", str(out), "--paths", "200"]) == 0
+    assert main(["reproduce", "--out", str(out), "--paths", "100"]) == 0
     text = capsys.readouterr().out
     assert "tr P_bar" in text and "0.0114" in text
     assert (out / "figures" / "relperformance.png").is_file()
-    assert main(["reproduce", "--out", str(out), "--paths", "200", "--json"]) == 0
+    assert main(["reproduce", "--out", str(out), "--paths", "100", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)["rows"]
     assert {r["key"] for r in rows} >= {"trace_P_bar", "mu_op_0.3", "detection_delay"}
+    assert share_calls.hits["reproduce_values"] >= 1  # the JSON's numbers are the table's
 
 
 @pytest.mark.slow

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import reproduction_key
+
 ROOT = Path(__file__).resolve().parents[2]
 FENCE = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
 
@@ -20,8 +22,15 @@ def python_blocks(path: Path) -> list[str]:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["README.md", "docs/api.md"])
-def test_python_examples_run(name, monkeypatch):
+def test_python_examples_run(name, monkeypatch, share_calls):
+    import eavesguard
+    from eavesguard.reports.paper import reproduce
+
     monkeypatch.chdir(ROOT)  # the examples name files as seen from the repository root
+    # README.md and docs/api.md design the same spec alike, and docs/api.md's reproduction is
+    # tests/cli/test_cmd_report.py's: each is computed once per session (every example runs)
+    share_calls(eavesguard, "design_scheme")
+    share_calls(reproduce, "reproduce_values", key=reproduction_key)
     blocks = python_blocks(ROOT / name)
     assert blocks, f"{name} has no python examples"
     # one document: later blocks use the names earlier ones define
