@@ -23,37 +23,50 @@ def test_report_default_spec(paper_report_cli):
     assert (out / "figures" / "j_vs_mu.png").is_file()
 
 
-@pytest.mark.slow
-def test_report_json_and_replacing_an_earlier_report(tmp_path, capsys, paper_report_cli):
+@pytest.fixture(scope="module")
+def seed_12_over_an_earlier_report(tmp_path_factory, paper_report_cli):
+    """``eavesguard report --out r ... --seed 12 --json`` over a copy of the session's report
+    (seed 2024), run once for the two tests below: ``(folder, its parent, the JSON printed)``."""
+    import contextlib
+    import io
     import shutil
 
-    out = tmp_path / "r"
+    parent = tmp_path_factory.mktemp("replaced")
+    out = parent / "r"
     shutil.copytree(paper_report_cli.out, out)  # an earlier report of the command (seed 2024)
     assert json.loads((out / "data.json").read_text())["seed"] == 2024
-    assert main(["report", "--out", str(out), *FAST, "--seed", "5", "--json"]) == 0
-    first = json.loads(capsys.readouterr().out)
-    assert "report.html" in first["files"] and first["out"] == str(out)
-    assert json.loads((out / "data.json").read_text())["seed"] == 5  # the earlier one replaced
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]  # no temporary left over
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        assert main(["report", "--out", str(out), *FAST, "--seed", "12", "--json"]) == 0
+    return out, parent, json.loads(stdout.getvalue())
 
 
 @pytest.mark.slow
-def test_same_seed_gives_the_same_report(tmp_path, capsys, paper_report_cli):
+def test_report_json_and_replacing_an_earlier_report(seed_12_over_an_earlier_report):
+    out, parent, first = seed_12_over_an_earlier_report
+    assert "report.html" in first["files"] and first["out"] == str(out)
+    assert json.loads((out / "data.json").read_text())["seed"] == 12  # the earlier one replaced
+    assert sorted(p.name for p in parent.iterdir()) == ["r"]  # no temporary left over
+
+
+@pytest.mark.slow
+def test_same_seed_gives_the_same_report(tmp_path, capsys, paper_report_cli,
+                                         seed_12_over_an_earlier_report):
     """Every number of the report, Monte Carlo included, is reproduced by its seed: the
     indicator key of the report's simulations is derived from the seed when the spec has none.
 
     "a" is the session's run with the default seed, the spec's simulation.seed = 2024, built
-    earlier in another state of the process; "b" asks for 2024 explicitly, "c" for 12."""
+    earlier in another state of the process; "b" asks for 2024 explicitly, "c" for 12 (the
+    run of the test above, written over a copy of "a")."""
     def sampled(folder):  # the sampled sections (solver round-off elsewhere may differ at 1e-14)
         data = json.loads((folder / "data.json").read_text())
         return data["closed_loop"], data["detection"], data["summary"]
 
-    for name, seed in (("b", "2024"), ("c", "12")):
-        assert main(["report", "--out", str(tmp_path / name), *FAST, "--seed", seed]) == 0
+    assert main(["report", "--out", str(tmp_path / "b"), *FAST, "--seed", "2024"]) == 0
     capsys.readouterr()
     a = sampled(paper_report_cli.out)
     assert a == sampled(tmp_path / "b")
-    assert a != sampled(tmp_path / "c")
+    assert a != sampled(seed_12_over_an_earlier_report[0])
     assert "derived from the root seed" in a[0]["indicator_key"]
 
 
