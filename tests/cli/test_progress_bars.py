@@ -84,8 +84,12 @@ def test_report_progress_names_every_section_with_a_total_known_at_the_start(tmp
 
 @pytest.mark.slow
 def test_cli_report_bar_names_the_sections_and_reaches_100(capsys, tmp_path):
-    code, _, err = run_cli(capsys, "report", "--out", str(tmp_path / "r"), "--paths", "10",
-                           "--threshold-paths", "10", "--progress")
+    """On the short time line of :func:`_quick_spec` (every section but the jammer's runs):
+    the bar is the same code on every spec, and this report takes seconds, not half a
+    minute of the paper detector's transient."""
+    code, _, err = run_cli(capsys, "report", str(_quick_spec(tmp_path)), "--out",
+                           str(tmp_path / "r"), "--paths", "10", "--threshold-paths", "10",
+                           "--progress")
     assert code == 0
     frames = err.replace("\n", "\r").split("\r")
     named = {f.split(":")[1].strip() for f in frames if f.startswith("eavesguard report: ")
@@ -127,15 +131,21 @@ paths = 2000
 """
 
 
-@pytest.mark.slow
-def test_cli_design_transient_draws_a_bar(capsys, tmp_path):
-    """On the paper's plant with a short time line (the docstring's ``quick`` spec): the
-    bar is the same code on every spec, and this one designs in a few seconds."""
+def _quick_spec(tmp_path):
+    """The built-in example with a short time line (the docstring's ``quick`` spec, window 40)."""
     text = eg.example_path().read_text(encoding="utf-8").split("[detector]")[0]  # to [design]
     body = eg.example_path().read_text(encoding="utf-8").split("[simulation]")[1]
     spec = tmp_path / "quick.toml"
     spec.write_text(text + "window = 40\n" + _QUICK_DETECTOR + "\n[simulation]" + body,
                     encoding="utf-8")
+    return spec
+
+
+@pytest.mark.slow
+def test_cli_design_transient_draws_a_bar(capsys, tmp_path):
+    """On the paper's plant with a short time line (the docstring's ``quick`` spec): the
+    bar is the same code on every spec, and this one designs in a few seconds."""
+    spec = _quick_spec(tmp_path)
     code, out, err = run_cli(capsys, "design", str(spec), "--transient", "--progress")
     assert code == 0 and "eavesguard design --transient: done: 100%" in err, err
     code, out, err = run_cli(capsys, "design", str(spec), "--transient")
