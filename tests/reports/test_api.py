@@ -81,7 +81,8 @@ def test_design_overrides_are_the_flags(capsys):
                     "--objective", "relative")
     assert_same(_without_clocks(_json(result)), _without_clocks(cli))
     assert cli["design"]["legit_budget"] == 0.95
-    assert result.mu != eg.design_scheme(spec).mu  # the override changed the design
+    # the override changed the design (mu is the steady design's: no threshold, no comparison)
+    assert result.mu != eg.design_scheme(spec, threshold=False, compare=False).mu
 
 
 @pytest.mark.parametrize("spec_file", ["paper.toml", "multiplant.toml"])
