@@ -130,14 +130,14 @@ def test_a_decoy_spec_is_designed_over_whole_K(tmp_path, capsys):
     d = json.loads(out)
     K = d["decoys"]
     assert isinstance(K, int) and d["mu"] == pytest.approx(K / (K + 1), abs=1e-15)
-    api = eg.design_scheme(eg.Spec.from_toml(path), threshold=False).design
+    api = eg.design_scheme(eg.Spec.from_toml(path), threshold=False, compare=False).design
     assert api.decoys == K and api.mu == d["mu"]
 
 
 @pytest.mark.slow
 def test_a_decoy_spec_with_gilbert_elliott_channels_is_designed_over_whole_K(tmp_path):
     spec = eg.Spec.from_toml(_write(tmp_path, gamma_bar=GE_USER))
-    d = eg.design_scheme(spec, threshold=False).design
+    d = eg.design_scheme(spec, threshold=False, compare=False).design
     assert d.decoys is not None and d.mu == pytest.approx(d.decoys / (d.decoys + 1), abs=1e-15)
 
 
@@ -151,7 +151,7 @@ def test_the_whole_K_is_the_best_admissible_decoy_count(tmp_path):
     )
 
     spec = eg.Spec.from_toml(_write(tmp_path))
-    d = eg.design_scheme(spec, threshold=False).design
+    d = eg.design_scheme(spec, threshold=False, compare=False).design
     ss = steady_state(spec.plant, "decoy")
     lo, hi = d.feasible
     best = max((K for K in range(1, 400) if lo <= K / (K + 1) <= hi),
