@@ -14,7 +14,9 @@ DOC = {"plant": {"A": [[0.5, 0.1], [0.4, 0.6]], "C": 1.0, "Q": 0.01, "R": 0.01},
        "channel": {"gamma": 0.2, "gamma_bar": [0.3, 0.5], "gamma_e": 0.3,
                    "gamma_e_passive": 0.6},
        "encoding": {"mu": 0.8}, "design": {"window": 60},
-       "detector": {"kappa": 1e-3, "attack_time": 150, "horizon": 400, "pfa": 0.05,
+       # a short time line (the window of 60 fits after the attack): the section's cost is
+       # the exact sweep of three detectors over six rates, which grows with the horizon
+       "detector": {"kappa": 1e-3, "attack_time": 100, "horizon": 250, "pfa": 0.05,
                     "paths": 4000}}
 
 
