@@ -145,6 +145,8 @@ def _redeliver(default_hook):
             except KeyboardInterrupt:  # a further Ctrl-C while the helper starts: it is
                 pass  # already running (start() waits after starting it) and will redeliver
             return
+        if _INTERRUPTS[0] or REPORTED[0]:  # after a Ctrl-C: the finalizer of an object it
+            return  # left half-built (a Dask Future without '_cleared'); the line says it
         default_hook(unraisable)
 
     return hook

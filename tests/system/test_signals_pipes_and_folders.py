@@ -124,6 +124,34 @@ def test_an_interrupt_swallowed_in_a_callback_is_raised_again():
     assert out.stdout.strip() == "interrupted" and out.stderr == ""
 
 
+_HALF_BUILT = """
+import sys
+from eavesguard.reports import cli
+cli._python_sigint()
+class HalfBuilt:  # as a Dask Future whose __init__ a Ctrl-C cut short
+    def __del__(self):
+        self._cleared
+HalfBuilt()
+print("before", flush=True)
+cli._INTERRUPTS[0] = int(sys.argv[1])  # a Ctrl-C counted (1) or none (0)
+HalfBuilt()
+print("after", flush=True)
+"""
+
+
+@pytest.mark.parametrize("interrupted", [0, 1])
+def test_finalizer_errors_after_a_ctrl_c_print_nothing(interrupted):
+    """After the interrupt's line, an object the interrupt left half-built may fail in its
+    finalizer ('Exception ignored in: Future.__del__ ... no attribute _cleared', seen once
+    after a Ctrl-C to 'attack --workers 2'): nothing more is printed then.  Without an
+    interrupt such an error is still shown, as Python shows it."""
+    out = subprocess.run([sys.executable, "-c", _HALF_BUILT, str(interrupted)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.stdout.split() == ["before", "after"]
+    shown = out.stderr.count("AttributeError")
+    assert shown == (1 if interrupted else 2), out.stderr
+
+
 @pytest.mark.parametrize("then", [None, ImportError("initialization failed")])
 def test_an_interrupt_a_library_swallows_still_ends_the_command(monkeypatch, capsys, then):
     """Swallowed, or turned into another error (measured: 'ImportError: initialization
