@@ -166,7 +166,7 @@ def _measure(name: str, paths: int, steps: int) -> dict:
     row.update(load=load, idle_cpus=idle)
     print(f"  {name:8s} {row['seconds']:7.2f} s  {row['rate']:.3g} path-steps/s  "
           f"CPU {row['cpu_s']:6.2f} s  peak {row['peak_mb']:6.0f} MB  "
-          f"J {row['J']:.5f}  J_e {row['J_e']:.5f}  "
+          f"J {row['J']:.5f}  naive J_e {row['J_e']:.5f}  "
           f"{row['processes']}p x {row['threads']}t  (load {load:.2f}, idle CPUs {idle:.2f})",
           flush=True)
     return row

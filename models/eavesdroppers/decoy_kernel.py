@@ -32,7 +32,8 @@ from typing import TYPE_CHECKING
 import numba as nb
 import numpy as np
 
-from eavesguard.models.eavesdroppers.kernels import _JIT, _JitOptions, _quad, _quad_row
+from eavesguard.models.base.jit import INLINE, JIT
+from eavesguard.models.eavesdroppers.kernels import _quad, _quad_row
 
 if TYPE_CHECKING:
     def trailing_zeros(x: int | np.integer) -> int:
@@ -43,7 +44,6 @@ else:  # numba annotates the intrinsic as its typing hook, (context, argument) -
 
 __all__ = ["decoy_mmse_step", "NEGLIGIBLE"]
 
-_INLINE: _JitOptions = {**_JIT, "inline": "always"}
 #: Children lighter than this (relative to the heaviest child of the heaviest set) are not formed.
 NEGLIGIBLE = 1e-13
 LOG_NEGLIGIBLE = math.log(NEGLIGIBLE)
@@ -51,7 +51,7 @@ _ONE = np.int64(1)
 _FIB = np.int64(-7046029254386353131)  # 2^64 / golden ratio, as a signed integer
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _insert(keys, pos, stamp, g, mask, weight, dkeys, dvals, used) -> int:
     """Add ``weight`` to the set ``mask``; returns the number of distinct sets so far.
 
@@ -76,7 +76,7 @@ def _insert(keys, pos, stamp, g, mask, weight, dkeys, dvals, used) -> int:
         h = (h + 1) & (size - 1)
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _quickselect(v: np.ndarray, used: int, k: int) -> float:
     """The ``k``-th largest of ``v[:used]`` (1-based), reordering ``v`` in place."""
     target = used - k  # its index in ascending order
@@ -109,19 +109,19 @@ _BIN_SHIFT = np.int64(52 - 3)
 _BINS = 64
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _bin(bits: np.int64, eref: np.int64) -> np.int64:
     """The selection bin of a non-negative float (its bits), counted down from ``eref``."""
     return max(min(eref - (bits >> _BIN_SHIFT), np.int64(_BINS - 1)), np.int64(0))
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _exponent(ref: float) -> np.int64:
     """The bin key (``bits >> _BIN_SHIFT``) of the top of ``ref``'s binade."""
     return (np.int64(math.frexp(ref)[1] + 1022) << np.int64(3)) + np.int64(7)
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _select_in_bin(v, used, k, count, small, eref) -> tuple[float, int]:
     """:func:`_kth_largest` once ``count`` holds the bin counts; also how many are above."""
     bits = v.view(np.int64)
@@ -141,7 +141,7 @@ def _select_in_bin(v, used, k, count, small, eref) -> tuple[float, int]:
     return cut, above
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _count_bins(v, used, count, eref) -> None:
     """``count[b]``: how many of ``v[:used]`` lie in bin ``b`` (:func:`_bin`)."""
     bits = v.view(np.int64)
@@ -151,7 +151,7 @@ def _count_bins(v, used, count, eref) -> None:
         count[_bin(bits[i], eref)] += 1
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _kth_largest(v: np.ndarray, used: int, k: int, count: np.ndarray, small: np.ndarray,
                  ref: float) -> float:
     """The ``k``-th largest of the non-negative ``v[:used]`` (1-based); ``v`` is not changed.
@@ -172,7 +172,7 @@ def _kth_largest(v: np.ndarray, used: int, k: int, count: np.ndarray, small: np.
     return _select_in_bin(v, used, k, count, small, eref)[0]
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _compact(dkeys, dvals, count, small, ref, used, masks, weights, nh, p) -> None:
     """Keep the ``masks.shape[1]`` heaviest of the ``used`` sets, normalised, in row ``p``.
 
@@ -205,7 +205,7 @@ def _compact(dkeys, dvals, count, small, ref, used, masks, weights, nh, p) -> No
     nh[p] = c
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _best_child_of(masks, weights, p, hmax, lin, l_new, unseen) -> float:
     """The largest child weight of the set ``hmax`` (the heaviest set: about the heaviest child)."""
     rest, c, top = masks[p, hmax], 0, 0.0
@@ -216,7 +216,7 @@ def _best_child_of(masks, weights, p, hmax, lin, l_new, unseen) -> float:
     return weights[p, hmax] * max(top, l_new * unseen[c])
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _children(keys, pos, stamp, g, dkeys, dvals, masks, weights, nh, p, lin, l_new, unseen,
               floor, bit) -> tuple[int, float]:
     """Form and merge the children of every set of path ``p``; (how many sets, the heaviest)."""
@@ -241,7 +241,7 @@ def _children(keys, pos, stamp, g, dkeys, dvals, masks, weights, nh, p, lin, l_n
     return used, mx
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _children_log(keys, pos, stamp, g, dkeys, dvals, masks, weights, nh, p, ll, ll_new, tracks,
                   bit) -> int:
     """:func:`_children` in log scale, for the rare packet that underflows there."""
@@ -276,7 +276,7 @@ def _children_log(keys, pos, stamp, g, dkeys, dvals, masks, weights, nh, p, ll, 
     return used
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _forget(masks, weights, nh, p, bit) -> tuple[bool, np.int64, int]:
     """Drop the slot ``bit`` from every set of path ``p``.
 
@@ -297,7 +297,7 @@ def _forget(masks, weights, nh, p, bit) -> tuple[bool, np.int64, int]:
     return stale, union, hmax
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _propagate_slots(A, mean, p, union, tmp) -> None:
     """``mean[p, j] <- A mean[p, j]`` for the slots ``j`` in ``union``."""
     n = A.shape[0]
@@ -314,7 +314,7 @@ def _propagate_slots(A, mean, p, union, tmp) -> None:
             mean[p, j, i] = tmp[i]
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _likelihoods(Ginv, half_logdet, ages, mean, z, p, union, log_tracks, ll, lin, d) -> float:
     """Log and scaled likelihoods of joining each held slot; returns the new track's scaled one."""
     n = z.shape[1]
@@ -339,7 +339,7 @@ def _likelihoods(Ginv, half_logdet, ages, mean, z, p, union, log_tracks, ll, lin
     return math.exp(ll_new - mref)
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _estimate(masks, weights, nh, p, mean, q, inv_tracks, out) -> None:
     """``out[p] = sum_t q_t mean[p, t] / (K + 1)``, ``q_t`` the weight of the sets holding ``t``."""
     n = mean.shape[2]
@@ -364,7 +364,7 @@ def _estimate(masks, weights, nh, p, mean, q, inv_tracks, out) -> None:
             out[p, i] += wt * mean[p, j, i]
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def decoy_mmse_step(A, Ginv, half_logdet, tracks, slot, ages, mean, masks, weights, nh, keys,
                     pos, stamp, dkeys, dvals, gen, z, received, out):
     """The exact Bayes eavesdropper for ``K`` exchangeable decoy tracks, one step, in place.

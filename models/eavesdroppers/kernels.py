@@ -17,32 +17,20 @@ determinant (with ``n log 2 pi``) of ``G_a``, the covariance of
 from __future__ import annotations
 
 import math
-from typing import Literal, TypedDict
 
 import numba as nb
 import numpy as np
+
+from eavesguard.models.base.jit import INLINE, JIT
 
 __all__ = ["gate_step", "gpb1_step", "mmse_step", "tracks_step", "track_mean", "record_errors",
            "record_weighted_errors"]
 
 
 
-class _JitOptions(TypedDict, total=False):
-    """The keyword arguments of ``numba.njit`` the kernels use (typed for the checker)."""
-
-    cache: bool
-    nogil: bool
-    error_model: Literal["python", "numpy"]
-    inline: Literal["never", "always"]
 
 
-_JIT: _JitOptions = {"cache": True, "nogil": True, "error_model": "numpy"}
-#: Helpers are inlined into the kernels (numba IR): about 18 % faster than calls that pass
-#: every array's descriptor (measured on the attack table, development).
-_INLINE: _JitOptions = {**_JIT, "inline": "always"}
-
-
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _quad(d: np.ndarray, Ginv: np.ndarray, a: int) -> float:
     """``d' Ginv[a] d`` for one vector (indices, not views: views cost more than the sum)."""
     n = d.shape[0]
@@ -55,7 +43,7 @@ def _quad(d: np.ndarray, Ginv: np.ndarray, a: int) -> float:
     return q
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _quad_row(Z: np.ndarray, p: int, Ginv: np.ndarray, a: int) -> float:
     """``Z[p]' Ginv[a] Z[p]``."""
     n = Z.shape[1]
@@ -68,7 +56,7 @@ def _quad_row(Z: np.ndarray, p: int, Ginv: np.ndarray, a: int) -> float:
     return q
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _apply_at(A: np.ndarray, X: np.ndarray, p: int, j: int, out: np.ndarray) -> None:
     """``out = A X[p, j]``."""
     n = A.shape[0]
@@ -79,7 +67,7 @@ def _apply_at(A: np.ndarray, X: np.ndarray, p: int, j: int, out: np.ndarray) -> 
         out[i] = s
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def gate_step(A, Ginv, logdet, Sinv, logdet_n, levels, lr, x, age, z, received):
     """Both gates, one step, every path and threshold, in place.
 
@@ -118,7 +106,7 @@ def gate_step(A, Ginv, logdet, Sinv, logdet_n, levels, lr, x, age, z, received):
                 age[p, v] = a
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _chol_solve_logdet(M: np.ndarray, d: np.ndarray, L: np.ndarray,
                        y: np.ndarray) -> tuple[float, float]:
     """``(d' M^-1 d, log det M)`` by a Cholesky factor written into ``L`` (``y``: scratch)."""
@@ -147,7 +135,7 @@ def _chol_solve_logdet(M: np.ndarray, d: np.ndarray, L: np.ndarray,
     return q, logdet
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def gpb1_step(A, U, Sinv, logdet_n, log_real, log_noise, x, Pc, z, received):
     """GPB1, one step, every path, in place.
 
@@ -198,7 +186,7 @@ def gpb1_step(A, U, Sinv, logdet_n, log_real, log_noise, x, Pc, z, received):
                                                       if received[p] else 0.0)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _mmse_branches_log(w, w_inf, lq, lq_inf, ll_noise, p, S) -> tuple[float, float]:
     """``(new0, keep)`` of :func:`mmse_step` in log scale, for a packet that underflows."""
     m = ll_noise
@@ -214,7 +202,7 @@ def _mmse_branches_log(w, w_inf, lq, lq_inf, ll_noise, p, S) -> tuple[float, flo
     return new0, math.exp(ll_noise - m)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def mmse_step(A, GS, HL, Ginf, hl_inf, Sinv, half_logdet_n, log_real, log_noise, slot, mean,
               w, w_inf, z, received, out):
     """The exact Bayes mixture for i.i.d. non-real packets, one step, in place.
@@ -290,7 +278,7 @@ def mmse_step(A, GS, HL, Ginf, hl_inf, Sinv, half_logdet_n, log_real, log_noise,
             out[p, i] = s
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def tracks_step(A, x, z, received, track, out):
     """Decoys told each packet's track: predict every track, reset the one received, average.
 
@@ -310,7 +298,7 @@ def tracks_step(A, x, z, received, track, out):
     track_mean(x, out)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def track_mean(x, out):
     """``out[p] = mean_t x[p, t]`` (the full-information eavesdropper, docs/theory.md §5)."""
     P, T, n = x.shape
@@ -322,7 +310,7 @@ def track_mean(x, out):
             out[p, i] = s / T
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def record_errors(x_s, x_hat, trace_P_bar, scale, add_path, path_sum, step_sum, step_sq,
                   sum_scale, sq_scale) -> None:
     """Squared errors ``tr P_bar + |x_s - x_hat|^2`` of every path and variant, accumulated.
@@ -350,7 +338,7 @@ def record_errors(x_s, x_hat, trace_P_bar, scale, add_path, path_sum, step_sum, 
         step_sq[v] = np.int64(np.rint(s2 * sq_scale))
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def record_weighted_errors(x_s, x_hat, F, trace_P_bar, scale, add_path, path_sum, step_sum,
                            step_sq, sum_scale, sq_scale) -> None:
     """:func:`record_errors` with an error weight: ``tr(W P_bar) + |F (x_s - x_hat)|^2``.

@@ -31,28 +31,19 @@ bits against the numpy loop.
 
 from __future__ import annotations
 
-from typing import Any, Literal, TypedDict
+from typing import Any
 
 import numba as nb
 import numpy as np
 
+from eavesguard.models.base.jit import INLINE, JIT
+
 __all__ = ["run_steps"]
 
-class _JitOptions(TypedDict, total=False):
-    """The keyword arguments of ``numba.njit`` used here (typed for the checker)."""
-
-    cache: bool
-    nogil: bool
-    error_model: Literal["python", "numpy"]
-    inline: Literal["never", "always"]
-
-
-_JIT: _JitOptions = {"cache": True, "nogil": True, "error_model": "numpy"}
-_INLINE: _JitOptions = {**_JIT, "inline": "always"}
 _PW_BLOCK = 128  # numpy's PW_BLOCKSIZE
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _block_sum(a: np.ndarray, lo: int, n: int) -> float:
     """``a[lo:lo + n].sum()`` for ``n <= 128`` in numpy's order (8 accumulators)."""
     if n < 8:
@@ -80,7 +71,7 @@ def _block_sum(a: np.ndarray, lo: int, n: int) -> float:
     return res
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _pairwise(a: np.ndarray, lo: int, n: int) -> float:
     """``a[lo:lo + n].sum()`` in numpy's pairwise order: halves (multiples of 8) down
     to blocks of at most 128, added back up as ``left + right``.
@@ -119,7 +110,7 @@ def _pairwise(a: np.ndarray, lo: int, n: int) -> float:
             r = left[top] + r
 
 
-@nb.njit(**_INLINE)
+@nb.njit(**INLINE)
 def _mat(M: np.ndarray, X: np.ndarray, out: np.ndarray) -> None:
     """``out[i] = M[i, 0] X[0] + M[i, 1] X[1] + ...``, rows of paths, in that order."""
     r, c = M.shape
@@ -134,7 +125,7 @@ def _mat(M: np.ndarray, X: np.ndarray, out: np.ndarray) -> None:
                 out[i, p] += mj * X[j, p]
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _record(k, j, b, burn_in, partial, mask, ebuf, tmp, step_sum, step_sq, acc, kept_e):
     """:meth:`models.montecarlo.loop._Chunk.record` for block ``b`` of step ``k``."""
     B = ebuf.shape[1]
@@ -154,7 +145,7 @@ def _record(k, j, b, burn_in, partial, mask, ebuf, tmp, step_sum, step_sq, acc, 
             kept_e[s, j, b * B + p] = ebuf[s, p]
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _innovation_block(k0, cnt, attack, e0, burn_in, trace_P_bar, A, G, Ln, weighted, F, S, z,
                       packets, lam, lam_e, noise, partial, mask, step_sum, step_sq, acc, kept_e):
     """Steps ``k0 .. k0 + cnt - 1`` of the innovation form, in place.
@@ -217,7 +208,7 @@ def _innovation_block(k0, cnt, attack, e0, burn_in, trace_P_bar, A, G, Ln, weigh
             _record(k, j, b, burn_in, partial, mask, ebuf, tmp, step_sum, step_sq, acc, kept_e)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _direct_block(k0, cnt, attack, e0, burn_in, stationary, A, C, L_Q, L_R, Ln, gains, weighted,
                   F, S, w, v, packets, lam, lam_e, noise, partial, mask, step_sum, step_sq, acc,
                   kept_e):

@@ -21,6 +21,8 @@ from llvmlite import ir  # type: ignore[import-untyped]
 from numba import types
 from numba.extending import intrinsic
 
+from eavesguard.models.base.jit import INLINE, JIT
+
 __all__ = ["states_of", "fill_words", "fill_received", "fill_uniforms"]
 
 _MULT_HI, _MULT_LO = 2549297995355413924, 4865540595714422341  # numpy's multiplier
@@ -46,14 +48,14 @@ def _step(typingctx, s_hi, s_lo, inc_hi, inc_lo):
     return sig, codegen
 
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(**INLINE)
 def _output(hi, lo):
     """The XSL RR output of a state: ``rotr64(hi ^ lo, hi >> 58)``."""
     x, r = hi ^ lo, hi >> np.uint64(58)
     return (x >> r) | (x << ((np.uint64(64) - r) & np.uint64(63)))
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(**JIT)
 def fill_words(states, out):
     """``out[b]`` (any shape, C order): the next words of generator ``b``, as
     ``random_raw(out[b].shape)`` would give them."""
@@ -66,7 +68,7 @@ def fill_words(states, out):
         states[b, 0], states[b, 1] = hi, lo
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(**JIT)
 def fill_received(states, thresholds, out):
     """``out[b, j, i] = word >= thresholds[j]``: the arrivals ``(nb, count, B)`` of
     ``random_raw((count, B)) >= thresholds[:, None]`` per generator block ``b``."""
@@ -80,7 +82,7 @@ def fill_received(states, thresholds, out):
         states[b, 0], states[b, 1] = hi, lo
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(**JIT)
 def fill_uniforms(states, u1, theta):
     """The Box-Muller uniforms of :meth:`models.montecarlo.loop._Blocks.normals`,
     ``(nb, half)`` float32 each: per word, ``u1 = (lo32 + 0.5) 2^-32`` in ``(0, 1]``

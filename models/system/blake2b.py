@@ -15,6 +15,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from eavesguard.models.base.jit import INLINE, JIT
+
 __all__ = ["keyed_state", "counter_digests", "noise_steps"]
 
 _IV = np.array([0x6A09E667F3BCC908, 0xBB67AE8584CAA73B, 0x3C6EF372FE94F82B,
@@ -23,12 +25,12 @@ _IV = np.array([0x6A09E667F3BCC908, 0xBB67AE8584CAA73B, 0x3C6EF372FE94F82B,
 _MASK = (1 << 64) - 1
 
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(**INLINE)
 def _rotr(x: np.uint64, r: int) -> np.uint64:
     return (x >> np.uint64(r)) | (x << np.uint64(64 - r))
 
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(**INLINE)
 def _g(a, b, c, d, x, y):
     """The mixing function G of RFC 7693, section 3.1 (rotations 32, 24, 16, 63)."""
     a = a + b + x
@@ -42,7 +44,7 @@ def _g(a, b, c, d, x, y):
     return a, b, c, d
 
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(**INLINE)
 def _round(v, x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11, x12, x13, x14, x15):
     """One round of RFC 7693, section 3.2: the columns, then the diagonals, of the
     16-word working vector ``v`` with the message words ``x`` in the round's order."""
@@ -58,7 +60,7 @@ def _round(v, x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11, x12, x13, x14, x
     return v0, v1, v2, v3, v4, v5, v6, v7, v8, v9, v10, v11, v12, v13, v14, v15
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(**JIT)
 def _compress(h, m, t, final, iv):
     """One BLAKE2b compression (RFC 7693, section 3.2) of the 16-word block ``m`` into ``h``.
 
@@ -97,7 +99,7 @@ def _compress(h, m, t, final, iv):
         h[i] ^= v[i] ^ v[i + 8]
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(**JIT)
 def _digests(h0, first, second, words, out, iv):
     """``out[i, :words]``: the first digest words of the counters ``(first[i], second[i])``."""
     h = np.empty(8, dtype=np.uint64)
@@ -177,7 +179,7 @@ def counter_digests(h0: np.ndarray, first: np.ndarray, second: np.ndarray,
     return out.view(np.uint8)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(**JIT)
 def _noise_steps(h_hi, h_lo, iv, paths, start, count, t_hi, t_lo, out):
     """``out[j, i] = W(paths[i], start + j) < t`` (see :func:`noise_steps`).
 
@@ -199,7 +201,7 @@ def _noise_steps(h_hi, h_lo, iv, paths, start, count, t_hi, t_lo, out):
                     row[i] = _low_bits(h_lo, iv, m, np.uint64(paths[i]), np.uint64(k)) < t_lo
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(**JIT)
 def _low_bits(h_lo, iv, m, p, k):
     """The first 7 bytes (big endian) of the 8-byte digest of ``p || k`` under ``h_lo``."""
     g = h_lo.copy()

@@ -427,6 +427,10 @@ def simulate(spec: Spec, *, mu: float | None = None, paths: int | None = None,
                       attack_time=attack_time, detector=detector, burn_in=burn_in, key=key,
                       form=form, keep_paths=keep_paths)
     if not stable:  # errors by their recursions, from the switch (§13)
+        if execution.loop != "auto":
+            raise SpecError(f"loop {execution.loop!r} (--loop) chooses the step loop of a "
+                            "stable plant's Monte Carlo; an unstable plant is simulated by "
+                            "its error recursions, which have no other loop: leave it at auto")
         return simulate_unstable_spec(spec, mu=mu, paths=run.paths, steps=run.steps,
                                       seed=run.seed, burn_in=run.burn_in, key=run.key)
     h = run.h if run.h is not None else _designed_h(spec, run.detector)

@@ -1,6 +1,8 @@
 """``eavesguard simulate``: JSON and text output, progress bar, one-line errors."""
 
 import json
+import re
+from pathlib import Path
 
 import pytest
 
@@ -11,6 +13,7 @@ from eavesguard.reports.cli import main
 from conftest import assert_one_line_error, run_cli
 
 KEY = "0123456789abcdef" * 4
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 SMALL = ("--paths", "1024", "--steps", "300", "--burn-in", "100")
 
 
@@ -250,3 +253,46 @@ def test_a_weighted_plant_gives_the_same_json_on_both_loops(capsys, tmp_path):
     # the weight is used: tr(W P) differs from the unweighted trace of the same run
     code, out, _ = run_cli(capsys, "simulate", *SMALL, "--loop", "compiled", "--json")
     assert code == 0 and json.loads(out)["J"] != pytest.approx(d["J"], rel=1e-3)
+
+
+def _example(name, tmp_path):
+    """An example spec (``decoys``: the paper's with four decoy tracks)."""
+    if name != "decoys":
+        return str(EXAMPLES / f"{name}.toml")
+    text = paper_example_path().read_text()
+    path = tmp_path / "decoys.toml"
+    encoding = re.search(r"(?ms)^\[encoding\]\n.*?(?=^\[)", text).group(0)
+    path.write_text(text.replace(encoding, '[encoding]\nnoise = "decoy"\ndecoys = 4\n\n'),
+                    encoding="utf-8")
+    return str(path)
+
+
+@pytest.mark.parametrize("name", ["paper", "bursty", "robust", "oscillator", "two_mass",
+                                  "decoys"])
+def test_both_loops_give_the_same_json_for_every_example(capsys, tmp_path, name):
+    """i.i.d. and Gilbert-Elliott channels, intervals, 2- and 4-state plants, paper noise
+    and decoys: ``--loop numpy`` and ``--loop compiled`` print the same JSON, and
+    ``eg.simulate`` gives the same numbers."""
+    import eavesguard as eg
+
+    spec = _example(name, tmp_path)
+    mu = () if name == "decoys" else ("--mu", "0.6")  # decoys fix mu = K / (K + 1)
+    outs = []
+    for loop in ("numpy", "compiled"):
+        code, out, err = run_cli(capsys, "simulate", spec, *SMALL, *mu, "--key", KEY,
+                                 "--loop", loop, "--json")
+        assert code == 0, err
+        outs.append(json.loads(out))
+    assert outs[0] == outs[1] and outs[0]["J_mc"] > 0
+    api = eg.simulate(eg.Spec.from_toml(spec), mu=None if name == "decoys" else 0.6,
+                      paths=1024, steps=300, burn_in=100, key=KEY, loop="compiled").simulation
+    assert api.J_mc == outs[0]["J_mc"] and api.J_e_mc == outs[0]["J_e_mc"]
+
+
+@pytest.mark.parametrize("name, match", [
+    ("multiplant", "this spec has 3 plants"),
+    ("unstable", "loop 'compiled' (--loop) chooses the step loop")])
+def test_the_loop_flag_where_no_step_loop_runs_is_one_line(capsys, name, match):
+    code, _, err = run_cli(capsys, "simulate", str(EXAMPLES / f"{name}.toml"), *SMALL,
+                           "--loop", "compiled")
+    assert_one_line_error(code, err, match)
